@@ -125,19 +125,27 @@ def test_validation():
         engine(s, mdpd_term(kernel="gauss"))
 
 
-def test_sorted_and_original_paths_agree():
-    """The term runs on the engine's cell-sorted copy when the core offers one;
-    the plain original-index path must give the same forces and virial."""
+@pytest.mark.parametrize("thermo", [False, True])
+def test_half_list_and_full_list_paths_agree(thermo):
+    """Production path: the engine's cell-sorted half list, each pair once with
+    Newton's third law. Cross-check path: a full list in original indices, each
+    pair from both sides. Same forces (conservative, and with the DPD thermostat:
+    dissipative + random with the same keyed noise), energies and virial."""
     s = config(n=150, seed=8)
+    s.velocities[:] = np.random.default_rng(3).normal(size=(s.n, 3))
     eng = engine(s, mdpd_term(kernel="lucy"))
     t = eng.terms[0]
+    th = (4.5, 3.0, 11, 5, True) if thermo else (0.0, 0.0, 0, 0, True)
     eng.force[:] = 0.0
-    t._compute_original(eng, False, (0.0, 0.0, 0, 0, True), True, True)
-    f1, w1 = eng.force.copy(), t._w.copy()
-    if hasattr(eng, "s_nbrs"):
-        eng.force[:] = 0.0
-        t._compute_sorted(eng, False, (0.0, 0.0, 0, 0, True), True, True)
-        assert np.allclose(eng.force, f1, rtol=1e-12, atol=1e-12 * np.abs(f1).max())
-        assert np.allclose(t._w, w1, rtol=1e-12, atol=1e-12 * np.abs(w1).max())
-    F, W, _ = R.forces(np.array(s.positions), s.box.lengths, PER, -40.0, 25.0, 1.0, 0.75, "lucy")
-    assert np.abs(f1 - F).max() <= 1e-12 * np.abs(F).max()
+    t._compute_original(eng, thermo, th, True, True)
+    f1, w1, e1, r1 = eng.force.copy(), t._w.copy(), t._e.copy(), t.rho.copy()
+    eng.force[:] = 0.0
+    t._compute_sorted(eng, thermo, th, True, True)
+    assert np.allclose(eng.force, f1, rtol=1e-12, atol=1e-12 * np.abs(f1).max())
+    assert np.allclose(t._w, w1, rtol=1e-12, atol=1e-12 * np.abs(w1).max())
+    assert np.allclose(t._e, e1, rtol=1e-12, atol=1e-12 * np.abs(e1).max())
+    assert np.allclose(t.rho, r1, rtol=1e-12, atol=0)
+    assert np.abs(eng.force.sum(0)).max() < 1e-12 * np.abs(eng.force).sum()
+    if not thermo:
+        F, W, _ = R.forces(np.array(s.positions), s.box.lengths, PER, -40.0, 25.0, 1.0, 0.75, "lucy")
+        assert np.abs(f1 - F).max() <= 1e-12 * np.abs(F).max()

@@ -96,85 +96,99 @@ def _scan_half(spos, lengths, periodic, r_list, cell_start, ncell, counts, half,
     a cell pair (c, c') is scanned from the lower cell index only, and pairs
     inside one cell with s' > s. Row ``s`` of ``half`` holds the partners
     (sorted indices) of sorted particle s; ``counts[s]`` their number (may
-    exceed ``cap``: the caller retries). ``half`` has ``cap + 1`` columns."""
+    exceed ``cap``: the caller retries). ``half`` has ``cap + 1`` columns.
+
+    Per cell, the (at most 14) upper neighbour cells and their periodic image
+    shifts are listed once; the candidate loop is branch-free (always write
+    the slot, advance only inside r_list)."""
     nc = ncell[0] * ncell[1] * ncell[2]
     rl2 = r_list * r_list
-    ny, nz = ncell[1], ncell[2]
+    nx, ny, nz = ncell[0], ncell[1], ncell[2]
     Lx, Ly, Lz = lengths[0], lengths[1], lengths[2]
     ix, iy, iz = 1.0 / Lx, 1.0 / Ly, 1.0 / Lz
     px, py, pz = periodic[0], periodic[1], periodic[2]
     # a periodic axis collapsed to one cell needs the full minimum image;
     # otherwise the image of a wrapped neighbour cell is a shift by one box length
-    mx, my, mz = px and ncell[0] == 1, py and ncell[1] == 1, pz and ncell[2] == 1
+    mx, my, mz = px and nx == 1, py and ny == 1, pz and nz == 1
     for c in prange(nc):
         cx = c // (ny * nz)
         cy = (c // nz) % ny
         cz = c % nz
+        nb = np.empty(27, dtype=np.int64)
+        shx = np.empty(27)
+        shy = np.empty(27)
+        shz = np.empty(27)
+        k = 0
+        for dx in range(-1, 2):
+            x = cx + dx
+            sx = 0.0
+            if nx == 1:
+                if dx != 0:
+                    continue
+            elif px:
+                if x < 0:
+                    sx = -Lx
+                elif x >= nx:
+                    sx = Lx
+                x = x % nx
+            elif x < 0 or x >= nx:
+                continue
+            for dy in range(-1, 2):
+                y = cy + dy
+                sy = 0.0
+                if ny == 1:
+                    if dy != 0:
+                        continue
+                elif py:
+                    if y < 0:
+                        sy = -Ly
+                    elif y >= ny:
+                        sy = Ly
+                    y = y % ny
+                elif y < 0 or y >= ny:
+                    continue
+                for dz in range(-1, 2):
+                    z = cz + dz
+                    sz = 0.0
+                    if nz == 1:
+                        if dz != 0:
+                            continue
+                    elif pz:
+                        if z < 0:
+                            sz = -Lz
+                        elif z >= nz:
+                            sz = Lz
+                        z = z % nz
+                    elif z < 0 or z >= nz:
+                        continue
+                    cc = (x * ny + y) * nz + z
+                    if cc < c:
+                        continue
+                    nb[k] = cc
+                    shx[k] = sx
+                    shy[k] = sy
+                    shz[k] = sz
+                    k += 1
         for si in range(cell_start[c], cell_start[c + 1]):
             xi, yi, zi = spos[si, 0], spos[si, 1], spos[si, 2]
+            row = half[si]
             cnt = 0
-            for dx in range(-1, 2):
-                x = cx + dx
-                sx = 0.0
-                if ncell[0] == 1:
-                    if dx != 0:
-                        continue
-                elif px:
-                    if x < 0:
-                        sx = -Lx
-                    elif x >= ncell[0]:
-                        sx = Lx
-                    x = x % ncell[0]
-                elif x < 0 or x >= ncell[0]:
-                    continue
-                for dy in range(-1, 2):
-                    y = cy + dy
-                    sy = 0.0
-                    if ncell[1] == 1:
-                        if dy != 0:
-                            continue
-                    elif py:
-                        if y < 0:
-                            sy = -Ly
-                        elif y >= ncell[1]:
-                            sy = Ly
-                        y = y % ncell[1]
-                    elif y < 0 or y >= ncell[1]:
-                        continue
-                    for dz in range(-1, 2):
-                        z = cz + dz
-                        sz = 0.0
-                        if ncell[2] == 1:
-                            if dz != 0:
-                                continue
-                        elif pz:
-                            if z < 0:
-                                sz = -Lz
-                            elif z >= ncell[2]:
-                                sz = Lz
-                            z = z % ncell[2]
-                        elif z < 0 or z >= ncell[2]:
-                            continue
-                        cc = (x * ny + y) * nz + z
-                        if cc < c:
-                            continue
-                        s0 = cell_start[cc]
-                        if cc == c:
-                            s0 = si + 1
-                        xs, ys, zs = xi - sx, yi - sy, zi - sz
-                        for s in range(s0, cell_start[cc + 1]):
-                            ex = xs - spos[s, 0]
-                            ey = ys - spos[s, 1]
-                            ez = zs - spos[s, 2]
-                            if mx:
-                                ex -= Lx * np.rint(ex * ix)
-                            if my:
-                                ey -= Ly * np.rint(ey * iy)
-                            if mz:
-                                ez -= Lz * np.rint(ez * iz)
-                            # branch-free append: always write, advance only when inside
-                            half[si, min(cnt, cap)] = s
-                            cnt += 1 if ex * ex + ey * ey + ez * ez < rl2 else 0
+            for q in range(k):
+                cc = nb[q]
+                s0 = si + 1 if cc == c else cell_start[cc]
+                xs, ys, zs = xi - shx[q], yi - shy[q], zi - shz[q]
+                for s in range(s0, cell_start[cc + 1]):
+                    ex = xs - spos[s, 0]
+                    ey = ys - spos[s, 1]
+                    ez = zs - spos[s, 2]
+                    if mx:
+                        ex -= Lx * np.rint(ex * ix)
+                    if my:
+                        ey -= Ly * np.rint(ey * iy)
+                    if mz:
+                        ez -= Lz * np.rint(ez * iz)
+                    row[min(cnt, cap)] = s
+                    cnt += 1 if ex * ex + ey * ey + ez * ez < rl2 else 0
             counts[si] = cnt
 
 
@@ -238,9 +252,12 @@ def _half_list(pos, lengths, periodic, r_list, cap_hint=0, cells_out=None):
     n = pos.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     if cap_hint <= 0:
-        vol = np.prod(size * ncell)
-        dens = n / vol if vol > 0 else 1.0
-        cap_hint = int(0.8 * dens * 4.18879 * r_list ** 3) + 16
+        # from the densest cell (a slab or a cluster is much denser than the box
+        # average; an underestimate costs a second scan)
+        occ = int(np.max(np.diff(cell_start))) if n else 0
+        vol = float(np.prod(size))
+        dens = occ / vol if vol > 0 else float(n)
+        cap_hint = int(0.75 * dens * 4.18879 * r_list ** 3) + 16
     cap = min(max(cap_hint, 8), max(n - 1, 1))
     while True:
         half = np.empty((n, cap + 1), dtype=np.int32)  # one spare column for the branch-free append
@@ -304,6 +321,7 @@ class HalfList:
         self.cell_start = cells["cell_start"]
         self.ncell = cells["ncell"]
         self.class_start, self.class_cells = colour_classes(self.ncell, periodic)
+        self.max_count = int(self.counts.max()) if len(self.counts) else 0
         self._full = None
 
     def full(self):

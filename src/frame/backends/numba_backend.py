@@ -100,7 +100,7 @@ class NumbaEngine(Engine):
     def _set_threads(self):
         """Explicit ``threads``, or automatically one thread per ~2000 particles
         (thread launches cost more than they save on small systems). Results do
-        not depend on the choice (race-free full-list kernels)."""
+        not depend on the choice (race-free kernels, the same cell order for any thread count)."""
         if self.backend.threads is not None:
             numba.set_num_threads(int(self.backend.threads))
         else:
@@ -132,7 +132,9 @@ class NumbaEngine(Engine):
 
     def _build(self, ref):
         self.ref_pos = ref.copy()
-        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list)
+        # row capacity from the last build (+ margin): an overflow costs a second scan
+        cap = int(1.1 * self.hlist.max_count) + 4 if getattr(self, "hlist", None) is not None else 0
+        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap)
         self.order, self.rank = self.hlist.order, self.hlist.rank
         self._orig_list = None
         self.n_builds += 1
@@ -309,7 +311,8 @@ class NumbaLJ:
         if need_virial:
             w_s[:] = 0.0
         h = eng.hlist
-        K.lj_forces_half(self._pos_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
+        kernel = K.lj_forces_half_serial if numba.get_num_threads() == 1 else K.lj_forces_half
+        kernel(self._pos_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
                          h.class_cells, h.counts, h.half, self.c12, self.c6, self.rc2, self.shift, self._maskf_s,
                          self._f_s, e_s, w_s, need_energy, need_virial)
         K.scatter_add_rows(self._f_s, eng.order, eng.force)

@@ -11,62 +11,79 @@ from numba import njit, prange
 from .rng import gaussian
 
 
+@njit(inline="always", fastmath=True, cache=True)
+def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, maskf, force,
+             energy_i, virial_i, need_energy, need_virial):
+    Lx, Ly, Lz = lengths[0], lengths[1], lengths[2]
+    ix, iy, iz = 1.0 / Lx, 1.0 / Ly, 1.0 / Lz
+    px, py, pz = periodic[0], periodic[1], periodic[2]
+    for i in range(cell_start[c], cell_start[c + 1]):
+        mi = maskf[i]
+        ti = types[i]
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        fx = 0.0; fy = 0.0; fz = 0.0
+        for m in range(counts[i]):
+            j = half[i, m]
+            tj = types[j]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            if px:
+                dx -= Lx * np.rint(dx * ix)
+            if py:
+                dy -= Ly * np.rint(dy * iy)
+            if pz:
+                dz -= Lz * np.rint(dz * iz)
+            r2 = dx * dx + dy * dy + dz * dz
+            inside = (1.0 if r2 < rc2[ti, tj] else 0.0) * mi * maskf[j]
+            ir2 = inside / r2
+            ir6 = ir2 * ir2 * ir2
+            a = c12[ti, tj] * ir6 * ir6
+            b = c6[ti, tj] * ir6
+            fr = (12.0 * a - 6.0 * b) * ir2
+            gx = fr * dx; gy = fr * dy; gz = fr * dz
+            fx += gx; fy += gy; fz += gz
+            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            if need_energy:
+                u = 0.5 * (a - b - inside * shift[ti, tj])
+                energy_i[i] += u
+                energy_i[j] += u
+            if need_virial:
+                h = 0.5 * fr
+                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
+                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
+                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
+                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+
+
 @njit(parallel=True, fastmath=True, cache=True)
 def lj_forces_half(pos, types, lengths, periodic, cell_start, class_start, class_cells, counts, half,
                    c12, c6, rc2, shift, maskf, force, energy_i, virial_i, need_energy, need_virial):
-    """Cut-and-shift LJ (2.7) over a half list with Newton's third law.
+    """Cut-and-shift LJ (2.7) over a half list with Newton's third law:
+    F_i += f_ij, F_j −= f_ij, f_ij = (48 ε σ¹²/r¹⁴ − 24 ε σ⁶/r⁸) r_ij for r < r_c.
 
     Cells are processed colour class by colour class; cells of one class
     have disjoint neighbourhoods, so the scattered writes to partners never
     race, and every particle receives its contributions in the same order
     whatever the thread count (bit-identical results). Inputs in sorted order.
     """
-    Lx, Ly, Lz = lengths[0], lengths[1], lengths[2]
-    ix, iy, iz = 1.0 / Lx, 1.0 / Ly, 1.0 / Lz
-    px, py, pz = periodic[0], periodic[1], periodic[2]
     for k in range(class_start.shape[0] - 1):
         for q in prange(class_start[k], class_start[k + 1]):
-            c = class_cells[q]
-            for i in range(cell_start[c], cell_start[c + 1]):
-                mi = maskf[i]
-                ti = types[i]
-                xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-                fx = 0.0; fy = 0.0; fz = 0.0
-                for m in range(counts[i]):
-                    j = half[i, m]
-                    tj = types[j]
-                    dx = xi - pos[j, 0]
-                    dy = yi - pos[j, 1]
-                    dz = zi - pos[j, 2]
-                    if px:
-                        dx -= Lx * np.rint(dx * ix)
-                    if py:
-                        dy -= Ly * np.rint(dy * iy)
-                    if pz:
-                        dz -= Lz * np.rint(dz * iz)
-                    r2 = dx * dx + dy * dy + dz * dz
-                    inside = (1.0 if r2 < rc2[ti, tj] else 0.0) * mi * maskf[j]
-                    ir2 = inside / r2
-                    ir6 = ir2 * ir2 * ir2
-                    a = c12[ti, tj] * ir6 * ir6
-                    b = c6[ti, tj] * ir6
-                    fr = (12.0 * a - 6.0 * b) * ir2
-                    gx = fr * dx; gy = fr * dy; gz = fr * dz
-                    fx += gx; fy += gy; fz += gz
-                    force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
-                    if need_energy:
-                        u = 0.5 * (a - b - inside * shift[ti, tj])
-                        energy_i[i] += u
-                        energy_i[j] += u
-                    if need_virial:
-                        h = 0.5 * fr
-                        w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-                        w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-                        virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                        virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                        virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                        virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
-                force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+            _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
+                     maskf, force, energy_i, virial_i, need_energy, need_virial)
+
+
+@njit(fastmath=True, cache=True)
+def lj_forces_half_serial(pos, types, lengths, periodic, cell_start, class_start, class_cells, counts, half,
+                          c12, c6, rc2, shift, maskf, force, energy_i, virial_i, need_energy, need_virial):
+    """:func:`lj_forces_half` on one thread without parallel regions (one per
+    colour class there): the same cell sequence, so the same bits."""
+    for q in range(class_cells.shape[0]):
+        _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
+                 maskf, force, energy_i, virial_i, need_energy, need_virial)
 
 
 @njit(parallel=True, cache=True)

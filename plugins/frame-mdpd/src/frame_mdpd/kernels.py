@@ -1,10 +1,12 @@
 """numba kernels of the MDPD plugin.
 
-The two pair passes run in ``prange`` over the engine's *full* neighbour list
-and write only to particle i, so they are race-free and give bit-identical
-results for any thread count. Pair quantities (forces, noise) are computed
-from both sides with the same operations on exactly negated displacements,
-so f_ji = −f_ij to the last bit and momentum is conserved to round-off.
+Production path: the two pair passes over the engine's cell-sorted *half*
+list with Newton's third law, colour class by colour class (``*_half_par``;
+``*_half_ser`` for one thread), race-free and bit-identical for any thread
+count. Cross-check path: ``density_pass``/``force_pass`` over a *full* list in
+``prange``, writing only to particle i; pair quantities (forces, noise) are
+computed from both sides with the same operations on exactly negated
+displacements, so f_ji = −f_ij to the last bit.
 The O(N) per-particle kernels (integrator halves, gathers) are serial: a
 thread launch costs more than they do, and on a loaded machine every
 parallel region waits for its slowest thread.
@@ -191,6 +193,161 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
         if need_virial:
             virial_i[i, 0] = w00; virial_i[i, 1] = w01; virial_i[i, 2] = w02
             virial_i[i, 3] = w11; virial_i[i, 4] = w12; virial_i[i, 5] = w22
+
+
+# ------------------------------------------------------------------------------
+# Half-list passes (the production path): every pair once, Newton's third law.
+# Cells are taken colour class by colour class (frame.backends.neighbors.
+# colour_classes): cells of one class have disjoint neighbourhoods, so the
+# scattered writes to partners j never race, and each particle receives its
+# contributions in the same order whatever the thread count (bit-identical
+# results). One thread runs the same cell sequence without parallel regions.
+
+@njit(inline="always", cache=True)
+def _density_cell(c, pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird, rc2, kernel, rho,
+                  near, n_near):
+    L0, L1, L2 = lengths[0], lengths[1], lengths[2]
+    p0, p1, p2 = periodic[0], periodic[1], periodic[2]
+    for i in range(cell_start[c], cell_start[c + 1]):
+        if not all_in and not mask[i]:
+            n_near[i] = 0
+            continue
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        s = 0.0
+        cnt = 0
+        for m in range(counts[i]):
+            j = half[i, m]
+            if not all_in and not mask[j]:
+                continue
+            dx = _mi(xi - pos[j, 0], L0, p0)
+            dy = _mi(yi - pos[j, 1], L1, p1)
+            dz = _mi(zi - pos[j, 2], L2, p2)
+            r2 = dx * dx + dy * dy + dz * dz
+            near[i, cnt] = j          # branch-free: always write, advance inside r_c
+            cnt += 1 if r2 < rc2 else 0
+            u = max(1.0 - np.sqrt(r2) * ird, 0.0)
+            if kernel == WARREN:
+                w = u * u
+            else:
+                w = (4.0 - 3.0 * u) * u * u * u  # (1 + 3r/r_d) = 4 - 3u
+            s += w
+            rho[j] += w
+        rho[i] += s
+        n_near[i] = cnt
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def density_half_par(pos, lengths, periodic, cell_start, class_start, class_cells, counts, half, mask, all_in,
+                     rd, rc, kernel, rho, near, n_near):
+    """Pass 1 (4.8) over the half list, colour classes in parallel: ρ̄_i = Σ_{j≠i} w_ρ(r_ij)
+    (unnormalised here: the caller multiplies by C/r_d³ and must zero ``rho`` first).
+    ``near[i, :n_near[i]]``: the half-list partners closer than ``rc`` (for pass 2)."""
+    ird = 1.0 / rd
+    for k in range(class_start.shape[0] - 1):
+        for q in prange(class_start[k], class_start[k + 1]):
+            _density_cell(class_cells[q], pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird,
+                          rc * rc, kernel, rho, near, n_near)
+
+
+@njit(cache=True)
+def density_half_ser(pos, lengths, periodic, cell_start, class_start, class_cells, counts, half, mask, all_in,
+                     rd, rc, kernel, rho, near, n_near):
+    """:func:`density_half_par` on one thread (same cell order, same bits)."""
+    ird = 1.0 / rd
+    for q in range(class_cells.shape[0]):
+        _density_cell(class_cells[q], pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird,
+                      rc * rc, kernel, rho, near, n_near)
+
+
+@njit(inline="always", cache=True)
+def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc, ird, plain_weight,
+                rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force, energy_i, virial_i,
+                need_energy, need_virial, virial_all):
+    L0, L1, L2 = lengths[0], lengths[1], lengths[2]
+    p0, p1, p2 = periodic[0], periodic[1], periodic[2]
+    for i in range(cell_start[c], cell_start[c + 1]):
+        ti = types[i]
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        vxi, vyi, vzi = vel[i, 0], vel[i, 1], vel[i, 2]
+        rhoi = rho[i]
+        gi = ids[i]
+        fx = 0.0; fy = 0.0; fz = 0.0
+        for m in range(n_near[i]):
+            j = near[i, m]
+            tj = types[j]
+            rcij = rc[ti, tj]
+            dx = _mi(xi - pos[j, 0], L0, p0)
+            dy = _mi(yi - pos[j, 1], L1, p1)
+            dz = _mi(zi - pos[j, 2], L2, p2)
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= rcij * rcij or r2 == 0.0:
+                continue
+            r = np.sqrt(r2)
+            ir = 1.0 / r
+            wc = 1.0 - r / rcij
+            fc = A[ti, tj] * wc
+            u = max(1.0 - r * ird, 0.0)   # branch-free: 0 beyond r_d
+            if plain_weight:
+                fc += B * (rhoi + rho[j]) * u
+            else:
+                fc += B * (rhoi + rho[j]) * 5.25 * (1.0 - u) * u * u
+            f = fc
+            if thermo:
+                dot = (dx * (vxi - vel[j, 0]) + dy * (vyi - vel[j, 1]) + dz * (vzi - vel[j, 2])) * ir
+                gj = ids[j]
+                a = gi if gi < gj else gj
+                b = gj if gi < gj else gi
+                if gaussian_noise:
+                    z = normal_ppf(uniform(seed, step, a, b, 0))
+                else:
+                    z = SQRT3 * (2.0 * uniform(seed, step, a, b, 0) - 1.0)
+                f += -gamma * wc * wc * dot + sigma_dt * wc * z
+            f *= ir
+            gx = f * dx; gy = f * dy; gz = f * dz
+            fx += gx; fy += gy; fz += gz
+            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            if need_energy:
+                eh = 0.25 * A[ti, tj] * rcij * wc * wc
+                energy_i[i] += eh
+                energy_i[j] += eh
+            if need_virial:
+                h = 0.5 * (f if virial_all else fc * ir)
+                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
+                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
+                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
+                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, class_cells, near, n_near, A, B,
+                   rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
+                   force, energy_i, virial_i, need_energy, need_virial, virial_all):
+    """Pass 2 over the half list (same pair force as :func:`force_pass`, each pair
+    computed once: f_ji = −f_ij exactly, one noise draw per pair). Adds to
+    ``force``, ``energy_i`` (pair part, ½ to each side) and ``virial_i``."""
+    ird = 1.0 / rd
+    plain_weight = kernel == WARREN or lammps_weight
+    for k in range(class_start.shape[0] - 1):
+        for q in prange(class_start[k], class_start[k + 1]):
+            _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc,
+                        ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force,
+                        energy_i, virial_i, need_energy, need_virial, virial_all)
+
+
+@njit(cache=True)
+def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, class_cells, near, n_near, A, B,
+                   rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
+                   force, energy_i, virial_i, need_energy, need_virial, virial_all):
+    """:func:`force_half_par` on one thread (same cell order, same bits)."""
+    ird = 1.0 / rd
+    plain_weight = kernel == WARREN or lammps_weight
+    for q in range(class_cells.shape[0]):
+        _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc,
+                    ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force,
+                    energy_i, virial_i, need_energy, need_virial, virial_all)
 
 
 @njit(cache=True)

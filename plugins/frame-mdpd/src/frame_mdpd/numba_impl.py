@@ -2,6 +2,7 @@
 the ``dpd_vv`` integrator. Orchestration only; the loops are in kernels.py."""
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from frame import UnsupportedError
@@ -47,6 +48,7 @@ class NumbaMDPD:
         self.rho = np.zeros(n)
         self.near = np.empty(0, dtype=np.int32)
         self.n_near = np.zeros(n, dtype=np.int64)
+        self._near2 = np.empty((0, 0), dtype=np.int32)
         self._e = np.zeros(n)
         self._w = np.zeros((n, 6))
         self._dummy_e = np.zeros(1)
@@ -62,7 +64,7 @@ class NumbaMDPD:
         th = getattr(eng.integ, "thermostat", None) if hasattr(eng, "integ") else None
         thermo = th is not None and th.active and getattr(eng.integ, "fused_by", None) is self
         th_args = ((th.gamma, th.sigma_dt, th.seed, th.key_step, th.gaussian) if thermo else (0.0, 0.0, 0, 0, True))
-        if hasattr(eng, "s_nbrs") and hasattr(eng, "order"):
+        if hasattr(eng, "hlist") and hasattr(eng, "order"):
             self._compute_sorted(eng, thermo, th_args, need_energy, need_virial)
         else:
             self._compute_original(eng, thermo, th_args, need_energy, need_virial)
@@ -92,36 +94,50 @@ class NumbaMDPD:
                      thermo, *th_args, self.ids, eng.force, e_i, w_i, need_energy, need_virial, self.virial_all)
 
     def _compute_sorted(self, eng, thermo, th_args, need_energy, need_virial):
-        """Same passes on cell-sorted copies (memory locality), results scattered back;
-        the pair noise stays keyed by the original indices."""
+        """Both passes over the engine's cell-sorted half list (each pair once,
+        Newton's third law), on cell-sorted copies, results scattered back; the
+        pair noise stays keyed by the original indices."""
         n = eng.n
         order = eng.order
+        h = eng.hlist
         if self._built != eng.n_builds:
             self._types_s = np.ascontiguousarray(eng.types[order])
             self._mask_s = np.ascontiguousarray(self.mask[order])
             self._ids_s = np.ascontiguousarray(order.astype(np.int64))
             self._built = eng.n_builds
-            self._ensure_near(eng.s_nbrs.shape[0])
+            if self._near2.shape != h.half.shape:
+                self._near2 = np.empty(h.half.shape, dtype=np.int32)
         if self._pos_s is None:
             self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
             self._rho_s = np.zeros(n); self._e_s = np.zeros(n); self._w_s = np.zeros((n, 6))
+        serial = numba.get_num_threads() == 1
+        dens = K.density_half_ser if serial else K.density_half_par
+        force = K.force_half_ser if serial else K.force_half_par
         K.gather(eng.pos, order, self._pos_s)
         if thermo:
             K.gather(eng.vel, order, self._vel_s)
-        K.density_pass(self._pos_s, eng.lengths, eng.periodic, eng.s_start, eng.s_nbrs, self._mask_s, self.all_in,
-                       self.rd, self.rc_max, self.kernel, self._rho_s, self.near, self.n_near)
+        self._rho_s[:] = 0.0
+        dens(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.class_cells, h.counts, h.half,
+             self._mask_s, self.all_in, self.rd, self.rc_max, self.kernel, self._rho_s, self._near2, self.n_near)
+        self._rho_s *= (K.C_WARREN if self.kernel == K.WARREN else K.C_LUCY) / self.rd ** 3
         self._f_s[:] = 0.0
         e_s = self._e_s if need_energy else self._dummy_e
         w_s = self._w_s if need_virial else self._dummy_w
-        K.force_pass(self._pos_s, self._vel_s, self._types_s, eng.lengths, eng.periodic, eng.s_start, self.near,
-                     self.n_near, self.A, self.B, self.rc, self.rd, self.kernel, self.lammps_weight, self._rho_s,
-                     thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, need_energy, need_virial, self.virial_all)
+        if need_energy:
+            e_s[:] = 0.0
+        if need_virial:
+            w_s[:] = 0.0
+        force(self._pos_s, self._vel_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
+              h.class_cells, self._near2, self.n_near, self.A, self.B, self.rc, self.rd, self.kernel,
+              self.lammps_weight, self._rho_s, thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, need_energy,
+              need_virial, self.virial_all)
         K.scatter_add(self._f_s, order, eng.force)
         self.rho[order] = self._rho_s
         if need_energy:
-            self._e[order] = self._e_s
+            e_s += (np.pi * self.rd ** 4 * self.B / 30.0) * self._rho_s ** 2
+            self._e[order] = e_s
         if need_virial:
-            self._w[order] = self._w_s
+            self._w[order] = w_s
 
     def provide(self, name, eng):
         """``per_particle_energy`` (N,), ``per_particle_virial`` (N, 6: xx xy xz yy yz zz; half of
