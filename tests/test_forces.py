@@ -163,3 +163,33 @@ def test_openmm_zero_epsilon_pairs_may_overlap():
     for platform in ("Reference", "CPU"):
         st = _eval(frame.OpenMMBackend(platform=platform), s, ff)
         assert st.potential_energy == 0.0 and np.all(st.forces == 0.0)
+
+
+@pytest.mark.parametrize("ncell,types", [(6, 1), (8, 1), (8, 2)])
+def test_numba_schedules_equal_reference(ncell, types):
+    """The three numba LJ paths: one parameter set on a grid too small to colour
+    (5 cells per edge: cell chunks into private buffers), one parameter set on a
+    coloured grid (7 cells per edge), and per-type tables. Each equals the O(N²)
+    reference, and 1 and 2 threads agree to the bit."""
+    pos, L = frame.fcc_lattice(ncell, 0.8442)
+    pos = pos + np.random.default_rng(ncell).normal(scale=0.05, size=pos.shape)
+    t = np.arange(len(pos)) % types if types > 1 else None
+    s = frame.System(pos, frame.Box(L), types=t, type_names=["A", "B"][:types])
+    spec = {"A": {"epsilon": 1.0, "sigma": 1.0}, "B": {"epsilon": 0.7, "sigma": 1.05}}
+    ff = frame.ForceField([frame.Term("lj_cut_shift", params={"r_cut": 1.5},
+                                      types={k: spec[k] for k in ["A", "B"][:types]})])
+    ref = _eval(frame.ReferenceBackend(), s, ff)
+    out = []
+    for threads in (1, 2):
+        eng = frame.NumbaBackend(skin=0.3, threads=threads).compile(s, ff, frame.VelocityVerlet(dt=0.001))
+        term, h = eng.terms[0], eng.hlist
+        assert (term.uniform is not None) == (types == 1)
+        assert (h.chunk_start is not None) == (ncell == 6), h.ncell
+        nb = eng.evaluate()
+        assert nb.potential_energy == pytest.approx(ref.potential_energy, rel=1e-10)
+        np.testing.assert_allclose(nb.forces, ref.forces, rtol=1e-9, atol=1e-10 * np.abs(ref.forces).max())
+        np.testing.assert_allclose(nb.virial, ref.virial, rtol=1e-9, atol=1e-9)
+        eng.compute_forces()   # forces-only kernel: same forces
+        np.testing.assert_allclose(eng.force, nb.forces, rtol=1e-12, atol=1e-12 * np.abs(ref.forces).max())
+        out.append((nb.forces.copy(), eng.force.copy()))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

@@ -54,26 +54,32 @@ def test_rebuild_happens_only_after_half_skin(small_liquid, lj_ff):
     assert eng.n_builds == builds + 1
 
 
-@settings(max_examples=60, deadline=None)
-@given(nx=st.integers(1, 13), ny=st.integers(1, 13), nz=st.integers(1, 13),
+@settings(max_examples=80, deadline=None)
+@given(nx=st.integers(1, 26), ny=st.integers(1, 13), nz=st.integers(1, 13),
        periodic=st.tuples(st.booleans(), st.booleans(), st.booleans()))
 def test_colour_classes_have_disjoint_neighbourhoods(nx, ny, nz, periodic):
-    """Cells of one class never share a neighbour cell (cyclic on periodic axes), so
-    Newton's-third-law writes from one class cannot race; every cell is in one class."""
-    from frame.backends.neighbors import colour_classes
+    """Cells of different units of one class never share a neighbour cell (cyclic on
+    periodic axes), so Newton's-third-law writes of one class cannot race; every
+    cell is in exactly one unit; a class has MIN_UNITS units when the grid allows."""
+    from frame.backends.neighbors import MIN_UNITS, colour_classes
     n = np.array([nx, ny, nz])
     per = np.array(periodic)
     for a in range(3):  # the cell grid collapses periodic axes with < 3 cells to one cell
         if per[a] and n[a] < 3:
             n[a] = 1
-    start, cells = colour_classes(n, per)
+    cstart, ustart, cells = colour_classes(n, per)
     assert sorted(cells.tolist()) == list(range(int(np.prod(n))))
+    assert cstart[0] == 0 and cstart[-1] == len(ustart) - 1 and ustart[-1] == len(cells)
     coords = np.stack(np.unravel_index(cells, n), -1)
-    for k in range(len(start) - 1):
-        c = coords[start[k]:start[k + 1]]
+    unit_of = np.repeat(np.arange(len(ustart) - 1), np.diff(ustart))
+    for k in range(len(cstart) - 1):
+        sel = slice(ustart[cstart[k]], ustart[cstart[k + 1]])
+        c, u = coords[sel], unit_of[sel]
         d = np.abs(c[:, None, :] - c[None, :, :])
         for a in range(3):
             if per[a] and n[a] > 1:
                 d[..., a] = np.minimum(d[..., a], n[a] - d[..., a])
-        far = (d >= 3).any(-1) | ((d == 0).all(-1))  # same cell or >= 3 apart on some axis
+        far = (d >= 3).any(-1) | (u[:, None] == u[None, :])  # same unit or >= 3 apart on some axis
         assert far.all()
+    if max(n) >= 3 * MIN_UNITS:  # one axis long enough: one coloured axis, few classes
+        assert len(cstart) - 1 <= 5

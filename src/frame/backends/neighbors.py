@@ -9,6 +9,8 @@ build (md-basics.md, "Neighbour search").
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit, prange
 
@@ -93,12 +95,13 @@ def min_image(d, lengths, periodic):
 def _scan_half(spos, lengths, periodic, r_list, cell_start, ncell, counts, half, cap):
     """Half list: every unordered pair within ``r_list`` once. Particles are
     visited through the cell-sorted copy ``spos`` (``spos[s] = pos[order[s]]``);
-    a cell pair (c, c') is scanned from the lower cell index only, and pairs
-    inside one cell with s' > s. Row ``s`` of ``half`` holds the partners
+    a cell pair (c, c') is scanned from the cell whose offset to the other is
+    lexicographically positive only (a half stencil), and pairs inside one
+    cell with s' > s. Row ``s`` of ``half`` holds the partners
     (sorted indices) of sorted particle s; ``counts[s]`` their number (may
     exceed ``cap``: the caller retries). ``half`` has ``cap + 1`` columns.
 
-    Per cell, the (at most 14) upper neighbour cells and their periodic image
+    Per cell, the (at most 14) half-stencil cells and their periodic image
     shifts are listed once; the candidate loop is branch-free (always write
     the slot, advance only inside r_list)."""
     nc = ncell[0] * ncell[1] * ncell[2]
@@ -161,9 +164,11 @@ def _scan_half(spos, lengths, periodic, r_list, cell_start, ncell, counts, half,
                         z = z % nz
                     elif z < 0 or z >= nz:
                         continue
-                    cc = (x * ny + y) * nz + z
-                    if cc < c:
+                    # half stencil: offsets lexicographically >= (0, 0, 0), so every
+                    # cell scans 14 cells (balanced threads) and each cell pair once
+                    if dx < 0 or (dx == 0 and (dy < 0 or (dy == 0 and dz < 0))):
                         continue
+                    cc = (x * ny + y) * nz + z
                     nb[k] = cc
                     shx[k] = sx
                     shy[k] = sy
@@ -271,46 +276,94 @@ def _half_list(pos, lengths, periodic, r_list, cap_hint=0, cells_out=None):
     return order, counts, half
 
 
-def colour_classes(ncell, periodic):
-    """Group cells into classes whose 27-cell neighbourhoods do not overlap:
-    colour c % 3 per axis, with the 1–2 remainder cells of a periodic axis
-    whose cell count is not a multiple of 3 given colours of their own (so no
-    two cells of a class touch through the periodic wrap). Returns
-    (class_start, class_cells): cells of class k are
-    ``class_cells[class_start[k]:class_start[k+1]]``."""
+def _axis_colours(n, periodic):
+    """Colour of each of the n cells along one axis so that two cells of one
+    colour are >= 3 apart (cyclically on a periodic axis): c % 3, with the 1–2
+    remainder cells of a periodic axis whose count is not a multiple of 3 given
+    colours of their own. Returns (colours, number of colours)."""
+    c = np.arange(n)
+    if n < 3:
+        if periodic and n == 1:
+            return np.zeros(n, dtype=np.int64), 1
+        return c.astype(np.int64), max(n, 1)
+    if periodic and n % 3:
+        base = 3 * (n // 3)
+        return np.where(c < base, c % 3, 3 + (c - base)).astype(np.int64), 3 + n % 3
+    return (c % 3).astype(np.int64), 3
+
+
+#: fewest work units per colour class wanted before fewer axes are coloured
+MIN_UNITS = 4
+#: chunks (private buffers) for kernels on grids with nothing to colour
+N_CHUNKS = 4
+
+
+def colour_classes(ncell, periodic, min_units: int = MIN_UNITS):
+    """Schedule of cells for race-free Newton's-third-law kernels.
+
+    Cells are grouped into *units* (the cells sharing their coordinates on the
+    coloured axes, i.e. a plane, a row or a single cell) and units into colour
+    classes: along each coloured axis two units of one class are >= 3 cells
+    apart (:func:`_axis_colours`), so their 27-cell neighbourhoods never
+    overlap and the units of one class may run on different threads; a unit's
+    cells run in order on one thread. The fewest axes are coloured (the
+    longest first) that still give ``min_units`` units per class: fewer
+    classes, fewer parallel regions per pass. The schedule depends only on the
+    grid, never on the thread count, so results are bit-identical for any.
+
+    Returns (class_start, unit_start, cells): the units of class k are
+    ``class_start[k]:class_start[k+1]``, the cells of unit u are
+    ``cells[unit_start[u]:unit_start[u+1]]``; ``cells`` lists every cell once,
+    class by class, unit by unit (the one-thread order)."""
     ncell = np.asarray(ncell, dtype=np.int64)
-    cols, ncol = [], []
-    for a in range(3):
-        n = int(ncell[a])
-        c = np.arange(n)
-        if n < 3:
-            col = c.copy() if not (periodic[a] and n == 1) else np.zeros(n, dtype=np.int64)
-            k = n
-        elif periodic[a] and n % 3:
-            base = 3 * (n // 3)
-            col = np.where(c < base, c % 3, 3 + (c - base))
-            k = 3 + n % 3
-        else:
-            col = c % 3
-            k = 3
-        cols.append(col); ncol.append(max(k, 1))
-    cx, cy, cz = np.meshgrid(cols[0], cols[1], cols[2], indexing="ij")
-    cls = ((cx * ncol[1] + cy) * ncol[2] + cz).ravel()
-    order = np.argsort(cls, kind="stable")
-    counts = np.bincount(cls, minlength=ncol[0] * ncol[1] * ncol[2])
-    start = np.zeros(len(counts) + 1, dtype=np.int64)
-    np.cumsum(counts, out=start[1:])
-    keep = np.flatnonzero(counts)  # drop empty classes
-    starts = np.concatenate([start[keep], [start[-1]]])
-    return starts.astype(np.int64), order.astype(np.int64)
+    periodic = np.asarray(periodic, dtype=bool)
+    axes_by_size = sorted(range(3), key=lambda a: -int(ncell[a]))
+    cols = [_axis_colours(int(ncell[a]), bool(periodic[a])) for a in range(3)]
+    for m in range(1, 4):
+        coloured = axes_by_size[:m]
+        units_per_class = int(np.prod([max(int(ncell[a]) // 3, 1) for a in coloured]))
+        if units_per_class >= min_units:
+            break
+    coloured = sorted(coloured)
+    grid = np.stack(np.meshgrid(*[np.arange(int(k)) for k in ncell], indexing="ij"), -1).reshape(-1, 3)
+    cls = np.zeros(len(grid), dtype=np.int64)
+    unit = np.zeros(len(grid), dtype=np.int64)
+    for a in coloured:
+        col, k = cols[a]
+        cls = cls * k + col[grid[:, a]]
+        unit = unit * int(ncell[a]) + grid[:, a]
+    # cell index is row-major over (x, y, z): sort by class, then unit, then cell
+    cell = np.arange(len(grid), dtype=np.int64)
+    order = np.lexsort((cell, unit, cls))
+    cls_o, unit_o = cls[order], unit[order]
+    new_unit = np.ones(len(order), dtype=bool)
+    new_unit[1:] = (unit_o[1:] != unit_o[:-1]) | (cls_o[1:] != cls_o[:-1])
+    unit_first = np.flatnonzero(new_unit)
+    unit_start = np.concatenate([unit_first, [len(order)]]).astype(np.int64)
+    ucls = cls_o[unit_first]
+    new_cls = np.ones(len(ucls), dtype=bool)
+    new_cls[1:] = ucls[1:] != ucls[:-1]
+    class_start = np.concatenate([np.flatnonzero(new_cls), [len(ucls)]]).astype(np.int64)
+    return class_start, unit_start, order.astype(np.int64)
+
+
+@functools.lru_cache(maxsize=16)
+def _schedule(ncell, periodic):
+    """:func:`colour_classes` of a grid, computed once per grid shape (read-only)."""
+    out = colour_classes(np.array(ncell), np.array(periodic))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 class HalfList:
     """A cell-sorted half neighbour list with what a Newton's-third-law kernel
     needs to stay race-free and deterministic: particles in sorted order
     (``order``, ``rank``), per cell ranges (``cell_start``), each unordered
-    pair once in ``half[s, :counts[s]]`` (sorted indices), and colour classes
-    of cells that may be processed in parallel."""
+    pair once in ``half[s, :counts[s]]`` (sorted indices), and the schedule
+    of :func:`colour_classes`: classes (``class_start``) of units
+    (``unit_start``) of cells (``class_cells``); the units of one class may be
+    processed in parallel."""
 
     def __init__(self, pos, lengths, periodic, r_list, cap_hint=0):
         pos = _fold(pos, lengths, periodic)
@@ -320,9 +373,19 @@ class HalfList:
         self.rank[self.order] = np.arange(len(self.order))
         self.cell_start = cells["cell_start"]
         self.ncell = cells["ncell"]
-        self.class_start, self.class_cells = colour_classes(self.ncell, periodic)
+        self.class_start, self.unit_start, self.class_cells = _schedule(tuple(int(k) for k in self.ncell),
+                                                                        tuple(bool(p) for p in periodic))
+        self.chunk_start = self._chunks(N_CHUNKS) if np.diff(self.class_start).max() < 2 else None
         self.max_count = int(self.counts.max()) if len(self.counts) else 0
         self._full = None
+
+    def _chunks(self, p):
+        """``p`` + 1 bounds into ``class_cells`` cutting it into ``p`` runs of
+        about equal particle counts (for grids with nothing to colour)."""
+        per_cell = np.diff(self.cell_start)[self.class_cells]
+        cum = np.concatenate([[0], np.cumsum(per_cell)])
+        cuts = np.searchsorted(cum, np.linspace(0, cum[-1], p + 1)[1:-1])
+        return np.concatenate([[0], cuts, [len(self.class_cells)]]).astype(np.int64)
 
     def full(self):
         """(start, nbrs) full list in sorted indices (computed once)."""

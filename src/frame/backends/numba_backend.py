@@ -237,7 +237,8 @@ class NumbaEngine(Engine):
     # ------------------------------------------------------------ checkpoint
     def get_checkpoint(self) -> dict:
         d = {"step": self.step, "time": self.time, "positions": self.pos.copy(), "velocities": self.vel.copy(),
-             "images": self.images.copy(), "ref_positions": None if self.ref_pos is None else self.ref_pos.copy()}
+             "images": self.images.copy(), "ref_positions": None if self.ref_pos is None else self.ref_pos.copy(),
+             "forces": self.force.copy()}
         for k, t in enumerate(self.terms):
             if hasattr(t, "get_state"):
                 for key, val in t.get_state().items():
@@ -262,6 +263,10 @@ class NumbaEngine(Engine):
         else:
             self.ref_pos = None
         self.compute_forces(need_energy=True, need_virial=True)
+        if d.get("forces") is not None:
+            # the forces the run went on with, to the bit (a forces-only kernel may
+            # round differently from the one that also gives energy and virial)
+            self.force[:] = d["forces"]
         self._last_good = None
 
     def to_system(self):
@@ -285,6 +290,11 @@ class NumbaLJ:
         self.cutoff = float(np.max(rc))
         self.mask = rt.mask
         self.maskf = rt.mask.astype(np.float64)
+        # one parameter set for all pairs present and every particle in the term: the scalar kernel
+        present = np.unique(engine.types)
+        sub = [tab[np.ix_(present, present)] for tab in (self.c12, self.c6, self.rc2, self.shift)]
+        same = all(np.all(t == t.flat[0]) for t in sub) and bool(rt.mask.all())
+        self.uniform = tuple(float(t.flat[0]) for t in sub) if same else None
         self._e = np.zeros(engine.n)
         self._w = np.zeros((engine.n, 6))
         self._have = (False, False)
@@ -296,6 +306,7 @@ class NumbaLJ:
         self._w_s = np.zeros((n, 6))
         self._dummy_e = np.zeros(1)
         self._dummy_w = np.zeros((1, 6))
+        self._fbuf = None
 
     def compute(self, eng, need_energy, need_virial):
         if self._built != eng.n_builds:  # list rebuilt: re-sort the per-particle tables
@@ -311,10 +322,23 @@ class NumbaLJ:
         if need_virial:
             w_s[:] = 0.0
         h = eng.hlist
-        kernel = K.lj_forces_half_serial if numba.get_num_threads() == 1 else K.lj_forces_half
-        kernel(self._pos_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
-                         h.class_cells, h.counts, h.half, self.c12, self.c6, self.rc2, self.shift, self._maskf_s,
-                         self._f_s, e_s, w_s, need_energy, need_virial)
+        serial = numba.get_num_threads() == 1
+        sched = (self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.unit_start, h.class_cells,
+                 h.counts, h.half)
+        if self.uniform is not None and h.chunk_start is not None:
+            self._chunked(eng, h, need_energy, need_virial, e_s, w_s)
+        elif self.uniform is not None:
+            c12, c6, rc2, shift = self.uniform
+            if not (need_energy or need_virial):
+                kernel = K.lj_uniform_half_forces_serial if serial else K.lj_uniform_half_forces
+                kernel(*sched, c12, c6, rc2, self._f_s, e_s, w_s)
+            else:
+                kernel = K.lj_uniform_half_serial if serial else K.lj_uniform_half
+                kernel(*sched, c12, c6, rc2, shift, self._f_s, e_s, w_s, need_energy, need_virial)
+        else:
+            kernel = K.lj_forces_half_serial if serial else K.lj_forces_half
+            kernel(self._pos_s, self._types_s, *sched[1:], self.c12, self.c6, self.rc2, self.shift, self._maskf_s,
+                   self._f_s, e_s, w_s, need_energy, need_virial)
         K.scatter_add_rows(self._f_s, eng.order, eng.force)
         e = float(np.sum(e_s)) if need_energy else 0.0
         w = sym6_to_3x3(w_s.sum(axis=0)) if need_virial else None
@@ -324,6 +348,25 @@ class NumbaLJ:
             self._w[eng.order] = w_s
         self._have = (need_energy, need_virial)
         return e, w
+
+    def _chunked(self, eng, h, need_energy, need_virial, e_s, w_s):
+        """Small grids: cell chunks into private buffers, summed in chunk order."""
+        p = len(h.chunk_start) - 1
+        n = eng.n
+        if self._fbuf is None or self._fbuf.shape[0] != p:
+            self._fbuf = np.zeros((p, n, 3))
+        self._fbuf[:] = 0.0
+        ebuf = np.zeros((p, n, 1)) if need_energy else np.zeros((p, 1, 1))
+        wbuf = np.zeros((p, n, 6)) if need_virial else np.zeros((p, 1, 6))
+        c12, c6, rc2, shift = self.uniform
+        K.lj_uniform_chunks(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.chunk_start, h.class_cells,
+                            h.counts, h.half, c12, c6, rc2, shift, self._fbuf, ebuf[:, :, 0], wbuf, need_energy,
+                            need_virial)
+        K.reduce_chunks(self._fbuf, self._f_s)
+        if need_energy:
+            K.reduce_chunks(ebuf, e_s.reshape(n, 1))
+        if need_virial:
+            K.reduce_chunks(wbuf, w_s)
 
     def provide(self, name, eng):
         """``per_particle_energy`` (N,) and ``per_particle_virial`` (N, 6: xx xy xz yy yz zz),

@@ -60,7 +60,7 @@ def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def lj_forces_half(pos, types, lengths, periodic, cell_start, class_start, class_cells, counts, half,
+def lj_forces_half(pos, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
                    c12, c6, rc2, shift, maskf, force, energy_i, virial_i, need_energy, need_virial):
     """Cut-and-shift LJ (2.7) over a half list with Newton's third law:
     F_i += f_ij, F_j −= f_ij, f_ij = (48 ε σ¹²/r¹⁴ − 24 ε σ⁶/r⁸) r_ij for r < r_c.
@@ -71,19 +71,143 @@ def lj_forces_half(pos, types, lengths, periodic, cell_start, class_start, class
     whatever the thread count (bit-identical results). Inputs in sorted order.
     """
     for k in range(class_start.shape[0] - 1):
-        for q in prange(class_start[k], class_start[k + 1]):
-            _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
-                     maskf, force, energy_i, virial_i, need_energy, need_virial)
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
+                         shift, maskf, force, energy_i, virial_i, need_energy, need_virial)
 
 
 @njit(fastmath=True, cache=True)
-def lj_forces_half_serial(pos, types, lengths, periodic, cell_start, class_start, class_cells, counts, half,
+def lj_forces_half_serial(pos, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
                           c12, c6, rc2, shift, maskf, force, energy_i, virial_i, need_energy, need_virial):
     """:func:`lj_forces_half` on one thread without parallel regions (one per
     colour class there): the same cell sequence, so the same bits."""
     for q in range(class_cells.shape[0]):
         _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
                  maskf, force, energy_i, virial_i, need_energy, need_virial)
+
+
+@njit(inline="always", fastmath=True, cache=True)
+def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, force,
+                     energy_i, virial_i, need_energy, need_virial):
+    """:func:`_lj_cell` for one parameter set and every particle in the term
+    (scalars instead of per-type tables: ~40 % fewer loads per pair)."""
+    Lx, Ly, Lz = lengths[0], lengths[1], lengths[2]
+    ix, iy, iz = 1.0 / Lx, 1.0 / Ly, 1.0 / Lz
+    px, py, pz = periodic[0], periodic[1], periodic[2]
+    for i in range(cell_start[c], cell_start[c + 1]):
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        fx = 0.0; fy = 0.0; fz = 0.0
+        row = half[i]
+        for m in range(counts[i]):
+            j = row[m]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            if px:
+                dx -= Lx * np.rint(dx * ix)
+            if py:
+                dy -= Ly * np.rint(dy * iy)
+            if pz:
+                dz -= Lz * np.rint(dz * iz)
+            r2 = dx * dx + dy * dy + dz * dz
+            inside = 1.0 if r2 < rc2 else 0.0
+            ir2 = inside / r2
+            ir6 = ir2 * ir2 * ir2
+            a = c12 * ir6 * ir6
+            b = c6 * ir6
+            fr = (12.0 * a - 6.0 * b) * ir2
+            gx = fr * dx; gy = fr * dy; gz = fr * dz
+            fx += gx; fy += gy; fz += gz
+            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            if need_energy:
+                u = 0.5 * (a - b - inside * shift)
+                energy_i[i] += u
+                energy_i[j] += u
+            if need_virial:
+                h = 0.5 * fr
+                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
+                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
+                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
+                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def lj_uniform_half(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
+                    c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+    """:func:`lj_forces_half` with one parameter set (c12 = 4εσ¹², c6 = 4εσ⁶,
+    rc2 = r_c², shift = the energy shift), all particles in the term."""
+    for k in range(class_start.shape[0] - 1):
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
+                                 shift, force, energy_i, virial_i, need_energy, need_virial)
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def lj_uniform_half_forces(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
+                           c12, c6, rc2, force, energy_i, virial_i):
+    """:func:`lj_uniform_half`, forces only (the flags are constants here, so
+    the energy and virial code is compiled out of the pair loop)."""
+    for k in range(class_start.shape[0] - 1):
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
+                                 0.0, force, energy_i, virial_i, False, False)
+
+
+@njit(fastmath=True, cache=True)
+def lj_uniform_half_serial(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
+                           c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+    """:func:`lj_uniform_half` on one thread (same cell order, same bits)."""
+    for q in range(class_cells.shape[0]):
+        _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
+                         force, energy_i, virial_i, need_energy, need_virial)
+
+
+@njit(fastmath=True, cache=True)
+def lj_uniform_half_forces_serial(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
+                                  half, c12, c6, rc2, force, energy_i, virial_i):
+    """:func:`lj_uniform_half_forces` on one thread (same cell order, same bits)."""
+    for q in range(class_cells.shape[0]):
+        _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, 0.0,
+                         force, energy_i, virial_i, False, False)
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def lj_uniform_chunks(pos, lengths, periodic, cell_start, chunk_start, class_cells, counts, half, c12, c6, rc2,
+                      shift, fbuf, ebuf, wbuf, need_energy, need_virial):
+    """:func:`lj_uniform_half` for cell grids too small to colour (fewer than
+    two units per class, e.g. 5 cells per periodic edge): the cells are cut
+    into a fixed number of chunks (``chunk_start`` into ``class_cells``), each
+    chunk writes its own buffer ``fbuf[p]`` (zeroed by the caller) and
+    :func:`reduce_chunks` sums them in chunk order. The chunks depend on the
+    grid only, so the result is the same to the bit for any thread count."""
+    for p in prange(chunk_start.shape[0] - 1):
+        f = fbuf[p]
+        e = ebuf[p]
+        w = wbuf[p]
+        for q in range(chunk_start[p], chunk_start[p + 1]):
+            if need_energy or need_virial:
+                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
+                                 shift, f, e, w, need_energy, need_virial)
+            else:
+                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
+                                 0.0, f, e, w, False, False)
+
+
+@njit(parallel=True, cache=True)
+def reduce_chunks(buf, out):
+    """out[i] = Σ_p buf[p, i] in chunk order (rows of k entries)."""
+    for i in prange(buf.shape[1]):
+        for a in range(buf.shape[2]):
+            acc = 0.0
+            for p in range(buf.shape[0]):
+                acc += buf[p, i, a]
+            out[i, a] = acc
 
 
 @njit(parallel=True, cache=True)

@@ -198,7 +198,7 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
 # ------------------------------------------------------------------------------
 # Half-list passes (the production path): every pair once, Newton's third law.
 # Cells are taken colour class by colour class (frame.backends.neighbors.
-# colour_classes): cells of one class have disjoint neighbourhoods, so the
+# colour_classes): units of cells of one class have disjoint neighbourhoods, so the
 # scattered writes to partners j never race, and each particle receives its
 # contributions in the same order whatever the thread count (bit-identical
 # results). One thread runs the same cell sequence without parallel regions.
@@ -237,20 +237,21 @@ def _density_cell(c, pos, lengths, periodic, cell_start, counts, half, mask, all
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def density_half_par(pos, lengths, periodic, cell_start, class_start, class_cells, counts, half, mask, all_in,
+def density_half_par(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask, all_in,
                      rd, rc, kernel, rho, near, n_near):
     """Pass 1 (4.8) over the half list, colour classes in parallel: ρ̄_i = Σ_{j≠i} w_ρ(r_ij)
     (unnormalised here: the caller multiplies by C/r_d³ and must zero ``rho`` first).
     ``near[i, :n_near[i]]``: the half-list partners closer than ``rc`` (for pass 2)."""
     ird = 1.0 / rd
     for k in range(class_start.shape[0] - 1):
-        for q in prange(class_start[k], class_start[k + 1]):
-            _density_cell(class_cells[q], pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird,
-                          rc * rc, kernel, rho, near, n_near)
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                _density_cell(class_cells[q], pos, lengths, periodic, cell_start, counts, half, mask, all_in,
+                              ird, rc * rc, kernel, rho, near, n_near)
 
 
 @njit(cache=True)
-def density_half_ser(pos, lengths, periodic, cell_start, class_start, class_cells, counts, half, mask, all_in,
+def density_half_ser(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask, all_in,
                      rd, rc, kernel, rho, near, n_near):
     """:func:`density_half_par` on one thread (same cell order, same bits)."""
     ird = 1.0 / rd
@@ -322,7 +323,7 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, class_cells, near, n_near, A, B,
+def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near, A, B,
                    rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
                    force, energy_i, virial_i, need_energy, need_virial, virial_all):
     """Pass 2 over the half list (same pair force as :func:`force_pass`, each pair
@@ -331,14 +332,15 @@ def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, 
     ird = 1.0 / rd
     plain_weight = kernel == WARREN or lammps_weight
     for k in range(class_start.shape[0] - 1):
-        for q in prange(class_start[k], class_start[k + 1]):
-            _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc,
-                        ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force,
-                        energy_i, virial_i, need_energy, need_virial, virial_all)
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B,
+                            rc, ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
+                            force, energy_i, virial_i, need_energy, need_virial, virial_all)
 
 
 @njit(cache=True)
-def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, class_cells, near, n_near, A, B,
+def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near, A, B,
                    rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
                    force, energy_i, virial_i, need_energy, need_virial, virial_all):
     """:func:`force_half_par` on one thread (same cell order, same bits)."""

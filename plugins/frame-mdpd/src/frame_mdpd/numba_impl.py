@@ -117,8 +117,9 @@ class NumbaMDPD:
         if thermo:
             K.gather(eng.vel, order, self._vel_s)
         self._rho_s[:] = 0.0
-        dens(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.class_cells, h.counts, h.half,
-             self._mask_s, self.all_in, self.rd, self.rc_max, self.kernel, self._rho_s, self._near2, self.n_near)
+        dens(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.unit_start, h.class_cells,
+             h.counts, h.half, self._mask_s, self.all_in, self.rd, self.rc_max, self.kernel, self._rho_s,
+             self._near2, self.n_near)
         self._rho_s *= (K.C_WARREN if self.kernel == K.WARREN else K.C_LUCY) / self.rd ** 3
         self._f_s[:] = 0.0
         e_s = self._e_s if need_energy else self._dummy_e
@@ -128,7 +129,7 @@ class NumbaMDPD:
         if need_virial:
             w_s[:] = 0.0
         force(self._pos_s, self._vel_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
-              h.class_cells, self._near2, self.n_near, self.A, self.B, self.rc, self.rd, self.kernel,
+              h.unit_start, h.class_cells, self._near2, self.n_near, self.A, self.B, self.rc, self.rd, self.kernel,
               self.lammps_weight, self._rho_s, thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, need_energy,
               need_virial, self.virial_all)
         K.scatter_add(self._f_s, order, eng.force)
