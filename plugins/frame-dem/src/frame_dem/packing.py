@@ -163,31 +163,38 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
     Phase A: at least ``n_steps`` steps of ``dt`` with weak damping ``gamma``
     (far larger than the well of (3.2) could be integrated with, which is
     allowed because the displacement cap of ``dem_damped`` keeps every pair
-    outside the singularity); contacts close and clusters aggregate. It goes
-    on, ``check_every`` steps at a time up to ``max_steps``, while less than
-    ``target_connected`` of the particles are in the largest cluster
-    (contacts counted at r < 2.002 R during phase A). Phase B (quench):
-    ``n_quench`` steps of ``dt_quench`` with strong damping settle each
-    contact into the minimum r = Theta R. ``radius`` (N,)."""
+    outside the singularity); contacts close and clusters aggregate. Phase B
+    (quench): ``n_quench`` steps of ``dt_quench`` with strong damping settle
+    each contact into the minimum r = Theta R. While less than
+    ``target_connected`` of the quenched particles are in the largest cluster
+    of contacts (r < CONTACT R, the criterion the statistics use), phase A is
+    started again from the quenched packing at rest, ``check_every`` steps at
+    a time (a small cluster caged by the attraction of its neighbours from all
+    sides is in a force balance that continued damped motion does not leave;
+    the quench and the restart break it), up to ``max_steps`` of phase A in
+    all, and quenched again. ``radius`` (N,)."""
     from .stats import connected_fraction, contact_pairs
     radius = np.asarray(radius, float)
-    system = System(pos, box, arrays={"radius": radius.copy()}, units="dem")
     ff = ForceField([Term("dem_contact", params={"epsilon": epsilon, "theta": theta, "r_cut": r_cut})])
     be = backend or NumbaBackend(skin=0.2)
-    sim = Simulation(system, ff, Damped(dt=dt, gamma=gamma), backend=be)
-    sim.run(n_steps)
-    conn = None
-    while sim.step < max_steps and target_connected > 0:
-        p = np.mod(sim.engine.pos, box.lengths) if box.periodic.all() else sim.engine.pos
-        conn = connected_fraction(len(p), contact_pairs(p, radius, box if box.periodic.all() else None, 2.002))
-        if conn >= target_connected:
+    q, done, steps = np.asarray(pos, float), 0, n_steps
+    while True:
+        system = System(q, box, arrays={"radius": radius.copy()}, units="dem")
+        sim = _run(system, ff, Damped(dt=dt, gamma=gamma), be, steps)
+        done += steps
+        q = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.pos.copy() \
+            if n_quench > 0 else sim.engine.pos.copy()
+        if box.periodic.all():
+            q = np.mod(q, box.lengths)
+        if target_connected <= 0 or done >= max_steps:
             break
-        sim.run(min(check_every, max_steps - sim.step))
+        if connected_fraction(len(q), contact_pairs(q, radius, box if box.periodic.all() else None)) \
+                >= target_connected:
+            break
+        steps = min(check_every, max_steps - done)
     if log is not None:
-        log.steps["contacts"] = sim.step
-    if n_quench > 0:
-        sim = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench)
-    return sim.engine.pos.copy()
+        log.steps["contacts"] = done
+    return q
 
 
 def generate_packing(n_particles: int, relative_density: float, seed: int = 0, periodic: bool = True,

@@ -20,6 +20,7 @@ import numpy as np
 
 from frame import Param, SimulationError, TermSpec, ValidationError
 from frame.backends.numba_backend import sym6_to_3x3
+from frame.backends.numba_kernels import gather_rows, scatter_add_rows
 
 from . import kernels as K
 
@@ -192,16 +193,14 @@ class PairHistory:
         self.values = np.zeros(0)
 
     def merge(self, keys, values):
-        """Fold (keys, values) in, keeping the largest delta_min per pair."""
+        """Fold (keys, values) in, keeping the largest delta_min per pair
+        (sort the new entries, then one linear merge of two sorted runs)."""
         if len(keys) == 0:
             return
-        k = np.concatenate([self.keys, np.asarray(keys, np.int64)])
-        v = np.concatenate([self.values, np.asarray(values, float)])
-        order = np.lexsort((v, k))
-        k, v = k[order], v[order]
-        last = np.ones(len(k), dtype=bool)
-        last[:-1] = k[1:] != k[:-1]   # the last of each key has the largest value
-        self.keys, self.values = k[last], v[last]
+        k = np.asarray(keys, np.int64)
+        v = np.asarray(values, float)
+        o = np.lexsort((v, k))
+        self.keys, self.values = K.merge_max(self.keys, self.values, k[o], v[o])
 
     def lookup(self, i, j):
         a, b = min(i, j), max(i, j)
@@ -211,7 +210,9 @@ class PairHistory:
 
 
 class NumbaCoube(_Base):
-    """numba ``dem_coube``: per-slot history during a list's life, pair-keyed store across rebuilds."""
+    """numba ``dem_coube``: the engine's cell-sorted half list (each pair once,
+    Newton's third law); per-slot history during a list's life, a pair-keyed
+    store (original indices) across rebuilds."""
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
@@ -225,41 +226,57 @@ class NumbaCoube(_Base):
         init = rt.term.state.get("history") if rt.term.state else None
         if init is not None:
             self.history.merge(init["keys"], init["values"])
-        self.slot_dmin = np.zeros(0)
-        self._slots_for = -1        # engine.n_builds the slots belong to
+        self.all_in = bool(self.mask.all())
+        self.slot_dmin = np.zeros((0, 0))
+        self._slots_of = None       # the HalfList the slots belong to
         self._slots_valid = False
-        self._start = self._nbrs = None
         self.ncontact = np.zeros(n, dtype=np.int64)
         self.max_overlap = np.zeros(n)
+        self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
+        self._w_s = np.zeros((n, 6)); self._nc_s = np.zeros(n, dtype=np.int64); self._mo_s = np.zeros(n)
+        self._dummy_w = np.zeros((1, 6))
 
     def _flush(self):
         """Fold the per-slot history of the current list into the keyed store."""
-        if not self._slots_valid or self._start is None:
+        if not self._slots_valid or self._slots_of is None:
             return
-        n = len(self._start) - 1
-        i = np.repeat(np.arange(n, dtype=np.int64), np.diff(self._start))
-        j = self._nbrs
-        sel = (i < j) & (self.slot_dmin > 0.0)
-        self.history.merge(i[sel] * n + j[sel], self.slot_dmin[sel])
+        h = self._slots_of
+        self.history.merge(*K.half_slots_to_history(h.order, h.counts, h.half, self.slot_dmin))
 
     def _remap(self, eng):
         self._flush()
-        self._start, self._nbrs = eng.nbr_start, eng.nbrs
-        self.slot_dmin = np.zeros(len(eng.nbrs))
-        K.history_to_slots(eng.n, eng.nbr_start, eng.nbrs, self.history.keys, self.history.values, self.slot_dmin)
-        self._slots_for = eng.n_builds
+        h = eng.hlist
+        self._slots_of = h
+        self.slot_dmin = np.zeros(h.half.shape)
+        K.history_to_half_slots(h.order, h.counts, h.half, self.history.keys, self.history.values, self.slot_dmin)
+        self._radius_s = np.ascontiguousarray(self.radius[h.order])
+        self._mask_s = np.ascontiguousarray(self.mask[h.order])
         self._slots_valid = True
 
     def compute(self, eng, need_energy, need_virial):
-        if self._slots_for != eng.n_builds or self._start is not eng.nbr_start:
+        if self._slots_of is not eng.hlist or not self._slots_valid:
             self._remap(eng)
+        h = eng.hlist
+        order = h.order
+        gather_rows(eng.pos, order, self._pos_s)
+        gather_rows(eng.vel, order, self._vel_s)
+        self._f_s[:] = 0.0
+        self._nc_s[:] = 0
+        self._mo_s[:] = 0.0
+        w_s = self._w_s if need_virial else self._dummy_w
         if need_virial:
-            self._w[:] = 0.0
-        K.coube_forces(eng.pos, eng.vel, self.radius, eng.lengths, eng.periodic, eng.nbr_start, eng.nbrs,
-                       self.sigma_n, self.big_i, self.big_j, self.damping, self.mask, self.slot_dmin, eng.force,
-                       self._w, self.ncontact, self.max_overlap, need_virial)
+            w_s[:] = 0.0
+        K.coube_half_par(self._pos_s, self._vel_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
+                         h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.sigma_n, self.big_i,
+                         self.big_j, self.damping, self._mask_s, self.all_in, self.slot_dmin, self._f_s, w_s,
+                         self._nc_s, self._mo_s, need_virial)
+        scatter_add_rows(self._f_s, order, eng.force)
+        self.ncontact[order] = self._nc_s
+        self.max_overlap[order] = self._mo_s
+        if need_virial:
+            self._w[order] = w_s
         self._have = (False, need_virial)
-        mo = float(self.max_overlap.max()) if eng.n else 0.0
+        mo = float(self._mo_s.max()) if eng.n else 0.0
         if mo > self.max_overlap_limit:
             i = int(np.argmax(self.max_overlap))
             raise SimulationError(
@@ -283,7 +300,7 @@ class NumbaCoube(_Base):
         self.history = PairHistory(self.history.n)
         self.history.merge(np.asarray(d.get("history_keys", []), np.int64), np.asarray(d.get("history_values", [])))
         self._slots_valid = False   # stale slots must not be flushed over the restored store
-        self._slots_for = -1
+        self._slots_of = None
 
     def provide(self, name, eng):
         if name == "coordination":
