@@ -81,6 +81,7 @@ class Simulation:
         self.trajectory_path = trajectory
         self.trajectory_trigger = as_trigger(trajectory_every) if trajectory else None
         self.checkpoint_path = checkpoint
+        self.engine.keep_last_good = checkpoint is not None   # last_good.h5 goes next to the checkpoint
         self.checkpoint_trigger = as_trigger(checkpoint_every) if (checkpoint and checkpoint_every) else None
         self.energy_drift_limit = energy_drift_limit
         self.progress = progress
@@ -190,7 +191,7 @@ class Simulation:
 
     def _on_blowup(self, exc):
         good = self.engine.last_good
-        if good is not None and self.checkpoint_path:
+        if good is not None and "positions" in good and self.checkpoint_path:
             path = os.path.join(os.path.dirname(os.path.abspath(self.checkpoint_path)), "last_good.h5")
             write_checkpoint(path, good, {"step": int(good["step"]), "reason": str(exc)})
             exc.args = (exc.args[0] + f" Last good frame saved to {path}.",)

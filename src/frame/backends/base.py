@@ -96,6 +96,10 @@ class Engine:
         self.step = 0
         self.time = 0.0
         self._last_good = None
+        #: keep a full checkpoint of the last state that passed the finite check
+        #: (for last_good.h5); when False only its step is kept (a checkpoint
+        #: copy every ``check_every`` steps is not free for large systems)
+        self.keep_last_good = True
 
     # -- to implement --------------------------------------------------------
     def _advance(self, n: int, need: frozenset) -> None:
@@ -150,9 +154,10 @@ class Engine:
         self._remember()
 
     def _remember(self) -> None:
-        self._last_good = self.get_checkpoint()
+        self._last_good = self.get_checkpoint() if self.keep_last_good else {"step": self.step}
 
     @property
     def last_good(self) -> dict | None:
-        """Checkpoint of the last state that passed the finite check."""
+        """Checkpoint of the last state that passed the finite check (only its
+        ``step`` when ``keep_last_good`` is False)."""
         return self._last_good

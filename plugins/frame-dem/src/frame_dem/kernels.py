@@ -228,24 +228,23 @@ def coube_forces(pos, vel, radius, lengths, periodic, start, nbrs, sigma_n, big_
 
 
 @njit(inline="always", cache=True)
-def _coube_cell(c, pos, vel, radius, lengths, periodic, cell_start, counts, half, sigma_n, big_i, big_j, damping,
-                mask, all_in, dmin, force, virial_i, ncontact, max_overlap, need_virial):
-    """One cell's rows of :func:`coube_half_par`. Branch-free in the pair loop
+def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big_j, damping, mask, all_in,
+                slot_start, dmin, force, virial_i, row_max, need_virial):
+    """Rows i0..i1-1 of :func:`coube_half_par`. Branch-free in the pair loop
     (most list pairs are not in contact, and a mispredicted branch costs more
     than the arithmetic): every pair is evaluated and multiplied by its
-    contact flag; the loading/unloading choice of (3.3)/(3.4) is a select."""
-    lx, ly, lz = lengths[0], lengths[1], lengths[2]
-    ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
-    px, py, pz = periodic[0], periodic[1], periodic[2]
-    for i in range(cell_start[c], cell_start[c + 1]):
+    contact flag; the loading/unloading choice of (3.3)/(3.4) is a select.
+    ``box`` = (L_x, L_y, L_z, 1/L_x, 1/L_y, 1/L_z, periodic x, y, z)."""
+    lx, ly, lz, ilx, ily, ilz, px, py, pz = box
+    for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
         xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
         vxi = vel[i, 0]; vyi = vel[i, 1]; vzi = vel[i, 2]
         ri = radius[i]
         fx = 0.0; fy = 0.0; fz = 0.0
-        nci = 0
-        moi = max_overlap[i]
+        moi = 0.0
+        s0 = slot_start[i]
         for m in range(counts[i]):
             j = half[i, m]
             dx = xi - pos[j, 0]
@@ -265,12 +264,12 @@ def _coube_cell(c, pos, vel, radius, lengths, periodic, cell_start, counts, half
             dl = rs - r
             on = (dl > 0.0) & (all_in | mask[j])
             w = 1.0 if on else 0.0
-            dm = dmin[i, m]
+            dm = dmin[s0 + m]
             # (3.3) loading, (3.4) unloading (continuous at dm, never attractive)
             x = big_i + 0.5 * big_j * dm * irb
             f_un = sigma_n * rb * (0.5 * x * dl - (0.5 * x - K_L) * dm)
             fn = K_L * sigma_n * rb * dl if dl >= dm else max(f_un, 0.0)
-            dmin[i, m] = dl if on & (dl > dm) else dm
+            dmin[s0 + m] = dl if on & (dl > dm) else dm
             ir = 1.0 / r
             f = fn
             if damping != 0.0:
@@ -280,12 +279,7 @@ def _coube_cell(c, pos, vel, radius, lengths, periodic, cell_start, counts, half
             gx = f * dx; gy = f * dy; gz = f * dz
             fx += gx; fy += gy; fz += gz
             force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
-            k = 1 if on else 0
-            nci += k
-            ncontact[j] += k
-            ov = w * dl * irb
-            moi = max(moi, ov)
-            max_overlap[j] = max(max_overlap[j], ov)
+            moi = max(moi, w * dl * irb)
             if need_virial:
                 h = 0.5 * f
                 w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
@@ -295,32 +289,62 @@ def _coube_cell(c, pos, vel, radius, lengths, periodic, cell_start, counts, half
                 virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
                 virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
-        ncontact[i] += nci
-        max_overlap[i] = moi
+        row_max[i] = moi
 
 
 @njit(parallel=True, cache=True)
 def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
-                   half, sigma_n, big_i, big_j, damping, mask, all_in, dmin, force, virial_i, ncontact, max_overlap,
+                   half, sigma_n, big_i, big_j, damping, mask, all_in, slot_start, dmin, force, virial_i, row_max,
                    need_virial):
     """:func:`coube_forces` over the engine's cell-sorted half list, each pair
     once with Newton's third law (F_j −= F_ij), colour classes of cell units in
     parallel (race-free; the same bits for any thread count; on one thread this
     parallel driver measured 2.4x faster than a plain serial loop over the same
-    cells). ``dmin[s, m]``:
-    delta_min of the pair in half-list slot (s, m), updated in place. Inputs in
-    sorted order; ``ncontact``, ``max_overlap`` (and ``virial_i``) zeroed by
-    the caller."""
+    cells). ``dmin[slot_start[s] + m]``: delta_min of the pair in half-list
+    slot (s, m), updated in place (compact: only the used slots of each row,
+    a quarter of the memory traffic of a padded table). ``row_max[s]``: the largest overlap [R] of the pairs in
+    row s (their maximum is the largest overlap of all). Contacts per particle:
+    :func:`contact_counts`. Inputs in sorted order."""
+    box = (lengths[0], lengths[1], lengths[2], 1.0 / lengths[0], 1.0 / lengths[1], 1.0 / lengths[2],
+           periodic[0], periodic[1], periodic[2])
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _coube_cell(class_cells[q], pos, vel, radius, lengths, periodic, cell_start, counts, half, sigma_n,
-                            big_i, big_j, damping, mask, all_in, dmin, force, virial_i, ncontact, max_overlap,
-                            need_virial)
+                c = class_cells[q]
+                _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n, big_i,
+                            big_j, damping, mask, all_in, slot_start, dmin, force, virial_i, row_max, need_virial)
+
+
+@njit(cache=True)
+def contact_counts(pos, radius, lengths, periodic, counts, half, mask, all_in, ncontact, max_overlap):
+    """Contacts (r < R_i + R_j, both in the term) and the largest overlap [pair
+    radius] per particle over a half list (sorted indices), both sides of every
+    pair; fills ``ncontact`` and ``max_overlap``."""
+    ncontact[:] = 0
+    max_overlap[:] = 0.0
+    d = np.empty(3)
+    for i in range(pos.shape[0]):
+        if not all_in and not mask[i]:
+            continue
+        for m in range(counts[i]):
+            j = half[i, m]
+            if not all_in and not mask[j]:
+                continue
+            for a in range(3):
+                d[a] = pos[i, a] - pos[j, a]
+            min_image(d, lengths, periodic)
+            rs = radius[i] + radius[j]
+            r = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            if r < rs:
+                ncontact[i] += 1
+                ncontact[j] += 1
+                ov = 2.0 * (rs - r) / rs
+                max_overlap[i] = max(max_overlap[i], ov)
+                max_overlap[j] = max(max_overlap[j], ov)
 
 
 @njit(parallel=True, cache=True)
-def history_to_half_slots(order, counts, half, keys, values, dmin):
+def history_to_half_slots(order, counts, half, slot_start, keys, values, dmin):
     """Per-slot history of a sorted half list from the pair store (sorted int64
     keys ``min(i,j) * n + max(i,j)`` of original indices, values delta_min);
     absent pairs get 0."""
@@ -341,18 +365,18 @@ def history_to_half_slots(order, counts, half, keys, values, dmin):
                     lo = mid + 1
                 else:
                     hi = mid
-            dmin[s, m] = values[lo] if lo < m_keys and keys[lo] == key else 0.0
+            dmin[slot_start[s] + m] = values[lo] if lo < m_keys and keys[lo] == key else 0.0
 
 
 @njit(cache=True)
-def half_slots_to_history(order, counts, half, dmin):
+def half_slots_to_history(order, counts, half, slot_start, dmin):
     """(keys, values) of the slots with delta_min > 0 (the inverse of
     :func:`history_to_half_slots`)."""
     n = order.shape[0]
     k = 0
     for s in range(n):
         for m in range(counts[s]):
-            if dmin[s, m] > 0.0:
+            if dmin[slot_start[s] + m] > 0.0:
                 k += 1
     keys = np.empty(k, dtype=np.int64)
     values = np.empty(k)
@@ -360,10 +384,10 @@ def half_slots_to_history(order, counts, half, dmin):
     for s in range(n):
         gi = order[s]
         for m in range(counts[s]):
-            if dmin[s, m] > 0.0:
+            if dmin[slot_start[s] + m] > 0.0:
                 gj = order[half[s, m]]
                 keys[k] = (gi if gi < gj else gj) * n + (gj if gi < gj else gi)
-                values[k] = dmin[s, m]
+                values[k] = dmin[slot_start[s] + m]
                 k += 1
     return keys, values
 

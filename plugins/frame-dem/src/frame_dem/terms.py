@@ -199,7 +199,7 @@ class PairHistory:
             return
         k = np.asarray(keys, np.int64)
         v = np.asarray(values, float)
-        o = np.lexsort((v, k))
+        o = np.argsort(k, kind="stable")   # merge_max keeps the largest of repeated keys
         self.keys, self.values = K.merge_max(self.keys, self.values, k[o], v[o])
 
     def lookup(self, i, j):
@@ -227,13 +227,14 @@ class NumbaCoube(_Base):
         if init is not None:
             self.history.merge(init["keys"], init["values"])
         self.all_in = bool(self.mask.all())
-        self.slot_dmin = np.zeros((0, 0))
+        self.slot_dmin = np.zeros(0)
         self._slots_of = None       # the HalfList the slots belong to
         self._slots_valid = False
-        self.ncontact = np.zeros(n, dtype=np.int64)
-        self.max_overlap = np.zeros(n)
+        self._counted = None
+        self._lengths = engine.lengths
+        self._periodic = engine.periodic
         self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
-        self._w_s = np.zeros((n, 6)); self._nc_s = np.zeros(n, dtype=np.int64); self._mo_s = np.zeros(n)
+        self._w_s = np.zeros((n, 6)); self._row_max = np.zeros(n)
         self._dummy_w = np.zeros((1, 6))
 
     def _flush(self):
@@ -241,14 +242,16 @@ class NumbaCoube(_Base):
         if not self._slots_valid or self._slots_of is None:
             return
         h = self._slots_of
-        self.history.merge(*K.half_slots_to_history(h.order, h.counts, h.half, self.slot_dmin))
+        self.history.merge(*K.half_slots_to_history(h.order, h.counts, h.half, self._slot_start, self.slot_dmin))
 
     def _remap(self, eng):
         self._flush()
         h = eng.hlist
         self._slots_of = h
-        self.slot_dmin = np.zeros(h.half.shape)
-        K.history_to_half_slots(h.order, h.counts, h.half, self.history.keys, self.history.values, self.slot_dmin)
+        self._slot_start = np.concatenate([[0], np.cumsum(h.counts)]).astype(np.int64)
+        self.slot_dmin = np.zeros(int(self._slot_start[-1]))
+        K.history_to_half_slots(h.order, h.counts, h.half, self._slot_start, self.history.keys, self.history.values,
+                                self.slot_dmin)
         self._radius_s = np.ascontiguousarray(self.radius[h.order])
         self._mask_s = np.ascontiguousarray(self.mask[h.order])
         self._slots_valid = True
@@ -259,24 +262,22 @@ class NumbaCoube(_Base):
         h = eng.hlist
         order = h.order
         gather_rows(eng.pos, order, self._pos_s)
-        gather_rows(eng.vel, order, self._vel_s)
+        if self.damping != 0.0:   # the kernel reads velocities only for the damping (3.5)
+            gather_rows(eng.vel, order, self._vel_s)
         self._f_s[:] = 0.0
-        self._nc_s[:] = 0
-        self._mo_s[:] = 0.0
         w_s = self._w_s if need_virial else self._dummy_w
         if need_virial:
             w_s[:] = 0.0
         K.coube_half_par(self._pos_s, self._vel_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
                          h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.sigma_n, self.big_i,
-                         self.big_j, self.damping, self._mask_s, self.all_in, self.slot_dmin, self._f_s, w_s,
-                         self._nc_s, self._mo_s, need_virial)
+                         self.big_j, self.damping, self._mask_s, self.all_in, self._slot_start, self.slot_dmin,
+                         self._f_s, w_s, self._row_max, need_virial)
         scatter_add_rows(self._f_s, order, eng.force)
-        self.ncontact[order] = self._nc_s
-        self.max_overlap[order] = self._mo_s
+        self._counted = None   # contacts per particle: counted on demand from these positions
         if need_virial:
             self._w[order] = w_s
         self._have = (False, need_virial)
-        mo = float(self._mo_s.max()) if eng.n else 0.0
+        mo = float(self._row_max.max()) if eng.n else 0.0
         if mo > self.max_overlap_limit:
             i = int(np.argmax(self.max_overlap))
             raise SimulationError(
@@ -285,6 +286,30 @@ class NumbaCoube(_Base):
                 f"for the Coube law (3.3) (reduce dt or punch_speed)", step=eng.step, quantity="overlap")
         w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
         return 0.0, w
+
+    def _count(self):
+        """(ncontact, max_overlap) in original order at the positions of the last evaluation."""
+        if self._counted is None:
+            h = self._slots_of
+            nc = np.zeros(len(h.order), dtype=np.int64)
+            mo = np.zeros(len(h.order))
+            K.contact_counts(self._pos_s, self._radius_s, self._lengths, self._periodic, h.counts, h.half,
+                             self._mask_s, self.all_in, nc, mo)
+            a, b = np.empty_like(nc), np.empty_like(mo)
+            a[h.order] = nc
+            b[h.order] = mo
+            self._counted = (a, b)
+        return self._counted
+
+    @property
+    def ncontact(self) -> np.ndarray:
+        """Contacts per particle (original order) at the last evaluation."""
+        return self._count()[0].copy()
+
+    @property
+    def max_overlap(self) -> np.ndarray:
+        """Largest overlap per particle [R] (original order) at the last evaluation."""
+        return self._count()[1].copy()
 
     def pair_history(self) -> PairHistory:
         """The up-to-date keyed history (flushes the live slots first)."""
