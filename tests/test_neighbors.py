@@ -55,12 +55,13 @@ def test_rebuild_happens_only_after_half_skin(small_liquid, lj_ff):
 
 
 @settings(max_examples=80, deadline=None)
-@given(nx=st.integers(1, 26), ny=st.integers(1, 13), nz=st.integers(1, 13),
+@given(nx=st.integers(1, 40), ny=st.integers(1, 10), nz=st.integers(1, 10),
        periodic=st.tuples(st.booleans(), st.booleans(), st.booleans()))
 def test_colour_classes_have_disjoint_neighbourhoods(nx, ny, nz, periodic):
-    """Cells of different units of one class never share a neighbour cell (cyclic on
-    periodic axes), so Newton's-third-law writes of one class cannot race; every
-    cell is in exactly one unit; a class has MIN_UNITS units when the grid allows."""
+    """Units of one class never write the same cell (a cell's rows write their own
+    cell and the half-stencil partner cells, cyclic on periodic axes), so
+    Newton's-third-law writes of one class cannot race; every cell is in
+    exactly one unit; few classes when the grid allows."""
     from frame.backends.neighbors import MIN_UNITS, colour_classes
     n = np.array([nx, ny, nz])
     per = np.array(periodic)
@@ -70,16 +71,26 @@ def test_colour_classes_have_disjoint_neighbourhoods(nx, ny, nz, periodic):
     cstart, ustart, cells = colour_classes(n, per)
     assert sorted(cells.tolist()) == list(range(int(np.prod(n))))
     assert cstart[0] == 0 and cstart[-1] == len(ustart) - 1 and ustart[-1] == len(cells)
-    coords = np.stack(np.unravel_index(cells, n), -1)
-    unit_of = np.repeat(np.arange(len(ustart) - 1), np.diff(ustart))
+    # cells a cell's rows write: itself and its half-stencil partners (offsets
+    # lexicographically > 0, wrapped on periodic axes, dropped off free edges)
+    offs = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) >= (0, 0, 0)]
+
+    def footprint(cell):
+        x = np.array(np.unravel_index(cell, n))
+        out = set()
+        for d in offs:
+            if any(n[a] == 1 and d[a] != 0 for a in range(3)):
+                continue
+            y = x + d
+            if any((not per[a]) and not (0 <= y[a] < n[a]) for a in range(3)):
+                continue
+            out.add(int(np.ravel_multi_index(tuple(y % n), n)))
+        return out
     for k in range(len(cstart) - 1):
-        sel = slice(ustart[cstart[k]], ustart[cstart[k + 1]])
-        c, u = coords[sel], unit_of[sel]
-        d = np.abs(c[:, None, :] - c[None, :, :])
-        for a in range(3):
-            if per[a] and n[a] > 1:
-                d[..., a] = np.minimum(d[..., a], n[a] - d[..., a])
-        far = (d >= 3).any(-1) | (u[:, None] == u[None, :])  # same unit or >= 3 apart on some axis
-        assert far.all()
-    if max(n) >= 3 * MIN_UNITS:  # one axis long enough: one coloured axis, few classes
+        seen = {}
+        for u in range(cstart[k], cstart[k + 1]):
+            for c in cells[ustart[u]:ustart[u + 1]]:
+                for w in footprint(int(c)):
+                    assert seen.setdefault(w, u) == u, f"class {k}: units {seen[w]} and {u} both write cell {w}"
+    if max(n) >= 3 * MIN_UNITS:  # one axis long enough: one coloured axis or x blocks, few classes
         assert len(cstart) - 1 <= 5

@@ -298,12 +298,39 @@ MIN_UNITS = 4
 N_CHUNKS = 4
 
 
+def _x_blocks(ncell):
+    """Schedule of x-plane blocks for grids with >= 8 planes along x (the
+    outermost axis of the cell index): the half stencil writes a cell's
+    particles and partners only in its own plane and the next one, so blocks
+    of consecutive planes coloured even/odd never share a written plane
+    (2 * B blocks, B = 8 or 4 per class, so 2, 4 or 8 threads share a class
+    evenly; an even count keeps the periodic wrap between classes). Units are
+    whole blocks: their cells are contiguous in memory and run in index order,
+    so a plane is still in cache when it is processed after being a partner.
+    Returns None when the grid is too thin along x."""
+    nx, ny, nz = (int(k) for k in ncell)
+    if nx < 8:
+        return None
+    b = 8 if nx >= 16 else 4
+    nb = 2 * b
+    bounds = (np.arange(nb + 1) * nx) // nb           # plane bounds of the blocks (each >= 1 plane)
+    per_plane = ny * nz
+    units = [np.arange(bounds[k] * per_plane, bounds[k + 1] * per_plane, dtype=np.int64) for k in range(nb)]
+    order = [k for k in range(0, nb, 2)] + [k for k in range(1, nb, 2)]
+    cells = np.concatenate([units[k] for k in order])
+    sizes = np.array([len(units[k]) for k in order])
+    unit_start = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    class_start = np.array([0, b, nb], dtype=np.int64)
+    return class_start, unit_start, cells
+
+
 def colour_classes(ncell, periodic, min_units: int = MIN_UNITS):
     """Schedule of cells for race-free Newton's-third-law kernels.
 
-    Cells are grouped into *units* (the cells sharing their coordinates on the
-    coloured axes, i.e. a plane, a row or a single cell) and units into colour
-    classes: along each coloured axis two units of one class are >= 3 cells
+    Grids with >= 8 planes along x (and x not much shorter than the longest
+    axis) get :func:`_x_blocks`. Otherwise cells are grouped into *units*
+    (the cells sharing their coordinates on the coloured axes, i.e. a plane, a
+    row or a single cell) and units into colour classes: along each coloured axis two units of one class are >= 3 cells
     apart (:func:`_axis_colours`), so their 27-cell neighbourhoods never
     overlap and the units of one class may run on different threads; a unit's
     cells run in order on one thread. The fewest axes are coloured (the
@@ -317,6 +344,9 @@ def colour_classes(ncell, periodic, min_units: int = MIN_UNITS):
     class by class, unit by unit (the one-thread order)."""
     ncell = np.asarray(ncell, dtype=np.int64)
     periodic = np.asarray(periodic, dtype=bool)
+    blocks = _x_blocks(ncell)
+    if blocks is not None and int(ncell[0]) * 4 >= int(ncell.max()):
+        return blocks
     axes_by_size = sorted(range(3), key=lambda a: -int(ncell[a]))
     cols = [_axis_colours(int(ncell[a]), bool(periodic[a])) for a in range(3)]
     for m in range(1, 4):

@@ -347,25 +347,35 @@ def contact_counts(pos, radius, lengths, periodic, counts, half, mask, all_in, n
 def history_to_half_slots(order, counts, half, slot_start, keys, values, dmin):
     """Per-slot history of a sorted half list from the pair store (sorted int64
     keys ``min(i,j) * n + max(i,j)`` of original indices, values delta_min);
-    absent pairs get 0."""
+    absent pairs get 0. The keys of particle a form one block (a * n + b for
+    its partners b > a): one binary search per particle for the block starts,
+    then a scan of the (few) entries of a block per slot."""
     n = order.shape[0]
     m_keys = keys.shape[0]
+    block = np.empty(n + 1, dtype=np.int64)
+    for a in prange(n + 1):
+        key = a * n
+        lo = 0
+        hi = m_keys
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if keys[mid] < key:
+                lo = mid + 1
+            else:
+                hi = mid
+        block[a] = lo
     for s in prange(n):
         gi = order[s]
         for m in range(counts[s]):
             gj = order[half[s, m]]
             a = gi if gi < gj else gj
-            b = gj if gi < gj else gi
-            key = a * n + b
-            lo = 0
-            hi = m_keys
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if keys[mid] < key:
-                    lo = mid + 1
-                else:
-                    hi = mid
-            dmin[slot_start[s] + m] = values[lo] if lo < m_keys and keys[lo] == key else 0.0
+            key = a * n + (gj if gi < gj else gi)
+            v = 0.0
+            for q in range(block[a], block[a + 1]):
+                if keys[q] == key:
+                    v = values[q]
+                    break
+            dmin[slot_start[s] + m] = v
 
 
 @njit(cache=True)
