@@ -228,14 +228,26 @@ def coube_forces(pos, vel, radius, lengths, periodic, start, nbrs, sigma_n, big_
 
 
 @njit(inline="always", cache=True)
+def _box_scalars(lengths, periodic):
+    """(L_x, L_y, L_z, 1/L_x, 1/L_y, 1/L_z) with 0, 0 on free axes, so that
+    d -= L rint(d / L) is the minimum image on periodic axes and no-op on free
+    ones without a branch in the pair loop."""
+    lx = lengths[0] if periodic[0] else 0.0
+    ly = lengths[1] if periodic[1] else 0.0
+    lz = lengths[2] if periodic[2] else 0.0
+    return (lx, ly, lz, 1.0 / lx if periodic[0] else 0.0, 1.0 / ly if periodic[1] else 0.0,
+            1.0 / lz if periodic[2] else 0.0)
+
+
+@njit(inline="always", cache=True)
 def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big_j, damping, mask, all_in,
                 slot_start, dmin, force, virial_i, row_max, need_virial):
     """Rows i0..i1-1 of :func:`coube_half_par`. Branch-free in the pair loop
     (most list pairs are not in contact, and a mispredicted branch costs more
     than the arithmetic): every pair is evaluated and multiplied by its
     contact flag; the loading/unloading choice of (3.3)/(3.4) is a select.
-    ``box`` = (L_x, L_y, L_z, 1/L_x, 1/L_y, 1/L_z, periodic x, y, z)."""
-    lx, ly, lz, ilx, ily, ilz, px, py, pz = box
+    ``box``: :func:`_box_scalars`."""
+    lx, ly, lz, ilx, ily, ilz = box
     for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
@@ -247,15 +259,13 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
         s0 = slot_start[i]
         for m in range(counts[i]):
             j = half[i, m]
+            # minimum image; a free axis has L = 1/L = 0 in ``box`` (no branch)
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
             dz = zi - pos[j, 2]
-            if px:
-                dx -= lx * np.rint(dx * ilx)
-            if py:
-                dy -= ly * np.rint(dy * ily)
-            if pz:
-                dz -= lz * np.rint(dz * ilz)
+            dx -= lx * np.rint(dx * ilx)
+            dy -= ly * np.rint(dy * ily)
+            dz -= lz * np.rint(dz * ilz)
             r2 = dx * dx + dy * dy + dz * dz
             rs = ri + radius[j]
             r = np.sqrt(r2)
@@ -305,14 +315,19 @@ def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start,
     a quarter of the memory traffic of a padded table). ``row_max[s]``: the largest overlap [R] of the pairs in
     row s (their maximum is the largest overlap of all). Contacts per particle:
     :func:`contact_counts`. Inputs in sorted order."""
-    box = (lengths[0], lengths[1], lengths[2], 1.0 / lengths[0], 1.0 / lengths[1], 1.0 / lengths[2],
-           periodic[0], periodic[1], periodic[2])
+    box = _box_scalars(lengths, periodic)
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
                 c = class_cells[q]
-                _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n, big_i,
-                            big_j, damping, mask, all_in, slot_start, dmin, force, virial_i, row_max, need_virial)
+                if all_in:   # a constant inside: the mask loads compile out of this copy of the loop
+                    _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
+                                big_i, big_j, damping, mask, True, slot_start, dmin, force, virial_i, row_max,
+                                need_virial)
+                else:
+                    _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
+                                big_i, big_j, damping, mask, False, slot_start, dmin, force, virial_i, row_max,
+                                need_virial)
 
 
 @njit(cache=True)
