@@ -11,12 +11,22 @@ from numba import njit, prange
 from .rng import gaussian
 
 
+@njit(inline="always", cache=True)
+def box_scalars(lengths, periodic):
+    """(L_x, L_y, L_z, 1/L_x, 1/L_y, 1/L_z) with 0, 0 on free axes, so that
+    d -= L rint(d / L) is the minimum image on periodic axes and a no-op on
+    free ones, without a branch in a pair loop."""
+    lx = lengths[0] if periodic[0] else 0.0
+    ly = lengths[1] if periodic[1] else 0.0
+    lz = lengths[2] if periodic[2] else 0.0
+    return (lx, ly, lz, 1.0 / lx if periodic[0] else 0.0, 1.0 / ly if periodic[1] else 0.0,
+            1.0 / lz if periodic[2] else 0.0)
+
+
 @njit(inline="always", fastmath=True, cache=True)
 def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, maskf, force,
              energy_i, virial_i, need_energy, need_virial):
-    Lx, Ly, Lz = lengths[0], lengths[1], lengths[2]
-    ix, iy, iz = 1.0 / Lx, 1.0 / Ly, 1.0 / Lz
-    px, py, pz = periodic[0], periodic[1], periodic[2]
+    Lx, Ly, Lz, ix, iy, iz = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         mi = maskf[i]
         ti = types[i]
@@ -28,12 +38,9 @@ def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
             dz = zi - pos[j, 2]
-            if px:
-                dx -= Lx * np.rint(dx * ix)
-            if py:
-                dy -= Ly * np.rint(dy * iy)
-            if pz:
-                dz -= Lz * np.rint(dz * iz)
+            dx -= Lx * np.rint(dx * ix)   # minimum image; no-op on free axes (L = 1/L = 0)
+            dy -= Ly * np.rint(dy * iy)
+            dz -= Lz * np.rint(dz * iz)
             r2 = dx * dx + dy * dy + dz * dz
             inside = (1.0 if r2 < rc2[ti, tj] else 0.0) * mi * maskf[j]
             ir2 = inside / r2
@@ -92,9 +99,7 @@ def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c
                      energy_i, virial_i, need_energy, need_virial):
     """:func:`_lj_cell` for one parameter set and every particle in the term
     (scalars instead of per-type tables: ~40 % fewer loads per pair)."""
-    Lx, Ly, Lz = lengths[0], lengths[1], lengths[2]
-    ix, iy, iz = 1.0 / Lx, 1.0 / Ly, 1.0 / Lz
-    px, py, pz = periodic[0], periodic[1], periodic[2]
+    Lx, Ly, Lz, ix, iy, iz = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         fx = 0.0; fy = 0.0; fz = 0.0
@@ -104,12 +109,9 @@ def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
             dz = zi - pos[j, 2]
-            if px:
-                dx -= Lx * np.rint(dx * ix)
-            if py:
-                dy -= Ly * np.rint(dy * iy)
-            if pz:
-                dz -= Lz * np.rint(dz * iz)
+            dx -= Lx * np.rint(dx * ix)   # minimum image; no-op on free axes (L = 1/L = 0)
+            dy -= Ly * np.rint(dy * iy)
+            dz -= Lz * np.rint(dz * iz)
             r2 = dx * dx + dy * dy + dz * dz
             inside = 1.0 if r2 < rc2 else 0.0
             ir2 = inside / r2

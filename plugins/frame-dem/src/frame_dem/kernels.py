@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit, prange
 
 from frame.backends.neighbors import min_image
+from frame.backends.numba_kernels import box_scalars
 from frame.backends.rng import gaussian
 
 #: Prandtl constant of the Coube law (3.3): k_L = pi (2 + pi) / sqrt(3)
@@ -228,25 +229,13 @@ def coube_forces(pos, vel, radius, lengths, periodic, start, nbrs, sigma_n, big_
 
 
 @njit(inline="always", cache=True)
-def _box_scalars(lengths, periodic):
-    """(L_x, L_y, L_z, 1/L_x, 1/L_y, 1/L_z) with 0, 0 on free axes, so that
-    d -= L rint(d / L) is the minimum image on periodic axes and no-op on free
-    ones without a branch in the pair loop."""
-    lx = lengths[0] if periodic[0] else 0.0
-    ly = lengths[1] if periodic[1] else 0.0
-    lz = lengths[2] if periodic[2] else 0.0
-    return (lx, ly, lz, 1.0 / lx if periodic[0] else 0.0, 1.0 / ly if periodic[1] else 0.0,
-            1.0 / lz if periodic[2] else 0.0)
-
-
-@njit(inline="always", cache=True)
 def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big_j, damping, mask, all_in,
                 slot_start, dmin, force, virial_i, row_max, need_virial):
     """Rows i0..i1-1 of :func:`coube_half_par`. Branch-free in the pair loop
     (most list pairs are not in contact, and a mispredicted branch costs more
     than the arithmetic): every pair is evaluated and multiplied by its
     contact flag; the loading/unloading choice of (3.3)/(3.4) is a select.
-    ``box``: :func:`_box_scalars`."""
+    ``box``: :func:`frame.backends.numba_kernels.box_scalars`."""
     lx, ly, lz, ilx, ily, ilz = box
     for i in range(i0, i1):
         if not all_in and not mask[i]:
@@ -315,7 +304,7 @@ def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start,
     a quarter of the memory traffic of a padded table). ``row_max[s]``: the largest overlap [R] of the pairs in
     row s (their maximum is the largest overlap of all). Contacts per particle:
     :func:`contact_counts`. Inputs in sorted order."""
-    box = _box_scalars(lengths, periodic)
+    box = box_scalars(lengths, periodic)
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
