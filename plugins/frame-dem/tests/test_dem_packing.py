@@ -191,3 +191,46 @@ def test_packing_scene(tmp_path):
         assert fh["particles/all/radius"].shape == (300,)
     assert (tmp_path / "summary.json").exists() and (tmp_path / "packing.png").exists()
     assert res["shape_connected_fraction"].value >= 0.98   # 167-particle cylinder: 2 surface particles may stay loose
+
+
+@pytest.mark.parametrize("kind,params,radius,f", [("dem_repulsion", {"epsilon": 0.7, "gap_cut": 1.5}, 0.5, 0.3),
+                                                  ("dem_contact", {"epsilon": 1.3}, 1.0, 0.2)])
+def test_gap_and_stiffness_match_brute_force(kind, params, radius, f):
+    """What the capped integrators read: per particle the smallest gap to a
+    singularity and the diagonal stiffness sum, from the half-list kernel
+    (each pair once, written to both sides) against an O(N²) NumPy sum."""
+    rng = np.random.default_rng(1)
+    n = 60
+    pos, L = P.fcc_fill(n, f, seed=2)
+    pos = np.mod(pos + rng.normal(scale=0.05, size=pos.shape), L)
+    rad = np.full(n, radius) * (1 + 0.02 * rng.random(n))
+    s = frame.System(pos, frame.Box([L] * 3), arrays={"radius": rad}, units="dem")
+    from frame_dem.integrators import Overdamped
+    sim = frame.Simulation(s, frame.ForceField([frame.Term(kind, params=params)]), Overdamped(dt=1e-6))
+    t = sim.engine.terms[0]
+    d = pos[:, None, :] - pos[None, :, :]
+    d -= L * np.rint(d / L)
+    r = np.sqrt((d ** 2).sum(-1))
+    np.fill_diagonal(r, np.inf)
+    rs = rad[:, None] + rad[None, :]
+    eps = params["epsilon"]
+    if kind == "dem_repulsion":
+        x, rb, xc = r - rs + DELTA, np.ones_like(r), params["gap_cut"]
+        inside = x < xc
+        fmag = eps / x ** 5
+        k = 5 * fmag / x + fmag / r
+        no_gap = xc
+    else:
+        rb = 0.5 * rs
+        x, xc = r / rb - 2 + DELTA, 2.5 - 2 + DELTA          # default r_cut = 2.5 Rb
+        a = (2.0007 - 2 + DELTA) ** 3
+        inside = x < xc
+        fmag = eps * (a / x ** 5 - 1 / x ** 2) / rb
+        k = np.abs(eps * (5 * a / x ** 6 - 2 / x ** 3) / rb ** 2) + np.abs(fmag / r)
+        no_gap = 1e300
+    assert inside.sum() > 2 * n                  # the configuration interacts
+    gap = np.where(inside, x * rb, no_gap).min(1)
+    stiff = np.where(inside, k, 0.0).sum(1)
+    np.testing.assert_allclose(t.min_gap, np.minimum(gap, no_gap), rtol=1e-12)
+    np.testing.assert_allclose(t.stiffness, stiff, rtol=1e-10)
+    assert (t.bad == -1).all()

@@ -1,7 +1,9 @@
 """numba kernels of the DEM plugin (small, one model each).
 
-All pair kernels loop over the engine's *full* Verlet list with ``prange(i)``
-and write only to particle i (race-free, independent of the thread count).
+All pair kernels loop over the engine's cell-sorted *half* list (each pair
+once, Newton's third law), colour class by colour class of cell units (see
+frame.backends.neighbors.colour_classes): race-free, and the same bits for any
+thread count.
 Lengths in units of the particle radius R (packing) or in any consistent unit
 (pressing runs in reduced units R = sigma_N = m = 1, see ``pressing.py``).
 """
@@ -18,132 +20,116 @@ from frame.backends.rng import gaussian
 K_L = np.pi * (2.0 + np.pi) / np.sqrt(3.0)
 
 
-@njit(parallel=True, cache=True)
-def repulsion_forces(pos, radius, lengths, periodic, start, nbrs, eps, delta, gap_cut, mask,
-                     force, energy_i, virial_i, min_gap, stiff, bad, need_energy, need_virial):
-    """Packing repulsion (3.1): phi(r) = eps / (4 x^4) - eps / (4 x_c^4) for x < x_c,
-    x = r - (R_i + R_j) + delta [length] (singular at r = R_i + R_j - delta, i.e.
-    2R' - delta for equal radii R'). Force on i: eps / x^5 along e_ij.
-
-    Also fills ``min_gap[i]`` (smallest x of i, at most x_c), ``stiff[i]``
-    (sum of phi'' + |phi'|/r [energy/length^2], the diagonal of the Hessian used by
-    the overdamped integrator) and ``bad[i]`` (a j with x <= 0, else -1).
-    """
-    n = pos.shape[0]
-    ec = eps / (4.0 * gap_cut ** 4)
-    for i in prange(n):
-        min_gap[i] = gap_cut
-        stiff[i] = 0.0
-        bad[i] = -1
-        if not mask[i]:
+@njit(inline="always", cache=True)
+def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut, a, xc, ec, mask, all_in, force,
+              energy_i, virial_i, min_gap, stiff, bad, need_energy, need_virial):
+    """Rows i0..i1-1 of :func:`gap_forces_half` for ``kind`` (a constant at each call site)."""
+    lx, ly, lz, ilx, ily, ilz = box
+    for i in range(i0, i1):
+        if not all_in and not mask[i]:
             continue
+        xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
+        ri = radius[i]
         fx = 0.0; fy = 0.0; fz = 0.0
-        e = 0.0
-        w00 = 0.0; w01 = 0.0; w02 = 0.0; w11 = 0.0; w12 = 0.0; w22 = 0.0
-        d = np.empty(3)
-        for s in range(start[i], start[i + 1]):
-            j = nbrs[s]
-            if not mask[j]:
+        gi = min_gap[i]
+        for m in range(counts[i]):
+            j = half[i, m]
+            if not all_in and not mask[j]:
                 continue
-            d[0] = pos[i, 0] - pos[j, 0]
-            d[1] = pos[i, 1] - pos[j, 1]
-            d[2] = pos[i, 2] - pos[j, 2]
-            min_image(d, lengths, periodic)
-            r = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            x = r - (radius[i] + radius[j]) + delta
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            dx -= lx * np.rint(dx * ilx)
+            dy -= ly * np.rint(dy * ily)
+            dz -= lz * np.rint(dz * ilz)
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if kind == REPULSION:
+                rb = 1.0
+                x = r - (ri + radius[j]) + delta
+            else:
+                rb = 0.5 * (ri + radius[j])
+                x = r / rb - 2.0 + delta
             if x <= 0.0:
                 bad[i] = j
-                min_gap[i] = 0.0
-                continue
-            if x >= gap_cut:
-                continue
-            if x < min_gap[i]:
-                min_gap[i] = x
-            ix = 1.0 / x
-            ix4 = ix * ix * ix * ix
-            fmag = eps * ix4 * ix
-            fr = fmag / r
-            fx += fr * d[0]; fy += fr * d[1]; fz += fr * d[2]
-            stiff[i] += 5.0 * fmag * ix + fr
-            if need_energy:
-                e += 0.5 * (0.25 * eps * ix4 - ec)
-            if need_virial:
-                h = 0.5 * fr
-                w00 += h * d[0] * d[0]; w01 += h * d[0] * d[1]; w02 += h * d[0] * d[2]
-                w11 += h * d[1] * d[1]; w12 += h * d[1] * d[2]; w22 += h * d[2] * d[2]
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
-        if need_energy:
-            energy_i[i] += e
-        if need_virial:
-            virial_i[i, 0] += w00; virial_i[i, 1] += w01; virial_i[i, 2] += w02
-            virial_i[i, 3] += w11; virial_i[i, 4] += w12; virial_i[i, 5] += w22
-
-
-@njit(parallel=True, cache=True)
-def contact_potential_forces(pos, radius, lengths, periodic, start, nbrs, eps, theta, delta, r_cut, mask,
-                             force, energy_i, virial_i, min_gap, stiff, bad, need_energy, need_virial):
-    """Contact-forming potential (3.2), in units of the pair radius Rb = (R_i + R_j)/2:
-
-        phi(r) = eps [ a / (4 x^4) - 1 / x ] - phi(r_c),   x = r/Rb - 2 + delta,
-        a = (theta - 2 + delta)^3,
-
-    minimum at r = theta Rb, singular at r = (2 - delta) Rb. Force on i:
-    eps (a/x^5 - 1/x^2) / Rb along e_ij. ``min_gap`` is x Rb [length],
-    ``stiff`` sum |phi''| + |phi'|/r, ``bad[i]`` a j with x <= 0.
-    """
-    n = pos.shape[0]
-    a = (theta - 2.0 + delta) ** 3
-    xc = r_cut - 2.0 + delta
-    ec = eps * (a / (4.0 * xc ** 4) - 1.0 / xc)
-    for i in prange(n):
-        min_gap[i] = 1e300
-        stiff[i] = 0.0
-        bad[i] = -1
-        if not mask[i]:
-            continue
-        fx = 0.0; fy = 0.0; fz = 0.0
-        e = 0.0
-        w00 = 0.0; w01 = 0.0; w02 = 0.0; w11 = 0.0; w12 = 0.0; w22 = 0.0
-        d = np.empty(3)
-        for s in range(start[i], start[i + 1]):
-            j = nbrs[s]
-            if not mask[j]:
-                continue
-            d[0] = pos[i, 0] - pos[j, 0]
-            d[1] = pos[i, 1] - pos[j, 1]
-            d[2] = pos[i, 2] - pos[j, 2]
-            min_image(d, lengths, periodic)
-            r = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            rb = 0.5 * (radius[i] + radius[j])
-            x = r / rb - 2.0 + delta
-            if x <= 0.0:
-                bad[i] = j
-                min_gap[i] = 0.0
+                bad[j] = i
+                gi = 0.0
+                min_gap[j] = 0.0
                 continue
             if x >= xc:
                 continue
-            if x * rb < min_gap[i]:
-                min_gap[i] = x * rb
+            g = x * rb
+            gi = min(gi, g)
+            min_gap[j] = min(min_gap[j], g)
             ix = 1.0 / x
-            ix2 = ix * ix
-            ix5 = ix2 * ix2 * ix
-            fmag = eps * (a * ix5 - ix2) / rb          # > 0 repulsive
-            fr = fmag / r
-            fx += fr * d[0]; fy += fr * d[1]; fz += fr * d[2]
-            k2 = eps * (5.0 * a * ix5 * ix - 2.0 * ix2 * ix) / (rb * rb)
-            stiff[i] += abs(k2) + abs(fr)
+            if kind == REPULSION:
+                ix4 = ix * ix * ix * ix
+                fmag = eps * ix4 * ix
+                fr = fmag / r
+                k = 5.0 * fmag * ix + fr
+                u = 0.25 * eps * ix4 - ec
+            else:
+                ix2 = ix * ix
+                ix5 = ix2 * ix2 * ix
+                fmag = eps * (a * ix5 - ix2) / rb          # > 0 repulsive
+                fr = fmag / r
+                k = abs(eps * (5.0 * a * ix5 * ix - 2.0 * ix2 * ix) / (rb * rb)) + abs(fr)
+                u = eps * (0.25 * a * ix2 * ix2 - ix) - ec
+            stiff[i] += k
+            stiff[j] += k
+            gx = fr * dx; gy = fr * dy; gz = fr * dz
+            fx += gx; fy += gy; fz += gz
+            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
             if need_energy:
-                e += 0.5 * (eps * (0.25 * a * ix2 * ix2 - ix) - ec)
+                energy_i[i] += 0.5 * u
+                energy_i[j] += 0.5 * u
             if need_virial:
                 h = 0.5 * fr
-                w00 += h * d[0] * d[0]; w01 += h * d[0] * d[1]; w02 += h * d[0] * d[2]
-                w11 += h * d[1] * d[1]; w12 += h * d[1] * d[2]; w22 += h * d[2] * d[2]
+                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
+                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
+                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
+                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
-        if need_energy:
-            energy_i[i] += e
-        if need_virial:
-            virial_i[i, 0] += w00; virial_i[i, 1] += w01; virial_i[i, 2] += w02
-            virial_i[i, 3] += w11; virial_i[i, 4] += w12; virial_i[i, 5] += w22
+        min_gap[i] = gi
+
+
+@njit(parallel=True, cache=True)
+def gap_forces_half(kind, pos, radius, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
+                    half, eps, theta, delta, gap_cut, mask, all_in, force, energy_i, virial_i, min_gap, stiff, bad,
+                    need_energy, need_virial):
+    """The packing potentials over the engine's cell-sorted half list, each pair
+    once with Newton's third law, colour classes of cell units in parallel
+    (race-free, the same bits for any thread count). ``kind`` REPULSION: (3.1)
+    phi = eps/(4x^4) - eps/(4x_c^4), x = r - (R_i + R_j) + delta, cut at
+    x_c = ``gap_cut``; CONTACT_POTENTIAL: (3.2) phi = eps[a/(4x^4) - 1/x] - phi(r_c),
+    x = r/Rb - 2 + delta, a = (theta - 2 + delta)^3, Rb = (R_i + R_j)/2, cut at
+    r_c = ``gap_cut`` Rb. Also per particle: the smallest gap x Rb (``min_gap``),
+    the Hessian diagonal estimate sum |phi''| + |phi'|/r (``stiff``) and a partner
+    inside the singularity (``bad``). Inputs in sorted order; the caller zeroes the outputs
+    and sets ``min_gap`` to its no-neighbour value and ``bad`` to -1 (``bad``
+    gets a sorted partner index)."""
+    box = box_scalars(lengths, periodic)
+    if kind == REPULSION:
+        a = 0.0
+        xc = gap_cut
+        ec = eps / (4.0 * gap_cut ** 4)
+    else:
+        a = (theta - 2.0 + delta) ** 3
+        xc = gap_cut - 2.0 + delta
+        ec = eps * (a / (4.0 * xc ** 4) - 1.0 / xc)
+    for k in range(class_start.shape[0] - 1):
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                c = class_cells[q]
+                if kind == REPULSION:
+                    _gap_rows(cell_start[c], cell_start[c + 1], REPULSION, pos, radius, box, counts, half, eps,
+                              delta, gap_cut, a, xc, ec, mask, all_in, force, energy_i, virial_i, min_gap, stiff,
+                              bad, need_energy, need_virial)
+                else:
+                    _gap_rows(cell_start[c], cell_start[c + 1], CONTACT_POTENTIAL, pos, radius, box, counts, half,
+                              eps, delta, gap_cut, a, xc, ec, mask, all_in, force, energy_i, virial_i, min_gap,
+                              stiff, bad, need_energy, need_virial)
 
 
 @njit(inline="always", cache=True)
@@ -161,71 +147,6 @@ def coube_normal_force(delta, delta_min, rb, sigma_n, big_i, big_j):
     x = big_i + big_j * delta_min / (2.0 * rb)
     f = sigma_n * rb * (0.5 * x * delta - (0.5 * x - K_L) * delta_min)
     return f if f > 0.0 else 0.0
-
-
-@njit(parallel=True, cache=True)
-def coube_forces(pos, vel, radius, lengths, periodic, start, nbrs, sigma_n, big_i, big_j, damping, mask,
-                 slot_dmin, force, virial_i, ncontact, max_overlap, need_virial):
-    """Coube pair force with history and normal damping (3.5):
-
-        F_ij = F(delta, delta_min) e_ij - C (e_ij . v_ij) e_ij   (contacts, delta = R_i + R_j - r > 0)
-
-    R is the pair's mean radius. ``slot_dmin[s]`` is the largest overlap reached
-    by the pair of list slot s (i.e. 2R - r_min), updated here; both slots of a
-    pair see the same distance and stay equal. Per particle: contacts
-    ``ncontact[i]`` and the largest overlap ``max_overlap[i]`` [in units of R].
-    """
-    n = pos.shape[0]
-    lx, ly, lz = lengths[0], lengths[1], lengths[2]
-    ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
-    px, py, pz = periodic[0], periodic[1], periodic[2]
-    for i in prange(n):
-        ncontact[i] = 0
-        max_overlap[i] = 0.0
-        if not mask[i]:
-            continue
-        fx = 0.0; fy = 0.0; fz = 0.0
-        w00 = 0.0; w01 = 0.0; w02 = 0.0; w11 = 0.0; w12 = 0.0; w22 = 0.0
-        xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
-        ri = radius[i]
-        for s in range(start[i], start[i + 1]):
-            j = nbrs[s]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            if px:
-                dx -= lx * np.rint(dx * ilx)
-            if py:
-                dy -= ly * np.rint(dy * ily)
-            if pz:
-                dz -= lz * np.rint(dz * ilz)
-            r2 = dx * dx + dy * dy + dz * dz
-            rs = ri + radius[j]
-            if r2 >= rs * rs or not mask[j]:
-                continue
-            r = np.sqrt(r2)
-            rb = 0.5 * rs
-            dl = rs - r
-            dm = slot_dmin[s]
-            fn = coube_normal_force(dl, dm, rb, sigma_n, big_i, big_j)
-            if dl > dm:
-                slot_dmin[s] = dl
-            ir = 1.0 / r
-            ex = dx * ir; ey = dy * ir; ez = dz * ir
-            vn = ex * (vel[i, 0] - vel[j, 0]) + ey * (vel[i, 1] - vel[j, 1]) + ez * (vel[i, 2] - vel[j, 2])
-            f = fn - damping * vn
-            fx += f * ex; fy += f * ey; fz += f * ez
-            ncontact[i] += 1
-            if dl / rb > max_overlap[i]:
-                max_overlap[i] = dl / rb
-            if need_virial:
-                h = 0.5 * f * ir
-                w00 += h * dx * dx; w01 += h * dx * dy; w02 += h * dx * dz
-                w11 += h * dy * dy; w12 += h * dy * dz; w22 += h * dz * dz
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
-        if need_virial:
-            virial_i[i, 0] += w00; virial_i[i, 1] += w01; virial_i[i, 2] += w02
-            virial_i[i, 3] += w11; virial_i[i, 4] += w12; virial_i[i, 5] += w22
 
 
 @njit(inline="always", cache=True)
@@ -295,7 +216,8 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
 def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
                    half, sigma_n, big_i, big_j, damping, mask, all_in, slot_start, dmin, force, virial_i, row_max,
                    need_virial):
-    """:func:`coube_forces` over the engine's cell-sorted half list, each pair
+    """Coube pair force with history and normal damping (3.5) over the engine's
+    cell-sorted half list, each pair
     once with Newton's third law (F_j −= F_ij), colour classes of cell units in
     parallel (race-free; the same bits for any thread count; on one thread this
     parallel driver measured 2.4x faster than a plain serial loop over the same
@@ -404,31 +326,6 @@ def half_slots_to_history(order, counts, half, slot_start, dmin):
                 values[k] = dmin[slot_start[s] + m]
                 k += 1
     return keys, values
-
-
-@njit(parallel=True, cache=True)
-def history_to_slots(n, start, nbrs, keys, values, slot_dmin):
-    """Fill the per-slot history from the pair store (sorted int64 keys
-    ``min(i,j) * n + max(i,j)`` with values delta_min); absent pairs get 0."""
-    m = keys.shape[0]
-    for i in prange(n):
-        for s in range(start[i], start[i + 1]):
-            j = nbrs[s]
-            a = i if i < j else j
-            b = j if i < j else i
-            key = a * n + b
-            lo = 0
-            hi = m
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if keys[mid] < key:
-                    lo = mid + 1
-                else:
-                    hi = mid
-            if lo < m and keys[lo] == key:
-                slot_dmin[s] = values[lo]
-            else:
-                slot_dmin[s] = 0.0
 
 
 @njit(parallel=True, cache=True)

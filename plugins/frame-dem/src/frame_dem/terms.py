@@ -119,17 +119,26 @@ class _Base:
 
 
 class _GapTerm(_Base):
-    """Shared by (3.1) and (3.2): singularity check and the gap/stiffness arrays
-    read by the ``dem_overdamped`` integrator."""
+    """Shared by (3.1) and (3.2): the half-list kernel, the singularity check and
+    the gap/stiffness arrays read by the ``dem_overdamped`` / ``dem_damped``
+    integrators (original order)."""
 
     equation = ""
+    kind = K.REPULSION
+    no_gap = 1e300
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
         n = engine.n
+        self.all_in = bool(self.mask.all())
         self.min_gap = np.zeros(n)
         self.stiffness = np.zeros(n)
         self.bad = np.full(n, -1, dtype=np.int64)
+        self._built = None
+        self._pos_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
+        self._e_s = np.zeros(n); self._w_s = np.zeros((n, 6))
+        self._g_s = np.zeros(n); self._k_s = np.zeros(n); self._b_s = np.full(n, -1, dtype=np.int64)
+        self._radius_s = np.zeros(n)
 
     def _check(self, eng):
         if np.any(self.bad >= 0):
@@ -143,45 +152,62 @@ class _GapTerm(_Base):
                 f"overlapping start or time step too large", step=eng.step, quantity="pair distance")
 
     def compute(self, eng, need_energy, need_virial):
-        self._e[:] = 0.0
-        self._w[:] = 0.0
-        self._kernel(eng, need_energy, need_virial)
+        h = eng.hlist
+        order = h.order
+        if self._built is not h:
+            self._mask_s = np.ascontiguousarray(self.mask[order])
+            self._built = h
+        np.take(self.radius, order, out=self._radius_s)   # radii may change between steps (growth)
+        gather_rows(eng.pos, order, self._pos_s)
+        self._f_s[:] = 0.0
+        self._e_s[:] = 0.0
+        self._w_s[:] = 0.0
+        self._g_s[:] = self.no_gap
+        self._k_s[:] = 0.0
+        self._b_s[:] = -1
+        K.gap_forces_half(self.kind, self._pos_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
+                          h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.eps,
+                          getattr(self, "theta", 0.0), self.delta, self.gap_cut, self._mask_s, self.all_in,
+                          self._f_s, self._e_s, self._w_s, self._g_s, self._k_s, self._b_s, need_energy,
+                          need_virial)
+        scatter_add_rows(self._f_s, order, eng.force)
+        self.min_gap[order] = self._g_s
+        self.stiffness[order] = self._k_s
+        self.bad[order] = np.where(self._b_s >= 0, order[np.maximum(self._b_s, 0)], -1)
+        if need_energy:
+            self._e[order] = self._e_s
+        if need_virial:
+            self._w[order] = self._w_s
         self._check(eng)
         self._have = (need_energy, need_virial)
-        e = float(self._e.sum()) if need_energy else 0.0
-        w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
+        e = float(self._e_s.sum()) if need_energy else 0.0
+        w = sym6_to_3x3(self._w_s.sum(axis=0)) if need_virial else None
         return e, w
 
 
 class NumbaRepulsion(_GapTerm):
     equation = "(3.1)"
+    kind = K.REPULSION
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
         p = rt.params
         self.eps, self.delta, self.gap_cut = float(p["epsilon"]), float(p["delta"]), float(p["gap_cut"])
+        self.no_gap = self.gap_cut
         self.cutoff = 2.0 * _max_radius(rt) + self.gap_cut
-
-    def _kernel(self, eng, ne, nv):
-        K.repulsion_forces(eng.pos, self.radius, eng.lengths, eng.periodic, eng.nbr_start, eng.nbrs, self.eps,
-                           self.delta, self.gap_cut, self.mask, eng.force, self._e, self._w, self.min_gap,
-                           self.stiffness, self.bad, ne, nv)
 
 
 class NumbaContact(_GapTerm):
     equation = "(3.2)"
+    kind = K.CONTACT_POTENTIAL
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
         p = rt.params
         self.eps, self.theta, self.delta, self.r_cut = (float(p["epsilon"]), float(p["theta"]), float(p["delta"]),
                                                         float(p["r_cut"]))
+        self.gap_cut = self.r_cut
         self.cutoff = self.r_cut * float(np.max(self.radius))
-
-    def _kernel(self, eng, ne, nv):
-        K.contact_potential_forces(eng.pos, self.radius, eng.lengths, eng.periodic, eng.nbr_start, eng.nbrs,
-                                   self.eps, self.theta, self.delta, self.r_cut, self.mask, eng.force, self._e,
-                                   self._w, self.min_gap, self.stiffness, self.bad, ne, nv)
 
 
 class PairHistory:
@@ -234,7 +260,7 @@ class NumbaCoube(_Base):
         self._lengths = engine.lengths
         self._periodic = engine.periodic
         self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
-        self._w_s = np.zeros((n, 6)); self._row_max = np.zeros(n)
+        self._w_s = np.zeros((n, 6)); self._row_max = np.zeros(n); self._radius_s = np.zeros(n)
         self._dummy_w = np.zeros((1, 6))
 
     def _flush(self):
@@ -252,7 +278,6 @@ class NumbaCoube(_Base):
         self.slot_dmin = np.zeros(int(self._slot_start[-1]))
         K.history_to_half_slots(h.order, h.counts, h.half, self._slot_start, self.history.keys, self.history.values,
                                 self.slot_dmin)
-        self._radius_s = np.ascontiguousarray(self.radius[h.order])
         self._mask_s = np.ascontiguousarray(self.mask[h.order])
         self._slots_valid = True
 
@@ -261,6 +286,7 @@ class NumbaCoube(_Base):
             self._remap(eng)
         h = eng.hlist
         order = h.order
+        np.take(self.radius, order, out=self._radius_s)   # radii may change between steps
         gather_rows(eng.pos, order, self._pos_s)
         if self.damping != 0.0:   # the kernel reads velocities only for the damping (3.5)
             gather_rows(eng.vel, order, self._vel_s)
