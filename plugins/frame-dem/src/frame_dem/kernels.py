@@ -19,6 +19,10 @@ from frame.backends.rng import gaussian
 #: Prandtl constant of the Coube law (3.3): k_L = pi (2 + pi) / sqrt(3)
 K_L = np.pi * (2.0 + np.pi) / np.sqrt(3.0)
 
+#: ``kind`` of :func:`gap_forces_half`
+REPULSION = 0
+CONTACT_POTENTIAL = 1
+
 
 @njit(inline="always", cache=True)
 def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut, a, xc, ec, mask, all_in, force,
