@@ -111,8 +111,11 @@ def main():
     doc = {"benchmark": "lj_fluid", "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
                                                 "processor": platform.processor()},
            "versions": frame.versions(), "rows": rows,
-           "notes": "particle-steps per second; ratio > 1 means frame is faster. Kernel: full neighbour list "
-                    "(each pair computed twice, race-free, thread-count independent)."}
+           "notes": "particle-steps per second; ratio = frame / LAMMPS (> 1: frame is faster; the issue's "
+                    "target 'within 1.5x of LAMMPS' time' is ratio >= 0.667). LAMMPS: the peer file's rebuild "
+                    "every 20 steps without check (lammps_1t, lammps_2t_omp) and frame's criterion "
+                    "(lammps_1t_check). frame kernel: cell-sorted half list with Newton's third law, colour "
+                    "classes of cell units (race-free, the same bits for any thread count)."}
     if have_lammps:
         from lammps import lammps
         doc["versions"]["lammps"] = str(lammps(cmdargs=["-log", "none", "-screen", "none"]).version())

@@ -13,7 +13,7 @@ LAMMPS: 1 MPI rank in this process and 2 ranks under mpiexec, skins scanned
 for N = 12 000 … ``--max-n`` (slab replicated in x and y) and memory per
 particle.
 
-Run:  .venv/bin/python bench/bench_mdpd.py [--steps 200] [--max-n 110000] [--out bench/results/mdpd.json]
+Run:  .venv/bin/python bench/bench_mdpd.py [--steps 200] [--max-n 1000000] [--out bench/results/mdpd.json]
 """
 from __future__ import annotations
 
@@ -153,7 +153,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--equil", type=int, default=500)
-    ap.add_argument("--max-n", type=int, default=110000)
+    ap.add_argument("--max-n", type=int, default=1000000)
     ap.add_argument("--frame-skins", default="0.3,0.45")
     ap.add_argument("--lammps-skins", default="0.2,0.3,0.4")
     ap.add_argument("--out", default=os.path.join("bench", "results", "mdpd.json"))
@@ -193,8 +193,7 @@ def main():
     # cost per particle-step vs N (frame, 2 threads, best uniform skin)
     skin = ratios["2core_uniform"]["frame_skin"]
     scaling = []
-    nx = 1
-    while True:
+    for nx in (1, 2, 4, 9):            # 12 000, 48 000, 192 000, 972 000 particles
         ny = nx
         n = int(6 * 100 * nx * ny * 20)
         if n > a.max_n * 1.01 and nx > 1:
@@ -203,9 +202,6 @@ def main():
         r = frame_run(sN, max(50, a.steps // (nx * ny)), 2, skin)
         r["ns_per_particle_step"] = 1e9 / r["particle_steps_per_second"]
         scaling.append(r); print(r, flush=True)
-        nx = {1: 2, 2: 3, 3: 4}.get(nx, nx + 1)
-        if nx > 4:
-            break
     doc = {"benchmark": "mdpd slab, thesis parameters, Lucy kernel", "steps": a.steps, "n": s.n,
            "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor(),
                        "numba_threads_max": numba.config.NUMBA_NUM_THREADS,

@@ -443,17 +443,18 @@ def build_sorted_list(pos, lengths, periodic, r_list, cap_hint: int = 0):
     return h.order, h.rank, start, nbrs
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def max_displacement_exceeds(pos, ref, limit):
-    """True when some particle moved more than ``limit`` since ``ref``."""
+    """True when some particle moved more than ``limit`` since ``ref`` (every
+    step: a threaded count, no early exit, since mostly none has)."""
     lim2 = limit * limit
-    for i in range(pos.shape[0]):
+    n_over = 0
+    for i in prange(pos.shape[0]):
         dx = pos[i, 0] - ref[i, 0]
         dy = pos[i, 1] - ref[i, 1]
         dz = pos[i, 2] - ref[i, 2]
-        if dx * dx + dy * dy + dz * dz > lim2:
-            return True
-    return False
+        n_over += 1 if dx * dx + dy * dy + dz * dz > lim2 else 0
+    return n_over > 0
 
 
 @njit(cache=True)

@@ -235,7 +235,11 @@ def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start,
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
                 c = class_cells[q]
-                if all_in:   # a constant inside: the mask loads compile out of this copy of the loop
+                if all_in and damping == 0.0 and not need_virial:
+                    # the common case with constants: mask, velocity and virial code compile out of this copy
+                    _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
+                                big_i, big_j, 0.0, mask, True, slot_start, dmin, force, virial_i, row_max, False)
+                elif all_in:   # a constant inside: the mask loads compile out of this copy of the loop
                     _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
                                 big_i, big_j, damping, mask, True, slot_start, dmin, force, virial_i, row_max,
                                 need_virial)
