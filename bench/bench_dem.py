@@ -35,18 +35,20 @@ PY = sys.executable
 
 def gen_child(n, f, seed, out):
     from frame_dem.packing import PackingLog, generate_packing
-    from frame_dem.stats import packing_statistics
+    from frame_dem.stats import packing_statistics, rdf, rdf_peaks
     log = PackingLog()
     t = time.perf_counter()
     pos, rad, box = generate_packing(n, f, seed=seed, log=log)
     wall = time.perf_counter() - t
     st = packing_statistics(pos, rad, box, volume=box.volume)
+    r, g = rdf(pos, box, r_max=5.0, dr=0.02)
+    peaks = rdf_peaks(r, g)
     np.savez(out, pos=pos, rad=rad, L=box.lengths)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps({"n": n, "relative_density": st["relative_density"], "wall_seconds": wall,
                       "stage_wall_seconds": log.wall, "steps": log.steps, "backoffs": log.backoffs,
                       "mean_coordination": st["mean_coordination"], "p_z": st["p_z"][:12].tolist(),
-                      "connected_fraction": st["connected_fraction"], "peak_rss_mib": rss}))
+                      "connected_fraction": st["connected_fraction"], "peak_rss_mib": rss, "rdf_peaks_R": peaks}))
 
 
 def frame_child(path, steps, scale, skin, threads=0):

@@ -2,6 +2,7 @@
 import os
 import shutil
 
+import numba
 import numpy as np
 import pytest
 
@@ -206,3 +207,32 @@ def test_pressing_scene(tmp_path):
     assert res["final_relative_density"].value > 0.6
     assert res["final_punch_pressure"].value == pytest.approx(370e6, rel=0.02)
     assert (tmp_path / "pressing.png").exists() and (tmp_path / "trajectory.h5").exists()
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+@pytest.mark.parametrize("term", ["dem_coube", "dem_contact"])
+def test_thread_count_independent(term):
+    """Newton's-third-law kernels over the colour schedule (here x-plane blocks:
+    8 cells per edge): 1 and 2 threads give the same trajectory to the bit, and
+    the forces sum to zero (each pair once, F_j = -F_i)."""
+    a = 2 * np.sqrt(2) * (0.99 if term == "dem_coube" else 1.0006)   # fcc, nearest neighbours at 1.98 / 2.0012 R
+    pos, L = frame.fcc_lattice(8, 4 / a ** 3)
+    rng = np.random.default_rng(5)
+    pos = pos + rng.normal(scale=0.002 if term == "dem_coube" else 0.0001, size=pos.shape)
+    n = len(pos)
+    params = {"sigma_n": 1.0, "damping": 0.5} if term == "dem_coube" else {"epsilon": 1.0}
+    out = []
+    for threads in (1, 2):
+        s = frame.System(pos, frame.Box(L), arrays={"radius": np.ones(n)}, units="dem",
+                         velocities=rng.normal(scale=0.01, size=(n, 3)) if threads == 1 else out[0][2])
+        from frame_dem.integrators import Damped
+        integ = frame.VelocityVerlet(dt=0.005) if term == "dem_coube" else Damped(dt=1e-3, gamma=1.0)
+        sim = frame.Simulation(s, frame.ForceField([frame.Term(term, params=params)]), integ,
+                               backend=frame.NumbaBackend(skin=0.2, threads=threads))
+        assert sim.engine.hlist.ncell[0] >= 8
+        f = sim.engine.force
+        assert np.abs(f).max() > 1e-3 and np.abs(f.sum(0)).max() < 1e-12 * np.abs(f).sum()
+        v0 = s.velocities.copy()
+        sim.run(40)
+        out.append((sim.engine.pos.copy(), sim.engine.vel.copy(), v0))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

@@ -40,7 +40,7 @@ class PackingScene(Scene):
         Param("n_shake", 500, "", "step 1: Brownian steps of the halved-diameter gas", low=0, kind=int),
         Param("ds", 1e-4, "R", "step 2: radius increment per step (halved at every stop); tested 5e-5..2.5e-4",
               low=0, low_inclusive=False, high=0.01),
-        Param("n_contact", 10000, "", "step 3: contact-formation steps under (3.2); Z grows with it", low=0, kind=int),
+        Param("n_contact", 30000, "", "step 3: contact-formation steps under (3.2); Z grows with it", low=0, kind=int),
         Param("shape", "block", "", "cut-out shape", choices=("block", "sphere", "cylinder", "gear")),
         Param("shape_size", 0.9, "L/2", "radius of the cut-out (outer radius of the gear) in units of half the box",
               low=0.1, high=1.0),
