@@ -41,8 +41,8 @@ def gen_child(n, f, seed, out):
     pos, rad, box = generate_packing(n, f, seed=seed, log=log)
     wall = time.perf_counter() - t
     st = packing_statistics(pos, rad, box, volume=box.volume)
-    r, g = rdf(pos, box, r_max=5.0, dr=0.02)
-    peaks = rdf_peaks(r, g)
+    r, g, c = rdf(pos, box, r_max=5.0, dr=0.02, return_counts=True)
+    peaks = rdf_peaks(r, g, counts=c)
     np.savez(out, pos=pos, rad=rad, L=box.lengths)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps({"n": n, "relative_density": st["relative_density"], "wall_seconds": wall,

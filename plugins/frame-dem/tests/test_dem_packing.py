@@ -82,10 +82,11 @@ def test_growth_backoff_and_jam_error():
 def test_rdf_peaks_060():
     """g(r) at 0.60: contact peak at 2R, split second peak near 2 sqrt(3) R and 4R (3 %).
     At 0.60 the 2 sqrt(3) part is a shoulder before a plateau: its position is the
-    first local maximum (see rdf_peaks); needs the longer contact formation (Z ~ 5.4)."""
-    pos, rad, box = P.generate_packing(3000, 0.60, seed=1, n_contact=30000)
-    r, g = rdf(pos, box, r_max=5.0, dr=0.02)
-    pk = rdf_peaks(r, g)
+    first local maximum (see rdf_peaks); needs the longer contact formation (Z ~ 5.4,
+    the generator's default)."""
+    pos, rad, box = P.generate_packing(3000, 0.60, seed=1)      # default contact formation: 30 000 steps
+    r, g, c = rdf(pos, box, r_max=5.0, dr=0.02, return_counts=True)
+    pk = rdf_peaks(r, g, counts=c)
     assert abs(pk["first"] - 2.0) < 0.03 * 2.0
     assert abs(pk["second_a"] - 2 * np.sqrt(3)) < 0.03 * 2 * np.sqrt(3)
     assert abs(pk["second_b"] - 4.0) < 0.03 * 4.0
@@ -234,3 +235,27 @@ def test_gap_and_stiffness_match_brute_force(kind, params, radius, f):
     np.testing.assert_allclose(t.min_gap, np.minimum(gap, no_gap), rtol=1e-12)
     np.testing.assert_allclose(t.stiffness, stiff, rtol=1e-10)
     assert (t.bad == -1).all()
+
+
+def test_rdf_peak_finder_resolves_a_sharp_subpeak_and_ignores_noise():
+    """rdf_peaks on synthetic g(r): a narrow spike at 2 sqrt(3) R on a rising
+    plateau (as in a 10^5-particle packing at 0.60) is found in the raw g when
+    the bin counts make it significant, while the running mean smears it to the
+    plateau; pure Poisson noise on the plateau without a spike gives no raw
+    peak (the smoothed rule is used)."""
+    rng = np.random.default_rng(3)
+    r = np.arange(0.01, 5.0, 0.02)
+    plateau = 0.6 + 0.7 / (1 + np.exp(-(r - 3.35) / 0.05)) + 0.3 * np.exp(-((r - 3.96) / 0.03) ** 2)
+    spike = 0.12 * np.exp(-((r - 2 * np.sqrt(3)) / 0.012) ** 2)
+    mean_counts = 2e5 * r ** 2 / 25
+    for with_spike, scale, expect_raw in [(True, 1.0, True), (False, 1e-3, False)]:
+        g0 = plateau + (spike if with_spike else 0.0)
+        c = rng.poisson(g0 * mean_counts * scale)
+        g = c / (mean_counts * scale)
+        with_counts = rdf_peaks(r, g, counts=c)
+        smoothed = rdf_peaks(r, g)
+        if expect_raw:
+            assert abs(with_counts["second_a"] - 2 * np.sqrt(3)) <= 0.021
+            assert smoothed["second_a"] > 3.5        # the running mean loses it
+        else:
+            assert with_counts["second_a"] == smoothed["second_a"]

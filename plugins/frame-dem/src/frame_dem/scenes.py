@@ -77,7 +77,7 @@ class PackingScene(Scene):
             res["relative_density_sampled"] = Result(f, e, "", "Monte Carlo covered fraction")
             res["rdf_r"] = Result(st["rdf_r"], None, "R")
             res["rdf"] = Result(st["rdf"], None, "")
-            pk = rdf_peaks(st["rdf_r"], st["rdf"])
+            pk = rdf_peaks(st["rdf_r"], st["rdf"], counts=st["rdf_counts"])
             for k, v in pk.items():
                 res[f"rdf_peak_{k}"] = Result(v, None, "R")
         files = {}
