@@ -10,7 +10,7 @@ start from the same state, equilibrated by frame. frame: 1 and 2 numba
 threads, noise uniform (default) and gaussian (LAMMPS' kind), skins scanned;
 LAMMPS: 1 MPI rank in this process and 2 ranks under mpiexec, skins scanned
 (the peer file's 0.3 and the best one). Then frame's cost per particle-step
-for N = 12 000 … ``--max-n`` (slab replicated in x and y) and memory per
+for N = 12 000 … ``--max-n`` (the equilibrated slab tiled in x and y) and memory per
 particle.
 
 Run:  .venv/bin/python bench/bench_mdpd.py [--steps 200] [--max-n 1000000] [--out bench/results/mdpd.json]
@@ -53,6 +53,18 @@ def slab(nx=1, ny=1, seed=12345):
     rng = np.random.default_rng(seed)
     pos = np.column_stack([rng.random(n) * L[0], rng.random(n) * L[1], 10 + rng.random(n) * 20])
     return frame.System(pos, frame.Box(L), velocities=frame.maxwell_boltzmann(np.ones(n), 1.0, seed), units="dpd")
+
+
+def tile(s, nx, ny):
+    """The equilibrated slab repeated nx x ny times in x and y (periodic there,
+    so the copy is an equilibrated state of the larger box: the same local
+    structure, temperature and list-rebuild rate as the original)."""
+    L = np.asarray(s.box.lengths, float)
+    pos = np.asarray(s.positions, float)
+    shifts = [(i * L[0], j * L[1], 0.0) for i in range(nx) for j in range(ny)]
+    p = np.concatenate([pos + np.array(d) for d in shifts])
+    v = np.concatenate([np.asarray(s.velocities, float)] * len(shifts))
+    return frame.System(p, frame.Box([L[0] * nx, L[1] * ny, L[2]]), velocities=v, units="dpd")
 
 
 def equilibrate(s, steps):
@@ -198,7 +210,7 @@ def main():
         n = int(6 * 100 * nx * ny * 20)
         if n > a.max_n * 1.01 and nx > 1:
             break
-        sN = s if nx == 1 else equilibrate(slab(nx, ny), 50)
+        sN = s if nx == 1 else tile(s, nx, ny)
         r = frame_run(sN, max(50, a.steps // (nx * ny)), 2, skin)
         r["ns_per_particle_step"] = 1e9 / r["particle_steps_per_second"]
         scaling.append(r); print(r, flush=True)
