@@ -12,6 +12,18 @@ from .rng import gaussian
 
 
 @njit(inline="always", cache=True)
+def add_pair_virial(virial_i, i, j, h, dx, dy, dz):
+    """Half of the pair virial r_ij ⊗ f_ij to each of i and j: ``h`` = f/(2r)
+    [energy/length²] times (xx, xy, xz, yy, yz, zz) of the displacement."""
+    w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
+    w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
+    virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+    virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+    virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
+    virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+
+
+@njit(inline="always", cache=True)
 def box_scalars(lengths, periodic):
     """(L_x, L_y, L_z, 1/L_x, 1/L_y, 1/L_z) with 0, 0 on free axes, so that
     d -= L rint(d / L) is the minimum image on periodic axes and a no-op on
@@ -56,13 +68,7 @@ def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6
                 energy_i[i] += u
                 energy_i[j] += u
             if need_virial:
-                h = 0.5 * fr
-                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+                add_pair_virial(virial_i, i, j, 0.5 * fr, dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
 
 
@@ -127,13 +133,7 @@ def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c
                 energy_i[i] += u
                 energy_i[j] += u
             if need_virial:
-                h = 0.5 * fr
-                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+                add_pair_virial(virial_i, i, j, 0.5 * fr, dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 
 from frame.backends.neighbors import min_image
-from frame.backends.numba_kernels import box_scalars
+from frame.backends.numba_kernels import add_pair_virial, box_scalars
 from frame.backends.rng import gaussian
 
 #: Prandtl constant of the Coube law (3.3): k_L = pi (2 + pi) / sqrt(3)
@@ -87,13 +87,7 @@ def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut,
                 energy_i[i] += 0.5 * u
                 energy_i[j] += 0.5 * u
             if need_virial:
-                h = 0.5 * fr
-                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+                add_pair_virial(virial_i, i, j, 0.5 * fr, dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
         min_gap[i] = gi
 
@@ -205,13 +199,7 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
             force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
             moi = max(moi, w * dl * irb)
             if need_virial:
-                h = 0.5 * f
-                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+                add_pair_virial(virial_i, i, j, 0.5 * f, dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
         row_max[i] = moi
 

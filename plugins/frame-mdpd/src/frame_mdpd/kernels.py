@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from frame.backends.numba_kernels import add_pair_virial
 from frame.backends.rng import uniform
 
 WARREN = 0
@@ -312,13 +313,7 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
                 energy_i[i] += eh
                 energy_i[j] += eh
             if need_virial:
-                h = 0.5 * (f if virial_all else fc * ir)
-                w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-                w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+                add_pair_virial(virial_i, i, j, 0.5 * (f if virial_all else fc * ir), dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
 
 
