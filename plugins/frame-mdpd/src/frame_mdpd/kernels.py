@@ -115,6 +115,34 @@ def density_pass(pos, lengths, periodic, start, nbrs, mask, all_in, rd, rc, kern
         rho[i] = cw * s
 
 
+@njit(inline="always", cache=True)
+def _pair_force(dx, dy, dz, r2, a_ij, rc_ij, b, rho_sum, ird, plain_weight, thermo, dvx, dvy, dvz, gamma, sigma_dt,
+                seed, step, id_i, id_j, gaussian_noise):
+    """One pair of pass 2 (see :func:`force_pass`): returns (f/r with the
+    thermostat, f_C/r conservative only, ω_C, 1/r) for 0 < r < r_c;
+    ``rho_sum`` = ρ̄_i + ρ̄_j, (dvx, dvy, dvz) = v_i − v_j."""
+    r = np.sqrt(r2)
+    ir = 1.0 / r
+    wc = 1.0 - r / rc_ij
+    fc = a_ij * wc
+    u = max(1.0 - r * ird, 0.0)   # branch-free: 0 beyond r_d
+    if plain_weight:
+        fc += b * rho_sum * u
+    else:
+        fc += b * rho_sum * 5.25 * (1.0 - u) * u * u
+    f = fc
+    if thermo:
+        dot = (dx * dvx + dy * dvy + dz * dvz) * ir
+        lo = id_i if id_i < id_j else id_j
+        hi = id_j if id_i < id_j else id_i
+        if gaussian_noise:
+            z = normal_ppf(uniform(seed, step, lo, hi, 0))
+        else:
+            z = SQRT3 * (2.0 * uniform(seed, step, lo, hi, 0) - 1.0)
+        f += -gamma * wc * wc * dot + sigma_dt * wc * z
+    return f * ir, fc * ir, wc, ir
+
+
 @njit(parallel=True, fastmath=False, cache=True)
 def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc, rd, kernel, lammps_weight,
                rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
@@ -159,33 +187,14 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rcij * rcij or r2 == 0.0:
                 continue
-            r = np.sqrt(r2)
-            ir = 1.0 / r
-            wc = 1.0 - r / rcij
-            fc = A[ti, tj] * wc
-            u = max(1.0 - r * ird, 0.0)   # branch-free: 0 beyond r_d
-            if plain_weight:
-                fc += B * (rhoi + rho[j]) * u
-            else:
-                fc += B * (rhoi + rho[j]) * 5.25 * (1.0 - u) * u * u
-            f = fc
-            if thermo:
-                dot = (dx * (vxi - vel[j, 0]) + dy * (vyi - vel[j, 1]) + dz * (vzi - vel[j, 2])) * ir
-                gi = ids[i]
-                gj = ids[j]
-                a = gi if gi < gj else gj
-                b = gj if gi < gj else gi
-                if gaussian_noise:
-                    z = normal_ppf(uniform(seed, step, a, b, 0))
-                else:
-                    z = SQRT3 * (2.0 * uniform(seed, step, a, b, 0) - 1.0)
-                f += -gamma * wc * wc * dot + sigma_dt * wc * z
-            f *= ir
+            f, fc, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight, thermo,
+                                        vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma, sigma_dt, seed,
+                                        step, ids[i], ids[j], gaussian_noise)
             fx += f * dx; fy += f * dy; fz += f * dz
             if need_energy:
                 e += 0.25 * A[ti, tj] * rcij * wc * wc
             if need_virial:
-                h = 0.5 * (f if virial_all else fc * ir)
+                h = 0.5 * (f if virial_all else fc)
                 w00 += h * dx * dx; w01 += h * dx * dy; w02 += h * dx * dz
                 w11 += h * dy * dy; w12 += h * dy * dz; w22 += h * dz * dz
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
@@ -238,8 +247,8 @@ def _density_cell(c, pos, lengths, periodic, cell_start, counts, half, mask, all
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def density_half_par(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask, all_in,
-                     rd, rc, kernel, rho, near, n_near):
+def density_half_par(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask,
+                     all_in, rd, rc, kernel, rho, near, n_near):
     """Pass 1 (4.8) over the half list, colour classes in parallel: ρ̄_i = Σ_{j≠i} w_ρ(r_ij)
     (unnormalised here: the caller multiplies by C/r_d³ and must zero ``rho`` first).
     ``near[i, :n_near[i]]``: the half-list partners closer than ``rc`` (for pass 2)."""
@@ -252,8 +261,8 @@ def density_half_par(pos, lengths, periodic, cell_start, class_start, unit_start
 
 
 @njit(cache=True)
-def density_half_ser(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask, all_in,
-                     rd, rc, kernel, rho, near, n_near):
+def density_half_ser(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask,
+                     all_in, rd, rc, kernel, rho, near, n_near):
     """:func:`density_half_par` on one thread (same cell order, same bits)."""
     ird = 1.0 / rd
     for q in range(class_cells.shape[0]):
@@ -284,27 +293,9 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rcij * rcij or r2 == 0.0:
                 continue
-            r = np.sqrt(r2)
-            ir = 1.0 / r
-            wc = 1.0 - r / rcij
-            fc = A[ti, tj] * wc
-            u = max(1.0 - r * ird, 0.0)   # branch-free: 0 beyond r_d
-            if plain_weight:
-                fc += B * (rhoi + rho[j]) * u
-            else:
-                fc += B * (rhoi + rho[j]) * 5.25 * (1.0 - u) * u * u
-            f = fc
-            if thermo:
-                dot = (dx * (vxi - vel[j, 0]) + dy * (vyi - vel[j, 1]) + dz * (vzi - vel[j, 2])) * ir
-                gj = ids[j]
-                a = gi if gi < gj else gj
-                b = gj if gi < gj else gi
-                if gaussian_noise:
-                    z = normal_ppf(uniform(seed, step, a, b, 0))
-                else:
-                    z = SQRT3 * (2.0 * uniform(seed, step, a, b, 0) - 1.0)
-                f += -gamma * wc * wc * dot + sigma_dt * wc * z
-            f *= ir
+            f, fc, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight, thermo,
+                                        vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma, sigma_dt, seed,
+                                        step, gi, ids[j], gaussian_noise)
             gx = f * dx; gy = f * dy; gz = f * dz
             fx += gx; fy += gy; fz += gz
             force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
@@ -313,14 +304,14 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
                 energy_i[i] += eh
                 energy_i[j] += eh
             if need_virial:
-                add_pair_virial(virial_i, i, j, 0.5 * (f if virial_all else fc * ir), dx, dy, dz)
+                add_pair_virial(virial_i, i, j, 0.5 * (f if virial_all else fc), dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near, A, B,
-                   rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
-                   force, energy_i, virial_i, need_energy, need_virial, virial_all):
+def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near,
+                   A, B, rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise,
+                   ids, force, energy_i, virial_i, need_energy, need_virial, virial_all):
     """Pass 2 over the half list (same pair force as :func:`force_pass`, each pair
     computed once: f_ji = −f_ij exactly, one noise draw per pair). Adds to
     ``force``, ``energy_i`` (pair part, ½ to each side) and ``virial_i``."""
@@ -335,9 +326,9 @@ def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, 
 
 
 @njit(cache=True)
-def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near, A, B,
-                   rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
-                   force, energy_i, virial_i, need_energy, need_virial, virial_all):
+def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near,
+                   A, B, rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise,
+                   ids, force, energy_i, virial_i, need_energy, need_virial, virial_all):
     """:func:`force_half_par` on one thread (same cell order, same bits)."""
     ird = 1.0 / rd
     plain_weight = kernel == WARREN or lammps_weight
