@@ -66,13 +66,15 @@ def test_same_seed_same_packing():
 
 
 def test_growth_backoff_and_jam_error():
-    """A radius increment 10x too large forces stops and back-offs (halved
-    increments) and still ends without overlap; an impossible target raises."""
+    """A radius increment 10x too large forces stops and back-offs (each halves
+    the time step and the increment per step) and still ends without overlap;
+    an impossible target raises."""
     pos, L = P.fcc_fill(200, 0.62, seed=2)
     pos = P.shake(pos, L, n_steps=100, seed=2)
     log = P.PackingLog()
-    g = P.grow(pos, L, ds=1e-3, log=log)
-    assert log.backoffs > 0 and log.final_ds < 1e-3
+    g = P.grow(pos, L, ds=1e-3, dt=1e-3, log=log)
+    assert log.backoffs > 0 and log.final_ds == pytest.approx(1e-3 * 0.5 ** log.backoffs)
+    assert log.final_dt == pytest.approx(1e-3 * 0.5 ** log.backoffs)   # half the time step per back-off
     assert brute_distances(g, L).min() >= 2.0 - 1e-12
     with pytest.raises(frame.SimulationError, match="jammed|more than"):
         P.grow(pos, L, radius=1.2, ds=0.01, min_ds=1e-3, max_steps=3000)

@@ -10,10 +10,10 @@
    allowed (gap r - 2R' below ``-overlap_tolerance``), the run stops,
    returns to the coordinates saved at the last checkpoint (every
    ``save_every`` steps), steps the radius back by ``backoff`` times the
-   growth since then, halves the time step of the growth (the radius
-   increment per step: the growth rate halves, relaxation per unit growth
-   doubles) and continues. The dynamics is damped MD (``dem_damped``,
-   velocities from kT0, displacement cap) or overdamped.
+   growth since then, and continues with half the time step and half the
+   radius increment per step (the radius keeps growing at the same rate per
+   unit time, integrated more finely). The dynamics is damped MD
+   (``dem_damped``, velocities from kT0, displacement cap) or overdamped.
 3. ``form_contacts``: the contact potential (3.2), Theta = 2.0007,
    Delta = 0.001, with large overdamped steps; a contact is r < 2.001 R.
    Periodic or not.
@@ -45,6 +45,7 @@ class PackingLog:
     steps: dict = field(default_factory=dict)
     backoffs: int = 0
     final_ds: float = 0.0
+    final_dt: float = 0.0
     wall: dict = field(default_factory=dict)
 
 
@@ -129,6 +130,8 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
             eng.vel[:] = v0
             eng.compute_forces()
             ds *= 0.5
+            eng.integ.dt *= 0.5            # half the time step, the same growth per unit time
+            eng.integrator.dt = eng.integ.dt
             backoffs += 1
             if ds < min_ds:
                 raise SimulationError(
@@ -149,6 +152,7 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
         log.steps["grow"] = steps
         log.backoffs += backoffs
         log.final_ds = ds
+        log.final_dt = eng.integ.dt
     if float(term.min_gap.min()) < allowed:
         raise SimulationError("packing growth ended with an overlap beyond the tolerance", step=eng.step,
                               quantity="overlap")
