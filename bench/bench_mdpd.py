@@ -167,7 +167,7 @@ def main():
     ap.add_argument("--equil", type=int, default=500)
     ap.add_argument("--max-n", type=int, default=1000000)
     ap.add_argument("--frame-skins", default="0.3,0.45")
-    ap.add_argument("--lammps-skins", default="0.2,0.3,0.4")
+    ap.add_argument("--lammps-skins", default="0.2,0.3,0.4,0.5,0.6")
     ap.add_argument("--out", default=os.path.join("bench", "results", "mdpd.json"))
     a = ap.parse_args()
     import numba
