@@ -248,7 +248,7 @@ def _fold(pos, lengths, periodic):
     return pos
 
 
-def _half_list(pos, lengths, periodic, r_list, cap_hint=0, cells_out=None):
+def _half_list(pos, lengths, periodic, r_list, cap_hint=0, cells_out=None, out=None):
     origin, size, ncell = cell_grid(pos, lengths, periodic, r_list)
     if cells_out is not None:
         cells_out["ncell"] = ncell
@@ -265,7 +265,12 @@ def _half_list(pos, lengths, periodic, r_list, cap_hint=0, cells_out=None):
         cap_hint = int(0.75 * dens * 4.18879 * r_list ** 3) + 16
     cap = min(max(cap_hint, 8), max(n - 1, 1))
     while True:
-        half = np.empty((n, cap + 1), dtype=np.int32)  # one spare column for the branch-free append
+        if out is not None and out.shape[0] == n and cap + 1 <= out.shape[1] <= 2 * cap + 2:
+            half = out               # reuse: a fresh table costs its page faults (~40 % of a scan)
+            cap = out.shape[1] - 1
+        else:
+            half = np.empty((n, cap + 1), dtype=np.int32)  # one spare column for the branch-free append
+        out = None
         _scan_half(spos, lengths, periodic, r_list, cell_start, ncell, counts, half, cap)
         mx = int(counts.max()) if n else 0
         if mx <= cap:
@@ -393,12 +398,14 @@ class HalfList:
     pair once in ``half[s, :counts[s]]`` (sorted indices), and the schedule
     of :func:`colour_classes`: classes (``class_start``) of units
     (``unit_start``) of cells (``class_cells``); the units of one class may be
-    processed in parallel."""
+    processed in parallel. ``out``: an (N, k) int32 table to reuse for
+    ``half`` when wide enough (the engine alternates two, so a list stays
+    valid until the build after the next one)."""
 
-    def __init__(self, pos, lengths, periodic, r_list, cap_hint=0):
+    def __init__(self, pos, lengths, periodic, r_list, cap_hint=0, out=None):
         pos = _fold(pos, lengths, periodic)
         cells = {}
-        self.order, self.counts, self.half = _half_list(pos, lengths, periodic, r_list, cap_hint, cells)
+        self.order, self.counts, self.half = _half_list(pos, lengths, periodic, r_list, cap_hint, cells, out)
         self.rank = np.empty_like(self.order)
         self.rank[self.order] = np.arange(len(self.order))
         self.cell_start = cells["cell_start"]

@@ -134,7 +134,12 @@ class NumbaEngine(Engine):
         self.ref_pos = ref.copy()
         # row capacity from the last build (+ margin): an overflow costs a second scan
         cap = int(1.1 * self.hlist.max_count) + 4 if getattr(self, "hlist", None) is not None else 0
-        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap)
+        # two tables used in turn: the list being replaced stays intact while
+        # terms fold its per-slot state into theirs (DEM contact history)
+        bufs = self.__dict__.setdefault("_half_tables", [None, None])
+        k = self.n_builds % 2
+        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap, out=bufs[k])
+        bufs[k] = self.hlist.half
         self.order, self.rank = self.hlist.order, self.hlist.rank
         self._orig_list = None
         self.n_builds += 1
