@@ -151,8 +151,9 @@ def main():
                 continue
         entry = {"n": n}
         for th in (1, 2):
-            fr = run_child(["frame", path, a.steps, a.overlap_scale, a.skin, th])
-            lm = run_child(["lammps", path, a.steps, a.overlap_scale, a.skin, th], env_l)
+            steps = max(a.steps, int(2e7 // n))   # >= 2e7 particle-steps per run: small N is timed long enough
+            fr = run_child(["frame", path, steps, a.overlap_scale, a.skin, th])
+            lm = run_child(["lammps", path, steps, a.overlap_scale, a.skin, th], env_l)
             entry[f"frame_{th}thread"] = fr
             entry[f"lammps_{th}thread"] = lm
             if "wall_seconds" in fr and "wall_seconds" in lm:
