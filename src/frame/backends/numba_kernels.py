@@ -35,10 +35,32 @@ def box_scalars(lengths, periodic):
             1.0 / lz if periodic[2] else 0.0)
 
 
+@njit(inline="always", cache=True)
+def min_image_delta(xi, yi, zi, pos, j, box):
+    """r_i − r_j, minimum image on the periodic axes of ``box`` (:func:`box_scalars`)."""
+    lx, ly, lz, ilx, ily, ilz = box
+    dx = xi - pos[j, 0]
+    dy = yi - pos[j, 1]
+    dz = zi - pos[j, 2]
+    return dx - lx * np.rint(dx * ilx), dy - ly * np.rint(dy * ily), dz - lz * np.rint(dz * ilz)
+
+
+@njit(inline="always", fastmath=True, cache=True)
+def _lj_pair(r2, c12, c6, rc2, shift, weight):
+    """Cut-and-shift LJ (2.7) of one pair: (f/r [force/length], half the pair
+    energy), both zero beyond r_c or with ``weight`` 0 (branch-free)."""
+    inside = (1.0 if r2 < rc2 else 0.0) * weight
+    ir2 = inside / r2
+    ir6 = ir2 * ir2 * ir2
+    a = c12 * ir6 * ir6
+    b = c6 * ir6
+    return (12.0 * a - 6.0 * b) * ir2, 0.5 * (a - b - inside * shift)
+
+
 @njit(inline="always", fastmath=True, cache=True)
 def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, maskf, force,
              energy_i, virial_i, need_energy, need_virial):
-    Lx, Ly, Lz, ix, iy, iz = box_scalars(lengths, periodic)
+    box = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         mi = maskf[i]
         ti = types[i]
@@ -47,24 +69,13 @@ def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6
         for m in range(counts[i]):
             j = half[i, m]
             tj = types[j]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            dx -= Lx * np.rint(dx * ix)   # minimum image; no-op on free axes (L = 1/L = 0)
-            dy -= Ly * np.rint(dy * iy)
-            dz -= Lz * np.rint(dz * iz)
-            r2 = dx * dx + dy * dy + dz * dz
-            inside = (1.0 if r2 < rc2[ti, tj] else 0.0) * mi * maskf[j]
-            ir2 = inside / r2
-            ir6 = ir2 * ir2 * ir2
-            a = c12[ti, tj] * ir6 * ir6
-            b = c6[ti, tj] * ir6
-            fr = (12.0 * a - 6.0 * b) * ir2
+            dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
+            fr, u = _lj_pair(dx * dx + dy * dy + dz * dz, c12[ti, tj], c6[ti, tj], rc2[ti, tj], shift[ti, tj],
+                             mi * maskf[j])
             gx = fr * dx; gy = fr * dy; gz = fr * dz
             fx += gx; fy += gy; fz += gz
             force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
             if need_energy:
-                u = 0.5 * (a - b - inside * shift[ti, tj])
                 energy_i[i] += u
                 energy_i[j] += u
             if need_virial:
@@ -105,31 +116,19 @@ def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c
                      energy_i, virial_i, need_energy, need_virial):
     """:func:`_lj_cell` for one parameter set and every particle in the term
     (scalars instead of per-type tables: ~40 % fewer loads per pair)."""
-    Lx, Ly, Lz, ix, iy, iz = box_scalars(lengths, periodic)
+    box = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         fx = 0.0; fy = 0.0; fz = 0.0
         row = half[i]
         for m in range(counts[i]):
             j = row[m]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            dx -= Lx * np.rint(dx * ix)   # minimum image; no-op on free axes (L = 1/L = 0)
-            dy -= Ly * np.rint(dy * iy)
-            dz -= Lz * np.rint(dz * iz)
-            r2 = dx * dx + dy * dy + dz * dz
-            inside = 1.0 if r2 < rc2 else 0.0
-            ir2 = inside / r2
-            ir6 = ir2 * ir2 * ir2
-            a = c12 * ir6 * ir6
-            b = c6 * ir6
-            fr = (12.0 * a - 6.0 * b) * ir2
+            dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
+            fr, u = _lj_pair(dx * dx + dy * dy + dz * dz, c12, c6, rc2, shift, 1.0)
             gx = fr * dx; gy = fr * dy; gz = fr * dz
             fx += gx; fy += gy; fz += gz
             force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
             if need_energy:
-                u = 0.5 * (a - b - inside * shift)
                 energy_i[i] += u
                 energy_i[j] += u
             if need_virial:

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 
 from frame.backends.neighbors import min_image
-from frame.backends.numba_kernels import add_pair_virial, box_scalars
+from frame.backends.numba_kernels import add_pair_virial, box_scalars, min_image_delta
 from frame.backends.rng import gaussian
 
 #: Prandtl constant of the Coube law (3.3): k_L = pi (2 + pi) / sqrt(3)
@@ -28,7 +28,6 @@ CONTACT_POTENTIAL = 1
 def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut, a, xc, ec, mask, all_in, force,
               energy_i, virial_i, min_gap, stiff, bad, need_energy, need_virial):
     """Rows i0..i1-1 of :func:`gap_forces_half` for ``kind`` (a constant at each call site)."""
-    lx, ly, lz, ilx, ily, ilz = box
     for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
@@ -40,12 +39,7 @@ def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut,
             j = half[i, m]
             if not all_in and not mask[j]:
                 continue
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            dx -= lx * np.rint(dx * ilx)
-            dy -= ly * np.rint(dy * ily)
-            dz -= lz * np.rint(dz * ilz)
+            dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
             r = np.sqrt(dx * dx + dy * dy + dz * dz)
             if kind == REPULSION:
                 rb = 1.0
@@ -155,7 +149,6 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
     than the arithmetic): every pair is evaluated and multiplied by its
     contact flag; the loading/unloading choice of (3.3)/(3.4) is a select.
     ``box``: :func:`frame.backends.numba_kernels.box_scalars`."""
-    lx, ly, lz, ilx, ily, ilz = box
     for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
@@ -167,13 +160,7 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
         s0 = slot_start[i]
         for m in range(counts[i]):
             j = half[i, m]
-            # minimum image; a free axis has L = 1/L = 0 in ``box`` (no branch)
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            dx -= lx * np.rint(dx * ilx)
-            dy -= ly * np.rint(dy * ily)
-            dz -= lz * np.rint(dz * ilz)
+            dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
             r2 = dx * dx + dy * dy + dz * dz
             rs = ri + radius[j]
             r = np.sqrt(r2)
