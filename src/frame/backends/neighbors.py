@@ -91,6 +91,21 @@ def min_image(d, lengths, periodic):
             d[a] -= lengths[a] * np.rint(d[a] / lengths[a])
 
 
+@njit(inline="always", cache=True)
+def _neighbour_cell(c, d, n, periodic, length):
+    """Cell index along one axis at offset ``d`` from cell ``c`` of ``n``:
+    (index, image shift of its particles, exists). A periodic axis wraps (the
+    shift is one box length); a collapsed axis (n == 1) has only offset 0; a
+    free axis ends at its edges."""
+    x = c + d
+    if n == 1:
+        return x, 0.0, d == 0
+    if periodic:
+        s = -length if x < 0 else (length if x >= n else 0.0)
+        return x % n, s, True
+    return x, 0.0, 0 <= x < n
+
+
 @njit(parallel=True, fastmath=True, cache=True)
 def _scan_half(spos, lengths, periodic, r_list, cell_start, ncell, counts, half, cap):
     """Half list: every unordered pair within ``r_list`` once. Particles are
@@ -123,46 +138,16 @@ def _scan_half(spos, lengths, periodic, r_list, cell_start, ncell, counts, half,
         shz = np.empty(27)
         k = 0
         for dx in range(-1, 2):
-            x = cx + dx
-            sx = 0.0
-            if nx == 1:
-                if dx != 0:
-                    continue
-            elif px:
-                if x < 0:
-                    sx = -Lx
-                elif x >= nx:
-                    sx = Lx
-                x = x % nx
-            elif x < 0 or x >= nx:
+            x, sx, okx = _neighbour_cell(cx, dx, nx, px, Lx)
+            if not okx:
                 continue
             for dy in range(-1, 2):
-                y = cy + dy
-                sy = 0.0
-                if ny == 1:
-                    if dy != 0:
-                        continue
-                elif py:
-                    if y < 0:
-                        sy = -Ly
-                    elif y >= ny:
-                        sy = Ly
-                    y = y % ny
-                elif y < 0 or y >= ny:
+                y, sy, oky = _neighbour_cell(cy, dy, ny, py, Ly)
+                if not oky:
                     continue
                 for dz in range(-1, 2):
-                    z = cz + dz
-                    sz = 0.0
-                    if nz == 1:
-                        if dz != 0:
-                            continue
-                    elif pz:
-                        if z < 0:
-                            sz = -Lz
-                        elif z >= nz:
-                            sz = Lz
-                        z = z % nz
-                    elif z < 0 or z >= nz:
+                    z, sz, okz = _neighbour_cell(cz, dz, nz, pz, Lz)
+                    if not okz:
                         continue
                     # half stencil: offsets lexicographically >= (0, 0, 0), so every
                     # cell scans 14 cells (balanced threads) and each cell pair once
