@@ -3,14 +3,19 @@
 Examples
 --------
     frame list
+    frame show lj.fluid
     frame run lj.fluid --set n_steps=2000 --out runs/lj
+    frame run lj.fluid --set n_steps=2000 --out runs/lj --dry-run
+    frame run lj.fluid --resume runs/lj          # after a kill or Ctrl-C
     frame tradeoff lj.fluid --knob dt=0.002,0.005,0.01 --set n_steps=2000
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import traceback
 
 from .errors import FrameError
 
@@ -52,16 +57,90 @@ def cmd_list(args):
     return 0
 
 
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def cmd_show(args):
+    """Every parameter of a scene: default, the preset's value, unit, bounds, doc."""
+    from .registry import get_registry
+    from .scene import scene
+    cls = get_registry().scene(args.scene)
+    sc = scene(args.scene, preset=args.preset)
+    print(f"{cls.name}: {cls.description}")
+    doc = (cls.__doc__ or "").strip().splitlines()
+    if doc:
+        print("  " + doc[0])
+    print(f"units: {getattr(cls, 'units', '?')}   presets: {', '.join(cls.presets)}   "
+          f"backends: {', '.join(cls.supported_backends()) or 'any'}")
+    print(f"preset {args.preset!r}: {json.dumps(cls.presets[args.preset]) if cls.presets[args.preset] else '(defaults)'}")
+    rows = []
+    for p in cls.parameters:
+        lo = "" if p.low is None else ("[" if p.low_inclusive else "(") + _fmt(p.low)
+        hi = "" if p.high is None else _fmt(p.high) + "]"
+        bounds = f"{lo or '(-inf'}, {hi or 'inf)'}" if (p.low is not None or p.high is not None) else ""
+        if p.choices:
+            bounds = "|".join(map(str, p.choices))
+        rows.append((p.name, _fmt(p.default), _fmt(sc.params[p.name]), p.unit or "-", p.kind.__name__, bounds, p.doc))
+    head = ("parameter", "default", args.preset, "unit", "type", "bounds", "doc")
+    w = [max(len(str(r[k])) for r in rows + [head]) for k in range(6)]
+    print("  ".join(h.ljust(w[k]) if k < 6 else h for k, h in enumerate(head)))
+    for r in rows:
+        print("  ".join(str(c).ljust(w[k]) if k < 6 else str(c) for k, c in enumerate(r)))
+    return 0
+
+
+def _resume_settings(args):
+    """Scene, preset, overrides and backend of the run in ``args.resume``."""
+    path = os.path.join(args.resume, "run.json")
+    if not os.path.exists(path):
+        raise FrameError(f"nothing to resume in {args.resume!r}: no run.json there")
+    with open(path) as fh:
+        doc = json.load(fh)
+    if doc.get("scene") != args.scene:
+        raise FrameError(f"{args.resume!r} holds a run of scene {doc.get('scene')!r}, not {args.scene!r}")
+    return doc
+
+
 def cmd_run(args):
     from .registry import get_registry
     from .scene import scene
     cls = get_registry().scene(args.scene)
     overrides = _parse_sets(cls, args.set)
-    sc = scene(args.scene, preset=args.preset, backend=args.backend, **overrides)
-    out = args.out or f"runs/{args.scene}"
-    res = sc.run(out=out, progress=not args.quiet)
+    command = ["frame"] + list(args.argv)
+    if args.resume:
+        if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
+            raise FrameError("--resume DIR continues DIR: do not give another --out")
+        doc = _resume_settings(args)
+        preset = doc.get("preset", "default")
+        backend = args.backend if args.backend is not None else doc.get("backend")
+        given = dict(doc.get("parameters", {}))
+        for k, v in overrides.items():
+            if k in given and cls.validate({**given, k: v})[k] != given[k]:
+                raise FrameError(f"--resume continues the run with its own parameters: {k} was {given[k]!r}")
+        sc = scene(args.scene, preset=preset, backend=backend, **given)
+        out = args.resume
+    else:
+        sc = scene(args.scene, preset=args.preset, backend=args.backend, **overrides)
+        out = args.out or f"runs/{args.scene}"
+    if args.dry_run:
+        doc = sc.dry_run(out=out, resume=bool(args.resume), overwrite=args.overwrite)
+        est = doc.get("estimated_wall_seconds")
+        print(json.dumps(doc, indent=2, default=str))
+        if est is not None:
+            print(f"would run {args.scene} ({doc['n_particles']} particles x {doc['planned_steps']} steps) into "
+                  f"{out}: about {est:.3g} s of simulation (+ set-up), from a {doc['probe']['steps_timed']}-step probe",
+                  file=sys.stderr)
+        return 0
+    res = sc.run(out=out, progress=not args.quiet, resume=bool(args.resume), overwrite=args.overwrite,
+                 checkpoint_every=args.checkpoint_every, checkpoint_wall=args.checkpoint_wall, command=command)
     rows = {k: r.to_dict() for k, r in res.scalars().items()}
-    print(json.dumps({"scene": args.scene, "out": out, "results": rows}, indent=2, default=str))
+    print(json.dumps({"scene": args.scene, "out": out, "status": "complete", "results": rows}, indent=2,
+                     default=str))
     return 0
 
 
@@ -86,32 +165,115 @@ def cmd_tradeoff(args):
     return 0
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="frame", description="frame: particle simulation across scales")
-    sub = p.add_subparsers(dest="cmd", required=True)
-    sub.add_parser("list", help="plugins, backends, terms, integrators, observables, scenes")
-    r = sub.add_parser("run", help="run a scene")
-    r.add_argument("scene")
-    r.add_argument("--preset", default="default")
-    r.add_argument("--set", action="append", metavar="KEY=VALUE")
-    r.add_argument("--backend", default=None)
-    r.add_argument("--out", default=None)
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
-    t = sub.add_parser("tradeoff", help="cost against error across one knob")
-    t.add_argument("scene")
-    t.add_argument("--knob", required=True, metavar="NAME=v1,v2,...")
-    t.add_argument("--preset", default="default")
-    t.add_argument("--set", action="append", metavar="KEY=VALUE")
-    t.add_argument("--backend", default=None)
-    t.add_argument("--reference", type=float, default=None, help="analytic/published reference value")
-    t.add_argument("--out", default=None)
-    t.add_argument("--quiet", action="store_true")
-    args = p.parse_args(argv)
+def _version() -> str:
+    from .scene import git_commit, versions
+    v = versions()
+    commit = git_commit()
+    return f"frame {v.get('frame')}" + (f" (git {commit})" if commit else "") + \
+        f"; python {v['python']}, numpy {v.get('numpy')}, numba {v.get('numba')}, openmm {v.get('openmm')}"
+
+
+def _positive_int(text):
     try:
-        return {"list": cmd_list, "run": cmd_run, "tradeoff": cmd_tradeoff}[args.cmd](args)
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def _positive_float(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="frame", description="frame: particle simulation across scales "
+                                "(DEM powders, many-body DPD, atomistic wetting)")
+    p.add_argument("--version", action="version", version=_version())
+    p.add_argument("--debug", action="store_true", help="show the full traceback of an error")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+    sub.add_parser("list", help="plugins, backends, terms, integrators, observables, scenes",
+                   description="List what is installed: plugins, backends, terms (with the backends that run "
+                               "them), integrators, observables and scenes.")
+    s = sub.add_parser("show", help="a scene's parameters: default, preset value, unit, bounds, doc",
+                       description="Print every parameter of SCENE with its default, the preset's value, unit, "
+                                   "type, bounds and documentation.")
+    s.add_argument("scene", help="scene name (see 'frame list')")
+    s.add_argument("--preset", default="default", help="preset whose values to show (default: %(default)s)")
+    r = sub.add_parser("run", help="run a scene", description="Run SCENE into an output folder: H5MD "
+                       "trajectory, summary.json, PNG plots, checkpoints/ (resumable).")
+    r.add_argument("scene", help="scene name (see 'frame list')")
+    r.add_argument("--preset", default="default", help="parameter preset: default (small) or paper (thesis size)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a parameter (repeatable); 'frame show SCENE' lists them")
+    r.add_argument("--backend", default=None, help="backend (numba, reference, openmm; default: the scene's)")
+    r.add_argument("--out", default=None, help="output folder (default: runs/SCENE); must be new or empty")
+    r.add_argument("--overwrite", action="store_true", help="replace an earlier frame run in --out")
+    r.add_argument("--resume", metavar="DIR", default=None,
+                   help="continue the interrupted run in DIR from its checkpoints (same scene and settings)")
+    r.add_argument("--dry-run", action="store_true",
+                   help="validate everything and estimate the cost without running (nothing is written)")
+    r.add_argument("--checkpoint-every", type=_positive_int, default=None, metavar="STEPS",
+                   help="also checkpoint every STEPS steps of each phase (default: by wall time only)")
+    r.add_argument("--checkpoint-wall", type=_positive_float, default=600.0, metavar="SECONDS",
+                   help="checkpoint every SECONDS of wall time in each phase (default: %(default)g)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    t = sub.add_parser("tradeoff", help="cost against error across one knob",
+                       description="Run SCENE once per value of one knob and report each result's deviation "
+                                   "from the most accurate run against the cost (JSON, CSV, PNG).")
+    t.add_argument("scene", help="scene name")
+    t.add_argument("--knob", required=True, metavar="NAME=v1,v2,...", help="the knob and its values")
+    t.add_argument("--preset", default="default", help="parameter preset")
+    t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
+    t.add_argument("--backend", default=None, help="backend")
+    t.add_argument("--reference", type=float, default=None, help="analytic/published reference value")
+    t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOB)")
+    t.add_argument("--quiet", action="store_true", help="no progress bars")
+    return p
+
+
+def main(argv=None) -> int:
+    import errno
+    from .runctl import RunInterrupted
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv          # accepted anywhere on the line
+    p = build_parser()
+    args = p.parse_args([a for a in argv if a != "--debug"])
+    args.debug = debug
+    args.argv = argv
+    try:
+        return {"list": cmd_list, "show": cmd_show, "run": cmd_run, "tradeoff": cmd_tradeoff}[args.cmd](args)
+    except RunInterrupted as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"frame: interrupted: {exc}", file=sys.stderr)
+        out = args.resume or getattr(args, "out", None) or f"runs/{getattr(args, 'scene', '')}"
+        print(f"frame: resume with: frame run {args.scene} --resume {out}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        if args.debug:
+            traceback.print_exc()
+        print("frame: interrupted (no checkpoint written)", file=sys.stderr)
+        return 130
     except FrameError as exc:
+        if args.debug:
+            traceback.print_exc()
         print(f"frame: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if args.debug:
+            traceback.print_exc()
+        what = "disk full: " if exc.errno == errno.ENOSPC else ""
+        print(f"frame: error: {what}{exc}; the checkpoints written so far are intact "
+              f"(resume with --resume once the cause is fixed)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -50,14 +50,31 @@ class Param:
                 raise ValidationError(f"{where}: {self.name} must be a bool, got {value!r}")
             return bool(value)
         if self.kind in (float, int):
+            if isinstance(value, (bool, np.bool_)):
+                raise ValidationError(f"{where}: {self.name} must be a number, got {value!r}")
             try:
-                v = self.kind(value)
+                f = float(value)
+            except OverflowError:
+                raise ValidationError(f"{where}: {self.name}={value!r} is out of range") from None
             except (TypeError, ValueError):
-                raise ValidationError(f"{where}: {self.name} must be a number, got {value!r}") from None
-            if self.kind is int and float(value) != v:
-                raise ValidationError(f"{where}: {self.name} must be an integer, got {value!r}")
-            if not math.isfinite(v):
-                raise ValidationError(f"{where}: {self.name} must be finite, got {value!r}")
+                what = "an integer" if self.kind is int else "a number"
+                raise ValidationError(f"{where}: {self.name} must be {what}, got {value!r}") from None
+            if not math.isfinite(f):
+                raise ValidationError(f"{where}: {self.name} must be finite, got {value!r} (out of range)")
+            if self.kind is int:
+                if isinstance(value, (int, np.integer)):
+                    v = int(value)
+                elif f != math.floor(f):
+                    raise ValidationError(f"{where}: {self.name} must be an integer, got {value!r}")
+                else:
+                    try:
+                        v = int(str(value)) if isinstance(value, str) else int(f)
+                    except ValueError:
+                        v = int(f)
+                if abs(v) > 2 ** 62:
+                    raise ValidationError(f"{where}: {self.name}={value!r} is out of range (|n| <= 2^62)")
+            else:
+                v = f
             if self.low is not None and (v < self.low or (v == self.low and not self.low_inclusive)):
                 op = ">=" if self.low_inclusive else ">"
                 raise ValidationError(f"{where}: {self.name} must be {op} {self.low}, got {v}")

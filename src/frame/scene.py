@@ -113,16 +113,16 @@ class Scene:
             if text.lower() in ("0", "false", "no", "off"):
                 return False
             raise ValidationError(f"{key} must be true/false, got {text!r}")
-        if p.kind is int:
+        if p.kind in (int, float):
+            # numbers are checked (integer, finite, range) by Param.check
             try:
-                return int(float(text)) if float(text) == int(float(text)) else text
+                return int(text) if p.kind is int else float(text)
             except ValueError:
-                raise ValidationError(f"{key} must be an integer, got {text!r}") from None
-        if p.kind is float:
-            try:
-                return float(text)
-            except ValueError:
-                raise ValidationError(f"{key} must be a number, got {text!r}") from None
+                try:
+                    return float(text)
+                except ValueError:
+                    what = "an integer" if p.kind is int else "a number"
+                    raise ValidationError(f"{key} must be {what}, got {text!r}") from None
         return text
 
     # -- to implement ---------------------------------------------------------
@@ -134,26 +134,272 @@ class Scene:
         """Write PNG plots; return name -> path."""
         return {}
 
+    # -- backends ----------------------------------------------------------------
+    #: term kinds and integrator names the scene builds (for the backend check)
+    term_kinds: tuple = ()
+    integrator_names: tuple = ()
+
+    @classmethod
+    def supported_backends(cls, registry=None) -> list:
+        """Registered backends that implement every term and integrator of the scene."""
+        from .registry import get_registry
+        reg = registry or get_registry()
+        impls = reg.implementations()
+        need = tuple(cls.term_kinds) + tuple(cls.integrator_names)
+        return sorted(b for b in reg.backends if all(b in impls.get(k, ()) for k in need))
+
+    def check_backend(self) -> None:
+        """Refuse, before any work, a backend that lacks a term or integrator of the scene."""
+        b = self.backend
+        if b is None or not (self.term_kinds or self.integrator_names):
+            return
+        name = b if isinstance(b, str) else getattr(b, "name", None)
+        if name is None:
+            return
+        from .registry import get_registry
+        impls = get_registry().implementations()
+        lacks = [k for k in tuple(self.term_kinds) + tuple(self.integrator_names) if name not in impls.get(k, ())]
+        if lacks:
+            ok = ", ".join(self.supported_backends()) or "none installed"
+            raise ValidationError(f"scene {self.name!r} cannot run on backend {name!r}: it lacks "
+                                  f"{', '.join(lacks)} (backends that run this scene: {ok})")
+
+    def planned_steps(self) -> int:
+        """Steps the scene asks for in all (upper bound where it stops on a criterion);
+        used by :meth:`dry_run`. Default: the integer parameters named ``n_*``
+        that count steps (``n_steps``, ``n_equil``, ...)."""
+        keys = [p.name for p in self.parameters if p.kind is int and p.name.startswith("n_")
+                and p.name not in ("n_particles", "n_molecules", "n_cells")]
+        return int(sum(int(self.params[k]) for k in keys))
+
     # -- wrapper ---------------------------------------------------------------
-    def run(self, out: str | None = "runs/scene", progress: bool = True) -> SceneResult:
+    def run(self, out: str | None = "runs/scene", progress: bool = True, *, resume: bool = False,
+            overwrite: bool = False, checkpoint_every: int | None = None, checkpoint_wall: float | None = 600.0,
+            command: list | None = None) -> SceneResult:
+        """Run the scene, writing into ``out`` (H5MD, ``summary.json``, plots,
+        ``checkpoints/``).
+
+        ``out`` must not exist or be empty unless ``overwrite`` (clears an earlier
+        frame run there) or ``resume`` (continues it from its checkpoints: see
+        :mod:`frame.runctl`). While the run is in progress ``out/RUNNING`` holds
+        pid and start time and ``summary.json`` has ``"status": "interrupted"``;
+        both are replaced when it completes. SIGINT/SIGTERM write checkpoints and
+        raise :class:`frame.runctl.RunInterrupted`.
+        """
+        from .runctl import RunControl, RunInterrupted, active
+        self.check_backend()
+        started = _time.time()
+        ctl = RunControl(out=out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
         if out is not None:
-            os.makedirs(out, exist_ok=True)
+            prepare_out(out, self, resume=resume, overwrite=overwrite)
+            _write_json(os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(),
+                                                       "started": _iso(started)})
+            write_run_record(out, self, command)
+            write_summary(os.path.join(out, "summary.json"), None, self, status="interrupted",
+                          provenance=self._provenance(ctl, command, started, None),
+                          note="written when the run started; replaced when it completes")
         t0 = _time.perf_counter()
-        results, files, perf = self.execute(out, progress)
+        try:
+            with active(ctl):
+                results, files, perf = self.execute(out, progress)
+        except BaseException as exc:
+            if out is not None and os.path.isdir(out):
+                interrupted = isinstance(exc, (RunInterrupted, KeyboardInterrupt))
+                write_summary(os.path.join(out, "summary.json"), None, self,
+                              status="interrupted" if interrupted else "failed",
+                              provenance=self._provenance(ctl, command, started, _time.time()),
+                              note=f"{type(exc).__name__}: {exc}", resume=resume_command(self, out))
+                _remove(os.path.join(out, "RUNNING"))
+            raise
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
         if out is not None:
             files.update(self.plot(results, out))
             res.files = dict(files)
             path = os.path.join(out, "summary.json")
-            write_summary(path, res, self)
             res.files["summary"] = path
+            write_summary(path, res, self, status="complete",
+                          provenance=self._provenance(ctl, command, started, _time.time()))
+            _remove(os.path.join(out, "RUNNING"))
         return res
+
+    def dry_run(self, out: str | None = None, *, resume: bool = False, overwrite: bool = False) -> dict:
+        """Validate everything a run needs (parameters: done at construction;
+        backend support; the output folder, without creating it) and estimate
+        the cost: the scene is started and stopped at its first simulation
+        after a short timed probe; ``particles x planned steps x seconds per
+        particle-step`` of that probe gives the expected wall time (a rough
+        guide: phases differ in cost, and set-up work outside simulations is
+        not counted)."""
+        from .runctl import DryRunStop, RunControl, active
+        self.check_backend()
+        if out is not None:
+            prepare_out(out, self, resume=resume, overwrite=overwrite, dry_run=True)
+        ctl = RunControl(out=None, dry_run=True)
+        t0 = _time.perf_counter()
+        try:
+            with active(ctl):
+                self.execute(None, False)
+        except DryRunStop:
+            pass
+        setup = _time.perf_counter() - t0
+        steps = self.planned_steps()
+        doc = {"scene": self.name, "preset": self.preset, "parameters": dict(self.params),
+               "backend": self.backend or "numba", "out": out, "planned_steps": steps}
+        if ctl.probes:
+            pr = ctl.probes[0]
+            doc.update({"n_particles": pr.n_particles, "particle_steps": pr.n_particles * steps,
+                        "probe": {"label": pr.label, "steps_timed": pr.steps_timed,
+                                  "seconds_per_step": pr.seconds_per_step},
+                        "estimated_wall_seconds": steps * pr.seconds_per_step,
+                        "setup_wall_seconds": setup, "engines": ctl.engines})
+        else:
+            doc.update({"n_particles": None, "estimated_wall_seconds": None,
+                        "note": "the scene ran no simulation to probe"})
+        return doc
+
+    def _provenance(self, ctl, command, started, ended) -> dict:
+        return {"requested_backend": self.backend if isinstance(self.backend, (str, type(None))) else
+                repr(self.backend),
+                "engines": list(ctl.engines), "command": command, "git_commit": git_commit(),
+                "host": platform.node(), "pid": os.getpid(), "started": _iso(started),
+                "ended": _iso(ended) if ended else None}
 
     def backend_description(self) -> dict:
         from .simulation import make_backend
         b = make_backend(self.backend)
         return b.describe()
+
+
+def _iso(t) -> str:
+    return _time.strftime("%Y-%m-%dT%H:%M:%S%z", _time.localtime(t))
+
+
+def _remove(path):
+    try:
+        os.remove(path)
+    except FileNotFoundError:
+        pass
+
+
+def _write_json(path, doc):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(doc, fh, indent=2, default=str)
+    os.replace(tmp, path)
+
+
+#: what marks a folder as a frame run folder (``--overwrite`` clears only those)
+RUN_MARKERS = ("run.json", "summary.json", "RUNNING")
+
+
+def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run=False) -> None:
+    """Check (and, unless ``dry_run``, create or clear) the output folder before any work.
+
+    Refuses: a path that is a file or lies under a file, a folder that is not
+    writable, a non-empty folder without ``overwrite``/``resume``, a folder that
+    holds no frame run with ``overwrite``, a ``resume`` of a folder without a
+    run record or of another scene or other parameters, and a folder whose run
+    is still in progress (RUNNING names a live process)."""
+    import shutil
+    if resume and overwrite:
+        raise ValidationError("choose one of --resume and --overwrite")
+    p = os.path.abspath(out)
+    if os.path.exists(p) and not os.path.isdir(p):
+        raise ValidationError(f"output path {out!r} is a file, not a folder")
+    parent = p
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValidationError(f"output path {out!r} lies under {parent!r}, which is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValidationError(f"output folder {parent!r} is not writable")
+    entries = os.listdir(p) if os.path.isdir(p) else []
+    running = os.path.join(p, "RUNNING")
+    if os.path.exists(running):
+        try:
+            with open(running) as fh:
+                pid = int(json.load(fh)["pid"])
+            os.kill(pid, 0)
+            alive = pid != os.getpid()
+        except (OSError, ValueError, KeyError, TypeError):
+            alive = False
+        if alive:
+            raise ValidationError(f"output folder {out!r} has a run in progress (pid {pid}); wait for it or stop it")
+    if resume:
+        rec = os.path.join(p, "run.json")
+        if not os.path.exists(rec):
+            raise ValidationError(f"nothing to resume in {out!r}: no run.json there")
+        with open(rec) as fh:
+            doc = json.load(fh)
+        if doc.get("scene") != scene.name:
+            raise ValidationError(f"{out!r} holds a run of scene {doc.get('scene')!r}, not {scene.name!r}")
+        want = json.loads(json.dumps(dict(scene.params), default=str))
+        if doc.get("parameters") != want:
+            diff = sorted(k for k in set(want) | set(doc.get("parameters", {}))
+                          if want.get(k) != doc.get("parameters", {}).get(k))
+            raise ValidationError(f"cannot resume {out!r} with other parameters (differ: {', '.join(diff)}); "
+                                  f"resume with the run's own settings or start a new run")
+        if str(doc.get("backend")) != str(scene.backend if isinstance(scene.backend, (str, type(None))) else
+                                          repr(scene.backend)):
+            raise ValidationError(f"cannot resume {out!r} on backend {scene.backend!r}: it ran on "
+                                  f"{doc.get('backend')!r}")
+    elif entries:
+        if not overwrite:
+            raise ValidationError(f"output folder {out!r} exists and is not empty: choose another --out, "
+                                  f"--overwrite to replace it, or --resume to continue it")
+        if not any(m in entries for m in RUN_MARKERS):
+            raise ValidationError(f"--overwrite refused: {out!r} does not hold a frame run (no run.json or "
+                                  f"summary.json), so frame will not delete its contents")
+    if dry_run:
+        return
+    if overwrite:
+        for e in entries:
+            q = os.path.join(p, e)
+            if os.path.isdir(q) and not os.path.islink(q):
+                shutil.rmtree(q)
+            else:
+                os.remove(q)
+    os.makedirs(p, exist_ok=True)
+    probe = os.path.join(p, f".frame-write-test-{os.getpid()}")
+    try:
+        with open(probe, "w") as fh:
+            fh.write("ok")
+        os.remove(probe)
+    except OSError as exc:
+        raise ValidationError(f"output folder {out!r} is not writable: {exc.strerror}") from None
+
+
+def write_run_record(out, scene: "Scene", command) -> None:
+    """``run.json``: what a resume needs to rebuild the run (scene, preset, parameters, backend)."""
+    path = os.path.join(out, "run.json")
+    if os.path.exists(path):
+        return
+    _write_json(path, {"scene": scene.name, "preset": scene.preset,
+                       "parameters": json.loads(json.dumps(dict(scene.params), default=str)),
+                       "backend": scene.backend if isinstance(scene.backend, (str, type(None))) else
+                       repr(scene.backend), "command": command})
+
+
+def resume_command(scene: "Scene", out) -> str:
+    b = f" --backend {scene.backend}" if isinstance(scene.backend, str) else ""
+    return f"frame run {scene.name} --resume {out}{b}"
+
+
+def git_commit() -> str | None:
+    """The git commit of the frame source tree (with '+dirty' for local changes), if it is a checkout."""
+    import subprocess
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        sha = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5).stdout.strip()
+        if not sha:
+            return None
+        dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return sha + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
 
 
 def versions() -> dict:
@@ -168,24 +414,37 @@ def versions() -> dict:
     return out
 
 
-def write_summary(path, res: SceneResult, scene: Scene) -> None:
-    """summary.json: every scalar result (value, error, unit), parameters, versions."""
+def write_summary(path, res: SceneResult | None, scene: Scene, status: str = "complete", provenance=None,
+                  note: str | None = None, resume: str | None = None) -> None:
+    """summary.json: status, every scalar result (value, error, unit), parameters,
+    versions, provenance; ``files`` lists only files that exist."""
     import numpy as np
-    scalars = {k: r.to_dict() for k, r in res.results.items() if np.ndim(r.value) == 0}
-    for k, r in scalars.items():
-        for kk in ("value", "error"):
-            v = r[kk]
-            if isinstance(v, float) and not np.isfinite(v):
-                r[kk] = None  # JSON has no NaN; None means 'not available'
-    doc = {"scene": res.scene, "preset": scene.preset, "parameters": res.parameters,
-           "backend": scene.backend_description(), "results": scalars, "performance": res.performance,
-           "files": {k: os.path.basename(v) for k, v in res.files.items()}, "versions": versions(),
-           "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
-           "created": _time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-    tmp = path + ".tmp"
-    with open(tmp, "w") as fh:
-        json.dump(doc, fh, indent=2, default=str)
-    os.replace(tmp, path)
+    doc = {"scene": scene.name, "status": status, "preset": scene.preset,
+           "parameters": dict(res.parameters if res is not None else scene.params)}
+    if note:
+        doc["note"] = note
+    if resume:
+        doc["resume"] = resume
+    try:
+        doc["backend"] = scene.backend_description()
+    except Exception:  # noqa: BLE001  (provenance must not fail the summary)
+        doc["backend"] = {"name": str(scene.backend)}
+    if res is not None:
+        scalars = {k: r.to_dict() for k, r in res.results.items() if np.ndim(r.value) == 0}
+        for k, r in scalars.items():
+            for kk in ("value", "error"):
+                v = r[kk]
+                if isinstance(v, float) and not np.isfinite(v):
+                    r[kk] = None  # JSON has no NaN; None means 'not available'
+        doc["results"] = scalars
+        doc["performance"] = res.performance
+        doc["files"] = {k: os.path.basename(v) for k, v in res.files.items()
+                        if v and (os.path.exists(v) or k == "summary")}
+    doc["provenance"] = provenance or {}
+    doc["versions"] = versions()
+    doc["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count()}
+    doc["created"] = _time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    _write_json(path, doc)
 
 
 def scene(name: str, preset: str = "default", backend=None, **overrides) -> Scene:

@@ -45,6 +45,25 @@ def make_backend(backend, registry=None):
     raise ValidationError(f"not a backend: {backend!r}")
 
 
+def engine_info(engine) -> dict:
+    """What a compiled engine actually runs on: backend, platform, threads."""
+    d = {"backend": getattr(engine, "backend_name", type(engine).__name__)}
+    ctx = getattr(engine, "context", None)
+    if ctx is not None:
+        plat = ctx.getPlatform()
+        d["platform"] = plat.getName()
+        for prop in ("Threads", "DeterministicForces", "Precision"):
+            try:
+                d[prop.lower() if prop != "DeterministicForces" else "deterministic_forces"] = \
+                    plat.getPropertyValue(ctx, prop)
+            except Exception:  # the platform has no such property
+                pass
+    elif d["backend"] in ("numba", "reference"):
+        import numba
+        d["threads"] = int(numba.get_num_threads())
+    return d
+
+
 class Simulation:
     """Parameters
     ----------
@@ -63,8 +82,22 @@ class Simulation:
                  trajectory_every: int = 1000, checkpoint=None, checkpoint_every: int | None = None,
                  energy_drift_limit: float | None = None, progress: bool = False, registry=None,
                  parameters: dict | None = None, restart: bool = False, label: str = "run"):
+        from . import runctl
         from .registry import get_registry
         self.registry = registry or get_registry()
+        ctl = runctl.current()
+        self.control = ctl
+        self._replay = False        # restored by a RunControl: run() calls replay up to the checkpoint
+        if ctl is not None:
+            auto = ctl.next_checkpoint(label)
+            if checkpoint is None:
+                checkpoint = auto
+            if checkpoint is not None and checkpoint_every is None:
+                checkpoint_every = ctl.checkpoint_every
+            if ctl.resume and checkpoint is not None and os.path.exists(checkpoint):
+                restart = True
+                self._replay = True
+        self.checkpoint_wall = ctl.checkpoint_wall if ctl is not None else None
         system.validate()
         integrator.validate(system)
         self.system = system
@@ -78,10 +111,15 @@ class Simulation:
         for o in self.observables:
             o.setup(self)
         self.engine = self.backend.compile(system, forcefield, integrator, self.registry)
+        if ctl is not None:
+            info = engine_info(self.engine)
+            if info not in ctl.engines:
+                ctl.engines.append(info)
         self.trajectory_path = trajectory
         self.trajectory_trigger = as_trigger(trajectory_every) if trajectory else None
         self.checkpoint_path = checkpoint
-        self.engine.keep_last_good = checkpoint is not None   # last_good.h5 goes next to the checkpoint
+        # last_good.h5 goes next to the checkpoint (a full copy of the state every check: only on request)
+        self.engine.keep_last_good = checkpoint is not None and (ctl is None or checkpoint != auto)
         self.checkpoint_trigger = as_trigger(checkpoint_every) if (checkpoint and checkpoint_every) else None
         self.energy_drift_limit = energy_drift_limit
         self.progress = progress
@@ -89,7 +127,11 @@ class Simulation:
         self.label = label
         self.writer = None
         self.wall_time = 0.0
+        self._open = None
         self.steps_done = 0
+        self._target = 0            # cumulative steps asked for by run() calls in this process
+        self.stopped = False        # run_until's criterion was met
+        self.replayed = False       # the last run() call advanced nothing (replayed from a checkpoint)
         self._e0 = None
         if restart:
             if not (checkpoint and os.path.exists(checkpoint)):
@@ -154,9 +196,64 @@ class Simulation:
             self.save_checkpoint()
 
     def run(self, n_steps: int) -> "Simulation":
-        """Advance ``n_steps`` steps, sampling what is due."""
-        if int(n_steps) != n_steps or n_steps < 0:
+        """Advance ``n_steps`` steps, sampling what is due.
+
+        Under a resumed :class:`frame.runctl.RunControl` the calls replay: the
+        steps the checkpoint already holds are not advanced again (see
+        :mod:`frame.runctl`)."""
+        if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
             raise ValidationError(f"n_steps must be a non-negative integer, got {n_steps!r}")
+        self._target += int(n_steps)
+        todo = int(n_steps)
+        if self._replay:
+            todo = max(0, self._target - self.steps_done)
+        self.replayed = todo == 0 and int(n_steps) > 0
+        if self.control is not None and self.control.dry_run:
+            self._probe(int(n_steps))
+        self._advance_steps(todo)
+        if todo and self.checkpoint_path and self.control is not None:
+            self.save_checkpoint()   # the end of every call: a resume restores finished phases at their end
+        return self
+
+    def run_until(self, stop, max_steps: int, every: int) -> "Simulation":
+        """Advance in blocks of ``every`` steps until ``stop(self)`` is true at a
+        block boundary (boundaries at multiples of ``every`` steps of this
+        simulation) or ``max_steps`` steps are done; sets :attr:`stopped`.
+
+        The criterion is evaluated only on states an uninterrupted run also
+        reaches, so a resumed run stops at the same step."""
+        if int(every) < 1 or int(max_steps) < 0:
+            raise ValidationError(f"run_until needs every >= 1 and max_steps >= 0, got {every}, {max_steps}")
+        every, max_steps = int(every), int(max_steps)
+        if self.control is not None and self.control.dry_run:
+            self._probe(max_steps)
+        if self._replay and self.stopped:
+            self._target = self.steps_done
+            return self
+        while self.steps_done < max_steps:
+            nxt = min((self.steps_done // every + 1) * every, max_steps)
+            self._advance_steps(nxt - self.steps_done)
+            if stop(self):
+                self.stopped = True
+                break
+        self._target = self.steps_done
+        if self.checkpoint_path and self.control is not None:
+            self.save_checkpoint()
+        return self
+
+    def _probe(self, n_requested):
+        """Dry run: time a few steps (after one that compiles), record, stop."""
+        from .runctl import DryRunStop, Probe
+        k = max(1, min(self.control.probe_steps, n_requested))
+        self.engine.advance(1)
+        t0 = _time.perf_counter()
+        self.engine.advance(k)
+        dt = (_time.perf_counter() - t0) / k
+        self.control.probes.append(Probe(self.label, self.system.n, int(n_requested), k, dt))
+        raise DryRunStop
+
+    def _advance_steps(self, n_steps: int) -> None:
+        from .runctl import pending_interrupt
         eng = self.engine
         end = eng.step + int(n_steps)
         bar = None
@@ -165,29 +262,65 @@ class Simulation:
             bar = tqdm(total=int(n_steps), unit="step", desc=self.label, dynamic_ncols=True, leave=True)
         t0 = _time.perf_counter()
         start_step = eng.step
+        self._open = (start_step, t0)   # counters of the call in progress (for checkpoints)
+        last_ckpt = t0
+        # chunks of at most ~0.5 s so that interrupts and wall-time checkpoints are seen;
+        # splitting a stretch with nothing due does not change a bit of the trajectory
+        cap = 8
         try:
             if self.steps_done == 0 and not any(len(o.steps) for o in self.observables):
                 self._sample(eng.step, first=True)
             while eng.step < end:
-                nxt = self._next(eng.step, end)
+                sig = pending_interrupt()
+                if sig is not None:
+                    break
+                nxt = min(self._next(eng.step, end), eng.step + cap)
                 obs, traj, _ = self._due(nxt)
                 need = force_pass_needs(self._requires(obs, traj))
                 before = eng.step
+                tc = _time.perf_counter()
                 eng.advance(nxt - eng.step, need)
+                el = _time.perf_counter() - tc
+                cap = int(min(max(1, cap * 2 if el < 0.25 else cap // 2 if el > 1.0 else cap), 1 << 20))
                 self._sample(eng.step)
                 if bar is not None:
                     bar.update(eng.step - before)
+                if (self.checkpoint_wall and self.checkpoint_path
+                        and _time.perf_counter() - last_ckpt > self.checkpoint_wall):
+                    self.save_checkpoint()
+                    last_ckpt = _time.perf_counter()
+            sig = pending_interrupt()
+            if sig is not None:
+                self._interrupted(sig)
         except SimulationError as exc:
             self._on_blowup(exc)
             raise
         finally:
             self.wall_time += _time.perf_counter() - t0
             self.steps_done += eng.step - start_step
+            self._open = None
             if bar is not None:
                 bar.close()
             if self.writer is not None and self.writer.f is not None:
                 self.writer.f.flush()
-        return self
+
+    def _counters(self):
+        """(steps done, wall seconds) including the call in progress."""
+        if self._open is None:
+            return self.steps_done, self.wall_time
+        s0, t0 = self._open
+        return self.steps_done + self.engine.step - s0, self.wall_time + _time.perf_counter() - t0
+
+    def _interrupted(self, signum):
+        import signal as _signal
+        from .runctl import RunInterrupted
+        name = {_signal.SIGINT: "SIGINT", _signal.SIGTERM: "SIGTERM"}.get(signum, f"signal {signum}")
+        msg = f"{name} at step {self.engine.step} of {self.label}"
+        if self.checkpoint_path:
+            self.save_checkpoint()
+            msg += f"; checkpoint written to {self.checkpoint_path}"
+        self.close()
+        raise RunInterrupted(msg, signum=signum, step=self.engine.step)
 
     def _on_blowup(self, exc):
         good = self.engine.last_good
@@ -211,8 +344,11 @@ class Simulation:
         for o in self.observables:
             for k, v in o.get_state().items():
                 data[f"observables/{o.name}/{k}"] = v
+        steps, wall = self._counters()
         write_checkpoint(path, data, {"step": int(self.engine.step), "backend": self.engine.backend_name,
-                                      "steps_done": int(self.steps_done)})
+                                      "steps_done": int(steps), "wall_seconds": float(wall),
+                                      "stopped": int(self.stopped), "label": self.label,
+                                      "n_particles": int(self.system.n)})
         return path
 
     def load_checkpoint(self, path) -> None:
@@ -221,8 +357,13 @@ class Simulation:
         if attrs.get("backend") not in (None, self.engine.backend_name):
             raise ValidationError(f"checkpoint {path} was written by backend {attrs.get('backend')!r}, "
                                   f"not {self.engine.backend_name!r}")
+        if "n_particles" in attrs and int(attrs["n_particles"]) != self.system.n:
+            raise ValidationError(f"checkpoint {path} holds {int(attrs['n_particles'])} particles, this run "
+                                  f"{self.system.n}: it belongs to another run (parameters changed?)")
         self.engine.set_checkpoint(eng)
         self.steps_done = int(attrs.get("steps_done", 0))
+        self.wall_time = float(attrs.get("wall_seconds", 0.0))
+        self.stopped = bool(int(attrs.get("stopped", 0)))
         for o in self.observables:
             pre = f"observables/{o.name}/"
             o.set_state({k[len(pre):]: v for k, v in data.items() if k.startswith(pre)})

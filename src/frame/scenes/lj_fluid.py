@@ -48,6 +48,8 @@ class LJFluid(Scene):
     ]
     presets = {"default": {}, "paper": {"n_cells": 20, "n_equil": 10000, "n_steps": 50000}}
     tradeoff_knobs = {"dt": "low", "skin": "low", "r_cut": "high"}
+    term_kinds = ("lj_cut_shift",)
+    integrator_names = ("langevin", "velocity_verlet")
     tradeoff_metrics = ("energy_drift", "energy_fluctuation", "pressure", "potential_energy", "temperature")
 
     def make_system(self) -> System:
@@ -91,13 +93,11 @@ class LJFluid(Scene):
             system = eq.to_system()
             perf[label] = eq.performance()
         traj = os.path.join(out, "trajectory.h5") if out else None
-        ckpt = os.path.join(out, "checkpoint.h5") if out else None
         r_max = min(3.0, 0.5 * float(system.box.lengths.min()) * 0.999)
         obs = [Thermo(every=p["sample_every"], pressure=True), Momentum(every=p["sample_every"]),
                RDF(every=max(p["sample_every"], p["n_steps"] // 20), r_max=r_max)]
         nve = Simulation(system, ff, VelocityVerlet(dt=p["dt"]), backend=backend, observables=obs,
-                         trajectory=traj, trajectory_every=p["frame_every"], checkpoint=ckpt,
-                         checkpoint_every=max(p["frame_every"], p["n_steps"] // 4), progress=progress,
+                         trajectory=traj, trajectory_every=p["frame_every"], progress=progress,
                          parameters=dict(p), label="lj.fluid NVE")
         try:
             nve.run(p["n_steps"])
@@ -111,7 +111,6 @@ class LJFluid(Scene):
         res["n_particles"] = Result(system.n, None, "")
         if traj:
             files["trajectory"] = traj
-            files["checkpoint"] = ckpt
         return res, files, perf
 
     def plot(self, results, out):
