@@ -1,16 +1,50 @@
-"""H5MD output (https://www.nongnu.org/h5md/) through h5py, and checkpoints.
+"""H5MD output (https://www.nongnu.org/h5md/, version 1.1) through h5py, and checkpoints.
 
 Layout written by :class:`H5MDWriter`::
 
-    /h5md                       version, author, creator (attributes/groups)
-    /particles/<group>/box      dimension, boundary; edges
-    /particles/<group>/position {step, time, value (frames, N, 3)}
-    /particles/<group>/velocity, image, species (fixed)
-    /observables/<obs>/<field>  {step, time, value}
-    /parameters                 JSON of the run's parameters (attribute)
+    /h5md                         version [1, 1]; author/name; creator/{name, version}
+    /h5md/modules/units           version [1, 0]; system ("SI" or the reduced system's name);
+                                  length, time, mass, energy, temperature (frame's unit names)
+    /particles/<group>            units (frame's unit system name), type_names (JSON)
+        box                       dimension = 3, boundary ["periodic" | "none"] x 3
+            edges                 {step, time, value (frames, 3)}    one entry per frame
+        position                  {step, time, value (frames, N, 3)}
+        image                     {step, time, value (frames, N, 3)} int32
+        velocity                  {step, time, value (frames, N, 3)} (optional)
+        species, mass             (N,) fixed
+    /observables/<obs>/<field>    {step, time, value (rows, ...)}    scalars: (rows,), arrays: (rows, ...)
+    /parameters                   json (attribute): the run's parameters
+
+Units (H5MD units module). ``unit`` attributes use the module's notation: unit
+factors separated by spaces with signed integer powers (``nm ps-1``,
+``kJ mol-1 nm-3``); :func:`h5md_unit` converts frame's ``a/b^3`` strings.
+
+* SI-based unit system (``openmm``: nm, ps, u, kJ mol-1, K): every
+  dimensionful dataset carries ``unit``, also the ``time`` datasets
+  (``ps``), and MDAnalysis converts them (``convert_units=True``).
+* Reduced unit systems (``lj``, ``dpd``, ``dem``): their symbols (sigma, tau,
+  r_c, R, t0, and ``m`` for mass, which a reader would take for metres) are no
+  H5MD/SI units. ``/h5md/modules/units`` names the system and its scales, the
+  observables carry their units in those symbols (value and time), and the
+  particle elements (position, velocity, box/edges and their time) carry no
+  ``unit``: readers that only know physical units, e.g. MDAnalysis (which
+  raises on unknown unit strings even with ``convert_units=False``), read
+  them as plain numbers. Open such files with ``convert_units=False``.
+
+MDAnalysis: ``MDAnalysis.Universe(path, format="H5MD", topology_format="MINIMAL",
+n_atoms=N, convert_units=...)`` (the files end in ``.h5``, and MDAnalysis'
+``parse_n_atoms`` looks only in a particle group named ``trajectory``).
+
+``box/edges`` is a time-dependent element written at every frame from the
+frame's box, so a box that changes during a run is recorded (MDAnalysis reads
+``box/edges/value[frame]`` as the frame's dimensions). MDAnalysis maps row
+``i`` of every observable to trajectory frame ``i`` (``ts.data``); the
+observables' own ``step`` datasets give the true sampling steps.
 
 Every write is followed by a flush, so a killed run leaves a readable file
-that loses at most the last interval.
+that loses at most the last interval. ``mode='a'`` continues a file (also one
+written by older versions of this writer, with a fixed ``box/edges``
+dataset, which is converted).
 
 Checkpoints are separate small HDF5 files written to a temporary name and
 renamed atomically, so a checkpoint on disk is never half-written.
@@ -19,16 +53,114 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import h5py
 import numpy as np
 
 from ..errors import ValidationError
 
+#: unit systems whose symbols are SI(-accepted) units that H5MD readers know
+SI_SYSTEMS = ("openmm",)
+_SI_SYMBOLS = {"amu": "u"}   # frame name -> H5MD/SI symbol
+
 
 def _versions() -> dict:
     from .. import versions
     return versions()
+
+
+_TOKEN = re.compile(r"\s*(?:([A-Za-z_][A-Za-z0-9_]*)|(\d+(?:\.\d+)?(?:[eE][+-]?\d+)?)|(\^|\*\*)|([-+]?\d+)|(.))")
+
+
+def h5md_unit(unit: str | None) -> str:
+    """``unit`` in the H5MD units-module notation: ``'kJ/(mol nm^3)'`` ->
+    ``'kJ mol-1 nm-3'``, ``'nm/ps'`` -> ``'nm ps-1'``. Products are written
+    with spaces or ``*``, powers with ``^`` (or a trailing signed integer),
+    ``/`` divides by the next factor or parenthesised group. A string it
+    cannot parse is returned unchanged (stripped)."""
+    if not unit:
+        return ""
+    s = str(unit).strip()
+    toks = []
+    pos = 0
+    while pos < len(s):
+        m = _TOKEN.match(s, pos)
+        if m is None or m.end() == pos:
+            break
+        sym, num, pw, sint, ch = m.groups()
+        if sym:
+            toks.append(("sym", sym))
+        elif num:
+            toks.append(("num", num))
+        elif pw:
+            toks.append(("pow", pw))
+        elif sint:
+            toks.append(("int", sint))
+        elif ch in "/()":
+            toks.append((ch, ch))
+        elif ch != "*":
+            return s
+        pos = m.end()
+
+    i = 0
+
+    def factor():  # -> list of (symbol, power), numeric factor
+        nonlocal i
+        if i >= len(toks):
+            raise ValueError
+        kind, v = toks[i]
+        if kind == "(":
+            i += 1
+            fs, num = product()
+            if i >= len(toks) or toks[i][0] != ")":
+                raise ValueError
+            i += 1
+        elif kind == "sym":
+            i += 1
+            if i < len(toks) and toks[i][0] == "(":   # a function such as sqrt(...)
+                raise ValueError
+            fs, num = [(v, 1)], 1.0
+        elif kind == "num":
+            i += 1
+            return [], float(v)
+        else:
+            raise ValueError
+        p = 1
+        if i < len(toks) and toks[i][0] == "pow":
+            i += 1
+            if i < len(toks) and toks[i][0] in ("num", "int"):
+                p = int(toks[i][1]); i += 1
+            else:
+                raise ValueError
+        elif i < len(toks) and toks[i][0] == "int":
+            p = int(toks[i][1]); i += 1
+        return [(a, e * p) for a, e in fs], num ** p
+
+    def product():
+        nonlocal i
+        fs, num = factor()
+        while i < len(toks) and toks[i][0] != ")":
+            inv = toks[i][0] == "/"
+            if inv:
+                i += 1
+            f2, n2 = factor()
+            fs += [(a, -e) for a, e in f2] if inv else f2
+            num = num / n2 if inv else num * n2
+        return fs, num
+
+    try:
+        fs, num = product()
+        if i != len(toks):
+            raise ValueError
+    except (ValueError, ZeroDivisionError):
+        return s
+    powers: dict[str, int] = {}
+    for a, e in fs:
+        powers[a] = powers.get(a, 0) + e
+    parts = [f"{num:g}"] if num != 1.0 else []
+    parts += [a if e == 1 else f"{a}{e}" for a, e in powers.items() if e != 0]
+    return " ".join(parts) if parts else "1"
 
 
 class H5MDWriter:
@@ -41,8 +173,17 @@ class H5MDWriter:
         self.path = str(path)
         self.group_name = group
         self.write_velocities = write_velocities
+        self.box = system.box
+        u = system.unit_system
+        self.si = system.units in SI_SYSTEMS
+        self.time_unit = self._sym(u.time)
+        # units of the particle elements: only physical units (see the module docstring)
+        self.particle_units = {"length": self._sym(u.length), "time": self._sym(u.time),
+                               "velocity": h5md_unit(f"{u.length}/{u.time}"), "mass": self._sym(u.mass)} \
+            if self.si else {}
         if mode == "a" and os.path.exists(self.path):
             self.f = h5py.File(self.path, "a")
+            self._upgrade(system)
             if truncate_step is not None:
                 self._truncate(int(truncate_step))
         else:
@@ -51,7 +192,19 @@ class H5MDWriter:
             self._create(system, parameters, author)
         self.f.flush()
 
+    @staticmethod
+    def _sym(name):
+        return _SI_SYMBOLS.get(name, h5md_unit(name))
+
     # ---------------------------------------------------------------- layout
+    def _units_module(self, system):
+        m = self.f.require_group("h5md/modules/units")
+        m.attrs["version"] = np.array([1, 0], dtype=np.int32)
+        u = system.unit_system
+        m.attrs["system"] = "SI" if self.si else u.name
+        for k in ("length", "time", "mass", "energy", "temperature"):
+            m.attrs[k] = self._sym(getattr(u, k)) if self.si else h5md_unit(getattr(u, k))
+
     def _create(self, system, parameters, author):
         f = self.f
         h = f.create_group("h5md")
@@ -59,29 +212,54 @@ class H5MDWriter:
         a = h.create_group("author"); a.attrs["name"] = author
         c = h.create_group("creator"); c.attrs["name"] = "frame"
         c.attrs["version"] = _versions().get("frame", "?")
+        self._units_module(system)
+        pu = self.particle_units
         p = f.create_group(f"particles/{self.group_name}")
         box = p.create_group("box")
         box.attrs["dimension"] = np.int32(3)
         box.attrs["boundary"] = np.array([b"periodic" if x else b"none" for x in system.box.periodic])
-        box.create_dataset("edges", data=system.box.lengths)
+        self._element(box, "edges", (3,), np.float64, pu.get("length"), pu.get("time"))
         p.create_dataset("species", data=system.types.astype(np.int32))
-        p.create_dataset("mass", data=system.masses)
+        ms = p.create_dataset("mass", data=system.masses)
+        if pu.get("mass"):
+            ms.attrs["unit"] = pu["mass"]
         p.attrs["type_names"] = json.dumps(system.type_names)
         p.attrs["units"] = system.units
         n = system.n
-        self._element(p, "position", (n, 3), np.float64, system.unit_system.length)
-        self._element(p, "image", (n, 3), np.int32, "")
+        self._element(p, "position", (n, 3), np.float64, pu.get("length"), pu.get("time"))
+        self._element(p, "image", (n, 3), np.int32, "", pu.get("time"))
         if self.write_velocities:
-            self._element(p, "velocity", (n, 3), np.float64, f"{system.unit_system.length}/{system.unit_system.time}")
+            self._element(p, "velocity", (n, 3), np.float64, pu.get("velocity"), pu.get("time"))
         f.create_group("observables")
         if parameters is not None:
             f.create_group("parameters").attrs["json"] = json.dumps(parameters, default=str)
 
+    def _upgrade(self, system):
+        """Bring a file of an older layout up to date before appending."""
+        f = self.f
+        if "h5md" in f and "modules/units" not in f["h5md"]:
+            self._units_module(system)
+        p = f.get(f"particles/{self.group_name}")
+        if p is None or "box" not in p:
+            return
+        edges = p["box"].get("edges")
+        if isinstance(edges, h5py.Dataset):   # fixed edges: one entry per existing frame
+            L = edges[()]
+            del p["box/edges"]
+            pu = self.particle_units
+            g = self._element(p["box"], "edges", (3,), np.float64, pu.get("length"), pu.get("time"))
+            if "position" in p:
+                steps, times = p["position/step"][()], p["position/time"][()]
+                for s, t in zip(steps, times):
+                    self._append(g, s, t, L)
+
     @staticmethod
-    def _element(parent, name, shape, dtype, unit):
+    def _element(parent, name, shape, dtype, unit, time_unit=None):
         g = parent.create_group(name)
         g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-        g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
+        t = g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
+        if time_unit:
+            t.attrs["unit"] = time_unit
         chunk = (1,) + tuple(shape) if int(np.prod(shape)) > 64 else (256,) + tuple(shape)
         v = g.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape), dtype=dtype,
                              chunks=chunk)
@@ -110,7 +288,11 @@ class H5MDWriter:
     def write_frame(self, state) -> None:
         if state.positions is not None and not np.isfinite(state.positions).all():
             raise ValidationError("refusing to write non-finite positions to H5MD")
+        box = getattr(state, "box", None)
+        box = self.box if box is None else box
+        lengths = np.asarray(getattr(box, "lengths", box), dtype=np.float64).reshape(3)
         p = self.f[f"particles/{self.group_name}"]
+        self._append(p["box/edges"], state.step, state.time, lengths)
         self._append(p["position"], state.step, state.time, state.positions)
         if state.images is not None:
             self._append(p["image"], state.step, state.time, state.images.astype(np.int32))
@@ -124,7 +306,8 @@ class H5MDWriter:
             val = np.asarray(val, dtype=np.float64)
             path = f"{obs_name}/{key}"
             if path not in og:
-                g = self._element(og, path, val.shape, np.float64, (units or {}).get(key, ""))
+                g = self._element(og, path, val.shape, np.float64, h5md_unit((units or {}).get(key, "")),
+                                  self.time_unit)
             else:
                 g = og[path]
             self._append(g, step, time, val)
