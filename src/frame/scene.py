@@ -360,7 +360,10 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
                 shutil.rmtree(q)
             else:
                 os.remove(q)
-    os.makedirs(p, exist_ok=True)
+    try:
+        os.makedirs(p, exist_ok=True)
+    except OSError as exc:
+        raise ValidationError(f"cannot create the output folder {out!r}: {exc.strerror}") from None
     probe = os.path.join(p, f".frame-write-test-{os.getpid()}")
     try:
         with open(probe, "w") as fh:

@@ -132,6 +132,9 @@ class Simulation:
         self._target = 0            # cumulative steps asked for by run() calls in this process
         self.stopped = False        # run_until's criterion was met
         self.replayed = False       # the last run() call advanced nothing (replayed from a checkpoint)
+        #: restored from a checkpoint at construction (code that prepares a fresh state, such as an
+        #: energy minimisation, must not run again on a restored one)
+        self.restored = bool(restart)
         self._e0 = None
         if restart:
             if not (checkpoint and os.path.exists(checkpoint)):
@@ -242,13 +245,20 @@ class Simulation:
         return self
 
     def _probe(self, n_requested):
-        """Dry run: time a few steps (after one that compiles), record, stop."""
+        """Dry run: time a few steps (after one that compiles), record, stop.
+        Blocks of doubling length until one takes >= 0.2 s (or holds
+        ``probe_steps`` x 64 steps); the rate of the last block counts."""
         from .runctl import DryRunStop, Probe
-        k = max(1, min(self.control.probe_steps, n_requested))
         self.engine.advance(1)
-        t0 = _time.perf_counter()
-        self.engine.advance(k)
-        dt = (_time.perf_counter() - t0) / k
+        k, dt = max(1, self.control.probe_steps), float("nan")
+        while True:
+            t0 = _time.perf_counter()
+            self.engine.advance(k)
+            el = _time.perf_counter() - t0
+            dt = el / k
+            if el >= 0.2 or k >= 64 * self.control.probe_steps:
+                break
+            k *= 2
         self.control.probes.append(Probe(self.label, self.system.n, int(n_requested), k, dt))
         raise DryRunStop
 

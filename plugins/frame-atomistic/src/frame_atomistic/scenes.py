@@ -56,11 +56,29 @@ COMMON = [
     Param("precision", "mixed", "", "OpenMM precision (CUDA/OpenCL; CPU is mixed, Reference double)", kind=str,
           choices=("single", "mixed", "double")),
     Param("threads", 0, "", "CPU platform threads (0: OpenMM's default)", low=0, kind=int),
+    Param("reproducible", False, "", "bit-reproducible runs and resumes: one CPU thread (with several, OpenMM's "
+          "custom and bonded force sums depend on thread timing even with DeterministicForces, and runs diverge "
+          "chaotically: 5e-4 nm after 2000 steps); Reference is always reproducible", kind=bool),
+    Param("frame_every", 1000, "", "trajectory frame interval [steps] (trajectory.h5: every site, nm)", low=1,
+          kind=int),
 ]
 
 
 class _AtomisticScene(frame.Scene):
     units = "openmm"
+    term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle")
+    integrator_names = ("langevin", "velocity_verlet")
+
+    @staticmethod
+    def files(out):
+        return {"trajectory": os.path.join(out, "trajectory.h5")} if out else {}
+
+    def trajectory(self, out):
+        """Trajectory keywords of a production Simulation (H5MD in nm, ps)."""
+        if not out:
+            return {}
+        return {"trajectory": os.path.join(out, "trajectory.h5"), "trajectory_every": self.params["frame_every"],
+                "parameters": dict(self.params)}
 
     @classmethod
     def check(cls, params):
@@ -73,7 +91,9 @@ class _AtomisticScene(frame.Scene):
                                          f"(custom forces), not {self.backend!r}")
         if self.backend is not None and not isinstance(self.backend, str):
             return self.backend
-        return frame.OpenMMBackend(platform=p["platform"], precision=p["precision"], threads=p["threads"] or None)
+        threads = 1 if (p["reproducible"] and p["platform"] == "CPU") else (p["threads"] or None)
+        return frame.OpenMMBackend(platform=p["platform"], precision=p["precision"], threads=threads,
+                                   deterministic=True)
 
     def backend_description(self):
         return self.make_backend().describe()
@@ -88,7 +108,8 @@ class _AtomisticScene(frame.Scene):
         sim = frame.Simulation(system, ff, frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"],
                                                           group=group, seed=p["seed"], fixed=fixed),
                                backend=self.make_backend(), progress=progress, label=label)
-        minimize(sim)
+        if not sim.restored:        # a resumed run continues from the checkpoint, minimised already
+            minimize(sim)
         if n_steps:
             sim.run(n_steps)
         return sim.to_system(), sim.performance()
@@ -138,8 +159,9 @@ class PropaneSlab(_AtomisticScene):
         thermo = frame.Thermo(every=max(1, p["sample_every"] // 5), skip=0)
         sim = frame.Simulation(system, ff, frame.VelocityVerlet(dt=p["dt"] * 1e-3), backend=self.make_backend(),
                                observables=[thermo, ptens, dprof], progress=progress, label="propane slab NVE",
-                               parameters=dict(p))
+                               **self.trajectory(out))
         sim.run(p["n_steps"])
+        sim.close()
         res = sim.results()
         z, rho = dprof.profile()
         fit = fit_slab_profile(z, rho)
@@ -159,7 +181,7 @@ class PropaneSlab(_AtomisticScene):
         }
         self._profile = (z, rho, fit)
         perf = {"preparation": perf_eq, "production": sim.performance()}
-        return out_res, {}, perf
+        return out_res, self.files(out), perf
 
     def plot(self, results, out):
         import matplotlib
@@ -206,6 +228,7 @@ class VelocityAmplitude(frame.Observable):
 
 class PropaneViscosity(_AtomisticScene):
     name = "atomistic.propane.viscosity"
+    integrator_names = ("langevin", "cosine_shear")
     description = "shear viscosity of liquid propane at 150 K, periodic perturbation (cosine acceleration) NEMD"
     parameters = COMMON + [
         Param("n_molecules", 300, "", "propane molecules", low=10, kind=int),
@@ -242,8 +265,9 @@ class PropaneViscosity(_AtomisticScene):
                             group="propane", seed=p["seed"] + 1)
         amp = VelocityAmplitude(every=p["sample_every"])
         sim = frame.Simulation(system, ff, integ, backend=self.make_backend(), observables=[amp],
-                               progress=progress, label="propane cosine NEMD")
+                               progress=progress, label="propane cosine NEMD", **self.trajectory(out))
         sim.run(p["n_transient"] + p["n_steps"])
+        sim.close()
         steps = np.asarray(amp.steps)
         sel = steps > steps[0] + p["n_transient"]
         V, dV = block_average(amp.array("amplitude")[sel])
@@ -263,7 +287,7 @@ class PropaneViscosity(_AtomisticScene):
             "n_sites": Result(system.n, None, ""),
         }
         self._series = (np.asarray(amp.times), amp.array("amplitude"))
-        return res, {}, {"preparation": perf_eq, "production": sim.performance()}
+        return res, self.files(out), {"preparation": perf_eq, "production": sim.performance()}
 
     def plot(self, results, out):
         import matplotlib
@@ -297,6 +321,7 @@ def layer_analysis(z, rho, surface_z, min_separation: float = 0.2):
 
 class PropaneGoldSlit(_AtomisticScene):
     name = "atomistic.propane_gold.slit"
+    term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam")
     description = "propane in a Au(100) slit at 150 K: layering of the density profile"
     parameters = COMMON + [
         Param("cells", 8, "", "Au(100) surface cells along x and y (a/√2 = 0.2885 nm each; "
@@ -335,8 +360,9 @@ class PropaneGoldSlit(_AtomisticScene):
         bath = frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], group="au_thermostat",
                               fixed="au_fixed", seed=p["seed"] + 2)
         sim = frame.Simulation(system, ff, bath, backend=self.make_backend(), observables=[prof],
-                               progress=progress, label="slit production")
+                               progress=progress, label="slit production", **self.trajectory(out))
         sim.run(p["n_steps"])
+        sim.close()
         z, rho = prof.profile()
         s_bot, s_top = self._asm.info["surface_z"]
         mid = 0.5 * (s_bot + s_top)
@@ -361,7 +387,7 @@ class PropaneGoldSlit(_AtomisticScene):
             "n_sites": Result(int(len(system.group("propane"))), None, ""),
         }
         self._profile = (z, rho, s_bot, s_top)
-        return res, {}, {"preparation": perf_eq, "production": sim.performance()}
+        return res, self.files(out), {"preparation": perf_eq, "production": sim.performance()}
 
     def plot(self, results, out):
         import matplotlib

@@ -49,6 +49,8 @@ class PackingScene(Scene):
     ]
     presets = {"default": {}, "paper": {"n_particles": 100_000}}
     tradeoff_knobs = {"ds": "low", "n_contact": "high"}
+    term_kinds = ("dem_repulsion", "dem_contact")
+    integrator_names = ("dem_overdamped", "dem_damped")
     tradeoff_metrics = ("relative_density", "mean_coordination", "connected_fraction")
 
     @classmethod
@@ -170,6 +172,12 @@ class PressingScene(Scene):
     ]
     presets = {"default": {}, "paper": {"n_particles": 38000}}
     tradeoff_knobs = {"dt": "low", "damping": "high", "punch_speed": "low"}
+    term_kinds = ("dem_repulsion", "dem_contact", "dem_coube", "dem_die")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_pressing")
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return int(np.ceil(p["max_time"] / p["dt"]))   # upper bound: the run stops at equilibrium
     tradeoff_metrics = ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio")
 
     def execute(self, out, progress):
@@ -187,18 +195,15 @@ class PressingScene(Scene):
         system, ff, integ = pressing_model(pos, rad, r_die, h0, pr, v_max, p["dt"], damping=p["damping"])
         obs = PressingObservable(every=p["sample_every"])
         traj = os.path.join(out, "trajectory.h5") if out else None
-        ckpt = os.path.join(out, "checkpoint.h5") if out else None
         sim = Simulation(system, ff, integ, observables=[obs], trajectory=traj, trajectory_every=p["frame_every"],
-                         checkpoint=ckpt, checkpoint_every=10 * p["frame_every"] if ckpt else None,
                          progress=progress, parameters=dict(p), label="dem.pressing")
         n_max = int(np.ceil(p["max_time"] / p["dt"]))
-        chunk = 20 * p["sample_every"]
+
+        def settled(s):   # quasi-static equilibrium of the punch, checked every 20 samples
+            v = abs(float(s.engine.integ.punch_velocity))
+            return v < p["equilibrium_tolerance"] * v_max and obs.array("relative_density")[-1] > 0.64
         try:
-            while sim.step < n_max:
-                sim.run(min(chunk, n_max - sim.step))
-                v = abs(float(sim.engine.integ.punch_velocity))
-                if v < p["equilibrium_tolerance"] * v_max and obs.array("relative_density")[-1] > 0.64:
-                    break
+            sim.run_until(settled, n_max, every=20 * p["sample_every"])
         finally:
             sim.close()
         res = sim.results()
@@ -233,7 +238,7 @@ class PressingScene(Scene):
         self._S = S
         files = {}
         if out:
-            files.update({"trajectory": traj, "checkpoint": ckpt})
+            files.update({"trajectory": traj})
             path = os.path.join(out, "pressing_series.json")
             with open(path, "w") as fh:
                 json.dump({k: np.asarray(v).tolist() for k, v in self._series.items()}, fh)

@@ -51,6 +51,8 @@ COMMON = [
 class MDPDScene(Scene):
     units = "dpd"
     tradeoff_knobs = {"dt": "low", "lam": "low", "skin": "low"}
+    term_kinds = ("mdpd",)
+    integrator_names = ("dpd_vv",)
 
     def term(self):
         p = self.params
@@ -124,6 +126,12 @@ class MDPDBulk(MDPDScene):
     presets = {"default": {},
                "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
     tradeoff_metrics = ("pressure", "temperature")
+
+    def planned_steps(self) -> int:
+        p = self.params
+        dens = [float(x) for x in p["scan"].split(",") if x.strip()]
+        n_runs = len(dens) + (0 if any(abs(d - p["rho"]) < 1e-12 for d in dens) else 1)
+        return n_runs * (p["n_warm"] + p["n_equil"] + p["n_steps"])
 
     @classmethod
     def check(cls, p):
@@ -337,6 +345,7 @@ class MDPDPoiseuille(MDPDScene):
     η = ρ g / (2 |c₂|), with errors from fits to ``blocks`` block-averaged
     profiles."""
 
+    term_kinds = ("mdpd", "mdpd_body_force")
     name = "mdpd.poiseuille"
     description = "MDPD double Poiseuille flow: shear viscosity"
     parameters = [Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
