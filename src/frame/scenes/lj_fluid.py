@@ -124,8 +124,11 @@ class LJFluid(Scene):
         ax[0].plot(t, th.array("total_energy") / n, label="total")
         ax[0].plot(t, th.array("potential_energy") / n, label="potential")
         ax[0].set_xlabel("t [tau]"); ax[0].set_ylabel("energy per particle [epsilon]"); ax[0].legend()
-        d = results["energy_drift"]
-        ax[0].set_title(f"NVE, drift {d.value:.2e} ± {d.error:.1e} eps/tau")
+        d = results.get("energy_drift")
+        if d is not None and d.error is not None:
+            ax[0].set_title(f"NVE, drift {d.value:.2e} ± {d.error:.1e} eps/tau")
+        else:
+            ax[0].set_title("NVE (too short for a drift estimate)")
         if "rdf" in results:
             ax[1].plot(results["rdf_r"].value, results["rdf"].value)
             ax[1].axhline(1, color="k", lw=0.5)
