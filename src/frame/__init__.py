@@ -1,7 +1,7 @@
 """frame — particle simulation across scales with one API.
 
 >>> import frame
->>> scene = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=20)
+>>> scene = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=200)
 >>> res = scene.run(out=None, progress=False)
 >>> "pressure" in res
 True
@@ -20,6 +20,7 @@ from .hookspecs import hookimpl
 from .integrators import Integrator, Langevin, VelocityVerlet
 from .observables import RDF, At, Momentum, Observable, Periodic, Result, Thermo, block_average
 from .registry import Registry, get_registry, register_plugin, unregister_plugin
+from .runctl import RunControl, RunInterrupted
 from .scene import Scene, SceneResult, scene, versions
 from .simulation import Simulation
 from .system import Box, System, Topology, fcc_lattice, maxwell_boltzmann
@@ -32,5 +33,5 @@ __all__ = [
     "Integrator", "Langevin", "VelocityVerlet", "RDF", "At", "Momentum", "Observable", "Periodic", "Result",
     "Thermo", "block_average", "Registry", "get_registry", "register_plugin", "unregister_plugin",
     "Scene", "SceneResult", "scene", "versions", "Simulation", "Box", "System", "Topology", "fcc_lattice",
-    "maxwell_boltzmann", "lj_term",
+    "maxwell_boltzmann", "lj_term", "RunControl", "RunInterrupted",
 ]

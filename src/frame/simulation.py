@@ -12,7 +12,7 @@ Example
 >>> sys_ = frame.System(pos, frame.Box(L), velocities=frame.maxwell_boltzmann(np.ones(len(pos)), 0.72, 1))
 >>> ff = frame.ForceField([frame.lj_term()])
 >>> sim = frame.Simulation(sys_, ff, frame.VelocityVerlet(dt=0.005), observables=[frame.Thermo(every=10)])
->>> sim.run(20)
+>>> _ = sim.run(20)
 >>> round(sim.results()["temperature"].value, 1) > 0
 True
 """

@@ -1,0 +1,81 @@
+"""Helpers for tests of frame and its plugins (like ``numpy.testing``).
+
+Example
+-------
+>>> import frame
+>>> from frame.testing import interrupt_after, same_results
+>>> sc = frame.scene("lj.fluid", n_cells=3, n_equil=100, n_steps=300)
+>>> import tempfile, os
+>>> d = tempfile.mkdtemp()
+>>> with interrupt_after("NVE", 150):
+...     try:
+...         sc.run(out=os.path.join(d, "r"), progress=False)
+...     except frame.RunInterrupted as exc:
+...         print("interrupted at step", exc.step)
+interrupted at step 250
+"""
+from __future__ import annotations
+
+import os
+import signal
+from contextlib import contextmanager
+
+import numpy as np
+
+#: results that measure the machine, not the physics
+TIMING_RESULTS = ("particle_steps_per_second",)
+
+
+@contextmanager
+def interrupt_after(label: str, steps: int, signum=signal.SIGINT):
+    """Send ``signum`` to this process once the first Simulation whose label
+    contains ``label`` has done more than ``steps`` steps (checked before each
+    chunk of the run loop), as a user's Ctrl-C would. Works under
+    :meth:`frame.Scene.run`, which turns the signal into a checkpoint and
+    :class:`frame.runctl.RunInterrupted`."""
+    from .simulation import Simulation
+    real = Simulation._advance_steps
+    state = {"sent": False}
+
+    def patched(self, n_steps):
+        if not state["sent"] and label in self.label:
+            k = self._counters()[0]
+            if k + n_steps > steps:
+                # run up to the threshold, then signal: the loop sees it before the next chunk
+                first = max(0, steps - k)
+                real(self, first)
+                state["sent"] = True
+                os.kill(os.getpid(), signum)
+                return real(self, n_steps - first)
+        return real(self, n_steps)
+    Simulation._advance_steps = patched
+    try:
+        yield state
+    finally:
+        Simulation._advance_steps = real
+
+
+def same_results(a, b, skip=TIMING_RESULTS) -> None:
+    """Assert two SceneResults hold bit-identical results (arrays included),
+    apart from the machine-timing ones."""
+    assert set(a.results) == set(b.results), set(a.results) ^ set(b.results)
+    for k in a.results:
+        if k in skip:
+            continue
+        ra, rb = a.results[k], b.results[k]
+        np.testing.assert_array_equal(np.asarray(ra.value), np.asarray(rb.value), err_msg=k)
+        if ra.error is not None or rb.error is not None:
+            np.testing.assert_array_equal(np.asarray(ra.error, dtype=float), np.asarray(rb.error, dtype=float),
+                                          err_msg=k)
+
+
+def same_h5(a, b) -> None:
+    """Assert two HDF5 files (trajectories) hold the same datasets, bit for bit."""
+    import h5py
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        na, nb = [], []
+        fa.visit(lambda n: na.append(n) if isinstance(fa[n], h5py.Dataset) else None)
+        fb.visit(lambda n: nb.append(n) if isinstance(fb[n], h5py.Dataset) else None)
+        assert sorted(na) == sorted(nb), set(na) ^ set(nb)
+        for n in na:
+            np.testing.assert_array_equal(fa[n][()], fb[n][()], err_msg=n)
