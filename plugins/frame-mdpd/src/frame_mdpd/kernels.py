@@ -119,7 +119,8 @@ def density_pass(pos, lengths, periodic, start, nbrs, mask, all_in, rd, rc, kern
 def _pair_force(dx, dy, dz, r2, a_ij, rc_ij, b, rho_sum, ird, plain_weight, thermo, dvx, dvy, dvz, gamma, sigma_dt,
                 seed, step, id_i, id_j, gaussian_noise):
     """One pair of pass 2 (see :func:`force_pass`): returns (f/r with the
-    thermostat, f_C/r conservative only, ω_C, 1/r) for 0 < r < r_c;
+    thermostat, f_C/r conservative only, f_D/r dissipative only, ω_C, 1/r) for
+    0 < r < r_c (the random part is f − f_C − f_D);
     ``rho_sum`` = ρ̄_i + ρ̄_j, (dvx, dvy, dvz) = v_i − v_j."""
     r = np.sqrt(r2)
     ir = 1.0 / r
@@ -131,6 +132,7 @@ def _pair_force(dx, dy, dz, r2, a_ij, rc_ij, b, rho_sum, ird, plain_weight, ther
     else:
         fc += b * rho_sum * 5.25 * (1.0 - u) * u * u
     f = fc
+    fd = 0.0
     if thermo:
         dot = (dx * dvx + dy * dvy + dz * dvz) * ir
         lo = id_i if id_i < id_j else id_j
@@ -139,14 +141,30 @@ def _pair_force(dx, dy, dz, r2, a_ij, rc_ij, b, rho_sum, ird, plain_weight, ther
             z = normal_ppf(uniform(seed, step, lo, hi, 0))
         else:
             z = SQRT3 * (2.0 * uniform(seed, step, lo, hi, 0) - 1.0)
-        f += -gamma * wc * wc * dot + sigma_dt * wc * z
-    return f * ir, fc * ir, wc, ir
+        fd = -gamma * wc * wc * dot
+        f += fd + sigma_dt * wc * z
+    return f * ir, fc * ir, fd * ir, wc, ir
+
+
+@njit(inline="always", cache=True)
+def _add_thermo_virial(vt, i, j, f, fc, fd, dx, dy, dz):
+    """Half of the pair virials r_ij ⊗ f_D and r_ij ⊗ f_R to each of i and j:
+    ``vt[:, 0:6]`` dissipative, ``vt[:, 6:12]`` random (xx xy xz yy yz zz)."""
+    hd = 0.5 * fd
+    hr = 0.5 * (f - fc - fd)
+    xx = dx * dx; xy = dx * dy; xz = dx * dz; yy = dy * dy; yz = dy * dz; zz = dz * dz
+    for k in range(2):
+        p = i if k == 0 else j
+        vt[p, 0] += hd * xx; vt[p, 1] += hd * xy; vt[p, 2] += hd * xz
+        vt[p, 3] += hd * yy; vt[p, 4] += hd * yz; vt[p, 5] += hd * zz
+        vt[p, 6] += hr * xx; vt[p, 7] += hr * xy; vt[p, 8] += hr * xz
+        vt[p, 9] += hr * yy; vt[p, 10] += hr * yz; vt[p, 11] += hr * zz
 
 
 @njit(parallel=True, fastmath=False, cache=True)
 def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc, rd, kernel, lammps_weight,
                rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
-               force, energy_i, virial_i, need_energy, need_virial, virial_all):
+               force, energy_i, virial_i, virial_t, need_energy, need_virial):
     """Pass 2: pair forces f_ij e_ij added to ``force`` [k_BT/r_c]:
 
     f_ij = A_ij ω_C + B (ρ̄_i+ρ̄_j) ω_B                       (4.8)
@@ -161,7 +179,9 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
 
     Loops over the ``near`` lists of pass 1 (all pairs within max r_c, both
     particles in the term's groups). Per particle (when asked): energy (π r_d⁴ B/30) ρ̄_i² + ½ Σ_j A r_c ω_C²/2,
-    virial ½ Σ_j r_ij ⊗ f_ij (conservative part only unless ``virial_all``).
+    virial ½ Σ_j r_ij ⊗ f_C,ij (conservative part) into ``virial_i``; with the
+    thermostat, ½ Σ_j r_ij ⊗ f_D,ij and ½ Σ_j r_ij ⊗ f_R,ij added into
+    ``virial_t[:, 0:6]`` and ``virial_t[:, 6:12]`` (the caller zeroes them).
     """
     n = pos.shape[0]
     ird = 1.0 / rd
@@ -187,16 +207,23 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rcij * rcij or r2 == 0.0:
                 continue
-            f, fc, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight, thermo,
-                                        vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma, sigma_dt, seed,
-                                        step, ids[i], ids[j], gaussian_noise)
+            f, fc, fd, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight,
+                                            thermo, vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma,
+                                            sigma_dt, seed, step, ids[i], ids[j], gaussian_noise)
             fx += f * dx; fy += f * dy; fz += f * dz
             if need_energy:
                 e += 0.25 * A[ti, tj] * rcij * wc * wc
             if need_virial:
-                h = 0.5 * (f if virial_all else fc)
+                h = 0.5 * fc
                 w00 += h * dx * dx; w01 += h * dx * dy; w02 += h * dx * dz
                 w11 += h * dy * dy; w12 += h * dy * dz; w22 += h * dz * dz
+                if thermo:
+                    hd = 0.5 * fd
+                    hr = 0.5 * (f - fc - fd)
+                    d6 = (dx * dx, dx * dy, dx * dz, dy * dy, dy * dz, dz * dz)
+                    for c in range(6):
+                        virial_t[i, c] += hd * d6[c]
+                        virial_t[i, 6 + c] += hr * d6[c]
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
         if need_energy:
             energy_i[i] = e + ce * rhoi * rhoi
@@ -273,7 +300,7 @@ def density_half_ser(pos, lengths, periodic, cell_start, class_start, unit_start
 @njit(inline="always", cache=True)
 def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc, ird, plain_weight,
                 rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force, energy_i, virial_i,
-                need_energy, need_virial, virial_all):
+                virial_t, need_energy, need_virial):
     L0, L1, L2 = lengths[0], lengths[1], lengths[2]
     p0, p1, p2 = periodic[0], periodic[1], periodic[2]
     for i in range(cell_start[c], cell_start[c + 1]):
@@ -293,9 +320,9 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rcij * rcij or r2 == 0.0:
                 continue
-            f, fc, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight, thermo,
-                                        vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma, sigma_dt, seed,
-                                        step, gi, ids[j], gaussian_noise)
+            f, fc, fd, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight,
+                                            thermo, vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma,
+                                            sigma_dt, seed, step, gi, ids[j], gaussian_noise)
             gx = f * dx; gy = f * dy; gz = f * dz
             fx += gx; fy += gy; fz += gz
             force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
@@ -304,14 +331,16 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
                 energy_i[i] += eh
                 energy_i[j] += eh
             if need_virial:
-                add_pair_virial(virial_i, i, j, 0.5 * (f if virial_all else fc), dx, dy, dz)
+                add_pair_virial(virial_i, i, j, 0.5 * fc, dx, dy, dz)
+                if thermo:
+                    _add_thermo_virial(virial_t, i, j, f, fc, fd, dx, dy, dz)
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
 
 
 @njit(parallel=True, fastmath=False, cache=True)
 def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near,
                    A, B, rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise,
-                   ids, force, energy_i, virial_i, need_energy, need_virial, virial_all):
+                   ids, force, energy_i, virial_i, virial_t, need_energy, need_virial):
     """Pass 2 over the half list (same pair force as :func:`force_pass`, each pair
     computed once: f_ji = −f_ij exactly, one noise draw per pair). Adds to
     ``force``, ``energy_i`` (pair part, ½ to each side) and ``virial_i``."""
@@ -322,20 +351,20 @@ def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, 
             for q in range(unit_start[u], unit_start[u + 1]):
                 _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B,
                             rc, ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
-                            force, energy_i, virial_i, need_energy, need_virial, virial_all)
+                            force, energy_i, virial_i, virial_t, need_energy, need_virial)
 
 
 @njit(cache=True)
 def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near,
                    A, B, rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise,
-                   ids, force, energy_i, virial_i, need_energy, need_virial, virial_all):
+                   ids, force, energy_i, virial_i, virial_t, need_energy, need_virial):
     """:func:`force_half_par` on one thread (same cell order, same bits)."""
     ird = 1.0 / rd
     plain_weight = kernel == WARREN or lammps_weight
     for q in range(class_cells.shape[0]):
         _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc,
                     ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force,
-                    energy_i, virial_i, need_energy, need_virial, virial_all)
+                    energy_i, virial_i, virial_t, need_energy, need_virial)
 
 
 @njit(cache=True)
@@ -396,25 +425,26 @@ def scatter_add(src, order, dst):
 
 
 @njit(cache=True)
-def ik_profile(pos, vel, masses, rho, lengths, periodic, start, nbrs, axis, nbins, A, B, rc, rd, kernel,
-               lammps_weight, pn, pt):
-    """Irving–Kirkwood planar pressure profile (conservative forces only):
-    every pair's r_n f_n and ½(r_t1 f_t1 + r_t2 f_t2) is spread uniformly
-    over the bins crossed by the segment between the two particles along
-    ``axis`` (the bin of the midpoint when the pair is parallel to the
-    plane); kinetic parts go to each particle's bin. Adds, not divided by
-    the bin volume, into ``pn``, ``pt`` (nbins,). Single type (A scalar)."""
+def ik_profile(pos, rho, lengths, periodic, start, nbrs, axis, nbins, A, B, rc, rd, kernel, lammps_weight,
+               thermo, vpred, gamma, sigma_dt, seed, step, gaussian_noise, pn, pt, pn_t, pt_t):
+    """Irving–Kirkwood planar pressure profile, pair (virial) part: every pair's
+    r_n f_n and ½(r_t1 f_t1 + r_t2 f_t2) is spread uniformly over the bins
+    crossed by the segment between the two particles along ``axis`` (the bin
+    of the midpoint when the pair is parallel to the plane). Conservative
+    forces into ``pn``, ``pt``; with ``thermo`` the DPD thermostat's pair
+    forces of the step (dissipative with the predicted velocities ``vpred``,
+    random with the step's keyed noise, the same :func:`_pair_force` as the
+    dynamics) into ``pn_t``, ``pt_t``. Adds, not divided by the bin volume
+    (nbins,); the kinetic part is the caller's. Single type (A scalar)."""
     L = lengths[axis]
     dz_bin = L / nbins
     ird = 1.0 / rd
     n = pos.shape[0]
     t1 = (axis + 1) % 3
     t2 = (axis + 2) % 3
+    plain_weight = kernel == WARREN or lammps_weight
     for i in range(n):
         zi = pos[i, axis] - L * np.floor(pos[i, axis] / L)
-        b = min(int(zi / dz_bin), nbins - 1)
-        pn[b] += masses[i] * vel[i, axis] * vel[i, axis]
-        pt[b] += 0.5 * masses[i] * (vel[i, t1] * vel[i, t1] + vel[i, t2] * vel[i, t2])
         for k in range(start[i], start[i + 1]):
             j = nbrs[k]
             if j <= i:
@@ -425,25 +455,24 @@ def ik_profile(pos, vel, masses, rho, lengths, periodic, start, nbrs, axis, nbin
             r2 = d0 * d0 + d1 * d1 + d2 * d2
             if r2 >= rc * rc or r2 == 0.0:
                 continue
-            r = np.sqrt(r2)
-            f = A * (1.0 - r / rc)
-            u = max(1.0 - r * ird, 0.0)
-            if kernel == WARREN or lammps_weight:
-                f += B * (rho[i] + rho[j]) * u
-            else:
-                f += B * (rho[i] + rho[j]) * 5.25 * (1.0 - u) * u * u
-            f /= r
+            f, fc, fd, wc, ir = _pair_force(d0, d1, d2, r2, A, rc, B, rho[i] + rho[j], ird, plain_weight, thermo,
+                                            vpred[i, 0] - vpred[j, 0], vpred[i, 1] - vpred[j, 1],
+                                            vpred[i, 2] - vpred[j, 2], gamma, sigma_dt, seed, step, i, j,
+                                            gaussian_noise)
             d = (d0, d1, d2)
-            wn = f * d[axis] * d[axis]
-            wt = 0.5 * f * (d[t1] * d[t1] + d[t2] * d[t2])
+            gn = d[axis] * d[axis]
+            gt = 0.5 * (d[t1] * d[t1] + d[t2] * d[t2])
+            ft = f - fc
             dz = d[axis]
             z0 = zi - dz if dz > 0 else zi          # segment [z0, z0 + |dz|] (unwrapped)
             ln = abs(dz)
             if ln < 1e-12 * dz_bin:
                 zm = zi - 0.5 * dz
                 bm = int(np.floor(zm / dz_bin)) % nbins
-                pn[bm] += wn
-                pt[bm] += wt
+                pn[bm] += fc * gn
+                pt[bm] += fc * gt
+                pn_t[bm] += ft * gn
+                pt_t[bm] += ft * gt
                 continue
             zs = z0
             ze = z0 + ln
@@ -454,6 +483,37 @@ def ik_profile(pos, vel, masses, rho, lengths, periodic, start, nbrs, axis, nbin
                 if hi > lo:
                     frac = (hi - lo) / ln
                     bb = kb % nbins
-                    pn[bb] += wn * frac
-                    pt[bb] += wt * frac
+                    pn[bb] += fc * gn * frac
+                    pt[bb] += fc * gt * frac
+                    pn_t[bb] += ft * gn * frac
+                    pt_t[bb] += ft * gt * frac
                 kb += 1
+
+
+@njit(cache=True)
+def energy_full_list(pos, lengths, periodic, start, nbrs, A, B, rc, rd, kernel):
+    """U = Σ_i (π r_d⁴ B/30) ρ̄_i² + Σ_pairs A r_c ω_C²/2 over a full list (each pair
+    from both sides), one type (A scalar): the energy alone, for the test-area route."""
+    n = pos.shape[0]
+    ird = 1.0 / rd
+    cw = (C_WARREN if kernel == WARREN else C_LUCY) / (rd * rd * rd)
+    upair = 0.0
+    urho = 0.0
+    for i in range(n):
+        s = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = nbrs[k]
+            dx = _mi(pos[i, 0] - pos[j, 0], lengths[0], periodic[0])
+            dy = _mi(pos[i, 1] - pos[j, 1], lengths[1], periodic[1])
+            dz = _mi(pos[i, 2] - pos[j, 2], lengths[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r < rc:
+                wc = 1.0 - r / rc
+                upair += 0.25 * A * rc * wc * wc
+            u = max(1.0 - r * ird, 0.0)
+            if kernel == WARREN:
+                s += u * u
+            else:
+                s += (4.0 - 3.0 * u) * u * u * u
+        urho += (cw * s) ** 2
+    return upair + np.pi * rd ** 4 * B / 30.0 * urho

@@ -53,11 +53,13 @@ class NumbaMDPD:
         self._w = np.zeros((n, 6))
         self._dummy_e = np.zeros(1)
         self._dummy_w = np.zeros((1, 6))
+        self._wt = np.zeros((n, 12))          # thermostat virial per particle: dissipative (0:6), random (6:12)
+        self._dummy_wt = np.zeros((1, 12))
         self._have = (False, False)
+        self._have_thermo = False
         self.ids = np.arange(n, dtype=np.int64)
         self._built = -1
         self._pos_s = None
-        self.virial_all = True
         self.claimed = False
 
     def compute(self, eng, need_energy, need_virial):
@@ -72,9 +74,12 @@ class NumbaMDPD:
             self._e[~self.mask] = 0.0
         if need_virial:
             self._w[~self.mask] = 0.0
+            if not thermo:
+                self._wt[:] = 0.0
         e = float(np.sum(self._e)) if need_energy else 0.0
         w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
         self._have = (need_energy, need_virial)
+        self._have_thermo = bool(need_virial and thermo)
         return e, w
 
     def _ensure_near(self, m):
@@ -89,9 +94,11 @@ class NumbaMDPD:
                        self.rc_max, self.kernel, self.rho, self.near, self.n_near)
         e_i = self._e if need_energy else self._dummy_e
         w_i = self._w if need_virial else self._dummy_w
+        wt = self._wt if need_virial and thermo else self._dummy_wt
+        wt[:] = 0.0
         K.force_pass(eng.pos, eng.vel, eng.types, eng.lengths, eng.periodic, start, self.near, self.n_near,
                      self.A, self.B, self.rc, self.rd, self.kernel, self.lammps_weight, self.rho,
-                     thermo, *th_args, self.ids, eng.force, e_i, w_i, need_energy, need_virial, self.virial_all)
+                     thermo, *th_args, self.ids, eng.force, e_i, w_i, wt, need_energy, need_virial)
 
     def _compute_sorted(self, eng, thermo, th_args, need_energy, need_virial):
         """Both passes over the engine's cell-sorted half list (each pair once,
@@ -110,6 +117,7 @@ class NumbaMDPD:
         if self._pos_s is None:
             self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
             self._rho_s = np.zeros(n); self._e_s = np.zeros(n); self._w_s = np.zeros((n, 6))
+            self._wt_s = np.zeros((n, 12))
         serial = numba.get_num_threads() == 1
         dens = K.density_half_ser if serial else K.density_half_par
         force = K.force_half_ser if serial else K.force_half_par
@@ -128,10 +136,12 @@ class NumbaMDPD:
             e_s[:] = 0.0
         if need_virial:
             w_s[:] = 0.0
+        wt_s = self._wt_s if need_virial and thermo else self._dummy_wt
+        wt_s[:] = 0.0
         force(self._pos_s, self._vel_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
               h.unit_start, h.class_cells, self._near2, self.n_near, self.A, self.B, self.rc, self.rd, self.kernel,
-              self.lammps_weight, self._rho_s, thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, need_energy,
-              need_virial, self.virial_all)
+              self.lammps_weight, self._rho_s, thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, wt_s,
+              need_energy, need_virial)
         K.scatter_add(self._f_s, order, eng.force)
         self.rho[order] = self._rho_s
         if need_energy:
@@ -139,14 +149,25 @@ class NumbaMDPD:
             self._e[order] = e_s
         if need_virial:
             self._w[order] = w_s
+            if thermo:
+                self._wt[order] = wt_s
 
     def provide(self, name, eng):
-        """``per_particle_energy`` (N,), ``per_particle_virial`` (N, 6: xx xy xz yy yz zz; half of
-        every pair to each side) and ``mdpd_density`` (ρ̄_i, N) of the last evaluation."""
+        """Of the last evaluation: ``per_particle_energy`` (N,), ``per_particle_virial``
+        (N, 6: xx xy xz yy yz zz; half of every pair to each side; the conservative force
+        F_C only, which is the virial of the energy U), ``mdpd_dissipative_virial`` and
+        ``mdpd_random_virial`` (N, 6, the same for the DPD thermostat's pair forces F_D and
+        F_R of that step; zero when the evaluation had no thermostat, e.g. the state before
+        the first step, whose force has no thermostat part either) and ``mdpd_density``
+        (ρ̄_i, N)."""
         if name == "per_particle_energy" and self._have[0]:
             return self._e.copy()
         if name == "per_particle_virial" and self._have[1]:
             return self._w.copy()
+        if name == "mdpd_dissipative_virial" and self._have[1]:
+            return self._wt[:, :6].copy()
+        if name == "mdpd_random_virial" and self._have[1]:
+            return self._wt[:, 6:].copy()
         if name == "mdpd_density":
             return self.rho.copy()
         return None
@@ -182,11 +203,18 @@ class NumbaDPDVV:
         self.fused_by = fusers[0] if fusers else None
         self.vest = np.zeros((engine.n, 3))
         self.f_prev = None
+        self.vpred = None          # ṽ of the last step that computed the virial (for Irving–Kirkwood)
+        self.vpred_step = -1
 
     def step(self, eng, need_energy, need_virial):
         f_old = eng.force if self.f_prev is None else self.f_prev
         K.mvv_first(eng.pos, eng.vel, self.vest, f_old, eng.invm, self.dt, self.lam, eng.movable)
         th = self.thermostat
+        if need_virial:
+            if self.vpred is None:
+                self.vpred = np.empty_like(eng.vel)
+            self.vpred[:] = eng.vel
+            self.vpred_step = eng.step + 1
         th.active = True
         th.key_step = eng.step + 1
         try:
@@ -197,6 +225,33 @@ class NumbaDPDVV:
         if self.f_prev is None:
             self.f_prev = np.empty_like(eng.force)
         self.f_prev[:] = eng.force
+
+    def provide(self, name, eng):
+        """``dpd_drift_kinetic`` (N, 6: xx xy xz yy yz zz): the kinetic tensor of the
+        step's time level t+δt, ½ m (v(t+δt/2)⊗v(t+δt/2) + v(t+3δt/2)⊗v(t+3δt/2)), the
+        mean of the two drift velocities next to x(t+δt) that carry momentum across a
+        plane; with v(t+δt/2) = v − δt F/2m and v(t+3δt/2) = v + δt F/2m (F = F(t+δt),
+        thermostat included) it is m v⊗v + (δt²/4m) F⊗F.
+
+        ``dpd_step_thermostat``: what the pair thermostat of the last step used (the
+        predicted velocities ṽ, noise key and amplitudes; ``valid`` False before the
+        first step that computed a virial), so that an observable can recompute F_D and
+        F_R of that step pair by pair."""
+        if name == "dpd_step_thermostat":
+            th = self.thermostat
+            ok = self.vpred is not None and self.vpred_step == eng.step
+            return {"valid": ok, "vpred": self.vpred.copy() if ok else None, "step": eng.step, "gamma": th.gamma,
+                    "sigma_dt": th.sigma_dt, "seed": th.seed, "gaussian": th.gaussian}
+        if name != "dpd_drift_kinetic":
+            return None
+        f = eng.force if self.f_prev is None else self.f_prev
+        m = 1.0 / eng.invm
+        v = eng.vel
+        c = 0.25 * self.dt * self.dt * eng.invm * eng.movable
+        out = np.empty((eng.n, 6))
+        for k, (a, b) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            out[:, k] = m * v[:, a] * v[:, b] + c * f[:, a] * f[:, b]
+        return out
 
     def get_state(self):
         return {} if self.f_prev is None else {"force": self.f_prev.copy()}

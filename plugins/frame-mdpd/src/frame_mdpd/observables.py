@@ -20,52 +20,140 @@ def _sym(a, b):
     return _SYM[(min(a, b), max(a, b))]
 
 
-class PressureTensor(Observable):
-    """Pressure tensor P = (Σ_i m v_i ⊗ v_i + W)/V [k_BT/r_c³], W = Σ_pairs r_ij ⊗ F_ij
-    (the full many-body virial of every term). Results: ``pressure`` (tr P/3),
-    ``p_xx``, ``p_yy``, ``p_zz`` and, with ``normal`` set, the surface tension
-    of a slab with two interfaces normal to that axis (4.15):
+VIRIALS = ("conservative", "all")
+_DIAG = [0, 3, 5]
 
-        σ = ½ L_n ⟨P_nn − ½ (P_t1 + P_t2)⟩   [k_BT/r_c²]
+
+def _uses_dpd_thermostat(sim) -> bool:
+    """True when the simulation runs ``dpd_vv`` with an ``mdpd`` term (which then
+    provides the thermostat's pair virials and the integrator the drift kinetic tensor)."""
+    integ = getattr(sim, "integrator", None)
+    return (getattr(integ, "name", None) == "dpd_vv" and float(getattr(integ, "gamma", 0.0)) > 0
+            and any(t.kind == "mdpd" for t in sim.forcefield.terms))
+
+
+def halves_drift(x):
+    """Equilibration check: mean of the second half of a series minus that of the
+    first, with its standard error (block averages of each half), and the ratio."""
+    x = np.asarray(x, float)
+    h = len(x) // 2
+    m1, e1 = block_average(x[:h])
+    m2, e2 = block_average(x[h:2 * h])
+    d = m2 - m1
+    e = float(np.hypot(e1, e2))
+    return float(d), e, (abs(d) / e if e > 0 else float("inf"))
+
+
+def drift_result(x, unit, what):
+    d, e, z = halves_drift(x)
+    return Result(d, e, unit, f"{what}: second half of the production run minus the first "
+                              f"({z:.1f} standard errors; > 3 means not equilibrated)")
+
+
+class PressureTensor(Observable):
+    """Pressure tensor P = (K + W)/V [k_BT/r_c³] at the time level t+δt of the
+    step, in two forms (both always recorded; ``virial`` picks the one reported
+    under the plain names, the other gets the suffix ``_conservative``/``_all``):
+
+    - ``virial="conservative"`` (default): K = Σ m v⊗v with v = v(t+δt) and
+      W = W_C = Σ_pairs r_ij ⊗ F_C,ij at x(t+δt) (the many-body term included;
+      the exact strain derivative of U). The equilibrium (configurational)
+      estimator; what (4.15) prescribes.
+    - ``virial="all"``: W = W_C + W_D + W_R, the dissipative and random pair
+      forces of the same step included, and K = ½ Σ m (v(t+δt/2)⊗v(t+δt/2) +
+      v(t+3δt/2)⊗v(t+3δt/2)) = Σ m v⊗v + (δt²/4m) F⊗F, the two drift velocities
+      next to x(t+δt). This is the momentum flux of the discrete DPD-VV
+      dynamics: stationarity of the momentum of any slab of the box makes its
+      normal component exactly uniform (= the vapour pressure) at every δt.
+      The random part has zero mean (ζ of a step is drawn after x(t+δt) is
+      known) but noise ∝ 1/√δt.
+
+    Without ``dpd_vv`` (or with γ = 0) both forms are the conservative one.
+    Results: ``pressure`` (tr P/3), ``p_xx``, ``p_yy``, ``p_zz``, with ``normal``
+    the surface tension of a slab with two interfaces normal to that axis (4.15),
+
+        σ = ½ L_n ⟨P_nn − ½ (P_t1 + P_t2)⟩   [k_BT/r_c²],
+
+    the same for the other form, the components of the difference
+    (``virial_dissipative_nn``, ``virial_random_nn``, ``kinetic_drift_minus_step_nn``
+    /V) and ``surface_tension_drift`` (second half minus first half).
     """
 
     name = "pressure_tensor"
     requires = frozenset({"velocities", "virial"})
 
-    def __init__(self, every=10, normal: str | None = None, skip: int = 0, name=None):
+    def __init__(self, every=10, normal: str | None = None, skip: int = 0, virial: str = "conservative", name=None):
         super().__init__(every, name)
         if normal is not None and normal not in AXES:
             raise ValidationError(f"pressure_tensor: normal must be x, y or z, got {normal!r}")
+        if virial not in VIRIALS:
+            raise ValidationError(f"pressure_tensor: virial must be one of {VIRIALS}, got {virial!r}")
         self.normal = normal
         self.skip = int(skip)
+        self.virial = virial
 
     def setup(self, sim):
         self.volume = sim.system.box.volume
         self.lengths = sim.system.box.lengths.copy()
         self.units = {"p": "k_BT/r_c^3"}
+        self.thermo = _uses_dpd_thermostat(sim)
+        self.requires = frozenset({"velocities", "virial"} | ({"mdpd_dissipative_virial", "mdpd_random_virial",
+                                                               "dpd_drift_kinetic"} if self.thermo else set()))
+
+    def _aniso(self, P6):
+        n = AXES[self.normal]
+        t = [a for a in range(3) if a != n]
+        return float(P6[_sym(n, n)] - 0.5 * (P6[_sym(t[0], t[0])] + P6[_sym(t[1], t[1])]))
 
     def sample(self, st):
-        P = (np.einsum("i,ia,ib->ab", st.masses, st.velocities, st.velocities) + st.virial) / self.volume
-        row = {"p": P[[0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]], "pressure": float(np.trace(P)) / 3.0}
+        v = np.asarray(st.velocities)
+        K = np.einsum("i,ia,ib->ab", st.masses, v, v)
+        idx = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
+        Pc = ((K + st.virial) / self.volume)[idx]
+        if self.thermo:
+            wd = st.extra["mdpd_dissipative_virial"].sum(0) / self.volume
+            wr = st.extra["mdpd_random_virial"].sum(0) / self.volume
+            kd = st.extra["dpd_drift_kinetic"].sum(0) / self.volume - K[idx] / self.volume
+        else:
+            wd = wr = kd = np.zeros(6)
+        Pa = Pc + wd + wr + kd
+        P = Pc if self.virial == "conservative" else Pa
+        Po = Pa if self.virial == "conservative" else Pc
+        row = {"p": P, "pressure": float(P[_DIAG].sum()) / 3.0, "p_other": Po, "w_d": wd, "w_r": wr, "k_d": kd}
         if self.normal is not None:
-            n = AXES[self.normal]
-            t = [a for a in range(3) if a != n]
-            row["anisotropy"] = float(P[n, n] - 0.5 * (P[t[0], t[0]] + P[t[1], t[1]]))
+            row["anisotropy"] = self._aniso(P)
+            row["anisotropy_other"] = self._aniso(Po)
         return row
 
     def results(self):
         if len(self.steps) - self.skip < 2:
             return {}
         sl = slice(self.skip, None)
+        other = "all" if self.virial == "conservative" else "conservative"
         p = self.array("p")[sl]
-        out = {"pressure": Result(*block_average(self.array("pressure")[sl]), "k_BT/r_c^3", "tr P / 3 (virial route)")}
+        po = self.array("p_other")[sl]
+        note = f"virial: {self.virial}" + ("" if self.thermo else " (no DPD thermostat: both forms agree)")
+        out = {"pressure": Result(*block_average(self.array("pressure")[sl]), "k_BT/r_c^3", f"tr P / 3, {note}"),
+               f"pressure_{other}": Result(*block_average(po[:, _DIAG].mean(1)), "k_BT/r_c^3", f"virial: {other}")}
         for k, c in (("p_xx", 0), ("p_yy", 3), ("p_zz", 5)):
-            out[k] = Result(*block_average(p[:, c]), "k_BT/r_c^3")
+            out[k] = Result(*block_average(p[:, c]), "k_BT/r_c^3", note)
+            out[f"{k}_{other}"] = Result(*block_average(po[:, c]), "k_BT/r_c^3", f"virial: {other}")
         if self.normal is not None:
-            L = self.lengths[AXES[self.normal]]
+            n = AXES[self.normal]
+            c = _sym(n, n)
+            for key, lab in (("w_d", "virial_dissipative"), ("w_r", "virial_random"),
+                             ("k_d", "kinetic_drift_minus_step")):
+                out[f"{lab}_{self.normal * 2}"] = Result(*block_average(self.array(key)[sl][:, c]), "k_BT/r_c^3",
+                                                         "part of p_nn(all) - p_nn(conservative)")
+            L = self.lengths[n]
             m, e = block_average(self.array("anisotropy")[sl])
             out["surface_tension"] = Result(0.5 * L * m, 0.5 * L * e, "k_BT/r_c^2",
-                                            "virial anisotropy, two interfaces (4.15)")
+                                            f"virial anisotropy, two interfaces (4.15); {note}")
+            m, e = block_average(self.array("anisotropy_other")[sl])
+            out[f"surface_tension_{other}"] = Result(0.5 * L * m, 0.5 * L * e, "k_BT/r_c^2",
+                                                     f"virial anisotropy (4.15); virial: {other}")
+            out["surface_tension_drift"] = drift_result(0.5 * L * self.array("anisotropy")[sl], "k_BT/r_c^2",
+                                                        "surface tension")
         return out
 
 
@@ -78,7 +166,9 @@ class Profile(Observable):
     split half and half between its particles (the integral over z is exact;
     the local shape is the per-particle approximation of Irving–Kirkwood).
     ``center=True`` shifts each sample so that the centre of mass along the
-    axis (circular mean) sits at L/2 (for drifting slabs).
+    axis (circular mean) sits at L/2 (for drifting slabs). ``virial`` as in
+    :class:`PressureTensor` (``"all"``: thermostat pair virials and the drift
+    kinetic tensor per particle).
 
     Results (prefix = observable name): ``<name>_z``, ``<name>_density``,
     ``<name>_velocity``, ``<name>_temperature``, ``<name>_p_normal``,
@@ -88,8 +178,12 @@ class Profile(Observable):
 
     name = "profile"
 
-    def __init__(self, every=10, axis="z", bins=50, flow_axis="x", pressure=False, center=False, skip=0, name=None):
+    def __init__(self, every=10, axis="z", bins=50, flow_axis="x", pressure=False, center=False, skip=0,
+                 virial="conservative", name=None):
         super().__init__(every, name)
+        if virial not in VIRIALS:
+            raise ValidationError(f"profile: virial must be one of {VIRIALS}, got {virial!r}")
+        self.virial = virial
         if axis not in AXES or flow_axis not in AXES:
             raise ValidationError(f"profile: axis and flow_axis must be x, y or z, got {axis!r}, {flow_axis!r}")
         if int(bins) < 1:
@@ -99,6 +193,9 @@ class Profile(Observable):
         self.requires = frozenset({"positions", "velocities"} | ({"per_particle_virial"} if pressure else set()))
 
     def setup(self, sim):
+        self.full = self.pressure and self.virial == "all" and _uses_dpd_thermostat(sim)
+        if self.full:
+            self.requires = self.requires | {"mdpd_dissipative_virial", "mdpd_random_virial", "dpd_drift_kinetic"}
         box = sim.system.box
         self.L = float(box.lengths[self.axis])
         self.area = float(box.volume / self.L)
@@ -128,9 +225,14 @@ class Profile(Observable):
             w = np.asarray(st.extra["per_particle_virial"])
             n = self.axis
             t = [a for a in range(3) if a != n]
-            pn = np.bincount(b, weights=m * v[:, n] ** 2 + w[:, _sym(n, n)], minlength=self.bins) / self.vbin
-            pt = 0.5 * sum(np.bincount(b, weights=m * v[:, a] ** 2 + w[:, _sym(a, a)], minlength=self.bins)
-                           for a in t) / self.vbin
+            kin = np.stack([m * v[:, 0] ** 2, m * v[:, 0] * v[:, 1], m * v[:, 0] * v[:, 2], m * v[:, 1] ** 2,
+                            m * v[:, 1] * v[:, 2], m * v[:, 2] ** 2], 1)
+            if self.full:
+                w = w + st.extra["mdpd_dissipative_virial"] + st.extra["mdpd_random_virial"]
+                kin = st.extra["dpd_drift_kinetic"]
+            tot = kin + w
+            pn = np.bincount(b, weights=tot[:, _sym(n, n)], minlength=self.bins) / self.vbin
+            pt = 0.5 * sum(np.bincount(b, weights=tot[:, _sym(a, a)], minlength=self.bins) for a in t) / self.vbin
             row["p_normal"] = pn
             row["p_tangential"] = pt
             row["surface_tension"] = 0.5 * float(((pn - pt) * self.dz).sum())
@@ -181,19 +283,26 @@ def fit_parabola(z, v, err=None):
 class IKProfile(Observable):
     """Irving–Kirkwood pressure profile along ``axis`` (4.15) for a one-type
     ``mdpd`` fluid: each pair's virial spread along the segment joining the
-    particles (conservative forces; the DPD thermostat's virial averages to
-    zero at equilibrium), kinetic part per particle. p_N(z) is then flat at
-    mechanical equilibrium, and σ = ½ ∫ (p_N − p_T) dz.
+    particles, kinetic part per particle. Both forms of :class:`PressureTensor`:
+    conservative (F_C, kinetic m v⊗v at t+δt) and, under ``dpd_vv``, all (F_C +
+    F_D + F_R of the step, recomputed pair by pair with the step's predicted
+    velocities and keyed noise, and the drift kinetic tensor). In the ``all``
+    form p_N(z) is the momentum flux of the discrete dynamics through the plane
+    z: flat, at every δt; in the conservative form flat up to the thermostat's
+    O(δt) offset inside the liquid. σ = ½ ∫ (p_N − p_T) dz.
 
-    Results: ``ik_z``, ``ik_p_normal``, ``ik_p_tangential``, ``ik_surface_tension``.
+    Results: ``ik_z``, ``ik_p_normal``, ``ik_p_tangential``, ``ik_surface_tension``
+    (``virial`` form) and the same with the suffix of the other form.
     Needs the term's densities (``mdpd_density``), provided by the ``mdpd`` term.
     """
 
     name = "ik"
 
-    def __init__(self, every=10, axis="z", bins=50, skip=0, name=None):
+    def __init__(self, every=10, axis="z", bins=50, skip=0, virial="conservative", name=None):
         super().__init__(every, name)
-        self.axis, self.bins, self.skip = AXES[axis], int(bins), int(skip)
+        if virial not in VIRIALS:
+            raise ValidationError(f"ik profile: virial must be one of {VIRIALS}, got {virial!r}")
+        self.axis, self.bins, self.skip, self.virial = AXES[axis], int(bins), int(skip), virial
         self.requires = frozenset({"positions", "velocities", "mdpd_density"})
 
     def setup(self, sim):
@@ -203,6 +312,9 @@ class IKProfile(Observable):
         rt = [r for r in sim.forcefield.resolve(sim.system) if r.kind == "mdpd"][0]
         self.p = dict(rt.params)
         self.A = float(rt.pair_tables["A"][0, 0])
+        self.thermo = _uses_dpd_thermostat(sim)
+        if self.thermo:
+            self.requires = self.requires | {"dpd_step_thermostat", "dpd_drift_kinetic"}
         box = sim.system.box
         self.lengths, self.periodic = box.lengths.copy(), box.periodic.copy()
         L = float(self.lengths[self.axis])
@@ -217,22 +329,145 @@ class IKProfile(Observable):
         pos = np.ascontiguousarray(st.positions)
         start, nbrs = build_verlet_list(pos, self.lengths, self.periodic, float(self.p["r_c"]))
         pn = np.zeros(self.bins); pt = np.zeros(self.bins)
-        K.ik_profile(pos, np.ascontiguousarray(st.velocities), np.ascontiguousarray(st.masses),
-                     np.ascontiguousarray(st.extra["mdpd_density"]), self.lengths, self.periodic, start, nbrs,
+        pn_t = np.zeros(self.bins); pt_t = np.zeros(self.bins)
+        th = st.extra.get("dpd_step_thermostat") if self.thermo else None
+        on = bool(th is not None and th["valid"])
+        vp = np.ascontiguousarray(th["vpred"]) if on else np.zeros((1, 3))
+        K.ik_profile(pos, np.ascontiguousarray(st.extra["mdpd_density"]), self.lengths, self.periodic, start, nbrs,
                      self.axis, self.bins, self.A, float(self.p["B"]), float(self.p["r_c"]), float(self.p["r_d"]),
                      K.WARREN if self.p["kernel"] == "warren" else K.LUCY, self.p["force_weight"] == "lammps",
-                     pn, pt)
-        pn /= self.vbin; pt /= self.vbin
-        return {"p_normal": pn, "p_tangential": pt, "surface_tension": 0.5 * float(((pn - pt) * self.dz).sum())}
+                     on, vp, th["gamma"] if on else 0.0, th["sigma_dt"] if on else 0.0, th["seed"] if on else 0,
+                     int(th["step"]) if on else 0, bool(th["gaussian"]) if on else True, pn, pt, pn_t, pt_t)
+        L = self.lengths[self.axis]
+        x = pos[:, self.axis] % L
+        b = np.minimum((x / self.dz).astype(np.int64), self.bins - 1)
+        a = self.axis
+        t = [c for c in range(3) if c != a]
+        v = np.asarray(st.velocities)
+        m = np.asarray(st.masses)
+        kn = np.bincount(b, weights=m * v[:, a] ** 2, minlength=self.bins)
+        kt = 0.5 * np.bincount(b, weights=m * (v[:, t[0]] ** 2 + v[:, t[1]] ** 2), minlength=self.bins)
+        row = {"p_normal": (pn + kn) / self.vbin, "p_tangential": (pt + kt) / self.vbin}
+        if self.thermo:
+            kd = np.asarray(st.extra["dpd_drift_kinetic"])
+            kn2 = np.bincount(b, weights=kd[:, _sym(a, a)], minlength=self.bins)
+            kt2 = 0.5 * np.bincount(b, weights=kd[:, _sym(t[0], t[0])] + kd[:, _sym(t[1], t[1])], minlength=self.bins)
+            row["p_normal_all"] = (pn + pn_t + kn2) / self.vbin
+            row["p_tangential_all"] = (pt + pt_t + kt2) / self.vbin
+        else:
+            row["p_normal_all"] = row["p_normal"]
+            row["p_tangential_all"] = row["p_tangential"]
+        for sfx in ("", "_all"):
+            row["surface_tension" + sfx] = 0.5 * float(((row["p_normal" + sfx] - row["p_tangential" + sfx])
+                                                        * self.dz).sum())
+        return row
 
     def results(self):
         if len(self.steps) - self.skip < 2:
             return {}
         out = {"ik_z": Result(self.z, None, "r_c")}
-        for key in ("p_normal", "p_tangential"):
-            a = self.array(key)[self.skip:]
-            err = np.array([block_average(a[:, k])[1] for k in range(a.shape[1])])
-            out[f"ik_{key}"] = Result(a.mean(0), err, "k_BT/r_c^3")
-        out["ik_surface_tension"] = Result(*block_average(self.array("surface_tension")[self.skip:]), "k_BT/r_c^2",
-                                           "Irving-Kirkwood profile, conservative virial")
+        # (result suffix, series suffix): the chosen form under the plain names
+        forms = (("", "_all"), ("_conservative", "")) if self.virial == "all" else (("", ""), ("_all", "_all"))
+        for rs, ss in forms:
+            for key in ("p_normal", "p_tangential"):
+                a = self.array(key + ss)[self.skip:]
+                err = np.array([block_average(a[:, k])[1] for k in range(a.shape[1])])
+                out[f"ik_{key}{rs}"] = Result(a.mean(0), err, "k_BT/r_c^3")
+            form = "all" if ss else "conservative"
+            out[f"ik_surface_tension{rs}"] = Result(*block_average(self.array("surface_tension" + ss)[self.skip:]),
+                                                    "k_BT/r_c^2", f"Irving-Kirkwood profile, virial: {form}")
+        return out
+
+
+class TestArea(Observable):
+    __test__ = False          # not a pytest class
+    """Surface tension by the test-area (energy) route (Gloor, Jackson, Blas, de
+    Miguel 2005) for a slab with two interfaces normal to ``normal``: each
+    sample scales the configuration affinely at constant volume, tangential
+    edges by √(1 ± ε), the normal edge by 1/(1 ± ε), so that the interfacial
+    area changes by ΔA = ±2 ε L_t1 L_t2 (two interfaces), and records the energy
+    change ΔU± (energies only: an independent route from the virial). Then
+
+        σ± = −(k_BT/ΔA±) ln ⟨exp(−ΔU±/k_BT)⟩,   σ = ½ (σ₊ + σ₋)
+
+    (the two signs cancel the O(ε) term). Errors by blocks of the exponential
+    averages. One ``mdpd`` term with one type; k_BT = ``kT``.
+    Results: ``test_area_surface_tension`` (and ``_plus``, ``_minus``).
+    """
+
+    name = "test_area"
+
+    def __init__(self, every=50, normal="z", eps=5e-4, kT=1.0, skip=0, name=None):
+        super().__init__(every, name)
+        if normal not in AXES:
+            raise ValidationError(f"test_area: normal must be x, y or z, got {normal!r}")
+        if not (0 < eps < 0.1):
+            raise ValidationError(f"test_area: eps must be in (0, 0.1), got {eps}")
+        self.n, self.eps, self.kT, self.skip = AXES[normal], float(eps), float(kT), int(skip)
+        self.requires = frozenset({"positions"})
+
+    def setup(self, sim):
+        terms = [t for t in sim.forcefield.terms if t.kind == "mdpd"]
+        if len(terms) != 1 or sim.system.n_types != 1:
+            raise ValidationError("test_area: needs exactly one 'mdpd' term and one particle type")
+        rt = [r for r in sim.forcefield.resolve(sim.system) if r.kind == "mdpd"][0]
+        self.p = dict(rt.params)
+        self.A = float(rt.pair_tables["A"][0, 0])
+        box = sim.system.box
+        self.lengths, self.periodic = box.lengths.copy(), box.periodic.copy()
+        t = [a for a in range(3) if a != self.n]
+        self.area = float(self.lengths[t[0]] * self.lengths[t[1]])
+
+    def scale(self, e):
+        """Edge scale factors for a relative area change ``e``."""
+        S = np.full(3, np.sqrt(1.0 + e))
+        S[self.n] = 1.0 / (1.0 + e)
+        return S
+
+    def energy(self, pos, lengths):
+        from frame.backends.neighbors import build_verlet_list
+
+        from . import kernels as K
+        p = self.p
+        cut = float(max(p["r_c"], p["r_d"]))
+        start, nbrs = build_verlet_list(pos, lengths, self.periodic, cut)
+        return float(K.energy_full_list(pos, lengths, self.periodic, start, nbrs, self.A, float(p["B"]),
+                                        float(p["r_c"]), float(p["r_d"]), K.WARREN if p["kernel"] == "warren"
+                                        else K.LUCY))
+
+    def delta_u(self, positions):
+        """(ΔU₊, ΔU₋) of the configuration (wrapped into the box first)."""
+        pos = np.ascontiguousarray(np.asarray(positions, float) % self.lengths)
+        u0 = self.energy(pos, self.lengths)
+        out = []
+        for e in (self.eps, -self.eps):
+            S = self.scale(e)
+            out.append(self.energy(np.ascontiguousarray(pos * S), self.lengths * S) - u0)
+        return out
+
+    def sample(self, st):
+        up, um = self.delta_u(st.positions)
+        return {"du_plus": up, "du_minus": um}
+
+    def results(self):
+        if len(self.steps) - self.skip < 4:
+            return {}
+        out = {}
+        sig = {}
+        for key, e in (("plus", self.eps), ("minus", -self.eps)):
+            du = self.array(f"du_{key}")[self.skip:]
+            dA = 2.0 * e * self.area
+            c = float(np.min(du))          # shift for a stable exponential average
+            x = np.exp(-(du - c) / self.kT)
+            m, err = block_average(x)
+            val = -(self.kT / dA) * (np.log(m) - c / self.kT)
+            sig[key] = (val, abs(self.kT / dA) * err / m)
+            out[f"test_area_surface_tension_{key}"] = Result(float(val), float(sig[key][1]), "k_BT/r_c^2",
+                                                             f"test-area route, dA/A = {2 * e:+g} (two interfaces)")
+        # the ± estimates are strongly anti-correlated through <dU>: error from the blocked ½(σ+ + σ−) series
+        # to first order, ½(ΔU₊/ΔA₊ + ΔU₋/ΔA₋) per sample
+        lin = 0.5 * (self.array("du_plus")[self.skip:] - self.array("du_minus")[self.skip:]) / (2 * self.eps * self.area)
+        out["test_area_surface_tension"] = Result(0.5 * (sig["plus"][0] + sig["minus"][0]),
+                                                  float(block_average(lin)[1]), "k_BT/r_c^2",
+                                                  "test-area (energy) route, ½(σ₊ + σ₋)")
         return out

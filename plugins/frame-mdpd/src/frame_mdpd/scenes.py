@@ -23,8 +23,8 @@ from frame import (RDF, Box, ForceField, NumbaBackend, Param, Result, Scene, Sim
                    ValidationError, block_average, maxwell_boltzmann)
 
 from .integrators import DPDVelocityVerlet
-from .observables import IKProfile, PressureTensor, Profile, fit_parabola
-from .terms import body_force_term, mdpd_term, warren_eos
+from .observables import IKProfile, PressureTensor, Profile, TestArea, drift_result, fit_parabola
+from .terms import body_force_term, eos_liquid_density, mdpd_term, warren_eos
 
 COMMON = [
     Param("A", -40.0, "k_BT/r_c", "attraction amplitude"),
@@ -45,7 +45,16 @@ COMMON = [
     Param("skin", 0.3, "r_c", "Verlet skin", low=0),
     Param("threads", 0, "", "numba threads (0: numba's default)", low=0, kind=int),
     Param("seed", 1, "", "random seed", low=0, kind=int),
+    Param("virial", "conservative", "", "pair forces in the reported pressure tensor: 'conservative' (F_C, kinetic "
+          "at t+dt) or 'all' (F_C+F_D+F_R, drift kinetic at the same level); the other form is reported too",
+          kind=str, choices=("conservative", "all")),
 ]
+
+VIRIAL_REASON = {
+    "conservative": "conservative virial (F_C, many-body term included) and kinetic m v v at t+dt: the equilibrium "
+                    "estimator of (4.15); the thermostat's random virial has zero mean but noise ~ 1/sqrt(dt)",
+    "all": "all pair forces of the step (F_C + F_D + F_R) with the drift kinetic tensor at the same time level: "
+           "the momentum flux of the discrete dynamics (p_zz uniform at every dt), noisier by the random virial"}
 
 
 class MDPDScene(Scene):
@@ -148,13 +157,18 @@ class MDPDBulk(MDPDScene):
         n = int(round(rho * L ** 3))
         ff = ForceField([self.term()])
         system = self.equilibrate(self.random_system([L] * 3, n), ff, progress, perf, f"rho={rho:g}", p["n_equil"])
-        obs = [Thermo(every=p["sample_every"], pressure=True), PressureTensor(every=p["sample_every"])]
+        obs = [Thermo(every=p["sample_every"], pressure=True),
+               PressureTensor(every=p["sample_every"], virial=p["virial"])]
         if with_rdf:
             obs.append(RDF(every=max(p["sample_every"], p["n_steps"] // 50), r_max=min(2.5, 0.499 * L)))
         sim, traj = self.production(system, ff, obs, out, progress, f"mdpd.bulk rho={rho:g}", p["n_steps"],
                                     name="trajectory" if with_rdf else f"trajectory_rho{rho:g}")
         perf[f"rho={rho:g} production"] = sim.performance()
-        return sim.results(), sim, traj
+        res = sim.results()
+        pt = [o for o in sim.observables if isinstance(o, PressureTensor)][0]
+        res.update(pt.results())                     # the pressure tensor's pressure, not Thermo's
+        res["pressure_drift"] = drift_result(pt.array("pressure"), "k_BT/r_c^3", "pressure")
+        return res, sim, traj
 
     def execute(self, out, progress):
         p = self.params
@@ -164,8 +178,10 @@ class MDPDBulk(MDPDScene):
         if traj:
             files["trajectory"] = traj
         n = int(round(p["rho"] * p["L"] ** 3))
-        out_res = {k: res[k] for k in ("pressure", "temperature", "p_xx", "p_yy", "p_zz", "rdf", "rdf_r",
-                                       "rdf_first_peak") if k in res}
+        other = "all" if p["virial"] == "conservative" else "conservative"
+        out_res = {k: res[k] for k in ("pressure", f"pressure_{other}", "pressure_drift", "temperature", "p_xx",
+                                       "p_yy", "p_zz", "rdf", "rdf_r", "rdf_first_peak") if k in res}
+        out_res["pressure"].doc = VIRIAL_REASON[p["virial"]]
         out_res["n_particles"] = Result(n, None, "")
         pe, dpe = warren_eos(p["rho"], p["A"], p["B"], p["r_d"], p["kT"])
         out_res["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
@@ -173,13 +189,14 @@ class MDPDBulk(MDPDScene):
                                           "measured minus Warren's fit")
         dens = [float(x) for x in p["scan"].split(",") if x.strip()]
         if dens:
-            ps, es = [], []
+            ps, es, ps_o, es_o = [], [], [], []
             for rho in dens:
                 if abs(rho - p["rho"]) < 1e-12:
                     r = res
                 else:
                     r, _, _ = self.run_density(rho, None, progress, perf, False)
                 ps.append(r["pressure"].value); es.append(max(r["pressure"].error or 0.0, 1e-6))
+                ps_o.append(r[f"pressure_{other}"].value); es_o.append(max(r[f"pressure_{other}"].error or 0., 1e-6))
                 out_res[f"pressure_at_rho_{rho:g}"] = Result(r["pressure"].value, r["pressure"].error, "k_BT/r_c^3",
                                                              f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}")
             dens, ps, es = np.array(dens), np.array(ps), np.array(es)
@@ -188,12 +205,14 @@ class MDPDBulk(MDPDScene):
             near = np.argsort(np.abs(dens - p["rho"]))[:3]
             x = dens[near] - p["rho"]
             X = np.vander(x, 2, increasing=True)
-            Wt = 1.0 / es[near] ** 2
-            cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
-            coef = cov @ (X.T @ (Wt * ps[near]))
             used = ", ".join(f"{d:g}" for d in sorted(dens[near]))
-            out_res["dp_drho"] = Result(float(coef[1]), float(np.sqrt(cov[1, 1])), "k_BT",
-                                        f"slope at rho={p['rho']:g} of a weighted line through rho = {used}")
+            for key, yy, ee in (("dp_drho", ps, es), (f"dp_drho_{other}", np.array(ps_o), np.array(es_o))):
+                Wt = 1.0 / ee[near] ** 2
+                cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
+                coef = cov @ (X.T @ (Wt * yy[near]))
+                out_res[key] = Result(float(coef[1]), float(np.sqrt(cov[1, 1])), "k_BT",
+                                      f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
+                                      + (p["virial"] if key == "dp_drho" else other))
             out_res["warren_eos_dp_drho"] = Result(float(dpe), None, "k_BT", "Warren 2003 empirical fit")
             out_res["scan_rho"] = Result(dens, None, "r_c^-3")
             out_res["scan_pressure"] = Result(ps, es, "k_BT/r_c^3")
@@ -248,7 +267,9 @@ class MDPDSlab(MDPDScene):
                   Param("n_steps", 3000, "", "production steps", low=10, kind=int)] + COMMON
     presets = {"default": {},
                "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000}}
-    tradeoff_metrics = ("surface_tension", "temperature", "liquid_density", "pressure")
+    tradeoff_metrics = ("surface_tension", "surface_tension_all", "surface_tension_conservative",
+                        "test_area_surface_tension", "p_zz_minus_vapour", "p_zz_minus_vapour_all",
+                        "p_zz_minus_vapour_conservative", "temperature", "liquid_density", "pressure")
 
     @classmethod
     def check(cls, p):
@@ -265,12 +286,18 @@ class MDPDSlab(MDPDScene):
         perf = {}
         system = self.equilibrate(system, ff, progress, perf, "slab", p["n_equil"])
         se = p["sample_every"]
-        prof = Profile(every=se, axis="z", bins=p["bins"], pressure=True, center=True)
-        obs = [Thermo(every=se, pressure=True), PressureTensor(every=se, normal="z"), prof,
-               IKProfile(every=5 * se, bins=p["bins"])]
+        vir = p["virial"]
+        other = "all" if vir == "conservative" else "conservative"
+        prof = Profile(every=se, axis="z", bins=p["bins"], pressure=True, center=True, virial=vir)
+        ptens = PressureTensor(every=se, normal="z", virial=vir)
+        ik = IKProfile(every=5 * se, bins=p["bins"], virial=vir)
+        ta = TestArea(every=5 * se, normal="z", kT=p["kT"])
+        thermo = Thermo(every=se, pressure=True)
+        obs = [thermo, ptens, prof, ik, ta]
         sim, traj = self.production(system, ff, obs, out, progress, "mdpd.slab", p["n_steps"])
         perf["production"] = sim.performance()
         res = sim.results()
+        res.update(ptens.results())
         z = res["profile_z"].value
         rho_z = res["profile_density"].value
         d = np.abs(z - zc)
@@ -280,18 +307,48 @@ class MDPDSlab(MDPDScene):
         half = 0.5 * n / (max(rho_z[core].mean(), 1e-9) * L[0] * L[1])
         core = d < 0.5 * half
         vap = d > half + 3.0
-        out_res = {k: res[k] for k in ("surface_tension", "pressure", "temperature", "p_xx", "p_yy", "p_zz",
+        out_res = {k: res[k] for k in ("surface_tension", f"surface_tension_{other}", "surface_tension_drift",
+                                       "pressure", "temperature", "p_xx", "p_yy", "p_zz", f"p_zz_{other}",
+                                       "virial_dissipative_zz", "virial_random_zz", "kinetic_drift_minus_step_zz",
                                        "profile_z", "profile_density", "profile_temperature", "profile_p_normal",
-                                       "profile_p_tangential") if k in res}
+                                       "profile_p_tangential", "test_area_surface_tension") if k in res}
+        out_res["surface_tension"].doc = f"virial anisotropy (4.15), two interfaces; {VIRIAL_REASON[vir]}"
         out_res["surface_tension_profile"] = res["profile_surface_tension"]
-        for k in ("ik_surface_tension", "ik_z", "ik_p_normal", "ik_p_tangential"):
+        for k in ("ik_surface_tension", f"ik_surface_tension_{other}", "ik_z", "ik_p_normal", "ik_p_tangential",
+                  f"ik_p_normal_{other}"):
             if k in res:
                 out_res[k] = res[k]
         out_res["liquid_density"] = Result(*block_average(dens_series[:, core].mean(axis=1)), "r_c^-3",
                                            "mean density of the central half of the slab")
+        out_res["liquid_density_drift"] = drift_result(dens_series[:, core].mean(axis=1), "r_c^-3", "liquid density")
+        out_res["temperature_drift"] = drift_result(thermo.array("temperature"), "k_BT", "temperature")
+        rho_v = 0.0
         if vap.any():
             out_res["vapour_density"] = Result(*block_average(dens_series[:, vap].mean(axis=1)), "r_c^-3",
                                                "mean density farther than 3 r_c from the surfaces")
+            rho_v = out_res["vapour_density"].value
+        # mechanical equilibrium: p_zz = vapour pressure (ideal gas at this density) and flat across z
+        pv = rho_v * p["kT"]
+        for sfx in ("", f"_{other}"):
+            r = res[f"p_zz{sfx}"]
+            out_res[f"p_zz_minus_vapour{sfx}"] = Result(r.value - pv, r.error, "k_BT/r_c^3",
+                                                        "p_zz - rho_v kT; zero at mechanical equilibrium")
+        # the Irving-Kirkwood p_N inside the liquid and in the vapour (bins fixed in the box: the
+        # slab's centre of mass does not move, total momentum being conserved)
+        zi = res["ik_z"].value
+        ci = np.abs(zi - zc) < 0.5 * half
+        vi = np.abs(zi - zc) > half + 3.0
+        for sfx, form in (("", vir), (f"_{other}", other)):
+            a = np.asarray(ik.array("p_normal_all" if form == "all" else "p_normal"))
+            if ci.any():
+                out_res[f"ik_p_normal_liquid{sfx}"] = Result(*block_average(a[:, ci].mean(1)), "k_BT/r_c^3",
+                                                             f"IK p_N in the central half of the slab ({form})")
+            if vi.any():
+                out_res[f"ik_p_normal_vapour{sfx}"] = Result(*block_average(a[:, vi].mean(1)), "k_BT/r_c^3",
+                                                             f"IK p_N farther than 3 r_c from the surfaces ({form})")
+        out_res["eos_liquid_density"] = Result(eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]), None,
+                                               "r_c^-3", "liquid branch of Warren's fit at the vapour pressure "
+                                                         "(p = rho_v kT): the coexisting liquid it predicts")
         out_res["slab_half_width"] = Result(half, None, "r_c")
         out_res["n_particles"] = Result(n, None, "")
         out_res["particle_steps_per_second"] = Result(perf["production"]["particle_steps_per_second"], None,
@@ -352,6 +409,8 @@ class MDPDPoiseuille(MDPDScene):
                   Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
                   Param("L_z", 16.0, "r_c", "box edge across the flow", low=4.0),
                   Param("g", 0.05, "k_BT/r_c", "body force per particle", low=0, low_inclusive=False),
+                  Param("g2", 0.1, "k_BT/r_c", "second body force (a second run: eta must not depend on g in "
+                        "linear response; 0 = none)", low=0),
                   Param("bins", 32, "", "profile bins along z", low=8, kind=int),
                   Param("blocks", 8, "", "blocks for the error of eta", low=2, kind=int),
                   Param("n_equil", 2000, "", "steps to establish the flow (> 2 viscous times)", low=0, kind=int),
@@ -360,35 +419,53 @@ class MDPDPoiseuille(MDPDScene):
                "paper": {"L_xy": 10.0, "L_z": 40.0, "g": 0.02, "bins": 80, "n_equil": 10000, "n_steps": 100000}}
     tradeoff_metrics = ("viscosity", "temperature")
 
-    def execute(self, out, progress):
+    def planned_steps(self) -> int:
+        p = self.params
+        return (2 if p["g2"] > 0 else 1) * (p["n_warm"] + p["n_equil"] + p["n_steps"])
+
+    def flow_run(self, g, out, progress, perf, label, traj_name):
         p = self.params
         L = np.array([p["L_xy"], p["L_xy"], p["L_z"]])
         n = int(round(p["rho"] * L.prod()))
-        ff = ForceField([self.term(), body_force_term(p["g"])])
-        perf = {}
-        system = self.equilibrate(self.random_system(L, n), ff, progress, perf, "poiseuille", p["n_equil"])
+        ff = ForceField([self.term(), body_force_term(g)])
+        system = self.equilibrate(self.random_system(L, n), ff, progress, perf, label, p["n_equil"])
         se = p["sample_every"]
         prof = Profile(every=se, axis="z", bins=p["bins"], flow_axis="x")
         obs = [Thermo(every=se), prof]
-        sim, traj = self.production(system, ff, obs, out, progress, "mdpd.poiseuille", p["n_steps"])
-        perf["production"] = sim.performance()
+        sim, traj = self.production(system, ff, obs, out, progress, f"mdpd.{label}", p["n_steps"], name=traj_name)
         res = sim.results()
         z = res["profile_z"].value
         vser = prof.array("velocity")
         rho = n / L.prod()
-        eta_lo, eta_hi, c_lo, c_hi = viscosity_from_profile(z, res["profile_velocity"].value, p["L_z"], rho, p["g"])
+        eta_lo, eta_hi, c_lo, c_hi = viscosity_from_profile(z, res["profile_velocity"].value, p["L_z"], rho, g)
         nb = p["blocks"]
         edges = np.linspace(0, len(vser), nb + 1).astype(int)
         etas = []
         for k in range(nb):
             vb = vser[edges[k]:edges[k + 1]].mean(axis=0)
-            a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, p["g"])
+            a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, g)
             etas.append(0.5 * (a + b))
         etas = np.array(etas)
         eta = 0.5 * (eta_lo + eta_hi)
         err = float(etas.std(ddof=1) / np.sqrt(nb))
+        h = nb // 2
+        d = float(etas[h:2 * h].mean() - etas[:h].mean())
+        de = float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h:2 * h].std(ddof=1) / np.sqrt(h))) if h > 1 \
+            else float("nan")
+        drift = Result(d, de, "m/(r_c tau)", f"viscosity: second half of the production run minus the first "
+                                             f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)")
+        return sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift)
+
+    def execute(self, out, progress):
+        p = self.params
+        perf = {}
+        sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift) = self.flow_run(
+            p["g"], out, progress, perf, "poiseuille", "trajectory")
+        perf["production"] = sim.performance()
+        nb = p["blocks"]
         out_res = {"viscosity": Result(float(eta), err, "m/(r_c tau)",
-                                       f"mean of both halves; error from {nb} blocks"),
+                                       f"mean of both halves; error from {nb} blocks; g = {p['g']:g}"),
+                   "viscosity_drift": drift,
                    "viscosity_lower": Result(float(eta_lo), None, "m/(r_c tau)"),
                    "viscosity_upper": Result(float(eta_hi), None, "m/(r_c tau)"),
                    "temperature": Result(*block_average(np.nanmean(prof.array("temperature"), axis=1)), "k_BT",
@@ -400,6 +477,13 @@ class MDPDPoiseuille(MDPDScene):
                    "n_particles": Result(n, None, ""),
                    "particle_steps_per_second": Result(perf["production"]["particle_steps_per_second"], None,
                                                        "particle-steps/s")}
+        if p["g2"] > 0:
+            _, _, _, _, _, (eta2, err2, _, _, _, _, drift2) = self.flow_run(p["g2"], None, progress, perf,
+                                                                          "poiseuille g2", "trajectory_g2")
+            out_res["viscosity_g2"] = Result(float(eta2), err2, "m/(r_c tau)", f"the same at g = {p['g2']:g}")
+            out_res["viscosity_g2_drift"] = drift2
+            out_res["viscosity_g2_minus_g"] = Result(float(eta2 - eta), float(np.hypot(err, err2)), "m/(r_c tau)",
+                                                     "zero within errors in linear response")
         files = {"trajectory": traj} if traj else {}
         return out_res, files, perf
 

@@ -118,3 +118,24 @@ def groot_warren_eos(rho, A, kT=1.0, alpha=0.101):
     """Pure DPD (Groot & Warren 1997): p = ρ k_BT + α A ρ² (valid for ρ > 2)."""
     rho = np.asarray(rho, float)
     return rho * kT + alpha * A * rho ** 2
+
+
+def eos_liquid_density(p=0.0, A=-40.0, B=25.0, r_d=0.75, kT=1.0, **kw):
+    """The density on the liquid branch of Warren's fit where the pressure is ``p``
+    (the largest root, above the van der Waals loop): the liquid that coexists with
+    a vapour of pressure ``p`` (≈ 0 for the thesis fluid). Bisection on the branch
+    where ∂p/∂ρ > 0. The fit has p(0) ≠ 0, so it says nothing about the vapour."""
+    rr = np.linspace(1.0, 20.0, 4000)
+    pp, dp = warren_eos(rr, A, B, r_d, kT, **kw)
+    ok = np.flatnonzero((pp[:-1] - p) * (pp[1:] - p) <= 0)
+    if len(ok) == 0:
+        return float("nan")
+    k = ok[-1]
+    lo, hi = rr[k], rr[k + 1]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if (warren_eos(mid, A, B, r_d, kT, **kw)[0] - p) * (warren_eos(lo, A, B, r_d, kT, **kw)[0] - p) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return float(0.5 * (lo + hi))
