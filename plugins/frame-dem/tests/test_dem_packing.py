@@ -261,3 +261,54 @@ def test_rdf_peak_finder_resolves_a_sharp_subpeak_and_ignores_noise():
             assert smoothed["second_a"] > 3.5        # the running mean loses it
         else:
             assert with_counts["second_a"] == smoothed["second_a"]
+
+
+# ------------------------------------------------- step 3 to convergence
+def test_convergence_criterion_stops_a_plateau_and_not_a_rise():
+    from frame_dem.packing import z_converged
+    t = np.arange(1, 30)
+    plateau = 6.0 - 2.0 * np.exp(-t / 3.0)          # saturates: increments shrink geometrically
+    rising = 4.0 + 0.05 * t                         # still rising by 0.05 per check
+    creeping = 5.0 + 0.06 * np.log(2.0 ** t)        # logarithmic creep: +0.042 per doubling
+    stop = [k for k in range(1, len(t) + 1) if z_converged(list(plateau[:k]), 0.01)]
+    assert stop and stop[0] == int(np.argmax(np.abs(np.diff(plateau)) <= 0.01)) + 2
+    assert not any(z_converged(list(rising[:k]), 0.01) for k in range(1, len(t) + 1))
+    assert not any(z_converged(list(creeping[:k]), 0.02) for k in range(1, len(t) + 1))
+    assert not z_converged([5.0], 0.01)              # one check is not a convergence
+    with pytest.raises(frame.ValidationError, match="tolerance"):
+        z_converged([1.0, 1.0], 0.0)
+
+
+def test_contact_formation_runs_until_converged_or_says_it_hit_the_cap():
+    from frame_dem.packing import ContactHistory, generate_packing
+    h = ContactHistory()
+    generate_packing(300, 0.64, seed=3, n_shake=100, n_contact=1000, contact_tolerance=0.05,
+                     n_contact_max=30000, contact_history=h)
+    assert h.converged and len(h.z) >= 2 and abs(h.z[-1] - h.z[-2]) <= 0.05
+    assert h.steps[:3] == [1000, 2000, 4000]                             # geometric checks
+    assert all(abs(a - b) > 0.05 for a, b in zip(h.z[:-2], h.z[1:-1]))   # it did not stop earlier
+    assert h.steps == sorted(h.steps) and h.steps[-1] <= 30000
+    h2 = ContactHistory()
+    generate_packing(300, 0.6, seed=3, n_shake=100, n_contact=1000, contact_tolerance=1e-9,
+                     n_contact_max=3000, contact_history=h2)
+    assert h2.converged is False and h2.steps == [1000, 2000, 3000]
+    assert h2.z[-1] > h2.z[0]
+
+
+@pytest.mark.parametrize("kw,msg", [({"contact_tolerance": 0.0}, "contact_tolerance"),
+                                    ({"contact_tolerance": -1.0}, "contact_tolerance"),
+                                    ({"n_contact_max": 0}, "n_contact_max")])
+def test_bad_convergence_settings_are_refused(kw, msg):
+    with pytest.raises(frame.ValidationError, match=msg):
+        frame.scene("dem.packing", **kw)
+
+
+def test_scene_reports_cap_on_stderr_and_in_summary(tmp_path, capsys):
+    res = frame.scene("dem.packing", n_particles=300, n_shake=100, n_contact=500, contact_tolerance=1e-9,
+                      n_contact_max=1000).run(out=str(tmp_path / "p"), progress=False)
+    assert res["contact_converged"].value is False
+    assert "hit its cap of 1000 steps" in capsys.readouterr().err
+    import json
+    s = json.load(open(tmp_path / "p" / "summary.json"))
+    assert s["results"]["contact_converged"]["value"] is False and s["results"]["contact_steps"]["value"] == 1000
+    assert len(res["contact_z_history"].value) == 2

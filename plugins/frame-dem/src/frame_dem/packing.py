@@ -159,43 +159,105 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
     return eng.pos.copy()
 
 
+def z_converged(history, tolerance: float) -> bool:
+    """Convergence criterion of step 3: the mean coordination of the last two
+    checks differs by at most ``tolerance`` (absolute, contacts per particle).
+    ``history``: the Z values in order. With the geometric checks of
+    :func:`form_contacts` (each after twice the steps of the one before) this
+    is the change of Z per doubling of the contact-formation time, which a
+    series still creeping up logarithmically (Z = a + b ln t) never passes
+    while b ln 2 > tolerance, and a plateau soon does."""
+    if not tolerance > 0:
+        raise ValidationError(f"contact-formation tolerance must be > 0, got {tolerance}")
+    return len(history) >= 2 and abs(history[-1] - history[-2]) <= tolerance
+
+
+@dataclass
+class ContactHistory:
+    """Z after each quenched check of step 3: ``steps`` (phase-A steps done
+    before the check), ``z`` (mean coordination, contacts r < 2.001 R),
+    ``connected`` (largest contact cluster / N); ``converged``: the criterion
+    was met (False: the cap ended step 3)."""
+
+    steps: list = field(default_factory=list)
+    z: list = field(default_factory=list)
+    connected: list = field(default_factory=list)
+    converged: bool | None = None
+    #: called as ``report(history)`` after each check (progress display)
+    report: object = None
+
+
 def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1.0, theta=THETA, r_cut=3.0,
                   n_quench=500, dt_quench=2e-5, gamma_quench=5000.0, max_steps=40000, check_every=5000,
-                  target_connected=0.99, backend=None, log=None):
+                  target_connected=0.99, tolerance=None, backend=None, log=None, history=None, cap=0.25):
     """Step 3: contact formation under (3.2), damped dynamics of unit masses, no random forces.
 
-    Phase A: at least ``n_steps`` steps of ``dt`` with weak damping ``gamma``
+    Phase A: ``n_steps`` steps of ``dt`` with weak damping ``gamma``
     (far larger than the well of (3.2) could be integrated with, which is
     allowed because the displacement cap of ``dem_damped`` keeps every pair
     outside the singularity); contacts close and clusters aggregate. Phase B
     (quench): ``n_quench`` steps of ``dt_quench`` with strong damping settle
-    each contact into the minimum r = Theta R. While less than
-    ``target_connected`` of the quenched particles are in the largest cluster
-    of contacts (r < CONTACT R, the criterion the statistics use), phase A is
-    started again from the quenched packing at rest, ``check_every`` steps at
-    a time (a small cluster caged by the attraction of its neighbours from all
-    sides is in a force balance that continued damped motion does not leave;
-    the quench and the restart break it), up to ``max_steps`` of phase A in
-    all, and quenched again. ``radius`` (N,)."""
+    each contact into the minimum r = Theta R. Then phase A starts again from
+    the quenched packing at rest, ``check_every`` steps at a time (a small
+    cluster caged by the attraction of its neighbours from all sides is in a
+    force balance that continued damped motion does not leave; the quench and
+    the restart break it), followed by a quench. With ``tolerance`` the checks
+    are geometric: the block after a check is as long as all phase-A steps
+    before it (checks after n, 2n, 4n, ... steps; ``check_every`` is then
+    unused) so that the criterion measures the change of Z per doubling of
+    the time; without, blocks of ``check_every``. Step 3 stops when
+
+    - with ``tolerance`` (contacts per particle): the mean coordination Z of
+      the quenched packing has stopped changing (:func:`z_converged`: the last
+      two checks within ``tolerance``) and at least ``target_connected`` of
+      the particles are in the largest contact cluster; or
+    - without: the connected fraction alone reaches ``target_connected``;
+
+    or ``max_steps`` of phase A in all (the cap; ``history.converged`` False).
+    ``cap``: displacement cap of phase A (|dx_i| <= cap g_i, g_i the distance to
+    the nearest singularity of (3.2)); it, not ``dt`` or ``gamma``, sets how
+    fast the network forms (see the plugin README).
+    ``radius`` (N,); ``history``: a :class:`ContactHistory` to fill."""
     from .stats import connected_fraction, contact_pairs
+    if tolerance is not None and not tolerance > 0:
+        raise ValidationError(f"contact-formation tolerance must be > 0, got {tolerance}")
+    if max_steps < 1 or check_every < 1:
+        raise ValidationError(f"contact formation needs max_steps >= 1 and check_every >= 1 "
+                              f"(got {max_steps}, {check_every})")
     radius = np.asarray(radius, float)
     ff = ForceField([Term("dem_contact", params={"epsilon": epsilon, "theta": theta, "r_cut": r_cut})])
     be = backend or NumbaBackend(skin=0.2)
-    q, done, steps = np.asarray(pos, float), 0, n_steps
+    hist = history if history is not None else ContactHistory()
+    q, done, steps = np.asarray(pos, float), 0, min(n_steps, max_steps)
+    pbox = box if box.periodic.all() else None
     while True:
         system = System(q, box, arrays={"radius": radius.copy()}, units="dem")
-        sim = _run(system, ff, Damped(dt=dt, gamma=gamma), be, steps)
+        sim = _run(system, ff, Damped(dt=dt, gamma=gamma, cap=cap), be, steps)
         done += steps
         q = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.pos.copy() \
             if n_quench > 0 else sim.engine.pos.copy()
         if box.periodic.all():
             q = np.mod(q, box.lengths)
-        if target_connected <= 0 or done >= max_steps:
+        if tolerance is None and target_connected <= 0:
             break
-        if connected_fraction(len(q), contact_pairs(q, radius, box if box.periodic.all() else None)) \
-                >= target_connected:
+        pairs = contact_pairs(q, radius, pbox)
+        conn = connected_fraction(len(q), pairs)
+        hist.steps.append(done)
+        hist.z.append(2.0 * len(pairs) / len(q))
+        hist.connected.append(conn)
+        if callable(hist.report):
+            hist.report(hist)
+        if tolerance is None:
+            ok = conn >= target_connected
+        else:
+            ok = conn >= target_connected and z_converged(hist.z, tolerance)
+        if ok:
+            hist.converged = True
             break
-        steps = min(check_every, max_steps - done)
+        if done >= max_steps:
+            hist.converged = False
+            break
+        steps = min(done if tolerance is not None else check_every, max_steps - done)
     if log is not None:
         log.steps["contacts"] = done
     return q
@@ -203,7 +265,9 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
 
 def generate_packing(n_particles: int, relative_density: float, seed: int = 0, periodic: bool = True,
                      n_shake: int = 500, ds: float = 1e-4, n_contact: int = 30000, overlap_tolerance: float = 0.0,
-                     log: PackingLog | None = None, backend=None):
+                     log: PackingLog | None = None, backend=None, contact_tolerance: float | None = None,
+                     contact_check_every: int = 5000, n_contact_max: int = 40000,
+                     contact_history: ContactHistory | None = None):
     """The three-step generator. Returns (positions, radii, box) in units of R
     with the packing in a cubic box of edge L (periodic or not for step 3).
     ``n_contact``: steps of contact formation (step 3); Z and the split second
@@ -222,7 +286,9 @@ def generate_packing(n_particles: int, relative_density: float, seed: int = 0, p
     radius = np.ones(len(pos))
     if periodic:
         pos = np.mod(pos, L)
-    pos = form_contacts(pos, box, radius, n_steps=n_contact, backend=backend, log=log)
+    pos = form_contacts(pos, box, radius, n_steps=n_contact, backend=backend, log=log, tolerance=contact_tolerance,
+                        check_every=contact_check_every, max_steps=max(n_contact_max, n_contact),
+                        history=contact_history)
     if periodic:
         pos = np.mod(pos, L)
     t3 = time.perf_counter()

@@ -24,7 +24,7 @@ import numpy as np
 from frame import Param, Result, Scene, Simulation, SimulationError, ValidationError
 
 from . import extent
-from .packing import PackingLog, cut_out, generate_packing, write_packing
+from .packing import ContactHistory, PackingLog, cut_out, generate_packing, write_packing
 from .stats import covered_fraction, packing_statistics, rdf_peaks
 
 
@@ -40,17 +40,29 @@ class PackingScene(Scene):
         Param("n_shake", 500, "", "step 1: Brownian steps of the halved-diameter gas", low=0, kind=int),
         Param("ds", 1e-4, "R", "step 2: radius increment per step (halved at every stop); tested 5e-5..2.5e-4",
               low=0, low_inclusive=False, high=0.01),
-        Param("n_contact", 30000, "", "step 3: contact-formation steps under (3.2); Z grows with it", low=0, kind=int),
+        Param("n_contact", 10000, "", "step 3: contact-formation steps under (3.2) before the first convergence "
+              "check; later checks after 2, 4, 8 ... times as many", low=1, kind=int),
+        Param("contact_tolerance", 0.02, "contacts/particle", "step 3 has converged when the mean coordination Z "
+              "(quenched) changes by at most this per doubling of the contact-formation steps", low=0,
+              low_inclusive=False),
+        Param("n_contact_max", 160000, "", "step 3: cap on its steps; a run that hits it says so (summary, stderr)",
+              low=1, kind=int),
         Param("shape", "block", "", "cut-out shape", choices=("block", "sphere", "cylinder", "gear")),
         Param("shape_size", 0.9, "L/2", "radius of the cut-out (outer radius of the gear) in units of half the box",
               low=0.1, high=1.0),
         Param("n_bond", 1000, "", "steps of the non-periodic repeat of step 3 after a cut-out", low=0, kind=int),
         Param("rdf_r_max", 5.0, "R", "g(r) range", low=2.5),
     ]
-    presets = {"default": {}, "paper": {"n_particles": 100_000}}
-    tradeoff_knobs = {"ds": "low", "n_contact": "high"}
+    # the default preset caps step 3 at 40 000 steps (about a minute here; at f = 0.60 Z is then still rising,
+    # which the summary and stderr say); paper: 10^5 particles, cap 640 000
+    presets = {"default": {"n_contact_max": 40000}, "paper": {"n_particles": 100_000, "n_contact_max": 640000}}
+    tradeoff_knobs = {"ds": "low", "n_contact": "high", "contact_tolerance": "low"}
     term_kinds = ("dem_repulsion", "dem_contact")
     integrator_names = ("dem_overdamped", "dem_damped")
+
+    def planned_steps(self) -> int:
+        p = self.params   # upper bound: step 3 stops when Z has converged; growth steps not counted
+        return p["n_shake"] + max(p["n_contact"], p["n_contact_max"]) + (p["n_bond"] if p["shape"] != "block" else 0)
     tradeoff_metrics = ("relative_density", "mean_coordination", "connected_fraction")
 
     @classmethod
@@ -61,11 +73,28 @@ class PackingScene(Scene):
     def execute(self, out, progress):
         p = self.params
         log = PackingLog()
+        hist = ContactHistory()
+        if progress:
+            import sys
+
+            def report(h):
+                dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
+                print(f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
+                      f"(tolerance {p['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}", file=sys.stderr)
+            hist.report = report
         t0 = time.perf_counter()
         pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
                                          periodic=p["periodic"], n_shake=p["n_shake"], ds=p["ds"],
-                                         n_contact=p["n_contact"], log=log)
+                                         n_contact=p["n_contact"], log=log, contact_tolerance=p["contact_tolerance"],
+                                         n_contact_max=p["n_contact_max"], contact_history=hist)
         wall = time.perf_counter() - t0
+        if not hist.converged:
+            import sys
+            dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
+            print(f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
+                  f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
+                  f"raise n_contact_max or the tolerance", file=sys.stderr)
+        self._hist = hist
         st = packing_statistics(pos, rad, box, volume=box.volume,
                                 rdf_r_max=min(p["rdf_r_max"], 0.499 * float(box.lengths.min())))
         res = {"n_particles": Result(len(pos)),
@@ -73,7 +102,13 @@ class PackingScene(Scene):
                "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
                "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
                "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
-               "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r")}
+               "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
+               "contact_converged": Result(bool(hist.converged), None, "",
+                                           f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
+                                           if hist.converged else "the step cap ended contact formation"),
+               "contact_steps": Result(int(log.steps.get("contacts", 0)), None, "steps", "step 3, phase A in all"),
+               "contact_z_history": Result(np.asarray(hist.z), None, "", "Z of the quenched packing at each check"),
+               "contact_z_steps": Result(np.asarray(hist.steps), None, "steps", "phase-A steps before each check")}
         if box.periodic.all():
             f, e = covered_fraction(pos, rad, box, seed=p["seed"])
             res["relative_density_sampled"] = Result(f, e, "", "Monte Carlo covered fraction")
@@ -117,7 +152,7 @@ class PackingScene(Scene):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        fig, ax = plt.subplots(1, 3, figsize=(15, 4))
         pz = results["p_z"].value
         ax[0].bar(np.arange(len(pz)), pz)
         ax[0].set_xlabel("Z"); ax[0].set_ylabel("p(Z)")
@@ -127,6 +162,12 @@ class PackingScene(Scene):
             for x in (2.0, 2 * np.sqrt(3), 4.0):
                 ax[1].axvline(x, color="k", lw=0.5, ls=":")
             ax[1].set_xlabel("r [R]"); ax[1].set_ylabel("g(r)"); ax[1].set_ylim(0, 6)
+        zs, zz = results["contact_z_steps"].value, results["contact_z_history"].value
+        if len(zz):
+            ax[2].plot(zs, zz, "o-")
+        ax[2].set_xlabel("contact-formation steps"); ax[2].set_ylabel("Z (quenched)")
+        conv = "converged" if results["contact_converged"].value else "cap reached (not converged)"
+        ax[2].set_title(f"step 3: {conv}, tol {self.params['contact_tolerance']:g}")
         fig.tight_layout()
         path = os.path.join(out, "packing.png")
         fig.savefig(path, dpi=100)
