@@ -15,7 +15,8 @@ import pytest
 import frame
 from frame.testing import interrupt_after, same_h5, same_results
 
-KW = dict(n_molecules=120, lateral=2.2, n_equil=200, n_steps=600, sample_every=20, frame_every=100)
+KW = dict(n_molecules=120, lateral=2.2, n_equil=200, n_steps=600, sample_every=20, frame_every=100,
+          virial_every=10, test_area_every=10)
 
 
 def test_resume_on_reference_is_exact(tmp_path):

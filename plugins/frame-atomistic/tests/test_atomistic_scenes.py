@@ -17,9 +17,15 @@ def test_plugin_registered_through_entry_point():
 
 def test_slab_scene_tiny():
     r = frame.scene("atomistic.propane.slab", n_molecules=120, lateral=2.2, n_equil=800, n_steps=600,
-                    sample_every=50).run(out=None, progress=False)
+                    sample_every=50, test_area_every=20).run(out=None, progress=False)
     assert 450 < r["liquid_density"].value < 800
     assert np.isfinite(r["surface_tension"].value) and np.isfinite(r["surface_tension"].error)
+    for k in ("surface_tension_molecular", "surface_tension_test_area", "surface_tension_test_area_plus",
+              "surface_tension_test_area_minus"):
+        assert np.isfinite(r[k].value) and r[k].error > 0 and r[k].unit == "mN/m", k
+    assert r["surface_tension_blocking_error"].value.shape == r["surface_tension_blocking_ps"].value.shape
+    routes = r.performance["surface_tension_routes"]
+    assert routes["virial"]["sampling_wall_seconds"] > 0 and routes["test_area"]["error_sqrt_wall_seconds"] > 0
     assert r["vapour_density"].value < 50
     assert 100 < r["temperature"].value < 200
 

@@ -27,3 +27,16 @@ def test_default_scenes_run(name, tmp_path):
     for k in ("liquid_density", "surface_tension", "viscosity", "layer_spacing", "first_layer_density_ratio"):
         if k in r:
             assert r[k].value == r[k].value  # not NaN
+
+
+@pytest.mark.slow
+def test_surface_tension_two_routes_agree_default_preset():
+    """Virial (atomic, pair forces) and test-area surface tension of the default preset
+    agree within 2 combined standard errors; both carry a block-averaged error."""
+    r = frame.scene("atomistic.propane.slab").run(out=None, progress=False)
+    g, ta = r["surface_tension"], r["surface_tension_test_area"]
+    assert g.error is not None and ta.error is not None and g.error > 0 and ta.error > 0
+    assert abs(g.value - ta.value) < 2 * (g.error ** 2 + ta.error ** 2) ** 0.5, (g, ta)
+    # the two signs of the test area agree with each other too
+    tp, tm = r["surface_tension_test_area_plus"], r["surface_tension_test_area_minus"]
+    assert abs(tp.value - tm.value) < 2 * (tp.error ** 2 + tm.error ** 2) ** 0.5, (tp, tm)

@@ -3,9 +3,17 @@
 ``atomistic.propane.slab`` — a liquid propane slab with two free surfaces
 normal to z in a periodic box: Langevin preparation (after energy
 minimisation), then NVE production. Results: ``liquid_density`` (central
-region, block-averaged) and the tanh-fit value, ``surface_tension``
-γ = (L_z/2)[P_zz − ½(P_xx + P_yy)] from the atomic virial (finite strains),
-temperature, NVE ``energy_drift``, the density profile.
+region, block-averaged) and the tanh-fit value; the surface tension by two
+routes (observables module doc): ``surface_tension`` γ = (L_z/2)[P_zz −
+½(P_xx + P_yy)] from the atomic virial of pair, bond and angle forces
+sampled every ``virial_every`` steps (with ``surface_tension_molecular``, the
+molecular-virial form of the same samples), and ``surface_tension_test_area``
+(mean of the ± perturbations, each also given) every ``test_area_every``
+steps; each with its blocking table (``*_blocking_ps``, ``*_blocking_error``)
+and, under performance ``surface_tension_routes``, the cost of each route and
+its error per √(wall second). Also temperature, NVE ``energy_drift``, the
+density profile. A run with fewer than 16 surface-tension samples is refused
+(no block-averaged error possible).
 
 ``atomistic.propane.viscosity`` — shear viscosity by the periodic
 perturbation (cosine acceleration) method (Hess 2002): a_x = A cos(2πz/L_z)
@@ -40,7 +48,7 @@ from frame import Param, Result, ValidationError, block_average
 from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, to_system
 from .dynamics import CosineShear, check_time_step, minimize
 from .forcefield import propane_forcefield, propane_gold_forcefield
-from .observables import AMU_NM3_TO_KG_M3, DensityProfile, PressureTensor, fit_slab_profile
+from .observables import AMU_NM3_TO_KG_M3, DensityProfile, PressureTensor, TestArea, fit_slab_profile
 
 KB = frame.units.BOLTZMANN_KJ_PER_MOL_K
 AMU_NM_PS_TO_MPAS = 1.66053906660e-27 / (1e-9 * 1e-12) * 1e3  # amu/(nm ps) -> mPa s (= 1.6605e-3)
@@ -125,17 +133,41 @@ class PropaneSlab(_AtomisticScene):
         Param("vacuum", 3.0, "nm", "vacuum on each side of the initial slab", low=1.0),
         Param("start_density", 620.0, "kg/m^3", "density of the packed start", low=100, high=800),
         Param("n_equil", 4000, "", "Langevin preparation steps", low=0, kind=int),
-        Param("n_steps", 20000, "", "NVE production steps", low=10, kind=int),
-        Param("sample_every", 100, "", "sampling interval [steps] (virial: 12 energy evaluations)", low=1,
-              kind=int),
+        Param("n_steps", 20000, "", "NVE production steps (the statistical trade-off knob: `frame tradeoff "
+              "atomistic.propane.slab --knob n_steps=...` shows error against cost)", low=10, kind=int),
+        Param("sample_every", 100, "", "density profile and thermo sampling interval [steps]", low=1, kind=int),
+        Param("virial_every", 20, "", "pressure-tensor sampling interval [steps] (atomic pair virial, one "
+              "neighbour search per sample)", low=1, kind=int),
+        Param("test_area_every", 40, "", "test-area sampling interval [steps] (3 OpenMM energies per sample)",
+              low=1, kind=int),
+        Param("test_area_strain", 5e-4, "", "test-area perturbation ε: A → A(1 ± ε), L_z → L_z/(1 ± ε)", low=0,
+              high=0.05, low_inclusive=False),
     ]
+    # paper: sized for a surface-tension error <= 1 mN/m with margin. Measured (2 cores, loaded):
+    # σ·√t_sim = 10–14 mN/m √ps at 300 molecules / 3.2 nm, 8.0 at 1200 / 5.0 nm, >= 7.2 (virial) and
+    # >= 6.8 (test area; 20 ps, no plateau yet) at 2000 / 7.0 nm: allowing 10, 300 ps give <= 0.6
+    # mN/m per route (README, "Surface tension"); about 40 min on 2 cores.
     presets = {"default": {},
-               "paper": {"n_molecules": 4000, "lateral": 7.0, "n_equil": 250000, "n_steps": 1000000,
+               "paper": {"n_molecules": 2000, "lateral": 7.0, "n_equil": 50000, "n_steps": 150000,
                          "sample_every": 250}}
     # precision is a string knob: its most accurate value is named (`frame tradeoff ...
-    # --knob precision=mixed,double`; on CPU-only machines use platform Reference for double)
-    tradeoff_knobs = {"dt": "low", "precision": "double"}
-    tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension")
+    # --knob precision=mixed,double`; on CPU-only machines use platform Reference for double).
+    # n_steps is statistical: the report plots the error bar against the production wall time.
+    tradeoff_knobs = {"dt": "low", "precision": "double", "n_steps": "high"}
+    tradeoff_statistical_knobs = ("n_steps",)
+    tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension", "surface_tension_test_area")
+    MIN_SAMPLES = 16    # blocking needs >= 2 levels of >= 8 blocks
+
+    @classmethod
+    def check(cls, params):
+        super().check(params)
+        for every in ("virial_every", "test_area_every"):
+            n = params["n_steps"] // params[every]
+            if n < cls.MIN_SAMPLES:
+                raise ValidationError(
+                    f"n_steps = {params['n_steps']} with {every} = {params[every]} gives {n} surface-tension "
+                    f"samples: too short for one block of the block-averaged error (needs >= {cls.MIN_SAMPLES} "
+                    f"samples, and >= 8 blocks of about a picosecond for a converged error bar); run longer")
 
     def build_system(self):
         p = self.params
@@ -155,17 +187,19 @@ class PropaneSlab(_AtomisticScene):
         h = p["n_molecules"] / (molecules_per_nm3(p["start_density"]) * p["lateral"] ** 2)
         dprof = DensityProfile(every=p["sample_every"], group="propane", bins=int(Lz / 0.1), center=True,
                                central_halfwidth=0.25 * h)
-        ptens = PressureTensor(every=p["sample_every"])
-        thermo = frame.Thermo(every=max(1, p["sample_every"] // 5), skip=0)
+        ptens = PressureTensor(every=p["virial_every"], method="pairs")
+        tarea = TestArea(every=p["test_area_every"], strain=p["test_area_strain"], kT=self.kT)
+        thermo = frame.Thermo(every=p["sample_every"], skip=0)
         sim = frame.Simulation(system, ff, frame.VelocityVerlet(dt=p["dt"] * 1e-3), backend=self.make_backend(),
-                               observables=[thermo, ptens, dprof], progress=progress, label="propane slab NVE",
-                               **self.trajectory(out))
+                               observables=[thermo, ptens, tarea, dprof], progress=progress,
+                               label="propane slab NVE", **self.trajectory(out))
         sim.run(p["n_steps"])
         sim.close()
         res = sim.results()
         z, rho = dprof.profile()
         fit = fit_slab_profile(z, rho)
         c = res.get("central_density")
+        perf = {"preparation": perf_eq, "production": sim.performance()}
         out_res = {
             "liquid_density": Result(c.value, c.error, "kg/m^3",
                                      f"central region |z| < {0.25 * h:.2f} nm, block-averaged, N={p['n_molecules']}"),
@@ -173,27 +207,75 @@ class PropaneSlab(_AtomisticScene):
             "vapour_density": Result(float(fit["rho_v"]), None, "kg/m^3"),
             "interface_width": Result(float(fit["d"]), None, "nm", "tanh width d"),
             "surface_tension": res["surface_tension"],
+            "surface_tension_molecular": res["surface_tension_molecular"],
+            "surface_tension_test_area": res["surface_tension_test_area"],
+            "surface_tension_test_area_plus": res["surface_tension_test_area_plus"],
+            "surface_tension_test_area_minus": res["surface_tension_test_area_minus"],
+        }
+        perf["surface_tension_routes"] = self.route_costs(perf["production"], ptens, tarea, out_res)
+        tables = {**ptens.tables, **tarea.tables}
+        for key in ("surface_tension", "surface_tension_molecular", "surface_tension_test_area"):
+            t = tables[key]
+            if t["too_short"]:
+                continue
+            out_res[key + "_blocking_ps"] = Result(np.asarray(t["block_length_ps"]), None, "ps",
+                                                   "block length of the blocking analysis")
+            out_res[key + "_blocking_error"] = Result(np.asarray(t["errors"]), np.asarray(t["uncertainties"]),
+                                                      "mN/m", "block-average error at each block length (plateau: "
+                                                      f"{'yes' if t['plateau'] else 'NO'})")
+        out_res.update({
             "temperature": res["temperature"],
             "energy_drift": Result(res["energy_drift"].value, res["energy_drift"].error, "kJ/mol/ps",
                                    "NVE slope of the total energy per site"),
             "density_profile_z": res["density_profile_z"], "density_profile": res["density_profile"],
             "n_sites": Result(system.n, None, ""),
-        }
+        })
         self._profile = (z, rho, fit)
-        perf = {"preparation": perf_eq, "production": sim.performance()}
+        self._tables = tables
         return out_res, self.files(out), perf
+
+    @staticmethod
+    def route_costs(prod, ptens, tarea, res):
+        """Cost of each surface-tension route (in ``summary.json`` under performance):
+        ``md_wall_seconds`` (production less all surface-tension sampling; trajectory,
+        density and thermo included), per route its ``sampling_wall_seconds``,
+        ``route_wall_seconds`` (MD + own sampling) and ``error_sqrt_wall_seconds``
+        σ·√t [mN/m s^0.5], the error one wall second of the route would give
+        (σ after t seconds = σ·√t / √t)."""
+        md = max(0.0, prod["wall_seconds"] - ptens.wall_seconds - tarea.wall_seconds)
+        out = {"md_wall_seconds": md, "unit_error_sqrt_wall_seconds": "mN/m s^0.5"}
+        for key, obs in (("virial", ptens), ("test_area", tarea)):
+            t = md + obs.wall_seconds
+            e = res["surface_tension" if key == "virial" else "surface_tension_test_area"].error
+            out[key] = {"samples": len(obs.steps), "sample_interval_ps": obs.sample_interval(),
+                        "sampling_wall_seconds": obs.wall_seconds, "route_wall_seconds": t,
+                        "error": e, "error_sqrt_wall_seconds": float(e * np.sqrt(t)) if e is not None else None}
+        return out
 
     def plot(self, results, out):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         z, rho, fit = self._profile
-        fig, ax = plt.subplots(figsize=(6, 4))
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4))
         ax.plot(z, rho, label="propane")
         ax.axhline(results["liquid_density"].value, color="k", lw=0.5)
         ax.set_xlabel("z − z_COM [nm]"); ax.set_ylabel("ρ [kg/m³]")
-        g = results["surface_tension"]
-        ax.set_title(f"ρ_l = {results['liquid_density'].value:.0f} kg/m³, γ = {g.value:.1f} ± {g.error:.1f} mN/m")
+        g, ta = results["surface_tension"], results["surface_tension_test_area"]
+        fmt = lambda r: f"{r.value:.1f} ± {r.error:.1f}" if r.error is not None else f"{r.value:.1f} (no error)"  # noqa: E731
+        ax.set_title(f"ρ_l = {results['liquid_density'].value:.0f} kg/m³\nγ virial {fmt(g)}, test area {fmt(ta)} mN/m",
+                     fontsize=9)
+        labels = {"surface_tension": "virial (atomic)", "surface_tension_molecular": "virial (molecular)",
+                  "surface_tension_test_area": "test area (mean ±)"}
+        for key, lab in labels.items():
+            t = self._tables.get(key)
+            if t and not t["too_short"]:
+                bx.errorbar(t["block_length_ps"], t["errors"], yerr=t["uncertainties"], marker="o", ms=3,
+                            capsize=2, label=lab + ("" if t["plateau"] else " (no plateau)"))
+        bx.set_xscale("log")
+        bx.set_xlabel("block length [ps]"); bx.set_ylabel("block-average error of γ [mN/m]")
+        bx.set_title("blocking: error against block length (plateau = error bar)", fontsize=9)
+        bx.legend(fontsize=8)
         fig.tight_layout()
         path = os.path.join(out, "propane_slab.png")
         fig.savefig(path, dpi=100)
