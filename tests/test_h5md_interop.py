@@ -136,8 +136,8 @@ def test_atomistic_trajectory_reads_in_mdanalysis(tmp_path, recorded):
     cls = type(frame.scene("atomistic.propane.slab"))
     if "frame_every" not in {p.name for p in cls.parameters}:
         pytest.skip("atomistic scenes write no H5MD trajectory yet (no frame_every parameter)")
-    frame.scene("atomistic.propane.slab", n_molecules=120, lateral=2.2, n_equil=40, n_steps=40, sample_every=20,
-                frame_every=20).run(out=str(tmp_path), progress=False)
+    frame.scene("atomistic.propane.slab", n_molecules=120, lateral=2.2, n_equil=40, n_steps=80, sample_every=20,
+                virial_every=5, test_area_every=5, frame_every=20).run(out=str(tmp_path), progress=False)
     files = [p for p in glob.glob(os.path.join(tmp_path, "**", "*.h5"), recursive=True)
              if "particles" in h5py.File(p, "r")]
     assert files, "no H5MD trajectory written"
