@@ -312,3 +312,20 @@ def test_scene_reports_cap_on_stderr_and_in_summary(tmp_path, capsys):
     s = json.load(open(tmp_path / "p" / "summary.json"))
     assert s["results"]["contact_converged"]["value"] is False and s["results"]["contact_steps"]["value"] == 1000
     assert len(res["contact_z_history"].value) == 2
+
+
+@pytest.mark.slow
+def test_z_converges_at_064():
+    """Step 3 at f = 0.64 (N = 1000) stops on the criterion, not the cap: the
+    last two checks (a doubling of the steps apart) within the tolerance, and
+    every earlier pair of checks further apart. (At f = 0.60 Z still rises by
+    ~0.3 per doubling at 10^5 steps; see the plugin README.)"""
+    from frame_dem.packing import ContactHistory, generate_packing
+    h = ContactHistory()
+    pos, rad, box = generate_packing(1000, 0.64, seed=1, n_contact=5000, contact_tolerance=0.02,
+                                     n_contact_max=320000, contact_history=h)
+    assert h.converged, (h.steps, h.z)
+    assert abs(h.z[-1] - h.z[-2]) <= 0.02 and all(abs(b - a) > 0.02 for a, b in zip(h.z[:-2], h.z[1:-1]))
+    st = packing_statistics(pos, rad, box, volume=box.volume)
+    assert st["mean_coordination"] == pytest.approx(h.z[-1])      # the criterion's Z is the packing's
+    assert st["mean_coordination"] > 6.0 and st["connected_fraction"] > 0.99
