@@ -155,7 +155,8 @@ def cmd_tradeoff(args):
     doc = run_tradeoff(args.scene, name, values, preset=args.preset, overrides=_parse_sets(cls, args.set),
                        backend=args.backend, out=args.out or f"runs/tradeoff-{args.scene}-{name}",
                        reference=args.reference, progress=not args.quiet)
-    cols = ["value", "wall_seconds_per_time_unit", "particle_steps_per_second"] + \
+    cols = ["value"] + (["wall_seconds"] if "wall_seconds" in doc["rows"][0] else []) + \
+        ["wall_seconds_per_time_unit", "particle_steps_per_second"] + \
         sorted(k for k in doc["rows"][0] if k.startswith(("abs_", "deviation_")))
     print("  ".join(f"{c:>22s}" for c in cols))
     for r in doc["rows"]:
