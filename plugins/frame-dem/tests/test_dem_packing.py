@@ -329,3 +329,14 @@ def test_z_converges_at_064():
     st = packing_statistics(pos, rad, box, volume=box.volume)
     assert st["mean_coordination"] == pytest.approx(h.z[-1])      # the criterion's Z is the packing's
     assert st["mean_coordination"] > 6.0 and st["connected_fraction"] > 0.99
+
+
+def test_a_block_cut_short_by_the_cap_is_not_a_convergence():
+    """The criterion compares checks a doubling apart; the last block before the
+    cap is shorter, so a small change there does not count as converged."""
+    from frame_dem.packing import ContactHistory, generate_packing
+    h = ContactHistory()
+    generate_packing(300, 0.64, seed=3, n_shake=100, n_contact=1000, contact_tolerance=0.1,
+                     n_contact_max=2100, contact_history=h)          # checks at 1000, 2000, 2100
+    assert h.steps == [1000, 2000, 2100] and abs(h.z[1] - h.z[0]) > 0.1 and abs(h.z[-1] - h.z[-2]) <= 0.1
+    assert h.converged is False

@@ -233,6 +233,7 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
     while True:
         system = System(q, box, arrays={"radius": radius.copy()}, units="dem")
         sim = _run(system, ff, Damped(dt=dt, gamma=gamma, cap=cap), be, steps)
+        doubled = steps == done          # this block doubled the steps (a block cut short by the cap did not)
         done += steps
         q = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.pos.copy() \
             if n_quench > 0 else sim.engine.pos.copy()
@@ -250,7 +251,7 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
         if tolerance is None:
             ok = conn >= target_connected
         else:
-            ok = conn >= target_connected and z_converged(hist.z, tolerance)
+            ok = conn >= target_connected and doubled and z_converged(hist.z, tolerance)
         if ok:
             hist.converged = True
             break
