@@ -165,6 +165,7 @@ class PackingScene(Scene):
         zs, zz = results["contact_z_steps"].value, results["contact_z_history"].value
         if len(zz):
             ax[2].plot(zs, zz, "o-")
+            ax[2].set_xscale("log")     # the checks are a doubling apart
         ax[2].set_xlabel("contact-formation steps"); ax[2].set_ylabel("Z (quenched)")
         conv = "converged" if results["contact_converged"].value else "cap reached (not converged)"
         ax[2].set_title(f"step 3: {conv}, tol {self.params['contact_tolerance']:g}")
