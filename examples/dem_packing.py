@@ -14,7 +14,7 @@ from frame_dem.stats import packing_statistics, rdf_peaks
 
 def main(out, n, f):
     # 1. the registered scene: H5MD + packing.txt + packing_stats.json + summary.json + packing.png
-    res = frame.scene("dem.packing", n_particles=n, relative_density=f).run(out=f"{out}/scene")
+    res = frame.scene("dem.packing", n_particles=n, relative_density=f).run(out=f"{out}/scene", overwrite=True)
     print({k: res[k].value for k in ("relative_density", "mean_coordination", "connected_fraction")})
     print("p(Z):", np.round(res["p_z"].value[:11], 3))
     print("g(r) peaks [R]:", {k: res[f"rdf_peak_{k}"].value for k in ("first", "second_a", "second_b")})

@@ -11,7 +11,7 @@ from frame_dem.pressing import die_packing, pressing_model, sound_speed_reduced
 
 def main(out, n):
     # 1. the scene: 45 % packing in a cylindrical die, 370 MPa on the punch
-    res = frame.scene("dem.pressing", n_particles=n).run(out=f"{out}/scene")
+    res = frame.scene("dem.pressing", n_particles=n).run(out=f"{out}/scene", overwrite=True)
     for k in ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio",
               "final_sigma_zz", "final_sigma_rr", "storakers_sigma_zz", "storakers_sigma_rr", "simulated_time"):
         print(f"{k:32s} {res[k].value:.4g} {res[k].unit}")

@@ -12,7 +12,7 @@ from frame.ase import FrameCalculator
 
 def main(out):
     # 1. the registered scene (thermostatted start, NVE, H5MD + summary.json + PNG)
-    res = frame.scene("lj.fluid", n_cells=5, n_equil=1000, n_steps=2000).run(out=f"{out}/scene")
+    res = frame.scene("lj.fluid", n_cells=5, n_equil=1000, n_steps=2000).run(out=f"{out}/scene", overwrite=True)
     print("scene:", {k: res[k] for k in ("temperature", "pressure", "energy_drift")})
 
     # 2. the same model by hand, on two backends

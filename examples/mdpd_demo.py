@@ -40,7 +40,7 @@ def main(argv=None):
         if a.only and name not in a.only.split(","):
             continue
         sc = frame.scene(name, threads=a.threads, **kw)
-        res[name] = sc.run(out=os.path.join(a.out, name.replace(".", "_")), progress=False)
+        res[name] = sc.run(out=os.path.join(a.out, name.replace(".", "_")), progress=False, overwrite=True)
         print(name, {k: repr(v) for k, v in res[name].scalars().items()
                      if k in ("pressure", "dp_drho", "warren_eos_dp_drho", "surface_tension", "liquid_density",
                               "vapour_density", "viscosity", "temperature", "n_particles")}, flush=True)
