@@ -24,7 +24,7 @@ from frame.cli import main
 from frame.runctl import RunControl, RunInterrupted, active
 
 SCENE = "lj.fluid"
-SETS = ["--set", "n_cells=3", "--set", "n_equil=12000", "--set", "n_steps=8000", "--set", "frame_every=200",
+SETS = ["--set", "n_cells=3", "--set", "n_equil=12000", "--set", "n_steps=16000", "--set", "frame_every=200",
         "--set", "sample_every=20"]
 TIMING = {"particle_steps_per_second"}   # results that measure the machine, not the physics
 
