@@ -94,18 +94,6 @@ def cmd_show(args):
     return 0
 
 
-def _resume_settings(args):
-    """Scene, preset, overrides and backend of the run in ``args.resume``."""
-    path = os.path.join(args.resume, "run.json")
-    if not os.path.exists(path):
-        raise FrameError(f"nothing to resume in {args.resume!r}: no run.json there")
-    with open(path) as fh:
-        doc = json.load(fh)
-    if doc.get("scene") != args.scene:
-        raise FrameError(f"{args.resume!r} holds a run of scene {doc.get('scene')!r}, not {args.scene!r}")
-    return doc
-
-
 def cmd_run(args):
     from .registry import get_registry
     from .scene import scene
@@ -115,7 +103,8 @@ def cmd_run(args):
     if args.resume:
         if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
             raise FrameError("--resume DIR continues DIR: do not give another --out")
-        doc = _resume_settings(args)
+        from .scene import read_run_record
+        doc = read_run_record(args.resume, args.scene)
         preset = doc.get("preset", "default")
         backend = args.backend if args.backend is not None else doc.get("backend")
         given = dict(doc.get("parameters", {}))

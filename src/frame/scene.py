@@ -327,13 +327,7 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
         if alive:
             raise ValidationError(f"output folder {out!r} has a run in progress (pid {pid}); wait for it or stop it")
     if resume:
-        rec = os.path.join(p, "run.json")
-        if not os.path.exists(rec):
-            raise ValidationError(f"nothing to resume in {out!r}: no run.json there")
-        with open(rec) as fh:
-            doc = json.load(fh)
-        if doc.get("scene") != scene.name:
-            raise ValidationError(f"{out!r} holds a run of scene {doc.get('scene')!r}, not {scene.name!r}")
+        doc = read_run_record(out, scene.name)
         want = json.loads(json.dumps(dict(scene.params), default=str))
         if doc.get("parameters") != want:
             diff = sorted(k for k in set(want) | set(doc.get("parameters", {}))
@@ -371,6 +365,18 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
         os.remove(probe)
     except OSError as exc:
         raise ValidationError(f"output folder {out!r} is not writable: {exc.strerror}") from None
+
+
+def read_run_record(out, scene_name: str) -> dict:
+    """``out/run.json`` of a run of ``scene_name`` (what a resume rebuilds), or a clear error."""
+    rec = os.path.join(out, "run.json")
+    if not os.path.exists(rec):
+        raise ValidationError(f"nothing to resume in {out!r}: no run.json there")
+    with open(rec) as fh:
+        doc = json.load(fh)
+    if doc.get("scene") != scene_name:
+        raise ValidationError(f"{out!r} holds a run of scene {doc.get('scene')!r}, not {scene_name!r}")
+    return doc
 
 
 def write_run_record(out, scene: "Scene", command) -> None:

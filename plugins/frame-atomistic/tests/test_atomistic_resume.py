@@ -7,29 +7,19 @@ continues from the exact checkpointed state (OpenMM's own checkpoint) but
 not bit for bit: the CPU platform rebuilds and reorders its neighbour list
 at the restore, so forces differ at round-off and the trajectory drifts
 apart chaotically (as any two MD runs do), with the same statistics."""
-import os
 
 import numpy as np
-import pytest
 
 import frame
-from frame.testing import interrupt_after, same_h5, same_results
+from frame.testing import assert_resumes_exactly, same_h5, same_results
 
 KW = dict(n_molecules=120, lateral=2.2, n_equil=200, n_steps=600, sample_every=20, frame_every=100,
           virial_every=10, test_area_every=10)
 
 
 def test_resume_on_reference_is_exact(tmp_path):
-    kw = {**KW, "n_equil": 100, "n_steps": 300}
-    a = frame.scene("atomistic.propane.slab", platform="Reference", **kw).run(out=str(tmp_path / "a"),
-                                                                               progress=False)
-    out = str(tmp_path / "b")
-    with interrupt_after("NVE", 150), pytest.raises(frame.RunInterrupted):
-        frame.scene("atomistic.propane.slab", platform="Reference", **kw).run(out=out, progress=False)
-    b = frame.scene("atomistic.propane.slab", platform="Reference", **kw).run(out=out, progress=False,
-                                                                               resume=True)
-    same_results(a, b)
-    same_h5(str(tmp_path / "a" / "trajectory.h5"), os.path.join(out, "trajectory.h5"))
+    kw = {**KW, "n_equil": 100, "n_steps": 300, "platform": "Reference"}
+    assert_resumes_exactly("atomistic.propane.slab", kw, "NVE", 150, tmp_path)
 
 
 def test_cpu_one_thread_runs_are_identical_and_recorded(tmp_path):

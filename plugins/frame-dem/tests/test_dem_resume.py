@@ -1,12 +1,10 @@
 """dem.pressing interrupted (Ctrl-C) mid-production and in the packing it
 starts from, then resumed: the same results and trajectory as an
 uninterrupted run, bit for bit (its stop criterion runs through run_until)."""
-import os
-
 import pytest
 
 import frame
-from frame.testing import interrupt_after, same_h5, same_results
+from frame.testing import assert_resumes_exactly
 
 KW = dict(n_particles=150, n_contact=200, max_time=30.0, sample_every=20, frame_every=200)
 
@@ -19,10 +17,4 @@ def uninterrupted(tmp_path_factory):
 
 @pytest.mark.parametrize("label,steps", [("dem.pressing", 700), ("run", 100)])
 def test_interrupted_pressing_resumes_exactly(uninterrupted, tmp_path, label, steps):
-    a, out_a = uninterrupted
-    out = str(tmp_path / "b")
-    with interrupt_after(label, steps), pytest.raises(frame.RunInterrupted):
-        frame.scene("dem.pressing", **KW).run(out=out, progress=False)
-    b = frame.scene("dem.pressing", **KW).run(out=out, progress=False, resume=True)
-    same_results(a, b)
-    same_h5(os.path.join(out_a, "trajectory.h5"), os.path.join(out, "trajectory.h5"))
+    assert_resumes_exactly("dem.pressing", KW, label, steps, tmp_path, reference=uninterrupted)
