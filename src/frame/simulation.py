@@ -118,8 +118,9 @@ class Simulation:
         self.trajectory_path = trajectory
         self.trajectory_trigger = as_trigger(trajectory_every) if trajectory else None
         self.checkpoint_path = checkpoint
-        # last_good.h5 goes next to the checkpoint (a full copy of the state every check: only on request)
-        self.engine.keep_last_good = checkpoint is not None and (ctl is None or checkpoint != auto)
+        # a full copy of the state at every finite check, written to last_good.h5 next to the
+        # checkpoint if the run blows up
+        self.engine.keep_last_good = checkpoint is not None
         self.checkpoint_trigger = as_trigger(checkpoint_every) if (checkpoint and checkpoint_every) else None
         self.energy_drift_limit = energy_drift_limit
         self.progress = progress
