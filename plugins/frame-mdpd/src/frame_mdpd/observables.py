@@ -280,6 +280,16 @@ def fit_parabola(z, v, err=None):
     return coef, cov
 
 
+
+def single_mdpd_term(sim, what: str):
+    """(parameters, A) of the one ``mdpd`` term of a one-type system; the
+    observables that recompute MDPD pair quantities need exactly that."""
+    terms = [t for t in sim.forcefield.terms if t.kind == "mdpd"]
+    if len(terms) != 1 or sim.system.n_types != 1:
+        raise ValidationError(f"{what}: needs exactly one 'mdpd' term and one particle type")
+    rt = [r for r in sim.forcefield.resolve(sim.system) if r.kind == "mdpd"][0]
+    return dict(rt.params), float(rt.pair_tables["A"][0, 0])
+
 class IKProfile(Observable):
     """Irving–Kirkwood pressure profile along ``axis`` (4.15) for a one-type
     ``mdpd`` fluid: each pair's virial spread along the segment joining the
@@ -306,12 +316,7 @@ class IKProfile(Observable):
         self.requires = frozenset({"positions", "velocities", "mdpd_density"})
 
     def setup(self, sim):
-        terms = [t for t in sim.forcefield.terms if t.kind == "mdpd"]
-        if len(terms) != 1 or sim.system.n_types != 1:
-            raise ValidationError("ik profile: needs exactly one 'mdpd' term and one particle type")
-        rt = [r for r in sim.forcefield.resolve(sim.system) if r.kind == "mdpd"][0]
-        self.p = dict(rt.params)
-        self.A = float(rt.pair_tables["A"][0, 0])
+        self.p, self.A = single_mdpd_term(sim, "ik profile")
         self.thermo = _uses_dpd_thermostat(sim)
         if self.thermo:
             self.requires = self.requires | {"dpd_step_thermostat", "dpd_drift_kinetic"}
@@ -407,12 +412,7 @@ class TestArea(Observable):
         self.requires = frozenset({"positions"})
 
     def setup(self, sim):
-        terms = [t for t in sim.forcefield.terms if t.kind == "mdpd"]
-        if len(terms) != 1 or sim.system.n_types != 1:
-            raise ValidationError("test_area: needs exactly one 'mdpd' term and one particle type")
-        rt = [r for r in sim.forcefield.resolve(sim.system) if r.kind == "mdpd"][0]
-        self.p = dict(rt.params)
-        self.A = float(rt.pair_tables["A"][0, 0])
+        self.p, self.A = single_mdpd_term(sim, "test_area")
         box = sim.system.box
         self.lengths, self.periodic = box.lengths.copy(), box.periodic.copy()
         t = [a for a in range(3) if a != self.n]
