@@ -22,7 +22,7 @@ from .observables import RDF, At, Momentum, Observable, Periodic, Result, Thermo
 from .registry import Registry, get_registry, register_plugin, unregister_plugin
 from .runctl import RunControl, RunInterrupted
 from .scene import Scene, SceneResult, scene, versions
-from .simulation import Simulation
+from .simulation import Simulation, make_backend
 from .system import Box, System, Topology, fcc_lattice, maxwell_boltzmann
 from .terms import lj_term
 
@@ -33,5 +33,5 @@ __all__ = [
     "Integrator", "Langevin", "VelocityVerlet", "RDF", "At", "Momentum", "Observable", "Periodic", "Result",
     "Thermo", "block_average", "Registry", "get_registry", "register_plugin", "unregister_plugin",
     "Scene", "SceneResult", "scene", "versions", "Simulation", "Box", "System", "Topology", "fcc_lattice",
-    "maxwell_boltzmann", "lj_term", "RunControl", "RunInterrupted",
+    "maxwell_boltzmann", "lj_term", "RunControl", "RunInterrupted", "make_backend",
 ]

@@ -82,6 +82,7 @@ from .errors import UnsupportedError, ValidationError
 from .integrators import VelocityVerlet
 from .system import Box, System
 from .units import EV_PER_KJ_PER_MOL
+from .registry import get_registry
 
 
 class TermNotSupportedError(PropertyNotImplementedError, UnsupportedError):
@@ -272,7 +273,6 @@ class FrameCalculator(Calculator):
 
     def _refuse_unless_pair_kernels(self, reason: str) -> None:
         """Raise TermNotSupportedError for the first term whose kind has no pair kernel."""
-        from .registry import get_registry
         reg = get_registry()
         for t in self.forcefield.terms:
             if t.kind not in PAIR_KERNELS:

@@ -18,6 +18,7 @@ import sys
 import traceback
 
 from .errors import FrameError
+from .registry import get_registry
 
 
 def _parse_sets(cls, items):
@@ -31,7 +32,6 @@ def _parse_sets(cls, items):
 
 
 def cmd_list(args):
-    from .registry import get_registry
     reg = get_registry()
     impls = reg.implementations()
     print("plugins:")
@@ -67,7 +67,6 @@ def _fmt(v) -> str:
 
 def cmd_show(args):
     """Every parameter of a scene: default, the preset's value, unit, bounds, doc."""
-    from .registry import get_registry
     from .scene import scene
     cls = get_registry().scene(args.scene)
     sc = scene(args.scene, preset=args.preset)
@@ -95,7 +94,6 @@ def cmd_show(args):
 
 
 def cmd_run(args):
-    from .registry import get_registry
     from .scene import scene
     cls = get_registry().scene(args.scene)
     overrides = _parse_sets(cls, args.set)
@@ -134,7 +132,6 @@ def cmd_run(args):
 
 
 def cmd_tradeoff(args):
-    from .registry import get_registry
     from .tradeoff import run_tradeoff
     cls = get_registry().scene(args.scene)
     if "=" not in args.knob:

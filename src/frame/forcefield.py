@@ -20,6 +20,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .errors import ValidationError, suggest
+from .registry import get_registry
 
 REQUIRED = object()
 
@@ -106,8 +107,17 @@ class TermSpec:
 
     ``cutoff(resolved) -> float`` returns the largest interaction range so the
     run can check it against the box; ``mixing(type_params_i, type_params_j)``
-    fills a missing pair from per-type parameters; ``validate(resolved,
-    system)`` performs further checks.
+    fills a missing pair from per-type parameters; ``fill(resolved, system)``
+    derives what the user may leave out (the one hook allowed to write into the
+    resolved tables, run first); ``validate(resolved, system)`` only checks and
+    raises :class:`ValidationError` (no side effects).
+
+    Declarations (frame.api): ``provides`` the extra quantities its
+    implementations give through ``provide`` (beyond energy, forces, virial);
+    ``conservative`` False when its forces are not −∇U (dissipative, history
+    laws: the conformance suite then checks no F = −∇U); ``example()`` -> (System,
+    Term) a small configuration the conformance suite runs on every backend
+    implementing the kind.
     """
 
     kind: str
@@ -120,6 +130,10 @@ class TermSpec:
     validate: Callable[["ResolvedTerm", Any], None] | None = None
     needs_topology: bool = False
     pairwise: bool = True
+    fill: Callable[["ResolvedTerm", Any], None] | None = None
+    provides: tuple = ()
+    conservative: bool = True
+    example: Callable[[], tuple] | None = None
 
 
 @dataclass
@@ -155,6 +169,7 @@ class ResolvedTerm:
     pair_tables: dict  # name -> (ntypes, ntypes) float64 array
     type_tables: dict  # name -> (ntypes,) float64 array
     mask: np.ndarray   # (N,) bool: particle belongs to one of the term's groups
+    arrays: dict = field(default_factory=dict)  # the system's per-particle arrays (e.g. "radius")
 
     @property
     def kind(self) -> str:
@@ -212,7 +227,9 @@ def resolve_term(term: Term, spec: TermSpec, system) -> ResolvedTerm:
         mask[system.group(g)] = True
     if spec.needs_topology and (system.topology is None):
         raise ValidationError(f"{where} needs a topology (bonds/angles), but the system has none")
-    rt = ResolvedTerm(term, spec, params, pair_tables, type_tables, mask)
+    rt = ResolvedTerm(term, spec, params, pair_tables, type_tables, mask, dict(system.arrays))
+    if spec.fill is not None:
+        spec.fill(rt, system)
     if spec.validate is not None:
         spec.validate(rt, system)
     return rt
@@ -230,7 +247,6 @@ class ForceField:
 
     def resolve(self, system, registry=None) -> list[ResolvedTerm]:
         """Validate every term against ``system``; returns resolved terms."""
-        from .registry import get_registry
         reg = registry or get_registry()
         labels = [t.label for t in self.terms]
         dup = {x for x in labels if labels.count(x) > 1}

@@ -26,6 +26,8 @@ class Integrator:
     dt: float
     fixed: str | None = None
     name = "integrator"
+    #: quantities its implementations give through ``provide`` (frame.api)
+    provides = ()
 
     def validate(self, system) -> None:
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):

@@ -22,6 +22,11 @@ from .errors import RegistryError, unknown
 
 ENTRY_POINT_GROUP = "frame"
 
+#: plugins every registry loads first, by module path (as pytest's builtin
+#: plugins and llm's DEFAULT_PLUGINS): the core registers its own backends,
+#: terms and scenes through the same hooks as any plugin
+DEFAULT_PLUGINS = {"frame.core": "frame.builtin"}
+
 
 @dataclass
 class Entry:
@@ -39,9 +44,10 @@ class Registry:
     # ---------------------------------------------------------------- plugins
     def load(self, entry_points: bool = True) -> "Registry":
         """Register the core plugin and, unless disabled, entry-point plugins; then collect."""
-        from . import builtin
-        if self.pm.get_plugin("frame.core") is None:
-            self.pm.register(builtin, name="frame.core")
+        import importlib
+        for name, module in DEFAULT_PLUGINS.items():
+            if self.pm.get_plugin(name) is None:
+                self.pm.register(importlib.import_module(module), name=name)
         if entry_points:
             self.pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
         self.collect()

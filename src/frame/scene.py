@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from .errors import ValidationError, suggest
 from .forcefield import REQUIRED, Param
 from .observables import Result
+from .registry import get_registry
 
 
 @dataclass
@@ -73,7 +74,6 @@ class Scene:
             raise ValidationError(f"scene {self.name!r} has no preset {preset!r}{suggest(preset, self.presets)}")
         self.preset = preset
         if isinstance(backend, str):
-            from .registry import get_registry
             get_registry().backend(backend)  # unknown backend: clear error before work
         self.backend = backend
         given = {**self.presets[preset], **overrides}
@@ -142,7 +142,6 @@ class Scene:
     @classmethod
     def supported_backends(cls, registry=None) -> list:
         """Registered backends that implement every term and integrator of the scene."""
-        from .registry import get_registry
         reg = registry or get_registry()
         impls = reg.implementations()
         need = tuple(cls.term_kinds) + tuple(cls.integrator_names)
@@ -156,7 +155,6 @@ class Scene:
         name = b if isinstance(b, str) else getattr(b, "name", None)
         if name is None:
             return
-        from .registry import get_registry
         impls = get_registry().implementations()
         lacks = [k for k in tuple(self.term_kinds) + tuple(self.integrator_names) if name not in impls.get(k, ())]
         if lacks:
@@ -265,10 +263,23 @@ class Scene:
                 "host": platform.node(), "pid": os.getpid(), "started": _iso(started),
                 "ended": _iso(ended) if ended else None}
 
-    def backend_description(self) -> dict:
+    #: the backend a scene runs on when none is asked for
+    default_backend = "numba"
+
+    def backend_preferences(self) -> dict:
+        """Options the scene would like on a backend it builds by name (e.g. its
+        ``skin`` parameter), applied only where that backend accepts them."""
+        return {}
+
+    def make_backend(self):
+        """The backend asked for (``self.backend``: a name, a class or an instance;
+        None: ``default_backend``), built by :func:`frame.simulation.make_backend`."""
         from .simulation import make_backend
-        b = make_backend(self.backend)
-        return b.describe()
+        return make_backend(self.backend if self.backend is not None else self.default_backend,
+                            prefer=self.backend_preferences())
+
+    def backend_description(self) -> dict:
+        return self.make_backend().describe()
 
 
 def _iso(t) -> str:
@@ -458,6 +469,5 @@ def write_summary(path, res: SceneResult | None, scene: Scene, status: str = "co
 
 def scene(name: str, preset: str = "default", backend=None, **overrides) -> Scene:
     """Instantiate a registered scene with validated parameters."""
-    from .registry import get_registry
     cls = get_registry().scene(name)
     return cls(preset=preset, backend=backend, **overrides)

@@ -27,20 +27,46 @@ from .backends.base import force_pass_needs
 from .errors import SimulationError, ValidationError
 from .io.h5md import H5MDWriter, read_checkpoint, write_checkpoint
 from .observables import Observable, as_trigger
+from .registry import get_registry
 
 
-def make_backend(backend, registry=None):
-    """A Backend instance from a name, a class or an instance."""
+def backend_options(cls) -> list[str]:
+    """The keyword options a backend class accepts (``skin``, ``threads``, ``platform`` ...)."""
+    import inspect
+    sig = inspect.signature(cls.__init__)
+    return [k for k, p in sig.parameters.items() if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+
+
+def make_backend(backend=None, registry=None, *, prefer: dict | None = None, **options):
+    """A Backend instance from a name (``"numba"``, ``"openmm"`` ...), a class or an instance.
+
+    ``options`` are passed to the backend (``make_backend("openmm", platform="CPU",
+    threads=2)``, ``make_backend("numba", skin=0.4, threads=1)``); one it does not
+    accept is refused, naming those it does. ``prefer``: defaults a caller would like
+    (a scene's ``skin``) applied only where the backend accepts them. An instance is
+    returned as it is (options then refused: it is already built).
+
+    >>> make_backend("numba", threads=1).options["threads"]
+    1
+    """
     from .backends.base import Backend
-    from .registry import get_registry
     reg = registry or get_registry()
     if backend is None:
         backend = "numba"
     if isinstance(backend, str):
-        return reg.backend(backend)()
+        backend = reg.backend(backend)
     if isinstance(backend, type):
-        return backend()
+        accepted = backend_options(backend)
+        bad = sorted(set(options) - set(accepted))
+        if bad:
+            raise ValidationError(f"backend {getattr(backend, 'name', backend.__name__)!r} has no option(s) "
+                                  f"{', '.join(bad)}; it accepts: {', '.join(accepted) or 'none'}")
+        kw = {k: v for k, v in (prefer or {}).items() if k in accepted and v is not None}
+        kw.update(options)
+        return backend(**kw)
     if isinstance(backend, Backend) or hasattr(backend, "compile"):
+        if options:
+            raise ValidationError(f"backend options {sorted(options)} given with an already built backend {backend!r}")
         return backend
     raise ValidationError(f"not a backend: {backend!r}")
 
@@ -83,7 +109,6 @@ class Simulation:
                  energy_drift_limit: float | None = None, progress: bool = False, registry=None,
                  parameters: dict | None = None, restart: bool = False, label: str = "run"):
         from . import runctl
-        from .registry import get_registry
         self.registry = registry or get_registry()
         ctl = runctl.current()
         self.control = ctl

@@ -23,16 +23,35 @@ def _lj_mix(ti: dict, tj: dict, params: dict) -> dict:
     return {"epsilon": float(np.sqrt(ti["epsilon"] * tj["epsilon"])), "sigma": 0.5 * (ti["sigma"] + tj["sigma"])}
 
 
-def _lj_validate(rt, system) -> None:
+def lj_fill_cutoffs(rt, system) -> None:
+    """``fill`` of LJ-like specs: a pair without its own ``r_cut`` gets the
+    global ``r_cut`` (when the spec has one and it is set) or
+    ``r_cut_sigma * sigma_ij``."""
     rc = rt.pair_tables["r_cut"]
     missing = np.isnan(rc)
     if missing.any():
-        if rt.params["r_cut"] is not None:
+        if rt.params.get("r_cut") is not None:
             rc[missing] = rt.params["r_cut"]
         else:
             rc[missing] = rt.params["r_cut_sigma"] * rt.pair_tables["sigma"][missing]
-    if np.any(rc <= 0):
+
+
+def lj_check_cutoffs(rt, system) -> None:
+    """``validate`` of LJ-like specs: every pair cut-off > 0."""
+    if np.any(rt.pair_tables["r_cut"] <= 0):
         raise ValidationError(f"term {rt.label!r}: r_cut must be > 0")
+
+
+def _lj_example():
+    from .system import Box, System
+    rng = np.random.default_rng(7)
+    pos = np.array([[i, j, k] for i in range(3) for j in range(3) for k in range(3)], float) * 1.2
+    pos += rng.normal(0, 0.08, pos.shape)
+    s = System(pos, Box([3.6, 3.6, 3.6]), types=np.arange(27) % 2, type_names=["A", "B"])
+    t = Term("lj_cut_shift", params={"r_cut": 1.7},
+             pairs={("A", "A"): {"epsilon": 1.0, "sigma": 1.0}, ("A", "B"): {"epsilon": 0.8, "sigma": 1.05},
+                    ("B", "B"): {"epsilon": 1.2, "sigma": 0.95, "r_cut": 1.5}})
+    return s, t
 
 
 LJ_SPEC = TermSpec(
@@ -48,7 +67,10 @@ LJ_SPEC = TermSpec(
     type_params=[Param("epsilon", unit="energy", low=0), Param("sigma", unit="length", low=0, low_inclusive=False)],
     mixing=_lj_mix,
     cutoff=lambda rt: float(np.max(rt.pair_tables["r_cut"])),
-    validate=_lj_validate,
+    fill=lj_fill_cutoffs,
+    validate=lj_check_cutoffs,
+    provides=("per_particle_energy", "per_particle_virial"),
+    example=_lj_example,
 )
 
 

@@ -23,12 +23,12 @@ import os
 import numpy as np
 
 from .errors import SimulationError, ValidationError, suggest
+from .registry import get_registry
 
 
 def run_tradeoff(scene_name: str, knob: str, values, preset: str = "default", overrides: dict | None = None,
                  backend=None, out: str = "runs/tradeoff", reference: float | None = None,
                  reference_metric: str | None = None, progress: bool = False) -> dict:
-    from .registry import get_registry
     from .scene import versions
     cls = get_registry().scene(scene_name)
     names = [p.name for p in cls.parameters]

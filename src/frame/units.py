@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from .errors import ValidationError
 
 BOLTZMANN_KJ_PER_MOL_K = 0.00831446261815324  # k_B * N_A [kJ/(mol K)]
-EV_PER_KJ_PER_MOL = 1.0 / 96.48533212331002    # [eV per kJ/mol]
+KJ_PER_MOL_PER_EV = 96.48533212331002          # [kJ/mol per eV] (CODATA e * N_A / 1000)
+EV_PER_KJ_PER_MOL = 1.0 / KJ_PER_MOL_PER_EV     # [eV per kJ/mol]
 
 
 @dataclass(frozen=True)

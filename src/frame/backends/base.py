@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SimulationError
+from ..registry import get_registry
 
 REQUIREMENTS = ("positions", "velocities", "forces", "energy", "virial", "images")
 
@@ -65,12 +66,31 @@ class State:
         return np.einsum("i,ia,ib->ab", self.masses, self.velocities, self.velocities)
 
 
+#: order of the six components of a symmetric tensor in per-particle arrays
+SYM6 = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def sym6_to_3x3(w6: np.ndarray) -> np.ndarray:
+    """(6,) xx, xy, xz, yy, yz, zz -> symmetric (3, 3)."""
+    w = np.empty((3, 3))
+    for k, (a, b) in enumerate(SYM6):
+        w[a, b] = w[b, a] = w6[k]
+    return w
+
+
 def readonly(a):
     if a is None:
         return None
     v = a.view()
     v.flags.writeable = False
     return v
+
+
+def resolve_registry(registry):
+    """``registry``, or the process-wide one when None (the one place a backend falls back)."""
+    if registry is not None:
+        return registry
+    return get_registry()
 
 
 class Backend:
@@ -80,6 +100,8 @@ class Backend:
     options: dict = {}
 
     def compile(self, system, forcefield, integrator, registry=None) -> "Engine":
+        """Build an Engine; implementations are looked up in ``registry``
+        (``Simulation`` passes its own; None: the process-wide one)."""
         raise NotImplementedError
 
     def describe(self) -> dict:

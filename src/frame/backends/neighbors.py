@@ -384,8 +384,11 @@ class HalfList:
     of :func:`colour_classes`: classes (``class_start``) of units
     (``unit_start``) of cells (``class_cells``); the units of one class may be
     processed in parallel. ``out``: an (N, k) int32 table to reuse for
-    ``half`` when wide enough (the engine alternates two, so a list stays
-    valid until the build after the next one)."""
+    ``half`` when wide enough (the engine passes the list it replaces, after
+    its pair histories have been folded back). ``version``: the engine's
+    build counter (frame.api.NeighborList)."""
+
+    version = 0
 
     def __init__(self, pos, lengths, periodic, r_list, cap_hint=0, out=None):
         pos = _fold(pos, lengths, periodic)
@@ -408,6 +411,11 @@ class HalfList:
         cum = np.concatenate([[0], np.cumsum(per_cell)])
         cuts = np.searchsorted(cum, np.linspace(0, cum[-1], p + 1)[1:-1])
         return np.concatenate([[0], cuts, [len(self.class_cells)]]).astype(np.int64)
+
+    def schedule(self) -> tuple:
+        """(cell_start, class_start, unit_start, class_cells, counts, half): what a
+        coloured half-list kernel loops over."""
+        return self.cell_start, self.class_start, self.unit_start, self.class_cells, self.counts, self.half
 
     def full(self):
         """(start, nbrs) full list in sorted indices (computed once)."""

@@ -13,18 +13,9 @@ import numpy as np
 
 from ..errors import UnsupportedError, ValidationError
 from . import numba_kernels as K
-from .base import REQUIREMENTS, Backend, Engine, State, readonly
+from .base import REQUIREMENTS, Backend, Engine, State, readonly, resolve_registry, sym6_to_3x3  # noqa: F401
 from .neighbors import HalfList, max_displacement, max_displacement_exceeds, sorted_to_original, wrap_positions
-
-_SYM = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-
-
-def sym6_to_3x3(w6: np.ndarray) -> np.ndarray:
-    """(6,) xx, xy, xz, yy, yz, zz -> symmetric (3, 3)."""
-    w = np.empty((3, 3))
-    for k, (a, b) in enumerate(_SYM):
-        w[a, b] = w[b, a] = w6[k]
-    return w
+from .pair_history import PairHistory
 
 
 class NumbaBackend(Backend):
@@ -49,12 +40,16 @@ class NumbaBackend(Backend):
         self.options = {"skin": self.skin, "threads": threads}
 
     def compile(self, system, forcefield, integrator, registry=None):
-        from ..registry import get_registry
-        return NumbaEngine(system, forcefield, integrator, registry or get_registry(), self)
+        return NumbaEngine(system, forcefield, integrator, resolve_registry(registry), self)
 
 
 class NumbaEngine(Engine):
+    """The numba engine; it is itself the context (frame.api.ForceContext /
+    IntegratorContext) its implementations receive."""
+
     backend_name = "numba"
+    #: the registry key under which this engine looks up implementations
+    impl_backend = "numba"
 
     def __init__(self, system, forcefield, integrator, registry, backend: NumbaBackend):
         super().__init__()
@@ -77,16 +72,24 @@ class NumbaEngine(Engine):
         if integrator.fixed is not None:
             self.movable[s.group(integrator.fixed)] = False
             self.vel[~self.movable] = 0.0
+        self._histories: dict[str, PairHistory] = {}
+        self.hlist = None
+        # phase 1: create every implementation
         resolved = forcefield.resolve(s, registry)
         self.terms = []
         for rt in resolved:
-            factory = registry.term_impl("numba", rt.kind)
+            factory = registry.term_impl(self.impl_backend, rt.kind)
             self.terms.append(factory(rt, self))
         self.r_cut = max([t.cutoff for t in self.terms] + [0.0])
         self.skin = backend.skin
         self.r_list = self.r_cut + self.skin
         self._check_box()
-        self.integ = registry.integrator_impl("numba", integrator.name)(integrator, self)
+        self.integ = registry.integrator_impl(self.impl_backend, integrator.name)(integrator, self)
+        # phase 2: each implementation sees the whole compiled set
+        for impl in self.terms + [self.integ]:
+            attach = getattr(impl, "attach", None)
+            if attach is not None:
+                attach(self)
         self.ref_pos = None
         self._orig_list = None
         self.n_builds = 0
@@ -96,6 +99,72 @@ class NumbaEngine(Engine):
         self.term_energies = None
         self.virial = None
         self.compute_forces(need_energy=True, need_virial=True)
+
+    # -------------------------------------------- public context (frame.api)
+    @property
+    def positions(self) -> np.ndarray:
+        return self.pos
+
+    @property
+    def velocities(self) -> np.ndarray:
+        return self.vel
+
+    @property
+    def forces(self) -> np.ndarray:
+        return self.force
+
+    @property
+    def inv_masses(self) -> np.ndarray:
+        return self.invm
+
+    @property
+    def arrays(self) -> dict:
+        return self.system.arrays
+
+    @property
+    def box(self):
+        return self.system.box
+
+    @property
+    def dt(self) -> float:
+        return float(self.integ.dt)
+
+    def group(self, name: str) -> np.ndarray:
+        return self.system.group(name)
+
+    def neighbors(self):
+        """The current cell-sorted half list (frame.api.NeighborList)."""
+        if self.hlist is None:
+            self.ensure_neighbors()
+        return self.hlist
+
+    def full_neighbors(self):
+        """(start, nbrs): full list in original particle indices."""
+        return self._original_list()
+
+    def pair_history(self, name: str, fields=("value",), combine: str = "last") -> PairHistory:
+        h = self._histories.get(name)
+        if h is None:
+            h = self._histories[name] = PairHistory(name, self.n, fields, combine)
+        elif h.fields != tuple(fields) or h.combine != combine:
+            raise ValidationError(f"pair history {name!r} exists with fields {h.fields} / {h.combine!r}; "
+                                  f"asked for {tuple(fields)} / {combine!r}")
+        return h
+
+    def providers(self, capability: str) -> list:
+        return [impl for impl in self.terms + [getattr(self, "integ", None)]
+                if impl is not None and capability in getattr(impl, "capabilities", ())]
+
+    def set_timestep(self, dt: float) -> None:
+        """Change the time step between steps (the integrator implementation's ``set_dt``)."""
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValidationError(f"time step must be finite and > 0, got {dt!r}")
+        set_dt = getattr(self.integ, "set_dt", None)
+        if set_dt is None:
+            raise UnsupportedError(f"integrator {self.integrator.name!r} on backend {self.backend_name!r} "
+                                   "cannot change its time step during a run")
+        set_dt(float(dt))
+        self.integrator.dt = float(dt)
 
     def _set_threads(self):
         """Explicit ``threads``, or automatically one thread per ~2000 particles
@@ -132,17 +201,18 @@ class NumbaEngine(Engine):
 
     def _build(self, ref):
         self.ref_pos = ref.copy()
+        # pair histories fold their live slots back while the old list is intact
+        for h in self._histories.values():
+            h.release()
         # row capacity from the last build (+ margin): an overflow costs a second scan
-        cap = int(1.1 * self.hlist.max_count) + 4 if getattr(self, "hlist", None) is not None else 0
-        # two tables used in turn: the list being replaced stays intact while
-        # terms fold its per-slot state into theirs (DEM contact history)
-        bufs = self.__dict__.setdefault("_half_tables", [None, None])
-        k = self.n_builds % 2
-        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap, out=bufs[k])
-        bufs[k] = self.hlist.half
+        old = self.hlist
+        cap = int(1.1 * old.max_count) + 4 if old is not None else 0
+        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap,
+                              out=None if old is None else old.half)
+        self.n_builds += 1
+        self.hlist.version = self.n_builds
         self.order, self.rank = self.hlist.order, self.hlist.rank
         self._orig_list = None
-        self.n_builds += 1
 
     # Full lists (each pair from both sides) for terms that loop per particle:
     # in cell-sorted indices (``s_start``, ``s_nbrs``) and in original particle
@@ -251,6 +321,9 @@ class NumbaEngine(Engine):
         if hasattr(self.integ, "get_state"):
             for key, val in self.integ.get_state().items():
                 d[f"integrator/{key}"] = val
+        for name, h in self._histories.items():
+            for key, val in h.get_state().items():
+                d[f"history/{name}/{key}"] = val
         return d
 
     def set_checkpoint(self, d: dict) -> None:
@@ -262,6 +335,9 @@ class NumbaEngine(Engine):
                 t.set_state({key[len(pre):]: v for key, v in d.items() if key.startswith(pre)})
         if hasattr(self.integ, "set_state"):
             self.integ.set_state({key[11:]: v for key, v in d.items() if key.startswith("integrator/")})
+        for name, h in self._histories.items():
+            pre = f"history/{name}/"
+            h.set_state({key[len(pre):]: v for key, v in d.items() if key.startswith(pre)})
         # rebuild the list exactly as it was (same reference positions -> same pair order)
         if d.get("ref_positions") is not None:
             self._build(np.asarray(d["ref_positions"]))

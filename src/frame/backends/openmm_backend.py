@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import UnsupportedError, ValidationError
-from .base import Backend, Engine, State, readonly
+from .base import Backend, Engine, State, readonly, resolve_registry
 
 
 def _mm():
@@ -59,8 +59,7 @@ class OpenMMBackend(Backend):
         self.options = {"platform": platform, "precision": precision, "threads": threads}
 
     def compile(self, system, forcefield, integrator, registry=None):
-        from ..registry import get_registry
-        return OpenMMEngine(system, forcefield, integrator, registry or get_registry(), self)
+        return OpenMMEngine(system, forcefield, integrator, resolve_registry(registry), self)
 
 
 class OpenMMBuilder:
@@ -233,6 +232,58 @@ class OpenMMEngine(Engine):
             self.context.setPeriodicBoxVectors(mm.Vec3(L[0], 0, 0), mm.Vec3(0, L[1], 0), mm.Vec3(0, 0, L[2]))
         self.context.setPositions(x0)
         return w
+
+    def minimize(self, tolerance: float = 10.0, max_iterations: int = 0) -> dict:
+        """Minimise the potential energy in place (``openmm.LocalEnergyMinimizer``),
+        fixed particles held (mass 0 while minimising). ``tolerance`` [energy/length]
+        RMS force. Returns {'energy_before', 'energy_after'} [energy]."""
+        mm = self.mm
+        ctx, omm = self.context, self.omm_system
+        e0 = float(ctx.getState(getEnergy=True).getPotentialEnergy()._value)
+        held = np.flatnonzero(~self.movable)
+        masses = [omm.getParticleMass(int(i)) for i in held]
+        for i in held:
+            omm.setParticleMass(int(i), 0.0)
+        if len(held):
+            ctx.reinitialize(preserveState=True)
+        try:
+            mm.LocalEnergyMinimizer.minimize(ctx, float(tolerance), int(max_iterations))
+        finally:
+            for i, m in zip(held, masses):
+                omm.setParticleMass(int(i), m)
+            if len(held):
+                ctx.reinitialize(preserveState=True)
+                self.integ_impl.bind(self)
+        self._last_good = None
+        self._cache = None
+        e1 = float(ctx.getState(getEnergy=True).getPotentialEnergy()._value)
+        if not np.isfinite(e1):
+            from ..errors import SimulationError
+            raise SimulationError(f"energy minimisation ended at a non-finite energy ({e1})", step=self.step,
+                                  quantity="potential energy")
+        return {"energy_before": e0, "energy_after": e1}
+
+    def energy_at(self, positions, lengths=None) -> float:
+        """Potential energy [energy] of ``positions`` (N, 3) in a box of edges
+        ``lengths`` (default: the run's), every force group included, evaluated in a
+        second context on the same platform (the run's state is untouched)."""
+        mm = self.mm
+        if getattr(self, "_spare", None) is None:
+            import copy
+            plat = self.context.getPlatform()
+            keys = {"CPU": ("Threads", "DeterministicForces"), "CUDA": ("Precision", "DeviceIndex"),
+                    "OpenCL": ("Precision", "DeviceIndex")}.get(plat.getName(), ())
+            props = {}
+            for k in keys:
+                try:
+                    props[k] = plat.getPropertyValue(self.context, k)
+                except Exception:  # noqa: BLE001 - a property this OpenMM version lacks: its default
+                    pass
+            self._spare = mm.Context(copy.deepcopy(self.omm_system), mm.VerletIntegrator(0.001), plat, props)
+        L = self.system.box.lengths if lengths is None else lengths
+        self._spare.setPeriodicBoxVectors(mm.Vec3(L[0], 0, 0), mm.Vec3(0, L[1], 0), mm.Vec3(0, 0, L[2]))
+        self._spare.setPositions(np.asarray(positions, dtype=np.float64))
+        return float(self._spare.getState(getEnergy=True, groups=set(range(32))).getPotentialEnergy()._value)
 
     def fetch(self, requires) -> State:
         requires = set(requires)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Backend
+from .base import Backend, resolve_registry
 from .numba_backend import NumbaEngine
 from .rng import gaussian_np
 
@@ -24,18 +24,18 @@ class ReferenceBackend(Backend):
 
     def compile(self, system, forcefield, integrator, registry=None):
         from ..errors import ValidationError
-        from ..registry import get_registry
         if system.n > self.max_particles:
             raise ValidationError(f"reference backend is O(N^2) and limited to {self.max_particles} particles "
                                   f"(got {system.n}); use the numba backend")
-        return ReferenceEngine(system, forcefield, integrator, registry or get_registry(), self)
+        return ReferenceEngine(system, forcefield, integrator, resolve_registry(registry), self)
 
 
 class ReferenceEngine(NumbaEngine):
-    backend_name = "reference"
+    """The numba engine's state and run loop with the ``reference``
+    implementations and no neighbour list (terms loop over all pairs)."""
 
-    def __init__(self, system, forcefield, integrator, registry, backend):
-        super().__init__(system, forcefield, integrator, _Shim(registry), backend)
+    backend_name = "reference"
+    impl_backend = "reference"
 
     def ensure_neighbors(self):
         self.ref_pos = self.pos.copy()
@@ -51,22 +51,6 @@ class ReferenceEngine(NumbaEngine):
             if self.periodic[a]:
                 d[..., a] -= self.lengths[a] * np.rint(d[..., a] / self.lengths[a])
         return d
-
-
-class _Shim:
-    """Looks up 'reference' implementations where the engine asks for 'numba'."""
-
-    def __init__(self, reg):
-        self.reg = reg
-
-    def term_impl(self, backend, kind):
-        return self.reg.term_impl("reference", kind)
-
-    def integrator_impl(self, backend, name):
-        return self.reg.integrator_impl("reference", name)
-
-    def __getattr__(self, k):
-        return getattr(self.reg, k)
 
 
 class ReferenceLJ:
@@ -95,7 +79,7 @@ class ReferenceLJ:
             u = u - 4 * eps * (src6 ** 2 - src6)
         u = np.where(inside, u, 0.0)
         fr = np.where(inside, 24 * eps * (2 * sr6 ** 2 - sr6) / r2s, 0.0)  # F_ij = fr * d_ij
-        eng.force += (fr[..., None] * d).sum(axis=1)
+        eng.forces[:] += (fr[..., None] * d).sum(axis=1)
         e = 0.5 * float(u.sum()) if need_energy else 0.0
         w = 0.5 * np.einsum("ij,ija,ijb->ab", fr, d, d) if need_virial else None
         return e, w
@@ -107,10 +91,10 @@ class ReferenceVelocityVerlet:
 
     def step(self, eng, need_energy, need_virial):
         m = eng.movable
-        eng.vel[m] += 0.5 * self.dt * eng.force[m] * eng.invm[m, None]
-        eng.pos[m] += self.dt * eng.vel[m]
+        eng.velocities[m] += 0.5 * self.dt * eng.forces[m] * eng.inv_masses[m, None]
+        eng.positions[m] += self.dt * eng.velocities[m]
         eng.compute_forces(need_energy, need_virial)
-        eng.vel[m] += 0.5 * self.dt * eng.force[m] * eng.invm[m, None]
+        eng.velocities[m] += 0.5 * self.dt * eng.forces[m] * eng.inv_masses[m, None]
 
 
 class ReferenceLangevin:
@@ -120,19 +104,19 @@ class ReferenceLangevin:
         self.c2 = float(np.sqrt(max(0.0, 1.0 - self.c1 ** 2)))
         self.kT, self.seed = float(integrator.kT), int(integrator.seed)
         self.thermo = np.zeros(engine.n, dtype=bool)
-        self.thermo[engine.system.group(integrator.group)] = True
+        self.thermo[engine.group(integrator.group)] = True
 
     def step(self, eng, need_energy, need_virial):
         dt, m = self.dt, eng.movable
         th = m & self.thermo
         pl = m & ~self.thermo
-        eng.vel[m] += 0.5 * dt * eng.force[m] * eng.invm[m, None]
-        eng.pos[pl] += dt * eng.vel[pl]
+        eng.velocities[m] += 0.5 * dt * eng.forces[m] * eng.inv_masses[m, None]
+        eng.positions[pl] += dt * eng.velocities[pl]
         idx = np.flatnonzero(th)
         if idx.size:
-            eng.pos[th] += 0.5 * dt * eng.vel[th]
+            eng.positions[th] += 0.5 * dt * eng.velocities[th]
             xi = gaussian_np(self.seed, eng.step, idx[:, None], 0, np.arange(3)[None, :])
-            eng.vel[th] = self.c1 * eng.vel[th] + self.c2 * np.sqrt(self.kT * eng.invm[th])[:, None] * xi
-            eng.pos[th] += 0.5 * dt * eng.vel[th]
+            eng.velocities[th] = self.c1 * eng.velocities[th] + self.c2 * np.sqrt(self.kT * eng.inv_masses[th])[:, None] * xi
+            eng.positions[th] += 0.5 * dt * eng.velocities[th]
         eng.compute_forces(need_energy, need_virial)
-        eng.vel[m] += 0.5 * dt * eng.force[m] * eng.invm[m, None]
+        eng.velocities[m] += 0.5 * dt * eng.forces[m] * eng.inv_masses[m, None]

@@ -21,7 +21,7 @@ from ..forcefield import ForceField, Param
 from ..integrators import Langevin, VelocityVerlet
 from ..observables import RDF, Momentum, Result, Thermo
 from ..scene import Scene
-from ..simulation import Simulation, make_backend
+from ..simulation import Simulation
 from ..system import Box, System, fcc_lattice, maxwell_boltzmann
 from ..terms import lj_term
 
@@ -59,14 +59,8 @@ class LJFluid(Scene):
         vel = maxwell_boltzmann(m, p["kT"], p["seed"])
         return System(pos, Box(L), velocities=vel, masses=m, units="lj")
 
-    def make_backend(self):
-        b = self.backend if self.backend is not None else "numba"
-        be = make_backend(b)
-        if be.name == "numba":
-            from ..backends.numba_backend import NumbaBackend
-            if isinstance(b, str):
-                be = NumbaBackend(skin=self.params["skin"])
-        return be
+    def backend_preferences(self):
+        return {"skin": self.params["skin"]}
 
     def build(self, backend=None, **kw) -> Simulation:
         """An NVE Simulation of the lattice start (no equilibration), for tests."""

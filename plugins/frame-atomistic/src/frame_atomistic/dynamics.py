@@ -37,34 +37,14 @@ def _engine(x):
 
 
 def minimize(sim, tolerance: float = 10.0, max_iterations: int = 0) -> dict:
-    """Minimise the potential energy in place (OpenMM LocalEnergyMinimizer); returns
-    {'energy_before', 'energy_after'} [kJ/mol]. ``tolerance`` [kJ/(mol nm)] RMS force."""
-    import openmm as mm
+    """Minimise the potential energy in place (the engine's ``minimize``: OpenMM's
+    LocalEnergyMinimizer, fixed particles held); returns {'energy_before',
+    'energy_after'} [kJ/mol]. ``tolerance`` [kJ/(mol nm)] RMS force."""
     eng = _engine(sim)
-    if getattr(eng, "backend_name", None) != "openmm":
-        raise ValidationError("minimize needs an OpenMM engine (backend='openmm')")
-    ctx, omm = eng.context, eng.omm_system
-    e0 = float(ctx.getState(getEnergy=True).getPotentialEnergy()._value)
-    held = np.flatnonzero(~eng.movable)
-    masses = [omm.getParticleMass(int(i)) for i in held]
-    for i in held:
-        omm.setParticleMass(int(i), 0.0)
-    if len(held):
-        ctx.reinitialize(preserveState=True)
-    try:
-        mm.LocalEnergyMinimizer.minimize(ctx, float(tolerance), int(max_iterations))
-    finally:
-        for i, m in zip(held, masses):
-            omm.setParticleMass(int(i), m)
-        if len(held):
-            ctx.reinitialize(preserveState=True)
-            eng.integ_impl.bind(eng)
-    eng._last_good = None
-    e1 = float(ctx.getState(getEnergy=True).getPotentialEnergy()._value)
-    if not np.isfinite(e1):
-        raise frame.SimulationError(f"energy minimisation ended at a non-finite energy ({e1})", step=eng.step,
-                                    quantity="potential energy")
-    return {"energy_before": e0, "energy_after": e1}
+    if not hasattr(eng, "minimize"):
+        raise ValidationError(f"minimize needs an engine with energy minimisation (the OpenMM backend), "
+                              f"not {getattr(eng, 'backend_name', type(eng).__name__)!r}")
+    return eng.minimize(tolerance, max_iterations)
 
 
 def bond_stability_limit_ps(k: float = PROPANE["bond_k"]) -> float:

@@ -50,8 +50,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from frame import Param, Term, TermSpec, ValidationError
+from frame.units import KJ_PER_MOL_PER_EV
 
-EV_TO_KJMOL = 96.48533212331002  # kJ/mol per eV
+EV_TO_KJMOL = KJ_PER_MOL_PER_EV  # kJ/mol per eV (frame.units)
 HARTREE_BOHR = 27.211386245988 * 0.529177210903  # eV Å (funcfl effective-charge convention)
 
 

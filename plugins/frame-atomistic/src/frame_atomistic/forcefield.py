@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from frame import ForceField, Param, Term, TermSpec, ValidationError
+from frame.terms import lj_check_cutoffs, lj_fill_cutoffs
 
 PROPANE = {
     "mass": {"CH3": 15.035, "CH2": 14.027},
@@ -64,14 +65,6 @@ def _lj_mix(ti, tj, params):
     return {"epsilon": float(np.sqrt(ti["epsilon"] * tj["epsilon"])), "sigma": 0.5 * (ti["sigma"] + tj["sigma"])}
 
 
-def _lj_validate(rt, system):
-    rc = rt.pair_tables["r_cut"]
-    miss = np.isnan(rc)
-    rc[miss] = rt.params["r_cut_sigma"] * rt.pair_tables["sigma"][miss]
-    if np.any(rc <= 0):
-        raise ValidationError(f"term {rt.label!r}: r_cut must be > 0")
-
-
 LJ_MOLECULAR_SPEC = TermSpec(
     kind="lj_molecular",
     doc="cut-and-shifted LJ per type pair (own cut-off r_c = r_cut_sigma·σ_ij), no intramolecular pairs",
@@ -85,7 +78,8 @@ LJ_MOLECULAR_SPEC = TermSpec(
     type_params=[Param("epsilon", unit="kJ/mol", low=0), Param("sigma", unit="nm", low=0, low_inclusive=False)],
     mixing=_lj_mix,
     cutoff=lambda rt: float(np.max(np.where(rt.pair_tables["epsilon"] > 0, rt.pair_tables["r_cut"], 0.0))),
-    validate=_lj_validate,
+    fill=lj_fill_cutoffs,
+    validate=lj_check_cutoffs,
 )
 
 

@@ -368,35 +368,14 @@ class TestArea(frame.Observable):
         self.area2 = 2.0 * self.L[0] * self.L[1]    # two interfaces
         self.dt = float(sim.integrator.dt)
         self._sim = sim          # the engine is compiled after the observables' setup
-        self.context = None
-
-    def _context(self):
-        """A second context of the engine's OpenMM System (same platform and CPU settings)."""
-        if self.context is None:
-            import copy
-            import openmm as mm
-            eng = getattr(self._sim, "engine", None)
-            if getattr(eng, "backend_name", None) != "openmm":
-                raise frame.ValidationError("TestArea needs the OpenMM backend (energies of perturbed boxes)")
-            omm = copy.deepcopy(eng.omm_system)
-            plat = eng.context.getPlatform()
-            keys = {"CPU": ("Threads", "DeterministicForces"), "CUDA": ("Precision", "DeviceIndex"),
-                    "OpenCL": ("Precision", "DeviceIndex")}.get(plat.getName(), ())
-            props = {}
-            for k in keys:
-                try:
-                    props[k] = plat.getPropertyValue(eng.context, k)
-                except Exception:  # noqa: BLE001 - a property this OpenMM version lacks: its default
-                    pass
-            self.context = mm.Context(omm, mm.VerletIntegrator(0.001), plat, props)
-        return self.context
 
     def energy(self, x, box):
-        import openmm as mm
-        ctx = self._context()
-        ctx.setPeriodicBoxVectors(mm.Vec3(box[0], 0, 0), mm.Vec3(0, box[1], 0), mm.Vec3(0, 0, box[2]))
-        ctx.setPositions(x)
-        return float(ctx.getState(getEnergy=True, groups=self.groups).getPotentialEnergy()._value)
+        """U [kJ/mol] of positions ``x`` in a box of edges ``box`` (the engine's ``energy_at``)."""
+        eng = getattr(self._sim, "engine", None)
+        if not hasattr(eng, "energy_at"):
+            raise frame.ValidationError("TestArea needs an engine that evaluates energies of perturbed boxes "
+                                        "(energy_at: the OpenMM backend)")
+        return eng.energy_at(x, box)
 
     def delta_u(self, positions):
         """(ΔU+, ΔU−) [kJ/mol] of the configuration ``positions`` [nm]."""

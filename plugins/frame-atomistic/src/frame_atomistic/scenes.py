@@ -92,19 +92,18 @@ class _AtomisticScene(frame.Scene):
     def check(cls, params):
         check_time_step(params["dt"] * 1e-3)
 
-    def make_backend(self):
+    default_backend = "openmm"
+
+    def backend_preferences(self):
         p = self.params
+        threads = 1 if (p["reproducible"] and p["platform"] == "CPU") else (p["threads"] or None)
+        return {"platform": p["platform"], "precision": p["precision"], "threads": threads, "deterministic": True}
+
+    def make_backend(self):
         if isinstance(self.backend, str) and self.backend != "openmm":
             raise frame.UnsupportedError(f"scene {self.name!r} runs on the OpenMM backend only "
                                          f"(custom forces), not {self.backend!r}")
-        if self.backend is not None and not isinstance(self.backend, str):
-            return self.backend
-        threads = 1 if (p["reproducible"] and p["platform"] == "CPU") else (p["threads"] or None)
-        return frame.OpenMMBackend(platform=p["platform"], precision=p["precision"], threads=threads,
-                                   deterministic=True)
-
-    def backend_description(self):
-        return self.make_backend().describe()
+        return super().make_backend()
 
     @property
     def kT(self):

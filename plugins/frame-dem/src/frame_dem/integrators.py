@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frame import Integrator, ValidationError
-from frame.backends import numba_kernels as CK
+from frame.api import vv_first_half, vv_second_half
 
 from . import kernels as K
 
@@ -52,24 +52,33 @@ class Overdamped(Integrator):
 
 
 class NumbaOverdamped:
+    """The cap reads ``min_gap`` and ``stiffness`` of the terms with the
+    capability ``singularity_gap`` (none: no cap, no stiffness)."""
+
     def __init__(self, integrator, engine):
         self.it = integrator
         self.dt = float(integrator.dt)
         self._big = np.full(engine.n, 1e300)
         self._zero = np.zeros(engine.n)
+        self.gap_terms = []
+
+    def attach(self, ctx):
+        self.gap_terms = ctx.providers("singularity_gap")
+
+    def set_dt(self, dt):
+        self.dt = float(dt)
 
     def _gap_and_stiffness(self, eng):
         gap, k = None, None
-        for t in eng.terms:
-            if hasattr(t, "min_gap"):
-                gap = t.min_gap if gap is None else np.minimum(gap, t.min_gap)
-                k = t.stiffness if k is None else k + t.stiffness
+        for t in self.gap_terms:
+            gap = t.min_gap if gap is None else np.minimum(gap, t.min_gap)
+            k = t.stiffness if k is None else k + t.stiffness
         return (self._big if gap is None else gap), (self._zero if k is None else k)
 
     def step(self, eng, need_energy, need_virial):
         gap, k = self._gap_and_stiffness(eng)
         it = self.it
-        K.overdamped_step(eng.pos, eng.vel, eng.force, k, gap, eng.movable, self.dt, float(it.gamma), float(it.kT),
+        K.overdamped_step(eng.positions, eng.velocities, eng.forces, k, gap, eng.movable, self.dt, float(it.gamma), float(it.kT),
                           float(it.cap), int(it.seed), int(eng.step))
         eng.compute_forces(need_energy, need_virial)
 
@@ -103,7 +112,7 @@ class NumbaDamped(NumbaOverdamped):
     def step(self, eng, need_energy, need_virial):
         gap, _ = self._gap_and_stiffness(eng)
         it = self.it
-        K.damped_step(eng.pos, eng.vel, eng.force, eng.invm, gap, eng.movable, self.dt, float(it.gamma),
+        K.damped_step(eng.positions, eng.velocities, eng.forces, eng.inv_masses, gap, eng.movable, self.dt, float(it.gamma),
                       float(it.cap), float(it.kT), int(it.seed), int(eng.step))
         eng.compute_forces(need_energy, need_virial)
 
@@ -120,6 +129,7 @@ class Pressing(Integrator):
     punch_speed: float = 0.01
     die: str | None = None
     name = "dem_pressing"
+    provides = ("punch_velocity",)
 
     def validate(self, system):
         super().validate(system)
@@ -137,29 +147,33 @@ class NumbaPressing:
     def __init__(self, integrator, engine):
         self.it = integrator
         self.dt = float(integrator.dt)
-        dies = [t for t in engine.terms if hasattr(t, "z_punch")]
-        if integrator.die is not None:
-            dies = [t for t in dies if t.label == integrator.die]
-        if len(dies) != 1:
-            raise ValidationError(f"dem_pressing needs exactly one dem_die term (die={integrator.die!r}), "
-                                  f"found {len(dies)}")
-        self.die = dies[0]
+        self.die = None
         self.f_prev = None
         self.reaction_prev = None
         self.punch_velocity = 0.0
 
+    def attach(self, ctx):
+        """The punch: the one term with the capability ``punch`` (or the one labelled ``die``)."""
+        dies = ctx.providers("punch")
+        if self.it.die is not None:
+            dies = [t for t in dies if t.label == self.it.die]
+        if len(dies) != 1:
+            raise ValidationError(f"dem_pressing needs exactly one term with a punch (a dem_die term; "
+                                  f"die={self.it.die!r}), found {len(dies)}")
+        self.die = dies[0]
+
     def step(self, eng, need_energy, need_virial):
         if self.f_prev is None:
-            self.f_prev = eng.force.copy()
+            self.f_prev = eng.forces.copy()
             self.reaction_prev = self.die.reaction
         die, it = self.die, self.it
         pa = it.pressure * die.area
         self.punch_velocity = -it.punch_speed * (1.0 - self.reaction_prev / pa) if pa > 0 else 0.0
-        CK.vv_first_half(eng.pos, eng.vel, self.f_prev, eng.invm, self.dt, eng.movable)
+        vv_first_half(eng.positions, eng.velocities, self.f_prev, eng.inv_masses, self.dt, eng.movable)
         die.z_punch += self.punch_velocity * self.dt
         eng.compute_forces(need_energy, need_virial)
-        CK.vv_second_half(eng.vel, eng.force, eng.invm, self.dt, eng.movable)
-        self.f_prev[:] = eng.force
+        vv_second_half(eng.velocities, eng.forces, eng.inv_masses, self.dt, eng.movable)
+        self.f_prev[:] = eng.forces
         self.reaction_prev = die.reaction
 
     def get_state(self):

@@ -28,8 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from frame import Box, ForceField, Simulation, SimulationError, System, Term, ValidationError
-from frame.backends.numba_backend import NumbaBackend
+from frame import Box, ForceField, Simulation, SimulationError, System, Term, ValidationError, make_backend
 
 from .integrators import Damped, Overdamped
 from .terms import DELTA, THETA
@@ -71,6 +70,12 @@ def fcc_fill(n_particles: int, relative_density: float, seed: int = 0, radius: f
     return sites[pick].copy(), L
 
 
+def _backend(backend, skin):
+    """The backend asked for (a name, class or instance; None: numba), with this
+    stage's Verlet ``skin`` where the backend takes one and was built here."""
+    return make_backend(backend, prefer={"skin": skin})
+
+
 def _run(system, ff, integ, backend, n_steps):
     sim = Simulation(system, ff, integ, backend=backend)
     sim.run(n_steps)
@@ -82,8 +87,8 @@ def shake(pos, L, n_steps=500, dt=0.005, kT=1.0, epsilon=1.0, seed=0, backend=No
     n = len(pos)
     system = System(pos, Box([L, L, L]), arrays={"radius": np.full(n, radius)}, units="dem")
     ff = ForceField([Term("dem_repulsion", params={"epsilon": epsilon, "gap_cut": 1.0 * radius})])
-    sim = _run(system, ff, Overdamped(dt=dt, kT=kT, seed=seed), backend or NumbaBackend(skin=0.3), n_steps)
-    return sim.engine.pos.copy()
+    sim = _run(system, ff, Overdamped(dt=dt, kT=kT, seed=seed), _backend(backend, 0.3), n_steps)
+    return sim.engine.positions.copy()
 
 
 def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, gap_cut=0.5,
@@ -102,13 +107,13 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
         from frame import maxwell_boltzmann
         system.velocities = maxwell_boltzmann(np.ones(n), kT0, seed)
         integ = Damped(dt=dt, gamma=gamma)
-    sim = Simulation(system, ff, integ, backend=backend or NumbaBackend(skin=0.2))
+    sim = Simulation(system, ff, integ, backend=_backend(backend, 0.2))
     eng = sim.engine
-    rad = eng.system.arrays["radius"]          # the array the term reads
-    term = eng.terms[0]
+    rad = eng.arrays["radius"]          # the array the term reads
+    term = eng.providers("singularity_gap")[0]
     allowed = DELTA - overlap_tolerance        # smallest allowed x = gap + Delta
     s = start_radius
-    saved = (eng.pos.copy(), eng.images.copy(), eng.vel.copy(), s)
+    saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
     steps = 0
     backoffs = 0
     while s < radius:
@@ -127,22 +132,21 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
             rad[:] = s
             eng.set_positions(p0)
             eng.images[:] = im0
-            eng.vel[:] = v0
+            eng.velocities[:] = v0
             eng.compute_forces()
             ds *= 0.5
-            eng.integ.dt *= 0.5            # half the time step, the same growth per unit time
-            eng.integrator.dt = eng.integ.dt
+            eng.set_timestep(0.5 * eng.dt)   # half the time step, the same growth per unit time
             backoffs += 1
             if ds < min_ds:
                 raise SimulationError(
                     f"packing growth jammed at R' = {s:.6f} R (relative density "
                     f"{n * 4 / 3 * np.pi * s ** 3 / L ** 3:.4f}): the radius increment fell below {min_ds:g}",
                     step=eng.step, quantity="radius")
-            saved = (eng.pos.copy(), eng.images.copy(), eng.vel.copy(), s)
+            saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
             continue
         s = s_try
         if steps % save_every == 0:
-            saved = (eng.pos.copy(), eng.images.copy(), eng.vel.copy(), s)
+            saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
         if steps > max_steps:
             raise SimulationError(f"packing growth needed more than {max_steps} steps (R' = {s:.5f})",
                                   step=eng.step, quantity="radius")
@@ -152,11 +156,11 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
         log.steps["grow"] = steps
         log.backoffs += backoffs
         log.final_ds = ds
-        log.final_dt = eng.integ.dt
+        log.final_dt = eng.dt
     if float(term.min_gap.min()) < allowed:
         raise SimulationError("packing growth ended with an overlap beyond the tolerance", step=eng.step,
                               quantity="overlap")
-    return eng.pos.copy()
+    return eng.positions.copy()
 
 
 def z_converged(history, tolerance: float) -> bool:
@@ -226,7 +230,7 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
                               f"(got {max_steps}, {check_every})")
     radius = np.asarray(radius, float)
     ff = ForceField([Term("dem_contact", params={"epsilon": epsilon, "theta": theta, "r_cut": r_cut})])
-    be = backend or NumbaBackend(skin=0.2)
+    be = _backend(backend, 0.2)
     hist = history if history is not None else ContactHistory()
     q, done, steps = np.asarray(pos, float), 0, min(n_steps, max_steps)
     pbox = box if box.periodic.all() else None
@@ -235,8 +239,8 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
         sim = _run(system, ff, Damped(dt=dt, gamma=gamma, cap=cap), be, steps)
         doubled = steps == done          # this block doubled the steps (a block cut short by the cap did not)
         done += steps
-        q = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.pos.copy() \
-            if n_quench > 0 else sim.engine.pos.copy()
+        q = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.positions.copy() \
+            if n_quench > 0 else sim.engine.positions.copy()
         if box.periodic.all():
             q = np.mod(q, box.lengths)
         if tolerance is None and target_connected <= 0:
@@ -341,7 +345,7 @@ def write_packing(out, pos, radius, box, stats: dict, stem="packing"):
     ``x y z R`` (one particle a line). Returns {name: path}."""
     import h5py
 
-    from frame.backends.base import State
+    from frame import State
     from frame.io.h5md import H5MDWriter
     os.makedirs(out, exist_ok=True)
     system = System(pos, box, arrays={"radius": radius}, units="dem")

@@ -86,7 +86,8 @@ class PackingScene(Scene):
         pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
                                          periodic=p["periodic"], n_shake=p["n_shake"], ds=p["ds"],
                                          n_contact=p["n_contact"], log=log, contact_tolerance=p["contact_tolerance"],
-                                         n_contact_max=p["n_contact_max"], contact_history=hist)
+                                         n_contact_max=p["n_contact_max"], contact_history=hist,
+                                         backend=self.backend)
         wall = time.perf_counter() - t0
         if not hist.converged:
             import sys
@@ -123,7 +124,8 @@ class PackingScene(Scene):
         if p["shape"] != "block":
             L = float(box.lengths[0])
             size = p["shape_size"] * 0.5 * L
-            sp, sr = cut_out(pos, rad, box, p["shape"], size, height=0.9 * L, n_bond=p["n_bond"])
+            sp, sr = cut_out(pos, rad, box, p["shape"], size, height=0.9 * L, n_bond=p["n_bond"],
+                             backend=self.backend)
             sst = packing_statistics(sp, sr, None)
             vshape = "sphere" if p["shape"] == "sphere" else "cylinder"
             res["shape_n_particles"] = Result(len(sp))
@@ -230,19 +232,20 @@ class PressingScene(Scene):
         units = ReducedUnits(p["radius"], p["sigma_n"], p["solid_density"])
         t0 = time.perf_counter()
         pos, rad, r_die, h0 = die_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
-                                          n_contact=p["n_contact"])
+                                          n_contact=p["n_contact"], backend=self.backend)
         t_pack = time.perf_counter() - t0
         v_max = p["punch_speed"] * sound_speed_reduced()
         pr = p["pressure"] / p["sigma_n"]
         system, ff, integ = pressing_model(pos, rad, r_die, h0, pr, v_max, p["dt"], damping=p["damping"])
         obs = PressingObservable(every=p["sample_every"])
         traj = os.path.join(out, "trajectory.h5") if out else None
-        sim = Simulation(system, ff, integ, observables=[obs], trajectory=traj, trajectory_every=p["frame_every"],
-                         progress=progress, parameters=dict(p), label="dem.pressing")
+        sim = Simulation(system, ff, integ, backend=self.make_backend(), observables=[obs], trajectory=traj,
+                         trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
+                         label="dem.pressing")
         n_max = int(np.ceil(p["max_time"] / p["dt"]))
 
         def settled(s):   # quasi-static equilibrium of the punch, checked every 20 samples
-            v = abs(float(s.engine.integ.punch_velocity))
+            v = abs(float(s.engine.provide("punch_velocity")))
             return v < p["equilibrium_tolerance"] * v_max and obs.array("relative_density")[-1] > 0.64
         try:
             sim.run_until(settled, n_max, every=20 * p["sample_every"])

@@ -1,7 +1,7 @@
 """DEM term kinds and their numba implementations.
 
 Every particle carries a radius ``System.arrays["radius"]`` [length]. Terms
-read it through ``engine.system.arrays["radius"]`` (the same array object for
+read it through ``engine.arrays["radius"]`` (the same array object for
 the whole run, so a generator may grow the radii in place).
 
 - ``dem_repulsion``  packing repulsion (3.1) ``phi = eps / (4 x^4)``, x = r - R_i - R_j + Delta
@@ -10,17 +10,21 @@ the whole run, so a generator may grow the radii in place).
 - ``dem_die``        cylindrical die wall and two punches as external potentials (3.6)
 
 Pair history (``dem_coube``): the largest overlap delta_min = 2R - r_min of every
-pair ever in contact, keyed by the pair (min(i,j), max(i,j)), never by list slot.
-It is kept per list slot while a Verlet list lives and folded back into the
-keyed store at every rebuild and checkpoint (``get_state``/``set_state``).
+pair ever in contact, in the core's pair-history service (frame.api.PairHistory,
+``combine="max"``): keyed by the pair, never by list slot, folded back from the
+list slots by the engine before every rebuild and saved in checkpoints.
+
+Capabilities (frame.api): ``singularity_gap`` (``dem_repulsion``, ``dem_contact``:
+per-particle ``min_gap`` to the nearest singularity and local ``stiffness``, read by
+the capped DEM integrators); ``punch`` (``dem_die``: ``z_punch``, ``area``,
+``reaction``, moved by ``dem_pressing``).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from frame import Param, SimulationError, TermSpec, ValidationError
-from frame.backends.numba_backend import sym6_to_3x3
-from frame.backends.numba_kernels import gather_rows, scatter_add_rows
+from frame.api import gather_rows, scatter_add_rows, sym6_to_3x3
 
 from . import kernels as K
 
@@ -42,11 +46,11 @@ def _radius(system, where):
 
 
 def _max_radius(rt):
-    return rt.params["max_radius"] if rt.params.get("max_radius") else float(np.max(rt._radius))
+    return rt.params["max_radius"] if rt.params.get("max_radius") else float(np.max(rt.arrays["radius"]))
 
 
 def _validate_radius(rt, system):
-    rt._radius = _radius(system, f"term {rt.label!r} ({rt.kind})")
+    _radius(system, f"term {rt.label!r} ({rt.kind})")
 
 
 REPULSION_SPEC = TermSpec(
@@ -59,6 +63,8 @@ REPULSION_SPEC = TermSpec(
                   low=0, low_inclusive=False)],
     cutoff=lambda rt: 2.0 * _max_radius(rt) + rt.params["gap_cut"],
     validate=_validate_radius,
+    provides=("per_particle_energy", "per_particle_virial"),
+    example=lambda: _example("dem_repulsion"),
 )
 
 CONTACT_SPEC = TermSpec(
@@ -69,8 +75,10 @@ CONTACT_SPEC = TermSpec(
             Param("theta", THETA, "Rb", "position of the minimum", low=2.0, low_inclusive=False),
             Param("delta", DELTA, "Rb", "shift of the singularity below contact", low=0, low_inclusive=False),
             Param("r_cut", 2.5, "Rb", "cut-off", low=2.0, low_inclusive=False)],
-    cutoff=lambda rt: rt.params["r_cut"] * float(np.max(rt._radius)),
+    cutoff=lambda rt: rt.params["r_cut"] * float(np.max(rt.arrays["radius"])),
     validate=_validate_radius,
+    provides=("per_particle_energy", "per_particle_virial"),
+    example=lambda: _example("dem_contact"),
 )
 
 COUBE_SPEC = TermSpec(
@@ -82,8 +90,11 @@ COUBE_SPEC = TermSpec(
             Param("coube_j", COUBE_J, "", "J of the unloading stiffness", low=0),
             Param("max_overlap", 0.5, "R", "stop with an error when an overlap exceeds this (dt/speed too large)",
                   low=0, low_inclusive=False)],
-    cutoff=lambda rt: 2.0 * float(np.max(rt._radius)),
+    cutoff=lambda rt: 2.0 * float(np.max(rt.arrays["radius"])),
     validate=_validate_radius,
+    provides=("coordination", "per_particle_virial"),
+    conservative=False,
+    example=lambda: _example("dem_coube"),
 )
 
 DIE_SPEC = TermSpec(
@@ -97,14 +108,38 @@ DIE_SPEC = TermSpec(
             Param("damping", 0.0, "force*time/length", "normal damping at the walls", low=0)],
     pairwise=False,
     validate=_validate_radius,
+    provides=("punch",),
+    conservative=False,
+    example=lambda: _example("dem_die"),
 )
+
+
+def _example(kind):
+    """A small configuration for the conformance suite: 64 spheres of radius
+    0.5 ± 5 %, gaps of about 0.01–0.3 R (contacts and overlaps for the Coube law),
+    inside a die for ``dem_die``."""
+    from frame import Box, System, Term
+    rng = np.random.default_rng(3)
+    g = np.array([[i, j, k] for i in range(4) for j in range(4) for k in range(4)], float)
+    radius = 0.5 * (1 + 0.05 * rng.uniform(-1, 1, len(g)))
+    spacing = {"dem_coube": 0.98, "dem_die": 1.0}.get(kind, 1.03)
+    pos = g * spacing + rng.normal(0, 0.004, g.shape)
+    if kind == "dem_die":
+        pos = pos - pos.mean(axis=0) + [0, 0, 2.0]
+        box = Box([20.0, 20.0, 20.0], periodic=[False, False, False])
+        term = Term(kind, params={"radius": 2.4, "z_bottom": 0.3, "z_punch": 3.7, "sigma_n": 1.0, "damping": 0.5})
+    else:
+        box = Box([4 * spacing] * 3)
+        term = Term(kind, params={"damping": 0.5} if kind == "dem_coube" else {})
+    vel = rng.normal(0, 0.01, g.shape)
+    return System(pos, box, velocities=vel, arrays={"radius": radius}, units="dem"), term
 
 
 class _Base:
     def __init__(self, rt, engine):
         self.label = rt.label
         self.mask = rt.mask.copy()
-        self.radius = engine.system.arrays["radius"]
+        self.radius = engine.arrays["radius"]
         n = engine.n
         self._e = np.zeros(n)
         self._w = np.zeros((n, 6))
@@ -121,7 +156,9 @@ class _Base:
 class _GapTerm(_Base):
     """Shared by (3.1) and (3.2): the half-list kernel, the singularity check and
     the gap/stiffness arrays read by the ``dem_overdamped`` / ``dem_damped``
-    integrators (original order)."""
+    integrators (original order; capability ``singularity_gap``)."""
+
+    capabilities = ("singularity_gap",)
 
     equation = ""
     kind = K.REPULSION
@@ -144,7 +181,7 @@ class _GapTerm(_Base):
         if np.any(self.bad >= 0):
             i = int(np.flatnonzero(self.bad >= 0)[0])
             j = int(self.bad[i])
-            d = eng.system.box.minimum_image(eng.pos[i] - eng.pos[j])
+            d = eng.system.box.minimum_image(eng.positions[i] - eng.positions[j])
             r = float(np.sqrt((d ** 2).sum()))
             raise SimulationError(
                 f"term {self.label!r}: particles {i} and {j} at r = {r:.6g} are at or inside the singularity of "
@@ -152,13 +189,13 @@ class _GapTerm(_Base):
                 f"overlapping start or time step too large", step=eng.step, quantity="pair distance")
 
     def compute(self, eng, need_energy, need_virial):
-        h = eng.hlist
+        h = eng.neighbors()
         order = h.order
         if self._built is not h:
             self._mask_s = np.ascontiguousarray(self.mask[order])
             self._built = h
         np.take(self.radius, order, out=self._radius_s)   # radii may change between steps (growth)
-        gather_rows(eng.pos, order, self._pos_s)
+        gather_rows(eng.positions, order, self._pos_s)
         self._f_s[:] = 0.0
         self._e_s[:] = 0.0
         self._w_s[:] = 0.0
@@ -170,7 +207,7 @@ class _GapTerm(_Base):
                           getattr(self, "theta", 0.0), self.delta, self.gap_cut, self._mask_s, self.all_in,
                           self._f_s, self._e_s, self._w_s, self._g_s, self._k_s, self._b_s, need_energy,
                           need_virial)
-        scatter_add_rows(self._f_s, order, eng.force)
+        scatter_add_rows(self._f_s, order, eng.forces)
         self.min_gap[order] = self._g_s
         self.stiffness[order] = self._k_s
         self.bad[order] = np.where(self._b_s >= 0, order[np.maximum(self._b_s, 0)], -1)
@@ -210,35 +247,10 @@ class NumbaContact(_GapTerm):
         self.cutoff = self.r_cut * float(np.max(self.radius))
 
 
-class PairHistory:
-    """delta_min of every pair ever in contact, keyed by min(i,j) * N + max(i,j)."""
-
-    def __init__(self, n):
-        self.n = int(n)
-        self.keys = np.zeros(0, dtype=np.int64)
-        self.values = np.zeros(0)
-
-    def merge(self, keys, values):
-        """Fold (keys, values) in, keeping the largest delta_min per pair
-        (sort the new entries, then one linear merge of two sorted runs)."""
-        if len(keys) == 0:
-            return
-        k = np.asarray(keys, np.int64)
-        v = np.asarray(values, float)
-        o = np.argsort(k, kind="stable")   # merge_max keeps the largest of repeated keys
-        self.keys, self.values = K.merge_max(self.keys, self.values, k[o], v[o])
-
-    def lookup(self, i, j):
-        a, b = min(i, j), max(i, j)
-        key = a * self.n + b
-        p = np.searchsorted(self.keys, key)
-        return float(self.values[p]) if p < len(self.keys) and self.keys[p] == key else 0.0
-
-
 class NumbaCoube(_Base):
     """numba ``dem_coube``: the engine's cell-sorted half list (each pair once,
-    Newton's third law); per-slot history during a list's life, a pair-keyed
-    store (original indices) across rebuilds."""
+    Newton's third law); delta_min per pair slot of the live list from the
+    core's pair history (``ctx.pair_history``, combine ``max``)."""
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
@@ -247,15 +259,11 @@ class NumbaCoube(_Base):
         self.big_i, self.big_j = float(p["coube_i"]), float(p["coube_j"])
         self.max_overlap_limit = float(p["max_overlap"])
         self.cutoff = 2.0 * float(np.max(self.radius))
+        self._init = rt.term.state.get("history") if rt.term.state else None
         n = engine.n
-        self.history = PairHistory(n)
-        init = rt.term.state.get("history") if rt.term.state else None
-        if init is not None:
-            self.history.merge(init["keys"], init["values"])
         self.all_in = bool(self.mask.all())
-        self.slot_dmin = np.zeros(0)
-        self._slots_of = None       # the HalfList the slots belong to
-        self._slots_valid = False
+        self.history = None
+        self._slots_of = None       # the list the slot arrays belong to
         self._counted = None
         self._lengths = engine.lengths
         self._periodic = engine.periodic
@@ -263,42 +271,35 @@ class NumbaCoube(_Base):
         self._w_s = np.zeros((n, 6)); self._row_max = np.zeros(n); self._radius_s = np.zeros(n)
         self._dummy_w = np.zeros((1, 6))
 
-    def _flush(self):
-        """Fold the per-slot history of the current list into the keyed store."""
-        if not self._slots_valid or self._slots_of is None:
-            return
-        h = self._slots_of
-        self.history.merge(*K.half_slots_to_history(h.order, h.counts, h.half, self._slot_start, self.slot_dmin))
-
-    def _remap(self, eng):
-        self._flush()
-        h = eng.hlist
-        self._slots_of = h
-        self._slot_start = np.concatenate([[0], np.cumsum(h.counts)]).astype(np.int64)
-        self.slot_dmin = np.zeros(int(self._slot_start[-1]))
-        K.history_to_half_slots(h.order, h.counts, h.half, self._slot_start, self.history.keys, self.history.values,
-                                self.slot_dmin)
-        self._mask_s = np.ascontiguousarray(self.mask[h.order])
-        self._slots_valid = True
+    def attach(self, ctx):
+        """The pair history of this term (delta_min per pair), seeded from ``Term.state["history"]``
+        ({"keys": min(i,j) N + max(i,j), "values": delta_min}) when given."""
+        self.history = ctx.pair_history(self.label, fields=("delta_min",), combine="max")
+        if self._init is not None and len(self.history) == 0:
+            keys = np.asarray(self._init["keys"], np.int64)
+            n = ctx.n
+            self.history.merge(np.stack([keys // n, keys % n], axis=1), {"delta_min": self._init["values"]})
 
     def compute(self, eng, need_energy, need_virial):
-        if self._slots_of is not eng.hlist or not self._slots_valid:
-            self._remap(eng)
-        h = eng.hlist
+        h = eng.neighbors()
         order = h.order
+        slot_start, views = self.history.slots(h)
+        if self._slots_of is not h:
+            self._mask_s = np.ascontiguousarray(self.mask[order])
+            self._slots_of = h
         np.take(self.radius, order, out=self._radius_s)   # radii may change between steps
-        gather_rows(eng.pos, order, self._pos_s)
+        gather_rows(eng.positions, order, self._pos_s)
         if self.damping != 0.0:   # the kernel reads velocities only for the damping (3.5)
-            gather_rows(eng.vel, order, self._vel_s)
+            gather_rows(eng.velocities, order, self._vel_s)
         self._f_s[:] = 0.0
         w_s = self._w_s if need_virial else self._dummy_w
         if need_virial:
             w_s[:] = 0.0
         K.coube_half_par(self._pos_s, self._vel_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
                          h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.sigma_n, self.big_i,
-                         self.big_j, self.damping, self._mask_s, self.all_in, self._slot_start, self.slot_dmin,
+                         self.big_j, self.damping, self._mask_s, self.all_in, slot_start, views["delta_min"],
                          self._f_s, w_s, self._row_max, need_virial)
-        scatter_add_rows(self._f_s, order, eng.force)
+        scatter_add_rows(self._f_s, order, eng.forces)
         self._counted = None   # contacts per particle: counted on demand from these positions
         if need_virial:
             self._w[order] = w_s
@@ -337,21 +338,9 @@ class NumbaCoube(_Base):
         """Largest overlap per particle [R] (original order) at the last evaluation."""
         return self._count()[1].copy()
 
-    def pair_history(self) -> PairHistory:
-        """The up-to-date keyed history (flushes the live slots first)."""
-        self._flush()
-        self._slots_valid = self._slots_valid  # slots stay valid: flushing is idempotent (max)
+    def pair_history(self):
+        """The keyed history (frame.api.PairHistory; live slots folded in on access)."""
         return self.history
-
-    def get_state(self):
-        h = self.pair_history()
-        return {"history_keys": h.keys.copy(), "history_values": h.values.copy()}
-
-    def set_state(self, d):
-        self.history = PairHistory(self.history.n)
-        self.history.merge(np.asarray(d.get("history_keys", []), np.int64), np.asarray(d.get("history_values", [])))
-        self._slots_valid = False   # stale slots must not be flushed over the restored store
-        self._slots_of = None
 
     def provide(self, name, eng):
         if name == "coordination":
@@ -361,13 +350,16 @@ class NumbaCoube(_Base):
 
 class NumbaDie:
     """numba ``dem_die``: walls as external potentials; holds the top punch position ``z_punch``
-    (moved by the ``dem_pressing`` integrator) and the powder's reaction on it."""
+    (moved by the ``dem_pressing`` integrator) and the powder's reaction on it
+    (capability ``punch``: ``z_punch`` [length], ``area`` [length²], ``reaction`` [force])."""
+
+    capabilities = ("punch",)
 
     def __init__(self, rt, engine):
         p = rt.params
         self.label = rt.label
         self.mask = rt.mask.copy()
-        self.radius = engine.system.arrays["radius"]
+        self.radius = engine.arrays["radius"]
         self.r_die = float(p["radius"])
         self.cx, self.cy = float(p["center_x"]), float(p["center_y"])
         self.z_bottom = float(p["z_bottom"])
@@ -381,8 +373,8 @@ class NumbaDie:
         self.reaction = 0.0
 
     def compute(self, eng, need_energy, need_virial):
-        K.die_wall_forces(eng.pos, eng.vel, self.radius, self.cx, self.cy, self.r_die, self.z_bottom, self.z_punch,
-                          self.sigma_n, self.damping, self.mask, eng.force, self.wall_force, self.punch_force)
+        K.die_wall_forces(eng.positions, eng.velocities, self.radius, self.cx, self.cy, self.r_die, self.z_bottom, self.z_punch,
+                          self.sigma_n, self.damping, self.mask, eng.forces, self.wall_force, self.punch_force)
         self.reaction = float(self.punch_force.sum())
         return 0.0, (np.zeros((3, 3)) if need_virial else None)
 

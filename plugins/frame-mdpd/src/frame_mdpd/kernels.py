@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from frame.backends.numba_kernels import add_pair_virial
-from frame.backends.rng import uniform
+from frame.api import add_pair_virial, uniform
 
 WARREN = 0
 LUCY = 1

@@ -6,7 +6,7 @@ import numba
 import numpy as np
 
 from frame import UnsupportedError
-from frame.backends.numba_backend import sym6_to_3x3
+from frame.api import sym6_to_3x3
 
 from . import kernels as K
 from .terms import AXES
@@ -26,9 +26,13 @@ class DPDThermostat:
 
 class NumbaMDPD:
     """numba ``mdpd``: pass 1 densities, pass 2 forces (+ the DPD thermostat
-    of a ``dpd_vv`` integrator, fused into the same pair loop)."""
+    of a ``dpd_vv`` integrator, fused into the same pair loop).
 
-    fuses_dpd_thermostat = True
+    Capability ``pair_thermostat``: an integrator may lend this term a
+    :class:`DPDThermostat` (``host.thermostat = th``, in its ``attach``); while
+    ``th.active`` the pair loop adds its dissipative and random forces."""
+
+    capabilities = ("pair_thermostat",)
 
     def __init__(self, rt, engine):
         p = rt.params
@@ -60,13 +64,14 @@ class NumbaMDPD:
         self.ids = np.arange(n, dtype=np.int64)
         self._built = -1
         self._pos_s = None
-        self.claimed = False
+        self.thermostat = None     # lent by a dpd_vv integrator (capability pair_thermostat)
 
     def compute(self, eng, need_energy, need_virial):
-        th = getattr(eng.integ, "thermostat", None) if hasattr(eng, "integ") else None
-        thermo = th is not None and th.active and getattr(eng.integ, "fused_by", None) is self
+        th = self.thermostat
+        thermo = th is not None and th.active
         th_args = ((th.gamma, th.sigma_dt, th.seed, th.key_step, th.gaussian) if thermo else (0.0, 0.0, 0, 0, True))
-        if hasattr(eng, "hlist") and hasattr(eng, "order"):
+        nl = eng.neighbors()
+        if nl is not None:
             self._compute_sorted(eng, thermo, th_args, need_energy, need_virial)
         else:
             self._compute_original(eng, thermo, th_args, need_energy, need_virial)
@@ -88,30 +93,30 @@ class NumbaMDPD:
 
     def _compute_original(self, eng, thermo, th_args, need_energy, need_virial):
         """Loop over the engine's list in original particle order."""
-        self._ensure_near(eng.nbrs.shape[0])
-        start = eng.nbr_start
-        K.density_pass(eng.pos, eng.lengths, eng.periodic, start, eng.nbrs, self.mask, self.all_in, self.rd,
+        start, nbrs = eng.full_neighbors()
+        self._ensure_near(nbrs.shape[0])
+        K.density_pass(eng.positions, eng.lengths, eng.periodic, start, nbrs, self.mask, self.all_in, self.rd,
                        self.rc_max, self.kernel, self.rho, self.near, self.n_near)
         e_i = self._e if need_energy else self._dummy_e
         w_i = self._w if need_virial else self._dummy_w
         wt = self._wt if need_virial and thermo else self._dummy_wt
         wt[:] = 0.0
-        K.force_pass(eng.pos, eng.vel, eng.types, eng.lengths, eng.periodic, start, self.near, self.n_near,
+        K.force_pass(eng.positions, eng.velocities, eng.types, eng.lengths, eng.periodic, start, self.near, self.n_near,
                      self.A, self.B, self.rc, self.rd, self.kernel, self.lammps_weight, self.rho,
-                     thermo, *th_args, self.ids, eng.force, e_i, w_i, wt, need_energy, need_virial)
+                     thermo, *th_args, self.ids, eng.forces, e_i, w_i, wt, need_energy, need_virial)
 
     def _compute_sorted(self, eng, thermo, th_args, need_energy, need_virial):
         """Both passes over the engine's cell-sorted half list (each pair once,
         Newton's third law), on cell-sorted copies, results scattered back; the
         pair noise stays keyed by the original indices."""
         n = eng.n
-        order = eng.order
-        h = eng.hlist
-        if self._built != eng.n_builds:
+        h = eng.neighbors()
+        order = h.order
+        if self._built != h.version:
             self._types_s = np.ascontiguousarray(eng.types[order])
             self._mask_s = np.ascontiguousarray(self.mask[order])
             self._ids_s = np.ascontiguousarray(order.astype(np.int64))
-            self._built = eng.n_builds
+            self._built = h.version
             if self._near2.shape != h.half.shape:
                 self._near2 = np.empty(h.half.shape, dtype=np.int32)
         if self._pos_s is None:
@@ -121,9 +126,9 @@ class NumbaMDPD:
         serial = numba.get_num_threads() == 1
         dens = K.density_half_ser if serial else K.density_half_par
         force = K.force_half_ser if serial else K.force_half_par
-        K.gather(eng.pos, order, self._pos_s)
+        K.gather(eng.positions, order, self._pos_s)
         if thermo:
-            K.gather(eng.vel, order, self._vel_s)
+            K.gather(eng.velocities, order, self._vel_s)
         self._rho_s[:] = 0.0
         dens(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.unit_start, h.class_cells,
              h.counts, h.half, self._mask_s, self.all_in, self.rd, self.rc_max, self.kernel, self._rho_s,
@@ -142,7 +147,7 @@ class NumbaMDPD:
               h.unit_start, h.class_cells, self._near2, self.n_near, self.A, self.B, self.rc, self.rd, self.kernel,
               self.lammps_weight, self._rho_s, thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, wt_s,
               need_energy, need_virial)
-        K.scatter_add(self._f_s, order, eng.force)
+        K.scatter_add(self._f_s, order, eng.forces)
         self.rho[order] = self._rho_s
         if need_energy:
             e_s += (np.pi * self.rd ** 4 * self.B / 30.0) * self._rho_s ** 2
@@ -185,7 +190,7 @@ class NumbaBodyForce:
         self.mask = rt.mask.copy()
 
     def compute(self, eng, need_energy, need_virial):
-        K.body_force(eng.pos, eng.force, self.mask, eng.lengths, self.g, self.flow, self.grad, self.double)
+        K.body_force(eng.positions, eng.forces, self.mask, eng.lengths, self.g, self.flow, self.grad, self.double)
         return 0.0, (np.zeros((3, 3)) if need_virial else None)
 
 
@@ -196,24 +201,31 @@ class NumbaDPDVV:
         self.dt = float(integrator.dt)
         self.lam = float(integrator.lam)
         self.thermostat = DPDThermostat(integrator, self.dt)
-        fusers = [t for t in engine.terms if getattr(t, "fuses_dpd_thermostat", False)]
-        if not fusers and integrator.gamma > 0:
-            raise UnsupportedError("dpd_vv: the DPD thermostat is evaluated in the pair loop of an 'mdpd' term; "
-                                   "add one (B=0 gives plain DPD) or use gamma=0")
-        self.fused_by = fusers[0] if fusers else None
+        self.gamma = float(integrator.gamma)
         self.vest = np.zeros((engine.n, 3))
         self.f_prev = None
         self.vpred = None          # ṽ of the last step that computed the virial (for Irving–Kirkwood)
         self.vpred_step = -1
 
+    def attach(self, ctx):
+        """Lend the thermostat to the first term with capability ``pair_thermostat``."""
+        hosts = ctx.providers("pair_thermostat")
+        if not hosts and self.gamma > 0:
+            raise UnsupportedError("dpd_vv: the DPD thermostat is evaluated in the pair loop of a term with the "
+                                   "capability 'pair_thermostat' (an 'mdpd' term; B=0 gives plain DPD); add one "
+                                   "or use gamma=0")
+        self.host = hosts[0] if hosts else None
+        if self.host is not None:
+            self.host.thermostat = self.thermostat
+
     def step(self, eng, need_energy, need_virial):
-        f_old = eng.force if self.f_prev is None else self.f_prev
-        K.mvv_first(eng.pos, eng.vel, self.vest, f_old, eng.invm, self.dt, self.lam, eng.movable)
+        f_old = eng.forces if self.f_prev is None else self.f_prev
+        K.mvv_first(eng.positions, eng.velocities, self.vest, f_old, eng.inv_masses, self.dt, self.lam, eng.movable)
         th = self.thermostat
         if need_virial:
             if self.vpred is None:
-                self.vpred = np.empty_like(eng.vel)
-            self.vpred[:] = eng.vel
+                self.vpred = np.empty_like(eng.velocities)
+            self.vpred[:] = eng.velocities
             self.vpred_step = eng.step + 1
         th.active = True
         th.key_step = eng.step + 1
@@ -221,10 +233,10 @@ class NumbaDPDVV:
             eng.compute_forces(need_energy, need_virial)
         finally:
             th.active = False
-        K.mvv_second(eng.vel, self.vest, eng.force, eng.invm, self.dt, eng.movable)
+        K.mvv_second(eng.velocities, self.vest, eng.forces, eng.inv_masses, self.dt, eng.movable)
         if self.f_prev is None:
-            self.f_prev = np.empty_like(eng.force)
-        self.f_prev[:] = eng.force
+            self.f_prev = np.empty_like(eng.forces)
+        self.f_prev[:] = eng.forces
 
     def provide(self, name, eng):
         """``dpd_drift_kinetic`` (N, 6: xx xy xz yy yz zz): the kinetic tensor of the
@@ -244,10 +256,10 @@ class NumbaDPDVV:
                     "sigma_dt": th.sigma_dt, "seed": th.seed, "gaussian": th.gaussian}
         if name != "dpd_drift_kinetic":
             return None
-        f = eng.force if self.f_prev is None else self.f_prev
-        m = 1.0 / eng.invm
-        v = eng.vel
-        c = 0.25 * self.dt * self.dt * eng.invm * eng.movable
+        f = eng.forces if self.f_prev is None else self.f_prev
+        m = 1.0 / eng.inv_masses
+        v = eng.velocities
+        c = 0.25 * self.dt * self.dt * eng.inv_masses * eng.movable
         out = np.empty((eng.n, 6))
         for k, (a, b) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
             out[:, k] = m * v[:, a] * v[:, b] + c * f[:, a] * f[:, b]

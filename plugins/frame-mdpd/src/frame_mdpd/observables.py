@@ -328,7 +328,7 @@ class IKProfile(Observable):
         self.z = (np.arange(self.bins) + 0.5) * self.dz
 
     def sample(self, st):
-        from frame.backends.neighbors import build_verlet_list
+        from frame.api import build_verlet_list
 
         from . import kernels as K
         pos = np.ascontiguousarray(st.positions)
@@ -425,7 +425,7 @@ class TestArea(Observable):
         return S
 
     def energy(self, pos, lengths):
-        from frame.backends.neighbors import build_verlet_list
+        from frame.api import build_verlet_list
 
         from . import kernels as K
         p = self.p

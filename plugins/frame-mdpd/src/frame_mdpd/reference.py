@@ -82,10 +82,10 @@ class ReferenceMDPD:
     def compute(self, eng, need_energy, need_virial):
         p = self.p
         idx = np.flatnonzero(self.mask)
-        pos = eng.pos[idx]
+        pos = eng.positions[idx]
         F, W, _ = forces(pos, eng.lengths, eng.periodic, self.A, p["B"], p["r_c"], p["r_d"], p["kernel"],
                          p["force_weight"], eng.types[idx])
-        eng.force[idx] += F
+        eng.forces[idx] += F
         e = energy(pos, eng.lengths, eng.periodic, self.A, p["B"], p["r_c"], p["r_d"], p["kernel"],
                    eng.types[idx]) if need_energy else 0.0
         return e, (W if need_virial else None)

@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-from frame import (RDF, Box, ForceField, NumbaBackend, Param, Result, Scene, Simulation, System, Thermo,
+from frame import (RDF, Box, ForceField, Param, Result, Scene, Simulation, System, Thermo,
                    ValidationError, block_average, maxwell_boltzmann)
 
 from .integrators import DPDVelocityVerlet
@@ -72,11 +72,9 @@ class MDPDScene(Scene):
         return DPDVelocityVerlet(dt=dt or p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + seed_offset,
                                  lam=p["lam"], noise=p["noise"])
 
-    def make_backend(self):
+    def backend_preferences(self):
         p = self.params
-        if self.backend is None or self.backend == "numba":
-            return NumbaBackend(skin=p["skin"], threads=p["threads"] or None)
-        return self.backend
+        return {"skin": p["skin"], "threads": p["threads"] or None}
 
     def random_system(self, lengths, n, lo=None, hi=None, periodic=(True, True, True)) -> System:
         p = self.params

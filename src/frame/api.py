@@ -1,0 +1,199 @@
+"""The implementation contract: what the core gives a term or integrator
+implementation, and what it expects back. Plugins import this module (and
+``frame``), never ``frame.backends.*``. docs/plugin-api.md describes it with
+examples; the conformance suite (tests/test_conformance.py) checks every
+registered implementation against it.
+
+Build (two phases, as OpenMM's force generators and HOOMD's attach)
+--------------------------------------------------------------------
+A backend's engine
+
+1. resolves the force field and creates every term implementation
+   ``factory(resolved_term, ctx)`` and then the integrator implementation
+   ``factory(integrator_spec, ctx)``;
+2. calls ``impl.attach(ctx)`` on every implementation that has it, terms
+   first. Only now is the whole compiled set visible: an implementation finds
+   its partners by **capability** (``ctx.providers("punch")``), never by
+   attribute sniffing, and asks for core services (``ctx.pair_history``).
+
+Capabilities are names in an implementation's ``capabilities`` tuple; what an
+implementation with a capability offers is part of that capability's
+documented contract (table in docs/plugin-api.md).
+
+Quantities
+----------
+``ctx.provide(name)`` / ``State.extra[name]`` carry data beyond positions,
+velocities, forces, energy and virial. Each such name is **declared**:
+``TermSpec(provides=...)`` and ``Integrator.provides`` say what a kind gives,
+``Observable.requires`` what it reads; ``Simulation`` refuses, before any
+step, an observable whose requirement nothing in the run declares, and
+``frame list`` shows the declarations.
+
+Numba-family contexts
+---------------------
+The numba and reference backends pass the engine itself as the context
+(:class:`ForceContext` / :class:`IntegratorContext`). Arrays are the engine's
+own (no copies): implementations add into ``forces`` and integrators update
+``positions`` / ``velocities`` in place. ``neighbors()`` is the current
+cell-sorted half list (:class:`NeighborList`), valid until the next rebuild;
+``version`` changes at every rebuild, so per-list tables can be cached on it.
+
+The OpenMM backend passes an OpenMM builder instead (``system``,
+``omm_system``, ``add_force``, ``periodic_method``): a term implementation
+there adds OpenMM forces once and has no ``compute``.
+
+Example: a toy pair term with history (the test plugin in
+tests/test_plugin_api.py is the full version)
+
+>>> import numpy as np
+>>> from frame import api
+>>> class CountContacts:
+...     capabilities = ()
+...     def __init__(self, rt, ctx):
+...         self.label, self.cutoff = rt.label, 1.0
+...     def attach(self, ctx):
+...         self.history = ctx.pair_history(self.label, fields=("touched",), combine="max")
+...     def compute(self, ctx, need_energy, need_virial):
+...         nl = ctx.neighbors()
+...         start, slots = self.history.slots(nl)
+...         return 0.0, (np.zeros((3, 3)) if need_virial else None)
+"""
+from __future__ import annotations
+
+__all__ = ["REQUIREMENTS", "SYM6", "State", "sym6_to_3x3", "build_verlet_list", "min_image", "add_pair_virial",
+           "box_scalars", "gather_rows", "min_image_delta", "scatter_add_rows", "vv_first_half", "vv_second_half",
+           "PairHistory", "gaussian", "gaussian_np", "uniform", "NeighborList", "ForceContext",
+           "IntegratorContext", "TermImplementation", "IntegratorImplementation", "declared_quantities"]
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from .backends.base import REQUIREMENTS, SYM6, State, sym6_to_3x3  # noqa: F401  (public)
+from .backends.neighbors import build_verlet_list, min_image  # noqa: F401
+from .backends.numba_kernels import (add_pair_virial, box_scalars, gather_rows, min_image_delta,  # noqa: F401
+                                     scatter_add_rows, vv_first_half, vv_second_half)
+from .backends.pair_history import PairHistory  # noqa: F401
+from .backends.rng import gaussian, gaussian_np, uniform  # noqa: F401
+from .registry import get_registry
+
+@runtime_checkable
+class NeighborList(Protocol):
+    """A cell-sorted half list (numba family): each unordered pair once, in
+    sorted indices. ``order[s]`` is the particle at sorted position s and
+    ``rank = order⁻¹``; the partners of sorted particle s are
+    ``half[s, :counts[s]]``. ``schedule()`` is (cell_start, class_start,
+    unit_start, class_cells, counts, half): the race-free colouring a parallel
+    Newton's-third-law kernel loops over (see frame.backends.neighbors for the
+    loop shape). ``version`` is the build counter; ``full()`` the mirrored list
+    (start, nbrs) in sorted indices."""
+
+    order: np.ndarray
+    rank: np.ndarray
+    counts: np.ndarray
+    half: np.ndarray
+    version: int
+    chunk_start: Any
+
+    def schedule(self) -> tuple: ...
+
+    def full(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@runtime_checkable
+class ForceContext(Protocol):
+    """What a term implementation's ``compute(ctx, need_energy, need_virial)`` sees.
+
+    n; step, time; positions, velocities (N, 3) [length], [length/time],
+    wrapped into the box; forces (N, 3) accumulator [force]: add, never
+    assign; masses, inv_masses (N,); types (N,) int; movable (N,) bool;
+    lengths (3,), periodic (3,) bool; box (frame.Box); arrays: the system's
+    per-particle arrays by name (e.g. ``"radius"``, the same array objects
+    for the whole run); group(name) -> indices.
+    """
+
+    n: int
+    step: int
+    time: float
+    positions: np.ndarray
+    velocities: np.ndarray
+    forces: np.ndarray
+    masses: np.ndarray
+    inv_masses: np.ndarray
+    types: np.ndarray
+    movable: np.ndarray
+    lengths: np.ndarray
+    periodic: np.ndarray
+    arrays: dict
+
+    def group(self, name: str) -> np.ndarray: ...
+
+    def neighbors(self) -> NeighborList: ...
+
+    def full_neighbors(self) -> tuple[np.ndarray, np.ndarray]:
+        """(start, nbrs): the full list in original indices (each pair from both sides)."""
+
+    def pair_history(self, name: str, fields=("value",), combine: str = "last") -> PairHistory:
+        """The run's :class:`PairHistory` called ``name`` (created on first call;
+        call it in ``attach``). The engine folds its live slots back before every
+        neighbour-list rebuild and saves it in checkpoints."""
+
+    def providers(self, capability: str) -> list:
+        """The compiled implementations (terms, then the integrator) declaring ``capability``."""
+
+
+@runtime_checkable
+class IntegratorContext(ForceContext, Protocol):
+    """What an integrator implementation's ``step(ctx, need_energy, need_virial)`` sees:
+    a :class:`ForceContext` plus the force evaluation it must call once per step
+    (after the positions moved), and the time step."""
+
+    dt: float
+
+    def compute_forces(self, need_energy: bool = False, need_virial: bool = False) -> None: ...
+
+
+@runtime_checkable
+class TermImplementation(Protocol):
+    """A term on one backend. ``factory(resolved_term, ctx) -> impl``.
+
+    Must have ``label`` and ``cutoff`` [length] (0 for external fields) and
+    ``compute(ctx, need_energy, need_virial) -> (energy, virial (3, 3) or None)``,
+    adding its forces into ``ctx.forces``; the virial is Σ_pairs r_ij ⊗ F_ij
+    [energy]. Optional: ``attach(ctx)`` (phase 2), ``capabilities`` (tuple of
+    names), ``provide(name, ctx)`` (declared quantities; None when not its
+    name), ``get_state() -> dict`` / ``set_state(dict)`` (arrays for checkpoints;
+    a restart must continue bit-identically)."""
+
+    label: str
+    cutoff: float
+
+    def compute(self, ctx: ForceContext, need_energy: bool, need_virial: bool) -> tuple: ...
+
+
+@runtime_checkable
+class IntegratorImplementation(Protocol):
+    """An integrator on one backend. ``factory(integrator_spec, ctx) -> impl``.
+
+    ``step(ctx, need_energy, need_virial)`` advances one step and calls
+    ``ctx.compute_forces(need_energy, need_virial)`` exactly once; ``dt``
+    [time]. Optional: ``set_dt(dt)`` (a run may change the time step between
+    steps: the packing generator halves it), ``attach``, ``capabilities``,
+    ``provide``, ``get_state`` / ``set_state`` as for terms."""
+
+    dt: float
+
+    def step(self, ctx: IntegratorContext, need_energy: bool, need_virial: bool) -> None: ...
+
+
+def declared_quantities(registry=None) -> dict:
+    """name -> list of 'term KIND' / 'integrator NAME' that declare providing it."""
+    reg = registry or get_registry()
+    out: dict[str, list] = {}
+    for kind, spec in reg.terms.items():
+        for q in getattr(spec, "provides", ()):
+            out.setdefault(q, []).append(f"term {kind}")
+    for name, cls in reg.integrators.items():
+        for q in getattr(cls, "provides", ()):
+            out.setdefault(q, []).append(f"integrator {name}")
+    return out
