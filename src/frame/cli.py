@@ -42,10 +42,13 @@ def cmd_list(args):
         print(f"  {name:28s} [{reg.source('backends', name)}]")
     print("terms:")
     for kind, spec in sorted(reg.terms.items()):
-        print(f"  {kind:28s} backends: {', '.join(impls.get(kind, [])) or '-'}  [{reg.source('terms', kind)}]")
+        prov = f"  provides: {', '.join(spec.provides)}" if getattr(spec, "provides", ()) else ""
+        print(f"  {kind:28s} backends: {', '.join(impls.get(kind, [])) or '-'}{prov}  [{reg.source('terms', kind)}]")
     print("integrators:")
-    for name in sorted(reg.integrators):
-        print(f"  {name:28s} backends: {', '.join(impls.get(name, [])) or '-'}  [{reg.source('integrators', name)}]")
+    for name, cls in sorted(reg.integrators.items()):
+        prov = f"  provides: {', '.join(cls.provides)}" if getattr(cls, "provides", ()) else ""
+        print(f"  {name:28s} backends: {', '.join(impls.get(name, [])) or '-'}{prov}  "
+              f"[{reg.source('integrators', name)}]")
     print("observables:")
     for name in sorted(reg.observables):
         print(f"  {name:28s} [{reg.source('observables', name)}]")

@@ -116,8 +116,9 @@ class TermSpec:
     implementations give through ``provide`` (beyond energy, forces, virial);
     ``conservative`` False when its forces are not −∇U (dissipative, history
     laws: the conformance suite then checks no F = −∇U); ``example()`` -> (System,
-    Term) a small configuration the conformance suite runs on every backend
-    implementing the kind.
+    Term) or (System, Term, Integrator): a small configuration the conformance
+    suite runs on every backend implementing the kind (the integrator, when
+    given, is the one its dynamics needs; default velocity Verlet).
     """
 
     kind: str

@@ -71,6 +71,24 @@ def make_backend(backend=None, registry=None, *, prefer: dict | None = None, **o
     raise ValidationError(f"not a backend: {backend!r}")
 
 
+def check_quantities(observables, forcefield, integrator, registry) -> None:
+    """Refuse, before any work, an observable that requires a quantity (beyond
+    positions, velocities, forces, energy, virial, images) that no term kind of
+    the force field and not the integrator declares (``TermSpec.provides``,
+    ``Integrator.provides``)."""
+    from .api import declared_quantities
+    from .backends.base import REQUIREMENTS
+    have = set(getattr(integrator, "provides", ()))
+    for t in forcefield:
+        have |= set(getattr(registry.term_spec(t.kind), "provides", ()))
+    for o in observables:
+        for q in sorted(set(o.requires) - set(REQUIREMENTS) - have):
+            who = declared_quantities(registry).get(q)
+            raise ValidationError(
+                f"observable {o.name!r} requires {q!r}, which nothing in this run provides"
+                + (f" (declared by {', '.join(who)})" if who else " (no registered term or integrator declares it)"))
+
+
 def engine_info(engine) -> dict:
     """What a compiled engine actually runs on: backend, platform, threads."""
     d = {"backend": getattr(engine, "backend_name", type(engine).__name__)}
@@ -135,6 +153,7 @@ class Simulation:
             raise ValidationError(f"observable names must be unique, got {names}")
         for o in self.observables:
             o.setup(self)
+        check_quantities(self.observables, forcefield, integrator, self.registry)
         self.engine = self.backend.compile(system, forcefield, integrator, self.registry)
         if ctl is not None:
             info = engine_info(self.engine)

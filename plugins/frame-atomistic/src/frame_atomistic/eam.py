@@ -318,7 +318,20 @@ EAM_SPEC = TermSpec(
     cutoff=_eam_cutoff,
     validate=_eam_validate,
     pairwise=False,
+    example=lambda: _eam_example(),
 )
+
+
+def _eam_example():
+    """Conformance configuration: bulk fcc gold, 4 × 4 × 4 cubic cells (256 atoms,
+    a = 4.08 Å, box 1.632 nm > 2 r_c), displaced by 0.05 Å rms."""
+    from ase.build import bulk
+
+    from .builders import to_system
+    atoms = bulk("Au", "fcc", a=4.08, cubic=True).repeat((4, 4, 4))
+    atoms.positions += np.random.default_rng(2).normal(0, 0.05, atoms.positions.shape)
+    s = to_system(gold=atoms, box=np.diag(atoms.cell.array) / 10.0)
+    return s, eam_term(group="all")
 
 
 def eam_term(potential: str = "zjw", group: str = "au", mode: str = "auto", name: str | None = None, **params) -> Term:

@@ -52,13 +52,15 @@ BOND_SPEC = TermSpec(
     kind="harmonic_bond", doc="U = ½ k (r − r0)² over every topology bond (5.1)",
     params=[Param("k", PROPANE["bond_k"], "kJ/(mol nm^2)", "force constant k_V", low=0),
             Param("r0", PROPANE["bond_r0"], "nm", "equilibrium length", low=0, low_inclusive=False)],
-    needs_topology=True, validate=_need_topology("bonds"), pairwise=False)
+    needs_topology=True, validate=_need_topology("bonds"), pairwise=False,
+    example=lambda: _propane_example("harmonic_bond"))
 
 ANGLE_SPEC = TermSpec(
     kind="harmonic_angle", doc="U = ½ k (θ − θ0)² over every topology angle (5.2)",
     params=[Param("k", PROPANE["angle_k"], "kJ/(mol rad^2)", "force constant k_W", low=0),
             Param("theta0", PROPANE["angle_theta0_deg"], "deg", "equilibrium angle", low=0, high=180)],
-    needs_topology=True, validate=_need_topology("angles"), pairwise=False)
+    needs_topology=True, validate=_need_topology("angles"), pairwise=False,
+    example=lambda: _propane_example("harmonic_angle"))
 
 
 def _lj_mix(ti, tj, params):
@@ -80,7 +82,20 @@ LJ_MOLECULAR_SPEC = TermSpec(
     cutoff=lambda rt: float(np.max(np.where(rt.pair_tables["epsilon"] > 0, rt.pair_tables["r_cut"], 0.0))),
     fill=lj_fill_cutoffs,
     validate=lj_check_cutoffs,
+    example=lambda: _propane_example("lj_molecular"),
 )
+
+
+def _propane_example(kind):
+    """Conformance configuration: liquid propane, 2.2 nm box at 600 kg/m³ (about 87
+    molecules), bonds and angles strained by the packing's random placement."""
+    from .builders import pack_propane, to_system
+    L = np.array([2.2, 2.2, 2.2])
+    x = pack_propane([0, 0, 0], L, L, density=600.0, seed=3)
+    x = x + np.random.default_rng(4).normal(0, 0.005, x.shape)
+    s = to_system(propane=x, box=L, temperature=200.0)
+    term = {"harmonic_bond": bond_term, "harmonic_angle": angle_term}.get(kind, lj_term_molecular)()
+    return s, term
 
 
 def bond_term(k: float = PROPANE["bond_k"], r0: float = PROPANE["bond_r0"]) -> Term:

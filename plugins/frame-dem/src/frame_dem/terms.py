@@ -116,13 +116,13 @@ DIE_SPEC = TermSpec(
 
 def _example(kind):
     """A small configuration for the conformance suite: 64 spheres of radius
-    0.5 ± 5 %, gaps of about 0.01–0.3 R (contacts and overlaps for the Coube law),
-    inside a die for ``dem_die``."""
+    0.5 ± 2 % on a jittered cubic grid: gaps of 0.02–0.07 (overlaps of about
+    0.02–0.05 for the Coube law), inside a die for ``dem_die``."""
     from frame import Box, System, Term
     rng = np.random.default_rng(3)
     g = np.array([[i, j, k] for i in range(4) for j in range(4) for k in range(4)], float)
-    radius = 0.5 * (1 + 0.05 * rng.uniform(-1, 1, len(g)))
-    spacing = {"dem_coube": 0.98, "dem_die": 1.0}.get(kind, 1.03)
+    radius = 0.5 * (1 + 0.02 * rng.uniform(-1, 1, len(g)))
+    spacing = {"dem_coube": 0.98, "dem_die": 1.0}.get(kind, 1.05)
     pos = g * spacing + rng.normal(0, 0.004, g.shape)
     if kind == "dem_die":
         pos = pos - pos.mean(axis=0) + [0, 0, 2.0]
@@ -132,7 +132,11 @@ def _example(kind):
         box = Box([4 * spacing] * 3)
         term = Term(kind, params={"damping": 0.5} if kind == "dem_coube" else {})
     vel = rng.normal(0, 0.01, g.shape)
-    return System(pos, box, velocities=vel, arrays={"radius": radius}, units="dem"), term
+    system = System(pos, box, velocities=vel, arrays={"radius": radius}, units="dem")
+    if kind in ("dem_repulsion", "dem_contact"):   # singular potentials: the capped damped dynamics
+        from .integrators import Damped
+        return system, term, Damped(dt=1e-3, gamma=1.0, cap=0.25)
+    return system, term
 
 
 class _Base:

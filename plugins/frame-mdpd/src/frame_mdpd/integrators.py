@@ -41,6 +41,7 @@ class DPDVelocityVerlet(Integrator):
     lam: float = 0.5
     noise: str = "gaussian"
     name = "dpd_vv"
+    provides = ("dpd_drift_kinetic", "dpd_step_thermostat")
 
     def validate(self, system) -> None:
         super().validate(system)

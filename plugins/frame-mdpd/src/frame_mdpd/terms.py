@@ -66,6 +66,9 @@ MDPD_SPEC = TermSpec(
     mixing=_mix_mean,
     cutoff=lambda rt: float(max(rt.params["r_c"], rt.params["r_d"])),
     validate=_validate_mdpd,
+    provides=("per_particle_energy", "per_particle_virial", "mdpd_dissipative_virial", "mdpd_random_virial",
+              "mdpd_density"),
+    example=lambda: _example("mdpd"),
 )
 
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -82,7 +85,27 @@ BODY_FORCE_SPEC = TermSpec(
     ],
     cutoff=lambda rt: 0.0,
     pairwise=False,
+    conservative=False,
+    example=lambda: _example("mdpd_body_force"),
 )
+
+
+def _example(kind):
+    """A small configuration for the conformance suite: 162 particles (ρ = 6) of two
+    types in a 3 r_c box, random velocities; A per type pair (Lucy kernel for mdpd)."""
+
+    from frame import Box, System
+    rng = np.random.default_rng(5)
+    n = 162
+    pos = rng.random((n, 3)) * 3.0
+    s = System(pos, Box([3.0, 3.0, 3.0]), velocities=rng.normal(0, 1, (n, 3)), types=np.arange(n) % 2,
+               type_names=["L", "S"], units="dpd")
+    if kind == "mdpd":
+        t = Term("mdpd", params={"B": 25.0, "kernel": "lucy"},
+                 pairs={("L", "L"): {"A": -40.0}, ("L", "S"): {"A": -30.0}, ("S", "S"): {"A": -40.0}})
+    else:
+        t = Term("mdpd_body_force", params={"g": 0.05})
+    return s, t
 
 
 def mdpd_term(A: float = -40.0, B: float = 25.0, r_c: float = 1.0, r_d: float = 0.75, kernel: str = "warren",
