@@ -1,4 +1,4 @@
-"""DEM integrators (numba backend).
+"""DEM integrators (backend-neutral specs; the numba implementations are in numba_impl.py).
 
 - :class:`Overdamped` (``dem_overdamped``): Brownian / overdamped dynamics,
   semi-implicit in the local stiffness and capped so that no pair crosses the
@@ -18,12 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from frame import Integrator, ValidationError
-from frame.api import vv_first_half, vv_second_half
-
-from . import kernels as K
 
 
 @dataclass
@@ -51,38 +46,6 @@ class Overdamped(Integrator):
             raise ValidationError(f"dem_overdamped: cap must be in (0, 1], got {self.cap}")
 
 
-class NumbaOverdamped:
-    """The cap reads ``min_gap`` and ``stiffness`` of the terms with the
-    capability ``singularity_gap`` (none: no cap, no stiffness)."""
-
-    def __init__(self, integrator, engine):
-        self.it = integrator
-        self.dt = float(integrator.dt)
-        self._big = np.full(engine.n, 1e300)
-        self._zero = np.zeros(engine.n)
-        self.gap_terms = []
-
-    def attach(self, ctx):
-        self.gap_terms = ctx.providers("singularity_gap")
-
-    def set_dt(self, dt):
-        self.dt = float(dt)
-
-    def _gap_and_stiffness(self, eng):
-        gap, k = None, None
-        for t in self.gap_terms:
-            gap = t.min_gap if gap is None else np.minimum(gap, t.min_gap)
-            k = t.stiffness if k is None else k + t.stiffness
-        return (self._big if gap is None else gap), (self._zero if k is None else k)
-
-    def step(self, eng, need_energy, need_virial):
-        gap, k = self._gap_and_stiffness(eng)
-        it = self.it
-        K.overdamped_step(eng.positions, eng.velocities, eng.forces, k, gap, eng.movable, self.dt, float(it.gamma), float(it.kT),
-                          float(it.cap), int(it.seed), int(eng.step))
-        eng.compute_forces(need_energy, need_virial)
-
-
 @dataclass
 class Damped(Integrator):
     """Damped Newtonian dynamics with a displacement cap (``dem_damped``):
@@ -108,15 +71,6 @@ class Damped(Integrator):
             raise ValidationError(f"dem_damped: cap must be in (0, 1], got {self.cap}")
 
 
-class NumbaDamped(NumbaOverdamped):
-    def step(self, eng, need_energy, need_virial):
-        gap, _ = self._gap_and_stiffness(eng)
-        it = self.it
-        K.damped_step(eng.positions, eng.velocities, eng.forces, eng.inv_masses, gap, eng.movable, self.dt, float(it.gamma),
-                      float(it.cap), float(it.kT), int(it.seed), int(eng.step))
-        eng.compute_forces(need_energy, need_virial)
-
-
 @dataclass
 class Pressing(Integrator):
     """Velocity Verlet plus a pressure-driven punch (see module docstring).
@@ -137,56 +91,3 @@ class Pressing(Integrator):
             raise ValidationError(f"dem_pressing: pressure must be >= 0, got {self.pressure}")
         if not (self.punch_speed > 0 and math.isfinite(self.punch_speed)):
             raise ValidationError(f"dem_pressing: punch_speed must be > 0, got {self.punch_speed}")
-
-
-class NumbaPressing:
-    """The force used in the first half-kick is the integrator's own copy from the
-    previous step (saved in checkpoints), so extra force evaluations for
-    observables (velocity-dependent damping!) never change the trajectory."""
-
-    def __init__(self, integrator, engine):
-        self.it = integrator
-        self.dt = float(integrator.dt)
-        self.die = None
-        self.f_prev = None
-        self.reaction_prev = None
-        self.punch_velocity = 0.0
-
-    def attach(self, ctx):
-        """The punch: the one term with the capability ``punch`` (or the one labelled ``die``)."""
-        dies = ctx.providers("punch")
-        if self.it.die is not None:
-            dies = [t for t in dies if t.label == self.it.die]
-        if len(dies) != 1:
-            raise ValidationError(f"dem_pressing needs exactly one term with a punch (a dem_die term; "
-                                  f"die={self.it.die!r}), found {len(dies)}")
-        self.die = dies[0]
-
-    def step(self, eng, need_energy, need_virial):
-        if self.f_prev is None:
-            self.f_prev = eng.forces.copy()
-            self.reaction_prev = self.die.reaction
-        die, it = self.die, self.it
-        pa = it.pressure * die.area
-        self.punch_velocity = -it.punch_speed * (1.0 - self.reaction_prev / pa) if pa > 0 else 0.0
-        vv_first_half(eng.positions, eng.velocities, self.f_prev, eng.inv_masses, self.dt, eng.movable)
-        die.z_punch += self.punch_velocity * self.dt
-        eng.compute_forces(need_energy, need_virial)
-        vv_second_half(eng.velocities, eng.forces, eng.inv_masses, self.dt, eng.movable)
-        self.f_prev[:] = eng.forces
-        self.reaction_prev = die.reaction
-
-    def get_state(self):
-        if self.f_prev is None:
-            return {}
-        return {"f_prev": self.f_prev.copy(), "reaction_prev": np.float64(self.reaction_prev)}
-
-    def set_state(self, d):
-        if "f_prev" in d:
-            self.f_prev = np.array(d["f_prev"], dtype=np.float64)
-            self.reaction_prev = float(d["reaction_prev"])
-
-    def provide(self, name, eng):
-        if name == "punch_velocity":
-            return np.float64(self.punch_velocity)
-        return None

@@ -12,9 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from frame.backends.neighbors import min_image
-from frame.backends.numba_kernels import add_pair_virial, box_scalars, min_image_delta
-from frame.backends.rng import gaussian
+from frame.api import add_pair_virial, box_scalars, gaussian, min_image, min_image_delta
 
 #: Prandtl constant of the Coube law (3.3): k_L = pi (2 + pi) / sqrt(3)
 K_L = np.pi * (2.0 + np.pi) / np.sqrt(3.0)
@@ -253,65 +251,6 @@ def contact_counts(pos, radius, lengths, periodic, counts, half, mask, all_in, n
 
 
 @njit(parallel=True, cache=True)
-def history_to_half_slots(order, counts, half, slot_start, keys, values, dmin):
-    """Per-slot history of a sorted half list from the pair store (sorted int64
-    keys ``min(i,j) * n + max(i,j)`` of original indices, values delta_min);
-    absent pairs get 0. The keys of particle a form one block (a * n + b for
-    its partners b > a): one binary search per particle for the block starts,
-    then a scan of the (few) entries of a block per slot."""
-    n = order.shape[0]
-    m_keys = keys.shape[0]
-    block = np.empty(n + 1, dtype=np.int64)
-    for a in prange(n + 1):
-        key = a * n
-        lo = 0
-        hi = m_keys
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if keys[mid] < key:
-                lo = mid + 1
-            else:
-                hi = mid
-        block[a] = lo
-    for s in prange(n):
-        gi = order[s]
-        for m in range(counts[s]):
-            gj = order[half[s, m]]
-            a = gi if gi < gj else gj
-            key = a * n + (gj if gi < gj else gi)
-            v = 0.0
-            for q in range(block[a], block[a + 1]):
-                if keys[q] == key:
-                    v = values[q]
-                    break
-            dmin[slot_start[s] + m] = v
-
-
-@njit(cache=True)
-def half_slots_to_history(order, counts, half, slot_start, dmin):
-    """(keys, values) of the slots with delta_min > 0 (the inverse of
-    :func:`history_to_half_slots`)."""
-    n = order.shape[0]
-    k = 0
-    for s in range(n):
-        for m in range(counts[s]):
-            if dmin[slot_start[s] + m] > 0.0:
-                k += 1
-    keys = np.empty(k, dtype=np.int64)
-    values = np.empty(k)
-    k = 0
-    for s in range(n):
-        gi = order[s]
-        for m in range(counts[s]):
-            if dmin[slot_start[s] + m] > 0.0:
-                gj = order[half[s, m]]
-                keys[k] = (gi if gi < gj else gj) * n + (gj if gi < gj else gi)
-                values[k] = dmin[slot_start[s] + m]
-                k += 1
-    return keys, values
-
-
-@njit(parallel=True, cache=True)
 def die_wall_forces(pos, vel, radius, cx, cy, r_die, z_bottom, z_punch, sigma_n, damping, mask,
                     force, wall_force_i, punch_force_i):
     """Die wall and punches as external potentials (3.6): F_ext(n) n_hat with n the
@@ -422,29 +361,3 @@ def damped_step(pos, vel, force, invm, min_gap, movable, dt, gamma, cap, kT, see
             vel[i, 0] *= sc; vel[i, 1] *= sc; vel[i, 2] *= sc
         for a in range(3):
             pos[i, a] += dt * vel[i, a]
-
-
-@njit(cache=True)
-def merge_max(ka, va, kb, vb):
-    """Union of two key-sorted runs (``kb`` may repeat a key), keeping the
-    largest value per key: returns (keys, values), keys sorted and unique."""
-    keys = np.empty(ka.shape[0] + kb.shape[0], dtype=np.int64)
-    vals = np.empty(ka.shape[0] + kb.shape[0])
-    i = 0
-    j = 0
-    n = 0
-    while i < ka.shape[0] or j < kb.shape[0]:
-        if j >= kb.shape[0] or (i < ka.shape[0] and ka[i] <= kb[j]):
-            k, v = ka[i], va[i]
-            i += 1
-        else:
-            k, v = kb[j], vb[j]
-            j += 1
-        if n > 0 and keys[n - 1] == k:
-            if v > vals[n - 1]:
-                vals[n - 1] = v
-        else:
-            keys[n] = k
-            vals[n] = v
-            n += 1
-    return keys[:n].copy(), vals[:n].copy()

@@ -13,7 +13,7 @@ def register_terms(register):
 
 @frame.hookimpl
 def register_term_implementations(register):
-    from .terms import NumbaContact, NumbaCoube, NumbaDie, NumbaRepulsion
+    from .numba_impl import NumbaContact, NumbaCoube, NumbaDie, NumbaRepulsion
     register("numba", "dem_repulsion", NumbaRepulsion)
     register("numba", "dem_contact", NumbaContact)
     register("numba", "dem_coube", NumbaCoube)
@@ -30,7 +30,7 @@ def register_integrators(register):
 
 @frame.hookimpl
 def register_integrator_implementations(register):
-    from .integrators import NumbaDamped, NumbaOverdamped, NumbaPressing
+    from .numba_impl import NumbaDamped, NumbaOverdamped, NumbaPressing
     register("numba", "dem_overdamped", NumbaOverdamped)
     register("numba", "dem_damped", NumbaDamped)
     register("numba", "dem_pressing", NumbaPressing)

@@ -225,7 +225,6 @@ class PressingScene(Scene):
     tradeoff_metrics = ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio")
 
     def execute(self, out, progress):
-        from .integrators import NumbaPressing  # noqa: F401  (registered)
         from .observables import PressingObservable, storakers_stress
         from .pressing import ReducedUnits, die_packing, pressing_model, rearrangement_end, sound_speed_reduced
         p = self.params

@@ -1,0 +1,362 @@
+"""numba implementations of the DEM terms and integrators (frame.api contract).
+Orchestration only; the loops are in kernels.py. Specs: terms.py, integrators.py."""
+from __future__ import annotations
+
+import numpy as np
+
+from frame import SimulationError, ValidationError
+from frame.api import gather_rows, scatter_add_rows, sym6_to_3x3, vv_first_half, vv_second_half
+
+from . import kernels as K
+from .terms import _max_radius
+
+
+class _Base:
+    def __init__(self, rt, engine):
+        self.label = rt.label
+        self.mask = rt.mask.copy()
+        self.radius = engine.arrays["radius"]
+        n = engine.n
+        self._e = np.zeros(n)
+        self._w = np.zeros((n, 6))
+        self._have = (False, False)
+
+    def provide(self, name, eng):
+        if name == "per_particle_energy" and self._have[0]:
+            return self._e.copy()
+        if name == "per_particle_virial" and self._have[1]:
+            return self._w.copy()
+        return None
+
+
+class _GapTerm(_Base):
+    """Shared by (3.1) and (3.2): the half-list kernel, the singularity check and
+    the gap/stiffness arrays read by the ``dem_overdamped`` / ``dem_damped``
+    integrators (original order; capability ``singularity_gap``)."""
+
+    capabilities = ("singularity_gap",)
+
+    equation = ""
+    kind = K.REPULSION
+    no_gap = 1e300
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        n = engine.n
+        self.all_in = bool(self.mask.all())
+        self.min_gap = np.zeros(n)
+        self.stiffness = np.zeros(n)
+        self.bad = np.full(n, -1, dtype=np.int64)
+        self._built = None
+        self._pos_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
+        self._e_s = np.zeros(n); self._w_s = np.zeros((n, 6))
+        self._g_s = np.zeros(n); self._k_s = np.zeros(n); self._b_s = np.full(n, -1, dtype=np.int64)
+        self._radius_s = np.zeros(n)
+
+    def _check(self, eng):
+        if np.any(self.bad >= 0):
+            i = int(np.flatnonzero(self.bad >= 0)[0])
+            j = int(self.bad[i])
+            d = eng.system.box.minimum_image(eng.positions[i] - eng.positions[j])
+            r = float(np.sqrt((d ** 2).sum()))
+            raise SimulationError(
+                f"term {self.label!r}: particles {i} and {j} at r = {r:.6g} are at or inside the singularity of "
+                f"{self.equation} (R_i + R_j = {self.radius[i] + self.radius[j]:.6g}, minus delta); "
+                f"overlapping start or time step too large", step=eng.step, quantity="pair distance")
+
+    def compute(self, eng, need_energy, need_virial):
+        h = eng.neighbors()
+        order = h.order
+        if self._built is not h:
+            self._mask_s = np.ascontiguousarray(self.mask[order])
+            self._built = h
+        np.take(self.radius, order, out=self._radius_s)   # radii may change between steps (growth)
+        gather_rows(eng.positions, order, self._pos_s)
+        self._f_s[:] = 0.0
+        self._e_s[:] = 0.0
+        self._w_s[:] = 0.0
+        self._g_s[:] = self.no_gap
+        self._k_s[:] = 0.0
+        self._b_s[:] = -1
+        K.gap_forces_half(self.kind, self._pos_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
+                          h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.eps,
+                          getattr(self, "theta", 0.0), self.delta, self.gap_cut, self._mask_s, self.all_in,
+                          self._f_s, self._e_s, self._w_s, self._g_s, self._k_s, self._b_s, need_energy,
+                          need_virial)
+        scatter_add_rows(self._f_s, order, eng.forces)
+        self.min_gap[order] = self._g_s
+        self.stiffness[order] = self._k_s
+        self.bad[order] = np.where(self._b_s >= 0, order[np.maximum(self._b_s, 0)], -1)
+        if need_energy:
+            self._e[order] = self._e_s
+        if need_virial:
+            self._w[order] = self._w_s
+        self._check(eng)
+        self._have = (need_energy, need_virial)
+        e = float(self._e_s.sum()) if need_energy else 0.0
+        w = sym6_to_3x3(self._w_s.sum(axis=0)) if need_virial else None
+        return e, w
+
+
+class NumbaRepulsion(_GapTerm):
+    equation = "(3.1)"
+    kind = K.REPULSION
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        p = rt.params
+        self.eps, self.delta, self.gap_cut = float(p["epsilon"]), float(p["delta"]), float(p["gap_cut"])
+        self.no_gap = self.gap_cut
+        self.cutoff = 2.0 * _max_radius(rt) + self.gap_cut
+
+
+class NumbaContact(_GapTerm):
+    equation = "(3.2)"
+    kind = K.CONTACT_POTENTIAL
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        p = rt.params
+        self.eps, self.theta, self.delta, self.r_cut = (float(p["epsilon"]), float(p["theta"]), float(p["delta"]),
+                                                        float(p["r_cut"]))
+        self.gap_cut = self.r_cut
+        self.cutoff = self.r_cut * float(np.max(self.radius))
+
+
+class NumbaCoube(_Base):
+    """numba ``dem_coube``: the engine's cell-sorted half list (each pair once,
+    Newton's third law); delta_min per pair slot of the live list from the
+    core's pair history (``ctx.pair_history``, combine ``max``)."""
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        p = rt.params
+        self.sigma_n, self.damping = float(p["sigma_n"]), float(p["damping"])
+        self.big_i, self.big_j = float(p["coube_i"]), float(p["coube_j"])
+        self.max_overlap_limit = float(p["max_overlap"])
+        self.cutoff = 2.0 * float(np.max(self.radius))
+        self._init = rt.term.state.get("history") if rt.term.state else None
+        n = engine.n
+        self.all_in = bool(self.mask.all())
+        self.history = None
+        self._slots_of = None       # the list the slot arrays belong to
+        self._counted = None
+        self._lengths = engine.lengths
+        self._periodic = engine.periodic
+        self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
+        self._w_s = np.zeros((n, 6)); self._row_max = np.zeros(n); self._radius_s = np.zeros(n)
+        self._dummy_w = np.zeros((1, 6))
+
+    def attach(self, ctx):
+        """The pair history of this term (delta_min per pair), seeded from ``Term.state["history"]``
+        ({"keys": min(i,j) N + max(i,j), "values": delta_min}) when given."""
+        self.history = ctx.pair_history(self.label, fields=("delta_min",), combine="max")
+        if self._init is not None and len(self.history) == 0:
+            keys = np.asarray(self._init["keys"], np.int64)
+            n = ctx.n
+            self.history.merge(np.stack([keys // n, keys % n], axis=1), {"delta_min": self._init["values"]})
+
+    def compute(self, eng, need_energy, need_virial):
+        h = eng.neighbors()
+        order = h.order
+        slot_start, views = self.history.slots(h)
+        if self._slots_of is not h:
+            self._mask_s = np.ascontiguousarray(self.mask[order])
+            self._slots_of = h
+        np.take(self.radius, order, out=self._radius_s)   # radii may change between steps
+        gather_rows(eng.positions, order, self._pos_s)
+        if self.damping != 0.0:   # the kernel reads velocities only for the damping (3.5)
+            gather_rows(eng.velocities, order, self._vel_s)
+        self._f_s[:] = 0.0
+        w_s = self._w_s if need_virial else self._dummy_w
+        if need_virial:
+            w_s[:] = 0.0
+        K.coube_half_par(self._pos_s, self._vel_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
+                         h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.sigma_n, self.big_i,
+                         self.big_j, self.damping, self._mask_s, self.all_in, slot_start, views["delta_min"],
+                         self._f_s, w_s, self._row_max, need_virial)
+        scatter_add_rows(self._f_s, order, eng.forces)
+        self._counted = None   # contacts per particle: counted on demand from these positions
+        if need_virial:
+            self._w[order] = w_s
+        self._have = (False, need_virial)
+        mo = float(self._row_max.max()) if eng.n else 0.0
+        if mo > self.max_overlap_limit:
+            i = int(np.argmax(self.max_overlap))
+            raise SimulationError(
+                f"term {self.label!r}: overlap {mo:.3g} R at particle {i} exceeds max_overlap = "
+                f"{self.max_overlap_limit:g} R at step {eng.step}: the time step or the punch speed is too large "
+                f"for the Coube law (3.3) (reduce dt or punch_speed)", step=eng.step, quantity="overlap")
+        w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
+        return 0.0, w
+
+    def _count(self):
+        """(ncontact, max_overlap) in original order at the positions of the last evaluation."""
+        if self._counted is None:
+            h = self._slots_of
+            nc = np.zeros(len(h.order), dtype=np.int64)
+            mo = np.zeros(len(h.order))
+            K.contact_counts(self._pos_s, self._radius_s, self._lengths, self._periodic, h.counts, h.half,
+                             self._mask_s, self.all_in, nc, mo)
+            a, b = np.empty_like(nc), np.empty_like(mo)
+            a[h.order] = nc
+            b[h.order] = mo
+            self._counted = (a, b)
+        return self._counted
+
+    @property
+    def ncontact(self) -> np.ndarray:
+        """Contacts per particle (original order) at the last evaluation."""
+        return self._count()[0].copy()
+
+    @property
+    def max_overlap(self) -> np.ndarray:
+        """Largest overlap per particle [R] (original order) at the last evaluation."""
+        return self._count()[1].copy()
+
+    def pair_history(self):
+        """The keyed history (frame.api.PairHistory; live slots folded in on access)."""
+        return self.history
+
+    def provide(self, name, eng):
+        if name == "coordination":
+            return self.ncontact.astype(np.float64)
+        return super().provide(name, eng)
+
+
+class NumbaDie:
+    """numba ``dem_die``: walls as external potentials; holds the top punch position ``z_punch``
+    (moved by the ``dem_pressing`` integrator) and the powder's reaction on it
+    (capability ``punch``: ``z_punch`` [length], ``area`` [length²], ``reaction`` [force])."""
+
+    capabilities = ("punch",)
+
+    def __init__(self, rt, engine):
+        p = rt.params
+        self.label = rt.label
+        self.mask = rt.mask.copy()
+        self.radius = engine.arrays["radius"]
+        self.r_die = float(p["radius"])
+        self.cx, self.cy = float(p["center_x"]), float(p["center_y"])
+        self.z_bottom = float(p["z_bottom"])
+        self.z_punch = float(p["z_punch"])
+        self.sigma_n = float(p["sigma_n"])
+        self.damping = float(p["damping"])
+        self.cutoff = 0.0
+        self.area = np.pi * self.r_die ** 2
+        self.wall_force = np.zeros(engine.n)
+        self.punch_force = np.zeros(engine.n)
+        self.reaction = 0.0
+
+    def compute(self, eng, need_energy, need_virial):
+        K.die_wall_forces(eng.positions, eng.velocities, self.radius, self.cx, self.cy, self.r_die, self.z_bottom, self.z_punch,
+                          self.sigma_n, self.damping, self.mask, eng.forces, self.wall_force, self.punch_force)
+        self.reaction = float(self.punch_force.sum())
+        return 0.0, (np.zeros((3, 3)) if need_virial else None)
+
+    def get_state(self):
+        return {"z_punch": np.float64(self.z_punch)}
+
+    def set_state(self, d):
+        if "z_punch" in d:
+            self.z_punch = float(d["z_punch"])
+
+    def provide(self, name, eng):
+        if name == "punch":
+            return np.array([self.z_punch, self.reaction, float(self.wall_force.sum())])
+        return None
+
+
+# ----------------------------------------------------------- integrators
+class NumbaOverdamped:
+    """The cap reads ``min_gap`` and ``stiffness`` of the terms with the
+    capability ``singularity_gap`` (none: no cap, no stiffness)."""
+
+    def __init__(self, integrator, engine):
+        self.it = integrator
+        self.dt = float(integrator.dt)
+        self._big = np.full(engine.n, 1e300)
+        self._zero = np.zeros(engine.n)
+        self.gap_terms = []
+
+    def attach(self, ctx):
+        self.gap_terms = ctx.providers("singularity_gap")
+
+    def set_dt(self, dt):
+        self.dt = float(dt)
+
+    def _gap_and_stiffness(self, eng):
+        gap, k = None, None
+        for t in self.gap_terms:
+            gap = t.min_gap if gap is None else np.minimum(gap, t.min_gap)
+            k = t.stiffness if k is None else k + t.stiffness
+        return (self._big if gap is None else gap), (self._zero if k is None else k)
+
+    def step(self, eng, need_energy, need_virial):
+        gap, k = self._gap_and_stiffness(eng)
+        it = self.it
+        K.overdamped_step(eng.positions, eng.velocities, eng.forces, k, gap, eng.movable, self.dt, float(it.gamma), float(it.kT),
+                          float(it.cap), int(it.seed), int(eng.step))
+        eng.compute_forces(need_energy, need_virial)
+
+
+class NumbaDamped(NumbaOverdamped):
+    def step(self, eng, need_energy, need_virial):
+        gap, _ = self._gap_and_stiffness(eng)
+        it = self.it
+        K.damped_step(eng.positions, eng.velocities, eng.forces, eng.inv_masses, gap, eng.movable, self.dt, float(it.gamma),
+                      float(it.cap), float(it.kT), int(it.seed), int(eng.step))
+        eng.compute_forces(need_energy, need_virial)
+
+
+class NumbaPressing:
+    """The force used in the first half-kick is the integrator's own copy from the
+    previous step (saved in checkpoints), so extra force evaluations for
+    observables (velocity-dependent damping!) never change the trajectory."""
+
+    def __init__(self, integrator, engine):
+        self.it = integrator
+        self.dt = float(integrator.dt)
+        self.die = None
+        self.f_prev = None
+        self.reaction_prev = None
+        self.punch_velocity = 0.0
+
+    def attach(self, ctx):
+        """The punch: the one term with the capability ``punch`` (or the one labelled ``die``)."""
+        dies = ctx.providers("punch")
+        if self.it.die is not None:
+            dies = [t for t in dies if t.label == self.it.die]
+        if len(dies) != 1:
+            raise ValidationError(f"dem_pressing needs exactly one term with a punch (a dem_die term; "
+                                  f"die={self.it.die!r}), found {len(dies)}")
+        self.die = dies[0]
+
+    def step(self, eng, need_energy, need_virial):
+        if self.f_prev is None:
+            self.f_prev = eng.forces.copy()
+            self.reaction_prev = self.die.reaction
+        die, it = self.die, self.it
+        pa = it.pressure * die.area
+        self.punch_velocity = -it.punch_speed * (1.0 - self.reaction_prev / pa) if pa > 0 else 0.0
+        vv_first_half(eng.positions, eng.velocities, self.f_prev, eng.inv_masses, self.dt, eng.movable)
+        die.z_punch += self.punch_velocity * self.dt
+        eng.compute_forces(need_energy, need_virial)
+        vv_second_half(eng.velocities, eng.forces, eng.inv_masses, self.dt, eng.movable)
+        self.f_prev[:] = eng.forces
+        self.reaction_prev = die.reaction
+
+    def get_state(self):
+        if self.f_prev is None:
+            return {}
+        return {"f_prev": self.f_prev.copy(), "reaction_prev": np.float64(self.reaction_prev)}
+
+    def set_state(self, d):
+        if "f_prev" in d:
+            self.f_prev = np.array(d["f_prev"], dtype=np.float64)
+            self.reaction_prev = float(d["reaction_prev"])
+
+    def provide(self, name, eng):
+        if name == "punch_velocity":
+            return np.float64(self.punch_velocity)
+        return None
