@@ -18,11 +18,16 @@ def venv_lib() -> str:
 
 
 def lammps_env() -> dict:
+    """The environment a child process running LAMMPS needs: the venv's lib/ on
+    LD_LIBRARY_PATH (for libmpi.so.12) and, unless set, OMP_NUM_THREADS=1 (the
+    peer runs are single-threaded comparisons). The one LAMMPS environment helper
+    of frame and its plugins."""
     env = dict(os.environ)
     lib = venv_lib()
     parts = [p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p]
     if lib not in parts:
         env["LD_LIBRARY_PATH"] = ":".join([lib] + parts)
+    env.setdefault("OMP_NUM_THREADS", "1")
     return env
 
 
@@ -35,10 +40,11 @@ def ensure_lammps_env() -> None:
         os.execve(sys.executable, [sys.executable] + sys.argv, env)
 
 
-def lammps_status() -> tuple[bool, str]:
+def lammps_status(packages=()) -> tuple[bool, str]:
     """(True, version) if ``import lammps`` works in a process with the right
-    environment, else (False, reason)."""
-    code = "from lammps import lammps; l = lammps(cmdargs=['-log','none','-screen','none']); print(l.version())"
+    environment (and LAMMPS has every package in ``packages``), else (False, reason)."""
+    need = "".join(f"assert l.has_package({p!r}), 'LAMMPS lacks {p}'; " for p in packages)
+    code = f"from lammps import lammps; l = lammps(cmdargs=['-log','none','-screen','none']); {need}print(l.version())"
     try:
         r = subprocess.run([sys.executable, "-c", code], env=lammps_env(), capture_output=True, text=True, timeout=120)
     except Exception as exc:  # pragma: no cover

@@ -109,7 +109,14 @@ class Backend:
 
 
 class Engine:
-    """Executes one compiled simulation. Subclasses implement the hooks."""
+    """Executes one compiled simulation. Subclasses implement the hooks.
+
+    What every engine offers a scene or helper (backend-neutral): ``step``,
+    ``time``, ``advance``, ``fetch``, ``evaluate``, ``get_checkpoint`` /
+    ``set_checkpoint``, ``to_system``, ``set_positions``, ``set_timestep``,
+    ``provide`` and ``last_good``. Backend-specific extras (the OpenMM engine's
+    ``minimize`` and ``energy_at``) are looked up with ``hasattr`` and refused
+    clearly where absent."""
 
     backend_name = "engine"
     check_every = 50  # steps between blow-up checks inside advance()
@@ -141,6 +148,18 @@ class Engine:
         raise NotImplementedError
 
     def to_system(self):
+        raise NotImplementedError
+
+    def provide(self, name: str):
+        """A declared quantity ``name`` from the compiled terms / integrator (frame.api)."""
+        raise NotImplementedError
+
+    def set_positions(self, positions) -> None:
+        """Replace the positions (same particles)."""
+        raise NotImplementedError
+
+    def set_timestep(self, dt: float) -> None:
+        """Change the time step between steps (integrators that allow it)."""
         raise NotImplementedError
 
     def _raw(self) -> tuple[np.ndarray, np.ndarray]:

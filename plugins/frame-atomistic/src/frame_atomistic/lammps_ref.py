@@ -25,6 +25,8 @@ import tempfile
 
 import numpy as np
 
+from frame.peers import lammps_env
+
 KCAL_PER_KJ = 1.0 / 4.184
 
 
@@ -37,18 +39,10 @@ def lammps_potential(name: str = "Au_u3.eam") -> str | None:
     return None
 
 
-def _env():
-    env = dict(os.environ)
-    lib = os.path.join(sys.prefix, "lib")
-    env["LD_LIBRARY_PATH"] = lib + (":" + env["LD_LIBRARY_PATH"] if env.get("LD_LIBRARY_PATH") else "")
-    env.setdefault("OMP_NUM_THREADS", "1")
-    return env
-
-
 def lammps_available() -> bool:
     try:
         r = subprocess.run([sys.executable, "-c", "import lammps; lammps.lammps(cmdargs=['-log','none','-screen','none']).close()"],
-                           env=_env(), capture_output=True, timeout=60)
+                           env=lammps_env(), capture_output=True, timeout=60)
         return r.returncode == 0
     except Exception:  # noqa: BLE001
         return False
@@ -91,7 +85,7 @@ def _run(commands, data_text, n_steps=0, run_setup=(), timeout=1200):
         json.dump({"commands": cmds, "n_steps": int(n_steps), "run_setup": list(run_setup)}, open(cfgp, "w"))
         with open(child, "w") as fh:
             fh.write(_CHILD)
-        r = subprocess.run([sys.executable, child, npz, cfgp, outp], env=_env(), capture_output=True, text=True,
+        r = subprocess.run([sys.executable, child, npz, cfgp, outp], env=lammps_env(), capture_output=True, text=True,
                            timeout=timeout)
         if r.returncode != 0:
             raise RuntimeError(f"LAMMPS child failed: {r.stderr[-2000:]}")

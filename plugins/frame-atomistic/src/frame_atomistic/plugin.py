@@ -17,8 +17,7 @@ def register_terms(register):
 
 @hookimpl
 def register_term_implementations(register):
-    from .eam import OpenMMEAM
-    from .forcefield import OpenMMHarmonicAngle, OpenMMHarmonicBond, OpenMMLJMolecular
+    from .openmm_impl import OpenMMEAM, OpenMMHarmonicAngle, OpenMMHarmonicBond, OpenMMLJMolecular
     register("openmm", "harmonic_bond", OpenMMHarmonicBond)
     register("openmm", "harmonic_angle", OpenMMHarmonicAngle)
     register("openmm", "lj_molecular", OpenMMLJMolecular)
@@ -33,7 +32,7 @@ def register_integrators(register):
 
 @hookimpl
 def register_integrator_implementations(register):
-    from .dynamics import OpenMMCosineShear
+    from .openmm_impl import OpenMMCosineShear
     register("openmm", "cosine_shear", OpenMMCosineShear)
 
 

@@ -23,29 +23,13 @@ import tempfile
 
 import numpy as np
 
-
-def lammps_env() -> dict:
-    env = dict(os.environ)
-    lib = os.path.join(sys.prefix, "lib")
-    parts = [p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p]
-    if lib not in parts:
-        env["LD_LIBRARY_PATH"] = ":".join([lib] + parts)
-    env.setdefault("OMP_NUM_THREADS", "1")
-    return env
+from frame import peers
+from frame.peers import lammps_env  # noqa: F401  (re-exported for the benchmarks)
 
 
 def lammps_status() -> tuple[bool, str]:
     """(True, version) when the LAMMPS Python module with DPD-MESO loads, else (False, reason)."""
-    code = ("from lammps import lammps; l = lammps(cmdargs=['-log','none','-screen','none']); "
-            "assert l.has_package('DPD-MESO'), 'LAMMPS lacks DPD-MESO'; print(l.version())")
-    try:
-        r = subprocess.run([sys.executable, "-c", code], env=lammps_env(), capture_output=True, text=True, timeout=120)
-    except Exception as exc:  # pragma: no cover
-        return False, f"could not start the LAMMPS check: {exc}"
-    if r.returncode != 0:
-        tail = (r.stderr or r.stdout).strip().splitlines()[-1:] or ["?"]
-        return False, f"LAMMPS not importable (pip install 'frame-mdpd[lammps]'): {tail[0]}"
-    return True, r.stdout.strip()
+    return peers.lammps_status(packages=("DPD-MESO",))
 
 
 def setup_commands(lengths, A, B, gamma, kT, r_c, r_d, seed, skin=0.3, dt=0.01, lam=0.5):
