@@ -40,12 +40,14 @@ class OpenMMBackend(Backend):
     precision : ``single``, ``mixed`` or ``double`` (CUDA/OpenCL; the CPU platform is
         mixed precision, Reference is double)
     threads : CPU platform threads
+    deterministic : CPU platform DeterministicForces (same forces run to run)
+    device_index : CUDA/OpenCL device (``DeviceIndex``), e.g. "0" or "0,1"; None: OpenMM's choice
     """
 
     name = "openmm"
 
     def __init__(self, platform: str | None = None, precision: str = "mixed", threads: int | None = None,
-                 deterministic: bool = True):
+                 deterministic: bool = True, device_index: str | int | None = None):
         plats = available_platforms()
         if platform is not None and platform not in plats:
             from ..errors import suggest
@@ -56,7 +58,9 @@ class OpenMMBackend(Backend):
         self.precision = precision
         self.threads = threads
         self.deterministic = deterministic
-        self.options = {"platform": platform, "precision": precision, "threads": threads}
+        self.device_index = None if device_index is None else str(device_index)
+        self.options = {"platform": platform, "precision": precision, "threads": threads,
+                        "device_index": self.device_index}
 
     def compile(self, system, forcefield, integrator, registry=None):
         return OpenMMEngine(system, forcefield, integrator, resolve_registry(registry), self)
@@ -142,6 +146,8 @@ class OpenMMEngine(Engine):
         props = {}
         if plat is not None and plat.getName() in ("CUDA", "OpenCL"):
             props["Precision"] = backend.precision
+            if backend.device_index is not None:
+                props["DeviceIndex"] = backend.device_index
         if plat is not None and plat.getName() == "CPU":
             if backend.threads:
                 props["Threads"] = str(int(backend.threads))
