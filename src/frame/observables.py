@@ -295,17 +295,17 @@ class RDF(Observable):
         self.units = {"r": sim.system.unit_system.length}
 
     def sample(self, st):
-        from .backends.neighbors import build_verlet_list
+        from .backends.neighbors import HalfList
+        from .backends.numba_kernels import pair_histogram_half
         pos = np.ascontiguousarray(st.positions)
-        start, nbrs = build_verlet_list(pos, self.box.lengths, self.box.periodic, self.r_max)
-        i = np.repeat(np.arange(len(pos)), np.diff(start))
-        d = self.box.minimum_image(pos[i] - pos[nbrs])
-        r = np.sqrt((d ** 2).sum(1))
-        h, edges = np.histogram(r, bins=self.bins, range=(0, self.r_max))
-        self.hist += h
+        h = HalfList(pos, self.box.lengths, self.box.periodic, self.r_max)
+        half = np.zeros(self.bins)
+        # each pair once: count it twice (g(r) normalises by N, as for the full list)
+        pair_histogram_half(np.ascontiguousarray(pos[h.order]), self.box.lengths, self.box.periodic, h.counts,
+                            h.half, self.r_max, half)
+        self.hist += 2.0 * half
         self.count += 1
         self.n = len(pos)
-        self.edges = edges
         return {}
 
     def g(self):

@@ -274,3 +274,23 @@ def vv_second_half(vel, force, invm, dt, movable):
         h = 0.5 * dt * invm[i]
         for a in range(3):
             vel[i, a] += h * force[i, a]
+
+
+@njit(cache=True)
+def pair_histogram_half(spos, lengths, periodic, counts, half, r_max, hist):
+    """Add to ``hist`` (bins over [0, r_max)) every pair distance of a half list
+    (sorted positions ``spos``; each pair once), minimum image on periodic axes.
+    The RDF's pair count without materialising the pairs."""
+    bins = hist.shape[0]
+    scale = bins / r_max
+    r2max = r_max * r_max
+    box = box_scalars(lengths, periodic)
+    for s in range(spos.shape[0]):
+        xi, yi, zi = spos[s, 0], spos[s, 1], spos[s, 2]
+        for m in range(counts[s]):
+            dx, dy, dz = min_image_delta(xi, yi, zi, spos, half[s, m], box)
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < r2max:
+                k = int(np.sqrt(r2) * scale)
+                if k < bins:
+                    hist[k] += 1.0
