@@ -31,6 +31,30 @@ def _parse_sets(cls, items):
     return out
 
 
+def _parse_backend_options(items) -> dict:
+    """``--backend-option KEY=VALUE`` items -> dict (ints, floats, true/false/none parsed)."""
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise FrameError(f"--backend-option expects KEY=VALUE, got {item!r}")
+        k, v = (x.strip() for x in item.split("=", 1))
+        low = v.lower()
+        if low in ("true", "false"):
+            val = low == "true"
+        elif low == "none":
+            val = None
+        else:
+            try:
+                val = int(v)
+            except ValueError:
+                try:
+                    val = float(v)
+                except ValueError:
+                    val = v
+        out[k] = val
+    return out
+
+
 def cmd_list(args):
     reg = get_registry()
     impls = reg.implementations()
@@ -108,14 +132,17 @@ def cmd_run(args):
         doc = read_run_record(args.resume, args.scene)
         preset = doc.get("preset", "default")
         backend = args.backend if args.backend is not None else doc.get("backend")
+        bopts = _parse_backend_options(args.backend_option) if args.backend_option else \
+            dict(doc.get("backend_options") or {})
         given = dict(doc.get("parameters", {}))
         for k, v in overrides.items():
             if k in given and cls.validate({**given, k: v})[k] != given[k]:
                 raise FrameError(f"--resume continues the run with its own parameters: {k} was {given[k]!r}")
-        sc = scene(args.scene, preset=preset, backend=backend, **given)
+        sc = scene(args.scene, preset=preset, backend=backend, backend_options=bopts, **given)
         out = args.resume
     else:
-        sc = scene(args.scene, preset=args.preset, backend=args.backend, **overrides)
+        sc = scene(args.scene, preset=args.preset, backend=args.backend,
+                   backend_options=_parse_backend_options(args.backend_option), **overrides)
         out = args.out or f"runs/{args.scene}"
     if args.dry_run:
         doc = sc.dry_run(out=out, resume=bool(args.resume), overwrite=args.overwrite)
@@ -204,6 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a parameter (repeatable); 'frame show SCENE' lists them")
     r.add_argument("--backend", default=None, help="backend (numba, reference, openmm; default: the scene's)")
+    r.add_argument("--backend-option", action="append", metavar="KEY=VALUE",
+                   help="option of the backend (repeatable): threads, skin (numba); platform, precision, threads, "
+                        "device_index (openmm)")
     r.add_argument("--out", default=None, help="output folder (default: runs/SCENE); must be new or empty")
     r.add_argument("--overwrite", action="store_true", help="replace an earlier frame run in --out")
     r.add_argument("--resume", metavar="DIR", default=None,

@@ -69,13 +69,25 @@ class Scene:
     tradeoff_knobs: dict = {}
     tradeoff_metrics: tuple = ()
 
-    def __init__(self, preset: str = "default", backend=None, **overrides):
+    def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:
             raise ValidationError(f"scene {self.name!r} has no preset {preset!r}{suggest(preset, self.presets)}")
         self.preset = preset
         if isinstance(backend, str):
             get_registry().backend(backend)  # unknown backend: clear error before work
         self.backend = backend
+        #: explicit options of the backend built by name (``make_backend(name, **options)``):
+        #: threads, platform, precision, device_index, skin ... (they win over the scene's preferences)
+        self.backend_options = dict(backend_options or {})
+        if self.backend_options:
+            from .simulation import backend_options as accepted_options
+            if self.backend is not None and not isinstance(self.backend, str):
+                raise ValidationError("backend_options go with a backend name, not a built backend")
+            cls = get_registry().backend(self.backend or self.default_backend)
+            bad = sorted(set(self.backend_options) - set(accepted_options(cls)))
+            if bad:
+                raise ValidationError(f"backend {cls.name!r} has no option(s) {', '.join(bad)}; it accepts: "
+                                      f"{', '.join(accepted_options(cls))}")
         given = {**self.presets[preset], **overrides}
         self.params = self.validate(given)
 
@@ -275,8 +287,10 @@ class Scene:
         """The backend asked for (``self.backend``: a name, a class or an instance;
         None: ``default_backend``), built by :func:`frame.simulation.make_backend`."""
         from .simulation import make_backend
+        if self.backend is not None and not isinstance(self.backend, str):
+            return make_backend(self.backend)
         return make_backend(self.backend if self.backend is not None else self.default_backend,
-                            prefer=self.backend_preferences())
+                            prefer=self.backend_preferences(), **self.backend_options)
 
     def backend_description(self) -> dict:
         return self.make_backend().describe()
@@ -345,6 +359,9 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
                           if want.get(k) != doc.get("parameters", {}).get(k))
             raise ValidationError(f"cannot resume {out!r} with other parameters (differ: {', '.join(diff)}); "
                                   f"resume with the run's own settings or start a new run")
+        if dict(doc.get("backend_options") or {}) != json.loads(json.dumps(scene.backend_options, default=str)):
+            raise ValidationError(f"cannot resume {out!r} with backend options {scene.backend_options}: it ran "
+                                  f"with {doc.get('backend_options') or {}}")
         if str(doc.get("backend")) != str(scene.backend if isinstance(scene.backend, (str, type(None))) else
                                           repr(scene.backend)):
             raise ValidationError(f"cannot resume {out!r} on backend {scene.backend!r}: it ran on "
@@ -398,7 +415,9 @@ def write_run_record(out, scene: "Scene", command) -> None:
     _write_json(path, {"scene": scene.name, "preset": scene.preset,
                        "parameters": json.loads(json.dumps(dict(scene.params), default=str)),
                        "backend": scene.backend if isinstance(scene.backend, (str, type(None))) else
-                       repr(scene.backend), "command": command})
+                       repr(scene.backend),
+                       "backend_options": json.loads(json.dumps(scene.backend_options, default=str)),
+                       "command": command})
 
 
 def resume_command(scene: "Scene", out) -> str:
@@ -467,7 +486,9 @@ def write_summary(path, res: SceneResult | None, scene: Scene, status: str = "co
     _write_json(path, doc)
 
 
-def scene(name: str, preset: str = "default", backend=None, **overrides) -> Scene:
-    """Instantiate a registered scene with validated parameters."""
+def scene(name: str, preset: str = "default", backend=None, backend_options: dict | None = None,
+          **overrides) -> Scene:
+    """Instantiate a registered scene with validated parameters (``backend_options``:
+    options of the backend it builds by name, e.g. ``{"threads": 1}``)."""
     cls = get_registry().scene(name)
-    return cls(preset=preset, backend=backend, **overrides)
+    return cls(preset=preset, backend=backend, backend_options=backend_options, **overrides)

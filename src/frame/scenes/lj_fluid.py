@@ -127,7 +127,8 @@ class LJFluid(Scene):
             ax[1].plot(results["rdf_r"].value, results["rdf"].value)
             ax[1].axhline(1, color="k", lw=0.5)
             ax[1].set_xlabel("r [sigma]"); ax[1].set_ylabel("g(r)")
-            ax[1].set_title(f"T*={results['temperature'].value:.3f}, p*={results['pressure'].value:.3f}")
+            if "temperature" in results and "pressure" in results:
+                ax[1].set_title(f"T*={results['temperature'].value:.3f}, p*={results['pressure'].value:.3f}")
         fig.tight_layout()
         path = os.path.join(out, "lj_fluid.png")
         fig.savefig(path, dpi=100)

@@ -1,0 +1,49 @@
+"""make_backend(name, **options) and a scene's backend options: options reach
+the engine, unknown ones are refused before work, a scene's preferences apply
+only where the backend takes them, and a resume keeps the run's options."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+import frame
+from frame.simulation import backend_options, make_backend
+
+
+def test_options_reach_the_backend_and_unknown_ones_are_refused():
+    b = make_backend("numba", skin=0.45, threads=1)
+    assert (b.skin, b.threads) == (0.45, 1)
+    with pytest.raises(frame.ValidationError, match="no option.*platfrom.*accepts: skin, threads"):
+        make_backend("numba", platfrom="CPU")
+    assert "device_index" in backend_options(frame.OpenMMBackend)
+    assert make_backend("openmm", platform="Reference", device_index=None).platform == "Reference"
+
+
+def test_preferences_apply_only_where_accepted():
+    assert make_backend("numba", prefer={"skin": 0.2, "platform": "CPU"}).skin == 0.2
+    r = make_backend("reference", prefer={"skin": 0.2})            # no skin option: ignored
+    assert isinstance(r, frame.ReferenceBackend)
+    assert make_backend("numba", prefer={"skin": 0.2}, skin=0.5).skin == 0.5   # explicit wins
+
+
+def test_scene_backend_options_reach_the_engine_and_the_record(tmp_path):
+    sc = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=20, backend_options={"skin": 0.37, "threads": 1})
+    sim = sc.build()
+    assert sim.engine.skin == 0.37
+    out = tmp_path / "run"
+    sc.run(out=str(out), progress=False)
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["backend"]["skin"] == 0.37 and doc["backend"]["threads"] == 1
+    with pytest.raises(frame.ValidationError, match="no option"):
+        frame.scene("lj.fluid", backend_options={"precision": "double"})
+
+
+def test_resume_refuses_other_backend_options(tmp_path):
+    out = str(tmp_path / "r")
+    cmd = [sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--set", "n_cells=3", "--set", "n_equil=10",
+           "--set", "n_steps=20", "--backend-option", "skin=0.35", "--out", out, "--quiet"]
+    assert subprocess.run(cmd, capture_output=True, text=True, timeout=300).returncode == 0
+    r = subprocess.run([sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--resume", out, "--backend-option",
+                        "skin=0.4", "--quiet"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "backend options" in r.stderr
