@@ -36,9 +36,16 @@ def frame_once(n_cells, steps):
         return json.load(fh)["results"]["particle_steps_per_second"]["value"]
 
 
-def lammps_once(n_cells, steps):
+def lammps_once(n_cells, steps, checked=False):
+    """The peer input as it is, or (``checked``) with frame's rebuild rule
+    (``neigh_modify delay 0 every 1 check yes``: rebuild when an atom moved skin/2)."""
     exe = lmp_executable()
     inp = os.path.join(os.path.dirname(ROOT), "shared", "peers", "lammps", "lj_bench.in")
+    if checked:
+        text = open(inp).read().replace("neigh_modify delay 0 every 20 check no", "neigh_modify delay 0 every 1 check yes")
+        fd, inp = tempfile.mkstemp(suffix=".in")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
     r = subprocess.run([exe, "-in", inp, "-var", "NCELL", str(n_cells), "-var", "NSTEP", str(steps), "-log", "none",
                         "-nocite"], env=dict(lammps_env(), OMP_NUM_THREADS="1"), capture_output=True, text=True,
                        check=True, timeout=3600)
@@ -53,15 +60,20 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=os.path.join(HERE, "results", "lj_scene.json"))
     a = ap.parse_args()
-    fr, lm = [], []
+    fr, lm, lc = [], [], []
     for k in range(a.repeats):
         fr.append(frame_once(a.n_cells, a.steps))
         lm.append(lammps_once(a.n_cells, a.steps))
-        print(f"repeat {k}: frame scene {fr[-1] / 1e6:.3f} M, LAMMPS {lm[-1] / 1e6:.3f} M atom-steps/s", flush=True)
+        lc.append(lammps_once(a.n_cells, a.steps, checked=True))
+        print(f"repeat {k}: frame scene {fr[-1] / 1e6:.3f} M, LAMMPS (peer input: every 20, no check) "
+              f"{lm[-1] / 1e6:.3f} M, LAMMPS (check yes, frame's rule) {lc[-1] / 1e6:.3f} M atom-steps/s", flush=True)
     doc = {"benchmark": "lj_scene_vs_lammps", "n_atoms": 4 * a.n_cells ** 3, "steps": a.steps,
            "frame_scene_particle_steps_per_second": fr, "lammps_atom_steps_per_second": lm,
-           "ratio_of_medians": statistics.median(fr) / statistics.median(lm), "versions": frame.versions()}
-    print(f"ratio frame scene / LAMMPS (medians): {doc['ratio_of_medians']:.3f}")
+           "lammps_checked_atom_steps_per_second": lc,
+           "ratio_of_medians": statistics.median(fr) / statistics.median(lm),
+           "ratio_of_medians_vs_checked": statistics.median(fr) / statistics.median(lc), "versions": frame.versions()}
+    print(f"ratio frame scene / LAMMPS peer input (medians): {doc['ratio_of_medians']:.3f}; "
+          f"/ LAMMPS with frame's rebuild rule: {doc['ratio_of_medians_vs_checked']:.3f}")
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as fh:
         json.dump(doc, fh, indent=1)
