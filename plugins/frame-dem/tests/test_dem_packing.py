@@ -331,6 +331,23 @@ def test_z_converges_at_064():
     assert st["mean_coordination"] > 6.0 and st["connected_fraction"] > 0.99
 
 
+@pytest.mark.slow
+def test_z_converges_at_060():
+    """Step 3 at f = 0.60 (N = 1000) reaches the criterion within the paper cap of
+    640 000 steps (at N = 10^4 the change per doubling falls 0.43, 0.22, 0.13, 0.03
+    from 20 k to 320 k steps; see the plugin README): last two checks within the
+    default tolerance 0.02, Z of the packing the criterion's."""
+    from frame_dem.packing import ContactHistory, generate_packing
+    h = ContactHistory()
+    pos, rad, box = generate_packing(1000, 0.60, seed=1, n_contact=10000, contact_tolerance=0.02,
+                                     n_contact_max=640000, contact_history=h)
+    assert h.converged, (h.steps, h.z)
+    assert abs(h.z[-1] - h.z[-2]) <= 0.02
+    st = packing_statistics(pos, rad, box, volume=box.volume)
+    assert st["mean_coordination"] == pytest.approx(h.z[-1])
+    assert st["mean_coordination"] > 5.8 and st["connected_fraction"] > 0.99
+
+
 def test_a_block_cut_short_by_the_cap_is_not_a_convergence():
     """The criterion compares checks a doubling apart; the last block before the
     cap is shorter, so a small change there does not count as converged."""
