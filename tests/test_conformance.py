@@ -115,6 +115,9 @@ def test_virial_is_minus_strain_derivative(backend, kind):
             s2 = s.copy()
             s2.box.lengths[a] *= 1 + sgn * h
             s2.positions[:, a] *= 1 + sgn * h
+            for name in spec.position_arrays:      # e.g. tether points strain with the box
+                if name in s2.arrays:
+                    s2.arrays[name][:, a] *= 1 + sgn * h
             e.append(float(_engine(backend, s2, t).evaluate(("energy",)).potential_energy))
         fd = -(e[0] - e[1]) / (2 * h)
         assert fd == pytest.approx(w[a, a], rel=2e-5, abs=1e-6 * max(1.0, np.abs(w).max())), (backend, kind, a)

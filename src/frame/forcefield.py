@@ -119,6 +119,8 @@ class TermSpec:
     Term) or (System, Term, Integrator): a small configuration the conformance
     suite runs on every backend implementing the kind (the integrator, when
     given, is the one its dynamics needs; default velocity Verlet).
+    ``position_arrays``: per-particle arrays the term reads that are positions
+    (or velocities of positions) and strain with the box, e.g. tether points.
     """
 
     kind: str
@@ -135,6 +137,7 @@ class TermSpec:
     provides: tuple = ()
     conservative: bool = True
     example: Callable[[], tuple] | None = None
+    position_arrays: tuple = ()
 
 
 @dataclass

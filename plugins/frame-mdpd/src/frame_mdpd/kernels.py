@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from frame.api import add_pair_virial, uniform
+from frame.api import add_pair_virial, box_scalars, uniform
 
 WARREN = 0
 LUCY = 1
@@ -516,3 +516,55 @@ def energy_full_list(pos, lengths, periodic, start, nbrs, A, B, rc, rd, kernel):
                 s += (4.0 - 3.0 * u) * u * u * u
         urho += (cw * s) ** 2
     return upair + np.pi * rd ** 4 * B / 30.0 * urho
+
+
+@njit(parallel=True, cache=True)
+def tether_forces(pos, tp, tv, t, k_s, mask, lengths, periodic, force, e_i, w_i):
+    """(4.13) F_i = −k_s (r_i − r_i⁰ − u_i t) (minimum image) on masked particles;
+    e_i = ½ k_s |d|², w_i (6) = d ⊗ F."""
+    box = box_scalars(lengths, periodic)
+    lx, ly, lz, ilx, ily, ilz = box
+    for i in prange(pos.shape[0]):
+        e_i[i] = 0.0
+        for k in range(6):
+            w_i[i, k] = 0.0
+        if not mask[i]:
+            continue
+        dx = pos[i, 0] - (tp[i, 0] + tv[i, 0] * t)
+        dy = pos[i, 1] - (tp[i, 1] + tv[i, 1] * t)
+        dz = pos[i, 2] - (tp[i, 2] + tv[i, 2] * t)
+        dx -= lx * np.rint(dx * ilx)
+        dy -= ly * np.rint(dy * ily)
+        dz -= lz * np.rint(dz * ilz)
+        fx = -k_s * dx
+        fy = -k_s * dy
+        fz = -k_s * dz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        e_i[i] = 0.5 * k_s * (dx * dx + dy * dy + dz * dz)
+        w_i[i, 0] = dx * fx; w_i[i, 1] = dx * fy; w_i[i, 2] = dx * fz
+        w_i[i, 3] = dy * fy; w_i[i, 4] = dy * fz; w_i[i, 5] = dz * fz
+
+
+@njit(parallel=True, cache=True)
+def confinement_forces(pos, axis, z_lo, z_hi, k, mask, force, e_i, w_i):
+    """(4.14) F_axis = −k (x_a − x_t) beyond z_hi (x_t = z_hi) or below z_lo
+    (x_t = z_lo) on masked particles; e_i = ½ k (x_a − x_t)², w_i[aa] = (x_a − x_t) F."""
+    kk = 0 if axis == 0 else (3 if axis == 1 else 5)
+    for i in prange(pos.shape[0]):
+        e_i[i] = 0.0
+        for q in range(6):
+            w_i[i, q] = 0.0
+        if not mask[i]:
+            continue
+        z = pos[i, axis]
+        d = 0.0
+        if z > z_hi:
+            d = z - z_hi
+        elif z < z_lo:
+            d = z - z_lo
+        f = -k * d
+        force[i, axis] += f
+        e_i[i] = 0.5 * k * d * d
+        w_i[i, kk] = d * f

@@ -271,3 +271,60 @@ class NumbaDPDVV:
     def set_state(self, d):
         if "force" in d:
             self.f_prev = np.array(d["force"], dtype=np.float64)
+
+
+class _ExternalTerm:
+    """Shared by the wall-model terms: per-particle energy and virial of the last
+    evaluation (``provide``), totals returned by ``compute``."""
+
+    def __init__(self, rt, engine):
+        self.label = rt.label
+        self.cutoff = 0.0
+        self.mask = rt.mask.copy()
+        self._e = np.zeros(engine.n)
+        self._w = np.zeros((engine.n, 6))
+
+    def _totals(self, need_energy, need_virial):
+        e = float(self._e.sum()) if need_energy else 0.0
+        w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
+        return e, w
+
+    def provide(self, name, eng):
+        if name == "per_particle_energy":
+            return self._e.copy()
+        if name == "per_particle_virial":
+            return self._w.copy()
+        return None
+
+
+class NumbaTether(_ExternalTerm):
+    """numba ``mdpd_tether`` (4.13)."""
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        self.k_s = float(rt.params["k_s"])
+        self.tp = np.ascontiguousarray(engine.arrays["tether_point"])
+        tv = engine.arrays.get("tether_velocity")
+        self.tv = np.zeros((engine.n, 3)) if tv is None else np.ascontiguousarray(tv)
+
+    def compute(self, eng, need_energy, need_virial):
+        K.tether_forces(eng.positions, self.tp, self.tv, float(eng.time), self.k_s, self.mask, eng.lengths,
+                        eng.periodic, eng.forces, self._e, self._w)
+        return self._totals(need_energy, need_virial)
+
+
+class NumbaConfinement(_ExternalTerm):
+    """numba ``mdpd_wall_confinement`` (4.14)."""
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        p = rt.params
+        self.axis = AXES[p["axis"]]
+        self.z_lo = float(p["z_lo"]) - float(p["d"])
+        self.z_hi = float(p["z_hi"]) + float(p["d"])
+        self.k = float(p["k"])
+
+    def compute(self, eng, need_energy, need_virial):
+        K.confinement_forces(eng.positions, self.axis, self.z_lo, self.z_hi, self.k, self.mask, eng.forces, self._e,
+                             self._w)
+        return self._totals(need_energy, need_virial)

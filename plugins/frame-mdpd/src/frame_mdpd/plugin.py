@@ -7,17 +7,22 @@ import frame
 @frame.hookimpl
 def register_terms(register):
     from .terms import BODY_FORCE_SPEC, MDPD_SPEC
-    register(MDPD_SPEC)
-    register(BODY_FORCE_SPEC)
+    from .walls import CONFINEMENT_SPEC, TETHER_SPEC
+    for spec in (MDPD_SPEC, BODY_FORCE_SPEC, TETHER_SPEC, CONFINEMENT_SPEC):
+        register(spec)
 
 
 @frame.hookimpl
 def register_term_implementations(register):
-    from .numba_impl import NumbaBodyForce, NumbaMDPD
-    from .reference import ReferenceMDPD
+    from .numba_impl import NumbaBodyForce, NumbaConfinement, NumbaMDPD, NumbaTether
+    from .reference import ReferenceConfinement, ReferenceMDPD, ReferenceTether
     register("numba", "mdpd", NumbaMDPD)
     register("numba", "mdpd_body_force", NumbaBodyForce)
+    register("numba", "mdpd_tether", NumbaTether)
+    register("numba", "mdpd_wall_confinement", NumbaConfinement)
     register("reference", "mdpd", ReferenceMDPD)
+    register("reference", "mdpd_tether", ReferenceTether)
+    register("reference", "mdpd_wall_confinement", ReferenceConfinement)
 
 
 @frame.hookimpl

@@ -89,3 +89,44 @@ class ReferenceMDPD:
         e = energy(pos, eng.lengths, eng.periodic, self.A, p["B"], p["r_c"], p["r_d"], p["kernel"],
                    eng.types[idx]) if need_energy else 0.0
         return e, (W if need_virial else None)
+
+
+class ReferenceTether:
+    """``reference`` ``mdpd_tether``: (4.13) in NumPy."""
+
+    def __init__(self, rt, engine):
+        self.label, self.cutoff = rt.label, 0.0
+        self.k = float(rt.params["k_s"])
+        self.mask = rt.mask
+        self.tp = np.asarray(engine.arrays["tether_point"])
+        tv = engine.arrays.get("tether_velocity")
+        self.tv = np.zeros_like(self.tp) if tv is None else np.asarray(tv)
+
+    def compute(self, eng, need_energy, need_virial):
+        d = eng.positions - (self.tp + self.tv * eng.time)
+        for a in range(3):
+            if eng.periodic[a]:
+                d[:, a] -= eng.lengths[a] * np.rint(d[:, a] / eng.lengths[a])
+        d[~self.mask] = 0.0
+        f = -self.k * d
+        eng.forces[:] += f
+        return 0.5 * self.k * float((d ** 2).sum()), (d.T @ f if need_virial else None)
+
+
+class ReferenceConfinement:
+    """``reference`` ``mdpd_wall_confinement``: (4.14) in NumPy."""
+
+    def __init__(self, rt, engine):
+        p = rt.params
+        self.label, self.cutoff = rt.label, 0.0
+        self.mask = rt.mask
+        self.a = {"x": 0, "y": 1, "z": 2}[p["axis"]]
+        self.lo, self.hi, self.k = p["z_lo"] - p["d"], p["z_hi"] + p["d"], p["k"]
+
+    def compute(self, eng, need_energy, need_virial):
+        z = eng.positions[:, self.a]
+        d = np.where(z > self.hi, z - self.hi, np.where(z < self.lo, z - self.lo, 0.0)) * self.mask
+        eng.forces[:, self.a] += -self.k * d
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = float((d * (-self.k * d)).sum())
+        return 0.5 * self.k * float((d ** 2).sum()), (w if need_virial else None)

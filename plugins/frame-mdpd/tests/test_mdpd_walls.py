@@ -1,0 +1,97 @@
+"""MDPD wall model (spec/mdpd.md section 3, (4.13), (4.14)): the tether and the
+confinement against hand-computed forces, the wall cut, and a short channel
+between tethered walls: the liquid stays in, and the walls neither heat nor cool
+it (temperature of the liquid and of the wall within their errors of k_BT)."""
+import numpy as np
+import pytest
+
+import frame
+import frame_mdpd
+from frame_mdpd.walls import confinement_term, cut_walls, tether_term
+
+
+def one_particle(x, tp, tv=(0, 0, 0), t=0.0, periodic=(True, True, True)):
+    s = frame.System(np.array([x], float), frame.Box([4.0, 4.0, 4.0], periodic), units="dpd",
+                     groups={"wall": [0], "liquid": [0]},
+                     arrays={"tether_point": np.array([tp], float), "tether_velocity": np.array([tv], float)})
+    s.time = t
+    return s
+
+
+@pytest.mark.parametrize("backend", ["numba", "reference"])
+def test_tether_force_follows_the_moving_point(backend):
+    s = one_particle([1.0, 2.0, 3.9], [1.2, 1.9, 0.1], tv=[0.5, 0.0, -0.1], t=2.0)
+    st = frame.Simulation(s, frame.ForceField([tether_term(k_s=3.0)]), frame.VelocityVerlet(dt=0.01),
+                          backend=backend).engine.evaluate()
+    r0 = np.array([1.2 + 1.0, 1.9, 0.1 - 0.2])
+    d = np.array([1.0, 2.0, 3.9]) - r0
+    d -= 4.0 * np.rint(d / 4.0)                       # minimum image across z
+    np.testing.assert_allclose(st.forces[0], -3.0 * d, rtol=1e-12, atol=1e-14)
+    assert st.potential_energy == pytest.approx(1.5 * (d ** 2).sum(), rel=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["numba", "reference"])
+@pytest.mark.parametrize("z,expect", [(3.4, -25.0 * (3.4 - 3.25)), (0.6, -25.0 * (0.6 - 0.75)), (2.0, 0.0),
+                                      (3.2, 0.0)])
+def test_confinement_pushes_back_beyond_the_planes(backend, z, expect):
+    s = one_particle([1.0, 1.0, z], [0, 0, 0], periodic=(True, True, False))
+    st = frame.Simulation(s, frame.ForceField([confinement_term(1.0, 3.0, d=0.25, k=25.0)]),
+                          frame.VelocityVerlet(dt=0.01), backend=backend).engine.evaluate()
+    assert st.forces[0, 2] == pytest.approx(expect, abs=1e-12)
+    assert st.forces[0, 0] == 0.0 and st.forces[0, 1] == 0.0
+    assert st.virial[2, 2] == pytest.approx(expect * (expect / -25.0), abs=1e-12)    # (z - z_t) F_z (4.16)
+
+
+def test_cut_walls_and_bad_input():
+    rng = np.random.default_rng(0)
+    s = frame.System(rng.random((600, 3)) * [5, 5, 8], frame.Box([5.0, 5.0, 8.0]), units="dpd")
+    w = cut_walls(s, 2.0, 6.0, tether_velocity=[0.3, 0, 0])
+    z = s.positions[:, 2]
+    wall = (z < 2.0) | (z > 6.0)
+    assert np.array_equal(np.sort(w.group("wall")), np.flatnonzero(wall))
+    assert w.type_names[-1] == "S" and np.all(w.types[wall] == len(w.type_names) - 1)
+    np.testing.assert_array_equal(w.arrays["tether_point"], s.positions)
+    assert np.all(w.arrays["tether_velocity"][wall] == [0.3, 0, 0]) and np.all(w.arrays["tether_velocity"][~wall] == 0)
+    assert w.box.periodic.tolist() == [True, True, False]
+    with pytest.raises(frame.ValidationError, match="no wall"):
+        cut_walls(s, -1.0, 9.0)
+    with pytest.raises(frame.ValidationError, match="tether_point"):
+        frame.Simulation(s, frame.ForceField([tether_term(groups=("all",))]), frame.VelocityVerlet(dt=0.01))
+    with pytest.raises(frame.ValidationError, match="z_lo"):
+        frame.Simulation(w, frame.ForceField([confinement_term(5.0, 3.0)]), frame.VelocityVerlet(dt=0.01))
+
+
+def test_channel_between_tethered_walls_keeps_liquid_in_and_temperature():
+    """6 × 6 × 10 box, ρ = 6 liquid equilibrated periodic, walls cut at z < 2 and
+    z > 8 (k_s = 3, A_sl = −35, confinement d = 0.25, k = B), 1000 relaxation steps
+    then 1500 sampled: no liquid particle deeper than 1 r_c into a wall (the push-back
+starts at 0.25 r_c; thermal excursions beyond it reach ~0.6 r_c), ⟨T⟩ of
+    liquid and wall within 3 standard errors of k_BT = 1."""
+    rng = np.random.default_rng(4)
+    L = np.array([6.0, 6.0, 10.0])
+    n = int(6 * L.prod())
+    s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)), units="dpd")
+    ff = frame.ForceField([frame_mdpd.mdpd_term()])
+    for dt, k in ((0.0025, 200), (0.01, 600)):
+        sim = frame.Simulation(s, ff, frame_mdpd.DPDVelocityVerlet(dt=dt, kT=1.0, gamma=18.0, seed=k))
+        sim.run(k)
+        s = sim.to_system()
+    w = cut_walls(s, 2.0, 8.0)
+    ff = frame.ForceField([frame_mdpd.mdpd_term(types=("A", "S"), pairs={("A", "S"): -35.0}),
+                           tether_term(k_s=3.0), confinement_term(2.0, 8.0, d=0.25, k=25.0)])
+    sim = frame.Simulation(w, ff, frame_mdpd.DPDVelocityVerlet(dt=0.01, kT=1.0, gamma=18.0, seed=9))
+    sim.run(1000)
+    liq, wall = w.group("liquid"), w.group("wall")
+    tl, tw, zmin, zmax = [], [], [], []
+    for _ in range(30):
+        sim.run(50)
+        st = sim.engine.fetch({"positions", "velocities"})
+        v = st.velocities
+        tl.append((v[liq] ** 2).sum() / (3 * len(liq)))
+        tw.append((v[wall] ** 2).sum() / (3 * len(wall)))
+        zmin.append(st.positions[liq, 2].min())
+        zmax.append(st.positions[liq, 2].max())
+    assert min(zmin) > 2.0 - 1.0 and max(zmax) < 8.0 + 1.0     # none through half the 2 r_c wall
+    for t in (np.array(tl), np.array(tw)):
+        m, e = frame.block_average(t)
+        assert abs(m - 1.0) < max(3 * e, 0.01), (m, e)
