@@ -95,3 +95,39 @@ starts at 0.25 r_c; thermal excursions beyond it reach ~0.6 r_c), ⟨T⟩ of
     for t in (np.array(tl), np.array(tw)):
         m, e = frame.block_average(t)
         assert abs(m - 1.0) < max(3 * e, 0.01), (m, e)
+
+
+WALL_KW = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=300, n_steps=800, kinds="rough,fcc",
+               bins=50, frame_every=200)
+
+
+@pytest.fixture(scope="module")
+def wall_run(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("wall") / "a")
+    return frame.scene("mdpd.wall", **WALL_KW).run(out=out, progress=False), out
+
+
+def test_wall_kinds_layer_the_liquid_as_the_thesis_says(wall_run):
+    """Frozen fcc(100) walls layer the liquid (density peaks far above the centre
+    density), rough tethered walls do not; the liquid's temperature is k_BT within
+    the δt = 0.01 offset of the bulk (1.004) at both."""
+    res, out = wall_run
+    fcc, rough = res["fcc_density_overshoot"], res["rough_density_overshoot"]
+    assert fcc.value > 0.3 and fcc.value - rough.value > 5 * np.hypot(fcc.error, rough.error)
+    assert rough.value < 0.1
+    for kind in ("rough", "fcc"):
+        t = res[f"{kind}_liquid_temperature"]
+        assert abs(t.value - 1.0) < 0.012 + 3 * t.error, (kind, t)
+        assert abs(res[f"{kind}_centre_density"].value - 6.05) < 0.15
+
+
+def test_wall_scene_resumes_exactly(wall_run, tmp_path):
+    from frame.testing import assert_resumes_exactly
+    assert_resumes_exactly("mdpd.wall", WALL_KW, "mdpd.wall fcc", 500, tmp_path, reference=wall_run)
+
+
+def test_wall_scene_refuses_bad_kinds():
+    with pytest.raises(frame.ValidationError, match="kinds"):
+        frame.scene("mdpd.wall", kinds="rough,glass")
+    with pytest.raises(frame.ValidationError, match="channel"):
+        frame.scene("mdpd.wall", L_z=6.0, wall=2.0)

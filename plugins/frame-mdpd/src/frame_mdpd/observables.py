@@ -166,7 +166,8 @@ class Profile(Observable):
     split half and half between its particles (the integral over z is exact;
     the local shape is the per-particle approximation of Irving–Kirkwood).
     ``center=True`` shifts each sample so that the centre of mass along the
-    axis (circular mean) sits at L/2 (for drifting slabs). ``virial`` as in
+    axis (circular mean) sits at L/2 (for drifting slabs). ``group``: profile
+    of that group only (e.g. ``liquid`` between walls; default all particles). ``virial`` as in
     :class:`PressureTensor` (``"all"``: thermostat pair virials and the drift
     kinetic tensor per particle).
 
@@ -179,8 +180,9 @@ class Profile(Observable):
     name = "profile"
 
     def __init__(self, every=10, axis="z", bins=50, flow_axis="x", pressure=False, center=False, skip=0,
-                 virial="conservative", name=None):
+                 virial="conservative", group=None, name=None):
         super().__init__(every, name)
+        self.group = group
         if virial not in VIRIALS:
             raise ValidationError(f"profile: virial must be one of {VIRIALS}, got {virial!r}")
         self.virial = virial
@@ -197,6 +199,7 @@ class Profile(Observable):
         if self.full:
             self.requires = self.requires | {"mdpd_dissipative_virial", "mdpd_random_virial", "dpd_drift_kinetic"}
         box = sim.system.box
+        self.idx = None if self.group is None else sim.system.group(self.group)
         self.L = float(box.lengths[self.axis])
         self.area = float(box.volume / self.L)
         self.dz = self.L / self.bins
@@ -204,14 +207,15 @@ class Profile(Observable):
         self.z = (np.arange(self.bins) + 0.5) * self.dz
 
     def sample(self, st):
-        x = np.asarray(st.positions[:, self.axis], float) % self.L
+        sel = slice(None) if self.idx is None else self.idx
+        x = np.asarray(st.positions[sel, self.axis], float) % self.L
         if self.center:
             th = 2 * np.pi * x / self.L
             c = (np.arctan2(-np.sin(th).mean(), -np.cos(th).mean()) + np.pi) * self.L / (2 * np.pi)
             x = (x - c + 0.5 * self.L) % self.L
         b = np.minimum((x / self.dz).astype(np.int64), self.bins - 1)
-        m = st.masses
-        v = np.asarray(st.velocities)
+        m = st.masses[sel]
+        v = np.asarray(st.velocities)[sel]
         cnt = np.bincount(b, minlength=self.bins).astype(float)
         mass = np.bincount(b, weights=m, minlength=self.bins)
         safe = np.where(mass > 0, mass, 1.0)
@@ -222,14 +226,14 @@ class Profile(Observable):
         row = {"density": cnt / self.vbin, "velocity": vmean[:, self.flow_axis],
                "temperature": np.where(cnt > 1, ke2 / dof, np.nan)}
         if self.pressure:
-            w = np.asarray(st.extra["per_particle_virial"])
+            w = np.asarray(st.extra["per_particle_virial"])[sel]
             n = self.axis
             t = [a for a in range(3) if a != n]
             kin = np.stack([m * v[:, 0] ** 2, m * v[:, 0] * v[:, 1], m * v[:, 0] * v[:, 2], m * v[:, 1] ** 2,
                             m * v[:, 1] * v[:, 2], m * v[:, 2] ** 2], 1)
             if self.full:
-                w = w + st.extra["mdpd_dissipative_virial"] + st.extra["mdpd_random_virial"]
-                kin = st.extra["dpd_drift_kinetic"]
+                w = w + st.extra["mdpd_dissipative_virial"][sel] + st.extra["mdpd_random_virial"][sel]
+                kin = st.extra["dpd_drift_kinetic"][sel]
             tot = kin + w
             pn = np.bincount(b, weights=tot[:, _sym(n, n)], minlength=self.bins) / self.vbin
             pt = 0.5 * sum(np.bincount(b, weights=tot[:, _sym(a, a)], minlength=self.bins) for a in t) / self.vbin

@@ -47,7 +47,8 @@ def register_observables(register):
 
 @frame.hookimpl
 def register_scenes(register):
-    from .scenes import MDPDBulk, MDPDPoiseuille, MDPDSlab
+    from .scenes import MDPDBulk, MDPDPoiseuille, MDPDSlab, MDPDWall
     register(MDPDBulk)
     register(MDPDSlab)
     register(MDPDPoiseuille)
+    register(MDPDWall)

@@ -506,3 +506,188 @@ class MDPDPoiseuille(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+# --------------------------------------------------------------------- walls
+WALL_KINDS = ("rough", "amorphous", "fcc")
+
+
+def fcc100_wall(lengths, z0, z1, rho):
+    """Sites of an fcc crystal at number density ``rho`` with (100) planes normal to
+    z filling z0 <= z < z1 (periodic in x and y: the cell edge is adjusted to fit
+    the box, a = (4/ρ)^(1/3) nominal; planes a/2 apart, alternating in-plane offsets)."""
+    a = (4.0 / rho) ** (1.0 / 3.0)
+    nx = max(1, int(round(lengths[0] / a)))
+    ny = max(1, int(round(lengths[1] / a)))
+    ax, ay = lengths[0] / nx, lengths[1] / ny
+    az = 4.0 / (rho * ax * ay)                      # keep the density exact with the fitted in-plane edges
+    pts = []
+    k = 0
+    z = z0 + 0.25 * az
+    while z < z1:
+        off = 0.5 * (k % 2)
+        for i in range(nx):
+            for j in range(ny):
+                pts.append(((i + off) * ax, (j + off) * ay, z))
+                pts.append(((i + off + 0.5) % nx * ax, (j + off + 0.5) % ny * ay, z))
+        k += 1
+        z += 0.5 * az
+    return np.array(pts, float)
+
+
+class MDPDWall(MDPDScene):
+    """The wall model of thesis 4.2 (spec/mdpd.md section 3) for three wall kinds:
+    ``rough`` (particles of the equilibrated liquid beyond the interfaces tethered
+    to their start points, k_s; (4.13)), ``amorphous`` (the same particles frozen),
+    ``fcc`` (a frozen fcc crystal with a (100) face at the liquid's density). Liquid
+    particles that enter a wall beyond d are pushed back (4.14) with k = B; the
+    solid–liquid attraction is A_sl; the DPD thermostat acts on every pair.
+    Liquid density and temperature profiles across the channel; the density
+    overshoot near the walls (expected: strong at fcc, none at rough walls) and
+    the liquid temperature (walls must neither heat nor cool it)."""
+
+    name = "mdpd.wall"
+    description = "MDPD liquid between walls: density and temperature profiles for rough, amorphous and fcc walls"
+    term_kinds = ("mdpd", "mdpd_tether", "mdpd_wall_confinement")
+    parameters = [Param("rho", 6.0, "r_c^-3", "liquid (and wall) number density", low=0, low_inclusive=False),
+                  Param("L_x", 8.0, "r_c", "box edge along x", low=2.0),
+                  Param("L_y", 8.0, "r_c", "box edge along y", low=2.0),
+                  Param("L_z", 14.0, "r_c", "box edge across the channel (walls included)", low=5.0),
+                  Param("wall", 2.0, "r_c", "wall thickness at each side", low=1.0),
+                  Param("kinds", "rough,amorphous,fcc", "", "wall kinds to run (comma separated)", kind=str),
+                  Param("A_sl", -35.0, "k_BT/r_c", "solid-liquid attraction (-40 complete wetting)"),
+                  Param("k_s", 3.0, "k_BT/r_c^2", "tether stiffness of rough walls (12.5 for A_sl = -40)", low=0),
+                  Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls", low=0),
+                  Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
+                  Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
+                  Param("n_steps", 2000, "", "sampled steps per wall kind", low=10, kind=int),
+                  Param("bins", 70, "", "profile bins across the box", low=8, kind=int)] + COMMON
+    presets = {"default": {},
+               "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240}}
+    tradeoff_metrics = ("rough_liquid_temperature", "rough_density_overshoot")
+
+    @classmethod
+    def check(cls, params):
+        kinds = [k.strip() for k in str(params["kinds"]).split(",") if k.strip()]
+        bad = [k for k in kinds if k not in WALL_KINDS]
+        if not kinds or bad:
+            from frame import ValidationError
+            raise ValidationError(f"mdpd.wall: kinds must be a comma-separated subset of {', '.join(WALL_KINDS)}, "
+                                  f"got {params['kinds']!r}")
+        if params["L_z"] - 2 * params["wall"] < 3.0:
+            from frame import ValidationError
+            raise ValidationError("mdpd.wall: the channel L_z - 2 wall must be at least 3 r_c")
+
+    def kinds(self):
+        return [k.strip() for k in str(self.params["kinds"]).split(",") if k.strip()]
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_warm"] + p["n_equil"] + len(self.kinds()) * (p["n_relax"] + p["n_steps"])
+
+    def walled(self, liquid, kind):
+        """(system, force field, fixed group) of one wall kind from the equilibrated liquid."""
+        from .walls import confinement_term, cut_walls, tether_term
+        p = self.params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        if kind == "fcc":
+            keep = (liquid.positions[:, 2] >= lo) & (liquid.positions[:, 2] <= hi)
+            L = liquid.box.lengths
+            sites = np.vstack([fcc100_wall(L, 0.0, lo, p["rho"]), fcc100_wall(L, hi, L[2], p["rho"])])
+            pos = np.vstack([liquid.positions[keep], sites])
+            n_l = int(keep.sum())
+            vel = np.vstack([liquid.velocities[keep], np.zeros_like(sites)])
+            types = np.concatenate([np.zeros(n_l, int), np.ones(len(sites), int)])
+            s = System(pos, Box(L, [True, True, False]), velocities=vel, masses=np.ones(len(pos)), types=types,
+                       type_names=["A", "S"], groups={"wall": np.arange(n_l, len(pos)), "liquid": np.arange(n_l)},
+                       units="dpd")
+        else:
+            s = cut_walls(liquid, lo, hi)
+        terms = [mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"], force_weight=p["force_weight"],
+                           types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
+                 confinement_term(lo, hi, d=p["d"], k=p["B"])]
+        if kind == "rough":
+            terms.append(tether_term(k_s=p["k_s"]))
+        return s, ForceField(terms), (None if kind == "rough" else "wall")
+
+    def execute(self, out, progress):
+        p = self.params
+        L = np.array([p["L_x"], p["L_y"], p["L_z"]])
+        n = int(round(p["rho"] * L.prod()))
+        perf = {}
+        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf, "wall liquid",
+                                  p["n_equil"])
+        res, files, self._profiles = {}, {}, {}
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        for kind in self.kinds():
+            s, ff, fixed = self.walled(liquid, kind)
+            be = self.make_backend()
+            integ = DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + 10, lam=p["lam"],
+                                      noise=p["noise"], fixed=fixed)
+            relax = Simulation(s, ff, integ, backend=be, progress=progress, label=f"mdpd.wall {kind} relax")
+            relax.run(p["n_relax"])
+            s = relax.to_system()
+            s.step, s.time = 0, 0.0
+            prof = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name=f"{kind}_profile")
+            traj = os.path.join(out, f"trajectory_{kind}.h5") if out else None
+            integ = DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + 20, lam=p["lam"],
+                                      noise=p["noise"], fixed=fixed)
+            sim = Simulation(s, ff, integ, backend=be, observables=[prof], trajectory=traj,
+                             trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
+                             label=f"mdpd.wall {kind}")
+            try:
+                sim.run(p["n_steps"])
+            finally:
+                sim.close()
+            perf[kind] = sim.performance()
+            r = sim.results()
+            z, rho, rho_e = r[f"{kind}_profile_z"].value, r[f"{kind}_profile_density"].value, \
+                r[f"{kind}_profile_density"].error
+            T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
+            self._profiles[kind] = (z, rho, rho_e, T, T_e)
+            inside = (z > lo + 0.5) & (z < hi - 0.5)
+            centre = np.abs(z - 0.5 * p["L_z"]) < 0.25 * (hi - lo)
+            near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
+            rc = float(np.mean(rho[centre]))
+            k = np.flatnonzero(near)[np.argmax(rho[near])]
+            res[f"{kind}_centre_density"] = Result(rc, float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
+                                                   "r_c^-3", "liquid density in the middle half of the channel")
+            res[f"{kind}_density_overshoot"] = Result(float(rho[k] / rc - 1.0), float(rho_e[k] / rc), "",
+                                                      "largest liquid density within 1.5 r_c of an interface, "
+                                                      "relative to the centre, minus 1")
+            w = np.where(inside & np.isfinite(T), rho, 0.0)
+            tl = float(np.sum(w * np.nan_to_num(T)) / np.sum(w))
+            te = float(np.sqrt(np.sum((w * np.nan_to_num(T_e)) ** 2)) / np.sum(w))
+            res[f"{kind}_liquid_temperature"] = Result(tl, te, "k_BT", "density-weighted mean of the liquid's "
+                                                       "temperature profile inside the channel")
+            dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
+            res[f"{kind}_temperature_max_deviation"] = Result(float(np.nanmax(dev)), None, "sigma",
+                                                              "largest |T(z) - kT| of a channel bin in its error")
+            if traj:
+                files[f"trajectory_{kind}"] = traj
+        res["n_particles"] = Result(n)
+        return res, files, perf
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        p = self.params
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+        for kind, (z, rho, rho_e, T, T_e) in self._profiles.items():
+            ax[0].errorbar(z, rho, rho_e, ms=2, fmt="-o", label=kind)
+            ax[1].errorbar(z, T, T_e, ms=2, fmt="-o", label=kind)
+        for a in ax:
+            for zz in (p["wall"], p["L_z"] - p["wall"]):
+                a.axvline(zz, color="k", lw=0.5, ls="--")
+            a.set_xlabel("z [r_c]")
+            a.legend()
+        ax[0].set_ylabel("liquid density [r_c^-3]")
+        ax[1].set_ylabel("liquid temperature [k_BT]")
+        ax[1].axhline(p["kT"], color="k", lw=0.5)
+        ax[0].set_title(f"A_sl = {p['A_sl']:g}, k_s = {p['k_s']:g}; walls beyond the dashed lines")
+        fig.tight_layout()
+        path = os.path.join(out, "mdpd_wall.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}
