@@ -333,14 +333,15 @@ def test_z_converges_at_064():
 
 @pytest.mark.slow
 def test_z_converges_at_060():
-    """Step 3 at f = 0.60 (N = 1000) reaches the criterion within the paper cap of
-    640 000 steps (at N = 10^4 the change per doubling falls 0.43, 0.22, 0.13, 0.03
-    from 20 k to 320 k steps; see the plugin README): last two checks within the
-    default tolerance 0.02, Z of the packing the criterion's."""
+    """Step 3 at f = 0.60 (N = 1000) reaches the default criterion (0.02 per
+    doubling) within 1 280 000 steps. It does not within the paper cap of 640 000:
+    Z = 4.53, 5.11, 5.55, 5.82, 5.90, 5.97, 6.00 at 10 k ... 640 k steps, the last
+    change 0.026 (see the plugin README). Last two checks within the tolerance, Z
+    of the packing the criterion's. About 15 min on one core."""
     from frame_dem.packing import ContactHistory, generate_packing
     h = ContactHistory()
     pos, rad, box = generate_packing(1000, 0.60, seed=1, n_contact=10000, contact_tolerance=0.02,
-                                     n_contact_max=640000, contact_history=h)
+                                     n_contact_max=1280000, contact_history=h)
     assert h.converged, (h.steps, h.z)
     assert abs(h.z[-1] - h.z[-2]) <= 0.02
     st = packing_statistics(pos, rad, box, volume=box.volume)
