@@ -131,3 +131,22 @@ def test_wall_scene_refuses_bad_kinds():
         frame.scene("mdpd.wall", kinds="rough,glass")
     with pytest.raises(frame.ValidationError, match="channel"):
         frame.scene("mdpd.wall", L_z=6.0, wall=2.0)
+
+
+def test_couette_between_moving_rough_walls(tmp_path):
+    """Tether points moving at ±U = ±1 (4.13 with u): a linear v_x(z) through zero
+    at the channel centre, the liquid at k_BT under shear, and Navier slip lengths
+    (4.18) of a fraction of r_c, positive for partial wetting (A_sl = −35) as the
+    thesis reports (negative only for complete wetting)."""
+    kw = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=400, n_steps=1500, kinds="rough",
+              shear_velocity=1.0, bins=50)
+    res = frame.scene("mdpd.wall", **kw).run(out=str(tmp_path / "c"), progress=False)
+    b = res["rough_shear_rate"]
+    assert b.value == pytest.approx(2.0 / 6.0, rel=0.5) and b.error < 0.1 * b.value   # walls 6 r_c apart, with slip
+    for side in ("lower", "upper"):
+        ls = res[f"rough_slip_length_{side}"]
+        assert 0 < ls.value < 1.0 and ls.error < 0.5, (side, ls)
+    t = res["rough_liquid_temperature"]
+    assert abs(t.value - 1.0) < 0.015 + 3 * t.error
+    with pytest.raises(frame.ValidationError, match="only rough"):
+        frame.scene("mdpd.wall", kinds="rough,fcc", shear_velocity=0.5)

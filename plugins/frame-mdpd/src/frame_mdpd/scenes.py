@@ -561,7 +561,9 @@ class MDPDWall(MDPDScene):
                   Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
                   Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
                   Param("n_steps", 2000, "", "sampled steps per wall kind", low=10, kind=int),
-                  Param("bins", 70, "", "profile bins across the box", low=8, kind=int)] + COMMON
+                  Param("bins", 70, "", "profile bins across the box", low=8, kind=int),
+                  Param("shear_velocity", 0.0, "r_c/tau", "Couette: the tether points of the upper wall move at "
+                        "+U and of the lower at -U along x (rough walls only); slip lengths (4.18)", low=0)] + COMMON
     presets = {"default": {},
                "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240}}
     tradeoff_metrics = ("rough_liquid_temperature", "rough_density_overshoot")
@@ -577,6 +579,10 @@ class MDPDWall(MDPDScene):
         if params["L_z"] - 2 * params["wall"] < 3.0:
             from frame import ValidationError
             raise ValidationError("mdpd.wall: the channel L_z - 2 wall must be at least 3 r_c")
+        if params["shear_velocity"] > 0 and any(k != "rough" for k in kinds):
+            from frame import ValidationError
+            raise ValidationError("mdpd.wall: only rough (tethered) walls move; with shear_velocity > 0 use "
+                                  "kinds=rough")
 
     def kinds(self):
         return [k.strip() for k in str(self.params["kinds"]).split(",") if k.strip()]
@@ -602,7 +608,10 @@ class MDPDWall(MDPDScene):
                        type_names=["A", "S"], groups={"wall": np.arange(n_l, len(pos)), "liquid": np.arange(n_l)},
                        units="dpd")
         else:
-            s = cut_walls(liquid, lo, hi)
+            U = p["shear_velocity"]
+            mid = 0.5 * p["L_z"]
+            s = cut_walls(liquid, lo, hi, tether_velocity=(lambda x: np.where(x[:, 2:3] > mid, 1.0, -1.0)
+                                                            * np.array([U, 0.0, 0.0])) if U > 0 else None)
         terms = [mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"], force_weight=p["force_weight"],
                            types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
                  confinement_term(lo, hi, d=p["d"], k=p["B"])]
@@ -645,6 +654,8 @@ class MDPDWall(MDPDScene):
                 r[f"{kind}_profile_density"].error
             T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
             self._profiles[kind] = (z, rho, rho_e, T, T_e)
+            self._velocity = getattr(self, "_velocity", {})
+            self._velocity[kind] = (r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error)
             inside = (z > lo + 0.5) & (z < hi - 0.5)
             centre = np.abs(z - 0.5 * p["L_z"]) < 0.25 * (hi - lo)
             near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
@@ -663,17 +674,50 @@ class MDPDWall(MDPDScene):
             dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
             res[f"{kind}_temperature_max_deviation"] = Result(float(np.nanmax(dev)), None, "sigma",
                                                               "largest |T(z) - kT| of a channel bin in its error")
+            if p["shear_velocity"] > 0:
+                res.update(self.slip(kind, r, lo, hi, p["shear_velocity"]))
             if traj:
                 files[f"trajectory_{kind}"] = traj
         res["n_particles"] = Result(n)
         return res, files, perf
+
+    def slip(self, kind, r, lo, hi, U):
+        """Couette: a straight line fitted (weighted) to the liquid's v_x(z) more than
+        1 r_c from both interfaces; Navier slip lengths (4.18) at each wall,
+        v(z_int) − U_w = L_s ∂v/∂z with the outward sign at each wall (positive: the
+        liquid slips; negative: it reaches the wall speed inside the liquid)."""
+        z = r[f"{kind}_profile_z"].value
+        v, ve = r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error
+        core = (z > lo + 1.0) & (z < hi - 1.0) & np.isfinite(v) & (ve > 0)
+        w = 1.0 / ve[core] ** 2
+        A = np.vstack([np.ones(core.sum()), z[core]]).T
+        cov = np.linalg.inv(A.T @ (A * w[:, None]))
+        a, b = cov @ (A.T @ (w * v[core]))
+        out = {f"{kind}_shear_rate": Result(float(b), float(np.sqrt(cov[1, 1])), "1/tau",
+                                            f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})")}
+        for side, zw, uw, sgn in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
+            vz = a + b * zw
+            ls = sgn * (vz - uw) / b
+            g = np.array([1.0, zw])
+            dvz = float(np.sqrt(g @ cov @ g))
+            err = float(abs(ls) * np.hypot(dvz / max(abs(vz - uw), 1e-12), np.sqrt(cov[1, 1]) / abs(b)))
+            out[f"{kind}_slip_length_{side}"] = Result(float(ls), err, "r_c", "Navier slip length (4.18)")
+        return out
 
     def plot(self, results, out):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         p = self.params
-        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+        fig, ax = plt.subplots(1, 3 if p["shear_velocity"] > 0 else 2, figsize=(16 if p["shear_velocity"] > 0
+                                                                                  else 11, 4))
+        if p["shear_velocity"] > 0:
+            for kind in self._profiles:
+                ax[2].errorbar(self._profiles[kind][0], self._velocity[kind][0], self._velocity[kind][1], ms=2,
+                               fmt="o", label=f"{kind}: v_x(z)")
+            ax[2].axhline(p["shear_velocity"], color="k", lw=0.5)
+            ax[2].axhline(-p["shear_velocity"], color="k", lw=0.5)
+            ax[2].set_ylabel("v_x [r_c/tau]")
         for kind, (z, rho, rho_e, T, T_e) in self._profiles.items():
             ax[0].errorbar(z, rho, rho_e, ms=2, fmt="-o", label=kind)
             ax[1].errorbar(z, T, T_e, ms=2, fmt="-o", label=kind)
