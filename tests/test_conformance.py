@@ -189,6 +189,70 @@ def test_restart_continues_exactly(backend, kind, tmp_path):
         f"{backend}-{kind}: restart differs by {np.abs(xa.positions - xc.positions).max():.3g}"
 
 
+# ------------------------------------------------------------------ integrators
+def _integrator_pairs():
+    out = []
+    for (backend, name) in sorted(REG.table("integrator_impls")):
+        cls = REG.integrator(name)
+        marks = [] if cls.example() is not None else [pytest.mark.skip(reason=f"{name} declares no example")]
+        out.append(pytest.param(backend, name, id=f"{backend}-{name}", marks=marks))
+    return out
+
+
+INTEGRATOR_PAIRS = _integrator_pairs()
+
+
+def _integrator_sim(backend, name, tmp=None, **kw):
+    s, ff, integ = REG.integrator(name).example()
+    return frame.Simulation(s, ff, integ, backend=_backend(backend, **kw.pop("extra", {})), registry=REG, **kw)
+
+
+@pytest.mark.parametrize("backend,name", INTEGRATOR_PAIRS)
+def test_integrator_restart_continues_exactly(backend, name, tmp_path):
+    a = _integrator_sim(backend, name)
+    a.run(30)
+    ck = str(tmp_path / "ck.h5")
+    b = _integrator_sim(backend, name, checkpoint=ck)
+    b.run(15)
+    b.save_checkpoint(ck)
+    c = _integrator_sim(backend, name, checkpoint=ck, restart=True)
+    c.run(15)
+    xa, xc = a.to_system(), c.to_system()
+    assert np.array_equal(xa.positions, xc.positions) and np.array_equal(xa.velocities, xc.velocities)
+
+
+@pytest.mark.parametrize("backend,name", INTEGRATOR_PAIRS)
+def test_integrator_thread_count_independent(backend, name):
+    cls = REG.backend(backend)
+    if "threads" not in backend_options(cls) or "platform" in backend_options(cls):
+        pytest.skip(f"backend {backend!r}: no thread-independence promise to check (threads option on numba only)")
+    a, b = _integrator_sim(backend, name, extra={"threads": 1}), _integrator_sim(backend, name, extra={"threads": 2})
+    a.run(30)
+    b.run(30)
+    assert np.array_equal(a.to_system().positions, b.to_system().positions)
+    assert np.array_equal(a.to_system().velocities, b.to_system().velocities)
+
+
+@pytest.mark.parametrize("backend,name", INTEGRATOR_PAIRS)
+def test_integrator_matches_reference_backend(backend, name):
+    impls = REG.table("integrator_impls")
+    s, ff, _ = REG.integrator(name).example()
+    if backend == "reference" or ("reference", name) not in impls or any(
+            ("reference", t.kind) not in REG.table("term_impls") for t in ff):
+        pytest.skip("no reference-backend counterpart of this integrator and force field")
+    impl = REG.integrator_impl(backend, name)
+    integ = REG.integrator(name).example()[2]
+    if getattr(integ, "kT", 0) and getattr(integ, "gamma", 0) and getattr(impl, "random_stream", "keyed") != "keyed":
+        pytest.skip(f"{backend}-{name} draws its own random numbers (not frame's keyed stream)")
+    a, r = _integrator_sim(backend, name), _integrator_sim("reference", name)
+    a.run(20)
+    r.run(20)
+    xa, xr = a.to_system(), r.to_system()
+    d = s.box.minimum_image(xa.positions - xr.positions)
+    assert np.abs(d).max() < 1e-8, np.abs(d).max()
+    np.testing.assert_allclose(xa.velocities, xr.velocities, rtol=0, atol=1e-7)
+
+
 def regenerate():
     """Write tests/data/conformance/<kind>.json for kinds without a reference-backend implementation."""
     os.makedirs(DATA, exist_ok=True)

@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from .errors import ValidationError
 
 
@@ -29,6 +31,14 @@ class Integrator:
     #: quantities its implementations give through ``provide`` (frame.api)
     provides = ()
 
+    @classmethod
+    def example(cls):
+        """(System, ForceField, Integrator): a small run the conformance suite puts
+        through every backend implementing this integrator (restart equality,
+        thread-count independence, agreement with the reference backend); None
+        when the integrator declares none."""
+        return None
+
     def validate(self, system) -> None:
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
             raise ValidationError(f"{self.name}: time step dt must be finite and > 0, got {self.dt!r}")
@@ -39,9 +49,21 @@ class Integrator:
         return {"name": self.name, **asdict(self)}
 
 
+def _lj_example():
+    from .forcefield import ForceField
+    from .terms import LJ_SPEC
+    s, t = LJ_SPEC.example()
+    return s, ForceField([t])
+
+
 @dataclass
 class VelocityVerlet(Integrator):
     name = "velocity_verlet"
+
+    @classmethod
+    def example(cls):
+        s, ff = _lj_example()
+        return s, ff, cls(dt=0.002)
 
 
 @dataclass
@@ -51,6 +73,13 @@ class Langevin(Integrator):
     group: str = "all"
     seed: int = 0
     name = "langevin"
+
+    @classmethod
+    def example(cls):
+        s, ff = _lj_example()
+        s.groups["half"] = np.arange(0, s.n, 2)
+        s.groups["held"] = np.array([1, 7])
+        return s, ff, cls(dt=0.002, kT=1.2, gamma=2.0, group="half", seed=5, fixed="held")
 
     def validate(self, system) -> None:
         super().validate(system)

@@ -455,7 +455,11 @@ class OpenMMLJ:
 
 # ----------------------------------------------------------- integrators
 class OpenMMVerletLangevin:
-    """Velocity Verlet / BAOAB Langevin on a mask, as a CustomIntegrator."""
+    """Velocity Verlet / BAOAB Langevin on a mask, as a CustomIntegrator. Its
+    Langevin noise is OpenMM's own (``random_stream``), not frame's keyed one:
+    statistically the same process, not the same trajectory as numba's."""
+
+    random_stream = "platform"
 
     def __init__(self, integrator, engine):
         mm = _mm()

@@ -78,6 +78,12 @@ class CosineShear(frame.Integrator):
     seed: int = 0
     name = "cosine_shear"
 
+    @classmethod
+    def example(cls):
+        from .forcefield import LJ_MOLECULAR_SPEC, propane_forcefield
+        s, _ = LJ_MOLECULAR_SPEC.example()
+        return s, propane_forcefield(), cls(dt=0.001, kT=1.2471, gamma=2.0, amplitude=0.5, seed=3)
+
     def validate(self, system) -> None:
         super().validate(system)
         system.group(self.group)

@@ -36,6 +36,14 @@ class Overdamped(Integrator):
     seed: int = 0
     name = "dem_overdamped"
 
+    @classmethod
+    def example(cls):
+        from frame import ForceField
+
+        from .terms import REPULSION_SPEC
+        s, t = REPULSION_SPEC.example()[:2]
+        return s, ForceField([t]), cls(dt=1e-3, kT=0.5, seed=4)
+
     def validate(self, system):
         super().validate(system)
         if not (self.gamma > 0 and math.isfinite(self.gamma)):
@@ -63,6 +71,14 @@ class Damped(Integrator):
     seed: int = 0
     name = "dem_damped"
 
+    @classmethod
+    def example(cls):
+        from frame import ForceField
+
+        from .terms import CONTACT_SPEC
+        s, t = CONTACT_SPEC.example()[:2]
+        return s, ForceField([t]), cls(dt=1e-3, gamma=1.0, kT=0.2, seed=6)
+
     def validate(self, system):
         super().validate(system)
         if not (self.gamma >= 0 and math.isfinite(self.gamma)):
@@ -84,6 +100,15 @@ class Pressing(Integrator):
     die: str | None = None
     name = "dem_pressing"
     provides = ("punch_velocity",)
+
+    @classmethod
+    def example(cls):
+        from frame import ForceField, Term
+
+        from .terms import DIE_SPEC
+        s, die = DIE_SPEC.example()[:2]
+        return s, ForceField([Term("dem_coube", params={"damping": 0.5}), die]), cls(dt=0.01, pressure=0.5,
+                                                                                       punch_speed=0.05)
 
     def validate(self, system):
         super().validate(system)

@@ -43,6 +43,14 @@ class DPDVelocityVerlet(Integrator):
     name = "dpd_vv"
     provides = ("dpd_drift_kinetic", "dpd_step_thermostat")
 
+    @classmethod
+    def example(cls):
+        from frame import ForceField
+
+        from .terms import MDPD_SPEC
+        s, t = MDPD_SPEC.example()
+        return s, ForceField([t]), cls(dt=0.005, kT=1.0, gamma=4.5, seed=3)
+
     def validate(self, system) -> None:
         super().validate(system)
         for k in ("kT", "gamma"):
