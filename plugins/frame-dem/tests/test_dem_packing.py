@@ -332,21 +332,22 @@ def test_z_converges_at_064():
 
 
 @pytest.mark.slow
-def test_z_converges_at_060():
-    """Step 3 at f = 0.60 (N = 1000) reaches the default criterion (0.02 per
-    doubling) within 1 280 000 steps. It does not within the paper cap of 640 000:
-    Z = 4.53, 5.11, 5.55, 5.82, 5.90, 5.97, 6.00 at 10 k ... 640 k steps, the last
-    change 0.026 (see the plugin README). Last two checks within the tolerance, Z
-    of the packing the criterion's. About 15 min on one core."""
+def test_z_at_060_creeps_less_than_003_per_doubling():
+    """At f = 0.60 (N = 1000) Z does not converge to the default tolerance: it creeps
+    up logarithmically, Z = 4.53, 5.11, 5.55, 5.82, 5.90, 5.97, 6.00, 6.02 at 10 k ...
+    1.28 M steps (changes 0.070, 0.026, 0.024 over the last three doublings; at
+    N = 10^4: 0.031, 0.030 from 160 k to 640 k). What holds and is checked here: by
+    640 k steps the change per doubling is within 0.03, Z of the packing the
+    criterion's, above 5.95, fully connected. About 4 min on one core."""
     from frame_dem.packing import ContactHistory, generate_packing
     h = ContactHistory()
-    pos, rad, box = generate_packing(1000, 0.60, seed=1, n_contact=10000, contact_tolerance=0.02,
-                                     n_contact_max=1280000, contact_history=h)
+    pos, rad, box = generate_packing(1000, 0.60, seed=1, n_contact=10000, contact_tolerance=0.03,
+                                     n_contact_max=640000, contact_history=h)
     assert h.converged, (h.steps, h.z)
-    assert abs(h.z[-1] - h.z[-2]) <= 0.02
+    assert abs(h.z[-1] - h.z[-2]) <= 0.03 and h.steps[-1] >= 320000      # not before the creep regime
     st = packing_statistics(pos, rad, box, volume=box.volume)
     assert st["mean_coordination"] == pytest.approx(h.z[-1])
-    assert st["mean_coordination"] > 5.8 and st["connected_fraction"] > 0.99
+    assert st["mean_coordination"] > 5.95 and st["connected_fraction"] > 0.99
 
 
 def test_a_block_cut_short_by_the_cap_is_not_a_convergence():
