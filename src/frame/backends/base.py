@@ -24,15 +24,19 @@ FORCE_PASS = {"energy": "energy", "virial": "virial", "per_particle_energy": "en
 
 
 def force_pass_needs(requires) -> frozenset:
-    """The force-pass flags ('energy', 'virial') that a set of requirements implies.
+    """The force-pass flags ('energy', 'virial', 'per_particle') that a set of
+    requirements implies. 'per_particle': the pass must leave per-particle
+    energies/virials (each pair split half and half), not only totals.
     Requirements not listed in FORCE_PASS that a term or integrator provides
-    (see Engine.fetch) are assumed to need both."""
+    (see Engine.fetch) are assumed to need all three."""
     out = set()
     for r in requires:
         if r in FORCE_PASS:
             out.add(FORCE_PASS[r])
+            if r.startswith("per_particle"):
+                out.add("per_particle")
         elif r not in REQUIREMENTS:
-            out |= {"energy", "virial"}
+            out |= {"energy", "virial", "per_particle"}
     return frozenset(out)
 
 

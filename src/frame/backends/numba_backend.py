@@ -240,7 +240,11 @@ class NumbaEngine(Engine):
         return self._orig_list
 
     # ---------------------------------------------------------------- forces
+    #: terms that can, skip per-particle energies/virials when False (totals only)
+    per_particle = True
+
     def compute_forces(self, need_energy=False, need_virial=False):
+        self._totals_only = not self.per_particle and (need_energy or need_virial)
         self.ensure_neighbors()
         self.force[:] = 0.0
         e_tot = 0.0
@@ -262,11 +266,16 @@ class NumbaEngine(Engine):
     # ------------------------------------------------------------------ run
     def _advance(self, n, need):
         self._set_threads()
-        for k in range(n):
-            nd = need if k == n - 1 else frozenset()
-            self.integ.step(self, "energy" in nd, "virial" in nd)
-            self.step += 1
-            self.time += self.integrator.dt
+        try:
+            for k in range(n):
+                nd = need if k == n - 1 else frozenset()
+                # a sampling pass that needs only totals may skip the per-particle split
+                self.per_particle = "per_particle" in nd
+                self.integ.step(self, "energy" in nd, "virial" in nd)
+                self.step += 1
+                self.time += self.integrator.dt
+        finally:
+            self.per_particle = True
 
     def _raw(self):
         return self.pos, self.vel
@@ -284,7 +293,8 @@ class NumbaEngine(Engine):
         requires = set(requires)
         extra_names = requires - set(REQUIREMENTS)
         if (("energy" in requires and self.energy is None) or ("virial" in requires and self.virial is None)
-                or (extra_names and (self.energy is None or self.virial is None))):
+                or (extra_names and (self.energy is None or self.virial is None
+                                     or getattr(self, "_totals_only", False)))):
             self.compute_forces(need_energy=True, need_virial=True)
         extra = {k: self.provide(k) for k in extra_names}
         return State(extra=extra,
@@ -413,6 +423,10 @@ class NumbaLJ:
             if not (need_energy or need_virial):
                 kernel = K.lj_uniform_half_forces_serial if serial else K.lj_uniform_half_forces
                 kernel(*sched, c12, c6, rc2, self._f_s, e_s, w_s)
+            elif not eng.per_particle:
+                # totals only: each pair's whole energy and virial on its row particle (no writes to j)
+                kernel = K.lj_uniform_half_totals_serial if serial else K.lj_uniform_half_totals
+                kernel(*sched, c12, c6, rc2, shift, self._f_s, e_s, w_s, need_energy, need_virial)
             else:
                 kernel = K.lj_uniform_half_serial if serial else K.lj_uniform_half
                 kernel(*sched, c12, c6, rc2, shift, self._f_s, e_s, w_s, need_energy, need_virial)
@@ -423,11 +437,12 @@ class NumbaLJ:
         K.scatter_add_rows(self._f_s, eng.order, eng.force)
         e = float(np.sum(e_s)) if need_energy else 0.0
         w = sym6_to_3x3(w_s.sum(axis=0)) if need_virial else None
-        if need_energy:
+        split = eng.per_particle or self.uniform is None or h.chunk_start is not None
+        if need_energy and split:
             self._e[eng.order] = e_s
-        if need_virial:
+        if need_virial and split:
             self._w[eng.order] = w_s
-        self._have = (need_energy, need_virial)
+        self._have = (need_energy and split, need_virial and split)
         return e, w
 
     def _chunked(self, eng, h, need_energy, need_virial, e_s, w_s):

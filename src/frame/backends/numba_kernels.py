@@ -136,6 +136,56 @@ def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c
         force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
 
 
+@njit(inline="always", fastmath=True, cache=True)
+def _lj_cell_uniform_totals(c, pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, force,
+                            energy_i, virial_i, need_energy, need_virial):
+    """:func:`_lj_cell_uniform` for a pass that needs only the total energy and
+    virial: each pair's whole energy and virial go to its row particle, kept in
+    registers (the per-particle split is not formed; the sums are the same)."""
+    box = box_scalars(lengths, periodic)
+    for i in range(cell_start[c], cell_start[c + 1]):
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        fx = 0.0; fy = 0.0; fz = 0.0
+        ei = 0.0; w0 = 0.0; w1 = 0.0; w2 = 0.0; w3 = 0.0; w4 = 0.0; w5 = 0.0
+        row = half[i]
+        for m in range(counts[i]):
+            j = row[m]
+            dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
+            fr, u = _lj_pair(dx * dx + dy * dy + dz * dz, c12, c6, rc2, shift, 1.0)
+            gx = fr * dx; gy = fr * dy; gz = fr * dz
+            fx += gx; fy += gy; fz += gz
+            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            ei += u
+            w0 += gx * dx; w1 += gx * dy; w2 += gx * dz
+            w3 += gy * dy; w4 += gy * dz; w5 += gz * dz
+        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        if need_energy:
+            energy_i[i] += 2.0 * ei
+        if need_virial:
+            virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+            virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def lj_uniform_half_totals(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
+                           c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+    """:func:`lj_uniform_half` for totals only (see :func:`_lj_cell_uniform_totals`)."""
+    for k in range(class_start.shape[0] - 1):
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                _lj_cell_uniform_totals(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6,
+                                        rc2, shift, force, energy_i, virial_i, need_energy, need_virial)
+
+
+@njit(fastmath=True, cache=True)
+def lj_uniform_half_totals_serial(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
+                                  half, c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+    """:func:`lj_uniform_half_totals` on one thread (same cell order, same bits)."""
+    for q in range(class_cells.shape[0]):
+        _lj_cell_uniform_totals(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
+                                shift, force, energy_i, virial_i, need_energy, need_virial)
+
+
 @njit(parallel=True, fastmath=True, cache=True)
 def lj_uniform_half(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
                     c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
