@@ -93,6 +93,10 @@ class NeighborList(Protocol):
     counts: np.ndarray
     half: np.ndarray
     version: int
+    cell_start: np.ndarray
+    class_start: np.ndarray
+    unit_start: np.ndarray
+    class_cells: np.ndarray
     chunk_start: Any
 
     def schedule(self) -> tuple: ...
