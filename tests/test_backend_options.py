@@ -47,3 +47,10 @@ def test_resume_refuses_other_backend_options(tmp_path):
     r = subprocess.run([sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--resume", out, "--backend-option",
                         "skin=0.4", "--quiet"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "backend options" in r.stderr
+
+
+def test_cli_output_into_a_closed_pipe_is_not_an_error():
+    """``frame show SCENE | head -1``: no 'error', no word of checkpoints, exit 0."""
+    r = subprocess.run(f"{sys.executable} -m frame.cli show mdpd.slab | head -1", shell=True, capture_output=True,
+                       text=True, timeout=120)
+    assert r.stdout.startswith("mdpd.slab") and "error" not in r.stderr, r.stderr

@@ -287,10 +287,20 @@ def main(argv=None) -> int:
             traceback.print_exc()
         print(f"frame: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (``frame show X | head``): not an error of the run
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 0
     except OSError as exc:
         if args.debug:
             traceback.print_exc()
         what = "disk full: " if exc.errno == errno.ENOSPC else ""
+        if getattr(args, "cmd", None) != "run":
+            print(f"frame: error: {what}{exc}", file=sys.stderr)
+            return 1
         print(f"frame: error: {what}{exc}; the checkpoints written so far are intact "
               f"(resume with --resume once the cause is fixed)", file=sys.stderr)
         return 1
