@@ -50,7 +50,10 @@ def test_resume_refuses_other_backend_options(tmp_path):
 
 
 def test_cli_output_into_a_closed_pipe_is_not_an_error():
-    """``frame show SCENE | head -1``: no 'error', no word of checkpoints, exit 0."""
-    r = subprocess.run(f"{sys.executable} -m frame.cli show mdpd.slab | head -1", shell=True, capture_output=True,
-                       text=True, timeout=120)
-    assert r.stdout.startswith("mdpd.slab") and "error" not in r.stderr, r.stderr
+    """The reader of ``frame show`` goes away before it writes (as ``| head`` does):
+    exit 0, no 'error', no word of checkpoints."""
+    p = subprocess.Popen([sys.executable, "-m", "frame.cli", "show", "mdpd.slab"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    p.stdout.close()                       # before the child (still importing) writes a byte
+    err = p.stderr.read()
+    assert p.wait(timeout=120) == 0 and "error" not in err and "checkpoint" not in err, err
