@@ -154,9 +154,33 @@ class Engine:
     def to_system(self):
         raise NotImplementedError
 
+    # -- the compiled implementations (frame.api) ------------------------------
+    def implementations(self) -> list:
+        """The compiled term implementations, then the integrator's (subclasses
+        keep them in ``terms`` and ``integ_impl``)."""
+        integ = getattr(self, "integ_impl", None)
+        return list(getattr(self, "terms", [])) + ([integ] if integ is not None else [])
+
+    def attach_all(self) -> None:
+        """Phase 2 of the build: ``impl.attach(self)`` on every implementation that has it."""
+        for impl in self.implementations():
+            attach = getattr(impl, "attach", None)
+            if attach is not None:
+                attach(self)
+
+    def providers(self, capability: str) -> list:
+        """The compiled implementations (terms, then the integrator) declaring ``capability``."""
+        return [impl for impl in self.implementations() if capability in getattr(impl, "capabilities", ())]
+
     def provide(self, name: str):
-        """A declared quantity ``name`` from the compiled terms / integrator (frame.api)."""
-        raise NotImplementedError
+        """A declared quantity ``name`` from the compiled terms / integrator (summed
+        over providers when several give arrays, e.g. per-particle virials)."""
+        vals = [v for v in (getattr(t, "provide", lambda n, e: None)(name, self) for t in self.implementations())
+                if v is not None]
+        if not vals:
+            from ..errors import ValidationError
+            raise ValidationError(f"nothing in this simulation provides {name!r} on backend {self.backend_name!r}")
+        return vals[0] if len(vals) == 1 else sum(vals[1:], vals[0])
 
     def set_positions(self, positions) -> None:
         """Replace the positions (same particles)."""

@@ -85,11 +85,7 @@ class NumbaEngine(Engine):
         self.r_list = self.r_cut + self.skin
         self._check_box()
         self.integ = registry.integrator_impl(self.impl_backend, integrator.name)(integrator, self)
-        # phase 2: each implementation sees the whole compiled set
-        for impl in self.terms + [self.integ]:
-            attach = getattr(impl, "attach", None)
-            if attach is not None:
-                attach(self)
+        self.attach_all()   # phase 2: each implementation sees the whole compiled set
         self.ref_pos = None
         self._orig_list = None
         self.n_builds = 0
@@ -151,9 +147,10 @@ class NumbaEngine(Engine):
                                   f"asked for {tuple(fields)} / {combine!r}")
         return h
 
-    def providers(self, capability: str) -> list:
-        return [impl for impl in self.terms + [getattr(self, "integ", None)]
-                if impl is not None and capability in getattr(impl, "capabilities", ())]
+    @property
+    def integ_impl(self):
+        """The integrator implementation (frame.backends.base.Engine.implementations)."""
+        return self.__dict__.get("integ")
 
     def set_timestep(self, dt: float) -> None:
         """Change the time step between steps (the integrator implementation's ``set_dt``)."""
@@ -279,15 +276,6 @@ class NumbaEngine(Engine):
 
     def _raw(self):
         return self.pos, self.vel
-
-    def provide(self, name):
-        """Extra data ``name`` from the terms and the integrator (summed over
-        providers when several give arrays, e.g. per-particle virials)."""
-        vals = [v for v in (getattr(t, "provide", lambda n, e: None)(name, self) for t in self.terms + [self.integ])
-                if v is not None]
-        if not vals:
-            raise ValidationError(f"nothing in this simulation provides {name!r} on backend {self.backend_name!r}")
-        return vals[0] if len(vals) == 1 else sum(vals[1:], vals[0])
 
     def fetch(self, requires) -> State:
         requires = set(requires)

@@ -134,11 +134,7 @@ class OpenMMEngine(Engine):
         if integrator.fixed is not None:
             self.movable[s.group(integrator.fixed)] = False
         self.integ_impl = registry.integrator_impl("openmm", integrator.name)(integrator, self)
-        # phase 2 (frame.api): each implementation sees the compiled set before the Context exists
-        for impl in self.terms + [self.integ_impl]:
-            attach = getattr(impl, "attach", None)
-            if attach is not None:
-                attach(self)
+        self.attach_all()   # phase 2 (frame.api): the compiled set, before the Context exists
         if self.builder.energy_only_groups:
             mask = (2 ** 32 - 1) & ~sum(1 << g for g in self.builder.energy_only_groups)
             self.integ_impl.omm_integrator.setIntegrationForceGroups(mask)
@@ -243,18 +239,6 @@ class OpenMMEngine(Engine):
             self.context.setPeriodicBoxVectors(mm.Vec3(L[0], 0, 0), mm.Vec3(0, L[1], 0), mm.Vec3(0, 0, L[2]))
         self.context.setPositions(x0)
         return w
-
-    def providers(self, capability: str) -> list:
-        """The compiled implementations (terms, then the integrator) declaring ``capability``."""
-        return [impl for impl in self.terms + [getattr(self, "integ_impl", None)]
-                if impl is not None and capability in getattr(impl, "capabilities", ())]
-
-    def provide(self, name):
-        vals = [v for v in (getattr(t, "provide", lambda n, e: None)(name, self)
-                            for t in self.terms + [self.integ_impl]) if v is not None]
-        if not vals:
-            raise ValidationError(f"nothing in this simulation provides {name!r} on backend {self.backend_name!r}")
-        return vals[0]
 
     def set_timestep(self, dt: float) -> None:
         """Change the time step between steps."""

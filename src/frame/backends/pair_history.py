@@ -109,6 +109,17 @@ def _store_to_slots(order, counts, half, slot_start, keys, values, out):
                     break
 
 
+@njit(inline="always", cache=True)
+def _keep(slots, o, all_slots):
+    """Slot ``o`` goes to the store: every slot, or one with a nonzero field."""
+    if all_slots:
+        return True
+    for f in range(slots.shape[1]):
+        if slots[o, f] != 0.0:
+            return True
+    return False
+
+
 @njit(cache=True)
 def _slots_to_store(order, counts, half, slot_start, slots, all_slots):
     """(keys, values) of the slots (those with a nonzero field unless ``all_slots``)."""
@@ -117,12 +128,7 @@ def _slots_to_store(order, counts, half, slot_start, slots, all_slots):
     k = 0
     for s in range(n):
         for m in range(counts[s]):
-            o = slot_start[s] + m
-            keep = all_slots
-            for f in range(nf):
-                if slots[o, f] != 0.0:
-                    keep = True
-            if keep:
+            if _keep(slots, slot_start[s] + m, all_slots):
                 k += 1
     keys = np.empty(k, dtype=np.int64)
     values = np.empty((k, nf))
@@ -131,11 +137,7 @@ def _slots_to_store(order, counts, half, slot_start, slots, all_slots):
         gi = order[s]
         for m in range(counts[s]):
             o = slot_start[s] + m
-            keep = all_slots
-            for f in range(nf):
-                if slots[o, f] != 0.0:
-                    keep = True
-            if keep:
+            if _keep(slots, o, all_slots):
                 gj = order[half[s, m]]
                 keys[k] = (gi if gi < gj else gj) * n + (gj if gi < gj else gi)
                 for f in range(nf):
