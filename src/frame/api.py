@@ -108,8 +108,9 @@ class NeighborList(Protocol):
 class ForceContext(Protocol):
     """What a term implementation's ``compute(ctx, need_energy, need_virial)`` sees.
 
-    n; step, time; positions, velocities (N, 3) [length], [length/time],
-    wrapped into the box; forces (N, 3) accumulator [force]: add, never
+    n; step, time (inside an integrator's step: the time of the new positions,
+    t + δt, while ``step`` is still the old step number); positions, velocities
+    (N, 3) [length], [length/time], wrapped into the box; forces (N, 3) accumulator [force]: add, never
     assign; masses, inv_masses (N,); types (N,) int; movable (N,) bool;
     lengths (3,), periodic (3,) bool; box (frame.Box); arrays: the system's
     per-particle arrays by name (e.g. ``"radius"``, the same array objects
@@ -150,7 +151,7 @@ class ForceContext(Protocol):
 class IntegratorContext(ForceContext, Protocol):
     """What an integrator implementation's ``step(ctx, need_energy, need_virial)`` sees:
     a :class:`ForceContext` plus the force evaluation it must call once per step
-    (after the positions moved), and the time step."""
+    (after the positions moved; ``time`` is then already t + δt), and the time step."""
 
     dt: float
 

@@ -268,9 +268,16 @@ class NumbaEngine(Engine):
                 nd = need if k == n - 1 else frozenset()
                 # a sampling pass that needs only totals may skip the per-particle split
                 self.per_particle = "per_particle" in nd
-                self.integ.step(self, "energy" in nd, "virial" in nd)
+                # every integrator evaluates the forces once per step, at the new
+                # positions: time-dependent terms (moving tethers) must see their time
+                t0 = self.time
+                self.time = t0 + self.integrator.dt
+                try:
+                    self.integ.step(self, "energy" in nd, "virial" in nd)
+                except BaseException:
+                    self.time = t0
+                    raise
                 self.step += 1
-                self.time += self.integrator.dt
         finally:
             self.per_particle = True
 

@@ -475,3 +475,89 @@ class TestArea(Observable):
                                                   float(block_average(lin)[1]), "k_BT/r_c^2",
                                                   "test-area (energy) route, ½(σ₊ + σ₋)")
         return out
+
+
+class DensityMap(Observable):
+    """Time-averaged number density of a group on a 2-D grid [r_c⁻³]: bins along
+    ``axes[0]`` × ``axes[1]``, averaged over the third axis, accumulated in
+    blocks of ``block`` samples (block maps give the errors of anything derived
+    from the map, e.g. a meniscus' circle fit). Each sample's row holds the
+    group's centre along ``axes[0]`` and, with ``region`` = (lo, hi) along
+    ``axes[0]``, the number of group particles inside it (a leak check: liquid
+    inside a piston).
+
+    Results: ``<name>_x``, ``<name>_z`` (bin centres), ``<name>_density`` (the
+    mean map, rows along ``axes[1]``)."""
+
+    name = "density_map"
+
+    def __init__(self, every=10, axes=("x", "z"), bins=(40, 40), group=None, block=50, region=None, skip=0,
+                 name=None):
+        super().__init__(every, name)
+        if len(axes) != 2 or any(a not in AXES for a in axes) or axes[0] == axes[1]:
+            raise ValidationError(f"density map: axes must be two different of x, y, z, got {axes!r}")
+        self.ax = (AXES[axes[0]], AXES[axes[1]])
+        self.bins = (int(bins[0]), int(bins[1]))
+        if min(self.bins) < 1 or int(block) < 1:
+            raise ValidationError("density map: bins and block must be >= 1")
+        self.group, self.block, self.region, self.skip = group, int(block), region, int(skip)
+        self.requires = frozenset({"positions"})
+        self.maps: list[np.ndarray] = []
+        self._acc = None
+        self._n = 0
+
+    def setup(self, sim):
+        box = sim.system.box
+        self.idx = None if self.group is None else sim.system.group(self.group)
+        self.L = (float(box.lengths[self.ax[0]]), float(box.lengths[self.ax[1]]))
+        third = [a for a in range(3) if a not in self.ax][0]
+        self.vbin = self.L[0] / self.bins[0] * self.L[1] / self.bins[1] * float(box.lengths[third])
+        if self._acc is None:
+            self._acc = np.zeros((self.bins[1], self.bins[0]))
+
+    def sample(self, st):
+        sel = slice(None) if self.idx is None else self.idx
+        p = np.asarray(st.positions)[sel]
+        u = np.clip(p[:, self.ax[0]] % self.L[0] / self.L[0] * self.bins[0], 0, self.bins[0] - 1).astype(np.int64)
+        w = np.clip(p[:, self.ax[1]] / self.L[1] * self.bins[1], 0, self.bins[1] - 1).astype(np.int64)
+        if len(self.steps) >= self.skip:
+            self._acc += np.bincount(w * self.bins[0] + u, minlength=self.bins[0] * self.bins[1]).reshape(
+                self.bins[1], self.bins[0])
+            self._n += 1
+            if self._n == self.block:
+                self.maps.append(self._acc / (self._n * self.vbin))
+                self._acc[:] = 0.0
+                self._n = 0
+        row = {"centre": float(p[:, self.ax[0]].mean())}
+        if self.region is not None:
+            x = p[:, self.ax[0]]
+            row["in_region"] = int(np.count_nonzero((x >= self.region[0]) & (x < self.region[1])))
+        return row
+
+    def block_maps(self) -> np.ndarray:
+        """(blocks, bins[1], bins[0]) completed block maps [r_c⁻³]."""
+        return np.asarray(self.maps)
+
+    def results(self):
+        if not self.maps:
+            return {}
+        nm = self.name
+        x = (np.arange(self.bins[0]) + 0.5) * self.L[0] / self.bins[0]
+        z = (np.arange(self.bins[1]) + 0.5) * self.L[1] / self.bins[1]
+        m = self.block_maps()
+        err = m.std(0, ddof=1) / np.sqrt(len(m)) if len(m) > 1 else np.full(m.shape[1:], np.nan)
+        return {f"{nm}_x": Result(x, None, "r_c"), f"{nm}_z": Result(z, None, "r_c"),
+                f"{nm}_density": Result(m.mean(0), err, "r_c^-3", f"mean of {len(m)} block maps")}
+
+    def get_state(self):
+        d = super().get_state()
+        d["maps"] = np.asarray(self.maps) if self.maps else np.zeros((0, self.bins[1], self.bins[0]))
+        d["acc"] = self._acc if self._acc is not None else np.zeros((self.bins[1], self.bins[0]))
+        d["acc_n"] = np.asarray(self._n)
+        return d
+
+    def set_state(self, d):
+        super().set_state({k: v for k, v in d.items() if k not in ("maps", "acc", "acc_n")})
+        self.maps = list(np.asarray(d.get("maps", [])))
+        self._acc = np.array(d["acc"], float) if "acc" in d else None
+        self._n = int(d.get("acc_n", 0))

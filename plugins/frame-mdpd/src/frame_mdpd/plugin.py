@@ -39,7 +39,8 @@ def register_integrator_implementations(register):
 
 @frame.hookimpl
 def register_observables(register):
-    from .observables import IKProfile, PressureTensor, Profile
+    from .observables import DensityMap, IKProfile, PressureTensor, Profile
+    register("mdpd_density_map", DensityMap)
     register("mdpd_pressure", PressureTensor)
     register("mdpd_profile", Profile)
     register("mdpd_ik_profile", IKProfile)
@@ -52,3 +53,6 @@ def register_scenes(register):
     register(MDPDSlab)
     register(MDPDPoiseuille)
     register(MDPDWall)
+    from .wetting_scenes import MDPDMeniscus, MDPDYoung
+    register(MDPDYoung)
+    register(MDPDMeniscus)

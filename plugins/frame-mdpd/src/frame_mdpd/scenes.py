@@ -25,6 +25,7 @@ from frame import (RDF, Box, ForceField, Param, Result, Scene, Simulation, Syste
 from .integrators import DPDVelocityVerlet
 from .observables import IKProfile, PressureTensor, Profile, TestArea, drift_result, fit_parabola
 from .terms import body_force_term, eos_liquid_density, mdpd_term, warren_eos
+from .walls import restart_clock
 
 COMMON = [
     Param("A", -40.0, "k_BT/r_c", "attraction amplitude"),
@@ -635,8 +636,7 @@ class MDPDWall(MDPDScene):
                                       noise=p["noise"], fixed=fixed)
             relax = Simulation(s, ff, integ, backend=be, progress=progress, label=f"mdpd.wall {kind} relax")
             relax.run(p["n_relax"])
-            s = relax.to_system()
-            s.step, s.time = 0, 0.0
+            s = restart_clock(relax.to_system())      # the moving tethers keep their place
             prof = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name=f"{kind}_profile")
             traj = os.path.join(out, f"trajectory_{kind}.h5") if out else None
             integ = DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + 20, lam=p["lam"],

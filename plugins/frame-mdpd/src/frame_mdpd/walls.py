@@ -89,6 +89,41 @@ def confinement_term(z_lo: float, z_hi: float, d: float = 0.25, k: float = 25.0,
                 groups=groups, name=name)
 
 
+def tether_particles(system, mask, wall_type: str = "S", tether_velocity=None):
+    """Turn the particles in ``mask`` into wall particles of type ``wall_type``
+    tethered to where they are now (4.13): ``arrays["tether_point"]`` (kept for
+    particles already tethered), ``arrays["tether_velocity"]`` (None, a (3,)
+    velocity, or a callable (positions (M, 3) -> (M, 3)) for the new ones), groups
+    ``wall`` and ``liquid`` updated. Returns a new System."""
+    from frame import System
+    s = system.copy()
+    mask = np.asarray(mask, bool)
+    names = list(s.type_names)
+    if wall_type not in names:
+        names.append(wall_type)
+    t = s.types.copy()
+    t[mask] = names.index(wall_type)
+    arrays = dict(s.arrays)
+    tp = arrays.get("tether_point")
+    tp = s.positions.copy() if tp is None else tp.copy()
+    tp[mask] = s.positions[mask]
+    tv = arrays.get("tether_velocity")
+    tv = np.zeros((s.n, 3)) if tv is None else tv.copy()
+    tv[mask] = 0.0
+    if tether_velocity is not None and mask.any():
+        tv[mask] = tether_velocity(s.positions[mask]) if callable(tether_velocity) else np.asarray(tether_velocity)
+    arrays["tether_point"], arrays["tether_velocity"] = tp, tv
+    wall = np.zeros(s.n, bool)
+    if "wall" in s.groups:
+        wall[s.groups["wall"]] = True
+    wall |= mask
+    groups = dict(s.groups)
+    groups["wall"] = np.flatnonzero(wall)
+    groups["liquid"] = np.flatnonzero(~wall)
+    return System(s.positions.copy(), s.box.copy(), velocities=s.velocities.copy(), masses=s.masses.copy(), types=t,
+                  type_names=names, groups=groups, arrays=arrays, units=s.units)
+
+
 def cut_walls(system, z_lo: float, z_hi: float, axis: str = "z", wall_type: str = "S",
               tether_velocity=None):
     """The wall model's start (spec section 3): every particle of ``system`` (an
@@ -98,31 +133,55 @@ def cut_walls(system, z_lo: float, z_hi: float, axis: str = "z", wall_type: str 
     non-periodic along ``axis``. ``tether_velocity``: None, a (3,) velocity of every
     wall particle's tether point, or a callable (wall positions (M, 3) -> (M, 3))
     (walls sheared in opposite directions, a fixed piston...)."""
+    from frame import Box
     a = AXES[axis]
-    s = system.copy()
-    z = s.positions[:, a]
+    z = system.positions[:, a]
     wall = (z < z_lo) | (z > z_hi)
     if not wall.any() or wall.all():
         raise ValidationError(f"cut_walls: the planes {z_lo}, {z_hi} leave no wall or no liquid")
-    names = list(s.type_names)
-    if wall_type not in names:
-        names.append(wall_type)
-    t = s.types.copy()
-    t[wall] = names.index(wall_type)
+    s = tether_particles(system, wall, wall_type, tether_velocity)
     per = s.box.periodic.copy()
     per[a] = False
-    from frame import Box, System
-    tv = np.zeros((s.n, 3))
-    if tether_velocity is not None:
-        tv[wall] = tether_velocity(s.positions[wall]) if callable(tether_velocity) else np.asarray(tether_velocity)
-    arrays = dict(s.arrays)
-    arrays["tether_point"] = s.positions.copy()
-    arrays["tether_velocity"] = tv
-    groups = {k: v for k, v in s.groups.items()}
-    groups["wall"] = np.flatnonzero(wall)
-    groups["liquid"] = np.flatnonzero(~wall)
-    return System(s.positions.copy(), Box(s.box.lengths.copy(), per), velocities=s.velocities.copy(),
-                  masses=s.masses.copy(), types=t, type_names=names, groups=groups, arrays=arrays, units=s.units)
+    s.box = Box(s.box.lengths.copy(), per)
+    return s
+
+
+def select(system, keep):
+    """A new System with only the particles in the boolean mask ``keep`` (groups
+    re-indexed, per-particle arrays sliced; no topology)."""
+    from frame import System
+    keep = np.asarray(keep, bool)
+    if system.topology is not None:
+        raise ValidationError("select: systems with a topology are not supported")
+    new = -np.ones(system.n, np.int64)
+    new[keep] = np.arange(int(keep.sum()))
+    groups = {k: new[v][new[v] >= 0] for k, v in system.groups.items()}
+    arrays = {k: v[keep] for k, v in system.arrays.items()}
+    s = System(system.positions[keep], system.box.copy(), velocities=system.velocities[keep],
+               masses=system.masses[keep], types=system.types[keep], type_names=list(system.type_names),
+               groups=groups, arrays=arrays, units=system.units, images=system.images[keep])
+    s.step, s.time = system.step, system.time
+    return s
+
+
+def restart_clock(system):
+    """Set ``system``'s step and time to zero (a new sampling phase) without moving
+    its tethers: the distance the moving tether points travelled, u·t, is folded
+    into ``arrays["tether_point"]`` first. In place; returns the system."""
+    if "tether_point" in system.arrays and "tether_velocity" in system.arrays and system.time:
+        system.arrays["tether_point"] = system.arrays["tether_point"] + system.arrays["tether_velocity"] * system.time
+    system.step, system.time = 0, 0.0
+    return system
+
+
+def tether_extension(system) -> float:
+    """Largest distance [r_c] of a wall particle from its (moving) tether point."""
+    w = system.group("wall")
+    if not len(w):
+        return 0.0
+    d = system.positions[w] - system.arrays["tether_point"][w] - system.arrays["tether_velocity"][w] * system.time
+    d = system.box.minimum_image(d)
+    return float(np.sqrt((d ** 2).sum(1)).max())
 
 
 def _example(kind):

@@ -1,0 +1,449 @@
+"""Scenes ``mdpd.young`` and ``mdpd.meniscus``: the static contact angle θ₀ of the
+MDPD wall model two ways (thesis 4.2, spec/mdpd.md sections 3–4), reduced units.
+
+Both start from a periodic liquid equilibrated at ρ, cut tethered (thermally
+rough, k_s) walls from it (4.13), push back liquid that enters a wall beyond d
+(4.14, k = B) and relax ``n_relax`` steps before sampling.
+
+``mdpd.young`` — a liquid film on the lower wall, vapour against the upper:
+three planar interfaces in one box (lower wall | liquid | vapour | upper wall).
+With Γ(a, b) = ∫_a^b (p_N − p_T) dz of the binned pressure tensor (kinetic +
+pair virials + the tethers' and the confinement's virial; the latter is the
+external-potential term φ of (4.16)):
+
+    γ_sl = Γ(0, z_l),   γ_lv = Γ(z_l, z_v),   γ_sv = Γ(z_v, L_z)
+
+with z_l, z_v the middles of the liquid film and of the vapour gap. γ_sl and
+γ_sv each include the tension γ₀ of the wall's outer face (against vacuum at the
+box edge) and the solid's own stress; the two walls are cut alike, so γ₀ cancels
+in γ_sv − γ_sl and Young (4.17) gives cos θ₀ = (γ_sv − γ_sl)/γ_lv.
+
+``mdpd.meniscus`` — liquid between the walls (gap = 2 |z_int|), closed at x = 0 by
+a piston of tethered wall particles, open to vacuum at the other end (periodic
+in x and y: the vacuum reaches the piston's back). The time-averaged liquid
+density in slices parallel to x, each slice's interface at half the bulk
+density, a circle fitted to the interface points more than ``exclude`` from the
+walls (the mixing region), θ₀ where the circle meets z_int (Fig. 4.4); the
+error from the spread of the fits to block-averaged maps.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+from frame import ForceField, Param, Result, Simulation, ValidationError, block_average
+
+from .integrators import DPDVelocityVerlet
+from .observables import DensityMap, Profile
+from .scenes import COMMON, MDPDScene
+from .terms import mdpd_term
+from .walls import (confinement_term, cut_walls, restart_clock, select, tether_extension, tether_particles,
+                    tether_term)
+from .wetting import circle_contact_angle, fit_circle, interface_positions, young_angle
+
+WALL_PARAMS = [
+    Param("rho", 6.0, "r_c^-3", "liquid (and wall) number density", low=0, low_inclusive=False),
+    Param("wall", 2.0, "r_c", "wall thickness", low=1.0),
+    Param("A_sl", -35.0, "k_BT/r_c", "solid-liquid attraction (-40 complete wetting; -37.5, -35, -32.5 partial)"),
+    Param("k_s", 3.0, "k_BT/r_c^2", "tether stiffness (3.0 partial, 12.5 complete wetting)", low=0,
+          low_inclusive=False),
+    Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls (4.14)", low=0),
+    Param("max_tether_extension", 0.0, "r_c", "stop when a wall particle is farther than this from its tether "
+          "point (k_s too small for the walls to hold); 0 = 6 sqrt(kT/k_s), six thermal widths", low=0),
+    Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
+    Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
+]
+
+
+class WettingScene(MDPDScene):
+    """Shared parts of the static-wetting scenes: the wall force field, the
+    relaxation with its checks, the sampling run."""
+
+    @classmethod
+    def check_walls(cls, params):
+        """Refuse tethers so soft that a wall particle's thermal excursion
+        √(k_BT/k_s) per direction exceeds half the wall thickness: such walls do
+        not keep their particles in place."""
+        lo = 4.0 * params["kT"] / params["wall"] ** 2
+        if params["k_s"] < lo:
+            raise ValidationError(f"{cls.name}: k_s = {params['k_s']:g} is too soft for walls {params['wall']:g} r_c "
+                                  f"thick (thermal excursion sqrt(kT/k_s) = {np.sqrt(params['kT'] / params['k_s']):.2f}"
+                                  f" r_c > half the wall): use k_s >= {lo:.3g} (3.0 partial, 12.5 complete wetting)")
+
+    term_kinds = ("mdpd", "mdpd_tether", "mdpd_wall_confinement")
+    tradeoff_knobs = {"dt": "low", "skin": "low", "n_steps": "high"}
+
+    def forcefield(self, L_z, extra=()):
+        p = self.params
+        lo, hi = p["wall"], L_z - p["wall"]
+        return ForceField([mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"],
+                                     force_weight=p["force_weight"], types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
+                           confinement_term(lo, hi, d=p["d"], k=p["B"], name="confinement_z"),
+                           tether_term(k_s=p["k_s"]), *extra])
+
+    def dpd(self, seed_offset):
+        p = self.params
+        return DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + seed_offset, lam=p["lam"],
+                                 noise=p["noise"])
+
+    def check_tethers(self, system, when):
+        p = self.params
+        ext = tether_extension(system)
+        bound = p["max_tether_extension"] or 6.0 * np.sqrt(p["kT"] / p["k_s"])
+        if ext > bound:
+            raise RuntimeError(f"{self.name}: {when}, a wall particle is {ext:.2f} r_c from its tether point "
+                               f"(max_tether_extension = {bound:.3g}): k_s = {p['k_s']:g} is too "
+                               f"small for the walls to hold at A_sl = {p['A_sl']:g}; raise k_s (12.5 for complete "
+                               f"wetting)")
+        return ext
+
+    def relax(self, system, ff, progress, perf):
+        p = self.params
+        sim = Simulation(system, ff, self.dpd(10), backend=self.make_backend(), progress=progress,
+                         label=f"{self.name} relax")
+        sim.run(p["n_relax"])
+        perf["relax"] = sim.performance()
+        s = restart_clock(sim.to_system())
+        self.check_tethers(s, f"after the {p['n_relax']} relaxation steps")
+        return s
+
+    def sample(self, system, ff, obs, out, progress, perf):
+        p = self.params
+        traj = os.path.join(out, "trajectory.h5") if out else None
+        sim = Simulation(system, ff, self.dpd(20), backend=self.make_backend(), observables=obs, trajectory=traj,
+                         trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
+                         label=f"{self.name} sample")
+        try:
+            sim.run(p["n_steps"])
+        finally:
+            sim.close()
+        perf["sample"] = sim.performance()
+        ext = self.check_tethers(sim.to_system(), "at the end of the sampling run")
+        return sim, traj, ext
+
+
+# ----------------------------------------------------------------------- young
+class MDPDYoung(WettingScene):
+    """θ₀ by Young's equation (4.17) from the tensions of three planar interfaces
+    in one box: lower wall | liquid film | vapour | upper wall (see the module
+    docstring for the integrals and what γ_sl, γ_sv include)."""
+
+    name = "mdpd.young"
+    description = "MDPD static contact angle by Young: gamma_sv, gamma_sl, gamma_lv from pressure-tensor profiles"
+    parameters = WALL_PARAMS + [
+        Param("L_x", 6.0, "r_c", "box edge along x", low=2.0),
+        Param("L_y", 6.0, "r_c", "box edge along y", low=2.0),
+        Param("film", 7.0, "r_c", "liquid film thickness on the lower wall", low=3.0),
+        Param("gap", 7.0, "r_c", "vapour gap between the film and the upper wall", low=3.0),
+        Param("n_steps", 5000, "", "sampled steps", low=10, kind=int),
+        Param("bins", 144, "", "pressure-tensor bins across the box", low=8, kind=int),
+    ] + COMMON
+    presets = {"default": {},
+               "paper": {"L_x": 20.0, "L_y": 12.0, "film": 10.0, "gap": 10.0, "n_equil": 5000, "n_steps": 40000,
+                         "bins": 300}}
+    tradeoff_metrics = ("contact_angle", "gamma_lv")
+
+    @classmethod
+    def check(cls, params):
+        cls.check_walls(params)
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]
+
+    def L_z(self):
+        p = self.params
+        return 2 * p["wall"] + p["film"] + p["gap"]
+
+    def build(self, progress, perf):
+        p = self.params
+        L = np.array([p["L_x"], p["L_y"], self.L_z()])
+        n = int(round(p["rho"] * L.prod()))
+        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
+                                  "young liquid", p["n_equil"])
+        s = cut_walls(liquid, p["wall"], L[2] - p["wall"])
+        liq = np.zeros(s.n, bool)
+        liq[s.group("liquid")] = True
+        return select(s, ~(liq & (s.positions[:, 2] > p["wall"] + p["film"])))
+
+    def execute(self, out, progress):
+        p = self.params
+        Lz = self.L_z()
+        perf = {}
+        ff = self.forcefield(Lz)
+        s = self.relax(self.build(progress, perf), ff, progress, perf)
+        self.check_film(s)
+        stress = Profile(every=p["sample_every"], axis="z", bins=p["bins"], pressure=True, name="stress")
+        dens = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name="liquid")
+        sim, traj, ext = self.sample(s, ff, [stress, dens], out, progress, perf)
+        r = sim.results()
+        z = r["stress_z"].value
+        dz = z[1] - z[0]
+        rho_l = r["liquid_density"].value
+        res = self.tensions(z, dz, stress.array("p_normal"), stress.array("p_tangential"), rho_l)
+        res.update(young_results(res))
+        res.update(self.fluid_checks(r, z, res))
+        res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
+        res["n_particles"] = Result(s.n)
+        self._prof = (z, rho_l, r["stress_p_normal"].value, r["stress_p_tangential"].value,
+                      r["stress_p_normal"].error, r["stress_p_tangential"].error, r["liquid_temperature"])
+        return res, ({"trajectory": traj} if traj else {}), perf
+
+    def check_film(self, s):
+        """The liquid must stay a film on the lower wall (A_sl in the partial- or
+        complete-wetting range): stop when the liquid density in the first r_c
+        above the wall is below half the film's."""
+        p = self.params
+        z = s.positions[s.group("liquid"), 2]
+        area = p["L_x"] * p["L_y"]
+        lo = p["wall"]
+        near = np.count_nonzero((z > lo) & (z < lo + 1.0)) / area
+        mid = np.count_nonzero(np.abs(z - (lo + 0.5 * p["film"])) < 1.0) / (2 * area)
+        if near < 0.5 * mid:
+            raise RuntimeError(f"mdpd.young: after the relaxation the liquid has left the lower wall (density "
+                               f"{near:.2f} in the first r_c against {mid:.2f} in the film): A_sl = {p['A_sl']:g} "
+                               f"is outside the range where the liquid stays on the wall")
+
+    def tensions(self, z, dz, pn, pt, rho_l):
+        """γ_sl, γ_lv, γ_sv per sample from the anisotropy series, split at the
+        middles of the film and the vapour (the film's surface located from the
+        mean liquid profile at half its density)."""
+        p = self.params
+        lo, hi = p["wall"], self.L_z() - p["wall"]
+        film = (z > lo + 1.0) & (z < lo + 0.5 * p["film"])
+        half = 0.5 * float(np.mean(rho_l[film]))
+        above = np.flatnonzero((z > lo + 1.0) & (rho_l < half))
+        z_lv = float(z[above[0]]) if len(above) else lo + p["film"]
+        z_l, z_v = 0.5 * (lo + z_lv), 0.5 * (z_lv + hi)
+        a = (pn - pt) * dz
+        g_sl = a[:, z < z_l].sum(1)
+        g_lv = a[:, (z >= z_l) & (z < z_v)].sum(1)
+        g_sv = a[:, z >= z_v].sum(1)
+        out = {}
+        for key, series, doc in (("gamma_sl", g_sl, "int_0^z_l (p_N - p_T) dz: solid-liquid, with the outer face"),
+                                 ("gamma_lv", g_lv, "int_z_l^z_v (p_N - p_T) dz: the film's free surface"),
+                                 ("gamma_sv", g_sv, "int_z_v^L_z (p_N - p_T) dz: solid-vapour, with the outer face"),
+                                 ("gamma_sv_minus_sl", g_sv - g_sl, "gamma_sv - gamma_sl (the outer faces cancel)")):
+            m, e = block_average(series)
+            if not e > 0:
+                raise RuntimeError(f"mdpd.young: {key} has no error bar from {len(series)} samples; run more "
+                                   f"n_steps")
+            out[key] = Result(float(m), float(e), "k_BT/r_c^2", doc)
+        out["film_surface"] = Result(z_lv, dz, "r_c", "z where the liquid density falls to half the film's")
+        out["liquid_density"] = Result(2 * half, None, "r_c^-3", "film density (lower half of the film)")
+        self._split = (z_l, z_lv, z_v)
+        return out
+
+    def fluid_checks(self, r, z, res):
+        p = self.params
+        lo, hi = p["wall"], self.L_z() - p["wall"]
+        T, Te = r["liquid_temperature"].value, r["liquid_temperature"].error
+        rho = r["liquid_density"].value
+        inside = (z > lo + 0.5) & (z < res["film_surface"].value - 1.0) & np.isfinite(T)
+        w = rho[inside]
+        tl = float(np.sum(w * T[inside]) / np.sum(w))
+        te = float(np.sqrt(np.sum((w * Te[inside]) ** 2)) / np.sum(w))
+        pn, pne = r["stress_p_normal"].value, r["stress_p_normal"].error
+        fluid = (z > lo + 1.0) & (z < hi - 1.0)
+        return {"liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature in the film"),
+                "wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "film temperature minus kT"),
+                "normal_pressure_fluid": Result(float(np.mean(pn[fluid])), float(np.sqrt(np.mean(pne[fluid] ** 2)
+                                                                                      / fluid.sum())),
+                                                "k_BT/r_c^3", "mean p_N between the walls (mechanical balance: "
+                                                "uniform, about the vapour pressure)")}
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        z, rho, pn, pt, pne, pte, _ = self._prof
+        fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+        ax[0].plot(z, rho, "-", label="liquid density")
+        ax[0].set_ylabel("density [r_c^-3]")
+        ax[1].plot(z, pn, "-", label="p_N")
+        ax[1].plot(z, pt, "-", label="p_T")
+        ax[1].plot(z, pn - pt, "-", label="p_N - p_T")
+        ax[1].set_ylabel("pressure [k_BT/r_c^3]")
+        ax[1].set_xlabel("z [r_c]")
+        for a in ax:
+            for zz in (self.params["wall"], self.L_z() - self.params["wall"]):
+                a.axvline(zz, color="k", lw=0.8)
+            for zz in self._split:
+                a.axvline(zz, color="k", lw=0.5, ls=":")
+            a.legend()
+        th = results["contact_angle"]
+        ax[0].set_title(f"A_sl = {self.params['A_sl']:g}: gamma_sv - gamma_sl = "
+                        f"{results['gamma_sv_minus_sl'].value:.2f} ± {results['gamma_sv_minus_sl'].error:.2f}, "
+                        f"gamma_lv = {results['gamma_lv'].value:.2f} ± {results['gamma_lv'].error:.2f}, "
+                        f"theta_0 = {th.value:.1f} ± {th.error:.1f} deg", fontsize=9)
+        fig.tight_layout()
+        path = os.path.join(out, "mdpd_young.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}
+
+
+def young_results(res):
+    g, gl = res["gamma_sv_minus_sl"], res["gamma_lv"]
+    th, the, c, ce = young_angle(g.value, 0.0, gl.value, (g.error, 0.0, gl.error))
+    return {"contact_angle": Result(th, the, "deg", "Young (4.17): cos theta_0 = (gamma_sv - gamma_sl)/gamma_lv; "
+                                    "0 when the spreading coefficient is >= 0 (complete wetting)"),
+            "cos_contact_angle": Result(c, ce, "", "(gamma_sv - gamma_sl)/gamma_lv"),
+            "spreading_coefficient": Result(g.value - gl.value, float(np.hypot(g.error, gl.error)), "k_BT/r_c^2",
+                                            "gamma_sv - gamma_sl - gamma_lv (>= 0: complete wetting)")}
+
+
+# -------------------------------------------------------------------- meniscus
+class MDPDMeniscus(WettingScene):
+    """θ₀ from the shape of a static meniscus (Fig. 4.4): liquid between two
+    walls, closed by a piston at x = 0, open to vacuum (see the module docstring)."""
+
+    name = "mdpd.meniscus"
+    description = "MDPD static contact angle from a circle fit to a meniscus between two walls"
+    parameters = WALL_PARAMS + [
+        Param("L_y", 4.0, "r_c", "box edge along y (translation invariant)", low=2.0),
+        Param("gap", 8.0, "r_c", "distance between the nominal interfaces (2 |z_int|)", low=4.0),
+        Param("piston", 2.0, "r_c", "piston thickness along x", low=1.0),
+        Param("liquid", 8.0, "r_c", "length of the liquid column at the start", low=3.0),
+        Param("vacuum", 8.0, "r_c", "length of the empty channel beyond the liquid", low=3.0),
+        Param("dx", 0.25, "r_c", "density-map bin along x", low=0.05),
+        Param("dz", 0.5, "r_c", "slice thickness across the channel", low=0.05),
+        Param("exclude", 1.0, "r_c", "mixing region next to each wall left out of the circle fit", low=0),
+        Param("block", 50, "", "samples per block map (the error of theta_0 is the spread of block fits)", low=1,
+              kind=int),
+        Param("n_steps", 4000, "", "sampled steps", low=10, kind=int),
+    ] + COMMON
+    presets = {"default": {"n_relax": 2000},
+               "paper": {"L_y": 12.0, "gap": 20.0, "liquid": 20.0, "vacuum": 20.0, "n_equil": 5000, "n_relax": 5000,
+                         "n_steps": 10000}}
+    tradeoff_metrics = ("contact_angle",)
+
+    @classmethod
+    def check(cls, params):
+        cls.check_walls(params)
+        if params["n_steps"] // params["sample_every"] < 2 * params["block"]:
+            raise ValidationError(f"mdpd.meniscus: n_steps / sample_every = {params['n_steps'] // params['sample_every']}"
+                                  f" samples make fewer than two blocks of {params['block']}: no error bar for "
+                                  f"theta_0; raise n_steps or lower block")
+        if params["gap"] <= 2 * params["exclude"] + 1.0:
+            raise ValidationError("mdpd.meniscus: the gap must exceed 2 exclude + 1 r_c (slices left to fit)")
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]
+
+    def lengths(self):
+        p = self.params
+        return np.array([p["piston"] + p["liquid"] + p["vacuum"], p["L_y"], p["gap"] + 2 * p["wall"]])
+
+    def build(self, progress, perf):
+        p = self.params
+        L = self.lengths()
+        n = int(round(p["rho"] * L.prod()))
+        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
+                                  "meniscus liquid", p["n_equil"])
+        s = cut_walls(liquid, p["wall"], L[2] - p["wall"])
+        liq = np.zeros(s.n, bool)
+        liq[s.group("liquid")] = True
+        x = s.positions[:, 0]
+        s = tether_particles(s, liq & (x < p["piston"]))
+        liq = np.zeros(s.n, bool)
+        liq[s.group("liquid")] = True
+        return select(s, ~(liq & (s.positions[:, 0] >= p["piston"] + p["liquid"])))
+
+    def execute(self, out, progress):
+        p = self.params
+        L = self.lengths()
+        perf = {}
+        piston = confinement_term(p["piston"], L[0] - p["d"], d=p["d"], k=p["B"], axis="x", name="confinement_x")
+        ff = self.forcefield(L[2], extra=[piston])
+        s = self.relax(self.build(progress, perf), ff, progress, perf)
+        nx, nz = int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"]))
+        dmap = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid", block=p["block"],
+                          region=(0.0, 0.5 * p["piston"]), name="map")
+        sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
+        r = sim.results()
+        x, z = r["map_x"].value, r["map_z"].value
+        res = {}
+        thetas, fits = [], []
+        for m in dmap.block_maps():
+            th, fit = self.fit(x, z, m)
+            thetas.append(th)
+            fits.append(fit)
+        thetas = np.asarray(thetas)
+        ok = np.isfinite(thetas)
+        if ok.sum() < 2:
+            raise RuntimeError(f"mdpd.meniscus: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block "
+                               f"maps (no interface inside the channel: has the liquid left it?)")
+        th_mean, fit_mean = self.fit(x, z, r["map_density"].value)
+        res["contact_angle"] = Result(float(thetas[ok].mean()), float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
+                                      "deg", f"circle fit where it meets z_int, mean of {int(ok.sum())} block maps "
+                                      f"of {p['block'] * p['sample_every']} steps")
+        res["contact_angle_of_mean_map"] = Result(th_mean, None, "deg", "the same fit to the run's mean map")
+        res["meniscus_radius"] = Result(fit_mean[2], float(np.std([f[2] for f in fits], ddof=1) / np.sqrt(len(fits))),
+                                        "r_c", "radius of the fitted circle")
+        res["meniscus_position"] = Result(*block_average(dmap.array("centre")), "r_c",
+                                          "centre of the liquid along x")
+        leak = int(np.max(dmap.array("in_region")))
+        res["piston_leak"] = Result(leak, None, "", "most liquid particles seen in the piston's back half in one "
+                                    "sample (0: it holds)")
+        if leak > max(2, 0.002 * len(s.group("liquid"))):
+            print(f"mdpd.meniscus: warning: up to {leak} liquid particles inside the piston: it leaks (raise k_s, "
+                  f"B or d)", file=sys.stderr)
+        res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
+        res["n_particles"] = Result(s.n)
+        self._plot = (x, z, r["map_density"].value, fit_mean)
+        return res, ({"trajectory": traj} if traj else {}), perf
+
+    def fit(self, x, z, m):
+        """(θ₀ [deg], (x_c, z_c, R, x_i, z_i)) from one density map (rows = z slices)."""
+        p = self.params
+        lo, hi = p["wall"], self.lengths()[2] - p["wall"]
+        x0 = p["piston"] + 1.0
+        chan = (z > lo + 1.5) & (z < hi - 1.5)
+        col = (x > x0) & (x < x0 + 0.5 * p["liquid"])
+        bulk = float(np.mean(m[np.ix_(chan, col)]))
+        rows = (z > lo + p["exclude"]) & (z < hi - p["exclude"])
+        xi = interface_positions(m[rows], x, 0.5 * bulk, x0)
+        zi = z[rows]
+        ok = np.isfinite(xi)
+        if ok.sum() < 3:
+            return float("nan"), (np.nan, np.nan, np.nan, xi, zi)
+        xc, zc, R = fit_circle(xi[ok], zi[ok])
+        th = 0.5 * (circle_contact_angle(xc, zc, R, lo, xi[ok]) + circle_contact_angle(xc, zc, R, hi, xi[ok]))
+        return th, (xc, zc, R, xi, zi)
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        x, z, m, (xc, zc, R, xi, zi) = self._plot
+        p = self.params
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        im = ax.imshow(m, origin="lower", extent=(0, x[-1] + 0.5 * (x[1] - x[0]), 0, z[-1] + 0.5 * (z[1] - z[0])),
+                       aspect="equal", cmap="Blues")
+        fig.colorbar(im, ax=ax, label="liquid density [r_c^-3]")
+        ax.plot(xi, zi, "o", color="C3", ms=3, label="interface (half density)")
+        if np.isfinite(R):
+            t = np.linspace(0, 2 * np.pi, 400)
+            cx, cz = xc + R * np.cos(t), zc + R * np.sin(t)
+            side = np.sign(np.nanmean(xi) - xc)
+            keep = (cz >= p["wall"]) & (cz <= self.lengths()[2] - p["wall"]) & (np.sign(cx - xc) == side)
+            ax.plot(np.where(keep, cx, np.nan), cz, "-", color="C1", label="circle fit")
+        ax.set_xlim(0, self.lengths()[0])
+        ax.set_ylim(0, self.lengths()[2])
+        for zz in (p["wall"], self.lengths()[2] - p["wall"]):
+            ax.axhline(zz, color="k", lw=0.8)
+        ax.axvline(p["piston"], color="k", lw=0.8)
+        th = results["contact_angle"]
+        ax.set_title(f"A_sl = {p['A_sl']:g}: theta_0 = {th.value:.1f} ± {th.error:.1f} deg", fontsize=10)
+        ax.set_xlabel("x [r_c]")
+        ax.set_ylabel("z [r_c]")
+        ax.legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
+        path = os.path.join(out, "mdpd_meniscus.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}

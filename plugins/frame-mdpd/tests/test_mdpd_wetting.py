@@ -1,0 +1,183 @@
+"""Static wetting (spec/mdpd.md section 4, (4.15)–(4.17)): the analysis routes on
+synthetic data with known answers, the wall builders, the momentum balance of
+the wall model, and the two scenes — Young's angle from pressure-tensor
+tensions against the meniscus' circle fit on the same model."""
+import numpy as np
+import pytest
+
+import frame
+import frame_mdpd
+from frame_mdpd.walls import (confinement_term, cut_walls, restart_clock, select, tether_extension,
+                              tether_particles, tether_term)
+from frame_mdpd.wetting import circle_contact_angle, fit_circle, interface_positions, young_angle
+
+
+def meniscus_points(theta, h=4.0, apex=5.0, n=17, noise=0.0, seed=0):
+    """Interface x(z) of a circular meniscus meeting walls z = ±h at θ (liquid at
+    smaller x): R = h/|cos θ|; a wetting meniscus (θ < 90°) has its centre on the
+    vacuum side."""
+    c = np.cos(np.radians(theta))
+    R = h / abs(c)
+    z = np.linspace(-0.8 * h, 0.8 * h, n)
+    if c > 0:
+        x = apex + R - np.sqrt(R * R - z * z)
+    else:
+        x = apex - R + np.sqrt(R * R - z * z)
+    return x + np.random.default_rng(seed).normal(0, noise, n), z
+
+
+@pytest.mark.parametrize("theta", [20.0, 55.0, 85.0, 110.0, 150.0])
+def test_circle_fit_gives_the_angle_where_the_circle_meets_the_wall(theta):
+    x, z = meniscus_points(theta)
+    xc, zc, R = fit_circle(x, z)
+    assert R == pytest.approx(4.0 / abs(np.cos(np.radians(theta))), rel=1e-6)
+    for wall in (-4.0, 4.0):
+        assert circle_contact_angle(xc, zc, R, wall, x) == pytest.approx(theta, abs=1e-5)
+    # liquid on the other side: the supplement
+    assert circle_contact_angle(xc, zc, R, 4.0, x, liquid_side=+1) == pytest.approx(180.0 - theta, abs=1e-5)
+    # noise of 0.03 r_c on 17 points moves the angle by a few degrees at most
+    xn, zn = meniscus_points(theta, noise=0.03, seed=3)
+    assert circle_contact_angle(*fit_circle(xn, zn), 4.0, xn) == pytest.approx(theta, abs=4.0)
+
+
+def test_circle_that_does_not_reach_the_wall_is_complete_wetting():
+    t = np.linspace(-1.2, 1.2, 15)
+    x, z = 3.0 - 3.0 * np.cos(t), 3.0 * np.sin(t)          # R = 3 inside a gap of ±4
+    xc, zc, R = fit_circle(x, z)
+    assert circle_contact_angle(xc, zc, R, 4.0, x) == 0.0
+    with pytest.raises(frame.ValidationError, match="3 interface points"):
+        fit_circle([1.0, 2.0], [0.0, 1.0])
+
+
+def test_interface_positions_of_tanh_profiles():
+    xc = (np.arange(80) + 0.5) * 0.25
+    x0 = np.array([8.0, 9.3, 11.1, np.nan])
+    rho = 3.0 * (1 - np.tanh((xc[None, :] - np.nan_to_num(x0, nan=-5.0)[:, None]) / 0.7))
+    got = interface_positions(rho, xc, 3.0, x_start=3.0)
+    np.testing.assert_allclose(got[:3], x0[:3], atol=0.01)
+    assert np.isnan(got[3])                                  # no liquid at x_start: no interface
+
+
+def test_young_angle_and_its_error():
+    th, e, c, ce = young_angle(12.0, 8.0, 7.5, (0.1, 0.2, 0.15))
+    assert c == pytest.approx(4.0 / 7.5) and th == pytest.approx(np.degrees(np.arccos(4.0 / 7.5)))
+    # error against finite differences of θ(γ_sv, γ_sl, γ_lv)
+    def f(a, b, g):
+        return np.degrees(np.arccos((a - b) / g))
+    h = 1e-6
+    grads = [(f(12 + h, 8, 7.5) - f(12 - h, 8, 7.5)) / (2 * h), (f(12, 8 + h, 7.5) - f(12, 8 - h, 7.5)) / (2 * h),
+             (f(12, 8, 7.5 + h) - f(12, 8, 7.5 - h)) / (2 * h)]
+    assert e == pytest.approx(np.sqrt(sum((gi * ei) ** 2 for gi, ei in zip(grads, (0.1, 0.2, 0.15)))), rel=1e-5)
+    assert young_angle(20.0, 8.0, 7.5)[0] == 0.0             # S = γ_sv − γ_sl − γ_lv > 0: complete wetting
+    with pytest.raises(frame.ValidationError, match="gamma_lv"):
+        young_angle(1.0, 0.0, 0.0)
+
+
+def liquid(L, seed=2, steps=300):
+    rng = np.random.default_rng(seed)
+    L = np.asarray(L, float)
+    n = int(6 * L.prod())
+    s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)), units="dpd")
+    ff = frame.ForceField([frame_mdpd.mdpd_term()])
+    for dt, k in ((0.0025, 100), (0.01, steps)):
+        sim = frame.Simulation(s, ff, frame_mdpd.DPDVelocityVerlet(dt=dt, kT=1.0, gamma=18.0, seed=k))
+        sim.run(k)
+        s = sim.to_system()
+    return s
+
+
+def test_select_tether_particles_and_restart_clock():
+    rng = np.random.default_rng(1)
+    s = frame.System(rng.random((300, 3)) * [4, 4, 8], frame.Box([4.0, 4.0, 8.0]), units="dpd")
+    w = cut_walls(s, 2.0, 6.0, tether_velocity=lambda x: np.where(x[:, 2:3] > 4, 0.5, -0.5) * [1.0, 0, 0])
+    piston = np.zeros(w.n, bool)
+    piston[w.group("liquid")] = True
+    piston &= w.positions[:, 0] < 1.0
+    w2 = tether_particles(w, piston)
+    assert set(w2.group("wall")) == set(w.group("wall")) | set(np.flatnonzero(piston))
+    assert np.all(w2.arrays["tether_velocity"][piston] == 0)                       # a fixed piston
+    np.testing.assert_array_equal(w2.arrays["tether_velocity"][w.group("wall")],
+                                  w.arrays["tether_velocity"][w.group("wall")])
+    keep = w2.positions[:, 0] < 3.0
+    w3 = select(w2, keep)
+    assert w3.n == keep.sum()
+    np.testing.assert_array_equal(w3.positions[w3.group("wall")],
+                                  w2.positions[np.intersect1d(w2.group("wall"), np.flatnonzero(keep))])
+    np.testing.assert_array_equal(w3.arrays["tether_point"], w2.arrays["tether_point"][keep])
+    # restart_clock: the same forces at time t and after folding u t into the tether points
+    w3.time = 3.7
+    ff = frame.ForceField([tether_term(k_s=3.0)])
+    f0 = frame.Simulation(w3, ff, frame.VelocityVerlet(dt=0.01)).engine.evaluate().forces
+    w4 = restart_clock(w3.copy())
+    assert w4.time == 0.0 and w4.step == 0
+    f1 = frame.Simulation(w4, ff, frame.VelocityVerlet(dt=0.01)).engine.evaluate().forces
+    np.testing.assert_allclose(f1, f0, atol=1e-12)
+    assert tether_extension(w4) == pytest.approx(tether_extension(w3), rel=1e-12)
+
+
+def test_momentum_balance_of_the_wall_model():
+    """The pair forces (conservative, dissipative, random) are pairwise and cancel;
+    the tethers (springs to prescribed points) and the confinement are external.
+    So per DPD velocity-Verlet step the total momentum of liquid + walls changes
+    by exactly ½ δt (F_ext(t) + F_ext(t + δt)), to round-off (moving tethers)."""
+    s = liquid([4.0, 4.0, 7.0], steps=200)
+    w = cut_walls(s, 1.5, 5.5, tether_velocity=lambda x: np.where(x[:, 2:3] > 3.5, 0.7, -0.7) * [1.0, 0, 0])
+    ext = frame.ForceField([tether_term(k_s=3.0), confinement_term(1.5, 5.5, d=0.25, k=25.0)])
+    ff = frame.ForceField([frame_mdpd.mdpd_term(types=("A", "S"), pairs={("A", "S"): -35.0}), *ext.terms])
+    dt = 0.01
+    sim = frame.Simulation(w, ff, frame_mdpd.DPDVelocityVerlet(dt=dt, kT=1.0, gamma=18.0, seed=5))
+    sim.run(50)
+
+    def state():
+        s2 = sim.to_system()
+        f = frame.Simulation(s2, ext, frame.VelocityVerlet(dt=dt)).engine.evaluate().forces.sum(0)
+        return (s2.masses[:, None] * s2.velocities).sum(0), f
+    p0, f0 = state()
+    worst = 0.0
+    for _ in range(10):
+        sim.run(1)
+        p1, f1 = state()
+        worst = max(worst, float(np.abs(p1 - p0 - 0.5 * dt * (f0 + f1)).max()))
+        assert np.abs(f0).max() > 1.0                       # the external forces are not negligible
+        p0, f0 = p1, f1
+    assert worst < 1e-9, worst
+
+
+def test_wetting_scenes_refuse_bad_input():
+    with pytest.raises(frame.ValidationError, match="k_s"):
+        frame.scene("mdpd.young", k_s=0.5)
+    with pytest.raises(frame.ValidationError, match="k_s"):
+        frame.scene("mdpd.meniscus", k_s=0.5)
+    with pytest.raises(frame.ValidationError, match="blocks"):
+        frame.scene("mdpd.meniscus", n_steps=500, block=50)
+
+
+YOUNG_KW = dict(L_x=5.0, L_y=5.0, film=6.0, gap=6.0, n_warm=50, n_equil=300, n_relax=300, n_steps=2500, bins=128,
+                frame_every=500)
+MEN_KW = dict(L_y=3.0, gap=7.0, liquid=7.0, vacuum=6.0, n_warm=50, n_equil=300, n_relax=1000, n_steps=2500,
+              block=25, frame_every=500)
+
+
+@pytest.fixture(scope="module")
+def young_run(tmp_path_factory):
+    return frame.scene("mdpd.young", **YOUNG_KW).run(out=str(tmp_path_factory.mktemp("young") / "y"), progress=False)
+
+
+def test_young_gamma_lv_is_the_slab_surface_tension(young_run):
+    """The film's free surface is a liquid–vapour interface: γ_lv equals mdpd.slab's
+    σ (README: paper preset 7.56 ± 0.06, test-area 7.62 ± 0.09) within its error and
+    the thin film's finite size; the liquid stays at k_BT."""
+    g = young_run["gamma_lv"]
+    assert abs(g.value - 7.56) < 3 * g.error + 0.3, g
+    t = young_run["liquid_temperature"]
+    assert abs(t.value - 1.0) < 0.012 + 3 * t.error
+
+
+def test_young_and_meniscus_agree_at_partial_wetting(young_run, tmp_path):
+    """A_sl = −35, k_s = 3 (small boxes, short runs): both routes give a partial-
+    wetting angle and agree within 3 combined errors; the piston holds."""
+    m = frame.scene("mdpd.meniscus", **MEN_KW).run(out=str(tmp_path / "m"), progress=False)
+    ty, tm = young_run["contact_angle"], m["contact_angle"]
+    assert 15 < ty.value < 85 and 15 < tm.value < 85, (ty, tm)
+    assert abs(ty.value - tm.value) < 3 * np.hypot(ty.error, tm.error), (ty, tm)
+    assert m["piston_leak"].value == 0
