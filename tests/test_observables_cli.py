@@ -104,3 +104,28 @@ def test_cli_tradeoff_dt(tmp_path, capsys):
     for r in rows.values():  # cost is reported per simulated time unit
         assert r["wall_seconds_per_time_unit"] > 0 and r["particle_steps_per_second"] > 0
     assert (out / "tradeoff.png").stat().st_size > 1000 and (out / "tradeoff.csv").exists()
+
+
+def test_cli_sweep_tabulates_each_value_as_a_direct_run(tmp_path, capsys):
+    """frame sweep: one row per value with every scalar result and its error; the
+    swept thermostat temperature shows in the measured temperature (NVE after a
+    Langevin start at kT), a row equals a direct run with the same settings, and
+    the zipped --with parameter travels along."""
+    import frame
+    out = tmp_path / "sw"
+    small = ["--set", "n_cells=3", "--set", "n_equil=300", "--set", "n_steps=300"]
+    assert main(["sweep", "lj.fluid", "--param", "kT=0.72,1.2", "--with", "kT_melt=1.5,2.0", "--metric",
+                 "temperature", *small, "--out", str(out), "--quiet"]) == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    rows = {r["kT"]: r for r in doc["rows"]}
+    assert rows[1.2]["kT_melt"] == 2.0
+    assert rows[1.2]["temperature"] - rows[0.72]["temperature"] > 0.15     # hotter start, hotter NVE run
+    assert all(r["temperature_error"] > 0 for r in rows.values())
+    direct = frame.scene("lj.fluid", n_cells=3, n_equil=300, n_steps=300, kT=1.2, kT_melt=2.0).run(
+        out=str(tmp_path / "d"), progress=False)
+    assert rows[1.2]["temperature"] == pytest.approx(direct["temperature"].value, rel=1e-12)
+    assert (out / "sweep.png").stat().st_size > 1000 and "temperature_error" in (out / "sweep.csv").read_text()
+    capsys.readouterr()
+    assert main(["sweep", "lj.fluid", "--param", "kT=0.72,1.2", "--with", "kT_melt=1.5", *small,
+                 "--out", str(out), "--quiet"]) == 2
+    assert "kT_melt" in capsys.readouterr().err

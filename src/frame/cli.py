@@ -1,4 +1,4 @@
-"""Command line: ``frame list``, ``frame run``, ``frame tradeoff``.
+"""Command line: ``frame list``, ``frame run``, ``frame tradeoff``, ``frame sweep``.
 
 Examples
 --------
@@ -8,6 +8,7 @@ Examples
     frame run lj.fluid --set n_steps=2000 --out runs/lj --dry-run
     frame run lj.fluid --resume runs/lj          # after a kill or Ctrl-C
     frame tradeoff lj.fluid --knob dt=0.002,0.005,0.01 --set n_steps=2000
+    frame sweep mdpd.young,mdpd.meniscus --param A_sl=-40,-35 --with k_s=12.5,3 --metric contact_angle
 """
 from __future__ import annotations
 
@@ -182,6 +183,31 @@ def cmd_tradeoff(args):
     return 0
 
 
+def cmd_sweep(args):
+    from .sweep import run_sweep
+    reg = get_registry()
+    scenes = [x.strip() for x in args.scene.split(",") if x.strip()]
+    cls = reg.scene(scenes[0])
+
+    def split(item, what):
+        if "=" not in item:
+            raise FrameError(f"{what} expects NAME=v1,v2,..., got {item!r}")
+        k, v = item.split("=", 1)
+        return k.strip(), [x.strip() for x in v.split(",") if x.strip()]
+    name, values = split(args.param, "--param")
+    with_ = dict(split(w, "--with") for w in args.with_ or [])
+    doc = run_sweep(scenes, name, values, with_=with_, metrics=args.metric or None, preset=args.preset,
+                    overrides=_parse_sets(cls, args.set), backend=args.backend,
+                    out=args.out or f"runs/sweep-{'+'.join(scenes)}-{name}", progress=not args.quiet)
+    cols = ["scene", name, *with_] + [c for m in doc["metrics"] for c in (m, f"{m}_error")]
+    print("  ".join(f"{c:>18s}" for c in cols))
+    for r in doc["rows"]:
+        print("  ".join(f"{r[c]:>18.6g}" if isinstance(r.get(c), float) else f"{str(r.get(c, '')):>18s}" for c in cols)
+              + (f"  failed: {r['failed']}" if "failed" in r else ""))
+    print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['png']}")
+    return 0
+
+
 def _version() -> str:
     from .scene import git_commit, versions
     v = versions()
@@ -256,6 +282,20 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--reference", type=float, default=None, help="analytic/published reference value")
     t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOB)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
+    w = sub.add_parser("sweep", help="run scenes over the values of one parameter: one table, one plot",
+                       description="Run each SCENE (comma separated) at each value of one parameter and tabulate "
+                                   "and plot the chosen results with their errors (JSON, CSV, PNG).")
+    w.add_argument("scene", help="scene name, or several comma separated (the same parameter in each)")
+    w.add_argument("--param", required=True, metavar="NAME=v1,v2,...", help="the parameter and its values")
+    w.add_argument("--with", dest="with_", action="append", metavar="NAME=v1,v2,...",
+                   help="another parameter zipped along (as many values; repeatable)")
+    w.add_argument("--metric", action="append", help="result to tabulate (repeatable; default: the scenes' "
+                                                     "trade-off metrics)")
+    w.add_argument("--preset", default="default", help="parameter preset")
+    w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
+    w.add_argument("--backend", default=None, help="backend")
+    w.add_argument("--out", default=None, help="output folder (default: runs/sweep-SCENES-PARAM)")
+    w.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
 
 
@@ -269,7 +309,8 @@ def main(argv=None) -> int:
     args.debug = debug
     args.argv = argv
     try:
-        return {"list": cmd_list, "show": cmd_show, "run": cmd_run, "tradeoff": cmd_tradeoff}[args.cmd](args)
+        return {"list": cmd_list, "show": cmd_show, "run": cmd_run, "tradeoff": cmd_tradeoff,
+                "sweep": cmd_sweep}[args.cmd](args)
     except RunInterrupted as exc:
         if args.debug:
             traceback.print_exc()

@@ -56,3 +56,6 @@ def register_scenes(register):
     from .wetting_scenes import MDPDMeniscus, MDPDYoung
     register(MDPDYoung)
     register(MDPDMeniscus)
+    from .flow_scenes import MDPDCouette, MDPDWallPoiseuille
+    register(MDPDCouette)
+    register(MDPDWallPoiseuille)

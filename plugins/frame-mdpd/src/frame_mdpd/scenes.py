@@ -592,8 +592,10 @@ class MDPDWall(MDPDScene):
         p = self.params
         return p["n_warm"] + p["n_equil"] + len(self.kinds()) * (p["n_relax"] + p["n_steps"])
 
-    def walled(self, liquid, kind):
-        """(system, force field, fixed group) of one wall kind from the equilibrated liquid."""
+    def walled(self, liquid, kind, U=None, extra=()):
+        """(system, force field, fixed group) of one wall kind from the equilibrated
+        liquid; ``U``: tether velocity ±U of the upper/lower wall (default the
+        ``shear_velocity`` parameter); ``extra``: more terms (a body force)."""
         from .walls import confinement_term, cut_walls, tether_term
         p = self.params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
@@ -609,13 +611,13 @@ class MDPDWall(MDPDScene):
                        type_names=["A", "S"], groups={"wall": np.arange(n_l, len(pos)), "liquid": np.arange(n_l)},
                        units="dpd")
         else:
-            U = p["shear_velocity"]
+            U = p["shear_velocity"] if U is None else U
             mid = 0.5 * p["L_z"]
             s = cut_walls(liquid, lo, hi, tether_velocity=(lambda x: np.where(x[:, 2:3] > mid, 1.0, -1.0)
                                                             * np.array([U, 0.0, 0.0])) if U > 0 else None)
         terms = [mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"], force_weight=p["force_weight"],
                            types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
-                 confinement_term(lo, hi, d=p["d"], k=p["B"])]
+                 confinement_term(lo, hi, d=p["d"], k=p["B"]), *extra]
         if kind == "rough":
             terms.append(tether_term(k_s=p["k_s"]))
         return s, ForceField(terms), (None if kind == "rough" else "wall")

@@ -1,0 +1,314 @@
+"""Flow boundary conditions of the MDPD wall model (thesis 4.2, spec/mdpd.md
+section 5), reduced units: ``mdpd.couette`` (rough walls sheared at ±U, several U)
+and ``mdpd.wall_poiseuille`` (a body force g on the liquid between rough walls).
+
+Navier slip length (4.18) at each wall: v̄_x(z_int) − U_w = L_s ∂v̄_x/∂n|_{z_int},
+n the normal into the liquid, from the profile fitted inside the channel (more
+than ``fit_margin`` from both interfaces) and extrapolated to z_int: positive, the
+liquid slips; negative, it reaches the wall speed inside the liquid (complete
+wetting: an effective narrowing of the channel). Temperatures are from the
+velocity fluctuations about each bin's mean (the flow subtracted).
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from frame import ForceField, Param, Result, Simulation, ValidationError
+
+from .integrators import DPDVelocityVerlet
+from .observables import Profile, drift_result, fit_parabola
+from .scenes import MDPDWall
+from .terms import body_force_term
+from .walls import restart_clock
+
+
+def _weighted_line(z, v, e):
+    w = 1.0 / e ** 2
+    A = np.vstack([np.ones_like(z), z]).T
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    return cov @ (A.T @ (w * v)), cov
+
+
+def navier_slip(coef, cov, z_wall, u_wall, inward):
+    """L_s (4.18) and its error from a polynomial fit v(z) = Σ c_k z^k with
+    covariance ``cov`` at the wall plane ``z_wall`` moving at ``u_wall``;
+    ``inward`` = +1 for the lower wall (liquid above), −1 for the upper."""
+    k = np.arange(len(coef))
+    g_v = z_wall ** k                                   # ∂v(z_w)/∂c
+    g_d = np.where(k > 0, k * z_wall ** np.maximum(k - 1, 0), 0.0)
+    v = float(g_v @ coef)
+    dv = inward * float(g_d @ coef)                     # ∂v/∂n
+    ls = (v - u_wall) / dv
+    grad = g_v / dv - (v - u_wall) / dv ** 2 * inward * g_d
+    return float(ls), float(np.sqrt(grad @ cov @ grad))
+
+
+class _Flow(MDPDWall):
+    """Rough walls only; the relaxed walled channel of mdpd.wall, then flow runs."""
+
+    term_kinds = ("mdpd", "mdpd_tether", "mdpd_wall_confinement", "mdpd_body_force")
+    tradeoff_knobs = {"dt": "low", "n_steps": "high"}
+
+    @classmethod
+    def check(cls, params):
+        if params["L_z"] - 2 * params["wall"] < 2 * params["fit_margin"] + 2.0:
+            raise ValidationError(f"{cls.name}: the channel L_z - 2 wall must exceed 2 fit_margin + 2 r_c")
+
+    def flow_run(self, liquid, label, progress, perf, U=0.0, extra=()):
+        p = self.params
+        s, ff, _ = self.walled(liquid, "rough", U=U, extra=extra)
+        be = self.make_backend()
+
+        def dpd(k):
+            return DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + k, lam=p["lam"],
+                                     noise=p["noise"])
+        relax = Simulation(s, ff, dpd(10), backend=be, progress=progress, label=f"{self.name} {label} relax")
+        relax.run(p["n_relax"])
+        s = restart_clock(relax.to_system())
+        obs = [Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name="prof"),
+               Profile(every=p["sample_every"], axis="x", bins=p["x_bins"], flow_axis="x", group="liquid",
+                       name="xprof")]
+        sim = Simulation(s, ff, dpd(20), backend=be, observables=obs, progress=progress, parameters=dict(p),
+                         label=f"{self.name} {label}")
+        sim.run(p["n_steps"])
+        perf[label] = sim.performance()
+        return sim.results(), obs
+
+    def temperature(self, r, label):
+        p = self.params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        z, rho = r["prof_z"].value, r["prof_density"].value
+        T, Te = r["prof_temperature"].value, r["prof_temperature"].error
+        inside = (z > lo + 0.5) & (z < hi - 0.5) & np.isfinite(T)
+        w = rho[inside]
+        tl = float(np.sum(w * T[inside]) / np.sum(w))
+        te = float(np.sqrt(np.sum((w * Te[inside]) ** 2)) / np.sum(w))
+        dev = np.abs(T[inside] - p["kT"]) / np.where(Te[inside] > 0, Te[inside], np.inf)
+        if abs(tl - p["kT"]) > p["temperature_tolerance"]:
+            raise RuntimeError(f"{self.name}: at {label} the liquid's temperature is {tl:.4f} against kT = "
+                               f"{p['kT']:g} (temperature_tolerance {p['temperature_tolerance']:g}): the DPD "
+                               f"thermostat does not hold the temperature at this driving; lower it")
+        return {f"{label}_liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature, flow "
+                                                      "subtracted"),
+                f"{label}_wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "liquid temperature minus kT"),
+                f"{label}_temperature_max_deviation": Result(float(np.nanmax(dev)), None, "sigma",
+                                                             "largest |T(z) - kT| of a channel bin in its error")}
+
+    def flux(self, r, label):
+        """Mass flux ρ v_x through planes x = const (steady flow: the same at every x)."""
+        j = r["xprof_density"].value * r["xprof_velocity"].value
+        je = np.hypot(r["xprof_density"].error * r["xprof_velocity"].value,
+                      r["xprof_density"].value * r["xprof_velocity"].error)
+        m = float(np.mean(j))
+        return {f"{label}_mass_flux": Result(m, float(np.sqrt(np.mean(je ** 2) / len(j))), "1/(r_c^2 tau)",
+                                             "rho v_x averaged over planes x = const"),
+                f"{label}_mass_flux_spread": Result(float(np.max(np.abs(j - m)) / abs(m)), None, "",
+                                                    "largest relative deviation of one x plane's flux from the mean "
+                                                    "(steady flow: the same through every plane)")}
+
+
+class MDPDCouette(_Flow):
+    """Couette flow between rough tethered walls whose tether points move at +U
+    (upper) and −U (lower) along x, for each U of ``velocities``: v_x(z), the shear
+    rate, L_s at both walls, the liquid temperature under shear. The summary's
+    ``slip_length`` is the weighted mean over all U and both walls with the
+    χ² of its scatter (L_s must not depend on U up to twice the thermal velocity)."""
+
+    name = "mdpd.couette"
+    description = "MDPD Couette flow between rough walls at +-U: Navier slip length against U"
+    parameters = [p for p in MDPDWall.parameters if p.name not in ("kinds", "shear_velocity")] + [
+        Param("velocities", "0.5,1.0,2.0", "r_c/tau", "wall speeds U (comma separated; the thermal velocity is "
+              "sqrt(kT/m) = 1)", kind=str),
+        Param("fit_margin", 1.0, "r_c", "profile points this close to an interface are left out of the fit", low=0),
+        Param("x_bins", 8, "", "bins along x for the mass-flux check", low=2, kind=int),
+        Param("temperature_tolerance", 0.05, "k_BT", "stop when the sheared liquid's temperature leaves kT by more",
+              low=0, low_inclusive=False)]
+    presets = {"default": {"n_relax": 3000, "n_steps": 3000},
+               "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240}}
+    tradeoff_metrics = ("slip_length",)
+
+    @classmethod
+    def check(cls, params):
+        super().check(params)
+        cls.speeds(params)
+
+    @staticmethod
+    def speeds(params):
+        try:
+            u = [float(x) for x in str(params["velocities"]).split(",") if x.strip()]
+        except ValueError:
+            u = []
+        if not u or any(not x > 0 for x in u):
+            raise ValidationError(f"mdpd.couette: velocities must be a comma-separated list of positive speeds, got "
+                                  f"{params['velocities']!r}")
+        return u
+
+    def kinds(self):
+        return ["rough"]
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_warm"] + p["n_equil"] + len(self.speeds(p)) * (p["n_relax"] + p["n_steps"])
+
+    def execute(self, out, progress):
+        p = self.params
+        L = np.array([p["L_x"], p["L_y"], p["L_z"]])
+        n = int(round(p["rho"] * L.prod()))
+        perf = {}
+        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
+                                  "couette liquid", p["n_equil"])
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        res, self._prof = {}, {}
+        ls_all = []
+        for U in self.speeds(p):
+            label = f"U{U:g}"
+            r, _ = self.flow_run(liquid, label, progress, perf, U=U)
+            z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
+            core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
+            coef, cov = _weighted_line(z[core], v[core], ve[core])
+            res[f"{label}_shear_rate"] = Result(float(coef[1]), float(np.sqrt(cov[1, 1])), "1/tau",
+                                                f"dv_x/dz inside the channel (walls at +-{U:g})")
+            for side, zw, uw, inward in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
+                ls, le = navier_slip(coef, cov, zw, uw, inward)
+                res[f"{label}_slip_length_{side}"] = Result(ls, le, "r_c", "Navier slip length (4.18)")
+                ls_all.append((ls, le))
+            res.update(self.temperature(r, label))
+            self._prof[U] = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
+        a = np.array(ls_all)
+        w = 1 / a[:, 1] ** 2
+        m = float(np.sum(w * a[:, 0]) / np.sum(w))
+        res["slip_length"] = Result(m, float(1 / np.sqrt(np.sum(w))), "r_c",
+                                    f"weighted mean over both walls and U = {p['velocities']}")
+        res["slip_length_chi2"] = Result(float(np.sum(w * (a[:, 0] - m) ** 2) / max(len(a) - 1, 1)), None, "",
+                                         "chi^2 per degree of freedom of the slip lengths about their mean (about 1:"
+                                         " independent of U)")
+        res["shear_rates"] = Result(np.array([res[f"U{U:g}_shear_rate"].value for U in self.speeds(p)]), None,
+                                    "1/tau", "shear rate at each U")
+        res["n_particles"] = Result(n)
+        return res, {}, perf
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        p = self.params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+        for k, (U, (z, v, ve, coef, T, Te)) in enumerate(self._prof.items()):
+            ax[0].errorbar(z, v, ve, fmt="o", ms=2, color=f"C{k}", label=f"U = {U:g}")
+            zz = np.linspace(lo, hi, 50)
+            ax[0].plot(zz, coef[0] + coef[1] * zz, "-", color=f"C{k}", lw=0.8)
+            ax[1].errorbar(z, T, Te, fmt="-o", ms=2, color=f"C{k}", label=f"U = {U:g}")
+        for a in ax:
+            for zz in (lo, hi):
+                a.axvline(zz, color="k", lw=0.5, ls="--")
+            a.set_xlabel("z [r_c]")
+            a.legend(fontsize=8)
+        ax[0].set_ylabel("v_x [r_c/tau]")
+        ax[1].set_ylabel("temperature, flow subtracted [k_BT]")
+        ax[1].axhline(p["kT"], color="k", lw=0.5)
+        ls = results["slip_length"]
+        ax[0].set_title(f"A_sl = {p['A_sl']:g}: L_s = {ls.value:.2f} ± {ls.error:.2f} r_c "
+                        f"(chi2/dof {results['slip_length_chi2'].value:.2f})", fontsize=10)
+        fig.tight_layout()
+        path = os.path.join(out, "mdpd_couette.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}
+
+
+class MDPDWallPoiseuille(_Flow):
+    """Poiseuille flow between rough tethered walls: a body force g along x on the
+    liquid only; a parabola fitted to v_x(z) inside the channel gives the
+    viscosity from its curvature, η = ρ g / (2 |c₂|) (a cross-check against the
+    bulk η of mdpd.poiseuille), and L_s at both walls (4.18) from its extrapolation
+    to z_int; the mass flux through planes x = const is checked to be uniform."""
+
+    name = "mdpd.wall_poiseuille"
+    description = "MDPD Poiseuille flow between rough walls (body force on the liquid): slip length, viscosity"
+    parameters = [p for p in MDPDWall.parameters if p.name not in ("kinds", "shear_velocity")] + [
+        Param("g", 0.02, "k_BT/r_c", "body force per liquid particle along x", low=0, low_inclusive=False),
+        # n_relax must cover ~5 viscous times rho (L_z - 2 wall)^2 / (pi^2 eta) for a developed parabola
+        Param("fit_margin", 1.0, "r_c", "profile points this close to an interface are left out of the fit", low=0),
+        Param("x_bins", 8, "", "bins along x for the mass-flux check", low=2, kind=int),
+        Param("temperature_tolerance", 0.05, "k_BT", "stop when the liquid's temperature leaves kT by more",
+              low=0, low_inclusive=False)]
+    presets = {"default": {"g": 0.1, "n_relax": 4000, "n_steps": 6000},
+               "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_relax": 10000,
+                         "n_steps": 40000, "bins": 240}}
+    tradeoff_metrics = ("slip_length", "viscosity")
+
+    def kinds(self):
+        return ["rough"]
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]
+
+    def execute(self, out, progress):
+        p = self.params
+        L = np.array([p["L_x"], p["L_y"], p["L_z"]])
+        n = int(round(p["rho"] * L.prod()))
+        perf = {}
+        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
+                                  "wall poiseuille liquid", p["n_equil"])
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        force = body_force_term(p["g"], profile="uniform", groups=("liquid",))
+        r, obs = self.flow_run(liquid, "flow", progress, perf, extra=[force])
+        z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
+        rho = r["prof_density"].value
+        core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
+        coef, cov = fit_parabola(z[core], v[core], ve[core])
+        rho_c = float(np.mean(rho[core]))
+        res = {"viscosity": Result(float(rho_c * p["g"] / (2 * abs(coef[2]))),
+                                   float(rho_c * p["g"] / (2 * coef[2] ** 2) * np.sqrt(cov[2, 2])), "m/(r_c tau)",
+                                   "eta = rho g / (2 |c2|) of the parabola inside the channel"),
+               "peak_velocity": Result(float(np.nanmax(v)), None, "r_c/tau", "largest bin velocity"),
+               "flow_velocity_drift": drift_result(np.nanmean(obs[0].array("velocity")[:, core], axis=1), "r_c/tau",
+                                                   "mean liquid velocity in the channel (steady flow)")}
+        ls = []
+        for side, zw, inward in (("lower", lo, 1.0), ("upper", hi, -1.0)):
+            a, e = navier_slip(coef, cov, zw, 0.0, inward)
+            res[f"slip_length_{side}"] = Result(a, e, "r_c", "Navier slip length (4.18) from the parabola at z_int")
+            ls.append((a, e))
+        a = np.array(ls)
+        w = 1 / a[:, 1] ** 2
+        res["slip_length"] = Result(float(np.sum(w * a[:, 0]) / np.sum(w)), float(1 / np.sqrt(np.sum(w))), "r_c",
+                                    f"weighted mean of both walls (g = {p['g']:g})")
+        res.update(self.temperature(r, "flow"))
+        res.update(self.flux(r, "flow"))
+        res["n_particles"] = Result(n)
+        self._prof = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
+        return res, {}, perf
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        p = self.params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        z, v, ve, c, T, Te = self._prof
+        fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+        ax[0].errorbar(z, v, ve, fmt="o", ms=2, label="v_x(z), liquid")
+        zz = np.linspace(lo - 1, hi + 1, 100)
+        ax[0].plot(zz, c[0] + c[1] * zz + c[2] * zz ** 2, "-", label="parabola (fit inside)")
+        ax[0].axhline(0, color="k", lw=0.5)
+        ax[1].errorbar(z, T, Te, fmt="-o", ms=2)
+        ax[1].axhline(p["kT"], color="k", lw=0.5)
+        for a in ax:
+            for q in (lo, hi):
+                a.axvline(q, color="k", lw=0.5, ls="--")
+            a.set_xlabel("z [r_c]")
+        ax[0].legend(fontsize=8)
+        ax[0].set_ylabel("v_x [r_c/tau]")
+        ax[1].set_ylabel("temperature, flow subtracted [k_BT]")
+        ls, eta = results["slip_length"], results["viscosity"]
+        ax[0].set_title(f"g = {p['g']:g}, A_sl = {p['A_sl']:g}: L_s = {ls.value:.2f} ± {ls.error:.2f} r_c, "
+                        f"eta = {eta.value:.2f} ± {eta.error:.2f}", fontsize=10)
+        fig.tight_layout()
+        path = os.path.join(out, "mdpd_wall_poiseuille.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}
