@@ -181,3 +181,85 @@ def test_young_and_meniscus_agree_at_partial_wetting(young_run, tmp_path):
     assert 15 < ty.value < 85 and 15 < tm.value < 85, (ty, tm)
     assert abs(ty.value - tm.value) < 3 * np.hypot(ty.error, tm.error), (ty, tm)
     assert m["piston_leak"].value == 0
+
+
+def test_navier_slip_of_known_profiles():
+    """(4.18) on exact profiles: a line v = a + b z between walls at ±U that meets
+    each wall's speed L_s beyond the interface; a parabola with slip."""
+    from frame_mdpd.flow_scenes import navier_slip
+    lo, hi, U, Ls = 2.0, 8.0, 1.0, 0.4
+    b = 2 * U / (hi - lo + 2 * Ls)
+    a = -U - b * (lo - Ls)                          # v(lo − L_s) = −U
+    cov = np.diag([1e-6, 1e-8])
+    assert navier_slip(np.array([a, b]), cov, lo, -U, 1.0)[0] == pytest.approx(Ls, rel=1e-12)
+    assert navier_slip(np.array([a, b]), cov, hi, U, -1.0)[0] == pytest.approx(Ls, rel=1e-12)
+    # Poiseuille v = c (z − lo + L_s)(hi + L_s − z), zero L_s beyond each wall: (4.18)
+    # takes the slope at the wall, v(lo) = L v'(lo), so L = L_s (H + L_s)/H, H = hi − lo
+    c = 0.05
+    coef = c * np.array([(-lo + Ls) * (hi + Ls), (hi + Ls) - (-lo + Ls), -1.0])
+    for zw, inward in ((lo, 1.0), (hi, -1.0)):
+        ls, err = navier_slip(coef, np.eye(3) * 1e-10, zw, 0.0, inward)
+        assert ls == pytest.approx(Ls * (hi - lo + Ls) / (hi - lo), rel=1e-10) and err > 0
+
+
+def test_couette_slip_length_does_not_depend_on_U(tmp_path):
+    """Rough walls (A_sl = −35, k_s = 3) sheared at U = 0.5 and 2 (twice the thermal
+    velocity): each slip length a positive fraction of r_c, the set consistent with
+    one L_s (χ²/dof small), the liquid at k_BT within 1.5 % under shear."""
+    kw = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=1500, n_steps=2000, bins=50,
+              velocities="0.5,2.0")
+    res = frame.scene("mdpd.couette", **kw).run(out=str(tmp_path / "c"), progress=False)
+    for U in ("0.5", "2"):
+        for side in ("lower", "upper"):
+            ls = res[f"U{U}_slip_length_{side}"]
+            assert 0 < ls.value < 1.0, (U, side, ls)
+        t = res[f"U{U}_liquid_temperature"]
+        assert abs(t.value - 1.0) < 0.015 + 3 * t.error, (U, t)
+    assert res["slip_length_chi2"].value < 4.0, res["slip_length_chi2"]
+    sr = res["shear_rates"].value
+    assert sr[1] / sr[0] == pytest.approx(4.0, rel=0.1)               # linear response in U
+
+
+def test_wall_poiseuille_flux_viscosity_and_slip(tmp_path):
+    """Body force g = 0.1 on the liquid between rough walls: steady (no drift
+    between halves), the mass flux the same through every x plane, the
+    viscosity from the parabola's curvature equal to the bulk double-Poiseuille
+    η (README: 7.63 ± 0.07) within 10 %, positive slip at partial wetting."""
+    kw = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=3000, n_steps=3000, bins=50, g=0.1)
+    res = frame.scene("mdpd.wall_poiseuille", **kw).run(out=str(tmp_path / "p"), progress=False)
+    d = res["flow_velocity_drift"]
+    assert abs(d.value) < 4 * d.error + 0.01, d
+    assert res["flow_mass_flux_spread"].value < 0.05
+    assert res["viscosity"].value == pytest.approx(7.63, rel=0.1), res["viscosity"]
+    assert 0 < res["slip_length"].value < 1.0, res["slip_length"]
+    t = res["flow_liquid_temperature"]
+    assert abs(t.value - 1.0) < 0.015 + 3 * t.error
+
+
+# ------------------------------------------------------------- slow: study size
+@pytest.mark.slow
+@pytest.mark.parametrize("A_sl", [-35.0, -32.5])
+def test_young_and_meniscus_agree_at_default_size(A_sl, tmp_path):
+    """Default presets (Young: 6 × 6 × 18, 5000 sampled steps; meniscus: gap 8,
+    5000 relaxation + 4000 sampled steps), k_s = 3: the two routes agree within 2
+    combined standard errors at two partial-wetting A_sl; γ_lv of the film is the
+    slab's σ."""
+    y = frame.scene("mdpd.young", A_sl=A_sl).run(out=str(tmp_path / "y"), progress=False)
+    m = frame.scene("mdpd.meniscus", A_sl=A_sl).run(out=str(tmp_path / "m"), progress=False)
+    ty, tm = y["contact_angle"], m["contact_angle"]
+    assert abs(ty.value - tm.value) < 2 * np.hypot(ty.error, tm.error), (ty, tm)
+    assert 30 < ty.value < 85 and ty.error < 6
+    assert abs(y["gamma_lv"].value - 7.56) < 3 * y["gamma_lv"].error + 0.2
+
+
+@pytest.mark.slow
+def test_complete_wetting_by_both_routes(tmp_path):
+    """A_sl = −40, k_s = 12.5: the spreading coefficient γ_sv − γ_sl − γ_lv is
+    positive beyond 3 standard errors (Young: θ₀ = 0), and the meniscus' circle
+    is tangent to the walls within its error (θ₀ < 3 σ above zero, and < 15°)."""
+    y = frame.scene("mdpd.young", A_sl=-40.0, k_s=12.5).run(out=str(tmp_path / "y"), progress=False)
+    m = frame.scene("mdpd.meniscus", A_sl=-40.0, k_s=12.5).run(out=str(tmp_path / "m"), progress=False)
+    s = y["spreading_coefficient"]
+    assert s.value > 3 * s.error and y["contact_angle"].value == 0.0, s
+    tm = m["contact_angle"]
+    assert tm.value < 15.0 and tm.value < 3 * tm.error + 5.0, tm

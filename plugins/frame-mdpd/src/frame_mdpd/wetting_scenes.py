@@ -315,7 +315,7 @@ class MDPDMeniscus(WettingScene):
               kind=int),
         Param("n_steps", 4000, "", "sampled steps", low=10, kind=int),
     ] + COMMON
-    presets = {"default": {"n_relax": 2000},
+    presets = {"default": {"n_relax": 5000},
                "paper": {"L_y": 12.0, "gap": 20.0, "liquid": 20.0, "vacuum": 20.0, "n_equil": 5000, "n_relax": 5000,
                          "n_steps": 10000}}
     tradeoff_metrics = ("contact_angle",)
