@@ -315,8 +315,12 @@ def main(argv=None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"frame: interrupted: {exc}", file=sys.stderr)
-        out = args.resume or getattr(args, "out", None) or f"runs/{getattr(args, 'scene', '')}"
-        print(f"frame: resume with: frame run {args.scene} --resume {out}", file=sys.stderr)
+        if args.cmd == "run":
+            out = args.resume or args.out or f"runs/{args.scene}"
+            print(f"frame: resume with: frame run {args.scene} --resume {out}", file=sys.stderr)
+        else:
+            print(f"frame: the {args.cmd} stopped; the scenes it finished kept their folders, the interrupted one "
+                  f"its checkpoint (resume it with frame run SCENE --resume FOLDER)", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         if args.debug:

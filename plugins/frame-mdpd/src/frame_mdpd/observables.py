@@ -492,8 +492,11 @@ class DensityMap(Observable):
     name = "density_map"
 
     def __init__(self, every=10, axes=("x", "z"), bins=(40, 40), group=None, block=50, region=None, skip=0,
-                 name=None):
+                 velocities=False, name=None):
         super().__init__(every, name)
+        self.velocities = bool(velocities)
+        self.vmaps: list[np.ndarray] = []
+        self._vacc = None
         if len(axes) != 2 or any(a not in AXES for a in axes) or axes[0] == axes[1]:
             raise ValidationError(f"density map: axes must be two different of x, y, z, got {axes!r}")
         self.ax = (AXES[axes[0]], AXES[axes[1]])
@@ -501,7 +504,7 @@ class DensityMap(Observable):
         if min(self.bins) < 1 or int(block) < 1:
             raise ValidationError("density map: bins and block must be >= 1")
         self.group, self.block, self.region, self.skip = group, int(block), region, int(skip)
-        self.requires = frozenset({"positions"})
+        self.requires = frozenset({"positions", "velocities"} if self.velocities else {"positions"})
         self.maps: list[np.ndarray] = []
         self._acc = None
         self._n = 0
@@ -514,6 +517,8 @@ class DensityMap(Observable):
         self.vbin = self.L[0] / self.bins[0] * self.L[1] / self.bins[1] * float(box.lengths[third])
         if self._acc is None:
             self._acc = np.zeros((self.bins[1], self.bins[0]))
+        if self.velocities and self._vacc is None:
+            self._vacc = np.zeros((2, self.bins[1], self.bins[0]))
 
     def sample(self, st):
         sel = slice(None) if self.idx is None else self.idx
@@ -521,11 +526,20 @@ class DensityMap(Observable):
         u = np.clip(p[:, self.ax[0]] % self.L[0] / self.L[0] * self.bins[0], 0, self.bins[0] - 1).astype(np.int64)
         w = np.clip(p[:, self.ax[1]] / self.L[1] * self.bins[1], 0, self.bins[1] - 1).astype(np.int64)
         if len(self.steps) >= self.skip:
-            self._acc += np.bincount(w * self.bins[0] + u, minlength=self.bins[0] * self.bins[1]).reshape(
-                self.bins[1], self.bins[0])
+            cell = w * self.bins[0] + u
+            nb = self.bins[0] * self.bins[1]
+            self._acc += np.bincount(cell, minlength=nb).reshape(self.bins[1], self.bins[0])
+            if self.velocities:
+                v = np.asarray(st.velocities)[sel]
+                for k, a in enumerate(self.ax):
+                    self._vacc[k] += np.bincount(cell, weights=v[:, a], minlength=nb).reshape(self.bins[1],
+                                                                                            self.bins[0])
             self._n += 1
             if self._n == self.block:
                 self.maps.append(self._acc / (self._n * self.vbin))
+                if self.velocities:
+                    self.vmaps.append(self._vacc / np.where(self._acc > 0, self._acc, np.nan))
+                    self._vacc[:] = 0.0
                 self._acc[:] = 0.0
                 self._n = 0
         row = {"centre": float(p[:, self.ax[0]].mean())}
@@ -537,6 +551,16 @@ class DensityMap(Observable):
     def block_maps(self) -> np.ndarray:
         """(blocks, bins[1], bins[0]) completed block maps [r_c⁻³]."""
         return np.asarray(self.maps)
+
+    def velocity_map(self) -> np.ndarray:
+        """(2, bins[1], bins[0]) mean velocity along ``axes[0]``, ``axes[1]`` per bin
+        [length/time] (count-weighted over the blocks; NaN where no particle came)."""
+        if not self.vmaps:
+            raise ValidationError("density map: no velocity blocks (velocities=False or no block completed)")
+        n = np.asarray(self.maps)[:, None]
+        v = np.nan_to_num(np.asarray(self.vmaps)) * n
+        tot = n.sum(0)
+        return v.sum(0) / np.where(tot > 0, tot, np.nan)
 
     def results(self):
         if not self.maps:
@@ -554,10 +578,15 @@ class DensityMap(Observable):
         d["maps"] = np.asarray(self.maps) if self.maps else np.zeros((0, self.bins[1], self.bins[0]))
         d["acc"] = self._acc if self._acc is not None else np.zeros((self.bins[1], self.bins[0]))
         d["acc_n"] = np.asarray(self._n)
+        if self.velocities:
+            d["vmaps"] = np.asarray(self.vmaps) if self.vmaps else np.zeros((0, 2, self.bins[1], self.bins[0]))
+            d["vacc"] = self._vacc if self._vacc is not None else np.zeros((2, self.bins[1], self.bins[0]))
         return d
 
     def set_state(self, d):
-        super().set_state({k: v for k, v in d.items() if k not in ("maps", "acc", "acc_n")})
+        super().set_state({k: v for k, v in d.items() if k not in ("maps", "acc", "acc_n", "vmaps", "vacc")})
         self.maps = list(np.asarray(d.get("maps", [])))
+        self.vmaps = list(np.asarray(d.get("vmaps", [])))
+        self._vacc = np.array(d["vacc"], float) if "vacc" in d else None
         self._acc = np.array(d["acc"], float) if "acc" in d else None
         self._n = int(d.get("acc_n", 0))

@@ -53,9 +53,10 @@ def register_scenes(register):
     register(MDPDSlab)
     register(MDPDPoiseuille)
     register(MDPDWall)
-    from .wetting_scenes import MDPDMeniscus, MDPDYoung
+    from .wetting_scenes import MDPDDynamicContactAngle, MDPDMeniscus, MDPDYoung
     register(MDPDYoung)
     register(MDPDMeniscus)
+    register(MDPDDynamicContactAngle)
     from .flow_scenes import MDPDCouette, MDPDWallPoiseuille
     register(MDPDCouette)
     register(MDPDWallPoiseuille)

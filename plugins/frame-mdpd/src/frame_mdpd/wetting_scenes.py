@@ -338,13 +338,17 @@ class MDPDMeniscus(WettingScene):
         p = self.params
         return np.array([p["piston"] + p["liquid"] + p["vacuum"], p["L_y"], p["gap"] + 2 * p["wall"]])
 
+    def wall_velocity(self):
+        """Tether velocity of the channel walls (the piston never moves): static here."""
+        return None
+
     def build(self, progress, perf):
         p = self.params
         L = self.lengths()
         n = int(round(p["rho"] * L.prod()))
         liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
                                   "meniscus liquid", p["n_equil"])
-        s = cut_walls(liquid, p["wall"], L[2] - p["wall"])
+        s = cut_walls(liquid, p["wall"], L[2] - p["wall"], tether_velocity=self.wall_velocity())
         liq = np.zeros(s.n, bool)
         liq[s.group("liquid")] = True
         x = s.positions[:, 0]
@@ -447,3 +451,197 @@ class MDPDMeniscus(WettingScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+# ------------------------------------------------------- dynamic contact angle
+class MDPDDynamicContactAngle(MDPDMeniscus):
+    """The dynamic contact angle (thesis 4.3, spec/mdpd.md section 6): the meniscus
+    set-up with both channel walls driven at U in −x (their tether points move;
+    the piston's do not), so that the walls run under the liquid towards the
+    piston and the contact line advances over dry wall. In the lab frame the
+    meniscus is at rest once steady.
+
+    Steady state is detected, not assumed: after ``n_relax`` steps the run goes on
+    in segments of ``segment`` steps, each giving θ_D from the circle fit to its
+    density map, until a straight line through the last four segments changes by
+    less than ``steady_tolerance`` over them (or ``max_relax`` steps: the summary
+    says ``steady`` = 0 and stderr warns). Then ``n_steps`` are sampled: θ_D from
+    block maps (mean ± standard error; first half against second half), the
+    density and the velocity field (lab = meniscus rest frame: the convection
+    roll, slip at the contact line) and Ca = η U / σ with η, σ of the
+    calibration scenes (parameters)."""
+
+    name = "mdpd.dynamic_contact_angle"
+    description = "MDPD dynamic contact angle: walls driven at U under a meniscus held by a piston"
+    parameters = MDPDMeniscus.parameters + [
+        Param("U", 0.2, "r_c/tau", "speed of both channel walls along -x", low=0, low_inclusive=False),
+        Param("eta", 7.63, "m/(r_c tau)", "liquid viscosity for Ca (mdpd.poiseuille, README)", low=0,
+              low_inclusive=False),
+        Param("sigma", 7.56, "k_BT/r_c^2", "liquid-vapour surface tension for Ca (mdpd.slab paper preset)", low=0,
+              low_inclusive=False),
+        Param("segment", 1000, "", "steps per segment of the steady-state detection", low=100, kind=int),
+        Param("steady_tolerance", 3.0, "deg", "steady when theta_D changes less than this over four segments",
+              low=0, low_inclusive=False),
+        Param("max_relax", 20000, "", "cap on the steps spent reaching steady state (after n_relax)", low=0,
+              kind=int),
+        Param("cell", 1.0, "r_c", "cell of the velocity-field plot", low=0.25),
+    ]
+    presets = {"default": {"n_relax": 3000, "n_steps": 4000},
+               "paper": {"L_y": 12.0, "gap": 20.0, "liquid": 20.0, "vacuum": 20.0, "n_equil": 5000, "n_relax": 5000,
+                         "n_steps": 20000, "segment": 2000}}
+    tradeoff_metrics = ("contact_angle_dynamic",)
+
+    @classmethod
+    def check(cls, params):
+        super().check(params)
+        if params["segment"] // params["sample_every"] < 1:
+            raise ValidationError("mdpd.dynamic_contact_angle: segment must hold at least one sample")
+
+    def planned_steps(self) -> int:
+        return super().planned_steps() + 4 * self.params["segment"]
+
+    def wall_velocity(self):
+        return np.array([-self.params["U"], 0.0, 0.0])
+
+    def no_trend(self, last):
+        """True when a straight line through the last segments' θ_D changes by less
+        than ``steady_tolerance`` over them, or by less than twice its own standard
+        error (no trend detectable at this noise)."""
+        t = np.arange(len(last), dtype=float)
+        (slope, icpt), cov = np.polyfit(t, last, 1, cov="unscaled")
+        res = np.asarray(last) - (icpt + slope * t)
+        se = float(np.sqrt(cov[0, 0] * (res @ res) / max(len(last) - 2, 1)))
+        change = abs(slope) * (len(last) - 1)
+        return change < self.params["steady_tolerance"] or change < 2 * se * (len(last) - 1)
+
+    def reach_steady(self, s, ff, progress, perf):
+        p = self.params
+        L = self.lengths()
+        nx, nz = int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"]))
+        x = (np.arange(nx) + 0.5) * L[0] / nx
+        z = (np.arange(nz) + 0.5) * L[2] / nz
+        history, done, steady = [], 0, False
+        while done < p["max_relax"] or len(history) < 4:
+            m = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid",
+                           block=p["segment"] // p["sample_every"], name="seg")
+            sim = Simulation(s, ff, self.dpd(30 + len(history)), backend=self.make_backend(), observables=[m],
+                             label=f"{self.name} steady? segment {len(history) + 1}")
+            sim.run(p["segment"])
+            done += p["segment"]
+            s = restart_clock(sim.to_system())
+            history.append(self.fit(x, z, m.block_maps()[-1])[0])
+            if len(history) >= 4 and np.all(np.isfinite(history[-4:])):
+                if self.no_trend(history[-4:]):
+                    steady = True
+                    break
+            if done >= p["max_relax"] and len(history) >= 4:
+                break
+        self.check_tethers(s, "after reaching steady state")
+        return s, steady, done, history
+
+    def execute(self, out, progress):
+        p = self.params
+        L = self.lengths()
+        perf = {}
+        piston = confinement_term(p["piston"], L[0] - p["d"], d=p["d"], k=p["B"], axis="x", name="confinement_x")
+        ff = self.forcefield(L[2], extra=[piston])
+        s = self.relax(self.build(progress, perf), ff, progress, perf)
+        s, steady, spent, history = self.reach_steady(s, ff, progress, perf)
+        if not steady:
+            print(f"{self.name}: warning: no steady state within max_relax = {p['max_relax']} steps (theta_D of the "
+                  f"last segments: {', '.join(f'{h:.1f}' for h in history[-4:])}); the result is flagged",
+                  file=sys.stderr)
+        nx, nz = int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"]))
+        dmap = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid", block=p["block"],
+                          region=(0.0, 0.5 * p["piston"]), velocities=True, name="map")
+        sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
+        r = sim.results()
+        x, z = r["map_x"].value, r["map_z"].value
+        mean = r["map_density"].value
+        self.check_piston(x, z, mean)
+        thetas = np.array([self.fit(x, z, m)[0] for m in dmap.block_maps()])
+        ok = np.isfinite(thetas)
+        if ok.sum() < 4:
+            raise RuntimeError(f"{self.name}: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block maps "
+                               f"at U = {p['U']:g}: the meniscus has detached or left the channel; lower U")
+        th = thetas[ok]
+        h = len(th) // 2
+        th_mean, fit_mean = self.fit(x, z, mean)
+        se = float(th.std(ddof=1) / np.sqrt(len(th)))
+        d1, d2 = th[:h], th[h:2 * h]
+        drift = float(d2.mean() - d1.mean())
+        drift_e = float(np.hypot(d1.std(ddof=1) / np.sqrt(len(d1)), d2.std(ddof=1) / np.sqrt(len(d2))))
+        ca = p["eta"] * p["U"] / p["sigma"]
+        res = {"contact_angle_dynamic": Result(float(th.mean()), se, "deg", f"apparent theta_D: circle fit to "
+                                               f"{len(th)} block maps of {p['block'] * p['sample_every']} steps"),
+               "contact_angle_dynamic_of_mean_map": Result(th_mean, None, "deg", "the same fit to the mean map"),
+               "contact_angle_dynamic_drift": Result(drift, drift_e, "deg", "second half of the sampled run minus "
+                                                     "the first (steady: within ~2 errors of 0)"),
+               "capillary_number": Result(ca, None, "", f"Ca = eta U / sigma with eta = {p['eta']:g}, "
+                                          f"sigma = {p['sigma']:g}"),
+               "steady": Result(int(steady), None, "", "1: steady state detected before sampling"),
+               "steps_to_steady": Result(p["n_relax"] + spent, None, "", "relaxation + detection steps"),
+               "meniscus_radius": Result(fit_mean[2], None, "r_c", "radius of the circle fitted to the mean map"),
+               "meniscus_position": Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x"),
+               "piston_leak": Result(int(np.max(dmap.array("in_region"))), None, "", "most liquid particles seen in "
+                                     "the piston's back half in one sample"),
+               "max_tether_extension": Result(ext, None, "r_c", "largest wall-particle distance from its tether "
+                                              "point"),
+               "n_particles": Result(s.n)}
+        res["theta_history"] = Result(np.asarray(history), None, "deg", "theta_D of each detection segment")
+        self._plot = (x, z, mean, fit_mean)
+        self._flow = dmap.velocity_map()
+        return res, ({"trajectory": traj} if traj else {}), perf
+
+    def check_piston(self, x, z, m):
+        """The liquid must stay at the piston: stop when the density next to it
+        falls below half the bulk's (U too high: the walls pull the liquid off)."""
+        p = self.params
+        lo, hi = p["wall"], self.lengths()[2] - p["wall"]
+        chan = (z > lo + 1.5) & (z < hi - 1.5)
+        near = (x > p["piston"]) & (x < p["piston"] + 1.0)
+        bulk = (x > p["piston"] + 1.5) & (x < p["piston"] + 0.5 * p["liquid"])
+        a, b = float(np.mean(m[np.ix_(chan, near)])), float(np.mean(m[np.ix_(chan, bulk)]))
+        if a < 0.5 * b:
+            raise RuntimeError(f"{self.name}: the liquid has left the piston (density {a:.2f} next to it against "
+                               f"{b:.2f} in the column) at U = {p['U']:g}; lower U")
+
+    def plot(self, results, out):
+        files = super().plot({"contact_angle": results["contact_angle_dynamic"]}, out)
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        p = self.params
+        x, z, m, (xc, zc, R, xi, zi) = self._plot
+        L = self.lengths()
+        f = max(1, int(round(p["cell"] / p["dx"]))), max(1, int(round(p["cell"] / p["dz"])))
+        ny, nx = (m.shape[0] // f[1]) * f[1], (m.shape[1] // f[0]) * f[0]
+
+        def coarse(a):
+            import warnings
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                return np.nanmean(a[:ny, :nx].reshape(ny // f[1], f[1], nx // f[0], f[0]), axis=(1, 3))
+        w = coarse(m)
+        vx, vz = coarse(self._flow[0] * m) / w, coarse(self._flow[1] * m) / w
+        X, Z = coarse(np.broadcast_to(x, m.shape)), coarse(np.broadcast_to(z[:, None], m.shape))
+        show = w > 0.5 * np.nanmax(w) * 0.5
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        ax.imshow(m, origin="lower", extent=(0, L[0], 0, L[2]), aspect="equal", cmap="Blues", alpha=0.6)
+        ax.quiver(X[show], Z[show], vx[show], vz[show], angles="xy", scale_units="xy",
+                  scale=max(float(np.nanmax(np.hypot(vx[show], vz[show]))), 1e-9) / p["cell"], width=0.003)
+        for zz in (p["wall"], L[2] - p["wall"]):
+            ax.axhline(zz, color="k", lw=0.8)
+        ax.axvline(p["piston"], color="k", lw=0.8)
+        ax.set_xlim(0, L[0])
+        ax.set_ylim(0, L[2])
+        ax.set_xlabel("x [r_c]")
+        ax.set_ylabel("z [r_c]")
+        ax.set_title(f"liquid velocity in the meniscus' rest frame (walls at -{p['U']:g} along x), "
+                     f"Ca = {results['capillary_number'].value:.3f}", fontsize=9)
+        fig.tight_layout()
+        path = os.path.join(out, "mdpd_contact_line_flow.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files["flow_plot"] = path
+        return files
