@@ -173,10 +173,15 @@ def test_young_gamma_lv_is_the_slab_surface_tension(young_run):
     assert abs(t.value - 1.0) < 0.012 + 3 * t.error
 
 
-def test_young_and_meniscus_agree_at_partial_wetting(young_run, tmp_path):
+@pytest.fixture(scope="module")
+def meniscus_run(tmp_path_factory):
+    return frame.scene("mdpd.meniscus", **MEN_KW).run(out=str(tmp_path_factory.mktemp("men") / "m"), progress=False)
+
+
+def test_young_and_meniscus_agree_at_partial_wetting(young_run, meniscus_run):
     """A_sl = −35, k_s = 3 (small boxes, short runs): both routes give a partial-
     wetting angle and agree within 3 combined errors; the piston holds."""
-    m = frame.scene("mdpd.meniscus", **MEN_KW).run(out=str(tmp_path / "m"), progress=False)
+    m = meniscus_run
     ty, tm = young_run["contact_angle"], m["contact_angle"]
     assert 15 < ty.value < 85 and 15 < tm.value < 85, (ty, tm)
     assert abs(ty.value - tm.value) < 3 * np.hypot(ty.error, tm.error), (ty, tm)
@@ -234,6 +239,43 @@ def test_wall_poiseuille_flux_viscosity_and_slip(tmp_path):
     assert 0 < res["slip_length"].value < 1.0, res["slip_length"]
     t = res["flow_liquid_temperature"]
     assert abs(t.value - 1.0) < 0.015 + 3 * t.error
+
+
+def test_driven_walls_raise_the_contact_angle(meniscus_run, tmp_path):
+    """Walls driven at U = 0.4 under the same meniscus (Ca ≈ 0.4): the contact line
+    advances over dry wall, θ_D exceeds the static θ₀ by more than 3 combined
+    errors (Cox: θ_D³ − θ₀³ ∝ Ca > 0); the liquid rolls (the mean liquid velocity
+    next to the walls points along the walls' motion, −x, and along +x in the
+    middle of the channel); Ca = ηU/σ as stated."""
+    kw = {**MEN_KW, "U": 0.4, "n_relax": 800, "segment": 500, "max_relax": 2000, "n_steps": 2000}
+    sc = frame.scene("mdpd.dynamic_contact_angle", **kw)
+    d = sc.run(out=str(tmp_path / "d"), progress=False)
+    td, t0 = d["contact_angle_dynamic"], meniscus_run["contact_angle"]
+    assert td.value - t0.value > 3 * np.hypot(td.error, t0.error), (td, t0)
+    assert d["capillary_number"].value == pytest.approx(7.63 * 0.4 / 7.56)
+    vx = sc._flow[0]
+    z = (np.arange(vx.shape[0]) + 0.5) * sc.lengths()[2] / vx.shape[0]
+    x = (np.arange(vx.shape[1]) + 0.5) * sc.lengths()[0] / vx.shape[1]
+    col = (x > 3.0) & (x < 6.0)
+    lo, hi = 2.0, sc.lengths()[2] - 2.0
+    near = ((z > lo) & (z < lo + 1.0)) | ((z < hi) & (z > hi - 1.0))
+    mid = np.abs(z - 0.5 * sc.lengths()[2]) < 1.0
+    assert np.nanmean(vx[np.ix_(near, col)]) < -0.05 and np.nanmean(vx[np.ix_(mid, col)]) > 0.02
+
+
+def test_theta_ca_fits_recover_synthetic_laws():
+    from frame_mdpd.dynamics import fit_theta_ca
+    ca = np.array([0.05, 0.1, 0.2, 0.4])
+    th = np.degrees(np.cbrt(np.radians(40.0) ** 3 + 9 * 1.2 * ca))
+    f = fit_theta_ca(ca, th, np.full(4, 0.5), law="cox")
+    assert f.derived["ln_r_over_s"][0] == pytest.approx(1.2, rel=1e-8)
+    assert np.degrees(f.derived["theta0"][0]) == pytest.approx(40.0, rel=1e-8)
+    from frame.continuum import eggers_theta
+    the = np.degrees(eggers_theta(ca, 30.0))
+    g = fit_theta_ca(ca, the, np.full(4, 0.5), law="eggers")
+    assert g.derived["r_over_lambda"][0] == pytest.approx(30.0, rel=1e-8)
+    with pytest.raises(frame.ValidationError, match="law"):
+        fit_theta_ca(ca, th, law="blake")
 
 
 # ------------------------------------------------------------- slow: study size

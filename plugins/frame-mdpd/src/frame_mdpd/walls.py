@@ -174,13 +174,23 @@ def restart_clock(system):
     return system
 
 
-def tether_extension(system) -> float:
-    """Largest distance [r_c] of a wall particle from its (moving) tether point."""
+def tether_extension(system, about_mean: bool = True) -> float:
+    """Largest distance [r_c] of a wall particle from its (moving) tether point;
+    ``about_mean``: after subtracting the mean offset of the wall particles that
+    share its tether velocity (a driven wall lags its tether points as a whole by
+    drag/k_s; what must stay bounded is each particle's excursion about that)."""
     w = system.group("wall")
     if not len(w):
         return 0.0
-    d = system.positions[w] - system.arrays["tether_point"][w] - system.arrays["tether_velocity"][w] * system.time
+    tv = system.arrays["tether_velocity"][w]
+    d = system.positions[w] - system.arrays["tether_point"][w] - tv * system.time
     d = system.box.minimum_image(d)
+    if about_mean:
+        _, inv = np.unique(tv, axis=0, return_inverse=True)
+        inv = np.asarray(inv).reshape(-1)
+        for k in range(inv.max() + 1):
+            sel = inv == k
+            d[sel] -= d[sel].mean(0)
     return float(np.sqrt((d ** 2).sum(1)).max())
 
 

@@ -51,7 +51,8 @@ WALL_PARAMS = [
           low_inclusive=False),
     Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls (4.14)", low=0),
     Param("max_tether_extension", 0.0, "r_c", "stop when a wall particle is farther than this from its tether "
-          "point (k_s too small for the walls to hold); 0 = 6 sqrt(kT/k_s), six thermal widths", low=0),
+          "point (k_s too small for the walls to hold), about the mean lag of its wall; 0 = 8 sqrt(kT/k_s), eight "
+          "thermal widths (a driven wall also deforms by drag/k_s where the liquid touches it)", low=0),
     Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
     Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
 ]
@@ -91,7 +92,7 @@ class WettingScene(MDPDScene):
     def check_tethers(self, system, when):
         p = self.params
         ext = tether_extension(system)
-        bound = p["max_tether_extension"] or 6.0 * np.sqrt(p["kT"] / p["k_s"])
+        bound = p["max_tether_extension"] or 8.0 * np.sqrt(p["kT"] / p["k_s"])
         if ext > bound:
             raise RuntimeError(f"{self.name}: {when}, a wall particle is {ext:.2f} r_c from its tether point "
                                f"(max_tether_extension = {bound:.3g}): k_s = {p['k_s']:g} is too "
