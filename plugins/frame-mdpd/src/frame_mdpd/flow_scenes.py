@@ -45,6 +45,34 @@ def navier_slip(coef, cov, z_wall, u_wall, inward):
     return float(ls), float(np.sqrt(grad @ cov @ grad))
 
 
+def blockwise_slip(z, series, core, walls, degree, blocks=8):
+    """Slip lengths (4.18) from polynomial fits to ``blocks`` time-block averages of
+    the velocity-profile series (samples × bins): the mean over blocks and its
+    standard error, which carries every correlation between the bins (the
+    liquid's centre-of-mass wander shifts the profile as a whole and moves the
+    two walls' L_s in opposite directions). ``walls``: (z_w, u_w, inward) per wall.
+    Returns (per-wall list of (mean, error), (mean, error) of the walls' average,
+    mean coefficients)."""
+    a = np.asarray(series, float)[:, core]
+    nb = min(blocks, len(a))
+    if nb < 2:
+        raise ValidationError("blockwise_slip: needs at least two samples")
+    edges = np.linspace(0, len(a), nb + 1).astype(int)
+    zc = np.asarray(z)[core]
+    per, coefs = [], []
+    for k in range(nb):
+        v = np.nanmean(a[edges[k]:edges[k + 1]], axis=0)
+        ok = np.isfinite(v)
+        c = np.polyfit(zc[ok], v[ok], degree)[::-1]
+        coefs.append(c)
+        per.append([navier_slip(c, np.zeros((degree + 1, degree + 1)), zw, uw, inward)[0] for zw, uw, inward in walls])
+    per = np.asarray(per)
+    se = per.std(0, ddof=1) / np.sqrt(nb)
+    avg = per.mean(1)
+    return ([(float(m), float(e)) for m, e in zip(per.mean(0), se)],
+            (float(avg.mean()), float(avg.std(ddof=1) / np.sqrt(nb))), np.mean(coefs, 0))
+
+
 class _Flow(MDPDWall):
     """Rough walls only; the relaxed walled channel of mdpd.wall, then flow runs."""
 
@@ -123,6 +151,7 @@ class MDPDCouette(_Flow):
               "sqrt(kT/m) = 1)", kind=str),
         Param("fit_margin", 1.0, "r_c", "profile points this close to an interface are left out of the fit", low=0),
         Param("x_bins", 8, "", "bins along x for the mass-flux check", low=2, kind=int),
+        Param("blocks", 8, "", "time blocks for the errors of the slip lengths", low=2, kind=int),
         Param("temperature_tolerance", 0.05, "k_BT", "stop when the sheared liquid's temperature leaves kT by more",
               low=0, low_inclusive=False)]
     presets = {"default": {"n_relax": 3000, "n_steps": 3000},
@@ -148,6 +177,12 @@ class MDPDCouette(_Flow):
     def kinds(self):
         return ["rough"]
 
+    @staticmethod
+    def _block_slopes(z, series, core, blocks):
+        a = np.asarray(series, float)[:, core]
+        edges = np.linspace(0, len(a), min(blocks, len(a)) + 1).astype(int)
+        return [np.polyfit(np.asarray(z)[core], np.nanmean(a[e0:e1], 0), 1)[0] for e0, e1 in zip(edges, edges[1:])]
+
     def planned_steps(self) -> int:
         p = self.params
         return p["n_warm"] + p["n_equil"] + len(self.speeds(p)) * (p["n_relax"] + p["n_steps"])
@@ -164,26 +199,32 @@ class MDPDCouette(_Flow):
         ls_all = []
         for U in self.speeds(p):
             label = f"U{U:g}"
-            r, _ = self.flow_run(liquid, label, progress, perf, U=U)
+            r, obs = self.flow_run(liquid, label, progress, perf, U=U)
             z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
             core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
-            coef, cov = _weighted_line(z[core], v[core], ve[core])
-            res[f"{label}_shear_rate"] = Result(float(coef[1]), float(np.sqrt(cov[1, 1])), "1/tau",
+            walls = (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0))
+            per, avg, coef = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 1,
+                                            p["blocks"])
+            slopes = self._block_slopes(z, obs[0].array("velocity"), core, p["blocks"])
+            res[f"{label}_shear_rate"] = Result(float(np.mean(slopes)), float(np.std(slopes, ddof=1)
+                                                                              / np.sqrt(len(slopes))), "1/tau",
                                                 f"dv_x/dz inside the channel (walls at +-{U:g})")
-            for side, zw, uw, inward in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
-                ls, le = navier_slip(coef, cov, zw, uw, inward)
-                res[f"{label}_slip_length_{side}"] = Result(ls, le, "r_c", "Navier slip length (4.18)")
-                ls_all.append((ls, le))
+            for (side, *_), (ls, le) in zip(walls, per):
+                res[f"{label}_slip_length_{side}"] = Result(ls, le, "r_c", "Navier slip length (4.18), error from "
+                                                            f"{p['blocks']} time blocks")
+            res[f"{label}_slip_length"] = Result(*avg, "r_c", "mean of the two walls (the liquid's centre-of-mass "
+                                                 "wander cancels)")
+            ls_all.append(avg)
             res.update(self.temperature(r, label))
             self._prof[U] = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
         a = np.array(ls_all)
         w = 1 / a[:, 1] ** 2
         m = float(np.sum(w * a[:, 0]) / np.sum(w))
         res["slip_length"] = Result(m, float(1 / np.sqrt(np.sum(w))), "r_c",
-                                    f"weighted mean over both walls and U = {p['velocities']}")
+                                    f"weighted mean over U = {p['velocities']} of the walls' mean slip length")
         res["slip_length_chi2"] = Result(float(np.sum(w * (a[:, 0] - m) ** 2) / max(len(a) - 1, 1)), None, "",
-                                         "chi^2 per degree of freedom of the slip lengths about their mean (about 1:"
-                                         " independent of U)")
+                                         "chi^2 per degree of freedom of the slip lengths at the U about their mean "
+                                         "(about 1: independent of U)")
         res["shear_rates"] = Result(np.array([res[f"U{U:g}_shear_rate"].value for U in self.speeds(p)]), None,
                                     "1/tau", "shear rate at each U")
         res["n_particles"] = Result(n)
@@ -233,6 +274,7 @@ class MDPDWallPoiseuille(_Flow):
         # n_relax must cover ~5 viscous times rho (L_z - 2 wall)^2 / (pi^2 eta) for a developed parabola
         Param("fit_margin", 1.0, "r_c", "profile points this close to an interface are left out of the fit", low=0),
         Param("x_bins", 8, "", "bins along x for the mass-flux check", low=2, kind=int),
+        Param("blocks", 8, "", "time blocks for the errors of the slip lengths and eta", low=2, kind=int),
         Param("temperature_tolerance", 0.05, "k_BT", "stop when the liquid's temperature leaves kT by more",
               low=0, low_inclusive=False)]
     presets = {"default": {"g": 0.1, "n_relax": 4000, "n_steps": 6000},
@@ -262,21 +304,23 @@ class MDPDWallPoiseuille(_Flow):
         core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
         coef, cov = fit_parabola(z[core], v[core], ve[core])
         rho_c = float(np.mean(rho[core]))
+        a = np.asarray(obs[0].array("velocity"), float)[:, core]
+        edges = np.linspace(0, len(a), min(p["blocks"], len(a)) + 1).astype(int)
+        etas = [rho_c * p["g"] / (2 * abs(np.polyfit(z[core], np.nanmean(a[e0:e1], 0), 2)[0]))
+                for e0, e1 in zip(edges, edges[1:])]
         res = {"viscosity": Result(float(rho_c * p["g"] / (2 * abs(coef[2]))),
-                                   float(rho_c * p["g"] / (2 * coef[2] ** 2) * np.sqrt(cov[2, 2])), "m/(r_c tau)",
-                                   "eta = rho g / (2 |c2|) of the parabola inside the channel"),
+                                   float(np.std(etas, ddof=1) / np.sqrt(len(etas))), "m/(r_c tau)",
+                                   f"eta = rho g / (2 |c2|) of the parabola inside the channel (error from "
+                                   f"{len(etas)} time blocks)"),
                "peak_velocity": Result(float(np.nanmax(v)), None, "r_c/tau", "largest bin velocity"),
                "flow_velocity_drift": drift_result(np.nanmean(obs[0].array("velocity")[:, core], axis=1), "r_c/tau",
                                                    "mean liquid velocity in the channel (steady flow)")}
-        ls = []
-        for side, zw, inward in (("lower", lo, 1.0), ("upper", hi, -1.0)):
-            a, e = navier_slip(coef, cov, zw, 0.0, inward)
-            res[f"slip_length_{side}"] = Result(a, e, "r_c", "Navier slip length (4.18) from the parabola at z_int")
-            ls.append((a, e))
-        a = np.array(ls)
-        w = 1 / a[:, 1] ** 2
-        res["slip_length"] = Result(float(np.sum(w * a[:, 0]) / np.sum(w)), float(1 / np.sqrt(np.sum(w))), "r_c",
-                                    f"weighted mean of both walls (g = {p['g']:g})")
+        walls = (("lower", lo, 0.0, 1.0), ("upper", hi, 0.0, -1.0))
+        per, avg, _ = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 2, p["blocks"])
+        for (side, *_), (a, e) in zip(walls, per):
+            res[f"slip_length_{side}"] = Result(a, e, "r_c", f"Navier slip length (4.18) from the parabola at z_int, "
+                                                f"error from {p['blocks']} time blocks")
+        res["slip_length"] = Result(*avg, "r_c", f"mean of both walls (g = {p['g']:g})")
         res.update(self.temperature(r, "flow"))
         res.update(self.flux(r, "flow"))
         res["n_particles"] = Result(n)

@@ -568,3 +568,48 @@ def confinement_forces(pos, axis, z_lo, z_hi, k, mask, force, e_i, w_i):
         force[i, axis] += f
         e_i[i] = 0.5 * k * d * d
         w_i[i, kk] = d * f
+
+
+@njit(parallel=True, cache=True)
+def slit_confinement_forces(pos, x0, x1, z_lo, z_hi, d, k, Lz, zper, mask, force, e_i, w_i):
+    """(4.14) for a slit: the walls fill x0 < x < x1 outside the gap z_lo < z < z_hi
+    (through the periodic boundary in z when ``zper``). A masked particle inside
+    them deeper than d below the nearest wall face (the entrance x0, the exit x1
+    or a gap face) is pushed back out through that face, F = −k (δ − d) along its
+    outward normal; e_i = ½ k (δ − d)², w_i[aa] = −k (δ − d)² on the face's axis."""
+    for i in prange(pos.shape[0]):
+        e_i[i] = 0.0
+        for q in range(6):
+            w_i[i, q] = 0.0
+        if not mask[i]:
+            continue
+        x = pos[i, 0]
+        z = pos[i, 2]
+        if x <= x0 or x >= x1 or (z > z_lo and z < z_hi):
+            continue
+        best = x - x0
+        axis = 0
+        sign = -1.0
+        if x1 - x < best:
+            best = x1 - x
+            sign = 1.0
+        if z <= z_lo:
+            dz_lo = z_lo - z
+            dz_hi = z + Lz - z_hi if zper else 1e300
+        else:
+            dz_hi = z - z_hi
+            dz_lo = z_lo + Lz - z if zper else 1e300
+        if dz_lo < best:
+            best = dz_lo
+            axis = 2
+            sign = 1.0
+        if dz_hi < best:
+            best = dz_hi
+            axis = 2
+            sign = -1.0
+        pen = best - d
+        if pen <= 0.0:
+            continue
+        force[i, axis] += sign * k * pen
+        e_i[i] = 0.5 * k * pen * pen
+        w_i[i, 0 if axis == 0 else 5] = -k * pen * pen

@@ -328,3 +328,17 @@ class NumbaConfinement(_ExternalTerm):
         K.confinement_forces(eng.positions, self.axis, self.z_lo, self.z_hi, self.k, self.mask, eng.forces, self._e,
                              self._w)
         return self._totals(need_energy, need_virial)
+
+
+class NumbaSlitConfinement(_ExternalTerm):
+    """numba ``mdpd_slit_confinement`` (4.14 for a slit's walls)."""
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        p = rt.params
+        self.args = (float(p["x0"]), float(p["x1"]), float(p["z_lo"]), float(p["z_hi"]), float(p["d"]), float(p["k"]))
+
+    def compute(self, eng, need_energy, need_virial):
+        K.slit_confinement_forces(eng.positions, *self.args, float(eng.lengths[2]), bool(eng.periodic[2]), self.mask,
+                                  eng.forces, self._e, self._w)
+        return self._totals(need_energy, need_virial)

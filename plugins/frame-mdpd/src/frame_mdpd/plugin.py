@@ -7,22 +7,24 @@ import frame
 @frame.hookimpl
 def register_terms(register):
     from .terms import BODY_FORCE_SPEC, MDPD_SPEC
-    from .walls import CONFINEMENT_SPEC, TETHER_SPEC
-    for spec in (MDPD_SPEC, BODY_FORCE_SPEC, TETHER_SPEC, CONFINEMENT_SPEC):
+    from .walls import CONFINEMENT_SPEC, SLIT_CONFINEMENT_SPEC, TETHER_SPEC
+    for spec in (MDPD_SPEC, BODY_FORCE_SPEC, TETHER_SPEC, CONFINEMENT_SPEC, SLIT_CONFINEMENT_SPEC):
         register(spec)
 
 
 @frame.hookimpl
 def register_term_implementations(register):
-    from .numba_impl import NumbaBodyForce, NumbaConfinement, NumbaMDPD, NumbaTether
-    from .reference import ReferenceConfinement, ReferenceMDPD, ReferenceTether
+    from .numba_impl import NumbaBodyForce, NumbaConfinement, NumbaMDPD, NumbaSlitConfinement, NumbaTether
+    from .reference import ReferenceConfinement, ReferenceMDPD, ReferenceSlitConfinement, ReferenceTether
     register("numba", "mdpd", NumbaMDPD)
     register("numba", "mdpd_body_force", NumbaBodyForce)
     register("numba", "mdpd_tether", NumbaTether)
     register("numba", "mdpd_wall_confinement", NumbaConfinement)
+    register("numba", "mdpd_slit_confinement", NumbaSlitConfinement)
     register("reference", "mdpd", ReferenceMDPD)
     register("reference", "mdpd_tether", ReferenceTether)
     register("reference", "mdpd_wall_confinement", ReferenceConfinement)
+    register("reference", "mdpd_slit_confinement", ReferenceSlitConfinement)
 
 
 @frame.hookimpl
@@ -60,3 +62,5 @@ def register_scenes(register):
     from .flow_scenes import MDPDCouette, MDPDWallPoiseuille
     register(MDPDCouette)
     register(MDPDWallPoiseuille)
+    from .filling import MDPDCapillaryFilling
+    register(MDPDCapillaryFilling)

@@ -130,3 +130,37 @@ class ReferenceConfinement:
         w = np.zeros((3, 3))
         w[self.a, self.a] = float((d * (-self.k * d)).sum())
         return 0.5 * self.k * float((d ** 2).sum()), (w if need_virial else None)
+
+
+class ReferenceSlitConfinement:
+    """``reference`` ``mdpd_slit_confinement``: the slit walls' push-back in NumPy
+    (depth below every face, the nearest face wins)."""
+
+    def __init__(self, rt, engine):
+        p = rt.params
+        self.label, self.cutoff = rt.label, 0.0
+        self.mask = rt.mask
+        self.p = p
+
+    def compute(self, eng, need_energy, need_virial):
+        p = self.p
+        x, z = eng.positions[:, 0], eng.positions[:, 2]
+        L = eng.lengths[2]
+        inside = self.mask & (x > p["x0"]) & (x < p["x1"]) & ~((z > p["z_lo"]) & (z < p["z_hi"]))
+        big = np.full_like(x, np.inf)
+        below = z <= p["z_lo"]
+        per = bool(eng.periodic[2])
+        depth = np.stack([x - p["x0"], p["x1"] - x,
+                          np.where(below, p["z_lo"] - z, (p["z_lo"] + L - z) if per else big),
+                          np.where(below, (z + L - p["z_hi"]) if per else big, z - p["z_hi"])], 1)
+        face = np.argmin(depth, 1)
+        pen = np.where(inside, np.clip(depth[np.arange(len(x)), face] - p["d"], 0, None), 0.0)
+        axis = np.array([0, 0, 2, 2])[face]
+        sign = np.array([-1.0, 1.0, 1.0, -1.0])[face]
+        f = sign * p["k"] * pen
+        w = np.zeros((3, 3))
+        for a in (0, 2):
+            sel = axis == a
+            eng.forces[sel, a] += f[sel]
+            w[a, a] = -p["k"] * float((pen[sel] ** 2).sum())
+        return 0.5 * p["k"] * float((pen ** 2).sum()), (w if need_virial else None)

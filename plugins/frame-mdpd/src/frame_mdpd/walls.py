@@ -79,6 +79,40 @@ CONFINEMENT_SPEC = TermSpec(
 )
 
 
+def _check_slit(rt, system):
+    p = rt.params
+    if not (p["x0"] < p["x1"] and p["z_lo"] < p["z_hi"]):
+        raise ValidationError(f"term {rt.label!r} (mdpd_slit_confinement): needs x0 < x1 and z_lo < z_hi, got "
+                              f"x0={p['x0']}, x1={p['x1']}, z_lo={p['z_lo']}, z_hi={p['z_hi']}")
+    L = system.box.lengths
+    if not (0 <= p["z_lo"] and p["z_hi"] <= L[2]):
+        raise ValidationError(f"term {rt.label!r}: the gap faces must lie inside the box along z (0 .. {L[2]:g})")
+
+
+SLIT_CONFINEMENT_SPEC = TermSpec(
+    kind="mdpd_slit_confinement",
+    doc="push-back of liquid particles deeper than d inside a slit's walls (x0 < x < x1 outside z_lo < z < z_hi, "
+        "periodic in z) through the nearest wall face (4.14)",
+    params=[Param("x0", unit="r_c", doc="slit entrance (front face of the walls)"),
+            Param("x1", unit="r_c", doc="slit exit (back face of the walls)"),
+            Param("z_lo", unit="r_c", doc="lower gap face"),
+            Param("z_hi", unit="r_c", doc="upper gap face"),
+            Param("d", 0.25, "r_c", "depth inside the wall where the push-back starts", low=0),
+            Param("k", 25.0, "k_BT/r_c^2", "force constant (the fluid's B)", low=0)],
+    cutoff=lambda rt: 0.0,
+    pairwise=False,
+    validate=_check_slit,
+    provides=("per_particle_energy", "per_particle_virial"),
+    example=lambda: _example("mdpd_slit_confinement"),
+)
+
+
+def slit_confinement_term(x0: float, x1: float, z_lo: float, z_hi: float, d: float = 0.25, k: float = 25.0,
+                          groups=("liquid",), name=None) -> Term:
+    return Term("mdpd_slit_confinement", params={"x0": x0, "x1": x1, "z_lo": z_lo, "z_hi": z_hi, "d": d, "k": k},
+                groups=groups, name=name)
+
+
 def tether_term(k_s: float = 3.0, groups=("wall",), name=None) -> Term:
     return Term("mdpd_tether", params={"k_s": k_s}, groups=groups, name=name)
 
@@ -209,6 +243,11 @@ def _example(kind):
                    groups={"wall": np.arange(0, n, 3)}, arrays={"tether_point": tp, "tether_velocity": tv})
         s.time = 0.7
         return s, tether_term(k_s=3.0)
+    if kind == "mdpd_slit_confinement":
+        # an external field (fixed planes): the box is not periodic along x, where the walls end
+        s = System(pos, Box([3.0, 3.0, 3.0], [False, True, True]), velocities=rng.normal(0, 1, (n, 3)), units="dpd",
+                   groups={"liquid": np.arange(n)})
+        return s, slit_confinement_term(0.8, 2.6, 1.1, 2.0, d=0.2, k=25.0)
     s = System(pos, Box([3.0, 3.0, 3.0], [True, True, False]), velocities=rng.normal(0, 1, (n, 3)), units="dpd",
                groups={"liquid": np.arange(n)})
     return s, confinement_term(z_lo=0.9, z_hi=2.1, d=0.25, k=25.0)
