@@ -265,9 +265,13 @@ class MDPDCapillaryFilling(MDPDScene):
         # before the first valid angle the model uses the first measured one (complete wetting: about 0)
         if isinstance(th_series, tuple) and th_series[0][0] > 0:
             th_series = (np.concatenate([[0.0], th_series[0]]), np.concatenate([[th_series[1][0]], th_series[1]]))
-        inert = inertial_imbibition(np.concatenate([[0.0], tb]), sig, b, eta, rho, theta_d=th_series,
-                                    p_r=(t, p_r) if t[0] <= 0 else (np.concatenate([[0.0], t]),
-                                                                     np.concatenate([[0.0], p_r])), length=p["L_y"])
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)      # reported as inertial_model_clipped instead
+            inert = inertial_imbibition(np.concatenate([[0.0], tb]), sig, b, eta, rho, theta_d=th_series,
+                                        p_r=(t, p_r) if t[0] <= 0 else (np.concatenate([[0.0], t]),
+                                                                         np.concatenate([[0.0], p_r])),
+                                        length=p["L_y"])
         pick = np.unique(np.linspace(0, len(probe.maps) - 1, 5).astype(int))
         self._maps_for_strip = [(tb[i], probe.maps[i]) for i in pick]
         x_in = inert.x[1:]
@@ -298,6 +302,9 @@ class MDPDCapillaryFilling(MDPDScene):
             "rms_inertial_early": Result(rms_in, None, "r_c", "rms of x_S - inertial model over the first half"),
             "late_exponent": Result(slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial "
                                     "start: 1)"),
+            "inertial_model_clipped": Result(int(inert.clipped), None, "", "1: the measured p_R exceeded the "
+                                             "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
+                                             "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)"),
             "ohnesorge": Result(oh, None, "", "Oh = eta / sqrt(b rho sigma)"),
             "crossover_oh_minus_2": Result(oh ** -2, None, "sqrt(rho b^3/sigma)", "inertial-to-viscous crossover "
                                            f"time scale Oh^-2 (= {oh ** -2 * np.sqrt(rho * b ** 3 / sig):.1f} tau)"),
