@@ -43,7 +43,9 @@ from .wetting import circle_contact_angle, fit_circle, interface_positions
 
 class FillingProbe(Observable):
     """Per sample: liquid particles in the slit (x ≥ x_0), in the reservoir
-    (x_R − 2 ≤ x < x_0) and elsewhere; x-momenta p_S, p_R; and, accumulated in
+    (x_R − 2 ≤ x < x_0) and elsewhere; x-momenta p_S, p_R; the x-forces on the
+    liquid in each (the liquid's internal pair forces cancel in their sum: what
+    remains is the walls' pull and friction, the momentum budget); and, accumulated in
     blocks of ``block`` samples, the liquid density map in (x, z) [r_c⁻³]."""
 
     name = "filling"
@@ -52,7 +54,7 @@ class FillingProbe(Observable):
         super().__init__(every)
         self.x_res, self.x0, self.L = float(x_res), float(x0), np.asarray(lengths, float)
         self.bins, self.block = (int(bins[0]), int(bins[1])), int(block)
-        self.requires = frozenset({"positions", "velocities"})
+        self.requires = frozenset({"positions", "velocities", "forces"})
         self.maps, self.map_steps = [], []
         self._acc = np.zeros((self.bins[1], self.bins[0]))
         self._n = 0
@@ -78,7 +80,9 @@ class FillingProbe(Observable):
             self.map_steps.append(st.step)
             self._acc[:] = 0.0
             self._n = 0
+        f = np.asarray(st.forces)[self.idx, 0]
         return {"n_slit": int(slit.sum()), "n_reservoir": int(res.sum()), "n_else": int((~slit & ~res).sum()),
+                "f_slit": float(f[slit].sum()), "f_reservoir": float(f[res].sum()),
                 "p_slit": float((m * v[:, 0])[slit].sum()), "p_reservoir": float((m * v[:, 0])[res].sum())}
 
     def get_state(self):
@@ -213,6 +217,7 @@ class MDPDCapillaryFilling(MDPDScene):
         finally:
             sim.close()
         perf["filling"] = sim.performance()
+        self._probe = probe
         res = self.analyse(probe, len(liq))
         res["n_particles"] = Result(s.n)
         return res, ({"trajectory": traj} if traj else {}), perf
@@ -247,6 +252,7 @@ class MDPDCapillaryFilling(MDPDScene):
         t = np.asarray(probe.times)
         n_slit, n_res, n_else = (probe.array(k) for k in ("n_slit", "n_reservoir", "n_else"))
         p_r, p_s = probe.array("p_reservoir"), probe.array("p_slit")
+        f_tot = probe.array("f_slit") + probe.array("f_reservoir")
         tb = np.asarray(probe.map_steps) * p["dt"]
         fits = [self.meniscus(m) for m in probe.maps]
         xs = np.array([f[0] for f in fits])
@@ -302,6 +308,11 @@ class MDPDCapillaryFilling(MDPDScene):
             "rms_inertial_early": Result(rms_in, None, "r_c", "rms of x_S - inertial model over the first half"),
             "late_exponent": Result(slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial "
                                     "start: 1)"),
+            "liquid_force_over_capillary": Result(float(np.mean(f_tot) / (2 * p["L_y"] * sig)),
+                                                  float(np.std(f_tot) / np.sqrt(len(f_tot)) / (2 * p["L_y"] * sig)),
+                                                  "", "mean x-force of the walls on all liquid (pull, confinement, "
+                                                  "friction; the thermostat's pair forces included) over 2 l sigma: "
+                                                  "the momentum budget of (4.35) (error without correlation)"),
             "inertial_model_clipped": Result(int(inert.clipped), None, "", "1: the measured p_R exceeded the "
                                              "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
                                              "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)"),
