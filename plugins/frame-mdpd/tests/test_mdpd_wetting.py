@@ -305,3 +305,33 @@ def test_complete_wetting_by_both_routes(tmp_path):
     assert s.value > 3 * s.error and y["contact_angle"].value == 0.0, s
     tm = m["contact_angle"]
     assert tm.value < 15.0 and tm.value < 3 * tm.error + 5.0, tm
+
+
+def test_couette_far_beyond_the_thermal_velocity(tmp_path, capsys):
+    """Walls at ±6 (six thermal velocities, a 5 r_c channel): the liquid no longer
+    follows the walls (shear rate far below 2U/gap — the scene says so on stderr
+    and in ``wall_coupling``), and the DPD thermostat still holds its temperature
+    within the 5 % tolerance; at ±1 the coupling is near 1."""
+    kw = dict(L_x=4.0, L_y=4.0, L_z=9.0, n_warm=50, n_equil=200, n_relax=300, n_steps=400, bins=36,
+              velocities="1,6")
+    r = frame.scene("mdpd.couette", **kw).run(out=str(tmp_path / "c"), progress=False)
+    assert r["U6_wall_coupling"].value < 0.3 and r["U1_wall_coupling"].value > 0.7
+    assert "U = 6" in capsys.readouterr().err
+    t = r["U6_liquid_temperature"]
+    assert abs(t.value - 1.0) < 0.05
+
+
+@pytest.mark.slow
+def test_slip_length_orders_with_wetting(tmp_path):
+    """Default Couette (8 × 8 × 14, U = 0.5, 1, 2): L_s is independent of U at each
+    A_sl (χ²/dof < 3), larger at the less hydrophilic wall (−32.5 above −37.5 by 3
+    combined errors) and negative at complete wetting (−40, k_s = 12.5): the wall
+    velocity is reached inside the liquid."""
+    out = {}
+    for a, k in ((-40.0, 12.5), (-37.5, 3.0), (-32.5, 3.0)):
+        out[a] = frame.scene("mdpd.couette", A_sl=a, k_s=k).run(out=str(tmp_path / f"c{a}"), progress=False)
+        assert out[a]["slip_length_chi2"].value < 3.0, (a, out[a]["slip_length_chi2"])
+    hi, lo = out[-32.5]["slip_length"], out[-37.5]["slip_length"]
+    assert hi.value - lo.value > 3 * np.hypot(hi.error, lo.error), (hi, lo)
+    c = out[-40.0]["slip_length"]
+    assert c.value < -2 * c.error, c

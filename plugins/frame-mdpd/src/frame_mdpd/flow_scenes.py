@@ -12,6 +12,7 @@ velocity fluctuations about each bin's mean (the flow subtracted).
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 
@@ -214,6 +215,13 @@ class MDPDCouette(_Flow):
                                                             f"{p['blocks']} time blocks")
             res[f"{label}_slip_length"] = Result(*avg, "r_c", "mean of the two walls (the liquid's centre-of-mass "
                                                  "wander cancels)")
+            coupling = res[f"{label}_shear_rate"].value * (hi - lo) / (2 * U)
+            res[f"{label}_wall_coupling"] = Result(float(coupling), None, "", "shear rate x channel / 2U (1: no "
+                                                   "slip; << 1: the liquid no longer follows the walls)")
+            if coupling < 0.5:
+                print(f"{self.name}: warning: at U = {U:g} the liquid follows the walls only to {coupling:.2f} "
+                      f"(shear rate {res[f'{label}_shear_rate'].value:.3g}): beyond the range where the wall model "
+                      f"drags the liquid; its slip length is not a Navier slip length", file=sys.stderr)
             ls_all.append(avg)
             res.update(self.temperature(r, label))
             self._prof[U] = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
