@@ -174,8 +174,21 @@ def test_young_gamma_lv_is_the_slab_surface_tension(young_run):
 
 
 @pytest.fixture(scope="module")
-def meniscus_run(tmp_path_factory):
-    return frame.scene("mdpd.meniscus", **MEN_KW).run(out=str(tmp_path_factory.mktemp("men") / "m"), progress=False)
+def meniscus_pair(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("men") / "m")
+    return frame.scene("mdpd.meniscus", **MEN_KW).run(out=out, progress=False), out
+
+
+@pytest.fixture(scope="module")
+def meniscus_run(meniscus_pair):
+    return meniscus_pair[0]
+
+
+def test_meniscus_resumes_exactly(meniscus_pair, tmp_path):
+    """Interrupted in the sampling phase (the block density maps are checkpointed
+    with the run) and resumed: every result and the trajectory equal to the bit."""
+    from frame.testing import assert_resumes_exactly
+    assert_resumes_exactly("mdpd.meniscus", MEN_KW, "mdpd.meniscus sample", 1030, tmp_path, reference=meniscus_pair)
 
 
 def test_young_and_meniscus_agree_at_partial_wetting(young_run, meniscus_run):
