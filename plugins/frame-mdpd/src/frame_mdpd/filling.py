@@ -190,17 +190,12 @@ class MDPDCapillaryFilling(MDPDScene):
         return ForceField(terms)
 
     def execute(self, out, progress):
-        from .integrators import DPDVelocityVerlet
         p = self.params
         x_res, x0, x1, L = self.geometry()
         perf = {}
         s = self.build(progress, perf)
-
-        def dpd(k):
-            return DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + k, lam=p["lam"],
-                                     noise=p["noise"])
         be = self.make_backend()
-        relax = Simulation(s, self.forcefield(hold=True), dpd(10), backend=be, progress=progress,
+        relax = Simulation(s, self.forcefield(hold=True), self.integrator(seed_offset=10), backend=be, progress=progress,
                            label="capillary filling: closed slit")
         relax.run(p["n_relax"])
         s = restart_clock(relax.to_system())
@@ -209,7 +204,7 @@ class MDPDCapillaryFilling(MDPDScene):
         nb = (int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"])))
         probe = FillingProbe(p["sample_every"], x_res, x0, L, nb, p["block"])
         traj = os.path.join(out, "trajectory.h5") if out else None
-        sim = Simulation(s, self.forcefield(hold=False), dpd(20), backend=be, observables=[probe], trajectory=traj,
+        sim = Simulation(s, self.forcefield(hold=False), self.integrator(seed_offset=20), backend=be, observables=[probe], trajectory=traj,
                          trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
                          label="capillary filling")
         try:

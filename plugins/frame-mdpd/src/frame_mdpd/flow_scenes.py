@@ -18,7 +18,6 @@ import numpy as np
 
 from frame import ForceField, Param, Result, Simulation, ValidationError
 
-from .integrators import DPDVelocityVerlet
 from .observables import Profile, drift_result, fit_parabola
 from .scenes import MDPDWall
 from .terms import body_force_term
@@ -85,21 +84,25 @@ class _Flow(MDPDWall):
         if params["L_z"] - 2 * params["wall"] < 2 * params["fit_margin"] + 2.0:
             raise ValidationError(f"{cls.name}: the channel L_z - 2 wall must exceed 2 fit_margin + 2 r_c")
 
+    def liquid(self, progress, perf, label):
+        """The periodic liquid of the whole box, equilibrated (the walls are cut from it)."""
+        p = self.params
+        L = np.array([p["L_x"], p["L_y"], p["L_z"]])
+        n = int(round(p["rho"] * L.prod()))
+        return self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf, label,
+                                p["n_equil"]), n
+
     def flow_run(self, liquid, label, progress, perf, U=0.0, extra=()):
         p = self.params
         s, ff, _ = self.walled(liquid, "rough", U=U, extra=extra)
         be = self.make_backend()
-
-        def dpd(k):
-            return DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + k, lam=p["lam"],
-                                     noise=p["noise"])
-        relax = Simulation(s, ff, dpd(10), backend=be, progress=progress, label=f"{self.name} {label} relax")
+        relax = Simulation(s, ff, self.integrator(seed_offset=10), backend=be, progress=progress, label=f"{self.name} {label} relax")
         relax.run(p["n_relax"])
         s = restart_clock(relax.to_system())
         obs = [Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name="prof"),
                Profile(every=p["sample_every"], axis="x", bins=p["x_bins"], flow_axis="x", group="liquid",
                        name="xprof")]
-        sim = Simulation(s, ff, dpd(20), backend=be, observables=obs, progress=progress, parameters=dict(p),
+        sim = Simulation(s, ff, self.integrator(seed_offset=20), backend=be, observables=obs, progress=progress, parameters=dict(p),
                          label=f"{self.name} {label}")
         sim.run(p["n_steps"])
         perf[label] = sim.performance()
@@ -190,11 +193,8 @@ class MDPDCouette(_Flow):
 
     def execute(self, out, progress):
         p = self.params
-        L = np.array([p["L_x"], p["L_y"], p["L_z"]])
-        n = int(round(p["rho"] * L.prod()))
         perf = {}
-        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
-                                  "couette liquid", p["n_equil"])
+        liquid, n = self.liquid(progress, perf, "couette liquid")
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         res, self._prof = {}, {}
         ls_all = []
@@ -299,11 +299,8 @@ class MDPDWallPoiseuille(_Flow):
 
     def execute(self, out, progress):
         p = self.params
-        L = np.array([p["L_x"], p["L_y"], p["L_z"]])
-        n = int(round(p["rho"] * L.prod()))
         perf = {}
-        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
-                                  "wall poiseuille liquid", p["n_equil"])
+        liquid, n = self.liquid(progress, perf, "wall poiseuille liquid")
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         force = body_force_term(p["g"], profile="uniform", groups=("liquid",))
         r, obs = self.flow_run(liquid, "flow", progress, perf, extra=[force])

@@ -35,7 +35,6 @@ import numpy as np
 
 from frame import ForceField, Param, Result, Simulation, ValidationError, block_average
 
-from .integrators import DPDVelocityVerlet
 from .observables import DensityMap, Profile
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
@@ -84,11 +83,6 @@ class WettingScene(MDPDScene):
                            confinement_term(lo, hi, d=p["d"], k=p["B"], name="confinement_z"),
                            tether_term(k_s=p["k_s"]), *extra])
 
-    def dpd(self, seed_offset):
-        p = self.params
-        return DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + seed_offset, lam=p["lam"],
-                                 noise=p["noise"])
-
     def check_tethers(self, system, when):
         p = self.params
         ext = tether_extension(system)
@@ -102,7 +96,7 @@ class WettingScene(MDPDScene):
 
     def relax(self, system, ff, progress, perf):
         p = self.params
-        sim = Simulation(system, ff, self.dpd(10), backend=self.make_backend(), progress=progress,
+        sim = Simulation(system, ff, self.integrator(seed_offset=10), backend=self.make_backend(), progress=progress,
                          label=f"{self.name} relax")
         sim.run(p["n_relax"])
         perf["relax"] = sim.performance()
@@ -113,7 +107,7 @@ class WettingScene(MDPDScene):
     def sample(self, system, ff, obs, out, progress, perf):
         p = self.params
         traj = os.path.join(out, "trajectory.h5") if out else None
-        sim = Simulation(system, ff, self.dpd(20), backend=self.make_backend(), observables=obs, trajectory=traj,
+        sim = Simulation(system, ff, self.integrator(seed_offset=20), backend=self.make_backend(), observables=obs, trajectory=traj,
                          trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
                          label=f"{self.name} sample")
         try:
@@ -525,7 +519,7 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         while done < p["max_relax"] or len(history) < 4:
             m = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid",
                            block=p["segment"] // p["sample_every"], name="seg")
-            sim = Simulation(s, ff, self.dpd(30 + len(history)), backend=self.make_backend(), observables=[m],
+            sim = Simulation(s, ff, self.integrator(seed_offset=30 + len(history)), backend=self.make_backend(), observables=[m],
                              label=f"{self.name} steady? segment {len(history) + 1}")
             sim.run(p["segment"])
             done += p["segment"]
