@@ -1,0 +1,316 @@
+"""Solid-state sintering pair law (thesis 3.3: 3.13-3.20), bonds, and the
+sintering observables. NumPy, backend-neutral; the inertia-free solver is in
+:mod:`frame_dem.inertia_free`.
+
+Reduced units (spec section 4): R = gamma_s = 1 and Omega delta D_b / (k_B T) = 1;
+time in units of ``k_B T R^4 / (gamma_s Omega delta D_b)``, velocities in R per
+that time, forces in ``gamma_s R``, the tangential viscosity eta in units of
+``k_B T R^2 / (8 Omega delta D_b)`` and masses in units of
+``(k_B T)^2 R^8 / (gamma_s Omega^2 delta^2 D_b^2)``.
+
+Pair force between bonded particles i, j (3.14, 3.20), e_ij = (r_i - r_j)/r,
+v_ij = v_i - v_j, force on i:
+
+    F_ij = -f_s e_ij - f_v (e_ij . v_ij) e_ij - f_t (v_ij - (e_ij . v_ij) e_ij)
+    f_v  = pi c^4 k_B T / (8 Omega delta D_b)                  (normal viscosity)
+    f_t  = eta pi c^2   (eta in the unit above: f_t = eta_red pi c^2 / 8)
+
+Dihedral angle (3.13): cos(phi) = gamma_b / (2 gamma_s).
+
+Driving force f_s:
+
+- ``parhami_mcmeeking`` (default): f_s = pi gamma_s [4 R (1 - cos phi) + c sin phi],
+  neck radius from the overlap delta = 2R - r, c^2 = 2 R delta (Bouvard-McMeeking).
+  A bond whose overlap is below ``c_min^2 / (2R)`` (a contact of the packing has
+  r up to 2.001 R, i.e. delta <= 0) keeps the neck ``c_min``: frame's choice, the
+  spec is silent on the initial neck; ``c_min`` is a parameter, stated in every
+  summary.
+- ``riedel`` (3.17-3.19): f_s = pi^(2/3) R gamma_s Y_s(f, phi) / (3^(1/6) (1 - f)^(2/3)),
+  f = 1 - pi sqrt(3) (R/d)^3 the porosity of the bcc cell with centre distance d,
+  neck radius from the fit (3.15) c/R = 0.5998 + 0.0533 phi + (-1.271 + 0.4144 phi) f.
+  Y_s(f, phi) must be supplied (a callable ``Y_s(f, phi)`` or a table ``(f, Y_s)``
+  at the law's phi): frame ships no Svoboda-Riedel-Zipse coefficients.
+
+Bonds: a pair bonds when r < ``r_bond`` (2.001 R, the packing's contact
+criterion) and stays bonded while r < 2R + ``break_gap`` (frame's choice; the
+spec gives no strength criterion). :class:`Bonds` keeps that history.
+
+Example
+-------
+>>> law = SinteringLaw(phi=dihedral_angle(0.5))
+>>> round(float(np.degrees(law.phi)), 2)
+75.52
+>>> fs, fv, ft, c = law.coefficients(np.array([1.9]))
+>>> round(float(c[0]), 4), round(float(fs[0]), 3)      # c^2 = 2 R delta = 0.2
+(0.4472, 10.785)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from frame import ValidationError
+
+from .terms import CONTACT
+
+MODELS = ("parhami_mcmeeking", "riedel")
+#: Arzt (1982) Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1): Z0 from the spec, C a parameter
+ARZT_Z0 = 7.3
+ARZT_C = 15.5
+
+
+def dihedral_angle(gamma_b: float, gamma_s: float = 1.0) -> float:
+    """(3.13) phi [rad] from cos(phi) = gamma_b / (2 gamma_s); gamma_b, gamma_s >= 0 [energy/area]."""
+    if not (math.isfinite(gamma_b) and math.isfinite(gamma_s)) or gamma_s <= 0 or gamma_b < 0:
+        raise ValidationError(f"dihedral angle: need gamma_s > 0 and gamma_b >= 0, got gamma_b={gamma_b}, "
+                              f"gamma_s={gamma_s}")
+    x = gamma_b / (2.0 * gamma_s)
+    if x >= 1.0:
+        raise ValidationError(f"dihedral angle: gamma_b / (2 gamma_s) = {x:g} >= 1 has no angle (the grain "
+                              f"boundary costs more than two free surfaces: no neck forms)")
+    return float(math.acos(x))
+
+
+def riedel_neck(f, phi):
+    """(3.15) neck radius c/R of the bcc cell at porosity f, dihedral angle phi [rad]."""
+    return 0.5998 + 0.0533 * phi + (-1.271 + 0.4144 * phi) * np.asarray(f, float)
+
+
+def bcc_porosity(d, radius: float = 1.0):
+    """Porosity f = 1 - pi sqrt(3) (R/d)^3 of the bcc cell with centre distance d (f = 0.32 at d = 2R)."""
+    return 1.0 - math.pi * math.sqrt(3.0) * (radius / np.asarray(d, float)) ** 3
+
+
+@dataclass
+class SinteringLaw:
+    """The pair law (3.14, 3.20) in reduced units (module doc).
+
+    phi : dihedral angle [rad], in (0, pi) (see :func:`dihedral_angle`)
+    eta : tangential viscosity [k_B T R^2 / (8 Omega delta D_b)], >= 0
+    model : ``parhami_mcmeeking`` or ``riedel``
+    y_s : Riedel's Y_s(f, phi): callable or table (f values, Y_s values) at ``phi``
+    c_min : smallest neck radius of a bond [R] (parhami_mcmeeking; module doc)
+    gamma_s : surface energy [gamma_s] (1 in reduced units)
+    diffusion : Omega delta D_b / (k_B T) [R^4 gamma_s^-1 per time] (1 in reduced units)
+    r_bond : a pair bonds below this centre distance [R]
+    break_gap : a bond breaks when r > 2R + break_gap [R]
+    """
+
+    phi: float = field(default_factory=lambda: dihedral_angle(0.5))
+    eta: float = 0.0
+    model: str = "parhami_mcmeeking"
+    y_s: object = None
+    c_min: float = 0.05
+    gamma_s: float = 1.0
+    diffusion: float = 1.0
+    radius: float = 1.0
+    r_bond: float = CONTACT
+    break_gap: float = 0.1
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self):
+        if self.model not in MODELS:
+            raise ValidationError(f"sintering law: model {self.model!r} is not one of {list(MODELS)}")
+        if not (math.isfinite(self.phi) and 0.0 < self.phi < math.pi):
+            raise ValidationError(f"sintering law: dihedral angle phi = {self.phi} rad is outside (0, pi)")
+        for k in ("eta", "gamma_s", "diffusion", "c_min", "radius", "break_gap"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v >= 0):
+                raise ValidationError(f"sintering law: {k} must be a finite number >= 0, got {v!r}")
+        for k in ("gamma_s", "diffusion", "radius"):
+            if getattr(self, k) <= 0:
+                raise ValidationError(f"sintering law: {k} must be > 0, got {getattr(self, k)}")
+        if self.model == "parhami_mcmeeking" and self.c_min <= 0:
+            raise ValidationError("sintering law: c_min must be > 0 (a bond with no neck has no viscosity, "
+                                  "and M would be singular)")
+        if not self.r_bond > 0:
+            raise ValidationError(f"sintering law: r_bond must be > 0, got {self.r_bond}")
+        if self.model == "riedel":
+            if self.y_s is None:
+                raise ValidationError("sintering law 'riedel' needs Y_s(f, phi) (y_s=callable or a table "
+                                      "(f, Y_s)): frame ships no Svoboda-Riedel-Zipse coefficients; use "
+                                      "model='parhami_mcmeeking' for the complete published law")
+            if not callable(self.y_s):
+                try:
+                    f, y = (np.asarray(a, float) for a in self.y_s)
+                except (TypeError, ValueError):
+                    raise ValidationError("sintering law: y_s table must be a pair (f values, Y_s values)") from None
+                if f.ndim != 1 or f.shape != y.shape or len(f) < 2 or np.any(np.diff(f) <= 0):
+                    raise ValidationError("sintering law: y_s table needs >= 2 increasing f values and as many Y_s")
+
+    # ------------------------------------------------------------------ law
+    def units(self) -> dict:
+        return {"length": "R", "energy_per_area": "gamma_s", "time": "k_B T R^4 / (gamma_s Omega delta D_b)",
+                "force": "gamma_s R", "eta": "k_B T R^2 / (8 Omega delta D_b)",
+                "mass": "(k_B T)^2 R^8 / (gamma_s Omega^2 delta^2 D_b^2)"}
+
+    def describe(self) -> dict:
+        d = {"model": self.model, "phi_rad": self.phi, "phi_deg": math.degrees(self.phi), "eta": self.eta,
+             "c_min": self.c_min, "gamma_s": self.gamma_s, "diffusion": self.diffusion, "r_bond": self.r_bond,
+             "break_gap": self.break_gap}
+        if self.model == "riedel":
+            d["y_s"] = "callable" if callable(self.y_s) else "table"
+        return d
+
+    def _ys(self, f):
+        if callable(self.y_s):
+            return np.asarray(self.y_s(f, self.phi), float) * np.ones_like(f)
+        tf, ty = (np.asarray(a, float) for a in self.y_s)
+        if np.any(f < tf[0]) or np.any(f > tf[-1]):
+            raise ValidationError(f"sintering law: porosity f in [{f.min():.4f}, {f.max():.4f}] is outside the "
+                                  f"Y_s table [{tf[0]:g}, {tf[-1]:g}]")
+        return np.interp(f, tf, ty)
+
+    def neck(self, r):
+        """Neck radius c [R] of bonds at centre distance r [R]."""
+        r = np.asarray(r, float)
+        R = self.radius
+        if self.model == "parhami_mcmeeking":
+            return np.sqrt(np.maximum(2.0 * R * (2.0 * R - r), self.c_min ** 2))
+        return R * riedel_neck(bcc_porosity(r, R), self.phi)
+
+    def coefficients(self, r):
+        """(f_s, f_v, f_t, c) of bonds at centre distance r [R]: driving force [gamma_s R],
+        normal and tangential friction [force per velocity], neck radius [R]."""
+        r = np.asarray(r, float)
+        R = self.radius
+        c = self.neck(r)
+        if self.model == "parhami_mcmeeking":
+            fs = math.pi * self.gamma_s * (4.0 * R * (1.0 - math.cos(self.phi)) + c * math.sin(self.phi))
+            fs = np.asarray(fs, float)
+        else:
+            f = bcc_porosity(r, R)
+            if np.any(f >= 1.0):
+                raise ValidationError("sintering law 'riedel': centre distance too large (porosity >= 1)")
+            fs = math.pi ** (2 / 3) * R * self.gamma_s * self._ys(f) / (3.0 ** (1 / 6) * (1.0 - f) ** (2 / 3))
+        fv = math.pi * c ** 4 / (8.0 * self.diffusion)
+        ft = self.eta * math.pi * c ** 2 * R ** 2 / (8.0 * self.diffusion)
+        return fs * np.ones_like(r), fv, ft * np.ones_like(r), c
+
+    def pair_forces(self, rij, vij):
+        """Force on i (3.14, 3.20) of bonds with separation vectors r_ij = r_i - r_j [R]
+        and relative velocities v_ij = v_i - v_j; shape (n, 3)."""
+        rij = np.asarray(rij, float)
+        vij = np.asarray(vij, float)
+        r = np.sqrt((rij ** 2).sum(1))
+        e = rij / r[:, None]
+        fs, fv, ft, _ = self.coefficients(r)
+        vn = (e * vij).sum(1)
+        return -fs[:, None] * e - (fv * vn)[:, None] * e - ft[:, None] * (vij - vn[:, None] * e)
+
+
+# ---------------------------------------------------------------------- bonds
+def _keys(i, j, n):
+    a, b = np.minimum(i, j), np.maximum(i, j)
+    return a.astype(np.int64) * n + b.astype(np.int64)
+
+
+@dataclass
+class Bonds:
+    """Which pairs sinter, with history: a pair bonds when r < ``law.r_bond`` and
+    stays bonded while r < 2R + ``law.break_gap`` (see :class:`SinteringLaw`).
+
+    ``keys``: sorted int64 ``i * n + j`` (i < j). ``broken`` counts bonds lost."""
+
+    n: int
+    keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    broken: int = 0
+    formed: int = 0
+
+    def pairs(self):
+        return np.stack([self.keys // self.n, self.keys % self.n], 1)
+
+    def update(self, pos, law: SinteringLaw, box=None):
+        """Form new bonds, break stretched ones; returns (pairs (m, 2), r_ij (m, 3), r (m,))."""
+        pos = np.asarray(pos, float)
+        if len(pos) != self.n:
+            raise ValidationError(f"bonds: {len(pos)} positions for {self.n} particles")
+        close = neighbour_pairs(pos, law.r_bond * law.radius, box)
+        new = _keys(close[:, 0], close[:, 1], self.n) if len(close) else np.zeros(0, np.int64)
+        old = self.keys
+        if len(old):
+            p = np.stack([old // self.n, old % self.n], 1)
+            r = np.sqrt((separation(pos, p, box) ** 2).sum(1))
+            keep = r < 2.0 * law.radius + law.break_gap
+            self.broken += int((~keep).sum())
+            old = old[keep]
+        merged = np.union1d(old, new)
+        self.formed += int(len(merged) - len(old))
+        self.keys = merged
+        p = self.pairs()
+        rij = separation(pos, p, box)
+        return p, rij, np.sqrt((rij ** 2).sum(1))
+
+
+def neighbour_pairs(pos, r_max, box=None):
+    """Pairs (i < j) closer than r_max; ``box`` (frame.Box) periodic in some axes or None."""
+    pos = np.asarray(pos, float)
+    if box is None or not np.any(box.periodic):
+        return cKDTree(pos).query_pairs(r_max, output_type="ndarray").reshape(-1, 2)
+    L = np.asarray(box.lengths, float)
+    per = np.asarray(box.periodic, bool)
+    p = pos - pos.min(0)
+    size = np.where(per, L, p.max(0) + 10.0 * r_max + 1.0)
+    p = np.where(per, np.mod(p, L), p)
+    p = np.where(p >= size, 0.0, p)
+    return cKDTree(p, boxsize=size).query_pairs(r_max, output_type="ndarray").reshape(-1, 2)
+
+
+def separation(pos, pairs, box=None):
+    """r_i - r_j of pairs, minimum image in the periodic axes of ``box``."""
+    d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+    if box is not None and np.any(box.periodic):
+        L = np.asarray(box.lengths, float)
+        per = np.asarray(box.periodic, bool)
+        d = np.where(per, d - L * np.round(d / L), d)
+    return d
+
+
+# ----------------------------------------------------------------- observables
+def relative_density(pos, shape: str = "box", radius: float = 1.0, volume=None):
+    """N (4/3) pi R^3 / V with V the extent volume measure (spec section 2) of the centres."""
+    from . import extent
+    v = extent.volume(pos, shape) if volume is None else volume
+    return len(pos) * 4.0 / 3.0 * math.pi * radius ** 3 / v
+
+
+def radial_tangential_rates(pos, vel, center=None):
+    """rho_dot_n = (1/N) sum |(e_i . v_i / r_i) e_i| and rho_dot_t = (1/N) sum |(e_i x v_i / r_i) x e_i|
+    about the centre of mass (spec section 4) [1/time]; e_i = (r_i - r_cm)/|r_i - r_cm|."""
+    pos = np.asarray(pos, float)
+    vel = np.asarray(vel, float)
+    c = pos.mean(0) if center is None else np.asarray(center, float)
+    v = vel - vel.mean(0)
+    d = pos - c
+    r = np.sqrt((d ** 2).sum(1))
+    ok = r > 1e-12
+    e = d[ok] / r[ok, None]
+    vn = (e * v[ok]).sum(1)
+    rate_n = np.abs(vn) / r[ok]
+    vt = v[ok] - vn[:, None] * e                      # (e x v) x e = v - (e.v) e
+    rate_t = np.sqrt((vt ** 2).sum(1)) / r[ok]
+    return float(rate_n.mean()), float(rate_t.mean())
+
+
+def arzt_coordination(rho_ratio, z0: float = ARZT_Z0, c: float = ARZT_C):
+    """(3.23) Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1)."""
+    return z0 + c * (np.asarray(rho_ratio, float) ** (1.0 / 3.0) - 1.0)
+
+
+def local_stress(pos, pairs, forces_on_i, v_loc, n=None):
+    """(3.24) sigma_i = (1/(2 V_loc)) sum_j F_ij (x) r_ij for every particle, shape (n, 3, 3),
+    and its norm (3.25) ||sigma_i|| = sqrt(sum_kl sigma_kl^2). ``forces_on_i``: force on i
+    of each bond (i, j) with r_ij = r_i - r_j; the bond contributes the same F (x) r to j."""
+    n = len(pos) if n is None else n
+    rij = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+    w = forces_on_i[:, :, None] * rij[:, None, :]
+    s = np.zeros((n, 3, 3))
+    np.add.at(s, pairs[:, 0], w)
+    np.add.at(s, pairs[:, 1], w)
+    s /= 2.0 * v_loc
+    return s, np.sqrt((s ** 2).sum((1, 2)))
