@@ -307,10 +307,12 @@ def in_shape(pos, center, shape: str, size: float, height: float | None = None, 
     """Mask of the centres inside a shape about ``center``:
     ``sphere`` (radius ``size``), ``cylinder`` (radius ``size``, axis z, ``height``),
     ``gear`` (cylinder whose outer radius alternates between ``size`` and
-    ``(1 - tooth_depth) size`` over ``teeth`` teeth)."""
+    ``(1 - tooth_depth) size`` over ``teeth`` teeth), ``cube`` (half edge ``size``)."""
     d = np.asarray(pos, float) - np.asarray(center, float)
     if shape == "sphere":
         return (d ** 2).sum(1) < size ** 2
+    if shape == "cube":
+        return np.all(np.abs(d) < size, axis=1)
     rho = np.hypot(d[:, 0], d[:, 1])
     h = size * 2 if height is None else height
     inz = np.abs(d[:, 2]) < 0.5 * h
@@ -321,7 +323,7 @@ def in_shape(pos, center, shape: str, size: float, height: float | None = None, 
         tooth = np.cos(teeth * phi) > 0
         rout = np.where(tooth, size, (1 - tooth_depth) * size)
         return inz & (rho < rout)
-    raise ValidationError(f"unknown shape {shape!r}: use sphere, cylinder or gear")
+    raise ValidationError(f"unknown shape {shape!r}: use sphere, cylinder, gear or cube")
 
 
 def cut_out(pos, radius, box, shape: str, size: float, height=None, n_bond: int = 100, backend=None, **kw):

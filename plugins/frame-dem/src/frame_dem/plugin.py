@@ -46,5 +46,7 @@ def register_observables(register):
 @frame.hookimpl
 def register_scenes(register):
     from .scenes import PackingScene, PressingScene
+    from .sintering_scenes import SinteringScene
     register(PackingScene)
     register(PressingScene)
+    register(SinteringScene)

@@ -276,6 +276,8 @@ def relative_density(pos, shape: str = "box", radius: float = 1.0, volume=None):
     """N (4/3) pi R^3 / V with V the extent volume measure (spec section 2) of the centres."""
     from . import extent
     v = extent.volume(pos, shape) if volume is None else volume
+    if not v > 0:
+        return float("nan")          # a degenerate body (a pair, a chain): no volume measure
     return len(pos) * 4.0 / 3.0 * math.pi * radius ** 3 / v
 
 

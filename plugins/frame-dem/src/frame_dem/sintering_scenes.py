@@ -1,0 +1,225 @@
+"""Scene ``dem.sintering``: free sintering of a green body (thesis 3.3.3).
+
+A periodic random packing (``dem.packing``'s generator) at ``relative_density``
+is cut to a cube (or sphere) whose surface is bonded by a short non-periodic
+repeat of contact formation; every pair closer than 2.001 R bonds. The body
+then sinters under the pair law of :mod:`frame_dem.sintering` with the
+inertia-free solver (3.21, 3.22) once for every tangential viscosity in
+``etas`` (the thesis compares eta = 0 and 0.1), from the same green body.
+
+Writes, per eta, ``trajectory_eta<eta>.h5`` (H5MD: frames with positions and
+velocities, the time series of :mod:`frame_dem.sintering_run` under
+``observables/sintering``), and ``sintering.png``: rho/rho0 against t, the
+densification rate against rho/rho0, rho_dot_t / rho_dot_n against rho/rho0,
+Z of the inner region against rho/rho0 with Arzt (3.23), and p(Z) at the
+start and the end. All quantities in the reduced units of
+:mod:`frame_dem.sintering` (stated in ``summary.json``).
+
+Example: ``frame run dem.sintering --set etas=0.1 --set n_steps=200``.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+from frame import Param, Result, Scene, ValidationError
+
+from .packing import cut_out, generate_packing
+from .sintering import ARZT_C, ARZT_Z0, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
+from .sintering_run import SinteringRun, run_phase
+from .stats import coordination, p_of_z
+
+
+def _etas(text):
+    try:
+        v = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        v = []
+    if not v or any(not (math.isfinite(x) and x >= 0) for x in v):
+        raise ValidationError(f"dem.sintering: etas must be a comma-separated list of viscosities >= 0, got {text!r}")
+    return v
+
+
+class SinteringScene(Scene):
+    name = "dem.sintering"
+    description = "Free sintering of a green body cut from a random packing (inertia-free solver, thesis 3.3)"
+    units = "dem"
+    parameters = [
+        Param("n_particles", 1200, "", "particles of the periodic packing the body is cut from", low=20, kind=int),
+        Param("relative_density", 0.60, "", "relative density rho0 of the packing", low=0.05, high=0.64),
+        Param("seed", 1, "", "random seed of the packing", low=0, kind=int),
+        Param("n_contact", 10000, "", "packing step 3: steps before the first convergence check", low=1, kind=int),
+        Param("contact_tolerance", 0.05, "contacts/particle", "packing step 3 convergence tolerance", low=0,
+              low_inclusive=False),
+        Param("n_contact_max", 20000, "", "packing step 3: cap on its steps", low=1, kind=int),
+        Param("shape", "cube", "", "green body cut out of the packing", choices=("cube", "sphere")),
+        Param("shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2,
+              high=1.0),
+        Param("n_bond", 1000, "", "steps of the non-periodic contact formation that bonds the cut surface", low=0,
+              kind=int),
+        Param("model", "parhami_mcmeeking", "", "driving force f_s (riedel needs a Y_s: Python API only)",
+              choices=MODELS),
+        Param("gamma_b", 0.5, "gamma_s", "grain-boundary energy; dihedral angle cos(phi) = gamma_b/(2 gamma_s)",
+              low=0, high=2.0),
+        Param("etas", "0.0,0.1", "k_B T R^2/(8 Omega delta D_b)", "tangential viscosities eta to compare "
+              "(comma separated)", kind=str),
+        Param("c_min", 0.05, "R", "smallest neck radius of a bond", low=0, low_inclusive=False, high=1.0),
+        Param("break_gap", 0.1, "R", "a bond breaks when r > 2R + break_gap", low=0),
+        Param("method", "cg", "", "inertia-free solver", choices=("cg", "jacobi", "minres", "amg", "splu", "svd")),
+        Param("rtol", 1e-8, "", "relative residual of the iterative solvers", low=0, low_inclusive=False),
+        Param("max_disp", 2e-3, "R", "step control: largest displacement of a particle per Euler step", low=0,
+              low_inclusive=False, high=0.1),
+        Param("n_steps", 400, "", "Euler steps at most (per eta)", low=1, kind=int),
+        Param("rho_stop", 1.15, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False),
+        Param("inner_fraction", 0.5, "", "share of the particles (nearest the centre) in the inner region", low=0.01,
+              high=1.0),
+        Param("arzt_c", ARZT_C, "", "C of Arzt's Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1) (Z0 = 7.3)", low=0),
+        Param("sample_every", 5, "", "observable interval [steps]", low=1, kind=int),
+        Param("frame_every", 50, "", "trajectory interval [steps]", low=1, kind=int),
+    ]
+    presets = {"default": {},
+               "paper": {"n_particles": 34000, "shape_size": 0.85, "n_contact_max": 160000, "n_steps": 4000,
+                         "rho_stop": 1.3, "sample_every": 10, "frame_every": 200}}
+    tradeoff_knobs = {"max_disp": "low", "rtol": "low", "n_contact": "high"}
+    tradeoff_metrics = ("final_rho_ratio", "time_to_rho_common")
+    term_kinds = ("dem_repulsion", "dem_contact")
+    integrator_names = ("dem_overdamped", "dem_damped")
+
+    @classmethod
+    def check(cls, p):
+        _etas(p["etas"])
+        dihedral_angle(p["gamma_b"])
+        if p["model"] == "riedel":
+            raise ValidationError("dem.sintering: model 'riedel' needs a user-supplied Y_s(f, phi) (frame ships no "
+                                  "Svoboda-Riedel-Zipse coefficients): use the Python API "
+                                  "(frame_dem.sintering.SinteringLaw(model='riedel', y_s=...)) or "
+                                  "model=parhami_mcmeeking")
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_contact_max"] + p["n_bond"] + p["n_steps"] * len(_etas(p["etas"]))
+
+    def laws(self):
+        p = self.params
+        return [SinteringLaw(phi=dihedral_angle(p["gamma_b"]), eta=eta, model=p["model"], c_min=p["c_min"],
+                             break_gap=p["break_gap"]) for eta in _etas(p["etas"])]
+
+    def green_body(self):
+        p = self.params
+        pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
+                                         n_contact=p["n_contact"], contact_tolerance=p["contact_tolerance"],
+                                         n_contact_max=p["n_contact_max"], backend=self.backend)
+        size = p["shape_size"] * 0.5 * float(box.lengths[0])
+        body, _ = cut_out(pos, rad, box, p["shape"], size, height=2 * size, n_bond=p["n_bond"], backend=self.backend)
+        return body
+
+    def execute(self, out, progress):
+        from frame import Box, System
+        from frame.io.h5md import H5MDWriter
+        p = self.params
+        t0 = time.perf_counter()
+        body = self.green_body()
+        t_pack = time.perf_counter() - t0
+        vshape = "box" if p["shape"] == "cube" else "sphere"
+        res, files, perf = {}, {}, {"packing_wall_seconds": t_pack}
+        self._runs = []
+        for law in self.laws():
+            tag = f"{law.eta:g}"
+            run = SinteringRun(body, law, shape=vshape, inner_fraction=p["inner_fraction"], method=p["method"],
+                               rtol=p["rtol"], max_disp=p["max_disp"])
+            z0 = coordination(run.n, run.bonds.pairs())
+            writer = None
+            if out:
+                path = os.path.join(out, f"trajectory_eta{tag}.h5")
+                lo, hi = body.min(0) - 2, body.max(0) + 2
+                system = System(body - lo, Box(hi - lo, [False] * 3), units="dem")
+                writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
+                files[f"trajectory_eta{tag}"] = path
+            tw = time.perf_counter()
+            try:
+                run_phase(run, f"dem.sintering eta={tag}", p["n_steps"], p["sample_every"], p["frame_every"],
+                          writer=writer, rho_stop=p["rho_stop"], progress=progress)
+            finally:
+                if writer is not None:
+                    writer.close()
+            wall = time.perf_counter() - tw
+            h = {k: np.asarray(v) for k, v in run.history.items()}
+            z1 = coordination(run.n, run.bonds.pairs())
+            self._runs.append((law, h, p_of_z(z0[run.inner]), p_of_z(z1[run.inner])))
+            late = h["rho_ratio"] > 1.0 + 0.1 * (h["rho_ratio"][-1] - 1.0)
+            ratio = h["rate_t"][late] / h["rate_n"][late]
+            sfx = f"_eta{tag}"
+            res.update({
+                f"final_rho_ratio{sfx}": Result(float(h["rho_ratio"][-1]), None, "rho0",
+                                                f"rho/rho0 at the last sample, step {int(h['step'][-1])}"),
+                f"final_time{sfx}": Result(float(h["time"][-1]), None, "t0", "sintering time of the last sample"),
+                f"tangential_over_radial{sfx}": Result(float(np.mean(ratio)), float(np.std(ratio) / math.sqrt(len(ratio))),
+                                                       "", "mean rho_dot_t / rho_dot_n after the first 10 % of the "
+                                                       "densification (error: standard error of the samples)"),
+                f"z_inner_final{sfx}": Result(float(h["z_inner"][-1]), None, "", "mean Z of the inner region"),
+                f"z_arzt_final{sfx}": Result(float(arzt_coordination(h["rho_ratio"][-1], ARZT_Z0, p["arzt_c"])), None,
+                                             "", "Arzt (3.23) at the final rho/rho0"),
+                f"bonds_formed{sfx}": Result(int(run.bonds.formed)), f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
+                f"solver_iterations_mean{sfx}": Result(float(np.mean(h["iterations"])), None, "",
+                                                       f"{p['method']} iterations per solve"),
+                f"solver_seconds_per_step{sfx}": Result(float(np.mean(h["solve_seconds"])), None, "s",
+                                                        "assembly + setup + solve per Euler step"),
+                f"steps{sfx}": Result(int(run.step))})
+            perf[f"sintering_eta{tag}"] = {"wall_seconds": wall, "steps": run.step,
+                                           "solver_seconds": run.solver_seconds, "memory_bytes_peak": run.memory_bytes,
+                                           "memory_bytes_per_particle": run.memory_bytes / run.n}
+        # densification compared at a common rho/rho0 (the smallest final one)
+        common = min(float(h["rho_ratio"][-1]) for _, h, _, _ in self._runs)
+        for law, h, _, _ in self._runs:
+            t = float(np.interp(common, h["rho_ratio"], h["time"])) if np.all(np.diff(h["rho_ratio"]) > -1e-3) \
+                else float(h["time"][np.argmax(h["rho_ratio"] >= common - 1e-12)])
+            res[f"time_to_rho_common_eta{law.eta:g}"] = Result(t, None, "t0", f"time to rho/rho0 = {common:.4f}")
+        res["rho_common"] = Result(common, None, "rho0", "common rho/rho0 of the time comparison")
+        res["n_particles_body"] = Result(int(len(body)))
+        res["rho0"] = Result(float(self._runs[0][1]["rho"][0]), None, "", "relative density of the green body "
+                             f"({vshape} extent measure)")
+        res["phi_deg"] = Result(math.degrees(self._runs[0][0].phi), None, "deg", "dihedral angle (3.13)")
+        res["units"] = Result(str(self._runs[0][0].units()), None, "", "reduced units of the sintering law")
+        res["law"] = Result(str({k: v for k, v in self._runs[0][0].describe().items() if k != "eta"}))
+        return res, files, perf
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        p = self.params
+        fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
+        ax = ax.ravel()
+        for law, h, pz0, pz1 in self._runs:
+            lab = f"eta = {law.eta:g}"
+            x = h["rho_ratio"]
+            ax[0].plot(h["time"], x, label=lab)
+            ax[1].semilogy(x, np.clip(h["rho_dot_over_rho"], 1e-3, None), label=lab)
+            ax[2].plot(x, h["rate_t"] / h["rate_n"], label=lab)
+            ax[3].plot(x, h["z_inner"], label=lab)
+            k = np.arange(len(pz0))
+            ax[4].plot(k, pz1, "o-", label=f"{lab}, end (rho/rho0 = {x[-1]:.3f})")
+        ax[4].plot(k, self._runs[0][2], "k--", label="green body")
+        xs = np.linspace(1.0, max(h["rho_ratio"].max() for _, h, _, _ in self._runs), 50)
+        ax[3].plot(xs, arzt_coordination(xs, ARZT_Z0, p["arzt_c"]), "k--", label=f"Arzt (3.23), C = {p['arzt_c']:g}")
+        ax[0].set_xlabel("t [k_B T R^4/(gamma_s Omega delta D_b)]"); ax[0].set_ylabel("rho / rho0")
+        ax[1].set_xlabel("rho / rho0"); ax[1].set_ylabel("densification rate rho_dot/rho [1/t0]")
+        ax[2].set_xlabel("rho / rho0"); ax[2].set_ylabel("rho_dot_t / rho_dot_n")
+        ax[3].set_xlabel("rho / rho0"); ax[3].set_ylabel("Z, inner region")
+        ax[4].set_xlabel("Z"); ax[4].set_ylabel("p(Z), inner region")
+        for a in ax[:5]:
+            a.legend(fontsize=8)
+        law, h = self._runs[-1][0], self._runs[-1][1]
+        ax[5].axis("off")
+        ax[5].text(0.0, 0.95, f"dem.sintering: N = {int(results['n_particles_body'].value)}, "
+                   f"rho0 = {results['rho0'].value:.3f}\nphi = {results['phi_deg'].value:.1f} deg, "
+                   f"{p['model']}, c_min = {p['c_min']} R\nsolver {p['method']}, max_disp = {p['max_disp']} R",
+                   va="top", fontsize=10)
+        fig.tight_layout()
+        path = os.path.join(out, "sintering.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}

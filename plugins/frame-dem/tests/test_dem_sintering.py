@@ -1,0 +1,221 @@
+"""Sintering pair law (3.13-3.20) and the inertia-free solver (3.21, 3.22).
+
+References: the dense SVD pseudo-inverse (the thesis' method), Newton's third
+law (rows/columns of M), the power balance v.Mv = b.v, the two-particle
+force balance solved as an ODE by SciPy, and the law's formulas by hand."""
+import math
+import os
+import signal
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import frame
+from frame import SimulationError, ValidationError
+from frame_dem.inertia_free import assemble, components, remove_rigid, rigid_norm, solve_velocities
+from frame_dem.packing import generate_packing
+from frame_dem.sintering import Bonds, SinteringLaw, bcc_porosity, dihedral_angle, riedel_neck
+from frame_dem.sintering_run import SinteringRun
+
+
+@pytest.fixture(scope="module")
+def body():
+    pos, _, _ = generate_packing(250, 0.60, seed=2, n_shake=200, n_contact=3000, periodic=False)
+    return pos
+
+
+def system(pos, eta):
+    law = SinteringLaw(eta=eta)
+    bonds = Bonds(len(pos))
+    pairs, rij, r = bonds.update(pos, law)
+    M, b = assemble(len(pos), pairs, rij, r, law)
+    return law, pairs, rij, r, M, b
+
+
+@pytest.mark.parametrize("eta", [0.0, 0.1])
+def test_matrix_rows_and_columns_sum_to_zero(body, eta):
+    law, pairs, rij, r, M, b = system(body, eta)
+    scale = abs(M).max()
+    assert abs(M.sum(axis=0)).max() < 1e-12 * scale
+    assert abs(M.sum(axis=1)).max() < 1e-12 * scale
+    assert abs(M - M.T).max() < 1e-14 * scale
+    w = np.linalg.eigvalsh(M.toarray())
+    assert w.min() > -1e-10 * w.max()                   # positive semi-definite: dissipation >= 0
+    assert abs(b.sum(0)).max() < 1e-12 * abs(b).max()   # internal forces: no net force
+
+
+@pytest.mark.parametrize("eta,methods", [(0.1, ("cg", "jacobi", "amg", "splu")), (0.0, ("cg",))])
+def test_sparse_solution_equals_svd_pseudo_inverse(body, eta, methods):
+    law, pairs, rij, r, M, b = system(body, eta)
+    ref, _ = solve_velocities(M, b, body, pairs, law, "svd")
+    ncomp, labels = components(len(body), pairs)
+    for m in methods:
+        v, info = solve_velocities(M, b, body, pairs, law, m, rtol=1e-12)
+        assert np.abs(v - ref).max() < 1e-8 * np.abs(ref).max(), (m, info)
+        assert rigid_norm(v, body, labels, ncomp, rotations=eta == 0) < 1e-10
+        power = float(b.ravel() @ v.ravel())
+        assert float(v.ravel() @ (M @ v.ravel())) == pytest.approx(power, rel=1e-9)
+        assert power > 0
+
+
+def test_floppy_network_tikhonov_approaches_pseudo_inverse(body):
+    """eta = 0: the Tikhonov drag of the preconditioned/direct methods converges to the
+    minimum-norm solution as the drag goes to zero."""
+    law, pairs, rij, r, M, b = system(body, 0.0)
+    ref, _ = solve_velocities(M, b, body, pairs, law, "svd")
+    dev = [np.abs(solve_velocities(M, b, body, pairs, law, "splu", regularization=z)[0] - ref).max()
+           for z in (1e-4, 1e-6, 1e-8)]
+    assert dev[0] > dev[1] > dev[2]
+    assert dev[2] < 1e-4 * np.abs(ref).max()
+
+
+def test_every_bond_approaches_at_fs_over_fv(body):
+    """An under-constrained network (Z < 6, no state of self-stress) balances every bond
+    by itself: each approaches at f_s/f_v, with any eta, and the eta > 0 solution does
+    not depend on eta."""
+    vs = {}
+    for eta in (0.0, 0.1, 0.01):
+        law, pairs, rij, r, M, b = system(body, eta)
+        v, _ = solve_velocities(M, b, body, pairs, law, "cg", rtol=1e-12)
+        fs, fv, _, _ = law.coefficients(r)
+        e = rij / r[:, None]
+        approach = (e * (v[pairs[:, 0]] - v[pairs[:, 1]])).sum(1)
+        # eta > 0: f_t/f_v = eta/c^2 = 40 at the initial necks, so the normal balance is a small
+        # part of the residual that CG drives to 1e-12 |b|: 1e-4 there, round-off at eta = 0
+        np.testing.assert_allclose(approach, -fs / fv, rtol=1e-4 if eta > 0 else 1e-9)
+        vs[eta] = v
+    assert np.abs(vs[0.01] - vs[0.1]).max() < 1e-4 * np.abs(vs[0.1]).max()
+    assert np.abs(vs[0.0] - vs[0.1]).max() > 0.1 * np.abs(vs[0.1]).max()   # eta = 0: a different selection
+
+
+def test_two_particles_against_ode():
+    """Neck growth and approach: dr/dt = -f_s(r)/f_v(r) (force balance of the pair),
+    c(r) from c^2 = 2R(2R - r), integrated by SciPy; frame's Euler steps follow it."""
+    law = SinteringLaw(eta=0.1)
+    run = SinteringRun(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), law, shape="box", max_disp=2e-4)
+    run.advance(n_steps=1500)
+    t = np.asarray(run.history["time"])
+    sol = solve_ivp(lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]], (0.0, run.time), [2.0],
+                    rtol=1e-10, atol=1e-12, dense_output=True, method="LSODA")
+    r_end = float(np.linalg.norm(run.pos[1] - run.pos[0]))
+    assert r_end < 1.85                                   # the neck grew: c > 0.5 R
+    assert r_end == pytest.approx(float(sol.sol(run.time)[0]), abs=2e-3)
+    c_end = float(law.neck(np.array([r_end]))[0])
+    assert c_end == pytest.approx(float(law.neck(sol.sol(run.time))[0]), rel=5e-3)
+    assert np.allclose(run.pos.mean(0), [1.0, 0, 0])     # the centre of mass stays put
+    assert len(t) == 1500
+
+
+def test_law_by_hand():
+    phi = dihedral_angle(0.5)
+    assert math.cos(phi) == pytest.approx(0.25)
+    law = SinteringLaw(phi=phi, eta=0.1)
+    fs, fv, ft, c = law.coefficients(np.array([1.9, 2.0005]))
+    assert c[0] == pytest.approx(math.sqrt(0.2)) and c[1] == pytest.approx(law.c_min)
+    assert fs[0] == pytest.approx(math.pi * (4 * 0.75 + math.sqrt(0.2) * math.sin(phi)))
+    assert fv[0] == pytest.approx(math.pi * 0.04 / 8) and ft[0] == pytest.approx(0.1 * math.pi * 0.2 / 8)
+    # Riedel: bcc porosity 0.32 at d = 2R, the neck fit (3.15), Y_s from the user
+    assert bcc_porosity(2.0) == pytest.approx(1 - math.pi * math.sqrt(3) / 8) and abs(bcc_porosity(2.0) - 0.32) < 1e-3
+    rl = SinteringLaw(phi=phi, model="riedel", y_s=lambda f, ph: 2.0 + 0 * f)
+    fs, fv, _, c = rl.coefficients(np.array([2.0]))
+    f = bcc_porosity(2.0)
+    assert c[0] == pytest.approx(riedel_neck(f, phi))
+    assert fs[0] == pytest.approx(math.pi ** (2 / 3) * 2.0 / (3 ** (1 / 6) * (1 - f) ** (2 / 3)))
+    tab = SinteringLaw(phi=phi, model="riedel", y_s=([0.1, 0.5], [2.0, 2.0]))
+    assert tab.coefficients(np.array([2.0]))[0][0] == pytest.approx(fs[0])
+    # pair force (3.14) equals M's action: -P v_ij - f_s e
+    rij = np.array([[1.9, 0.3, 0.0]])
+    vij = np.array([[0.2, -0.5, 0.1]])
+    F = law.pair_forces(rij, vij)
+    e = rij[0] / np.linalg.norm(rij[0])
+    fs, fv, ft, _ = law.coefficients(np.array([np.linalg.norm(rij[0])]))
+    P = (fv[0] - ft[0]) * np.outer(e, e) + ft[0] * np.eye(3)
+    np.testing.assert_allclose(F[0], -fs[0] * e - P @ vij[0], rtol=1e-12)
+
+
+def test_disconnected_bodies_and_broken_bonds():
+    """Two bodies: each keeps its centre of mass; a bond stretched past break_gap breaks
+    and its body splits: M gains the null space of the new body, the solve still works."""
+    law = SinteringLaw(eta=0.1, break_gap=0.05)
+    pos = np.array([[0.0, 0, 0], [1.99, 0, 0], [3.98, 0.1, 0], [20, 0, 0], [21.995, 0, 0]])
+    bonds = Bonds(5)
+    pairs, rij, r = bonds.update(pos, law)
+    assert len(pairs) == 3
+    M, b = assemble(5, pairs, rij, r, law)
+    v, info = solve_velocities(M, b, pos, pairs, law, "cg", rtol=1e-12)
+    assert info.n_components == 2
+    np.testing.assert_allclose(v[:3].mean(0), 0, atol=1e-9 * np.abs(v).max())
+    np.testing.assert_allclose(v[3:].mean(0), 0, atol=1e-9 * np.abs(v).max())
+    pos2 = pos.copy()
+    pos2[2, 0] += 0.1                                         # stretch bond (1, 2) past 2R + break_gap
+    pairs, rij, r = bonds.update(pos2, law)
+    assert bonds.broken == 1 and len(pairs) == 2
+    M, b = assemble(5, pairs, rij, r, law)
+    v, info = solve_velocities(M, b, pos2, pairs, law, "cg", rtol=1e-12)
+    assert info.n_components == 3 and np.all(v[2] == 0)       # the lone particle does not move
+    ncomp, labels = components(5, pairs)
+    np.testing.assert_allclose(remove_rigid(v, pos2, labels, ncomp, False), v, atol=1e-9 * np.abs(v).max())
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ValidationError, match="outside"):
+        SinteringLaw(phi=4.0)
+    with pytest.raises(ValidationError, match="outside"):
+        SinteringLaw(phi=0.0)
+    with pytest.raises(ValidationError, match="eta"):
+        SinteringLaw(eta=-0.1)
+    with pytest.raises(ValidationError, match="gamma_s"):
+        SinteringLaw(gamma_s=-1.0)
+    with pytest.raises(ValidationError, match="no neck"):
+        dihedral_angle(2.5)
+    with pytest.raises(ValidationError, match="Svoboda"):
+        SinteringLaw(model="riedel")
+    with pytest.raises(ValidationError, match="outside the Y_s table"):
+        SinteringLaw(model="riedel", y_s=([0.4, 0.5], [1, 1])).coefficients(np.array([2.0]))
+    with pytest.raises(ValidationError, match="riedel"):
+        frame.scene("dem.sintering", model="riedel")
+    with pytest.raises(ValidationError, match="etas"):
+        frame.scene("dem.sintering", etas="0.1,-1")
+    with pytest.raises(ValidationError, match="method"):
+        SinteringRun(np.array([[0.0, 0, 0], [2.0, 0, 0]]), SinteringLaw(), method="qr")
+    with pytest.raises(ValidationError, match="no bonded pairs"):
+        SinteringRun(np.array([[0.0, 0, 0], [3.0, 0, 0]]), SinteringLaw())
+
+
+def test_step_that_passes_pairs_through_each_other_stops():
+    run = SinteringRun(np.array([[0.0, 0, 0], [2.0, 0, 0]]), SinteringLaw(), max_disp=5.0)
+    with pytest.raises(SimulationError, match="step 0: bonded pair .* passed through"):
+        run.advance(n_steps=3)
+
+
+KW = dict(n_particles=160, n_contact=1000, n_contact_max=2000, n_bond=200, n_steps=40, etas="0,0.1",
+          sample_every=2, frame_every=10, shape_size=0.9)
+
+
+def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
+    """dem.sintering end to end (free sintering densifies, eta = 0.1 moves nearly affinely),
+    and interrupted mid-sintering then resumed: the same results and trajectory bit for bit."""
+    from frame.runctl import RunInterrupted
+    from frame.testing import same_h5, same_results
+    from frame_dem import sintering_run
+    a = frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "a"), progress=False)
+    for eta in ("0", "0.1"):
+        assert a[f"final_rho_ratio_eta{eta}"].value > 1.002
+    t0, t1 = a["tangential_over_radial_eta0"], a["tangential_over_radial_eta0.1"]
+    assert t1.value + 3 * t1.error < t0.value - 3 * t0.error       # eta = 0.1 moves more affinely
+    assert os.path.exists(tmp_path / "a" / "sintering.png")
+    real = sintering_run.SinteringRun.sample
+
+    def sample(self, v, dt, info):
+        if self.step == 20:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(self, v, dt, info)
+    monkeypatch.setattr(sintering_run.SinteringRun, "sample", sample)
+    with pytest.raises(RunInterrupted):
+        frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "b"), progress=False)
+    monkeypatch.setattr(sintering_run.SinteringRun, "sample", real)
+    b = frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "b"), progress=False, resume=True)
+    same_results(a, b, skip=("solver_seconds_per_step_eta0", "solver_seconds_per_step_eta0.1"))
+    for eta in ("0", "0.1"):
+        same_h5(tmp_path / "a" / f"trajectory_eta{eta}.h5", tmp_path / "b" / f"trajectory_eta{eta}.h5")
