@@ -29,9 +29,10 @@ eigenvalue) from a Tikhonov drag ``regularization`` x mean diagonal added to
 M for the preconditioned and direct methods. With eta > 0 the solution is
 unique up to translations and every method gives it. ``method``:
 
-- ``cg``  conjugate gradients: 3 x 3 block-Jacobi preconditioner and warm start
-  (eta > 0); unpreconditioned from zero (eta = 0, minimum norm) (default)
-- ``jacobi``  conjugate gradients, point Jacobi (the naive baseline)
+- ``cg``  conjugate gradients in numba (threaded, the same bits for any thread
+  count, :mod:`frame_dem.solver_kernels`): 3 x 3 block-Jacobi preconditioner and
+  warm start (eta > 0); unpreconditioned from zero (eta = 0, minimum norm) (default)
+- ``jacobi``  SciPy's conjugate gradients, point Jacobi (the naive baseline)
 - ``minres``  MINRES, block-Jacobi
 - ``amg``  conjugate gradients preconditioned by pyamg smoothed aggregation
   with the rigid-body modes as near-null-space candidates (hierarchy rebuilt
@@ -146,17 +147,27 @@ def rigid_norm(v, pos, labels, ncomp, rotations=True):
     return float(np.linalg.norm(w) / nv) if nv > 0 else 0.0
 
 
-def _block_jacobi(M, n, eps=1e-10):
-    """Inverse 3 x 3 diagonal blocks (regularised by eps x trace/3) as a LinearOperator."""
+def _bsr3(M):
     Mb = M if sp.isspmatrix_bsr(M) and M.blocksize == (3, 3) else sp.bsr_matrix(M, blocksize=(3, 3))
-    D = np.zeros((n, 3, 3))
     Mb.sort_indices()
+    return Mb
+
+
+def block_diagonal_inverse(M, n, eps=1e-10):
+    """Inverses (n, 3, 3) of the 3 x 3 diagonal blocks of M, each regularised by eps x trace/3."""
+    Mb = _bsr3(M)
+    D = np.zeros((n, 3, 3))
     rows = np.repeat(np.arange(n), np.diff(Mb.indptr))
     diag = Mb.indices == rows
     D[rows[diag]] = Mb.data[diag]
     tr = np.trace(D, axis1=1, axis2=2)
     scale = np.where(tr > 0, tr / 3.0, 1.0)
-    Dinv = np.linalg.inv(D + (eps * scale + (tr <= 0))[:, None, None] * np.eye(3)[None])
+    return np.linalg.inv(D + (eps * scale + (tr <= 0))[:, None, None] * np.eye(3)[None])
+
+
+def _block_jacobi(M, n, eps=1e-10):
+    """Block-Jacobi preconditioner as a SciPy LinearOperator."""
+    Dinv = block_diagonal_inverse(M, n, eps)
 
     def apply(x):
         return np.einsum("kab,kb->ka", Dinv, x.reshape(n, 3)).ravel()
@@ -266,16 +277,31 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
             info.extra["amg"] = amg
         elif method == "jacobi":
             pre = _point_jacobi(A)
-        elif method == "cg" and floppy:
-            pre = None
+        elif method == "cg":
+            from .solver_kernels import pcg
+            Mb = _bsr3(A)
+            dinv = np.zeros((n, 3, 3)) if floppy else block_diagonal_inverse(Mb, n)
+            x = np.zeros(3 * n) if x_init is None else x_init.copy()
+            t1 = time.perf_counter()
+            info.seconds_setup = t1 - t0
+            its, _, flag = pcg(Mb.indptr.astype(np.int64), Mb.indices.astype(np.int64), Mb.data, dinv, not floppy,
+                               np.ascontiguousarray(bf), x, float(rtol), int(max_iter))
+            it[0] = int(its)
         else:
             pre = _block_jacobi(A, n)
-        t1 = time.perf_counter()
-        info.seconds_setup = t1 - t0
-        if method == "minres":
-            x, flag = spla.minres(A, bf, x0=x_init, rtol=rtol, maxiter=max_iter, M=pre, callback=count)
-        else:
-            x, flag = spla.cg(A, bf, x0=x_init, rtol=rtol, maxiter=max_iter, M=pre, callback=count)
+        if method != "cg":
+            t1 = time.perf_counter()
+            info.seconds_setup = t1 - t0
+        # the Krylov loop is vector operations of length 3N: a threaded BLAS only adds overhead
+        # there (6x slower on 2 busy cores: 9.1 s against 1.5 s at N = 10^4)
+        from threadpoolctl import threadpool_limits
+        with threadpool_limits(limits=1, user_api="blas"):
+            if method == "cg":
+                pass                 # solved above by the numba kernel
+            elif method == "minres":
+                x, flag = spla.minres(A, bf, x0=x_init, rtol=rtol, maxiter=max_iter, M=pre, callback=count)
+            else:
+                x, flag = spla.cg(A, bf, x0=x_init, rtol=rtol, maxiter=max_iter, M=pre, callback=count)
         info.memory_bytes = int(M.data.nbytes + M.indices.nbytes + M.indptr.nbytes + 8 * 3 * n * 6)
         if flag < 0:
             raise SimulationError(f"inertia-free solver ({method}): breakdown (flag {flag})")
