@@ -219,3 +219,46 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     same_results(a, b, skip=("solver_seconds_per_step_eta0", "solver_seconds_per_step_eta0.1"))
     for eta in ("0", "0.1"):
         same_h5(tmp_path / "a" / f"trajectory_eta{eta}.h5", tmp_path / "b" / f"trajectory_eta{eta}.h5")
+
+
+def test_mass_scaled_pair_approaches_inertia_free_as_mass_shrinks():
+    """Two bonded particles under dem_sintering + velocity Verlet: the centre of mass stays
+    put (Newton's third law) and the pair distance approaches the inertia-free ODE
+    dr/dt = -f_s/f_v monotonically as m -> 0."""
+    from frame_dem.mass_scaling import mass_scaled_model, stable_dt
+    law = SinteringLaw(eta=0.1)
+    pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    t_end = 2e-5
+    sol = solve_ivp(lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]], (0.0, t_end), [2.0],
+                    rtol=1e-10, atol=1e-12, method="LSODA")
+    r_ode = float(sol.y[0, -1])
+    dev = []
+    for m in (1e-8, 1e-9, 1e-10):
+        dt = min(stable_dt(m, law), t_end / 2000)
+        s, ff, integ, lo = mass_scaled_model(pos, law, m, dt)
+        sim = frame.Simulation(s, ff, integ, backend="numba")
+        sim.run(int(round(t_end / dt)))
+        p = sim.to_system().positions
+        np.testing.assert_allclose(p.mean(0), pos.mean(0) - lo, atol=1e-12)
+        dev.append(abs(float(np.linalg.norm(p[1] - p[0])) - r_ode))
+    assert dev[0] > dev[1] > dev[2]
+    assert dev[2] < 0.3 * (2.0 - r_ode)
+
+
+def test_mass_scaled_step_that_passes_pairs_through_stops():
+    from frame_dem.mass_scaling import mass_scaled_model
+    law = SinteringLaw()
+    s, ff, integ, _ = mass_scaled_model(np.array([[0.0, 0, 0], [2.0, 0, 0]]), law, 1e-12, 1e-6)
+    sim = frame.Simulation(s, ff, integ, backend="numba")
+    with pytest.raises(SimulationError, match=r"step \d+.*(pass through|time step)"):
+        sim.run(20)
+
+
+def test_mass_scan_scene_deviation_shrinks_with_mass(tmp_path):
+    res = frame.scene("dem.sintering_mass_scan", n_particles=160, n_contact=1000, n_contact_max=2000, n_bond=200,
+                      masses="1e-8,1e-9,1e-10", t_end=2e-6, n_samples=4).run(out=str(tmp_path / "m"), progress=False)
+    assert res["deviation_monotone"].value
+    d = res["deviations"].value
+    assert d[-1] < 0.8 * d[0]
+    assert res["densification_inertia_free"].value > 0.01
+    assert os.path.exists(tmp_path / "m" / "mass_scan.png")

@@ -361,3 +361,83 @@ def damped_step(pos, vel, force, invm, min_gap, movable, dt, gamma, cap, kT, see
             vel[i, 0] *= sc; vel[i, 1] *= sc; vel[i, 2] *= sc
         for a in range(3):
             pos[i, a] += dt * vel[i, a]
+
+
+@njit(inline="always", cache=True)
+def _sinter_rows(i0, i1, pos, vel, rad, box, counts, half, phi, eta, c_min, gamma_s, diffusion, r_bond, r_break,
+                 mask, all_in, slot_start, bonded, force, virial_i, nbond, min_r, need_virial):
+    """Rows i0..i1-1 of :func:`sinter_half_par`."""
+    cphi = np.cos(phi)
+    sphi = np.sin(phi)
+    for i in range(i0, i1):
+        if not all_in and not mask[i]:
+            continue
+        xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
+        vxi = vel[i, 0]; vyi = vel[i, 1]; vzi = vel[i, 2]
+        fx = 0.0; fy = 0.0; fz = 0.0
+        rmin = 1e300
+        s0 = slot_start[i]
+        for m in range(counts[i]):
+            j = half[i, m]
+            dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            was = bonded[s0 + m] > 0.0
+            on = ((was and r <= r_break) or r < r_bond) and (all_in or mask[j])
+            bonded[s0 + m] = 1.0 if on else 0.0
+            if not on:
+                continue
+            nbond[i] += 1
+            nbond[j] += 1
+            rmin = min(rmin, r)
+            ex = dx / r; ey = dy / r; ez = dz / r
+            c2 = max(2.0 * rad * (2.0 * rad - r), c_min * c_min)
+            c = np.sqrt(c2)
+            fs = np.pi * gamma_s * (4.0 * rad * (1.0 - cphi) + c * sphi)
+            fv = np.pi * c2 * c2 / (8.0 * diffusion)
+            ft = eta * np.pi * c2 * rad * rad / (8.0 * diffusion)
+            wx = vxi - vel[j, 0]; wy = vyi - vel[j, 1]; wz = vzi - vel[j, 2]
+            vn = ex * wx + ey * wy + ez * wz
+            a = -fs - (fv - ft) * vn
+            gx = a * ex - ft * wx; gy = a * ey - ft * wy; gz = a * ez - ft * wz
+            fx += gx; fy += gy; fz += gz
+            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            if need_virial:   # half of the symmetrised F (x) r_ij to each of i and j
+                w0 = 0.5 * gx * dx; w3 = 0.5 * gy * dy; w5 = 0.5 * gz * dz
+                w1 = 0.25 * (gx * dy + gy * dx); w2 = 0.25 * (gx * dz + gz * dx); w4 = 0.25 * (gy * dz + gz * dy)
+                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
+                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
+                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        min_r[i] = rmin
+
+
+@njit(parallel=True, cache=True)
+def sinter_half_par(pos, vel, rad, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
+                    phi, eta, c_min, gamma_s, diffusion, r_bond, r_break, mask, all_in, slot_start, bonded, force,
+                    virial_i, nbond, min_r, need_virial):
+    """Sintering pair law (3.14, 3.20) over the engine's cell-sorted half list, colour
+    classes in parallel (race-free, the same bits for any thread count). Force on i of
+    a bonded pair, e = r_ij / r, v_ij = v_i - v_j:
+
+        F = -f_s e - f_v (e . v_ij) e - f_t (v_ij - (e . v_ij) e)
+        f_s = pi gamma_s [4R (1 - cos phi) + c sin phi],  c^2 = max(2R (2R - r), c_min^2)
+        f_v = pi c^4 / (8 D),  f_t = eta pi c^2 R^2 / (8 D),  D = Omega delta D_b / (k_B T)
+
+    ``bonded[slot_start[s] + m]`` (0/1, the pair history of slot (s, m)) is updated in
+    place: a pair bonds when r < r_bond, a bond breaks when r > r_break. ``nbond``:
+    bonds per particle; ``min_r[s]``: the smallest bonded distance in row s. Sorted order."""
+    box = box_scalars(lengths, periodic)
+    nbond[:] = 0
+    for k in range(class_start.shape[0] - 1):
+        for u in prange(class_start[k], class_start[k + 1]):
+            for q in range(unit_start[u], unit_start[u + 1]):
+                c = class_cells[q]
+                if all_in:
+                    _sinter_rows(cell_start[c], cell_start[c + 1], pos, vel, rad, box, counts, half, phi, eta, c_min,
+                                 gamma_s, diffusion, r_bond, r_break, mask, True, slot_start, bonded, force,
+                                 virial_i, nbond, min_r, need_virial)
+                else:
+                    _sinter_rows(cell_start[c], cell_start[c + 1], pos, vel, rad, box, counts, half, phi, eta, c_min,
+                                 gamma_s, diffusion, r_bond, r_break, mask, False, slot_start, bonded, force,
+                                 virial_i, nbond, min_r, need_virial)

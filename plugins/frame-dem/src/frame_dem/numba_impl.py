@@ -224,6 +224,82 @@ class NumbaCoube(_Base):
         return super().provide(name, eng)
 
 
+class NumbaSintering(_Base):
+    """numba ``dem_sintering``: the sintering pair law over the engine's cell-sorted half
+    list; ``bonded`` (0/1) per pair slot from the core's pair history
+    (``ctx.pair_history``, combine ``last``), seeded from ``Term.state["bonds"]``
+    ({"keys": min(i,j) N + max(i,j)}) when given, else by the bond criterion
+    r < r_bond R at the first evaluation."""
+
+    def __init__(self, rt, engine):
+        super().__init__(rt, engine)
+        p = rt.params
+        self.phi, self.eta, self.c_min = float(p["phi"]), float(p["eta"]), float(p["c_min"])
+        self.gamma_s, self.diffusion = float(p["gamma_s"]), float(p["diffusion"])
+        R = float(np.max(self.radius))
+        self.R = R
+        self.r_bond, self.r_break = float(p["r_bond"]) * R, (2.0 + float(p["break_gap"])) * R
+        self.min_distance = float(p["min_distance"]) * R
+        self.cutoff = max(self.r_bond, self.r_break)
+        self._init = rt.term.state.get("bonds") if rt.term.state else None
+        n = engine.n
+        self.all_in = bool(self.mask.all())
+        self.history = None
+        self._slots_of = None
+        self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
+        self._w_s = np.zeros((n, 6)); self._dummy_w = np.zeros((1, 6))
+        self._nb_s = np.zeros(n, dtype=np.int64); self._minr_s = np.zeros(n)
+        self.nbond = np.zeros(n, dtype=np.int64)
+
+    def attach(self, ctx):
+        self.history = ctx.pair_history(self.label, fields=("bonded",), combine="last")
+        if self._init is not None and len(self.history) == 0:
+            keys = np.asarray(self._init["keys"], np.int64)
+            n = ctx.n
+            self.history.merge(np.stack([keys // n, keys % n], axis=1), {"bonded": np.ones(len(keys))})
+
+    def compute(self, eng, need_energy, need_virial):
+        h = eng.neighbors()
+        order = h.order
+        slot_start, views = self.history.slots(h)
+        if self._slots_of is not h:
+            self._mask_s = np.ascontiguousarray(self.mask[order])
+            self._slots_of = h
+        gather_rows(eng.positions, order, self._pos_s)
+        gather_rows(eng.velocities, order, self._vel_s)
+        self._f_s[:] = 0.0
+        w_s = self._w_s if need_virial else self._dummy_w
+        if need_virial:
+            w_s[:] = 0.0
+        self._minr_s[:] = 1e300
+        K.sinter_half_par(self._pos_s, self._vel_s, self.R, eng.lengths, eng.periodic, h.cell_start, h.class_start,
+                          h.unit_start, h.class_cells, h.counts, h.half, self.phi, self.eta, self.c_min, self.gamma_s,
+                          self.diffusion, self.r_bond, self.r_break, self._mask_s, self.all_in, slot_start,
+                          views["bonded"], self._f_s, w_s, self._nb_s, self._minr_s, need_virial)
+        scatter_add_rows(self._f_s, order, eng.forces)
+        self.nbond[order] = self._nb_s
+        if need_virial:
+            self._w[order] = w_s
+        self._have = (False, need_virial)
+        rmin = float(self._minr_s.min()) if eng.n else 1e300
+        if rmin < self.min_distance:
+            i = int(order[int(np.argmin(self._minr_s))])
+            raise SimulationError(
+                f"term {self.label!r}: bonded particle {i} at centre distance {rmin:.4g} from a neighbour (below "
+                f"min_distance = {self.min_distance:g}) at step {eng.step}: the time step lets pairs pass through "
+                f"each other (reduce dt or raise the mass)", step=eng.step, quantity="bond distance")
+        w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
+        return 0.0, w
+
+    def pair_history(self):
+        return self.history
+
+    def provide(self, name, eng):
+        if name == "coordination":
+            return self.nbond.astype(np.float64)
+        return super().provide(name, eng)
+
+
 class NumbaDie:
     """numba ``dem_die``: walls as external potentials; holds the top punch position ``z_punch``
     (moved by the ``dem_pressing`` integrator) and the powder's reaction on it

@@ -6,18 +6,19 @@ import frame
 
 @frame.hookimpl
 def register_terms(register):
-    from .terms import CONTACT_SPEC, COUBE_SPEC, DIE_SPEC, REPULSION_SPEC
-    for spec in (REPULSION_SPEC, CONTACT_SPEC, COUBE_SPEC, DIE_SPEC):
+    from .terms import CONTACT_SPEC, COUBE_SPEC, DIE_SPEC, REPULSION_SPEC, SINTERING_SPEC
+    for spec in (REPULSION_SPEC, CONTACT_SPEC, COUBE_SPEC, DIE_SPEC, SINTERING_SPEC):
         register(spec)
 
 
 @frame.hookimpl
 def register_term_implementations(register):
-    from .numba_impl import NumbaContact, NumbaCoube, NumbaDie, NumbaRepulsion
+    from .numba_impl import NumbaContact, NumbaCoube, NumbaDie, NumbaRepulsion, NumbaSintering
     register("numba", "dem_repulsion", NumbaRepulsion)
     register("numba", "dem_contact", NumbaContact)
     register("numba", "dem_coube", NumbaCoube)
     register("numba", "dem_die", NumbaDie)
+    register("numba", "dem_sintering", NumbaSintering)
 
 
 @frame.hookimpl
@@ -46,7 +47,8 @@ def register_observables(register):
 @frame.hookimpl
 def register_scenes(register):
     from .scenes import PackingScene, PressingScene
-    from .sintering_scenes import SinteringScene
+    from .sintering_scenes import SinteringMassScanScene, SinteringScene
     register(PackingScene)
     register(PressingScene)
     register(SinteringScene)
+    register(SinteringMassScanScene)

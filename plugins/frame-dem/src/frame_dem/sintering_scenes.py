@@ -223,3 +223,136 @@ class SinteringScene(Scene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def _masses(text):
+    try:
+        v = sorted({float(x) for x in str(text).split(",") if x.strip()}, reverse=True)
+    except ValueError:
+        v = []
+    if not v or any(not (math.isfinite(x) and x > 0) for x in v):
+        raise ValidationError(f"dem.sintering_mass_scan: masses must be a comma-separated list of masses > 0, got "
+                              f"{text!r}")
+    return v
+
+
+class SinteringMassScanScene(SinteringScene):
+    name = "dem.sintering_mass_scan"
+    description = "Mass-scaled DEM against the inertia-free solver on the same green body (thesis 3.3.2)"
+    parameters = [q for q in SinteringScene.parameters
+                  if q.name not in ("etas", "n_steps", "rho_stop", "sample_every", "frame_every", "inner_fraction",
+                                    "arzt_c", "shape", "shape_size")] + [
+        Param("shape", "sphere", "", "green body cut out of the packing", choices=("cube", "sphere")),
+        Param("shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2,
+              high=1.0),
+        Param("eta", 0.1, "k_B T R^2/(8 Omega delta D_b)", "tangential viscosity", low=0),
+        Param("masses", "1e-8,1e-9,1e-10,3e-11", "(k_B T)^2 R^8/(gamma_s Omega^2 delta^2 D_b^2)",
+              "artificial masses (comma separated)", kind=str),
+        Param("t_end", 4e-6, "t0", "sintering time compared", low=0, low_inclusive=False),
+        Param("n_samples", 8, "", "comparison times (evenly spaced up to t_end)", low=2, kind=int),
+        Param("dt_safety", 0.5, "", "velocity Verlet step as a fraction of the dashpot stability limit", low=0,
+              low_inclusive=False, high=1.0),
+        Param("c_max", 0.6, "R", "largest neck the stability limit assumes", low=0, low_inclusive=False),
+        Param("max_disp", 5e-4, "R", "inertia-free step control", low=0, low_inclusive=False, high=0.1),
+        Param("skin", 0.2, "R", "Verlet skin of the DEM runs", low=0, low_inclusive=False)]
+    presets = {"default": {}, "paper": {"n_particles": 1200, "masses": "1e-8,1e-9,1e-10,3e-11,1e-11",
+                                        "t_end": 2e-5, "n_samples": 16}}
+    tradeoff_knobs = {"dt_safety": "low"}
+    tradeoff_metrics = ()
+    term_kinds = ("dem_repulsion", "dem_contact", "dem_sintering")
+    integrator_names = ("dem_overdamped", "dem_damped", "velocity_verlet")
+
+    @classmethod
+    def check(cls, p):
+        _masses(p["masses"])
+        dihedral_angle(p["gamma_b"])
+        if p["model"] != "parhami_mcmeeking":
+            raise ValidationError("dem.sintering_mass_scan: the dem_sintering term implements parhami_mcmeeking")
+
+    def backend_preferences(self) -> dict:
+        return {"skin": self.params["skin"]}
+
+    def planned_steps(self) -> int:
+        p = self.params
+        law = SinteringLaw(eta=p["eta"], c_min=p["c_min"])
+        from .mass_scaling import stable_dt
+        steps = sum(int(math.ceil(p["t_end"] / min(stable_dt(m, law, p["c_max"], safety=p["dt_safety"]),
+                                                   p["t_end"] / 2000))) for m in _masses(p["masses"]))
+        return p["n_contact_max"] + p["n_bond"] + steps
+
+    def execute(self, out, progress):
+        import frame
+        from .mass_scaling import body_size, mass_scaled_model, propose_mass, stable_dt
+        from .sintering import relative_density
+        p = self.params
+        body = self.green_body()
+        vshape = "box" if p["shape"] == "cube" else "sphere"
+        law = SinteringLaw(phi=dihedral_angle(p["gamma_b"]), eta=p["eta"], c_min=p["c_min"], break_gap=p["break_gap"])
+        ts = np.linspace(0.0, p["t_end"], p["n_samples"] + 1)
+        rho0 = relative_density(body, vshape)
+        tw = time.perf_counter()
+        run = SinteringRun(body, law, shape=vshape, method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"])
+        ref = [1.0]
+        for t in ts[1:]:
+            run.advance(n_steps=10 ** 7, t_end=t)
+            ref.append(relative_density(run.pos, vshape) / rho0)
+        ref = np.array(ref)
+        perf = {"inertia_free": {"steps": run.step, "wall_seconds": time.perf_counter() - tw}}
+        curves, devs, res = {}, [], {}
+        for m in _masses(p["masses"]):
+            dt = min(stable_dt(m, law, p["c_max"], safety=p["dt_safety"]), p["t_end"] / 2000)
+            system, ff, integ, lo = mass_scaled_model(body, law, m, dt)
+            sim = frame.Simulation(system, ff, integ, backend=self.make_backend(), label=f"dem.sintering_mass_scan m={m:g}",
+                                   progress=progress)
+            tw = time.perf_counter()
+            rho, done = [1.0], 0
+            try:
+                for t in ts[1:]:
+                    k = int(round(t / dt)) - done
+                    sim.run(k)
+                    done += k
+                    rho.append(relative_density(sim.to_system().positions, vshape) / rho0)
+            finally:
+                sim.close()
+            rho = np.array(rho)
+            curves[m] = rho
+            dev = float(np.max(np.abs(rho - ref)))
+            devs.append(dev)
+            res[f"deviation_m{m:g}"] = Result(dev, None, "rho0", f"max |rho_m - rho_IF| / rho0 over t <= {p['t_end']:g}"
+                                              f" (dt = {dt:.3g}, {done} steps)")
+            res[f"deviation_end_m{m:g}"] = Result(float(abs(rho[-1] - ref[-1])), None, "rho0",
+                                                  "|rho_m - rho_IF| / rho0 at t_end")
+            perf[f"m{m:g}"] = {"steps": done, "dt": dt, "wall_seconds": time.perf_counter() - tw}
+        masses = _masses(p["masses"])
+        self._scan = (ts, ref, curves, masses, devs)
+        res["masses"] = Result(np.array(masses), None, "mass unit")
+        res["deviations"] = Result(np.array(devs), None, "rho0")
+        res["deviation_monotone"] = Result(bool(np.all(np.diff(devs) < 0)), None, "",
+                                           "the deviation shrinks with every smaller mass")
+        res["densification_inertia_free"] = Result(float(ref[-1] - 1.0), None, "rho0",
+                                                   "rho/rho0 - 1 of the inertia-free run at t_end")
+        res["proposed_mass"] = Result(propose_mass(body), None, "mass unit",
+                                      "m ~ 1/L^2 from the thesis' 8.6e-11 for its 381-particle body")
+        res["n_particles_body"] = Result(int(len(body)))
+        res["body_size"] = Result(body_size(body), None, "R", "largest edge of the box extent measure")
+        files = {}
+        return res, files, perf
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        ts, ref, curves, masses, devs = self._scan
+        fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+        ax[0].plot(ts, ref, "k-", lw=2, label="inertia-free (3.21)")
+        for m in masses:
+            ax[0].plot(ts, curves[m], "o-", ms=3, label=f"m = {m:g}")
+        ax[0].set_xlabel("t [t0]"); ax[0].set_ylabel("rho / rho0"); ax[0].legend(fontsize=8)
+        ax[1].loglog(masses, devs, "o-")
+        ax[1].set_xlabel("mass m"); ax[1].set_ylabel("max |rho_m - rho_IF| / rho0")
+        ax[1].set_title(f"N = {int(results['n_particles_body'].value)}, L = {results['body_size'].value:.1f} R")
+        fig.tight_layout()
+        path = os.path.join(out, "mass_scan.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return {"plot": path}

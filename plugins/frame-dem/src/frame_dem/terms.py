@@ -8,11 +8,16 @@ the whole run, so a generator may grow the radii in place).
 - ``dem_contact``    contact-forming potential (3.2), minimum at r = Theta R, Theta = 2.0007, Delta = 0.001
 - ``dem_coube``      Coube plastic contact law with history (3.3, 3.4) and normal damping (3.5)
 - ``dem_die``        cylindrical die wall and two punches as external potentials (3.6)
+- ``dem_sintering``  sintering pair law (3.14, 3.20) between bonded pairs, bonds with history
+  (mass-scaled DEM; the inertia-free solver is frame_dem.inertia_free)
 
 Pair history (``dem_coube``): the largest overlap delta_min = 2R - r_min of every
 pair ever in contact, in the core's pair-history service (frame.api.PairHistory,
 ``combine="max"``): keyed by the pair, never by list slot, folded back from the
 list slots by the engine before every rebuild and saved in checkpoints.
+
+Pair history (``dem_sintering``): ``bonded`` (0/1) per pair, ``combine="last"``: a pair
+bonds when r < r_bond R and the bond breaks when r > (2 + break_gap) R.
 
 Capabilities (frame.api): ``singularity_gap`` (``dem_repulsion``, ``dem_contact``:
 per-particle ``min_gap`` to the nearest singularity and local ``stiffness``, read by
@@ -112,6 +117,43 @@ DIE_SPEC = TermSpec(
 )
 
 
+def _validate_sintering(rt, system):
+    r = _radius(system, f"term {rt.label!r} (dem_sintering)")
+    if np.ptp(r) > 1e-12 * r.max():
+        raise ValidationError(f"term {rt.label!r} (dem_sintering): the sintering law is for monodisperse spheres; "
+                              f"radii range over [{r.min():g}, {r.max():g}]")
+    p = rt.params
+    if not 0.0 < p["phi"] < np.pi:
+        raise ValidationError(f"term {rt.label!r} (dem_sintering): dihedral angle phi = {p['phi']} rad is outside "
+                              f"(0, pi)")
+    if p["r_bond"] > 2.0 + p["break_gap"]:
+        raise ValidationError(f"term {rt.label!r} (dem_sintering): r_bond = {p['r_bond']} R lies beyond the break "
+                              f"distance 2 + break_gap = {2.0 + p['break_gap']} R")
+
+
+SINTERING_SPEC = TermSpec(
+    kind="dem_sintering",
+    doc="Sintering pair law (3.14, 3.20) between bonded pairs (Parhami-McMeeking driving force, c^2 = 2R delta "
+        ">= c_min^2): F_ij = -f_s e - f_v (e.v_ij) e - f_t (v_ij - (e.v_ij) e); reduced units R = gamma_s = 1, "
+        "Omega delta D_b/(k_B T) = diffusion.",
+    params=[Param("phi", float(np.arccos(0.25)), "rad", "dihedral angle (3.13), cos(phi) = gamma_b/(2 gamma_s)",
+                  low=0, low_inclusive=False, high=float(np.pi)),
+            Param("eta", 0.0, "k_B T R^2/(8 Omega delta D_b)", "tangential viscosity", low=0),
+            Param("c_min", 0.05, "R", "smallest neck radius of a bond", low=0, low_inclusive=False),
+            Param("gamma_s", 1.0, "gamma_s", "surface energy", low=0, low_inclusive=False),
+            Param("diffusion", 1.0, "R^4/(gamma_s t0)", "Omega delta D_b / (k_B T)", low=0, low_inclusive=False),
+            Param("r_bond", CONTACT, "R", "a pair bonds below this centre distance", low=0, low_inclusive=False),
+            Param("break_gap", 0.1, "R", "a bond breaks when r > (2 + break_gap) R", low=0),
+            Param("min_distance", 1.0, "R", "stop with an error when a bonded pair comes closer (dt too large)",
+                  low=0)],
+    cutoff=lambda rt: float(np.max(rt.arrays["radius"])) * max(rt.params["r_bond"], 2.0 + rt.params["break_gap"]),
+    validate=_validate_sintering,
+    provides=("coordination", "per_particle_virial"),
+    conservative=False,
+    example=lambda: _example("dem_sintering"),
+)
+
+
 def _example(kind):
     """A small configuration for the conformance suite: 64 spheres of radius
     0.5 ± 2 % on a jittered cubic grid: gaps of 0.02–0.07 (overlaps of about
@@ -120,7 +162,9 @@ def _example(kind):
     rng = np.random.default_rng(3)
     g = np.array([[i, j, k] for i in range(4) for j in range(4) for k in range(4)], float)
     radius = 0.5 * (1 + 0.02 * rng.uniform(-1, 1, len(g)))
-    spacing = {"dem_coube": 0.98, "dem_die": 1.0}.get(kind, 1.05)
+    if kind == "dem_sintering":
+        radius = np.full(len(g), 0.5)
+    spacing = {"dem_coube": 0.98, "dem_die": 1.0, "dem_sintering": 0.99}.get(kind, 1.05)
     pos = g * spacing + rng.normal(0, 0.004, g.shape)
     if kind == "dem_die":
         pos = pos - pos.mean(axis=0) + [0, 0, 2.0]
@@ -128,7 +172,8 @@ def _example(kind):
         term = Term(kind, params={"radius": 2.4, "z_bottom": 0.3, "z_punch": 3.7, "sigma_n": 1.0, "damping": 0.5})
     else:
         box = Box([4 * spacing] * 3)
-        term = Term(kind, params={"damping": 0.5} if kind == "dem_coube" else {})
+        term = Term(kind, params={"damping": 0.5} if kind == "dem_coube" else {"eta": 0.1} if kind == "dem_sintering"
+                    else {})
     vel = rng.normal(0, 0.01, g.shape)
     system = System(pos, box, velocities=vel, arrays={"radius": radius}, units="dem")
     if kind in ("dem_repulsion", "dem_contact"):   # singular potentials: the capped damped dynamics
