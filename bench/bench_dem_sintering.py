@@ -13,7 +13,10 @@ Per N and method: assembly, setup and solve seconds (cold start: zero initial
 guess), iterations, relative residual |Mv - b|/|b| (tolerance 1e-8), memory of
 M (+ factors or hierarchy where there are any) per particle; for ``cg`` and ``amg`` also a
 warm-started solve after one Euler step (max displacement 2e-3 R) from the
-previous velocities. SVD up to ``--svd-max`` particles. JSON and a log-log plot.
+previous velocities. SVD up to ``--svd-max`` particles. Two states per N: the green
+body (every neck c_min) and a "sintered" one (shrunk affinely by 3 %: necks spread
+over a decade, new bonds formed); the plot shows the sintered state (green-only
+methods: SuperLU, SVD). JSON and a log-log plot. Run it on an idle machine.
 
     .venv/bin/python bench/bench_dem_sintering.py [--sizes 100,300,1000,3000,10000,30000,100000]
         [--json bench/results/dem_sintering_solver.json] [--plot docs/dem_sintering_solver.png]
@@ -43,6 +46,14 @@ def sphere(pos, L, n):
     c = big.mean(0)
     d = ((big - c) ** 2).sum(1)
     return big[np.sort(np.argsort(d)[:n])]
+
+
+def sintered(pos, factor=0.97):
+    """A later-stage state: the body shrunk affinely by ``factor`` about its centre, so that bonds
+    overlap by up to ~2 (1 - factor) x 2R (necks c^2 = 2R delta up to ~0.25 against c_min^2 = 0.0025:
+    f_v spreads over three decades, as in a body a third of the way through densification)."""
+    c = pos.mean(0)
+    return c + factor * (pos - c)
 
 
 def one(pos, eta, method, rtol=1e-8, warm=False):
@@ -77,7 +88,7 @@ def main():
     ap.add_argument("--sizes", default="100,300,1000,3000,10000,30000,100000")
     ap.add_argument("--block", type=int, default=2000)
     ap.add_argument("--svd-max", type=int, default=500)
-    ap.add_argument("--splu-max", type=int, default=30000)
+    ap.add_argument("--splu-max", type=int, default=10000)
     ap.add_argument("--jacobi-max", type=int, default=100000)
     ap.add_argument("--json", default="bench/results/dem_sintering_solver.json")
     ap.add_argument("--plot", default="docs/dem_sintering_solver.png")
@@ -87,18 +98,20 @@ def main():
     block, L = tiled_block(a.block)
     rows = []
     for n in [int(x) for x in a.sizes.split(",")]:
-        pos = sphere(block, L, n)
-        plan = [(0.1, "cg", True), (0.1, "amg", True), (0.0, "cg", False)]
-        if n <= a.jacobi_max:
-            plan.append((0.1, "jacobi", False))
-        if n <= a.splu_max:
-            plan.append((0.1, "splu", False))
-        if n <= a.svd_max:
-            plan.append((0.1, "svd", False))
-        for eta, m, warm in plan:
-            row = one(pos, eta, m, warm=warm)
-            rows.append(row)
-            print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+        green = sphere(block, L, n)
+        for state, pos in (("green", green), ("sintered", sintered(green))):
+            plan = [(0.1, "cg", True), (0.1, "amg", True), (0.0, "cg", False)]
+            if n <= a.jacobi_max:
+                plan.append((0.1, "jacobi", False))
+            if n <= a.splu_max and state == "green":
+                plan.append((0.1, "splu", False))
+            if n <= a.svd_max and state == "green":
+                plan.append((0.1, "svd", False))
+            for eta, m, warm in plan:
+                row = one(pos, eta, m, warm=warm)
+                row["state"] = state
+                rows.append(row)
+                print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     doc = {"benchmark": "dem_sintering_solver", "block": a.block, "rtol": 1e-8,
            "machine": {"cpus": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS},
            "wall_seconds": time.perf_counter() - t0, "rows": rows}
@@ -111,7 +124,8 @@ def main():
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
     for (eta, m), style in {(0.1, "cg"): "o-", (0.1, "amg"): "s-", (0.1, "jacobi"): "^-", (0.1, "splu"): "d-",
                             (0.1, "svd"): "k*-", (0.0, "cg"): "o--"}.items():
-        rr = [r for r in rows if r["method"] == m and r["eta"] == eta]
+        rr = [r for r in rows if r["method"] == m and r["eta"] == eta and r["state"] == "sintered"] or \
+             [r for r in rows if r["method"] == m and r["eta"] == eta]
         if not rr:
             continue
         lab = {"cg": "CG + block Jacobi", "amg": "CG + pyamg SA", "jacobi": "CG + Jacobi (baseline)",

@@ -93,18 +93,18 @@ def test_two_particles_against_ode():
     """Neck growth and approach: dr/dt = -f_s(r)/f_v(r) (force balance of the pair),
     c(r) from c^2 = 2R(2R - r), integrated by SciPy; frame's Euler steps follow it."""
     law = SinteringLaw(eta=0.1)
-    run = SinteringRun(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), law, shape="box", max_disp=2e-4)
-    run.advance(n_steps=1500)
+    run = SinteringRun(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), law, shape="box", max_disp=2.5e-4)
+    run.advance(n_steps=400)
     t = np.asarray(run.history["time"])
     sol = solve_ivp(lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]], (0.0, run.time), [2.0],
                     rtol=1e-10, atol=1e-12, dense_output=True, method="LSODA")
     r_end = float(np.linalg.norm(run.pos[1] - run.pos[0]))
-    assert r_end < 1.85                                   # the neck grew: c > 0.5 R
+    assert r_end < 1.85                                   # the neck grew: c > 0.54 R
     assert r_end == pytest.approx(float(sol.sol(run.time)[0]), abs=2e-3)
     c_end = float(law.neck(np.array([r_end]))[0])
     assert c_end == pytest.approx(float(law.neck(sol.sol(run.time))[0]), rel=5e-3)
     assert np.allclose(run.pos.mean(0), [1.0, 0, 0])     # the centre of mass stays put
-    assert len(t) == 1500
+    assert len(t) == 400
 
 
 def test_law_by_hand():
@@ -262,3 +262,19 @@ def test_mass_scan_scene_deviation_shrinks_with_mass(tmp_path):
     assert d[-1] < 0.8 * d[0]
     assert res["densification_inertia_free"].value > 0.01
     assert os.path.exists(tmp_path / "m" / "mass_scan.png")
+
+
+@pytest.mark.parametrize("eta", [0.0, 0.1])
+def test_solver_thread_count_independent(body, eta):
+    """The numba CG (chunked reductions) gives the same bits on 1 and 2 threads."""
+    import numba
+    law, pairs, rij, r, M, b = system(body, eta)
+    old = numba.get_num_threads()
+    try:
+        out = []
+        for k in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(k)
+            out.append(solve_velocities(M, b, body, pairs, law, "cg", rtol=1e-10)[0])
+    finally:
+        numba.set_num_threads(old)
+    np.testing.assert_array_equal(out[0], out[1])

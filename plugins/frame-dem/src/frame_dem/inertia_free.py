@@ -241,10 +241,12 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
 
     def count(_):
         it[0] += 1
+    from threadpoolctl import threadpool_limits
     if method == "svd":
         t1 = time.perf_counter()
         Md = M.toarray()
-        u, s, vt = np.linalg.svd(Md)
+        with threadpool_limits(limits=1, user_api="blas"):   # 2x faster than threaded next to numba's pool
+            u, s, vt = np.linalg.svd(Md)
         keep = s > 1e-12 * s.max()
         x = vt[keep].T @ ((u[:, keep].T @ bf) / s[keep])
         info.memory_bytes = int(Md.nbytes * 3)
@@ -294,7 +296,6 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
             info.seconds_setup = t1 - t0
         # the Krylov loop is vector operations of length 3N: a threaded BLAS only adds overhead
         # there (6x slower on 2 busy cores: 9.1 s against 1.5 s at N = 10^4)
-        from threadpoolctl import threadpool_limits
         with threadpool_limits(limits=1, user_api="blas"):
             if method == "cg":
                 pass                 # solved above by the numba kernel
