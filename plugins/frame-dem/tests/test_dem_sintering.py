@@ -265,9 +265,12 @@ def test_mass_scan_scene_deviation_shrinks_with_mass(tmp_path):
 
 
 @pytest.mark.parametrize("eta", [0.0, 0.1])
-def test_solver_thread_count_independent(body, eta):
+def test_solver_thread_count_independent(body, eta, monkeypatch):
     """The numba CG (chunked reductions) gives the same bits on 1 and 2 threads."""
     import numba
+
+    from frame_dem import inertia_free
+    monkeypatch.setattr(inertia_free, "SERIAL_BELOW", 0)      # threaded even for this small body
     law, pairs, rij, r, M, b = system(body, eta)
     old = numba.get_num_threads()
     try:

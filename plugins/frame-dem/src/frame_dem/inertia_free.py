@@ -73,6 +73,20 @@ from frame import SimulationError, ValidationError
 from .sintering import Bonds, SinteringLaw
 
 METHODS = ("cg", "jacobi", "minres", "amg", "splu", "svd")
+#: below this many particles the numba CG runs on one thread: waking the pool for a
+#: few microseconds of work per kernel costs more than it saves (88 ms against 5 ms a step
+#: for a pair on busy cores); the bits are the same for any thread count
+SERIAL_BELOW = 5000
+_BLAS = []
+
+
+def _one_blas_thread():
+    """A context limiting BLAS to one thread (the controller is built once: it scans the
+    loaded libraries, about 4 ms)."""
+    if not _BLAS:
+        from threadpoolctl import ThreadpoolController
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")
 
 
 def projectors(rij, r, law: SinteringLaw):
@@ -241,11 +255,10 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
 
     def count(_):
         it[0] += 1
-    from threadpoolctl import threadpool_limits
     if method == "svd":
         t1 = time.perf_counter()
         Md = M.toarray()
-        with threadpool_limits(limits=1, user_api="blas"):   # 2x faster than threaded next to numba's pool
+        with _one_blas_thread():   # 2x faster than threaded next to numba's pool
             u, s, vt = np.linalg.svd(Md)
         keep = s > 1e-12 * s.max()
         x = vt[keep].T @ ((u[:, keep].T @ bf) / s[keep])
@@ -286,8 +299,15 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
             x = np.zeros(3 * n) if x_init is None else x_init.copy()
             t1 = time.perf_counter()
             info.seconds_setup = t1 - t0
-            its, _, flag = pcg(Mb.indptr.astype(np.int64), Mb.indices.astype(np.int64), Mb.data, dinv, not floppy,
-                               np.ascontiguousarray(bf), x, float(rtol), int(max_iter))
+            import numba
+            threads = numba.get_num_threads()
+            if n < SERIAL_BELOW:
+                numba.set_num_threads(1)
+            try:
+                its, _, flag = pcg(Mb.indptr.astype(np.int64), Mb.indices.astype(np.int64), Mb.data, dinv,
+                                   not floppy, np.ascontiguousarray(bf), x, float(rtol), int(max_iter))
+            finally:
+                numba.set_num_threads(threads)
             it[0] = int(its)
         else:
             pre = _block_jacobi(A, n)
@@ -296,7 +316,7 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
             info.seconds_setup = t1 - t0
         # the Krylov loop is vector operations of length 3N: a threaded BLAS only adds overhead
         # there (6x slower on 2 busy cores: 9.1 s against 1.5 s at N = 10^4)
-        with threadpool_limits(limits=1, user_api="blas"):
+        with _one_blas_thread():
             if method == "cg":
                 pass                 # solved above by the numba kernel
             elif method == "minres":
