@@ -281,3 +281,33 @@ def test_solver_thread_count_independent(body, eta, monkeypatch):
     finally:
         numba.set_num_threads(old)
     np.testing.assert_array_equal(out[0], out[1])
+
+
+@pytest.mark.slow
+def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
+    """eta = 0: the floppy modes' velocities are fixed by the m -> 0 limit of mass-scaled DEM;
+    it approaches the inertia-free minimum-norm (pseudo-inverse) curve, rearranging alike
+    (rho_dot_t ~ rho_dot_n). About 1 min. (A selection that keeps the previous step's floppy
+    velocities instead, warm-started CG, was tried: it de-densifies, rho/rho0 falling from 1.009
+    to 1.006, and the DEM does not follow it.)"""
+    from frame_dem.mass_scaling import mass_scaled_model, stable_dt
+    from frame_dem.sintering import radial_tangential_rates, relative_density
+    law = SinteringLaw(eta=0.0)
+    t_end = 4e-6
+    rho0 = relative_density(body, "box")
+    run = SinteringRun(body, law, shape="box", max_disp=5e-4)
+    run.advance(n_steps=10 ** 6, t_end=t_end)
+    ref = relative_density(run.pos, "box") / rho0
+    dev = []
+    for m in (1e-9, 1e-10, 3e-11):
+        dt = min(stable_dt(m, law), t_end / 2000)
+        s, ff, integ, lo = mass_scaled_model(body, law, m, dt)
+        sim = frame.Simulation(s, ff, integ, backend="numba")
+        sim.run(int(round(t_end / dt)))
+        st = sim.to_system()
+        dev.append(abs(relative_density(st.positions, "box") / rho0 - ref))
+        rn, rt = radial_tangential_rates(st.positions, st.velocities)
+    # measured: rho/rho0 - 1 = 0.0155; deviations 0.0065, 0.0011, 0.0014: converged to ~10 % of the
+    # densification from m = 1e-10 on (the remaining difference is below the Euler error of the reference)
+    assert max(dev[1:]) < min(dev[0], 0.15 * (ref - 1.0))
+    assert rt / rn > 0.5                              # the DEM rearranges too
