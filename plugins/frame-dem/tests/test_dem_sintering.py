@@ -311,3 +311,18 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     # densification from m = 1e-10 on (the remaining difference is below the Euler error of the reference)
     assert max(dev[1:]) < min(dev[0], 0.15 * (ref - 1.0))
     assert rt / rn > 0.5                              # the DEM rearranges too
+
+
+def test_crack_scene_runs_and_stress_vanishes_at_eta0(tmp_path):
+    """dem.sintering_crack end to end on a small clamped, notched slab. At eta = 0 every bond of
+    the under-constrained network is balanced by itself (F_ij = 0 to round-off), so the local
+    stress (3.24) vanishes; eta = 0.1 carries stress. The notch is seen as a crack of about
+    its depth."""
+    res = frame.scene("dem.sintering_crack", n_particles=600, n_contact=1000, n_contact_max=2000, n_bond=200,
+                      n_steps=20, sample_every=5, frame_every=10).run(out=str(tmp_path / "c"), progress=False)
+    assert res["stress_norm_max_end_eta0"].value < 1e-5 * res["stress_norm_max_end_eta0.1"].value
+    assert res["stress_norm_mean_end_eta0"].value < 1e-5 * res["stress_norm_mean_end_eta0.1"].value
+    depth = res["notch_tip_depth"].value
+    assert abs(res["crack_length_start_eta0.1"].value - depth) <= 2.0
+    for f in ("crack_stress.png", "crack_coordination.png", "crack_length.png", "trajectory_eta0.1.h5"):
+        assert os.path.exists(tmp_path / "c" / f)

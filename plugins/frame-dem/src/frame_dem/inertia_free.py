@@ -129,15 +129,26 @@ def components(n, pairs):
     return connected_components(g, directed=False)
 
 
-def remove_rigid(v, pos, labels, ncomp, rotations: bool):
+def rotation_axes(box):
+    """Axes a body may rotate about without breaking its periodic images: those whose two
+    other axes are both free (all three for a free body; x only for a body periodic in x)."""
+    if box is None or not np.any(box.periodic):
+        return (True, True, True)
+    per = np.asarray(box.periodic, bool)
+    return tuple(bool(not per[(a + 1) % 3] and not per[(a + 2) % 3]) for a in range(3))
+
+
+def remove_rigid(v, pos, labels, ncomp, rotations):
     """v minus its rigid-body part per body: the mean velocity (translation) and, if
-    ``rotations``, the best-fit rotation omega x (r - r_cm) (orthogonal projection;
-    centred positions make the two parts orthogonal)."""
+    ``rotations`` (True, or three flags: the axes allowed, see :func:`rotation_axes`), the
+    best-fit rotation omega x (r - r_cm) (orthogonal projection; centred positions make the
+    two parts orthogonal)."""
+    axes = np.array([True] * 3 if rotations is True else [False] * 3 if rotations is False else rotations, bool)
     v = np.array(v, float, copy=True).reshape(-1, 3)
     cnt = np.bincount(labels, minlength=ncomp).astype(float)
     vm = np.stack([np.bincount(labels, v[:, a], ncomp) for a in range(3)], 1) / cnt[:, None]
     v -= vm[labels]
-    if rotations:
+    if axes.any():
         cm = np.stack([np.bincount(labels, pos[:, a], ncomp) for a in range(3)], 1) / cnt[:, None]
         d = pos - cm[labels]
         L = np.stack([np.bincount(labels, x, ncomp) for x in np.cross(d, v).T], 1)
@@ -148,7 +159,9 @@ def remove_rigid(v, pos, labels, ncomp, rotations: bool):
         big = cnt > 1
         omega = np.zeros((ncomp, 3))
         if big.any():
-            omega[big] = np.einsum("kab,kb->ka", np.linalg.pinv(inertia[big], rcond=1e-10, hermitian=True), L[big])
+            sub = np.ix_(np.flatnonzero(big), np.flatnonzero(axes), np.flatnonzero(axes))
+            w = np.einsum("kab,kb->ka", np.linalg.pinv(inertia[sub], rcond=1e-10, hermitian=True), L[big][:, axes])
+            omega[np.ix_(np.flatnonzero(big), np.flatnonzero(axes))] = w
         v -= np.cross(omega[labels], d)
     return v
 
@@ -224,7 +237,7 @@ class SolverState:
 
 def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0=None, rtol: float = 1e-10,
                      max_iter: int = 20000, regularization: float = 1e-8, amg=None, info: SolverState | None = None,
-                     strict: bool = True):
+                     strict: bool = True, rotation_axes=(True, True, True)):
     """Solve M v = b (3.21) for the velocities (n, 3), rigid modes of every body projected out.
 
     ``rtol``: relative residual |M v - b| / |b| of iterative methods; ``amg``: a pyamg
@@ -241,7 +254,7 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
     ncomp, labels = components(n, pairs)
     info.n_components = int(ncomp)
     info.n_bonds = int(len(pairs))
-    rotations = law.eta == 0.0
+    rotations = tuple(rotation_axes) if law.eta == 0.0 else False
     bf = b.ravel()
     nb = float(np.linalg.norm(bf))
     if nb == 0.0:
@@ -382,7 +395,8 @@ class InertiaFreeDynamics:
                 and self._amg.levels[0].A.shape == M.shape:
             amg = self._amg
         v, info = solve_velocities(M, b, pos, pairs, self.law, self.method, x0=v0 if self.warm else None,
-                                   rtol=self.rtol, max_iter=self.max_iter, amg=amg, info=info)
+                                   rtol=self.rtol, max_iter=self.max_iter, amg=amg, info=info,
+                                   rotation_axes=rotation_axes(self.box))
         if self.method == "amg":
             if amg is None:
                 self._amg, self._amg_age = info.extra["amg"], 0

@@ -47,8 +47,9 @@ def register_observables(register):
 @frame.hookimpl
 def register_scenes(register):
     from .scenes import PackingScene, PressingScene
-    from .sintering_scenes import SinteringMassScanScene, SinteringScene
+    from .sintering_scenes import SinteringCrackScene, SinteringMassScanScene, SinteringScene
     register(PackingScene)
     register(PressingScene)
     register(SinteringScene)
     register(SinteringMassScanScene)
+    register(SinteringCrackScene)

@@ -304,12 +304,11 @@ def arzt_coordination(rho_ratio, z0: float = ARZT_Z0, c: float = ARZT_C):
     return z0 + c * (np.asarray(rho_ratio, float) ** (1.0 / 3.0) - 1.0)
 
 
-def local_stress(pos, pairs, forces_on_i, v_loc, n=None):
+def local_stress(pairs, forces_on_i, rij, v_loc, n):
     """(3.24) sigma_i = (1/(2 V_loc)) sum_j F_ij (x) r_ij for every particle, shape (n, 3, 3),
     and its norm (3.25) ||sigma_i|| = sqrt(sum_kl sigma_kl^2). ``forces_on_i``: force on i
-    of each bond (i, j) with r_ij = r_i - r_j; the bond contributes the same F (x) r to j."""
-    n = len(pos) if n is None else n
-    rij = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+    of each bond (i, j), ``rij`` = r_i - r_j (minimum image); the bond adds the same
+    F (x) r to j (F_ji = -F_ij, r_ji = -r_ij)."""
     w = forces_on_i[:, :, None] * rij[:, None, :]
     s = np.zeros((n, 3, 3))
     np.add.at(s, pairs[:, 0], w)

@@ -173,16 +173,21 @@ class SinteringRun:
         self.solver_seconds, self.memory_bytes = float(d["solver_seconds"]), int(d["memory_bytes"])
         self.v = np.asarray(d["v"], float) if bool(d["has_v"]) else None
         ints = ("step", "n_bonds", "bonds_formed", "bonds_broken", "iterations", "n_components")
-        self.history = {k: [int(x) if k in ints else float(x) for x in np.asarray(d.get(f"history/{k}", []))]
-                        for k in SERIES}
+        keys = [k[len("history/"):] for k in d if k.startswith("history/")]
+        self.history = {k: [] for k in SERIES}
+        for k in keys:
+            self.history[k] = [int(x) if k in ints else float(x) for x in np.asarray(d[f"history/{k}"])]
 
 
 def run_phase(run: SinteringRun, label: str, n_steps: int, sample_every: int, frame_every: int,
-              writer=None, t_end=None, rho_stop=None, progress=False):
+              writer=None, t_end=None, rho_stop=None, progress=False, extra=None, frame_positions=None):
     """Advance ``run`` under the current :class:`frame.runctl.RunControl`: checkpoint file
     ``<out>/checkpoints/nnn-<label>.h5`` (every ``checkpoint_wall`` seconds, on
     SIGINT/SIGTERM and at the end), resume from it, H5MD frames every ``frame_every``
-    steps and observables every sample through ``writer`` (an H5MDWriter or None)."""
+    steps and observables every sample through ``writer`` (an H5MDWriter or None).
+    ``extra(run, v)``: more scalar columns per sample (dict), kept in ``run.history``,
+    checkpointed and written with the others; ``frame_positions(pos)``: the positions
+    a frame stores (e.g. wrapped into the box)."""
     from frame import State
     from frame import runctl
     from frame.io.h5md import read_checkpoint, write_checkpoint
@@ -205,12 +210,17 @@ def run_phase(run: SinteringRun, label: str, n_steps: int, sample_every: int, fr
     last = [time.perf_counter()]
 
     def on_sample(row, r, v):
+        more = extra(r, v) if extra is not None else {}
+        for k, x in more.items():
+            r.history.setdefault(k, []).append(float(x))
         if writer is not None:
             obs = {k: row[k] for k in SERIES if k not in ("step", "time", "solve_seconds")}   # no timings: a resumed file is bit-identical
+            obs.update(more)
             writer.write_observable("sintering", r.step, r.time, obs, UNITS)
             if r.step % frame_every == 0:
+                q = r.pos if frame_positions is None else frame_positions(r.pos)
                 writer.write_frame(State(step=r.step, time=r.time, box=writer.box, masses=masses, types=types,
-                                         positions=r.pos, velocities=v))
+                                         positions=q, velocities=v))
         if progress and r.step % max(1, 10 * sample_every) == 0:
             import sys
             print(f"{label}: step {r.step}, t = {r.time:.4g}, rho/rho0 = {row['rho_ratio']:.4f}, "

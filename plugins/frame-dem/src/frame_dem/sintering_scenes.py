@@ -356,3 +356,205 @@ class SinteringMassScanScene(SinteringScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+class SinteringCrackScene(SinteringScene):
+    """``dem.sintering_crack`` (thesis 3.3.4): a notched green body, periodic (clamped)
+    along x, free in y and z, sintered with the inertia-free solver for each eta.
+
+    Body: the slab |y - c| < width/2, |z - c| < height/2 of a periodic packing (the full
+    box along x, which stays periodic at the box length: the clamp), its free surfaces
+    bonded by a short contact formation periodic in x only; notch: the particles with
+    |x - x_c| < notch_width/2 and z above the top minus ``notch_depth`` removed.
+    Observables: crack length (the depth below the top surface down to which no bond
+    crosses the notch plane x = x_c, in slices of 1 R), local stress (3.24) with
+    V_loc = V_z V(t)/V(0), V_z = (4/3) pi R^3 / rho0, V = L_x L_y L_z (extent measures in y
+    and z), its norm (3.25) in units of pi^(2/3) gamma_s / (3^(1/6) R); frames; side views
+    (x-z) coloured by ||sigma_i|| and by Z at the start, the middle and the end."""
+
+    name = "dem.sintering_crack"
+    description = "Crack growth from a notch in a green body clamped along x (inertia-free sintering, thesis 3.3.4)"
+    parameters = [q for q in SinteringScene.parameters
+                  if q.name not in ("shape", "shape_size", "inner_fraction", "arzt_c", "rho_stop", "relative_density",
+                                    "n_particles")] + [
+        Param("n_particles", 3000, "", "particles of the periodic packing the slab is cut from", low=50, kind=int),
+        Param("relative_density", 0.48, "", "relative density of the packing", low=0.05, high=0.64),
+        Param("width", 0.7, "L", "slab width along y in units of the box edge L", low=0.1, high=1.0),
+        Param("height", 0.8, "L", "slab height along z in units of the box edge L", low=0.1, high=1.0),
+        Param("notch_depth", 0.3, "height", "notch depth from the top in units of the slab height", low=0.0,
+              high=0.9),
+        Param("notch_width", 2.5, "R", "notch width along x", low=0.0),
+        Param("rho_stop", 10.0, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False)]
+    presets = {"default": {},
+               "paper": {"n_particles": 60000, "n_contact_max": 160000, "n_steps": 4000, "sample_every": 20,
+                         "frame_every": 200}}
+    tradeoff_knobs = {"max_disp": "low"}
+    tradeoff_metrics = ()
+
+    @classmethod
+    def check(cls, p):
+        _etas(p["etas"])
+        dihedral_angle(p["gamma_b"])
+        if p["model"] == "riedel":
+            raise ValidationError("dem.sintering_crack: model 'riedel' needs a user-supplied Y_s (Python API)")
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_contact_max"] + p["n_bond"] + p["n_steps"] * len(_etas(p["etas"]))
+
+    def notched_body(self):
+        from frame import Box
+        from .packing import form_contacts
+        p = self.params
+        pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
+                                         n_contact=p["n_contact"], contact_tolerance=p["contact_tolerance"],
+                                         n_contact_max=p["n_contact_max"], backend=self.backend)
+        L = float(box.lengths[0])
+        pos = np.mod(pos, L)
+        c = 0.5 * L
+        keep = (np.abs(pos[:, 1] - c) < 0.5 * p["width"] * L) & (np.abs(pos[:, 2] - c) < 0.5 * p["height"] * L)
+        pos = pos[keep]
+        top = pos[:, 2].max()
+        depth = p["notch_depth"] * (top - pos[:, 2].min())
+        notch = (np.abs(pos[:, 0] - c) < 0.5 * p["notch_width"]) & (pos[:, 2] > top - depth)
+        pos = pos[~notch]
+        slab_box = Box([L, L, L], [True, False, False])
+        if p["n_bond"] > 0:
+            pos = form_contacts(pos, slab_box, np.ones(len(pos)), n_steps=p["n_bond"], max_steps=4 * p["n_bond"],
+                                target_connected=0.99, backend=self.backend)
+            pos[:, 0] = np.mod(pos[:, 0], L)
+        return pos, slab_box, c, top - depth
+
+    def execute(self, out, progress):
+        from frame import System
+        from frame.io.h5md import H5MDWriter
+        from . import extent
+        from .sintering import local_stress
+        p = self.params
+        t0 = time.perf_counter()
+        body, box, xc, z_tip0 = self.notched_body()
+        L = float(box.lengths[0])
+        perf = {"packing_wall_seconds": time.perf_counter() - t0}
+        res, files = {}, {}
+        self._runs = []
+        unit = math.pi ** (2 / 3) / 3 ** (1 / 6)
+
+        def volume(q):
+            return L * extent.rod_length(q[:, 1]) * extent.rod_length(q[:, 2])
+        v0 = volume(body)
+        rho0 = len(body) * 4.0 / 3.0 * math.pi / v0
+        vz = 4.0 / 3.0 * math.pi / rho0
+
+        def crack_length(q, pairs):
+            """Depth below the top (at t = 0) to which no bond crosses the plane x = xc [R]."""
+            d = q[pairs[:, 0]] - q[pairs[:, 1]]
+            d[:, 0] -= L * np.round(d[:, 0] / L)
+            x0 = q[pairs[:, 1], 0]
+            x1 = x0 + d[:, 0]
+            cross = ((x0 - xc) * (x1 - xc) < 0) | ((x0 - xc - L) * (x1 - xc - L) < 0) | \
+                ((x0 - xc + L) * (x1 - xc + L) < 0)
+            zc = 0.5 * (q[pairs[:, 0], 2] + q[pairs[:, 1], 2])[cross]
+            top = body[:, 2].max()
+            zs = np.arange(top, body[:, 2].min(), -1.0)
+            for k, z in enumerate(zs):
+                if np.any((zc <= z) & (zc > z - 1.0)):
+                    return float(k * 1.0)
+            return float(top - body[:, 2].min())
+
+        lo = body.min(0) - 2.0
+        hi = body.max(0) + 2.0
+
+        def wrapped(q):
+            return np.column_stack([np.mod(q[:, 0], L), q[:, 1] - lo[1], q[:, 2] - lo[2]])
+
+        def snapshot(r, law):
+            """(positions wrapped, ||sigma_i|| in the stress unit, Z) at the run's positions."""
+            v, pairs, rij, _, _ = r.dyn.velocities(r.pos, r.bonds)
+            F = law.pair_forces(rij, v[pairs[:, 0]] - v[pairs[:, 1]])
+            _, norm = local_stress(pairs, F, rij, vz * volume(r.pos) / v0, r.n)
+            return wrapped(r.pos), norm / unit, coordination(r.n, pairs)
+
+        for law in self.laws():
+            tag = f"{law.eta:g}"
+            run = SinteringRun(body, law, shape="box", method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"],
+                               box=box)
+            snaps = [(0, 0.0) + snapshot(run, law)]
+            writer = None
+            if out:
+                from frame import Box
+                path = os.path.join(out, f"trajectory_eta{tag}.h5")
+                system = System(wrapped(body), Box([L, hi[1] - lo[1], hi[2] - lo[2]], [True, False, False]),
+                                units="dem")
+                writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
+                files[f"trajectory_eta{tag}"] = path
+            tw = time.perf_counter()
+            try:
+                run_phase(run, f"dem.sintering_crack eta={tag}", p["n_steps"], p["sample_every"], p["frame_every"],
+                          writer=writer, rho_stop=p["rho_stop"], progress=progress,
+                          extra=lambda r, v: {"crack_length": crack_length(r.pos, r.bonds.pairs())},
+                          frame_positions=wrapped)
+            finally:
+                if writer is not None:
+                    writer.close()
+            snaps.append((run.step, run.time) + snapshot(run, law))
+            h = {k: np.asarray(v) for k, v in run.history.items()}
+            ts, cl = h["time"], h["crack_length"]
+            self._runs.append((law, h, ts, cl, snaps))
+            sfx = f"_eta{tag}"
+            res.update({
+                f"crack_length_start{sfx}": Result(float(cl[0]), None, "R", "depth of the notch plane without bonds "
+                                                   "across"),
+                f"crack_length_end{sfx}": Result(float(cl[-1]), None, "R", f"after {run.step} steps, t = {run.time:.3g}"),
+                f"crack_growth{sfx}": Result(float(cl[-1] - cl[0]), None, "R", "crack length end - start"),
+                f"final_rho_ratio{sfx}": Result(float(h["rho_ratio"][-1]), None, "rho0",
+                                                "box extent measure (y, z; x clamped)"),
+                f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
+                f"stress_norm_max_end{sfx}": Result(float(snaps[-1][3].max()), None, "pi^(2/3) gamma_s/(3^(1/6) R)",
+                                                    "largest ||sigma_i|| (3.25) at the end"),
+                f"stress_norm_mean_end{sfx}": Result(float(snaps[-1][3].mean()), None,
+                                                     "pi^(2/3) gamma_s/(3^(1/6) R)")})
+            perf[f"crack_eta{tag}"] = {"wall_seconds": time.perf_counter() - tw, "steps": run.step}
+        res["n_particles_body"] = Result(int(len(body)))
+        res["rho0"] = Result(float(rho0), None, "", "L_x L_y L_z extent volume")
+        res["notch_tip_depth"] = Result(float(body[:, 2].max() - z_tip0), None, "R")
+        return res, files, perf
+
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        files = {}
+        fig, ax = plt.subplots(1, 1, figsize=(6, 4))
+        for law, h, ts, cl, _ in self._runs:
+            ax.plot(ts, cl, label=f"eta = {law.eta:g}")
+        ax.set_xlabel("t [t0]"); ax.set_ylabel("crack length [R]"); ax.legend()
+        fig.tight_layout()
+        path = os.path.join(out, "crack_length.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files["crack_length_plot"] = path
+        nrow = len(self._runs)
+        ncol = max(len(ss) for *_, ss in self._runs)
+        for what, idx, cmap in (("stress", 3, "viridis"), ("coordination", 4, "plasma")):
+            fig, axs = plt.subplots(2 * nrow, ncol, figsize=(4.2 * ncol, 3.2 * 2 * nrow), squeeze=False)
+            vmax = max(float(np.percentile(s[idx], 99)) for *_, ss in self._runs for s in ss)
+            for r, (law, h, ts, cl, snaps) in enumerate(self._runs):
+                for c_, s in enumerate(snaps):
+                    step, t, q, norm, z = s
+                    val = norm if idx == 3 else z
+                    for k, (a, b, lab) in enumerate(((0, 2, "x-z"), (0, 1, "x-y"))):
+                        axx = axs[2 * r + k, c_]
+                        order = np.argsort(q[:, 1 if b == 2 else 2])
+                        sc = axx.scatter(q[order, a], q[order, b], c=val[order], s=6, cmap=cmap, vmin=0,
+                                         vmax=vmax if idx == 3 else 10)
+                        axx.set_aspect("equal")
+                        axx.set_title(f"eta = {law.eta:g}, step {step}, {lab}", fontsize=8)
+                        axx.set_xticks([]); axx.set_yticks([])
+            fig.colorbar(sc, ax=axs.ravel().tolist(), shrink=0.6,
+                         label="||sigma_i|| [pi^(2/3) gamma_s/(3^(1/6) R)]" if idx == 3 else "Z")
+            path = os.path.join(out, f"crack_{what}.png")
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            files[f"crack_{what}_plot"] = path
+        return files
+
