@@ -225,7 +225,7 @@ def test_mass_scaled_pair_approaches_inertia_free_as_mass_shrinks():
     """Two bonded particles under dem_sintering + velocity Verlet: the centre of mass stays
     put (Newton's third law) and the pair distance approaches the inertia-free ODE
     dr/dt = -f_s/f_v monotonically as m -> 0."""
-    from frame_dem.mass_scaling import mass_scaled_model, stable_dt
+    from frame_dem.mass_scaling import run_mass_scaled
     law = SinteringLaw(eta=0.1)
     pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
     t_end = 2e-5
@@ -234,12 +234,8 @@ def test_mass_scaled_pair_approaches_inertia_free_as_mass_shrinks():
     r_ode = float(sol.y[0, -1])
     dev = []
     for m in (1e-8, 1e-9, 1e-10):
-        dt = min(stable_dt(m, law), t_end / 2000)
-        s, ff, integ, lo = mass_scaled_model(pos, law, m, dt)
-        sim = frame.Simulation(s, ff, integ, backend="numba")
-        sim.run(int(round(t_end / dt)))
-        p = sim.to_system().positions
-        np.testing.assert_allclose(p.mean(0), pos.mean(0) - lo, atol=1e-12)
+        p, _ = run_mass_scaled(pos, law, m, [t_end])[2][-1]
+        np.testing.assert_allclose(p.mean(0), pos.mean(0), atol=1e-12)
         dev.append(abs(float(np.linalg.norm(p[1] - p[0])) - r_ode))
     assert dev[0] > dev[1] > dev[2]
     assert dev[2] < 0.3 * (2.0 - r_ode)
@@ -290,7 +286,7 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     (rho_dot_t ~ rho_dot_n). About 1 min. (A selection that keeps the previous step's floppy
     velocities instead, warm-started CG, was tried: it de-densifies, rho/rho0 falling from 1.009
     to 1.006, and the DEM does not follow it.)"""
-    from frame_dem.mass_scaling import mass_scaled_model, stable_dt
+    from frame_dem.mass_scaling import run_mass_scaled
     from frame_dem.sintering import radial_tangential_rates, relative_density
     law = SinteringLaw(eta=0.0)
     t_end = 4e-6
@@ -300,13 +296,9 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     ref = relative_density(run.pos, "box") / rho0
     dev = []
     for m in (1e-9, 1e-10, 3e-11):
-        dt = min(stable_dt(m, law), t_end / 2000)
-        s, ff, integ, lo = mass_scaled_model(body, law, m, dt)
-        sim = frame.Simulation(s, ff, integ, backend="numba")
-        sim.run(int(round(t_end / dt)))
-        st = sim.to_system()
-        dev.append(abs(relative_density(st.positions, "box") / rho0 - ref))
-        rn, rt = radial_tangential_rates(st.positions, st.velocities)
+        q, v = run_mass_scaled(body, law, m, [t_end])[2][-1]
+        dev.append(abs(relative_density(q, "box") / rho0 - ref))
+        rn, rt = radial_tangential_rates(q, v)
     # measured: rho/rho0 - 1 = 0.0155; deviations 0.0065, 0.0011, 0.0014: converged to ~10 % of the
     # densification from m = 1e-10 on (the remaining difference is below the Euler error of the reference)
     assert max(dev[1:]) < min(dev[0], 0.15 * (ref - 1.0))

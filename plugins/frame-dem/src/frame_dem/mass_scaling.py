@@ -82,3 +82,32 @@ def mass_scaled_model(pos, law: SinteringLaw, mass: float, dt: float, bonds=None
     state = {"bonds": {"keys": np.asarray(bonds, np.int64)}} if bonds is not None else {}
     term = frame.Term("dem_sintering", params=params, state=state)
     return system, frame.ForceField([term]), frame.VelocityVerlet(dt=dt), lo
+
+
+def mass_dt(mass: float, law: SinteringLaw, t_end: float, c_max: float = 0.6, safety: float = 0.5,
+            min_steps: int = 2000) -> float:
+    """The velocity-Verlet step of a mass-scaled run to ``t_end``: :func:`stable_dt`, and at
+    least ``min_steps`` steps."""
+    return min(stable_dt(mass, law, c_max, safety=safety), t_end / min_steps)
+
+
+def run_mass_scaled(pos, law: SinteringLaw, mass: float, times, backend="numba", c_max: float = 0.6,
+                    safety: float = 0.5, label: str = "mass-scaled sintering", progress: bool = False):
+    """Mass-scaled DEM of the body ``pos`` from rest, sampled at ``times`` (increasing) [t0].
+    Returns (dt, steps, [(positions, velocities) at each time]) in the frame of ``pos``."""
+    import frame
+    times = np.asarray(times, float)
+    dt = mass_dt(mass, law, float(times[-1]), c_max, safety)
+    system, ff, integ, lo = mass_scaled_model(pos, law, mass, dt)
+    sim = frame.Simulation(system, ff, integ, backend=backend, label=label, progress=progress)
+    out, done = [], 0
+    try:
+        for t in times:
+            k = int(round(t / dt)) - done
+            sim.run(k)
+            done += k
+            st = sim.to_system()
+            out.append((st.positions + lo, st.velocities))
+    finally:
+        sim.close()
+    return dt, done, out

@@ -33,14 +33,20 @@ from .sintering_run import SinteringRun, run_phase
 from .stats import coordination, p_of_z
 
 
-def _etas(text):
+def _float_list(text, where: str, what: str, positive: bool):
+    """Comma-separated finite numbers >= 0 (> 0 if ``positive``), or a ValidationError."""
     try:
         v = [float(x) for x in str(text).split(",") if x.strip()]
     except ValueError:
         v = []
-    if not v or any(not (math.isfinite(x) and x >= 0) for x in v):
-        raise ValidationError(f"dem.sintering: etas must be a comma-separated list of viscosities >= 0, got {text!r}")
+    if not v or any(not (math.isfinite(x) and (x > 0 if positive else x >= 0)) for x in v):
+        raise ValidationError(f"{where}: {what} must be a comma-separated list of {what} "
+                              f"{'> 0' if positive else '>= 0'}, got {text!r}")
     return v
+
+
+def _etas(text):
+    return _float_list(text, "dem.sintering", "etas", positive=False)
 
 
 class SinteringScene(Scene):
@@ -226,14 +232,7 @@ class SinteringScene(Scene):
 
 
 def _masses(text):
-    try:
-        v = sorted({float(x) for x in str(text).split(",") if x.strip()}, reverse=True)
-    except ValueError:
-        v = []
-    if not v or any(not (math.isfinite(x) and x > 0) for x in v):
-        raise ValidationError(f"dem.sintering_mass_scan: masses must be a comma-separated list of masses > 0, got "
-                              f"{text!r}")
-    return v
+    return sorted(set(_float_list(text, "dem.sintering_mass_scan", "masses", positive=True)), reverse=True)
 
 
 class SinteringMassScanScene(SinteringScene):
@@ -275,14 +274,13 @@ class SinteringMassScanScene(SinteringScene):
     def planned_steps(self) -> int:
         p = self.params
         law = SinteringLaw(eta=p["eta"], c_min=p["c_min"])
-        from .mass_scaling import stable_dt
-        steps = sum(int(math.ceil(p["t_end"] / min(stable_dt(m, law, p["c_max"], safety=p["dt_safety"]),
-                                                   p["t_end"] / 2000))) for m in _masses(p["masses"]))
+        from .mass_scaling import mass_dt
+        steps = sum(int(math.ceil(p["t_end"] / mass_dt(m, law, p["t_end"], p["c_max"], p["dt_safety"])))
+                    for m in _masses(p["masses"]))
         return p["n_contact_max"] + p["n_bond"] + steps
 
     def execute(self, out, progress):
-        import frame
-        from .mass_scaling import body_size, mass_scaled_model, propose_mass, stable_dt
+        from .mass_scaling import body_size, propose_mass, run_mass_scaled
         from .sintering import relative_density
         p = self.params
         body = self.green_body()
@@ -300,20 +298,11 @@ class SinteringMassScanScene(SinteringScene):
         perf = {"inertia_free": {"steps": run.step, "wall_seconds": time.perf_counter() - tw}}
         curves, devs, res = {}, [], {}
         for m in _masses(p["masses"]):
-            dt = min(stable_dt(m, law, p["c_max"], safety=p["dt_safety"]), p["t_end"] / 2000)
-            system, ff, integ, lo = mass_scaled_model(body, law, m, dt)
-            sim = frame.Simulation(system, ff, integ, backend=self.make_backend(), label=f"dem.sintering_mass_scan m={m:g}",
-                                   progress=progress)
             tw = time.perf_counter()
-            rho, done = [1.0], 0
-            try:
-                for t in ts[1:]:
-                    k = int(round(t / dt)) - done
-                    sim.run(k)
-                    done += k
-                    rho.append(relative_density(sim.to_system().positions, vshape) / rho0)
-            finally:
-                sim.close()
+            dt, done, states = run_mass_scaled(body, law, m, ts[1:], backend=self.make_backend(), c_max=p["c_max"],
+                                               safety=p["dt_safety"], label=f"dem.sintering_mass_scan m={m:g}",
+                                               progress=progress)
+            rho = [1.0] + [relative_density(q, vshape) / rho0 for q, _ in states]
             rho = np.array(rho)
             curves[m] = rho
             dev = float(np.max(np.abs(rho - ref)))
