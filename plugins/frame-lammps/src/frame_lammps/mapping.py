@@ -1,0 +1,241 @@
+"""How frame terms and integrators become LAMMPS commands (the ``lammps``
+implementations, registered per kind in ``frame_lammps.plugin``).
+
+A term implementation ``Impl(rt, ctx)`` (ctx: the :class:`LammpsEngine` being
+built) offers ``pair_styles(ctx, seed_step)`` → [PairStyle] and/or
+``fix_commands(ctx, k)`` → [str]; ``energy(ctx)`` where its energy is not a
+LAMMPS ``compute pair``; ``mask`` (the particles it acts on: part of the
+LAMMPS type key). An integrator implementation offers ``fix_commands(ctx,
+group)`` (the integrating fixes on the movable group) and, if it draws random
+numbers, ``reseed_commands(ctx, step, group)``. Only exact counterparts are
+mapped; anything else is refused with :class:`frame.UnsupportedError` naming
+the parameter that has no LAMMPS counterpart.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from frame import UnsupportedError, ValidationError
+
+from .backend import PairStyle, num, seed_at
+
+
+def _pairs_in(eng, mask):
+    """(I, J, frame type of I, frame type of J) for LAMMPS types I <= J inside ``mask``."""
+    inside = eng.ltypes_in(mask)
+    for x, I in enumerate(inside):
+        for J in inside[x:]:
+            yield I, J, int(eng.ltype_ftype[I - 1]), int(eng.ltype_ftype[J - 1])
+
+
+# ----------------------------------------------------------------------- LJ
+class LammpsLJ:
+    """``lj_cut_shift`` → ``pair_style lj/cut`` with per-pair cut-offs and
+    ``pair_modify shift yes`` (2.7): the same U, F and W."""
+
+    atom_style = "atomic"
+
+    def __init__(self, rt, eng):
+        self.label = rt.label
+        self.mask = rt.mask
+        self.eps, self.sig, self.rc = (rt.pair_tables[k] for k in ("epsilon", "sigma", "r_cut"))
+        self.shift = bool(rt.params["shift"])
+        self.cutoff = float(np.max(self.rc))
+
+    def pair_styles(self, eng, seed_step=None):
+        u = eng.units
+        coeffs = {(I, J): f"{num(self.eps[a, b] * u.energy)} {num(self.sig[a, b] * u.length)} {num(self.rc[a, b] * u.length)}"
+                  for I, J, a, b in _pairs_in(eng, self.mask)}
+        return [PairStyle("lj/cut", f"{num(self.cutoff * u.length)}", coeffs,
+                          modify=("shift yes",) if self.shift else (), zero="0.0 1.0")]
+
+    def provide(self, name, eng):
+        if name not in ("per_particle_energy", "per_particle_virial"):
+            return None
+        if len([t for t in eng.terms if hasattr(t, "pair_styles") or hasattr(t, "fix_commands")]) > 1:
+            raise UnsupportedError(f"lammps backend: {name} of term {self.label!r} alone is not available when "
+                                   "other terms contribute (LAMMPS' per-atom computes sum every style)")
+        return eng.per_atom_energy() if name == "per_particle_energy" else eng.per_atom_virial()
+
+
+# --------------------------------------------------------------------- MDPD
+class LammpsMDPD:
+    """``mdpd`` with ``kernel="lucy"`` and ``force_weight="lammps"`` →
+    ``pair_style hybrid/overlay mdpd/rhosum mdpd`` (DPD-MESO): density
+    ρ_i = Σ_{j≠i} w_Lucy(r_ij), force A ω_C + B(ρ_i+ρ_j)(1 − r/r_d), with the
+    DPD thermostat of ``dpd_vv`` in the same pair loop (σ = sqrt(2 γ k_BT)).
+    LAMMPS tallies a pairwise energy that is not frame's many-body U
+    (Σ_i π r_d⁴ B ρ_i²/30 + Σ_pairs A r_c ω_C²/2); U is computed here from
+    LAMMPS' densities and the pair distances."""
+
+    atom_style = "mdpd"
+    capabilities = ("pair_thermostat",)
+    stochastic = True
+
+    def __init__(self, rt, eng):
+        p = rt.params
+        if p["kernel"] != "lucy":
+            raise UnsupportedError(
+                f"term {rt.label!r}: mdpd kernel={p['kernel']!r} has no LAMMPS counterpart (pair mdpd/rhosum is "
+                "the Lucy kernel): use kernel='lucy' with force_weight='lammps' on the lammps backend")
+        if p["force_weight"] != "lammps":
+            raise UnsupportedError(
+                f"term {rt.label!r}: mdpd force_weight={p['force_weight']!r} has no LAMMPS counterpart (pair mdpd "
+                "weights the repulsion 1 - r/r_d): use force_weight='lammps' on the lammps backend")
+        self.label = rt.label
+        self.mask = rt.mask
+        self.A = rt.pair_tables["A"]
+        self.B, self.rc, self.rd = float(p["B"]), float(p["r_c"]), float(p["r_d"])
+        self.cutoff = max(self.rc, self.rd)
+        self.thermostat = None   # the dpd_vv integrator spec (gamma, kT, seed), set in its attach
+
+    def pair_styles(self, eng, seed_step=None):
+        th = self.thermostat
+        gamma, kT, seed = (float(th.gamma), float(th.kT), int(th.seed)) if th is not None else (0.0, 1.0, 0)
+        lseed = seed_at(seed, eng.step if seed_step is None else seed_step)
+        rho, frc = {}, {}
+        for I, J, a, b in _pairs_in(eng, self.mask):
+            rho[(I, J)] = f"{num(self.rd)}"
+            frc[(I, J)] = f"{num(self.A[a, b])} {num(self.B)} {num(gamma)} {num(self.rc)} {num(self.rd)}"
+        return [PairStyle("mdpd/rhosum", "", rho, energy=False),
+                PairStyle("mdpd", f"{num(kT)} {num(self.rc)} {lseed}", frc, energy=False)]
+
+    def density(self, eng) -> np.ndarray:
+        return eng.gather("rho", 1)
+
+    def energy(self, eng) -> float:
+        idx = np.flatnonzero(self.mask)
+        rho = self.density(eng)[idx]
+        x = eng.gather("x")[idx]
+        t = eng.types[idx]
+        i, j, r = pairs_within(x, eng.lengths, eng.periodic, self.rc)
+        wc = 1.0 - r / self.rc
+        e_a = 0.5 * float(np.sum(self.A[t[i], t[j]] * self.rc * wc ** 2))
+        return float(math.pi * self.rd ** 4 * self.B / 30.0 * np.sum(rho ** 2)) + e_a
+
+    def provide(self, name, eng):
+        if name == "mdpd_density":
+            out = np.zeros(eng.n)
+            out[self.mask] = self.density(eng)[self.mask]
+            return out
+        return None
+
+
+def pairs_within(x, lengths, periodic, r):
+    """(i, j, r_ij) of every pair i < j closer than ``r`` (minimum image on the periodic axes)."""
+    from scipy.spatial import cKDTree
+    x = np.array(x, float)
+    box = np.empty(3)
+    for a in range(3):
+        if periodic[a]:
+            box[a] = lengths[a]
+            x[:, a] %= lengths[a]
+        else:
+            x[:, a] -= x[:, a].min()
+            box[a] = x[:, a].max() + 2 * r + 1.0
+    tree = cKDTree(x, boxsize=box)
+    pairs = tree.query_pairs(r, output_type="ndarray")
+    d = x[pairs[:, 0]] - x[pairs[:, 1]]
+    for a in range(3):
+        if periodic[a]:
+            d[:, a] -= lengths[a] * np.rint(d[:, a] / lengths[a])
+    return pairs[:, 0], pairs[:, 1], np.sqrt((d ** 2).sum(axis=1))
+
+
+class LammpsBodyForce:
+    """``mdpd_body_force`` → ``fix addforce`` (+g below half the box along the
+    gradient axis, −g above; regions ``block``); no energy, no virial (as frame)."""
+
+    def __init__(self, rt, eng):
+        p = rt.params
+        self.label = rt.label
+        self.mask = rt.mask
+        self.cutoff = 0.0
+        self.g = float(p["g"])
+        self.flow, self.grad = "xyz".index(p["flow_axis"]), "xyz".index(p["gradient_axis"])
+        self.double = p["profile"] == "double"
+
+    def fix_commands(self, eng, k):
+        u = eng.units
+        vec = [0.0, 0.0, 0.0]
+        vec[self.flow] = self.g * u.force
+        grp = f"fbf{k}"
+        cmds = [eng.group_command(grp, self.mask)]
+        if not self.double:
+            return cmds + [f"fix fbf{k} {grp} addforce {num(vec[0])} {num(vec[1])} {num(vec[2])}"]
+        half = 0.5 * eng.lengths[self.grad] * u.length
+        for side, sign in (("lo", 1.0), ("hi", -1.0)):
+            lim = ["INF"] * 6
+            lim[2 * self.grad + (1 if side == "lo" else 0)] = num(half)
+            f = [sign * c for c in vec]
+            cmds += [f"region fbf{k}{side} block {' '.join(lim)}",
+                     f"fix fbf{k}{side} {grp} addforce {num(f[0])} {num(f[1])} {num(f[2])} region fbf{k}{side}"]
+        return cmds
+
+    def energy(self, eng) -> float:
+        return 0.0
+
+
+# -------------------------------------------------------------- integrators
+class LammpsVelocityVerlet:
+    """``velocity_verlet`` → ``fix nve`` on the movable particles (2.5, 2.6)."""
+
+    def __init__(self, integrator, eng):
+        self.integrator = integrator
+
+    def fix_commands(self, eng, group):
+        return [f"fix fint {group} nve"]
+
+
+class LammpsLangevin:
+    """``langevin`` → ``fix nve`` + ``fix langevin T T 1/γ seed`` on the group.
+    LAMMPS' Langevin force (Schneider–Stoll) with its own random stream: the same
+    stationary distribution and friction as frame's BAOAB, another
+    discretisation (differences O(δt²) in averages)."""
+
+    random_stream = "platform"
+    exact_restart = False
+
+    def __init__(self, integrator, eng):
+        self.integrator = integrator
+        self.mask = np.zeros(eng.n, bool)
+        self.mask[eng.group(integrator.group)] = True
+
+    def _langevin(self, eng, step):
+        it, u = self.integrator, eng.units
+        if it.gamma <= 0:
+            return []
+        T = u.temperature(float(it.kT))
+        damp = u.time / float(it.gamma)
+        return [f"fix flgv flgv langevin {num(T)} {num(T)} {num(damp)} {seed_at(it.seed, step)}"]
+
+    def fix_commands(self, eng, group):
+        return [f"fix fint {group} nve", eng.group_command("flgv", self.mask & eng.movable)] + \
+            self._langevin(eng, eng.step)
+
+    def reseed_commands(self, eng, step, group):
+        return (["unfix flgv"] + self._langevin(eng, step)) if self.integrator.gamma > 0 else []
+
+
+class LammpsDPDVV:
+    """``dpd_vv`` → ``fix mvv/dpd λ`` (Groot–Warren modified velocity Verlet) with
+    the pairwise thermostat in ``pair mdpd`` (γ, k_BT, its own random stream;
+    Gaussian noise whatever ``noise`` says: LAMMPS draws Gaussians)."""
+
+    random_stream = "platform"
+    exact_restart = False
+
+    def __init__(self, integrator, eng):
+        self.integrator = integrator
+
+    def attach(self, eng):
+        hosts = eng.providers("pair_thermostat")
+        if not hosts:
+            raise ValidationError("dpd_vv on the lammps backend needs an mdpd term: LAMMPS' DPD thermostat "
+                                  "lives in pair_style mdpd")
+        hosts[0].thermostat = self.integrator
+
+    def fix_commands(self, eng, group):
+        return [f"fix fint {group} mvv/dpd {num(float(self.integrator.lam))}"]
