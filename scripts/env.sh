@@ -3,7 +3,7 @@
 # every plugin under plugins/ and the test extras. Sourced by scripts/main and
 # scripts/test; safe to run repeatedly (it reinstalls only when pyproject files
 # changed). Set FRAME_PYTHON to choose the interpreter (default python3) and
-# FRAME_LAMMPS=0 to skip the optional LAMMPS peer engine (about 270 MB).
+# FRAME_LAMMPS=0 to skip the optional LAMMPS engine (about 270 MB).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -22,10 +22,11 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   done
   echo "frame: installing ${args[*]} into .venv (first run takes a few minutes)" >&2
   .venv/bin/python -m pip install --quiet "${args[@]}"
-  # the peer engine for cross-checks (optional extra; its tests skip with the reason if absent)
+  # LAMMPS: the peer engine for cross-checks and the lammps backend (optional extra;
+  # its tests skip with the reason if absent); mpi4py gives it a communicator under mpiexec
   if [ "${FRAME_LAMMPS:-1}" = "1" ]; then
-    .venv/bin/python -m pip install --quiet lammps mpich \
-      || echo "frame: could not install the optional LAMMPS peer (lammps, mpich); its tests will skip" >&2
+    .venv/bin/python -m pip install --quiet lammps mpich mpi4py \
+      || echo "frame: could not install the optional LAMMPS engine (lammps, mpich, mpi4py); its tests will skip" >&2
   fi
   echo "$want" > "$stamp"
 fi

@@ -32,7 +32,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "data", "conformance")
 REG = frame.get_registry()
 #: backends are built for these tests with exact, serial settings where they take them
-PREFER = {"platform": "Reference", "threads": 1}
+PREFER = {"platform": "Reference", "threads": 1, "exact": True}
 DT = {"lj": 0.002, "dpd": 0.005, "openmm": 0.0005, "dem": 0.002}
 
 

@@ -23,7 +23,7 @@ def test_core_imports_without_any_plugin():
     code = ("import frame; r = frame.Registry().load(entry_points=False); "
             "assert sorted(r.backends) == ['numba', 'openmm', 'reference'], r.backends; "
             "assert list(r.scenes) == ['lj.fluid'], list(r.scenes); "
-            "import sys; assert not any(m.startswith(('frame_dem', 'frame_mdpd', 'frame_atomistic')) "
+            "import sys; assert not any(m.startswith(('frame_dem', 'frame_mdpd', 'frame_atomistic', 'frame_lammps')) "
             "for m in sys.modules), [m for m in sys.modules if m.startswith('frame_')]")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -48,6 +48,7 @@ Example
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -124,7 +125,7 @@ class LammpsBackend(Backend):
 
     name = "lammps"
 
-    def __init__(self, skin: float = 0.3, exact: bool = True, comm=None):
+    def __init__(self, skin: float = 0.3, exact: bool = False, comm=None):
         if not (isinstance(skin, (int, float)) and skin >= 0 and math.isfinite(skin)):
             raise ValidationError(f"lammps backend: skin must be >= 0, got {skin!r}")
         self.skin = float(skin)
@@ -145,7 +146,7 @@ def _lammps_call(eng, fn, what: str, running: bool = False):
         msg = str(exc).strip() or type(exc).__name__
         if running:
             step = eng._lammps_step()
-            raise SimulationError(f"LAMMPS stopped during {what} (step {step} of the run): {msg}",
+            raise SimulationError(f"LAMMPS stopped at step {step} ({what}): {msg}",
                                   step=step, quantity="lammps") from None
         raise ValidationError(f"LAMMPS refused {what}: {msg}") from None
 
@@ -166,7 +167,7 @@ class LammpsEngine(Engine):
         if s.units not in UNITS:
             raise UnsupportedError(f"lammps backend: no LAMMPS unit style for frame units {s.units!r}")
         self.units = UNITS[s.units]
-        self.integrator = integrator
+        self.integrator = copy.copy(integrator)   # set_timestep changes dt: not the caller's spec
         self.masses, self.types = s.masses, s.types
         self.lengths, self.periodic = s.box.lengths.copy(), s.box.periodic.copy()
         self.movable = np.ones(self.n, dtype=bool)

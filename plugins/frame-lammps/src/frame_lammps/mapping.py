@@ -165,13 +165,21 @@ class LammpsBodyForce:
         cmds = [eng.group_command(grp, self.mask)]
         if not self.double:
             return cmds + [f"fix fbf{k} {grp} addforce {num(vec[0])} {num(vec[1])} {num(vec[2])}"]
-        half = 0.5 * eng.lengths[self.grad] * u.length
+        # the wrapped coordinate decides, as in frame: between neighbour-list builds
+        # LAMMPS' coordinates may stand a little outside [0, L)
+        Lg = eng.lengths[self.grad] * u.length
+        spans = {"lo": ((0.0, 0.5 * Lg), (Lg, None)), "hi": ((None, 0.0), (0.5 * Lg, Lg))}
         for side, sign in (("lo", 1.0), ("hi", -1.0)):
-            lim = ["INF"] * 6
-            lim[2 * self.grad + (1 if side == "lo" else 0)] = num(half)
+            parts = []
+            for m, (a, b) in enumerate(spans[side]):
+                lim = ["INF"] * 6
+                lim[2 * self.grad] = "INF" if a is None else num(a)
+                lim[2 * self.grad + 1] = "INF" if b is None else num(b)
+                parts.append(f"fbf{k}{side}{m}")
+                cmds.append(f"region {parts[-1]} block {' '.join(lim)}")
+            cmds.append(f"region fbf{k}{side} union 2 {' '.join(parts)}")
             f = [sign * c for c in vec]
-            cmds += [f"region fbf{k}{side} block {' '.join(lim)}",
-                     f"fix fbf{k}{side} {grp} addforce {num(f[0])} {num(f[1])} {num(f[2])} region fbf{k}{side}"]
+            cmds.append(f"fix fbf{k}{side} {grp} addforce {num(f[0])} {num(f[1])} {num(f[2])} region fbf{k}{side}")
         return cmds
 
     def energy(self, eng) -> float:
