@@ -63,7 +63,8 @@ from __future__ import annotations
 __all__ = ["REQUIREMENTS", "SYM6", "State", "sym6_to_3x3", "build_verlet_list", "min_image", "add_pair_virial",
            "box_scalars", "gather_rows", "min_image_delta", "scatter_add_rows", "vv_first_half", "vv_second_half",
            "PairHistory", "gaussian", "gaussian_np", "uniform", "NeighborList", "ForceContext",
-           "IntegratorContext", "TermImplementation", "IntegratorImplementation", "declared_quantities"]
+           "IntegratorContext", "TermImplementation", "IntegratorImplementation", "declared_quantities",
+           "LammpsPairStyle", "lammps_num", "lammps_seed", "lammps_type_pairs"]
 
 from typing import Any, Protocol, runtime_checkable
 
@@ -202,3 +203,54 @@ def declared_quantities(registry=None) -> dict:
         for q in getattr(cls, "provides", ()):
             out.setdefault(q, []).append(f"integrator {name}")
     return out
+
+
+# ------------------------------------------------------------- LAMMPS contract
+# A ``lammps`` implementation ``Impl(rt, ctx)`` (ctx: the LAMMPS engine being
+# built, before LAMMPS exists) describes LAMMPS input instead of computing:
+# ``pair_styles(ctx, seed_step) -> [LammpsPairStyle]``, ``fix_commands(ctx, k)``,
+# ``bond_style(ctx)`` / ``angle_style(ctx)`` -> (style, coefficients) for the
+# topology's bonds / angles, ``setup_commands(ctx)`` (e.g. neighbour exclusions),
+# ``energy(ctx)`` where its energy is not a LAMMPS ``compute pair``, ``mask``,
+# ``atom_style`` ("atomic", "mdpd", "molecular"). Numbers in the LAMMPS unit
+# style: ``ctx.units`` multiplies frame values into it (``length``, ``energy``,
+# ``force``, ``time``, ``temperature(kT)``). ``ctx.ltypes_in(mask)`` /
+# ``lammps_type_pairs(ctx, mask)`` give the LAMMPS types. See frame_lammps.
+from dataclasses import dataclass as _dataclass  # noqa: E402
+
+
+@_dataclass
+class LammpsPairStyle:
+    """One LAMMPS pair (sub-)style of a term: ``pair_style style args``, coefficients
+    per LAMMPS type pair (1-based I <= J; a missing pair does not interact in this
+    style) or one ``pair_coeff * *`` line (``global_coeff``, many-body styles such as
+    ``eam/alloy``: ``file Au NULL ...``), and ``pair_modify`` settings."""
+
+    style: str
+    args: str
+    coeffs: dict
+    modify: tuple = ()
+    #: the term's energy is this style's ``compute pair`` (False: the term computes it)
+    energy: bool = True
+    #: coefficients of a pair that does not interact, when this is the only style
+    zero: str = ""
+    global_coeff: str | None = None
+
+
+def lammps_num(x) -> str:
+    """A number as LAMMPS reads it back to the bit (repr of a Python float)."""
+    return repr(float(x))
+
+
+def lammps_seed(seed: int, step: int) -> int:
+    """A LAMMPS random seed (1 .. 9e8) from a frame seed and a step: the stream a
+    restart continues with."""
+    return (int(seed) * 1000003 + int(step) * 7919 + 12345) % 899_999_999 + 1
+
+
+def lammps_type_pairs(ctx, mask):
+    """(I, J, frame type of I, frame type of J) for LAMMPS types I <= J inside ``mask``."""
+    inside = ctx.ltypes_in(mask)
+    for x, i in enumerate(inside):
+        for j in inside[x:]:
+            yield i, j, int(ctx.ltype_ftype[i - 1]), int(ctx.ltype_ftype[j - 1])

@@ -22,6 +22,12 @@ def register_term_implementations(register):
     register("openmm", "harmonic_angle", OpenMMHarmonicAngle)
     register("openmm", "lj_molecular", OpenMMLJMolecular)
     register("openmm", "eam", OpenMMEAM)
+    # the lammps backend (plugin frame-lammps) runs them through the frame.api LAMMPS contract
+    from .lammps_impl import LammpsEAM, LammpsHarmonicAngle, LammpsHarmonicBond, LammpsLJMolecular
+    register("lammps", "harmonic_bond", LammpsHarmonicBond)
+    register("lammps", "harmonic_angle", LammpsHarmonicAngle)
+    register("lammps", "lj_molecular", LammpsLJMolecular)
+    register("lammps", "eam", LammpsEAM)
 
 
 @hookimpl

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frame import Backend, Engine, SimulationError, State, UnsupportedError, ValidationError
+from frame.api import LammpsPairStyle, lammps_num, lammps_seed
 from frame.units import BOLTZMANN_KJ_PER_MOL_K
 
 from .runtime import load_lammps, world_comm
@@ -96,20 +97,8 @@ REAL_UNITS = UnitMap("real", 10.0, 1000.0, 1.0 / 4.184, 1.0, kB=BOLTZMANN_KJ_PER
 UNITS = {"lj": LJ_UNITS, "dpd": LJ_UNITS, "dem": LJ_UNITS, "openmm": REAL_UNITS}
 
 
-@dataclass
-class PairStyle:
-    """One LAMMPS pair (sub-)style of a term: ``pair_style style args``, coefficients
-    per LAMMPS type pair (1-based I <= J; None: the pair does not interact in this
-    style) and ``pair_modify`` settings."""
-
-    style: str
-    args: str
-    coeffs: dict
-    modify: tuple = ()
-    #: the term's energy is this style's ``compute pair`` (False: the term computes it)
-    energy: bool = True
-    #: coefficients of a pair that does not interact, when this is the only style
-    zero: str = ""
+#: the contract's pair-style record (frame.api), under its short name here
+PairStyle = LammpsPairStyle
 
 
 class LammpsBackend(Backend):
@@ -230,6 +219,9 @@ class LammpsEngine(Engine):
 
     def _atom_style(self) -> str:
         styles = {getattr(t, "atom_style", "atomic") for t in self.terms} - {"atomic"}
+        topo = self.system.topology
+        if topo is not None and (len(topo.bonds) or len(topo.angles)) and "mdpd" not in styles:
+            styles.add("molecular")
         if len(styles) > 1:
             raise UnsupportedError(f"lammps backend: terms need incompatible atom styles {sorted(styles)}")
         return styles.pop() if styles else "atomic"
@@ -276,18 +268,24 @@ class LammpsEngine(Engine):
                 "boundary " + " ".join("p" if p else "m" for p in self.periodic)]
         if style == "mdpd":
             cmds.append("comm_modify vel yes")
-        cmds += [f"region fbox block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(lo[2])} {num(hi[2])}",
-                 f"create_box {self.n_ltypes} fbox"]
-        cmds += [f"mass {I + 1} {num(m * u.mass)}" for I, m in enumerate(self.ltype_mass)]
-        self._commands(cmds, "the box and types")
         vel = np.where(self.movable[:, None], self.system.velocities, 0.0)
-        ids = list(range(1, self.n + 1))
-        x, v = (pos * u.length).ravel().tolist(), (vel * u.velocity).ravel().tolist()
-        packed = self._encode_images(self.images).tolist()
-        _lammps_call(self, lambda: self.lmp.create_atoms(self.n, ids, (self.ltype + 1).tolist(), x, v, packed,
-                                                         shrinkexceed=True), "creating the atoms")
+        if style == "molecular":
+            self._commands(cmds, "the atom style")
+            self._read_molecular(pos, vel, lo, hi)
+        else:
+            cmds += [f"region fbox block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(lo[2])} "
+                     f"{num(hi[2])}", f"create_box {self.n_ltypes} fbox"]
+            cmds += [f"mass {I + 1} {num(m * u.mass)}" for I, m in enumerate(self.ltype_mass)]
+            self._commands(cmds, "the box and types")
+            ids = list(range(1, self.n + 1))
+            x, v = (pos * u.length).ravel().tolist(), (vel * u.velocity).ravel().tolist()
+            packed = self._encode_images(self.images).tolist()
+            _lammps_call(self, lambda: self.lmp.create_atoms(self.n, ids, (self.ltype + 1).tolist(), x, v, packed,
+                                                             shrinkexceed=True), "creating the atoms")
         if int(self.lmp.get_natoms()) != self.n:
             raise ValidationError(f"LAMMPS kept {self.lmp.get_natoms()} of {self.n} atoms: positions outside the box")
+        for k, t in enumerate(self.terms):
+            self._commands(list(getattr(t, "setup_commands", lambda eng: [])(self)), f"the set-up of {t.label!r}")
         self._commands(self._pair_commands(), "the force field")
         skin = self.backend.skin * u.length
         cmds = [f"neighbor {num(skin)} bin",
@@ -300,6 +298,105 @@ class LammpsEngine(Engine):
         fixes += list(self.integ.fix_commands(self, "fmovable"))
         self._commands(fixes, f"the fixes of integrator {self.integrator.name!r} and the terms")
         self._commands(self._compute_commands(), "the computes")
+
+    def molecule_ids(self) -> np.ndarray:
+        """LAMMPS molecule ID (1-based) of every particle: the topology's molecule
+        index + 1, or the bonded clusters; a particle in no molecule gets an ID of
+        its own (so ``neigh_modify exclude molecule/intra`` leaves it alone)."""
+        topo = self.system.topology
+        if topo is not None and topo.molecules is not None:
+            mol = np.asarray(topo.molecules, np.int64).copy()
+        else:
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import connected_components
+            b = topo.bonds if topo is not None else np.zeros((0, 2), np.int64)
+            g = coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])), shape=(self.n, self.n))
+            _, mol = connected_components(g, directed=False)
+            sizes = np.bincount(mol)
+            mol = np.where(sizes[mol] > 1, mol, -1)
+        out = np.empty(self.n, np.int64)
+        inside = mol >= 0
+        _, out[inside] = np.unique(mol[inside], return_inverse=True)
+        out[inside] += 1
+        start = int(out[inside].max()) + 1 if inside.any() else 1
+        out[~inside] = start + np.arange(int((~inside).sum()))
+        return out
+
+    def _read_molecular(self, pos, vel, lo, hi) -> None:
+        """atom_style molecular: the atoms, bonds and angles through a data file
+        (one bond and one angle type: frame's bond and angle terms act on every
+        bond / angle of the topology)."""
+        import hashlib
+        import os
+        import tempfile
+        u = self.units
+        topo = self.system.topology
+        bonds = topo.bonds if topo is not None else np.zeros((0, 2), np.int64)
+        angles = topo.angles if topo is not None else np.zeros((0, 3), np.int64)
+        styles = {}
+        for t in self.terms:
+            for what in ("bond", "angle"):
+                f = getattr(t, f"{what}_style", None)
+                if f is not None:
+                    if what in styles:
+                        raise UnsupportedError(f"lammps backend: two {what} terms; one {what} style is mapped")
+                    styles[what] = f(self)
+        mol = self.molecule_ids()
+        x = pos * u.length
+        v = vel * u.velocity
+        lines = ["frame data file (frame_lammps)", "", f"{self.n} atoms", f"{len(bonds)} bonds", f"{len(angles)} angles",
+                 f"{self.n_ltypes} atom types", f"{1 if len(bonds) else 0} bond types",
+                 f"{1 if len(angles) else 0} angle types", ""]
+        for a, ax in enumerate("xyz"):
+            lines.append(f"{num(lo[a])} {num(hi[a])} {ax}lo {ax}hi")
+        lines += ["", "Masses", ""] + [f"{I + 1} {num(m * u.mass)}" for I, m in enumerate(self.ltype_mass)]
+        lines += ["", "Atoms # molecular", ""]
+        img = self.images
+        lines += [f"{i + 1} {mol[i]} {self.ltype[i] + 1} {num(x[i, 0])} {num(x[i, 1])} {num(x[i, 2])} "
+                  f"{img[i, 0]} {img[i, 1]} {img[i, 2]}" for i in range(self.n)]
+        lines += ["", "Velocities", ""] + [f"{i + 1} {num(v[i, 0])} {num(v[i, 1])} {num(v[i, 2])}"
+                                           for i in range(self.n)]
+        if len(bonds):
+            lines += ["", "Bonds", ""] + [f"{k + 1} 1 {b[0] + 1} {b[1] + 1}" for k, b in enumerate(bonds)]
+        if len(angles):
+            lines += ["", "Angles", ""] + [f"{k + 1} 1 {a[0] + 1} {a[1] + 1} {a[2] + 1}" for k, a in enumerate(angles)]
+        text = "\n".join(lines) + "\n"
+        # the same name on every rank (LAMMPS' rank 0 reads it)
+        path = os.path.join(tempfile.gettempdir(), f"frame-lammps-{hashlib.sha1(text.encode()).hexdigest()}.data")
+        if not os.path.exists(path):
+            tmp = f"{path}.{os.getpid()}"
+            with open(tmp, "w") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        cmds = [f"read_data {path}"]
+        for what, n_items in (("bond", len(bonds)), ("angle", len(angles))):
+            if n_items == 0:
+                continue
+            style, coeff = styles.get(what, ("zero", ""))
+            cmds += [f"{what}_style {style}", f"{what}_coeff 1 {coeff}".rstrip()]
+        cmds.append("special_bonds lj/coul 1.0 1.0 1.0")   # exclusions are the terms' business
+        self._commands(cmds, "the molecular topology")
+
+    def minimize(self, tolerance: float = 10.0, max_iterations: int = 0) -> dict:
+        """Minimise the potential energy in place (LAMMPS ``minimize``, conjugate
+        gradients; fixed particles held). ``tolerance``: RMS force [energy/length]
+        (as OpenMM's), turned into LAMMPS' 2-norm of the force vector."""
+        e0 = self.evaluate(("energy",)).potential_energy
+        ftol = float(tolerance) * math.sqrt(3 * self.n) * self.units.force
+        it = int(max_iterations) if max_iterations else 10000
+        cmds = ["min_style cg"]
+        if not self.movable.all():
+            cmds += [self.group_command("ffixedmin", ~self.movable), "fix ffixmin ffixedmin setforce 0.0 0.0 0.0"]
+        self._commands(cmds, "the minimiser")
+        _lammps_call(self, lambda: self.lmp.command(f"minimize 0.0 {num(ftol)} {it} {10 * it}"), "minimize",
+                     running=True)
+        if not self.movable.all():
+            self._commands(["unfix ffixmin"], "the minimiser")
+        self._commands([f"reset_timestep {self.step}"], "the step after minimising")
+        self.dirty = True
+        self._atoms_run = None
+        e1 = self.evaluate(("energy",)).potential_energy
+        return {"energy_before": e0, "energy_after": e1}
 
     def _pair_commands(self, seed_step: int | None = None) -> list:
         styles = []
@@ -318,6 +415,8 @@ class LammpsEngine(Engine):
         if len(styles) == 1:
             ps = styles[0][1]
             out.append(f"pair_style {ps.style} {ps.args}".rstrip())
+            if ps.global_coeff is not None:
+                return out + [f"pair_coeff * * {ps.global_coeff}"] + [f"pair_modify {m}" for m in ps.modify]
             for I in range(1, nt + 1):
                 for J in range(I, nt + 1):
                     c = ps.coeffs.get((I, J))
@@ -327,21 +426,23 @@ class LammpsEngine(Engine):
             out.append("pair_style hybrid/overlay " + " ".join(f"{ps.style} {ps.args}".rstrip() for _, ps in styles))
             for I in range(1, nt + 1):
                 for J in range(I, nt + 1):
-                    parts = [(ps.style, ps.coeffs.get((I, J))) for _, ps in styles]
+                    parts = [(ps.style, ps.coeffs.get((I, J))) for _, ps in styles if ps.global_coeff is None]
                     live = [(s, c) for s, c in parts if c is not None]
                     if not live:
                         out.append(f"pair_coeff {I} {J} none")
                     for s, c in live:
                         out.append(f"pair_coeff {I} {J} {s} {c}")
             for _, ps in styles:
+                if ps.global_coeff is not None:
+                    out.append(f"pair_coeff * * {ps.style} {ps.global_coeff}")
                 out += [f"pair_modify pair {ps.style} {m}" for m in ps.modify]
         return out
 
     def _compute_commands(self) -> list:
-        cmds = ["compute fpv all pressure NULL virial", "compute fpea all pe/atom",
+        cmds = ["compute fpv all pressure NULL virial", "compute fke all ke", "compute fpea all pe/atom",
                 "compute fsva all stress/atom NULL virial",
                 "compute fpeas all reduce sum c_fpea", "compute fsvas all reduce sum c_fsva[1]"]
-        keys = ["step", "pe"] + [f"c_fpv[{i}]" for i in range(1, 7)] + ["c_fpeas", "c_fsvas"]
+        keys = ["step", "pe", "c_fke"] + [f"c_fpv[{i}]" for i in range(1, 7)]
         self._energy_computes = {}
         for k, ps in self._pair_styles:
             if ps.energy:
@@ -349,8 +450,12 @@ class LammpsEngine(Engine):
                 cmds.append(f"compute {cid} all pair {ps.style}")
                 keys.append(f"c_{cid}")
                 self._energy_computes.setdefault(k, []).append(cid)
-        cmds += ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no", "thermo 0"]
-        return cmds
+        #: thermo at the last step of every run: global energies and the virial only;
+        #: per-atom tallies (costlier) only in the evaluation that asks for them
+        self._thermo_plain = ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no"]
+        self._thermo_atoms = ["thermo_style custom " + " ".join(keys + ["c_fpeas", "c_fsvas"]),
+                              "thermo_modify norm no lost error flush no"]
+        return cmds + self._thermo_plain + ["thermo 0"]
 
     def _commands(self, cmds, what: str) -> None:
         for c in cmds:
@@ -408,6 +513,22 @@ class LammpsEngine(Engine):
     def _raw(self):
         return self.gather("x"), self.gather("v")
 
+    def check(self) -> None:
+        """Blow-up check from LAMMPS' own sums (kinetic and potential energy at the
+        end of the last run: a NaN anywhere makes them NaN), without gathering the
+        particles; the last good state is kept as the core's check keeps it."""
+        ke, pe = self._global("fke"), self._global("thermo_pe")
+        if not (np.isfinite(ke) and np.isfinite(pe)):
+            pos, vel = self._raw()
+            bad = np.flatnonzero(~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1)))
+            good = self._last_good["step"] if self._last_good else None
+            q = "velocities" if not np.isfinite(ke) else "potential energy"
+            raise SimulationError(
+                f"simulation blew up by step {self.step}: {q} is NaN/Inf ({len(bad)} particles with non-finite "
+                f"positions or velocities); last good frame is step {good}. Likely cause: time step too large "
+                f"for the forces, or overlapping particles. Reduce dt or relax the start.", step=self.step, quantity=q)
+        self._remember()
+
     def _evaluated(self) -> None:
         if self.dirty or self._eval_step != self._lammps_step():
             self._run(0)
@@ -444,6 +565,14 @@ class LammpsEngine(Engine):
                 cids = self._energy_computes.get(k, [])
                 out[t.label] = sum(self._global(c) for c in cids) / u.energy
         return out
+
+    def bonded_energy(self, keyword: str) -> float:
+        """A LAMMPS thermo energy (``ebond``, ``eangle``) at the last evaluation [energy]."""
+        key = (self._n_runs, keyword)
+        cache = self.__dict__.setdefault("_gcache", {})
+        if key not in cache:
+            cache[key] = float(_lammps_call(self, lambda: self.lmp.get_thermo(keyword), f"reading {keyword}"))
+        return cache[key] / self.units.energy
 
     def virial(self) -> np.ndarray:
         """W = Σ r_ij ⊗ F_ij [energy] from LAMMPS' virial pressure (P V / nktv2p)."""
@@ -489,14 +618,26 @@ class LammpsEngine(Engine):
         self._run(0)
         return self.fetch(set(requires) | {"positions", "velocities"})
 
+    def _per_atom_evaluated(self) -> None:
+        """Make LAMMPS tally per-atom energies and virials at the current step (one
+        ``run 0`` with them in thermo, unless this evaluation already has them)."""
+        if getattr(self, "_atoms_run", None) == self._n_runs:
+            return
+        self._commands(self._thermo_atoms, "per-atom thermo")
+        self.dirty = True
+        self._run(0)
+        self._commands(self._thermo_plain, "thermo")
+        self._atoms_run = self._n_runs
+        self.dirty = True     # a new thermo style needs LAMMPS' init before the next run
+
     def per_atom_energy(self) -> np.ndarray:
         """Per-particle potential energy (each pair split half and half) [energy]."""
-        self._evaluated()
+        self._per_atom_evaluated()
         return self.gather("c_fpea", 1) / self.units.energy
 
     def per_atom_virial(self) -> np.ndarray:
         """Per-particle virial (N, 6 in frame's SYM6 order) [energy] (minus LAMMPS' stress/atom)."""
-        self._evaluated()
+        self._per_atom_evaluated()
         s = -self.gather("c_fsva", 6) / self.units.nktv2p / self.units.energy
         out = np.empty_like(s)
         out[:, list(LAMMPS_TO_SYM6)] = s
@@ -509,6 +650,7 @@ class LammpsEngine(Engine):
         self._scatter("x", pos * u.length)
         self._scatter("image", self._encode_images(img), dtype=0)
         self.dirty = True
+        self._atoms_run = None
 
     def set_timestep(self, dt: float) -> None:
         if not (np.isfinite(dt) and dt > 0):
@@ -542,6 +684,7 @@ class LammpsEngine(Engine):
         reseed += list(getattr(self.integ, "reseed_commands", lambda e, s, g: [])(self, self.step, "fmovable"))
         self._commands(reseed, "re-seeding the random streams")
         self.dirty = True
+        self._atoms_run = None
         self._last_good = None
 
     def to_system(self):
@@ -572,13 +715,5 @@ def _readonly(a):
     return a
 
 
-def num(x) -> str:
-    """A number as LAMMPS reads it back to the bit (repr of a Python float)."""
-    return repr(float(x))
-
-
-def seed_at(seed: int, step: int) -> int:
-    """A LAMMPS seed (1 .. 9e8) from a frame seed and a step: the stream a restart
-    continues with."""
-    h = (int(seed) * 1000003 + int(step) * 7919 + 12345) % 899_999_999
-    return h + 1
+num = lammps_num
+seed_at = lammps_seed

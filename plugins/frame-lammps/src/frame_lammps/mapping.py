@@ -19,15 +19,13 @@ import numpy as np
 
 from frame import UnsupportedError, ValidationError
 
-from .backend import PairStyle, num, seed_at
+from frame.api import LammpsPairStyle as PairStyle
+from frame.api import lammps_num as num
+from frame.api import lammps_seed as seed_at
+from frame.api import lammps_type_pairs
 
 
-def _pairs_in(eng, mask):
-    """(I, J, frame type of I, frame type of J) for LAMMPS types I <= J inside ``mask``."""
-    inside = eng.ltypes_in(mask)
-    for x, I in enumerate(inside):
-        for J in inside[x:]:
-            yield I, J, int(eng.ltype_ftype[I - 1]), int(eng.ltype_ftype[J - 1])
+_pairs_in = lammps_type_pairs
 
 
 # ----------------------------------------------------------------------- LJ
