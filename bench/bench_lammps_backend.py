@@ -13,7 +13,8 @@ in one run, and strong scaling of frame-on-LAMMPS from 1 to 2 ranks.
 Run:  .venv/bin/python bench/bench_lammps_backend.py [--lj-cells 20] [--mdpd-box 12.6] [--steps 500]
       [--out bench/results/lammps_backend.json]
 Output: JSON with machine, versions, seconds and particle-steps/s of each, the
-overhead (frame/plain - 1) and the 2-rank speed-up.
+overhead (frame/plain - 1, from the best and from the median of the repeats)
+and the 2-rank speed-up.
 """
 import argparse
 import json
@@ -148,7 +149,7 @@ def main():
     ap.add_argument("--mdpd-box", type=float, default=12.6, help="MDPD box edge (N = 6 L^3; 12.6 -> 12 000)")
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--every", type=int, default=50, help="sampling / thermo interval [steps]")
-    ap.add_argument("--repeats", type=int, default=2, help="alternating repeats of each pair (best kept)")
+    ap.add_argument("--repeats", type=int, default=4, help="repeats of each, in alternating order (best and median)")
     ap.add_argument("--out", default="bench/results/lammps_backend.json")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -166,14 +167,18 @@ def main():
            "lammps": version, "frame": frame.__version__, "steps": a.steps, "every": a.every}
     for name, (fr, pl, size) in {"lj": (frame_lj, plain_lj, a.lj_cells),
                                  "mdpd": (frame_mdpd, plain_mdpd, a.mdpd_box)}.items():
-        best_f, best_p = None, None
-        for _ in range(a.repeats):
-            p = pl(size, a.steps, a.every)
-            f = fr(size, a.steps, a.every)
-            best_p = p if best_p is None or p["seconds"] < best_p["seconds"] else best_p
-            best_f = f if best_f is None or f["seconds"] < best_f["seconds"] else best_f
-        res[name] = {"frame_on_lammps": best_f, "plain_lammps": best_p,
-                     "overhead": best_f["seconds"] / best_p["seconds"] - 1.0}
+        runs_f, runs_p = [], []
+        for k in range(a.repeats):     # alternate the order: the machine's drift falls on both
+            order = ((pl, runs_p), (fr, runs_f)) if k % 2 == 0 else ((fr, runs_f), (pl, runs_p))
+            for fn, runs in order:
+                runs.append(fn(size, a.steps, a.every))
+        tf = np.array([r["seconds"] for r in runs_f])
+        tp = np.array([r["seconds"] for r in runs_p])
+        res[name] = {"frame_on_lammps": min(runs_f, key=lambda r: r["seconds"]),
+                     "plain_lammps": min(runs_p, key=lambda r: r["seconds"]),
+                     "seconds_frame": tf.tolist(), "seconds_plain": tp.tolist(),
+                     "overhead": float(tf.min() / tp.min() - 1.0),
+                     "overhead_median": float(np.median(tf) / np.median(tp) - 1.0)}
         print(name, json.dumps(res[name]), flush=True)
     one = ranks_run(1, a.lj_cells, a.steps, a.every)
     two = ranks_run(2, a.lj_cells, a.steps, a.every)

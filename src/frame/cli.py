@@ -256,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--preset", default="default", help="parameter preset: default (small) or paper (thesis size)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a parameter (repeatable); 'frame show SCENE' lists them")
-    r.add_argument("--backend", default=None, help="backend (numba, reference, openmm; default: the scene's)")
+    r.add_argument("--backend", default=None, help="backend (numba, reference, openmm, lammps; default: the scene's)")
     r.add_argument("--backend-option", action="append", metavar="KEY=VALUE",
                    help="option of the backend (repeatable): threads, skin (numba); platform, precision, threads, "
                         "device_index (openmm)")

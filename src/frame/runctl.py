@@ -119,6 +119,22 @@ class RunControl:
         return os.path.join(folder, f"{self._seq:03d}-{slug}.h5")
 
 
+#: environment variables by which MPI launchers name a process' rank
+RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "MV2_COMM_WORLD_RANK", "SLURM_PROCID")
+
+
+def output_rank() -> bool:
+    """True unless this process is a rank other than 0 of an MPI launch
+    (``mpiexec``/``srun``): under MPI every rank runs the same Python (the lammps
+    backend), and only rank 0 writes H5MD files, checkpoints, summaries and plots;
+    every rank reads them on a resume."""
+    for k in RANK_VARIABLES:
+        v = os.environ.get(k)
+        if v is not None and v.strip().lstrip("-").isdigit():
+            return int(v) == 0
+    return True
+
+
 def current() -> RunControl | None:
     """The RunControl of the scene run in progress, or None."""
     return _current[-1] if _current else None

@@ -196,11 +196,13 @@ class Scene:
         both are replaced when it completes. SIGINT/SIGTERM write checkpoints and
         raise :class:`frame.runctl.RunInterrupted`.
         """
-        from .runctl import RunControl, RunInterrupted, active
+        from .runctl import RunControl, RunInterrupted, active, output_rank
         self.check_backend()
         started = _time.time()
         ctl = RunControl(out=out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
-        if out is not None:
+        # under MPI (lammps backend) every rank runs the scene; rank 0 writes the folder
+        writes = out is not None and output_rank()
+        if writes:
             prepare_out(out, self, resume=resume, overwrite=overwrite)
             _write_json(os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(),
                                                        "started": _iso(started)})
@@ -213,7 +215,7 @@ class Scene:
             with active(ctl):
                 results, files, perf = self.execute(out, progress)
         except BaseException as exc:
-            if out is not None and os.path.isdir(out):
+            if writes and os.path.isdir(out):
                 interrupted = isinstance(exc, (RunInterrupted, KeyboardInterrupt))
                 write_summary(os.path.join(out, "summary.json"), None, self,
                               status="interrupted" if interrupted else "failed",
@@ -223,7 +225,7 @@ class Scene:
             raise
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
-        if out is not None:
+        if writes:
             files.update(self.plot(results, out))
             res.files = dict(files)
             path = os.path.join(out, "summary.json")

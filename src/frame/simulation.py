@@ -28,6 +28,7 @@ from .errors import SimulationError, ValidationError
 from .io.h5md import H5MDWriter, read_checkpoint, write_checkpoint
 from .observables import Observable, as_trigger
 from .registry import get_registry
+from .runctl import output_rank
 
 
 def backend_options(cls) -> list[str]:
@@ -312,7 +313,7 @@ class Simulation:
         eng = self.engine
         end = eng.step + int(n_steps)
         bar = None
-        if self.progress and n_steps > 0:
+        if self.progress and n_steps > 0 and output_rank():
             from tqdm.auto import tqdm
             bar = tqdm(total=int(n_steps), unit="step", desc=self.label, dynamic_ncols=True, leave=True)
         t0 = _time.perf_counter()

@@ -259,3 +259,68 @@ def test_two_ranks_equal_one_rank_to_round_off(tmp_path):
     assert np.abs(out[1]["v"] - out[2]["v"]).max() < 1e-8
     assert float(out[1]["e"]) == pytest.approx(float(out[2]["e"]), rel=1e-10)
     np.testing.assert_allclose(out[1]["p"], out[2]["p"], rtol=1e-9)
+
+
+@pytest.mark.skipif(not HAVE_MDPD, reason="frame-mdpd not installed")
+def test_mdpd_virial_split_conservative_dissipative_random():
+    """LAMMPS' pair mdpd tallies F_C + F_D + F_R together; frame reports the
+    conservative virial and the thermostat's virials apart. The conservative part
+    equals numba's on the same configuration; with k_BT -> 0 (no noise) the random
+    part vanishes, which checks the dissipative part against what LAMMPS applied."""
+    from frame_mdpd import DPDVelocityVerlet, mdpd_term
+    rng = np.random.default_rng(8)
+    L = np.array([5.0, 5.0, 5.0])
+    n = int(6 * L.prod())
+    s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)), units="dpd")
+    ff = frame.ForceField([mdpd_term(kernel="lucy", force_weight="lammps")])
+    a = frame.make_backend("lammps").compile(s, ff, DPDVelocityVerlet(dt=0.005, gamma=18.0, kT=1e-24, seed=2))
+    a.advance(20)
+    st = a.fetch({"positions", "virial", "mdpd_dissipative_virial", "mdpd_random_virial", "per_particle_virial"})
+    b = frame.make_backend("numba", threads=1).compile(a.to_system(), ff, frame.VelocityVerlet(dt=0.005))
+    wb = b.evaluate(("virial",)).virial
+    np.testing.assert_allclose(st.virial, wb, rtol=0, atol=1e-10 * np.abs(wb).max())
+    wc = st.extra["per_particle_virial"].sum(0)
+    np.testing.assert_allclose(wc, [wb[0, 0], wb[0, 1], wb[0, 2], wb[1, 1], wb[1, 2], wb[2, 2]], atol=1e-9 * np.abs(wb).max())
+    wd = st.extra["mdpd_dissipative_virial"]
+    wr = st.extra["mdpd_random_virial"]
+    assert np.abs(wd).max() > 1.0                       # the thermostat acts
+    assert np.abs(wr).max() < 1e-8 * np.abs(wd).max()   # and no noise at k_BT -> 0
+
+
+@pytest.mark.skipif(not HAVE_MDPD, reason="frame-mdpd not installed")
+def test_mdpd_slab_scene_on_lammps_agrees_with_numba(tmp_path):
+    """mdpd.slab, unchanged, with kernel=lucy on both backends: σ and the liquid
+    density within combined errors (the Irving–Kirkwood 'all' form is not available
+    on LAMMPS: its noise cannot be recomputed)."""
+    kw = dict(kernel="lucy", force_weight="lammps", L_xy=5.0, L_z=16.0, width=6.0, n_equil=300, n_steps=1500,
+              bins=32, noise="gaussian")
+    r_l = frame.scene("mdpd.slab", backend="lammps", **kw).run(out=str(tmp_path / "l"), progress=False)
+    r_n = frame.scene("mdpd.slab", backend="numba", **kw).run(out=str(tmp_path / "n"), progress=False)
+    for k in ("surface_tension", "liquid_density", "temperature"):
+        x, y = r_l[k], r_n[k]
+        assert abs(x.value - y.value) < 4 * np.hypot(x.error, y.error) + 1e-3 * abs(y.value), (k, x, y)
+    assert np.isfinite(r_l["ik_surface_tension"].value)
+
+
+def test_scene_under_two_ranks_writes_once(tmp_path):
+    """`mpiexec -n 2 frame run lj.fluid --backend lammps`: both ranks run the scene,
+    rank 0 alone writes the folder (H5MD, summary, plot): one complete summary, a
+    valid trajectory with its frames in order, no RUNNING marker left."""
+    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    frame_exe = os.path.join(os.path.dirname(sys.executable), "frame")
+    if not (os.path.exists(mpiexec) and os.path.exists(frame_exe)):
+        pytest.skip("no mpiexec / frame executable in the environment")
+    from frame.peers import lammps_env
+    out = tmp_path / "two"
+    args = ["--set", "n_cells=3", "--set", "n_equil=200", "--set", "n_steps=400"]
+    r = subprocess.run([mpiexec, "-n", "2", frame_exe, "run", "lj.fluid", "--backend", "lammps", "--out", str(out),
+                        "--quiet", *args], env=lammps_env(), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-3000:])
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["status"] == "complete" and doc["backend"]["name"] == "lammps"
+    assert (out / "trajectory.h5").exists() and (out / "lj_fluid.png").exists()
+    assert not (out / "RUNNING").exists()
+    import h5py
+    with h5py.File(out / "trajectory.h5", "r") as f:     # one writer: a valid file, frames in order
+        steps = f["particles/all/position/step"][:]
+        assert len(steps) >= 1 and np.all(np.diff(steps) > 0)

@@ -181,6 +181,10 @@ class H5MDWriter:
         self.particle_units = {"length": self._sym(u.length), "time": self._sym(u.time),
                                "velocity": h5md_unit(f"{u.length}/{u.time}"), "mass": self._sym(u.mass)} \
             if self.si else {}
+        from ..runctl import output_rank
+        if not output_rank():       # another MPI rank writes nothing (rank 0 writes the file)
+            self.f = None
+            return
         if mode == "a" and os.path.exists(self.path):
             self.f = h5py.File(self.path, "a")
             self._upgrade(system)
@@ -286,6 +290,8 @@ class H5MDWriter:
 
     # ---------------------------------------------------------------- writes
     def write_frame(self, state) -> None:
+        if self.f is None:
+            return
         if state.positions is not None and not np.isfinite(state.positions).all():
             raise ValidationError("refusing to write non-finite positions to H5MD")
         box = getattr(state, "box", None)
@@ -301,6 +307,8 @@ class H5MDWriter:
         self.f.flush()
 
     def write_observable(self, obs_name, step, time, row: dict, units: dict | None = None) -> None:
+        if self.f is None:
+            return
         og = self.f["observables"]
         for key, val in row.items():
             val = np.asarray(val, dtype=np.float64)
@@ -332,7 +340,11 @@ def read_h5md(path) -> dict:
 
 
 def write_checkpoint(path, data: dict, attrs: dict | None = None) -> None:
-    """Write ``data`` (flat dict: 'a/b' keys -> arrays/scalars/None) atomically."""
+    """Write ``data`` (flat dict: 'a/b' keys -> arrays/scalars/None) atomically
+    (on MPI rank 0 only: see :func:`frame.runctl.output_rank`)."""
+    from ..runctl import output_rank
+    if not output_rank():
+        return
     path = str(path)
     tmp = path + ".tmp"
     with h5py.File(tmp, "w") as f:

@@ -100,9 +100,9 @@ class _AtomisticScene(frame.Scene):
         return {"platform": p["platform"], "precision": p["precision"], "threads": threads, "deterministic": True}
 
     def make_backend(self):
-        if isinstance(self.backend, str) and self.backend != "openmm":
-            raise frame.UnsupportedError(f"scene {self.name!r} runs on the OpenMM backend only "
-                                         f"(custom forces), not {self.backend!r}")
+        if isinstance(self.backend, str) and self.backend not in ("openmm", "lammps"):
+            raise frame.UnsupportedError(f"scene {self.name!r} runs on the OpenMM or LAMMPS backends "
+                                         f"(EAM, molecular exclusions), not {self.backend!r}")
         return super().make_backend()
 
     @property

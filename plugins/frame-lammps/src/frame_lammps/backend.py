@@ -284,9 +284,9 @@ class LammpsEngine(Engine):
                                                              shrinkexceed=True), "creating the atoms")
         if int(self.lmp.get_natoms()) != self.n:
             raise ValidationError(f"LAMMPS kept {self.lmp.get_natoms()} of {self.n} atoms: positions outside the box")
-        for k, t in enumerate(self.terms):
-            self._commands(list(getattr(t, "setup_commands", lambda eng: [])(self)), f"the set-up of {t.label!r}")
         self._commands(self._pair_commands(), "the force field")
+        for t in self.terms:
+            self._commands(list(getattr(t, "setup_commands", lambda eng: [])(self)), f"the set-up of {t.label!r}")
         skin = self.backend.skin * u.length
         cmds = [f"neighbor {num(skin)} bin",
                 "neigh_modify every 1 delay 0 check " + ("no" if self.backend.exact else "yes"),
@@ -394,9 +394,36 @@ class LammpsEngine(Engine):
             self._commands(["unfix ffixmin"], "the minimiser")
         self._commands([f"reset_timestep {self.step}"], "the step after minimising")
         self.dirty = True
-        self._atoms_run = None
         e1 = self.evaluate(("energy",)).potential_energy
         return {"energy_before": e0, "energy_after": e1}
+
+    def energy_at(self, positions, lengths) -> float:
+        """Potential energy [energy] of ``positions`` in a box of edges ``lengths``
+        (periodic axes), the state left as it was (test-area perturbations)."""
+        u = self.units
+        lengths = np.asarray(lengths, float)
+        if np.any(lengths[~self.periodic] != self.lengths[~self.periodic]):
+            raise UnsupportedError("energy_at: only periodic box edges can change on the lammps backend")
+        x0, v0, img0 = self.gather("x"), self.gather("v"), self.gather("image", 1, 0)
+        L0 = self.lengths.copy()
+
+        def box(L):
+            return "change_box all " + " ".join(f"{ax} final 0.0 {num(L[a] * u.length)}"
+                                                for a, ax in enumerate("xyz") if self.periodic[a]) + " units box"
+        try:
+            self._commands([box(lengths)], "the perturbed box")
+            self.lengths = lengths.copy()
+            self.set_positions(positions)
+            e = self.evaluate(("energy",)).potential_energy
+        finally:
+            self.lengths = L0
+            self._commands([box(L0)], "the box")
+            self._scatter("x", x0)
+            self._scatter("v", v0)
+            self._scatter("image", img0, dtype=0)
+            self.images = self._decode_images(img0)
+            self.dirty = True
+        return float(e)
 
     def _pair_commands(self, seed_step: int | None = None) -> list:
         styles = []
@@ -440,9 +467,13 @@ class LammpsEngine(Engine):
 
     def _compute_commands(self) -> list:
         cmds = ["compute fpv all pressure NULL virial", "compute fke all ke", "compute fpea all pe/atom",
-                "compute fsva all stress/atom NULL virial",
-                "compute fpeas all reduce sum c_fpea", "compute fsvas all reduce sum c_fsva[1]"]
-        keys = ["step", "pe", "c_fke"] + [f"c_fpv[{i}]" for i in range(1, 7)]
+                "compute fsva all stress/atom NULL virial", "compute fsvap all stress/atom NULL pair",
+                "compute fpeas all reduce sum c_fpea", "compute fsvas all reduce sum c_fsva[1]",
+                "compute fsvaps all reduce sum c_fsvap[1]"]
+        # per-atom tallies at the end of every run (one step in a run's worth: cheap), so
+        # per-particle quantities never need a second force evaluation (which would also
+        # draw new random forces for the DPD thermostat)
+        keys = ["step", "pe", "c_fke", "c_fpeas", "c_fsvas", "c_fsvaps"] + [f"c_fpv[{i}]" for i in range(1, 7)]
         self._energy_computes = {}
         for k, ps in self._pair_styles:
             if ps.energy:
@@ -450,12 +481,8 @@ class LammpsEngine(Engine):
                 cmds.append(f"compute {cid} all pair {ps.style}")
                 keys.append(f"c_{cid}")
                 self._energy_computes.setdefault(k, []).append(cid)
-        #: thermo at the last step of every run: global energies and the virial only;
-        #: per-atom tallies (costlier) only in the evaluation that asks for them
-        self._thermo_plain = ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no"]
-        self._thermo_atoms = ["thermo_style custom " + " ".join(keys + ["c_fpeas", "c_fsvas"]),
-                              "thermo_modify norm no lost error flush no"]
-        return cmds + self._thermo_plain + ["thermo 0"]
+        return cmds + ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no",
+                       "thermo 0"]
 
     def _commands(self, cmds, what: str) -> None:
         for c in cmds:
@@ -574,15 +601,34 @@ class LammpsEngine(Engine):
             cache[key] = float(_lammps_call(self, lambda: self.lmp.get_thermo(keyword), f"reading {keyword}"))
         return cache[key] / self.units.energy
 
-    def virial(self) -> np.ndarray:
-        """W = Σ r_ij ⊗ F_ij [energy] from LAMMPS' virial pressure (P V / nktv2p)."""
+    def pressure_to_virial(self, pv) -> np.ndarray:
+        """A LAMMPS virial pressure vector (xx yy zz xy xz yz) as W (3, 3) [energy]."""
         u = self.units
-        pv = self._global("fpv", 6)
         w6 = np.empty(6)
-        w6[list(LAMMPS_TO_SYM6)] = pv * self._volume() / u.nktv2p / u.energy
+        w6[list(LAMMPS_TO_SYM6)] = np.asarray(pv) * self._volume() / u.nktv2p / u.energy
         w = np.empty((3, 3))
         for k, (a, b) in enumerate(SYM6):
             w[a, b] = w[b, a] = w6[k]
+        return w
+
+    def global_vector(self, cid: str, size: int) -> np.ndarray:
+        """A global vector compute at the last evaluation (e.g. a term's own pressure compute)."""
+        self._evaluated()
+        return self._global(cid, size)
+
+    def evaluation_key(self) -> int:
+        """Changes with every LAMMPS evaluation (terms cache their Python-side work on it)."""
+        self._evaluated()
+        return self._n_runs
+
+    def virial(self) -> np.ndarray:
+        """W = Σ r_ij ⊗ F_ij [energy] from LAMMPS' virial pressure (P V / nktv2p), plus
+        the corrections of terms whose LAMMPS style tallies more than frame's virial
+        (``pair mdpd``: its thermostat forces)."""
+        w = self.pressure_to_virial(self._global("fpv", 6))
+        for t in self.terms:
+            if hasattr(t, "virial_correction"):
+                w = w + t.virial_correction(self)
         return w
 
     def fetch(self, requires) -> State:
@@ -618,27 +664,16 @@ class LammpsEngine(Engine):
         self._run(0)
         return self.fetch(set(requires) | {"positions", "velocities"})
 
-    def _per_atom_evaluated(self) -> None:
-        """Make LAMMPS tally per-atom energies and virials at the current step (one
-        ``run 0`` with them in thermo, unless this evaluation already has them)."""
-        if getattr(self, "_atoms_run", None) == self._n_runs:
-            return
-        self._commands(self._thermo_atoms, "per-atom thermo")
-        self.dirty = True
-        self._run(0)
-        self._commands(self._thermo_plain, "thermo")
-        self._atoms_run = self._n_runs
-        self.dirty = True     # a new thermo style needs LAMMPS' init before the next run
-
     def per_atom_energy(self) -> np.ndarray:
         """Per-particle potential energy (each pair split half and half) [energy]."""
-        self._per_atom_evaluated()
+        self._evaluated()
         return self.gather("c_fpea", 1) / self.units.energy
 
-    def per_atom_virial(self) -> np.ndarray:
-        """Per-particle virial (N, 6 in frame's SYM6 order) [energy] (minus LAMMPS' stress/atom)."""
-        self._per_atom_evaluated()
-        s = -self.gather("c_fsva", 6) / self.units.nktv2p / self.units.energy
+    def per_atom_virial(self, pair_only: bool = False) -> np.ndarray:
+        """Per-particle virial (N, 6 in frame's SYM6 order) [energy] (minus LAMMPS' stress/atom;
+        ``pair_only``: of the pair styles alone)."""
+        self._evaluated()
+        s = -self.gather("c_fsvap" if pair_only else "c_fsva", 6) / self.units.nktv2p / self.units.energy
         out = np.empty_like(s)
         out[:, list(LAMMPS_TO_SYM6)] = s
         return out
@@ -650,7 +685,6 @@ class LammpsEngine(Engine):
         self._scatter("x", pos * u.length)
         self._scatter("image", self._encode_images(img), dtype=0)
         self.dirty = True
-        self._atoms_run = None
 
     def set_timestep(self, dt: float) -> None:
         if not (np.isfinite(dt) and dt > 0):
@@ -684,7 +718,6 @@ class LammpsEngine(Engine):
         reseed += list(getattr(self.integ, "reseed_commands", lambda e, s, g: [])(self, self.step, "fmovable"))
         self._commands(reseed, "re-seeding the random streams")
         self.dirty = True
-        self._atoms_run = None
         self._last_good = None
 
     def to_system(self):

@@ -103,26 +103,90 @@ class LammpsMDPD:
     def density(self, eng) -> np.ndarray:
         return eng.gather("rho", 1)
 
-    def energy(self, eng) -> float:
+    def setup_commands(self, eng):
+        # this style's own virial (LAMMPS tallies F_C + F_D + F_R together)
+        return ["compute fmdpdpv all pressure NULL pair/hybrid mdpd"]
+
+    def _pairs(self, eng):
+        """Pair geometry and the conservative pair force of the last evaluation
+        (cached): i, j (original indices), r, e (unit vectors r_i - r_j), f_C."""
+        key = eng.evaluation_key()
+        if getattr(self, "_pcache", (None,))[0] == key:
+            return self._pcache[1]
         idx = np.flatnonzero(self.mask)
-        rho = self.density(eng)[idx]
         x = eng.gather("x")[idx]
+        rho = self.density(eng)[idx]
         t = eng.types[idx]
-        i, j, r = pairs_within(x, eng.lengths, eng.periodic, self.rc)
+        i, j, r, d = pairs_within(x, eng.lengths, eng.periodic, self.rc, vectors=True)
+        e = d / r[:, None]
         wc = 1.0 - r / self.rc
-        e_a = 0.5 * float(np.sum(self.A[t[i], t[j]] * self.rc * wc ** 2))
-        return float(math.pi * self.rd ** 4 * self.B / 30.0 * np.sum(rho ** 2)) + e_a
+        wd = np.clip(1.0 - r / self.rd, 0.0, None)
+        fc = self.A[t[i], t[j]] * wc + self.B * (rho[i] + rho[j]) * wd
+        out = {"i": idx[i], "j": idx[j], "r": r, "e": e, "wc": wc, "fc": fc, "rho": rho, "t": t}
+        self._pcache = (key, out)
+        return out
+
+    @staticmethod
+    def _per_particle(n, p, f):
+        """(N, 6) per-particle virial, half of every pair's r f e⊗e to each side."""
+        w = np.zeros((n, 6))
+        rf = 0.5 * p["r"] * f
+        for k, (a, b) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            c = rf * p["e"][:, a] * p["e"][:, b]
+            np.add.at(w[:, k], p["i"], c)
+            np.add.at(w[:, k], p["j"], c)
+        return w
+
+    def conservative_virial(self, eng) -> np.ndarray:
+        p = self._pairs(eng)
+        return np.einsum("p,pa,pb->ab", p["fc"] * p["r"], p["e"], p["e"])
+
+    def virial_correction(self, eng) -> np.ndarray:
+        """frame's virial of this term is the conservative one (F_D, F_R are
+        declared apart): W_C here minus what LAMMPS' pair mdpd tallied (F_C+F_D+F_R)."""
+        return self.conservative_virial(eng) - eng.pressure_to_virial(eng.global_vector("fmdpdpv", 6))
+
+    def energy(self, eng) -> float:
+        p = self._pairs(eng)
+        e_a = 0.5 * float(np.sum(self.A[eng.types[p["i"]], eng.types[p["j"]]] * self.rc * p["wc"] ** 2))
+        return float(math.pi * self.rd ** 4 * self.B / 30.0 * np.sum(p["rho"] ** 2)) + e_a
 
     def provide(self, name, eng):
         if name == "mdpd_density":
             out = np.zeros(eng.n)
             out[self.mask] = self.density(eng)[self.mask]
             return out
-        return None
+        if name not in ("per_particle_virial", "mdpd_dissipative_virial", "mdpd_random_virial",
+                        "per_particle_energy"):
+            return None
+        p = self._pairs(eng)
+        if name == "per_particle_virial":
+            return self._per_particle(eng.n, p, p["fc"])
+        if name == "per_particle_energy":
+            e = np.zeros(eng.n)
+            ua = 0.25 * self.A[eng.types[p["i"]], eng.types[p["j"]]] * self.rc * p["wc"] ** 2
+            np.add.at(e, p["i"], ua)
+            np.add.at(e, p["j"], ua)
+            rho = np.zeros(eng.n)
+            rho[self.mask] = p["rho"]
+            return e + math.pi * self.rd ** 4 * self.B / 30.0 * rho ** 2
+        th = self.thermostat
+        gamma = float(th.gamma) if th is not None else 0.0
+        ve = eng.gather("vest") / eng.units.velocity
+        vij = ve[p["i"]] - ve[p["j"]]
+        fd = -gamma * p["wc"] ** 2 * np.einsum("pa,pa->p", vij, p["e"])
+        wd = self._per_particle(eng.n, p, fd)
+        if name == "mdpd_dissipative_virial":
+            return wd
+        # F_R: what LAMMPS' pair forces hold beyond F_C + F_D (per particle, its stress/atom of the pair styles)
+        if len([t for t in eng.terms if hasattr(t, "pair_styles")]) > 1:
+            raise UnsupportedError("mdpd_random_virial on the lammps backend needs mdpd as the only pair term")
+        return eng.per_atom_virial(pair_only=True) - self._per_particle(eng.n, p, p["fc"]) - wd
 
 
-def pairs_within(x, lengths, periodic, r):
-    """(i, j, r_ij) of every pair i < j closer than ``r`` (minimum image on the periodic axes)."""
+def pairs_within(x, lengths, periodic, r, vectors=False):
+    """(i, j, r_ij[, r_i - r_j]) of every pair i < j closer than ``r`` (minimum image
+    on the periodic axes)."""
     from scipy.spatial import cKDTree
     x = np.array(x, float)
     box = np.empty(3)
@@ -139,7 +203,8 @@ def pairs_within(x, lengths, periodic, r):
     for a in range(3):
         if periodic[a]:
             d[:, a] -= lengths[a] * np.rint(d[:, a] / lengths[a])
-    return pairs[:, 0], pairs[:, 1], np.sqrt((d ** 2).sum(axis=1))
+    dist = np.sqrt((d ** 2).sum(axis=1))
+    return (pairs[:, 0], pairs[:, 1], dist, d) if vectors else (pairs[:, 0], pairs[:, 1], dist)
 
 
 class LammpsBodyForce:
@@ -245,3 +310,24 @@ class LammpsDPDVV:
 
     def fix_commands(self, eng, group):
         return [f"fix fint {group} mvv/dpd {num(float(self.integrator.lam))}"]
+
+    def provide(self, name, eng):
+        """``dpd_drift_kinetic`` as frame's dpd_vv defines it: m v⊗v + (δt²/4m) F⊗F
+        (F = F(t+δt), thermostat included: LAMMPS' f after the step). Not
+        ``dpd_step_thermostat``: LAMMPS' noise cannot be recomputed pair by pair."""
+        if name == "dpd_step_thermostat":
+            it = self.integrator
+            return {"valid": False, "vpred": None, "step": eng.step, "gamma": float(it.gamma),
+                    "sigma_dt": float(it.sigma) / np.sqrt(eng.dt), "seed": int(it.seed), "gaussian": True,
+                    "unavailable": "LAMMPS draws its own pair noise: F_D and F_R of a step cannot be recomputed"}
+        if name != "dpd_drift_kinetic":
+            return None
+        u = eng.units
+        v = eng.gather("v") / u.velocity
+        f = eng.gather("f") / u.force
+        m = eng.masses
+        c = 0.25 * eng.dt ** 2 / m * eng.movable
+        out = np.empty((eng.n, 6))
+        for k, (a, b) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            out[:, k] = m * v[:, a] * v[:, b] + c * f[:, a] * f[:, b]
+        return out

@@ -357,7 +357,12 @@ class IKProfile(Observable):
         kn = np.bincount(b, weights=m * v[:, a] ** 2, minlength=self.bins)
         kt = 0.5 * np.bincount(b, weights=m * (v[:, t[0]] ** 2 + v[:, t[1]] ** 2), minlength=self.bins)
         row = {"p_normal": (pn + kn) / self.vbin, "p_tangential": (pt + kt) / self.vbin}
-        if self.thermo:
+        if self.thermo and th is not None and th.get("unavailable"):
+            # the backend cannot recompute the step's F_D and F_R pair by pair (LAMMPS'
+            # own noise): the 'all' form is not available, rather than wrong
+            row["p_normal_all"] = np.full(self.bins, np.nan)
+            row["p_tangential_all"] = np.full(self.bins, np.nan)
+        elif self.thermo:
             kd = np.asarray(st.extra["dpd_drift_kinetic"])
             kn2 = np.bincount(b, weights=kd[:, _sym(a, a)], minlength=self.bins)
             kt2 = 0.5 * np.bincount(b, weights=kd[:, _sym(t[0], t[0])] + kd[:, _sym(t[1], t[1])], minlength=self.bins)
