@@ -7,6 +7,9 @@ in one run, and strong scaling of frame-on-LAMMPS from 1 to 2 ranks.
   steps; the plain input prints the same thermo at the same interval.
 - MDPD: Lucy kernel, A = -40, B = 25, r_d = 0.75, rho = 6, fix mvv/dpd with
   gamma = 18, k_BT = 1, dt = 0.01, thermo every ``--every``.
+- Slit: the propane–gold slit of ``atomistic.propane_gold.slit`` (EAM gold
+  with fixed back layers and a Langevin bath, propane NVE, 2 fs) on LAMMPS (one
+  rank) and on OpenMM's CPU platform (2 threads): atom-steps/s.
 - Scaling: the frame LJ run under ``mpiexec -n 1`` and ``-n 2`` (child
   processes, same script), particle-steps/s of each.
 
@@ -134,6 +137,28 @@ thermo {every}
     return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n}
 
 
+def slit(backend, cells, width, steps, every, warm=20):
+    """The propane–gold slit (EAM gold, fixed back layers, Langevin bath on the gold,
+    propane NVE) on one backend: atom-steps/s."""
+    from frame_atomistic.builders import propane_gold_slit, to_system
+    from frame_atomistic.forcefield import propane_gold_forcefield
+    from frame.units import BOLTZMANN_KJ_PER_MOL_K as KB
+    asm = propane_gold_slit(size=(cells, cells), b=width, seed=1)
+    s = to_system(asm, temperature=150.0, seed=1)
+    be = frame.make_backend("lammps") if backend == "lammps" else frame.make_backend("openmm", platform="CPU",
+                                                                                       threads=2)
+    sim = frame.Simulation(s, propane_gold_forcefield(), frame.Langevin(dt=0.002, kT=KB * 150, gamma=2.0,
+                           group="au_thermostat", fixed="au_fixed", seed=1), backend=be,
+                           observables=[frame.Thermo(every=every)])
+    sim.engine.minimize(50.0)
+    sim.run(warm)
+    t0 = time.perf_counter()
+    sim.run(steps)
+    dt = time.perf_counter() - t0
+    return {"seconds": dt, "atom_steps_per_second": s.n * steps / dt, "n": s.n, "steps": steps,
+            "n_gold": int(len(s.group("au")))}
+
+
 def ranks_run(n_ranks, ncell, steps, every):
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
     r = subprocess.run([mpiexec, "-n", str(n_ranks), sys.executable, os.path.abspath(__file__), "--child",
@@ -150,6 +175,9 @@ def main():
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--every", type=int, default=50, help="sampling / thermo interval [steps]")
     ap.add_argument("--repeats", type=int, default=4, help="repeats of each, in alternating order (best and median)")
+    ap.add_argument("--slit-cells", type=int, default=25, help="propane-gold slit: Au(100) cells per edge (0: skip)")
+    ap.add_argument("--slit-width", type=float, default=4.0, help="slit width [nm]")
+    ap.add_argument("--slit-steps", type=int, default=100)
     ap.add_argument("--out", default="bench/results/lammps_backend.json")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -180,6 +208,12 @@ def main():
                      "overhead": float(tf.min() / tp.min() - 1.0),
                      "overhead_median": float(np.median(tf) / np.median(tp) - 1.0)}
         print(name, json.dumps(res[name]), flush=True)
+    if a.slit_cells:
+        ln = slit("lammps", a.slit_cells, a.slit_width, a.slit_steps, a.every)
+        om = slit("openmm", a.slit_cells, a.slit_width, a.slit_steps, a.every)
+        res["slit"] = {"lammps_1_rank": ln, "openmm_cpu_2_threads": om,
+                       "ratio_lammps_over_openmm": ln["atom_steps_per_second"] / om["atom_steps_per_second"]}
+        print("slit", json.dumps(res["slit"]), flush=True)
     one = ranks_run(1, a.lj_cells, a.steps, a.every)
     two = ranks_run(2, a.lj_cells, a.steps, a.every)
     res["scaling_lj"] = {"one_rank": one, "two_ranks": two, "speedup": one["seconds"] / two["seconds"]}

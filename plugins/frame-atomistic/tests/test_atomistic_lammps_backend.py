@@ -83,3 +83,23 @@ def test_minimize_and_energy_at():
     after = a.evaluate(("energy", "forces"))
     assert out["energy_after"] < out["energy_before"] and after.potential_energy == pytest.approx(out["energy_after"])
     assert np.sqrt((after.forces ** 2).mean()) < np.sqrt((before.forces ** 2).mean())
+
+
+def test_langevin_propane_temperature_and_energy_agree_with_openmm():
+    """Liquid propane under Langevin at 150 K on both backends (each its own
+    thermostat discretisation and noise): ⟨T⟩ and ⟨U⟩ within combined errors."""
+    from frame.units import BOLTZMANN_KJ_PER_MOL_K as KB
+    s, _ = _propane_example("lj_molecular")
+    ff = propane_forcefield()
+    out = {}
+    for b in ("lammps", "openmm"):
+        sim = frame.Simulation(s, ff, frame.Langevin(dt=0.002, kT=KB * 150, gamma=5.0, seed=2), backend=b,
+                               observables=[frame.Thermo(every=20, skip=50)])
+        sim.engine.minimize(50.0)
+        sim.run(4000)
+        out[b] = sim.results()
+    for k in ("temperature", "potential_energy"):
+        x, y = out["lammps"][k], out["openmm"][k]
+        assert abs(x.value - y.value) < 4 * np.hypot(x.error, y.error), (k, x, y)
+    dof = 3 * s.n   # Thermo counts 3N - 3 degrees of freedom; the thermostat acts on all 3N
+    assert out["lammps"]["temperature"].value == pytest.approx(150.0 * dof / (dof - 3), abs=4.0)

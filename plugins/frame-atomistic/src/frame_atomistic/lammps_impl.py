@@ -14,7 +14,8 @@
   setfl file in kcal/mol and Å, mapped onto the LAMMPS types of the term's group
   (``NULL`` elsewhere). LAMMPS interpolates the tables with its own cubic
   splines: energies and forces agree with the OpenMM backend to the tables'
-  interpolation error, not to round-off.
+  interpolation error, not to round-off (the built-in ZJW Au is sampled at
+  20 000 points for LAMMPS: ~1e-9 of the forces).
 """
 from __future__ import annotations
 
@@ -79,11 +80,16 @@ class LammpsLJMolecular:
 
 
 class LammpsEAM:
+    #: samples of the built-in ZJW functions in LAMMPS' table: its cubic interpolation
+    #: then agrees with the analytic functions to ~1e-9 of the forces
+    ZJW_POINTS = 20000
+
     def __init__(self, rt, ctx):
-        from .eam import _tables_for
+        from .eam import EAMTables, _tables_for
         self.label = rt.label
         self.mask = rt.mask
-        self.tables = _tables_for(rt)
+        zjw = rt.params["potential"] == "zjw"
+        self.tables = EAMTables.zjw_au(nr=self.ZJW_POINTS, nrho=self.ZJW_POINTS) if zjw else _tables_for(rt)
         self.cutoff = self.tables.cutoff / 10.0
 
     def setfl(self, ctx) -> str:
