@@ -193,6 +193,11 @@ class LammpsEngine(Engine):
     def group(self, name: str) -> np.ndarray:
         return self.system.group(name)
 
+    @property
+    def arrays(self) -> dict:
+        """The system's per-particle arrays (tether points ...)."""
+        return self.system.arrays
+
     def _type_map(self) -> None:
         cols = [self.types.astype(float), self.masses.astype(float), self.movable.astype(float)]
         for impl in self.implementations():
@@ -295,8 +300,15 @@ class LammpsEngine(Engine):
         fixes = []
         for k, t in enumerate(self.terms):
             fixes += list(getattr(t, "fix_commands", lambda eng, k: [])(self, k))
+        self._external = []
+        for k, t in enumerate(self.terms):
+            if hasattr(t, "external_field"):
+                self._external.append(_ExternalField(self, t, k))
+                fixes += self._external[-1].commands()
         fixes += list(self.integ.fix_commands(self, "fmovable"))
         self._commands(fixes, f"the fixes of integrator {self.integrator.name!r} and the terms")
+        for ext in self._external:
+            ext.connect()
         self._commands(self._compute_commands(), "the computes")
 
     def molecule_ids(self) -> np.ndarray:
@@ -585,8 +597,11 @@ class LammpsEngine(Engine):
         """Energy of every term [the system's energy unit] at the last evaluation."""
         u = self.units
         out = {}
+        ext = {x.k: x for x in getattr(self, "_external", [])}
         for k, t in enumerate(self.terms):
-            if hasattr(t, "energy"):
+            if k in ext:
+                out[t.label] = ext[k].energy
+            elif hasattr(t, "energy"):
                 out[t.label] = float(t.energy(self))
             else:
                 cids = self._energy_computes.get(k, [])
@@ -629,7 +644,13 @@ class LammpsEngine(Engine):
         for t in self.terms:
             if hasattr(t, "virial_correction"):
                 w = w + t.virial_correction(self)
+        for ext in getattr(self, "_external", []):
+            w = w + ext.virial
         return w
+
+    def time_at(self, lammps_step: int) -> float:
+        """frame time [time] at a LAMMPS step of the run in progress."""
+        return self.time + (int(lammps_step) - self.step) * self.dt
 
     def fetch(self, requires) -> State:
         requires = set(requires)
@@ -739,6 +760,40 @@ class LammpsEngine(Engine):
             self.close()
         except Exception:  # noqa: BLE001
             pass
+
+
+class _ExternalField:
+    """A term LAMMPS has no exact style for, evaluated by the term itself each step
+    through ``fix external`` (``pf/callback``): LAMMPS hands over its local atoms,
+    the term returns forces, energy and virial in frame units (the contract:
+    ``external_field(ctx, idx, positions, time) -> (F (n, 3), U, W (3, 3))``,
+    ``idx`` the particles' frame indices). Exact (the term's own float64 formula),
+    not native: a Python call per step."""
+
+    def __init__(self, eng, term, k):
+        self.eng, self.term, self.k = eng, term, k
+        self.fid = f"fext{k}"
+        self.energy = 0.0
+        self.virial = np.zeros((3, 3))
+
+    def commands(self):
+        mask = getattr(self.term, "mask", None)
+        grp = f"gext{self.k}"
+        mask = np.ones(self.eng.n, bool) if mask is None else mask
+        return [self.eng.group_command(grp, mask), f"fix {self.fid} {grp} external pf/callback 1 1"]
+
+    def connect(self):
+        if self.eng.n_ranks > 1:
+            raise UnsupportedError(f"term {self.term.label!r} runs through fix external, on one rank only for now")
+        self.eng.lmp.set_fix_external_callback(self.fid, self._callback, None)
+
+    def _callback(self, caller, ntimestep, nlocal, tag, x, f):
+        u = self.eng.units
+        idx = np.asarray(tag).reshape(-1)[:nlocal] - 1
+        F, e, w = self.term.external_field(self.eng, idx, np.asarray(x)[:nlocal] / u.length,
+                                           self.eng.time_at(ntimestep))
+        f[:nlocal] = np.asarray(F) * u.force
+        self.energy, self.virial = float(e), np.asarray(w, float)
 
 
 def _readonly(a):

@@ -25,6 +25,11 @@ def register_term_implementations(register):
     register("reference", "mdpd_tether", ReferenceTether)
     register("reference", "mdpd_wall_confinement", ReferenceConfinement)
     register("reference", "mdpd_slit_confinement", ReferenceSlitConfinement)
+    # the lammps backend (plugin frame-lammps): the wall terms through fix external
+    from .lammps_impl import LammpsConfinement, LammpsSlitConfinement, LammpsTether
+    register("lammps", "mdpd_tether", LammpsTether)
+    register("lammps", "mdpd_wall_confinement", LammpsConfinement)
+    register("lammps", "mdpd_slit_confinement", LammpsSlitConfinement)
 
 
 @frame.hookimpl
