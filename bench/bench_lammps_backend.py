@@ -16,8 +16,10 @@ in one run, and strong scaling of frame-on-LAMMPS from 1 to 2 ranks.
 Run:  .venv/bin/python bench/bench_lammps_backend.py [--lj-cells 20] [--mdpd-box 12.6] [--steps 500]
       [--out bench/results/lammps_backend.json]
 Output: JSON with machine, versions, seconds and particle-steps/s of each, the
-overhead (frame/plain - 1, from the best and from the median of the repeats)
-and the 2-rank speed-up.
+overhead (frame/plain - 1, from the best and from the median of the repeats),
+the fraction of frame's wall time spent outside LAMMPS' run commands (frame's
+own Python work: independent of the machine's run-to-run noise, which on a
+shared 2-core VM is +-20 %), and the 2-rank speed-up.
 """
 import argparse
 import json
@@ -44,11 +46,12 @@ def frame_lj(ncell, steps, every, warm=100):
                            backend=frame.make_backend("lammps", skin=0.3),
                            observables=[frame.Thermo(every=every, pressure=True)])
     sim.run(warm)
-    t0 = time.perf_counter()
+    t0, l0 = time.perf_counter(), sim.engine.lammps_seconds
     sim.run(steps)
     dt = time.perf_counter() - t0
+    inside = sim.engine.lammps_seconds - l0
     return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n,
-            "ranks": sim.engine.n_ranks, "rank": sim.engine.rank}
+            "ranks": sim.engine.n_ranks, "rank": sim.engine.rank, "outside_lammps_fraction": 1.0 - inside / dt}
 
 
 def plain_lj(ncell, steps, every, warm=100):
@@ -97,10 +100,12 @@ def frame_mdpd(edge, steps, every, warm=100):
                            DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=1), backend=frame.make_backend("lammps"),
                            observables=[frame.Thermo(every=every, pressure=True)])
     sim.run(warm)
-    t0 = time.perf_counter()
+    t0, l0 = time.perf_counter(), sim.engine.lammps_seconds
     sim.run(steps)
     dt = time.perf_counter() - t0
-    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n}
+    inside = sim.engine.lammps_seconds - l0
+    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n,
+            "outside_lammps_fraction": 1.0 - inside / dt}
 
 
 def plain_mdpd(edge, steps, every, warm=100):
@@ -206,7 +211,10 @@ def main():
                      "plain_lammps": min(runs_p, key=lambda r: r["seconds"]),
                      "seconds_frame": tf.tolist(), "seconds_plain": tp.tolist(),
                      "overhead": float(tf.min() / tp.min() - 1.0),
-                     "overhead_median": float(np.median(tf) / np.median(tp) - 1.0)}
+                     "overhead_median": float(np.median(tf) / np.median(tp) - 1.0),
+                     # the noise-free part: frame's own Python time around LAMMPS' run commands
+                     "outside_lammps_fraction": float(np.median([r["outside_lammps_fraction"] for r in runs_f])),
+                     "run_to_run_spread": float((max(tp.max(), tf.max()) - min(tp.min(), tf.min())) / tp.min())}
         print(name, json.dumps(res[name]), flush=True)
     if a.slit_cells:
         ln = slit("lammps", a.slit_cells, a.slit_width, a.slit_steps, a.every)

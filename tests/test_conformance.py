@@ -41,6 +41,8 @@ def _pairs():
     for (backend, kind) in sorted(REG.table("term_impls")):
         spec = REG.term_spec(kind)
         marks = [] if spec.example is not None else [pytest.mark.skip(reason=f"{kind} declares no example")]
+        if backend not in REG.backends:   # e.g. a plugin's lammps implementations without frame-lammps
+            marks = [pytest.mark.skip(reason=f"backend {backend!r} is not installed")]
         out.append(pytest.param(backend, kind, id=f"{backend}-{kind}", marks=marks))
     return out
 
@@ -201,6 +203,8 @@ def _integrator_pairs():
     for (backend, name) in sorted(REG.table("integrator_impls")):
         cls = REG.integrator(name)
         marks = [] if cls.example() is not None else [pytest.mark.skip(reason=f"{name} declares no example")]
+        if backend not in REG.backends:
+            marks = [pytest.mark.skip(reason=f"backend {backend!r} is not installed")]
         out.append(pytest.param(backend, name, id=f"{backend}-{name}", marks=marks))
     return out
 

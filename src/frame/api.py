@@ -64,7 +64,7 @@ __all__ = ["REQUIREMENTS", "SYM6", "State", "sym6_to_3x3", "build_verlet_list", 
            "box_scalars", "gather_rows", "min_image_delta", "scatter_add_rows", "vv_first_half", "vv_second_half",
            "PairHistory", "gaussian", "gaussian_np", "uniform", "NeighborList", "ForceContext",
            "IntegratorContext", "TermImplementation", "IntegratorImplementation", "declared_quantities",
-           "LammpsPairStyle", "lammps_num", "lammps_seed", "lammps_type_pairs"]
+           "LammpsPairStyle", "lammps_num", "lammps_seed", "lammps_type_pairs", "lammps_input_file"]
 
 from typing import Any, Protocol, runtime_checkable
 
@@ -246,6 +246,22 @@ def lammps_seed(seed: int, step: int) -> int:
     """A LAMMPS random seed (1 .. 9e8) from a frame seed and a step: the stream a
     restart continues with."""
     return (int(seed) * 1000003 + int(step) * 7919 + 12345) % 899_999_999 + 1
+
+
+def lammps_input_file(text: str, suffix: str) -> str:
+    """Write ``text`` once to a file named by its SHA-1 in the temporary folder and
+    return the path: the same name on every MPI rank (LAMMPS' rank 0 reads data
+    and potential files), written atomically, reused when it exists."""
+    import hashlib
+    import os
+    import tempfile
+    path = os.path.join(tempfile.gettempdir(), f"frame-{hashlib.sha1(text.encode()).hexdigest()}{suffix}")
+    if not os.path.exists(path):
+        tmp = f"{path}.{os.getpid()}"
+        with open(tmp, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    return path
 
 
 def lammps_type_pairs(ctx, mask):

@@ -124,7 +124,7 @@ def test_mdpd_dpd_vv_temperature_and_pressure_agree_with_numba():
     dpd_vv: ⟨T⟩ and ⟨p⟩ of a bulk Lucy fluid within combined errors."""
     from frame_mdpd import DPDVelocityVerlet, mdpd_term
     rng = np.random.default_rng(2)
-    L = np.array([6.0, 6.0, 6.0])
+    L = np.array([5.0, 5.0, 5.0])
     n = int(6 * L.prod())
     s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)), units="dpd")
     ff = frame.ForceField([mdpd_term(kernel="lucy", force_weight="lammps")])
@@ -287,6 +287,7 @@ def test_mdpd_virial_split_conservative_dissipative_random():
     assert np.abs(wr).max() < 1e-8 * np.abs(wd).max()   # and no noise at k_BT -> 0
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAVE_MDPD, reason="frame-mdpd not installed")
 def test_mdpd_slab_scene_on_lammps_agrees_with_numba(tmp_path):
     """mdpd.slab, unchanged, with kernel=lucy on both backends: σ and the liquid

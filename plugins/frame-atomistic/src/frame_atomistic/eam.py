@@ -231,15 +231,21 @@ class EAMTables:
                    cutoff=self.cutoff, form="alloy", Z=[self.Z], nr=len(self.density), nrho=len(self.embedding),
                    dr=self.dr, drho=self.drho, lattice=[self.lattice], mass=[self.mass], a=[self.a])
 
+    def setfl_text(self, energy_scale: float = 1.0, note: str = "") -> str:
+        """The DYNAMO setfl (``.eam.alloy``) text: F(ρ), f(r), r φ(r), 17 significant
+        digits; energies times ``energy_scale`` (1: eV, as the format has it)."""
+        lines = [f"frame-atomistic {self.source}{note}", "setfl written by frame_atomistic.eam", "",
+                 f"1 {self.element}",
+                 f"{len(self.embedding)} {self.drho!r} {len(self.density)} {self.dr!r} {self.cutoff!r}",
+                 f"{self.Z} {self.mass!r} {self.a!r} {self.lattice}"]
+        for arr, scale in ((self.embedding, energy_scale), (self.density, 1.0), (self.rphi, energy_scale)):
+            lines += [f"{x:.17e}" for x in np.asarray(arr, float) * scale]
+        return "\n".join(lines) + "\n"
+
     def write_setfl(self, path: str) -> str:
-        """Write a DYNAMO setfl (``.eam.alloy``) file: F(ρ), f(r), r φ(r), 17 significant digits."""
+        """Write the setfl file (eV, Å) to ``path``."""
         with open(path, "w") as fh:
-            fh.write(f"frame-atomistic {self.source}\nsetfl written by frame_atomistic.eam\n\n")
-            fh.write(f"1 {self.element}\n")
-            fh.write(f"{len(self.embedding)} {self.drho!r} {len(self.density)} {self.dr!r} {self.cutoff!r}\n")
-            fh.write(f"{self.Z} {self.mass!r} {self.a!r} {self.lattice}\n")
-            for arr in (self.embedding, self.density, self.rphi):
-                np.savetxt(fh, np.asarray(arr).reshape(-1, 1), fmt="%.17e")
+            fh.write(self.setfl_text())
         return path
 
     def densities(self, positions_A: np.ndarray, cell_A: np.ndarray | None, pbc) -> tuple[np.ndarray, float]:

@@ -19,13 +19,9 @@
 """
 from __future__ import annotations
 
-import hashlib
-import os
-import tempfile
-
 import numpy as np
 
-from frame.api import LammpsPairStyle, lammps_num, lammps_type_pairs
+from frame.api import LammpsPairStyle, lammps_input_file, lammps_num, lammps_type_pairs
 from frame.units import KJ_PER_MOL_PER_EV
 
 
@@ -95,22 +91,9 @@ class LammpsEAM:
     def setfl(self, ctx) -> str:
         """frame's tables as a setfl file in LAMMPS' energy unit (kcal/mol for real:
         the file carries no UNITS tag, so LAMMPS reads it as it is)."""
-        t = self.tables
         c = KJ_PER_MOL_PER_EV * ctx.units.energy      # LAMMPS energy per eV
-        body = [f"frame-atomistic {t.source} (energies in LAMMPS {ctx.units.style} units)", "setfl by frame_atomistic",
-                "", f"1 {t.element}",
-                f"{len(t.embedding)} {lammps_num(t.drho)} {len(t.density)} {lammps_num(t.dr)} {lammps_num(t.cutoff)}",
-                f"{t.Z} {lammps_num(t.mass)} {lammps_num(t.a)} {t.lattice}"]
-        for arr in (np.asarray(t.embedding) * c, np.asarray(t.density), np.asarray(t.rphi) * c):
-            body += [f"{x:.17e}" for x in arr]
-        text = "\n".join(body) + "\n"
-        path = os.path.join(tempfile.gettempdir(), f"frame-eam-{hashlib.sha1(text.encode()).hexdigest()}.eam.alloy")
-        if not os.path.exists(path):
-            tmp = f"{path}.{os.getpid()}"
-            with open(tmp, "w") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        return path
+        text = self.tables.setfl_text(c, f" (energies in LAMMPS {ctx.units.style} units)")
+        return lammps_input_file(text, ".eam.alloy")
 
     def pair_styles(self, ctx, seed_step=None):
         inside = set(ctx.ltypes_in(self.mask))

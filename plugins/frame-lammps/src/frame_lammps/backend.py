@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frame import Backend, Engine, SimulationError, State, UnsupportedError, ValidationError
-from frame.api import LammpsPairStyle, lammps_num, lammps_seed
+from frame.api import LammpsPairStyle, lammps_input_file, lammps_num, lammps_seed
 from frame.units import BOLTZMANN_KJ_PER_MOL_K
 
 from .runtime import load_lammps, world_comm
@@ -338,9 +338,6 @@ class LammpsEngine(Engine):
         """atom_style molecular: the atoms, bonds and angles through a data file
         (one bond and one angle type: frame's bond and angle terms act on every
         bond / angle of the topology)."""
-        import hashlib
-        import os
-        import tempfile
         u = self.units
         topo = self.system.topology
         bonds = topo.bonds if topo is not None else np.zeros((0, 2), np.int64)
@@ -372,14 +369,7 @@ class LammpsEngine(Engine):
             lines += ["", "Bonds", ""] + [f"{k + 1} 1 {b[0] + 1} {b[1] + 1}" for k, b in enumerate(bonds)]
         if len(angles):
             lines += ["", "Angles", ""] + [f"{k + 1} 1 {a[0] + 1} {a[1] + 1} {a[2] + 1}" for k, a in enumerate(angles)]
-        text = "\n".join(lines) + "\n"
-        # the same name on every rank (LAMMPS' rank 0 reads it)
-        path = os.path.join(tempfile.gettempdir(), f"frame-lammps-{hashlib.sha1(text.encode()).hexdigest()}.data")
-        if not os.path.exists(path):
-            tmp = f"{path}.{os.getpid()}"
-            with open(tmp, "w") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
+        path = lammps_input_file("\n".join(lines) + "\n", ".data")
         cmds = [f"read_data {path}"]
         for what, n_items in (("bond", len(bonds)), ("angle", len(angles))):
             if n_items == 0:
@@ -534,10 +524,16 @@ class LammpsEngine(Engine):
             return self.step
 
     # ----------------------------------------------------------------- run
+    #: wall seconds spent inside LAMMPS' run commands (the rest of a run's time is frame's)
+    lammps_seconds = 0.0
+
     def _run(self, n: int) -> None:
+        import time
         pre = "" if self.dirty else " pre no post no"
         what = f"run {n}"
+        t0 = time.perf_counter()
         _lammps_call(self, lambda: self.lmp.command(f"run {int(n)}{pre}"), what, running=True)
+        self.lammps_seconds += time.perf_counter() - t0
         self.dirty = False
         self._eval_step = self._lammps_step()
         self._n_runs = getattr(self, "_n_runs", 0) + 1
