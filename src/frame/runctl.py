@@ -107,6 +107,10 @@ class RunControl:
             raise FrameError(f"checkpoint_every must be >= 1 step, got {self.checkpoint_every}")
         if self.checkpoint_wall is not None and not self.checkpoint_wall > 0:
             raise FrameError(f"checkpoint_wall must be > 0 seconds, got {self.checkpoint_wall}")
+        if mpi_launch():
+            # each rank's clock would decide for itself, and a checkpoint gathers from
+            # every rank: under MPI checkpoints come by steps only (--checkpoint-every)
+            self.checkpoint_wall = None
 
     def next_checkpoint(self, label: str) -> str | None:
         """Path of the checkpoint of the next simulation the scene creates."""
@@ -121,6 +125,12 @@ class RunControl:
 
 #: environment variables by which MPI launchers name a process' rank
 RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "MV2_COMM_WORLD_RANK", "SLURM_PROCID")
+
+
+def mpi_launch() -> bool:
+    """True when an MPI launcher (mpiexec, srun) started this process."""
+    return any(k in os.environ for k in RANK_VARIABLES[:4]) or (
+        "SLURM_PROCID" in os.environ and int(os.environ.get("SLURM_NTASKS", "1") or 1) > 1)
 
 
 def output_rank() -> bool:

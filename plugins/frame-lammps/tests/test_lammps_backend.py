@@ -315,7 +315,7 @@ def test_scene_under_two_ranks_writes_once(tmp_path):
     out = tmp_path / "two"
     args = ["--set", "n_cells=3", "--set", "n_equil=200", "--set", "n_steps=400"]
     r = subprocess.run([mpiexec, "-n", "2", frame_exe, "run", "lj.fluid", "--backend", "lammps", "--out", str(out),
-                        "--quiet", *args], env=lammps_env(), capture_output=True, text=True, timeout=600)
+                        "--quiet", *args], env=lammps_env(), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-3000:])
     doc = json.loads((out / "summary.json").read_text())
     assert doc["status"] == "complete" and doc["backend"]["name"] == "lammps"
