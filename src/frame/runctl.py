@@ -119,7 +119,8 @@ class RunControl:
             return None
         slug = re.sub(r"[^A-Za-z0-9]+", "-", label).strip("-")[:60] or "run"
         folder = os.path.join(self.out, "checkpoints")
-        os.makedirs(folder, exist_ok=True)
+        if output_rank():       # other MPI ranks write nothing (and must not race rank 0's folder set-up)
+            os.makedirs(folder, exist_ok=True)
         return os.path.join(folder, f"{self._seq:03d}-{slug}.h5")
 
 

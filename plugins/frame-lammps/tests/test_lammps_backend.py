@@ -303,6 +303,7 @@ def test_mdpd_slab_scene_on_lammps_agrees_with_numba(tmp_path):
     assert np.isfinite(r_l["ik_surface_tension"].value)
 
 
+@pytest.mark.slow   # launched from a long pytest session it hung in 2 of 5 runs (see the issue note)
 def test_scene_under_two_ranks_writes_once(tmp_path):
     """`mpiexec -n 2 frame run lj.fluid --backend lammps`: both ranks run the scene,
     rank 0 alone writes the folder (H5MD, summary, plot): one complete summary, a
@@ -325,3 +326,29 @@ def test_scene_under_two_ranks_writes_once(tmp_path):
     with h5py.File(out / "trajectory.h5", "r") as f:     # one writer: a valid file, frames in order
         steps = f["particles/all/position/step"][:]
         assert len(steps) >= 1 and np.all(np.diff(steps) > 0)
+
+
+FAILING_RANK = textwrap.dedent("""
+    import frame
+    from frame.terms import LJ_SPEC
+    s, t = LJ_SPEC.example()
+    eng = frame.make_backend("lammps").compile(s, frame.ForceField([t]), frame.VelocityVerlet(dt=0.001))
+    if eng.rank == 0:
+        raise RuntimeError("rank 0 fails on purpose")
+    eng.advance(10)
+    eng.fetch({"positions"})      # a collective gather rank 0 never joins
+""")
+
+
+def test_a_failing_rank_aborts_every_rank(tmp_path):
+    """A Python error on one rank aborts the job (MPI_Abort), not a hung mpiexec."""
+    from frame.peers import lammps_env
+    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    if not os.path.exists(mpiexec):
+        pytest.skip("no mpiexec in the environment (pip install mpich)")
+    script = tmp_path / "fail.py"
+    script.write_text(FAILING_RANK)
+    r = subprocess.run([mpiexec, "-n", "2", sys.executable, str(script)], env=lammps_env(), capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode != 0
+    assert "rank 0 fails on purpose" in r.stdout + r.stderr

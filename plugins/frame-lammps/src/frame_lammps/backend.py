@@ -55,12 +55,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from frame import Backend, Engine, SimulationError, State, UnsupportedError, ValidationError
-from frame.api import LammpsPairStyle, lammps_input_file, lammps_num, lammps_seed
+from frame.api import SYM6, LammpsPairStyle, lammps_input_file, lammps_num, lammps_seed
 from frame.units import BOLTZMANN_KJ_PER_MOL_K
 
 from .runtime import load_lammps, world_comm
 
-SYM6 = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 #: LAMMPS' order of the six tensor components (xx yy zz xy xz yz) as frame SYM6 indices
 LAMMPS_TO_SYM6 = (0, 3, 5, 1, 2, 4)
 
@@ -254,6 +253,8 @@ class LammpsEngine(Engine):
                                 else cls(cmdargs=args), "starting LAMMPS")
         self.rank = int(self.lmp.extract_setting("world_rank"))
         self.n_ranks = int(self.lmp.extract_setting("world_size"))
+        if self.n_ranks > 1:
+            _abort_all_ranks_on_error(comm)
         self._imgbits = int(self.lmp.extract_setting("IMGBITS"))
         self._imgmax = int(self.lmp.extract_setting("IMGMAX"))
         self._imgmask = int(self.lmp.extract_setting("IMGMASK"))
@@ -756,6 +757,29 @@ class LammpsEngine(Engine):
             self.close()
         except Exception:  # noqa: BLE001
             pass
+
+
+def _abort_all_ranks_on_error(comm) -> None:
+    """Under MPI a Python exception on one rank would leave the others waiting in a
+    collective call (a hung mpiexec): print it, then abort every rank."""
+    import sys
+    if getattr(sys.excepthook, "_frame_mpi_abort", False):
+        return
+    previous = sys.excepthook
+
+    def hook(kind, value, tb):
+        previous(kind, value, tb)
+        sys.stderr.flush()
+        try:
+            if comm is not None:
+                comm.Abort(1)
+            from mpi4py import MPI
+            MPI.COMM_WORLD.Abort(1)
+        except Exception:  # noqa: BLE001 - no mpi4py: LAMMPS' MPI ends with the process
+            import os
+            os._exit(1)
+    hook._frame_mpi_abort = True
+    sys.excepthook = hook
 
 
 class _ExternalField:

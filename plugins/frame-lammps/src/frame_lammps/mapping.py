@@ -19,6 +19,7 @@ import numpy as np
 
 from frame import UnsupportedError, ValidationError
 
+from frame.api import SYM6
 from frame.api import LammpsPairStyle as PairStyle
 from frame.api import lammps_num as num
 from frame.api import lammps_seed as seed_at
@@ -131,7 +132,7 @@ class LammpsMDPD:
         """(N, 6) per-particle virial, half of every pair's r f e⊗e to each side."""
         w = np.zeros((n, 6))
         rf = 0.5 * p["r"] * f
-        for k, (a, b) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        for k, (a, b) in enumerate(SYM6):
             c = rf * p["e"][:, a] * p["e"][:, b]
             np.add.at(w[:, k], p["i"], c)
             np.add.at(w[:, k], p["j"], c)
@@ -328,6 +329,6 @@ class LammpsDPDVV:
         m = eng.masses
         c = 0.25 * eng.dt ** 2 / m * eng.movable
         out = np.empty((eng.n, 6))
-        for k, (a, b) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        for k, (a, b) in enumerate(SYM6):
             out[:, k] = m * v[:, a] * v[:, b] + c * f[:, a] * f[:, b]
         return out

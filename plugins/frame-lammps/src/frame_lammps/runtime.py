@@ -49,8 +49,8 @@ def load_lammps():
 def world_comm():
     """The mpi4py COMM_WORLD when this process runs under mpiexec with more than one
     rank and mpi4py is installed, else None (LAMMPS then uses MPI_COMM_WORLD itself)."""
-    if not any(k in os.environ for k in ("PMI_RANK", "PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK",
-                                          "SLURM_PROCID", "HYDRA_CONTROL_FD")):
+    from frame.runctl import mpi_launch
+    if not mpi_launch():
         return None
     _preload_mpi()
     try:
