@@ -240,16 +240,19 @@ class Thermo(Observable):
 
 
 def drift(t, y) -> tuple[float, float]:
-    """Least-squares slope of y(t) and its standard error."""
+    """Least-squares slope of y(t) and its standard error. Closed form on centred
+    times (slope = Σ t_c y / Σ t_c², intercept = ȳ): the same solution as a
+    least-squares solve, with no BLAS call, so a resumed run reproduces it to the
+    bit whatever the BLAS threading."""
     t = np.asarray(t, float); y = np.asarray(y, float)
     if len(t) < 3:
         return float("nan"), float("nan")
-    A = np.vstack([t - t.mean(), np.ones_like(t)]).T
-    coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
-    dof = len(t) - 2
-    s2 = float(((y - A @ coef) ** 2).sum()) / dof
-    se = np.sqrt(s2 / float(((t - t.mean()) ** 2).sum()))
-    return float(coef[0]), float(se)
+    tc = t - t.mean()
+    stt = float((tc * tc).sum())
+    slope = float((tc * y).sum()) / stt
+    resid = y - (y.mean() + slope * tc)
+    s2 = float((resid * resid).sum()) / (len(t) - 2)
+    return slope, float(np.sqrt(s2 / stt))
 
 
 class Momentum(Observable):
