@@ -35,6 +35,18 @@ import frame
 from frame.peers import lammps_env
 
 
+def _time_plain(lmp, s, steps, warm):
+    """Create the system's atoms in a set-up plain LAMMPS instance, warm up, time ``steps``."""
+    lmp.create_atoms(s.n, list(range(1, s.n + 1)), [1] * s.n, s.positions.ravel().tolist(),
+                     s.velocities.ravel().tolist())
+    lmp.command(f"run {warm}")
+    t0 = time.perf_counter()
+    lmp.command(f"run {steps}")
+    dt = time.perf_counter() - t0
+    lmp.close()
+    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n}
+
+
 def lj_system(ncell):
     pos, L = frame.fcc_lattice(ncell, 0.8442)
     return frame.System(pos, frame.Box(L), velocities=frame.maxwell_boltzmann(np.ones(len(pos)), 1.44, 87287))
@@ -76,14 +88,7 @@ fix 1 all nve
 thermo_style custom step temp pe etotal press
 thermo {every}
 """)
-    lmp.create_atoms(s.n, list(range(1, s.n + 1)), [1] * s.n, s.positions.ravel().tolist(),
-                     s.velocities.ravel().tolist())
-    lmp.command(f"run {warm}")
-    t0 = time.perf_counter()
-    lmp.command(f"run {steps}")
-    dt = time.perf_counter() - t0
-    lmp.close()
-    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n}
+    return _time_plain(lmp, s, steps, warm)
 
 
 def mdpd_system(edge):
@@ -132,14 +137,7 @@ compute pv all pressure NULL virial
 thermo_style custom step temp pe c_pv[1] c_pv[2] c_pv[3]
 thermo {every}
 """)
-    lmp.create_atoms(s.n, list(range(1, s.n + 1)), [1] * s.n, s.positions.ravel().tolist(),
-                     s.velocities.ravel().tolist())
-    lmp.command(f"run {warm}")
-    t0 = time.perf_counter()
-    lmp.command(f"run {steps}")
-    dt = time.perf_counter() - t0
-    lmp.close()
-    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n}
+    return _time_plain(lmp, s, steps, warm)
 
 
 def slit(backend, cells, width, steps, every, warm=20):

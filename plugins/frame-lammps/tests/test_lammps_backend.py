@@ -19,6 +19,14 @@ pytestmark = [pytest.mark.lammps, pytest.mark.skipif(not OK, reason=f"LAMMPS una
 HAVE_MDPD = "mdpd" in frame.get_registry().terms
 
 
+def _mpiexec():
+    """The environment's mpiexec, or skip."""
+    exe = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    if not os.path.exists(exe):
+        pytest.skip("no mpiexec in the environment (pip install mpich)")
+    return exe
+
+
 def _both(system, ff, integ=None, **lammps_opts):
     integ = integ or frame.VelocityVerlet(dt=1e-3)
     a = frame.make_backend("lammps", **lammps_opts).compile(system, ff, integ)
@@ -241,9 +249,7 @@ TWO_RANK = textwrap.dedent("""
 
 def test_two_ranks_equal_one_rank_to_round_off(tmp_path):
     from frame.peers import lammps_env
-    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
-    if not os.path.exists(mpiexec):
-        pytest.skip("no mpiexec in the environment (pip install mpich)")
+    mpiexec = _mpiexec()
     script = tmp_path / "two.py"
     script.write_text(TWO_RANK)
     env = lammps_env()
@@ -308,10 +314,10 @@ def test_scene_under_two_ranks_writes_once(tmp_path):
     """`mpiexec -n 2 frame run lj.fluid --backend lammps`: both ranks run the scene,
     rank 0 alone writes the folder (H5MD, summary, plot): one complete summary, a
     valid trajectory with its frames in order, no RUNNING marker left."""
-    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    mpiexec = _mpiexec()
     frame_exe = os.path.join(os.path.dirname(sys.executable), "frame")
-    if not (os.path.exists(mpiexec) and os.path.exists(frame_exe)):
-        pytest.skip("no mpiexec / frame executable in the environment")
+    if not os.path.exists(frame_exe):
+        pytest.skip("no frame executable in the environment")
     from frame.peers import lammps_env
     out = tmp_path / "two"
     args = ["--set", "n_cells=3", "--set", "n_equil=200", "--set", "n_steps=400"]
@@ -343,9 +349,7 @@ FAILING_RANK = textwrap.dedent("""
 def test_a_failing_rank_aborts_every_rank(tmp_path):
     """A Python error on one rank aborts the job (MPI_Abort), not a hung mpiexec."""
     from frame.peers import lammps_env
-    mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
-    if not os.path.exists(mpiexec):
-        pytest.skip("no mpiexec in the environment (pip install mpich)")
+    mpiexec = _mpiexec()
     script = tmp_path / "fail.py"
     script.write_text(FAILING_RANK)
     r = subprocess.run([mpiexec, "-n", "2", sys.executable, str(script)], env=lammps_env(), capture_output=True,
