@@ -118,6 +118,16 @@ def cmd_show(args):
     print("  ".join(h.ljust(w[k]) if k < 6 else h for k, h in enumerate(head)))
     for r in rows:
         print("  ".join(str(c).ljust(w[k]) if k < 6 else str(c) for k, c in enumerate(r)))
+    if cls.tradeoff_knobs:
+        def end(d):
+            return {"low": "smallest", "high": "largest"}.get(d, repr(d))
+        print("trade-off knobs (most accurate end): " + ", ".join(
+            f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''})"
+            for k, d in cls.tradeoff_knobs.items()))
+        print(f"trade-off metrics: {', '.join(cls.tradeoff_metrics) or 'none'}")
+        refs = getattr(cls, "tradeoff_references", {})
+        if refs:
+            print("analytic references: " + ", ".join(f"{k} = {v}" for k, v in refs.items()))
     return 0
 
 
@@ -165,21 +175,35 @@ def cmd_run(args):
 def cmd_tradeoff(args):
     from .tradeoff import run_tradeoff
     cls = get_registry().scene(args.scene)
-    if "=" not in args.knob:
-        raise FrameError("--knob expects NAME=v1,v2,...")
-    name, vals = args.knob.split("=", 1)
-    values = [cls.parse_value(name, v) for v in vals.split(",") if v.strip()]
-    doc = run_tradeoff(args.scene, name, values, preset=args.preset, overrides=_parse_sets(cls, args.set),
-                       backend=args.backend, out=args.out or f"runs/tradeoff-{args.scene}-{name}",
-                       reference=args.reference, progress=not args.quiet)
-    cols = ["value"] + (["wall_seconds"] if "wall_seconds" in doc["rows"][0] else []) + \
-        ["wall_seconds_per_time_unit", "particle_steps_per_second"] + \
-        sorted(k for k in doc["rows"][0] if k.startswith(("abs_", "deviation_")))
-    print("  ".join(f"{c:>22s}" for c in cols))
-    for r in doc["rows"]:
-        print("  ".join(f"{r.get(c, float('nan')):>22.6g}" if isinstance(r.get(c), (int, float)) else f"{str(r.get(c)):>22s}"
-                        for c in cols))
-    print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['png']}")
+    grid = {}
+    for item in args.knob:
+        if "=" not in item:
+            raise FrameError(f"--knob expects NAME=v1,v2,..., got {item!r}")
+        name, vals = item.split("=", 1)
+        name = name.strip()
+        if name in grid:
+            raise FrameError(f"--knob {name} given twice")
+        grid[name] = [cls.parse_value(name, v.strip()) for v in vals.split(",") if v.strip()]
+    tol = {}
+    for item in args.tolerance or []:
+        if "=" not in item:
+            raise FrameError(f"--tolerance expects METRIC=REL or METRIC=abs:VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        tol[k.strip()] = v.strip()
+    ref = args.reference
+    if ref not in ("best", "extrapolate"):
+        try:
+            ref = float(ref)
+        except ValueError:
+            raise FrameError(f"--reference expects best, extrapolate or a number, got {ref!r}") from None
+    default_out = f"runs/tradeoff-{args.scene}-{'-'.join(grid)}"
+    doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
+                       backend=args.backend, out=args.out or default_out, reference=ref,
+                       reference_metric=args.reference_metric, progress=not args.quiet, seeds=args.seeds,
+                       tolerance=tol, confidence=args.confidence, order=args.order)
+    with open(doc["files"]["md"]) as fh:
+        print(fh.read())
+    print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")
     return 0
 
 
@@ -271,16 +295,29 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--checkpoint-wall", type=_positive_float, default=600.0, metavar="SECONDS",
                    help="checkpoint every SECONDS of wall time in each phase (default: %(default)g)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    t = sub.add_parser("tradeoff", help="cost against error across one knob",
-                       description="Run SCENE once per value of one knob and report each result's deviation "
-                                   "from the most accurate run against the cost (JSON, CSV, PNG).")
+    t = sub.add_parser("tradeoff", help="cost against error across knobs, bias separated from noise",
+                       description="Run SCENE at each value (or grid point) of its declared trade-off knobs, "
+                                   "SEEDS times each, and report each metric's value and deviation from a "
+                                   "reference with errors and a significance flag, the cost, each metric's "
+                                   "Pareto front and, with --tolerance, the cheapest setting that qualifies "
+                                   "(JSON, CSV, Markdown, PNG). `frame show SCENE` lists the knobs.")
     t.add_argument("scene", help="scene name")
-    t.add_argument("--knob", required=True, metavar="NAME=v1,v2,...", help="the knob and its values")
+    t.add_argument("--knob", required=True, action="append", metavar="NAME=v1,v2,...",
+                   help="a declared knob and its values; twice for a grid (e.g. dt x skin)")
+    t.add_argument("--seeds", type=_positive_int, default=1, metavar="K",
+                   help="replicate runs per point (seeds seed, seed+1, ...); K >= 3: errors from the replicates")
+    t.add_argument("--tolerance", action="append", metavar="METRIC=REL|METRIC=abs:VALUE",
+                   help="name the cheapest setting whose deviation is within this tolerance (repeatable)")
+    t.add_argument("--confidence", type=float, default=0.95, help="confidence of flags and bounds (default 0.95)")
+    t.add_argument("--reference", default="best",
+                   help="best (the most accurate run, with its error), extrapolate (fit v0 + a x^p to the "
+                        "exact limit) or an analytic VALUE")
+    t.add_argument("--reference-metric", default=None, help="the metric an analytic --reference VALUE is for")
+    t.add_argument("--order", type=float, default=None, help="fix the order p of the extrapolation")
     t.add_argument("--preset", default="default", help="parameter preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     t.add_argument("--backend", default=None, help="backend")
-    t.add_argument("--reference", type=float, default=None, help="analytic/published reference value")
-    t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOB)")
+    t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOBS)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
     w = sub.add_parser("sweep", help="run scenes over the values of one parameter: one table, one plot",
                        description="Run each SCENE (comma separated) at each value of one parameter and tabulate "

@@ -58,8 +58,10 @@ class Scene:
     """Base class of scenes. Subclasses set ``name``, ``description``,
     ``parameters`` (list of Param), ``presets`` and implement ``execute``.
     ``tradeoff_knobs`` maps knob names to 'low' or 'high' (which end is the
-    most accurate) or, for non-numeric knobs, to the most accurate value, ``tradeoff_metrics`` lists result names compared across
-    knob values."""
+    most accurate) or, for non-numeric knobs, to the most accurate value;
+    ``tradeoff_metrics`` lists result names compared across knob values;
+    ``tradeoff_references`` gives their exact values where physics fixes them
+    (see :mod:`frame.tradeoff`)."""
 
     name = "scene"
     description = ""
@@ -68,6 +70,11 @@ class Scene:
     units = "lj"
     tradeoff_knobs: dict = {}
     tradeoff_metrics: tuple = ()
+    #: knobs that change the statistics, not the cost per time unit (run length)
+    tradeoff_statistical_knobs: tuple = ()
+    #: exact values of metrics where physics fixes them: a number, or the name of the
+    #: scene parameter that holds it (``{"energy_drift": 0.0, "temperature": "kT"}``)
+    tradeoff_references: dict = {}
 
     def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:

@@ -47,7 +47,11 @@ class LJFluid(Scene):
         Param("seed", 1, "", "random seed", low=0, kind=int),
     ]
     presets = {"default": {}, "paper": {"n_cells": 20, "n_equil": 10000, "n_steps": 50000}}
-    tradeoff_knobs = {"dt": "low", "skin": "low", "r_cut": "high"}
+    # n_cells: system size (finite-size effects); n_steps: the statistics themselves
+    tradeoff_knobs = {"dt": "low", "skin": "low", "r_cut": "high", "n_cells": "high", "n_steps": "high"}
+    tradeoff_statistical_knobs = ("n_steps",)
+    # an exact integration conserves the energy: drift and fluctuation are errors themselves
+    tradeoff_references = {"energy_drift": 0.0, "energy_fluctuation": 0.0}
     term_kinds = ("lj_cut_shift",)
     integrator_names = ("langevin", "velocity_verlet")
     tradeoff_metrics = ("energy_drift", "energy_fluctuation", "pressure", "potential_energy", "temperature")

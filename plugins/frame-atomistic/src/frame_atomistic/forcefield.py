@@ -127,8 +127,8 @@ def propane_forcefield(**lj) -> ForceField:
     return ForceField([bond_term(), angle_term(), lj_term_molecular(**lj)])
 
 
-def propane_gold_forcefield(eam_potential: str = "zjw", eam_mode: str = "auto") -> ForceField:
+def propane_gold_forcefield(eam_potential: str = "zjw", eam_mode: str = "auto", r_cut_sigma: float = 2.5) -> ForceField:
     """Propane + Au–CH_x LJ + EAM gold (group ``au``)."""
     from .eam import eam_term
-    return ForceField([bond_term(), angle_term(), lj_term_molecular(gold=True),
+    return ForceField([bond_term(), angle_term(), lj_term_molecular(gold=True, r_cut_sigma=r_cut_sigma),
                        eam_term(eam_potential, group="au", mode=eam_mode)])

@@ -59,6 +59,8 @@ COMMON = [
           "kJ/mol/ps per site at every dt, density differences not resolved at that length); refused above half "
           "the bond stability limit (10.9 fs)", low=0, low_inclusive=False),
     Param("gamma", 2.0, "1/ps", "Langevin friction of the preparation / bath", low=0),
+    Param("r_cut_sigma", 2.5, "sigma", "LJ cut-off of each pair in units of its σ_ij (cut and shifted; the "
+          "thesis' 2.5; a trade-off knob)", low=1.5, high=5.0),
     Param("seed", 1, "", "random seed", low=0, kind=int),
     Param("platform", "CPU", "", "OpenMM platform (Reference, CPU, CUDA, OpenCL)", kind=str),
     Param("precision", "mixed", "", "OpenMM precision (CUDA/OpenCL; CPU is mixed, Reference double)", kind=str,
@@ -152,9 +154,11 @@ class PropaneSlab(_AtomisticScene):
     # precision is a string knob: its most accurate value is named (`frame tradeoff ...
     # --knob precision=mixed,double`; on CPU-only machines use platform Reference for double).
     # n_steps is statistical: the report plots the error bar against the production wall time.
-    tradeoff_knobs = {"dt": "low", "precision": "double", "n_steps": "high"}
+    tradeoff_knobs = {"dt": "low", "precision": "double", "platform": "Reference", "r_cut_sigma": "high",
+                      "n_molecules": "high", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension", "surface_tension_test_area")
+    tradeoff_references = {"energy_drift": 0.0}
     MIN_SAMPLES = 16    # blocking needs >= 2 levels of >= 8 blocks
 
     @classmethod
@@ -180,7 +184,7 @@ class PropaneSlab(_AtomisticScene):
 
     def execute(self, out, progress):
         p = self.params
-        ff = propane_forcefield()
+        ff = propane_forcefield(r_cut_sigma=self.params["r_cut_sigma"])
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "propane slab prep")
         Lz = float(system.box.lengths[2])
         h = p["n_molecules"] / (molecules_per_nm3(p["start_density"]) * p["lateral"] ** 2)
@@ -325,7 +329,8 @@ class PropaneViscosity(_AtomisticScene):
     presets = {"default": {},
                "paper": {"n_molecules": 3000, "n_equil": 50000, "n_transient": 20000, "n_steps": 1000000,
                          "amplitude": 0.04}}
-    tradeoff_knobs = {"dt": "low", "amplitude": "low"}
+    tradeoff_knobs = {"dt": "low", "amplitude": "low", "r_cut_sigma": "high", "n_steps": "high"}
+    tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("viscosity",)
 
     def build_system(self):
@@ -340,7 +345,7 @@ class PropaneViscosity(_AtomisticScene):
 
     def execute(self, out, progress):
         p = self.params
-        ff = propane_forcefield()
+        ff = propane_forcefield(r_cut_sigma=self.params["r_cut_sigma"])
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "propane viscosity prep")
         integ = CosineShear(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], amplitude=p["amplitude"],
                             group="propane", seed=p["seed"] + 1)
@@ -421,7 +426,7 @@ class PropaneGoldSlit(_AtomisticScene):
     ]
     presets = {"default": {},
                "paper": {"cells": 42, "width": 20.4, "n_equil": 100000, "n_steps": 1000000, "bin_width": 0.025}}
-    tradeoff_knobs = {"dt": "low"}
+    tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high"}
     tradeoff_metrics = ("layer_spacing", "first_layer_density_ratio")
 
     def build_system(self):
@@ -433,7 +438,7 @@ class PropaneGoldSlit(_AtomisticScene):
 
     def execute(self, out, progress):
         p = self.params
-        ff = propane_gold_forcefield(eam_mode=p["eam_mode"])
+        ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "slit prep",
                                        group="all", fixed="au_fixed")
         Lz = float(system.box.lengths[2])

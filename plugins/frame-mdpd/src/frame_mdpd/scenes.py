@@ -60,7 +60,10 @@ VIRIAL_REASON = {
 
 class MDPDScene(Scene):
     units = "dpd"
-    tradeoff_knobs = {"dt": "low", "lam": "low", "skin": "low"}
+    tradeoff_knobs = {"dt": "low", "lam": "low", "skin": "low", "n_steps": "high"}
+    tradeoff_statistical_knobs = ("n_steps",)
+    # DPD-VV samples k_BT exactly only as dt -> 0 (it heats at large dt)
+    tradeoff_references = {"temperature": "kT"}
     term_kinds = ("mdpd",)
     integrator_names = ("dpd_vv",)
 
@@ -266,6 +269,7 @@ class MDPDSlab(MDPDScene):
                   Param("n_steps", 3000, "", "production steps", low=10, kind=int)] + COMMON
     presets = {"default": {},
                "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000}}
+    tradeoff_knobs = {**MDPDScene.tradeoff_knobs, "L_xy": "high"}   # L_xy: finite-size effects
     tradeoff_metrics = ("surface_tension", "surface_tension_all", "surface_tension_conservative",
                         "test_area_surface_tension", "p_zz_minus_vapour", "p_zz_minus_vapour_all",
                         "p_zz_minus_vapour_conservative", "temperature", "liquid_density", "pressure")
