@@ -26,7 +26,7 @@ facing the liquid are dynamic and Langevin-thermostatted.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -158,6 +158,26 @@ def pack_propane(region_lo, region_hi, box, n_molecules: int | None = None, dens
         "min_distance and minimise the energy before dynamics")
 
 
+def flat_monolayer(x_range, Ly: float, z_surface: float, side: int, density: float, rng,
+                   distance: float = 0.37) -> np.ndarray:
+    """Flat propane molecules (n, 3, 3) [nm] on a square grid over x in ``x_range`` and
+    y in [0, Ly), their plane ``distance`` [nm] (the Au–CH minimum, 2^(1/6) σ) from
+    the surface atoms at ``z_surface`` on the ``side`` (+1: above, -1: below), at
+    ``density`` [molecules/nm²], random in-plane orientations."""
+    body = propane_molecule() - propane_molecule().mean(0)
+    x0, x1 = float(x_range[0]), float(x_range[1])
+    n = max(1, int(round(density * (x1 - x0) * Ly)))
+    nx = max(1, int(round(np.sqrt(n * (x1 - x0) / Ly))))
+    ny = int(np.ceil(n / nx))
+    g = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij"), -1).reshape(-1, 2)[:n]
+    c = np.column_stack([x0 + (g[:, 0] + 0.5) * (x1 - x0) / nx, (g[:, 1] + 0.5) * Ly / ny,
+                         np.full(len(g), z_surface + side * distance)])
+    ang = rng.uniform(0, 2 * np.pi, len(g))
+    R = np.zeros((len(g), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = np.cos(ang), -np.sin(ang), np.sin(ang), np.cos(ang), 1
+    return c[:, None, :] + np.einsum("mab,sb->msa", R, body)
+
+
 @dataclass
 class Assembly:
     """A built configuration: gold positions [nm] with layer index, propane sites [nm], box [nm]."""
@@ -168,6 +188,8 @@ class Assembly:
     gold_fixed: np.ndarray      # (M,) bool
     propane: np.ndarray         # (3 n, 3) nm
     info: dict
+    #: extra site groups, indices into ``propane`` (e.g. reservoir, monolayer, propane_fixed)
+    groups: dict = field(default_factory=dict)
 
 
 def propane_gold_slit(size=(8, 8), b: float = 4.0, layers: int = 4, fixed_layers: int = 2, a: float = 4.08,
@@ -204,19 +226,10 @@ def propane_gold_slit(size=(8, 8), b: float = 4.0, layers: int = 4, fixed_layers
     pieces = []
     info = {"b": b, "surface_z": (surf_bot, surf_top), "layer_spacing_gold": dz, "prewet": prewet}
     if prewet:
-        body = propane_molecule() - propane_molecule().mean(0)
         rng = np.random.default_rng(seed + 7)
-        nmono = max(1, int(round(monolayer_density * Lx * Ly)))
-        nside = int(np.ceil(np.sqrt(nmono)))
         for zs, sgn in ((surf_bot, 1), (surf_top, -1)):
-            g = np.stack(np.meshgrid(np.arange(nside), np.arange(nside), indexing="ij"), -1).reshape(-1, 2)[:nmono]
-            c = np.column_stack([(g[:, 0] + 0.5) * Lx / nside, (g[:, 1] + 0.5) * Ly / nside,
-                                 np.full(len(g), zs + sgn * 0.37)])
-            ang = rng.uniform(0, 2 * np.pi, len(g))
-            R = np.zeros((len(g), 3, 3)); R[:, 0, 0] = np.cos(ang); R[:, 0, 1] = -np.sin(ang)
-            R[:, 1, 0] = np.sin(ang); R[:, 1, 1] = np.cos(ang); R[:, 2, 2] = 1.0
-            pieces.append((c[:, None, :] + np.einsum("mab,sb->msa", R, body)).reshape(-1, 3))
-        info["n_monolayer"] = 2 * nmono
+            pieces.append(flat_monolayer((0.0, Lx), Ly, zs, sgn, monolayer_density, rng).reshape(-1, 3))
+        info["n_monolayer"] = sum(len(q) for q in pieces) // 3
     gap = 0.30 + (0.45 if prewet else 0.0)
     lo = np.array([0.0, 0.0, surf_bot + gap])
     hi = np.array([Lx, Ly, surf_top - gap])
@@ -227,21 +240,117 @@ def propane_gold_slit(size=(8, 8), b: float = 4.0, layers: int = 4, fixed_layers
     return Assembly(box, gold, layer, fixed, prop, info)
 
 
+#: closest approach of the first adsorbed propane layer to the Au surface plane [nm] and the
+#: layer thickness: a slit needs room for one such layer on each wall and liquid between them
+FIRST_LAYER_NM = 0.37
+LAYER_THICKNESS_NM = 0.45
+
+
+def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 8.0,
+                         reservoir_length: float = 6.0, reservoir_height: float | None = None, layers: int = 4,
+                         fixed_layers: int = 2, a: float = 4.08, density: float = 615.0, prewet: bool = False,
+                         monolayer_density: float = 2.2, fixed_end: float = 3.5, vacuum: float = 2.0,
+                         seed: int = 1, min_distance: float = 0.25) -> Assembly:
+    """Slit + reservoir of the capillary filling (spec/atomistic.md section 5), closed-slit start.
+
+    Axes: x along the slit (the filling direction; non-periodic in the model, a
+    vacuum of ``vacuum`` [nm] at both ends of the periodic box, more than every
+    cut-off), y periodic (``cells_y`` Au(100) cells, a/√2 each), z across the
+    gap (periodic: the reservoir spans the whole height). Two Au(100) walls of
+    ``layers`` layers (the ``fixed_layers`` farthest from the gap fixed) face
+    each other across ``b`` [nm] (surface atom planes) for x in [0, L_s), L_s =
+    ``slit_length`` rounded to whole cells. The reservoir is a propane block at
+    ``density`` [kg/m³] over x in [-``reservoir_length``, -0.3) and the whole
+    height ``reservoir_height`` (default: b + both walls + 2 nm), pressed against
+    the slit's entrance plane x = 0, which it does not cross: the slit is empty
+    (dry) or holds one flat monolayer per wall (``prewet``), whose molecules
+    within ``fixed_end`` [nm] of the far end x = L_s are fixed.
+
+    ``info`` holds the geometry (entrance x, far end, surfaces, z centre, the
+    reservoir's volume) and ``groups`` the site groups reservoir, monolayer,
+    propane_fixed. Refused: a slit narrower than the first adsorbed layers
+    plus liquid between them; a reservoir holding less liquid than the slit takes.
+    """
+    need = 2 * (FIRST_LAYER_NM + LAYER_THICKNESS_NM) + (2 * LAYER_THICKNESS_NM if prewet else 0.0)
+    if b < need:
+        raise ValidationError(f"slit width b = {b} nm is narrower than the first adsorbed layers and a liquid "
+                              f"between them ({need:.2f} nm{' with the pre-wetting monolayers' if prewet else ''})")
+    if fixed_end < 0 or (prewet and fixed_end >= slit_length):
+        raise ValidationError(f"fixed_end = {fixed_end} nm must lie in [0, slit_length = {slit_length} nm)")
+    cell = a / 10.0 / np.sqrt(2.0)          # Au(100) surface cell [nm]
+    nx = max(1, int(round(slit_length / cell)))
+    slab = gold_slab((nx, cells_y), layers, a)
+    xg = slab.positions / 10.0
+    Ls, Ly = np.diag(slab.cell.array)[:2] / 10.0
+    tags = slab.get_tags()
+    xg[:, 2] -= xg[:, 2].min()
+    thick = (layers - 1) * a / 20.0
+    H = b + 2 * thick + 2.0 if reservoir_height is None else float(reservoir_height)
+    if H < b + 2 * thick + 0.6:
+        raise ValidationError(f"reservoir_height = {H} nm must exceed the slit assembly (b + walls = "
+                              f"{b + 2 * thick:.2f} nm) by at least 0.6 nm")
+    zc = H / 2
+    s_bot, s_top = zc - b / 2, zc + b / 2
+    bot = xg.copy(); bot[:, 2] = s_bot - thick + xg[:, 2]          # surface (top tag) at s_bot
+    top = xg.copy(); top[:, 2] = s_top + thick - xg[:, 2]          # mirrored: surface at s_top
+    layer = np.concatenate([layers - tags, layers - tags])          # layers-1 faces the gap
+    x_lo = -float(reservoir_length)
+    shift = vacuum - x_lo                                           # box coordinates: x + shift
+    Lx = shift + Ls + vacuum
+    gold = np.vstack([bot, top])
+    gold[:, 0] += shift
+    box = np.array([Lx, Ly, H])
+    fixed = layer < fixed_layers
+    slit_volume = Ls * Ly * b
+    res_volume = (reservoir_length - 0.3) * Ly * H
+    if res_volume < 1.5 * slit_volume:
+        raise ValidationError(f"the reservoir ({res_volume:.1f} nm³) is too small to feed the rise into the slit "
+                              f"({slit_volume:.1f} nm³): make reservoir_length at least "
+                              f"{1.5 * slit_volume / (Ly * H) + 0.3:.1f} nm")
+    rng = np.random.default_rng(seed + 7)
+    mono = []
+    if prewet:
+        for zs, sgn in ((s_bot, 1), (s_top, -1)):
+            mono.append(flat_monolayer((shift, shift + Ls), Ly, zs, sgn, monolayer_density, rng))
+    mono = np.concatenate(mono) if mono else np.zeros((0, 3, 3))
+    lo = np.array([shift + x_lo, 0.0, 0.0])
+    hi = np.array([shift - 0.3, Ly, H])
+    res = pack_propane(lo, hi, box, density=density, avoid=np.vstack([gold, mono.reshape(-1, 3)]),
+                       min_distance=min_distance, seed=seed, periodic=(False, True, True))
+    prop = np.vstack([mono.reshape(-1, 3), res])
+    n_mono, n_res = len(mono), len(res) // 3
+    mol_fixed = np.zeros(n_mono + n_res, bool)
+    if prewet:
+        mol_fixed[:n_mono] = mono[:, 1, 0] > shift + Ls - fixed_end
+    sites = np.arange(3 * (n_mono + n_res))
+    groups = {"monolayer": sites[: 3 * n_mono], "reservoir": sites[3 * n_mono:],
+              "propane_fixed": sites[np.repeat(mol_fixed, 3)]}
+    info = {"b": b, "slit_length": float(Ls), "entrance_x": float(shift), "far_end_x": float(shift + Ls),
+            "surface_z": (float(s_bot), float(s_top)), "z_centre": float(zc), "wall_thickness": float(thick),
+            "reservoir_x": (float(shift + x_lo), float(shift - 0.3)), "reservoir_height": float(H),
+            "reservoir_volume": float(res_volume), "slit_volume": float(slit_volume), "prewet": prewet,
+            "n_monolayer": int(n_mono), "n_fixed_molecules": int(mol_fixed.sum()), "n_reservoir": int(n_res),
+            "n_molecules": int(n_mono + n_res), "density": density, "fixed_end": fixed_end}
+    return Assembly(box, gold, layer, fixed, prop, info, groups)
+
+
 def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=None, thermostat_layers=None,
-              temperature: float | None = None, seed: int = 1) -> frame.System:
+              temperature: float | None = None, seed: int = 1, propane_groups: dict | None = None) -> frame.System:
     """A frame System (units ``openmm``) of gold and/or propane.
 
     ``gold``: ASE Atoms (Å; the slab's cell is the box unless ``box`` is given,
     ASE layer tags give the layers, tag 1 = top) or an (M, 3) array [nm];
     or an :class:`Assembly` as first argument. ``propane``: (3 n, 3) sites [nm]
     in CH3, CH2, CH3 order. ``gold_fixed``: bool mask of fixed gold atoms
-    (default none). ``temperature`` [K]: Maxwell–Boltzmann velocities of all
-    non-fixed particles.
+    (default none). ``propane_groups``: extra groups of propane sites (indices
+    into ``propane``); ``propane_fixed`` among them is held, and ``held`` is
+    then au_fixed ∪ propane_fixed. ``temperature`` [K]: Maxwell–Boltzmann
+    velocities of all non-held particles.
     """
     if isinstance(gold, Assembly):
         asm = gold
         return to_system(asm.gold, asm.propane, asm.box, asm.gold_fixed, asm.gold_layer,
-                         temperature=temperature, seed=seed)
+                         temperature=temperature, seed=seed, propane_groups=asm.groups)
     if gold is not None and hasattr(gold, "get_positions"):
         atoms = gold
         if box is None:
@@ -272,13 +381,21 @@ def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=Non
     gidx = 3 * n_mol + np.arange(ng)
     fixed = np.zeros(ng, bool) if gold_fixed is None else np.asarray(gold_fixed, bool)
     groups = {"propane": np.arange(3 * n_mol), "au": gidx, "au_fixed": gidx[fixed], "au_thermostat": gidx[~fixed]}
+    for k, idx in (propane_groups or {}).items():
+        idx = np.asarray(idx, int)
+        if len(idx) and (idx.min() < 0 or idx.max() >= 3 * n_mol):
+            raise ValidationError(f"to_system: propane group {k!r} indexes beyond the {3 * n_mol} propane sites")
+        groups[k] = idx
+    held = np.union1d(gidx[fixed], groups.get("propane_fixed", np.zeros(0, int))).astype(int)
+    if "propane_fixed" in groups:
+        groups["held"] = held
     b = frame.Box(np.asarray(box, float), [True, True, True])
     wrapped, images = b.wrap(pos)
     vel = np.zeros_like(pos)
     if temperature:
         kT = frame.units.BOLTZMANN_KJ_PER_MOL_K * temperature
         movable = np.ones(len(pos), bool)
-        movable[gidx[fixed]] = False
+        movable[held] = False
         vel[movable] = frame.maxwell_boltzmann(masses[movable], kT, seed)
     arrays = {}
     if gold_layer is not None and ng:

@@ -419,6 +419,10 @@ class PropaneGoldSlit(_AtomisticScene):
               choices=("dry", "prewet")),
         Param("eam_mode", "auto", "", "EAM as analytic ZJW expressions or tables", kind=str,
               choices=("auto", "analytic", "table")),
+        Param("gold", "eam", "", "eam: dynamic EAM gold, inner layers a Langevin heat bath (spec); frozen: every "
+              "gold atom fixed at its fcc site, no EAM, the propane–gold LJ kept and no heat bath (the cheap "
+              "model: `frame tradeoff ... --knob gold=eam,frozen` measures what it changes)", kind=str,
+              choices=("eam", "frozen")),
         Param("n_equil", 2000, "", "Langevin preparation steps (all movable particles)", low=0, kind=int),
         Param("n_steps", 4000, "", "production steps (gold bath only, propane NVE)", low=10, kind=int),
         Param("sample_every", 50, "", "sampling interval [steps]", low=1, kind=int),
@@ -426,7 +430,7 @@ class PropaneGoldSlit(_AtomisticScene):
     ]
     presets = {"default": {},
                "paper": {"cells": 42, "width": 20.4, "n_equil": 100000, "n_steps": 1000000, "bin_width": 0.025}}
-    tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high"}
+    tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high", "gold": "eam"}
     tradeoff_metrics = ("layer_spacing", "first_layer_density_ratio")
 
     def build_system(self):
@@ -438,13 +442,21 @@ class PropaneGoldSlit(_AtomisticScene):
 
     def execute(self, out, progress):
         p = self.params
-        ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
+        frozen = p["gold"] == "frozen"
+        if frozen:   # no EAM: gold is a fixed lattice that only the propane–gold LJ sees
+            ff = propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
+        else:
+            ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
+        held = "au" if frozen else "au_fixed"
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "slit prep",
-                                       group="all", fixed="au_fixed")
+                                       group="all", fixed=held)
         Lz = float(system.box.lengths[2])
         prof = DensityProfile(every=p["sample_every"], group="propane", bins=int(round(Lz / p["bin_width"])))
-        bath = frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], group="au_thermostat",
-                              fixed="au_fixed", seed=p["seed"] + 2)
+        if frozen:   # propane NVE against a rigid wall: no heat bath at all
+            bath = frame.VelocityVerlet(dt=p["dt"] * 1e-3, fixed="au")
+        else:
+            bath = frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], group="au_thermostat",
+                                  fixed="au_fixed", seed=p["seed"] + 2)
         sim = frame.Simulation(system, ff, bath, backend=self.make_backend(), observables=[prof],
                                progress=progress, label="slit production", **self.trajectory(out))
         sim.run(p["n_steps"])
