@@ -60,8 +60,8 @@ tests/test_plugin_api.py is the full version)
 """
 from __future__ import annotations
 
-__all__ = ["REQUIREMENTS", "SYM6", "State", "sym6_to_3x3", "build_verlet_list", "min_image", "add_pair_virial",
-           "box_scalars", "gather_rows", "min_image_delta", "scatter_add_rows", "vv_first_half", "vv_second_half",
+__all__ = ["REQUIREMENTS", "SYM6", "advance_time", "State", "sym6_to_3x3", "build_verlet_list", "min_image",
+           "add_pair_virial", "box_scalars", "gather_rows", "min_image_delta", "scatter_add_rows", "vv_first_half", "vv_second_half",
            "PairHistory", "gaussian", "gaussian_np", "uniform", "NeighborList", "ForceContext",
            "IntegratorContext", "TermImplementation", "IntegratorImplementation", "declared_quantities",
            "LammpsPairStyle", "lammps_num", "lammps_seed", "lammps_type_pairs", "lammps_input_file"]
@@ -70,7 +70,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .backends.base import REQUIREMENTS, SYM6, State, sym6_to_3x3  # noqa: F401  (public)
+from .backends.base import REQUIREMENTS, SYM6, State, advance_time, sym6_to_3x3  # noqa: F401  (public)
 from .backends.neighbors import build_verlet_list, min_image  # noqa: F401
 from .backends.numba_kernels import (add_pair_virial, box_scalars, gather_rows, min_image_delta,  # noqa: F401
                                      scatter_add_rows, vv_first_half, vv_second_half)

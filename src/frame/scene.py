@@ -75,6 +75,9 @@ class Scene:
     #: exact values of metrics where physics fixes them: a number, or the name of the
     #: scene parameter that holds it (``{"energy_drift": 0.0, "temperature": "kT"}``)
     tradeoff_references: dict = {}
+    #: the trade-off report's cost axis: None (wall seconds per simulated time unit of the
+    #: production phase) or a performance key such as "total_wall_seconds"
+    tradeoff_cost: str | None = None
 
     def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:

@@ -6,10 +6,10 @@ value (or per point of a grid of knobs, ``grid={"dt": [...], "skin": [...]}``),
 scene:
 
 - the **value with its statistical error**. One run: the scene's own error
-  (block averages), treated as exact in its degrees of freedom. ``seeds >= 3``:
+  (block averages), treated as exact in its degrees of freedom. ``seeds >= 2``:
   the standard error of the replicate mean, ``s/sqrt(K)``, with K - 1 degrees
-  of freedom (the block errors are reported beside it, ``<m>_error_blocks``).
-  Two seeds: the block errors combined, ``sqrt(sum e_i^2)/K``.
+  of freedom (Student t; the block errors combined are reported beside it,
+  ``<m>_error_blocks``, and a note says where they underestimate the spread).
 - the **deviation from a reference** with its combined error
   ``sqrt(e^2 + e_ref^2)`` (Welch–Satterthwaite degrees of freedom) and a
   **significance flag**: ``|dev| > t_{(1+c)/2, dof} * err`` at confidence c
@@ -25,7 +25,9 @@ scene:
   the report).
 - the **cost**: wall seconds per simulated time unit (the production phase as
   the scene reports it) and particle-steps per second; for a statistical knob
-  (``tradeoff_statistical_knobs``, e.g. ``n_steps``) the production wall time.
+  (``tradeoff_statistical_knobs``, e.g. ``n_steps``) the production wall time;
+  for scenes that declare ``tradeoff_cost = "total_wall_seconds"`` (a knob that
+  sets the amount of work, e.g. a packing's step budget) the whole run's.
 
 With ``tolerance={"surface_tension": 0.05}`` (relative; ``("abs", 1e-4)`` for
 an absolute bound, which a metric whose reference is 0 needs) a setting
@@ -86,10 +88,13 @@ def one_sided(confidence: float, dof: float) -> float:
 def replicate_statistics(values, errors):
     """Mean of K replicate values and its standard error.
 
-    Returns ``(mean, error, dof, error_blocks, error_replicates)``: K >= 3 uses
-    the replicate spread ``s/sqrt(K)`` (dof K - 1); otherwise the runs' own
-    errors combined, ``sqrt(sum e_i^2)/K`` (dof inf), or with two runs and no
-    own errors the spread (dof 1). Unknown errors are NaN.
+    Returns ``(mean, error, dof, error_blocks, error_replicates)``: K >= 2 uses
+    the replicate spread ``s/sqrt(K)`` (dof K - 1: Student t, so two seeds give
+    wide bounds; use three or more); one run its own error (dof inf). The runs'
+    own errors combined, ``sqrt(sum e_i^2)/K``, are returned beside: where they
+    are much smaller than the spread, the scene's block errors miss run-to-run
+    scatter (e.g. the energy an NVE run inherits from its thermostatted start).
+    Unknown errors are NaN.
     """
     v = np.asarray(values, float)
     e = np.asarray([np.nan if x is None else x for x in errors], float)
@@ -97,7 +102,7 @@ def replicate_statistics(values, errors):
     mean = float(v.mean())
     blocks = float(np.sqrt(np.sum(e ** 2)) / k) if np.all(np.isfinite(e)) else math.nan
     reps = float(v.std(ddof=1) / np.sqrt(k)) if k >= 2 else math.nan
-    if k >= 3 or (k == 2 and not np.isfinite(blocks)):
+    if k >= 2:
         return mean, reps, k - 1, blocks, reps
     return mean, blocks, math.inf, blocks, reps
 
@@ -251,6 +256,9 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
             raise ValidationError(f"extrapolation in {ek!r} needs positive values")
     base = {**cls.presets.get(preset, {}), **(overrides or {})}
     seed0 = int(base.get("seed", params["seed"].default)) if "seed" in params else None
+    # the cost axis: the scene's choice (a knob that sets the amount of work, e.g. a packing's step
+    # budget, is judged by the whole run's wall time), else per simulated time unit
+    cost_key = getattr(cls, "tradeoff_cost", None) or ("wall_seconds" if statistical else "wall_seconds_per_time_unit")
     points = [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
     if out is not None:
         os.makedirs(out, exist_ok=True)
@@ -282,7 +290,8 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
         for key in ("wall_seconds_per_time_unit", "particle_steps_per_second", "wall_seconds"):
             vals = [p.get(key) for p in perfs if p.get(key) is not None]
             row[key] = float(np.mean(vals)) if vals else None
-        row["cost"] = row["wall_seconds"] if statistical else row["wall_seconds_per_time_unit"]
+        row["total_wall_seconds"] = float(np.mean([r.performance.get("total_wall_seconds", np.nan) for r in runs]))
+        row["cost"] = row[cost_key]
         for m in metrics:
             got = [r[m] for r in runs if m in r and np.ndim(r[m].value) == 0]
             if len(got) != len(runs):
@@ -330,6 +339,15 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                        "error": ref_row[m + "_error"], "dof": ref_row[m + "_dof"], "is_row": True}
         if m not in refs:
             notes.append(f"{m}: no reference (the most accurate run {ref_label} failed or lacks it)")
+    if seeds > 1:
+        for m in metrics:
+            ratio = [r[m + "_error_replicates"] / r[m + "_error_blocks"] for r in rows
+                     if r.get(m + "_error_blocks") and np.isfinite(r.get(m + "_error_blocks", np.nan))
+                     and r[m + "_error_blocks"] > 0 and np.isfinite(r.get(m + "_error_replicates", np.nan))]
+            if len(ratio) >= 2 and float(np.exp(np.mean(np.log(np.maximum(ratio, 1e-300))))) > 2:
+                notes.append(f"{m}: the replicate spread is {np.exp(np.mean(np.log(ratio))):.3g}× the runs' own "
+                             f"(block) errors (geometric mean over the points): the block errors miss run-to-run "
+                             f"scatter, so one run's error bar would understate the noise")
     if mode == "extrapolate":
         notes.append("the extrapolated reference is fitted to the same runs it is compared with; that "
                      "correlation is not propagated into the deviation errors")
@@ -363,7 +381,7 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
            "most_accurate": best[next(iter(grid))] if len(grid) == 1 else dict(best),
            "most_accurate_label": ref_label, "reference_mode": mode,
            "references": {m: {k: v for k, v in ref.items() if k != "is_row"} for m, ref in refs.items()},
-           "statistical": bool(statistical), "decision": decision, "notes": notes, "rows": rows,
+           "statistical": bool(statistical), "cost_measure": cost_key, "decision": decision, "notes": notes, "rows": rows,
            "versions": versions()}
     if len(grid) == 1:
         doc["knob"] = next(iter(grid))
@@ -436,6 +454,10 @@ def _decide(rows, refs, tol, ref_row, confidence) -> dict:
     return doc
 
 
+COST_NAMES = {"wall_seconds_per_time_unit": "cost [wall s / time unit]", "wall_seconds": "production wall [s]",
+              "total_wall_seconds": "cost [wall s per run]"}
+
+
 def _fmt(x, e=None) -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "–"
@@ -449,7 +471,7 @@ def markdown_table(doc: dict) -> str:
     rows = doc["rows"]
     metrics = [m for m in doc["references"]] or []
     knobs = list(doc["knobs"])
-    cost_name = "production wall [s]" if doc["statistical"] else "cost [wall s / time unit]"
+    cost_name = COST_NAMES.get(doc["cost_measure"], doc["cost_measure"])
     ref_cost = next((r.get("cost") for r in rows if r["label"] == doc["most_accurate_label"] and "failed" not in r),
                     None)
     head = knobs + [cost_name, "× cheaper"] + [f"{m} [{next((r['unit_' + m] for r in rows if 'unit_' + m in r), '')}]"
@@ -547,7 +569,7 @@ def _plot(doc, metrics, path):
             bx.axhline(d["bound"], color="tab:green", ls="--", lw=0.8, label="tolerance")
         bx.set_xscale("log")
         bx.set_ylim(bottom=0)
-        bx.set_xlabel("cost [wall s per time unit]")
+        bx.set_xlabel(COST_NAMES.get(doc["cost_measure"], doc["cost_measure"]))
         bx.set_ylabel(f"|Δ{m}|")
         bx.legend(fontsize=6)
     if failed:

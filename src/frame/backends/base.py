@@ -70,6 +70,18 @@ class State:
         return np.einsum("i,ia,ib->ab", self.masses, self.velocities, self.velocities)
 
 
+def advance_time(t: float, dt: float, n: int) -> float:
+    """``t`` advanced by ``n`` steps of ``dt``, added one step at a time.
+
+    The sum is then independent of how a run is cut into chunks (``t + 3 dt``
+    is not ``(t + dt) + 2 dt`` in floating point) and of where a checkpoint
+    split it, so a resumed run has the same times to the bit (the numba
+    engine adds dt per step as well)."""
+    for _ in range(int(n)):
+        t += dt
+    return t
+
+
 #: order of the six components of a symmetric tensor in per-particle arrays
 SYM6 = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import UnsupportedError, ValidationError
-from .base import Backend, Engine, State, readonly, resolve_registry
+from .base import Backend, Engine, State, advance_time, readonly, resolve_registry
 
 
 def _mm():
@@ -177,7 +177,7 @@ class OpenMMEngine(Engine):
                 f"for the forces, or overlapping particles. Reduce dt or relax the start.",
                 step=self.step + int(n), quantity="positions") from exc
         self.step += int(n)
-        self.time += int(n) * self.integrator.dt
+        self.time = advance_time(self.time, self.integrator.dt, n)
         self._cache = None
 
     def _get(self, positions=True, velocities=True, forces=False, energy=False):

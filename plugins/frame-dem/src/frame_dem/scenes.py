@@ -56,7 +56,9 @@ class PackingScene(Scene):
     # the default preset caps step 3 at 40 000 steps (about a minute here; at f = 0.60 Z is then still rising,
     # which the summary and stderr say); paper: 10^5 particles, cap 640 000
     presets = {"default": {"n_contact_max": 40000}, "paper": {"n_particles": 100_000, "n_contact_max": 640000}}
-    tradeoff_knobs = {"ds": "low", "n_contact": "high", "contact_tolerance": "low", "n_particles": "high"}
+    tradeoff_knobs = {"ds": "low", "n_contact": "high", "n_contact_max": "high", "contact_tolerance": "low",
+                      "n_particles": "high"}
+    tradeoff_cost = "total_wall_seconds"   # the knobs set the work of one packing, not a rate
     term_kinds = ("dem_repulsion", "dem_contact")
     integrator_names = ("dem_overdamped", "dem_damped")
 

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frame import Backend, Engine, SimulationError, State, UnsupportedError, ValidationError
-from frame.api import SYM6, LammpsPairStyle, lammps_input_file, lammps_num, lammps_seed
+from frame.api import SYM6, LammpsPairStyle, advance_time, lammps_input_file, lammps_num, lammps_seed
 from frame.units import BOLTZMANN_KJ_PER_MOL_K
 
 from .runtime import load_lammps, world_comm
@@ -544,7 +544,7 @@ class LammpsEngine(Engine):
             return
         self._run(n)
         self.step += int(n)
-        self.time += int(n) * self.dt
+        self.time = advance_time(self.time, self.dt, n)
 
     def _raw(self):
         return self.gather("x"), self.gather("v")
