@@ -25,6 +25,7 @@ from .contact_angle import (
     generalized_eggers_theta,
     generalized_eggers_theta_cubed,
 )
+from .meniscus import circle_contact_angle, fit_circle, interface_positions
 from .imbibition import (
     ImbibitionResult,
     inertial_early,
@@ -64,6 +65,7 @@ __all__ = [
     "ImbibitionResult", "inertial_early", "inertial_imbibition", "inertial_speed", "linear_slip_length",
     "lucas_washburn", "lucas_washburn_velocity", "modified_lucas_washburn", "modified_lucas_washburn_linear",
     "ohnesorge", "slip_constant_i", "tau_meniscus", "tau_viscous",
+    "circle_contact_angle", "fit_circle", "interface_positions",
     "DisjoiningPressureResult", "GapScanResult", "LayeredProfile", "MeniscusResult",
     "disjoining_pressure_from_profile", "fermi_step", "fit_layered_profile", "scan_gap_widths",
     "similarity_profile", "similarity_scales", "solve_meniscus", "static_meniscus_angle", "thin_film_profile",
