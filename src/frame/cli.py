@@ -200,7 +200,7 @@ def cmd_tradeoff(args):
     doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
                        backend=args.backend, out=args.out or default_out, reference=ref,
                        reference_metric=args.reference_metric, progress=not args.quiet, seeds=args.seeds,
-                       tolerance=tol, confidence=args.confidence, order=args.order)
+                       tolerance=tol, confidence=args.confidence, order=args.order, log=sys.stderr)
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
     print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")

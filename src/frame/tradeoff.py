@@ -195,10 +195,12 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                  overrides: dict | None = None, backend=None, out: str = "runs/tradeoff",
                  reference="best", reference_metric: str | None = None, progress: bool = False, *,
                  grid: dict | None = None, seeds: int = 1, tolerance: dict | None = None,
-                 confidence: float = CONFIDENCE, order: float | None = None, plot: bool = True) -> dict:
+                 confidence: float = CONFIDENCE, order: float | None = None, plot: bool = True,
+                 log=None) -> dict:
     """Run the trade-off report (see the module docstring); returns the report as a dict.
 
-    ``out=None`` runs without writing anything (each scene run, too); ``plot=False`` skips the PNG."""
+    ``out=None`` runs without writing anything (each scene run, too); ``plot=False`` skips the PNG;
+    ``log`` (a text stream, e.g. sys.stderr) gets one line per run: which, and how it ended."""
     from .scene import versions
     cls = get_registry().scene(scene_name)
     params = {p.name: p for p in cls.parameters}
@@ -274,12 +276,20 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                 kw["seed"] = seed0 + s
             where = None if out is None else \
                 os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
+            n_done = len(rows) * seeds + s + 1
             try:
                 sc = cls(preset=preset, backend=backend, **kw)
                 runs.append(sc.run(out=where, progress=progress, overwrite=True))
             except (SimulationError, ValidationError) as exc:  # the stability edge: a row that says why
                 failure = exc
+                if log is not None:
+                    print(f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: failed: {exc}",
+                          file=log, flush=True)
                 break
+            if log is not None:
+                tw = runs[-1].performance.get("total_wall_seconds")
+                print(f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: done in "
+                      f"{tw:.1f} s", file=log, flush=True)
         if failure is not None:
             row.update({"failed": str(failure), "failed_step": getattr(failure, "step", None),
                         "failed_quantity": getattr(failure, "quantity", None),
