@@ -191,3 +191,22 @@ def test_cli_tradeoff_prints_decision(tmp_path, capsys):
     assert "**Decision**" in out and "cheapest setting `dt=0.02`" in out
     assert main(["show", "synthetic.bias"]) == 0
     assert "trade-off knobs (most accurate end): dt (smallest), skin (smallest)" in capsys.readouterr().out
+
+
+def test_reanalyse_decides_again_without_running(tmp_path, capsys, monkeypatch):
+    """A stored report re-analysed with another tolerance gives the decision a fresh run with
+    that tolerance gives, and runs no scene."""
+    from frame.cli import main
+    from frame.tradeoff import reanalyse
+    out = tmp_path / "r"
+    first = run_tradeoff("synthetic.bias", "dt", DTS, out=str(out), tolerance={"x": 0.01})
+    fresh = run_tradeoff("synthetic.bias", "dt", DTS, out=None, tolerance={"x": 0.05})
+    monkeypatch.setattr(BiasScene, "execute", lambda *a: (_ for _ in ()).throw(AssertionError("ran")))
+    again = reanalyse(str(out), tolerance={"x": 0.05})
+    assert first["decision"]["cheapest"] == "dt=0.02"
+    assert again["decision"]["cheapest"] == fresh["decision"]["cheapest"] == "dt=0.04"
+    assert [r.get("significant_x") for r in again["rows"]] == [r.get("significant_x") for r in fresh["rows"]]
+    assert any("nothing was re-run" in n for n in again["notes"])
+    assert main(["tradeoff", "synthetic.bias", "--from", str(out), "--tolerance", "x=0.2", "--quiet"]) == 0
+    assert "cheapest setting `dt=0.08`" in capsys.readouterr().out
+    assert main(["tradeoff", "lj.fluid", "--from", str(out)]) == 2

@@ -173,10 +173,14 @@ def cmd_run(args):
 
 
 def cmd_tradeoff(args):
-    from .tradeoff import run_tradeoff
+    from .tradeoff import reanalyse, run_tradeoff
     cls = get_registry().scene(args.scene)
+    if not args.knob and not args.from_dir:
+        raise FrameError("name a knob (--knob NAME=v1,v2,...) or an earlier report to re-analyse (--from DIR)")
+    if args.knob and args.from_dir:
+        raise FrameError("--from re-analyses an earlier report: give no --knob with it")
     grid = {}
-    for item in args.knob:
+    for item in args.knob or []:
         if "=" not in item:
             raise FrameError(f"--knob expects NAME=v1,v2,..., got {item!r}")
         name, vals = item.split("=", 1)
@@ -196,6 +200,21 @@ def cmd_tradeoff(args):
             ref = float(ref)
         except ValueError:
             raise FrameError(f"--reference expects best, extrapolate or a number, got {ref!r}") from None
+    if args.from_dir:
+        src = os.path.join(args.from_dir, "tradeoff.json") if os.path.isdir(args.from_dir) else args.from_dir
+        try:
+            with open(src) as fh:
+                stored = json.load(fh).get("scene")
+        except (OSError, ValueError) as exc:
+            raise FrameError(f"cannot read the trade-off report {src!r}: {exc}") from None
+        if stored != args.scene:
+            raise FrameError(f"{src} is a report of {stored!r}, not {args.scene!r}")
+        doc = reanalyse(src, out=args.out, tolerance=tol, reference=ref, reference_metric=args.reference_metric,
+                        confidence=args.confidence, order=args.order)
+        with open(doc["files"]["md"]) as fh:
+            print(fh.read())
+        print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")
+        return 0
     default_out = f"runs/tradeoff-{args.scene}-{'-'.join(grid)}"
     doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
                        backend=args.backend, out=args.out or default_out, reference=ref,
@@ -302,8 +321,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "Pareto front and, with --tolerance, the cheapest setting that qualifies "
                                    "(JSON, CSV, Markdown, PNG). `frame show SCENE` lists the knobs.")
     t.add_argument("scene", help="scene name")
-    t.add_argument("--knob", required=True, action="append", metavar="NAME=v1,v2,...",
+    t.add_argument("--knob", action="append", metavar="NAME=v1,v2,...",
                    help="a declared knob and its values; twice for a grid (e.g. dt x skin)")
+    t.add_argument("--from", dest="from_dir", metavar="DIR", default=None,
+                   help="re-analyse the report in DIR (other --tolerance, --reference, --confidence) without "
+                        "running anything")
     t.add_argument("--seeds", type=_positive_int, default=1, metavar="K",
                    help="replicate runs per point (seeds seed, seed+1, ...); K >= 3: errors from the replicates")
     t.add_argument("--tolerance", action="append", metavar="METRIC=REL|METRIC=abs:VALUE",

@@ -196,11 +196,12 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                  reference="best", reference_metric: str | None = None, progress: bool = False, *,
                  grid: dict | None = None, seeds: int = 1, tolerance: dict | None = None,
                  confidence: float = CONFIDENCE, order: float | None = None, plot: bool = True,
-                 log=None) -> dict:
+                 log=None, rows: list | None = None) -> dict:
     """Run the trade-off report (see the module docstring); returns the report as a dict.
 
     ``out=None`` runs without writing anything (each scene run, too); ``plot=False`` skips the PNG;
-    ``log`` (a text stream, e.g. sys.stderr) gets one line per run: which, and how it ended."""
+    ``log`` (a text stream, e.g. sys.stderr) gets one line per run: which, and how it ended.
+    ``rows``: the measured rows of an earlier report (see :func:`reanalyse`): nothing is run."""
     from .scene import versions
     cls = get_registry().scene(scene_name)
     params = {p.name: p for p in cls.parameters}
@@ -264,8 +265,9 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
     points = [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
     if out is not None:
         os.makedirs(out, exist_ok=True)
-    rows = []
-    for point in points:
+    measured = [_measured_only(r) for r in rows] if rows is not None else None
+    rows = measured if measured is not None else []
+    for point in (points if measured is None else []):
         row = {"knobs": dict(point), "label": _label(point), "seeds": seeds}
         if len(grid) == 1:
             row["knob"], row["value"] = next(iter(point.items()))
@@ -358,6 +360,8 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                 notes.append(f"{m}: the replicate spread is {np.exp(np.mean(np.log(ratio))):.3g}× the runs' own "
                              f"(block) errors (geometric mean over the points): the block errors miss run-to-run "
                              f"scatter, so one run's error bar would understate the noise")
+    if measured is not None:
+        notes.append("re-analysed from the stored rows of an earlier report: nothing was re-run")
     if mode == "extrapolate":
         notes.append("the extrapolated reference is fitted to the same runs it is compared with; that "
                      "correlation is not propagated into the deviation errors")
@@ -416,6 +420,36 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
         _plot(doc, metrics, os.path.join(out, "tradeoff.png"))
     doc["files"] = {k: os.path.join(out, "tradeoff." + k) for k in ("json", "csv", "md", "png")}
     return doc
+
+
+#: row keys the analysis writes (a re-analysis starts from a row without them)
+_ANALYSIS_KEYS = ("deviation_", "relative_deviation_", "significant_", "upper_deviation_", "pareto_")
+
+
+def _measured_only(row: dict) -> dict:
+    return {k: v for k, v in row.items() if not k.startswith(_ANALYSIS_KEYS) and k != "within_tolerance"
+            and not (k.startswith("abs_") and not k.startswith("abs_error_"))}
+
+
+def reanalyse(path: str, out: str | None = None, **options) -> dict:
+    """Re-analyse the report in ``path`` (a folder with ``tradeoff.json``, or the file)
+    with other ``tolerance``, ``reference``, ``reference_metric``, ``confidence`` or
+    ``order``, without running anything; writes into ``out`` (default: the same folder).
+
+    Example: ``reanalyse("runs/tradeoff-tables/lj", tolerance={"pressure": 0.1})``."""
+    f = os.path.join(path, "tradeoff.json") if os.path.isdir(path) else path
+    try:
+        with open(f) as fh:
+            doc = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise ValidationError(f"cannot read the trade-off report {f!r}: {exc}") from None
+    allowed = {"tolerance", "reference", "reference_metric", "confidence", "order", "plot"}
+    bad = sorted(set(options) - allowed)
+    if bad:
+        raise ValidationError(f"reanalyse: unknown option(s) {', '.join(bad)}; options: {', '.join(sorted(allowed))}")
+    return run_tradeoff(doc["scene"], grid=doc["knobs"], preset=doc["preset"], overrides=doc["overrides"],
+                        seeds=doc["seeds"], out=out if out is not None else os.path.dirname(os.path.abspath(f)),
+                        rows=doc["rows"], **options)
 
 
 def _json_default(x):
