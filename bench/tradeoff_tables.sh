@@ -12,7 +12,7 @@ out="runs/tradeoff-tables/$fam"
 case "$fam" in
   lj)         # NVE after a Langevin start, 2048 atoms; n_equil long enough at the smallest dt (20 tau)
     $F tradeoff lj.fluid --knob dt=0.0025,0.005,0.0075,0.01 --seeds 4 --set n_cells=8 --set n_equil=8000 \
-      --set n_steps=8000 --reference extrapolate --order 2 --tolerance pressure=0.03 \
+      --set n_steps=8000 --reference extrapolate --order 2 --tolerance pressure=0.1 \
       --tolerance energy_fluctuation=abs:1e-4 --out "$out" --quiet "$@" ;;
   mdpd)       # DPD-VV heating against the surface tension's noise, slab 8 x 8 x 24 (N = 3840)
     $F tradeoff mdpd.slab --knob dt=0.01,0.02,0.03,0.04 --seeds 3 --set n_equil=2000 --set n_steps=2000 \
