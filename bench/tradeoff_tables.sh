@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # The trade-off table of one scene family, as quoted in its README (spec/tradeoffs.md):
-#   bash bench/tradeoff_tables.sh lj|mdpd|atomistic|dem    [extra frame-tradeoff options]
+#   bash bench/tradeoff_tables.sh lj|mdpd|atomistic|gold|dem    [extra frame-tradeoff options]
 # Writes runs/tradeoff-tables/FAMILY/ (tradeoff.md: the table; .json, .csv, .png).
 # Sizes are chosen so that the bias is resolved against the noise where it matters; costs are
 # wall times of this machine (noisy by +-20 %: compare within one table only).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 F=".venv/bin/frame"
-fam="${1:?family: lj, mdpd, atomistic or dem}"; shift || true
+fam="${1:?family: lj, mdpd, atomistic, gold or dem}"; shift || true
 out="runs/tradeoff-tables/$fam"
 case "$fam" in
   lj)         # NVE after a Langevin start, 2048 atoms; n_equil long enough at the smallest dt (20 tau)
@@ -20,9 +20,11 @@ case "$fam" in
   atomistic)  # propane slab, 300 molecules, 10 000 NVE steps at each dt
     $F tradeoff atomistic.propane.slab --knob dt=1,2,3,4 --seeds 3 --set n_equil=8000 --set n_steps=10000 \
       --tolerance liquid_density=0.01 --tolerance energy_drift=abs:1e-4 --out "$out" --quiet "$@" ;;
+  gold)       # the gold slit: frozen fcc gold (no EAM, no bath) against EAM gold with its heat bath
+    $F tradeoff atomistic.propane_gold.slit --knob gold=eam,frozen --seeds 3 --out "$out" --quiet "$@" ;;
   dem)        # random dense packing f = 0.60, 2000 particles: Z and density against the step budget
     $F tradeoff dem.packing --knob n_contact_max=10000,20000,40000,80000 --seeds 3 --set n_particles=2000 \
       --set n_contact=5000 --tolerance mean_coordination=0.02 --tolerance relative_density=0.005 \
       --out "$out" --quiet "$@" ;;
-  *) echo "unknown family $fam (lj, mdpd, atomistic, dem)" >&2; exit 2 ;;
+  *) echo "unknown family $fam (lj, mdpd, atomistic, gold, dem)" >&2; exit 2 ;;
 esac

@@ -431,7 +431,7 @@ class PropaneGoldSlit(_AtomisticScene):
     presets = {"default": {},
                "paper": {"cells": 42, "width": 20.4, "n_equil": 100000, "n_steps": 1000000, "bin_width": 0.025}}
     tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high", "gold": "eam"}
-    tradeoff_metrics = ("layer_spacing", "first_layer_density_ratio")
+    tradeoff_metrics = ("layer_spacing", "first_layer_distance", "first_layer_density_ratio", "centre_density")
 
     def build_system(self):
         p = self.params
