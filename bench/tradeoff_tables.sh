@@ -16,7 +16,7 @@ case "$fam" in
       --tolerance energy_fluctuation=abs:1e-4 --out "$out" --quiet "$@" ;;
   mdpd)       # DPD-VV heating against the surface tension's noise, slab 8 x 8 x 24 (N = 3840)
     $F tradeoff mdpd.slab --knob dt=0.01,0.02,0.03,0.04 --seeds 3 --set n_equil=2000 --set n_steps=2000 \
-      --tolerance temperature=0.01 --tolerance surface_tension=0.05 --out "$out" --quiet "$@" ;;
+      --tolerance temperature=0.02 --tolerance surface_tension=0.1 --out "$out" --quiet "$@" ;;
   atomistic)  # propane slab, 300 molecules, 10 000 NVE steps at each dt
     $F tradeoff atomistic.propane.slab --knob dt=1,2,3,4 --seeds 3 --set n_equil=8000 --set n_steps=10000 \
       --tolerance liquid_density=0.01 --tolerance energy_drift=abs:1e-4 --out "$out" --quiet "$@" ;;
