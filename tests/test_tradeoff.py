@@ -33,8 +33,10 @@ class BiasScene(frame.Scene):
         Param("report_error", True, "", "report sigma as the error (else none)", kind=bool),
         Param("fail_above", 1e9, "tau", "dt beyond which the run blows up"),
         Param("seed", 1, "", "random seed", low=0, kind=int),
+        Param("n_steps", 1000, "", "steps (scaled by a dt scan)", low=1, kind=int),
     ]
     presets = {"default": {}}
+    tradeoff_time_steps = ("n_steps",)
     tradeoff_knobs = {"dt": "low", "skin": "low"}
     tradeoff_metrics = ("x", "drift")
     tradeoff_references = {"drift": 0.0}
@@ -210,3 +212,13 @@ def test_reanalyse_decides_again_without_running(tmp_path, capsys, monkeypatch):
     assert main(["tradeoff", "synthetic.bias", "--from", str(out), "--tolerance", "x=0.2", "--quiet"]) == 0
     assert "cheapest setting `dt=0.08`" in capsys.readouterr().out
     assert main(["tradeoff", "lj.fluid", "--from", str(out)]) == 2
+
+
+def test_dt_scan_holds_the_simulated_time_fixed():
+    """A dt knob scales the declared step counts by dt0/dt (dt0 = the base dt, 0.01 here):
+    every point simulates n_steps x dt = 10 time units; --fixed-steps keeps them."""
+    doc = run_tradeoff("synthetic.bias", "dt", [0.005, 0.01, 0.04], out=None, overrides={"n_steps": 1000})
+    assert [r["steps"]["n_steps"] for r in doc["rows"]] == [2000, 1000, 250]
+    assert any("simulates the same time" in n for n in doc["notes"])
+    doc = run_tradeoff("synthetic.bias", "dt", [0.005, 0.04], out=None, fixed_time=False)
+    assert all("steps" not in r for r in doc["rows"])

@@ -219,7 +219,8 @@ def cmd_tradeoff(args):
     doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
                        backend=args.backend, out=args.out or default_out, reference=ref,
                        reference_metric=args.reference_metric, progress=not args.quiet, seeds=args.seeds,
-                       tolerance=tol, confidence=args.confidence, order=args.order, log=sys.stderr)
+                       tolerance=tol, confidence=args.confidence, order=args.order, log=sys.stderr,
+                       fixed_time=not args.fixed_steps)
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
     print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")
@@ -336,6 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "exact limit) or an analytic VALUE")
     t.add_argument("--reference-metric", default=None, help="the metric an analytic --reference VALUE is for")
     t.add_argument("--order", type=float, default=None, help="fix the order p of the extrapolation")
+    t.add_argument("--fixed-steps", action="store_true",
+                   help="with a dt knob, keep the step counts as given (default: the scene's step-count "
+                        "parameters are scaled by dt0/dt so that every point simulates the same time)")
     t.add_argument("--preset", default="default", help="parameter preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     t.add_argument("--backend", default=None, help="backend")

@@ -78,6 +78,9 @@ class Scene:
     #: the trade-off report's cost axis: None (wall seconds per simulated time unit of the
     #: production phase) or a performance key such as "total_wall_seconds"
     tradeoff_cost: str | None = None
+    #: step-count parameters that a ``dt`` trade-off scales by dt0/dt, so that every point
+    #: simulates the same time (equilibration and production)
+    tradeoff_time_steps: tuple = ()
 
     def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:

@@ -23,6 +23,10 @@ scene:
   error (``reference="best"``, the default). The extrapolated v0 comes from the
   same runs it is compared with; the correlation is not propagated (stated in
   the report).
+- a ``dt`` knob holds the **simulated time fixed**: the scene's
+  ``tradeoff_time_steps`` (e.g. ``n_equil``, ``n_steps``) are scaled by dt0/dt,
+  so that a scan does not also shorten the start's equilibration and the
+  statistics at small dt (``fixed_time=False`` keeps the step counts).
 - the **cost**: wall seconds per simulated time unit (the production phase as
   the scene reports it) and particle-steps per second; for a statistical knob
   (``tradeoff_statistical_knobs``, e.g. ``n_steps``) the production wall time;
@@ -196,12 +200,14 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                  reference="best", reference_metric: str | None = None, progress: bool = False, *,
                  grid: dict | None = None, seeds: int = 1, tolerance: dict | None = None,
                  confidence: float = CONFIDENCE, order: float | None = None, plot: bool = True,
-                 log=None, rows: list | None = None) -> dict:
+                 log=None, rows: list | None = None, fixed_time: bool = True) -> dict:
     """Run the trade-off report (see the module docstring); returns the report as a dict.
 
     ``out=None`` runs without writing anything (each scene run, too); ``plot=False`` skips the PNG;
     ``log`` (a text stream, e.g. sys.stderr) gets one line per run: which, and how it ended.
-    ``rows``: the measured rows of an earlier report (see :func:`reanalyse`): nothing is run."""
+    ``rows``: the measured rows of an earlier report (see :func:`reanalyse`): nothing is run.
+    ``fixed_time``: with a ``dt`` knob, scale the scene's ``tradeoff_time_steps`` parameters by
+    dt0/dt so every point simulates the same time (False: the step counts stay as given)."""
     from .scene import versions
     cls = get_registry().scene(scene_name)
     params = {p.name: p for p in cls.parameters}
@@ -263,6 +269,22 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
     # budget, is judged by the whole run's wall time), else per simulated time unit
     cost_key = getattr(cls, "tradeoff_cost", None) or ("wall_seconds" if statistical else "wall_seconds_per_time_unit")
     points = [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
+    # a time-step knob holds the simulated time fixed: the scene's step-count parameters are scaled
+    # by dt0/dt (dt0: the time step of the preset and overrides), so that a dt scan does not also
+    # change how long the start equilibrates and how long the statistics run
+    time_steps = [k for k in getattr(cls, "tradeoff_time_steps", ()) if k in params and k not in grid] \
+        if ("dt" in grid and fixed_time) else []
+    dt0 = float(base.get("dt", params["dt"].default)) if time_steps else None
+
+    def scaled_steps(point):
+        if not time_steps:
+            return {}
+        out = {}
+        for k in time_steps:   # scaled, but never below the parameter's own lower bound
+            n = int(round(int(base.get(k, params[k].default)) * dt0 / float(point["dt"])))
+            low = params[k].low
+            out[k] = max(n, int(np.ceil(low)) if low is not None else 0)
+        return out
     if out is not None:
         os.makedirs(out, exist_ok=True)
     measured = [_measured_only(r) for r in rows] if rows is not None else None
@@ -272,8 +294,11 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
         if len(grid) == 1:
             row["knob"], row["value"] = next(iter(point.items()))
         runs, failure = [], None
+        steps = scaled_steps(point)
+        if steps:
+            row["steps"] = steps
         for s in range(seeds):
-            kw = {**(overrides or {}), **point}
+            kw = {**(overrides or {}), **steps, **point}
             if seeds > 1:
                 kw["seed"] = seed0 + s
             where = None if out is None else \
@@ -360,6 +385,9 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                 notes.append(f"{m}: the replicate spread is {np.exp(np.mean(np.log(ratio))):.3g}× the runs' own "
                              f"(block) errors (geometric mean over the points): the block errors miss run-to-run "
                              f"scatter, so one run's error bar would understate the noise")
+    if time_steps:
+        notes.append(f"every dt simulates the same time: {', '.join(time_steps)} scaled by dt0/dt from their "
+                     f"values at dt0 = {dt0:g} (row 'steps')")
     if measured is not None:
         notes.append("re-analysed from the stored rows of an earlier report: nothing was re-run")
     if mode == "extrapolate":

@@ -50,6 +50,7 @@ class LJFluid(Scene):
     # n_cells: system size (finite-size effects); n_steps: the statistics themselves
     tradeoff_knobs = {"dt": "low", "skin": "low", "r_cut": "high", "n_cells": "high", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
+    tradeoff_time_steps = ("n_equil", "n_steps")   # a dt scan keeps the simulated times
     # an exact integration conserves the energy: drift and fluctuation are errors themselves
     tradeoff_references = {"energy_drift": 0.0, "energy_fluctuation": 0.0}
     term_kinds = ("lj_cut_shift",)

@@ -76,6 +76,7 @@ COMMON = [
 
 class _AtomisticScene(frame.Scene):
     units = "openmm"
+    tradeoff_time_steps = ("n_equil", "n_steps")   # a dt scan keeps the simulated times
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle")
     integrator_names = ("langevin", "velocity_verlet")
 

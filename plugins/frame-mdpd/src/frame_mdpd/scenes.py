@@ -62,6 +62,7 @@ class MDPDScene(Scene):
     units = "dpd"
     tradeoff_knobs = {"dt": "low", "lam": "low", "skin": "low", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
+    tradeoff_time_steps = ("n_warm", "n_equil", "n_relax", "n_steps")   # a dt scan keeps the simulated times
     # DPD-VV samples k_BT exactly only as dt -> 0 (it heats at large dt)
     tradeoff_references = {"temperature": "kT"}
     term_kinds = ("mdpd",)
