@@ -10,15 +10,17 @@ F=".venv/bin/frame"
 fam="${1:?family: lj, mdpd, atomistic, gold or dem}"; shift || true
 out="runs/tradeoff-tables/$fam"
 case "$fam" in
-  lj)         # NVE after a Langevin start, 2048 atoms; n_equil long enough at the smallest dt (20 tau)
-    $F tradeoff lj.fluid --knob dt=0.0025,0.005,0.0075,0.01 --seeds 4 --set n_cells=8 --set n_equil=8000 \
+  lj)         # NVE after a Langevin start, 2048 atoms; the same step counts at every dt (--fixed-steps),
+              # n_equil long enough at the smallest dt (20 tau)
+    $F tradeoff lj.fluid --knob dt=0.0025,0.005,0.0075,0.01 --seeds 4 --fixed-steps --set n_cells=8 --set n_equil=8000 \
       --set n_steps=8000 --reference extrapolate --order 2 --tolerance pressure=0.1 \
       --tolerance energy_fluctuation=abs:1e-4 --out "$out" --quiet "$@" ;;
-  mdpd)       # DPD-VV heating against the surface tension's noise, slab 8 x 8 x 24 (N = 3840)
-    $F tradeoff mdpd.slab --knob dt=0.01,0.02,0.03,0.04 --seeds 3 --set n_equil=2000 --set n_steps=2000 \
+  mdpd)       # DPD-VV heating against the surface tension's noise, slab 8 x 8 x 24 (N = 3840), the same step
+              # counts at every dt (--fixed-steps)
+    $F tradeoff mdpd.slab --knob dt=0.01,0.02,0.03,0.04 --seeds 3 --fixed-steps --set n_equil=2000 --set n_steps=2000 \
       --tolerance temperature=0.02 --tolerance surface_tension=0.1 --out "$out" --quiet "$@" ;;
-  atomistic)  # propane slab, 300 molecules, 10 000 NVE steps at each dt
-    $F tradeoff atomistic.propane.slab --knob dt=1,2,3,4 --seeds 3 --set n_equil=8000 --set n_steps=10000 \
+  atomistic)  # propane slab, 300 molecules, 16 ps Langevin start + 20 ps NVE at every dt (step counts scaled)
+    $F tradeoff atomistic.propane.slab --knob dt=1,2,4 --seeds 3 --set n_equil=8000 --set n_steps=10000 \
       --tolerance liquid_density=0.01 --tolerance energy_drift=abs:1e-4 --out "$out" --quiet "$@" ;;
   gold)       # the gold slit: frozen fcc gold (no EAM, no bath) against EAM gold with its heat bath
     $F tradeoff atomistic.propane_gold.slit --knob gold=eam,frozen --seeds 3 --out "$out" --quiet "$@" ;;
