@@ -222,3 +222,9 @@ def test_dt_scan_holds_the_simulated_time_fixed():
     assert any("simulates the same time" in n for n in doc["notes"])
     doc = run_tradeoff("synthetic.bias", "dt", [0.005, 0.04], out=None, fixed_time=False)
     assert all("steps" not in r for r in doc["rows"])
+
+
+def test_replicates_never_beat_the_runs_own_error():
+    """A quantised measure that repeats exactly keeps its stated resolution as its error."""
+    m, e, dof, eb, er = replicate_statistics([0.40, 0.40, 0.40], [0.02, 0.02, 0.02])
+    assert er < 1e-15 and e == pytest.approx(0.02 / math.sqrt(3)) and dof == math.inf

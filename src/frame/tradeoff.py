@@ -8,8 +8,9 @@ scene:
 - the **value with its statistical error**. One run: the scene's own error
   (block averages), treated as exact in its degrees of freedom. ``seeds >= 2``:
   the standard error of the replicate mean, ``s/sqrt(K)``, with K - 1 degrees
-  of freedom (Student t; the block errors combined are reported beside it,
-  ``<m>_error_blocks``, and a note says where they underestimate the spread).
+  of freedom (Student t), but never less than the runs' own errors combined
+  (``<m>_error_blocks``, reported beside it; a note says where they
+  underestimate the spread).
 - the **deviation from a reference** with its combined error
   ``sqrt(e^2 + e_ref^2)`` (Welch–Satterthwaite degrees of freedom) and a
   **significance flag**: ``|dev| > t_{(1+c)/2, dof} * err`` at confidence c
@@ -94,11 +95,11 @@ def replicate_statistics(values, errors):
 
     Returns ``(mean, error, dof, error_blocks, error_replicates)``: K >= 2 uses
     the replicate spread ``s/sqrt(K)`` (dof K - 1: Student t, so two seeds give
-    wide bounds; use three or more); one run its own error (dof inf). The runs'
-    own errors combined, ``sqrt(sum e_i^2)/K``, are returned beside: where they
-    are much smaller than the spread, the scene's block errors miss run-to-run
-    scatter (e.g. the energy an NVE run inherits from its thermostatted start).
-    Unknown errors are NaN.
+    wide bounds; use three or more), or the runs' own errors combined,
+    ``sqrt(sum e_i^2)/K`` (dof inf), where those are larger; one run its own
+    error (dof inf). Where the own errors are much smaller than the spread, the
+    scene's block errors miss run-to-run scatter (e.g. the energy an NVE run
+    inherits from its thermostatted start). Unknown errors are NaN.
     """
     v = np.asarray(values, float)
     e = np.asarray([np.nan if x is None else x for x in errors], float)
@@ -106,9 +107,17 @@ def replicate_statistics(values, errors):
     mean = float(v.mean())
     blocks = float(np.sqrt(np.sum(e ** 2)) / k) if np.all(np.isfinite(e)) else math.nan
     reps = float(v.std(ddof=1) / np.sqrt(k)) if k >= 2 else math.nan
-    if k >= 2:
-        return mean, reps, k - 1, blocks, reps
-    return mean, blocks, math.inf, blocks, reps
+    err, dof = _point_error(k, blocks, reps)
+    return mean, err, dof, blocks, reps
+
+
+def _point_error(k: int, blocks: float, reps: float):
+    """(error, dof) of a point from K runs: the replicate spread (dof K - 1) for K >= 2, but
+    never less than the runs' own errors combined (dof inf): a quantised measure (a peak
+    position on a grid) can repeat exactly, and its resolution is still its error."""
+    if k >= 2 and not (np.isfinite(blocks) and blocks > reps):
+        return reps, k - 1
+    return blocks, math.inf
 
 
 def welch_dof(e1, d1, e2, d2) -> float:
@@ -455,8 +464,14 @@ _ANALYSIS_KEYS = ("deviation_", "relative_deviation_", "significant_", "upper_de
 
 
 def _measured_only(row: dict) -> dict:
-    return {k: v for k, v in row.items() if not k.startswith(_ANALYSIS_KEYS) and k != "within_tolerance"
-            and not (k.startswith("abs_") and not k.startswith("abs_error_"))}
+    out = {k: v for k, v in row.items() if not k.startswith(_ANALYSIS_KEYS) and k != "within_tolerance"
+           and not (k.startswith("abs_") and not k.startswith("abs_error_"))}
+    for k in list(out):   # replicate points: the error by this version's rule
+        if k.endswith("_error_replicates") and k[:-len("_replicates")] + "_blocks" in out:
+            m = k[:-len("_error_replicates")]
+            out[m + "_error"], out[m + "_dof"] = _point_error(
+                int(out.get("seeds", 1)), float(out[m + "_error_blocks"]), float(out[k]))
+    return out
 
 
 def reanalyse(path: str, out: str | None = None, **options) -> dict:
