@@ -201,26 +201,14 @@ def cmd_tradeoff(args):
         except ValueError:
             raise FrameError(f"--reference expects best, extrapolate or a number, got {ref!r}") from None
     if args.from_dir:
-        src = os.path.join(args.from_dir, "tradeoff.json") if os.path.isdir(args.from_dir) else args.from_dir
-        try:
-            with open(src) as fh:
-                stored = json.load(fh).get("scene")
-        except (OSError, ValueError) as exc:
-            raise FrameError(f"cannot read the trade-off report {src!r}: {exc}") from None
-        if stored != args.scene:
-            raise FrameError(f"{src} is a report of {stored!r}, not {args.scene!r}")
-        doc = reanalyse(src, out=args.out, tolerance=tol, reference=ref, reference_metric=args.reference_metric,
-                        confidence=args.confidence, order=args.order)
-        with open(doc["files"]["md"]) as fh:
-            print(fh.read())
-        print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")
-        return 0
-    default_out = f"runs/tradeoff-{args.scene}-{'-'.join(grid)}"
-    doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
-                       backend=args.backend, out=args.out or default_out, reference=ref,
-                       reference_metric=args.reference_metric, progress=not args.quiet, seeds=args.seeds,
-                       tolerance=tol, confidence=args.confidence, order=args.order, log=sys.stderr,
-                       fixed_time=not args.fixed_steps)
+        doc = reanalyse(args.from_dir, out=args.out, scene=args.scene, tolerance=tol, reference=ref,
+                        reference_metric=args.reference_metric, confidence=args.confidence, order=args.order)
+    else:
+        doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
+                           backend=args.backend, out=args.out or f"runs/tradeoff-{args.scene}-{'-'.join(grid)}",
+                           reference=ref, reference_metric=args.reference_metric, progress=not args.quiet,
+                           seeds=args.seeds, tolerance=tol, confidence=args.confidence, order=args.order,
+                           log=sys.stderr, fixed_time=not args.fixed_steps)
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
     print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")

@@ -474,10 +474,11 @@ def _measured_only(row: dict) -> dict:
     return out
 
 
-def reanalyse(path: str, out: str | None = None, **options) -> dict:
+def reanalyse(path: str, out: str | None = None, scene: str | None = None, **options) -> dict:
     """Re-analyse the report in ``path`` (a folder with ``tradeoff.json``, or the file)
     with other ``tolerance``, ``reference``, ``reference_metric``, ``confidence`` or
     ``order``, without running anything; writes into ``out`` (default: the same folder).
+    ``scene``: refuse a report of another scene.
 
     Example: ``reanalyse("runs/tradeoff-tables/lj", tolerance={"pressure": 0.1})``."""
     f = os.path.join(path, "tradeoff.json") if os.path.isdir(path) else path
@@ -486,6 +487,8 @@ def reanalyse(path: str, out: str | None = None, **options) -> dict:
             doc = json.load(fh)
     except (OSError, ValueError) as exc:
         raise ValidationError(f"cannot read the trade-off report {f!r}: {exc}") from None
+    if scene is not None and doc.get("scene") != scene:
+        raise ValidationError(f"{f} is a report of {doc.get('scene')!r}, not {scene!r}")
     allowed = {"tolerance", "reference", "reference_metric", "confidence", "order", "plot"}
     bad = sorted(set(options) - allowed)
     if bad:
