@@ -17,18 +17,21 @@ def register_backends(register):
 
 @hookimpl
 def register_terms(register):
-    from .terms import LJ_SPEC
+    from .terms import LJ_SPEC, PLANE_WALL_SPEC
     register(LJ_SPEC)
+    register(PLANE_WALL_SPEC)
 
 
 @hookimpl
 def register_term_implementations(register):
     from .backends.numba_backend import NumbaLJ
-    from .backends.openmm_backend import OpenMMLJ
-    from .backends.reference import ReferenceLJ
+    from .backends.openmm_backend import OpenMMLJ, OpenMMPlaneWall
+    from .backends.reference import ReferenceLJ, ReferencePlaneWall
     register("numba", "lj_cut_shift", NumbaLJ)
     register("reference", "lj_cut_shift", ReferenceLJ)
     register("openmm", "lj_cut_shift", OpenMMLJ)
+    register("reference", "plane_wall", ReferencePlaneWall)
+    register("openmm", "plane_wall", OpenMMPlaneWall)
 
 
 @hookimpl

@@ -81,3 +81,65 @@ def lj_term(epsilon: float = 1.0, sigma: float = 1.0, r_cut: float = 2.5, types=
         for b in types[i:]:
             pairs[(a, b)] = {"epsilon": epsilon, "sigma": sigma}
     return Term("lj_cut_shift", params={"r_cut": r_cut}, pairs=pairs, name=name)
+
+
+# ------------------------------------------------------------------ plane wall
+PLANE_WALL_DOC = """``plane_wall`` — harmonic walls normal to one axis on the particles of the
+term's groups (a shutter in front of a slit, a piston face):
+
+    U = ½ k (x_a − hi)²  for x_a > hi,   ½ k (lo − x_a)²  for x_a < lo,   0 between,
+
+with x_a the coordinate along ``axis`` [length], ``k`` [energy/length²]; ``lo``
+or ``hi`` left out (None) is no wall on that side. Coordinates are absolute
+(not minimum-image): the planes lie inside the box and the particles the walls
+act on stay on one side of the periodic boundary along the axis. The virial is
+W_aa = Σ x_a F_a (planes fixed in space: −dU/dε_aa of a strain about the
+origin)."""
+
+
+def _plane_wall_validate(rt, system) -> None:
+    p = rt.params
+    if p["lo"] is None and p["hi"] is None:
+        raise ValidationError(f"term {rt.label!r}: give lo, hi or both (a wall needs a plane)")
+    if p["lo"] is not None and p["hi"] is not None and not p["lo"] < p["hi"]:
+        raise ValidationError(f"term {rt.label!r}: lo = {p['lo']} must be below hi = {p['hi']}")
+    a = "xyz".index(p["axis"])
+    L = float(system.box.lengths[a])
+    for side in ("lo", "hi"):
+        v = p[side]
+        if v is not None and system.box.periodic[a] and not 0.0 <= v <= L:
+            raise ValidationError(f"term {rt.label!r}: {side} = {v} lies outside the periodic box along "
+                                  f"{p['axis']} [0, {L}]: absolute walls need planes inside the box")
+
+
+def _plane_wall_example():
+    from .system import Box, System
+    rng = np.random.default_rng(11)
+    pos = rng.uniform(0.0, 4.0, (40, 3))
+    s = System(pos, Box([4.0, 4.0, 4.0]), types=np.zeros(40, int), type_names=["A"],
+               groups={"held": np.arange(0, 40, 2)})
+    return s, Term("plane_wall", params={"axis": "y", "lo": 1.0, "hi": 2.5, "k": 30.0}, groups=("held",))
+
+
+PLANE_WALL_SPEC = TermSpec(
+    kind="plane_wall",
+    doc=PLANE_WALL_DOC,
+    params=[Param("axis", "x", "", "axis normal to the walls", kind=str, choices=("x", "y", "z")),
+            Param("lo", None, "length", "lower wall plane (None: none)"),
+            Param("hi", None, "length", "upper wall plane (None: none)"),
+            Param("k", 100.0, "energy/length^2", "wall stiffness", low=0, low_inclusive=False)],
+    cutoff=lambda rt: 0.0,
+    pairwise=False,
+    validate=_plane_wall_validate,
+    example=_plane_wall_example,
+)
+
+
+def plane_wall_term(axis: str = "x", lo: float | None = None, hi: float | None = None, k: float = 100.0,
+                    groups=("all",), name=None) -> Term:
+    """A :data:`PLANE_WALL_SPEC` term: particles of ``groups`` kept at lo ≤ x_axis ≤ hi.
+
+    >>> plane_wall_term("x", hi=3.0, k=500.0, groups=("reservoir",)).params["hi"]
+    3.0
+    """
+    return Term("plane_wall", params={"axis": axis, "lo": lo, "hi": hi, "k": k}, groups=tuple(groups), name=name)

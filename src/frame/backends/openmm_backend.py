@@ -475,3 +475,27 @@ class OpenMMVerletLangevin:
         ci = self.omm_integrator
         ci.setPerDofVariableByName("thermo", [mm.Vec3(t, t, t) for t in self.thermo])
         ci.setPerDofVariableByName("movable", [mm.Vec3(t, t, t) for t in self.movable])
+
+
+class OpenMMPlaneWall:
+    """``plane_wall`` as a CustomExternalForce on the term's particles
+    (frame.terms.PLANE_WALL_DOC; OpenMM's x, y, z are the unwrapped coordinates)."""
+
+    def __init__(self, rt, b: OpenMMBuilder):
+        mm = _mm()
+        p = rt.params
+        q = p["axis"]
+        parts = []
+        if p["hi"] is not None:
+            parts.append(f"step({q} - w_hi)*({q} - w_hi)^2")
+        if p["lo"] is not None:
+            parts.append(f"step(w_lo - {q})*(w_lo - {q})^2")
+        f = mm.CustomExternalForce(f"0.5*w_k*({' + '.join(parts)})")
+        f.addGlobalParameter("w_k", float(p["k"]))
+        for side in ("lo", "hi"):
+            if p[side] is not None:
+                f.addGlobalParameter(f"w_{side}", float(p[side]))
+        for i in np.flatnonzero(rt.mask):
+            f.addParticle(int(i), [])
+        self.label, self.cutoff = rt.label, 0.0
+        self.groups = [b.add_force(f)]

@@ -120,3 +120,26 @@ class ReferenceLangevin:
             eng.positions[th] += 0.5 * dt * eng.velocities[th]
         eng.compute_forces(need_energy, need_virial)
         eng.velocities[m] += 0.5 * dt * eng.forces[m] * eng.inv_masses[m, None]
+
+
+class ReferencePlaneWall:
+    """``plane_wall`` in NumPy (frame.terms.PLANE_WALL_DOC)."""
+
+    def __init__(self, rt, engine):
+        p = rt.params
+        self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
+        self.a = "xyz".index(p["axis"])
+        self.lo = -np.inf if p["lo"] is None else float(p["lo"])
+        self.hi = np.inf if p["hi"] is None else float(p["hi"])
+        self.k = float(p["k"])
+
+    def compute(self, eng, need_energy, need_virial):
+        x = eng.positions[:, self.a]
+        d = np.where(x > self.hi, x - self.hi, np.where(x < self.lo, x - self.lo, 0.0)) * self.mask
+        f = -self.k * d
+        eng.forces[:, self.a] += f
+        w = None
+        if need_virial:
+            w = np.zeros((3, 3))
+            w[self.a, self.a] = float((x * f).sum())
+        return 0.5 * self.k * float((d ** 2).sum()), w

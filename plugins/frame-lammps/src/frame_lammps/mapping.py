@@ -250,6 +250,30 @@ class LammpsBodyForce:
         return 0.0
 
 
+class LammpsPlaneWall:
+    """``plane_wall`` through ``fix external``: frame's own formula
+    (frame.backends.reference.ReferencePlaneWall) on the atoms LAMMPS hands over
+    (``fix wall/harmonic`` has no wall inside a periodic dimension)."""
+
+    def __init__(self, rt, eng):
+        from frame.backends.reference import ReferencePlaneWall
+        self.ref = ReferencePlaneWall(rt, eng)
+        self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
+
+    def external_field(self, eng, idx, positions, time):
+        class _Atoms:
+            pass
+        atoms = _Atoms()
+        atoms.positions, atoms.forces = positions, np.zeros_like(positions)
+        ref, mask = self.ref, self.ref.mask
+        ref.mask = mask[idx]
+        try:
+            e, w = ref.compute(atoms, True, True)
+        finally:
+            ref.mask = mask
+        return atoms.forces, e, w
+
+
 # -------------------------------------------------------------- integrators
 class LammpsVelocityVerlet:
     """``velocity_verlet`` → ``fix nve`` on the movable particles (2.5, 2.6)."""

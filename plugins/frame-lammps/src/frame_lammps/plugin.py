@@ -16,6 +16,7 @@ def register_term_implementations(register):
     register("lammps", "lj_cut_shift", m.LammpsLJ)
     register("lammps", "mdpd", m.LammpsMDPD)
     register("lammps", "mdpd_body_force", m.LammpsBodyForce)
+    register("lammps", "plane_wall", m.LammpsPlaneWall)
 
 
 @frame.hookimpl
