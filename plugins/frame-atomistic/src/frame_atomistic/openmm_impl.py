@@ -64,6 +64,30 @@ def intramolecular_pairs(topology, n: int) -> list[tuple[int, int]]:
     return sorted(out)
 
 
+def _product_sets(pairs):
+    """Split type pairs into blocks, each one flag-selected force: S × {j} (every
+    pair of type j with the types S, j not in S) or {i} × {i}. Greedy: the
+    remaining pairs of the type with most partners first."""
+    todo = {(min(i, j), max(i, j)) for i, j in pairs}
+    out = []
+    while todo:
+        deg = {}
+        for i, j in todo:
+            if i != j:
+                deg[i] = deg.get(i, 0) + 1
+                deg[j] = deg.get(j, 0) + 1
+        if not deg:
+            i, _ = min(todo)
+            out.append(({i}, {i}))
+            todo.discard((i, i))
+            continue
+        j = max(sorted(deg), key=lambda t: deg[t])
+        S = {a for a in deg if a != j and (min(a, j), max(a, j)) in todo}
+        out.append((S, {j}))
+        todo -= {(min(a, j), max(a, j)) for a in S}
+    return out
+
+
 class OpenMMLJMolecular:
     """``lj_molecular`` on OpenMM: exact per-pair cut and shift, every intramolecular
     pair excluded, ε = 0 pairs skipped.
@@ -75,7 +99,11 @@ class OpenMMLJMolecular:
     all σ = 0.3905 nm) plus the shift 4ε_ij (k⁻¹² − k⁻⁶), k = r_cut_sigma, as an
     energy-only force; else a CustomNonbondedForce with per-particle √ε_i and σ_i —
     and every other active pair set with equal (ε, σ, r_c) (Au–CH_x) gets its own
-    CustomNonbondedForce with constants and interaction groups.
+    CustomNonbondedForce with constants, selected by per-particle membership flags
+    (f = s₁t₂ + t₁s₂ for a set S × T of type pairs) on the force's neighbour list.
+    No interaction groups: OpenMM's CPU platform evaluates them about 5× slower
+    than the same pairs through flags (24 against 5.3 ms for the Au–CH_x forces of
+    a 1 643-particle filling slit).
     """
 
     def __init__(self, rt, b):
@@ -117,9 +145,6 @@ class OpenMMLJMolecular:
             self.forces.append(f)
             self.groups.append(b.add_force(f))
 
-        def members(tset):
-            return [int(i) for i in np.flatnonzero(np.isin(types, list(tset)) & in_term)]
-
         rc_mixed = [rc[i, j] for i in mixed for j in mixed]
         native = bool(mixed) and rt.params["native"] and np.allclose(rc_mixed, rc_mixed[0], rtol=1e-14, atol=0)
         if native:
@@ -143,13 +168,10 @@ class OpenMMLJMolecular:
             if do_shift:
                 f = new_force(f"-step({rc0!r} - r)*4*se1*se2*{(kc ** -12 - kc ** -6)!r}", rc0)
                 f.addPerParticleParameter("se")
-                for i, t in enumerate(types):
+                for i, t in enumerate(types):     # √ε = 0 outside the mixed types: no pair
                     t = int(t)
                     ok = t in mixed and bool(in_term[i])
                     f.addParticle([float(np.sqrt(eps[t, t])) if ok else 0.0])
-                if len(mixed) < nt or not in_term.all():
-                    m = members(mixed)
-                    f.addInteractionGroup(m, m)
                 for i, j in self.excluded:
                     f.addExclusion(i, j)
                 self.forces.append(f)
@@ -167,13 +189,10 @@ class OpenMMLJMolecular:
                           max(rc[i, j] for i in mixed for j in mixed))
             f.addPerParticleParameter("se")
             f.addPerParticleParameter("s")
-            for t in types:
+            for i, t in enumerate(types):         # √ε = 0 outside the mixed types: no pair
                 t = int(t)
-                ok = t in mixed
+                ok = t in mixed and bool(in_term[i])
                 f.addParticle([float(np.sqrt(eps[t, t])) if ok else 0.0, float(sig[t, t]) if ok else 1.0])
-            if len(mixed) < nt or not in_term.all():
-                m = members(mixed)
-                f.addInteractionGroup(m, m)
             finish(f)
             for i in mixed:
                 for j in mixed:
@@ -187,12 +206,15 @@ class OpenMMLJMolecular:
         for (e, s_, r_c), pairs in sets.items():
             c12, c6 = 4 * e * s_ ** 12, 4 * e * s_ ** 6
             sh = (c12 / r_c ** 12 - c6 / r_c ** 6) if do_shift else 0.0
-            f = new_force(f"step({r_c!r} - r)*({c12!r}/r^12 - {c6!r}/r^6 - {sh!r})", r_c)
-            for _ in types:
-                f.addParticle([])
-            for i, j in pairs:
-                f.addInteractionGroup(members([i]), members([j]))
-            finish(f)
+            for S, T in _product_sets(pairs):
+                sel = "fs1*fs2" if S == T else "(fs1*ft2 + ft1*fs2)"
+                f = new_force(f"{sel}*step({r_c!r} - r)*({c12!r}/r^12 - {c6!r}/r^6 - {sh!r})", r_c)
+                f.addPerParticleParameter("fs")
+                f.addPerParticleParameter("ft")
+                for i, t in enumerate(types):
+                    on = bool(in_term[i])
+                    f.addParticle([1.0 if on and int(t) in S else 0.0, 1.0 if on and int(t) in T else 0.0])
+                finish(f)
 
 
 # ------------------------------------------------------------------ EAM
