@@ -25,7 +25,8 @@ from .contact_angle import (
     generalized_eggers_theta,
     generalized_eggers_theta_cubed,
 )
-from .meniscus import circle_contact_angle, fit_circle, interface_positions
+from .meniscus import (circle_contact_angle, equimolar_positions, fit_circle, fit_symmetric_meniscus,
+                       interface_positions, symmetric_contact_angle)
 from .imbibition import (
     ImbibitionResult,
     inertial_early,
@@ -65,7 +66,8 @@ __all__ = [
     "ImbibitionResult", "inertial_early", "inertial_imbibition", "inertial_speed", "linear_slip_length",
     "lucas_washburn", "lucas_washburn_velocity", "modified_lucas_washburn", "modified_lucas_washburn_linear",
     "ohnesorge", "slip_constant_i", "tau_meniscus", "tau_viscous",
-    "circle_contact_angle", "fit_circle", "interface_positions",
+    "circle_contact_angle", "equimolar_positions", "fit_circle", "fit_symmetric_meniscus", "interface_positions",
+    "symmetric_contact_angle",
     "DisjoiningPressureResult", "GapScanResult", "LayeredProfile", "MeniscusResult",
     "disjoining_pressure_from_profile", "fermi_step", "fit_layered_profile", "scan_gap_widths",
     "similarity_profile", "similarity_scales", "solve_meniscus", "static_meniscus_angle", "thin_film_profile",

@@ -42,6 +42,55 @@ def fit_circle(x, z):
     return float(xc), float(zc), float(abs(R))
 
 
+def fit_symmetric_meniscus(x, z, z_centre):
+    """Least-squares circular arc through interface points (x_i, z_i), symmetric
+    about the plane z = ``z_centre`` (a meniscus in a symmetric slit), in the
+    curvature form
+
+        x(w) = x_apex + (1 − √(1 − κ² w²))/κ,   w = z − z_centre,
+
+    smooth through κ = 0 (a flat interface), so that nearly flat and noisy
+    interfaces fit without the runaway radius of a free circle. κ > 0: the
+    interface bulges towards −x (the contact lines lead at larger x). Returns
+    (x_apex, κ); |κ| is bounded by 1/max|w| (the arc spans the points).
+
+    >>> import numpy as np
+    >>> w = np.linspace(-1.5, 1.5, 13); x = 2.0 + (1 - np.sqrt(1 - (0.4 * w) ** 2)) / 0.4
+    >>> [round(v, 6) for v in fit_symmetric_meniscus(x, w + 3.0, 3.0)]
+    [2.0, 0.4]
+    """
+    x = np.asarray(x, float)
+    w = np.asarray(z, float) - float(z_centre)
+    ok = np.isfinite(x) & np.isfinite(w)
+    x, w = x[ok], w[ok]
+    if len(x) < 3:
+        raise ValidationError(f"fit_symmetric_meniscus: needs at least 3 interface points, got {len(x)}")
+    from scipy.optimize import least_squares
+    wmax = float(np.max(np.abs(w))) or 1.0
+    kmax = (1.0 - 1e-9) / wmax
+
+    def arc(p):
+        k = p[1]
+        if abs(k) < 1e-12:
+            return p[0] + 0.5 * k * w * w
+        return p[0] + (1.0 - np.sqrt(np.maximum(1.0 - (k * w) ** 2, 0.0))) / k
+
+    # start from the parabola x = x0 + κ w²/2 (linear least squares)
+    A = np.vstack([np.ones_like(w), 0.5 * w * w]).T
+    (x0, k0), *_ = np.linalg.lstsq(A, x, rcond=None)
+    k0 = float(np.clip(k0, -0.9 * kmax, 0.9 * kmax))
+    sol = least_squares(lambda p: arc(p) - x, [float(x0), k0], bounds=([-np.inf, -kmax], [np.inf, kmax]))
+    return float(sol.x[0]), float(sol.x[1])
+
+
+def symmetric_contact_angle(kappa, half_width):
+    """θ [deg] where the symmetric arc of curvature κ (:func:`fit_symmetric_meniscus`)
+    meets walls at w = ± ``half_width``, through the liquid on the −x side:
+    cos θ = κ·half_width (0° where the arc turns parallel to the walls before
+    reaching them, κ·half_width ≥ 1; 180° for ≤ −1)."""
+    return float(np.degrees(np.arccos(np.clip(kappa * half_width, -1.0, 1.0))))
+
+
 def circle_contact_angle(xc, zc, R, z_wall, x_points, liquid_side=-1):
     """θ₀ [deg] where the circle (x_c, z_c, R) meets the wall plane z = z_wall,
     measured through the liquid, which lies on the ``liquid_side`` (−1: smaller x)
@@ -73,4 +122,42 @@ def interface_positions(density, x_centres, level, x_start):
         j = i0 + below[0]
         r0, r1 = row[j - 1], row[j]
         out[k] = xc[j - 1] + (r0 - level) / (r0 - r1) * (xc[j] - xc[j - 1])
+    return out
+
+
+def equimolar_positions(density, x_centres, rho_liquid, x_start, x_end=None):
+    """For each row of ``density`` (slices × bins along x), the equimolar (Gibbs)
+    dividing surface between ``x_start`` (inside the liquid) and ``x_end``
+    (beyond the interface, in the vapour; default the last bin): the x where a
+    step from ``rho_liquid`` to 0 holds the same amount,
+
+        x_i = x_start + (1/ρ_l) ∫_{x_start}^{x_end} ρ(x) dx   (bins summed, edges exact).
+
+    For an interface symmetric about its midpoint (tanh) it is the 50 %-density
+    crossing, but it averages the noise of every bin instead of reading one
+    crossing, so block-averaged molecular maps give usable interfaces. NaN
+    where the row holds no liquid at ``x_start`` (the mean of the 5 bins up to it
+    below half of ``rho_liquid``).
+    The liquid between x_start and the interface counts at its own density:
+    a liquid 2 % denser than ``rho_liquid`` over 3 units moves x_i by 0.06.
+
+    >>> import numpy as np
+    >>> x = np.arange(0.05, 10, 0.1); rho = 0.5 * (1 - np.tanh((x - 4.0) / 0.3))
+    >>> round(float(equimolar_positions(rho[None, :], x, 1.0, 1.0)[0]), 6)
+    4.0
+    """
+    density = np.atleast_2d(np.asarray(density, float))
+    xc = np.asarray(x_centres, float)
+    if rho_liquid <= 0:
+        raise ValidationError(f"equimolar_positions: rho_liquid = {rho_liquid} must be > 0")
+    x_end = float(xc[-1] + 0.5 * (xc[-1] - xc[-2])) if x_end is None else float(x_end)
+    edges = np.concatenate([[xc[0] - 0.5 * (xc[1] - xc[0])], 0.5 * (xc[1:] + xc[:-1]),
+                            [xc[-1] + 0.5 * (xc[-1] - xc[-2])]])
+    lo = np.clip(edges[:-1], x_start, x_end)
+    hi = np.clip(edges[1:], x_start, x_end)
+    w = np.maximum(hi - lo, 0.0)                  # each bin's length inside [x_start, x_end]
+    i0 = min(int(np.searchsorted(xc, x_start)), len(xc) - 1)
+    out = x_start + (density * w[None, :]).sum(1) / rho_liquid
+    ref = density[:, max(i0 - 4, 0): i0 + 1].mean(1)      # the liquid check over 5 bins: noise-robust
+    out[ref < 0.5 * rho_liquid] = np.nan
     return out

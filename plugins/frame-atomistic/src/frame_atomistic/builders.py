@@ -261,7 +261,9 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     each other across ``b`` [nm] (surface atom planes) for x in [0, L_s), L_s =
     ``slit_length`` rounded to whole cells. The reservoir is a propane block at
     ``density`` [kg/m³] over x in [-``reservoir_length``, -0.3) and the whole
-    height ``reservoir_height`` (default: b + both walls + 2 nm), pressed against
+    height ``reservoir_height`` (default: b + both walls + a, so that the walls'
+    back layers meet one lattice constant apart through the periodic boundary
+    and form one plate: no second channel behind them), pressed against
     the slit's entrance plane x = 0, which it does not cross: the slit is empty
     (dry) or holds one flat monolayer per wall (``prewet``), whose molecules
     within ``fixed_end`` [nm] of the far end x = L_s are fixed.
@@ -285,10 +287,17 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     tags = slab.get_tags()
     xg[:, 2] -= xg[:, 2].min()
     thick = (layers - 1) * a / 20.0
-    H = b + 2 * thick + 2.0 if reservoir_height is None else float(reservoir_height)
-    if H < b + 2 * thick + 0.6:
+    plate = a / 10.0                       # back layers one lattice constant apart: one fcc plate
+    H = b + 2 * thick + plate if reservoir_height is None else float(reservoir_height)
+    gap = H - (b + 2 * thick)
+    if gap < plate - 1e-9:
         raise ValidationError(f"reservoir_height = {H} nm must exceed the slit assembly (b + walls = "
-                              f"{b + 2 * thick:.2f} nm) by at least 0.6 nm")
+                              f"{b + 2 * thick:.3f} nm) by at least a = {plate:.3f} nm (the walls' back layers "
+                              f"meet through the periodic boundary)")
+    if gap >= 2 * FIRST_LAYER_NM:
+        raise ValidationError(f"reservoir_height = {H} nm leaves a {gap:.2f} nm channel behind the walls (through "
+                              f"the periodic boundary in z) that the liquid would fill besides the slit: keep "
+                              f"it below {2 * FIRST_LAYER_NM:.2f} nm (default: a = {plate:.3f} nm, one plate)")
     zc = H / 2
     s_bot, s_top = zc - b / 2, zc + b / 2
     bot = xg.copy(); bot[:, 2] = s_bot - thick + xg[:, 2]          # surface (top tag) at s_bot

@@ -44,7 +44,9 @@ def register_integrator_implementations(register):
 
 @hookimpl
 def register_scenes(register):
+    from .filling import AtomisticCapillaryFilling
     from .scenes import PropaneGoldSlit, PropaneSlab, PropaneViscosity
+    register(AtomisticCapillaryFilling)
     register(PropaneSlab)
     register(PropaneViscosity)
     register(PropaneGoldSlit)
