@@ -215,3 +215,43 @@ def test_invalid_inputs_raise_clear_errors():
         modified_lucas_washburn([0, 1.0], 1.0, 1.0, 1.0, slip=-0.5)
     with pytest.raises(ValueError, match="m_l"):
         linear_slip_length(1e-9, 0.0)
+
+
+# --------------------------------------------------- slip length from layer velocities
+def test_slip_length_from_layers_inverts_a_navier_profile():
+    from frame.continuum import slip_length_from_layers
+    rate, ls, u_w = 2.0e9, 1.3e-9, 5.0                     # 1/s, m, m/s
+    z2, z3 = 0.75e-9, 1.15e-9
+    u = lambda z: u_w + rate * (z + ls)
+    assert slip_length_from_layers(u(z2), u(z3), z2, z3, u_wall=u_w) == pytest.approx(ls, rel=1e-12)
+    assert slip_length_from_layers(3.0, 3.0, z2, z3) == math.inf          # plug flow: no shear
+    with pytest.raises(ValueError):
+        slip_length_from_layers(1.0, 2.0, z3, z2)
+
+
+def test_fit_linear_slip_recovers_a_known_law_from_noisy_layers():
+    """Layer velocities u_k = γ̇ (z_k + L_s(ξ)) + noise for the linear law (5.16)
+    (L_s(0) = 2 nm, m_L = 0.5): the slip lengths from the second and third layers,
+    with their propagated errors, fitted to (5.16), give L_s(0) and m_L back; over
+    40 noisy realisations the errors the fit states match the scatter (z-scores
+    with unit spread)."""
+    from frame.continuum import fit_linear_slip, slip_length_from_layers
+    ls0, m_l, rate = 2e-9, 0.5, 1.0e9
+    xi = np.linspace(-8e-9, 0.0, 41)
+    truth = linear_slip_length(ls0, m_l)(xi)
+    z2, z3 = 0.8e-9, 1.2e-9
+    rng = np.random.default_rng(3)
+    z_ls0, z_m = [], []
+    for _ in range(40):
+        u2 = rate * (z2 + truth) + rng.normal(0, 0.005, xi.size)         # m/s of noise: γ̇ to 2 %
+        u3 = rate * (z3 + truth) + rng.normal(0, 0.005, xi.size)
+        ls, err = slip_length_from_layers(u2, u3, z2, z3, u_err=0.005)
+        r = fit_linear_slip(xi, ls, err)
+        z_ls0.append((r.ls0 - ls0) / r.ls0_error)
+        z_m.append((r.m_l - m_l) / r.m_l_error)
+    assert abs(np.mean(z_ls0)) < 0.6 and abs(np.mean(z_m)) < 0.6
+    assert 0.6 < np.std(z_ls0) < 1.5 and 0.6 < np.std(z_m) < 1.5
+    exact = fit_linear_slip(xi, truth)
+    assert exact.ls0 == pytest.approx(ls0, rel=1e-6) and exact.m_l == pytest.approx(m_l, rel=1e-6)
+    # a constant-zero slip (pre-wetted gold): L_s(0) = 0
+    assert fit_linear_slip(xi, np.zeros_like(xi) + rng.normal(0, 1e-11, xi.size)).ls0 < 5e-11

@@ -29,6 +29,8 @@ from .meniscus import (circle_contact_angle, equimolar_positions, fit_circle, fi
                        interface_positions, symmetric_contact_angle)
 from .imbibition import (
     ImbibitionResult,
+    SlipFit,
+    fit_linear_slip,
     inertial_early,
     inertial_imbibition,
     inertial_speed,
@@ -39,6 +41,7 @@ from .imbibition import (
     modified_lucas_washburn_linear,
     ohnesorge,
     slip_constant_i,
+    slip_length_from_layers,
     tau_meniscus,
     tau_viscous,
 )
@@ -63,7 +66,7 @@ __all__ = [
     "eggers_theta", "eggers_theta_cubed", "fit_blake", "fit_cox", "fit_cox_exact", "fit_eggers",
     "fit_generalized_eggers", "generalized_eggers_ca_min", "generalized_eggers_theta",
     "generalized_eggers_theta_cubed",
-    "ImbibitionResult", "inertial_early", "inertial_imbibition", "inertial_speed", "linear_slip_length",
+    "ImbibitionResult", "SlipFit", "fit_linear_slip", "slip_length_from_layers", "inertial_early", "inertial_imbibition", "inertial_speed", "linear_slip_length",
     "lucas_washburn", "lucas_washburn_velocity", "modified_lucas_washburn", "modified_lucas_washburn_linear",
     "ohnesorge", "slip_constant_i", "tau_meniscus", "tau_viscous",
     "circle_contact_angle", "equimolar_positions", "fit_circle", "fit_symmetric_meniscus", "interface_positions",

@@ -30,6 +30,9 @@ __all__ = [
     "tau_viscous",
     "ohnesorge",
     "linear_slip_length",
+    "slip_length_from_layers",
+    "SlipFit",
+    "fit_linear_slip",
     "slip_constant_i",
     "modified_lucas_washburn",
     "modified_lucas_washburn_linear",
@@ -298,6 +301,105 @@ def linear_slip_length(ls0: float, m_l: float) -> Callable:
         return np.where(val > 0.0, val, 0.0)
 
     return slip
+
+
+def slip_length_from_layers(u_2, u_3, z_2: float, z_3: float, u_wall=0.0, u_err=None):
+    """Navier slip length [m] from the wall-parallel velocities of the second and
+    third adsorbed layers (the first is a glassy subsystem, thesis 5.3):
+
+        γ̇ = (u_3 − u_2)/(z_3 − z_2),   L_s = (u_2 − u_wall)/γ̇ − z_2,
+
+    the distance behind the wall plane z = 0 at which the layers' linear profile
+    reaches the wall speed. z_2 < z_3 [m] are the layers' distances from the wall
+    plane; u_2, u_3 [m/s] arrays (e.g. against x) or numbers. Where the shear
+    rate vanishes L_s is infinite (plug flow: returned as inf). With ``u_err``
+    (the standard error of each layer velocity, independent) returns (L_s, its
+    error) by linear propagation: σ_L = (σ_u/|γ̇|) √((1 + a)² + a²), a = (u_2 −
+    u_wall)/(γ̇ d) — use them as weights in :func:`fit_linear_slip`, since the
+    ratio makes the errors grow with L_s.
+
+    >>> round(float(slip_length_from_layers(1.5, 2.0, 0.5, 1.0)), 12)   # u = z + 1: zero at z = -1
+    1.0
+    """
+    u_2, u_3 = np.asarray(u_2, float), np.asarray(u_3, float)
+    if not z_3 > z_2:
+        raise ValueError(f"slip_length_from_layers: z_3 = {z_3} must exceed z_2 = {z_2}")
+    rate = (u_3 - u_2) / (z_3 - z_2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ls = np.where(rate != 0, (u_2 - np.asarray(u_wall, float)) / rate - z_2, np.inf)
+        if u_err is not None:
+            a = (u_2 - np.asarray(u_wall, float)) / (rate * (z_3 - z_2))
+            err = np.asarray(u_err, float) / np.abs(rate) * np.sqrt((1 + a) ** 2 + a ** 2)
+            return (ls, err) if ls.ndim else (float(ls), float(err))
+    return ls if ls.ndim else float(ls)
+
+
+@dataclass
+class SlipFit:
+    """Fit of the linear slip law (5.16): ``ls0`` = L_s(0) [m] and ``m_l`` [-] with
+    their standard errors, ``chi2``/``dof`` (reduced χ² when errors were given,
+    else the residual variance), the points used."""
+
+    ls0: float
+    ls0_error: float
+    m_l: float
+    m_l_error: float
+    chi2_dof: float
+    n: int
+
+
+def fit_linear_slip(xi, ls, ls_err=None) -> SlipFit:
+    """Least-squares fit of (5.16) L_s(ξ) = m_L (ξ + L_s(0)/m_L) Θ(ξ + L_s(0)/m_L)
+    to slip lengths ``ls`` [m] at positions ξ = x − x_CL ≤ 0 [m] behind the
+    contact line (e.g. from :func:`slip_length_from_layers`), with optional
+    errors ``ls_err``. The kink makes the model non-linear: SciPy's bounded
+    least squares (L_s(0) ≥ 0, m_L > 0), started from a straight-line fit of the
+    points with L_s > 0; errors from the Jacobian, scaled by the residuals when
+    no errors are given. Points with non-finite L_s are left out. Errors
+    propagated from noisy layer velocities depend on the noise itself (a point
+    that fluctuated low gets more weight): with the shear rate known to 2 % the
+    fit is unbiased within its errors (tested); at 7 % it reads L_s(0) about one
+    standard error low — average the layers until γ̇ is known to a few percent.
+
+    >>> x = np.linspace(-6e-9, 0, 25); f = linear_slip_length(2e-9, 0.5)
+    >>> r = fit_linear_slip(x, f(x)); round(r.ls0 * 1e9, 6), round(r.m_l, 6)
+    (2.0, 0.5)
+    """
+    xi = np.asarray(xi, float)
+    ls = np.asarray(ls, float)
+    err = None if ls_err is None else np.asarray(ls_err, float)
+    ok = np.isfinite(xi) & np.isfinite(ls) & (np.ones_like(ls, bool) if err is None else np.isfinite(err) & (err > 0))
+    xi, ls = xi[ok], ls[ok]
+    err = None if err is None else err[ok]
+    if len(xi) < 3:
+        raise ValueError(f"fit_linear_slip: needs at least 3 finite points, got {len(xi)}")
+    scale = float(np.max(np.abs(xi))) or 1.0
+    u, y = xi / scale, ls / scale
+    w = np.ones_like(u) if err is None else scale / err
+    pos = y > 0
+    if pos.sum() >= 2:
+        m0, c0 = np.polyfit(u[pos], y[pos], 1)
+    else:
+        m0, c0 = 1.0, max(float(np.max(y)), 1e-3)
+    m0, c0 = max(float(m0), 1e-3), max(float(c0), 0.0)
+
+    def model(p):
+        ls0, m = p
+        return np.maximum(m * u + ls0, 0.0)
+
+    sol = optimize.least_squares(lambda p: (model(p) - y) * w, [c0, m0], bounds=([0.0, 1e-9], [np.inf, np.inf]))
+    dof = max(len(u) - 2, 1)
+    chi2 = float(np.sum(sol.fun ** 2))
+    J = sol.jac
+    try:
+        cov = np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        cov = np.full((2, 2), np.nan)
+    if err is None:
+        cov = cov * chi2 / dof
+    e = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return SlipFit(float(sol.x[0] * scale), float(e[0] * scale), float(sol.x[1]), float(e[1]),
+                   chi2 / dof * (1.0 if err is not None else scale ** 2), int(len(u)))
 
 
 def slip_constant_i(b: float, ls0: float, m_l: float) -> float:
