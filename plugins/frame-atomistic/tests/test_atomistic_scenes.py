@@ -51,3 +51,28 @@ def test_scene_parameter_errors_are_clear():
         frame.scene("atomistic.propane.slab", n_molecule=10)
     with pytest.raises(frame.ValidationError, match="surface"):
         frame.scene("atomistic.propane_gold.slit", surface="wet")
+
+
+def test_local_shear_stress_meets_the_momentum_balance_and_gives_the_viscosity():
+    """Cosine-shear NEMD: the local stress P_xz(z) (LocalStress: virial split per
+    site as (5.17) plus the kinetic part) has the amplitude ρA/k that the steady
+    momentum balance ∂P_xz/∂z = ρA cos kz requires, and P_xz / shear rate is the
+    viscosity of the velocity route, within errors."""
+    r = frame.scene("atomistic.propane.viscosity", n_molecules=150, n_equil=600, n_transient=1500, n_steps=4500,
+                    amplitude=0.15, seed=2).run(out=None, progress=False)
+    a, da = r["shear_stress_amplitude"].value, r["shear_stress_amplitude"].error
+    assert abs(a - r["shear_stress_momentum_balance"].value) < 3 * da + 0.03 * a, (a, da)
+    e1, e2 = r["viscosity"], r["viscosity_stress"]
+    assert abs(e1.value - e2.value) < 3 * np.hypot(e1.error, e2.error), (e1, e2)
+
+
+def test_site_virial_sums_to_the_engine_virial():
+    from frame_atomistic.forcefield import LJ_MOLECULAR_SPEC, propane_forcefield
+    from frame_atomistic.observables import PropaneVirial
+    s, _ = LJ_MOLECULAR_SPEC.example()
+    pv = PropaneVirial(s)
+    w_engine = frame.Simulation(s, propane_forcefield(), frame.VelocityVerlet(dt=0.001),
+                                backend="openmm").engine.evaluate(("virial",)).virial
+    for a, b in ((0, 2), (0, 1), (1, 1)):
+        assert pv.site_virial(s.positions, s.box.lengths, a, b).sum() == pytest.approx(w_engine[a, b], rel=2e-3,
+                                                                                      abs=0.5)

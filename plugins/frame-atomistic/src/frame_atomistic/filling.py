@@ -245,8 +245,8 @@ class AtomisticCapillaryFilling(_AtomisticScene):
         Param("exclude", 0.8, "nm", "adsorbed layers next to each wall left out of the circle fit", low=0),
         Param("sigma", 15.0, "mN/m", "surface tension for the models (atomistic.propane.slab: 13.8-16.7 ± 1.5 at "
               "1-4 fs, plugin README)", low=0, low_inclusive=False),
-        Param("eta", 0.30, "mPa s", "shear viscosity for the models (atomistic.propane.viscosity, README)", low=0,
-              low_inclusive=False),
+        Param("eta", 0.32, "mPa s", "shear viscosity for the models (atomistic.propane.viscosity default: 0.324 ± "
+              "0.018 at 615 kg/m³, 150.8 K, plugin README)", low=0, low_inclusive=False),
         Param("rho", 602.0, "kg/m^3", "liquid density for the models (slab coexistence, README)", low=0,
               low_inclusive=False),
         Param("c_window_start", 0.0, "ps", "start of the early-speed fit window (0 with end 0: τ_Men)", low=0),

@@ -47,6 +47,7 @@ from .builders import AMU_KG
 
 KJMOL_NM2_TO_MN_M = 1e3 / 6.02214076e23 * 1e18 * 1e3  # kJ/(mol nm²) -> mN/m  (= 1.66054)
 AMU_NM3_TO_KG_M3 = AMU_KG * 1e27                         # amu/nm³ -> kg/m³   (= 1.66054)
+KJMOL_NM3_TO_MPA = 1e3 / 6.02214076e23 * 1e27 * 1e-6     # kJ/(mol nm³) -> MPa (= 1.66054)
 
 
 # ------------------------------------------------------------------ blocking
@@ -187,11 +188,11 @@ class PropaneVirial:
         w = self.masses / self.M[self.mol]
         return np.stack([np.bincount(self.mol, weights=w * xw[:, a], minlength=self.n_mol) for a in range(3)], 1)
 
-    def compute(self, x, L):
+    def _lj_pairs(self, x, L):
+        """Intermolecular LJ pairs inside their cut-offs: (i, j, d = r_i − r_j, F_ij on i)."""
         from scipy.spatial import cKDTree
         L = np.asarray(L, float)
-        x = np.asarray(x, float)
-        xm = np.mod(x, L)
+        xm = np.mod(np.asarray(x, float), L)
         pairs = cKDTree(xm, boxsize=L).query_pairs(self.r_max, output_type="ndarray")
         i, j = pairs[:, 0], pairs[:, 1]
         keep = self.mol[i] != self.mol[j]
@@ -206,25 +207,21 @@ class PropaneVirial:
             i, j, d, r2, tij = i[inside], j[inside], d[inside], r2[inside], tij[inside]
         s6 = (self.sig.ravel()[tij] ** 2 / r2) ** 3
         fr = 24.0 * self.eps.ravel()[tij] * (2.0 * s6 * s6 - s6) / r2        # |F|/r: F_ij = fr * d
-        fd = d * fr[:, None]
-        w_lj = d.T @ fd
-        # molecular: R_IJ = d − o_i + o_j (o: site offset from its molecule's centre), so
-        # W_mol = W_LJ − Σ_sites o ⊗ f_LJ with f_LJ the total LJ force on each site
+        return i, j, d, d * fr[:, None]
+
+    def _contributions(self, x, L):
+        """Every force term as (r (P, 3), F (P, 3), owners): W = Σ r ⊗ F, and each
+        term's share of a site-resolved virial goes half to each of its two owner
+        index arrays (LJ: i, j; bond: both ends; angle arm a–c: a and the centre c)."""
+        i, j, d, fd = self._lj_pairs(x, L)
+        out = [(d, fd, (i, j))]
         xw = self.whole(x, L)
-        o = xw - self.com(xw)[self.mol]
-        n = len(x)
-        f_site = np.stack([np.bincount(i, weights=fd[:, a], minlength=n) - np.bincount(j, weights=fd[:, a], minlength=n)
-                           for a in range(3)], 1)
-        w_mol = w_lj - o.T @ f_site
-        # bonds
-        w_b = np.zeros((3, 3))
         if len(self.bonds):
             a, b = self.bonds[:, 0], self.bonds[:, 1]
             db = xw[a] - xw[b]
             r = np.sqrt(np.einsum("pa,pa->p", db, db))
             f = -self.P["bond_k"] * (r - self.P["bond_r0"]) / r           # F_a = f * db
-            w_b = db.T @ (db * f[:, None])
-        w_a = np.zeros((3, 3))
+            out.append((db, db * f[:, None], (a, b)))
         if len(self.angles):
             a, c, b = self.angles[:, 0], self.angles[:, 1], self.angles[:, 2]
             u, v = xw[a] - xw[c], xw[b] - xw[c]
@@ -235,8 +232,33 @@ class PropaneVirial:
             pre = self.P["angle_k"] * (th - np.deg2rad(self.P["angle_theta0_deg"])) / sin   # F = pre * dcos/dr
             Fa = pre[:, None] * (v / (ru * rv)[:, None] - (cos / ru ** 2)[:, None] * u)
             Fb = pre[:, None] * (u / (ru * rv)[:, None] - (cos / rv ** 2)[:, None] * v)
-            w_a = u.T @ Fa + v.T @ Fb
-        return w_lj + w_b + w_a, w_mol
+            out += [(u, Fa, (a, c)), (v, Fb, (b, c))]
+        return out, xw, (i, fd, j)
+
+    def compute(self, x, L):
+        terms, xw, (i, fd, j) = self._contributions(x, L)
+        w = sum(r.T @ f for r, f, _ in terms)
+        # molecular: R_IJ = d − o_i + o_j (o: site offset from its molecule's centre), so
+        # W_mol = W_LJ − Σ_sites o ⊗ f_LJ with f_LJ the total LJ force on each site
+        o = xw - self.com(xw)[self.mol]
+        n = len(x)
+        f_site = np.stack([np.bincount(i, weights=fd[:, a], minlength=n) - np.bincount(j, weights=fd[:, a], minlength=n)
+                           for a in range(3)], 1)
+        w_mol = terms[0][0].T @ terms[0][1] - o.T @ f_site
+        return w, w_mol
+
+    def site_virial(self, x, L, a: int = 0, b: int = 2) -> np.ndarray:
+        """Per-site virial ½(r_a F_b + r_b F_a) [kJ/mol], each term split half to
+        each owner (:meth:`_contributions`); summed over sites it is W_ab of
+        :meth:`compute`. Divided by a cell's volume and summed over its sites, it
+        is the configurational part of the local pressure tensor (5.17)."""
+        terms, _, _ = self._contributions(x, L)
+        n = len(x)
+        out = np.zeros(n)
+        for r, f, (p, q) in terms:
+            c = 0.25 * (r[:, a] * f[:, b] + r[:, b] * f[:, a])
+            out += np.bincount(p, weights=c, minlength=n) + np.bincount(q, weights=c, minlength=n)
+        return out
 
     def molecular_kinetic_tensor(self, v):
         v = np.asarray(v, float)
@@ -433,6 +455,80 @@ class TestArea(frame.Observable):
             r, self.tables[name] = blocking_result(series, "mN/m", doc, mean=g, sample_interval=dt)
             out[name] = r
         return out
+
+
+class LocalStress(frame.Observable):
+    """Local pressure tensor component P_ab [MPa] on an (x, z) grid of ``bins`` =
+    (n_x, n_z) cells spanning the box (each the full box along y), propane only
+    (:class:`PropaneVirial`: intermolecular LJ, bonds, angles):
+
+        P_ab(C) = (1/V_C) [Σ_{i∈C} m_i v'_a v'_b + Σ_{i∈C} ½ Σ_j ½(r_a F_b + r_b F_a)_ij],
+
+    the configurational part as (5.17) — each pair's virial split between the
+    cells of its two sites — and the kinetic part with peculiar velocities v'
+    (the cell's mass-weighted mean velocity removed at each sample). Summed over
+    all cells it is the global pressure tensor. ``maps()`` returns the mean
+    (n_z, n_x) map; each sample's map is also projected on sin(2π z/L_z)
+    (``sin_amplitude``: 2⟨P_ab sin kz⟩ over the cells), the shear stress of the
+    cosine-shear flow."""
+
+    name = "local_stress"
+    requires = frozenset({"positions", "velocities"})
+
+    def __init__(self, every=20, bins=(1, 20), component=(0, 2), r_cut_sigma: float | None = None, name=None):
+        super().__init__(every, name)
+        self.bins = (int(bins[0]), int(bins[1]))
+        self.ab = tuple(int(c) for c in component)
+        self.r_cut_sigma = r_cut_sigma
+        self._sum = np.zeros((self.bins[1], self.bins[0]))
+        self._n = 0
+
+    def setup(self, sim):
+        s = sim.system
+        self.idx = s.group("propane")
+        if len(self.idx) != s.n:
+            raise frame.ValidationError("LocalStress: propane-only systems for now (the virial of gold–propane "
+                                        "pairs is not included)")
+        self.vir = PropaneVirial(s, self.r_cut_sigma)
+        self.L = np.asarray(s.box.lengths, float)
+        self.vcell = self.L.prod() / (self.bins[0] * self.bins[1])
+        self.m = np.asarray(s.masses, float)
+        zc = (np.arange(self.bins[1]) + 0.5) * self.L[2] / self.bins[1]
+        self._sin = np.sin(2 * np.pi * zc / self.L[2])
+
+    def sample_map(self, x, v):
+        a, b = self.ab
+        w = self.vir.site_virial(x, self.L, a, b)
+        xm = np.mod(x, self.L)
+        cx = np.minimum((xm[:, 0] / self.L[0] * self.bins[0]).astype(np.int64), self.bins[0] - 1)
+        cz = np.minimum((xm[:, 2] / self.L[2] * self.bins[1]).astype(np.int64), self.bins[1] - 1)
+        cell = cz * self.bins[0] + cx
+        nc = self.bins[0] * self.bins[1]
+        M = np.bincount(cell, weights=self.m, minlength=nc)
+        pa = np.bincount(cell, weights=self.m * v[:, a], minlength=nc)
+        pb = np.bincount(cell, weights=self.m * v[:, b], minlength=nc)
+        kin = np.bincount(cell, weights=self.m * v[:, a] * v[:, b], minlength=nc) - pa * pb / np.maximum(M, 1e-300)
+        conf = np.bincount(cell, weights=w, minlength=nc)
+        return ((kin + conf) / self.vcell * KJMOL_NM3_TO_MPA).reshape(self.bins[1], self.bins[0])
+
+    def sample(self, st):
+        m = self.sample_map(np.asarray(st.positions, float), np.asarray(st.velocities, float))
+        self._sum += m
+        self._n += 1
+        return {"sin_amplitude": float(2.0 * np.mean(m.mean(1) * self._sin)), "mean": float(m.mean())}
+
+    def maps(self):
+        return self._sum / max(self._n, 1)
+
+    def get_state(self):
+        d = super().get_state()
+        d["sum"], d["n"] = self._sum, np.asarray(self._n)
+        return d
+
+    def set_state(self, d):
+        super().set_state({k: v for k, v in d.items() if k not in ("sum", "n")})
+        if "sum" in d:
+            self._sum, self._n = np.array(d["sum"], float), int(d["n"])
 
 
 class DensityProfile(frame.Observable):

@@ -21,7 +21,11 @@ on every site, Langevin on the y, z components only; η = ρA/(V k²) with V
 the amplitude of v_x(z) = V cos(kz), V = 2 Σ m v_x cos(kz)/Σ m per sample,
 block-averaged after a transient of ``n_transient`` steps; error from the
 block standard error of V. The result depends weakly on the shear rate
-k V (shear thinning at large A): state A with the value.
+k V (shear thinning at large A): state A with the value. A second route,
+``viscosity_stress``: the local shear stress P_xz(z) (observables.LocalStress,
+the virial split per site as (5.17) plus the kinetic part) projected on sin kz,
+over the shear-rate amplitude Vk; its amplitude must meet the steady momentum
+balance ρA/k (``shear_stress_momentum_balance``), a check of the stress itself.
 
 ``atomistic.propane_gold.slit`` — propane filling a slit between two Au(100)
 walls (4 layers each; the 2 back layers fixed, the 2 facing the liquid
@@ -48,7 +52,8 @@ from frame import Param, Result, ValidationError, block_average
 from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, to_system
 from .dynamics import CosineShear, check_time_step, minimize
 from .forcefield import propane_forcefield, propane_gold_forcefield
-from .observables import AMU_NM3_TO_KG_M3, DensityProfile, PressureTensor, TestArea, fit_slab_profile
+from .observables import (AMU_NM3_TO_KG_M3, KJMOL_NM3_TO_MPA, DensityProfile, LocalStress, PressureTensor,
+                          TestArea, fit_slab_profile)
 
 KB = frame.units.BOLTZMANN_KJ_PER_MOL_K
 AMU_NM_PS_TO_MPAS = 1.66053906660e-27 / (1e-9 * 1e-12) * 1e3  # amu/(nm ps) -> mPa s (= 1.6605e-3)
@@ -326,6 +331,9 @@ class PropaneViscosity(_AtomisticScene):
               kind=int),
         Param("n_steps", 24000, "", "driven production steps", low=10, kind=int),
         Param("sample_every", 20, "", "sampling interval [steps]", low=1, kind=int),
+        Param("stress_every", 40, "", "local shear stress sampling interval [steps] (one neighbour search each)",
+              low=1, kind=int),
+        Param("stress_bins", 16, "", "cells of the local stress along z", low=4, kind=int),
     ]
     presets = {"default": {},
                "paper": {"n_molecules": 3000, "n_equil": 50000, "n_transient": 20000, "n_steps": 1000000,
@@ -351,7 +359,9 @@ class PropaneViscosity(_AtomisticScene):
         integ = CosineShear(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], amplitude=p["amplitude"],
                             group="propane", seed=p["seed"] + 1)
         amp = VelocityAmplitude(every=p["sample_every"])
-        sim = frame.Simulation(system, ff, integ, backend=self.make_backend(), observables=[amp],
+        stress = LocalStress(every=p["stress_every"], bins=(1, p["stress_bins"]), component=(0, 2),
+                             r_cut_sigma=p["r_cut_sigma"])
+        sim = frame.Simulation(system, ff, integ, backend=self.make_backend(), observables=[amp, stress],
                                progress=progress, label="propane cosine NEMD", **self.trajectory(out))
         sim.run(p["n_transient"] + p["n_steps"])
         sim.close()
@@ -363,10 +373,20 @@ class PropaneViscosity(_AtomisticScene):
         eta = rho * p["amplitude"] / (V * k * k)  # amu/(nm ps)
         eta_mpas = eta * AMU_NM_PS_TO_MPAS
         T = block_average(amp.array("temperature_yz")[sel])
+        st_sel = np.asarray(stress.steps) > steps[0] + p["n_transient"]
+        Ap, dAp = block_average(stress.array("sin_amplitude")[st_sel])          # MPa
+        balance = rho * p["amplitude"] / k * KJMOL_NM3_TO_MPA                     # ρA/k [MPa]
+        eta_s = Ap / KJMOL_NM3_TO_MPA / (V * k) * AMU_NM_PS_TO_MPAS               # mPa s
         res = {
             "viscosity": Result(eta_mpas, abs(eta_mpas * dV / V), "mPa s",
                                 f"cosine NEMD, A = {p['amplitude']} nm/ps², max shear rate kV = {k * V:.3g} 1/ps, "
                                 f"N = {p['n_molecules']} molecules"),
+            "viscosity_stress": Result(eta_s, abs(eta_s) * np.hypot(dAp / Ap, dV / V) if Ap else None, "mPa s",
+                                       "second route: the local shear stress P_xz(z) (virial + kinetic, LocalStress) "
+                                       "projected on sin kz, over the shear-rate amplitude V k"),
+            "shear_stress_amplitude": Result(Ap, dAp, "MPa", "P_xz = A_p sin kz from the local stress"),
+            "shear_stress_momentum_balance": Result(balance, None, "MPa", "ρA/k: the amplitude the steady-state "
+                                                    "momentum balance ∂P_xz/∂z = ρ A cos kz requires"),
             "velocity_amplitude": Result(V, dV, "nm/ps"),
             "max_shear_rate": Result(float(k * V), None, "1/ps"),
             "temperature": Result(*T, "K", "from the y, z velocity components"),
