@@ -2,6 +2,7 @@
 default scenes end to end."""
 import json
 
+import numpy as np
 import pytest
 
 import frame
@@ -40,3 +41,25 @@ def test_surface_tension_two_routes_agree_default_preset():
     # the two signs of the test area agree with each other too
     tp, tm = r["surface_tension_test_area_plus"], r["surface_tension_test_area_minus"]
     assert abs(tp.value - tm.value) < 2 * (tp.error ** 2 + tm.error ** 2) ** 0.5, (tp, tm)
+
+
+@pytest.mark.slow
+def test_capillary_filling_default_dry(tmp_path):
+    """The default preset on dry gold (8 minutes): the meniscus starts flat (θ_D near
+    90°) and relaxes below 60° within τ_Men + τ_vis; the liquid rises by more than a
+    nanometre at a steady early speed between half and 1.2× (5.6) at the measured θ_D;
+    nothing leaves slit and reservoir; NVE energy conserved; the closed start leaves
+    zero momentum."""
+    r = frame.scene("atomistic.capillary_filling").run(out=str(tmp_path), progress=False)
+    th = r["contact_angle_dynamic_series"].value
+    t = r["rise_height_t"].value
+    assert 70 < r["contact_angle_dynamic_first"].value < 115
+    tau = r["tau_relaxation"].value
+    assert np.nanmin(th[t < tau]) < 60
+    xs = r["rise_height_series"].value
+    assert xs[-1] - np.nanmin(xs) > 1.0
+    c, c56 = r["early_speed"], r["early_speed_56_theta_mean"].value
+    assert 0.5 * c56 < c.value < 1.2 * c56 and c.error < 0.2 * c.value
+    assert r["mass_balance_error"].value < 5
+    assert abs(r["energy_drift"].value) < 1e-5
+    assert r["momentum_at_opening_relative"].value < 1e-12

@@ -131,7 +131,11 @@ def equimolar_positions(density, x_centres, rho_liquid, x_start, x_end=None):
     (beyond the interface, in the vapour; default the last bin): the x where a
     step from ``rho_liquid`` to 0 holds the same amount,
 
-        x_i = x_start + (1/ρ_l) ∫_{x_start}^{x_end} ρ(x) dx   (bins summed, edges exact).
+        x_i = x_start + ∫_{x_start}^{x_end} ρ(x)/ρ_l dx   (bins summed, edges exact).
+
+    ``rho_liquid``: a number, one value per row, or one per row and bin (rows ×
+    bins: a liquid whose density changes along x, e.g. layered inside a slit
+    and bulk before it); the liquid check uses its value at ``x_start``.
 
     For an interface symmetric about its midpoint (tanh) it is the 50 %-density
     crossing, but it averages the noise of every bin instead of reading one
@@ -148,8 +152,11 @@ def equimolar_positions(density, x_centres, rho_liquid, x_start, x_end=None):
     """
     density = np.atleast_2d(np.asarray(density, float))
     xc = np.asarray(x_centres, float)
-    if rho_liquid <= 0:
-        raise ValidationError(f"equimolar_positions: rho_liquid = {rho_liquid} must be > 0")
+    ref = np.asarray(rho_liquid, float)
+    ref = ref[:, None] if ref.ndim == 1 else ref
+    ref = np.broadcast_to(ref, density.shape)
+    if not np.all(ref > 0):
+        raise ValidationError("equimolar_positions: rho_liquid must be > 0 everywhere")
     x_end = float(xc[-1] + 0.5 * (xc[-1] - xc[-2])) if x_end is None else float(x_end)
     edges = np.concatenate([[xc[0] - 0.5 * (xc[1] - xc[0])], 0.5 * (xc[1:] + xc[:-1]),
                             [xc[-1] + 0.5 * (xc[-1] - xc[-2])]])
@@ -157,7 +164,7 @@ def equimolar_positions(density, x_centres, rho_liquid, x_start, x_end=None):
     hi = np.clip(edges[1:], x_start, x_end)
     w = np.maximum(hi - lo, 0.0)                  # each bin's length inside [x_start, x_end]
     i0 = min(int(np.searchsorted(xc, x_start)), len(xc) - 1)
-    out = x_start + (density * w[None, :]).sum(1) / rho_liquid
-    ref = density[:, max(i0 - 4, 0): i0 + 1].mean(1)      # the liquid check over 5 bins: noise-robust
-    out[ref < 0.5 * rho_liquid] = np.nan
+    out = x_start + (density / ref * w[None, :]).sum(1)
+    here = density[:, max(i0 - 4, 0): i0 + 1].mean(1)      # the liquid check over 5 bins: noise-robust
+    out[here < 0.5 * ref[:, i0]] = np.nan
     return out

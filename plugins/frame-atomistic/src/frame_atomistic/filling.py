@@ -29,12 +29,16 @@ p_R = Σ_{x<x_0} m v_x; the slit's p_S; the total propane momentum; the mobile
 propane's kinetic temperature; the total energy. Accumulated over ``block``
 samples: the propane density map ρ(x, z). From each map: the rise height x_S (the
 interface position on the slit's centre line |z − z_c| < b/4, from the entrance)
-and θ_D (circle fit to the interface in the bulk region, ``exclude`` [nm] from
-each wall left out: the adsorbed layers). The interface of each row is its
+and θ_D (circle fit to the interface rows more than ``exclude`` [nm] from each
+wall, the first adsorbed layer left out). The interface of each row is its
 equimolar dividing surface by default — for a symmetric interface the spec's
 50 %-density crossing, but summed over every bin, so that maps of a few samples
 give usable interfaces — or, with ``interface=half_density``, the first 50 %
-crossing itself.
+crossing itself; each row is read against its own (layered) liquid density in
+the slit (interface_points). θ_D at each map comes from the interfaces of
+``theta_window`` consecutive maps aligned on their centre-line positions (a
+symmetric arc, fit_symmetric_meniscus): one map of the default's 2.3 nm deep slit
+holds too few molecules for a curvature.
 
 Analysis: the constant early speed c from a straight-line fit of x_S(t) on the
 window [``c_window_start``, ``c_window_end``] (0: from τ_Men to 3 τ_Men, within
@@ -140,33 +144,71 @@ class FillingProbe(frame.Observable):
             self._acc, self._n = np.array(d["acc"], float), int(d["acc_n"])
 
 
-def meniscus_from_map(m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method="equimolar",
-                      x_end=None):
-    """(x_S − x_0 [nm], θ_D [deg], (x_i, z_i) interface points) of one density map
-    ``m`` (nz × nx): the interface of each row more than ``exclude`` from each
-    wall, searched from 1 nm before the entrance — ``equimolar`` (the Gibbs
-    dividing surface up to ``x_end``, frame.continuum.equimolar_positions; the
-    50 % crossing of a symmetric interface, robust to the noise of the maps) or
-    ``half_density`` (the first 50 % crossing); x_S on the centre line |z − z_c| <
-    b/4; θ_D by the circle fit to the rows' points, its centre on the slit's
-    mid-plane (frame.continuum.fit_symmetric_meniscus: two parameters, smooth
-    through a flat interface, steady on noisy maps; NaN while the interface is
-    more than 1 nm before the entrance: the slit is still empty)."""
+def interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_bulk, exclude, method="equimolar",
+                     x_end=None):
+    """Interface of one density map ``m`` (nz × nx): (x_S − x_0 [nm], x_i, z_i) for
+    the rows more than ``exclude`` from each wall, searched from 1 nm before the
+    entrance x_0.
+
+    Each row is read against its own liquid density: ``rho_bulk`` before the
+    entrance, and inside the slit the row's mean density over the filled part
+    (x_0 + 0.3 nm to 0.6 nm behind the centre-line interface; ``rho_bulk`` while
+    that is shorter than two bins) — the liquid is layered across the slit, and a
+    row between two layers would otherwise read its interface far behind the
+    others. ``equimolar``: the Gibbs dividing surface up to ``x_end``
+    (frame.continuum.equimolar_positions; the 50 % crossing of a symmetric
+    interface, summed over every bin: robust to the maps' noise);
+    ``half_density``: the first crossing of half the row's density. x_S is the
+    mean over the centre rows |z − z_c| < b/4 (bulk-like, read against
+    ``rho_bulk``)."""
     lo, hi = surface_z
     b = hi - lo
+    xc = np.asarray(x_centres, float)
+    x_start = entrance_x - 1.0
     rows = (z_centres > lo + exclude) & (z_centres < hi - exclude)
-    if method == "equimolar":
-        xi = equimolar_positions(m[rows], x_centres, rho_liquid, entrance_x - 1.0, x_end)
-    else:
-        xi = interface_positions(m[rows], x_centres, 0.5 * rho_liquid, entrance_x - 1.0)
-    zi = z_centres[rows]
-    centre = np.abs(zi - 0.5 * (lo + hi)) < 0.25 * b
-    xs = float(np.nanmean(xi[centre])) - entrance_x if np.isfinite(xi[centre]).any() else np.nan
-    th = np.nan
+    centre = np.abs(z_centres - 0.5 * (lo + hi)) < 0.25 * b
+
+    def read(sel, ref_rows):
+        ref = np.where(xc[None, :] < entrance_x, rho_bulk, np.asarray(ref_rows, float)[:, None])
+        if method == "equimolar":
+            return equimolar_positions(m[sel], xc, ref, x_start, x_end)
+        return np.array([interface_positions(m[k][None, :], xc, 0.5 * r, x_start)[0]
+                         for k, r in zip(np.flatnonzero(sel), ref[:, -1])])
+    xcen = read(centre, np.full(centre.sum(), rho_bulk))
+    xs = float(np.nanmean(xcen)) - entrance_x if np.isfinite(xcen).any() else np.nan
+    rho_rows = np.full(len(z_centres), float(rho_bulk))
+    if np.isfinite(xs):
+        filled = (xc > entrance_x + 0.3) & (xc < entrance_x + xs - 0.6)
+        if filled.sum() >= 2:
+            own = m[:, filled].mean(1)
+            rho_rows = np.where(own > 0.3 * rho_bulk, own, rho_bulk)
+    xi = read(rows, rho_rows[rows])
+    return xs, xi, z_centres[rows]
+
+
+def arc_angle(points, mid, half_width):
+    """θ_D [deg] of the symmetric arc (frame.continuum.fit_symmetric_meniscus: centre
+    on the mid-plane ``mid``, smooth through a flat interface) fitted to the union of
+    ``points`` = [(x_i, z_i), ...] (maps aligned on their centre-line positions);
+    NaN with fewer than 3 finite points."""
+    xi = np.concatenate([p[0] for p in points])
+    zi = np.concatenate([p[1] for p in points])
     ok = np.isfinite(xi)
-    if np.isfinite(xs) and xs > -1.0 and ok.sum() >= 3:
-        _, kappa = fit_symmetric_meniscus(xi[ok], zi[ok], 0.5 * (lo + hi))
-        th = symmetric_contact_angle(kappa, 0.5 * b)
+    if ok.sum() < 3:
+        return np.nan
+    _, kappa = fit_symmetric_meniscus(xi[ok], zi[ok], mid)
+    return symmetric_contact_angle(kappa, half_width)
+
+
+def meniscus_from_map(m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method="equimolar",
+                      x_end=None):
+    """(x_S − x_0 [nm], θ_D [deg], (x_i, z_i)) of one map: :func:`interface_points`
+    and :func:`arc_angle` (NaN while the interface is more than 1 nm before the
+    entrance: the slit is still empty)."""
+    lo, hi = surface_z
+    xs, xi, zi = interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method,
+                                  x_end)
+    th = arc_angle([(xi, zi)], 0.5 * (lo + hi), 0.5 * (hi - lo)) if np.isfinite(xs) and xs > -1.0 else np.nan
     return xs, th, (xi, zi)
 
 
@@ -242,7 +284,11 @@ class AtomisticCapillaryFilling(_AtomisticScene):
         Param("interface", "equimolar", "", "interface of each row of a map: equimolar (Gibbs dividing surface: "
               "the 50 % crossing of a symmetric interface, averaged over every bin) or half_density (the first 50 % "
               "crossing, noisier)", kind=str, choices=("equimolar", "half_density")),
-        Param("exclude", 0.8, "nm", "adsorbed layers next to each wall left out of the circle fit", low=0),
+        Param("exclude", 0.5, "nm", "next to each wall left out of the circle fit: the first adsorbed layer (at "
+              "0.3 nm; the rows beyond are read against their own layered density)", low=0),
+        Param("theta_window", 5, "", "maps per θ_D fit: the interfaces of this many consecutive maps, aligned on "
+              "their centre-line positions (θ_D's time resolution: theta_window × block × sample_every steps)",
+              low=1, kind=int),
         Param("sigma", 15.0, "mN/m", "surface tension for the models (atomistic.propane.slab: 13.8-16.7 ± 1.5 at "
               "1-4 fs, plugin README)", low=0, low_inclusive=False),
         Param("eta", 0.32, "mPa s", "shear viscosity for the models (atomistic.propane.viscosity default: 0.324 ± "
@@ -380,10 +426,19 @@ class AtomisticCapillaryFilling(_AtomisticScene):
         cols = (xc > rx0 + 1.5) & (xc < rx1 - 1.0)
         bulk = float(np.mean(maps[0][:, cols])) if cols.any() else p["rho"]
         level = 0.5 * bulk
-        fits = [meniscus_from_map(m, xc, zc, x0, g["surface_z"], bulk, p["exclude"], p["interface"],
-                                  g["far_end_x"] + 1.0) for m in maps]
-        xs = np.array([f[0] for f in fits])
-        th = np.array([f[1] for f in fits])
+        pts = [interface_points(m, xc, zc, x0, g["surface_z"], bulk, p["exclude"], p["interface"],
+                                g["far_end_x"] + 1.0) for m in maps]
+        xs = np.array([q[0] for q in pts])
+        lo_s, hi_s = g["surface_z"]
+        K = p["theta_window"]
+        th = np.full(len(maps), np.nan)
+        for i in range(len(maps)):
+            if not (np.isfinite(xs[i]) and xs[i] > -1.0):
+                continue
+            js = [j for j in range(max(0, i - K // 2), min(len(maps), i + K // 2 + 1)) if np.isfinite(xs[j])]
+            th[i] = arc_angle([(pts[j][1] - xs[j] + xs[i], pts[j][2]) for j in js], 0.5 * (lo_s + hi_s),
+                              0.5 * (hi_s - lo_s))
+        fits = [(xs[i], th[i], (pts[i][1], pts[i][2])) for i in range(len(maps))]
         good = np.isfinite(xs)
         if good.sum() < 3:
             raise RuntimeError("atomistic.capillary_filling: no meniscus found on the slit's centre line "
@@ -504,7 +559,7 @@ class AtomisticCapillaryFilling(_AtomisticScene):
         L, g, bulk = self._geom
         tb, xs, th = s["tb"], s["xs"], s["th"]
         fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
-        ax[0].plot(tb, xs, "o", ms=3, label="x_S (centre-line 50 % density)")
+        ax[0].plot(tb, xs, "o", ms=3, label="x_S (centre-line interface)")
         ax[0].plot(s["t"], s["x_mass"], "-", lw=0.8, color="0.5", label="mass taken up / (ρ L_y b)")
         wa, wb = s["window"]
         tt = np.linspace(0, tb[-1], 200)
