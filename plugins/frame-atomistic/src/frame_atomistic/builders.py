@@ -312,10 +312,10 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     fixed = layer < fixed_layers
     slit_volume = Ls * Ly * b
     res_volume = (reservoir_length - 0.3) * Ly * H
-    if res_volume < 1.5 * slit_volume:
+    if res_volume < 1.1 * slit_volume:
         raise ValidationError(f"the reservoir ({res_volume:.1f} nm³) is too small to feed the rise into the slit "
                               f"({slit_volume:.1f} nm³): make reservoir_length at least "
-                              f"{1.5 * slit_volume / (Ly * H) + 0.3:.1f} nm")
+                              f"{1.1 * slit_volume / (Ly * H) + 0.3:.1f} nm")
     rng = np.random.default_rng(seed + 7)
     mono = []
     if prewet:

@@ -255,7 +255,8 @@ class AtomisticCapillaryFilling(_AtomisticScene):
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam", "plane_wall")
     tradeoff_time_steps = ("n_relax", "n_steps")
     tradeoff_knobs = {"dt": "low", "gold": "eam", "r_cut_sigma": "high"}
-    tradeoff_metrics = ("early_speed", "contact_angle_dynamic_mean", "rise_height")
+    tradeoff_metrics = ("early_speed", "contact_angle_dynamic_mean", "rise_height", "slit_gain",
+                        "liquid_temperature_end")
     parameters = [p for p in COMMON if p.name != "frame_every"] + [
         Param("surface", "dry", "", "dry gold, or prewet: one flat propane monolayer per wall, the molecules "
               "within fixed_end of the far end held", kind=str, choices=("dry", "prewet")),
@@ -303,9 +304,9 @@ class AtomisticCapillaryFilling(_AtomisticScene):
     ]
     presets = {
         "default": {},
-        # the thesis' slit: b = 20.4 nm, 42 y cells (12.1 nm), ~70 000 Au for 60 nm of slit, 3.054 ns;
-        # for OpenMM on a GPU or the LAMMPS backend on a cluster, not for 2 CPU cores
-        "paper": {"width": 20.4, "cells_y": 42, "slit_length": 60.0, "reservoir_length": 45.0, "gold": "eam",
+        # the thesis' slit: b = 20.4 nm, 42 y cells (12.1 nm), ~70 000 Au for 60 nm of slit, a reservoir of
+        # ~150 000 molecules (70 nm here), 3.054 ns; for OpenMM on a GPU or the LAMMPS backend on a cluster
+        "paper": {"width": 20.4, "cells_y": 42, "slit_length": 60.0, "reservoir_length": 70.0, "gold": "eam",
                   "n_relax": 50000, "n_steps": 1527000, "sample_every": 250, "block": 8, "dx": 0.4, "dz": 0.4,
                   "exclude": 1.2, "frame_every": 50000},
     }
@@ -482,6 +483,12 @@ class AtomisticCapillaryFilling(_AtomisticScene):
         th_late = float(np.nanmean(th[late])) if late.any() and np.isfinite(th[late]).any() else np.nan
         if late.sum() >= 5:
             alpha, dalpha, X0, dX0 = fit_washburn(tb[late], xs[late])
+            if not (alpha > 0 and dalpha < 0.5 * alpha):
+                print(f"atomistic.capillary_filling: warning: the later rise ({int(late.sum())} maps after "
+                      f"{wb:.1f} ps, x_S {np.nanmin(xs[late]):.2f} to {np.nanmax(xs[late]):.2f} nm) does not "
+                      f"determine (5.15) (α = {alpha:.3g} ± {dalpha:.2g} ps/nm²): reported as NaN; run longer",
+                      file=sys.stderr)
+                alpha = dalpha = X0 = dX0 = np.nan
         # α of (5.15) in ps/nm²: 6η/(σ b cos θ) [s/m²] × 1e12 ps/s × 1e-18 m²/nm²
         alpha_lw = 6 * eta / (sig * b) * 1e-6
         alpha_lw_th = alpha_lw / np.cos(np.radians(th_late)) if np.isfinite(th_late) and th_late < 90 else np.nan
