@@ -11,7 +11,9 @@ from frame_atomistic.filling import AtomisticCapillaryFilling, FillingProbe
 d = sys.argv[1]
 params = json.load(open(f"{d}/summary.json"))["parameters"]
 over = dict(a.split("=") for a in sys.argv[2:])
-for k, v in over.items(): params[k] = type(params[k])(v)
+kinds = {q.name: q.kind for q in AtomisticCapillaryFilling.parameters}
+for k, v in over.items():
+    params[k] = kinds[k](v)
 sc = AtomisticCapillaryFilling(**{k: v for k, v in params.items() if k in {q.name for q in AtomisticCapillaryFilling.parameters}})
 s = sc.build_system()
 import glob

@@ -4,7 +4,8 @@ import importlib
 
 import pytest
 
-MODULES = ["frame", "frame.scene", "frame.simulation", "frame.runctl", "frame.testing"]
+MODULES = ["frame", "frame.scene", "frame.simulation", "frame.runctl", "frame.testing", "frame.terms",
+           "frame.continuum.meniscus", "frame.continuum.imbibition"]
 
 
 @pytest.mark.parametrize("name", MODULES)
