@@ -5,7 +5,7 @@ import importlib
 import pytest
 
 MODULES = ["frame", "frame.scene", "frame.simulation", "frame.runctl", "frame.testing", "frame.terms",
-           "frame.continuum.meniscus", "frame.continuum.imbibition"]
+           "frame.observables", "frame.continuum.meniscus", "frame.continuum.imbibition"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -271,6 +271,54 @@ class Momentum(Observable):
         return {"max_momentum_change": Result(float(np.abs(p - p[0]).max()), None, "mass*length/time")}
 
 
+class BlockMaps:
+    """Block averages of a per-sample grid (e.g. a density map): :meth:`add` one
+    sample's grid; every ``block`` samples the mean times ``scale`` is appended to
+    ``maps`` with the step that closed it (``map_steps``). :meth:`state` and
+    :meth:`restore` carry the finished maps and the open block through a
+    checkpoint (keys ``maps``, ``map_steps``, ``acc``, ``acc_n``), so an
+    observable that owns one resumes exactly.
+
+    >>> bm = BlockMaps((2, 3), block=2)
+    >>> bm.add(np.ones((2, 3)), 10); bm.add(3 * np.ones((2, 3)), 20)
+    >>> float(bm.maps[0][0, 0]), bm.map_steps
+    (2.0, [20])
+    """
+
+    KEYS = ("maps", "map_steps", "acc", "acc_n")
+
+    def __init__(self, shape, block: int, scale: float = 1.0):
+        self.shape, self.block, self.scale = tuple(int(n) for n in shape), int(block), float(scale)
+        self.maps: list = []
+        self.map_steps: list = []
+        self._acc = np.zeros(self.shape)
+        self._n = 0
+
+    def add(self, grid, step: int) -> None:
+        self._acc += grid
+        self._n += 1
+        if self._n == self.block:
+            self.maps.append(self._acc / self._n * self.scale)
+            self.map_steps.append(int(step))
+            self._acc = np.zeros(self.shape)
+            self._n = 0
+
+    def state(self) -> dict:
+        return {"maps": np.asarray(self.maps) if self.maps else np.zeros((0,) + self.shape),
+                "map_steps": np.asarray(self.map_steps, np.int64), "acc": self._acc, "acc_n": np.asarray(self._n)}
+
+    def restore(self, d: dict) -> None:
+        self.maps = list(np.asarray(d.get("maps", [])))
+        self.map_steps = [int(s) for s in d.get("map_steps", [])]
+        if "acc" in d:
+            self._acc, self._n = np.array(d["acc"], float), int(d["acc_n"])
+
+    @classmethod
+    def others(cls, d: dict) -> dict:
+        """``d`` without this class' keys (what the owning observable's base restores)."""
+        return {k: v for k, v in d.items() if k not in cls.KEYS}
+
+
 class RDF(Observable):
     """Radial distribution function g(r) of all particles (or a pair of
     types), averaged over samples; O(N) through the cell list.

@@ -87,9 +87,15 @@ class FillingProbe(frame.Observable):
         self.L = np.asarray(box, float)
         self.bins, self.block = (int(bins[0]), int(bins[1])), int(block)
         self.requires = frozenset({"positions", "velocities", "energy"})
-        self.maps, self.map_steps = [], []
-        self._acc = np.zeros((self.bins[1], self.bins[0]))
-        self._n = 0
+        self.blocks = frame.BlockMaps((self.bins[1], self.bins[0]), block)
+
+    @property
+    def maps(self):
+        return self.blocks.maps
+
+    @property
+    def map_steps(self):
+        return self.blocks.map_steps
 
     def setup(self, sim):
         s = sim.system
@@ -97,7 +103,7 @@ class FillingProbe(frame.Observable):
         held = s.group(sim.integrator.fixed) if sim.integrator.fixed else np.zeros(0, int)
         self.mobile = np.setdiff1d(self.idx, held)
         self.m_all = np.asarray(s.masses, float)
-        self.vbin = self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1]
+        self.blocks.scale = AMU_NM3_TO_KG_M3 / (self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1])
 
     def sample(self, st):
         g = self.g
@@ -109,14 +115,8 @@ class FillingProbe(frame.Observable):
         res = x < g["entrance_x"]
         u = np.minimum((x / self.L[0] * self.bins[0]).astype(np.int64), self.bins[0] - 1)
         w = np.minimum((np.mod(z, self.L[2]) / self.L[2] * self.bins[1]).astype(np.int64), self.bins[1] - 1)
-        self._acc += np.bincount(w * self.bins[0] + np.clip(u, 0, None), weights=m,
-                                 minlength=self.bins[0] * self.bins[1]).reshape(self.bins[1], self.bins[0])
-        self._n += 1
-        if self._n == self.block:
-            self.maps.append(self._acc / (self._n * self.vbin) * AMU_NM3_TO_KG_M3)
-            self.map_steps.append(st.step)
-            self._acc[:] = 0.0
-            self._n = 0
+        self.blocks.add(np.bincount(w * self.bins[0] + np.clip(u, 0, None), weights=m,
+                                    minlength=self.bins[0] * self.bins[1]).reshape(self.bins[1], self.bins[0]), st.step)
         mv = m[:, None] * v
         mob = self.mobile
         ke_mob = 0.5 * float((self.m_all[mob, None] * vel[mob] ** 2).sum())
@@ -130,18 +130,11 @@ class FillingProbe(frame.Observable):
                 "total_energy": float(st.potential_energy) + ke_all}
 
     def get_state(self):
-        d = super().get_state()
-        d["maps"] = np.asarray(self.maps) if self.maps else np.zeros((0, self.bins[1], self.bins[0]))
-        d["map_steps"] = np.asarray(self.map_steps, np.int64)
-        d["acc"], d["acc_n"] = self._acc, np.asarray(self._n)
-        return d
+        return {**super().get_state(), **self.blocks.state()}
 
     def set_state(self, d):
-        super().set_state({k: v for k, v in d.items() if k not in ("maps", "map_steps", "acc", "acc_n")})
-        self.maps = list(np.asarray(d.get("maps", [])))
-        self.map_steps = [int(s) for s in d.get("map_steps", [])]
-        if "acc" in d:
-            self._acc, self._n = np.array(d["acc"], float), int(d["acc_n"])
+        super().set_state(frame.BlockMaps.others(d))
+        self.blocks.restore(d)
 
 
 def interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_bulk, exclude, method="equimolar",

@@ -33,7 +33,7 @@ import sys
 
 import numpy as np
 
-from frame import ForceField, Observable, Param, Result, Simulation, ValidationError
+from frame import BlockMaps, ForceField, Observable, Param, Result, Simulation, ValidationError
 
 from .scenes import COMMON, MDPDScene
 from .walls import confinement_term, restart_clock, select, slit_confinement_term, tether_particles, tether_term
@@ -55,13 +55,19 @@ class FillingProbe(Observable):
         self.x_res, self.x0, self.L = float(x_res), float(x0), np.asarray(lengths, float)
         self.bins, self.block = (int(bins[0]), int(bins[1])), int(block)
         self.requires = frozenset({"positions", "velocities", "forces"})
-        self.maps, self.map_steps = [], []
-        self._acc = np.zeros((self.bins[1], self.bins[0]))
-        self._n = 0
+        self.blocks = BlockMaps((self.bins[1], self.bins[0]), block,
+                                scale=1.0 / (self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1]))
+
+    @property
+    def maps(self):
+        return self.blocks.maps
+
+    @property
+    def map_steps(self):
+        return self.blocks.map_steps
 
     def setup(self, sim):
         self.idx = sim.system.group("liquid")
-        self.vbin = self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1]
 
     def sample(self, st):
         p = np.asarray(st.positions)[self.idx]
@@ -72,32 +78,19 @@ class FillingProbe(Observable):
         res = (x < self.x0) & (x >= self.x_res - 2.0)
         u = np.minimum((x / self.L[0] * self.bins[0]).astype(np.int64), self.bins[0] - 1)
         w = np.minimum((p[:, 2] / self.L[2] * self.bins[1]).astype(np.int64), self.bins[1] - 1)
-        self._acc += np.bincount(w * self.bins[0] + u, minlength=self.bins[0] * self.bins[1]).reshape(
-            self.bins[1], self.bins[0])
-        self._n += 1
-        if self._n == self.block:
-            self.maps.append(self._acc / (self._n * self.vbin))
-            self.map_steps.append(st.step)
-            self._acc[:] = 0.0
-            self._n = 0
+        self.blocks.add(np.bincount(w * self.bins[0] + u, minlength=self.bins[0] * self.bins[1]).reshape(
+            self.bins[1], self.bins[0]), st.step)
         f = np.asarray(st.forces)[self.idx, 0]
         return {"n_slit": int(slit.sum()), "n_reservoir": int(res.sum()), "n_else": int((~slit & ~res).sum()),
                 "f_slit": float(f[slit].sum()), "f_reservoir": float(f[res].sum()),
                 "p_slit": float((m * v[:, 0])[slit].sum()), "p_reservoir": float((m * v[:, 0])[res].sum())}
 
     def get_state(self):
-        d = super().get_state()
-        d["maps"] = np.asarray(self.maps) if self.maps else np.zeros((0, self.bins[1], self.bins[0]))
-        d["map_steps"] = np.asarray(self.map_steps, np.int64)
-        d["acc"], d["acc_n"] = self._acc, np.asarray(self._n)
-        return d
+        return {**super().get_state(), **self.blocks.state()}
 
     def set_state(self, d):
-        super().set_state({k: v for k, v in d.items() if k not in ("maps", "map_steps", "acc", "acc_n")})
-        self.maps = list(np.asarray(d.get("maps", [])))
-        self.map_steps = [int(s) for s in d.get("map_steps", [])]
-        if "acc" in d:
-            self._acc, self._n = np.array(d["acc"], float), int(d["acc_n"])
+        super().set_state(BlockMaps.others(d))
+        self.blocks.restore(d)
 
 
 class MDPDCapillaryFilling(MDPDScene):
