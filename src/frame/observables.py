@@ -319,6 +319,29 @@ class BlockMaps:
         return {k: v for k, v in d.items() if k not in cls.KEYS}
 
 
+class MapObservable(Observable):
+    """An observable that owns a :class:`BlockMaps` as ``self.blocks`` (the subclass
+    creates it): ``maps`` and ``map_steps`` read through, and its checkpoint state
+    carries the maps besides the time series."""
+
+    blocks: BlockMaps
+
+    @property
+    def maps(self):
+        return self.blocks.maps
+
+    @property
+    def map_steps(self):
+        return self.blocks.map_steps
+
+    def get_state(self):
+        return {**super().get_state(), **self.blocks.state()}
+
+    def set_state(self, d):
+        super().set_state(BlockMaps.others(d))
+        self.blocks.restore(d)
+
+
 class RDF(Observable):
     """Radial distribution function g(r) of all particles (or a pair of
     types), averaged over samples; O(N) through the cell list.

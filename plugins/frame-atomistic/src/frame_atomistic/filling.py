@@ -72,7 +72,7 @@ from .scenes import COMMON, KB, _AtomisticScene
 NM_PER_PS = 1000.0           # 1 nm/ps in m/s
 
 
-class FillingProbe(frame.Observable):
+class FillingProbe(frame.MapObservable):
     """Per sample (see the module docstring): propane mass [amu] in the slit, the
     reservoir and elsewhere; x-momenta p_S, p_R and the total momentum of the mobile
     propane [amu nm/ps]; its kinetic temperature [K]; the total energy [kJ/mol];
@@ -88,14 +88,6 @@ class FillingProbe(frame.Observable):
         self.bins, self.block = (int(bins[0]), int(bins[1])), int(block)
         self.requires = frozenset({"positions", "velocities", "energy"})
         self.blocks = frame.BlockMaps((self.bins[1], self.bins[0]), block)
-
-    @property
-    def maps(self):
-        return self.blocks.maps
-
-    @property
-    def map_steps(self):
-        return self.blocks.map_steps
 
     def setup(self, sim):
         s = sim.system
@@ -128,13 +120,6 @@ class FillingProbe(frame.Observable):
                 "px": float(ptot[0]), "py": float(ptot[1]), "pz": float(ptot[2]),
                 "temperature": 2.0 * ke_mob / (3 * len(mob) * KB),
                 "total_energy": float(st.potential_energy) + ke_all}
-
-    def get_state(self):
-        return {**super().get_state(), **self.blocks.state()}
-
-    def set_state(self, d):
-        super().set_state(frame.BlockMaps.others(d))
-        self.blocks.restore(d)
 
 
 def interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_bulk, exclude, method="equimolar",

@@ -33,7 +33,7 @@ import sys
 
 import numpy as np
 
-from frame import BlockMaps, ForceField, Observable, Param, Result, Simulation, ValidationError
+from frame import BlockMaps, ForceField, MapObservable, Param, Result, Simulation, ValidationError
 
 from .scenes import COMMON, MDPDScene
 from .walls import confinement_term, restart_clock, select, slit_confinement_term, tether_particles, tether_term
@@ -41,7 +41,7 @@ from .terms import mdpd_term
 from .wetting import circle_contact_angle, fit_circle, interface_positions
 
 
-class FillingProbe(Observable):
+class FillingProbe(MapObservable):
     """Per sample: liquid particles in the slit (x ≥ x_0), in the reservoir
     (x_R − 2 ≤ x < x_0) and elsewhere; x-momenta p_S, p_R; the x-forces on the
     liquid in each (the liquid's internal pair forces cancel in their sum: what
@@ -57,14 +57,6 @@ class FillingProbe(Observable):
         self.requires = frozenset({"positions", "velocities", "forces"})
         self.blocks = BlockMaps((self.bins[1], self.bins[0]), block,
                                 scale=1.0 / (self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1]))
-
-    @property
-    def maps(self):
-        return self.blocks.maps
-
-    @property
-    def map_steps(self):
-        return self.blocks.map_steps
 
     def setup(self, sim):
         self.idx = sim.system.group("liquid")
@@ -84,13 +76,6 @@ class FillingProbe(Observable):
         return {"n_slit": int(slit.sum()), "n_reservoir": int(res.sum()), "n_else": int((~slit & ~res).sum()),
                 "f_slit": float(f[slit].sum()), "f_reservoir": float(f[res].sum()),
                 "p_slit": float((m * v[:, 0])[slit].sum()), "p_reservoir": float((m * v[:, 0])[res].sum())}
-
-    def get_state(self):
-        return {**super().get_state(), **self.blocks.state()}
-
-    def set_state(self, d):
-        super().set_state(BlockMaps.others(d))
-        self.blocks.restore(d)
 
 
 class MDPDCapillaryFilling(MDPDScene):
