@@ -361,13 +361,13 @@ class AtomisticCapillaryFilling(_AtomisticScene):
             sim.run(p["n_steps"])
         finally:
             sim.close()
-        perf = {"closed_start": perf_relax, "filling": sim.performance()}
+        perf = {"closed_start": perf_relax, "production": sim.performance()}
         self._probe = probe
         res = self.analyse(probe, system)
         res["n_gold"] = Result(int(len(system.group("au"))), None, "")
         res["n_sites"] = Result(int(len(system.group("propane"))), None, "")
         mob = system.n - len(system.group(self.held))
-        wall = perf["filling"].get("wall_seconds") or perf["filling"].get("wall_time")
+        wall = perf["production"].get("wall_seconds")
         if wall:
             sim_ps = p["n_steps"] * dt
             res["cost_wall_seconds_per_ps"] = Result(float(wall) / sim_ps, None, "s/ps", "filling phase")
