@@ -10,6 +10,9 @@ Per type pair: ``epsilon`` [energy], ``sigma`` [length], optional
 ``epsilon``/``sigma`` (eps_ij = sqrt(eps_i eps_j), sigma_ij = (sigma_i + sigma_j)/2).
 A pair without its own ``r_cut`` uses the global ``r_cut`` or, if that is
 not set, ``r_cut_sigma * sigma_ij`` (default 2.5 sigma_ij).
+
+``plane_wall`` — harmonic walls normal to one axis on a group (PLANE_WALL_DOC
+below; reference, OpenMM and, through frame-lammps, LAMMPS).
 """
 from __future__ import annotations
 
