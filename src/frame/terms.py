@@ -100,6 +100,18 @@ W_aa = Σ x_a F_a (planes fixed in space: −dU/dε_aa of a strain about the
 origin)."""
 
 
+def plane_wall_field(positions, mask, axis: int, lo: float | None, hi: float | None, k: float):
+    """The ``plane_wall`` law on ``positions`` (N, 3): (F along ``axis`` (N,),
+    energy, W_aa = Σ x_a F_a) for the particles in ``mask``; the one formula the
+    reference and LAMMPS implementations evaluate."""
+    x = np.asarray(positions, float)[:, axis]
+    lo = -np.inf if lo is None else float(lo)
+    hi = np.inf if hi is None else float(hi)
+    d = np.where(x > hi, x - hi, np.where(x < lo, x - lo, 0.0)) * np.asarray(mask, bool)
+    f = -float(k) * d
+    return f, 0.5 * float(k) * float((d ** 2).sum()), float((x * f).sum())
+
+
 def _plane_wall_validate(rt, system) -> None:
     p = rt.params
     if p["lo"] is None and p["hi"] is None:

@@ -123,23 +123,20 @@ class ReferenceLangevin:
 
 
 class ReferencePlaneWall:
-    """``plane_wall`` in NumPy (frame.terms.PLANE_WALL_DOC)."""
+    """``plane_wall`` in NumPy (frame.terms.PLANE_WALL_DOC, frame.terms.plane_wall_field)."""
 
     def __init__(self, rt, engine):
         p = rt.params
         self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
         self.a = "xyz".index(p["axis"])
-        self.lo = -np.inf if p["lo"] is None else float(p["lo"])
-        self.hi = np.inf if p["hi"] is None else float(p["hi"])
-        self.k = float(p["k"])
+        self.lo, self.hi, self.k = p["lo"], p["hi"], float(p["k"])
 
     def compute(self, eng, need_energy, need_virial):
-        x = eng.positions[:, self.a]
-        d = np.where(x > self.hi, x - self.hi, np.where(x < self.lo, x - self.lo, 0.0)) * self.mask
-        f = -self.k * d
+        from ..terms import plane_wall_field
+        f, e, waa = plane_wall_field(eng.positions, self.mask, self.a, self.lo, self.hi, self.k)
         eng.forces[:, self.a] += f
         w = None
         if need_virial:
             w = np.zeros((3, 3))
-            w[self.a, self.a] = float((x * f).sum())
-        return 0.5 * self.k * float((d ** 2).sum()), w
+            w[self.a, self.a] = waa
+        return e, w

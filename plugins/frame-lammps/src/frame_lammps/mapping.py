@@ -252,26 +252,23 @@ class LammpsBodyForce:
 
 class LammpsPlaneWall:
     """``plane_wall`` through ``fix external``: frame's own formula
-    (frame.backends.reference.ReferencePlaneWall) on the atoms LAMMPS hands over
+    (frame.terms.plane_wall_field) on the atoms LAMMPS hands over
     (``fix wall/harmonic`` has no wall inside a periodic dimension)."""
 
     def __init__(self, rt, eng):
-        from frame.backends.reference import ReferencePlaneWall
-        self.ref = ReferencePlaneWall(rt, eng)
+        p = rt.params
         self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
+        self.a = "xyz".index(p["axis"])
+        self.lo, self.hi, self.k = p["lo"], p["hi"], float(p["k"])
 
     def external_field(self, eng, idx, positions, time):
-        class _Atoms:
-            pass
-        atoms = _Atoms()
-        atoms.positions, atoms.forces = positions, np.zeros_like(positions)
-        ref, mask = self.ref, self.ref.mask
-        ref.mask = mask[idx]
-        try:
-            e, w = ref.compute(atoms, True, True)
-        finally:
-            ref.mask = mask
-        return atoms.forces, e, w
+        from frame.terms import plane_wall_field
+        f, e, waa = plane_wall_field(positions, self.mask[idx], self.a, self.lo, self.hi, self.k)
+        F = np.zeros_like(np.asarray(positions, float))
+        F[:, self.a] = f
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = waa
+        return F, e, w
 
 
 # -------------------------------------------------------------- integrators
