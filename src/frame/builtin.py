@@ -17,21 +17,24 @@ def register_backends(register):
 
 @hookimpl
 def register_terms(register):
-    from .terms import LJ_SPEC, PLANE_WALL_SPEC
+    from .terms import BODY_FORCE_SPEC, LJ_SPEC, PLANE_WALL_SPEC
     register(LJ_SPEC)
     register(PLANE_WALL_SPEC)
+    register(BODY_FORCE_SPEC)
 
 
 @hookimpl
 def register_term_implementations(register):
     from .backends.numba_backend import NumbaLJ
-    from .backends.openmm_backend import OpenMMLJ, OpenMMPlaneWall
-    from .backends.reference import ReferenceLJ, ReferencePlaneWall
+    from .backends.openmm_backend import OpenMMBodyForce, OpenMMLJ, OpenMMPlaneWall
+    from .backends.reference import ReferenceBodyForce, ReferenceLJ, ReferencePlaneWall
     register("numba", "lj_cut_shift", NumbaLJ)
     register("reference", "lj_cut_shift", ReferenceLJ)
     register("openmm", "lj_cut_shift", OpenMMLJ)
     register("reference", "plane_wall", ReferencePlaneWall)
     register("openmm", "plane_wall", OpenMMPlaneWall)
+    register("reference", "body_force", ReferenceBodyForce)
+    register("openmm", "body_force", OpenMMBodyForce)
 
 
 @hookimpl

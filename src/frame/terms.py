@@ -13,6 +13,9 @@ not set, ``r_cut_sigma * sigma_ij`` (default 2.5 sigma_ij).
 
 ``plane_wall`` — harmonic walls normal to one axis on a group (PLANE_WALL_DOC
 below; reference, OpenMM and, through frame-lammps, LAMMPS).
+
+``body_force`` — a uniform acceleration along one axis on a group (BODY_FORCE_DOC
+below: a pressure-gradient drive; reference, OpenMM, LAMMPS).
 """
 from __future__ import annotations
 
@@ -158,3 +161,53 @@ def plane_wall_term(axis: str = "x", lo: float | None = None, hi: float | None =
     3.0
     """
     return Term("plane_wall", params={"axis": axis, "lo": lo, "hi": hi, "k": k}, groups=tuple(groups), name=name)
+
+
+# ------------------------------------------------------------------ body force
+BODY_FORCE_DOC = """``body_force`` — a uniform acceleration ``g`` [length/time²] along one axis
+on the particles of the term's groups (a pressure-gradient drive: in a channel it
+acts as the uniform pressure gradient −dp/dx = ρ g of Poiseuille flow):
+
+    F_i = m_i g ê_axis,   U = −Σ_i m_i g x_a,i,
+
+with x_a the coordinate as the backend stores it (unwrapped on OpenMM; along a
+periodic axis U is a bookkeeping quantity, the force is exact). The virial is
+W_aa = Σ x_a F_a (as ``plane_wall``)."""
+
+
+def body_force_field(positions, masses, mask, axis: int, g: float):
+    """The ``body_force`` law: (F along ``axis`` (N,), energy, W_aa) for the
+    particles in ``mask``; the one formula the reference and LAMMPS
+    implementations evaluate."""
+    x = np.asarray(positions, float)[:, axis]
+    f = float(g) * np.asarray(masses, float) * np.asarray(mask, bool)
+    return f, -float((f * x).sum()), float((x * f).sum())
+
+
+def _body_force_example():
+    from .system import Box, System
+    rng = np.random.default_rng(13)
+    pos = rng.uniform(0.0, 4.0, (30, 3))
+    s = System(pos, Box([4.0, 4.0, 4.0]), types=np.zeros(30, int), type_names=["A"],
+               masses=rng.uniform(0.5, 2.0, 30), groups={"driven": np.arange(1, 30, 3)})
+    return s, Term("body_force", params={"axis": "x", "g": 0.7}, groups=("driven",))
+
+
+BODY_FORCE_SPEC = TermSpec(
+    kind="body_force",
+    doc=BODY_FORCE_DOC,
+    params=[Param("axis", "x", "", "axis of the acceleration", kind=str, choices=("x", "y", "z")),
+            Param("g", 0.0, "length/time^2", "acceleration (either sign)")],
+    cutoff=lambda rt: 0.0,
+    pairwise=False,
+    example=_body_force_example,
+)
+
+
+def body_force_term(axis: str = "x", g: float = 0.0, groups=("all",), name=None) -> Term:
+    """A :data:`BODY_FORCE_SPEC` term: every particle of ``groups`` accelerated by ``g`` along ``axis``.
+
+    >>> body_force_term("x", g=2.5e-3, groups=("liquid",)).params["g"]
+    0.0025
+    """
+    return Term("body_force", params={"axis": axis, "g": g}, groups=tuple(groups), name=name)

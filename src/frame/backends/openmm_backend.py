@@ -477,6 +477,23 @@ class OpenMMVerletLangevin:
         ci.setPerDofVariableByName("movable", [mm.Vec3(t, t, t) for t in self.movable])
 
 
+class OpenMMBodyForce:
+    """``body_force`` as a CustomExternalForce U = −g m x_a on the term's particles
+    (frame.terms.BODY_FORCE_DOC; m each particle's frame mass, x_a unwrapped)."""
+
+    def __init__(self, rt, b: OpenMMBuilder):
+        mm = _mm()
+        q = rt.params["axis"]
+        f = mm.CustomExternalForce(f"-bf_g*bf_m*{q}")
+        f.addGlobalParameter("bf_g", float(rt.params["g"]))
+        f.addPerParticleParameter("bf_m")
+        masses = np.asarray(b.system.masses, float)
+        for i in np.flatnonzero(rt.mask):
+            f.addParticle(int(i), [float(masses[i])])
+        self.label, self.cutoff = rt.label, 0.0
+        self.groups = [b.add_force(f)]
+
+
 class OpenMMPlaneWall:
     """``plane_wall`` as a CustomExternalForce on the term's particles
     (frame.terms.PLANE_WALL_DOC; OpenMM's x, y, z are the unwrapped coordinates)."""

@@ -140,3 +140,22 @@ class ReferencePlaneWall:
             w = np.zeros((3, 3))
             w[self.a, self.a] = waa
         return e, w
+
+
+class ReferenceBodyForce:
+    """``body_force`` in NumPy (frame.terms.BODY_FORCE_DOC, frame.terms.body_force_field)."""
+
+    def __init__(self, rt, engine):
+        self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
+        self.a = "xyz".index(rt.params["axis"])
+        self.g = float(rt.params["g"])
+
+    def compute(self, eng, need_energy, need_virial):
+        from ..terms import body_force_field
+        f, e, waa = body_force_field(eng.positions, eng.masses, self.mask, self.a, self.g)
+        eng.forces[:, self.a] += f
+        w = None
+        if need_virial:
+            w = np.zeros((3, 3))
+            w[self.a, self.a] = waa
+        return e, w

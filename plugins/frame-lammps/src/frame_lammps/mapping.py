@@ -271,6 +271,26 @@ class LammpsPlaneWall:
         return F, e, w
 
 
+class LammpsUniformBodyForce:
+    """``body_force`` through ``fix external``: frame's formula
+    (frame.terms.body_force_field) with frame's masses of the atoms handed over."""
+
+    def __init__(self, rt, eng):
+        self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
+        self.a = "xyz".index(rt.params["axis"])
+        self.g = float(rt.params["g"])
+        self.masses = np.asarray(eng.system.masses, float)
+
+    def external_field(self, eng, idx, positions, time):
+        from frame.terms import body_force_field
+        f, e, waa = body_force_field(positions, self.masses[idx], self.mask[idx], self.a, self.g)
+        F = np.zeros_like(np.asarray(positions, float))
+        F[:, self.a] = f
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = waa
+        return F, e, w
+
+
 # -------------------------------------------------------------- integrators
 class LammpsVelocityVerlet:
     """``velocity_verlet`` → ``fix nve`` on the movable particles (2.5, 2.6)."""

@@ -17,6 +17,7 @@ def register_term_implementations(register):
     register("lammps", "mdpd", m.LammpsMDPD)
     register("lammps", "mdpd_body_force", m.LammpsBodyForce)
     register("lammps", "plane_wall", m.LammpsPlaneWall)
+    register("lammps", "body_force", m.LammpsUniformBodyForce)
 
 
 @frame.hookimpl
