@@ -343,6 +343,85 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     return Assembly(box, gold, layer, fixed, prop, info, groups)
 
 
+def propane_gold_slug(cells_y: int = 8, b: float = 4.0, wall_length: float = 14.0, slug_length: float = 8.0,
+                      layers: int = 4, fixed_layers: int = 2, a: float = 4.08, density: float = 650.0,
+                      prewet: bool = False, monolayer_density: float = 2.2, fixed_length: float = 3.5,
+                      seed: int = 1, min_distance: float = 0.25) -> Assembly:
+    """A propane slug between two long Au(100) walls (spec/atomistic.md section 6).
+
+    Axes: x along the walls, periodic (the walls are ``wall_length`` [nm] rounded to
+    whole a/√2 cells and continue through the boundary: walls without ends), y
+    periodic (``cells_y`` cells), z across the gap, periodic with the walls' back
+    layers one lattice constant apart (one plate, as in
+    :func:`propane_gold_filling`). The slug fills the gap of width ``b`` (surface
+    atom planes) over ``slug_length`` centred at x = L_x/2, packed at ``density``
+    [kg/m³] from 0.30 nm off each surface (0.75 nm with the monolayers); the rest of the gap is empty (dry) or, with ``prewet``, the whole of
+    both walls carries one flat monolayer (``monolayer_density`` molecules/nm²), of
+    which the molecules within ``fixed_length``/2 of x = 0 (the middle of the dry
+    stretch, opposite the slug) are held — the monolayer is anchored, as the
+    thesis anchors it at the slit's end.
+
+    ``info``: b, surface_z, z_centre, slug_x (its initial ends), wall_length, Ly.
+    ``groups``: slug, monolayer, propane_fixed (indices into the propane sites).
+    Refused: a gap narrower than the first adsorbed layers plus liquid between
+    them; a dry stretch shorter than 2 nm + the cut-off (the slug's two menisci
+    would feel each other through the periodic boundary).
+    """
+    need = 2 * (FIRST_LAYER_NM + LAYER_THICKNESS_NM) + (2 * LAYER_THICKNESS_NM if prewet else 0.0)
+    if b < need:
+        raise ValidationError(f"slit width b = {b} nm is narrower than the first adsorbed layers and a liquid "
+                              f"between them ({need:.2f} nm{' with the pre-wetting monolayers' if prewet else ''})")
+    cell = a / 10.0 / np.sqrt(2.0)
+    nx = max(1, int(round(wall_length / cell)))
+    Lx = nx * cell
+    if Lx - slug_length < 3.0:
+        raise ValidationError(f"wall_length = {Lx:.2f} nm leaves {Lx - slug_length:.2f} nm of dry wall beside a "
+                              f"{slug_length} nm slug: at least 3 nm are needed so that its two menisci do not "
+                              f"interact through the periodic boundary")
+    if prewet and not 0 <= fixed_length < Lx - slug_length - 1.0:
+        raise ValidationError(f"fixed_length = {fixed_length} nm must lie in [0, {Lx - slug_length - 1.0:.1f}) nm "
+                              f"(the dry stretch beside the slug, less 1 nm)")
+    slab = gold_slab((nx, cells_y), layers, a)
+    xg = slab.positions / 10.0
+    Ly = float(np.diag(slab.cell.array)[1] / 10.0)
+    tags = slab.get_tags()
+    xg[:, 2] -= xg[:, 2].min()
+    thick = (layers - 1) * a / 20.0
+    H = b + 2 * thick + a / 10.0
+    zc = H / 2
+    s_bot, s_top = zc - b / 2, zc + b / 2
+    bot = xg.copy(); bot[:, 2] = s_bot - thick + xg[:, 2]
+    top = xg.copy(); top[:, 2] = s_top + thick - xg[:, 2]
+    layer = np.concatenate([layers - tags, layers - tags])
+    gold = np.vstack([bot, top])
+    box = np.array([Lx, Ly, H])
+    rng = np.random.default_rng(seed + 11)
+    mono = []
+    if prewet:
+        for zs, sgn in ((s_bot, 1), (s_top, -1)):
+            mono.append(flat_monolayer((0.0, Lx), Ly, zs, sgn, monolayer_density, rng))
+    mono = np.concatenate(mono) if mono else np.zeros((0, 3, 3))
+    x0, x1 = 0.5 * (Lx - slug_length), 0.5 * (Lx + slug_length)
+    gap = 0.30 + (0.45 if prewet else 0.0)
+    slug = pack_propane(np.array([x0, 0.0, s_bot + gap]), np.array([x1, Ly, s_top - gap]), box,
+                        density=density, avoid=np.vstack([gold, mono.reshape(-1, 3)]),
+                        min_distance=min_distance, seed=seed, periodic=(False, True, False))
+    prop = np.vstack([mono.reshape(-1, 3), slug])
+    n_mono, n_slug = len(mono), len(slug) // 3
+    mol_fixed = np.zeros(n_mono + n_slug, bool)
+    if prewet:
+        xm = np.mod(mono[:, 1, 0] + 0.5 * Lx, Lx) - 0.5 * Lx          # distance from x = 0 through the boundary
+        mol_fixed[:n_mono] = np.abs(xm) < 0.5 * fixed_length
+    sites = np.arange(3 * (n_mono + n_slug))
+    groups = {"monolayer": sites[: 3 * n_mono], "slug": sites[3 * n_mono:],
+              "propane_fixed": sites[np.repeat(mol_fixed, 3)]}
+    info = {"b": b, "surface_z": (float(s_bot), float(s_top)), "z_centre": float(zc), "slug_x": (float(x0), float(x1)),
+            "wall_length": float(Lx), "Ly": Ly, "wall_thickness": float(thick), "prewet": prewet,
+            "n_monolayer": int(n_mono), "n_fixed_molecules": int(mol_fixed.sum()), "n_slug": int(n_slug),
+            "density": density, "fixed_length": fixed_length}
+    return Assembly(box, gold, layer, layer < fixed_layers, prop, info, groups)
+
+
 def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=None, thermostat_layers=None,
               temperature: float | None = None, seed: int = 1, propane_groups: dict | None = None) -> frame.System:
     """A frame System (units ``openmm``) of gold and/or propane.

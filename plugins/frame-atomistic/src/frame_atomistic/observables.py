@@ -155,27 +155,44 @@ class PropaneVirial:
     rebuilt every call.
     """
 
-    def __init__(self, system, r_cut_sigma: float | None = None):
+    def __init__(self, system, r_cut_sigma: float | None = None, gold: bool = False):
         from .forcefield import PROPANE
         self.P = PROPANE
         kc = PROPANE["r_cut_sigma"] if r_cut_sigma is None else float(r_cut_sigma)
         names = list(system.type_names)
+        self.gold = bool(gold) and "Au" in names
+        self.n_all = int(system.n)
+        if self.gold:
+            # to_system's layout: the propane sites first, then the gold
+            n_p = len(system.group("propane"))
+            if not np.array_equal(system.group("propane"), np.arange(n_p)):
+                raise frame.ValidationError("PropaneVirial(gold=True): the propane sites must come first "
+                                            "(builders.to_system's layout)")
+            self.n_p = n_p
+            e, s_ = PROPANE["au_ch"]
+            self.au_eps, self.au_rc = e, kc * s_
+            self.au_sig = s_
+            names = names[: names.index("Au")]
+        else:
+            self.n_p = self.n_all
         per_type = {}
         for t, nm in enumerate(names):
             if (nm, nm) not in PROPANE["lj"]:
-                raise frame.ValidationError(f"PropaneVirial: type {nm!r} is not a propane site (CH3, CH2 only)")
+                raise frame.ValidationError(f"PropaneVirial: type {nm!r} is not a propane site (CH3, CH2 only; "
+                                            f"Au with gold=True)")
             per_type[t] = PROPANE["lj"][(nm, nm)]
         nt = len(names)
         eps = np.array([[np.sqrt(per_type[i][0] * per_type[j][0]) for j in range(nt)] for i in range(nt)])
         sig = np.array([[0.5 * (per_type[i][1] + per_type[j][1]) for j in range(nt)] for i in range(nt)])
         self.eps, self.sig, self.rc = eps, sig, kc * sig
         self.r_max = float(self.rc.max())
-        self.types = np.asarray(system.types)
+        n_p = self.n_p
+        self.types = np.asarray(system.types)[:n_p]
         topo = system.topology
-        self.mol = np.asarray(topo.molecules)
+        self.mol = np.asarray(topo.molecules)[:n_p]
         self.bonds = np.asarray(topo.bonds, int).reshape(-1, 2)
         self.angles = np.asarray(topo.angles, int).reshape(-1, 3)
-        self.masses = np.asarray(system.masses, float)
+        self.masses = np.asarray(system.masses, float)[:n_p]
         self.n_mol = int(self.mol.max()) + 1
         self.M = np.bincount(self.mol, weights=self.masses, minlength=self.n_mol)
         self.first = first_sites(self.mol)
@@ -209,10 +226,30 @@ class PropaneVirial:
         fr = 24.0 * self.eps.ravel()[tij] * (2.0 * s6 * s6 - s6) / r2        # |F|/r: F_ij = fr * d
         return i, j, d, d * fr[:, None]
 
+    def _au_pairs(self, x, L):
+        """Au–CH_x pairs inside r_c (gold=True): (propane index, global gold index,
+        d = r_i − r_j, F on the propane site)."""
+        from scipy.spatial import cKDTree
+        xm = np.mod(np.asarray(x, float), L)
+        tp, tg = cKDTree(xm[: self.n_p], boxsize=L), cKDTree(xm[self.n_p:], boxsize=L)
+        sp = tp.sparse_distance_matrix(tg, self.au_rc, output_type="ndarray")
+        i, j = sp["i"].astype(np.int64), sp["j"].astype(np.int64) + self.n_p
+        d = xm[i] - xm[j]
+        d -= L * np.rint(d / L)
+        r2 = np.einsum("pa,pa->p", d, d)
+        s6 = (self.au_sig ** 2 / r2) ** 3
+        fr = 24.0 * self.au_eps * (2.0 * s6 * s6 - s6) / r2
+        return i, j, d, d * fr[:, None]
+
     def _contributions(self, x, L):
         """Every force term as (r (P, 3), F (P, 3), owners): W = Σ r ⊗ F, and each
         term's share of a site-resolved virial goes half to each of its two owner
-        index arrays (LJ: i, j; bond: both ends; angle arm a–c: a and the centre c)."""
+        index arrays (LJ: i, j; bond: both ends; angle arm a–c: a and the centre c;
+        with gold=True also the Au–CH_x pairs, last: Au–Au (EAM) is not included, so
+        cells holding gold miss its part)."""
+        L = np.asarray(L, float)
+        x_all = np.asarray(x, float)
+        x = x_all[: self.n_p]
         i, j, d, fd = self._lj_pairs(x, L)
         out = [(d, fd, (i, j))]
         xw = self.whole(x, L)
@@ -233,9 +270,14 @@ class PropaneVirial:
             Fa = pre[:, None] * (v / (ru * rv)[:, None] - (cos / ru ** 2)[:, None] * u)
             Fb = pre[:, None] * (u / (ru * rv)[:, None] - (cos / rv ** 2)[:, None] * v)
             out += [(u, Fa, (a, c)), (v, Fb, (b, c))]
+        if self.gold:
+            gi, gj, gd, gf = self._au_pairs(x_all, L)
+            out.append((gd, gf, (gi, gj)))
         return out, xw, (i, fd, j)
 
     def compute(self, x, L):
+        if self.gold:
+            raise frame.ValidationError("PropaneVirial.compute: propane-only (use site_virial with gold=True)")
         terms, xw, (i, fd, j) = self._contributions(x, L)
         w = sum(r.T @ f for r, f, _ in terms)
         # molecular: R_IJ = d − o_i + o_j (o: site offset from its molecule's centre), so
@@ -253,7 +295,7 @@ class PropaneVirial:
         :meth:`compute`. Divided by a cell's volume and summed over its sites, it
         is the configurational part of the local pressure tensor (5.17)."""
         terms, _, _ = self._contributions(x, L)
-        n = len(x)
+        n = self.n_all
         out = np.zeros(n)
         for r, f, (p, q) in terms:
             c = 0.25 * (r[:, a] * f[:, b] + r[:, b] * f[:, a])
@@ -459,8 +501,10 @@ class TestArea(frame.Observable):
 
 class LocalStress(frame.Observable):
     """Local pressure tensor component P_ab [MPa] on an (x, z) grid of ``bins`` =
-    (n_x, n_z) cells spanning the box (each the full box along y), propane only
-    (:class:`PropaneVirial`: intermolecular LJ, bonds, angles):
+    (n_x, n_z) cells spanning the box (each the full box along y), from
+    :class:`PropaneVirial` (intermolecular LJ, bonds, angles; with ``gold`` also the
+    Au–CH_x pairs, so cells of liquid next to a wall are complete — Au–Au, EAM, is
+    left out, and cells holding gold miss it):
 
         P_ab(C) = (1/V_C) [Σ_{i∈C} m_i v'_a v'_b + Σ_{i∈C} ½ Σ_j ½(r_a F_b + r_b F_a)_ij],
 
@@ -475,8 +519,10 @@ class LocalStress(frame.Observable):
     name = "local_stress"
     requires = frozenset({"positions", "velocities"})
 
-    def __init__(self, every=20, bins=(1, 20), component=(0, 2), r_cut_sigma: float | None = None, name=None):
+    def __init__(self, every=20, bins=(1, 20), component=(0, 2), r_cut_sigma: float | None = None, gold=False,
+                 name=None):
         super().__init__(every, name)
+        self.gold = bool(gold)
         self.bins = (int(bins[0]), int(bins[1]))
         self.ab = tuple(int(c) for c in component)
         self.r_cut_sigma = r_cut_sigma
@@ -486,10 +532,10 @@ class LocalStress(frame.Observable):
     def setup(self, sim):
         s = sim.system
         self.idx = s.group("propane")
-        if len(self.idx) != s.n:
-            raise frame.ValidationError("LocalStress: propane-only systems for now (the virial of gold–propane "
-                                        "pairs is not included)")
-        self.vir = PropaneVirial(s, self.r_cut_sigma)
+        if len(self.idx) != s.n and not self.gold:
+            raise frame.ValidationError("LocalStress: a system with gold needs gold=True (the Au–CH_x pairs' virial; "
+                                        "Au–Au is left out, so only cells without gold are complete)")
+        self.vir = PropaneVirial(s, self.r_cut_sigma, gold=self.gold)
         self.L = np.asarray(s.box.lengths, float)
         self.vcell = self.L.prod() / (self.bins[0] * self.bins[1])
         self.m = np.asarray(s.masses, float)

@@ -44,9 +44,11 @@ def register_integrator_implementations(register):
 
 @hookimpl
 def register_scenes(register):
+    from .contact_line import AtomisticContactLine
     from .filling import AtomisticCapillaryFilling
     from .scenes import PropaneGoldSlit, PropaneSlab, PropaneViscosity
     register(AtomisticCapillaryFilling)
+    register(AtomisticContactLine)
     register(PropaneSlab)
     register(PropaneViscosity)
     register(PropaneGoldSlit)

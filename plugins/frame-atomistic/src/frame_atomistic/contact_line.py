@@ -1,0 +1,789 @@
+"""Scene ``atomistic.contact_line`` (spec/atomistic.md section 6, thesis 5.3): a
+propane slug between two long Au(100) walls, pushed along them, and what happens
+at its moving contact lines. OpenMM units inside (nm, ps, kJ/mol, amu, K).
+
+Geometry (builders.propane_gold_slug): x along the walls and periodic (walls
+without ends), y periodic, z across the gap of width b (periodic, the walls' back
+layers forming one plate). The slug fills the gap over ``slug_length``; the rest
+of the walls is dry or, with ``surface=prewet``, carries one propane monolayer
+whose molecules in a ``fixed_length`` strip opposite the slug are held.
+
+**The drive (the form chosen, and why).** The thesis pushes the liquid with an
+"evolving parabolic potential that mimics an infinitely long Poiseuille flow"
+without giving its form. frame uses the potential whose pressure field *is* that
+of an infinitely long Poiseuille channel: a uniform acceleration g along x on
+every mobile propane site (core term ``body_force``, U = −Σ m_i g x_i). Its
+pressure gradient −dp/dx = ρ g is the same everywhere in the liquid, so the slug
+flows as a piece of an endless channel with the parabolic (Poiseuille) profile
+u(z), there is no piston and no localised force anywhere; the two menisci carry
+the capillary pressure jumps. The state it drives evolves from rest (the flow
+spins up over τ_vis = ρb²/(4η); ``n_spinup`` steps are not sampled) to a steady
+translation at U; steadiness is checked, not assumed (first against second half
+of the production). g is set from the target capillary number ``ca`` by the
+slip-corrected Poiseuille estimate U = ρ g b_h²/(12 η) (1 + 6 L_s/b_h) with b_h =
+b − 2·0.37 nm and L_s = ``slip_guess``; the wall speed U that results is measured
+(the slug's centre-of-mass speed relative to the walls, as the thesis measures U
+from the displaced liquid) and Ca = ηU/σ is reported from it. In the liquid's rest
+frame the walls move at −U.
+
+**Heat.** The drive's work M g U becomes heat. ``thermostat=y_rescale`` (the
+default with frozen gold, which has no bath) rescales the mobile propane's
+y-velocities (about their mean) to the set temperature every ``segment`` steps:
+y is the direction without flow, so the x–z flow is not touched; collisions pass
+the heat to y within picoseconds. With ``gold=eam`` the gold's Langevin layers
+are the spec's heat sink (``thermostat=none`` there by default).
+
+Sampled every ``sample_every`` steps in the slug's rest frame (ξ = x − X_cm, the
+velocity minus the slug's centre-of-mass velocity), in ``blocks`` block averages:
+mass and momentum on a fine (ξ, z) grid (``dx_fine`` × ``dz_fine``). From them:
+
+* the density map on the fine grid (layering up to the contact line);
+* the flow field on ``flow_cell`` cells (0.4 nm: the layers' scale), a vector plot;
+* the layers: peaks of the wall-folded density profile in the slug's middle
+  (|ξ| < slug_length/4), their distances d_1 < d_2 < d_3 from the surface atom
+  plane, and the wall-parallel velocity of each layer against ξ (both walls
+  folded) in the walls' frame;
+* the slip length L_s(ξ) from the second and third layers
+  (frame.continuum.slip_length_from_layers), fitted to (5.16) against ξ − ξ_CL
+  (frame.continuum.fit_linear_slip), ξ_CL the advancing contact line (the
+  equimolar edge of the band of layers 1–3);
+* the advancing and receding dynamic contact angles: each row's equimolar
+  interface (read against its own density in the slug's middle, rows more than
+  ``exclude`` from a wall), a symmetric arc fit (as atomistic.capillary_filling),
+  per block: mean, standard error and first-half/second-half difference;
+* every ``stress_every`` steps the virial shear stress P_xz on ``stress_cell``
+  cells (5.17; observables.LocalStress with the Au–CH_x pairs): in the slug's
+  middle its slope across the gap must equal ρ g (the momentum balance of steady
+  flow, independent of η), and at the advancing contact line it is compared with
+  the estimate 2Uη/d_L (d_L: the measured layer spacing d_3 − d_2).
+
+Flagged, not silently fitted: a slug that breaks up or cavitates under the drive
+(a column in its middle below half the liquid density, or a meniscus not found),
+Ca beyond the circle fit's range (an advancing angle above ``theta_max``).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+
+import numpy as np
+
+import frame
+from frame import Param, Result, ValidationError
+from frame.continuum.imbibition import fit_linear_slip, slip_length_from_layers
+from frame.continuum.meniscus import equimolar_positions
+from frame.terms import body_force_term
+
+from .builders import FIRST_LAYER_NM, propane_gold_slug, to_system
+from .filling import NM_PER_PS, arc_angle
+from .forcefield import propane_forcefield, propane_gold_forcefield
+from .observables import AMU_NM3_TO_KG_M3, LocalStress
+from .scenes import COMMON, KB, _AtomisticScene
+
+M_S2_PER_NM_PS2 = 1e15       # 1 nm/ps² in m/s²
+
+
+def rescale_velocities_y(engine, idx, masses, kT: float) -> float:
+    """Set the kinetic temperature of the y-velocities of particles ``idx`` (about
+    their mass-weighted mean) to kT [kJ/mol]; returns the factor applied. Through the
+    engine's checkpoint dict, so it works on every backend; idempotent (a second call
+    applies 1), so a resumed run that repeats it stays exact."""
+    d = engine.get_checkpoint()
+    v = np.array(d["velocities"], float)
+    m = np.asarray(masses, float)[idx]
+    vy = v[idx, 1]
+    mean = float((m * vy).sum() / m.sum())
+    t_y = float((m * (vy - mean) ** 2).sum()) / len(idx)
+    f = float(np.sqrt(kT / t_y)) if t_y > 0 else 1.0
+    v[idx, 1] = mean + (vy - mean) * f
+    d["velocities"] = v
+    for k in ("openmm_checkpoint", "lammps_v"):
+        d.pop(k, None)
+    engine.set_checkpoint(d)
+    return f
+
+
+class SlugProbe(frame.MapObservable):
+    """Per sample: the slug's centre of mass x_cm [nm] (unwrapped) and velocity v_cm
+    [nm/ps], the mobile propane's kinetic temperature (about its centre of mass)
+    and that of its y motion [K]; accumulated in blocks of ``block`` samples: mass
+    [amu] and rest-frame momentum (x, z) [amu nm/ps] on the fine (ξ, z) grid of
+    ``bins`` = (n_ξ, n_z) over the box, ξ = x − x_cm + L_x/2. With ``stress`` (a
+    LocalStress built with gold=True) every ``stress_every``-th sample its P_xz map
+    [MPa] in the same frame, in blocks of ``stress_block``."""
+
+    name = "slug"
+
+    def __init__(self, every, box, bins, block, stress=None, stress_every=0, stress_block=1):
+        super().__init__(every)
+        self.L = np.asarray(box, float)
+        self.bins = (int(bins[0]), int(bins[1]))
+        self.requires = frozenset({"positions", "velocities"})
+        self.blocks = frame.BlockMaps((3, self.bins[1], self.bins[0]), block)
+        self.stress, self.stress_every = stress, int(stress_every)
+        self.sblocks = frame.BlockMaps((stress.bins[1], stress.bins[0]), stress_block) if stress else None
+        self.x_cm = None
+        self._k = 0
+
+    def setup(self, sim):
+        s = sim.system
+        held = s.group(sim.integrator.fixed) if sim.integrator.fixed else np.zeros(0, int)
+        self.mob = np.setdiff1d(s.group("propane"), held)
+        self.slug = np.intersect1d(s.group("slug"), self.mob)
+        self.m = np.asarray(s.masses, float)
+        if self.x_cm is None:
+            xs = np.mod(np.asarray(s.positions, float)[self.slug, 0], self.L[0])
+            self.x_cm = float(np.average(xs, weights=self.m[self.slug]))
+        if self.stress is not None:
+            self.stress.setup(sim)
+
+    def sample(self, st):
+        pos, vel = np.asarray(st.positions, float), np.asarray(st.velocities, float)
+        Lx = self.L[0]
+        ms = self.m[self.slug]
+        xs = pos[self.slug, 0]
+        xs = xs - Lx * np.rint((xs - self.x_cm) / Lx)
+        self.x_cm = float(np.average(xs, weights=ms))
+        v_cm = (ms[:, None] * vel[self.slug]).sum(0) / ms.sum()
+        mob, m = self.mob, self.m[self.mob]
+        xi = np.mod(pos[mob, 0] - self.x_cm + 0.5 * Lx, Lx)
+        u = np.minimum((xi / Lx * self.bins[0]).astype(np.int64), self.bins[0] - 1)
+        w = np.minimum((np.mod(pos[mob, 2], self.L[2]) / self.L[2] * self.bins[1]).astype(np.int64), self.bins[1] - 1)
+        cell = w * self.bins[0] + u
+        nc = self.bins[0] * self.bins[1]
+        v = vel[mob] - v_cm
+        grid = np.stack([np.bincount(cell, weights=m, minlength=nc), np.bincount(cell, weights=m * v[:, 0], minlength=nc),
+                         np.bincount(cell, weights=m * v[:, 2], minlength=nc)]).reshape(3, self.bins[1], self.bins[0])
+        self.blocks.add(grid, st.step)
+        vm = vel[mob]
+        vbar = (m[:, None] * vm).sum(0) / m.sum()
+        pec = vm - vbar
+        T = float((m[:, None] * pec ** 2).sum()) / (3 * len(mob) * KB)
+        Ty = float((m * pec[:, 1] ** 2).sum()) / (len(mob) * KB)
+        if self.stress is not None and self._k % self.stress_every == 0:
+            ps = pos.copy()
+            ps[:, 0] = pos[:, 0] - self.x_cm + 0.5 * Lx
+            self.sblocks.add(self.stress.sample_map(ps, vel), st.step)
+        self._k += 1
+        return {"x_cm": self.x_cm, "v_cm": float(v_cm[0]), "vz_cm": float(v_cm[2]), "temperature": T,
+                "temperature_y": Ty}
+
+    def get_state(self):
+        d = super().get_state()
+        d["x_cm_last"], d["k"] = np.asarray(self.x_cm), np.asarray(self._k)
+        if self.sblocks is not None:
+            d.update({f"stress_{k}": v for k, v in self.sblocks.state().items()})
+        return d
+
+    def set_state(self, d):
+        stress = {k[7:]: v for k, v in d.items() if k.startswith("stress_")}
+        rest = {k: v for k, v in d.items() if not k.startswith("stress_") and k not in ("x_cm_last", "k")}
+        super().set_state(rest)
+        if "x_cm_last" in d:
+            self.x_cm, self._k = float(d["x_cm_last"]), int(d["k"])
+        if self.sblocks is not None and stress:
+            self.sblocks.restore(stress)
+
+
+# ------------------------------------------------------------------ analysis helpers
+def fold_to_wall(z_centres, surface_z):
+    """Distance of each z bin centre from the nearer surface atom plane [nm]
+    (negative inside a wall) and which wall (0: bottom, 1: top)."""
+    lo, hi = surface_z
+    d_lo, d_hi = z_centres - lo, hi - z_centres
+    top = d_hi < d_lo
+    return np.where(top, d_hi, d_lo), top.astype(int)
+
+
+def find_layers(d, rho, n: int = 3, d_max: float = 1.8):
+    """The first ``n`` adsorbed layers of a wall-folded density profile ρ(d): the
+    peak distances (n,) [nm] and the layer boundaries (n + 1,) [nm] (0, then the
+    minima between successive peaks, then the minimum after the last), searching
+    0 < d < ``d_max``. A peak is a local maximum above the profile's mean beyond
+    the first layer; raises ValueError with fewer than ``n`` peaks.
+
+    >>> d = np.linspace(0.0, 2.0, 401); r = 1 + np.cos(2 * np.pi * (d - 0.37) / 0.45) * np.exp(-d)
+    >>> pk, _ = find_layers(d, np.where(d > 0.25, r, 0.0)); [round(float(x), 2) for x in pk]
+    [0.37, 0.82, 1.27]
+    """
+    d, rho = np.asarray(d, float), np.asarray(rho, float)
+    order = np.argsort(d)
+    d, rho = d[order], rho[order]
+    sel = (d > 0) & (d < d_max)
+    dd, rr = d[sel], rho[sel]
+    # light smoothing (3 bins) against the maps' noise
+    rs = np.convolve(np.pad(rr, 1, mode="edge"), np.ones(3) / 3, mode="valid")
+    floor = float(np.mean(rs[rs > 0])) if (rs > 0).any() else 0.0
+    peaks = [k for k in range(1, len(rs) - 1) if rs[k] >= rs[k - 1] and rs[k] > rs[k + 1] and rs[k] > floor]
+    # merge peaks closer than 0.2 nm (noise on one maximum)
+    merged = []
+    for k in peaks:
+        if merged and dd[k] - dd[merged[-1]] < 0.2:
+            if rs[k] > rs[merged[-1]]:
+                merged[-1] = k
+            continue
+        merged.append(k)
+    if len(merged) < n:
+        raise ValueError(f"find_layers: {len(merged)} layer peaks below {d_max} nm, {n} needed")
+    merged = merged[:n]
+    bounds = [0.0]
+    for a, b in zip(merged[:-1], merged[1:]):
+        bounds.append(float(dd[a + int(np.argmin(rs[a:b + 1]))]))
+    tail = merged[-1] + int(np.argmin(rs[merged[-1]: min(len(rs), merged[-1] + int(0.5 / (dd[1] - dd[0])) + 1)]))
+    bounds.append(float(dd[tail]))
+    return np.array([dd[k] for k in merged]), np.array(bounds)
+
+
+def rebin_x(a, factor: int):
+    """Sum groups of ``factor`` columns (the last axis) of ``a``; a ragged end is dropped."""
+    n = a.shape[-1] // factor * factor
+    return a[..., :n].reshape(a.shape[:-1] + (n // factor, factor)).sum(-1)
+
+
+def slug_menisci(rho, xi_c, z_c, surface_z, exclude, slug_length):
+    """Advancing (+ξ) and receding (−ξ) menisci of one rest-frame density map ``rho``
+    (n_z × n_ξ; ξ centres ``xi_c`` relative to the slug's centre): (θ_A, θ_R) [deg]
+    from symmetric arcs fitted to the equimolar interface of the rows more than
+    ``exclude`` from each wall, each row read against its own mean density over
+    |ξ| < slug_length/4; with their points ((ξ_i, z_i) advancing, receding)."""
+    lo, hi = surface_z
+    rows = (z_c > lo + exclude) & (z_c < hi - exclude)
+    mid = np.abs(xi_c) < 0.25 * slug_length
+    ref = rho[rows][:, mid].mean(1)
+    ok = ref > 0
+    out = []
+    for sgn in (1, -1):
+        m = rho[rows] if sgn > 0 else rho[rows][:, ::-1]
+        x = xi_c if sgn > 0 else -xi_c[::-1]
+        xi = np.full(rows.sum(), np.nan)
+        xi[ok] = equimolar_positions(m[ok], x, ref[ok, None], 0.0)
+        th = arc_angle([(xi, z_c[rows])], 0.5 * (lo + hi), 0.5 * (hi - lo))
+        out.append((th, (sgn * xi, z_c[rows])))
+    return out[0][0], out[1][0], (out[0][1], out[1][1])
+
+
+def slug_integrity(rho, xi_c, z_c, surface_z, slug_length):
+    """(liquid density of the slug's middle half, 0.5 nm off the walls [map units];
+    the emptiest column within 0.35 slug_length of its centre as a fraction of it):
+    a fraction below ½ is a slug broken or cavitated by the drive.
+
+    >>> xi = np.linspace(-5, 5, 101); z = np.linspace(0.05, 4.95, 50); m = np.ones((50, 101))
+    >>> m[:, 45:48] = 0.1; round(slug_integrity(m, xi, z, (0.0, 5.0), 8.0)[1], 3)
+    0.1
+    """
+    lo, hi = surface_z
+    rows = (z_c > lo + 0.5) & (z_c < hi - 0.5)
+    mid = np.abs(xi_c) < 0.25 * slug_length
+    rho_liq = float(rho[rows][:, mid].mean())
+    col = rho[rows].mean(0)
+    inner = np.abs(xi_c) < 0.35 * slug_length
+    return rho_liq, (float(col[inner].min() / rho_liq) if rho_liq > 0 else 0.0)
+
+
+def block_stats(values):
+    """(mean, standard error, first-half mean − second-half mean, its error) of
+    per-block values (NaNs dropped)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return np.nan, np.nan, np.nan, np.nan
+    mean = float(v.mean())
+    err = float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else np.nan
+    h = len(v) // 2
+    if h >= 1 and len(v) - h >= 1:
+        a, b = v[:h], v[h:]
+        ea = a.std(ddof=1) / np.sqrt(len(a)) if len(a) > 1 else err * np.sqrt(2)
+        eb = b.std(ddof=1) / np.sqrt(len(b)) if len(b) > 1 else err * np.sqrt(2)
+        return mean, err, float(a.mean() - b.mean()), float(np.hypot(ea, eb))
+    return mean, err, np.nan, np.nan
+
+
+class AtomisticContactLine(_AtomisticScene):
+    """A driven propane slug between long gold walls (see the module docstring)."""
+
+    name = "atomistic.contact_line"
+    description = "a propane slug driven along two long Au(100) walls: flow field, layering and layer " \
+                  "velocities at the contact line, slip length L_s(x) (5.16), shear stress (5.17), θ_D"
+    term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam", "body_force")
+    tradeoff_time_steps = ("n_relax", "n_spinup", "n_steps")
+    tradeoff_knobs = {"dt": "low", "gold": "eam", "r_cut_sigma": "high"}
+    tradeoff_metrics = ("wall_speed", "contact_angle_advancing", "slip_length_contact_line", "slip_slope")
+    parameters = [p for p in COMMON if p.name != "frame_every"] + [
+        Param("surface", "dry", "", "dry gold, or prewet: one flat propane monolayer on both walls, anchored by a "
+              "held strip opposite the slug", kind=str, choices=("dry", "prewet")),
+        Param("gold", "frozen", "", "frozen: gold fixed on its fcc sites (3 layers: the 4th is beyond the Au–CH "
+              "cut-off), no EAM; eam: 4 layers, EAM, 2 fixed and 2 Langevin (the spec's walls)", kind=str,
+              choices=("frozen", "eam")),
+        Param("eam_mode", "auto", "", "EAM as analytic ZJW expressions or tables (gold=eam)", kind=str,
+              choices=("auto", "analytic", "table")),
+        Param("width", 4.0, "nm", "gap b between the Au surface atom planes", low=1.5),
+        Param("cells_y", 8, "", "Au(100) surface cells along y (a/√2 = 0.2885 nm each)", low=7, kind=int),
+        Param("wall_length", 12.0, "nm", "wall length along x, periodic (rounded to whole cells)", low=5.0),
+        Param("slug_length", 6.5, "nm", "length of the liquid slug", low=2.0),
+        Param("fixed_length", 2.0, "nm", "prewet: the held strip of the monolayer, opposite the slug", low=0),
+        Param("density", 650.0, "kg/m^3", "packing density of the slug (from 0.3 nm off each wall)", low=300,
+              high=800),
+        Param("ca", 0.2, "", "target capillary number ηU/σ (sets g; the measured U gives the reported Ca; the "
+              "thesis: 0.186)", low=0),
+        Param("slip_guess", 0.5, "nm", "slip length in the estimate that turns ca into g", low=0),
+        Param("thermostat", "auto", "", "y_rescale: the propane's y-velocities rescaled to T every segment; none; "
+              "auto: y_rescale with frozen gold, none with eam (the gold bath)", kind=str,
+              choices=("auto", "y_rescale", "none")),
+        Param("segment", 500, "", "steps between y-velocity rescalings", low=10, kind=int),
+        Param("n_relax", 1500, "", "Langevin steps without drive (the slug settles, menisci form)", low=0, kind=int),
+        Param("n_spinup", 5000, "", "driven steps before sampling (τ_vis = ρb²/(4η) ≈ 7.5 ps at b = 4 nm)", low=0,
+              kind=int),
+        Param("n_steps", 20000, "", "driven, sampled steps", low=100, kind=int),
+        Param("sample_every", 10, "", "sampling interval [steps]", low=1, kind=int),
+        Param("blocks", 6, "", "block averages over the production (errors, steadiness; the slug's velocity "
+              "decorrelates over ~5 ps: keep blocks longer than that)", low=2, kind=int),
+        Param("dx_fine", 0.1, "nm", "fine grid along x (density map, layers)", low=0.01),
+        Param("dz_fine", 0.025, "nm", "fine grid across the gap", low=0.005),
+        Param("flow_cell", 0.4, "nm", "cells of the flow field and of the layer velocities along x", low=0.05),
+        Param("dz_theta", 0.1, "nm", "rows of the maps the menisci are read on (the fine rows summed)",
+              low=0.005),
+        Param("stress_every", 50, "", "P_xz sampling interval [steps] (0: none)", low=0, kind=int),
+        Param("stress_cell", 0.4, "nm", "cells of the P_xz grid", low=0.1),
+        Param("exclude", 0.5, "nm", "next to each wall left out of the circle fits (the first adsorbed layer)",
+              low=0),
+        Param("theta_max", 150.0, "deg", "advancing angles above this are flagged: the arc no longer describes "
+              "the meniscus", low=90, high=180),
+        Param("sigma", 15.0, "mN/m", "surface tension for Ca (atomistic.propane.slab, plugin README)", low=0,
+              low_inclusive=False),
+        Param("eta", 0.32, "mPa s", "shear viscosity for Ca (atomistic.propane.viscosity)", low=0,
+              low_inclusive=False),
+        Param("rho", 602.0, "kg/m^3", "liquid density for the drive estimate", low=0, low_inclusive=False),
+        Param("frame_every", 5000, "", "trajectory frame interval [steps]", low=1, kind=int),
+    ]
+    presets = {
+        "default": {},
+        # thesis 5.3: 132 nm of wall (~156 000 Au with 4 layers), a 40 nm slug (~73 000 molecules dry), b = 20.4
+        # nm, Ca = 0.186 (U = 9.8 m/s), EAM gold; ns runs: a GPU or the LAMMPS backend on a cluster
+        "paper": {"width": 20.4, "cells_y": 42, "wall_length": 132.0, "slug_length": 40.0, "gold": "eam",
+                  "ca": 0.186, "n_relax": 20000, "n_spinup": 250000, "n_steps": 1000000, "sample_every": 50,
+                  "blocks": 10, "stress_every": 1000, "exclude": 1.2, "frame_every": 50000, "fixed_length": 3.5},
+    }
+
+    @classmethod
+    def check(cls, params):
+        super().check(params)
+        p = params
+        if p["width"] <= 2 * p["exclude"] + 4 * p["dz_fine"]:
+            raise ValidationError(f"{cls.name}: width = {p['width']} nm leaves no rows for the circle fits between "
+                                  f"the excluded layers (exclude = {p['exclude']} nm)")
+        if p["flow_cell"] < p["dx_fine"]:
+            raise ValidationError(f"{cls.name}: flow_cell = {p['flow_cell']} nm is finer than dx_fine = "
+                                  f"{p['dx_fine']} nm")
+        if p["n_steps"] // p["sample_every"] < 2 * p["blocks"]:
+            raise ValidationError(f"{cls.name}: {p['n_steps'] // p['sample_every']} samples for {p['blocks']} "
+                                  f"blocks: raise n_steps or lower sample_every / blocks")
+
+    # ----------------------------------------------------------- build
+    def build_system(self):
+        p = self.params
+        frozen = p["gold"] == "frozen"
+        asm = propane_gold_slug(cells_y=p["cells_y"], b=p["width"], wall_length=p["wall_length"],
+                                slug_length=p["slug_length"], density=p["density"], prewet=p["surface"] == "prewet",
+                                fixed_length=p["fixed_length"], seed=p["seed"], layers=3 if frozen else 4,
+                                fixed_layers=3 if frozen else 2)
+        self._asm = asm
+        s = to_system(asm, temperature=p["temperature"], seed=p["seed"])
+        s.groups["frozen_held"] = np.union1d(s.group("au"), s.group("propane_fixed")).astype(int)
+        s.groups["held"] = np.union1d(s.group("au_fixed"), s.group("propane_fixed")).astype(int)
+        s.groups["driven"] = np.setdiff1d(s.group("propane"), s.group("propane_fixed"))
+        return s
+
+    @property
+    def held(self) -> str:
+        return "frozen_held" if self.params["gold"] == "frozen" else "held"
+
+    def acceleration(self, ca: float | None = None) -> float:
+        """g [nm/ps²] for the target ``ca`` (the module docstring's estimate)."""
+        p = self.params
+        ca = p["ca"] if ca is None else ca
+        sig, eta, rho = p["sigma"] * 1e-3, p["eta"] * 1e-3, p["rho"]
+        u = ca * sig / eta
+        bh = (p["width"] - 2 * FIRST_LAYER_NM) * 1e-9
+        g = 12 * eta * u / (rho * bh ** 2 * (1 + 6 * p["slip_guess"] * 1e-9 / bh))
+        return g / M_S2_PER_NM_PS2
+
+    def forcefield(self, g: float):
+        p = self.params
+        if p["gold"] == "frozen":
+            ff = propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
+        else:
+            ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
+        if g:
+            ff = frame.ForceField(list(ff.terms) + [body_force_term("x", g=g, groups=("driven",), name="drive")])
+        return ff
+
+    def integrator(self):
+        p = self.params
+        dt = p["dt"] * 1e-3
+        if p["gold"] == "frozen":
+            return frame.VelocityVerlet(dt=dt, fixed="frozen_held")
+        return frame.Langevin(dt=dt, kT=self.kT, gamma=p["gamma"], group="au_thermostat", fixed="held",
+                              seed=p["seed"] + 2)
+
+    @property
+    def y_rescale(self) -> bool:
+        t = self.params["thermostat"]
+        return t == "y_rescale" or (t == "auto" and self.params["gold"] == "frozen")
+
+    def driven_run(self, system, g, n_steps, observables, progress, label, out=None):
+        """``n_steps`` driven steps in segments, the y-velocities rescaled after each
+        (thermostat); returns (system, performance)."""
+        p = self.params
+        sim = frame.Simulation(system, self.forcefield(g), self.integrator(), backend=self.make_backend(),
+                               observables=observables, progress=progress, label=label,
+                               **(self.trajectory(out) if out else {}))
+        try:
+            mob = np.setdiff1d(system.group("propane"), system.group(self.held))
+            done = 0
+            while done < n_steps:
+                k = min(p["segment"], n_steps - done)
+                sim.run(k)
+                done += k
+                if self.y_rescale:
+                    rescale_velocities_y(sim.engine, mob, system.masses, self.kT)
+            return sim.to_system(), sim.performance()
+        finally:
+            sim.close()
+
+    def run_at(self, g, out, progress, label, with_stress=True):
+        """Relax, spin up and sample one driven slug: (probe, system, performance)."""
+        p = self.params
+        system0 = self.build_system()
+        system, perf_relax = self.prepare(system0, self.forcefield(0.0), p["n_relax"], progress,
+                                          f"{label}: relax", group="all", fixed=self.held)
+        system.step, system.time = 0, 0.0
+        if p["n_spinup"]:
+            system, perf_spin = self.driven_run(system, g, p["n_spinup"], [], progress, f"{label}: spin-up")
+        else:
+            perf_spin = {}
+        L = system.box.lengths
+        nb = (int(round(L[0] / p["dx_fine"])), int(round(L[2] / p["dz_fine"])))
+        n_samples = p["n_steps"] // p["sample_every"]
+        stress = None
+        if with_stress and p["stress_every"]:
+            k = max(1, p["stress_every"] // p["sample_every"])
+            stress = LocalStress(p["stress_every"], bins=(int(round(L[0] / p["stress_cell"])),
+                                                          int(round(L[2] / p["stress_cell"]))),
+                                 component=(0, 2), r_cut_sigma=p["r_cut_sigma"], gold=True)
+            n_st = (n_samples + k - 1) // k
+            probe = SlugProbe(p["sample_every"], L, nb, max(1, n_samples // p["blocks"]), stress, k,
+                              max(1, n_st // p["blocks"]))
+        else:
+            probe = SlugProbe(p["sample_every"], L, nb, max(1, n_samples // p["blocks"]))
+        system, perf = self.driven_run(system, g, p["n_steps"], [probe], progress, f"{label}: production", out)
+        return probe, system, {"relax": perf_relax, "spinup": perf_spin, "production": perf}
+
+    def execute(self, out, progress):
+        p = self.params
+        g = self.acceleration()
+        probe, system, perf = self.run_at(g, out, progress, "contact line")
+        res = self.analyse(probe, system, g)
+        files = self.files(out)
+        if out:
+            files["maps"] = os.path.join(out, "contact_line_maps.npz")
+            self.save_maps(probe, system, files["maps"])
+        wall = perf["production"].get("wall_seconds")
+        if wall:
+            res["cost_wall_seconds_per_ps"] = Result(float(wall) / (p["n_steps"] * p["dt"] * 1e-3), None, "s/ps",
+                                                     "production (driven, sampled)")
+        return res, files, perf
+
+    def save_maps(self, probe, system, path):
+        """The block maps and series behind the analysis (re-analysis without a rerun)."""
+        d = {"maps": np.asarray(probe.maps), "times": np.asarray(probe.times), "box": system.box.lengths,
+             **{k: probe.array(k) for k in ("v_cm", "x_cm", "temperature", "temperature_y")}}
+        if probe.sblocks is not None and len(probe.sblocks.maps):
+            d["stress_maps"] = np.asarray(probe.sblocks.maps)
+        np.savez_compressed(path, **d)
+
+    # --------------------------------------------------------- analysis
+    def analyse(self, probe, system, g, stress=True):
+        p = self.params
+        info = self._asm.info
+        L = np.asarray(system.box.lengths, float)
+        lo, hi = info["surface_z"]
+        maps = np.asarray(probe.maps)                       # (blocks, 3, nz, nx)
+        if len(maps) < 2:
+            raise ValidationError(f"{self.name}: {len(maps)} block maps: raise n_steps")
+        nb, _, nz, nx = maps.shape
+        dxf, dzf = L[0] / nx, L[2] / nz
+        vbin = dxf * dzf * L[1]
+        xi_c = (np.arange(nx) + 0.5) * dxf - 0.5 * L[0]
+        z_c = (np.arange(nz) + 0.5) * dzf
+        to_rho = AMU_NM3_TO_KG_M3 / vbin
+        rho_b = maps[:, 0] * to_rho                          # per block (nz, nx) kg/m³
+        rho = rho_b.mean(0)
+        t = np.asarray(probe.times)
+        v_cm = probe.array("v_cm")
+        T, Ty = probe.array("temperature"), probe.array("temperature_y")
+        # ---- wall speed U: the slug's mean velocity relative to the walls, per block
+        per = np.array_split(np.arange(len(v_cm)), nb)
+        u_blocks = np.array([v_cm[ix].mean() for ix in per])
+        U, dU, dU_half, dU_half_e = block_stats(u_blocks)
+        sig, eta = p["sigma"] * 1e-3, p["eta"] * 1e-3
+        ca = eta * U * NM_PER_PS / sig
+        res = {}
+        flags = []
+        # ---- integrity of the slug (cavitation, break-up): every column of its middle filled
+        mid = np.abs(xi_c) < 0.25 * p["slug_length"]
+        rho_liq, worst = slug_integrity(rho, xi_c, z_c, (lo, hi), p["slug_length"])
+        if worst < 0.5:
+            flags.append(f"the slug is broken or cavitated: a column within 0.35 slug_length of its centre holds "
+                         f"{worst:.0%} of the liquid density")
+        # ---- layers from the folded profile in the slug's middle
+        d, wall_of = fold_to_wall(z_c, (lo, hi))
+        prof = rho[:, mid].mean(1)
+        inside = (z_c > lo) & (z_c < hi)
+        try:
+            peaks, bounds = find_layers(d[inside], prof[inside], 3)
+        except ValueError as e:
+            raise RuntimeError(f"{self.name}: {e} in the slug's middle: no layered liquid (the slug left?)")
+        # ---- layer velocities against ξ on flow_cell bins (walls' frame: + U), both walls folded
+        f = max(1, int(round(p["flow_cell"] / dxf)))
+        xi_l = rebin_x(xi_c[None, :], f)[0] / f
+        u_layers = np.zeros((3, nb, len(xi_l)))
+        m_layers = np.zeros((3, nb, len(xi_l)))
+        for k in range(3):
+            sel = inside & (d >= bounds[k]) & (d < bounds[k + 1])
+            M = rebin_x(maps[:, 0][:, sel].sum(1), f)
+            P = rebin_x(maps[:, 1][:, sel].sum(1), f)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u_layers[k] = np.where(M > 0, P / M, np.nan) + u_blocks[:, None]
+            m_layers[k] = M
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)        # cells outside the liquid: NaN
+            u_mean = np.nanmean(u_layers, 1)
+            u_err = np.nanstd(u_layers, 1, ddof=1) / np.sqrt(nb)
+        # ---- advancing contact line: equimolar edge of the layers 1-3 band
+        band = inside & (d < bounds[3])
+        band_rho = maps[:, 0][:, band].sum(1).mean(0)
+        ref = band_rho[mid].mean()
+        xi_cl = float(equimolar_positions(band_rho[None, :], xi_c, ref, 0.0)[0])
+        xi_cl_r = -float(equimolar_positions(band_rho[None, ::-1], -xi_c[::-1], ref, 0.0)[0])
+        # ---- slip length from layers 2 and 3 (walls at rest)
+        ls, ls_e = slip_length_from_layers(u_mean[1], u_mean[2], peaks[1], peaks[2], 0.0,
+                                           np.maximum(u_err[1], u_err[2]))
+        filled = (m_layers[1].mean(0) > 0.5 * np.nanmax(m_layers[1].mean(0)))
+        fit_sel = filled & (xi_l > -0.25 * p["slug_length"]) & (xi_l < xi_cl - 0.5 * p["flow_cell"]) & np.isfinite(ls)
+        slip = None
+        if fit_sel.sum() >= 3:
+            try:
+                slip = fit_linear_slip((xi_l[fit_sel] - xi_cl) * 1e-9, ls[fit_sel] * 1e-9,
+                                       ls_e[fit_sel] * 1e-9 if np.all(np.isfinite(ls_e[fit_sel])) else None)
+            except ValueError as e:
+                flags.append(f"no slip fit: {e}")
+        else:
+            flags.append(f"{int(fit_sel.sum())} layer-velocity cells behind the contact line: no slip fit")
+        ls_mid = float(np.nanmedian(ls[filled & (np.abs(xi_l) < 0.25 * p["slug_length"])]))
+        # ---- monolayer (first layer) speed at the advancing meniscus, in the thesis' convention: U_M = U − u_1
+        # (the wall moves at U under a meniscus at rest; pre-wetted: u_1 = 0, U_M = U; a first layer running
+        # ahead of the meniscus gives U_M < 0)
+        adv = (xi_l > 0) & (xi_l < xi_cl) & np.isfinite(u_mean[0])
+        u1 = float(np.mean(u_mean[0][adv])) if adv.any() else np.nan
+        u1_e = float(np.sqrt(np.sum(u_err[0][adv] ** 2)) / adv.sum()) if adv.any() else np.nan
+        # ---- contact angles per block, on rows of dz_theta
+        fz = max(1, int(round(p["dz_theta"] / dzf)))
+        zt = rebin_x(z_c[None, :], fz)[0] / fz
+        rho_t = np.stack([rebin_x(rb.T, fz).T / fz for rb in rho_b])
+        th = np.array([slug_menisci(rho_t[i], xi_c, zt, (lo, hi), p["exclude"], p["slug_length"])[:2]
+                       for i in range(nb)])
+        thA, thA_e, thA_d, thA_de = block_stats(th[:, 0])
+        thR, thR_e, thR_d, thR_de = block_stats(th[:, 1])
+        _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), p["exclude"], p["slug_length"])
+        if not np.isfinite(thA):
+            flags.append("no advancing meniscus found (the liquid detached or left the slit?)")
+        elif thA > p["theta_max"]:
+            flags.append(f"advancing angle {thA:.0f}° above theta_max = {p['theta_max']:.0f}°: Ca = {ca:.2f} is "
+                         f"beyond the range where the circle fit describes the meniscus")
+        if np.isfinite(thA_d) and abs(thA_d) > 3 * thA_de:
+            flags.append(f"the advancing angle is not steady: first half − second half = {thA_d:.1f} ± "
+                         f"{thA_de:.1f}°")
+        self._lay = dict(xi=xi_l, u=u_mean, u_err=u_err, ls=ls, ls_err=ls_e, fit=fit_sel, slip=slip,
+                         xi_cl=xi_cl, xi_cl_r=xi_cl_r, peaks=peaks, bounds=bounds, U=U)
+        self._maps = dict(rho=rho, xi=xi_c, z=z_c, flow=(maps[:, 1].sum(0), maps[:, 2].sum(0), maps[:, 0].sum(0)),
+                          pts=pts, surf=(lo, hi), f=f, prof=(d[inside], prof[inside]))
+        self._series = dict(t=t, v=v_cm, T=T, Ty=Ty)
+        d_layer = float(peaks[2] - peaks[1])
+        est = 2 * U * NM_PER_PS * eta / (d_layer * 1e-9) * 1e-6        # MPa
+        res.update({
+            "wall_speed": Result(U * NM_PER_PS, dU * NM_PER_PS, "m/s", "the slug's mean velocity relative to the "
+                                 "walls (block error); in its rest frame the walls move at −U"),
+            "wall_speed_steadiness": Result(dU_half * NM_PER_PS, dU_half_e * NM_PER_PS, "m/s",
+                                            "first half − second half of the production"),
+            "capillary_number": Result(ca, eta * dU * NM_PER_PS / sig if np.isfinite(dU) else None, "",
+                                       f"ηU/σ (η = {p['eta']} mPa s, σ = {p['sigma']} mN/m)"),
+            "capillary_number_target": Result(p["ca"], None, "", "the target that set g"),
+            "drive_acceleration": Result(g, None, "nm/ps^2", "body_force g on every mobile propane site"),
+            "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
+            "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
+            "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
+            "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
+            "contact_angle_blocks": Result(th[:, 0], None, "deg", "advancing angle of each block"),
+            "layer_distances": Result(peaks, None, "nm", "density peaks of the first three adsorbed layers from "
+                                      "the surface atom plane (slug middle, both walls)"),
+            "layer_spacing": Result(d_layer, None, "nm", "d_3 − d_2"),
+            "layer_velocity_xi": Result(xi_l, None, "nm", "ξ of the layer-velocity cells (slug centre = 0)"),
+            "layer_velocities": Result(u_mean, None, "nm/ps", "wall-parallel velocity of layers 1-3 against ξ, "
+                                       "walls' frame"),
+            "layer_velocity_errors": Result(u_err, None, "nm/ps", "block errors"),
+            "contact_line_position": Result(xi_cl, None, "nm", "ξ_CL: advancing edge of the layer 1-3 band"),
+            "monolayer_speed": Result((U - u1) * NM_PER_PS, u1_e * NM_PER_PS, "m/s", "U_M = U − u_1: the first "
+                                      "layer's speed between the slug's centre and ξ_CL in the thesis' meniscus "
+                                      "frame (pre-wetted: ≈ U; negative: it runs ahead of the meniscus)"),
+            "capillary_number_monolayer": Result(eta * (U - u1) * NM_PER_PS / sig, None, "", "Ca_M = ηU_M/σ (5.20)"),
+            "slip_length_profile": Result(ls, None, "nm", "L_s(ξ) from layers 2 and 3"),
+            "slip_length_middle": Result(ls_mid, None, "nm", "median L_s over the slug's middle half"),
+            "slip_length_contact_line": Result(slip.ls0 * 1e9 if slip else np.nan,
+                                               slip.ls0_error * 1e9 if slip else None, "nm",
+                                               "L_s(0) of the (5.16) fit"),
+            "slip_slope": Result(slip.m_l if slip else np.nan, slip.m_l_error if slip else None, "",
+                                 "m_L of the (5.16) fit"),
+            "slip_fit_chi2_dof": Result(slip.chi2_dof if slip else np.nan, None, "", f"{slip.n if slip else 0} "
+                                        "cells"),
+            "liquid_density_middle": Result(rho_liq, None, "kg/m^3", "slug middle, 0.5 nm off the walls"),
+            "liquid_temperature": Result(float(np.mean(T)), float(np.std(T) / np.sqrt(len(T))), "K",
+                                         "mobile propane about its centre of mass"),
+            "liquid_temperature_steadiness": Result(float(np.mean(T[: len(T) // 2]) - np.mean(T[len(T) // 2:])),
+                                                    None, "K", "first half − second half (heating)"),
+            "shear_stress_estimate": Result(est, None, "MPa", "2Uη/d_L, d_L = layer spacing"),
+            "flags": Result(flags, None, "", "what the analysis distrusts"),
+        })
+        if stress and probe.sblocks is not None and len(probe.sblocks.maps):
+            res.update(self.analyse_stress(probe, L, (lo, hi), g, rho_liq, xi_cl, est))
+        for fl in flags:
+            print(f"{self.name}: warning: {fl}", file=sys.stderr)
+        return res
+
+    def analyse_stress(self, probe, L, surf, g, rho_liq, xi_cl, est):
+        """P_xz: the slope across the gap in the slug's middle against ρ g, and the
+        wall-adjacent cells at the advancing contact line against 2Uη/d_L."""
+        p = self.params
+        lo, hi = surf
+        S = np.asarray(probe.sblocks.maps)                 # (blocks, nz, nx) MPa
+        nbs, nz, nx = S.shape
+        xc = (np.arange(nx) + 0.5) * L[0] / nx - 0.5 * L[0]
+        zc = (np.arange(nz) + 0.5) * L[2] / nz
+        h = 0.5 * L[2] / nz
+        liquid = (zc - h > lo + 0.25) & (zc + h < hi - 0.25)
+        mid = np.abs(xc) < 0.25 * p["slug_length"]
+        prof_b = S[:, liquid][:, :, mid].mean(2)           # (blocks, rows)
+        z_l = zc[liquid] - 0.5 * (lo + hi)
+        slopes = np.array([np.polyfit(z_l, pb, 1)[0] for pb in prof_b])
+        sl, sl_e, _, _ = block_stats(slopes)
+        expect = rho_liq * g * M_S2_PER_NM_PS2 * 1e-9 * 1e-6      # ρ g [MPa/nm]
+        # cells next to each wall within one cell of the contact line, antisymmetric part
+        near = np.abs(xc - xi_cl) <= 1.5 * p["stress_cell"]
+        bot = int(np.argmax(liquid))
+        top = int(len(liquid) - 1 - np.argmax(liquid[::-1]))
+        cl = 0.5 * (S[:, bot][:, near].mean(1) - S[:, top][:, near].mean(1))
+        wall_mid = 0.5 * (S[:, bot][:, mid].mean(1) - S[:, top][:, mid].mean(1))
+        c, c_e, _, _ = block_stats(cl)
+        w, w_e, _, _ = block_stats(wall_mid)
+        gold_rows = (zc + h <= lo) | (zc - h >= hi)
+        self._stress = dict(S=np.where(gold_rows[:, None], np.nan, S.mean(0)), x=xc, z=zc)
+        return {
+            "shear_stress_slope": Result(sl, sl_e, "MPa/nm", "dP_xz/dz across the gap in the slug's middle"),
+            "shear_stress_slope_momentum_balance": Result(expect, None, "MPa/nm", "ρ g: steady flow's momentum "
+                                                          "balance (independent of η)"),
+            "shear_stress_contact_line": Result(c, c_e, "MPa", "P_xz in the wall-adjacent liquid cells within 1.5 "
+                                                "cells of the advancing contact line (bottom − top)/2"),
+            "shear_stress_wall_middle": Result(w, w_e, "MPa", "the same in the slug's middle (Poiseuille: ρ g b/2 "
+                                               "at the wall)"),
+        }
+
+    # ------------------------------------------------------------ plots
+    def plot(self, results, out):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        mp, ly = self._maps, self._lay
+        lo, hi = mp["surf"]
+        xi, z = mp["xi"], mp["z"]
+        files = {}
+        fig, ax = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
+        ext = (xi[0] - 0.5 * (xi[1] - xi[0]), xi[-1] + 0.5 * (xi[1] - xi[0]), 0, z[-1] + 0.5 * (z[1] - z[0]))
+        vmax = 2.5 * results["liquid_density_middle"].value
+        ax[0].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="viridis", vmin=0, vmax=vmax)
+        ax[0].set_ylabel("z [nm]")
+        ax[0].set_title(f"density on {self.params['dx_fine']:g} × {self.params['dz_fine']:g} nm bins (rest frame; "
+                        f"{self.params['surface']} gold, Ca = {results['capillary_number'].value:.3f})", fontsize=10)
+        for (xa, za), c in zip(mp["pts"], ("C3", "C1")):
+            ok = np.isfinite(xa)
+            ax[0].plot(xa[ok], za[ok], ".", color=c, ms=3)
+        # flow field on flow_cell cells
+        px, pz, mm = mp["flow"]
+        fz = max(1, int(round(self.params["flow_cell"] / (z[1] - z[0]))))
+        f = mp["f"]
+        Mx = rebin_x(rebin_x(mm, f).T, fz).T
+        Px = rebin_x(rebin_x(px, f).T, fz).T
+        Pz = rebin_x(rebin_x(pz, f).T, fz).T
+        xq = rebin_x(xi[None, :], f)[0] / f
+        zq = rebin_x(z[None, :], fz)[0] / fz
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ok = Mx > 0.1 * np.nanmax(Mx)
+            U_ = np.where(ok, Px / Mx, np.nan)
+            W_ = np.where(ok, Pz / Mx, np.nan)
+        ax[1].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="Greys", vmin=0, vmax=vmax,
+                     alpha=0.5)
+        X, Z = np.meshgrid(xq, zq)
+        ax[1].quiver(X, Z, U_, W_, color="C0", angles="xy", scale_units="xy",
+                     scale=max(np.nanmax(np.hypot(U_, W_)), 1e-12) / (0.9 * self.params["flow_cell"]), width=0.002)
+        for zs in (lo, hi):
+            ax[1].axhline(zs, color="goldenrod", lw=1.5)
+        ax[1].set_xlabel("ξ = x − x_cm [nm] (drive → +x; walls move at −U in this frame)")
+        ax[1].set_ylabel("z [nm]")
+        ax[1].set_title(f"flow field on {self.params['flow_cell']:g} nm cells, rest frame (U = "
+                        f"{results['wall_speed'].value:.1f} m/s)", fontsize=10)
+        fig.tight_layout()
+        path = os.path.join(out, "contact_line_fields.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files["fields"] = path
+        fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
+        for k in range(3):
+            ax[0].errorbar(ly["xi"], ly["u"][k] * NM_PER_PS, ly["u_err"][k] * NM_PER_PS, fmt="o-", ms=3,
+                           label=f"layer {k + 1} (d = {ly['peaks'][k]:.2f} nm)")
+        ax[0].axhline(ly["U"] * NM_PER_PS, color="0.4", ls=":", label="slug U")
+        ax[0].axvline(ly["xi_cl"], color="C3", lw=0.8, label="advancing contact line")
+        ax[0].set_xlabel("ξ [nm]"); ax[0].set_ylabel("u_x [m/s] (walls' frame)")
+        ax[0].legend(fontsize=7)
+        ok = ly["fit"]
+        ax[1].errorbar(ly["xi"] - ly["xi_cl"], ly["ls"], ly["ls_err"], fmt="o", ms=3, color="0.6")
+        ax[1].errorbar((ly["xi"] - ly["xi_cl"])[ok], ly["ls"][ok], ly["ls_err"][ok], fmt="o", ms=4, color="C0",
+                       label="fitted cells")
+        if ly["slip"] is not None:
+            s = ly["slip"]
+            xx = np.linspace(np.min((ly["xi"] - ly["xi_cl"])[ok]), 0, 50)
+            ax[1].plot(xx, np.maximum(s.m_l * xx + s.ls0 * 1e9, 0), "C3-",
+                       label=f"(5.16): L_s(0) = {s.ls0 * 1e9:.2f} ± {s.ls0_error * 1e9:.2f} nm, "
+                             f"m_L = {s.m_l:.2f} ± {s.m_l_error:.2f}")
+        ax[1].set_ylim(-2, 8)
+        ax[1].set_xlabel("ξ − ξ_CL [nm]"); ax[1].set_ylabel("L_s [nm] (layers 2, 3)")
+        ax[1].legend(fontsize=7)
+        if hasattr(self, "_stress"):
+            st = self._stress
+            x_ = st["x"]
+            im = ax[2].imshow(st["S"], origin="lower", aspect="auto", cmap="RdBu_r",
+                              extent=(x_[0] - 0.5 * (x_[1] - x_[0]), x_[-1] + 0.5 * (x_[1] - x_[0]), 0,
+                                      st["z"][-1] + 0.5 * (st["z"][1] - st["z"][0])),
+                              vmin=-3 * abs(results["shear_stress_estimate"].value),
+                              vmax=3 * abs(results["shear_stress_estimate"].value))
+            fig.colorbar(im, ax=ax[2], label="P_xz [MPa]")
+            for zs in (lo, hi):
+                ax[2].axhline(zs, color="goldenrod", lw=1)
+            ax[2].set_xlabel("ξ [nm]"); ax[2].set_ylabel("z [nm]")
+            ax[2].set_title("virial shear stress (5.17)", fontsize=10)
+        else:
+            ax[2].axis("off")
+        fig.tight_layout()
+        path = os.path.join(out, "contact_line_layers.png")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files["layers"] = path
+        return files
