@@ -176,3 +176,54 @@ def test_contact_line_refuses_bad_input():
         frame.scene("atomistic.contact_line", n_steps=200, sample_every=10, blocks=12)
     with pytest.raises(frame.ValidationError, match="menisci do not"):
         frame.scene("atomistic.contact_line", wall_length=8.0, slug_length=6.0).build_system()
+
+
+def _arc_contour(theta, b, n=40):
+    """Contour (x, h) [nm] of a static circular meniscus of contact angle θ in a slit
+    of width b: x from the contact line into the liquid, h from the wall."""
+    R = 0.5 * b / np.cos(np.radians(theta))
+    h = np.linspace(0.2, 0.5 * b - 0.05, n)
+    return np.sqrt(R ** 2 - (0.5 * b - h) ** 2) - R * np.sin(np.radians(theta)), h
+
+
+def test_lubrication_angles_on_a_static_circular_meniscus():
+    """A static meniscus (Ca = 0, no monolayer, no slip): (5.20) shot from the
+    contour's (h_SP, m_SP) returns the circle's contact angle; smoothing the layered
+    region by lines keeps it within 1°."""
+    from frame_atomistic.dynamic_angle import lubrication_angles, smooth_contour
+    x, h = _arc_contour(50.0, 4.0)
+    xs, hs = smooth_contour(x, h, [0.0, 0.6, 1.0], 4.0, 0.05)
+    assert np.all(np.diff(xs) > 0) and hs[-1] == pytest.approx(1.98)
+    sel = hs > 1.2
+    assert np.interp(hs[sel], h, x) == pytest.approx(xs[sel], abs=0.02)     # the arc kept above the layers
+    r = lubrication_angles(x, h, [0.0, 0.6, 1.0], 4.0, 0.0, 0.0, 0.0, 0.0, 0.015, 1.5, 1.0)
+    assert r["theta_no_pi"] == pytest.approx(50.0, abs=1.0)
+    assert np.isfinite(r["theta_pi"])
+    # a contour that runs backwards (θ > 90°) is refused
+    xb, hb = -x, h
+    with pytest.raises(ValueError, match="not increasing"):
+        smooth_contour(xb, hb, [0.0, 0.6, 1.0], 4.0, 0.05)
+
+
+def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
+    """analyse_sweep on angles made by (5.18) with α = 40, β = 0.4 and 1° errors: the
+    fit returns α and β within two standard errors and Ca_min = α^(−1/β)."""
+    from frame.continuum.contact_angle import generalized_eggers_theta_cubed
+    sc = frame.scene("atomistic.dynamic_contact_angle", lubrication=False)
+    ca = np.array([0.03, 0.06, 0.1, 0.2, 0.35])
+    th = np.degrees(np.cbrt(generalized_eggers_theta_cubed(ca, 40.0, 0.4)))
+    th_noisy = th + np.random.default_rng(4).normal(0, 1.0, len(th))
+    lay = {"profile": (np.array([1.0, 1.1]), np.array([1.0, 2.0])), "xi_cl": 2.0}
+    rows = [{"target": c, "ca": c, "ca_err": 0.0, "theta": t, "theta_err": 1.0, "theta_steady": 0.0, "theta_r": 0.0,
+             "ca_m": 0.0, "ls0": 0.0, "m_l": 0.0, "U": 0.0, "flags": [], "lay": lay, "surf": (0.0, 4.0)}
+            for c, t in zip(ca, th_noisy)]
+    r = sc.analyse_sweep(rows)
+    b, db = r["eggers_generalized_beta"].value, r["eggers_generalized_beta"].error
+    la, dla = r["eggers_generalized_ln_alpha"].value, r["eggers_generalized_ln_alpha"].error
+    assert abs(b - 0.4) < 2 * db and abs(la - np.log(40.0)) < 2 * dla
+    assert r["eggers_generalized_ca_min"].value == pytest.approx(np.exp(-la / b), rel=1e-9)
+    assert r["contact_angle_advancing_ca0.1"].value == pytest.approx(th_noisy[2])
+    with pytest.raises(frame.ValidationError, match="at least 3"):
+        frame.scene("atomistic.dynamic_contact_angle", ca_values="0.1,0.2")
+    with pytest.raises(frame.ValidationError, match="> 0"):
+        frame.scene("atomistic.dynamic_contact_angle", ca_values="0,0.1,0.2")

@@ -399,9 +399,11 @@ class AtomisticContactLine(_AtomisticScene):
         return "frozen_held" if self.params["gold"] == "frozen" else "held"
 
     def acceleration(self, ca: float | None = None) -> float:
-        """g [nm/ps²] for the target ``ca`` (the module docstring's estimate)."""
+        """g [nm/ps²] for the target ``ca`` (the module docstring's estimate); it
+        becomes :attr:`target_ca`."""
         p = self.params
         ca = p["ca"] if ca is None else ca
+        self.target_ca = float(ca)
         sig, eta, rho = p["sigma"] * 1e-3, p["eta"] * 1e-3, p["rho"]
         u = ca * sig / eta
         bh = (p["width"] - 2 * FIRST_LAYER_NM) * 1e-9
@@ -431,13 +433,13 @@ class AtomisticContactLine(_AtomisticScene):
         t = self.params["thermostat"]
         return t == "y_rescale" or (t == "auto" and self.params["gold"] == "frozen")
 
-    def driven_run(self, system, g, n_steps, observables, progress, label, out=None):
+    def driven_run(self, system, g, n_steps, observables, progress, label, traj=None):
         """``n_steps`` driven steps in segments, the y-velocities rescaled after each
-        (thermostat); returns (system, performance)."""
+        (thermostat); ``traj``: trajectory keywords of the Simulation; returns
+        (system, performance)."""
         p = self.params
         sim = frame.Simulation(system, self.forcefield(g), self.integrator(), backend=self.make_backend(),
-                               observables=observables, progress=progress, label=label,
-                               **(self.trajectory(out) if out else {}))
+                               observables=observables, progress=progress, label=label, **(traj or {}))
         try:
             mob = np.setdiff1d(system.group("propane"), system.group(self.held))
             done = 0
@@ -451,13 +453,21 @@ class AtomisticContactLine(_AtomisticScene):
         finally:
             sim.close()
 
-    def run_at(self, g, out, progress, label, with_stress=True):
-        """Relax, spin up and sample one driven slug: (probe, system, performance)."""
+    def relax(self, progress, label):
+        """The slug built and Langevin-relaxed without drive: (system, performance)."""
         p = self.params
-        system0 = self.build_system()
-        system, perf_relax = self.prepare(system0, self.forcefield(0.0), p["n_relax"], progress,
-                                          f"{label}: relax", group="all", fixed=self.held)
+        system, perf = self.prepare(self.build_system(), self.forcefield(0.0), p["n_relax"], progress,
+                                    f"{label}: relax", group="all", fixed=self.held)
         system.step, system.time = 0, 0.0
+        return system, perf
+
+    def run_at(self, g, traj, progress, label, with_stress=True, system=None):
+        """Spin up and sample one driven slug (from ``system``, else a relaxed new
+        one): (probe, system, performance)."""
+        p = self.params
+        perf_relax = {}
+        if system is None:
+            system, perf_relax = self.relax(progress, label)
         if p["n_spinup"]:
             system, perf_spin = self.driven_run(system, g, p["n_spinup"], [], progress, f"{label}: spin-up")
         else:
@@ -476,13 +486,13 @@ class AtomisticContactLine(_AtomisticScene):
                               max(1, n_st // p["blocks"]))
         else:
             probe = SlugProbe(p["sample_every"], L, nb, max(1, n_samples // p["blocks"]))
-        system, perf = self.driven_run(system, g, p["n_steps"], [probe], progress, f"{label}: production", out)
+        system, perf = self.driven_run(system, g, p["n_steps"], [probe], progress, f"{label}: production", traj)
         return probe, system, {"relax": perf_relax, "spinup": perf_spin, "production": perf}
 
     def execute(self, out, progress):
         p = self.params
         g = self.acceleration()
-        probe, system, perf = self.run_at(g, out, progress, "contact line")
+        probe, system, perf = self.run_at(g, self.trajectory(out), progress, "contact line")
         res = self.analyse(probe, system, g)
         files = self.files(out)
         if out:
@@ -500,6 +510,10 @@ class AtomisticContactLine(_AtomisticScene):
              **{k: probe.array(k) for k in ("v_cm", "x_cm", "temperature", "temperature_y")}}
         if probe.sblocks is not None and len(probe.sblocks.maps):
             d["stress_maps"] = np.asarray(probe.sblocks.maps)
+        lay = getattr(self, "_lay", None)
+        if lay:
+            d.update({f"layer_{k}": np.asarray(lay[k], float) for k in ("xi", "u", "u_err", "ls", "ls_err",
+                                                                         "peaks", "bounds")})
         np.savez_compressed(path, **d)
 
     # --------------------------------------------------------- analysis
@@ -596,6 +610,7 @@ class AtomisticContactLine(_AtomisticScene):
         thA, thA_e, thA_d, thA_de = block_stats(th[:, 0])
         thR, thR_e, thR_d, thR_de = block_stats(th[:, 1])
         _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), p["exclude"], p["slug_length"])
+        _, _, pts_all = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), 0.5 * p["dz_theta"], p["slug_length"])
         if not np.isfinite(thA):
             flags.append("no advancing meniscus found (the liquid detached or left the slit?)")
         elif thA > p["theta_max"]:
@@ -605,7 +620,8 @@ class AtomisticContactLine(_AtomisticScene):
             flags.append(f"the advancing angle is not steady: first half − second half = {thA_d:.1f} ± "
                          f"{thA_de:.1f}°")
         self._lay = dict(xi=xi_l, u=u_mean, u_err=u_err, ls=ls, ls_err=ls_e, fit=fit_sel, slip=slip,
-                         xi_cl=xi_cl, xi_cl_r=xi_cl_r, peaks=peaks, bounds=bounds, U=U)
+                         xi_cl=xi_cl, xi_cl_r=xi_cl_r, peaks=peaks, bounds=bounds, U=U, profile=pts_all[0],
+                         ca=ca, ca_m=eta * (U - u1) * NM_PER_PS / sig, theta_a=thA)
         self._maps = dict(rho=rho, xi=xi_c, z=z_c, flow=(maps[:, 1].sum(0), maps[:, 2].sum(0), maps[:, 0].sum(0)),
                           pts=pts, surf=(lo, hi), f=f, prof=(d[inside], prof[inside]))
         self._series = dict(t=t, v=v_cm, T=T, Ty=Ty)
@@ -618,7 +634,7 @@ class AtomisticContactLine(_AtomisticScene):
                                             "first half − second half of the production"),
             "capillary_number": Result(ca, eta * dU * NM_PER_PS / sig if np.isfinite(dU) else None, "",
                                        f"ηU/σ (η = {p['eta']} mPa s, σ = {p['sigma']} mN/m)"),
-            "capillary_number_target": Result(p["ca"], None, "", "the target that set g"),
+            "capillary_number_target": Result(self.target_ca, None, "", "the target that set g"),
             "drive_acceleration": Result(g, None, "nm/ps^2", "body_force g on every mobile propane site"),
             "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
             "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),

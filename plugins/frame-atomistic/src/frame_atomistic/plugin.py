@@ -45,10 +45,12 @@ def register_integrator_implementations(register):
 @hookimpl
 def register_scenes(register):
     from .contact_line import AtomisticContactLine
+    from .dynamic_angle import AtomisticDynamicContactAngle
     from .filling import AtomisticCapillaryFilling
     from .scenes import PropaneGoldSlit, PropaneSlab, PropaneViscosity
     register(AtomisticCapillaryFilling)
     register(AtomisticContactLine)
+    register(AtomisticDynamicContactAngle)
     register(PropaneSlab)
     register(PropaneViscosity)
     register(PropaneGoldSlit)
