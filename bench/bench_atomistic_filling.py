@@ -1,8 +1,10 @@
-"""Benchmark: the cost of atomistic.capillary_filling at its presets, on the OpenMM CPU
-platform and (with --lammps) frame's LAMMPS backend on one rank, the same system and steps.
+"""Benchmark: the cost of atomistic.capillary_filling (or, with --scene contact_line,
+atomistic.contact_line) at its presets, on the OpenMM CPU platform and (with --lammps)
+frame's LAMMPS backend on one rank, the same system and steps.
 
 For each preset and gold model (frozen, eam) the scene's production system is built (the
-closed-start assembly, no relaxation), ``--warmup`` steps are run, then ``--steps`` timed;
+closed-start assembly or the driven slug, no relaxation), ``--warmup`` steps are run, then
+``--steps`` timed;
 the numbers are particle-steps per second (all particles, fixed gold included, and the
 mobile ones), wall seconds per simulated ps, and the preset's whole production
 (n_steps) extrapolated on this machine. A LAMMPS cluster estimate assumes ideal strong
@@ -14,6 +16,7 @@ Usage
 -----
     .venv/bin/python bench/bench_atomistic_filling.py                    # default and paper, frozen and eam
     .venv/bin/python bench/bench_atomistic_filling.py --preset default --lammps --steps 100
+    .venv/bin/python bench/bench_atomistic_filling.py --scene contact_line --lammps   # -> atomistic_contact_line.json
 """
 from __future__ import annotations
 
@@ -24,21 +27,28 @@ import platform as _platform
 import time
 
 import frame
+from frame_atomistic.contact_line import AtomisticContactLine
 from frame_atomistic.filling import AtomisticCapillaryFilling
 
+SCENES = {"capillary_filling": AtomisticCapillaryFilling, "contact_line": AtomisticContactLine}
 
-def measure(preset, gold, steps, warmup, backend, threads):
+
+def production_model(sc):
+    """(force field, integrator) of the scene's production phase."""
+    if isinstance(sc, AtomisticContactLine):
+        return sc.forcefield(sc.acceleration()), sc.production_integrator()
+    return sc.forcefield(shutter=False), sc.production_integrator()
+
+
+def measure(preset, gold, steps, warmup, backend, threads, scene="capillary_filling"):
     t0 = time.perf_counter()
-    sc = AtomisticCapillaryFilling(preset=preset, gold=gold, backend=backend, threads=threads)
+    sc = SCENES[scene](preset=preset, gold=gold, backend=backend, threads=threads)
     s = sc.build_system()
     build = time.perf_counter() - t0
     p = sc.params
     dt = p["dt"] * 1e-3
-    if gold == "frozen":
-        integ = frame.VelocityVerlet(dt=dt, fixed="frozen_held")
-    else:
-        integ = frame.Langevin(dt=dt, kT=sc.kT, gamma=p["gamma"], group="au_thermostat", fixed="held", seed=3)
-    sim = frame.Simulation(s, sc.forcefield(shutter=False), integ, backend=sc.make_backend())
+    ff, integ = production_model(sc)
+    sim = frame.Simulation(s, ff, integ, backend=sc.make_backend())
     sim.run(warmup)
     t1 = time.perf_counter()
     sim.run(steps)
@@ -46,7 +56,7 @@ def measure(preset, gold, steps, warmup, backend, threads):
     sim.close()
     mobile = s.n - len(s.group(sc.held))
     rate = steps / wall
-    return {"preset": preset, "gold": gold, "backend": backend, "n_particles": int(s.n),
+    return {"scene": sc.name, "preset": preset, "gold": gold, "backend": backend, "n_particles": int(s.n),
             "n_gold": int(len(s.group("au"))), "n_propane_sites": int(len(s.group("propane"))),
             "n_mobile": int(mobile), "steps": steps, "wall_seconds": wall, "steps_per_second": rate,
             "particle_steps_per_second": s.n * rate, "mobile_particle_steps_per_second": mobile * rate,
@@ -56,6 +66,7 @@ def measure(preset, gold, steps, warmup, backend, threads):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", default="capillary_filling", choices=sorted(SCENES))
     ap.add_argument("--preset", action="append", help="default, paper (repeatable; default both)")
     ap.add_argument("--gold", action="append", help="frozen, eam (repeatable; default both)")
     ap.add_argument("--steps", type=int, default=50)
@@ -63,13 +74,17 @@ def main():
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--lammps", action="store_true", help="also time the LAMMPS backend (one rank)")
     ap.add_argument("--atoms-per-rank", type=int, default=2000)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "atomistic_filling.json"))
+    ap.add_argument("--out", default=None, help="default: bench/results/atomistic_filling.json or "
+                    "atomistic_contact_line.json")
     a = ap.parse_args()
+    if a.out is None:
+        name = "atomistic_filling.json" if a.scene == "capillary_filling" else f"atomistic_{a.scene}.json"
+        a.out = os.path.join(os.path.dirname(__file__), "results", name)
     rows = []
     for preset in a.preset or ["default", "paper"]:
         for gold in a.gold or ["frozen", "eam"]:
             for backend in (["openmm", "lammps"] if a.lammps else ["openmm"]):
-                r = measure(preset, gold, a.steps, a.warmup, backend, a.threads)
+                r = measure(preset, gold, a.steps, a.warmup, backend, a.threads, a.scene)
                 if backend == "lammps":
                     ranks = max(1, r["n_particles"] // a.atoms_per_rank)
                     r["cluster_ranks_assumed"] = ranks

@@ -64,3 +64,32 @@ def test_capillary_filling_default_dry(tmp_path):
     assert r["mass_balance_error"].value < 5
     assert abs(r["energy_drift"].value) < 1e-5
     assert r["momentum_at_opening_relative"].value < 1e-12
+
+
+@pytest.mark.slow
+def test_contact_line_default_dry(tmp_path):
+    """The default driven slug on dry gold (10 minutes): it moves at the speed the
+    slip-corrected Poiseuille estimate gives within a factor 2.5 (the slip guess is
+    0.5 nm), stays whole, its y-thermostat holds 150 K within 10 K, the layers sit one
+    spacing (0.35–0.5 nm) apart, both menisci are found, and on dry gold the first
+    layer runs ahead of the slug (U_M < U: the precursor film)."""
+    r = frame.scene("atomistic.contact_line").run(out=str(tmp_path), progress=False)
+    u_target = 0.2 * 15e-3 / 0.32e-3
+    assert 0.4 * u_target < r["wall_speed"].value < 2.5 * u_target
+    assert not any("broken" in f for f in r["flags"].value)
+    assert abs(r["liquid_temperature"].value - 150.0) < 10.0
+    assert 0.35 < r["layer_spacing"].value < 0.5
+    assert np.isfinite(r["contact_angle_advancing"].value) and np.isfinite(r["contact_angle_receding"].value)
+    assert r["monolayer_speed"].value < r["wall_speed"].value
+
+
+@pytest.mark.slow
+def test_dynamic_contact_angle_default_dry(tmp_path):
+    """The default Ca sweep (three Ca, 8 minutes): the measured Ca grows with the
+    drive, every Ca gives an advancing angle, and (5.18) is fitted with errors."""
+    r = frame.scene("atomistic.dynamic_contact_angle").run(out=str(tmp_path), progress=False)
+    ca = r["capillary_numbers"].value
+    assert np.all(np.diff(ca) > 0)
+    assert np.all(np.isfinite(r["contact_angle_advancing"].value))
+    assert np.isfinite(r["eggers_generalized_beta"].value) and r["eggers_generalized_beta"].error > 0
+    assert (tmp_path / "dynamic_contact_angle.json").exists() and (tmp_path / "dynamic_contact_angle.png").exists()

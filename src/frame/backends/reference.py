@@ -122,7 +122,21 @@ class ReferenceLangevin:
         eng.velocities[m] += 0.5 * dt * eng.forces[m] * eng.inv_masses[m, None]
 
 
-class ReferencePlaneWall:
+class _ReferenceAxisField:
+    """A term acting along one axis: ``field(eng)`` gives (F along the axis (N,),
+    energy, W_aa); compute adds it."""
+
+    def compute(self, eng, need_energy, need_virial):
+        f, e, waa = self.field(eng)
+        eng.forces[:, self.a] += f
+        w = None
+        if need_virial:
+            w = np.zeros((3, 3))
+            w[self.a, self.a] = waa
+        return e, w
+
+
+class ReferencePlaneWall(_ReferenceAxisField):
     """``plane_wall`` in NumPy (frame.terms.PLANE_WALL_DOC, frame.terms.plane_wall_field)."""
 
     def __init__(self, rt, engine):
@@ -131,18 +145,12 @@ class ReferencePlaneWall:
         self.a = "xyz".index(p["axis"])
         self.lo, self.hi, self.k = p["lo"], p["hi"], float(p["k"])
 
-    def compute(self, eng, need_energy, need_virial):
+    def field(self, eng):
         from ..terms import plane_wall_field
-        f, e, waa = plane_wall_field(eng.positions, self.mask, self.a, self.lo, self.hi, self.k)
-        eng.forces[:, self.a] += f
-        w = None
-        if need_virial:
-            w = np.zeros((3, 3))
-            w[self.a, self.a] = waa
-        return e, w
+        return plane_wall_field(eng.positions, self.mask, self.a, self.lo, self.hi, self.k)
 
 
-class ReferenceBodyForce:
+class ReferenceBodyForce(_ReferenceAxisField):
     """``body_force`` in NumPy (frame.terms.BODY_FORCE_DOC, frame.terms.body_force_field)."""
 
     def __init__(self, rt, engine):
@@ -150,12 +158,6 @@ class ReferenceBodyForce:
         self.a = "xyz".index(rt.params["axis"])
         self.g = float(rt.params["g"])
 
-    def compute(self, eng, need_energy, need_virial):
+    def field(self, eng):
         from ..terms import body_force_field
-        f, e, waa = body_force_field(eng.positions, eng.masses, self.mask, self.a, self.g)
-        eng.forces[:, self.a] += f
-        w = None
-        if need_virial:
-            w = np.zeros((3, 3))
-            w[self.a, self.a] = waa
-        return e, w
+        return body_force_field(eng.positions, eng.masses, self.mask, self.a, self.g)

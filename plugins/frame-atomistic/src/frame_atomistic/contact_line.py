@@ -77,9 +77,8 @@ from frame.terms import body_force_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_slug, to_system
 from .filling import NM_PER_PS, arc_angle
-from .forcefield import propane_forcefield, propane_gold_forcefield
 from .observables import AMU_NM3_TO_KG_M3, LocalStress
-from .scenes import COMMON, KB, _AtomisticScene
+from .scenes import COMMON, KB, _GoldWallScene
 
 M_S2_PER_NM_PS2 = 1e15       # 1 nm/ps² in m/s²
 
@@ -299,7 +298,7 @@ def block_stats(values):
     return mean, err, np.nan, np.nan
 
 
-class AtomisticContactLine(_AtomisticScene):
+class AtomisticContactLine(_GoldWallScene):
     """A driven propane slug between long gold walls (see the module docstring)."""
 
     name = "atomistic.contact_line"
@@ -389,14 +388,10 @@ class AtomisticContactLine(_AtomisticScene):
                                 fixed_layers=3 if frozen else 2)
         self._asm = asm
         s = to_system(asm, temperature=p["temperature"], seed=p["seed"])
-        s.groups["frozen_held"] = np.union1d(s.group("au"), s.group("propane_fixed")).astype(int)
+        self.add_frozen_group(s)
         s.groups["held"] = np.union1d(s.group("au_fixed"), s.group("propane_fixed")).astype(int)
         s.groups["driven"] = np.setdiff1d(s.group("propane"), s.group("propane_fixed"))
         return s
-
-    @property
-    def held(self) -> str:
-        return "frozen_held" if self.params["gold"] == "frozen" else "held"
 
     def acceleration(self, ca: float | None = None) -> float:
         """g [nm/ps²] for the target ``ca`` (the module docstring's estimate); it
@@ -411,22 +406,10 @@ class AtomisticContactLine(_AtomisticScene):
         return g / M_S2_PER_NM_PS2
 
     def forcefield(self, g: float):
-        p = self.params
-        if p["gold"] == "frozen":
-            ff = propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
-        else:
-            ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
+        ff = self.gold_forcefield()
         if g:
             ff = frame.ForceField(list(ff.terms) + [body_force_term("x", g=g, groups=("driven",), name="drive")])
         return ff
-
-    def integrator(self):
-        p = self.params
-        dt = p["dt"] * 1e-3
-        if p["gold"] == "frozen":
-            return frame.VelocityVerlet(dt=dt, fixed="frozen_held")
-        return frame.Langevin(dt=dt, kT=self.kT, gamma=p["gamma"], group="au_thermostat", fixed="held",
-                              seed=p["seed"] + 2)
 
     @property
     def y_rescale(self) -> bool:
@@ -438,7 +421,7 @@ class AtomisticContactLine(_AtomisticScene):
         (thermostat); ``traj``: trajectory keywords of the Simulation; returns
         (system, performance)."""
         p = self.params
-        sim = frame.Simulation(system, self.forcefield(g), self.integrator(), backend=self.make_backend(),
+        sim = frame.Simulation(system, self.forcefield(g), self.production_integrator(), backend=self.make_backend(),
                                observables=observables, progress=progress, label=label, **(traj or {}))
         try:
             mob = np.setdiff1d(system.group("propane"), system.group(self.held))

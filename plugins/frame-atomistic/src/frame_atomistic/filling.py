@@ -65,9 +65,8 @@ from frame.continuum.meniscus import (equimolar_positions, fit_symmetric_meniscu
 from frame.terms import plane_wall_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_filling, to_system
-from .forcefield import propane_forcefield, propane_gold_forcefield
 from .observables import AMU_NM3_TO_KG_M3
-from .scenes import COMMON, KB, _AtomisticScene
+from .scenes import COMMON, KB, _GoldWallScene
 
 NM_PER_PS = 1000.0           # 1 nm/ps in m/s
 
@@ -224,7 +223,7 @@ def fit_washburn(t, x):
     return float(alpha), float(2.0 * np.sqrt(cov[2, 2])), float(x0), float(np.sqrt(max(j @ cov @ j, 0.0)))
 
 
-class AtomisticCapillaryFilling(_AtomisticScene):
+class AtomisticCapillaryFilling(_GoldWallScene):
     """Capillary filling of a Au(100) slit by propane (see the module docstring)."""
 
     name = "atomistic.capillary_filling"
@@ -311,25 +310,18 @@ class AtomisticCapillaryFilling(_AtomisticScene):
                                    prewet=p["surface"] == "prewet", fixed_end=p["fixed_end"], seed=p["seed"])
         self._asm = asm
         s = to_system(asm, temperature=p["temperature"], seed=p["seed"])
-        s.groups["frozen_held"] = np.union1d(s.group("au"), s.group("propane_fixed")).astype(int)
+        self.add_frozen_group(s)
         return s
 
     def forcefield(self, shutter: bool):
         p = self.params
-        if p["gold"] == "frozen":
-            ff = propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
-        else:
-            ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
+        ff = self.gold_forcefield()
         if shutter:
             g = self._asm.info
             ff = frame.ForceField(list(ff.terms) + [plane_wall_term(
                 "x", hi=g["entrance_x"] - p["shutter_gap"], k=p["shutter_k"], groups=("reservoir",),
                 name="shutter")])
         return ff
-
-    @property
-    def held(self) -> str:
-        return "frozen_held" if self.params["gold"] == "frozen" else "held"
 
     def execute(self, out, progress):
         p = self.params
@@ -346,11 +338,7 @@ class AtomisticCapillaryFilling(_AtomisticScene):
                 m = system.masses[idx]
                 system.velocities[idx] -= (m[:, None] * system.velocities[idx]).sum(0) / m.sum()
         dt = p["dt"] * 1e-3
-        if p["gold"] == "frozen":
-            integ = frame.VelocityVerlet(dt=dt, fixed="frozen_held")
-        else:
-            integ = frame.Langevin(dt=dt, kT=self.kT, gamma=p["gamma"], group="au_thermostat", fixed="held",
-                                   seed=p["seed"] + 2)
+        integ = self.production_integrator()
         L = system.box.lengths
         nb = (int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"])))
         probe = FillingProbe(p["sample_every"], g, L, nb, p["block"])

@@ -130,6 +130,37 @@ class _AtomisticScene(frame.Scene):
         return sim.to_system(), sim.performance()
 
 
+class _GoldWallScene(_AtomisticScene):
+    """A scene with gold walls and the parameter ``gold`` = frozen | eam: frozen holds
+    every gold atom (group ``frozen_held`` = au ∪ propane_fixed, see
+    :meth:`add_frozen_group`) and drops the EAM term and the bath; eam runs the spec's
+    walls (``held`` fixed, ``au_thermostat`` Langevin)."""
+
+    @property
+    def held(self) -> str:
+        return "frozen_held" if self.params["gold"] == "frozen" else "held"
+
+    @staticmethod
+    def add_frozen_group(system) -> None:
+        system.groups["frozen_held"] = np.union1d(system.group("au"), system.group("propane_fixed")).astype(int)
+
+    def gold_forcefield(self):
+        """Propane, Au–CH_x LJ and (gold=eam) EAM gold."""
+        p = self.params
+        if p["gold"] == "frozen":
+            return propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
+        return propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
+
+    def production_integrator(self):
+        """Propane NVE; frozen gold held, or EAM gold's Langevin layers (the bath)."""
+        p = self.params
+        dt = p["dt"] * 1e-3
+        if p["gold"] == "frozen":
+            return frame.VelocityVerlet(dt=dt, fixed="frozen_held")
+        return frame.Langevin(dt=dt, kT=self.kT, gamma=p["gamma"], group="au_thermostat", fixed="held",
+                              seed=p["seed"] + 2)
+
+
 # ------------------------------------------------------------------- slab
 class PropaneSlab(_AtomisticScene):
     name = "atomistic.propane.slab"

@@ -250,7 +250,20 @@ class LammpsBodyForce:
         return 0.0
 
 
-class LammpsPlaneWall:
+class _LammpsAxisField:
+    """A ``fix external`` term along one axis: ``field(idx, positions)`` gives (F along
+    the axis, energy, W_aa) for the atoms LAMMPS hands over."""
+
+    def external_field(self, eng, idx, positions, time):
+        f, e, waa = self.field(idx, positions)
+        F = np.zeros_like(np.asarray(positions, float))
+        F[:, self.a] = f
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = waa
+        return F, e, w
+
+
+class LammpsPlaneWall(_LammpsAxisField):
     """``plane_wall`` through ``fix external``: frame's own formula
     (frame.terms.plane_wall_field) on the atoms LAMMPS hands over
     (``fix wall/harmonic`` has no wall inside a periodic dimension)."""
@@ -261,17 +274,12 @@ class LammpsPlaneWall:
         self.a = "xyz".index(p["axis"])
         self.lo, self.hi, self.k = p["lo"], p["hi"], float(p["k"])
 
-    def external_field(self, eng, idx, positions, time):
+    def field(self, idx, positions):
         from frame.terms import plane_wall_field
-        f, e, waa = plane_wall_field(positions, self.mask[idx], self.a, self.lo, self.hi, self.k)
-        F = np.zeros_like(np.asarray(positions, float))
-        F[:, self.a] = f
-        w = np.zeros((3, 3))
-        w[self.a, self.a] = waa
-        return F, e, w
+        return plane_wall_field(positions, self.mask[idx], self.a, self.lo, self.hi, self.k)
 
 
-class LammpsUniformBodyForce:
+class LammpsUniformBodyForce(_LammpsAxisField):
     """``body_force`` through ``fix external``: frame's formula
     (frame.terms.body_force_field) with frame's masses of the atoms handed over."""
 
@@ -281,14 +289,9 @@ class LammpsUniformBodyForce:
         self.g = float(rt.params["g"])
         self.masses = np.asarray(eng.system.masses, float)
 
-    def external_field(self, eng, idx, positions, time):
+    def field(self, idx, positions):
         from frame.terms import body_force_field
-        f, e, waa = body_force_field(positions, self.masses[idx], self.mask[idx], self.a, self.g)
-        F = np.zeros_like(np.asarray(positions, float))
-        F[:, self.a] = f
-        w = np.zeros((3, 3))
-        w[self.a, self.a] = waa
-        return F, e, w
+        return body_force_field(positions, self.masses[idx], self.mask[idx], self.a, self.g)
 
 
 # -------------------------------------------------------------- integrators
