@@ -227,3 +227,12 @@ def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
         frame.scene("atomistic.dynamic_contact_angle", ca_values="0.1,0.2")
     with pytest.raises(frame.ValidationError, match="> 0"):
         frame.scene("atomistic.dynamic_contact_angle", ca_values="0,0.1,0.2")
+
+
+def test_contact_line_docstring_examples():
+    """The runnable examples of the contact-line helpers (find_layers, slug_integrity,
+    run_flags: the flags for a broken slug, an angle beyond theta_max, an unsteady one)."""
+    import doctest
+    import frame_atomistic.contact_line as mod
+    res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted >= 5 and res.failed == 0

@@ -202,9 +202,9 @@ def find_layers(d, rho, n: int = 3, d_max: float = 1.8):
     0 < d < ``d_max``. A peak is a local maximum above the profile's mean beyond
     the first layer; raises ValueError with fewer than ``n`` peaks.
 
-    >>> d = np.linspace(0.0, 2.0, 401); r = 1 + np.cos(2 * np.pi * (d - 0.37) / 0.45) * np.exp(-d)
+    >>> d = np.linspace(0.0, 2.0, 801); r = 1 + np.cos(2 * np.pi * (d - 0.37) / 0.45) * np.exp(-d)
     >>> pk, _ = find_layers(d, np.where(d > 0.25, r, 0.0)); [round(float(x), 2) for x in pk]
-    [0.37, 0.82, 1.27]
+    [0.36, 0.82, 1.27]
     """
     d, rho = np.asarray(d, float), np.asarray(rho, float)
     order = np.argsort(d)
@@ -268,8 +268,8 @@ def slug_integrity(rho, xi_c, z_c, surface_z, slug_length):
     a fraction below ½ is a slug broken or cavitated by the drive.
 
     >>> xi = np.linspace(-5, 5, 101); z = np.linspace(0.05, 4.95, 50); m = np.ones((50, 101))
-    >>> m[:, 45:48] = 0.1; round(slug_integrity(m, xi, z, (0.0, 5.0), 8.0)[1], 3)
-    0.1
+    >>> m[:, 45:48] = 0.1; round(slug_integrity(m, xi, z, (0.0, 5.0), 8.0)[1], 3)   # 0.1 of a middle at 0.93
+    0.107
     """
     lo, hi = surface_z
     rows = (z_c > lo + 0.5) & (z_c < hi - 0.5)
@@ -278,6 +278,32 @@ def slug_integrity(rho, xi_c, z_c, surface_z, slug_length):
     col = rho[rows].mean(0)
     inner = np.abs(xi_c) < 0.35 * slug_length
     return rho_liq, (float(col[inner].min() / rho_liq) if rho_liq > 0 else 0.0)
+
+
+def run_flags(worst_column, theta_a, theta_diff, theta_diff_err, theta_max, ca):
+    """What the contact-line analysis distrusts: a broken or cavitated slug (an emptiest
+    column below half the liquid density, :func:`slug_integrity`), no advancing
+    meniscus, an advancing angle above ``theta_max`` (Ca beyond the circle fit's
+    range), an angle whose first and second halves differ by more than 3 errors.
+
+    >>> run_flags(0.9, 60.0, 1.0, 2.0, 150.0, 0.2)
+    []
+    >>> [f.split(":")[0] for f in run_flags(0.2, 170.0, 20.0, 2.0, 150.0, 3.0)]
+    ['the slug is broken or cavitated', 'advancing angle 170° above theta_max = 150°', 'the advancing angle is not steady']
+    """
+    flags = []
+    if worst_column < 0.5:
+        flags.append(f"the slug is broken or cavitated: a column within 0.35 slug_length of its centre holds "
+                     f"{worst_column:.0%} of the liquid density")
+    if not np.isfinite(theta_a):
+        flags.append("no advancing meniscus found (the liquid detached or left the slit?)")
+    elif theta_a > theta_max:
+        flags.append(f"advancing angle {theta_a:.0f}° above theta_max = {theta_max:.0f}°: Ca = {ca:.2f} is "
+                     f"beyond the range where the circle fit describes the meniscus")
+    if np.isfinite(theta_diff) and abs(theta_diff) > 3 * theta_diff_err:
+        flags.append(f"the advancing angle is not steady: first half − second half = {theta_diff:.1f} ± "
+                     f"{theta_diff_err:.1f}°")
+    return flags
 
 
 def block_stats(values):
@@ -329,7 +355,8 @@ class AtomisticContactLine(_GoldWallScene):
         Param("thermostat", "auto", "", "y_rescale: the propane's y-velocities rescaled to T every segment; none; "
               "auto: y_rescale with frozen gold, none with eam (the gold bath)", kind=str,
               choices=("auto", "y_rescale", "none")),
-        Param("segment", 500, "", "steps between y-velocity rescalings", low=10, kind=int),
+        Param("segment", 200, "", "steps between y-velocity rescalings (the heat of a spreading film on dry gold "
+              "warms the liquid by ~10 K in 1 ps at the start)", low=10, kind=int),
         Param("n_relax", 1500, "", "Langevin steps without drive (the slug settles, menisci form)", low=0, kind=int),
         Param("n_spinup", 5000, "", "driven steps before sampling (τ_vis = ρb²/(4η) ≈ 7.5 ps at b = 4 nm)", low=0,
               kind=int),
@@ -530,9 +557,6 @@ class AtomisticContactLine(_GoldWallScene):
         # ---- integrity of the slug (cavitation, break-up): every column of its middle filled
         mid = np.abs(xi_c) < 0.25 * p["slug_length"]
         rho_liq, worst = slug_integrity(rho, xi_c, z_c, (lo, hi), p["slug_length"])
-        if worst < 0.5:
-            flags.append(f"the slug is broken or cavitated: a column within 0.35 slug_length of its centre holds "
-                         f"{worst:.0%} of the liquid density")
         # ---- layers from the folded profile in the slug's middle
         d, wall_of = fold_to_wall(z_c, (lo, hi))
         prof = rho[:, mid].mean(1)
@@ -594,14 +618,7 @@ class AtomisticContactLine(_GoldWallScene):
         thR, thR_e, thR_d, thR_de = block_stats(th[:, 1])
         _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), p["exclude"], p["slug_length"])
         _, _, pts_all = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), 0.5 * p["dz_theta"], p["slug_length"])
-        if not np.isfinite(thA):
-            flags.append("no advancing meniscus found (the liquid detached or left the slit?)")
-        elif thA > p["theta_max"]:
-            flags.append(f"advancing angle {thA:.0f}° above theta_max = {p['theta_max']:.0f}°: Ca = {ca:.2f} is "
-                         f"beyond the range where the circle fit describes the meniscus")
-        if np.isfinite(thA_d) and abs(thA_d) > 3 * thA_de:
-            flags.append(f"the advancing angle is not steady: first half − second half = {thA_d:.1f} ± "
-                         f"{thA_de:.1f}°")
+        flags = run_flags(worst, thA, thA_d, thA_de, p["theta_max"], ca) + flags
         self._lay = dict(xi=xi_l, u=u_mean, u_err=u_err, ls=ls, ls_err=ls_e, fit=fit_sel, slip=slip,
                          xi_cl=xi_cl, xi_cl_r=xi_cl_r, peaks=peaks, bounds=bounds, U=U, profile=pts_all[0],
                          ca=ca, ca_m=eta * (U - u1) * NM_PER_PS / sig, theta_a=thA)
