@@ -49,8 +49,11 @@ mass and momentum on a fine (ξ, z) grid (``dx_fine`` × ``dz_fine``). From them
   equimolar edge of the band of layers 1–3);
 * the advancing and receding dynamic contact angles: each row's equimolar
   interface (read against its own density in the slug's middle, rows more than
-  ``exclude`` from a wall), a symmetric arc fit (as atomistic.capillary_filling),
-  per block: mean, standard error and first-half/second-half difference;
+  ``exclude`` from a wall; 0: beyond the outer boundary of the second layer, as
+  the first two layers run ahead of the meniscus as films on dry gold), a
+  symmetric arc fit (as atomistic.capillary_filling) to the all-blocks map, its
+  error by the jackknife over the blocks (each block alone is too noisy for a
+  curvature), steadiness as the first-half map's angle − the second half's;
 * every ``stress_every`` steps the virial shear stress P_xz on ``stress_cell``
   cells (5.17; observables.LocalStress with the Au–CH_x pairs): in the slug's
   middle its slope across the gap must equal ρ g (the momentum balance of steady
@@ -306,6 +309,35 @@ def run_flags(worst_column, theta_a, theta_diff, theta_diff_err, theta_max, ca):
     return flags
 
 
+def jackknife_angles(maps, angles):
+    """Angles of the mean of block ``maps`` with jackknife errors: ``angles(map)`` →
+    (θ_1, θ_2, ...) [deg]. For each angle (value, error, first-half map's angle −
+    second half's, error of that difference ≈ 2 × error: each half holds half the
+    data), and the leave-one-out angles (blocks × angles).
+
+    >>> m = np.ones((4, 2, 2)) * np.arange(1, 5)[:, None, None]
+    >>> (v, e, d, de), loo = jackknife_angles(m, lambda x: (float(x.mean()),))
+    >>> round(v, 6), round(e, 6), round(d, 6)       # jackknife of a mean: the standard error
+    (2.5, 0.645497, -2.0)
+    """
+    maps = np.asarray(maps, float)
+    n = len(maps)
+    total = maps.sum(0)
+    full = np.asarray(angles(total / n), float)
+    loo = np.array([angles((total - maps[i]) / (n - 1)) for i in range(n)], float)
+    h = n // 2
+    first = np.asarray(angles(maps[:h].mean(0)), float)
+    second = np.asarray(angles(maps[h:].mean(0)), float)
+    out = []
+    for k in range(len(full)):
+        col = loo[:, k]
+        ok = np.isfinite(col)
+        err = float(np.sqrt((ok.sum() - 1) / ok.sum() * np.sum((col[ok] - col[ok].mean()) ** 2))) \
+            if ok.sum() > 1 else np.nan
+        out.append((float(full[k]), err, float(first[k] - second[k]), 2.0 * err))
+    return (*out, loo)
+
+
 def block_stats(values):
     """(mean, standard error, first-half mean − second-half mean, its error) of
     per-block values (NaNs dropped)."""
@@ -371,8 +403,8 @@ class AtomisticContactLine(_GoldWallScene):
               low=0.005),
         Param("stress_every", 50, "", "P_xz sampling interval [steps] (0: none)", low=0, kind=int),
         Param("stress_cell", 0.4, "nm", "cells of the P_xz grid", low=0.1),
-        Param("exclude", 0.5, "nm", "next to each wall left out of the circle fits (the first adsorbed layer)",
-              low=0),
+        Param("exclude", 0.0, "nm", "next to each wall left out of the circle fits; 0: the first two adsorbed "
+              "layers (to the measured outer boundary of the second), which run ahead as films on dry gold", low=0),
         Param("theta_max", 150.0, "deg", "advancing angles above this are flagged: the arc no longer describes "
               "the meniscus", low=90, high=180),
         Param("sigma", 15.0, "mN/m", "surface tension for Ca (atomistic.propane.slab, plugin README)", low=0,
@@ -612,11 +644,10 @@ class AtomisticContactLine(_GoldWallScene):
         fz = max(1, int(round(p["dz_theta"] / dzf)))
         zt = rebin_x(z_c[None, :], fz)[0] / fz
         rho_t = np.stack([rebin_x(rb.T, fz).T / fz for rb in rho_b])
-        th = np.array([slug_menisci(rho_t[i], xi_c, zt, (lo, hi), p["exclude"], p["slug_length"])[:2]
-                       for i in range(nb)])
-        thA, thA_e, thA_d, thA_de = block_stats(th[:, 0])
-        thR, thR_e, thR_d, thR_de = block_stats(th[:, 1])
-        _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), p["exclude"], p["slug_length"])
+        excl = p["exclude"] or float(bounds[2])
+        (thA, thA_e, thA_d, thA_de), (thR, thR_e, thR_d, thR_de), th = jackknife_angles(
+            rho_t, lambda m: slug_menisci(m, xi_c, zt, (lo, hi), excl, p["slug_length"])[:2])
+        _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), excl, p["slug_length"])
         _, _, pts_all = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), 0.5 * p["dz_theta"], p["slug_length"])
         flags = run_flags(worst, thA, thA_d, thA_de, p["theta_max"], ca) + flags
         self._lay = dict(xi=xi_l, u=u_mean, u_err=u_err, ls=ls, ls_err=ls_e, fit=fit_sel, slip=slip,
@@ -640,7 +671,8 @@ class AtomisticContactLine(_GoldWallScene):
             "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
             "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
             "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
-            "contact_angle_blocks": Result(th[:, 0], None, "deg", "advancing angle of each block"),
+            "contact_angle_blocks": Result(th[:, 0], None, "deg", "advancing angle of each leave-one-block-out map"),
+            "contact_angle_exclude": Result(excl, None, "nm", "rows this close to a wall left out of the arcs"),
             "layer_distances": Result(peaks, None, "nm", "density peaks of the first three adsorbed layers from "
                                       "the surface atom plane (slug middle, both walls)"),
             "layer_spacing": Result(d_layer, None, "nm", "d_3 − d_2"),
