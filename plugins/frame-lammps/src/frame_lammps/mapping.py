@@ -279,9 +279,11 @@ class LammpsPlaneWall(_LammpsAxisField):
         return plane_wall_field(positions, self.mask[idx], self.a, self.lo, self.hi, self.k)
 
 
-class LammpsUniformBodyForce(_LammpsAxisField):
-    """``body_force`` through ``fix external``: frame's formula
-    (frame.terms.body_force_field) with frame's masses of the atoms handed over."""
+class LammpsUniformBodyForce:
+    """``body_force`` → ``fix addforce`` with the atom-style variable m_i g (native,
+    so it runs on any number of ranks); the energy U = −Σ m_i g x_a and the virial
+    W_aa = Σ x_a F_a (frame.terms.body_force_field) from the gathered positions, as
+    ``fix addforce`` tallies neither into LAMMPS' pe and pressure by default."""
 
     def __init__(self, rt, eng):
         self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
@@ -289,9 +291,26 @@ class LammpsUniformBodyForce(_LammpsAxisField):
         self.g = float(rt.params["g"])
         self.masses = np.asarray(eng.system.masses, float)
 
-    def field(self, idx, positions):
+    def fix_commands(self, eng, k):
+        u = eng.units
+        grp = f"gbf{k}"
+        comp = ["0.0", "0.0", "0.0"]
+        comp[self.a] = f"v_bfa{k}"
+        return [eng.group_command(grp, self.mask), f"variable bfa{k} atom mass*{num(self.g * u.force / u.mass)}",
+                f"fix fbfa{k} {grp} addforce {' '.join(comp)}"]
+
+    def _field(self, eng):
         from frame.terms import body_force_field
-        return body_force_field(positions, self.masses[idx], self.mask[idx], self.a, self.g)
+        x = eng.gather("x") / eng.units.length
+        return body_force_field(x, self.masses, self.mask, self.a, self.g)
+
+    def energy(self, eng) -> float:
+        return self._field(eng)[1]
+
+    def virial_correction(self, eng):
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = self._field(eng)[2]
+        return w
 
 
 # -------------------------------------------------------------- integrators
