@@ -300,6 +300,9 @@ def run_flags(worst_column, theta_a, theta_diff, theta_diff_err, theta_max, ca):
                      f"{worst_column:.0%} of the liquid density")
     if not np.isfinite(theta_a):
         flags.append("no advancing meniscus found (the liquid detached or left the slit?)")
+    elif theta_a == 0.0:
+        flags.append("the advancing arc is at its curvature bound (θ_A = 0: the rows next to the excluded layers "
+                     "lead the meniscus; raise exclude, or the gap is too narrow for a bulk meniscus)")
     elif theta_a > theta_max:
         flags.append(f"advancing angle {theta_a:.0f}° above theta_max = {theta_max:.0f}°: Ca = {ca:.2f} is "
                      f"beyond the range where the circle fit describes the meniscus")

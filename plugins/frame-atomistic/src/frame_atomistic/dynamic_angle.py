@@ -99,13 +99,14 @@ def smooth_contour(x, h, layer_bounds, b, gap_width):
 
 
 def lubrication_angles(x, h, layer_bounds, b, ca, ca_m, h_m, slip, sigma, h_sp, h_cut,
-                       gap_widths=(0.05, 0.1, 0.2), rtol=1e-5):
+                       gap_widths=(0.05, 0.1, 0.2), rtols=(1e-5, 1e-9)):
     """θ_app [deg] of (5.20) shot from the measured contour's (h_SP, m_SP) without
     and with the Π_s (5.26) extracted from it; lengths in nm, ``slip`` a callable
     L_s(x) [nm] of the distance x from the contact line into the liquid (or a
     number), σ [N/m]. The Fermi gaps get the first of ``gap_widths`` [nm] that makes
-    the contour invertible; ``rtol`` of the shooting (1e-5: within 1e-3° of 1e-10 on a static arc, 20×
-    faster than solve_meniscus' default). Returns a dict (theta_no_pi, theta_pi, m_sp, pi: (h, Π_s
+    the contour invertible; the shooting runs at the first of ``rtols`` that lands on
+    the centre (1e-5: within 1e-3° of 1e-10 on a static arc and 20× faster; measured
+    contours may need 1e-9, about a minute a shot). Returns a dict (theta_no_pi, theta_pi, m_sp, pi: (h, Π_s
     [MPa]), profile: (x, h) smoothed, shots, gap_width) or raises ValueError."""
     from frame.continuum import disjoining_pressure_from_profile, solve_meniscus
     err = None
@@ -128,8 +129,14 @@ def lubrication_angles(x, h, layer_bounds, b, ca, ca_m, h_m, slip, sigma, h_sp, 
     slip_sp = (lambda v: slip_x(v / M + x_sp) * M)
     out = {"m_sp": m_sp, "pi": (hs, dpr.pi_s * 1e-6), "profile": (xs, hs), "shots": {}, "gap_width": w}
     for tag, pi in (("no_pi", None), ("pi", dpr.pi_of_h)):
-        r = solve_meniscus(ca, b * M, h_sp * M, m_sp, ca_m=ca_m, h_m=h_m * M, slip=slip_sp, pi_s=pi,
-                           sigma=sigma if pi is not None else None, rtol=rtol, n_points=400)
+        for k, rtol in enumerate(rtols):
+            try:
+                r = solve_meniscus(ca, b * M, h_sp * M, m_sp, ca_m=ca_m, h_m=h_m * M, slip=slip_sp, pi_s=pi,
+                                   sigma=sigma if pi is not None else None, rtol=rtol, n_points=400)
+                break
+            except ValueError:
+                if k == len(rtols) - 1:
+                    raise
         out[f"theta_{tag}"] = float(np.degrees(r.theta_app))
         out["shots"][tag] = (r.x / M + x_sp, r.h / M)
     return out
@@ -154,9 +161,10 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         Param("h_cut", 2.0, "nm", "Π_s set to zero beyond this height (thesis 2 nm)", low=0, low_inclusive=False),
     ]
     presets = {
-        # three Ca on a 10 nm wall: about 8 minutes on OpenMM here
-        "default": {"wall_length": 10.0, "slug_length": 5.0, "n_relax": 1000, "n_spinup": 2500, "n_steps": 7500,
-                    "blocks": 4},
+        # three Ca on a 10 nm wall: about 9 minutes on OpenMM here; Ca from 0.2 up, since the 5 nm slug's
+        # centre-of-mass velocity scatters by ~3.6 m/s over 12 ps (Ca = 0.1 is U = 4.7 m/s)
+        "default": {"ca_values": "0.2,0.4,0.8", "wall_length": 10.0, "slug_length": 5.0, "n_relax": 1000,
+                    "n_spinup": 4000, "n_steps": 6000, "blocks": 4},
         "paper": {**AtomisticContactLine.presets["paper"], "ca_values": "0.023,0.047,0.070,0.093,0.186",
                   "stress_every": 0, "h_sp": 2.2},
     }
@@ -236,6 +244,8 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
             lay = r["lay"]
             if p["lubrication"] and np.isfinite(r["theta"]) and r["theta"] < 90:
                 x, h = meniscus_contour(lay["profile"], r["surf"], lay["xi_cl"])
+                keep = h >= lay["peaks"][0]            # no liquid between the wall and its first layer
+                x, h = x[keep], h[keep]
                 s = lay["slip"]
                 slip = (lambda v, s=s: max(s.ls0 * 1e9 - s.m_l * v, 0.0)) if s is not None else 0.0
                 try:
