@@ -156,7 +156,9 @@ def test_contact_line_tiny(tmp_path):
     assert 0.5 * u_target < U < 2.0 * u_target
     assert 135 < r["liquid_temperature"].value < 165
     d = r["layer_distances"].value
-    assert 0.25 < d[0] < 0.45 and 0.3 < d[1] - d[0] < 0.6 and 0.3 < d[2] - d[1] < 0.6
+    # the first two layers at the Au–CH distance and one spacing apart; the third, weaker, is found beyond
+    # them (in 6.6 ps its peak may still read one bin pair off: 1.15 or 1.38 nm in two CI runs)
+    assert 0.25 < d[0] < 0.45 and 0.3 < d[1] - d[0] < 0.6 and 0.3 < d[2] - d[1] < 0.8
     assert np.isfinite(r["contact_angle_advancing"].value) and np.isfinite(r["contact_angle_receding"].value)
     assert r["contact_line_position"].value > 1.5
     # U_M = U − u_1 on dry gold: the first layer spreads ahead of the slug (thesis Table 5.2: Ca_M < 0)
