@@ -202,39 +202,33 @@ def find_layers(d, rho, n: int = 3, d_max: float = 1.8):
     """The first ``n`` adsorbed layers of a wall-folded density profile ρ(d): the
     peak distances (n,) [nm] and the layer boundaries (n + 1,) [nm] (0, then the
     minima between successive peaks, then the minimum after the last), searching
-    0 < d < ``d_max``. A peak is a local maximum above the profile's mean beyond
-    the first layer; raises ValueError with fewer than ``n`` peaks.
+    0 < d < ``d_max``. Peaks: maxima of the profile smoothed over 3 bins, at least
+    0.25 nm apart, standing out by a prominence of 3 % of the highest (the third
+    layer is weak next to the first); raises ValueError with fewer than ``n``.
 
     >>> d = np.linspace(0.0, 2.0, 801); r = 1 + np.cos(2 * np.pi * (d - 0.37) / 0.45) * np.exp(-d)
     >>> pk, _ = find_layers(d, np.where(d > 0.25, r, 0.0)); [round(float(x), 2) for x in pk]
-    [0.36, 0.82, 1.27]
+    [0.36, 0.81, 1.26]
     """
+    from scipy.signal import find_peaks
     d, rho = np.asarray(d, float), np.asarray(rho, float)
-    order = np.argsort(d)
-    d, rho = d[order], rho[order]
+    # both walls folded give the same distances twice: average them
+    d, inv = np.unique(np.round(d, 9), return_inverse=True)
+    rho = np.bincount(inv, weights=rho) / np.bincount(inv)
     sel = (d > 0) & (d < d_max)
     dd, rr = d[sel], rho[sel]
-    # light smoothing (3 bins) against the maps' noise
     rs = np.convolve(np.pad(rr, 1, mode="edge"), np.ones(3) / 3, mode="valid")
-    floor = float(np.mean(rs[rs > 0])) if (rs > 0).any() else 0.0
-    peaks = [k for k in range(1, len(rs) - 1) if rs[k] >= rs[k - 1] and rs[k] > rs[k + 1] and rs[k] > floor]
-    # merge peaks closer than 0.2 nm (noise on one maximum)
-    merged = []
-    for k in peaks:
-        if merged and dd[k] - dd[merged[-1]] < 0.2:
-            if rs[k] > rs[merged[-1]]:
-                merged[-1] = k
-            continue
-        merged.append(k)
-    if len(merged) < n:
-        raise ValueError(f"find_layers: {len(merged)} layer peaks below {d_max} nm, {n} needed")
-    merged = merged[:n]
+    step = float(np.median(np.diff(dd))) if len(dd) > 1 else 1.0
+    peaks, _ = find_peaks(rs, distance=max(1, int(0.25 / step)), prominence=0.03 * float(rs.max()))
+    if len(peaks) < n:
+        raise ValueError(f"find_layers: {len(peaks)} layer peaks below {d_max} nm, {n} needed")
+    peaks = list(peaks[:n])
     bounds = [0.0]
-    for a, b in zip(merged[:-1], merged[1:]):
+    for a, b in zip(peaks[:-1], peaks[1:]):
         bounds.append(float(dd[a + int(np.argmin(rs[a:b + 1]))]))
-    tail = merged[-1] + int(np.argmin(rs[merged[-1]: min(len(rs), merged[-1] + int(0.5 / (dd[1] - dd[0])) + 1)]))
+    tail = peaks[-1] + int(np.argmin(rs[peaks[-1]: min(len(rs), peaks[-1] + int(0.5 / step) + 1)]))
     bounds.append(float(dd[tail]))
-    return np.array([dd[k] for k in merged]), np.array(bounds)
+    return np.array([dd[k] for k in peaks]), np.array(bounds)
 
 
 def rebin_x(a, factor: int):
