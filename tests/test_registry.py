@@ -113,3 +113,17 @@ def test_backend_refuses_unknown_term_clearly():
             frame.NumbaBackend().compile(s, frame.ForceField([frame.Term("toy_pair")]), frame.VelocityVerlet(dt=0.01))
     finally:
         frame.unregister_plugin(name)
+
+
+def _scene_presets():
+    from frame.registry import get_registry
+    return [(name, p) for name, cls in sorted(get_registry().scenes.items())
+            for p in getattr(cls, "presets", {"default": {}})]
+
+
+@pytest.mark.parametrize("name,preset", _scene_presets())
+def test_every_registered_preset_passes_its_own_validation(name, preset):
+    """Every preset of every installed scene names only declared parameters and
+    passes the scene's checks (two paper presets once failed their own checks: an
+    unknown parameter, a reservoir too small for the slit)."""
+    frame.scene(name, preset=preset)

@@ -165,7 +165,7 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         # centre-of-mass velocity scatters by ~3.6 m/s over 12 ps (Ca = 0.1 is U = 4.7 m/s)
         "default": {"ca_values": "0.2,0.4,0.8", "wall_length": 10.0, "slug_length": 5.0, "n_relax": 1000,
                     "n_spinup": 4000, "n_steps": 6000, "blocks": 4},
-        "paper": {**AtomisticContactLine.presets["paper"], "ca_values": "0.023,0.047,0.070,0.093,0.186",
+        "paper": {**{k: v for k, v in AtomisticContactLine.presets["paper"].items() if k != "ca"}, "ca_values": "0.023,0.047,0.070,0.093,0.186",
                   "stress_every": 0, "h_sp": 2.2},
     }
 

@@ -111,7 +111,7 @@ class MDPDCapillaryFilling(MDPDScene):
         Param("exclude", 1.0, "r_c", "mixing region next to each wall left out of the circle fit", low=0),
     ] + COMMON
     presets = {"default": {},
-               "paper": {"b": 20.0, "L_y": 12.0, "reservoir": 30.0, "slit": 40.0, "n_equil": 2000, "n_relax": 2000,
+               "paper": {"b": 20.0, "L_y": 12.0, "reservoir": 40.0, "slit": 40.0, "n_equil": 2000, "n_relax": 2000,
                          "n_steps": 40000, "block": 40}}
     tradeoff_metrics = ("rise_height",)
 
