@@ -291,6 +291,49 @@ def test_theta_ca_fits_recover_synthetic_laws():
         fit_theta_ca(ca, th, law="blake")
 
 
+def test_theta_ca_sweep_reuses_finished_runs_and_combines_seeds(tmp_path, monkeypatch):
+    """The multi-seed sweep reads completed runs from their summary.json (no
+    simulation: the scene factory is made to fail), averages θ_D over seeds with the
+    larger of the seed scatter's and the block errors' standard error, and recovers a
+    synthetic Cox law (θ₀ = 55°, ln(R/s) = 1.4) with θ₀ free and fixed."""
+    import json
+    import frame_mdpd.dynamics as dyn
+    rng = np.random.default_rng(7)
+    us = [0.025, 0.05, 0.1, 0.2]
+    truth = {u: float(np.degrees(np.cbrt(np.radians(55.0) ** 3 + 9 * 1.4 * 7.63 * u / 7.56))) for u in us}
+    seen = {}
+    for u in us:
+        for seed in (1, 2, 3):
+            th = truth[u] + rng.normal(0, 0.3)
+            seen.setdefault(u, []).append(th)
+            d = tmp_path / "A_sl=-35" / f"U={u:g}" / f"seed={seed}"
+            d.mkdir(parents=True)
+            res = {"contact_angle_dynamic": {"value": th, "error": 0.1}, "capillary_number": {"value": 7.63 * u / 7.56,
+                   "error": None}, "contact_angle_dynamic_drift": {"value": 0.0, "error": 0.2},
+                   "steady": {"value": 1, "error": None}}
+            (d / "summary.json").write_text(json.dumps({"status": "complete", "results": res}))
+
+    real = frame.scene
+
+    def no_runs(*a, **k):
+        if k.get("U") is not None:
+            raise AssertionError("a finished run was run again")
+        return real(*a, **k)
+    monkeypatch.setattr(frame, "scene", no_runs)
+    doc = dyn.theta_ca_sweep(us, A_sl=(-35.0,), theta0={-35.0: 55.0}, seeds=(1, 2, 3), out=str(tmp_path))
+    s = doc["series"][0]
+    for row, u in zip(s["rows"], us):
+        th = np.array(seen[u])
+        assert row["theta"] == pytest.approx(th.mean())
+        assert row["theta_error"] == pytest.approx(max(th.std(ddof=1) / np.sqrt(3), np.sqrt(3 * 0.01) / 3))
+    ln, ln_e = s["derived"]["ln_r_over_s"]
+    assert abs(ln - 1.4) < 3 * ln_e and ln_e < 0.2
+    assert abs(s["theta0_fitted_deg"][0] - 55.0) < 3 * s["theta0_fitted_deg"][1]
+    fx = s["fixed_theta0"]["derived"]["ln_r_over_s"]
+    assert abs(fx[0] - 1.4) < 3 * fx[1]
+    assert (tmp_path / "theta_ca.png").exists()
+
+
 # ------------------------------------------------------------- slow: study size
 @pytest.mark.slow
 @pytest.mark.parametrize("A_sl", [-35.0, -32.5])

@@ -477,15 +477,21 @@ class SinteringCrackScene(SinteringScene):
                 writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
                 files[f"trajectory_eta{tag}"] = path
             tw = time.perf_counter()
+            middle = max(p["sample_every"], (p["n_steps"] // 2) // p["sample_every"] * p["sample_every"])
+
+            def extra(r, v, law=law, snaps=snaps):
+                if r.step == middle:        # the middle snapshot (a run resumed past it plots start and end only)
+                    snaps.append((r.step, r.time) + snapshot(r, law))
+                return {"crack_length": crack_length(r.pos, r.bonds.pairs())}
             try:
                 run_phase(run, f"dem.sintering_crack eta={tag}", p["n_steps"], p["sample_every"], p["frame_every"],
-                          writer=writer, rho_stop=p["rho_stop"], progress=progress,
-                          extra=lambda r, v: {"crack_length": crack_length(r.pos, r.bonds.pairs())},
+                          writer=writer, rho_stop=p["rho_stop"], progress=progress, extra=extra,
                           frame_positions=wrapped)
             finally:
                 if writer is not None:
                     writer.close()
-            snaps.append((run.step, run.time) + snapshot(run, law))
+            if snaps[-1][0] != run.step:
+                snaps.append((run.step, run.time) + snapshot(run, law))
             h = {k: np.asarray(v) for k, v in run.history.items()}
             ts, cl = h["time"], h["crack_length"]
             self._runs.append((law, h, ts, cl, snaps))

@@ -43,36 +43,95 @@ def fit_theta_ca(ca, theta_deg, err_deg=None, theta0=None, law="cox"):
     raise ValidationError(f"fit_theta_ca: law must be 'cox' or 'eggers', got {law!r}")
 
 
+def _run_or_reuse(overrides, preset, out, progress):
+    """The scalars of mdpd.dynamic_contact_angle run into ``out``: read from its
+    summary.json when a run there completed, resumed from its checkpoints when one
+    was interrupted, else run fresh (so a long series survives being stopped)."""
+    from frame import scene as make_scene
+    path = os.path.join(out, "summary.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            doc = json.load(f)
+        if doc.get("status") == "complete":
+            return {k: v for k, v in doc["results"].items() if isinstance(v, dict) and "value" in v}
+    sc = make_scene("mdpd.dynamic_contact_angle", preset=preset, **overrides)
+    resume = os.path.isdir(os.path.join(out, "checkpoints"))
+    res = sc.run(out=out, progress=progress, resume=resume, overwrite=not resume)
+    return {k: {"value": r.value, "error": r.error} for k, r in res.scalars().items()}
+
+
+def theta_ca_series(velocities, A_sl, k_s, seeds=(1,), preset="default", overrides=None, out="runs/theta_ca",
+                    progress=False):
+    """θ_D at each wall speed U for one wall (A_sl, k_s), over ``seeds``: one run per
+    (U, seed) in ``out/U=<U>/seed=<s>`` (finished runs are reused, interrupted ones
+    resumed). Per U: Ca, the mean θ_D over the seeds [deg] and its error — the seed
+    scatter's standard error, or the block errors combined, whichever is larger (one
+    seed: its block error) — with the per-seed values, drifts and steadiness. Runs
+    that stop with an error (tether bound, detached meniscus) are listed under
+    ``failed`` with the message."""
+    rows, failed = [], []
+    for u in velocities:
+        got = []
+        for seed in seeds:
+            ov = {**(overrides or {}), "A_sl": A_sl, "k_s": k_s, "U": u, "seed": seed}
+            try:
+                got.append(_run_or_reuse(ov, preset, os.path.join(out, f"U={u:g}", f"seed={seed}"), progress))
+            except (RuntimeError, ValidationError) as exc:
+                failed.append({"U": u, "seed": seed, "failed": str(exc)})
+        got = [g for g in got if "contact_angle_dynamic" in g]
+        if not got:
+            continue
+        th = np.array([g["contact_angle_dynamic"]["value"] for g in got])
+        be = np.array([g["contact_angle_dynamic"]["error"] for g in got])
+        err = float(np.sqrt(np.sum(be ** 2)) / len(th))
+        if len(th) > 1:
+            err = max(err, float(th.std(ddof=1) / np.sqrt(len(th))))
+        rows.append({"U": u, "ca": float(got[0]["capillary_number"]["value"]), "theta": float(th.mean()),
+                     "theta_error": err, "theta_seeds": th.tolist(), "theta_block_errors": be.tolist(),
+                     "drift": [g["contact_angle_dynamic_drift"]["value"] for g in got],
+                     "drift_error": [g["contact_angle_dynamic_drift"]["error"] for g in got],
+                     "steady": [int(g["steady"]["value"]) for g in got], "seeds": len(th)})
+    return rows, failed
+
+
 def theta_ca_sweep(velocities, A_sl=(-35.0, -40.0), k_s=None, theta0=None, preset="default", overrides=None,
-                   out="runs/theta_ca", progress=False):
+                   out="runs/theta_ca", progress=False, seeds=(1,)):
     """Run mdpd.dynamic_contact_angle at each wall speed for each A_sl (k_s: one per
-    A_sl, default 3 for partial and 12.5 for A_sl <= -40) and fit Cox to the partial-
-    and Eggers to the complete-wetting series (θ₀ per A_sl from ``theta0``, a dict,
-    else fitted). Writes ``theta_ca.json`` and ``theta_ca.png`` in ``out``."""
-    from frame.sweep import run_sweep
+    A_sl, default 3 for partial and 12.5 for A_sl <= -40) over ``seeds``
+    (:func:`theta_ca_series`) and fit Cox to the partial- and Eggers to the complete-
+    wetting series. θ₀ per A_sl from ``theta0`` (a dict of the static angles [deg],
+    e.g. mdpd.meniscus'): Cox is then fitted twice, with θ₀ free and with θ₀ fixed,
+    and the free fit's θ₀ is compared with the static one (the check θ_D → θ₀ as
+    Ca → 0). Writes ``theta_ca.json`` and ``theta_ca.png`` in ``out``."""
     from frame import scene as make_scene
     k_s = k_s or [12.5 if a <= -40 else 3.0 for a in A_sl]
+    gap = make_scene("mdpd.dynamic_contact_angle", preset=preset, **(overrides or {})).params["gap"]
     series = {}
     for a, k in zip(A_sl, k_s):
-        doc = run_sweep(["mdpd.dynamic_contact_angle"], "U", list(velocities), metrics=["contact_angle_dynamic"],
-                        preset=preset, overrides={**(overrides or {}), "A_sl": a, "k_s": k},
-                        out=os.path.join(out, f"A_sl={a:g}"), progress=progress)
-        rows = [r for r in doc["rows"] if "contact_angle_dynamic" in r]
-        p = make_scene("mdpd.dynamic_contact_angle", preset=preset, **(overrides or {})).params
-        gap = p["gap"]
-        ca = np.array([r["capillary_number"] for r in rows])
-        th = np.array([r["contact_angle_dynamic"] for r in rows])
-        te = np.array([r["contact_angle_dynamic_error"] for r in rows])
+        rows, failed = theta_ca_series(velocities, a, k, seeds=seeds, preset=preset, overrides=overrides,
+                                       out=os.path.join(out, f"A_sl={a:g}"), progress=progress)
+        ca = np.array([r["ca"] for r in rows])
+        th = np.array([r["theta"] for r in rows])
+        te = np.array([r["theta_error"] for r in rows])
         law = "eggers" if a <= -40 else "cox"
         t0 = (theta0 or {}).get(a)
-        fit = fit_theta_ca(ca, th, te, theta0=t0, law=law)
-        s = {"A_sl": a, "k_s": k, "law": law, "ca": ca.tolist(), "theta": th.tolist(), "theta_error": te.tolist(),
-             "steady": [r.get("steady") for r in rows], "failed": [r for r in doc["rows"] if "failed" in r],
-             "params": fit.params, "errors": fit.errors, "derived": fit.derived, "reduced_chi2": fit.reduced_chi2,
-             "half_gap": 0.5 * gap}
+        s = {"A_sl": a, "k_s": k, "law": law, "seeds": list(seeds), "rows": rows, "ca": ca.tolist(),
+             "theta": th.tolist(), "theta_error": te.tolist(), "failed": failed, "half_gap": 0.5 * gap}
+        fits = {}
+        if len(ca) >= (2 if law == "eggers" else 3):            # Cox with theta_0 free: three points at least
+            fits["free"] = fit = fit_theta_ca(ca, th, te, law=law)
+            s.update(params=fit.params, errors=fit.errors, derived=fit.derived, reduced_chi2=fit.reduced_chi2)
         if law == "cox":
             s["ln_R_over_s_expected"] = float(np.log(0.5 * gap / 1.0))
-        series[a] = (s, fit)
+            if "free" in fits:
+                t, e = fits["free"].derived["theta0"]
+                s["theta0_fitted_deg"] = (float(np.degrees(t)), float(np.degrees(e)))
+            if t0 is not None and len(ca) >= 2:
+                fits["fixed"] = fixed = fit_theta_ca(ca, th, te, theta0=t0, law="cox")
+                s["theta0_static"] = t0
+                s["fixed_theta0"] = {"params": fixed.params, "errors": fixed.errors, "derived": fixed.derived,
+                                     "reduced_chi2": fixed.reduced_chi2}
+        series[a] = (s, fits)
     doc = {"series": [s for s, _ in series.values()]}
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "theta_ca.json"), "w") as f:
@@ -82,25 +141,38 @@ def theta_ca_sweep(velocities, A_sl=(-35.0, -40.0), k_s=None, theta0=None, prese
 
 
 def plot_theta_ca(series, path):
+    """θ_D(Ca) with its fits: Cox with θ₀ free (solid) and fixed at the static angle
+    (dashed, the static θ₀ drawn at Ca = 0), Eggers for complete wetting."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for k, (a, (s, fit)) in enumerate(series.items()):
+    for k, (a, (s, fits)) in enumerate(series.items()):
         ca = np.asarray(s["ca"])
         ax.errorbar(ca, s["theta"], s["theta_error"], fmt="o", color=f"C{k}", capsize=3,
-                    label=f"A_sl = {a:g} (MDPD)")
-        if len(ca):
-            cc = np.linspace(0.0 if s["law"] == "cox" else 0.2 * ca.min(), 1.1 * ca.max(), 100)
-            cc = cc[cc > 0] if s["law"] == "eggers" else cc
+                    label=f"A_sl = {a:g} (MDPD, {len(s['seeds'])} seed{'s' if len(s['seeds']) > 1 else ''})")
+        if not len(ca):
+            continue
+        cc = np.linspace(0.0 if s["law"] == "cox" else 0.2 * ca.min(), 1.1 * ca.max(), 100)
+        cc = cc[cc > 0] if s["law"] == "eggers" else cc
+        for kind, style in (("free", "-"), ("fixed", "--")):
+            fit = fits.get(kind)
+            if fit is None:
+                continue
             y = np.asarray(fit.predict(cc), float)
-            ax.plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), "-", color=f"C{k}",
-                    label=("Cox: slope 9 ln(R/s) = {:.1f} ± {:.1f}".format(fit.params["slope"], fit.errors["slope"])
-                           if s["law"] == "cox" else
-                           "Eggers: 1.85 R/lambda = {:.2g}".format(fit.derived["k"][0])))
+            if s["law"] == "eggers":
+                lab = "Eggers: 1.85 R/lambda = {:.2g}".format(fit.derived["k"][0])
+            else:
+                lab = "Cox{}: 9 ln(R/s) = {:.1f} ± {:.1f}".format(
+                    "" if kind == "free" else f" (theta_0 = {s['theta0_static']:g} fixed)", fit.params["slope"],
+                    fit.errors["slope"])
+            ax.plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), style, color=f"C{k}", label=lab)
+        if s.get("theta0_static") is not None:
+            ax.plot([0.0], [s["theta0_static"]], "s", mfc="none", color=f"C{k}", ms=8, label="static theta_0")
     ax.set_xlabel("Ca = eta U / sigma")
     ax.set_ylabel("theta_D [deg]")
-    ax.legend(fontsize=8)
+    ax.set_xlim(left=0)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
