@@ -10,6 +10,7 @@ import signal
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.sparse import diags as sp_diags
 
 import frame
 from frame import SimulationError, ValidationError
@@ -57,6 +58,33 @@ def test_sparse_solution_equals_svd_pseudo_inverse(body, eta, methods):
         power = float(b.ravel() @ v.ravel())
         assert float(v.ravel() @ (M @ v.ravel())) == pytest.approx(power, rel=1e-9)
         assert power > 0
+
+
+def test_bond_operator_factors_the_eta0_matrix(body):
+    """At eta = 0, M = B^T diag(f_v) B and b = B^T (-f_s) with the bond operator B."""
+    from frame_dem.inertia_free import bond_operator
+    law, pairs, rij, r, M, b = system(body, 0.0)
+    fs, fv, _, _ = law.coefficients(r)
+    B = bond_operator(len(body), pairs, rij / r[:, None])
+    assert abs(M - B.T @ sp_diags(fv) @ B).max() < 1e-13 * abs(M).max()
+    np.testing.assert_allclose(B.T @ (-fs), b.ravel(), atol=1e-13 * np.abs(b).max())
+
+
+def test_eta0_bond_space_stage_keeps_the_minimum_norm_solution(body):
+    """A body shrunk by 3 % (necks c^2 = 2R delta spread f_v ~ c^4 over decades): the bond-
+    space stage then CG on M, and plain CG on M from zero, both give the SVD pseudo-inverse
+    to 1e-8 (neither leaves the range of M), and the bond-space stage needs fewer
+    iterations in all."""
+    c = body.mean(0)
+    pos = c + 0.97 * (body - c)
+    law, pairs, rij, r, M, b = system(pos, 0.0)
+    ref, _ = solve_velocities(M, b, pos, pairs, law, "svd")
+    its = {}
+    for bs in (True, False):
+        v, info = solve_velocities(M, b, pos, pairs, law, "cg", rtol=1e-12, rij=rij, bond_space=bs)
+        assert np.abs(v - ref).max() < 1e-8 * np.abs(ref).max(), (bs, info)
+        its[bs] = info.iterations
+    assert its[True] < its[False], its
 
 
 def test_floppy_network_tikhonov_approaches_pseudo_inverse(body):

@@ -23,15 +23,22 @@ directions, 6 of them rigid). The force balance does not fix their
 velocity. The physical choice is none (the m -> 0 limit of mass-scaled DEM
 never accelerates them: the force has no component along them), i.e. the
 minimum-norm solution, which is the thesis' SVD pseudo-inverse. frame gets
-it exactly from unpreconditioned CG started at zero (its Krylov space lies in
-the range of M), or approximately (error ~ drag / smallest non-zero
+it exactly in two stages that never leave the range of M (a preconditioner on
+M would): at eta = 0, M = B^T F B and b = B^T s with B the bond operator
+((B v)_a = e_a . (v_i - v_j)), F = diag(f_v) and s = -f_s, so with no state of
+self-stress every bond approaches at f_s / f_v and v = B^T w with
+B B^T w = -f_s / f_v (an m x m system, m bonds, free of the f_v ~ c^4 spread
+that makes M ill-conditioned); then CG on M, unpreconditioned, started from
+that v polishes it (and supplies what a state of self-stress changes). Both
+iterates lie in range(B^T) = range(M). Or approximately (error ~ drag / smallest non-zero
 eigenvalue) from a Tikhonov drag ``regularization`` x mean diagonal added to
 M for the preconditioned and direct methods. With eta > 0 the solution is
 unique up to translations and every method gives it. ``method``:
 
 - ``cg``  conjugate gradients in numba (threaded, the same bits for any thread
   count, :mod:`frame_dem.solver_kernels`): 3 x 3 block-Jacobi preconditioner and
-  warm start (eta > 0); unpreconditioned from zero (eta = 0, minimum norm) (default)
+  warm start (eta > 0); at eta = 0 the bond-space stage and then unpreconditioned
+  CG on M (minimum norm) (default)
 - ``jacobi``  SciPy's conjugate gradients, point Jacobi (the naive baseline)
 - ``minres``  MINRES, block-Jacobi
 - ``amg``  conjugate gradients preconditioned by pyamg smoothed aggregation
@@ -119,6 +126,35 @@ def assemble(n, pairs, rij, r, law: SinteringLaw, fmt: str = "bsr"):
     if fmt == "csr":
         M = M.tocsr()
     return M, b
+
+
+def bond_operator(n, pairs, e):
+    """B (m x 3n CSR) with (B v)_a = e_a . (v_i - v_j) for bond a = (i, j): at eta = 0,
+    M = B^T diag(f_v) B and b = B^T (-f_s) of :func:`assemble`."""
+    m = len(pairs)
+    i, j = pairs[:, 0], pairs[:, 1]
+    cols = np.concatenate([3 * i[:, None] + np.arange(3), 3 * j[:, None] + np.arange(3)], 1)
+    data = np.concatenate([e, -e], 1)
+    indptr = np.arange(0, 6 * m + 1, 6, dtype=np.int64)
+    return sp.csr_matrix((data.ravel(), cols.ravel().astype(np.int64), indptr), shape=(m, 3 * n))
+
+
+def bond_space_velocities(n, pairs, rij, law: SinteringLaw, rtol: float, max_iter: int):
+    """eta = 0: v = B^T w with B B^T w = -f_s / f_v by CG (numba, from zero): the minimum-norm
+    velocities for which every bond approaches at f_s / f_v (exact without states of
+    self-stress; in range(M) always). Returns (v flat (3n,), iterations, relative residual
+    of the bond system, flag)."""
+    from .solver_kernels import cg_csr
+    r = np.sqrt((rij ** 2).sum(1))
+    e = rij / r[:, None]
+    fs, fv, _, _ = law.coefficients(r)
+    B = bond_operator(n, pairs, e)
+    G = (B @ B.T).tocsr()
+    G.sort_indices()
+    w = np.zeros(len(pairs))
+    its, res, flag = cg_csr(G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data,
+                            np.ascontiguousarray(-fs / fv), w, float(rtol), int(max_iter))
+    return B.T @ w, int(its), float(res), int(flag)
 
 
 def components(n, pairs):
@@ -237,8 +273,12 @@ class SolverState:
 
 def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0=None, rtol: float = 1e-10,
                      max_iter: int = 20000, regularization: float = 1e-8, amg=None, info: SolverState | None = None,
-                     strict: bool = True, rotation_axes=(True, True, True)):
+                     strict: bool = True, rotation_axes=(True, True, True), rij=None, bond_space: bool = True):
     """Solve M v = b (3.21) for the velocities (n, 3), rigid modes of every body projected out.
+
+    ``rij`` (m, 3): the bond vectors r_i - r_j (minimum image) for the eta = 0 bond-space
+    stage of ``cg`` (default: from ``pos`` without periodic images); ``bond_space=False``
+    skips that stage (plain CG on M from zero: the same minimum-norm solution, slower).
 
     ``rtol``: relative residual |M v - b| / |b| of iterative methods; ``amg``: a pyamg
     hierarchy to reuse (or None). Returns (v, info); ``info.extra['amg']`` holds the
@@ -317,11 +357,19 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
             if n < SERIAL_BELOW:
                 numba.set_num_threads(1)
             try:
+                if floppy and bond_space and len(pairs):
+                    from .sintering import separation
+                    x, its1, res1, flag1 = bond_space_velocities(
+                        n, pairs, separation(pos, pairs) if rij is None else np.asarray(rij, float), law,
+                        max(1e-2 * rtol, 1e-13), max_iter)
+                    info.extra.update(bond_space_iterations=its1, bond_space_residual=res1, bond_space_flag=flag1)
+                    info.extra["selection"] = ("minimum norm: bond-space CG (B B^T w = -f_s/f_v, v = B^T w), then "
+                                               "unpreconditioned CG on M from it (both in the range of M)")
                 its, _, flag = pcg(Mb.indptr.astype(np.int64), Mb.indices.astype(np.int64), Mb.data, dinv,
                                    not floppy, np.ascontiguousarray(bf), x, float(rtol), int(max_iter))
             finally:
                 numba.set_num_threads(threads)
-            it[0] = int(its)
+            it[0] = int(its) + int(info.extra.get("bond_space_iterations", 0))
         else:
             pre = _block_jacobi(A, n)
         if method != "cg":
@@ -396,7 +444,7 @@ class InertiaFreeDynamics:
             amg = self._amg
         v, info = solve_velocities(M, b, pos, pairs, self.law, self.method, x0=v0 if self.warm else None,
                                    rtol=self.rtol, max_iter=self.max_iter, amg=amg, info=info,
-                                   rotation_axes=rotation_axes(self.box))
+                                   rotation_axes=rotation_axes(self.box), rij=rij)
         if self.method == "amg":
             if amg is None:
                 self._amg, self._amg_age = info.extra["amg"], 0

@@ -1,5 +1,7 @@
 """numba kernels of the inertia-free solver: a threaded preconditioned
-conjugate-gradient loop on a 3 x 3 block-sparse (BSR) matrix.
+conjugate-gradient loop on a 3 x 3 block-sparse (BSR) matrix (the force balance
+M v = b) or, unpreconditioned, on a scalar CSR matrix (the bond-space system
+B B^T w = c of eta = 0).
 
 Every reduction (dot product) sums fixed chunks of ``CHUNK`` entries in
 parallel and then the chunk sums in order, so the result has the same bits
@@ -54,22 +56,32 @@ def bsr_matvec(indptr, indices, data, x, y):
 
 
 @njit(parallel=True, cache=True)
+def csr_matvec(indptr, indices, data, x, y):
+    """y = A x for a scalar CSR matrix A."""
+    n = indptr.size - 1
+    for i in prange(n):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        y[i] = s
+
+
+@njit(parallel=True, cache=True)
 def precondition(dinv, use, r, z):
-    """z = D^-1 r with 3 x 3 blocks (``use``) or z = r."""
+    """z = D^-1 r with 3 x 3 blocks (``use``) or z = r (any length)."""
+    if not use:
+        for k in prange(r.size):
+            z[k] = r[k]
+        return
     n = dinv.shape[0]
     for i in prange(n):
         a = 3 * i
-        if use:
-            r0 = r[a]
-            r1 = r[a + 1]
-            r2 = r[a + 2]
-            z[a] = dinv[i, 0, 0] * r0 + dinv[i, 0, 1] * r1 + dinv[i, 0, 2] * r2
-            z[a + 1] = dinv[i, 1, 0] * r0 + dinv[i, 1, 1] * r1 + dinv[i, 1, 2] * r2
-            z[a + 2] = dinv[i, 2, 0] * r0 + dinv[i, 2, 1] * r1 + dinv[i, 2, 2] * r2
-        else:
-            z[a] = r[a]
-            z[a + 1] = r[a + 1]
-            z[a + 2] = r[a + 2]
+        r0 = r[a]
+        r1 = r[a + 1]
+        r2 = r[a + 2]
+        z[a] = dinv[i, 0, 0] * r0 + dinv[i, 0, 1] * r1 + dinv[i, 0, 2] * r2
+        z[a + 1] = dinv[i, 1, 0] * r0 + dinv[i, 1, 1] * r1 + dinv[i, 1, 2] * r2
+        z[a + 2] = dinv[i, 2, 0] * r0 + dinv[i, 2, 1] * r1 + dinv[i, 2, 2] * r2
 
 
 @njit(parallel=True, cache=True)
@@ -87,15 +99,22 @@ def _direction(p, z, beta):
 
 
 @njit(cache=True)
-def pcg(indptr, indices, data, dinv, use_pre, b, x, rtol, max_iter):
-    """Preconditioned CG for A x = b (A symmetric positive semi-definite, b in its range),
-    from the initial guess x (overwritten). Stops when |r| <= rtol |b|. Returns
-    (iterations, |r|/|b|, flag): flag 0 converged, 1 iteration cap, -1 breakdown."""
+def _matvec(blocks, indptr, indices, data3, data1, x, y):
+    if blocks:
+        bsr_matvec(indptr, indices, data3, x, y)
+    else:
+        csr_matvec(indptr, indices, data1, x, y)
+
+
+@njit(cache=True)
+def _cg(blocks, indptr, indices, data3, data1, dinv, use_pre, b, x, rtol, max_iter):
+    """The CG loop for either matrix format (``blocks``: BSR 3 x 3 in data3, else CSR in
+    data1); see :func:`pcg`."""
     n3 = b.size
     r = np.empty(n3)
     z = np.empty(n3)
     ap = np.empty(n3)
-    bsr_matvec(indptr, indices, data, x, ap)
+    _matvec(blocks, indptr, indices, data3, data1, x, ap)
     for k in range(n3):
         r[k] = b[k] - ap[k]
     nb = np.sqrt(dot(b, b))
@@ -108,7 +127,7 @@ def pcg(indptr, indices, data, dinv, use_pre, b, x, rtol, max_iter):
         rr = np.sqrt(dot(r, r))
         if rr <= rtol * nb:
             return it, rr / nb, 0
-        bsr_matvec(indptr, indices, data, p, ap)
+        _matvec(blocks, indptr, indices, data3, data1, p, ap)
         pap = dot(p, ap)
         if not pap > 0.0:
             return it, rr / nb, -1
@@ -119,3 +138,19 @@ def pcg(indptr, indices, data, dinv, use_pre, b, x, rtol, max_iter):
         _direction(p, z, rz_new / rz)
         rz = rz_new
     return max_iter, np.sqrt(dot(r, r)) / nb, 1
+
+
+@njit(cache=True)
+def pcg(indptr, indices, data, dinv, use_pre, b, x, rtol, max_iter):
+    """Preconditioned CG for A x = b (A symmetric positive semi-definite in BSR 3 x 3
+    form, b in its range), from the initial guess x (overwritten). Stops when
+    |r| <= rtol |b|. Returns (iterations, |r|/|b|, flag): flag 0 converged, 1 iteration
+    cap, -1 breakdown."""
+    return _cg(True, indptr, indices, data, np.zeros(0), dinv, use_pre, b, x, rtol, max_iter)
+
+
+@njit(cache=True)
+def cg_csr(indptr, indices, data, b, x, rtol, max_iter):
+    """Unpreconditioned CG for a scalar CSR A x = b; as :func:`pcg`."""
+    return _cg(False, indptr, indices, np.zeros((0, 3, 3)), data, np.zeros((0, 3, 3)), False, b, x, rtol,
+               max_iter)
