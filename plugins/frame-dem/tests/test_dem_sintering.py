@@ -346,3 +346,20 @@ def test_crack_scene_runs_and_stress_vanishes_at_eta0(tmp_path):
     assert abs(res["crack_length_start_eta0.1"].value - depth) <= 2.0
     for f in ("crack_stress.png", "crack_coordination.png", "crack_length.png", "trajectory_eta0.1.h5"):
         assert os.path.exists(tmp_path / "c" / f)
+
+
+@pytest.mark.slow
+def test_crack_damage_grows_from_the_notch_at_eta01_only(tmp_path):
+    """dem.sintering_crack default (1 610-particle slab at 48 %, notch half the height, 400
+    steps): at eta = 0.1 bonds break, and they break at the notch: the share of the t = 0
+    bonds lost within crack_band of the notch plane is over five times the share lost
+    elsewhere, and the notch section ends with fewer bonds across it than at eta = 0; at
+    eta = 0 (every bond balanced by itself: no stress) none breaks."""
+    sc = frame.scene("dem.sintering_crack")
+    res = sc.run(out=str(tmp_path / "c"), progress=False)
+    assert res["bonds_broken_eta0"].value == 0
+    near, far = res["bonds_broken_near_notch_eta0.1"], res["bonds_broken_elsewhere_eta0.1"]
+    n_near, n_far = res["bonds_near_notch_start_eta0.1"].value, res["bonds_elsewhere_start_eta0.1"].value
+    assert near.value >= 5, (near, far)
+    assert near.value / n_near > 5 * far.value / n_far, (near, far)
+    assert res["notch_section_bonds_eta0.1"].value[1] < res["notch_section_bonds_eta0"].value[1]

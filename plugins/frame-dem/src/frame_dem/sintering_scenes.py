@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 
 import numpy as np
@@ -356,7 +357,10 @@ class SinteringCrackScene(SinteringScene):
     bonded by a short contact formation periodic in x only; notch: the particles with
     |x - x_c| < notch_width/2 and z above the top minus ``notch_depth`` removed.
     Observables: crack length (the depth below the top surface down to which no bond
-    crosses the notch plane x = x_c, in slices of 1 R), local stress (3.24) with
+    crosses the notch plane x = x_c, in slices of 1 R), the bonds of t = 0 broken within
+    ``crack_band`` of the notch plane and elsewhere (damage off the plane, which the
+    crack length does not see), bonds across every section x = const at the start and the end (where
+    the body tears; stderr warns when a section away from the notch is the weakest), local stress (3.24) with
     V_loc = V_z V(t)/V(0), V_z = (4/3) pi R^3 / rho0, V = L_x L_y L_z (extent measures in y
     and z), its norm (3.25) in units of pi^(2/3) gamma_s / (3^(1/6) R); frames; side views
     (x-z) coloured by ||sigma_i|| and by Z at the start, the middle and the end."""
@@ -370,9 +374,11 @@ class SinteringCrackScene(SinteringScene):
         Param("relative_density", 0.48, "", "relative density of the packing", low=0.05, high=0.64),
         Param("width", 0.7, "L", "slab width along y in units of the box edge L", low=0.1, high=1.0),
         Param("height", 0.8, "L", "slab height along z in units of the box edge L", low=0.1, high=1.0),
-        Param("notch_depth", 0.3, "height", "notch depth from the top in units of the slab height", low=0.0,
-              high=0.9),
+        Param("notch_depth", 0.5, "height", "notch depth from the top in units of the slab height (at 0.3 the "
+              "default slab tears at a random weak section instead)", low=0.0, high=0.9),
         Param("notch_width", 2.5, "R", "notch width along x", low=0.0),
+        Param("crack_band", 3.0, "R", "half-width of the band about the notch plane whose broken bonds count "
+              "as the crack's (bonds_broken_near_notch)", low=0.0),
         Param("rho_stop", 10.0, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False)]
     presets = {"default": {},
                "paper": {"n_particles": 60000, "n_contact_max": 160000, "n_steps": 4000, "sample_every": 20,
@@ -434,14 +440,24 @@ class SinteringCrackScene(SinteringScene):
         rho0 = len(body) * 4.0 / 3.0 * math.pi / v0
         vz = 4.0 / 3.0 * math.pi / rho0
 
-        def crack_length(q, pairs):
-            """Depth below the top (at t = 0) to which no bond crosses the plane x = xc [R]."""
+        def crossing(q, pairs, xp):
+            """Which bonds cross the plane x = xp (periodic along x)."""
             d = q[pairs[:, 0]] - q[pairs[:, 1]]
             d[:, 0] -= L * np.round(d[:, 0] / L)
             x0 = q[pairs[:, 1], 0]
             x1 = x0 + d[:, 0]
-            cross = ((x0 - xc) * (x1 - xc) < 0) | ((x0 - xc - L) * (x1 - xc - L) < 0) | \
-                ((x0 - xc + L) * (x1 - xc + L) < 0)
+            return ((x0 - xp) * (x1 - xp) < 0) | ((x0 - xp - L) * (x1 - xp - L) < 0) | \
+                ((x0 - xp + L) * (x1 - xp + L) < 0)
+
+        planes = (np.arange(int(L)) + 0.5) * L / int(L)        # section planes about 1 R apart
+
+        def sections(q, pairs):
+            """Bonds crossing each plane x = planes[k]: where the body can tear."""
+            return np.array([int(crossing(q, pairs, xp).sum()) for xp in planes])
+
+        def crack_length(q, pairs):
+            """Depth below the top (at t = 0) to which no bond crosses the plane x = xc [R]."""
+            cross = crossing(q, pairs, xc)
             zc = 0.5 * (q[pairs[:, 0], 2] + q[pairs[:, 1], 2])[cross]
             top = body[:, 2].max()
             zs = np.arange(top, body[:, 2].min(), -1.0)
@@ -468,6 +484,7 @@ class SinteringCrackScene(SinteringScene):
             run = SinteringRun(body, law, shape="box", method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"],
                                box=box)
             snaps = [(0, 0.0) + snapshot(run, law)]
+            sec0 = sections(run.pos, run.bonds.pairs())
             writer = None
             if out:
                 from frame import Box
@@ -479,10 +496,19 @@ class SinteringCrackScene(SinteringScene):
             tw = time.perf_counter()
             middle = max(p["sample_every"], (p["n_steps"] // 2) // p["sample_every"] * p["sample_every"])
 
-            def extra(r, v, law=law, snaps=snaps):
+            # the bonds of t = 0 within crack_band of the notch plane and the others: how many of
+            # each are gone at a sample (stateless, so a resumed run counts the same)
+            keys0, pairs0 = run.bonds.keys.copy(), run.bonds.pairs()
+            d0 = body[pairs0[:, 1], 0] - body[pairs0[:, 0], 0]
+            mid0 = body[pairs0[:, 0], 0] + 0.5 * (d0 - L * np.round(d0 / L))
+            near = np.abs((mid0 - xc + 0.5 * L) % L - 0.5 * L) <= p["crack_band"]
+
+            def extra(r, v, law=law, snaps=snaps, near0=keys0[near], far0=keys0[~near]):
                 if r.step == middle:        # the middle snapshot (a run resumed past it plots start and end only)
                     snaps.append((r.step, r.time) + snapshot(r, law))
-                return {"crack_length": crack_length(r.pos, r.bonds.pairs())}
+                return {"crack_length": crack_length(r.pos, r.bonds.pairs()),
+                        "broken_near_notch": len(near0) - int(np.isin(near0, r.bonds.keys).sum()),
+                        "broken_elsewhere": len(far0) - int(np.isin(far0, r.bonds.keys).sum())}
             try:
                 run_phase(run, f"dem.sintering_crack eta={tag}", p["n_steps"], p["sample_every"], p["frame_every"],
                           writer=writer, rho_stop=p["rho_stop"], progress=progress, extra=extra,
@@ -494,9 +520,24 @@ class SinteringCrackScene(SinteringScene):
                 snaps.append((run.step, run.time) + snapshot(run, law))
             h = {k: np.asarray(v) for k, v in run.history.items()}
             ts, cl = h["time"], h["crack_length"]
-            self._runs.append((law, h, ts, cl, snaps))
+            sec1 = sections(run.pos, run.bonds.pairs())
+            far = np.abs((planes - xc + 0.5 * L) % L - 0.5 * L) > 3.0      # sections away from the notch
+            k_notch = int(np.argmin(np.abs(planes - xc)))
+            k_weak = int(np.flatnonzero(far)[np.argmin(sec1[far])])
+            self._runs.append((law, h, ts, cl, snaps, (sec0, sec1)))
             sfx = f"_eta{tag}"
+            if sec1[k_weak] < sec1[k_notch]:
+                print(f"dem.sintering_crack eta={tag}: warning: the body is weakest away from the notch: "
+                      f"{sec1[k_weak]} bonds cross x = {planes[k_weak]:.1f} against {sec1[k_notch]} at the notch "
+                      f"(x = {xc:.1f}); it tears there (a larger body or a deeper notch)", file=sys.stderr)
             res.update({
+                f"notch_section_bonds{sfx}": Result(np.array([sec0[k_notch], sec1[k_notch]]), None, "bonds",
+                                                    "bonds across the notch plane, start and end"),
+                f"weakest_other_section_bonds{sfx}": Result(np.array([sec0[k_weak], sec1[k_weak]]), None, "bonds",
+                                                            f"bonds across the weakest plane more than 3 R from "
+                                                            f"the notch (x = {planes[k_weak]:.1f}), start and end"),
+                f"section_bonds_end{sfx}": Result(sec1, None, "bonds", "bonds across each plane x = const (1 R "
+                                                  "apart) at the end"),
                 f"crack_length_start{sfx}": Result(float(cl[0]), None, "R", "depth of the notch plane without bonds "
                                                    "across"),
                 f"crack_length_end{sfx}": Result(float(cl[-1]), None, "R", f"after {run.step} steps, t = {run.time:.3g}"),
@@ -504,11 +545,21 @@ class SinteringCrackScene(SinteringScene):
                 f"final_rho_ratio{sfx}": Result(float(h["rho_ratio"][-1]), None, "rho0",
                                                 "box extent measure (y, z; x clamped)"),
                 f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
+                f"bonds_broken_near_notch{sfx}": Result(int(h["broken_near_notch"][-1]), None, "bonds",
+                                                        f"bonds of t = 0 within {p['crack_band']:g} R of the notch "
+                                                        f"plane that are gone (of {int(near.sum())})"),
+                f"bonds_broken_elsewhere{sfx}": Result(int(h["broken_elsewhere"][-1]), None, "bonds",
+                                                       f"the other bonds of t = 0 that are gone (of "
+                                                       f"{int((~near).sum())})"),
+                f"bonds_near_notch_start{sfx}": Result(int(near.sum()), None, "bonds", "bonds at t = 0 within "
+                                                       "crack_band of the notch plane"),
+                f"bonds_elsewhere_start{sfx}": Result(int((~near).sum()), None, "bonds", "the other bonds at t = 0"),
                 f"stress_norm_max_end{sfx}": Result(float(snaps[-1][3].max()), None, "pi^(2/3) gamma_s/(3^(1/6) R)",
                                                     "largest ||sigma_i|| (3.25) at the end"),
                 f"stress_norm_mean_end{sfx}": Result(float(snaps[-1][3].mean()), None,
                                                      "pi^(2/3) gamma_s/(3^(1/6) R)")})
             perf[f"crack_eta{tag}"] = {"wall_seconds": time.perf_counter() - tw, "steps": run.step}
+        self._box_x, self._notch_x = L, xc
         res["n_particles_body"] = Result(int(len(body)))
         res["rho0"] = Result(float(rho0), None, "", "L_x L_y L_z extent volume")
         res["notch_tip_depth"] = Result(float(body[:, 2].max() - z_tip0), None, "R")
@@ -519,21 +570,32 @@ class SinteringCrackScene(SinteringScene):
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         files = {}
-        fig, ax = plt.subplots(1, 1, figsize=(6, 4))
-        for law, h, ts, cl, _ in self._runs:
-            ax.plot(ts, cl, label=f"eta = {law.eta:g}")
-        ax.set_xlabel("t [t0]"); ax.set_ylabel("crack length [R]"); ax.legend()
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+        axb = ax.twinx()
+        for k, (law, h, ts, cl, _, (sec0, sec1)) in enumerate(self._runs):
+            ax.plot(ts, cl, color=f"C{k}", label=f"eta = {law.eta:g}: crack length")
+            axb.plot(ts, h["broken_near_notch"], "--", color=f"C{k}", label=f"eta = {law.eta:g}: broken near notch")
+            axb.plot(ts, h["broken_elsewhere"], ":", color=f"C{k}", label=f"eta = {law.eta:g}: broken elsewhere")
+            xs = (np.arange(len(sec0)) + 0.5) * self._box_x / len(sec0)
+            ax2.plot(xs, sec0, ":", color=f"C{k}", label=f"eta = {law.eta:g}, start")
+            ax2.plot(xs, sec1, "-", color=f"C{k}", label=f"eta = {law.eta:g}, end")
+        ax.set_xlabel("t [t0]"); ax.set_ylabel("crack length [R] (solid)"); ax.legend(loc="upper left", fontsize=7)
+        axb.set_ylabel("bonds of t = 0 broken (dashed: near the notch, dotted: elsewhere)", fontsize=8)
+        axb.legend(loc="lower right", fontsize=7)
+        ax2.axvline(self._notch_x, color="k", lw=0.8)
+        ax2.set_xlabel("x [R] (notch: vertical line)"); ax2.set_ylabel("bonds across the plane x")
+        ax2.legend(fontsize=7)
         fig.tight_layout()
         path = os.path.join(out, "crack_length.png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
         files["crack_length_plot"] = path
         nrow = len(self._runs)
-        ncol = max(len(ss) for *_, ss in self._runs)
+        ncol = max(len(r[4]) for r in self._runs)
         for what, idx, cmap in (("stress", 3, "viridis"), ("coordination", 4, "plasma")):
             fig, axs = plt.subplots(2 * nrow, ncol, figsize=(4.2 * ncol, 3.2 * 2 * nrow), squeeze=False)
-            vmax = max(float(np.percentile(s[idx], 99)) for *_, ss in self._runs for s in ss)
-            for r, (law, h, ts, cl, snaps) in enumerate(self._runs):
+            vmax = max(float(np.percentile(s[idx], 99)) for run in self._runs for s in run[4])
+            for r, (law, h, ts, cl, snaps, _) in enumerate(self._runs):
                 for c_, s in enumerate(snaps):
                     step, t, q, norm, z = s
                     val = norm if idx == 3 else z
