@@ -362,4 +362,4 @@ def test_crack_damage_grows_from_the_notch_at_eta01_only(tmp_path):
     n_near, n_far = res["bonds_near_notch_start_eta0.1"].value, res["bonds_elsewhere_start_eta0.1"].value
     assert near.value >= 5, (near, far)
     assert near.value / n_near > 5 * far.value / n_far, (near, far)
-    assert res["notch_section_bonds_eta0.1"].value[1] < res["notch_section_bonds_eta0"].value[1]
+    assert res["notch_section_bonds_end_eta0.1"].value < res["notch_section_bonds_end_eta0"].value

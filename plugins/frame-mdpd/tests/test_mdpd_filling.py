@@ -56,3 +56,19 @@ def test_filling_refuses_a_reservoir_too_small():
         frame.scene("mdpd.capillary_filling", reservoir=5.0, slit=16.0)
     with pytest.raises(frame.ValidationError):
         frame.scene("mdpd.capillary_filling", b=3.0)
+
+
+@pytest.mark.slow
+def test_default_filling_follows_the_inertial_model(tmp_path):
+    """mdpd.capillary_filling default preset (b = 10, 6 000 steps): every particle is
+    accounted for at every sample, the reservoir feeds the slit, and the inertial model
+    (4.35) with the measured p_R(t), θ_D(t) follows x_S(t) to within a quarter of
+    Lucas–Washburn's rms error over the first half and to 10 % of the final rise over
+    the whole run."""
+    res = frame.scene("mdpd.capillary_filling").run(out=str(tmp_path / "f"), progress=False)
+    assert res["mass_balance_error"].value == 0
+    assert np.mean(res["reservoir_momentum_series"].value) > 0
+    assert res["rms_inertial_early"].value < 0.25 * res["rms_lucas_washburn_early"].value
+    xs, xi = res["rise_height_series"].value, res["inertial_model_series"].value
+    good = np.isfinite(xs)
+    assert np.sqrt(np.mean((xs[good] - xi[good]) ** 2)) < 0.1 * xs[good][-1]

@@ -391,3 +391,46 @@ def test_slip_length_orders_with_wetting(tmp_path):
     assert hi.value - lo.value > 3 * np.hypot(hi.error, lo.error), (hi, lo)
     c = out[-40.0]["slip_length"]
     assert c.value < -2 * c.error, c
+
+
+@pytest.fixture(scope="module")
+def static_35(tmp_path_factory):
+    """mdpd.meniscus at A_sl = −35, k_s = 3, 12 000 sampled steps (U = 0 of the dynamic set-up)."""
+    return frame.scene("mdpd.meniscus", A_sl=-35.0, k_s=3.0, n_steps=12000).run(
+        out=str(tmp_path_factory.mktemp("static35")), progress=False)
+
+
+@pytest.mark.slow
+def test_dynamic_angle_independent_of_piston_position(tmp_path):
+    """Steady θ_D at fixed Ca (A_sl = −35, U = 0.1, 8 000 sampled steps) is the same with
+    the piston 8 or 12 r_c behind the meniscus (within 3 combined standard errors),
+    each run's second half agrees with its first (drift within 3 errors), and both
+    are steady."""
+    kw = dict(A_sl=-35.0, k_s=3.0, U=0.1, n_steps=8000)
+    a = frame.scene("mdpd.dynamic_contact_angle", **kw).run(out=str(tmp_path / "l8"), progress=False)
+    b = frame.scene("mdpd.dynamic_contact_angle", liquid=12.0, **kw).run(out=str(tmp_path / "l12"), progress=False)
+    assert b["meniscus_position"].value - a["meniscus_position"].value > 1.5       # the meniscus sits further out
+    for r in (a, b):
+        d = r["contact_angle_dynamic_drift"]
+        assert r["steady"].value == 1 and abs(d.value) < 3 * d.error, d
+    ta, tb = a["contact_angle_dynamic"], b["contact_angle_dynamic"]
+    assert abs(ta.value - tb.value) < 3 * np.hypot(ta.error, tb.error), (ta, tb)
+
+
+@pytest.mark.slow
+def test_dynamic_angle_approaches_the_static_angle_as_ca_falls(static_35, tmp_path):
+    """A_sl = −35, k_s = 3, 12 000 sampled steps: at Ca = 0.0126 θ_D lies within 3
+    combined errors plus Cox's own rise at R/s = 4 (θ³ − θ₀³ = 9 Ca ln 4, about 3°
+    here) of the static θ₀ of the same set-up, while at Ca = 0.1 it stands clearly
+    above it (by more than 3 combined errors)."""
+    t0 = static_35["contact_angle"]
+    lo = frame.scene("mdpd.dynamic_contact_angle", A_sl=-35.0, k_s=3.0, U=0.0125, n_steps=12000).run(
+        out=str(tmp_path / "lo"), progress=False)
+    hi = frame.scene("mdpd.dynamic_contact_angle", A_sl=-35.0, k_s=3.0, U=0.1, n_steps=12000).run(
+        out=str(tmp_path / "hi"), progress=False)
+    ca = lo["capillary_number"].value
+    cox = np.degrees(np.cbrt(np.radians(t0.value) ** 3 + 9 * ca * np.log(4.0))) - t0.value
+    tl, th = lo["contact_angle_dynamic"], hi["contact_angle_dynamic"]
+    assert abs(tl.value - t0.value) < 3 * np.hypot(tl.error, t0.error) + cox, (tl, t0, cox)
+    assert th.value - t0.value > 3 * np.hypot(th.error, t0.error), (th, t0)
+

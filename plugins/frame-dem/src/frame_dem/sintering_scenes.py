@@ -531,11 +531,13 @@ class SinteringCrackScene(SinteringScene):
                       f"{sec1[k_weak]} bonds cross x = {planes[k_weak]:.1f} against {sec1[k_notch]} at the notch "
                       f"(x = {xc:.1f}); it tears there (a larger body or a deeper notch)", file=sys.stderr)
             res.update({
-                f"notch_section_bonds{sfx}": Result(np.array([sec0[k_notch], sec1[k_notch]]), None, "bonds",
-                                                    "bonds across the notch plane, start and end"),
-                f"weakest_other_section_bonds{sfx}": Result(np.array([sec0[k_weak], sec1[k_weak]]), None, "bonds",
-                                                            f"bonds across the weakest plane more than 3 R from "
-                                                            f"the notch (x = {planes[k_weak]:.1f}), start and end"),
+                f"notch_section_bonds_start{sfx}": Result(int(sec0[k_notch]), None, "bonds",
+                                                          "bonds across the notch plane at t = 0"),
+                f"notch_section_bonds_end{sfx}": Result(int(sec1[k_notch]), None, "bonds",
+                                                        "bonds across the notch plane at the end"),
+                f"weakest_other_section_bonds_end{sfx}": Result(int(sec1[k_weak]), None, "bonds",
+                                                                f"bonds across the weakest plane more than 3 R "
+                                                                f"from the notch (x = {planes[k_weak]:.1f}) at the end"),
                 f"section_bonds_end{sfx}": Result(sec1, None, "bonds", "bonds across each plane x = const (1 R "
                                                   "apart) at the end"),
                 f"crack_length_start{sfx}": Result(float(cl[0]), None, "R", "depth of the notch plane without bonds "
