@@ -12,7 +12,8 @@ started again. One thread per run (run two walls side by side on two cores).
 Usage
 -----
     .venv/bin/python bench/mdpd_theta_ca.py --A_sl -35 --k_s 3 --U 0.0125,0.025,0.05,0.1,0.2 --seeds 1,2,3
-    .venv/bin/python bench/mdpd_theta_ca.py --A_sl -40 --k_s 12.5 --U 0.025,0.05,0.1,0.2,0.4 --seeds 1,2
+    .venv/bin/python bench/mdpd_theta_ca.py --A_sl -40 --k_s 12.5 --U 0.025,0.05,0.1,0.2,0.4 --seeds 1,2 --no-static
+    .venv/bin/python bench/mdpd_theta_ca.py --combine     # both walls on one plot: runs/theta_ca/theta_ca.png
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ import os
 import numpy as np
 
 import frame
-from frame_mdpd.dynamics import theta_ca_sweep
+from frame_mdpd.dynamics import fit_series, plot_theta_ca, theta_ca_sweep
 
 
 def static_angle(A_sl, k_s, seeds, n_steps, out, threads):
@@ -52,7 +53,20 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--no-static", action="store_true", help="skip the static runs (complete wetting: theta_0 = 0)")
     ap.add_argument("--out", default="runs/theta_ca")
+    ap.add_argument("--combine", action="store_true", help="only draw every wall_*/theta_ca.json of --out on one "
+                    "plot (fits recomputed)")
     a = ap.parse_args()
+    if a.combine:
+        import glob
+        series = {}
+        for path in sorted(glob.glob(os.path.join(a.out, "wall_*", "theta_ca.json"))):
+            s = json.load(open(path))["series"][0]
+            series[s["A_sl"]] = (s, fit_series(s, s.get("theta0_static")))
+        plot_theta_ca(series, os.path.join(a.out, "theta_ca.png"))
+        with open(os.path.join(a.out, "theta_ca.json"), "w") as f:
+            json.dump({"series": [s for s, _ in series.values()]}, f, indent=2, default=float)
+        print("wrote", os.path.join(a.out, "theta_ca.png"))
+        return
     seeds = [int(s) for s in a.seeds.split(",")]
     us = [float(u) for u in a.U.split(",")]
     out = os.path.join(a.out, f"wall_{a.A_sl:g}")     # runs in out/static/seed=S and out/A_sl=A/U=U/seed=S

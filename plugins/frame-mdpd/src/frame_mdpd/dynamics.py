@@ -110,27 +110,13 @@ def theta_ca_sweep(velocities, A_sl=(-35.0, -40.0), k_s=None, theta0=None, prese
     for a, k in zip(A_sl, k_s):
         rows, failed = theta_ca_series(velocities, a, k, seeds=seeds, preset=preset, overrides=overrides,
                                        out=os.path.join(out, f"A_sl={a:g}"), progress=progress)
-        ca = np.array([r["ca"] for r in rows])
-        th = np.array([r["theta"] for r in rows])
-        te = np.array([r["theta_error"] for r in rows])
         law = "eggers" if a <= -40 else "cox"
-        t0 = (theta0 or {}).get(a)
-        s = {"A_sl": a, "k_s": k, "law": law, "seeds": list(seeds), "rows": rows, "ca": ca.tolist(),
-             "theta": th.tolist(), "theta_error": te.tolist(), "failed": failed, "half_gap": 0.5 * gap}
-        fits = {}
-        if len(ca) >= (2 if law == "eggers" else 3):            # Cox with theta_0 free: three points at least
-            fits["free"] = fit = fit_theta_ca(ca, th, te, law=law)
-            s.update(params=fit.params, errors=fit.errors, derived=fit.derived, reduced_chi2=fit.reduced_chi2)
+        s = {"A_sl": a, "k_s": k, "law": law, "seeds": list(seeds), "rows": rows,
+             "ca": [r["ca"] for r in rows], "theta": [r["theta"] for r in rows],
+             "theta_error": [r["theta_error"] for r in rows], "failed": failed, "half_gap": 0.5 * gap}
         if law == "cox":
             s["ln_R_over_s_expected"] = float(np.log(0.5 * gap / 1.0))
-            if "free" in fits:
-                t, e = fits["free"].derived["theta0"]
-                s["theta0_fitted_deg"] = (float(np.degrees(t)), float(np.degrees(e)))
-            if t0 is not None and len(ca) >= 2:
-                fits["fixed"] = fixed = fit_theta_ca(ca, th, te, theta0=t0, law="cox")
-                s["theta0_static"] = t0
-                s["fixed_theta0"] = {"params": fixed.params, "errors": fixed.errors, "derived": fixed.derived,
-                                     "reduced_chi2": fixed.reduced_chi2}
+        fits = fit_series(s, (theta0 or {}).get(a))
         series[a] = (s, fits)
     doc = {"series": [s for s, _ in series.values()]}
     os.makedirs(out, exist_ok=True)
@@ -138,6 +124,27 @@ def theta_ca_sweep(velocities, A_sl=(-35.0, -40.0), k_s=None, theta0=None, prese
         json.dump(doc, f, indent=2, default=float)
     plot_theta_ca(series, os.path.join(out, "theta_ca.png"))
     return doc
+
+
+def fit_series(s, theta0=None):
+    """The fits of one wall's series ``s`` (a dict with law, ca, theta, theta_error; the
+    results are added to it): ``free`` (Cox with θ₀ free, three points at least, or
+    Eggers) and, for Cox with a static ``theta0`` [deg], ``fixed``."""
+    ca, th, te = (np.asarray(s[k], float) for k in ("ca", "theta", "theta_error"))
+    law = s["law"]
+    fits = {}
+    if len(ca) >= (2 if law == "eggers" else 3):
+        fits["free"] = fit = fit_theta_ca(ca, th, te, law=law)
+        s.update(params=fit.params, errors=fit.errors, derived=fit.derived, reduced_chi2=fit.reduced_chi2)
+        if law == "cox":
+            t, e = fit.derived["theta0"]
+            s["theta0_fitted_deg"] = (float(np.degrees(t)), float(np.degrees(e)))
+    if law == "cox" and theta0 is not None and len(ca) >= 2:
+        fits["fixed"] = fixed = fit_theta_ca(ca, th, te, theta0=theta0, law="cox")
+        s["theta0_static"] = theta0
+        s["fixed_theta0"] = {"params": fixed.params, "errors": fixed.errors, "derived": fixed.derived,
+                             "reduced_chi2": fixed.reduced_chi2}
+    return fits
 
 
 def plot_theta_ca(series, path):
@@ -164,14 +171,14 @@ def plot_theta_ca(series, path):
                 lab = "Eggers: 1.85 R/lambda = {:.2g}".format(fit.derived["k"][0])
             else:
                 lab = "Cox{}: 9 ln(R/s) = {:.1f} ± {:.1f}".format(
-                    "" if kind == "free" else f" (theta_0 = {s['theta0_static']:g} fixed)", fit.params["slope"],
+                    "" if kind == "free" else f" (theta_0 = {s['theta0_static']:.1f} fixed)", fit.params["slope"],
                     fit.errors["slope"])
             ax.plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), style, color=f"C{k}", label=lab)
         if s.get("theta0_static") is not None:
             ax.plot([0.0], [s["theta0_static"]], "s", mfc="none", color=f"C{k}", ms=8, label="static theta_0")
     ax.set_xlabel("Ca = eta U / sigma")
     ax.set_ylabel("theta_D [deg]")
-    ax.set_xlim(left=0)
+    ax.set_xlim(left=-0.01)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
