@@ -273,12 +273,15 @@ class SolverState:
 
 def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0=None, rtol: float = 1e-10,
                      max_iter: int = 20000, regularization: float = 1e-8, amg=None, info: SolverState | None = None,
-                     strict: bool = True, rotation_axes=(True, True, True), rij=None, bond_space: bool = True):
+                     strict: bool = True, rotation_axes=(True, True, True), rij=None, bond_space="auto"):
     """Solve M v = b (3.21) for the velocities (n, 3), rigid modes of every body projected out.
 
     ``rij`` (m, 3): the bond vectors r_i - r_j (minimum image) for the eta = 0 bond-space
-    stage of ``cg`` (default: from ``pos`` without periodic images); ``bond_space=False``
-    skips that stage (plain CG on M from zero: the same minimum-norm solution, slower).
+    stage of ``cg`` (default: from ``pos`` without periodic images); ``bond_space``: True,
+    False (plain CG on M from zero: the same minimum-norm solution) or ``auto`` (the stage
+    when f_v spreads over more than a decade, where plain CG slows down: 6 600 against 1 000
+    iterations on a sintered 10^5 body; on a green body, every neck c_min, plain CG is
+    faster).
 
     ``rtol``: relative residual |M v - b| / |b| of iterative methods; ``amg``: a pyamg
     hierarchy to reuse (or None). Returns (v, info); ``info.extra['amg']`` holds the
@@ -359,9 +362,12 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
             try:
                 if floppy and bond_space and len(pairs):
                     from .sintering import separation
-                    x, its1, res1, flag1 = bond_space_velocities(
-                        n, pairs, separation(pos, pairs) if rij is None else np.asarray(rij, float), law,
-                        max(1e-2 * rtol, 1e-13), max_iter)
+                    d = separation(pos, pairs) if rij is None else np.asarray(rij, float)
+                    fv = law.coefficients(np.sqrt((d ** 2).sum(1)))[1]
+                    use = bond_space is True or float(fv.max()) > 10.0 * float(fv.min())
+                    info.extra["bond_space_used"] = bool(use)
+                if floppy and bond_space and len(pairs) and use:
+                    x, its1, res1, flag1 = bond_space_velocities(n, pairs, d, law, max(1e-2 * rtol, 1e-13), max_iter)
                     info.extra.update(bond_space_iterations=its1, bond_space_residual=res1, bond_space_flag=flag1)
                     info.extra["selection"] = ("minimum norm: bond-space CG (B B^T w = -f_s/f_v, v = B^T w), then "
                                                "unpreconditioned CG on M from it (both in the range of M)")
