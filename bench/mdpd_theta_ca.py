@@ -23,22 +23,14 @@ import os
 
 import numpy as np
 
-import frame
-from frame_mdpd.dynamics import fit_series, plot_theta_ca, theta_ca_sweep
+from frame_mdpd.dynamics import fit_series, plot_theta_ca, run_or_reuse, theta_ca_sweep
 
 
 def static_angle(A_sl, k_s, seeds, n_steps, out, threads):
     """θ₀ [deg] of mdpd.meniscus over seeds: (mean, standard error, per-seed values)."""
-    vals = []
-    for seed in seeds:
-        d = os.path.join(out, "static", f"seed={seed}")
-        path = os.path.join(d, "summary.json")
-        if os.path.exists(path) and json.load(open(path)).get("status") == "complete":
-            vals.append(json.load(open(path))["results"]["contact_angle"]["value"])
-            continue
-        sc = frame.scene("mdpd.meniscus", A_sl=A_sl, k_s=k_s, n_steps=n_steps, seed=seed, threads=threads)
-        resume = os.path.isdir(os.path.join(d, "checkpoints"))
-        vals.append(sc.run(out=d, progress=False, resume=resume, overwrite=not resume)["contact_angle"].value)
+    vals = [run_or_reuse({"A_sl": A_sl, "k_s": k_s, "n_steps": n_steps, "seed": seed, "threads": threads}, "default",
+                         os.path.join(out, "static", f"seed={seed}"), False, scene="mdpd.meniscus")["contact_angle"]["value"]
+            for seed in seeds]
     v = np.asarray(vals, float)
     return float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan"), v.tolist()
 

@@ -139,15 +139,17 @@ def bond_operator(n, pairs, e):
     return sp.csr_matrix((data.ravel(), cols.ravel().astype(np.int64), indptr), shape=(m, 3 * n))
 
 
-def bond_space_velocities(n, pairs, rij, law: SinteringLaw, rtol: float, max_iter: int):
+def bond_space_velocities(n, pairs, rij, law: SinteringLaw, rtol: float, max_iter: int, coefficients=None):
     """eta = 0: v = B^T w with B B^T w = -f_s / f_v by CG (numba, from zero): the minimum-norm
     velocities for which every bond approaches at f_s / f_v (exact without states of
-    self-stress; in range(M) always). Returns (v flat (3n,), iterations, relative residual
-    of the bond system, flag)."""
+    self-stress; in range(M) always). ``coefficients``: (f_s, f_v) of the bonds if already
+    computed. Returns (v flat (3n,), iterations, relative residual of the bond system, flag).
+    (A warm start from the last step's w saves next to nothing: f_s/f_v of the young necks
+    changes by tens of percent per step.)"""
     from .solver_kernels import cg_csr
     r = np.sqrt((rij ** 2).sum(1))
     e = rij / r[:, None]
-    fs, fv, _, _ = law.coefficients(r)
+    fs, fv = law.coefficients(r)[:2] if coefficients is None else coefficients
     B = bond_operator(n, pairs, e)
     G = (B @ B.T).tocsr()
     G.sort_indices()
@@ -363,11 +365,12 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
                 if floppy and bond_space and len(pairs):
                     from .sintering import separation
                     d = separation(pos, pairs) if rij is None else np.asarray(rij, float)
-                    fv = law.coefficients(np.sqrt((d ** 2).sum(1)))[1]
+                    fs, fv = law.coefficients(np.sqrt((d ** 2).sum(1)))[:2]
                     use = bond_space is True or float(fv.max()) > 10.0 * float(fv.min())
                     info.extra["bond_space_used"] = bool(use)
                 if floppy and bond_space and len(pairs) and use:
-                    x, its1, res1, flag1 = bond_space_velocities(n, pairs, d, law, max(1e-2 * rtol, 1e-13), max_iter)
+                    x, its1, res1, flag1 = bond_space_velocities(n, pairs, d, law, max(1e-2 * rtol, 1e-13), max_iter,
+                                                                 coefficients=(fs, fv))
                     info.extra.update(bond_space_iterations=its1, bond_space_residual=res1, bond_space_flag=flag1)
                     info.extra["selection"] = ("minimum norm: bond-space CG (B B^T w = -f_s/f_v, v = B^T w), then "
                                                "unpreconditioned CG on M from it (both in the range of M)")

@@ -43,10 +43,11 @@ def fit_theta_ca(ca, theta_deg, err_deg=None, theta0=None, law="cox"):
     raise ValidationError(f"fit_theta_ca: law must be 'cox' or 'eggers', got {law!r}")
 
 
-def _run_or_reuse(overrides, preset, out, progress):
-    """The scalars of mdpd.dynamic_contact_angle run into ``out``: read from its
-    summary.json when a run there completed, resumed from its checkpoints when one
-    was interrupted, else run fresh (so a long series survives being stopped)."""
+def run_or_reuse(overrides, preset, out, progress, scene="mdpd.dynamic_contact_angle"):
+    """The scalars ({name: {"value", "error"}}) of ``scene`` run into ``out``: read
+    from its summary.json when a run there completed, resumed from its checkpoints
+    when one was interrupted, else run fresh (so a long series survives being
+    stopped)."""
     from frame import scene as make_scene
     path = os.path.join(out, "summary.json")
     if os.path.exists(path):
@@ -54,7 +55,7 @@ def _run_or_reuse(overrides, preset, out, progress):
             doc = json.load(f)
         if doc.get("status") == "complete":
             return {k: v for k, v in doc["results"].items() if isinstance(v, dict) and "value" in v}
-    sc = make_scene("mdpd.dynamic_contact_angle", preset=preset, **overrides)
+    sc = make_scene(scene, preset=preset, **overrides)
     resume = os.path.isdir(os.path.join(out, "checkpoints"))
     res = sc.run(out=out, progress=progress, resume=resume, overwrite=not resume)
     return {k: {"value": r.value, "error": r.error} for k, r in res.scalars().items()}
@@ -75,7 +76,7 @@ def theta_ca_series(velocities, A_sl, k_s, seeds=(1,), preset="default", overrid
         for seed in seeds:
             ov = {**(overrides or {}), "A_sl": A_sl, "k_s": k_s, "U": u, "seed": seed}
             try:
-                got.append(_run_or_reuse(ov, preset, os.path.join(out, f"U={u:g}", f"seed={seed}"), progress))
+                got.append(run_or_reuse(ov, preset, os.path.join(out, f"U={u:g}", f"seed={seed}"), progress))
             except (RuntimeError, ValidationError) as exc:
                 failed.append({"U": u, "seed": seed, "failed": str(exc)})
         got = [g for g in got if "contact_angle_dynamic" in g]
