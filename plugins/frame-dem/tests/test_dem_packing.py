@@ -58,9 +58,10 @@ def test_density_more(f):
 
 
 def test_same_seed_same_packing():
-    a = P.generate_packing(150, 0.5, seed=4, n_shake=100, n_contact=300)
-    b = P.generate_packing(150, 0.5, seed=4, n_shake=100, n_contact=300)
-    c = P.generate_packing(150, 0.5, seed=5, n_shake=100, n_contact=300)
+    kw = {"n_shake": 100, "n_contact": 300, "n_contact_max": 300}   # 300 steps of step 3, connected or not
+    a = P.generate_packing(150, 0.5, seed=4, **kw)
+    b = P.generate_packing(150, 0.5, seed=4, **kw)
+    c = P.generate_packing(150, 0.5, seed=5, **kw)
     assert np.array_equal(a[0], b[0])
     assert not np.allclose(a[0], c[0])
 
