@@ -181,6 +181,7 @@ class H5MDWriter:
         self.particle_units = {"length": self._sym(u.length), "time": self._sym(u.time),
                                "velocity": h5md_unit(f"{u.length}/{u.time}"), "mass": self._sym(u.mass)} \
             if self.si else {}
+        self._cache = {}            # group name -> [step, time, value datasets, length]: h5py lookups are slow
         from ..runctl import output_rank
         if not output_rank():       # another MPI rank writes nothing (rank 0 writes the file)
             self.f = None
@@ -271,15 +272,29 @@ class H5MDWriter:
             v.attrs["unit"] = unit
         return g
 
+    def _handles(self, g):
+        c = self._cache.get(g.name)
+        if c is None:
+            s = g["step"]
+            c = self._cache[g.name] = [s, g["time"], g["value"], int(s.shape[0])]
+        return c
+
+    def _append(self, g, step, time, value):
+        """One entry (step, time, value) at the end of the H5MD element ``g``; the dataset
+        handles and the length are cached (a lookup by name costs more than the write)."""
+        self._push(self._handles(g), step, time, value)
+
     @staticmethod
-    def _append(g, step, time, value):
-        k = g["step"].shape[0]
-        for name, val in (("step", step), ("time", time), ("value", value)):
-            d = g[name]
+    def _push(c, step, time, value):
+        k = c[3]
+        for d, val in zip(c[:3], (step, time, value)):
             d.resize(k + 1, axis=0)
             d[k] = val
+        c[3] = k + 1
 
     def _truncate(self, step):
+        self._cache.clear()
+
         def visit(name, obj):
             if isinstance(obj, h5py.Group) and "step" in obj and "value" in obj:
                 steps = obj["step"][()]
@@ -309,16 +324,17 @@ class H5MDWriter:
     def write_observable(self, obs_name, step, time, row: dict, units: dict | None = None) -> None:
         if self.f is None:
             return
-        og = self.f["observables"]
+        og = None
         for key, val in row.items():
             val = np.asarray(val, dtype=np.float64)
-            path = f"{obs_name}/{key}"
-            if path not in og:
-                g = self._element(og, path, val.shape, np.float64, h5md_unit((units or {}).get(key, "")),
-                                  self.time_unit)
-            else:
-                g = og[path]
-            self._append(g, step, time, val)
+            c = self._cache.get(f"/observables/{obs_name}/{key}")
+            if c is None:
+                og = self.f["observables"] if og is None else og
+                path = f"{obs_name}/{key}"
+                g = og[path] if path in og else self._element(og, path, val.shape, np.float64,
+                                                              h5md_unit((units or {}).get(key, "")), self.time_unit)
+                c = self._handles(g)
+            self._push(c, step, time, val)
         self.f.flush()
 
     def close(self):
