@@ -247,6 +247,27 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     same_results(a, b, skip=("solver_seconds_per_step_eta0", "solver_seconds_per_step_eta0.1"))
     for eta in ("0", "0.1"):
         same_h5(tmp_path / "a" / f"trajectory_eta{eta}.h5", tmp_path / "b" / f"trajectory_eta{eta}.h5")
+    # the green body read back from the first frame of a trajectory: the other eta alone, bit for bit
+    c = frame.scene("dem.sintering", **{**KW, "etas": "0", "green_body": str(tmp_path / "a" / "trajectory_eta0.1.h5")}
+                    ).run(out=str(tmp_path / "c"), progress=False)
+    for k in ("final_rho_ratio_eta0", "tangential_over_radial_eta0", "z_inner_final_eta0", "steps_eta0",
+              "n_particles_body", "rho0"):
+        assert c[k].value == a[k].value, k
+
+
+def test_green_body_file_is_checked_before_work(tmp_path):
+    import h5py
+    with pytest.raises(frame.ValidationError, match="no such file"):
+        frame.scene("dem.sintering", green_body=str(tmp_path / "missing.h5"))
+    bad = tmp_path / "big.h5"
+    with h5py.File(bad, "w") as f:
+        f["particles/all/position/value"] = np.zeros((1, 4, 3)) + np.arange(4)[None, :, None] * 3.0
+        f["particles/all/radius"] = np.full(4, 2.0)
+    with pytest.raises(frame.ValidationError, match="radii from 2 to 2"):
+        frame.scene("dem.sintering", green_body=str(bad))
+    (tmp_path / "empty.h5").write_bytes(b"")
+    with pytest.raises(frame.ValidationError, match="no H5MD frame"):
+        frame.scene("dem.sintering", green_body=str(tmp_path / "empty.h5"))
 
 
 def test_mass_scaled_pair_approaches_inertia_free_as_mass_shrinks():

@@ -50,6 +50,27 @@ def _etas(text):
     return _float_list(text, "dem.sintering", "etas", positive=False)
 
 
+def read_green_body(path):
+    """Centres (n, 3) [R] of the first frame of the H5MD file ``path`` (particles/all), or a
+    ValidationError naming what is wrong: no such file, no positions, radii other than R = 1."""
+    import h5py
+    if not os.path.isfile(path):
+        raise ValidationError(f"dem.sintering: green_body {path!r}: no such file")
+    try:
+        with h5py.File(path, "r") as f:
+            pos = np.array(f["particles/all/position/value"][0], float)
+            rad = np.array(f["particles/all/radius"][()], float) if "particles/all/radius" in f else None
+    except (OSError, KeyError, IndexError) as exc:
+        raise ValidationError(f"dem.sintering: green_body {path!r} holds no H5MD frame of particles/all "
+                              f"({exc})") from None
+    if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) < 2 or not np.all(np.isfinite(pos)):
+        raise ValidationError(f"dem.sintering: green_body {path!r}: need finite (n >= 2, 3) positions, got {pos.shape}")
+    if rad is not None and not np.allclose(rad, 1.0, rtol=0, atol=1e-12):
+        raise ValidationError(f"dem.sintering: green_body {path!r}: radii from {rad.min():g} to {rad.max():g}; the "
+                              "sintering law is in units of R = 1")
+    return pos
+
+
 class SinteringScene(Scene):
     name = "dem.sintering"
     description = "Free sintering of a green body cut from a random packing (inertia-free solver, thesis 3.3)"
@@ -86,6 +107,9 @@ class SinteringScene(Scene):
         Param("arzt_c", ARZT_C, "", "C of Arzt's Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1) (Z0 = 7.3)", low=0),
         Param("sample_every", 5, "", "observable interval [steps]", low=1, kind=int),
         Param("frame_every", 50, "", "trajectory interval [steps]", low=1, kind=int),
+        Param("green_body", "", "", "H5MD file whose first frame is the green body to sinter, radii R = 1 (a "
+              "trajectory_eta*.h5 of dem.sintering: another eta on the same body; dem.packing's packing.h5 of a "
+              "shape); empty: generate it from the packing parameters above", kind=str),
     ]
     presets = {"default": {},
                "paper": {"n_particles": 34000, "shape_size": 0.85, "n_contact_max": 160000, "n_steps": 4000,
@@ -99,6 +123,8 @@ class SinteringScene(Scene):
     def check(cls, p):
         _etas(p["etas"])
         dihedral_angle(p["gamma_b"])
+        if p.get("green_body"):
+            read_green_body(p["green_body"])
         if p["model"] == "riedel":
             raise ValidationError("dem.sintering: model 'riedel' needs a user-supplied Y_s(f, phi) (frame ships no "
                                   "Svoboda-Riedel-Zipse coefficients): use the Python API "
@@ -107,7 +133,8 @@ class SinteringScene(Scene):
 
     def planned_steps(self) -> int:
         p = self.params
-        return p["n_contact_max"] + p["n_bond"] + p["n_steps"] * len(_etas(p["etas"]))
+        sintering = p["n_steps"] * len(_etas(p["etas"]))
+        return sintering if p.get("green_body") else p["n_contact_max"] + p["n_bond"] + sintering
 
     def laws(self):
         p = self.params
@@ -116,6 +143,8 @@ class SinteringScene(Scene):
 
     def green_body(self):
         p = self.params
+        if p["green_body"]:
+            return read_green_body(p["green_body"])
         pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
                                          n_contact=p["n_contact"], contact_tolerance=p["contact_tolerance"],
                                          n_contact_max=p["n_contact_max"], backend=self.backend)
@@ -241,7 +270,7 @@ class SinteringMassScanScene(SinteringScene):
     description = "Mass-scaled DEM against the inertia-free solver on the same green body (thesis 3.3.2)"
     parameters = [q for q in SinteringScene.parameters
                   if q.name not in ("etas", "n_steps", "rho_stop", "sample_every", "frame_every", "inner_fraction",
-                                    "arzt_c", "shape", "shape_size")] + [
+                                    "arzt_c", "shape", "shape_size", "green_body")] + [
         Param("shape", "sphere", "", "green body cut out of the packing", choices=("cube", "sphere")),
         Param("shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2,
               high=1.0),
@@ -369,7 +398,7 @@ class SinteringCrackScene(SinteringScene):
     description = "Crack growth from a notch in a green body clamped along x (inertia-free sintering, thesis 3.3.4)"
     parameters = [q for q in SinteringScene.parameters
                   if q.name not in ("shape", "shape_size", "inner_fraction", "arzt_c", "rho_stop", "relative_density",
-                                    "n_particles")] + [
+                                    "n_particles", "green_body")] + [
         Param("n_particles", 3000, "", "particles of the periodic packing the slab is cut from", low=50, kind=int),
         Param("relative_density", 0.48, "", "relative density of the packing", low=0.05, high=0.64),
         Param("width", 0.7, "L", "slab width along y in units of the box edge L", low=0.1, high=1.0),
