@@ -39,6 +39,26 @@ def test_scene_backend_options_reach_the_engine_and_the_record(tmp_path):
         frame.scene("lj.fluid", backend_options={"precision": "double"})
 
 
+def test_an_engine_thread_count_does_not_leak_into_the_process():
+    """A small engine runs on one thread (automatic choice) but puts numba's thread count
+    back after each call: later numba work in the process keeps its threads."""
+    import numba
+    from frame.simulation import engine_info
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 numba threads")
+    old = numba.get_num_threads()
+    try:
+        numba.set_num_threads(2)
+        sim = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=20).build()     # 108 particles
+        assert sim.engine.thread_count() == 1 and engine_info(sim.engine)["threads"] == 1
+        assert numba.get_num_threads() == 2
+        sim.run(30)
+        sim.engine.evaluate()
+        assert numba.get_num_threads() == 2
+    finally:
+        numba.set_num_threads(old)
+
+
 def test_resume_refuses_other_backend_options(tmp_path):
     out = str(tmp_path / "r")
     cmd = [sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--set", "n_cells=3", "--set", "n_equil=10",

@@ -105,7 +105,8 @@ def engine_info(engine) -> dict:
                 pass
     elif d["backend"] in ("numba", "reference"):
         import numba
-        d["threads"] = int(numba.get_num_threads())
+        count = getattr(engine, "thread_count", None)
+        d["threads"] = int(count() if callable(count) else numba.get_num_threads())
     return d
 
 

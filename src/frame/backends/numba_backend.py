@@ -8,6 +8,8 @@ Example
 """
 from __future__ import annotations
 
+import contextlib
+
 import numba
 import numpy as np
 
@@ -89,7 +91,6 @@ class NumbaEngine(Engine):
         self.ref_pos = None
         self._orig_list = None
         self.n_builds = 0
-        self._set_threads()
         wrap_positions(self.pos, self.images, self.lengths, self.periodic)
         self.energy = None
         self.term_energies = None
@@ -163,14 +164,25 @@ class NumbaEngine(Engine):
         set_dt(float(dt))
         self.integrator.dt = float(dt)
 
-    def _set_threads(self):
+    def thread_count(self) -> int:
         """Explicit ``threads``, or automatically one thread per ~2000 particles
         (thread launches cost more than they save on small systems). Results do
         not depend on the choice (race-free kernels, the same cell order for any thread count)."""
         if self.backend.threads is not None:
-            numba.set_num_threads(int(self.backend.threads))
-        else:
-            numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS, self.n // 2000)))
+            return int(self.backend.threads)
+        return max(1, min(numba.config.NUMBA_NUM_THREADS, self.n // 2000))
+
+    @contextlib.contextmanager
+    def _threads(self):
+        """numba's thread count set to :meth:`thread_count` for this engine's work and put
+        back afterwards: the choice of a small engine must not leave later numba work in
+        the process (another engine, the inertia-free solver) on one thread."""
+        prev = numba.get_num_threads()
+        numba.set_num_threads(self.thread_count())
+        try:
+            yield
+        finally:
+            numba.set_num_threads(prev)
 
     def _check_box(self):
         for a in range(3):
@@ -241,6 +253,10 @@ class NumbaEngine(Engine):
     per_particle = True
 
     def compute_forces(self, need_energy=False, need_virial=False):
+        with self._threads():
+            self._compute_forces(need_energy, need_virial)
+
+    def _compute_forces(self, need_energy, need_virial):
         self._totals_only = not self.per_particle and (need_energy or need_virial)
         self.ensure_neighbors()
         self.force[:] = 0.0
@@ -262,7 +278,10 @@ class NumbaEngine(Engine):
 
     # ------------------------------------------------------------------ run
     def _advance(self, n, need):
-        self._set_threads()
+        with self._threads():
+            self._advance_steps(n, need)
+
+    def _advance_steps(self, n, need):
         try:
             for k in range(n):
                 nd = need if k == n - 1 else frozenset()
