@@ -1,5 +1,4 @@
 """Coube contact law with history, die walls, punch, stress (3.8-3.10), restart."""
-import os
 import shutil
 
 import numba
@@ -8,7 +7,6 @@ import pytest
 
 import frame
 from frame_dem import kernels as K
-from frame_dem.integrators import Pressing
 from frame_dem.observables import PressingObservable, cylindrical_stress, macroscopic_stress, pair_stress
 from frame_dem.pressing import die_packing, pressing_model, sound_speed_reduced
 
@@ -127,7 +125,6 @@ def test_stress_hand_computed():
     # cylindrical components about the axis through particle 0: particle 1 at theta = 0,
     # particle 2 at theta = 90 deg (its rr is the yy of its own share)
     cyl = cylindrical_stress(pos, w, V, axis_xy=(0.0, 0.0))
-    c = np.array([1.0, 0.0]); s_ = np.array([0.0, 1.0])
     ww = [np.array([[x[0], x[1], x[2]], [x[1], x[3], x[4]], [x[2], x[4], x[5]]]) for x in w]
     rr = (ww[1][0, 0] + ww[2][1, 1] + ww[0][0, 0]) / V    # particle 0 sits on the axis: theta = atan2(0, 0) = 0
     assert cyl["sigma_rr"] == pytest.approx(rr, rel=1e-12)

@@ -345,8 +345,6 @@ def cut_out(pos, radius, box, shape: str, size: float, height=None, n_bond: int 
 def write_packing(out, pos, radius, box, stats: dict, stem="packing"):
     """H5MD (positions, box, radius under /particles/all) and a plain text file
     ``x y z R`` (one particle a line). Returns {name: path}."""
-    import h5py
-
     from frame import State
     from frame.io.h5md import H5MDWriter
     os.makedirs(out, exist_ok=True)

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frame import Box, ForceField, SimulationError, System, Term, ValidationError
+from frame import Box, ForceField, System, Term
 
 from .integrators import Pressing
 from .kernels import K_L
-from .packing import cut_out, fcc_fill, form_contacts, grow, shake
+from .packing import fcc_fill, form_contacts, grow, shake
 
 
 def sound_speed_reduced() -> float:
@@ -85,7 +85,6 @@ def _edge(n, f):
 
 def pressing_model(pos, radius, r_die, height, pressure, punch_speed, dt, damping=1.0, max_overlap=0.5):
     """(System, ForceField, Integrator) of the die in reduced units."""
-    n = len(pos)
     L = 2.0 * max(2 * r_die, height) + 4.0
     system = System(pos, Box([L, L, L], [False] * 3), arrays={"radius": np.asarray(radius, float)}, units="dem")
     ff = ForceField([

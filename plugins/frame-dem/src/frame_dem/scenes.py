@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 
 import numpy as np
 
-from frame import Param, Result, Scene, Simulation, SimulationError, ValidationError
+from frame import Param, Result, Scene, Simulation, ValidationError
 
 from . import extent
 from .packing import ContactHistory, PackingLog, cut_out, generate_packing, write_packing
@@ -77,8 +78,6 @@ class PackingScene(Scene):
         log = PackingLog()
         hist = ContactHistory()
         if progress:
-            import sys
-
             def report(h):
                 dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
                 print(f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
@@ -92,7 +91,6 @@ class PackingScene(Scene):
                                          backend=self.backend)
         wall = time.perf_counter() - t0
         if not hist.converged:
-            import sys
             dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
             print(f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
                   f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "

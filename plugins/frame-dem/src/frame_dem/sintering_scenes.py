@@ -112,7 +112,9 @@ class SinteringScene(Scene):
               "shape); empty: generate it from the packing parameters above", kind=str),
     ]
     presets = {"default": {},
-               "paper": {"n_particles": 34000, "shape_size": 0.85, "n_contact_max": 160000, "n_steps": 4000,
+               # the contact formation capped at 40 000 steps: the paper-size run of the README (160 000
+               # would cost over an hour more on one core; Z of the inner half is 5.61 at the cap)
+               "paper": {"n_particles": 34000, "shape_size": 0.85, "n_contact_max": 40000, "n_steps": 4000,
                          "rho_stop": 1.3, "sample_every": 10, "frame_every": 200}}
     tradeoff_knobs = {"max_disp": "low", "rtol": "low", "n_contact": "high"}
     tradeoff_metrics = ("final_rho_ratio", "time_to_rho_common")
@@ -143,7 +145,7 @@ class SinteringScene(Scene):
 
     def green_body(self):
         p = self.params
-        if p["green_body"]:
+        if p.get("green_body"):      # dem.sintering only (the mass scan cuts its own body)
             return read_green_body(p["green_body"])
         pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
                                          n_contact=p["n_contact"], contact_tolerance=p["contact_tolerance"],
@@ -410,7 +412,8 @@ class SinteringCrackScene(SinteringScene):
               "as the crack's (bonds_broken_near_notch)", low=0.0),
         Param("rho_stop", 10.0, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False)]
     presets = {"default": {},
-               "paper": {"n_particles": 60000, "n_contact_max": 160000, "n_steps": 4000, "sample_every": 20,
+               # the contact formation capped at 20 000 steps as in the default: the README's paper-size run
+               "paper": {"n_particles": 60000, "n_contact_max": 20000, "n_steps": 4000, "sample_every": 20,
                          "frame_every": 200}}
     tradeoff_knobs = {"max_disp": "low"}
     tradeoff_metrics = ()
