@@ -97,7 +97,10 @@ def test_rerun_without_flags_is_refused_and_overwrite_replaces(reference, tmp_pa
     out = tmp_path / "run"
     assert main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=200", "--quiet",
                  "--out", str(out)]) == 0
-    (out / "stale.png").write_text("old plot")
+    (out / "stale.png").write_text("old plot")               # a file frame wrote, no longer written
+    manifest = json.load(open(out / "manifest.json"))
+    manifest["files"].append("stale.png")
+    json.dump(manifest, open(out / "manifest.json", "w"))
     capsys.readouterr()
     rc = main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=200", "--out", str(out)])
     err = capsys.readouterr().err
@@ -105,6 +108,8 @@ def test_rerun_without_flags_is_refused_and_overwrite_replaces(reference, tmp_pa
     assert main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=300", "--quiet",
                  "--out", str(out), "--overwrite"]) == 0
     assert not (out / "stale.png").exists()                  # nothing of the old run is left beside the new
+    listed = set(json.load(open(out / "manifest.json"))["files"])
+    assert {"summary.json", "run.json", "trajectory.h5"} <= listed and "stale.png" not in listed
     s = json.load(open(out / "summary.json"))
     assert s["parameters"]["n_steps"] == 300 and s["status"] == "complete"
     assert all((out / f).exists() for f in s["files"].values())
@@ -117,6 +122,58 @@ def test_overwrite_refuses_a_folder_that_is_not_a_frame_run(tmp_path, capsys):
     assert main(["run", SCENE, "--out", str(d), "--overwrite"]) == 2
     assert "does not hold a frame run" in capsys.readouterr().err
     assert (d / "thesis.tex").read_text() == "precious"
+
+
+@pytest.mark.parametrize("marker", ["summary.json", "run.json", "RUNNING", "manifest.json"])
+def test_overwrite_never_deletes_a_file_frame_did_not_write(tmp_path, capsys, marker):
+    """Issue 30, item 1: a folder with a frame marker file beside a user's files is refused whole."""
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / marker).write_text("{}")
+    (d / "thesis.tex").write_text("precious")
+    (d / "figs").mkdir()
+    (d / "figs" / "a.png").write_text("mine")
+    args = ["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=10", "--quiet",
+            "--out", str(d), "--overwrite"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "--overwrite refused" in err and "Traceback" not in err
+    assert (d / "thesis.tex").read_text() == "precious" and (d / "figs" / "a.png").read_text() == "mine"
+    assert main([*args, "--dry-run"]) == 2                    # the dry run refuses it the same way
+
+
+def test_overwrite_of_a_run_with_a_foreign_file_names_it_and_removes_nothing(tmp_path, capsys):
+    out = tmp_path / "run"
+    base = ["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=20", "--quiet",
+            "--out", str(out)]
+    assert main(base) == 0
+    before = sorted(p.name for p in out.rglob("*"))
+    (out / "checkpoints" / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main([*base, "--overwrite"]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoints/notes.txt" in err and "did not write" in err
+    assert sorted(p.name for p in out.rglob("*")) == sorted([*before, "notes.txt"])
+    (out / "checkpoints" / "notes.txt").unlink()
+    assert main([*base, "--overwrite"]) == 0                  # only frame's files: replaced
+
+
+def test_manifest_of_a_killed_run_lists_its_checkpoints_and_trajectory(tmp_path):
+    out = tmp_path / "run"
+    p = subprocess.Popen(_cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500"),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not glob.glob(str(out / "checkpoints" / "*-NVE.h5")):
+        assert p.poll() is None, p.communicate()
+        assert time.time() - t0 < 120
+        time.sleep(0.01)
+    p.kill()
+    p.communicate(timeout=60)
+    listed = set(json.load(open(out / "manifest.json"))["files"])
+    assert {"RUNNING", "run.json", "summary.json", "trajectory.h5"} <= listed
+    assert any(f.startswith("checkpoints/") for f in listed)
+    assert main(["run", SCENE, "--quiet", "--out", str(out), "--overwrite", "--set", "n_cells=3",
+                 "--set", "n_equil=10", "--set", "n_steps=10"]) == 0
 
 
 @pytest.mark.parametrize("case", ["file", "under_file", "unwritable", "overflow", "fraction", "text", "unknown",

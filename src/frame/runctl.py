@@ -100,6 +100,8 @@ class RunControl:
     probe_steps: int = 20
     probes: list = field(default_factory=list)
     engines: list = field(default_factory=list)   # engine_info() of every engine compiled
+    #: the run folder's :class:`frame.io.manifest.Manifest` (set by Scene.run on the writing rank)
+    manifest: object = None
     _seq: int = 0
 
     def __post_init__(self):
@@ -111,6 +113,11 @@ class RunControl:
             # each rank's clock would decide for itself, and a checkpoint gathers from
             # every rank: under MPI checkpoints come by steps only (--checkpoint-every)
             self.checkpoint_wall = None
+
+    def claim(self) -> None:
+        """Record in the run folder's manifest every file frame has written there so far."""
+        if self.manifest is not None:
+            self.manifest.claim()
 
     def next_checkpoint(self, label: str) -> str | None:
         """Path of the checkpoint of the next simulation the scene creates."""

@@ -216,13 +216,16 @@ class Scene:
         # under MPI (lammps backend) every rank runs the scene; rank 0 writes the folder
         writes = out is not None and output_rank()
         if writes:
+            from .io.manifest import Manifest
             prepare_out(out, self, resume=resume, overwrite=overwrite)
+            ctl.manifest = Manifest(out)
             _write_json(os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(),
                                                        "started": _iso(started)})
             write_run_record(out, self, command)
             write_summary(os.path.join(out, "summary.json"), None, self, status="interrupted",
                           provenance=self._provenance(ctl, command, started, None),
                           note="written when the run started; replaced when it completes")
+            ctl.claim()
         t0 = _time.perf_counter()
         try:
             with active(ctl):
@@ -235,6 +238,7 @@ class Scene:
                               provenance=self._provenance(ctl, command, started, _time.time()),
                               note=f"{type(exc).__name__}: {exc}", resume=resume_command(self, out))
                 _remove(os.path.join(out, "RUNNING"))
+                ctl.claim()
             raise
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
@@ -246,6 +250,7 @@ class Scene:
             write_summary(path, res, self, status="complete",
                           provenance=self._provenance(ctl, command, started, _time.time()))
             _remove(os.path.join(out, "RUNNING"))
+            ctl.claim()
         return res
 
     def dry_run(self, out: str | None = None, *, resume: bool = False, overwrite: bool = False) -> dict:
@@ -341,7 +346,7 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
     holds no frame run with ``overwrite``, a ``resume`` of a folder without a
     run record or of another scene or other parameters, and a folder whose run
     is still in progress (RUNNING names a live process)."""
-    import shutil
+    from .io import manifest
     if resume and overwrite:
         raise ValidationError("choose one of --resume and --overwrite")
     p = os.path.abspath(out)
@@ -385,18 +390,14 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
         if not overwrite:
             raise ValidationError(f"output folder {out!r} exists and is not empty: choose another --out, "
                                   f"--overwrite to replace it, or --resume to continue it")
-        if not any(m in entries for m in RUN_MARKERS):
-            raise ValidationError(f"--overwrite refused: {out!r} does not hold a frame run (no run.json or "
-                                  f"summary.json), so frame will not delete its contents")
+        if manifest.read(p) is None and not any(m in entries for m in RUN_MARKERS):
+            raise ValidationError(f"--overwrite refused: {out!r} does not hold a frame run (no manifest.json, "
+                                  f"run.json or summary.json), so frame will not delete its contents")
+        manifest.check_clearable(p, shown=out)   # only what frame wrote there: refused before work
     if dry_run:
         return
-    if overwrite:
-        for e in entries:
-            q = os.path.join(p, e)
-            if os.path.isdir(q) and not os.path.islink(q):
-                shutil.rmtree(q)
-            else:
-                os.remove(q)
+    if overwrite and entries:
+        manifest.clear(p, shown=out)
     try:
         os.makedirs(p, exist_ok=True)
     except OSError as exc:

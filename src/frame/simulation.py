@@ -190,6 +190,8 @@ class Simulation:
         if trajectory:
             self.writer = H5MDWriter(trajectory, system, mode="a" if restart else "w",
                                      truncate_step=self.engine.step if restart else None, parameters=self.parameters)
+        if ctl is not None:
+            ctl.claim()   # the trajectory (and checkpoint folder) are frame's from now on
 
     # ------------------------------------------------------------------ api
     @property
@@ -406,6 +408,8 @@ class Simulation:
                                       "steps_done": int(steps), "wall_seconds": float(wall),
                                       "stopped": int(self.stopped), "label": self.label,
                                       "n_particles": int(self.system.n)})
+        if self.control is not None:
+            self.control.claim()
         return path
 
     def load_checkpoint(self, path) -> None:
