@@ -7,6 +7,7 @@ without and with Π_s, against the run's θ_A. Needs DIR/reanalysed/results.json
 
 Usage: .venv/bin/python bench/atomistic_contact_line_lubrication.py DIR [h_sp ...]   (nm, default 1.0)
 """
+
 import json
 import sys
 
@@ -38,10 +39,15 @@ peaks, bounds = find_layers(dd[inside], rho[:, np.abs(xi) < 0.25 * params["slug_
 x, h = meniscus_contour(adv, (lo, hi), r["contact_line_position"]["value"])
 keep = h >= peaks[0]
 ca, ca_m = r["capillary_number"]["value"], r["capillary_number_monolayer"]["value"]
-print(f"Ca = {ca:.3f}, Ca_M = {ca_m:.3f}, θ_A = {r['contact_angle_advancing']['value']:.1f} ± "
-      f"{r['contact_angle_advancing']['error']:.1f}°, layers {np.round(peaks, 2)}, bounds {np.round(bounds, 2)}")
+print(
+    f"Ca = {ca:.3f}, Ca_M = {ca_m:.3f}, θ_A = {r['contact_angle_advancing']['value']:.1f} ± "
+    f"{r['contact_angle_advancing']['error']:.1f}°, layers {np.round(peaks, 2)}, bounds {np.round(bounds, 2)}"
+)
 for h_sp in h_sps:
-    q = lubrication_angles(x[keep], h[keep], bounds, params["width"], ca, ca_m, 0.43, 0.0,
-                           params["sigma"] * 1e-3, h_sp, 2.0)
-    print(f"h_SP = {h_sp} nm: m_SP = {q['m_sp']:.3f}, (5.20) without Π_s {q['theta_no_pi']:.1f}°, with Π_s "
-          f"{q['theta_pi']:.1f}° (Fermi gaps {q['gap_width']} nm)")
+    q = lubrication_angles(
+        x[keep], h[keep], bounds, params["width"], ca, ca_m, 0.43, 0.0, params["sigma"] * 1e-3, h_sp, 2.0
+    )
+    print(
+        f"h_SP = {h_sp} nm: m_SP = {q['m_sp']:.3f}, (5.20) without Π_s {q['theta_no_pi']:.1f}°, with Π_s "
+        f"{q['theta_pi']:.1f}° (Fermi gaps {q['gap_width']} nm)"
+    )

@@ -6,6 +6,7 @@ DIR/reanalysed/ and prints the scalar results. Not a test.
 
 Usage: .venv/bin/python bench/atomistic_contact_line_reanalyse.py DIR [name=value ...]
 """
+
 import glob
 import json
 import os
@@ -44,6 +45,16 @@ for k, r in res.items():
     if np.ndim(r.value) == 0:
         print(f"{k:40s} {r.value} ± {r.error} {r.unit}")
 with open(os.path.join(out, "results.json"), "w") as fh:
-    json.dump({k: {"value": np.asarray(r.value).tolist() if not isinstance(r.value, list) else r.value,
-                   "error": None if r.error is None else np.asarray(r.error).tolist(), "unit": r.unit}
-               for k, r in res.items()}, fh, indent=1, default=float)
+    json.dump(
+        {
+            k: {
+                "value": np.asarray(r.value).tolist() if not isinstance(r.value, list) else r.value,
+                "error": None if r.error is None else np.asarray(r.error).tolist(),
+                "unit": r.unit,
+            }
+            for k, r in res.items()
+        },
+        fh,
+        indent=1,
+        default=float,
+    )

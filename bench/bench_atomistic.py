@@ -21,6 +21,7 @@ Usage
     .venv/bin/python bench/bench_atomistic.py --platform CUDA --precision mixed
     .venv/bin/python bench/bench_atomistic.py --steps 50 --skip-lammps
 """
+
 from __future__ import annotations
 
 import argparse
@@ -52,16 +53,21 @@ def time_openmm(system, ff, backend, n_steps, warmup, fixed=None):
     e = float(st.getPotentialEnergy()._value)
     if not np.isfinite(e):
         raise RuntimeError("OpenMM run blew up")
-    return {"seconds": sec, "steps": n_steps, "steps_per_second": n_steps / sec,
-            "particle_steps_per_second": system.n * n_steps / sec, "setup_seconds": setup,
-            "platform": eng.platform_name}
+    return {
+        "seconds": sec,
+        "steps": n_steps,
+        "steps_per_second": n_steps / sec,
+        "particle_steps_per_second": system.n * n_steps / sec,
+        "setup_seconds": setup,
+        "platform": eng.platform_name,
+    }
 
 
 def gold_case(args, backend):
     slab = fa.gold_slab(size=(25, 25), layers=16, a=4.08, vacuum=15.0)
     n = len(slab)
     s = fa.to_system(gold=slab)
-    rng = np.random.default_rng(1)
+    np.random.default_rng(1)
     s.velocities = frame.maxwell_boltzmann(s.masses, KB * 300.0, 1)
     pot = lammps_potential("Au_u3.eam")
     out = {"n_atoms": n, "steps": args.steps}
@@ -74,11 +80,17 @@ def gold_case(args, backend):
         print(f"gold {label}: {out['openmm_' + label]['steps_per_second']:.2f} steps/s", flush=True)
     if pot and not args.skip_lammps and lammps_available():
         r = lammps_eam(slab.positions, np.diag(slab.cell.array), pot, n_steps=args.steps, temperature=300.0)
-        out["lammps_eam"] = {"seconds": r["seconds"], "steps": args.steps, "steps_per_second": r["steps_per_second"],
-                             "particle_steps_per_second": n * r["steps_per_second"], "ranks": 1}
+        out["lammps_eam"] = {
+            "seconds": r["seconds"],
+            "steps": args.steps,
+            "steps_per_second": r["steps_per_second"],
+            "particle_steps_per_second": n * r["steps_per_second"],
+            "ranks": 1,
+        }
         out["ratio_openmm_au_u3_over_lammps"] = out["openmm_au_u3_table"]["steps_per_second"] / r["steps_per_second"]
-        out["ratio_openmm_zjw_analytic_over_lammps"] = (out["openmm_zjw_analytic"]["steps_per_second"]
-                                                        / r["steps_per_second"])
+        out["ratio_openmm_zjw_analytic_over_lammps"] = (
+            out["openmm_zjw_analytic"]["steps_per_second"] / r["steps_per_second"]
+        )
         print(f"gold lammps: {r['steps_per_second']:.2f} steps/s", flush=True)
     return out
 
@@ -99,8 +111,13 @@ def propane_case(args, backend):
     print(f"propane openmm: {out['openmm']['steps_per_second']:.2f} steps/s", flush=True)
     if not args.skip_lammps and lammps_available():
         r = lammps_propane(s.unwrapped_positions(), L, n_steps=args.steps, temperature=150.0)
-        out["lammps"] = {"seconds": r["seconds"], "steps": args.steps, "steps_per_second": r["steps_per_second"],
-                         "particle_steps_per_second": s.n * r["steps_per_second"], "ranks": 1}
+        out["lammps"] = {
+            "seconds": r["seconds"],
+            "steps": args.steps,
+            "steps_per_second": r["steps_per_second"],
+            "particle_steps_per_second": s.n * r["steps_per_second"],
+            "ranks": 1,
+        }
         out["ratio_openmm_over_lammps"] = out["openmm"]["steps_per_second"] / r["steps_per_second"]
         print(f"propane lammps: {r['steps_per_second']:.2f} steps/s", flush=True)
     return out
@@ -117,19 +134,26 @@ def main(argv=None):
     ap.add_argument("--only", choices=("gold", "propane"), default=None)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    backend = frame.OpenMMBackend(args.platform, precision=args.precision,
-                                  threads=args.threads if args.platform == "CPU" else None)
-    doc = {"benchmark": "bench_atomistic", "platform": args.platform, "precision": args.precision,
-           "threads": args.threads, "versions": frame.versions(),
-           "machine": {"platform": _platform.platform(), "cpus": os.cpu_count(), "python": sys.version.split()[0]},
-           "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-           "note": "LAMMPS: one MPI rank (one core); OpenMM CPU: --threads threads"}
+    backend = frame.OpenMMBackend(
+        args.platform, precision=args.precision, threads=args.threads if args.platform == "CPU" else None
+    )
+    doc = {
+        "benchmark": "bench_atomistic",
+        "platform": args.platform,
+        "precision": args.precision,
+        "threads": args.threads,
+        "versions": frame.versions(),
+        "machine": {"platform": _platform.platform(), "cpus": os.cpu_count(), "python": sys.version.split()[0]},
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "note": "LAMMPS: one MPI rank (one core); OpenMM CPU: --threads threads",
+    }
     if args.only in (None, "gold"):
         doc["gold_eam"] = gold_case(args, backend)
     if args.only in (None, "propane"):
         doc["propane"] = propane_case(args, backend)
-    out = args.out or os.path.join(os.path.dirname(os.path.abspath(__file__)), "results",
-                                   f"bench_atomistic_{args.platform.lower()}.json")
+    out = args.out or os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "results", f"bench_atomistic_{args.platform.lower()}.json"
+    )
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as fh:
         json.dump(doc, fh, indent=2)

@@ -18,6 +18,7 @@ Usage
     .venv/bin/python bench/bench_atomistic_filling.py --preset default --lammps --steps 100
     .venv/bin/python bench/bench_atomistic_filling.py --scene contact_line --lammps   # -> atomistic_contact_line.json
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,12 +57,25 @@ def measure(preset, gold, steps, warmup, backend, threads, scene="capillary_fill
     sim.close()
     mobile = s.n - len(s.group(sc.held))
     rate = steps / wall
-    return {"scene": sc.name, "preset": preset, "gold": gold, "backend": backend, "n_particles": int(s.n),
-            "n_gold": int(len(s.group("au"))), "n_propane_sites": int(len(s.group("propane"))),
-            "n_mobile": int(mobile), "steps": steps, "wall_seconds": wall, "steps_per_second": rate,
-            "particle_steps_per_second": s.n * rate, "mobile_particle_steps_per_second": mobile * rate,
-            "wall_seconds_per_ps": 1.0 / (rate * dt), "production_steps": int(p["n_steps"]),
-            "production_hours_here": p["n_steps"] / rate / 3600.0, "build_seconds": build}
+    return {
+        "scene": sc.name,
+        "preset": preset,
+        "gold": gold,
+        "backend": backend,
+        "n_particles": int(s.n),
+        "n_gold": int(len(s.group("au"))),
+        "n_propane_sites": int(len(s.group("propane"))),
+        "n_mobile": int(mobile),
+        "steps": steps,
+        "wall_seconds": wall,
+        "steps_per_second": rate,
+        "particle_steps_per_second": s.n * rate,
+        "mobile_particle_steps_per_second": mobile * rate,
+        "wall_seconds_per_ps": 1.0 / (rate * dt),
+        "production_steps": int(p["n_steps"]),
+        "production_hours_here": p["n_steps"] / rate / 3600.0,
+        "build_seconds": build,
+    }
 
 
 def main():
@@ -74,8 +88,9 @@ def main():
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--lammps", action="store_true", help="also time the LAMMPS backend (one rank)")
     ap.add_argument("--atoms-per-rank", type=int, default=2000)
-    ap.add_argument("--out", default=None, help="default: bench/results/atomistic_filling.json or "
-                    "atomistic_contact_line.json")
+    ap.add_argument(
+        "--out", default=None, help="default: bench/results/atomistic_filling.json or atomistic_contact_line.json"
+    )
     a = ap.parse_args()
     if a.out is None:
         name = "atomistic_filling.json" if a.scene == "capillary_filling" else f"atomistic_{a.scene}.json"
@@ -83,22 +98,31 @@ def main():
     rows = []
     for preset in a.preset or ["default", "paper"]:
         for gold in a.gold or ["frozen", "eam"]:
-            for backend in (["openmm", "lammps"] if a.lammps else ["openmm"]):
+            for backend in ["openmm", "lammps"] if a.lammps else ["openmm"]:
                 r = measure(preset, gold, a.steps, a.warmup, backend, a.threads, a.scene)
                 if backend == "lammps":
                     ranks = max(1, r["n_particles"] // a.atoms_per_rank)
                     r["cluster_ranks_assumed"] = ranks
                     r["cluster_production_hours_estimate"] = r["production_hours_here"] / ranks
                 rows.append(r)
-                print(f"{preset:8s} {gold:6s} {backend:7s} N = {r['n_particles']:7d} ({r['n_mobile']} mobile): "
-                      f"{r['steps_per_second']:8.2f} steps/s, {r['particle_steps_per_second']:.3g} particle-steps/s, "
-                      f"{r['wall_seconds_per_ps']:.3g} s/ps, production {r['production_hours_here']:.3g} h here"
-                      + (f", ~{r['cluster_production_hours_estimate']:.3g} h on {r['cluster_ranks_assumed']} ranks"
-                         if "cluster_ranks_assumed" in r else ""), flush=True)
+                print(
+                    f"{preset:8s} {gold:6s} {backend:7s} N = {r['n_particles']:7d} ({r['n_mobile']} mobile): "
+                    f"{r['steps_per_second']:8.2f} steps/s, {r['particle_steps_per_second']:.3g} particle-steps/s, "
+                    f"{r['wall_seconds_per_ps']:.3g} s/ps, production {r['production_hours_here']:.3g} h here"
+                    + (
+                        f", ~{r['cluster_production_hours_estimate']:.3g} h on {r['cluster_ranks_assumed']} ranks"
+                        if "cluster_ranks_assumed" in r
+                        else ""
+                    ),
+                    flush=True,
+                )
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as f:
-        json.dump({"machine": _platform.platform(), "cpu_count": os.cpu_count(), "frame": frame.__version__,
-                   "rows": rows}, f, indent=1)
+        json.dump(
+            {"machine": _platform.platform(), "cpu_count": os.cpu_count(), "frame": frame.__version__, "rows": rows},
+            f,
+            indent=1,
+        )
     print("wrote", a.out)
 
 

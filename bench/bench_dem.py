@@ -14,6 +14,7 @@
 Run:  .venv/bin/python bench/bench_dem.py [--sizes 10000 100000] [--steps 200]
 Writes bench/results/dem.json.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,6 +37,7 @@ PY = sys.executable
 def gen_child(n, f, seed, out):
     from frame_dem.packing import PackingLog, generate_packing
     from frame_dem.stats import packing_statistics, rdf, rdf_peaks
+
     log = PackingLog()
     t = time.perf_counter()
     pos, rad, box = generate_packing(n, f, seed=seed, log=log)
@@ -45,14 +47,28 @@ def gen_child(n, f, seed, out):
     peaks = rdf_peaks(r, g, counts=c)
     np.savez(out, pos=pos, rad=rad, L=box.lengths)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(json.dumps({"n": n, "relative_density": st["relative_density"], "wall_seconds": wall,
-                      "stage_wall_seconds": log.wall, "steps": log.steps, "backoffs": log.backoffs,
-                      "mean_coordination": st["mean_coordination"], "p_z": st["p_z"][:12].tolist(),
-                      "connected_fraction": st["connected_fraction"], "peak_rss_mib": rss, "rdf_peaks_R": peaks}))
+    print(
+        json.dumps(
+            {
+                "n": n,
+                "relative_density": st["relative_density"],
+                "wall_seconds": wall,
+                "stage_wall_seconds": log.wall,
+                "steps": log.steps,
+                "backoffs": log.backoffs,
+                "mean_coordination": st["mean_coordination"],
+                "p_z": st["p_z"][:12].tolist(),
+                "connected_fraction": st["connected_fraction"],
+                "peak_rss_mib": rss,
+                "rdf_peaks_R": peaks,
+            }
+        )
+    )
 
 
 def frame_child(path, steps, scale, skin, threads=0):
     import frame
+
     d = np.load(path)
     pos, L = d["pos"], d["L"]
     n = len(pos)
@@ -67,47 +83,83 @@ def frame_child(path, steps, scale, skin, threads=0):
     wall = time.perf_counter() - t
     nc = int(sim.engine.terms[0].ncontact.sum()) // 2
     import numba
-    print(json.dumps({"engine": "frame numba dem_coube", "threads": numba.get_num_threads(), "n": n, "steps": steps,
-                      "wall_seconds": wall, "particle_steps_per_second": n * steps / wall, "contacts": nc,
-                      "list_builds": sim.engine.n_builds - b0}))
+
+    print(
+        json.dumps(
+            {
+                "engine": "frame numba dem_coube",
+                "threads": numba.get_num_threads(),
+                "n": n,
+                "steps": steps,
+                "wall_seconds": wall,
+                "particle_steps_per_second": n * steps / wall,
+                "contacts": nc,
+                "list_builds": sim.engine.n_builds - b0,
+            }
+        )
+    )
 
 
 def lammps_child(path, steps, scale, skin, threads):
     from lammps import lammps
+
     d = np.load(path)
     pos, L = d["pos"], d["L"]
     n = len(pos)
-    rho = 1.0 / (4.0 / 3.0 * np.pi * scale ** 3)   # unit mass
+    rho = 1.0 / (4.0 / 3.0 * np.pi * scale**3)  # unit mass
     tmp = tempfile.mkdtemp()
     data = os.path.join(tmp, "packing.data")
     with open(data, "w") as fh:
-        fh.write(f"packing\n\n{n} atoms\n1 atom types\n\n0 {L[0]} xlo xhi\n0 {L[1]} ylo yhi\n0 {L[2]} zlo zhi\n\n"
-                 "Atoms # sphere\n\n")
+        fh.write(
+            f"packing\n\n{n} atoms\n1 atom types\n\n0 {L[0]} xlo xhi\n0 {L[1]} ylo yhi\n0 {L[2]} zlo zhi\n\n"
+            "Atoms # sphere\n\n"
+        )
         for i, p in enumerate(np.mod(pos, L)):
             fh.write(f"{i + 1} 1 {2 * scale} {rho} {p[0]} {p[1]} {p[2]}\n")
-    kn = np.pi * (2 + np.pi) / np.sqrt(3)          # k_L sigma_N R (reduced)
+    kn = np.pi * (2 + np.pi) / np.sqrt(3)  # k_L sigma_N R (reduced)
     args = ["-log", "none", "-screen", "none", "-nocite"]
     if threads > 1:
         args += ["-sf", "omp", "-pk", "omp", str(threads)]
     lmp = lammps(cmdargs=args)
-    for c in ["units lj", "atom_style sphere", "atom_modify map array", "boundary p p p",
-              "comm_modify vel yes", f"read_data {data}",
-              f"pair_style gran/hooke/history {kn} 0.0 0.0 0.0 0.0 0", "pair_coeff * *",
-              f"neighbor {skin} bin", "neigh_modify every 1 delay 0 check yes",
-              "fix 1 all nve", "timestep 0.01", "run 10"]:
+    for c in [
+        "units lj",
+        "atom_style sphere",
+        "atom_modify map array",
+        "boundary p p p",
+        "comm_modify vel yes",
+        f"read_data {data}",
+        f"pair_style gran/hooke/history {kn} 0.0 0.0 0.0 0.0 0",
+        "pair_coeff * *",
+        f"neighbor {skin} bin",
+        "neigh_modify every 1 delay 0 check yes",
+        "fix 1 all nve",
+        "timestep 0.01",
+        "run 10",
+    ]:
         lmp.command(c)
     t = time.perf_counter()
     lmp.command(f"run {steps}")
     wall = time.perf_counter() - t
-    print(json.dumps({"engine": "LAMMPS gran/hooke/history" + ("/omp" if threads > 1 else ""), "threads": threads,
-                      "n": n, "steps": steps, "wall_seconds": wall, "particle_steps_per_second": n * steps / wall,
-                      "version": lmp.version()}))
+    print(
+        json.dumps(
+            {
+                "engine": "LAMMPS gran/hooke/history" + ("/omp" if threads > 1 else ""),
+                "threads": threads,
+                "n": n,
+                "steps": steps,
+                "wall_seconds": wall,
+                "particle_steps_per_second": n * steps / wall,
+                "version": lmp.version(),
+            }
+        )
+    )
     lmp.close()
 
 
 def run_child(args, env=None):
-    r = subprocess.run([PY, __file__, "--child"] + [str(a) for a in args], capture_output=True, text=True,
-                       env=env, cwd=ROOT)
+    r = subprocess.run(
+        [PY, __file__, "--child"] + [str(a) for a in args], capture_output=True, text=True, env=env, cwd=ROOT
+    )
     if r.returncode != 0:
         return {"error": r.stderr[-2000:]}
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -126,16 +178,20 @@ def main():
     a = ap.parse_args()
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     env_l = dict(os.environ)
-    env_l["LD_LIBRARY_PATH"] = os.path.join(os.path.dirname(os.path.dirname(PY)), "lib") + ":" + \
-        env_l.get("LD_LIBRARY_PATH", "")
+    env_l["LD_LIBRARY_PATH"] = (
+        os.path.join(os.path.dirname(os.path.dirname(PY)), "lib") + ":" + env_l.get("LD_LIBRARY_PATH", "")
+    )
     if a.reuse and os.path.exists(a.out):
         with open(a.out) as fh:
             old = json.load(fh)
     else:
         old = {}
-    doc = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                       "load_average_at_start": os.getloadavg()}, "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
-           "packing": old.get("packing", []), "contact_forces": []}
+    doc = {
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg()},
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "packing": old.get("packing", []),
+        "contact_forces": [],
+    }
     for n in a.sizes:
         path = os.path.join(tempfile.gettempdir(), f"dem_bench_{n}.npz")
         if not (a.reuse and os.path.exists(path)):
@@ -151,7 +207,7 @@ def main():
                 continue
         entry = {"n": n}
         for th in (1, 2):
-            steps = max(a.steps, int(2e7 // n))   # >= 2e7 particle-steps per run: small N is timed long enough
+            steps = max(a.steps, int(2e7 // n))  # >= 2e7 particle-steps per run: small N is timed long enough
             fr = run_child(["frame", path, steps, a.overlap_scale, a.skin, th])
             lm = run_child(["lammps", path, steps, a.overlap_scale, a.skin, th], env_l)
             entry[f"frame_{th}thread"] = fr

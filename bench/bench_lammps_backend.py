@@ -21,6 +21,7 @@ the fraction of frame's wall time spent outside LAMMPS' run commands (frame's
 own Python work: independent of the machine's run-to-run noise, which on a
 shared 2-core VM is +-20 %), and the 2-rank speed-up.
 """
+
 import argparse
 import json
 import os
@@ -37,8 +38,9 @@ from frame.peers import lammps_env
 
 def _time_plain(lmp, s, steps, warm):
     """Create the system's atoms in a set-up plain LAMMPS instance, warm up, time ``steps``."""
-    lmp.create_atoms(s.n, list(range(1, s.n + 1)), [1] * s.n, s.positions.ravel().tolist(),
-                     s.velocities.ravel().tolist())
+    lmp.create_atoms(
+        s.n, list(range(1, s.n + 1)), [1] * s.n, s.positions.ravel().tolist(), s.velocities.ravel().tolist()
+    )
     lmp.command(f"run {warm}")
     t0 = time.perf_counter()
     lmp.command(f"run {steps}")
@@ -54,20 +56,31 @@ def lj_system(ncell):
 
 def frame_lj(ncell, steps, every, warm=100):
     s = lj_system(ncell)
-    sim = frame.Simulation(s, frame.ForceField([frame.lj_term(r_cut=2.5)]), frame.VelocityVerlet(dt=0.005),
-                           backend=frame.make_backend("lammps", skin=0.3),
-                           observables=[frame.Thermo(every=every, pressure=True)])
+    sim = frame.Simulation(
+        s,
+        frame.ForceField([frame.lj_term(r_cut=2.5)]),
+        frame.VelocityVerlet(dt=0.005),
+        backend=frame.make_backend("lammps", skin=0.3),
+        observables=[frame.Thermo(every=every, pressure=True)],
+    )
     sim.run(warm)
     t0, l0 = time.perf_counter(), sim.engine.lammps_seconds
     sim.run(steps)
     dt = time.perf_counter() - t0
     inside = sim.engine.lammps_seconds - l0
-    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n,
-            "ranks": sim.engine.n_ranks, "rank": sim.engine.rank, "outside_lammps_fraction": 1.0 - inside / dt}
+    return {
+        "seconds": dt,
+        "particle_steps_per_second": s.n * steps / dt,
+        "n": s.n,
+        "ranks": sim.engine.n_ranks,
+        "rank": sim.engine.rank,
+        "outside_lammps_fraction": 1.0 - inside / dt,
+    }
 
 
 def plain_lj(ncell, steps, every, warm=100):
     from frame_lammps.runtime import load_lammps
+
     s = lj_system(ncell)
     lmp = load_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     L = [float(x) for x in s.box.lengths]
@@ -100,21 +113,31 @@ def mdpd_system(edge):
 
 def frame_mdpd(edge, steps, every, warm=100):
     from frame_mdpd import DPDVelocityVerlet, mdpd_term
+
     s = mdpd_system(edge)
-    sim = frame.Simulation(s, frame.ForceField([mdpd_term(kernel="lucy", force_weight="lammps")]),
-                           DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=1), backend=frame.make_backend("lammps"),
-                           observables=[frame.Thermo(every=every, pressure=True)])
+    sim = frame.Simulation(
+        s,
+        frame.ForceField([mdpd_term(kernel="lucy", force_weight="lammps")]),
+        DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=1),
+        backend=frame.make_backend("lammps"),
+        observables=[frame.Thermo(every=every, pressure=True)],
+    )
     sim.run(warm)
     t0, l0 = time.perf_counter(), sim.engine.lammps_seconds
     sim.run(steps)
     dt = time.perf_counter() - t0
     inside = sim.engine.lammps_seconds - l0
-    return {"seconds": dt, "particle_steps_per_second": s.n * steps / dt, "n": s.n,
-            "outside_lammps_fraction": 1.0 - inside / dt}
+    return {
+        "seconds": dt,
+        "particle_steps_per_second": s.n * steps / dt,
+        "n": s.n,
+        "outside_lammps_fraction": 1.0 - inside / dt,
+    }
 
 
 def plain_mdpd(edge, steps, every, warm=100):
     from frame_lammps.runtime import load_lammps
+
     s = mdpd_system(edge)
     L = [float(x) for x in s.box.lengths]
     lmp = load_lammps()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
@@ -143,29 +166,45 @@ thermo {every}
 def slit(backend, cells, width, steps, every, warm=20):
     """The propane–gold slit (EAM gold, fixed back layers, Langevin bath on the gold,
     propane NVE) on one backend: atom-steps/s."""
+    from frame.units import BOLTZMANN_KJ_PER_MOL_K as KB
     from frame_atomistic.builders import propane_gold_slit, to_system
     from frame_atomistic.forcefield import propane_gold_forcefield
-    from frame.units import BOLTZMANN_KJ_PER_MOL_K as KB
+
     asm = propane_gold_slit(size=(cells, cells), b=width, seed=1)
     s = to_system(asm, temperature=150.0, seed=1)
-    be = frame.make_backend("lammps") if backend == "lammps" else frame.make_backend("openmm", platform="CPU",
-                                                                                       threads=2)
-    sim = frame.Simulation(s, propane_gold_forcefield(), frame.Langevin(dt=0.002, kT=KB * 150, gamma=2.0,
-                           group="au_thermostat", fixed="au_fixed", seed=1), backend=be,
-                           observables=[frame.Thermo(every=every)])
+    be = (
+        frame.make_backend("lammps") if backend == "lammps" else frame.make_backend("openmm", platform="CPU", threads=2)
+    )
+    sim = frame.Simulation(
+        s,
+        propane_gold_forcefield(),
+        frame.Langevin(dt=0.002, kT=KB * 150, gamma=2.0, group="au_thermostat", fixed="au_fixed", seed=1),
+        backend=be,
+        observables=[frame.Thermo(every=every)],
+    )
     sim.engine.minimize(50.0)
     sim.run(warm)
     t0 = time.perf_counter()
     sim.run(steps)
     dt = time.perf_counter() - t0
-    return {"seconds": dt, "atom_steps_per_second": s.n * steps / dt, "n": s.n, "steps": steps,
-            "n_gold": int(len(s.group("au")))}
+    return {
+        "seconds": dt,
+        "atom_steps_per_second": s.n * steps / dt,
+        "n": s.n,
+        "steps": steps,
+        "n_gold": int(len(s.group("au"))),
+    }
 
 
 def ranks_run(n_ranks, ncell, steps, every):
     mpiexec = os.path.join(os.path.dirname(sys.executable), "mpiexec")
-    r = subprocess.run([mpiexec, "-n", str(n_ranks), sys.executable, os.path.abspath(__file__), "--child",
-                        f"{ncell},{steps},{every}"], env=lammps_env(), capture_output=True, text=True, timeout=3600)
+    r = subprocess.run(
+        [mpiexec, "-n", str(n_ranks), sys.executable, os.path.abspath(__file__), "--child", f"{ncell},{steps},{every}"],
+        env=lammps_env(),
+        capture_output=True,
+        text=True,
+        timeout=3600,
+    )
     if r.returncode != 0:
         raise RuntimeError(r.stderr[-3000:])
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -191,34 +230,48 @@ def main():
             print(json.dumps(r))
         return
     from frame_lammps.runtime import available
+
     ok, version = available()
     if not ok:
         sys.exit(f"LAMMPS unavailable: {version}")
-    res = {"machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version()},
-           "lammps": version, "frame": frame.__version__, "steps": a.steps, "every": a.every}
-    for name, (fr, pl, size) in {"lj": (frame_lj, plain_lj, a.lj_cells),
-                                 "mdpd": (frame_mdpd, plain_mdpd, a.mdpd_box)}.items():
+    res = {
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version()},
+        "lammps": version,
+        "frame": frame.__version__,
+        "steps": a.steps,
+        "every": a.every,
+    }
+    for name, (fr, pl, size) in {
+        "lj": (frame_lj, plain_lj, a.lj_cells),
+        "mdpd": (frame_mdpd, plain_mdpd, a.mdpd_box),
+    }.items():
         runs_f, runs_p = [], []
-        for k in range(a.repeats):     # alternate the order: the machine's drift falls on both
+        for k in range(a.repeats):  # alternate the order: the machine's drift falls on both
             order = ((pl, runs_p), (fr, runs_f)) if k % 2 == 0 else ((fr, runs_f), (pl, runs_p))
             for fn, runs in order:
                 runs.append(fn(size, a.steps, a.every))
         tf = np.array([r["seconds"] for r in runs_f])
         tp = np.array([r["seconds"] for r in runs_p])
-        res[name] = {"frame_on_lammps": min(runs_f, key=lambda r: r["seconds"]),
-                     "plain_lammps": min(runs_p, key=lambda r: r["seconds"]),
-                     "seconds_frame": tf.tolist(), "seconds_plain": tp.tolist(),
-                     "overhead": float(tf.min() / tp.min() - 1.0),
-                     "overhead_median": float(np.median(tf) / np.median(tp) - 1.0),
-                     # the noise-free part: frame's own Python time around LAMMPS' run commands
-                     "outside_lammps_fraction": float(np.median([r["outside_lammps_fraction"] for r in runs_f])),
-                     "run_to_run_spread": float((max(tp.max(), tf.max()) - min(tp.min(), tf.min())) / tp.min())}
+        res[name] = {
+            "frame_on_lammps": min(runs_f, key=lambda r: r["seconds"]),
+            "plain_lammps": min(runs_p, key=lambda r: r["seconds"]),
+            "seconds_frame": tf.tolist(),
+            "seconds_plain": tp.tolist(),
+            "overhead": float(tf.min() / tp.min() - 1.0),
+            "overhead_median": float(np.median(tf) / np.median(tp) - 1.0),
+            # the noise-free part: frame's own Python time around LAMMPS' run commands
+            "outside_lammps_fraction": float(np.median([r["outside_lammps_fraction"] for r in runs_f])),
+            "run_to_run_spread": float((max(tp.max(), tf.max()) - min(tp.min(), tf.min())) / tp.min()),
+        }
         print(name, json.dumps(res[name]), flush=True)
     if a.slit_cells:
         ln = slit("lammps", a.slit_cells, a.slit_width, a.slit_steps, a.every)
         om = slit("openmm", a.slit_cells, a.slit_width, a.slit_steps, a.every)
-        res["slit"] = {"lammps_1_rank": ln, "openmm_cpu_2_threads": om,
-                       "ratio_lammps_over_openmm": ln["atom_steps_per_second"] / om["atom_steps_per_second"]}
+        res["slit"] = {
+            "lammps_1_rank": ln,
+            "openmm_cpu_2_threads": om,
+            "ratio_lammps_over_openmm": ln["atom_steps_per_second"] / om["atom_steps_per_second"],
+        }
         print("slit", json.dumps(res["slit"]), flush=True)
     one = ranks_run(1, a.lj_cells, a.steps, a.every)
     two = ranks_run(2, a.lj_cells, a.steps, a.every)

@@ -9,6 +9,7 @@ with frame's criterion (check every step, rebuild on skin/2).
 Run:  .venv/bin/python bench/bench_lj.py [--sizes 10,20,30,40] [--steps-budget 2e7] [--out bench/results/lj.json]
 Output: JSON with machine, versions, and particle-steps/s of each engine and the ratios.
 """
+
 import argparse
 import json
 import os
@@ -28,8 +29,9 @@ import frame  # noqa: E402
 def frame_run(ncell, nsteps, backend, warm=200):
     pos, L = frame.fcc_lattice(ncell, 0.8442)
     s = frame.System(pos, frame.Box(L), velocities=frame.maxwell_boltzmann(np.ones(len(pos)), 1.44, 87287))
-    sim = frame.Simulation(s, frame.ForceField([frame.lj_term(r_cut=2.5)]), frame.VelocityVerlet(dt=0.005),
-                           backend=backend)
+    sim = frame.Simulation(
+        s, frame.ForceField([frame.lj_term(r_cut=2.5)]), frame.VelocityVerlet(dt=0.005), backend=backend
+    )
     sim.run(warm)
     t0 = time.perf_counter()
     sim.run(nsteps)
@@ -42,6 +44,7 @@ def frame_run(ncell, nsteps, backend, warm=200):
 
 def lammps_run(ncell, nsteps, threads=1, every=20, check="no", warm=200):
     from lammps import lammps
+
     args = ["-log", "none", "-screen", "none", "-nocite"]
     if threads > 1:
         args += ["-sf", "omp", "-pk", "omp", str(threads)]
@@ -81,43 +84,53 @@ def main():
     a = ap.parse_args()
     try:
         import lammps  # noqa: F401
+
         have_lammps = True
     except Exception as exc:
         have_lammps = False
         print(f"LAMMPS not available ({exc}); frame only", file=sys.stderr)
     rows = []
     for nc in [int(x) for x in a.sizes.split(",")]:
-        n = 4 * nc ** 3
+        n = 4 * nc**3
         steps = max(50, int(a.steps_budget / n))
         row = {"n": n, "steps": steps}
         for th in (1, 2):
             row[f"frame_numba_{th}t"] = frame_run(nc, steps, frame.NumbaBackend(skin=0.3, threads=th))
         if not a.no_openmm:
-            row["openmm_cpu_2t"] = frame_run(nc, max(10, steps // 20), frame.OpenMMBackend(platform="CPU", threads=2), warm=20)
+            row["openmm_cpu_2t"] = frame_run(
+                nc, max(10, steps // 20), frame.OpenMMBackend(platform="CPU", threads=2), warm=20
+            )
         if have_lammps:
             row["lammps_1t"] = lammps_run(nc, steps, 1)
             row["lammps_2t_omp"] = lammps_run(nc, steps, 2)
             row["lammps_1t_check"] = lammps_run(nc, steps, 1, every=1, check="yes")
             for th in (1, 2):
                 lk = "lammps_1t" if th == 1 else "lammps_2t_omp"
-                row[f"ratio_frame_over_lammps_{th}t"] = (row[f"frame_numba_{th}t"]["particle_steps_per_second"]
-                                                         / row[lk]["particle_steps_per_second"])
+                row[f"ratio_frame_over_lammps_{th}t"] = (
+                    row[f"frame_numba_{th}t"]["particle_steps_per_second"] / row[lk]["particle_steps_per_second"]
+                )
         rows.append(row)
-        print(json.dumps({k: (v["particle_steps_per_second"] if isinstance(v, dict) else v) for k, v in row.items()}),
-              flush=True)
+        print(
+            json.dumps({k: (v["particle_steps_per_second"] if isinstance(v, dict) else v) for k, v in row.items()}),
+            flush=True,
+        )
     base = rows[0]["frame_numba_1t"]["particle_steps_per_second"]
     for r in rows:
         r["frame_1t_cost_relative_to_smallest"] = base / r["frame_numba_1t"]["particle_steps_per_second"]
-    doc = {"benchmark": "lj_fluid", "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                                                "processor": platform.processor()},
-           "versions": frame.versions(), "rows": rows,
-           "notes": "particle-steps per second; ratio = frame / LAMMPS (> 1: frame is faster; the issue's "
-                    "target 'within 1.5x of LAMMPS' time' is ratio >= 0.667). LAMMPS: the peer file's rebuild "
-                    "every 20 steps without check (lammps_1t, lammps_2t_omp) and frame's criterion "
-                    "(lammps_1t_check). frame kernel: cell-sorted half list with Newton's third law, colour "
-                    "classes of cell units (race-free, the same bits for any thread count)."}
+    doc = {
+        "benchmark": "lj_fluid",
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor()},
+        "versions": frame.versions(),
+        "rows": rows,
+        "notes": "particle-steps per second; ratio = frame / LAMMPS (> 1: frame is faster; the issue's "
+        "target 'within 1.5x of LAMMPS' time' is ratio >= 0.667). LAMMPS: the peer file's rebuild "
+        "every 20 steps without check (lammps_1t, lammps_2t_omp) and frame's criterion "
+        "(lammps_1t_check). frame kernel: cell-sorted half list with Newton's third law, colour "
+        "classes of cell units (race-free, the same bits for any thread count).",
+    }
     if have_lammps:
         from lammps import lammps
+
         doc["versions"]["lammps"] = str(lammps(cmdargs=["-log", "none", "-screen", "none"]).version())
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as fh:

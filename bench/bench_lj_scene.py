@@ -10,6 +10,7 @@ frame: ``frame run lj.fluid --set n_cells=N --set n_equil=200 --set n_steps=S``
 every 500 steps); its ``particle_steps_per_second`` (production only). LAMMPS: the
 ``Matom-step/s`` of the second ``run`` (NSTEP = S). JSON to bench/results/lj_scene.json.
 """
+
 import argparse
 import json
 import os
@@ -29,9 +30,28 @@ ROOT = os.path.dirname(HERE)
 def frame_once(n_cells, steps):
     out = tempfile.mkdtemp(prefix="ljscene")
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    subprocess.run([sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--set", f"n_cells={n_cells}",
-                    "--set", "n_equil=200", "--set", f"n_steps={steps}", "--out", out, "--overwrite"],
-                   env=env, check=True, capture_output=True, timeout=3600)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "frame.cli",
+            "run",
+            "lj.fluid",
+            "--set",
+            f"n_cells={n_cells}",
+            "--set",
+            "n_equil=200",
+            "--set",
+            f"n_steps={steps}",
+            "--out",
+            out,
+            "--overwrite",
+        ],
+        env=env,
+        check=True,
+        capture_output=True,
+        timeout=3600,
+    )
     with open(os.path.join(out, "summary.json")) as fh:
         return json.load(fh)["results"]["particle_steps_per_second"]["value"]
 
@@ -42,13 +62,20 @@ def lammps_once(n_cells, steps, checked=False):
     exe = lmp_executable()
     inp = os.path.join(os.path.dirname(ROOT), "shared", "peers", "lammps", "lj_bench.in")
     if checked:
-        text = open(inp).read().replace("neigh_modify delay 0 every 20 check no", "neigh_modify delay 0 every 1 check yes")
+        text = (
+            open(inp).read().replace("neigh_modify delay 0 every 20 check no", "neigh_modify delay 0 every 1 check yes")
+        )
         fd, inp = tempfile.mkstemp(suffix=".in")
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
-    r = subprocess.run([exe, "-in", inp, "-var", "NCELL", str(n_cells), "-var", "NSTEP", str(steps), "-log", "none",
-                        "-nocite"], env=dict(lammps_env(), OMP_NUM_THREADS="1"), capture_output=True, text=True,
-                       check=True, timeout=3600)
+    r = subprocess.run(
+        [exe, "-in", inp, "-var", "NCELL", str(n_cells), "-var", "NSTEP", str(steps), "-log", "none", "-nocite"],
+        env=dict(lammps_env(), OMP_NUM_THREADS="1"),
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=3600,
+    )
     perf = re.findall(r"([\d.]+) Matom-step/s", r.stdout)
     return float(perf[-1]) * 1e6
 
@@ -65,15 +92,26 @@ def main():
         fr.append(frame_once(a.n_cells, a.steps))
         lm.append(lammps_once(a.n_cells, a.steps))
         lc.append(lammps_once(a.n_cells, a.steps, checked=True))
-        print(f"repeat {k}: frame scene {fr[-1] / 1e6:.3f} M, LAMMPS (peer input: every 20, no check) "
-              f"{lm[-1] / 1e6:.3f} M, LAMMPS (check yes, frame's rule) {lc[-1] / 1e6:.3f} M atom-steps/s", flush=True)
-    doc = {"benchmark": "lj_scene_vs_lammps", "n_atoms": 4 * a.n_cells ** 3, "steps": a.steps,
-           "frame_scene_particle_steps_per_second": fr, "lammps_atom_steps_per_second": lm,
-           "lammps_checked_atom_steps_per_second": lc,
-           "ratio_of_medians": statistics.median(fr) / statistics.median(lm),
-           "ratio_of_medians_vs_checked": statistics.median(fr) / statistics.median(lc), "versions": frame.versions()}
-    print(f"ratio frame scene / LAMMPS peer input (medians): {doc['ratio_of_medians']:.3f}; "
-          f"/ LAMMPS with frame's rebuild rule: {doc['ratio_of_medians_vs_checked']:.3f}")
+        print(
+            f"repeat {k}: frame scene {fr[-1] / 1e6:.3f} M, LAMMPS (peer input: every 20, no check) "
+            f"{lm[-1] / 1e6:.3f} M, LAMMPS (check yes, frame's rule) {lc[-1] / 1e6:.3f} M atom-steps/s",
+            flush=True,
+        )
+    doc = {
+        "benchmark": "lj_scene_vs_lammps",
+        "n_atoms": 4 * a.n_cells**3,
+        "steps": a.steps,
+        "frame_scene_particle_steps_per_second": fr,
+        "lammps_atom_steps_per_second": lm,
+        "lammps_checked_atom_steps_per_second": lc,
+        "ratio_of_medians": statistics.median(fr) / statistics.median(lm),
+        "ratio_of_medians_vs_checked": statistics.median(fr) / statistics.median(lc),
+        "versions": frame.versions(),
+    }
+    print(
+        f"ratio frame scene / LAMMPS peer input (medians): {doc['ratio_of_medians']:.3f}; "
+        f"/ LAMMPS with frame's rebuild rule: {doc['ratio_of_medians_vs_checked']:.3f}"
+    )
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as fh:
         json.dump(doc, fh, indent=1)

@@ -15,6 +15,7 @@ particle.
 
 Run:  .venv/bin/python bench/bench_mdpd.py [--steps 200] [--max-n 1000000] [--out bench/results/mdpd.json]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,9 @@ import time
 
 from frame_mdpd.lammps_peer import lammps_env
 
-if os.path.join(sys.prefix, "lib") not in os.environ.get("LD_LIBRARY_PATH", "").split(":") \
-        and not os.environ.get("FRAME_MDPD_REEXEC"):
+if os.path.join(sys.prefix, "lib") not in os.environ.get("LD_LIBRARY_PATH", "").split(":") and not os.environ.get(
+    "FRAME_MDPD_REEXEC"
+):
     env = lammps_env()
     env["FRAME_MDPD_REEXEC"] = "1"
     env.setdefault("OMP_WAIT_POLICY", "passive")  # numba's OpenMP threads must not spin on a shared machine
@@ -89,34 +91,51 @@ def engine_bytes(eng):
 
 def frame_run(s, steps, threads, skin, noise="uniform", warm=50):
     ff = frame.ForceField([mdpd_term(**TERM)])
-    sim = frame.Simulation(s, ff, DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=3, noise=noise),
-                           backend=frame.NumbaBackend(skin=skin, threads=threads))
+    sim = frame.Simulation(
+        s,
+        ff,
+        DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=3, noise=noise),
+        backend=frame.NumbaBackend(skin=skin, threads=threads),
+    )
     sim.run(warm)
     b0 = sim.engine.n_builds
     t0 = time.perf_counter()
     sim.run(steps)
     dt = time.perf_counter() - t0
-    return {"engine": "frame", "threads": threads, "skin": skin, "noise": noise, "seconds": dt, "steps": steps,
-            "n": s.n, "particle_steps_per_second": s.n * steps / dt, "list_builds": sim.engine.n_builds - b0,
-            "bytes_per_particle": engine_bytes(sim.engine) / s.n}
+    return {
+        "engine": "frame",
+        "threads": threads,
+        "skin": skin,
+        "noise": noise,
+        "seconds": dt,
+        "steps": steps,
+        "n": s.n,
+        "particle_steps_per_second": s.n * steps / dt,
+        "list_builds": sim.engine.n_builds - b0,
+        "bytes_per_particle": engine_bytes(sim.engine) / s.n,
+    }
 
 
 def _parse_log(path):
     txt = open(path).read()
     loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps", txt)
-    mem = re.findall(r"Per MPI rank memory allocation \(min/avg/max\) = ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) Mbytes", txt)
+    mem = re.findall(
+        r"Per MPI rank memory allocation \(min/avg/max\) = ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) Mbytes", txt
+    )
     builds = re.findall(r"Neighbor list builds = (\d+)", txt)
     neigh = re.findall(r"Neigh\s+\|[^|]+\|[^|]+\|[^|]+\|[^|]+\|\s*([0-9.]+)", txt)
     return loops, mem, builds, neigh
 
 
 def lammps_setup_lines(L, skin):
-    return setup_commands(list(map(float, L)), PAR["A"], PAR["B"], PAR["gamma"], PAR["kT"], PAR["r_c"], PAR["r_d"],
-                          4928459, skin=skin)
+    return setup_commands(
+        list(map(float, L)), PAR["A"], PAR["B"], PAR["gamma"], PAR["kT"], PAR["r_c"], PAR["r_d"], 4928459, skin=skin
+    )
 
 
 def lammps_one_rank(s, steps, skin, tmp, warm=50):
     from lammps import lammps
+
     log = os.path.join(tmp, f"log_1_{skin}.lammps")
     lmp = lammps(cmdargs=["-log", log, "-screen", "none", "-nocite"])
     lmp.commands_list(lammps_setup_lines(s.box.lengths, skin))
@@ -135,30 +154,60 @@ def lammps_one_rank(s, steps, skin, tmp, warm=50):
     lmp.close()
     loops, mem, builds, neigh = _parse_log(log)
     loop = float(loops[-1][0])
-    return {"engine": "lammps", "ranks": 1, "skin": skin, "seconds": dt, "loop_seconds": loop, "steps": steps, "n": n,
-            "particle_steps_per_second": n * steps / loop, "list_builds": int(builds[-1]),
-            "neigh_fraction": float(neigh[-1]) / 100 if neigh else None,
-            "mbytes_per_rank": float(mem[-1][1]) if mem else None}
+    return {
+        "engine": "lammps",
+        "ranks": 1,
+        "skin": skin,
+        "seconds": dt,
+        "loop_seconds": loop,
+        "steps": steps,
+        "n": n,
+        "particle_steps_per_second": n * steps / loop,
+        "list_builds": int(builds[-1]),
+        "neigh_fraction": float(neigh[-1]) / 100 if neigh else None,
+        "mbytes_per_rank": float(mem[-1][1]) if mem else None,
+    }
 
 
 def lammps_mpi(s, steps, skin, tmp, ranks=2, warm=50):
     data = os.path.join(tmp, "start.data")
-    lines = [ln for ln in lammps_setup_lines(s.box.lengths, skin) if not ln.startswith(("region", "create_box", "mass"))]
+    lines = [
+        ln for ln in lammps_setup_lines(s.box.lengths, skin) if not ln.startswith(("region", "create_box", "mass"))
+    ]
     lines.insert(4, f"read_data {data}")
     lines += [f"thermo {steps}", f"run {warm}", f"run {steps}"]
     inp = os.path.join(tmp, f"in_{ranks}_{skin}.lammps")
     open(inp, "w").write("\n".join(lines) + "\n")
     log = os.path.join(tmp, f"log_{ranks}_{skin}.lammps")
     bindir = os.path.dirname(sys.executable)
-    cmd = [os.path.join(bindir, "mpiexec"), "-n", str(ranks), os.path.join(bindir, "lmp"), "-in", inp, "-log", log,
-           "-screen", "none", "-nocite"]
+    cmd = [
+        os.path.join(bindir, "mpiexec"),
+        "-n",
+        str(ranks),
+        os.path.join(bindir, "lmp"),
+        "-in",
+        inp,
+        "-log",
+        log,
+        "-screen",
+        "none",
+        "-nocite",
+    ]
     subprocess.run(cmd, env=lammps_env(), check=True, timeout=900)
     loops, mem, builds, neigh = _parse_log(log)
     loop = float(loops[-1][0])
-    return {"engine": "lammps", "ranks": ranks, "skin": skin, "loop_seconds": loop, "steps": steps, "n": s.n,
-            "particle_steps_per_second": s.n * steps / loop, "list_builds": int(builds[-1]),
-            "neigh_fraction": float(neigh[-1]) / 100 if neigh else None,
-            "mbytes_per_rank": float(mem[-1][1]) if mem else None}
+    return {
+        "engine": "lammps",
+        "ranks": ranks,
+        "skin": skin,
+        "loop_seconds": loop,
+        "steps": steps,
+        "n": s.n,
+        "particle_steps_per_second": s.n * steps / loop,
+        "list_builds": int(builds[-1]),
+        "neigh_fraction": float(neigh[-1]) / 100 if neigh else None,
+        "mbytes_per_rank": float(mem[-1][1]) if mem else None,
+    }
 
 
 def main():
@@ -171,23 +220,28 @@ def main():
     ap.add_argument("--out", default=os.path.join("bench", "results", "mdpd.json"))
     a = ap.parse_args()
     import numba
+
     t_start = time.time()
     load0 = os.getloadavg()
     s = equilibrate(slab(), a.equil)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for skin in map(float, a.lammps_skins.split(",")):
-            rows.append(lammps_one_rank(s, a.steps, skin, tmp)); print(rows[-1], flush=True)
+            rows.append(lammps_one_rank(s, a.steps, skin, tmp))
+            print(rows[-1], flush=True)
         for skin in map(float, a.lammps_skins.split(",")):
-            rows.append(lammps_mpi(s, a.steps, skin, tmp)); print(rows[-1], flush=True)
+            rows.append(lammps_mpi(s, a.steps, skin, tmp))
+            print(rows[-1], flush=True)
     for threads in (1, 2):
         for skin in map(float, a.frame_skins.split(",")):
             for noise in ("uniform", "gaussian"):
-                rows.append(frame_run(s, a.steps, threads, skin, noise)); print(rows[-1], flush=True)
+                rows.append(frame_run(s, a.steps, threads, skin, noise))
+                print(rows[-1], flush=True)
 
     def best(engine, key, val, **kw):
-        c = [r for r in rows if r["engine"] == engine and r.get(key) == val
-             and all(r.get(k) == v for k, v in kw.items())]
+        c = [
+            r for r in rows if r["engine"] == engine and r.get(key) == val and all(r.get(k) == v for k, v in kw.items())
+        ]
         return max(c, key=lambda r: r["particle_steps_per_second"])
 
     ratios = {}
@@ -197,15 +251,18 @@ def main():
         for noise in ("uniform", "gaussian"):
             fr = best("frame", "threads", cores, noise=noise)
             ratios[f"{cores}core_{noise}"] = {
-                "frame": fr["particle_steps_per_second"], "frame_skin": fr["skin"],
+                "frame": fr["particle_steps_per_second"],
+                "frame_skin": fr["skin"],
                 "lammps_skin0.3": lm_default["particle_steps_per_second"],
-                "lammps_best": lm_best["particle_steps_per_second"], "lammps_best_skin": lm_best["skin"],
+                "lammps_best": lm_best["particle_steps_per_second"],
+                "lammps_best_skin": lm_best["skin"],
                 "ratio_vs_lammps_skin0.3": fr["particle_steps_per_second"] / lm_default["particle_steps_per_second"],
-                "ratio_vs_lammps_best": fr["particle_steps_per_second"] / lm_best["particle_steps_per_second"]}
+                "ratio_vs_lammps_best": fr["particle_steps_per_second"] / lm_best["particle_steps_per_second"],
+            }
     # cost per particle-step vs N (frame, 2 threads, best uniform skin)
     skin = ratios["2core_uniform"]["frame_skin"]
     scaling = []
-    for nx in (1, 2, 4, 9):            # 12 000, 48 000, 192 000, 972 000 particles
+    for nx in (1, 2, 4, 9):  # 12 000, 48 000, 192 000, 972 000 particles
         ny = nx
         n = int(6 * 100 * nx * ny * 20)
         if n > a.max_n * 1.01 and nx > 1:
@@ -213,15 +270,28 @@ def main():
         sN = s if nx == 1 else tile(s, nx, ny)
         r = frame_run(sN, max(50, a.steps // (nx * ny)), 2, skin)
         r["ns_per_particle_step"] = 1e9 / r["particle_steps_per_second"]
-        scaling.append(r); print(r, flush=True)
-    doc = {"benchmark": "mdpd slab, thesis parameters, Lucy kernel", "steps": a.steps, "n": s.n,
-           "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "processor": platform.processor(),
-                       "numba_threads_max": numba.config.NUMBA_NUM_THREADS,
-                       "load_average_at_start": load0, "load_average_at_end": os.getloadavg(),
-                       "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY")},
-           "versions": frame.versions(), "rows": rows, "ratios": ratios, "scaling": scaling,
-           "wall_seconds": time.time() - t_start,
-           "command": "python bench/bench_mdpd.py " + " ".join(sys.argv[1:])}
+        scaling.append(r)
+        print(r, flush=True)
+    doc = {
+        "benchmark": "mdpd slab, thesis parameters, Lucy kernel",
+        "steps": a.steps,
+        "n": s.n,
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "processor": platform.processor(),
+            "numba_threads_max": numba.config.NUMBA_NUM_THREADS,
+            "load_average_at_start": load0,
+            "load_average_at_end": os.getloadavg(),
+            "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY"),
+        },
+        "versions": frame.versions(),
+        "rows": rows,
+        "ratios": ratios,
+        "scaling": scaling,
+        "wall_seconds": time.time() - t_start,
+        "command": "python bench/bench_mdpd.py " + " ".join(sys.argv[1:]),
+    }
     os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
     with open(a.out, "w") as fh:
         json.dump(doc, fh, indent=2, default=float)

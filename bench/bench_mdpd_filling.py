@@ -22,6 +22,7 @@ Usage
 -----
     .venv/bin/python bench/bench_mdpd_filling.py --preset paper --lammps --steps 20
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,8 +39,9 @@ def measure(preset, backend, threads, steps, warmup, pair_only=False):
     t0 = time.perf_counter()
     # LAMMPS' pair mdpd is the Lucy kernel: the LAMMPS rows run that kernel (same cut-offs and density)
     kernel = {"kernel": "lucy", "force_weight": "lammps"} if backend == "lammps" else {}
-    sc = frame.scene("mdpd.capillary_filling", preset=preset, n_warm=50, n_equil=0, backend=backend,
-                     threads=threads, **kernel)
+    sc = frame.scene(
+        "mdpd.capillary_filling", preset=preset, n_warm=50, n_equil=0, backend=backend, threads=threads, **kernel
+    )
     s = sc.build(False, {})
     build = time.perf_counter() - t0
     ff = sc.forcefield(hold=False)
@@ -53,11 +55,23 @@ def measure(preset, backend, threads, steps, warmup, pair_only=False):
     sim.close()
     p = sc.params
     rate = steps / wall
-    return {"preset": preset, "backend": backend, "kernel": p["kernel"], "threads": threads, "pair_only": pair_only, "n_particles": int(s.n),
-            "n_liquid": int(len(s.group("liquid"))), "steps": steps, "wall_seconds": wall, "steps_per_second": rate,
-            "particle_steps_per_second": s.n * rate, "wall_seconds_per_tau": 1.0 / (rate * p["dt"]),
-            "production_steps": int(p["n_steps"]), "production_hours_here": p["n_steps"] / rate / 3600.0,
-            "build_seconds": build}
+    return {
+        "preset": preset,
+        "backend": backend,
+        "kernel": p["kernel"],
+        "threads": threads,
+        "pair_only": pair_only,
+        "n_particles": int(s.n),
+        "n_liquid": int(len(s.group("liquid"))),
+        "steps": steps,
+        "wall_seconds": wall,
+        "steps_per_second": rate,
+        "particle_steps_per_second": s.n * rate,
+        "wall_seconds_per_tau": 1.0 / (rate * p["dt"]),
+        "production_steps": int(p["n_steps"]),
+        "production_hours_here": p["n_steps"] / rate / 3600.0,
+        "build_seconds": build,
+    }
 
 
 def main():
@@ -79,29 +93,43 @@ def main():
             r = measure(preset, backend, threads, a.steps, a.warmup, pair_only)
             got[(backend, threads, pair_only)] = r
             rows.append(r)
-            print(f"{preset:8s} {backend:6s} threads {threads} {'pair only' if pair_only else 'full     '} "
-                  f"N = {r['n_particles']:7d}: {r['steps_per_second']:7.2f} steps/s, "
-                  f"{r['particle_steps_per_second']:.3g} particle-steps/s, {r['wall_seconds_per_tau']:.3g} s/tau, "
-                  f"production {r['production_hours_here']:.3g} h here", flush=True)
+            print(
+                f"{preset:8s} {backend:6s} threads {threads} {'pair only' if pair_only else 'full     '} "
+                f"N = {r['n_particles']:7d}: {r['steps_per_second']:7.2f} steps/s, "
+                f"{r['particle_steps_per_second']:.3g} particle-steps/s, {r['wall_seconds_per_tau']:.3g} s/tau, "
+                f"production {r['production_hours_here']:.3g} h here",
+                flush=True,
+            )
         if a.lammps:
             full, pair = got[("lammps", 0, False)], got[("lammps", 0, True)]
             t_pair = 1.0 / pair["steps_per_second"]
             t_ext = max(1.0 / full["steps_per_second"] - t_pair, 0.0)
             ranks = max(1, full["n_particles"] // a.atoms_per_rank)
             t_n = t_pair / ranks + t_ext
-            est = {"preset": preset, "estimate": "lammps_ranks", "ranks_assumed": ranks,
-                   "seconds_per_step_pair_one_rank": t_pair, "seconds_per_step_fix_external": t_ext,
-                   "seconds_per_step_on_ranks": t_n,
-                   "production_hours_on_ranks": full["production_steps"] * t_n / 3600.0,
-                   "production_hours_on_ranks_if_walls_native": full["production_steps"] * t_pair / ranks / 3600.0}
+            est = {
+                "preset": preset,
+                "estimate": "lammps_ranks",
+                "ranks_assumed": ranks,
+                "seconds_per_step_pair_one_rank": t_pair,
+                "seconds_per_step_fix_external": t_ext,
+                "seconds_per_step_on_ranks": t_n,
+                "production_hours_on_ranks": full["production_steps"] * t_n / 3600.0,
+                "production_hours_on_ranks_if_walls_native": full["production_steps"] * t_pair / ranks / 3600.0,
+            }
             rows.append(est)
-            print(f"{preset:8s} LAMMPS on {ranks} ranks (ideal pair scaling, fix external serial "
-                  f"{t_ext * 1e3:.1f} ms/step): {est['production_hours_on_ranks']:.3g} h "
-                  f"({est['production_hours_on_ranks_if_walls_native']:.3g} h if the walls were native)", flush=True)
+            print(
+                f"{preset:8s} LAMMPS on {ranks} ranks (ideal pair scaling, fix external serial "
+                f"{t_ext * 1e3:.1f} ms/step): {est['production_hours_on_ranks']:.3g} h "
+                f"({est['production_hours_on_ranks_if_walls_native']:.3g} h if the walls were native)",
+                flush=True,
+            )
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as f:
-        json.dump({"machine": _platform.platform(), "cpu_count": os.cpu_count(), "frame": frame.__version__,
-                   "rows": rows}, f, indent=1)
+        json.dump(
+            {"machine": _platform.platform(), "cpu_count": os.cpu_count(), "frame": frame.__version__, "rows": rows},
+            f,
+            indent=1,
+        )
     print("wrote", a.out)
 
 

@@ -14,6 +14,7 @@ threads; the ratio walls/bulk. Forces only between samples (no observables).
 
     .venv/bin/python bench/bench_mdpd_walls.py [--steps 500] [--repeats 3] [--json bench/results/mdpd_walls.json]
 """
+
 import argparse
 import json
 import statistics
@@ -32,8 +33,11 @@ def liquid():
     n = int(6 * L.prod())
     s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)), units="dpd")
     for dt, k in ((0.0025, 100), (0.01, 400)):
-        sim = frame.Simulation(s, frame.ForceField([frame_mdpd.mdpd_term()]),
-                               frame_mdpd.DPDVelocityVerlet(dt=dt, kT=1.0, gamma=18.0, seed=k))
+        sim = frame.Simulation(
+            s,
+            frame.ForceField([frame_mdpd.mdpd_term()]),
+            frame_mdpd.DPDVelocityVerlet(dt=dt, kT=1.0, gamma=18.0, seed=k),
+        )
         sim.run(k)
         s = sim.to_system()
     return s
@@ -42,14 +46,26 @@ def liquid():
 def setups(s):
     bulk = (s, frame.ForceField([frame_mdpd.mdpd_term()]))
     w = cut_walls(s, 2.0, 12.0)
-    walls = (w, frame.ForceField([frame_mdpd.mdpd_term(types=("A", "S"), pairs={("A", "S"): -35.0}),
-                                  tether_term(k_s=3.0), confinement_term(2.0, 12.0, d=0.25, k=25.0)]))
+    walls = (
+        w,
+        frame.ForceField(
+            [
+                frame_mdpd.mdpd_term(types=("A", "S"), pairs={("A", "S"): -35.0}),
+                tether_term(k_s=3.0),
+                confinement_term(2.0, 12.0, d=0.25, k=25.0),
+            ]
+        ),
+    )
     return {"bulk": bulk, "walls": walls}
 
 
 def rate(system, ff, threads, steps):
-    sim = frame.Simulation(system, ff, frame_mdpd.DPDVelocityVerlet(dt=0.01, kT=1.0, gamma=18.0, seed=3),
-                           backend=frame.NumbaBackend(skin=0.3, threads=threads))
+    sim = frame.Simulation(
+        system,
+        ff,
+        frame_mdpd.DPDVelocityVerlet(dt=0.01, kT=1.0, gamma=18.0, seed=3),
+        backend=frame.NumbaBackend(skin=0.3, threads=threads),
+    )
     sim.run(100)
     t = time.perf_counter()
     sim.run(steps)
@@ -70,12 +86,19 @@ def main():
             for k, (s, ff) in cases.items():
                 r[k].append(rate(s, ff, threads, a.steps))
         med = {k: statistics.median(v) for k, v in r.items()}
-        row = {"threads": threads, **{f"{k}_particle_steps_per_s": med[k] for k in cases},
-               "walls_over_bulk_cost": med["bulk"] / med["walls"], "all": r}
+        row = {
+            "threads": threads,
+            **{f"{k}_particle_steps_per_s": med[k] for k in cases},
+            "walls_over_bulk_cost": med["bulk"] / med["walls"],
+            "all": r,
+        }
         out["rows"].append(row)
-        print(f"threads {threads}: bulk {med['bulk']:.3e}, walls {med['walls']:.3e} particle-steps/s; "
-              f"cost walls/bulk = {row['walls_over_bulk_cost']:.3f}")
+        print(
+            f"threads {threads}: bulk {med['bulk']:.3e}, walls {med['walls']:.3e} particle-steps/s; "
+            f"cost walls/bulk = {row['walls_over_bulk_cost']:.3f}"
+        )
     from frame.scene import versions
+
     out["versions"] = versions()
     if a.json:
         with open(a.json, "w") as f:

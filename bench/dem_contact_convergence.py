@@ -10,6 +10,7 @@ check, JSON in bench/results/dem_contact_<N>_<f>.json. ``variants``: the same
 grown packing, 60 000 steps of step 3 with dt, gamma, restart interval and
 displacement cap varied; Z at every check.
 """
+
 import json
 import os
 import sys
@@ -24,14 +25,22 @@ HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
 
 
 def history(n, f, cap, first=5000, seed=1):
-    h = P.ContactHistory(report=lambda h: print(h.steps[-1], round(h.z[-1], 4), round(h.connected[-1], 4),
-                                                flush=True))
+    h = P.ContactHistory(report=lambda h: print(h.steps[-1], round(h.z[-1], 4), round(h.connected[-1], 4), flush=True))
     log = P.PackingLog()
     t = time.time()
-    P.generate_packing(n, f, seed=seed, n_contact=first, contact_tolerance=1e-9, n_contact_max=cap,
-                       contact_history=h, log=log)
-    doc = {"n": n, "f": f, "seed": seed, "wall_seconds": time.time() - t, "steps": h.steps, "z": h.z,
-           "connected": h.connected, "log": log.__dict__}
+    P.generate_packing(
+        n, f, seed=seed, n_contact=first, contact_tolerance=1e-9, n_contact_max=cap, contact_history=h, log=log
+    )
+    doc = {
+        "n": n,
+        "f": f,
+        "seed": seed,
+        "wall_seconds": time.time() - t,
+        "steps": h.steps,
+        "z": h.z,
+        "connected": h.connected,
+        "log": log.__dict__,
+    }
     os.makedirs(HERE, exist_ok=True)
     with open(os.path.join(HERE, f"dem_contact_{n}_{f}.json"), "w") as fh:
         json.dump(doc, fh, indent=1)
@@ -43,14 +52,22 @@ def variants(n=2000, f=0.64, seed=1):
     pos = P.shake(pos, L, n_steps=500, seed=seed)
     pos = np.mod(P.grow(pos, L, ds=1e-4, seed=seed), L)
     box = Box([L, L, L])
-    cases = {"base": {}, "gamma0.1": {"gamma": 0.1}, "gamma10": {"gamma": 10.0}, "dt2e-3": {"dt": 2e-3},
-             "dt5e-4": {"dt": 5e-4}, "cap0.5": {"cap": 0.5}, "noquench": {"n_quench": 0}}
+    cases = {
+        "base": {},
+        "gamma0.1": {"gamma": 0.1},
+        "gamma10": {"gamma": 10.0},
+        "dt2e-3": {"dt": 2e-3},
+        "dt5e-4": {"dt": 5e-4},
+        "cap0.5": {"cap": 0.5},
+        "noquench": {"n_quench": 0},
+    }
     for name, kw in cases.items():
         h = P.ContactHistory()
         t = time.time()
         P.form_contacts(pos, box, np.ones(n), n_steps=5000, tolerance=1e-9, max_steps=60000, history=h, **kw)
-        print(name, f"{time.time() - t:.0f}s", " ".join(f"{s // 1000}k:{z:.3f}" for s, z in zip(h.steps, h.z)),
-              flush=True)
+        print(
+            name, f"{time.time() - t:.0f}s", " ".join(f"{s // 1000}k:{z:.3f}" for s, z in zip(h.steps, h.z)), flush=True
+        )
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ W_C (conservative), W_D (dissipative), W_R (random) at x(t+δt).
 
     .venv/bin/python bench/mdpd_pzz_dt.py --dt 0.01 --steps 20000 --out runs/pzz_dt
 """
+
 import argparse
 import json
 import os
@@ -21,8 +22,16 @@ from frame_mdpd import DPDVelocityVerlet, mdpd_term
 
 class Parts(Observable):
     name = "parts"
-    requires = frozenset({"velocities", "positions", "per_particle_virial", "mdpd_dissipative_virial",
-                          "mdpd_random_virial", "dpd_drift_kinetic"})
+    requires = frozenset(
+        {
+            "velocities",
+            "positions",
+            "per_particle_virial",
+            "mdpd_dissipative_virial",
+            "mdpd_random_virial",
+            "dpd_drift_kinetic",
+        }
+    )
 
     def setup(self, sim):
         self.V = sim.system.box.volume
@@ -52,15 +61,23 @@ def run(dt, steps, Lxy, Lz, width, seed, equil_time=20.0, every=10):
     sim.run(int(round(equil_time / dt)))
     obs = Parts(every=every)
     prof = frame.Thermo(every=every)
-    sim = frame.Simulation(sim.to_system(), ff, DPDVelocityVerlet(dt=dt, gamma=18.0, seed=seed + 2), backend=be,
-                           observables=[obs, prof])
+    sim = frame.Simulation(
+        sim.to_system(), ff, DPDVelocityVerlet(dt=dt, gamma=18.0, seed=seed + 2), backend=be, observables=[obs, prof]
+    )
     t0 = time.time()
     sim.run(steps)
     out = {"dt": dt, "steps": steps, "n": n, "L": L.tolist(), "width": width, "seed": seed, "wall": time.time() - t0}
     a = {k: np.array(obs.series[k]) for k in obs.series}
-    combos = {"Kv+WC": a["kv"] + a["wc"], "Kv+Wall": a["kv"] + a["wc"] + a["wd"] + a["wr"],
-              "Kmid+Wall": a["km"] + a["wc"] + a["wd"] + a["wr"], "Kmid+WC": a["km"] + a["wc"],
-              "Kmid+WC+WD": a["km"] + a["wc"] + a["wd"], "WD": a["wd"], "WR": a["wr"], "Kmid-Kv": a["km"] - a["kv"]}
+    combos = {
+        "Kv+WC": a["kv"] + a["wc"],
+        "Kv+Wall": a["kv"] + a["wc"] + a["wd"] + a["wr"],
+        "Kmid+Wall": a["km"] + a["wc"] + a["wd"] + a["wr"],
+        "Kmid+WC": a["km"] + a["wc"],
+        "Kmid+WC+WD": a["km"] + a["wc"] + a["wd"],
+        "WD": a["wd"],
+        "WR": a["wr"],
+        "Kmid-Kv": a["km"] - a["kv"],
+    }
     for k, x in combos.items():
         pzz = block_average(x[:, 2])
         sig = block_average(0.5 * Lz * (x[:, 2] - 0.5 * (x[:, 0] + x[:, 1])))

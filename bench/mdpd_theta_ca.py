@@ -15,6 +15,7 @@ Usage
     .venv/bin/python bench/mdpd_theta_ca.py --A_sl -40 --k_s 12.5 --U 0.025,0.05,0.1,0.2,0.4 --seeds 1,2 --no-static
     .venv/bin/python bench/mdpd_theta_ca.py --combine     # both walls on one plot: runs/theta_ca/theta_ca.png
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,9 +29,16 @@ from frame_mdpd.dynamics import fit_series, plot_theta_ca, run_or_reuse, theta_c
 
 def static_angle(A_sl, k_s, seeds, n_steps, out, threads):
     """θ₀ [deg] of mdpd.meniscus over seeds: (mean, standard error, per-seed values)."""
-    vals = [run_or_reuse({"A_sl": A_sl, "k_s": k_s, "n_steps": n_steps, "seed": seed, "threads": threads}, "default",
-                         os.path.join(out, "static", f"seed={seed}"), False, scene="mdpd.meniscus")["contact_angle"]["value"]
-            for seed in seeds]
+    vals = [
+        run_or_reuse(
+            {"A_sl": A_sl, "k_s": k_s, "n_steps": n_steps, "seed": seed, "threads": threads},
+            "default",
+            os.path.join(out, "static", f"seed={seed}"),
+            False,
+            scene="mdpd.meniscus",
+        )["contact_angle"]["value"]
+        for seed in seeds
+    ]
     v = np.asarray(vals, float)
     return float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan"), v.tolist()
 
@@ -45,11 +53,15 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--no-static", action="store_true", help="skip the static runs (complete wetting: theta_0 = 0)")
     ap.add_argument("--out", default="runs/theta_ca")
-    ap.add_argument("--combine", action="store_true", help="only draw every wall_*/theta_ca.json of --out on one "
-                    "plot (fits recomputed)")
+    ap.add_argument(
+        "--combine",
+        action="store_true",
+        help="only draw every wall_*/theta_ca.json of --out on one plot (fits recomputed)",
+    )
     a = ap.parse_args()
     if a.combine:
         import glob
+
         series = {}
         for path in sorted(glob.glob(os.path.join(a.out, "wall_*", "theta_ca.json"))):
             s = json.load(open(path))["series"][0]
@@ -61,36 +73,51 @@ def main():
         return
     seeds = [int(s) for s in a.seeds.split(",")]
     us = [float(u) for u in a.U.split(",")]
-    out = os.path.join(a.out, f"wall_{a.A_sl:g}")     # runs in out/static/seed=S and out/A_sl=A/U=U/seed=S
+    out = os.path.join(a.out, f"wall_{a.A_sl:g}")  # runs in out/static/seed=S and out/A_sl=A/U=U/seed=S
     theta0 = None
     static = None
     if not a.no_static:
         static = static_angle(a.A_sl, a.k_s, seeds, a.n_steps, out, a.threads)
         theta0 = {a.A_sl: static[0]}
-        print(f"A_sl = {a.A_sl:g}: static theta_0 = {static[0]:.1f} ± {static[1]:.1f} deg "
-              f"(seeds {', '.join(f'{x:.1f}' for x in static[2])})", flush=True)
-    doc = theta_ca_sweep(us, A_sl=(a.A_sl,), k_s=[a.k_s], theta0=theta0, seeds=seeds,
-                         overrides={"n_steps": a.n_steps, "threads": a.threads},
-                         out=out)
+        print(
+            f"A_sl = {a.A_sl:g}: static theta_0 = {static[0]:.1f} ± {static[1]:.1f} deg "
+            f"(seeds {', '.join(f'{x:.1f}' for x in static[2])})",
+            flush=True,
+        )
+    doc = theta_ca_sweep(
+        us,
+        A_sl=(a.A_sl,),
+        k_s=[a.k_s],
+        theta0=theta0,
+        seeds=seeds,
+        overrides={"n_steps": a.n_steps, "threads": a.threads},
+        out=out,
+    )
     s = doc["series"][0]
     s["theta0_static_seeds"] = static
     with open(os.path.join(out, "theta_ca.json"), "w") as f:
         json.dump(doc, f, indent=2, default=float)
     for r in s["rows"]:
-        print(f"U = {r['U']:g}  Ca = {r['ca']:.4f}  theta_D = {r['theta']:.1f} ± {r['theta_error']:.1f}  "
-              f"(seeds {', '.join(f'{x:.1f}' for x in r['theta_seeds'])}; steady {r['steady']})")
+        print(
+            f"U = {r['U']:g}  Ca = {r['ca']:.4f}  theta_D = {r['theta']:.1f} ± {r['theta_error']:.1f}  "
+            f"(seeds {', '.join(f'{x:.1f}' for x in r['theta_seeds'])}; steady {r['steady']})"
+        )
     for f in s["failed"]:
         print(f"U = {f['U']:g} seed {f['seed']}: failed: {f['failed']}")
     if s["law"] == "cox" and "derived" in s:
         ln, e = s["derived"]["ln_r_over_s"]
-        print(f"Cox, theta_0 free: 9 ln(R/s) = {9 * ln:.2f} ± {9 * e:.2f} (ln(R/s) = {ln:.2f} ± {e:.2f} against "
-              f"{s['ln_R_over_s_expected']:.2f}), theta_0 = {s['theta0_fitted_deg'][0]:.1f} ± "
-              f"{s['theta0_fitted_deg'][1]:.1f}, chi2/dof = {s['reduced_chi2']:.2f}")
+        print(
+            f"Cox, theta_0 free: 9 ln(R/s) = {9 * ln:.2f} ± {9 * e:.2f} (ln(R/s) = {ln:.2f} ± {e:.2f} against "
+            f"{s['ln_R_over_s_expected']:.2f}), theta_0 = {s['theta0_fitted_deg'][0]:.1f} ± "
+            f"{s['theta0_fitted_deg'][1]:.1f}, chi2/dof = {s['reduced_chi2']:.2f}"
+        )
     if "fixed_theta0" in s:
         fx = s["fixed_theta0"]
         ln, e = fx["derived"]["ln_r_over_s"]
-        print(f"Cox, theta_0 = {s['theta0_static']:.1f} fixed: 9 ln(R/s) = {9 * ln:.2f} ± {9 * e:.2f}, "
-              f"chi2/dof = {fx['reduced_chi2']:.2f}")
+        print(
+            f"Cox, theta_0 = {s['theta0_static']:.1f} fixed: 9 ln(R/s) = {9 * ln:.2f} ± {9 * e:.2f}, "
+            f"chi2/dof = {fx['reduced_chi2']:.2f}"
+        )
     if s["law"] == "eggers" and "derived" in s:
         k, e = s["derived"]["k"]
         print(f"Eggers: 1.85 R/lambda = {k:.3g} ± {e:.2g}, chi2/dof = {s['reduced_chi2']:.2f}")

@@ -8,6 +8,7 @@
 
 Run:  .venv/bin/python examples/atomistic_demo.py
 """
+
 import numpy as np
 from ase import units
 from ase.cluster import Icosahedron
@@ -24,14 +25,21 @@ def gold_cluster():
     atoms.positions += np.random.default_rng(0).normal(scale=0.05, size=atoms.positions.shape)
     atoms.center(vacuum=8.0)
     atoms.pbc = False
-    atoms.calc = FrameCalculator(frame.ForceField([fa.eam_term("zjw", group="all")]),
-                                 backend=frame.OpenMMBackend("CPU"), units="openmm", masses=196.96654)
-    print(f"Au55 start: E = {atoms.get_potential_energy() / len(atoms):.4f} eV/atom, "
-          f"max |F| = {np.abs(atoms.get_forces()).max():.3f} eV/Å")
+    atoms.calc = FrameCalculator(
+        frame.ForceField([fa.eam_term("zjw", group="all")]),
+        backend=frame.OpenMMBackend("CPU"),
+        units="openmm",
+        masses=196.96654,
+    )
+    print(
+        f"Au55 start: E = {atoms.get_potential_energy() / len(atoms):.4f} eV/atom, "
+        f"max |F| = {np.abs(atoms.get_forces()).max():.3f} eV/Å"
+    )
     BFGS(atoms, logfile=None).run(fmax=0.01, steps=300)
     print(f"Au55 relaxed (BFGS): E = {atoms.get_potential_energy() / len(atoms):.4f} eV/atom")
-    atoms.set_momenta(np.random.default_rng(1).normal(size=(len(atoms), 3))
-                      * np.sqrt(atoms.get_masses()[:, None] * units.kB * 150.0))
+    atoms.set_momenta(
+        np.random.default_rng(1).normal(size=(len(atoms), 3)) * np.sqrt(atoms.get_masses()[:, None] * units.kB * 150.0)
+    )
     e0 = atoms.get_total_energy()
     VelocityVerlet(atoms, timestep=2 * units.fs).run(200)
     print(f"Au55 NVE 0.4 ps: total energy change {atoms.get_total_energy() - e0:+.2e} eV")
@@ -43,8 +51,13 @@ def propane_slit():
     print(f"slit: {len(system.group('au'))} Au, {len(system.group('propane')) // 3} propane, box {system.box.lengths}")
     kT = frame.units.BOLTZMANN_KJ_PER_MOL_K * 150.0
     bath = frame.Langevin(dt=0.002, kT=kT, gamma=2.0, group="au_thermostat", fixed="au_fixed", seed=1)
-    sim = frame.Simulation(system, fa.propane_gold_forcefield(), bath, backend=frame.OpenMMBackend("CPU"),
-                           observables=[frame.Thermo(every=50)])
+    sim = frame.Simulation(
+        system,
+        fa.propane_gold_forcefield(),
+        bath,
+        backend=frame.OpenMMBackend("CPU"),
+        observables=[frame.Thermo(every=50)],
+    )
     print("minimised:", fa.minimize(sim))
     sim.run(1000)
     print("term energies [kJ/mol]:", {k: round(v, 1) for k, v in sim.engine.term_energies().items()})

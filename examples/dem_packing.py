@@ -2,6 +2,7 @@
 
 Run:  .venv/bin/python examples/dem_packing.py [--out runs/example-dem-packing] [--n 2000] [--density 0.6]
 """
+
 import argparse
 
 import numpy as np
@@ -32,8 +33,13 @@ def main(out, n, f):
     gp, gr = P.cut_out(pos, np.ones(n), box, "gear", 0.45 * L, height=0.9 * L, n_bond=1000)
     gs = packing_statistics(gp, gr, None)
     print(f"gear: {len(gp)} particles, Z = {gs['mean_coordination']:.2f}, connected {gs['connected_fraction']:.3f}")
-    print("gear extents: height (3.26) =", round(extent.rod_length(gp[:, 2]), 2),
-          "R, radius (3.32) =", round(extent.disc_radius(gp[:, :2]), 2), "R")
+    print(
+        "gear extents: height (3.26) =",
+        round(extent.rod_length(gp[:, 2]), 2),
+        "R, radius (3.32) =",
+        round(extent.disc_radius(gp[:, :2]), 2),
+        "R",
+    )
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ plots, H5MD trajectories); about 10 minutes on 2 cores. For θ₀(A_sl) and L_s(
 in one table: ``frame sweep mdpd.young,mdpd.meniscus --param A_sl=-40,-37.5,-35,-32.5
 --with k_s=12.5,3,3,3 --metric contact_angle``.
 """
+
 import argparse
 import os
 
@@ -28,12 +29,17 @@ def main():
         print(f"theta_0 by {name:8s}: {t.value:5.1f} ± {t.error:.1f} deg")
     c = frame.scene("mdpd.couette", A_sl=a.A_sl, k_s=k_s).run(out=os.path.join(a.out, "couette"), overwrite=True)
     ls = c["slip_length"]
-    print(f"Couette slip length {ls.value:.2f} ± {ls.error:.2f} r_c (chi2/dof over U: {c['slip_length_chi2'].value:.2f})")
-    d = frame.scene("mdpd.dynamic_contact_angle", A_sl=a.A_sl, k_s=k_s).run(out=os.path.join(a.out, "dynamic"),
-                                                                           overwrite=True)
+    print(
+        f"Couette slip length {ls.value:.2f} ± {ls.error:.2f} r_c (chi2/dof over U: {c['slip_length_chi2'].value:.2f})"
+    )
+    d = frame.scene("mdpd.dynamic_contact_angle", A_sl=a.A_sl, k_s=k_s).run(
+        out=os.path.join(a.out, "dynamic"), overwrite=True
+    )
     t = d["contact_angle_dynamic"]
-    print(f"theta_D at Ca = {d['capillary_number'].value:.3f}: {t.value:.1f} ± {t.error:.1f} deg "
-          f"(steady: {bool(d['steady'].value)})")
+    print(
+        f"theta_D at Ca = {d['capillary_number'].value:.3f}: {t.value:.1f} ± {t.error:.1f} deg "
+        f"(steady: {bool(d['steady'].value)})"
+    )
 
 
 if __name__ == "__main__":

@@ -14,13 +14,12 @@ def random_gas(n, L, periodic=(True, True, True), seed=0, min_dist=0.85, types=1
         x = rng.random(3) * L
         if pos:
             d = box.minimum_image(np.asarray(pos) - x)
-            if (d ** 2).sum(1).min() < min_dist ** 2:
+            if (d**2).sum(1).min() < min_dist**2:
                 continue
         pos.append(x)
     t = rng.integers(0, types, n) if types > 1 else None
     names = [chr(65 + i) for i in range(types)]
-    return frame.System(np.asarray(pos), box, types=t, type_names=names,
-                        velocities=rng.normal(scale=0.5, size=(n, 3)))
+    return frame.System(np.asarray(pos), box, types=t, type_names=names, velocities=rng.normal(scale=0.5, size=(n, 3)))
 
 
 @pytest.fixture

@@ -6,6 +6,7 @@ References are independent of the code under test: ASE's own LennardJones
 calculator, finite differences (ase.calculators.fd) and a direct fcc
 lattice sum.
 """
+
 import doctest
 
 import numpy as np
@@ -20,7 +21,7 @@ import frame.ase
 from frame.ase import FrameCalculator, TermNotSupportedError
 
 SIGMA, EPS = 3.405, 0.0103  # argon [Å], [eV]
-RC = 2.5                    # cut-off [sigma]
+RC = 2.5  # cut-off [sigma]
 
 
 def lj_calc(backend="numba"):
@@ -104,8 +105,9 @@ def test_per_atom_energies_of_a_term_without_split_are_refused_clearly():
     name = frame.register_plugin(P(), name="toy-constant-term")
     try:
         ff = frame.ForceField([frame.lj_term(types=("Ar",)), frame.Term("toy_constant")])
-        atoms = with_calc(bulk("Ar", "fcc", a=5.3, cubic=True).repeat(4),
-                          FrameCalculator(ff, length_scale=SIGMA, energy_scale=EPS))
+        atoms = with_calc(
+            bulk("Ar", "fcc", a=5.3, cubic=True).repeat(4), FrameCalculator(ff, length_scale=SIGMA, energy_scale=EPS)
+        )
         ref = with_calc(atoms, ase_lj())
         assert atoms.get_potential_energy() == pytest.approx(ref.get_potential_energy() + EPS, rel=1e-12)
         with pytest.raises(PropertyNotImplementedError, match="toy_constant.*per-atom energies"):
@@ -121,9 +123,11 @@ def test_primitive_and_sheared_cells_give_the_cubic_energy_per_atom():
     e_cubic = cubic.get_potential_energy() / len(cubic)
     assert cubic.calc.path == "engine"
     s_cubic = cubic.get_stress()
-    for atoms in (bulk("Ar", "fcc", a=a0),                 # 1 atom, 60 degree rhombohedral cell
-                  bulk("Ar", "fcc", a=a0).repeat((2, 3, 4)),
-                  bulk("Ar", "fcc", a=a0, orthorhombic=True).repeat((2, 2, 1))):  # edges < 2 r_c
+    for atoms in (
+        bulk("Ar", "fcc", a=a0),  # 1 atom, 60 degree rhombohedral cell
+        bulk("Ar", "fcc", a=a0).repeat((2, 3, 4)),
+        bulk("Ar", "fcc", a=a0, orthorhombic=True).repeat((2, 2, 1)),
+    ):  # edges < 2 r_c
         a = with_calc(atoms, lj_calc())
         assert a.get_potential_energy() / len(a) == pytest.approx(e_cubic, rel=1e-12)
         assert a.calc.path == "pair_list"
@@ -136,7 +140,7 @@ def test_triclinic_forces_and_stress_match_finite_differences():
     f = atoms.get_forces()
     s = atoms.get_stress()
     assert atoms.calc.path == "pair_list"
-    assert np.abs(f).max() > 1e-2 and np.abs(s[3:]).max() > 1e-6   # not trivially zero
+    assert np.abs(f).max() > 1e-2 and np.abs(s[3:]).max() > 1e-6  # not trivially zero
     f_num = calculate_numerical_forces(atoms, eps=1e-5)
     np.testing.assert_allclose(f, f_num, rtol=0, atol=1e-7)
     s_num = calculate_numerical_stress(atoms, eps=1e-6)
@@ -184,8 +188,9 @@ def test_non_pair_term_in_triclinic_cell_is_refused_before_any_backend_call():
     try:
         ff = frame.ForceField([frame.lj_term(types=("Ar",)), frame.Term("toy_manybody")])
         for backend in ("numba", NoCompile()):
-            atoms = with_calc(sheared_argon(), FrameCalculator(ff, backend=backend, length_scale=SIGMA,
-                                                               energy_scale=EPS))
+            atoms = with_calc(
+                sheared_argon(), FrameCalculator(ff, backend=backend, length_scale=SIGMA, energy_scale=EPS)
+            )
             with pytest.raises(TermNotSupportedError) as exc:
                 atoms.get_potential_energy()
             msg = str(exc.value)
@@ -207,13 +212,14 @@ def fcc_lattice_sum(a, rc=RC):
     ijk = ijk[(ijk.sum(1) % 2 == 0) & (np.abs(ijk).sum(1) > 0)]
     r = 0.5 * a * np.linalg.norm(ijk, axis=1)
     r = r[r < rc]
-    phi = 4 * (r ** -12 - r ** -6) - 4 * (rc ** -12 - rc ** -6)
-    dphi = -24 * (2 * r ** -13 - r ** -7)
+    phi = 4 * (r**-12 - r**-6) - 4 * (rc**-12 - rc**-6)
+    dphi = -24 * (2 * r**-13 - r**-7)
     return 0.5 * phi.sum(), 0.5 * (dphi * r / a).sum()
 
 
 def analytic_lattice_constant():
     from scipy.optimize import brentq
+
     # no shell crosses the cut-off for a in [1.50, 1.58] sigma: the sum is smooth there
     return brentq(lambda a: fcc_lattice_sum(a)[1], 1.50, 1.58, xtol=1e-14, rtol=1e-15)
 
@@ -231,18 +237,19 @@ def test_lattice_sum_reference_is_sane():
 def test_frechet_cell_filter_relaxes_fcc_to_the_analytic_lattice_constant():
     from ase.filters import FrechetCellFilter
     from ase.optimize import FIRE
-    a0 = analytic_lattice_constant() * SIGMA          # [Å]
-    e0 = fcc_lattice_sum(a0 / SIGMA)[0] * EPS         # [eV per atom]
-    atoms = bulk("Ar", "fcc", a=5.45, cubic=True).repeat(4)   # 3 % too large
+
+    a0 = analytic_lattice_constant() * SIGMA  # [Å]
+    e0 = fcc_lattice_sum(a0 / SIGMA)[0] * EPS  # [eV per atom]
+    atoms = bulk("Ar", "fcc", a=5.45, cubic=True).repeat(4)  # 3 % too large
     atoms.rattle(0.02, seed=2)
     atoms.calc = lj_calc()
     # FIRE: no dense Hessian of the 3N + 9 degrees of freedom to diagonalise every step
     opt = FIRE(FrechetCellFilter(atoms), logfile=None)
-    assert opt.run(fmax=1e-6, steps=2000)   # [eV/Å]
+    assert opt.run(fmax=1e-6, steps=2000)  # [eV/Å]
     n = len(atoms)
     a = (4 * atoms.get_volume() / n) ** (1 / 3)
     assert a == pytest.approx(a0, rel=1e-5)
     # a cubic crystal again: equal edges, right angles, no stress, the lattice-sum energy
     np.testing.assert_allclose(atoms.cell.cellpar(), [4 * a0] * 3 + [90] * 3, rtol=1e-5)
-    assert np.abs(atoms.get_stress()).max() < 1e-7   # [eV/Å^3]; bulk modulus ~ 0.02 eV/Å^3
+    assert np.abs(atoms.get_stress()).max() < 1e-7  # [eV/Å^3]; bulk modulus ~ 0.02 eV/Å^3
     assert atoms.get_potential_energy() / n == pytest.approx(e0, rel=1e-8)

@@ -1,6 +1,7 @@
 """make_backend(name, **options) and a scene's backend options: options reach
 the engine, unknown ones are refused before work, a scene's preferences apply
 only where the backend takes them, and a resume keeps the run's options."""
+
 import json
 import subprocess
 import sys
@@ -22,9 +23,9 @@ def test_options_reach_the_backend_and_unknown_ones_are_refused():
 
 def test_preferences_apply_only_where_accepted():
     assert make_backend("numba", prefer={"skin": 0.2, "platform": "CPU"}).skin == 0.2
-    r = make_backend("reference", prefer={"skin": 0.2})            # no skin option: ignored
+    r = make_backend("reference", prefer={"skin": 0.2})  # no skin option: ignored
     assert isinstance(r, frame.ReferenceBackend)
-    assert make_backend("numba", prefer={"skin": 0.2}, skin=0.5).skin == 0.5   # explicit wins
+    assert make_backend("numba", prefer={"skin": 0.2}, skin=0.5).skin == 0.5  # explicit wins
 
 
 def test_scene_backend_options_reach_the_engine_and_the_record(tmp_path):
@@ -43,13 +44,15 @@ def test_an_engine_thread_count_does_not_leak_into_the_process():
     """A small engine runs on one thread (automatic choice) but puts numba's thread count
     back after each call: later numba work in the process keeps its threads."""
     import numba
+
     from frame.simulation import engine_info
+
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 numba threads")
     old = numba.get_num_threads()
     try:
         numba.set_num_threads(2)
-        sim = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=20).build()     # 108 particles
+        sim = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=20).build()  # 108 particles
         assert sim.engine.thread_count() == 1 and engine_info(sim.engine)["threads"] == 1
         assert numba.get_num_threads() == 2
         sim.run(30)
@@ -61,19 +64,54 @@ def test_an_engine_thread_count_does_not_leak_into_the_process():
 
 def test_resume_refuses_other_backend_options(tmp_path):
     out = str(tmp_path / "r")
-    cmd = [sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--set", "n_cells=3", "--set", "n_equil=10",
-           "--set", "n_steps=20", "--backend-option", "skin=0.35", "--out", out, "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "frame.cli",
+        "run",
+        "lj.fluid",
+        "--set",
+        "n_cells=3",
+        "--set",
+        "n_equil=10",
+        "--set",
+        "n_steps=20",
+        "--backend-option",
+        "skin=0.35",
+        "--out",
+        out,
+        "--quiet",
+    ]
     assert subprocess.run(cmd, capture_output=True, text=True, timeout=300).returncode == 0
-    r = subprocess.run([sys.executable, "-m", "frame.cli", "run", "lj.fluid", "--resume", out, "--backend-option",
-                        "skin=0.4", "--quiet"], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "frame.cli",
+            "run",
+            "lj.fluid",
+            "--resume",
+            out,
+            "--backend-option",
+            "skin=0.4",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 2 and "backend options" in r.stderr
 
 
 def test_cli_output_into_a_closed_pipe_is_not_an_error():
     """The reader of ``frame show`` goes away before it writes (as ``| head`` does):
     exit 0, no 'error', no word of checkpoints."""
-    p = subprocess.Popen([sys.executable, "-m", "frame.cli", "show", "mdpd.slab"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    p.stdout.close()                       # before the child (still importing) writes a byte
+    p = subprocess.Popen(
+        [sys.executable, "-m", "frame.cli", "show", "mdpd.slab"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    p.stdout.close()  # before the child (still importing) writes a byte
     err = p.stderr.read()
     assert p.wait(timeout=120) == 0 and "error" not in err and "checkpoint" not in err, err

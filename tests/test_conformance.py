@@ -18,6 +18,7 @@ For each (backend, kind), on the kind's example configuration:
   to the uninterrupted run to the bit (velocity Verlet, or the integrator the
   example names as its optional third element).
 """
+
 import json
 import os
 import sys
@@ -38,10 +39,10 @@ DT = {"lj": 0.002, "dpd": 0.005, "openmm": 0.0005, "dem": 0.002}
 
 def _pairs():
     out = []
-    for (backend, kind) in sorted(REG.table("term_impls")):
+    for backend, kind in sorted(REG.table("term_impls")):
         spec = REG.term_spec(kind)
         marks = [] if spec.example is not None else [pytest.mark.skip(reason=f"{kind} declares no example")]
-        if backend not in REG.backends:   # e.g. a plugin's lammps implementations without frame-lammps
+        if backend not in REG.backends:  # e.g. a plugin's lammps implementations without frame-lammps
             marks = [pytest.mark.skip(reason=f"backend {backend!r} is not installed")]
         out.append(pytest.param(backend, kind, id=f"{backend}-{kind}", marks=marks))
     return out
@@ -57,7 +58,7 @@ def _backend(name, **extra):
 def _engine(name, system, term, **extra):
     try:
         return _backend(name, **extra).compile(system, frame.ForceField([term]), frame.VelocityVerlet(dt=1e-4), REG)
-    except frame.UnsupportedError as exc:   # e.g. LAMMPS has no counterpart of the example's settings
+    except frame.UnsupportedError as exc:  # e.g. LAMMPS has no counterpart of the example's settings
         pytest.skip(f"{name} refuses the example: {exc}")
 
 
@@ -120,7 +121,7 @@ def test_virial_is_minus_strain_derivative(backend, kind):
             s2 = s.copy()
             s2.box.lengths[a] *= 1 + sgn * h
             s2.positions[:, a] *= 1 + sgn * h
-            for name in spec.position_arrays:      # e.g. tether points strain with the box
+            for name in spec.position_arrays:  # e.g. tether points strain with the box
                 if name in s2.arrays:
                     s2.arrays[name][:, a] *= 1 + sgn * h
             e.append(float(_engine(backend, s2, t).evaluate(("energy",)).potential_energy))
@@ -137,8 +138,10 @@ def _reference_of(kind):
         return float(st.potential_energy), np.array(st.forces), "reference backend"
     path = os.path.join(DATA, f"{kind}.json")
     if not os.path.exists(path):
-        pytest.fail(f"no reference for {kind}: no reference-backend implementation and no {path} "
-                    f"(python tests/test_conformance.py --regenerate)")
+        pytest.fail(
+            f"no reference for {kind}: no reference-backend implementation and no {path} "
+            f"(python tests/test_conformance.py --regenerate)"
+        )
     with open(path) as fh:
         d = json.load(fh)
     return float(d["energy"]), np.array(d["forces"]), f"stored file ({d['backend']})"
@@ -165,9 +168,9 @@ def test_thread_count_independent(backend, kind):
     extra = {"platform": "CPU"} if "platform" in backend_options(cls) else {}
     f1 = _engine(backend, s, t, threads=1, **extra).evaluate(("energy", "forces"))
     f2 = _engine(backend, s, t, threads=2, **extra).evaluate(("energy", "forces"))
-    if backend == "numba":   # race-free kernels, the same summation order for any thread count
+    if backend == "numba":  # race-free kernels, the same summation order for any thread count
         assert np.array_equal(f1.forces, f2.forces) and f1.potential_energy == f2.potential_energy
-    else:   # e.g. OpenMM CPU, mixed precision: the summation order moves forces at single-precision level
+    else:  # e.g. OpenMM CPU, mixed precision: the summation order moves forces at single-precision level
         scale = float(np.abs(f1.forces).max())
         np.testing.assert_allclose(f1.forces, f2.forces, rtol=0, atol=1e-5 * scale)
 
@@ -193,14 +196,15 @@ def test_restart_continues_exactly(backend, kind, tmp_path):
     assert c.step == 10
     c.run(10)
     xa, xc = a.to_system(), c.to_system()
-    assert np.array_equal(xa.positions, xc.positions) and np.array_equal(xa.velocities, xc.velocities), \
+    assert np.array_equal(xa.positions, xc.positions) and np.array_equal(xa.velocities, xc.velocities), (
         f"{backend}-{kind}: restart differs by {np.abs(xa.positions - xc.positions).max():.3g}"
+    )
 
 
 # ------------------------------------------------------------------ integrators
 def _integrator_pairs():
     out = []
-    for (backend, name) in sorted(REG.table("integrator_impls")):
+    for backend, name in sorted(REG.table("integrator_impls")):
         cls = REG.integrator(name)
         marks = [] if cls.example() is not None else [pytest.mark.skip(reason=f"{name} declares no example")]
         if backend not in REG.backends:
@@ -235,8 +239,9 @@ def test_integrator_restart_continues_exactly(backend, name, tmp_path):
     c = _integrator_sim(backend, name, checkpoint=ck, restart=True)
     if not exact:
         xb, xc = b.to_system(), c.to_system()
-        assert c.step == 15 and np.array_equal(xb.positions, xc.positions) and \
-            np.array_equal(xb.velocities, xc.velocities)
+        assert (
+            c.step == 15 and np.array_equal(xb.positions, xc.positions) and np.array_equal(xb.velocities, xc.velocities)
+        )
         c.run(15)
         assert c.step == 30 and np.isfinite(c.to_system().velocities).all()
         return
@@ -261,8 +266,11 @@ def test_integrator_thread_count_independent(backend, name):
 def test_integrator_matches_reference_backend(backend, name):
     impls = REG.table("integrator_impls")
     s, ff, _ = REG.integrator(name).example()
-    if backend == "reference" or ("reference", name) not in impls or any(
-            ("reference", t.kind) not in REG.table("term_impls") for t in ff):
+    if (
+        backend == "reference"
+        or ("reference", name) not in impls
+        or any(("reference", t.kind) not in REG.table("term_impls") for t in ff)
+    ):
         pytest.skip("no reference-backend counterpart of this integrator and force field")
     impl = REG.integrator_impl(backend, name)
     integ = REG.integrator(name).example()[2]
@@ -288,8 +296,16 @@ def regenerate():
         s, t = spec.example()
         st = _engine(backends[0], s, t).evaluate(("energy", "forces"))
         with open(os.path.join(DATA, f"{kind}.json"), "w") as fh:
-            json.dump({"kind": kind, "backend": backends[0], "energy": float(st.potential_energy),
-                       "forces": np.asarray(st.forces).tolist(), "frame": frame.__version__}, fh)
+            json.dump(
+                {
+                    "kind": kind,
+                    "backend": backends[0],
+                    "energy": float(st.potential_energy),
+                    "forces": np.asarray(st.forces).tolist(),
+                    "frame": frame.__version__,
+                },
+                fh,
+            )
         print("wrote", kind, "from", backends[0])
 
 

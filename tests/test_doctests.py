@@ -1,11 +1,21 @@
 """The runnable examples in the core's docstrings run and print what they say."""
+
 import doctest
 import importlib
 
 import pytest
 
-MODULES = ["frame", "frame.scene", "frame.simulation", "frame.runctl", "frame.testing", "frame.terms",
-           "frame.observables", "frame.continuum.meniscus", "frame.continuum.imbibition"]
+MODULES = [
+    "frame",
+    "frame.scene",
+    "frame.simulation",
+    "frame.runctl",
+    "frame.testing",
+    "frame.terms",
+    "frame.observables",
+    "frame.continuum.meniscus",
+    "frame.continuum.imbibition",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -1,8 +1,8 @@
 """Bad input fails before work; blow-ups name step and quantity and keep the
 last good frame; H5MD files stay readable when a run is killed; restarts
 are exact."""
+
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -31,34 +31,48 @@ def test_bad_scene_parameter_suggests():
 def test_bad_system_input(lj_ff):
     box = frame.Box([10, 10, 10])
     with pytest.raises(frame.ValidationError, match="masses must be finite and > 0"):
-        frame.Simulation(frame.System([[0, 0, 0], [2, 0, 0]], box, masses=[1.0, 0.0]), lj_ff,
-                         frame.VelocityVerlet(dt=0.01))
+        frame.Simulation(
+            frame.System([[0, 0, 0], [2, 0, 0]], box, masses=[1.0, 0.0]), lj_ff, frame.VelocityVerlet(dt=0.01)
+        )
     with pytest.raises(frame.ValidationError, match="NaN"):
         frame.Simulation(frame.System([[0, 0, 0], [np.nan, 0, 0]], box), lj_ff, frame.VelocityVerlet(dt=0.01))
     with pytest.raises(frame.ValidationError, match="larger than half the periodic box"):
-        frame.Simulation(frame.System([[0, 0, 0], [2, 0, 0]], frame.Box([4.0, 10, 10])), lj_ff,
-                         frame.VelocityVerlet(dt=0.01))
+        frame.Simulation(
+            frame.System([[0, 0, 0], [2, 0, 0]], frame.Box([4.0, 10, 10])), lj_ff, frame.VelocityVerlet(dt=0.01)
+        )
     with pytest.raises(frame.ValidationError, match="larger than half the periodic box"):
-        frame.OpenMMBackend(platform="Reference").compile(frame.System([[0, 0, 0], [2, 0, 0]], frame.Box([4.0, 10, 10])),
-                                                          lj_ff, frame.VelocityVerlet(dt=0.01))
+        frame.OpenMMBackend(platform="Reference").compile(
+            frame.System([[0, 0, 0], [2, 0, 0]], frame.Box([4.0, 10, 10])), lj_ff, frame.VelocityVerlet(dt=0.01)
+        )
     with pytest.raises(frame.ValidationError, match="box lengths"):
         frame.Box([1.0, -1.0, 1.0])
     with pytest.raises(frame.ValidationError, match="unknown parameter 'epsilonn'"):
-        frame.Simulation(frame.System([[0, 0, 0], [2, 0, 0]], box),
-                         frame.ForceField([frame.Term("lj_cut_shift", pairs={("A", "A"): {"epsilonn": 1, "sigma": 1}})]),
-                         frame.VelocityVerlet(dt=0.01))
+        frame.Simulation(
+            frame.System([[0, 0, 0], [2, 0, 0]], box),
+            frame.ForceField([frame.Term("lj_cut_shift", pairs={("A", "A"): {"epsilonn": 1, "sigma": 1}})]),
+            frame.VelocityVerlet(dt=0.01),
+        )
     with pytest.raises(frame.ValidationError, match=r"no parameters for type pair \(A, B\)"):
-        frame.Simulation(frame.System([[0, 0, 0], [2, 0, 0]], box, types=[0, 1]),
-                         frame.ForceField([frame.Term("lj_cut_shift", pairs={("A", "A"): {"epsilon": 1, "sigma": 1}})]),
-                         frame.VelocityVerlet(dt=0.01))
+        frame.Simulation(
+            frame.System([[0, 0, 0], [2, 0, 0]], box, types=[0, 1]),
+            frame.ForceField([frame.Term("lj_cut_shift", pairs={("A", "A"): {"epsilon": 1, "sigma": 1}})]),
+            frame.VelocityVerlet(dt=0.01),
+        )
 
 
 def test_blowup_names_step_and_keeps_last_good_frame(tmp_path, lj_ff):
     # two particles far inside the repulsive core: the first step launches them
     box = frame.Box([10, 10, 10])
     s = frame.System([[5, 5, 5], [5.3, 5, 5], [1, 1, 1]], box)
-    sim = frame.Simulation(s, lj_ff, frame.VelocityVerlet(dt=0.01), trajectory=str(tmp_path / "t.h5"),
-                           trajectory_every=1, checkpoint=str(tmp_path / "ckpt.h5"), checkpoint_every=1000)
+    sim = frame.Simulation(
+        s,
+        lj_ff,
+        frame.VelocityVerlet(dt=0.01),
+        trajectory=str(tmp_path / "t.h5"),
+        trajectory_every=1,
+        checkpoint=str(tmp_path / "ckpt.h5"),
+        checkpoint_every=1000,
+    )
     sim.engine.check_every = 1
     with pytest.raises(frame.SimulationError) as exc:
         sim.run(100)
@@ -73,11 +87,13 @@ def test_blowup_names_step_and_keeps_last_good_frame(tmp_path, lj_ff):
 
 def test_killed_run_leaves_readable_h5md(tmp_path):
     script = tmp_path / "run.py"
-    script.write_text(textwrap.dedent(f"""
+    script.write_text(
+        textwrap.dedent(f"""
         import frame
         sc = frame.scene("lj.fluid", n_cells=4, n_equil=0, n_steps=10**7, frame_every=5, sample_every=5)
-        sc.run(out={str(tmp_path / 'out')!r}, progress=False)
-    """))
+        sc.run(out={str(tmp_path / "out")!r}, progress=False)
+    """)
+    )
     p = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     path = tmp_path / "out" / "trajectory.h5"
     t0 = time.time()
@@ -103,16 +119,31 @@ def test_killed_run_leaves_readable_h5md(tmp_path):
 @pytest.mark.parametrize("backend", ["numba", "reference"])
 def test_restart_is_exact(tmp_path, small_liquid, lj_ff, backend):
     def make(out, restart=False):
-        return frame.Simulation(small_liquid, lj_ff, frame.Langevin(dt=0.005, kT=0.8, gamma=1.0, seed=5),
-                                backend=backend, observables=[frame.Thermo(every=10)],
-                                trajectory=str(out / "t.h5"), trajectory_every=20,
-                                checkpoint=str(out / "c.h5"), checkpoint_every=100, restart=restart)
-    a = tmp_path / "a"; b = tmp_path / "b"
-    sa = make(a); sa.run(300); sa.close()
-    sb = make(b); sb.run(240); sb.close()   # last checkpoint at 200; 240 is 'lost'
+        return frame.Simulation(
+            small_liquid,
+            lj_ff,
+            frame.Langevin(dt=0.005, kT=0.8, gamma=1.0, seed=5),
+            backend=backend,
+            observables=[frame.Thermo(every=10)],
+            trajectory=str(out / "t.h5"),
+            trajectory_every=20,
+            checkpoint=str(out / "c.h5"),
+            checkpoint_every=100,
+            restart=restart,
+        )
+
+    a = tmp_path / "a"
+    b = tmp_path / "b"
+    sa = make(a)
+    sa.run(300)
+    sa.close()
+    sb = make(b)
+    sb.run(240)
+    sb.close()  # last checkpoint at 200; 240 is 'lost'
     sc = make(b, restart=True)
     assert sc.step == 200
-    sc.run(100); sc.close()
+    sc.run(100)
+    sc.close()
     xa, xb = sa.to_system(), sc.to_system()
     np.testing.assert_array_equal(xa.positions, xb.positions)
     np.testing.assert_array_equal(xa.velocities, xb.velocities)
@@ -120,24 +151,35 @@ def test_restart_is_exact(tmp_path, small_liquid, lj_ff, backend):
     with h5py.File(a / "t.h5") as fa, h5py.File(b / "t.h5") as fb:
         np.testing.assert_array_equal(fa["particles/all/position/step"][()], fb["particles/all/position/step"][()])
         np.testing.assert_array_equal(fa["particles/all/position/value"][()], fb["particles/all/position/value"][()])
-        np.testing.assert_array_equal(fa["observables/thermo/total_energy/value"][()],
-                                      fb["observables/thermo/total_energy/value"][()])
+        np.testing.assert_array_equal(
+            fa["observables/thermo/total_energy/value"][()], fb["observables/thermo/total_energy/value"][()]
+        )
 
 
 def test_openmm_restart_continues_same_trajectory(tmp_path, small_liquid, lj_ff):
     def make(restart=False):
-        return frame.Simulation(small_liquid, lj_ff, frame.VelocityVerlet(dt=0.005),
-                                backend=frame.OpenMMBackend(platform="Reference"),
-                                checkpoint=str(tmp_path / "c.h5"), checkpoint_every=50, restart=restart)
-    sa = make(); sa.run(100)
+        return frame.Simulation(
+            small_liquid,
+            lj_ff,
+            frame.VelocityVerlet(dt=0.005),
+            backend=frame.OpenMMBackend(platform="Reference"),
+            checkpoint=str(tmp_path / "c.h5"),
+            checkpoint_every=50,
+            restart=restart,
+        )
+
+    sa = make()
+    sa.run(100)
     sb = make(restart=True)  # checkpoint of step 100
-    sa.run(50); sb.run(50)
+    sa.run(50)
+    sb.run(50)
     np.testing.assert_array_equal(sa.to_system().positions, sb.to_system().positions)
 
 
 def test_scene_run_writes_h5md_summary_and_plot(tmp_path):
     res = frame.scene("lj.fluid", n_cells=3, n_equil=100, n_steps=200, sample_every=10, frame_every=50).run(
-        out=str(tmp_path), progress=False)
+        out=str(tmp_path), progress=False
+    )
     doc = json.loads((tmp_path / "summary.json").read_text())
     for k in ("temperature", "pressure", "potential_energy", "energy_drift"):
         assert set(doc["results"][k]) >= {"value", "error", "unit"}

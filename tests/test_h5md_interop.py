@@ -10,6 +10,7 @@ MDAnalysis (nm -> Angstrom). The particle group is ``all``, not MDAnalysis'
 default ``trajectory``, and the files end in ``.h5``: MDAnalysis gets
 ``format="H5MD"``, ``topology_format="MINIMAL"`` and ``n_atoms``.
 """
+
 from __future__ import annotations
 
 import glob
@@ -72,7 +73,7 @@ def check_trajectory(path, length_factor=1.0, convert_units=False):
         np.testing.assert_array_equal(ts.dimensions[3:], [90.0, 90.0, 90.0])
         assert ts.data["step"] == steps[i]
         assert ts.time == pytest.approx(times[i])
-        for key, val in obs.items():   # MDAnalysis maps observable row i to frame i
+        for key, val in obs.items():  # MDAnalysis maps observable row i to frame i
             if i < len(val):
                 np.testing.assert_array_equal(ts.data[key], val[i])
     return pos, steps, L
@@ -102,15 +103,16 @@ def test_lj_fluid_trajectory_reads_in_mdanalysis_and_pyh5md(tmp_path, recorded):
     with h5py.File(path, "r") as f:
         assert f["h5md/modules/units"].attrs["system"] == "lj"
         assert f["observables/thermo/temperature/time"].attrs["unit"] == "tau"
-        assert "unit" not in f["particles/all/position/value"].attrs   # reduced: no unit MDAnalysis could misread
-    with pytest.raises(ValueError, match="readable units"):   # MDAnalysis asks for convert_units=False here
+        assert "unit" not in f["particles/all/position/value"].attrs  # reduced: no unit MDAnalysis could misread
+    with pytest.raises(ValueError, match="readable units"):  # MDAnalysis asks for convert_units=False here
         universe(path, convert_units=True)
 
 
 def test_mdpd_bulk_trajectory_reads_in_mdanalysis_and_pyh5md(tmp_path, recorded):
     pytest.importorskip("frame_mdpd")
-    frame.scene("mdpd.bulk", L=3.0, scan="", n_warm=10, n_equil=20, n_steps=60, sample_every=10,
-                frame_every=20).run(out=str(tmp_path), progress=False)
+    frame.scene("mdpd.bulk", L=3.0, scan="", n_warm=10, n_equil=20, n_steps=60, sample_every=10, frame_every=20).run(
+        out=str(tmp_path), progress=False
+    )
     path = tmp_path / "trajectory.h5"
     pos, steps, L = check_trajectory(path)
     np.testing.assert_array_equal(L, np.full(L.shape, 3.0))
@@ -119,16 +121,23 @@ def test_mdpd_bulk_trajectory_reads_in_mdanalysis_and_pyh5md(tmp_path, recorded)
 
 def test_dem_pressing_trajectory_reads_in_mdanalysis_and_pyh5md(tmp_path, recorded):
     pytest.importorskip("frame_dem")
-    frame.scene("dem.pressing", n_particles=60, n_contact=100, max_time=40.0, sample_every=100, frame_every=500,
-                punch_speed=0.02).run(out=str(tmp_path), progress=False)
+    frame.scene(
+        "dem.pressing",
+        n_particles=60,
+        n_contact=100,
+        max_time=40.0,
+        sample_every=100,
+        frame_every=500,
+        punch_speed=0.02,
+    ).run(out=str(tmp_path), progress=False)
     path = tmp_path / "trajectory.h5"
     pos, steps, L = check_trajectory(path)
     with h5py.File(path, "r") as f:
         assert [b.decode() for b in f["particles/all/box"].attrs["boundary"]] == ["none"] * 3
     check_observable(path, recorded, "dem_pressing", "z_punch")
     z = [x for x in recorded if x.name == "dem_pressing"][-1].array("z_punch")
-    assert z[-1] < z[0]                        # the punch moved: the series is not a constant
-    assert pos[:, :, 2].max() <= z[0] + 1.0     # particles inside the die (centres below the first punch + R)
+    assert z[-1] < z[0]  # the punch moved: the series is not a constant
+    assert pos[:, :, 2].max() <= z[0] + 1.0  # particles inside the die (centres below the first punch + R)
 
 
 def test_atomistic_trajectory_reads_in_mdanalysis(tmp_path, recorded):
@@ -136,23 +145,43 @@ def test_atomistic_trajectory_reads_in_mdanalysis(tmp_path, recorded):
     cls = type(frame.scene("atomistic.propane.slab"))
     if "frame_every" not in {p.name for p in cls.parameters}:
         pytest.skip("atomistic scenes write no H5MD trajectory yet (no frame_every parameter)")
-    frame.scene("atomistic.propane.slab", n_molecules=120, lateral=2.2, n_equil=40, n_steps=80, sample_every=20,
-                virial_every=5, test_area_every=5, frame_every=20).run(out=str(tmp_path), progress=False)
-    files = [p for p in glob.glob(os.path.join(tmp_path, "**", "*.h5"), recursive=True)
-             if "particles" in h5py.File(p, "r")]
+    frame.scene(
+        "atomistic.propane.slab",
+        n_molecules=120,
+        lateral=2.2,
+        n_equil=40,
+        n_steps=80,
+        sample_every=20,
+        virial_every=5,
+        test_area_every=5,
+        frame_every=20,
+    ).run(out=str(tmp_path), progress=False)
+    files = [
+        p for p in glob.glob(os.path.join(tmp_path, "**", "*.h5"), recursive=True) if "particles" in h5py.File(p, "r")
+    ]
     assert files, "no H5MD trajectory written"
-    check_trajectory(files[0], length_factor=10.0, convert_units=True)   # nm -> Angstrom
+    check_trajectory(files[0], length_factor=10.0, convert_units=True)  # nm -> Angstrom
 
 
 def test_si_units_are_converted_by_mdanalysis(tmp_path, recorded):
     """openmm units (nm, ps): units on value and time, converted by MDAnalysis."""
     pos, L = frame.fcc_lattice(3, 0.8442)
     sigma = 0.34
-    s = frame.System(pos * sigma, frame.Box(L * sigma), units="openmm", masses=np.full(len(pos), 39.95),
-                     velocities=frame.maxwell_boltzmann(np.full(len(pos), 39.95), 1.0, 3))
-    sim = frame.Simulation(s, frame.ForceField([frame.lj_term(epsilon=1.0, sigma=sigma, r_cut=2.5 * sigma)]),
-                           frame.VelocityVerlet(dt=0.002), observables=[frame.Thermo(every=5, pressure=True)],
-                           trajectory=str(tmp_path / "t.h5"), trajectory_every=5)
+    s = frame.System(
+        pos * sigma,
+        frame.Box(L * sigma),
+        units="openmm",
+        masses=np.full(len(pos), 39.95),
+        velocities=frame.maxwell_boltzmann(np.full(len(pos), 39.95), 1.0, 3),
+    )
+    sim = frame.Simulation(
+        s,
+        frame.ForceField([frame.lj_term(epsilon=1.0, sigma=sigma, r_cut=2.5 * sigma)]),
+        frame.VelocityVerlet(dt=0.002),
+        observables=[frame.Thermo(every=5, pressure=True)],
+        trajectory=str(tmp_path / "t.h5"),
+        trajectory_every=5,
+    )
     sim.run(20)
     sim.close()
     path = tmp_path / "t.h5"
@@ -195,12 +224,24 @@ def test_changing_box_is_a_time_series(tmp_path):
 
 def test_restart_appends_box_edges_in_step_with_positions(tmp_path, small_liquid, lj_ff):
     def make(restart=False):
-        return frame.Simulation(small_liquid, lj_ff, frame.VelocityVerlet(dt=0.005),
-                                observables=[frame.Thermo(every=10)], trajectory=str(tmp_path / "t.h5"),
-                                trajectory_every=20, checkpoint=str(tmp_path / "c.h5"), checkpoint_every=100,
-                                restart=restart)
-    a = make(); a.run(140); a.close()          # checkpoint at 100; frames 120, 140 are dropped on restart
-    b = make(restart=True); b.run(60); b.close()
+        return frame.Simulation(
+            small_liquid,
+            lj_ff,
+            frame.VelocityVerlet(dt=0.005),
+            observables=[frame.Thermo(every=10)],
+            trajectory=str(tmp_path / "t.h5"),
+            trajectory_every=20,
+            checkpoint=str(tmp_path / "c.h5"),
+            checkpoint_every=100,
+            restart=restart,
+        )
+
+    a = make()
+    a.run(140)
+    a.close()  # checkpoint at 100; frames 120, 140 are dropped on restart
+    b = make(restart=True)
+    b.run(60)
+    b.close()
     with h5py.File(tmp_path / "t.h5", "r") as f:
         steps = f["particles/all/position/step"][()]
         np.testing.assert_array_equal(steps, np.arange(0, 161, 20))
@@ -231,9 +272,18 @@ def test_append_upgrades_a_file_with_fixed_box_edges(tmp_path):
     check_trajectory(path)
 
 
-@pytest.mark.parametrize("unit,expected", [("kJ/(mol nm^3)", "kJ mol-1 nm-3"), ("nm/ps", "nm ps-1"),
-                                           ("k_BT/r_c^3", "k_BT r_c-3"), ("epsilon/k_B", "epsilon k_B-1"),
-                                           ("kg/m^3", "kg m-3"), ("(nm/ps)^2", "nm2 ps-2"), ("", ""),
-                                           ("sqrt(m sigma_N R)", "sqrt(m sigma_N R)")])
+@pytest.mark.parametrize(
+    "unit,expected",
+    [
+        ("kJ/(mol nm^3)", "kJ mol-1 nm-3"),
+        ("nm/ps", "nm ps-1"),
+        ("k_BT/r_c^3", "k_BT r_c-3"),
+        ("epsilon/k_B", "epsilon k_B-1"),
+        ("kg/m^3", "kg m-3"),
+        ("(nm/ps)^2", "nm2 ps-2"),
+        ("", ""),
+        ("sqrt(m sigma_N R)", "sqrt(m sigma_N R)"),
+    ],
+)
 def test_unit_strings_use_the_h5md_notation(unit, expected):
     assert h5md_unit(unit) == expected

@@ -1,6 +1,7 @@
 """Velocity Verlet and Langevin: conservation laws, drift bounds and their
 growth with dt, thermostat on a group only, fixed groups, thread and
 backend independence."""
+
 import numpy as np
 import pytest
 
@@ -24,7 +25,8 @@ def _nve(system, ff, dt, t_total, every_t=0.05, backend="numba"):
     th = frame.Thermo(every=max(1, int(round(every_t / dt))))
     mo = frame.Momentum(every=max(1, int(round(every_t / dt))))
     frame.Simulation(system, ff, frame.VelocityVerlet(dt=dt), observables=[th, mo], backend=backend).run(
-        int(round(t_total / dt)))
+        int(round(t_total / dt))
+    )
     return th, mo
 
 
@@ -45,8 +47,9 @@ def test_nve_drift_bound_and_dt_scaling(liquid256):
 
 def test_too_large_time_step_fails_loudly(liquid256):
     s, ff = liquid256
-    sim = frame.Simulation(s, ff, frame.VelocityVerlet(dt=0.05), energy_drift_limit=0.5,
-                           observables=[frame.Thermo(every=5)])
+    sim = frame.Simulation(
+        s, ff, frame.VelocityVerlet(dt=0.05), energy_drift_limit=0.5, observables=[frame.Thermo(every=5)]
+    )
     with pytest.raises(frame.SimulationError) as exc:
         sim.run(2000)
     assert exc.value.step is not None and exc.value.step <= 2000
@@ -58,8 +61,12 @@ def test_thread_count_independence(liquid256):
     s, ff = liquid256
     out = []
     for threads in (1, 2):
-        sim = frame.Simulation(s, ff, frame.Langevin(dt=0.005, kT=0.72, gamma=0.5, group="all", seed=9),
-                               backend=frame.NumbaBackend(threads=threads))
+        sim = frame.Simulation(
+            s,
+            ff,
+            frame.Langevin(dt=0.005, kT=0.72, gamma=0.5, group="all", seed=9),
+            backend=frame.NumbaBackend(threads=threads),
+        )
         sim.run(300)
         out.append(sim.to_system())
     np.testing.assert_array_equal(out[0].positions, out[1].positions)
@@ -69,7 +76,8 @@ def test_thread_count_independence(liquid256):
 def test_numba_and_reference_langevin_trajectories_agree(small_liquid, lj_ff):
     """Same keyed noise stream: the two backends follow one trajectory (short run, round-off only)."""
     g = {"hot": np.arange(0, 108, 2)}
-    s = small_liquid.copy(); s.groups = g
+    s = small_liquid.copy()
+    s.groups = g
     res = []
     for b in ("numba", "reference"):
         sim = frame.Simulation(s, lj_ff, frame.Langevin(dt=0.004, kT=1.0, gamma=2.0, group="hot", seed=4), backend=b)
@@ -87,34 +95,65 @@ def test_langevin_group_only_and_fixed_group(backend):
     n = len(pos)
     rng = np.random.default_rng(0)
     v = rng.normal(scale=np.sqrt(0.3), size=(n, 3))
-    half = np.zeros(n, int); half[n // 2:] = 1
-    s = frame.System(pos, frame.Box(L), velocities=v, types=half, type_names=["hot", "nve"],
-                     groups={"hot": np.flatnonzero(half == 0), "nve": np.flatnonzero(half == 1),
-                             "fixed": np.flatnonzero(half == 1)[:8]})
-    ff = frame.ForceField([frame.Term("lj_cut_shift", params={"r_cut": 2.0},
-                                      pairs={("hot", "hot"): {"epsilon": 1.0, "sigma": 1.0},
-                                             ("nve", "nve"): {"epsilon": 1.0, "sigma": 1.0},
-                                             ("hot", "nve"): {"epsilon": 0.0, "sigma": 1.0}})])
+    half = np.zeros(n, int)
+    half[n // 2 :] = 1
+    s = frame.System(
+        pos,
+        frame.Box(L),
+        velocities=v,
+        types=half,
+        type_names=["hot", "nve"],
+        groups={
+            "hot": np.flatnonzero(half == 0),
+            "nve": np.flatnonzero(half == 1),
+            "fixed": np.flatnonzero(half == 1)[:8],
+        },
+    )
+    ff = frame.ForceField(
+        [
+            frame.Term(
+                "lj_cut_shift",
+                params={"r_cut": 2.0},
+                pairs={
+                    ("hot", "hot"): {"epsilon": 1.0, "sigma": 1.0},
+                    ("nve", "nve"): {"epsilon": 1.0, "sigma": 1.0},
+                    ("hot", "nve"): {"epsilon": 0.0, "sigma": 1.0},
+                },
+            )
+        ]
+    )
     kT = 1.2
     eng = (frame.OpenMMBackend(platform="CPU") if backend == "openmm" else frame.NumbaBackend()).compile(
-        s, ff, frame.Langevin(dt=0.004, kT=kT, gamma=5.0, group="hot", seed=11, fixed="fixed"))
+        s, ff, frame.Langevin(dt=0.004, kT=kT, gamma=5.0, group="hot", seed=11, fixed="fixed")
+    )
     x_fixed = eng.fetch({"positions"}).positions[s.groups["fixed"]].copy()
     nve = s.groups["nve"]
 
     # energy of the nve half: total LJ energy minus the hot half's, via a separate engine
-    ff_half = frame.ForceField([frame.Term("lj_cut_shift", params={"r_cut": 2.0},
-                                           pairs={("hot", "hot"): {"epsilon": 0.0, "sigma": 1.0},
-                                                  ("nve", "nve"): {"epsilon": 1.0, "sigma": 1.0},
-                                                  ("hot", "nve"): {"epsilon": 0.0, "sigma": 1.0}})])
+    ff_half = frame.ForceField(
+        [
+            frame.Term(
+                "lj_cut_shift",
+                params={"r_cut": 2.0},
+                pairs={
+                    ("hot", "hot"): {"epsilon": 0.0, "sigma": 1.0},
+                    ("nve", "nve"): {"epsilon": 1.0, "sigma": 1.0},
+                    ("hot", "nve"): {"epsilon": 0.0, "sigma": 1.0},
+                },
+            )
+        ]
+    )
 
     def e_nve(eng):
         st = eng.fetch({"positions", "velocities"})
-        s2 = s.copy(); s2.positions = np.array(st.positions)
+        s2 = s.copy()
+        s2.positions = np.array(st.positions)
         u = frame.NumbaBackend().compile(s2, ff_half, frame.VelocityVerlet(dt=1)).evaluate().potential_energy
         return u + 0.5 * (st.velocities[nve] ** 2).sum()
+
     e0 = e_nve(eng)
     temps = []
-    for k in range(24):
+    for _k in range(24):
         eng.advance(80)
         st = eng.fetch({"velocities", "positions"})
         temps.append((st.velocities[s.groups["hot"]] ** 2).mean())

@@ -1,5 +1,6 @@
 """frame's cut-and-shift LJ against LAMMPS ``lj/cut`` + ``pair_modify shift yes``
 on the same configuration (optional extra: lammps + mpich)."""
+
 import json
 import subprocess
 import sys
@@ -58,14 +59,27 @@ def test_lj_energy_forces_virial_equal_lammps(tmp_path):
     types = rng.integers(0, 2, len(pos))
     (tmp_path / "in.json").write_text(json.dumps({"positions": pos.tolist(), "L": L.tolist(), "types": types.tolist()}))
     (tmp_path / "run.py").write_text(SCRIPT)
-    subprocess.run([sys.executable, str(tmp_path / "run.py"), str(tmp_path / "in.json"), str(tmp_path / "out.json")],
-                   env=lammps_env(), check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [sys.executable, str(tmp_path / "run.py"), str(tmp_path / "in.json"), str(tmp_path / "out.json")],
+        env=lammps_env(),
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     ref = json.loads((tmp_path / "out.json").read_text())
     s = frame.System(pos, frame.Box(L), types=types, type_names=["A", "B"])
-    ff = frame.ForceField([frame.Term("lj_cut_shift", pairs={
-        ("A", "A"): {"epsilon": 1.0, "sigma": 1.0, "r_cut": 2.5},
-        ("B", "B"): {"epsilon": 0.5, "sigma": 1.2, "r_cut": 2.2},
-        ("A", "B"): {"epsilon": 0.8, "sigma": 1.1, "r_cut": 2.0}})])
+    ff = frame.ForceField(
+        [
+            frame.Term(
+                "lj_cut_shift",
+                pairs={
+                    ("A", "A"): {"epsilon": 1.0, "sigma": 1.0, "r_cut": 2.5},
+                    ("B", "B"): {"epsilon": 0.5, "sigma": 1.2, "r_cut": 2.2},
+                    ("A", "B"): {"epsilon": 0.8, "sigma": 1.1, "r_cut": 2.0},
+                },
+            )
+        ]
+    )
     st = frame.NumbaBackend().compile(s, ff, frame.VelocityVerlet(dt=0.001)).evaluate()
     assert st.potential_energy == pytest.approx(ref["pe"], rel=1e-10)
     np.testing.assert_allclose(st.forces, np.array(ref["forces"]), rtol=0, atol=1e-9 * np.abs(st.forces).max())

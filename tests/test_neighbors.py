@@ -1,6 +1,8 @@
 """Verlet/cell lists equal brute force (property-based) and rebuild on skin/2."""
+
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import frame
 from frame.backends.neighbors import brute_force_pairs, build_verlet_list
@@ -9,15 +11,21 @@ from frame.backends.neighbors import brute_force_pairs, build_verlet_list
 def _pairs(start, nbrs):
     out = set()
     for i in range(len(start) - 1):
-        for j in nbrs[start[i]:start[i + 1]]:
+        for j in nbrs[start[i] : start[i + 1]]:
             out.add((min(i, int(j)), max(i, int(j))))
     return out
 
 
 @settings(max_examples=40, deadline=None)
-@given(n=st.integers(2, 150), seed=st.integers(0, 10_000),
-       periodic=st.tuples(st.booleans(), st.booleans(), st.booleans()),
-       lx=st.floats(3.0, 12.0), ly=st.floats(3.0, 12.0), lz=st.floats(3.0, 12.0), r=st.floats(0.3, 1.5))
+@given(
+    n=st.integers(2, 150),
+    seed=st.integers(0, 10_000),
+    periodic=st.tuples(st.booleans(), st.booleans(), st.booleans()),
+    lx=st.floats(3.0, 12.0),
+    ly=st.floats(3.0, 12.0),
+    lz=st.floats(3.0, 12.0),
+    r=st.floats(0.3, 1.5),
+)
 def test_verlet_list_equals_brute_force(n, seed, periodic, lx, ly, lz, r):
     rng = np.random.default_rng(seed)
     L = np.array([lx, ly, lz])
@@ -55,14 +63,19 @@ def test_rebuild_happens_only_after_half_skin(small_liquid, lj_ff):
 
 
 @settings(max_examples=80, deadline=None)
-@given(nx=st.integers(1, 40), ny=st.integers(1, 10), nz=st.integers(1, 10),
-       periodic=st.tuples(st.booleans(), st.booleans(), st.booleans()))
+@given(
+    nx=st.integers(1, 40),
+    ny=st.integers(1, 10),
+    nz=st.integers(1, 10),
+    periodic=st.tuples(st.booleans(), st.booleans(), st.booleans()),
+)
 def test_colour_classes_have_disjoint_neighbourhoods(nx, ny, nz, periodic):
     """Units of one class never write the same cell (a cell's rows write their own
     cell and the half-stencil partner cells, cyclic on periodic axes), so
     Newton's-third-law writes of one class cannot race; every cell is in
     exactly one unit; few classes when the grid allows."""
     from frame.backends.neighbors import MIN_UNITS, colour_classes
+
     n = np.array([nx, ny, nz])
     per = np.array(periodic)
     for a in range(3):  # the cell grid collapses periodic axes with < 3 cells to one cell
@@ -86,10 +99,11 @@ def test_colour_classes_have_disjoint_neighbourhoods(nx, ny, nz, periodic):
                 continue
             out.add(int(np.ravel_multi_index(tuple(y % n), n)))
         return out
+
     for k in range(len(cstart) - 1):
         seen = {}
         for u in range(cstart[k], cstart[k + 1]):
-            for c in cells[ustart[u]:ustart[u + 1]]:
+            for c in cells[ustart[u] : ustart[u + 1]]:
                 for w in footprint(int(c)):
                     assert seen.setdefault(w, u) == u, f"class {k}: units {seen[w]} and {u} both write cell {w}"
     if max(n) >= 3 * MIN_UNITS:  # one axis long enough: one coloured axis or x blocks, few classes

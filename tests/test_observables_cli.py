@@ -1,4 +1,5 @@
 """Observables (block averaging, g(r), triggers, the fetch-once run loop) and the CLI."""
+
 import json
 
 import numpy as np
@@ -11,12 +12,13 @@ from frame.cli import main
 def test_block_average_error_matches_ar1_theory():
     """AR(1) x_t = a x_{t-1} + e_t: the standard error of the mean is
     sigma_x sqrt((1+a)/(1-a) / n). Check the estimate over many series."""
-    a, n = 0.9, 2 ** 14
+    a, n = 0.9, 2**14
     rng = np.random.default_rng(0)
     ratios, cover = [], 0
-    for k in range(40):
+    for _k in range(40):
         e = rng.normal(size=n)
-        x = np.empty(n); x[0] = e[0] / np.sqrt(1 - a * a)
+        x = np.empty(n)
+        x[0] = e[0] / np.sqrt(1 - a * a)
         for t in range(1, n):
             x[t] = a * x[t - 1] + e[t]
         m, err = frame.block_average(x)
@@ -35,6 +37,7 @@ def test_rdf_of_ideal_gas_is_one():
 
     class Sim:
         system = s
+
     rdf.setup(Sim)
     st = frame.State(step=0, time=0.0, box=s.box, masses=s.masses, types=s.types, positions=s.positions)
     rdf.record(st)
@@ -60,8 +63,10 @@ def test_run_loop_fetches_union_once_per_step(small_liquid, lj_ff):
         def sample(self, st):
             calls.append((st.step, st.forces is not None, st.potential_energy is not None))
             return {}
-    sim = frame.Simulation(small_liquid, lj_ff, frame.VelocityVerlet(dt=0.005),
-                           observables=[Spy(every=7), frame.Thermo(every=14)])
+
+    sim = frame.Simulation(
+        small_liquid, lj_ff, frame.VelocityVerlet(dt=0.005), observables=[Spy(every=7), frame.Thermo(every=14)]
+    )
     fetches = []
     orig = sim.engine.fetch
     sim.engine.fetch = lambda req: (fetches.append((sim.engine.step, frozenset(req))), orig(req))[1]
@@ -81,8 +86,24 @@ def test_cli_list_run_and_errors(tmp_path, capsys):
     out = capsys.readouterr().out
     for word in ("backends:", "numba", "openmm", "reference", "lj_cut_shift", "langevin", "thermo", "lj.fluid"):
         assert word in out
-    assert main(["run", "lj.fluid", "--set", "n_cells=3", "--set", "n_equil=50", "--set", "n_steps=100",
-                 "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "lj.fluid",
+                "--set",
+                "n_cells=3",
+                "--set",
+                "n_equil=50",
+                "--set",
+                "n_steps=100",
+                "--out",
+                str(tmp_path / "r"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert doc["results"]["temperature"]["unit"] == "epsilon/k_B"
     assert (tmp_path / "r" / "summary.json").exists() and (tmp_path / "r" / "trajectory.h5").exists()
@@ -93,8 +114,26 @@ def test_cli_list_run_and_errors(tmp_path, capsys):
 
 def test_cli_tradeoff_dt(tmp_path, capsys):
     out = tmp_path / "to"
-    assert main(["tradeoff", "lj.fluid", "--knob", "dt=0.0025,0.005,0.01", "--set", "n_cells=3",
-                 "--set", "n_equil=200", "--set", "n_steps=400", "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "tradeoff",
+                "lj.fluid",
+                "--knob",
+                "dt=0.0025,0.005,0.01",
+                "--set",
+                "n_cells=3",
+                "--set",
+                "n_equil=200",
+                "--set",
+                "n_steps=400",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((out / "tradeoff.json").read_text())
     rows = {r["value"]: r for r in doc["rows"]}
     assert doc["most_accurate"] == 0.0025
@@ -112,20 +151,54 @@ def test_cli_sweep_tabulates_each_value_as_a_direct_run(tmp_path, capsys):
     Langevin start at kT), a row equals a direct run with the same settings, and
     the zipped --with parameter travels along."""
     import frame
+
     out = tmp_path / "sw"
     small = ["--set", "n_cells=3", "--set", "n_equil=300", "--set", "n_steps=300"]
-    assert main(["sweep", "lj.fluid", "--param", "kT=0.72,1.2", "--with", "kT_melt=1.5,2.0", "--metric",
-                 "temperature", *small, "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "lj.fluid",
+                "--param",
+                "kT=0.72,1.2",
+                "--with",
+                "kT_melt=1.5,2.0",
+                "--metric",
+                "temperature",
+                *small,
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((out / "sweep.json").read_text())
     rows = {r["kT"]: r for r in doc["rows"]}
     assert rows[1.2]["kT_melt"] == 2.0
-    assert rows[1.2]["temperature"] - rows[0.72]["temperature"] > 0.15     # hotter start, hotter NVE run
+    assert rows[1.2]["temperature"] - rows[0.72]["temperature"] > 0.15  # hotter start, hotter NVE run
     assert all(r["temperature_error"] > 0 for r in rows.values())
     direct = frame.scene("lj.fluid", n_cells=3, n_equil=300, n_steps=300, kT=1.2, kT_melt=2.0).run(
-        out=str(tmp_path / "d"), progress=False)
+        out=str(tmp_path / "d"), progress=False
+    )
     assert rows[1.2]["temperature"] == pytest.approx(direct["temperature"].value, rel=1e-12)
     assert (out / "sweep.png").stat().st_size > 1000 and "temperature_error" in (out / "sweep.csv").read_text()
     capsys.readouterr()
-    assert main(["sweep", "lj.fluid", "--param", "kT=0.72,1.2", "--with", "kT_melt=1.5", *small,
-                 "--out", str(out), "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "sweep",
+                "lj.fluid",
+                "--param",
+                "kT=0.72,1.2",
+                "--with",
+                "kT_melt=1.5",
+                *small,
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "kT_melt" in capsys.readouterr().err

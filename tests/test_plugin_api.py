@@ -9,6 +9,7 @@ the repulsion F = k (d − r) while it is being loaded (overlap at its largest s
 far), and the stiffer unloading law F = 2k (overlap − δ_max/2) (zero below half
 the largest overlap) once it recedes: δ_max is the pair's history.
 """
+
 import numpy as np
 import pytest
 
@@ -27,8 +28,14 @@ def toy_force(overlap, dmax):
     return max(0.0, 2 * K * (overlap - 0.5 * dmax))
 
 
-TOY_SPEC = frame.TermSpec(kind="toy_sticky", doc="toy pair law with history", params=[],
-                          cutoff=lambda rt: D, provides=("toy_max_overlap",), conservative=False)
+TOY_SPEC = frame.TermSpec(
+    kind="toy_sticky",
+    doc="toy pair law with history",
+    params=[],
+    cutoff=lambda rt: D,
+    provides=("toy_max_overlap",),
+    conservative=False,
+)
 
 
 class NumbaToySticky:
@@ -149,24 +156,32 @@ def pair_system(r):
 
 
 def test_contract_types(reg):
-    sim = frame.Simulation(pair_system(0.9), frame.ForceField([frame.Term("toy_sticky")]), ToyVV(dt=0.01),
-                           registry=reg)
+    sim = frame.Simulation(pair_system(0.9), frame.ForceField([frame.Term("toy_sticky")]), ToyVV(dt=0.01), registry=reg)
     eng = sim.engine
     assert isinstance(eng, api.ForceContext) and isinstance(eng, api.IntegratorContext)
     assert isinstance(eng.neighbors(), api.NeighborList)
     assert isinstance(eng.terms[0], api.TermImplementation) and isinstance(eng.integ, api.IntegratorImplementation)
-    assert eng.terms[0].seen_integrator is eng.integ     # phase 2: the term was seen by the integrator
+    assert eng.terms[0].seen_integrator is eng.integ  # phase 2: the term was seen by the integrator
 
 
 def test_history_through_rebuilds_separation_and_checkpoint(reg, tmp_path):
     """Load to 0.12, unload, separate beyond the list range, come back, restart from
     a checkpoint file: the law follows the hand reference with δ_max = 0.12 throughout."""
-    sim = frame.Simulation(pair_system(0.95), frame.ForceField([frame.Term("toy_sticky")]), ToyVV(dt=0.01),
-                           registry=reg, observables=[ToyObservable()])
+    sim = frame.Simulation(
+        pair_system(0.95),
+        frame.ForceField([frame.Term("toy_sticky")]),
+        ToyVV(dt=0.01),
+        registry=reg,
+        observables=[ToyObservable()],
+    )
     eng = sim.engine
     dmax = 0.0
-    path = list(np.linspace(0.05, 0.12, 8)) + list(np.linspace(0.12, 0.0, 9)) + [-3.0, -2.5] + \
-        list(np.linspace(0.02, 0.1, 5))
+    path = (
+        list(np.linspace(0.05, 0.12, 8))
+        + list(np.linspace(0.12, 0.0, 9))
+        + [-3.0, -2.5]
+        + list(np.linspace(0.02, 0.1, 5))
+    )
     v0 = eng.neighbors().version
     for ov in path:
         p = eng.positions.copy()
@@ -176,12 +191,18 @@ def test_history_through_rebuilds_separation_and_checkpoint(reg, tmp_path):
         dmax = max(dmax, ov)
         assert st.forces[1, 0] == pytest.approx(toy_force(ov, dmax), rel=1e-12, abs=1e-12), (ov, dmax)
         assert st.forces[0, 0] == pytest.approx(-st.forces[1, 0])
-    assert eng.neighbors().version - v0 >= len(path)          # every set_positions rebuilt the list
+    assert eng.neighbors().version - v0 >= len(path)  # every set_positions rebuilt the list
     assert eng.terms[0].history.lookup(0, 1) == pytest.approx(0.12)
     ck = str(tmp_path / "toy.h5")
     sim.save_checkpoint(ck)
-    again = frame.Simulation(pair_system(0.95), frame.ForceField([frame.Term("toy_sticky")]), ToyVV(dt=0.01),
-                             registry=reg, checkpoint=ck, restart=True)
+    again = frame.Simulation(
+        pair_system(0.95),
+        frame.ForceField([frame.Term("toy_sticky")]),
+        ToyVV(dt=0.01),
+        registry=reg,
+        checkpoint=ck,
+        restart=True,
+    )
     h = again.engine.terms[0].history
     assert h.lookup(0, 1) == pytest.approx(0.12)
     st = again.engine.evaluate(("forces",))
@@ -190,8 +211,9 @@ def test_history_through_rebuilds_separation_and_checkpoint(reg, tmp_path):
 
 def test_declared_quantity_reaches_the_observable(reg):
     obs = ToyObservable()
-    sim = frame.Simulation(pair_system(0.9), frame.ForceField([frame.Term("toy_sticky")]), ToyVV(dt=0.005),
-                           registry=reg, observables=[obs])
+    sim = frame.Simulation(
+        pair_system(0.9), frame.ForceField([frame.Term("toy_sticky")]), ToyVV(dt=0.005), registry=reg, observables=[obs]
+    )
     sim.run(5)
     assert obs.values and obs.values[-1] == pytest.approx(D - 0.9, rel=1e-6, abs=0.02)
 
@@ -199,8 +221,13 @@ def test_declared_quantity_reaches_the_observable(reg):
 def test_undeclared_quantity_refused_before_any_step(reg):
     obs = ToyObservable()
     with pytest.raises(frame.ValidationError, match="toy_max_overlap.*declared by term toy_sticky"):
-        frame.Simulation(pair_system(0.9), frame.ForceField([frame.lj_term()]), frame.VelocityVerlet(dt=0.005),
-                         registry=reg, observables=[obs])
+        frame.Simulation(
+            pair_system(0.9),
+            frame.ForceField([frame.lj_term()]),
+            frame.VelocityVerlet(dt=0.005),
+            registry=reg,
+            observables=[obs],
+        )
 
 
 def test_missing_capability_refused_at_build(reg):
@@ -212,9 +239,9 @@ def test_pair_history_store_semantics():
     h = api.PairHistory("t", n=5, fields=("a", "b"), combine="last")
     h.merge(np.array([[0, 1], [3, 2]]), {"a": [1.0, 2.0], "b": [0.5, 0.0]})
     h.merge(np.array([[1, 0]]), {"a": [4.0]})
-    assert h.lookup(0, 1, "a") == 4.0 and h.lookup(1, 0, "b") == 0.0      # last: replaced, b reset
+    assert h.lookup(0, 1, "a") == 4.0 and h.lookup(1, 0, "b") == 0.0  # last: replaced, b reset
     assert h.lookup(2, 3, "a") == 2.0 and len(h) == 2
-    h.merge(np.array([[2, 3]]), {"a": [0.0]})                            # all-zero: dropped
+    h.merge(np.array([[2, 3]]), {"a": [0.0]})  # all-zero: dropped
     assert len(h) == 1
     m = api.PairHistory("m", n=5, fields=("x",), combine="max")
     m.merge(np.array([[0, 4]]), {"x": [0.3]})

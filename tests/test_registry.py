@@ -1,4 +1,5 @@
 """Plugins: by hand, through entry points, and duplicate names."""
+
 import subprocess
 import sys
 import textwrap
@@ -37,6 +38,7 @@ def test_plugin_registered_by_hand_appears_in_list(capsys):
         assert "toy.scene" in frame.get_registry().scenes
         assert frame.scene("toy.scene", x=3.0).run(out=None)["x"].value == 6.0
         from frame.cli import main
+
         assert main(["list"]) == 0
         out = capsys.readouterr().out
         assert "toy-plugin" in out and "toy.scene" in out
@@ -57,7 +59,8 @@ def test_duplicate_name_names_both_sources():
 def test_entry_point_plugin_is_discovered(tmp_path):
     """A distribution advertising an entry point in group 'frame' is loaded."""
     pkg = tmp_path / "frame_toyplug.py"
-    pkg.write_text(textwrap.dedent("""
+    pkg.write_text(
+        textwrap.dedent("""
         import frame
         from frame.scene import Scene
 
@@ -71,14 +74,20 @@ def test_entry_point_plugin_is_discovered(tmp_path):
         @frame.hookimpl
         def register_scenes(register):
             register(EPScene)
-    """))
+    """)
+    )
     dist = tmp_path / "frame_toyplug-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: frame-toyplug\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text("[frame]\ntoyplug = frame_toyplug\n")
     code = "import frame; r = frame.get_registry(); print('ep.scene' in r.scenes, dict(r.plugins()).get('toyplug'))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={"PYTHONPATH": str(tmp_path), "PATH": ""}, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(tmp_path), "PATH": ""},
+        check=True,
+    ).stdout
     assert out.split()[0] == "True"
     assert "frame-toyplug" in out
 
@@ -95,6 +104,7 @@ def test_unknown_names_suggest_close_ones():
 
 def test_backend_refuses_unknown_term_clearly():
     from frame.forcefield import TermSpec
+
     spec = TermSpec(kind="toy_pair")
 
     class P:
@@ -117,8 +127,12 @@ def test_backend_refuses_unknown_term_clearly():
 
 def _scene_presets():
     from frame.registry import get_registry
-    return [(name, p) for name, cls in sorted(get_registry().scenes.items())
-            for p in getattr(cls, "presets", {"default": {}})]
+
+    return [
+        (name, p)
+        for name, cls in sorted(get_registry().scenes.items())
+        for p in getattr(cls, "presets", {"default": {}})
+    ]
 
 
 @pytest.mark.parametrize("name,preset", _scene_presets())

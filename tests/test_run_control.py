@@ -5,6 +5,7 @@ chosen phase runs (melt, equilibration, NVE production: the phase is known
 from the checkpoint file that appears), resume it with ``--resume`` and
 compare summary.json and the trajectory with an uninterrupted run, bit for
 bit (numba backend)."""
+
 from __future__ import annotations
 
 import glob
@@ -24,9 +25,19 @@ from frame.cli import main
 from frame.runctl import RunControl, RunInterrupted, active
 
 SCENE = "lj.fluid"
-SETS = ["--set", "n_cells=3", "--set", "n_equil=12000", "--set", "n_steps=16000", "--set", "frame_every=200",
-        "--set", "sample_every=20"]
-TIMING = {"particle_steps_per_second"}   # results that measure the machine, not the physics
+SETS = [
+    "--set",
+    "n_cells=3",
+    "--set",
+    "n_equil=12000",
+    "--set",
+    "n_steps=16000",
+    "--set",
+    "frame_every=200",
+    "--set",
+    "sample_every=20",
+]
+TIMING = {"particle_steps_per_second"}  # results that measure the machine, not the physics
 
 
 def _cli(*args):
@@ -34,8 +45,12 @@ def _cli(*args):
 
 
 def _run(out, *extra):
-    return subprocess.run(_cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500",
-                               *extra), capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        _cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500", *extra),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -64,12 +79,18 @@ def _same_run(a, b):
     assert not os.path.exists(os.path.join(b, "RUNNING"))
 
 
-@pytest.mark.parametrize("phase,sig", [("melt", signal.SIGINT), ("equilibrate", signal.SIGTERM),
-                                       ("NVE", signal.SIGKILL), ("NVE", signal.SIGINT)])
+@pytest.mark.parametrize(
+    "phase,sig",
+    [("melt", signal.SIGINT), ("equilibrate", signal.SIGTERM), ("NVE", signal.SIGKILL), ("NVE", signal.SIGINT)],
+)
 def test_killed_run_resumes_to_the_uninterrupted_result(reference, tmp_path, phase, sig):
     out = tmp_path / "run"
-    p = subprocess.Popen(_cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500"),
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        _cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     t0 = time.time()
     while not glob.glob(str(out / "checkpoints" / f"*-{phase}.h5")):
         assert p.poll() is None, f"run ended before phase {phase}: {p.communicate()}"
@@ -80,24 +101,39 @@ def test_killed_run_resumes_to_the_uninterrupted_result(reference, tmp_path, pha
     assert p.returncode == (-9 if sig == signal.SIGKILL else 128 + sig), err
     if sig != signal.SIGKILL:
         assert "Traceback" not in err
-        assert f"--resume {out}" in err                      # the resume command is printed
+        assert f"--resume {out}" in err  # the resume command is printed
         s = json.load(open(out / "summary.json"))
         assert s["status"] == "interrupted" and "results" not in s
         assert not (out / "RUNNING").exists()
     else:
-        assert (out / "RUNNING").exists()                    # a killed run is marked
+        assert (out / "RUNNING").exists()  # a killed run is marked
         assert json.load(open(out / "summary.json"))["status"] == "interrupted"
-    r = subprocess.run(_cli("run", SCENE, "--resume", str(out), "--quiet"), capture_output=True, text=True,
-                       timeout=300)
+    r = subprocess.run(_cli("run", SCENE, "--resume", str(out), "--quiet"), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     _same_run(reference, out)
 
 
 def test_rerun_without_flags_is_refused_and_overwrite_replaces(reference, tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=200", "--quiet",
-                 "--out", str(out)]) == 0
-    (out / "stale.png").write_text("old plot")               # a file frame wrote, no longer written
+    assert (
+        main(
+            [
+                "run",
+                SCENE,
+                "--set",
+                "n_cells=3",
+                "--set",
+                "n_equil=10",
+                "--set",
+                "n_steps=200",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    (out / "stale.png").write_text("old plot")  # a file frame wrote, no longer written
     manifest = json.load(open(out / "manifest.json"))
     manifest["files"].append("stale.png")
     json.dump(manifest, open(out / "manifest.json", "w"))
@@ -105,9 +141,26 @@ def test_rerun_without_flags_is_refused_and_overwrite_replaces(reference, tmp_pa
     rc = main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=200", "--out", str(out)])
     err = capsys.readouterr().err
     assert rc == 2 and "not empty" in err and "--overwrite" in err and "Traceback" not in err
-    assert main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=300", "--quiet",
-                 "--out", str(out), "--overwrite"]) == 0
-    assert not (out / "stale.png").exists()                  # nothing of the old run is left beside the new
+    assert (
+        main(
+            [
+                "run",
+                SCENE,
+                "--set",
+                "n_cells=3",
+                "--set",
+                "n_equil=10",
+                "--set",
+                "n_steps=300",
+                "--quiet",
+                "--out",
+                str(out),
+                "--overwrite",
+            ]
+        )
+        == 0
+    )
+    assert not (out / "stale.png").exists()  # nothing of the old run is left beside the new
     listed = set(json.load(open(out / "manifest.json"))["files"])
     assert {"summary.json", "run.json", "trajectory.h5"} <= listed and "stale.png" not in listed
     s = json.load(open(out / "summary.json"))
@@ -133,19 +186,42 @@ def test_overwrite_never_deletes_a_file_frame_did_not_write(tmp_path, capsys, ma
     (d / "thesis.tex").write_text("precious")
     (d / "figs").mkdir()
     (d / "figs" / "a.png").write_text("mine")
-    args = ["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=10", "--quiet",
-            "--out", str(d), "--overwrite"]
+    args = [
+        "run",
+        SCENE,
+        "--set",
+        "n_cells=3",
+        "--set",
+        "n_equil=10",
+        "--set",
+        "n_steps=10",
+        "--quiet",
+        "--out",
+        str(d),
+        "--overwrite",
+    ]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "--overwrite refused" in err and "Traceback" not in err
     assert (d / "thesis.tex").read_text() == "precious" and (d / "figs" / "a.png").read_text() == "mine"
-    assert main([*args, "--dry-run"]) == 2                    # the dry run refuses it the same way
+    assert main([*args, "--dry-run"]) == 2  # the dry run refuses it the same way
 
 
 def test_overwrite_of_a_run_with_a_foreign_file_names_it_and_removes_nothing(tmp_path, capsys):
     out = tmp_path / "run"
-    base = ["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=20", "--quiet",
-            "--out", str(out)]
+    base = [
+        "run",
+        SCENE,
+        "--set",
+        "n_cells=3",
+        "--set",
+        "n_equil=10",
+        "--set",
+        "n_steps=20",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
     assert main(base) == 0
     before = sorted(p.name for p in out.rglob("*"))
     (out / "checkpoints" / "notes.txt").write_text("mine")
@@ -155,13 +231,17 @@ def test_overwrite_of_a_run_with_a_foreign_file_names_it_and_removes_nothing(tmp
     assert "checkpoints/notes.txt" in err and "did not write" in err
     assert sorted(p.name for p in out.rglob("*")) == sorted([*before, "notes.txt"])
     (out / "checkpoints" / "notes.txt").unlink()
-    assert main([*base, "--overwrite"]) == 0                  # only frame's files: replaced
+    assert main([*base, "--overwrite"]) == 0  # only frame's files: replaced
 
 
 def test_manifest_of_a_killed_run_lists_its_checkpoints_and_trajectory(tmp_path):
     out = tmp_path / "run"
-    p = subprocess.Popen(_cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500"),
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        _cli("run", SCENE, *SETS, "--quiet", "--out", str(out), "--checkpoint-every", "500"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     t0 = time.time()
     while not glob.glob(str(out / "checkpoints" / "*-NVE.h5")):
         assert p.poll() is None, p.communicate()
@@ -172,39 +252,77 @@ def test_manifest_of_a_killed_run_lists_its_checkpoints_and_trajectory(tmp_path)
     listed = set(json.load(open(out / "manifest.json"))["files"])
     assert {"RUNNING", "run.json", "summary.json", "trajectory.h5"} <= listed
     assert any(f.startswith("checkpoints/") for f in listed)
-    assert main(["run", SCENE, "--quiet", "--out", str(out), "--overwrite", "--set", "n_cells=3",
-                 "--set", "n_equil=10", "--set", "n_steps=10"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                SCENE,
+                "--quiet",
+                "--out",
+                str(out),
+                "--overwrite",
+                "--set",
+                "n_cells=3",
+                "--set",
+                "n_equil=10",
+                "--set",
+                "n_steps=10",
+            ]
+        )
+        == 0
+    )
 
 
-@pytest.mark.parametrize("case", ["file", "under_file", "unwritable", "overflow", "fraction", "text", "unknown",
-                                  "resume_missing", "bad_checkpoint_every"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "file",
+        "under_file",
+        "unwritable",
+        "overflow",
+        "fraction",
+        "text",
+        "unknown",
+        "resume_missing",
+        "bad_checkpoint_every",
+    ],
+)
 def test_bad_input_is_one_line_no_traceback_no_output(tmp_path, capsys, case):
     f = tmp_path / "afile"
     f.write_text("x")
     out = str(tmp_path / "out")
-    args = {"file": ["--out", str(f)],
-            "under_file": ["--out", str(f / "sub")],
-            "unwritable": ["--out", "/proc/frame-test-out"],
-            "overflow": ["--set", "n_steps=1e400", "--out", out],
-            "fraction": ["--set", "n_steps=2.5", "--out", out],
-            "text": ["--set", "kT=warm", "--out", out],
-            "unknown": ["--set", "n_step=10", "--out", out],
-            "resume_missing": ["--resume", out],
-            "bad_checkpoint_every": ["--checkpoint-every", "0", "--out", out]}[case]
-    want = {"file": "is a file", "under_file": "which is a file", "unwritable": "output folder",
-            "overflow": "finite", "fraction": "must be an integer, got 2.5", "text": "must be a number",
-            "unknown": "did you mean", "resume_missing": "nothing to resume",
-            "bad_checkpoint_every": "positive integer"}[case]
+    args = {
+        "file": ["--out", str(f)],
+        "under_file": ["--out", str(f / "sub")],
+        "unwritable": ["--out", "/proc/frame-test-out"],
+        "overflow": ["--set", "n_steps=1e400", "--out", out],
+        "fraction": ["--set", "n_steps=2.5", "--out", out],
+        "text": ["--set", "kT=warm", "--out", out],
+        "unknown": ["--set", "n_step=10", "--out", out],
+        "resume_missing": ["--resume", out],
+        "bad_checkpoint_every": ["--checkpoint-every", "0", "--out", out],
+    }[case]
+    want = {
+        "file": "is a file",
+        "under_file": "which is a file",
+        "unwritable": "output folder",
+        "overflow": "finite",
+        "fraction": "must be an integer, got 2.5",
+        "text": "must be a number",
+        "unknown": "did you mean",
+        "resume_missing": "nothing to resume",
+        "bad_checkpoint_every": "positive integer",
+    }[case]
     try:
         rc = main(["run", SCENE, *args])
-    except SystemExit as exc:          # argparse's own errors (usage line + message)
+    except SystemExit as exc:  # argparse's own errors (usage line + message)
         rc = exc.code
     err = capsys.readouterr().err
     assert rc == 2
     assert want in err and "Traceback" not in err
-    lines = [ln for ln in err.strip().splitlines() if "error:" in ln]   # (argparse adds its usage lines)
+    lines = [ln for ln in err.strip().splitlines() if "error:" in ln]  # (argparse adds its usage lines)
     assert len(lines) == 1, err
-    assert not os.path.exists(out)                            # nothing left behind
+    assert not os.path.exists(out)  # nothing left behind
     assert f.read_text() == "x"
 
 
@@ -217,18 +335,35 @@ def test_debug_shows_the_traceback(tmp_path, capsys):
 
 def test_resume_with_other_parameters_is_refused(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=200", "--quiet",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                SCENE,
+                "--set",
+                "n_cells=3",
+                "--set",
+                "n_equil=10",
+                "--set",
+                "n_steps=200",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     assert main(["run", SCENE, "--resume", str(out), "--set", "n_steps=400"]) == 2
     assert "its own parameters" in capsys.readouterr().err
-    assert main(["run", "mdpd.bulk", "--resume", str(out)]) in (2,)   # another scene (or an unknown one)
+    assert main(["run", "mdpd.bulk", "--resume", str(out)]) in (2,)  # another scene (or an unknown one)
 
 
 def test_disk_full_stops_cleanly_and_keeps_the_last_checkpoint(tmp_path, capsys, monkeypatch):
     import errno
 
     import frame.simulation as simmod
+
     out = tmp_path / "run"
     real = simmod.write_checkpoint
     calls = {"n": 0}
@@ -238,14 +373,30 @@ def test_disk_full_stops_cleanly_and_keeps_the_last_checkpoint(tmp_path, capsys,
         if calls["n"] > 2:
             raise OSError(errno.ENOSPC, "No space left on device", path)
         return real(path, data, attrs)
+
     monkeypatch.setattr(simmod, "write_checkpoint", full_after_two)
-    rc = main(["run", SCENE, "--set", "n_cells=3", "--set", "n_equil=400", "--set", "n_steps=400", "--quiet",
-               "--out", str(out), "--checkpoint-every", "100"])
+    rc = main(
+        [
+            "run",
+            SCENE,
+            "--set",
+            "n_cells=3",
+            "--set",
+            "n_equil=400",
+            "--set",
+            "n_steps=400",
+            "--quiet",
+            "--out",
+            str(out),
+            "--checkpoint-every",
+            "100",
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 1 and "disk full" in err and "Traceback" not in err
     good = sorted(glob.glob(str(out / "checkpoints" / "*.h5")))
     assert good, "the checkpoints written before the disk filled are kept"
-    data, attrs = frame.io.h5md.read_checkpoint(good[-1])     # and readable
+    data, attrs = frame.io.h5md.read_checkpoint(good[-1])  # and readable
     assert int(attrs["steps_done"]) > 0
     assert json.load(open(out / "summary.json"))["status"] == "failed"
 
@@ -265,7 +416,7 @@ def test_version_show_and_dry_run_of_every_installed_scene(tmp_path, capsys):
         assert main(["run", name, "--dry-run", "--out", str(out), "--set", "seed=2"]) == 0, name
         o = capsys.readouterr()
         doc = json.loads(o.out)
-        assert not out.exists()                                # a dry run writes nothing
+        assert not out.exists()  # a dry run writes nothing
         assert doc["planned_steps"] > 0
         assert doc["estimated_wall_seconds"] > 0 and doc["n_particles"] > 0, name
         assert "would run" in o.err
@@ -281,8 +432,9 @@ def test_backend_without_the_scenes_terms_is_refused_before_work(tmp_path, capsy
 
 
 def test_provenance_and_files_in_the_summary(tmp_path):
-    res = frame.scene(SCENE, n_cells=3, n_equil=20, n_steps=200).run(out=str(tmp_path / "r"), progress=False,
-                                                                  command=["frame", "test"])
+    res = frame.scene(SCENE, n_cells=3, n_equil=20, n_steps=200).run(
+        out=str(tmp_path / "r"), progress=False, command=["frame", "test"]
+    )
     s = json.load(open(tmp_path / "r" / "summary.json"))
     prov = s["provenance"]
     assert prov["command"] == ["frame", "test"] and prov["started"] and prov["ended"] and prov["host"]
@@ -302,7 +454,8 @@ def _model(n_cells=3, seed=3):
 def test_run_until_stops_at_the_same_step_after_an_interrupt(tmp_path):
     """A stop criterion that reads the state is evaluated on the states an
     uninterrupted run reaches: resumed mid-block, it stops at the same step."""
-    def stop(sim):   # the melting crystal's mean squared displacement passes 0.45 sigma^2 (~ step 500)
+
+    def stop(sim):  # the melting crystal's mean squared displacement passes 0.45 sigma^2 (~ step 500)
         u = sim.to_system().unwrapped_positions()
         return float(((u - x0) ** 2).sum(1).mean()) > 0.45
 
@@ -318,27 +471,29 @@ def test_run_until_stops_at_the_same_step_after_an_interrupt(tmp_path):
         ctl, s, ff = make(out)
         with active(ctl):
             sim = frame.Simulation(s, ff, frame.Langevin(dt=0.005, kT=1.5, gamma=1.0, seed=1), label="cool")
-            if out.name == "b":     # SIGINT while the second block runs (the handler only sets a flag)
+            if out.name == "b":  # SIGINT while the second block runs (the handler only sets a flag)
                 real = sim.engine.advance
+
                 def advance(n, need=frozenset(), _real=real, _sim=sim):
                     if _sim._counters()[0] + n > 150 and not getattr(_sim, "_sent", False):
                         _sim._sent = True
                         os.kill(os.getpid(), signal.SIGINT)
                     return _real(n, need)
+
                 sim.engine.advance = advance
                 with pytest.raises(RunInterrupted):
                     sim.run_until(stop, 5000, every=100)
                 ctl, s, ff = make(out, resume=True)
                 with active(ctl):
                     sim = frame.Simulation(s, ff, frame.Langevin(dt=0.005, kT=1.5, gamma=1.0, seed=1), label="cool")
-                    assert sim.restored and 150 < sim.steps_done < 200   # mid-block
+                    assert sim.restored and 150 < sim.steps_done < 200  # mid-block
                     sim.run_until(stop, 5000, every=100)
             else:
                 sim.run_until(stop, 5000, every=100)
         runs.append(sim)
     a, b = runs
     assert a.stopped and b.stopped and a.steps_done == b.steps_done and a.steps_done % 100 == 0
-    assert a.steps_done > 200                                   # the criterion was not met at once
+    assert a.steps_done > 200  # the criterion was not met at once
     np.testing.assert_array_equal(a.to_system().positions, b.to_system().positions)
 
 
@@ -350,7 +505,7 @@ def test_wall_time_checkpoints_are_written_during_a_long_call(tmp_path, monkeypa
         real = sim.save_checkpoint
         monkeypatch.setattr(sim, "save_checkpoint", lambda path=None: saved.append(sim._counters()[0]) or real(path))
         sim.run(400)
-    assert len(saved) >= 3 and saved[0] < 400 and saved[-1] == 400   # during the call, and at its end
+    assert len(saved) >= 3 and saved[0] < 400 and saved[-1] == 400  # during the call, and at its end
     _, attrs = frame.io.h5md.read_checkpoint(sim.checkpoint_path)
     assert int(attrs["steps_done"]) == 400 and float(attrs["wall_seconds"]) > 0
 
@@ -359,9 +514,13 @@ def test_chunked_advance_is_bit_identical_to_one_call():
     """The run loop splits long stretches into chunks (to see signals); the
     trajectory must not change by a bit."""
     s, ff = _model()
-    a = frame.Simulation(s, ff, frame.Langevin(dt=0.005, kT=1.0, gamma=1.0, seed=4), observables=[frame.Thermo(every=97)])
+    a = frame.Simulation(
+        s, ff, frame.Langevin(dt=0.005, kT=1.0, gamma=1.0, seed=4), observables=[frame.Thermo(every=97)]
+    )
     a.run(1000)
-    b = frame.Simulation(s, ff, frame.Langevin(dt=0.005, kT=1.0, gamma=1.0, seed=4), observables=[frame.Thermo(every=97)])
+    b = frame.Simulation(
+        s, ff, frame.Langevin(dt=0.005, kT=1.0, gamma=1.0, seed=4), observables=[frame.Thermo(every=97)]
+    )
     for n in (1, 2, 3, 5, 8, 13, 21, 34, 55, 89, 144, 233, 392):
         b.run(n)
     assert b.step == a.step == 1000

@@ -1,6 +1,7 @@
 """A sampling pass that needs only the total energy and virial (Thermo) takes the
 numba LJ kernel's totals path; the totals equal the per-particle path's, and an
 observable that needs per-particle values still gets the half-and-half split."""
+
 import numpy as np
 import pytest
 
@@ -16,18 +17,18 @@ def test_need_flags():
 
 def test_totals_path_equals_per_particle_path():
     sim = frame.scene("lj.fluid", n_cells=12, n_equil=0, n_steps=10).build(backend=frame.NumbaBackend(threads=1))
-    assert sim.engine.neighbors().chunk_start is None          # the coloured kernels (not the small-grid path)
+    assert sim.engine.neighbors().chunk_start is None  # the coloured kernels (not the small-grid path)
     sim.run(30)
     eng = sim.engine
     eng.per_particle = False
     eng.compute_forces(True, True)
     e_t, w_t, f_t = eng.energy, eng.virial.copy(), eng.force.copy()
-    assert eng.terms[0].provide("per_particle_virial", eng) is None     # the split was not formed
+    assert eng.terms[0].provide("per_particle_virial", eng) is None  # the split was not formed
     eng.per_particle = True
     eng.compute_forces(True, True)
     assert e_t == pytest.approx(eng.energy, rel=1e-12)
     np.testing.assert_allclose(w_t, eng.virial, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(f_t, eng.force, rtol=1e-12, atol=1e-12)   # fastmath may round differently
+    np.testing.assert_allclose(f_t, eng.force, rtol=1e-12, atol=1e-12)  # fastmath may round differently
     pp = eng.terms[0].provide("per_particle_virial", eng)
     assert pp is not None and pp.sum(axis=0)[0] == pytest.approx(eng.virial[0, 0], rel=1e-12)
 

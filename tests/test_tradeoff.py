@@ -2,6 +2,7 @@
 x(dt) = x0 + a dt^p + N(0, sigma), cost 1/dt per time unit. The report must
 recover the order, flag deviations at the nominal false-alarm rate, and pick
 the cheapest setting within a tolerance."""
+
 import json
 import math
 
@@ -12,8 +13,7 @@ import frame
 from frame import Param
 from frame.errors import SimulationError, ValidationError
 from frame.observables import Result
-from frame.tradeoff import (fit_extrapolation, pareto_front, replicate_statistics, run_tradeoff,
-                            two_sided, welch_dof)
+from frame.tradeoff import fit_extrapolation, pareto_front, replicate_statistics, run_tradeoff, two_sided, welch_dof
 
 DTS = [0.01, 0.02, 0.04, 0.08]
 
@@ -44,16 +44,25 @@ class BiasScene(frame.Scene):
     def execute(self, out, progress):
         p = self.params
         if p["dt"] > p["fail_above"]:
-            raise SimulationError(f"blew up at step 17: kinetic energy is inf (dt = {p['dt']})", step=17,
-                                  quantity="kinetic energy")
-        rng = np.random.default_rng([p["seed"], int(round(p["dt"] * 1e6))])   # skin: same noise, more cost
+            raise SimulationError(
+                f"blew up at step 17: kinetic energy is inf (dt = {p['dt']})", step=17, quantity="kinetic energy"
+            )
+        rng = np.random.default_rng([p["seed"], int(round(p["dt"] * 1e6))])  # skin: same noise, more cost
         x = p["x0"] + p["a"] * p["dt"] ** p["p"] + rng.normal(0.0, p["sigma"])
         drift = 0.5 * p["dt"] ** 2 + rng.normal(0.0, 1e-5)
         err = p["sigma"] if p["report_error"] else None
         cost = 1.0 / p["dt"] * (1 + (p["skin"] - 0.3) ** 2)
-        return ({"x": Result(x, err, "u"), "drift": Result(drift, 1e-5, "u/tau")}, {},
-                {"production": {"wall_seconds_per_time_unit": cost, "particle_steps_per_second": 1e6,
-                                "wall_seconds": cost}})
+        return (
+            {"x": Result(x, err, "u"), "drift": Result(drift, 1e-5, "u/tau")},
+            {},
+            {
+                "production": {
+                    "wall_seconds_per_time_unit": cost,
+                    "particle_steps_per_second": 1e6,
+                    "wall_seconds": cost,
+                }
+            },
+        )
 
 
 class _Plugin:
@@ -85,7 +94,7 @@ def test_replicate_and_welch_statistics():
 def test_extrapolation_recovers_order_and_limit():
     rng = np.random.default_rng(3)
     x = np.array(DTS + [0.12])
-    y = 2.0 + 5.0 * x ** 2 + rng.normal(0, 1e-4, len(x))
+    y = 2.0 + 5.0 * x**2 + rng.normal(0, 1e-4, len(x))
     fit = fit_extrapolation(x, y, np.full(len(x), 1e-4))
     assert abs(fit["p"] - 2) < 3 * fit["p_error"] + 0.05
     assert abs(fit["v0"] - 2.0) < 3 * fit["v0_error"]
@@ -104,21 +113,22 @@ def test_report_recovers_order_flags_bias_and_decides(tmp_path):
     """Bias 10 dt^2 against noise 1e-3: every dt >= 0.02 is significantly off dt -> 0; the
     extrapolation recovers p = 2 and x0; with a 1 % tolerance the cheapest qualifying setting is
     dt = 0.02 (bias 0.004 + bound < 0.01), not dt = 0.04 (bias 0.016)."""
-    doc = run_tradeoff("synthetic.bias", "dt", DTS + [0.12], out=str(tmp_path), reference="extrapolate",
-                       tolerance={"x": "0.01"})
+    doc = run_tradeoff(
+        "synthetic.bias", "dt", DTS + [0.12], out=str(tmp_path), reference="extrapolate", tolerance={"x": "0.01"}
+    )
     ref = doc["references"]["x"]
     assert abs(ref["fit"]["p"] - 2) < max(3 * ref["fit"]["p_error"], 0.1)
     assert abs(ref["value"] - 1.0) < 3 * ref["error"] + 1e-4
     rows = {r["value"]: r for r in doc["rows"]}
     for dt in (0.04, 0.08, 0.12):
         assert rows[dt]["significant_x"] is True
-        assert rows[dt]["deviation_x"] == pytest.approx(10 * dt ** 2, abs=5e-3)
+        assert rows[dt]["deviation_x"] == pytest.approx(10 * dt**2, abs=5e-3)
     d = doc["decision"]
     assert d["cheapest"] == "dt=0.02" and d["speedup"] == pytest.approx(2.0)
     assert d["cost_saved_fraction"] == pytest.approx(0.5)
     # the declared analytic reference of the drift is 0, so its deviation is the value itself
     assert doc["references"]["drift"]["kind"].startswith("analytic")
-    assert rows[0.08]["deviation_drift"] == pytest.approx(0.5 * 0.08 ** 2, abs=1e-4)
+    assert rows[0.08]["deviation_drift"] == pytest.approx(0.5 * 0.08**2, abs=1e-4)
     for f in ("json", "csv", "md", "png"):
         assert (tmp_path / f"tradeoff.{f}").stat().st_size > 100
     md = (tmp_path / "tradeoff.md").read_text()
@@ -147,8 +157,14 @@ def test_false_alarm_rate_near_nominal():
 def test_seeds_give_replicate_errors_and_t_statistics():
     """Without own error bars (report_error false), K = 4 replicates give the error s/sqrt(K)
     with 3 dof; the point's error scatters around sigma/2."""
-    doc = run_tradeoff("synthetic.bias", "dt", [0.01, 0.02], out=None, seeds=4,
-                       overrides={"a": 0.0, "report_error": False, "sigma": 0.01})
+    doc = run_tradeoff(
+        "synthetic.bias",
+        "dt",
+        [0.01, 0.02],
+        out=None,
+        seeds=4,
+        overrides={"a": 0.0, "report_error": False, "sigma": 0.01},
+    )
     r = doc["rows"][1]
     assert r["x_dof"] == 3 and len(r["x_replicates"]) == 4
     assert 0.1 * 0.005 < r["x_error"] < 4 * 0.005
@@ -158,8 +174,13 @@ def test_seeds_give_replicate_errors_and_t_statistics():
 
 
 def test_grid_pareto_failed_points_and_refusals(tmp_path):
-    doc = run_tradeoff("synthetic.bias", grid={"dt": [0.01, 0.02, 0.04], "skin": [0.3, 0.6]},
-                       out=str(tmp_path), overrides={"fail_above": 0.03}, tolerance={"x": 0.01})
+    doc = run_tradeoff(
+        "synthetic.bias",
+        grid={"dt": [0.01, 0.02, 0.04], "skin": [0.3, 0.6]},
+        out=str(tmp_path),
+        overrides={"fail_above": 0.03},
+        tolerance={"x": 0.01},
+    )
     assert len(doc["rows"]) == 6 and doc["most_accurate_label"] == "dt=0.01,skin=0.3"
     failed = [r for r in doc["rows"] if "failed" in r]
     assert len(failed) == 2 and all("blew up" in r["failed"] and r["failed_step"] == 17 for r in failed)
@@ -179,16 +200,37 @@ def test_grid_pareto_failed_points_and_refusals(tmp_path):
 
 
 def test_none_qualifies_when_noise_exceeds_tolerance():
-    doc = run_tradeoff("synthetic.bias", "dt", DTS, out=None, overrides={"a": 0.0, "sigma": 0.05},
-                       tolerance={"x": 0.01})
+    doc = run_tradeoff(
+        "synthetic.bias", "dt", DTS, out=None, overrides={"a": 0.0, "sigma": 0.05}, tolerance={"x": 0.01}
+    )
     assert doc["decision"]["cheapest"] is None and "error bars are too large" in doc["decision"]["reason"]
 
 
 def test_cli_tradeoff_prints_decision(tmp_path, capsys):
     from frame.cli import main
-    assert main(["tradeoff", "synthetic.bias", "--knob", "dt=0.01,0.02,0.04,0.08", "--tolerance", "x=0.01",
-                 "--tolerance", "drift=abs:1e-3", "--reference", "extrapolate", "--order", "2",
-                 "--out", str(tmp_path / "t"), "--quiet"]) == 0
+
+    assert (
+        main(
+            [
+                "tradeoff",
+                "synthetic.bias",
+                "--knob",
+                "dt=0.01,0.02,0.04,0.08",
+                "--tolerance",
+                "x=0.01",
+                "--tolerance",
+                "drift=abs:1e-3",
+                "--reference",
+                "extrapolate",
+                "--order",
+                "2",
+                "--out",
+                str(tmp_path / "t"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "**Decision**" in out and "cheapest setting `dt=0.02`" in out
     assert main(["show", "synthetic.bias"]) == 0
@@ -200,6 +242,7 @@ def test_reanalyse_decides_again_without_running(tmp_path, capsys, monkeypatch):
     that tolerance gives, and runs no scene."""
     from frame.cli import main
     from frame.tradeoff import reanalyse
+
     out = tmp_path / "r"
     first = run_tradeoff("synthetic.bias", "dt", DTS, out=str(out), tolerance={"x": 0.01})
     fresh = run_tradeoff("synthetic.bias", "dt", DTS, out=None, tolerance={"x": 0.05})

@@ -6,6 +6,7 @@
 >>> "pressure" in res
 True
 """
+
 from __future__ import annotations
 
 __version__ = "0.1.0"
@@ -18,7 +19,18 @@ from .errors import FrameError, RegistryError, SimulationError, UnsupportedError
 from .forcefield import ForceField, Param, ResolvedTerm, Term, TermSpec
 from .hookspecs import hookimpl
 from .integrators import Integrator, Langevin, VelocityVerlet
-from .observables import RDF, At, BlockMaps, MapObservable, Momentum, Observable, Periodic, Result, Thermo, block_average
+from .observables import (
+    RDF,
+    At,
+    BlockMaps,
+    MapObservable,
+    Momentum,
+    Observable,
+    Periodic,
+    Result,
+    Thermo,
+    block_average,
+)
 from .registry import Registry, get_registry, register_plugin, unregister_plugin
 from .runctl import RunControl, RunInterrupted
 from .scene import Scene, SceneResult, scene, versions
@@ -27,11 +39,52 @@ from .system import Box, System, Topology, fcc_lattice, maxwell_boltzmann
 from .terms import lj_term
 
 __all__ = [
-    "Backend", "Engine", "State", "NumbaBackend", "OpenMMBackend", "ReferenceBackend",
-    "FrameError", "RegistryError", "SimulationError", "UnsupportedError", "ValidationError",
-    "ForceField", "Param", "ResolvedTerm", "Term", "TermSpec", "hookimpl",
-    "Integrator", "Langevin", "VelocityVerlet", "RDF", "At", "BlockMaps", "MapObservable", "Momentum", "Observable", "Periodic", "Result",
-    "Thermo", "block_average", "Registry", "get_registry", "register_plugin", "unregister_plugin",
-    "Scene", "SceneResult", "scene", "versions", "Simulation", "Box", "System", "Topology", "fcc_lattice",
-    "maxwell_boltzmann", "lj_term", "RunControl", "RunInterrupted", "make_backend",
+    "Backend",
+    "Engine",
+    "State",
+    "NumbaBackend",
+    "OpenMMBackend",
+    "ReferenceBackend",
+    "FrameError",
+    "RegistryError",
+    "SimulationError",
+    "UnsupportedError",
+    "ValidationError",
+    "ForceField",
+    "Param",
+    "ResolvedTerm",
+    "Term",
+    "TermSpec",
+    "hookimpl",
+    "Integrator",
+    "Langevin",
+    "VelocityVerlet",
+    "RDF",
+    "At",
+    "BlockMaps",
+    "MapObservable",
+    "Momentum",
+    "Observable",
+    "Periodic",
+    "Result",
+    "Thermo",
+    "block_average",
+    "Registry",
+    "get_registry",
+    "register_plugin",
+    "unregister_plugin",
+    "Scene",
+    "SceneResult",
+    "scene",
+    "versions",
+    "Simulation",
+    "Box",
+    "System",
+    "Topology",
+    "fcc_lattice",
+    "maxwell_boltzmann",
+    "lj_term",
+    "RunControl",
+    "RunInterrupted",
+    "make_backend",
 ]

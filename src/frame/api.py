@@ -58,13 +58,40 @@ tests/test_plugin_api.py is the full version)
 ...         start, slots = self.history.slots(nl)
 ...         return 0.0, (np.zeros((3, 3)) if need_virial else None)
 """
+
 from __future__ import annotations
 
-__all__ = ["REQUIREMENTS", "SYM6", "advance_time", "State", "sym6_to_3x3", "build_verlet_list", "min_image",
-           "add_pair_virial", "box_scalars", "gather_rows", "min_image_delta", "scatter_add_rows", "vv_first_half", "vv_second_half",
-           "PairHistory", "gaussian", "gaussian_np", "uniform", "NeighborList", "ForceContext",
-           "IntegratorContext", "TermImplementation", "IntegratorImplementation", "declared_quantities",
-           "LammpsPairStyle", "lammps_num", "lammps_seed", "lammps_type_pairs", "lammps_input_file"]
+__all__ = [
+    "REQUIREMENTS",
+    "SYM6",
+    "advance_time",
+    "State",
+    "sym6_to_3x3",
+    "build_verlet_list",
+    "min_image",
+    "add_pair_virial",
+    "box_scalars",
+    "gather_rows",
+    "min_image_delta",
+    "scatter_add_rows",
+    "vv_first_half",
+    "vv_second_half",
+    "PairHistory",
+    "gaussian",
+    "gaussian_np",
+    "uniform",
+    "NeighborList",
+    "ForceContext",
+    "IntegratorContext",
+    "TermImplementation",
+    "IntegratorImplementation",
+    "declared_quantities",
+    "LammpsPairStyle",
+    "lammps_num",
+    "lammps_seed",
+    "lammps_type_pairs",
+    "lammps_input_file",
+]
 
 from typing import Any, Protocol, runtime_checkable
 
@@ -72,11 +99,19 @@ import numpy as np
 
 from .backends.base import REQUIREMENTS, SYM6, State, advance_time, sym6_to_3x3  # noqa: F401  (public)
 from .backends.neighbors import build_verlet_list, min_image  # noqa: F401
-from .backends.numba_kernels import (add_pair_virial, box_scalars, gather_rows, min_image_delta,  # noqa: F401
-                                     scatter_add_rows, vv_first_half, vv_second_half)
+from .backends.numba_kernels import (
+    add_pair_virial,
+    box_scalars,
+    gather_rows,
+    min_image_delta,  # noqa: F401
+    scatter_add_rows,
+    vv_first_half,
+    vv_second_half,
+)
 from .backends.pair_history import PairHistory  # noqa: F401
 from .backends.rng import gaussian, gaussian_np, uniform  # noqa: F401
 from .registry import get_registry
+
 
 @runtime_checkable
 class NeighborList(Protocol):
@@ -255,6 +290,7 @@ def lammps_input_file(text: str, suffix: str) -> str:
     import hashlib
     import os
     import tempfile
+
     path = os.path.join(tempfile.gettempdir(), f"frame-{hashlib.sha1(text.encode()).hexdigest()}{suffix}")
     if not os.path.exists(path):
         tmp = f"{path}.{os.getpid()}"

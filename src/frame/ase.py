@@ -73,6 +73,7 @@ the pair-list path and gives the same energy per atom:
 >>> prim.get_stress().shape                                      # [eV/Å^3], Voigt order
 (6,)
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -80,9 +81,9 @@ from ase.calculators.calculator import Calculator, PropertyNotImplementedError, 
 
 from .errors import UnsupportedError, ValidationError
 from .integrators import VelocityVerlet
+from .registry import get_registry
 from .system import Box, System
 from .units import EV_PER_KJ_PER_MOL
-from .registry import get_registry
 
 
 class TermNotSupportedError(PropertyNotImplementedError, UnsupportedError):
@@ -104,15 +105,15 @@ def lj_pair_kernel(rt, ti: np.ndarray, tj: np.ndarray, r2: np.ndarray):
     eps = rt.pair_tables["epsilon"][ti, tj]
     sig = rt.pair_tables["sigma"][ti, tj]
     rc = rt.pair_tables["r_cut"][ti, tj]
-    inside = r2 < rc ** 2
+    inside = r2 < rc**2
     r2s = np.where(inside, r2, 1.0)
-    sr6 = (sig ** 2 / r2s) ** 3
-    u = 4.0 * eps * (sr6 ** 2 - sr6)
+    sr6 = (sig**2 / r2s) ** 3
+    u = 4.0 * eps * (sr6**2 - sr6)
     if rt.params["shift"]:
         src6 = (sig / rc) ** 6
-        u = u - 4.0 * eps * (src6 ** 2 - src6)
+        u = u - 4.0 * eps * (src6**2 - src6)
     u = np.where(inside, u, 0.0)
-    fr = np.where(inside, 24.0 * eps * (2.0 * sr6 ** 2 - sr6) / r2s, 0.0)
+    fr = np.where(inside, 24.0 * eps * (2.0 * sr6**2 - sr6) / r2s, 0.0)
     return u, fr
 
 
@@ -133,6 +134,7 @@ def image_pairs(positions, cell, pbc, r_max: float):
     """
     from ase.geometry import complete_cell
     from scipy.spatial import cKDTree
+
     n = len(positions)
     cellc = complete_cell(np.asarray(cell, dtype=np.float64))
     if not abs(np.linalg.det(cellc)) > 0:
@@ -227,8 +229,17 @@ class FrameCalculator(Calculator):
 
     implemented_properties = ["energy", "free_energy", "energies", "forces", "stress"]
 
-    def __init__(self, forcefield, backend="numba", units: str = "lj", length_scale: float | None = None,
-                 energy_scale: float | None = None, type_map: dict | None = None, masses=None, **kwargs):
+    def __init__(
+        self,
+        forcefield,
+        backend="numba",
+        units: str = "lj",
+        length_scale: float | None = None,
+        energy_scale: float | None = None,
+        type_map: dict | None = None,
+        masses=None,
+        **kwargs,
+    ):
         super().__init__(**kwargs)
         if units == "openmm":
             length_scale = 10.0 if length_scale is None else length_scale
@@ -284,12 +295,18 @@ class FrameCalculator(Calculator):
                     f"pair-list evaluation that works in any cell ({t.kind!r} is {what} and has no such kernel). "
                     f"Use an orthorhombic cell large enough for the cut-off (e.g. ase.build.bulk(..., cubic=True) "
                     f"or orthorhombic=True, repeated); ASE's cell filters and numerical stress shear the cell "
-                    f"and so cannot be used with this term.")
+                    f"and so cannot be used with this term."
+                )
 
     def _resolve(self, system) -> list:
         """The force field resolved against ``system`` (cached while particles, types and box stay)."""
-        key = (system.n, tuple(system.types), tuple(system.type_names), tuple(system.box.lengths),
-               tuple(system.box.periodic))
+        key = (
+            system.n,
+            tuple(system.types),
+            tuple(system.type_names),
+            tuple(system.box.lengths),
+            tuple(system.box.periodic),
+        )
         if self._resolved is None or self._resolved[0] != key:
             self._resolved = (key, self.forcefield.resolve(system))
         return self._resolved[1]
@@ -322,7 +339,8 @@ class FrameCalculator(Calculator):
                 out = self._engine_path(system, resolved, types, pos, cell, pbc, "energies" in properties)
         else:
             self._refuse_unless_pair_kernels(
-                "the cell is not orthorhombic (a periodic cell vector has a component off its own axis)")
+                "the cell is not orthorhombic (a periodic cell vector has a component off its own axis)"
+            )
             # resolve the terms against a stand-in box: pair kernels do not use it
             lengths = np.linalg.norm(cell, axis=1)
             lengths[~(lengths > 0)] = 1.0
@@ -337,7 +355,7 @@ class FrameCalculator(Calculator):
             self.results["energies"] = np.array(out["energies"]) * es
         w = out.get("virial")
         if pbc.all() and w is not None and np.isfinite(w).all():
-            V = abs(float(np.linalg.det(cell))) * ls ** 3  # [Å^3]
+            V = abs(float(np.linalg.det(cell))) * ls**3  # [Å^3]
             s = -np.asarray(w) * es / V
             self.results["stress"] = np.array([s[0, 0], s[1, 1], s[2, 2], s[1, 2], s[0, 2], s[0, 1]])
 
@@ -350,6 +368,7 @@ class FrameCalculator(Calculator):
         key = (system.n, tuple(system.types), tuple(system.box.lengths), tuple(system.box.periodic))
         if self._engine is None or key != self._key:
             from .simulation import make_backend
+
             backend = make_backend(self.backend_spec)
             system.validate()
             self._engine = backend.compile(system, self.forcefield, VelocityVerlet(dt=1.0))
@@ -387,7 +406,8 @@ class FrameCalculator(Calculator):
                     f"FrameCalculator: term {rt.label!r} (kind {rt.kind!r}) gives no per-atom energies: "
                     f"backend {getattr(eng, 'backend_name', '?')!r} does not provide 'per_particle_energy' "
                     f"for it and the calculator has no pair kernel for kind {rt.kind!r} to split its energy "
-                    f"honestly (pair kernels: {sorted(PAIR_KERNELS)}). Energy, forces and stress still work.")
+                    f"honestly (pair kernels: {sorted(PAIR_KERNELS)}). Energy, forces and stress still work."
+                )
         if by_kernel:
             total += pair_list_evaluate(by_kernel, types, pos, cell, pbc)["energies"]
         return total

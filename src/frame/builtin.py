@@ -1,5 +1,6 @@
 """The core's own plugin: built-in backends, the LJ term, integrators,
 observables and the ``lj.fluid`` scene."""
+
 from __future__ import annotations
 
 from .hookspecs import hookimpl
@@ -10,6 +11,7 @@ def register_backends(register):
     from .backends.numba_backend import NumbaBackend
     from .backends.openmm_backend import OpenMMBackend
     from .backends.reference import ReferenceBackend
+
     register("numba", NumbaBackend)
     register("reference", ReferenceBackend)
     register("openmm", OpenMMBackend)
@@ -18,6 +20,7 @@ def register_backends(register):
 @hookimpl
 def register_terms(register):
     from .terms import BODY_FORCE_SPEC, LJ_SPEC, PLANE_WALL_SPEC
+
     register(LJ_SPEC)
     register(PLANE_WALL_SPEC)
     register(BODY_FORCE_SPEC)
@@ -28,6 +31,7 @@ def register_term_implementations(register):
     from .backends.numba_backend import NumbaLJ
     from .backends.openmm_backend import OpenMMBodyForce, OpenMMLJ, OpenMMPlaneWall
     from .backends.reference import ReferenceBodyForce, ReferenceLJ, ReferencePlaneWall
+
     register("numba", "lj_cut_shift", NumbaLJ)
     register("reference", "lj_cut_shift", ReferenceLJ)
     register("openmm", "lj_cut_shift", OpenMMLJ)
@@ -40,6 +44,7 @@ def register_term_implementations(register):
 @hookimpl
 def register_integrators(register):
     from .integrators import Langevin, VelocityVerlet
+
     register("velocity_verlet", VelocityVerlet)
     register("langevin", Langevin)
 
@@ -49,6 +54,7 @@ def register_integrator_implementations(register):
     from .backends.numba_backend import NumbaLangevin, NumbaVelocityVerlet
     from .backends.openmm_backend import OpenMMVerletLangevin
     from .backends.reference import ReferenceLangevin, ReferenceVelocityVerlet
+
     register("numba", "velocity_verlet", NumbaVelocityVerlet)
     register("numba", "langevin", NumbaLangevin)
     register("reference", "velocity_verlet", ReferenceVelocityVerlet)
@@ -60,6 +66,7 @@ def register_integrator_implementations(register):
 @hookimpl
 def register_observables(register):
     from .observables import RDF, Momentum, Thermo
+
     register("thermo", Thermo)
     register("momentum", Momentum)
     register("rdf", RDF)
@@ -68,4 +75,5 @@ def register_observables(register):
 @hookimpl
 def register_scenes(register):
     from .scenes.lj_fluid import LJFluid
+
     register(LJFluid)

@@ -10,6 +10,7 @@ Examples
     frame tradeoff lj.fluid --knob dt=0.002,0.005,0.01 --set n_steps=2000
     frame sweep mdpd.young,mdpd.meniscus --param A_sl=-40,-35 --with k_s=12.5,3 --metric contact_angle
 """
+
 from __future__ import annotations
 
 import argparse
@@ -72,8 +73,9 @@ def cmd_list(args):
     print("integrators:")
     for name, cls in sorted(reg.integrators.items()):
         prov = f"  provides: {', '.join(cls.provides)}" if getattr(cls, "provides", ()) else ""
-        print(f"  {name:28s} backends: {', '.join(impls.get(name, [])) or '-'}{prov}  "
-              f"[{reg.source('integrators', name)}]")
+        print(
+            f"  {name:28s} backends: {', '.join(impls.get(name, [])) or '-'}{prov}  [{reg.source('integrators', name)}]"
+        )
     print("observables:")
     for name in sorted(reg.observables):
         print(f"  {name:28s} [{reg.source('observables', name)}]")
@@ -96,15 +98,20 @@ def _fmt(v) -> str:
 def cmd_show(args):
     """Every parameter of a scene: default, the preset's value, unit, bounds, doc."""
     from .scene import scene
+
     cls = get_registry().scene(args.scene)
     sc = scene(args.scene, preset=args.preset)
     print(f"{cls.name}: {cls.description}")
     doc = (cls.__doc__ or "").strip().splitlines()
     if doc:
         print("  " + doc[0])
-    print(f"units: {getattr(cls, 'units', '?')}   presets: {', '.join(cls.presets)}   "
-          f"backends: {', '.join(cls.supported_backends()) or 'any'}")
-    print(f"preset {args.preset!r}: {json.dumps(cls.presets[args.preset]) if cls.presets[args.preset] else '(defaults)'}")
+    print(
+        f"units: {getattr(cls, 'units', '?')}   presets: {', '.join(cls.presets)}   "
+        f"backends: {', '.join(cls.supported_backends()) or 'any'}"
+    )
+    print(
+        f"preset {args.preset!r}: {json.dumps(cls.presets[args.preset]) if cls.presets[args.preset] else '(defaults)'}"
+    )
     rows = []
     for p in cls.parameters:
         lo = "" if p.low is None else ("[" if p.low_inclusive else "(") + _fmt(p.low)
@@ -119,11 +126,17 @@ def cmd_show(args):
     for r in rows:
         print("  ".join(str(c).ljust(w[k]) if k < 6 else str(c) for k, c in enumerate(r)))
     if cls.tradeoff_knobs:
+
         def end(d):
             return {"low": "smallest", "high": "largest"}.get(d, repr(d))
-        print("trade-off knobs (most accurate end): " + ", ".join(
-            f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''})"
-            for k, d in cls.tradeoff_knobs.items()))
+
+        print(
+            "trade-off knobs (most accurate end): "
+            + ", ".join(
+                f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''})"
+                for k, d in cls.tradeoff_knobs.items()
+            )
+        )
         print(f"trade-off metrics: {', '.join(cls.tradeoff_metrics) or 'none'}")
         refs = getattr(cls, "tradeoff_references", {})
         if refs:
@@ -133,6 +146,7 @@ def cmd_show(args):
 
 def cmd_run(args):
     from .scene import scene
+
     cls = get_registry().scene(args.scene)
     overrides = _parse_sets(cls, args.set)
     command = ["frame"] + list(args.argv)
@@ -140,11 +154,15 @@ def cmd_run(args):
         if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
             raise FrameError("--resume DIR continues DIR: do not give another --out")
         from .scene import read_run_record
+
         doc = read_run_record(args.resume, args.scene)
         preset = doc.get("preset", "default")
         backend = args.backend if args.backend is not None else doc.get("backend")
-        bopts = _parse_backend_options(args.backend_option) if args.backend_option else \
-            dict(doc.get("backend_options") or {})
+        bopts = (
+            _parse_backend_options(args.backend_option)
+            if args.backend_option
+            else dict(doc.get("backend_options") or {})
+        )
         given = dict(doc.get("parameters", {}))
         for k, v in overrides.items():
             if k in given and cls.validate({**given, k: v})[k] != given[k]:
@@ -152,28 +170,42 @@ def cmd_run(args):
         sc = scene(args.scene, preset=preset, backend=backend, backend_options=bopts, **given)
         out = args.resume
     else:
-        sc = scene(args.scene, preset=args.preset, backend=args.backend,
-                   backend_options=_parse_backend_options(args.backend_option), **overrides)
+        sc = scene(
+            args.scene,
+            preset=args.preset,
+            backend=args.backend,
+            backend_options=_parse_backend_options(args.backend_option),
+            **overrides,
+        )
         out = args.out or f"runs/{args.scene}"
     if args.dry_run:
         doc = sc.dry_run(out=out, resume=bool(args.resume), overwrite=args.overwrite)
         est = doc.get("estimated_wall_seconds")
         print(json.dumps(doc, indent=2, default=str))
         if est is not None:
-            print(f"would run {args.scene} ({doc['n_particles']} particles x {doc['planned_steps']} steps) into "
-                  f"{out}: about {est:.3g} s of simulation (+ set-up), from a {doc['probe']['steps_timed']}-step probe",
-                  file=sys.stderr)
+            print(
+                f"would run {args.scene} ({doc['n_particles']} particles x {doc['planned_steps']} steps) into "
+                f"{out}: about {est:.3g} s of simulation (+ set-up), from a {doc['probe']['steps_timed']}-step probe",
+                file=sys.stderr,
+            )
         return 0
-    res = sc.run(out=out, progress=not args.quiet, resume=bool(args.resume), overwrite=args.overwrite,
-                 checkpoint_every=args.checkpoint_every, checkpoint_wall=args.checkpoint_wall, command=command)
+    res = sc.run(
+        out=out,
+        progress=not args.quiet,
+        resume=bool(args.resume),
+        overwrite=args.overwrite,
+        checkpoint_every=args.checkpoint_every,
+        checkpoint_wall=args.checkpoint_wall,
+        command=command,
+    )
     rows = {k: r.to_dict() for k, r in res.scalars().items()}
-    print(json.dumps({"scene": args.scene, "out": out, "status": "complete", "results": rows}, indent=2,
-                     default=str))
+    print(json.dumps({"scene": args.scene, "out": out, "status": "complete", "results": rows}, indent=2, default=str))
     return 0
 
 
 def cmd_tradeoff(args):
     from .tradeoff import reanalyse, run_tradeoff
+
     cls = get_registry().scene(args.scene)
     if not args.knob and not args.from_dir:
         raise FrameError("name a knob (--knob NAME=v1,v2,...) or an earlier report to re-analyse (--from DIR)")
@@ -201,14 +233,34 @@ def cmd_tradeoff(args):
         except ValueError:
             raise FrameError(f"--reference expects best, extrapolate or a number, got {ref!r}") from None
     if args.from_dir:
-        doc = reanalyse(args.from_dir, out=args.out, scene=args.scene, tolerance=tol, reference=ref,
-                        reference_metric=args.reference_metric, confidence=args.confidence, order=args.order)
+        doc = reanalyse(
+            args.from_dir,
+            out=args.out,
+            scene=args.scene,
+            tolerance=tol,
+            reference=ref,
+            reference_metric=args.reference_metric,
+            confidence=args.confidence,
+            order=args.order,
+        )
     else:
-        doc = run_tradeoff(args.scene, grid=grid, preset=args.preset, overrides=_parse_sets(cls, args.set),
-                           backend=args.backend, out=args.out or f"runs/tradeoff-{args.scene}-{'-'.join(grid)}",
-                           reference=ref, reference_metric=args.reference_metric, progress=not args.quiet,
-                           seeds=args.seeds, tolerance=tol, confidence=args.confidence, order=args.order,
-                           log=sys.stderr, fixed_time=not args.fixed_steps)
+        doc = run_tradeoff(
+            args.scene,
+            grid=grid,
+            preset=args.preset,
+            overrides=_parse_sets(cls, args.set),
+            backend=args.backend,
+            out=args.out or f"runs/tradeoff-{args.scene}-{'-'.join(grid)}",
+            reference=ref,
+            reference_metric=args.reference_metric,
+            progress=not args.quiet,
+            seeds=args.seeds,
+            tolerance=tol,
+            confidence=args.confidence,
+            order=args.order,
+            log=sys.stderr,
+            fixed_time=not args.fixed_steps,
+        )
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
     print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['md']}, {doc['files']['png']}")
@@ -217,6 +269,7 @@ def cmd_tradeoff(args):
 
 def cmd_sweep(args):
     from .sweep import run_sweep
+
     reg = get_registry()
     scenes = [x.strip() for x in args.scene.split(",") if x.strip()]
     cls = reg.scene(scenes[0])
@@ -226,26 +279,42 @@ def cmd_sweep(args):
             raise FrameError(f"{what} expects NAME=v1,v2,..., got {item!r}")
         k, v = item.split("=", 1)
         return k.strip(), [x.strip() for x in v.split(",") if x.strip()]
+
     name, values = split(args.param, "--param")
     with_ = dict(split(w, "--with") for w in args.with_ or [])
-    doc = run_sweep(scenes, name, values, with_=with_, metrics=args.metric or None, preset=args.preset,
-                    overrides=_parse_sets(cls, args.set), backend=args.backend,
-                    out=args.out or f"runs/sweep-{'+'.join(scenes)}-{name}", progress=not args.quiet)
+    doc = run_sweep(
+        scenes,
+        name,
+        values,
+        with_=with_,
+        metrics=args.metric or None,
+        preset=args.preset,
+        overrides=_parse_sets(cls, args.set),
+        backend=args.backend,
+        out=args.out or f"runs/sweep-{'+'.join(scenes)}-{name}",
+        progress=not args.quiet,
+    )
     cols = ["scene", name, *with_] + [c for m in doc["metrics"] for c in (m, f"{m}_error")]
     print("  ".join(f"{c:>18s}" for c in cols))
     for r in doc["rows"]:
-        print("  ".join(f"{r[c]:>18.6g}" if isinstance(r.get(c), float) else f"{str(r.get(c, '')):>18s}" for c in cols)
-              + (f"  failed: {r['failed']}" if "failed" in r else ""))
+        print(
+            "  ".join(f"{r[c]:>18.6g}" if isinstance(r.get(c), float) else f"{str(r.get(c, '')):>18s}" for c in cols)
+            + (f"  failed: {r['failed']}" if "failed" in r else "")
+        )
     print(f"wrote {doc['files']['json']}, {doc['files']['csv']}, {doc['files']['png']}")
     return 0
 
 
 def _version() -> str:
     from .scene import git_commit, versions
+
     v = versions()
     commit = git_commit()
-    return f"frame {v.get('frame')}" + (f" (git {commit})" if commit else "") + \
-        f"; python {v['python']}, numpy {v.get('numpy')}, numba {v.get('numba')}, openmm {v.get('openmm')}"
+    return (
+        f"frame {v.get('frame')}"
+        + (f" (git {commit})" if commit else "")
+        + f"; python {v['python']}, numpy {v.get('numpy')}, numba {v.get('numba')}, openmm {v.get('openmm')}"
+    )
 
 
 def _positive_int(text):
@@ -269,79 +338,151 @@ def _positive_float(text):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="frame", description="frame: particle simulation across scales "
-                                "(DEM powders, many-body DPD, atomistic wetting)")
+    p = argparse.ArgumentParser(
+        prog="frame",
+        description="frame: particle simulation across scales (DEM powders, many-body DPD, atomistic wetting)",
+    )
     p.add_argument("--version", action="version", version=_version())
     p.add_argument("--debug", action="store_true", help="show the full traceback of an error")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
-    sub.add_parser("list", help="plugins, backends, terms, integrators, observables, scenes",
-                   description="List what is installed: plugins, backends, terms (with the backends that run "
-                               "them), integrators, observables and scenes.")
-    s = sub.add_parser("show", help="a scene's parameters: default, preset value, unit, bounds, doc",
-                       description="Print every parameter of SCENE with its default, the preset's value, unit, "
-                                   "type, bounds and documentation.")
+    sub.add_parser(
+        "list",
+        help="plugins, backends, terms, integrators, observables, scenes",
+        description="List what is installed: plugins, backends, terms (with the backends that run "
+        "them), integrators, observables and scenes.",
+    )
+    s = sub.add_parser(
+        "show",
+        help="a scene's parameters: default, preset value, unit, bounds, doc",
+        description="Print every parameter of SCENE with its default, the preset's value, unit, "
+        "type, bounds and documentation.",
+    )
     s.add_argument("scene", help="scene name (see 'frame list')")
     s.add_argument("--preset", default="default", help="preset whose values to show (default: %(default)s)")
-    r = sub.add_parser("run", help="run a scene", description="Run SCENE into an output folder: H5MD "
-                       "trajectory, summary.json, PNG plots, checkpoints/ (resumable).")
+    r = sub.add_parser(
+        "run",
+        help="run a scene",
+        description="Run SCENE into an output folder: H5MD "
+        "trajectory, summary.json, PNG plots, checkpoints/ (resumable).",
+    )
     r.add_argument("scene", help="scene name (see 'frame list')")
     r.add_argument("--preset", default="default", help="parameter preset: default (small) or paper (thesis size)")
-    r.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a parameter (repeatable); 'frame show SCENE' lists them")
+    r.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a parameter (repeatable); 'frame show SCENE' lists them",
+    )
     r.add_argument("--backend", default=None, help="backend (numba, reference, openmm, lammps; default: the scene's)")
-    r.add_argument("--backend-option", action="append", metavar="KEY=VALUE",
-                   help="option of the backend (repeatable): threads, skin (numba); platform, precision, threads, "
-                        "device_index (openmm)")
+    r.add_argument(
+        "--backend-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="option of the backend (repeatable): threads, skin (numba); platform, precision, threads, "
+        "device_index (openmm)",
+    )
     r.add_argument("--out", default=None, help="output folder (default: runs/SCENE); must be new or empty")
     r.add_argument("--overwrite", action="store_true", help="replace an earlier frame run in --out")
-    r.add_argument("--resume", metavar="DIR", default=None,
-                   help="continue the interrupted run in DIR from its checkpoints (same scene and settings)")
-    r.add_argument("--dry-run", action="store_true",
-                   help="validate everything and estimate the cost without running (nothing is written)")
-    r.add_argument("--checkpoint-every", type=_positive_int, default=None, metavar="STEPS",
-                   help="also checkpoint every STEPS steps of each phase (default: by wall time only)")
-    r.add_argument("--checkpoint-wall", type=_positive_float, default=600.0, metavar="SECONDS",
-                   help="checkpoint every SECONDS of wall time in each phase (default: %(default)g)")
+    r.add_argument(
+        "--resume",
+        metavar="DIR",
+        default=None,
+        help="continue the interrupted run in DIR from its checkpoints (same scene and settings)",
+    )
+    r.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="validate everything and estimate the cost without running (nothing is written)",
+    )
+    r.add_argument(
+        "--checkpoint-every",
+        type=_positive_int,
+        default=None,
+        metavar="STEPS",
+        help="also checkpoint every STEPS steps of each phase (default: by wall time only)",
+    )
+    r.add_argument(
+        "--checkpoint-wall",
+        type=_positive_float,
+        default=600.0,
+        metavar="SECONDS",
+        help="checkpoint every SECONDS of wall time in each phase (default: %(default)g)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    t = sub.add_parser("tradeoff", help="cost against error across knobs, bias separated from noise",
-                       description="Run SCENE at each value (or grid point) of its declared trade-off knobs, "
-                                   "SEEDS times each, and report each metric's value and deviation from a "
-                                   "reference with errors and a significance flag, the cost, each metric's "
-                                   "Pareto front and, with --tolerance, the cheapest setting that qualifies "
-                                   "(JSON, CSV, Markdown, PNG). `frame show SCENE` lists the knobs.")
+    t = sub.add_parser(
+        "tradeoff",
+        help="cost against error across knobs, bias separated from noise",
+        description="Run SCENE at each value (or grid point) of its declared trade-off knobs, "
+        "SEEDS times each, and report each metric's value and deviation from a "
+        "reference with errors and a significance flag, the cost, each metric's "
+        "Pareto front and, with --tolerance, the cheapest setting that qualifies "
+        "(JSON, CSV, Markdown, PNG). `frame show SCENE` lists the knobs.",
+    )
     t.add_argument("scene", help="scene name")
-    t.add_argument("--knob", action="append", metavar="NAME=v1,v2,...",
-                   help="a declared knob and its values; twice for a grid (e.g. dt x skin)")
-    t.add_argument("--from", dest="from_dir", metavar="DIR", default=None,
-                   help="re-analyse the report in DIR (other --tolerance, --reference, --confidence) without "
-                        "running anything")
-    t.add_argument("--seeds", type=_positive_int, default=1, metavar="K",
-                   help="replicate runs per point (seeds seed, seed+1, ...); K >= 3: errors from the replicates")
-    t.add_argument("--tolerance", action="append", metavar="METRIC=REL|METRIC=abs:VALUE",
-                   help="name the cheapest setting whose deviation is within this tolerance (repeatable)")
+    t.add_argument(
+        "--knob",
+        action="append",
+        metavar="NAME=v1,v2,...",
+        help="a declared knob and its values; twice for a grid (e.g. dt x skin)",
+    )
+    t.add_argument(
+        "--from",
+        dest="from_dir",
+        metavar="DIR",
+        default=None,
+        help="re-analyse the report in DIR (other --tolerance, --reference, --confidence) without running anything",
+    )
+    t.add_argument(
+        "--seeds",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="replicate runs per point (seeds seed, seed+1, ...); K >= 3: errors from the replicates",
+    )
+    t.add_argument(
+        "--tolerance",
+        action="append",
+        metavar="METRIC=REL|METRIC=abs:VALUE",
+        help="name the cheapest setting whose deviation is within this tolerance (repeatable)",
+    )
     t.add_argument("--confidence", type=float, default=0.95, help="confidence of flags and bounds (default 0.95)")
-    t.add_argument("--reference", default="best",
-                   help="best (the most accurate run, with its error), extrapolate (fit v0 + a x^p to the "
-                        "exact limit) or an analytic VALUE")
+    t.add_argument(
+        "--reference",
+        default="best",
+        help="best (the most accurate run, with its error), extrapolate (fit v0 + a x^p to the "
+        "exact limit) or an analytic VALUE",
+    )
     t.add_argument("--reference-metric", default=None, help="the metric an analytic --reference VALUE is for")
     t.add_argument("--order", type=float, default=None, help="fix the order p of the extrapolation")
-    t.add_argument("--fixed-steps", action="store_true",
-                   help="with a dt knob, keep the step counts as given (default: the scene's step-count "
-                        "parameters are scaled by dt0/dt so that every point simulates the same time)")
+    t.add_argument(
+        "--fixed-steps",
+        action="store_true",
+        help="with a dt knob, keep the step counts as given (default: the scene's step-count "
+        "parameters are scaled by dt0/dt so that every point simulates the same time)",
+    )
     t.add_argument("--preset", default="default", help="parameter preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     t.add_argument("--backend", default=None, help="backend")
     t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOBS)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
-    w = sub.add_parser("sweep", help="run scenes over the values of one parameter: one table, one plot",
-                       description="Run each SCENE (comma separated) at each value of one parameter and tabulate "
-                                   "and plot the chosen results with their errors (JSON, CSV, PNG).")
+    w = sub.add_parser(
+        "sweep",
+        help="run scenes over the values of one parameter: one table, one plot",
+        description="Run each SCENE (comma separated) at each value of one parameter and tabulate "
+        "and plot the chosen results with their errors (JSON, CSV, PNG).",
+    )
     w.add_argument("scene", help="scene name, or several comma separated (the same parameter in each)")
     w.add_argument("--param", required=True, metavar="NAME=v1,v2,...", help="the parameter and its values")
-    w.add_argument("--with", dest="with_", action="append", metavar="NAME=v1,v2,...",
-                   help="another parameter zipped along (as many values; repeatable)")
-    w.add_argument("--metric", action="append", help="result to tabulate (repeatable; default: the scenes' "
-                                                     "trade-off metrics)")
+    w.add_argument(
+        "--with",
+        dest="with_",
+        action="append",
+        metavar="NAME=v1,v2,...",
+        help="another parameter zipped along (as many values; repeatable)",
+    )
+    w.add_argument(
+        "--metric", action="append", help="result to tabulate (repeatable; default: the scenes' trade-off metrics)"
+    )
     w.add_argument("--preset", default="default", help="parameter preset")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     w.add_argument("--backend", default=None, help="backend")
@@ -352,16 +493,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     import errno
+
     from .runctl import RunInterrupted
+
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv          # accepted anywhere on the line
+    debug = "--debug" in argv  # accepted anywhere on the line
     p = build_parser()
     args = p.parse_args([a for a in argv if a != "--debug"])
     args.debug = debug
     args.argv = argv
     try:
-        return {"list": cmd_list, "show": cmd_show, "run": cmd_run, "tradeoff": cmd_tradeoff,
-                "sweep": cmd_sweep}[args.cmd](args)
+        return {"list": cmd_list, "show": cmd_show, "run": cmd_run, "tradeoff": cmd_tradeoff, "sweep": cmd_sweep}[
+            args.cmd
+        ](args)
     except RunInterrupted as exc:
         if args.debug:
             traceback.print_exc()
@@ -370,8 +514,11 @@ def main(argv=None) -> int:
             out = args.resume or args.out or f"runs/{args.scene}"
             print(f"frame: resume with: frame run {args.scene} --resume {out}", file=sys.stderr)
         else:
-            print(f"frame: the {args.cmd} stopped; the scenes it finished kept their folders, the interrupted one "
-                  f"its checkpoint (resume it with frame run SCENE --resume FOLDER)", file=sys.stderr)
+            print(
+                f"frame: the {args.cmd} stopped; the scenes it finished kept their folders, the interrupted one "
+                f"its checkpoint (resume it with frame run SCENE --resume FOLDER)",
+                file=sys.stderr,
+            )
         return exc.exit_code
     except KeyboardInterrupt:
         if args.debug:
@@ -397,8 +544,11 @@ def main(argv=None) -> int:
         if getattr(args, "cmd", None) != "run":
             print(f"frame: error: {what}{exc}", file=sys.stderr)
             return 1
-        print(f"frame: error: {what}{exc}; the checkpoints written so far are intact "
-              f"(resume with --resume once the cause is fixed)", file=sys.stderr)
+        print(
+            f"frame: error: {what}{exc}; the checkpoints written so far are intact "
+            f"(resume with --resume once the cause is fixed)",
+            file=sys.stderr,
+        )
         return 1
 
 

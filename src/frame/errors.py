@@ -1,8 +1,9 @@
 """Exceptions with clear, actionable messages."""
+
 from __future__ import annotations
 
 import difflib
-from typing import Iterable
+from collections.abc import Iterable
 
 
 class FrameError(Exception):

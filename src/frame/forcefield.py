@@ -11,11 +11,13 @@ Example
 >>> ff = frame.ForceField([frame.Term("lj_cut_shift", params={"r_cut": 2.5},
 ...                                   pairs={("A", "A"): {"epsilon": 1.0, "sigma": 1.0}})])
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -72,7 +74,7 @@ class Param:
                         v = int(str(value)) if isinstance(value, str) else int(f)
                     except ValueError:
                         v = int(f)
-                if abs(v) > 2 ** 62:
+                if abs(v) > 2**62:
                     raise ValidationError(f"{where}: {self.name}={value!r} is out of range (|n| <= 2^62)")
             else:
                 v = f
@@ -129,11 +131,11 @@ class TermSpec:
     pair_params: Sequence[Param] = ()
     type_params: Sequence[Param] = ()
     mixing: Callable[[dict, dict, dict], dict] | None = None
-    cutoff: Callable[["ResolvedTerm"], float] | None = None
-    validate: Callable[["ResolvedTerm", Any], None] | None = None
+    cutoff: Callable[[ResolvedTerm], float] | None = None
+    validate: Callable[[ResolvedTerm, Any], None] | None = None
     needs_topology: bool = False
     pairwise: bool = True
-    fill: Callable[["ResolvedTerm", Any], None] | None = None
+    fill: Callable[[ResolvedTerm, Any], None] | None = None
     provides: tuple = ()
     conservative: bool = True
     example: Callable[[], tuple] | None = None
@@ -172,7 +174,7 @@ class ResolvedTerm:
     params: dict
     pair_tables: dict  # name -> (ntypes, ntypes) float64 array
     type_tables: dict  # name -> (ntypes,) float64 array
-    mask: np.ndarray   # (N,) bool: particle belongs to one of the term's groups
+    mask: np.ndarray  # (N,) bool: particle belongs to one of the term's groups
     arrays: dict = field(default_factory=dict)  # the system's per-particle arrays (e.g. "radius")
 
     @property
@@ -211,7 +213,8 @@ def resolve_term(term: Term, spec: TermSpec, system) -> ResolvedTerm:
         vals = _fill(spec.pair_params, pp, f"{where}, pair {key[0]}-{key[1]}")
         for name, v in vals.items():
             pair_tables[name][i, j] = pair_tables[name][j, i] = np.nan if v is None else v
-        given.add((i, j)); given.add((j, i))
+        given.add((i, j))
+        given.add((j, i))
     if spec.pair_params:
         for i in range(nt):
             for j in range(i, nt):
@@ -225,7 +228,8 @@ def resolve_term(term: Term, spec: TermSpec, system) -> ResolvedTerm:
                 else:
                     raise ValidationError(
                         f"{where}: no parameters for type pair ({system.type_names[i]}, {system.type_names[j]})"
-                        + (" and no per-type parameters to mix" if spec.mixing else ""))
+                        + (" and no per-type parameters to mix" if spec.mixing else "")
+                    )
     mask = np.zeros(system.n, dtype=bool)
     for g in term.groups:
         mask[system.group(g)] = True
@@ -245,7 +249,7 @@ class ForceField:
     def __init__(self, terms: Sequence[Term] = ()):
         self.terms = list(terms)
 
-    def add(self, term: Term) -> "ForceField":
+    def add(self, term: Term) -> ForceField:
         self.terms.append(term)
         return self
 

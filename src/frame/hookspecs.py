@@ -13,6 +13,7 @@ Example plugin
 ...     def register_scenes(self, register):
 ...         pass  # register(MySceneClass)
 """
+
 from __future__ import annotations
 
 import pluggy

@@ -13,6 +13,7 @@ Example
 >>> import frame
 >>> integ = frame.Langevin(dt=0.005, kT=0.72, gamma=1.0, group="all", seed=1)
 """
+
 from __future__ import annotations
 
 import math
@@ -52,6 +53,7 @@ class Integrator:
 def _lj_example():
     from .forcefield import ForceField
     from .terms import LJ_SPEC
+
     s, t = LJ_SPEC.example()
     return s, ForceField([t])
 

@@ -11,9 +11,10 @@ Example
 >>> sorted(thermo.requires)
 ['energy', 'velocities', 'virial']
 """
+
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,7 +40,13 @@ class Result:
                 return None
             a = np.asarray(x)
             return a.item() if a.ndim == 0 else a.tolist()
-        return {"value": conv(self.value), "error": conv(self.error), "unit": self.unit, **({"doc": self.doc} if self.doc else {})}
+
+        return {
+            "value": conv(self.value),
+            "error": conv(self.error),
+            "unit": self.unit,
+            **({"doc": self.doc} if self.doc else {}),
+        }
 
     def __repr__(self):
         if np.ndim(self.value) == 0 and self.error is not None:
@@ -113,7 +120,7 @@ class At:
 
     def next(self, step):
         later = [s for s in self.steps if s > step]
-        return min(later) if later else 2 ** 62
+        return min(later) if later else 2**62
 
 
 def as_trigger(t):
@@ -207,13 +214,22 @@ class Thermo(Observable):
         nfree = s.n if sim.integrator.fixed is None else s.n - len(s.group(sim.integrator.fixed))
         self.dof_eff = self.dof if self.dof is not None else max(1, 3 * nfree - (3 if s.box.periodic.all() else 0))
         self.time_unit = u.time
-        self.units = {"kinetic_energy": u.energy, "potential_energy": u.energy, "total_energy": u.energy,
-                      "temperature": u.temperature, "pressure": f"{u.energy}/{u.length}^3"}
+        self.units = {
+            "kinetic_energy": u.energy,
+            "potential_energy": u.energy,
+            "total_energy": u.energy,
+            "temperature": u.temperature,
+            "pressure": f"{u.energy}/{u.length}^3",
+        }
 
     def sample(self, st):
         ke = st.kinetic_energy
-        row = {"kinetic_energy": ke, "potential_energy": st.potential_energy,
-               "total_energy": ke + st.potential_energy, "temperature": 2 * ke / (self.kB * self.dof_eff)}
+        row = {
+            "kinetic_energy": ke,
+            "potential_energy": st.potential_energy,
+            "total_energy": ke + st.potential_energy,
+            "temperature": 2 * ke / (self.kB * self.dof_eff),
+        }
         if self.pressure:
             row["pressure"] = (2 * ke + np.trace(st.virial)) / (3 * self.volume)
         return row
@@ -227,15 +243,21 @@ class Thermo(Observable):
         u = self.units
         if len(T) >= 2:
             out["temperature"] = Result(*block_average(T), u["temperature"])
-            out["potential_energy"] = Result(*block_average(self.array("potential_energy")[sl] / self.n),
-                                             u["potential_energy"], "per particle")
+            out["potential_energy"] = Result(
+                *block_average(self.array("potential_energy")[sl] / self.n), u["potential_energy"], "per particle"
+            )
             if self.pressure:
                 out["pressure"] = Result(*block_average(self.array("pressure")[sl]), u["pressure"])
             t = np.asarray(self.times)[sl]
             e = self.array("total_energy")[sl] / self.n
-            out["energy_drift"] = Result(*drift(t, e), f"{u['total_energy']}/{self.time_unit}",
-                                         "slope of total energy per particle per unit time")
-            out["energy_fluctuation"] = Result(float(np.std(e)), None, u["total_energy"], "std of total energy per particle")
+            out["energy_drift"] = Result(
+                *drift(t, e),
+                f"{u['total_energy']}/{self.time_unit}",
+                "slope of total energy per particle per unit time",
+            )
+            out["energy_fluctuation"] = Result(
+                float(np.std(e)), None, u["total_energy"], "std of total energy per particle"
+            )
         return out
 
 
@@ -244,7 +266,8 @@ def drift(t, y) -> tuple[float, float]:
     times (slope = Σ t_c y / Σ t_c², intercept = ȳ): the same solution as a
     least-squares solve, with no BLAS call, so a resumed run reproduces it to the
     bit whatever the BLAS threading."""
-    t = np.asarray(t, float); y = np.asarray(y, float)
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
     if len(t) < 3:
         return float("nan"), float("nan")
     tc = t - t.mean()
@@ -304,8 +327,12 @@ class BlockMaps:
             self._n = 0
 
     def state(self) -> dict:
-        return {"maps": np.asarray(self.maps) if self.maps else np.zeros((0,) + self.shape),
-                "map_steps": np.asarray(self.map_steps, np.int64), "acc": self._acc, "acc_n": np.asarray(self._n)}
+        return {
+            "maps": np.asarray(self.maps) if self.maps else np.zeros((0,) + self.shape),
+            "map_steps": np.asarray(self.map_steps, np.int64),
+            "acc": self._acc,
+            "acc_n": np.asarray(self._n),
+        }
 
     def restore(self, d: dict) -> None:
         self.maps = list(np.asarray(d.get("maps", [])))
@@ -371,12 +398,14 @@ class RDF(Observable):
     def sample(self, st):
         from .backends.neighbors import HalfList
         from .backends.numba_kernels import pair_histogram_half
+
         pos = np.ascontiguousarray(st.positions)
         h = HalfList(pos, self.box.lengths, self.box.periodic, self.r_max)
         half = np.zeros(self.bins)
         # each pair once: count it twice (g(r) normalises by N, as for the full list)
-        pair_histogram_half(np.ascontiguousarray(pos[h.order]), self.box.lengths, self.box.periodic, h.counts,
-                            h.half, self.r_max, half)
+        pair_histogram_half(
+            np.ascontiguousarray(pos[h.order]), self.box.lengths, self.box.periodic, h.counts, h.half, self.r_max, half
+        )
         self.hist += 2.0 * half
         self.count += 1
         self.n = len(pos)
@@ -393,8 +422,11 @@ class RDF(Observable):
         if self.count == 0:
             return {}
         r, g = self.g()
-        return {"rdf_r": Result(r, None, self.units["r"]), "rdf": Result(g, None, ""),
-                "rdf_first_peak": Result(float(r[np.argmax(g)]), float(r[1] - r[0]), self.units["r"])}
+        return {
+            "rdf_r": Result(r, None, self.units["r"]),
+            "rdf": Result(g, None, ""),
+            "rdf_first_peak": Result(float(r[np.argmax(g)]), float(r[1] - r[0]), self.units["r"]),
+        }
 
     def get_state(self):
         return {"hist": self.hist, "count": np.int64(self.count)}

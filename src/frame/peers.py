@@ -6,6 +6,7 @@ on ``LD_LIBRARY_PATH`` before the process starts. :func:`ensure_lammps_env`
 re-executes the current script with it set (once); :func:`lammps_status`
 says whether LAMMPS can be imported and why not.
 """
+
 from __future__ import annotations
 
 import os

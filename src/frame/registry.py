@@ -10,6 +10,7 @@ Example
 >>> "lj.fluid" in reg.scenes
 True
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -42,9 +43,10 @@ class Registry:
         self._loaded = False
 
     # ---------------------------------------------------------------- plugins
-    def load(self, entry_points: bool = True) -> "Registry":
+    def load(self, entry_points: bool = True) -> Registry:
         """Register the core plugin and, unless disabled, entry-point plugins; then collect."""
         import importlib
+
         for name, module in DEFAULT_PLUGINS.items():
             if self.pm.get_plugin(name) is None:
                 self.pm.register(importlib.import_module(module), name=name)
@@ -77,22 +79,25 @@ class Registry:
         dists = {id(p): d for p, d in self.pm.list_plugin_distinfo()}
         for name, plugin in self.pm.list_name_plugin():
             d = dists.get(id(plugin))
-            out.append((name, f"{d.project_name} {d.version}" if d else getattr(plugin, "__name__", type(plugin).__name__)))
+            out.append(
+                (name, f"{d.project_name} {d.version}" if d else getattr(plugin, "__name__", type(plugin).__name__))
+            )
         return out
 
     def collect(self) -> None:
         """Call every hook implementation with a ``register`` that records its source."""
-        tables: dict[str, dict[Any, Entry]] = {k: {} for k in
-                                              ("backends", "terms", "term_impls", "integrators",
-                                               "integrator_impls", "observables", "scenes")}
+        tables: dict[str, dict[Any, Entry]] = {
+            k: {}
+            for k in ("backends", "terms", "term_impls", "integrators", "integrator_impls", "observables", "scenes")
+        }
 
         def adder(table: str, what: str, source: str):
             def add(key, obj):
                 t = tables[table]
                 if key in t:
-                    raise RegistryError(
-                        f"duplicate {what} {key!r}: registered by {t[key].source!r} and by {source!r}")
+                    raise RegistryError(f"duplicate {what} {key!r}: registered by {t[key].source!r} and by {source!r}")
                 t[key] = Entry(obj, source)
+
             return add
 
         def call(hookname, make_register):
@@ -100,15 +105,21 @@ class Registry:
             for impl in hook.get_hookimpls():
                 impl.function(make_register(impl.plugin_name))
 
-        call("register_backends", lambda src: (lambda name, cls: adder("backends", "backend", src)(name, cls)))
-        call("register_terms", lambda src: (lambda spec: adder("terms", "term", src)(spec.kind, spec)))
-        call("register_term_implementations",
-             lambda src: (lambda backend, kind, f: adder("term_impls", "term implementation", src)((backend, kind), f)))
-        call("register_integrators", lambda src: (lambda name, cls: adder("integrators", "integrator", src)(name, cls)))
-        call("register_integrator_implementations",
-             lambda src: (lambda backend, name, f: adder("integrator_impls", "integrator implementation", src)((backend, name), f)))
-        call("register_observables", lambda src: (lambda name, cls: adder("observables", "observable", src)(name, cls)))
-        call("register_scenes", lambda src: (lambda cls: adder("scenes", "scene", src)(cls.name, cls)))
+        call("register_backends", lambda src: lambda name, cls: adder("backends", "backend", src)(name, cls))
+        call("register_terms", lambda src: lambda spec: adder("terms", "term", src)(spec.kind, spec))
+        call(
+            "register_term_implementations",
+            lambda src: lambda backend, kind, f: adder("term_impls", "term implementation", src)((backend, kind), f),
+        )
+        call("register_integrators", lambda src: lambda name, cls: adder("integrators", "integrator", src)(name, cls))
+        call(
+            "register_integrator_implementations",
+            lambda src: (
+                lambda backend, name, f: adder("integrator_impls", "integrator implementation", src)((backend, name), f)
+            ),
+        )
+        call("register_observables", lambda src: lambda name, cls: adder("observables", "observable", src)(name, cls))
+        call("register_scenes", lambda src: lambda cls: adder("scenes", "scene", src)(cls.name, cls))
         self._tables = tables
         self._loaded = True
 
@@ -162,26 +173,32 @@ class Registry:
 
     def term_impl(self, backend: str, kind: str):
         from .errors import UnsupportedError
+
         key = (backend, kind)
         if key not in self._tables["term_impls"]:
             have = sorted(b for b, k in self._tables["term_impls"] if k == kind)
-            raise UnsupportedError(f"backend {backend!r} cannot run term {kind!r}"
-                                   + (f"; backends that can: {', '.join(have)}" if have else ""))
+            raise UnsupportedError(
+                f"backend {backend!r} cannot run term {kind!r}"
+                + (f"; backends that can: {', '.join(have)}" if have else "")
+            )
         return self._tables["term_impls"][key].obj
 
     def integrator_impl(self, backend: str, name: str):
         from .errors import UnsupportedError
+
         key = (backend, name)
         if key not in self._tables["integrator_impls"]:
             have = sorted(b for b, k in self._tables["integrator_impls"] if k == name)
-            raise UnsupportedError(f"backend {backend!r} cannot run integrator {name!r}"
-                                   + (f"; backends that can: {', '.join(have)}" if have else ""))
+            raise UnsupportedError(
+                f"backend {backend!r} cannot run integrator {name!r}"
+                + (f"; backends that can: {', '.join(have)}" if have else "")
+            )
         return self._tables["integrator_impls"][key].obj
 
     def implementations(self) -> dict:
         """kind -> sorted list of backends implementing it (terms and integrators)."""
         out: dict[str, list] = {}
-        for (b, k) in list(self._tables["term_impls"]) + list(self._tables["integrator_impls"]):
+        for b, k in list(self._tables["term_impls"]) + list(self._tables["integrator_impls"]):
             out.setdefault(k, []).append(b)
         return {k: sorted(v) for k, v in out.items()}
 

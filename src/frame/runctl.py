@@ -39,6 +39,7 @@ Example
 >>> sim.checkpoint_path is None          # no output folder: no checkpoints
 True
 """
+
 from __future__ import annotations
 
 import os
@@ -99,7 +100,7 @@ class RunControl:
     dry_run: bool = False
     probe_steps: int = 20
     probes: list = field(default_factory=list)
-    engines: list = field(default_factory=list)   # engine_info() of every engine compiled
+    engines: list = field(default_factory=list)  # engine_info() of every engine compiled
     #: the run folder's :class:`frame.io.manifest.Manifest` (set by Scene.run on the writing rank)
     manifest: object = None
     _seq: int = 0
@@ -126,7 +127,7 @@ class RunControl:
             return None
         slug = re.sub(r"[^A-Za-z0-9]+", "-", label).strip("-")[:60] or "run"
         folder = os.path.join(self.out, "checkpoints")
-        if output_rank():       # other MPI ranks write nothing (and must not race rank 0's folder set-up)
+        if output_rank():  # other MPI ranks write nothing (and must not race rank 0's folder set-up)
             os.makedirs(folder, exist_ok=True)
         return os.path.join(folder, f"{self._seq:03d}-{slug}.h5")
 
@@ -138,7 +139,8 @@ RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "MV2_COMM_WOR
 def mpi_launch() -> bool:
     """True when an MPI launcher (mpiexec, srun) started this process."""
     return any(k in os.environ for k in RANK_VARIABLES[:4]) or (
-        "SLURM_PROCID" in os.environ and int(os.environ.get("SLURM_NTASKS", "1") or 1) > 1)
+        "SLURM_PROCID" in os.environ and int(os.environ.get("SLURM_NTASKS", "1") or 1) > 1
+    )
 
 
 def output_rank() -> bool:
@@ -182,7 +184,7 @@ def active(ctl: RunControl):
 
 
 def _handler(signum, _frame):
-    if _pending["signum"] is not None:   # second signal: give up waiting for the chunk
+    if _pending["signum"] is not None:  # second signal: give up waiting for the chunk
         raise KeyboardInterrupt
     _pending["signum"] = signum
 

@@ -14,6 +14,7 @@ Example
 >>> result["temperature"].unit
 'epsilon/k_B'
 """
+
 from __future__ import annotations
 
 import json
@@ -23,7 +24,7 @@ import time as _time
 from dataclasses import dataclass, field
 
 from .errors import ValidationError, suggest
-from .forcefield import REQUIRED, Param
+from .forcefield import REQUIRED
 from .observables import Result
 from .registry import get_registry
 
@@ -51,6 +52,7 @@ class SceneResult:
 
     def scalars(self) -> dict:
         import numpy as np
+
         return {k: r for k, r in self.results.items() if np.ndim(r.value) == 0}
 
 
@@ -94,13 +96,16 @@ class Scene:
         self.backend_options = dict(backend_options or {})
         if self.backend_options:
             from .simulation import backend_options as accepted_options
+
             if self.backend is not None and not isinstance(self.backend, str):
                 raise ValidationError("backend_options go with a backend name, not a built backend")
             cls = get_registry().backend(self.backend or self.default_backend)
             bad = sorted(set(self.backend_options) - set(accepted_options(cls)))
             if bad:
-                raise ValidationError(f"backend {cls.name!r} has no option(s) {', '.join(bad)}; it accepts: "
-                                      f"{', '.join(accepted_options(cls))}")
+                raise ValidationError(
+                    f"backend {cls.name!r} has no option(s) {', '.join(bad)}; it accepts: "
+                    f"{', '.join(accepted_options(cls))}"
+                )
         given = {**self.presets[preset], **overrides}
         self.params = self.validate(given)
 
@@ -184,21 +189,34 @@ class Scene:
         lacks = [k for k in tuple(self.term_kinds) + tuple(self.integrator_names) if name not in impls.get(k, ())]
         if lacks:
             ok = ", ".join(self.supported_backends()) or "none installed"
-            raise ValidationError(f"scene {self.name!r} cannot run on backend {name!r}: it lacks "
-                                  f"{', '.join(lacks)} (backends that run this scene: {ok})")
+            raise ValidationError(
+                f"scene {self.name!r} cannot run on backend {name!r}: it lacks "
+                f"{', '.join(lacks)} (backends that run this scene: {ok})"
+            )
 
     def planned_steps(self) -> int:
         """Steps the scene asks for in all (upper bound where it stops on a criterion);
         used by :meth:`dry_run`. Default: the integer parameters named ``n_*``
         that count steps (``n_steps``, ``n_equil``, ...)."""
-        keys = [p.name for p in self.parameters if p.kind is int and p.name.startswith("n_")
-                and p.name not in ("n_particles", "n_molecules", "n_cells")]
+        keys = [
+            p.name
+            for p in self.parameters
+            if p.kind is int and p.name.startswith("n_") and p.name not in ("n_particles", "n_molecules", "n_cells")
+        ]
         return int(sum(int(self.params[k]) for k in keys))
 
     # -- wrapper ---------------------------------------------------------------
-    def run(self, out: str | None = "runs/scene", progress: bool = True, *, resume: bool = False,
-            overwrite: bool = False, checkpoint_every: int | None = None, checkpoint_wall: float | None = 600.0,
-            command: list | None = None) -> SceneResult:
+    def run(
+        self,
+        out: str | None = "runs/scene",
+        progress: bool = True,
+        *,
+        resume: bool = False,
+        overwrite: bool = False,
+        checkpoint_every: int | None = None,
+        checkpoint_wall: float | None = 600.0,
+        command: list | None = None,
+    ) -> SceneResult:
         """Run the scene, writing into ``out`` (H5MD, ``summary.json``, plots,
         ``checkpoints/``).
 
@@ -210,6 +228,7 @@ class Scene:
         raise :class:`frame.runctl.RunInterrupted`.
         """
         from .runctl import RunControl, RunInterrupted, active, output_rank
+
         self.check_backend()
         started = _time.time()
         ctl = RunControl(out=out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
@@ -217,14 +236,21 @@ class Scene:
         writes = out is not None and output_rank()
         if writes:
             from .io.manifest import Manifest
+
             prepare_out(out, self, resume=resume, overwrite=overwrite)
             ctl.manifest = Manifest(out)
-            _write_json(os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(),
-                                                       "started": _iso(started)})
+            _write_json(
+                os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(), "started": _iso(started)}
+            )
             write_run_record(out, self, command)
-            write_summary(os.path.join(out, "summary.json"), None, self, status="interrupted",
-                          provenance=self._provenance(ctl, command, started, None),
-                          note="written when the run started; replaced when it completes")
+            write_summary(
+                os.path.join(out, "summary.json"),
+                None,
+                self,
+                status="interrupted",
+                provenance=self._provenance(ctl, command, started, None),
+                note="written when the run started; replaced when it completes",
+            )
             ctl.claim()
         t0 = _time.perf_counter()
         try:
@@ -233,10 +259,15 @@ class Scene:
         except BaseException as exc:
             if writes and os.path.isdir(out):
                 interrupted = isinstance(exc, (RunInterrupted, KeyboardInterrupt))
-                write_summary(os.path.join(out, "summary.json"), None, self,
-                              status="interrupted" if interrupted else "failed",
-                              provenance=self._provenance(ctl, command, started, _time.time()),
-                              note=f"{type(exc).__name__}: {exc}", resume=resume_command(self, out))
+                write_summary(
+                    os.path.join(out, "summary.json"),
+                    None,
+                    self,
+                    status="interrupted" if interrupted else "failed",
+                    provenance=self._provenance(ctl, command, started, _time.time()),
+                    note=f"{type(exc).__name__}: {exc}",
+                    resume=resume_command(self, out),
+                )
                 _remove(os.path.join(out, "RUNNING"))
                 ctl.claim()
             raise
@@ -247,8 +278,9 @@ class Scene:
             res.files = dict(files)
             path = os.path.join(out, "summary.json")
             res.files["summary"] = path
-            write_summary(path, res, self, status="complete",
-                          provenance=self._provenance(ctl, command, started, _time.time()))
+            write_summary(
+                path, res, self, status="complete", provenance=self._provenance(ctl, command, started, _time.time())
+            )
             _remove(os.path.join(out, "RUNNING"))
             ctl.claim()
         return res
@@ -262,6 +294,7 @@ class Scene:
         guide: phases differ in cost, and set-up work outside simulations is
         not counted)."""
         from .runctl import DryRunStop, RunControl, active
+
         self.check_backend()
         if out is not None:
             prepare_out(out, self, resume=resume, overwrite=overwrite, dry_run=True)
@@ -274,26 +307,47 @@ class Scene:
             pass
         setup = _time.perf_counter() - t0
         steps = self.planned_steps()
-        doc = {"scene": self.name, "preset": self.preset, "parameters": dict(self.params),
-               "backend": self.backend or "numba", "out": out, "planned_steps": steps}
+        doc = {
+            "scene": self.name,
+            "preset": self.preset,
+            "parameters": dict(self.params),
+            "backend": self.backend or "numba",
+            "out": out,
+            "planned_steps": steps,
+        }
         if ctl.probes:
             pr = ctl.probes[0]
-            doc.update({"n_particles": pr.n_particles, "particle_steps": pr.n_particles * steps,
-                        "probe": {"label": pr.label, "steps_timed": pr.steps_timed,
-                                  "seconds_per_step": pr.seconds_per_step},
-                        "estimated_wall_seconds": steps * pr.seconds_per_step,
-                        "setup_wall_seconds": setup, "engines": ctl.engines})
+            doc.update(
+                {
+                    "n_particles": pr.n_particles,
+                    "particle_steps": pr.n_particles * steps,
+                    "probe": {
+                        "label": pr.label,
+                        "steps_timed": pr.steps_timed,
+                        "seconds_per_step": pr.seconds_per_step,
+                    },
+                    "estimated_wall_seconds": steps * pr.seconds_per_step,
+                    "setup_wall_seconds": setup,
+                    "engines": ctl.engines,
+                }
+            )
         else:
-            doc.update({"n_particles": None, "estimated_wall_seconds": None,
-                        "note": "the scene ran no simulation to probe"})
+            doc.update(
+                {"n_particles": None, "estimated_wall_seconds": None, "note": "the scene ran no simulation to probe"}
+            )
         return doc
 
     def _provenance(self, ctl, command, started, ended) -> dict:
-        return {"requested_backend": self.backend if isinstance(self.backend, (str, type(None))) else
-                repr(self.backend),
-                "engines": list(ctl.engines), "command": command, "git_commit": git_commit(),
-                "host": platform.node(), "pid": os.getpid(), "started": _iso(started),
-                "ended": _iso(ended) if ended else None}
+        return {
+            "requested_backend": self.backend if isinstance(self.backend, (str, type(None))) else repr(self.backend),
+            "engines": list(ctl.engines),
+            "command": command,
+            "git_commit": git_commit(),
+            "host": platform.node(),
+            "pid": os.getpid(),
+            "started": _iso(started),
+            "ended": _iso(ended) if ended else None,
+        }
 
     #: the backend a scene runs on when none is asked for
     default_backend = "numba"
@@ -307,10 +361,14 @@ class Scene:
         """The backend asked for (``self.backend``: a name, a class or an instance;
         None: ``default_backend``), built by :func:`frame.simulation.make_backend`."""
         from .simulation import make_backend
+
         if self.backend is not None and not isinstance(self.backend, str):
             return make_backend(self.backend)
-        return make_backend(self.backend if self.backend is not None else self.default_backend,
-                            prefer=self.backend_preferences(), **self.backend_options)
+        return make_backend(
+            self.backend if self.backend is not None else self.default_backend,
+            prefer=self.backend_preferences(),
+            **self.backend_options,
+        )
 
     def backend_description(self) -> dict:
         return self.make_backend().describe()
@@ -338,7 +396,7 @@ def _write_json(path, doc):
 RUN_MARKERS = ("run.json", "summary.json", "RUNNING")
 
 
-def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run=False) -> None:
+def prepare_out(out: str, scene: Scene, resume=False, overwrite=False, dry_run=False) -> None:
     """Check (and, unless ``dry_run``, create or clear) the output folder before any work.
 
     Refuses: a path that is a file or lies under a file, a folder that is not
@@ -347,6 +405,7 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
     run record or of another scene or other parameters, and a folder whose run
     is still in progress (RUNNING names a live process)."""
     from .io import manifest
+
     if resume and overwrite:
         raise ValidationError("choose one of --resume and --overwrite")
     p = os.path.abspath(out)
@@ -375,25 +434,36 @@ def prepare_out(out: str, scene: "Scene", resume=False, overwrite=False, dry_run
         doc = read_run_record(out, scene.name)
         want = json.loads(json.dumps(dict(scene.params), default=str))
         if doc.get("parameters") != want:
-            diff = sorted(k for k in set(want) | set(doc.get("parameters", {}))
-                          if want.get(k) != doc.get("parameters", {}).get(k))
-            raise ValidationError(f"cannot resume {out!r} with other parameters (differ: {', '.join(diff)}); "
-                                  f"resume with the run's own settings or start a new run")
+            diff = sorted(
+                k for k in set(want) | set(doc.get("parameters", {})) if want.get(k) != doc.get("parameters", {}).get(k)
+            )
+            raise ValidationError(
+                f"cannot resume {out!r} with other parameters (differ: {', '.join(diff)}); "
+                f"resume with the run's own settings or start a new run"
+            )
         if dict(doc.get("backend_options") or {}) != json.loads(json.dumps(scene.backend_options, default=str)):
-            raise ValidationError(f"cannot resume {out!r} with backend options {scene.backend_options}: it ran "
-                                  f"with {doc.get('backend_options') or {}}")
-        if str(doc.get("backend")) != str(scene.backend if isinstance(scene.backend, (str, type(None))) else
-                                          repr(scene.backend)):
-            raise ValidationError(f"cannot resume {out!r} on backend {scene.backend!r}: it ran on "
-                                  f"{doc.get('backend')!r}")
+            raise ValidationError(
+                f"cannot resume {out!r} with backend options {scene.backend_options}: it ran "
+                f"with {doc.get('backend_options') or {}}"
+            )
+        if str(doc.get("backend")) != str(
+            scene.backend if isinstance(scene.backend, (str, type(None))) else repr(scene.backend)
+        ):
+            raise ValidationError(
+                f"cannot resume {out!r} on backend {scene.backend!r}: it ran on {doc.get('backend')!r}"
+            )
     elif entries:
         if not overwrite:
-            raise ValidationError(f"output folder {out!r} exists and is not empty: choose another --out, "
-                                  f"--overwrite to replace it, or --resume to continue it")
+            raise ValidationError(
+                f"output folder {out!r} exists and is not empty: choose another --out, "
+                f"--overwrite to replace it, or --resume to continue it"
+            )
         if manifest.read(p) is None and not any(m in entries for m in RUN_MARKERS):
-            raise ValidationError(f"--overwrite refused: {out!r} does not hold a frame run (no manifest.json, "
-                                  f"run.json or summary.json), so frame will not delete its contents")
-        manifest.check_clearable(p, shown=out)   # only what frame wrote there: refused before work
+            raise ValidationError(
+                f"--overwrite refused: {out!r} does not hold a frame run (no manifest.json, "
+                f"run.json or summary.json), so frame will not delete its contents"
+            )
+        manifest.check_clearable(p, shown=out)  # only what frame wrote there: refused before work
     if dry_run:
         return
     if overwrite and entries:
@@ -423,20 +493,25 @@ def read_run_record(out, scene_name: str) -> dict:
     return doc
 
 
-def write_run_record(out, scene: "Scene", command) -> None:
+def write_run_record(out, scene: Scene, command) -> None:
     """``run.json``: what a resume needs to rebuild the run (scene, preset, parameters, backend)."""
     path = os.path.join(out, "run.json")
     if os.path.exists(path):
         return
-    _write_json(path, {"scene": scene.name, "preset": scene.preset,
-                       "parameters": json.loads(json.dumps(dict(scene.params), default=str)),
-                       "backend": scene.backend if isinstance(scene.backend, (str, type(None))) else
-                       repr(scene.backend),
-                       "backend_options": json.loads(json.dumps(scene.backend_options, default=str)),
-                       "command": command})
+    _write_json(
+        path,
+        {
+            "scene": scene.name,
+            "preset": scene.preset,
+            "parameters": json.loads(json.dumps(dict(scene.params), default=str)),
+            "backend": scene.backend if isinstance(scene.backend, (str, type(None))) else repr(scene.backend),
+            "backend_options": json.loads(json.dumps(scene.backend_options, default=str)),
+            "command": command,
+        },
+    )
 
 
-def resume_command(scene: "Scene", out) -> str:
+def resume_command(scene: Scene, out) -> str:
     b = f" --backend {scene.backend}" if isinstance(scene.backend, str) else ""
     return f"frame run {scene.name} --resume {out}{b}"
 
@@ -444,14 +519,20 @@ def resume_command(scene: "Scene", out) -> str:
 def git_commit() -> str | None:
     """The git commit of the frame source tree (with '+dirty' for local changes), if it is a checkout."""
     import subprocess
+
     here = os.path.dirname(os.path.abspath(__file__))
     try:
-        sha = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=5).stdout.strip()
+        sha = subprocess.run(
+            ["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+        ).stdout.strip()
         if not sha:
             return None
-        dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
         return sha + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return None
@@ -460,6 +541,7 @@ def git_commit() -> str | None:
 def versions() -> dict:
     """Versions of frame and its main dependencies."""
     import importlib.metadata as md
+
     out = {"python": platform.python_version()}
     for pkg in ("frame", "numpy", "scipy", "numba", "h5py", "pluggy", "ase", "openmm", "matplotlib"):
         try:
@@ -469,13 +551,25 @@ def versions() -> dict:
     return out
 
 
-def write_summary(path, res: SceneResult | None, scene: Scene, status: str = "complete", provenance=None,
-                  note: str | None = None, resume: str | None = None) -> None:
+def write_summary(
+    path,
+    res: SceneResult | None,
+    scene: Scene,
+    status: str = "complete",
+    provenance=None,
+    note: str | None = None,
+    resume: str | None = None,
+) -> None:
     """summary.json: status, every scalar result (value, error, unit), parameters,
     versions, provenance; ``files`` lists only files that exist."""
     import numpy as np
-    doc = {"scene": scene.name, "status": status, "preset": scene.preset,
-           "parameters": dict(res.parameters if res is not None else scene.params)}
+
+    doc = {
+        "scene": scene.name,
+        "status": status,
+        "preset": scene.preset,
+        "parameters": dict(res.parameters if res is not None else scene.params),
+    }
     if note:
         doc["note"] = note
     if resume:
@@ -486,15 +580,16 @@ def write_summary(path, res: SceneResult | None, scene: Scene, status: str = "co
         doc["backend"] = {"name": str(scene.backend)}
     if res is not None:
         scalars = {k: r.to_dict() for k, r in res.results.items() if np.ndim(r.value) == 0}
-        for k, r in scalars.items():
+        for _k, r in scalars.items():
             for kk in ("value", "error"):
                 v = r[kk]
                 if isinstance(v, float) and not np.isfinite(v):
                     r[kk] = None  # JSON has no NaN; None means 'not available'
         doc["results"] = scalars
         doc["performance"] = res.performance
-        doc["files"] = {k: os.path.basename(v) for k, v in res.files.items()
-                        if v and (os.path.exists(v) or k == "summary")}
+        doc["files"] = {
+            k: os.path.basename(v) for k, v in res.files.items() if v and (os.path.exists(v) or k == "summary")
+        }
     doc["provenance"] = provenance or {}
     doc["versions"] = versions()
     doc["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count()}
@@ -502,8 +597,7 @@ def write_summary(path, res: SceneResult | None, scene: Scene, status: str = "co
     _write_json(path, doc)
 
 
-def scene(name: str, preset: str = "default", backend=None, backend_options: dict | None = None,
-          **overrides) -> Scene:
+def scene(name: str, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides) -> Scene:
     """Instantiate a registered scene with validated parameters (``backend_options``:
     options of the backend it builds by name, e.g. ``{"threads": 1}``)."""
     cls = get_registry().scene(name)

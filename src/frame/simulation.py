@@ -16,12 +16,11 @@ Example
 >>> round(sim.results()["temperature"].value, 1) > 0
 True
 """
+
 from __future__ import annotations
 
 import os
 import time as _time
-
-import numpy as np
 
 from .backends.base import force_pass_needs
 from .errors import SimulationError, ValidationError
@@ -34,6 +33,7 @@ from .runctl import output_rank
 def backend_options(cls) -> list[str]:
     """The keyword options a backend class accepts (``skin``, ``threads``, ``platform`` ...)."""
     import inspect
+
     sig = inspect.signature(cls.__init__)
     return [k for k, p in sig.parameters.items() if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
 
@@ -51,6 +51,7 @@ def make_backend(backend=None, registry=None, *, prefer: dict | None = None, **o
     1
     """
     from .backends.base import Backend
+
     reg = registry or get_registry()
     if backend is None:
         backend = "numba"
@@ -60,8 +61,10 @@ def make_backend(backend=None, registry=None, *, prefer: dict | None = None, **o
         accepted = backend_options(backend)
         bad = sorted(set(options) - set(accepted))
         if bad:
-            raise ValidationError(f"backend {getattr(backend, 'name', backend.__name__)!r} has no option(s) "
-                                  f"{', '.join(bad)}; it accepts: {', '.join(accepted) or 'none'}")
+            raise ValidationError(
+                f"backend {getattr(backend, 'name', backend.__name__)!r} has no option(s) "
+                f"{', '.join(bad)}; it accepts: {', '.join(accepted) or 'none'}"
+            )
         kw = {k: v for k, v in (prefer or {}).items() if k in accepted and v is not None}
         kw.update(options)
         return backend(**kw)
@@ -79,6 +82,7 @@ def check_quantities(observables, forcefield, integrator, registry) -> None:
     ``Integrator.provides``)."""
     from .api import declared_quantities
     from .backends.base import REQUIREMENTS
+
     have = set(getattr(integrator, "provides", ()))
     for t in forcefield:
         have |= set(getattr(registry.term_spec(t.kind), "provides", ()))
@@ -87,7 +91,8 @@ def check_quantities(observables, forcefield, integrator, registry) -> None:
             who = declared_quantities(registry).get(q)
             raise ValidationError(
                 f"observable {o.name!r} requires {q!r}, which nothing in this run provides"
-                + (f" (declared by {', '.join(who)})" if who else " (no registered term or integrator declares it)"))
+                + (f" (declared by {', '.join(who)})" if who else " (no registered term or integrator declares it)")
+            )
 
 
 def engine_info(engine) -> dict:
@@ -99,12 +104,14 @@ def engine_info(engine) -> dict:
         d["platform"] = plat.getName()
         for prop in ("Threads", "DeterministicForces", "Precision"):
             try:
-                d[prop.lower() if prop != "DeterministicForces" else "deterministic_forces"] = \
-                    plat.getPropertyValue(ctx, prop)
+                d[prop.lower() if prop != "DeterministicForces" else "deterministic_forces"] = plat.getPropertyValue(
+                    ctx, prop
+                )
             except Exception:  # the platform has no such property
                 pass
     elif d["backend"] in ("numba", "reference"):
         import numba
+
         count = getattr(engine, "thread_count", None)
         d["threads"] = int(count() if callable(count) else numba.get_num_threads())
     return d
@@ -124,15 +131,30 @@ class Simulation:
     progress : show a progress bar (steps/s, ETA)
     """
 
-    def __init__(self, system, forcefield, integrator, backend="numba", observables=(), trajectory=None,
-                 trajectory_every: int = 1000, checkpoint=None, checkpoint_every: int | None = None,
-                 energy_drift_limit: float | None = None, progress: bool = False, registry=None,
-                 parameters: dict | None = None, restart: bool = False, label: str = "run"):
+    def __init__(
+        self,
+        system,
+        forcefield,
+        integrator,
+        backend="numba",
+        observables=(),
+        trajectory=None,
+        trajectory_every: int = 1000,
+        checkpoint=None,
+        checkpoint_every: int | None = None,
+        energy_drift_limit: float | None = None,
+        progress: bool = False,
+        registry=None,
+        parameters: dict | None = None,
+        restart: bool = False,
+        label: str = "run",
+    ):
         from . import runctl
+
         self.registry = registry or get_registry()
         ctl = runctl.current()
         self.control = ctl
-        self._replay = False        # restored by a RunControl: run() calls replay up to the checkpoint
+        self._replay = False  # restored by a RunControl: run() calls replay up to the checkpoint
         if ctl is not None:
             auto = ctl.next_checkpoint(label)
             if checkpoint is None:
@@ -176,9 +198,9 @@ class Simulation:
         self.wall_time = 0.0
         self._open = None
         self.steps_done = 0
-        self._target = 0            # cumulative steps asked for by run() calls in this process
-        self.stopped = False        # run_until's criterion was met
-        self.replayed = False       # the last run() call advanced nothing (replayed from a checkpoint)
+        self._target = 0  # cumulative steps asked for by run() calls in this process
+        self.stopped = False  # run_until's criterion was met
+        self.replayed = False  # the last run() call advanced nothing (replayed from a checkpoint)
         #: restored from a checkpoint at construction (code that prepares a fresh state, such as an
         #: energy minimisation, must not run again on a restored one)
         self.restored = bool(restart)
@@ -188,10 +210,15 @@ class Simulation:
                 raise ValidationError(f"restart requested but no checkpoint at {checkpoint!r}")
             self.load_checkpoint(checkpoint)
         if trajectory:
-            self.writer = H5MDWriter(trajectory, system, mode="a" if restart else "w",
-                                     truncate_step=self.engine.step if restart else None, parameters=self.parameters)
+            self.writer = H5MDWriter(
+                trajectory,
+                system,
+                mode="a" if restart else "w",
+                truncate_step=self.engine.step if restart else None,
+                parameters=self.parameters,
+            )
         if ctl is not None:
-            ctl.claim()   # the trajectory (and checkpoint folder) are frame's from now on
+            ctl.claim()  # the trajectory (and checkpoint folder) are frame's from now on
 
     # ------------------------------------------------------------------ api
     @property
@@ -237,7 +264,9 @@ class Simulation:
                 raise SimulationError(
                     f"energy drift {e - self._e0:+.3e} per particle at step {st.step} exceeds the limit "
                     f"{self.energy_drift_limit:g}: time step too large or forces discontinuous",
-                    step=st.step, quantity="total energy")
+                    step=st.step,
+                    quantity="total energy",
+                )
         for o in obs:
             row = o.record(st)
             if self.writer is not None and row:
@@ -247,7 +276,7 @@ class Simulation:
         if ckpt and not first:
             self.save_checkpoint()
 
-    def run(self, n_steps: int) -> "Simulation":
+    def run(self, n_steps: int) -> Simulation:
         """Advance ``n_steps`` steps, sampling what is due.
 
         Under a resumed :class:`frame.runctl.RunControl` the calls replay: the
@@ -264,10 +293,10 @@ class Simulation:
             self._probe(int(n_steps))
         self._advance_steps(todo)
         if todo and self.checkpoint_path and self.control is not None:
-            self.save_checkpoint()   # the end of every call: a resume restores finished phases at their end
+            self.save_checkpoint()  # the end of every call: a resume restores finished phases at their end
         return self
 
-    def run_until(self, stop, max_steps: int, every: int) -> "Simulation":
+    def run_until(self, stop, max_steps: int, every: int) -> Simulation:
         """Advance in blocks of ``every`` steps until ``stop(self)`` is true at a
         block boundary (boundaries at multiples of ``every`` steps of this
         simulation) or ``max_steps`` steps are done; sets :attr:`stopped`.
@@ -298,6 +327,7 @@ class Simulation:
         Blocks of doubling length until one takes >= 0.2 s (or holds
         ``probe_steps`` x 64 steps); the rate of the last block counts."""
         from .runctl import DryRunStop, Probe
+
         self.engine.advance(1)
         k, dt = max(1, self.control.probe_steps), float("nan")
         while True:
@@ -313,15 +343,17 @@ class Simulation:
 
     def _advance_steps(self, n_steps: int) -> None:
         from .runctl import pending_interrupt
+
         eng = self.engine
         end = eng.step + int(n_steps)
         bar = None
         if self.progress and n_steps > 0 and output_rank():
             from tqdm.auto import tqdm
+
             bar = tqdm(total=int(n_steps), unit="step", desc=self.label, dynamic_ncols=True, leave=True)
         t0 = _time.perf_counter()
         start_step = eng.step
-        self._open = (start_step, t0)   # counters of the call in progress (for checkpoints)
+        self._open = (start_step, t0)  # counters of the call in progress (for checkpoints)
         last_ckpt = t0
         # chunks of at most ~0.5 s so that interrupts and wall-time checkpoints are seen;
         # splitting a stretch with nothing due does not change a bit of the trajectory
@@ -344,8 +376,11 @@ class Simulation:
                 self._sample(eng.step)
                 if bar is not None:
                     bar.update(eng.step - before)
-                if (self.checkpoint_wall and self.checkpoint_path
-                        and _time.perf_counter() - last_ckpt > self.checkpoint_wall):
+                if (
+                    self.checkpoint_wall
+                    and self.checkpoint_path
+                    and _time.perf_counter() - last_ckpt > self.checkpoint_wall
+                ):
                     self.save_checkpoint()
                     last_ckpt = _time.perf_counter()
             sig = pending_interrupt()
@@ -372,7 +407,9 @@ class Simulation:
 
     def _interrupted(self, signum):
         import signal as _signal
+
         from .runctl import RunInterrupted
+
         name = {_signal.SIGINT: "SIGINT", _signal.SIGTERM: "SIGTERM"}.get(signum, f"signal {signum}")
         msg = f"{name} at step {self.engine.step} of {self.label}"
         if self.checkpoint_path:
@@ -404,10 +441,19 @@ class Simulation:
             for k, v in o.get_state().items():
                 data[f"observables/{o.name}/{k}"] = v
         steps, wall = self._counters()
-        write_checkpoint(path, data, {"step": int(self.engine.step), "backend": self.engine.backend_name,
-                                      "steps_done": int(steps), "wall_seconds": float(wall),
-                                      "stopped": int(self.stopped), "label": self.label,
-                                      "n_particles": int(self.system.n)})
+        write_checkpoint(
+            path,
+            data,
+            {
+                "step": int(self.engine.step),
+                "backend": self.engine.backend_name,
+                "steps_done": int(steps),
+                "wall_seconds": float(wall),
+                "stopped": int(self.stopped),
+                "label": self.label,
+                "n_particles": int(self.system.n),
+            },
+        )
         if self.control is not None:
             self.control.claim()
         return path
@@ -416,18 +462,21 @@ class Simulation:
         data, attrs = read_checkpoint(path)
         eng = {k[7:]: v for k, v in data.items() if k.startswith("engine/")}
         if attrs.get("backend") not in (None, self.engine.backend_name):
-            raise ValidationError(f"checkpoint {path} was written by backend {attrs.get('backend')!r}, "
-                                  f"not {self.engine.backend_name!r}")
+            raise ValidationError(
+                f"checkpoint {path} was written by backend {attrs.get('backend')!r}, not {self.engine.backend_name!r}"
+            )
         if "n_particles" in attrs and int(attrs["n_particles"]) != self.system.n:
-            raise ValidationError(f"checkpoint {path} holds {int(attrs['n_particles'])} particles, this run "
-                                  f"{self.system.n}: it belongs to another run (parameters changed?)")
+            raise ValidationError(
+                f"checkpoint {path} holds {int(attrs['n_particles'])} particles, this run "
+                f"{self.system.n}: it belongs to another run (parameters changed?)"
+            )
         self.engine.set_checkpoint(eng)
         self.steps_done = int(attrs.get("steps_done", 0))
         self.wall_time = float(attrs.get("wall_seconds", 0.0))
         self.stopped = bool(int(attrs.get("stopped", 0)))
         for o in self.observables:
             pre = f"observables/{o.name}/"
-            o.set_state({k[len(pre):]: v for k, v in data.items() if k.startswith(pre)})
+            o.set_state({k[len(pre) :]: v for k, v in data.items() if k.startswith(pre)})
 
     # -------------------------------------------------------------- results
     def results(self) -> dict:
@@ -439,8 +488,12 @@ class Simulation:
     def performance(self) -> dict:
         n = self.system.n
         ps = n * self.steps_done / self.wall_time if self.wall_time > 0 else float("nan")
-        return {"wall_seconds": self.wall_time, "steps": self.steps_done, "particle_steps_per_second": ps,
-                "wall_seconds_per_time_unit": self.wall_time / max(self.steps_done * self.integrator.dt, 1e-300)}
+        return {
+            "wall_seconds": self.wall_time,
+            "steps": self.steps_done,
+            "particle_steps_per_second": ps,
+            "wall_seconds_per_time_unit": self.wall_time / max(self.steps_done * self.integrator.dt, 1e-300),
+        }
 
     def to_system(self):
         return self.engine.to_system()

@@ -14,6 +14,7 @@ Example (a tiny LJ sweep, about a second):
 ...                 overrides={"n_cells": 3, "n_equil": 20, "n_steps": 40},
 ...                 metrics=["potential_energy"])        # doctest: +SKIP
 """
+
 from __future__ import annotations
 
 import csv
@@ -26,9 +27,20 @@ from .errors import FrameError, SimulationError, ValidationError, suggest
 from .registry import get_registry
 
 
-def run_sweep(scenes, param: str, values, with_: dict | None = None, metrics=None, preset: str = "default",
-              overrides: dict | None = None, backend=None, out: str = "runs/sweep", progress: bool = False) -> dict:
+def run_sweep(
+    scenes,
+    param: str,
+    values,
+    with_: dict | None = None,
+    metrics=None,
+    preset: str = "default",
+    overrides: dict | None = None,
+    backend=None,
+    out: str = "runs/sweep",
+    progress: bool = False,
+) -> dict:
     from .scene import versions
+
     reg = get_registry()
     classes = [reg.scene(s) for s in scenes]
     with_ = dict(with_ or {})
@@ -69,10 +81,22 @@ def run_sweep(scenes, param: str, values, with_: dict | None = None, metrics=Non
     missing = [m for m in metrics if not any(m in r for r in rows)]
     if missing and len(missing) == len(metrics):
         raise FrameError(f"sweep: none of the metrics {metrics} is a scalar result of {scenes}")
-    doc = {"scenes": list(scenes), "param": param, "values": values, "with": with_, "metrics": metrics,
-           "preset": preset, "overrides": overrides or {}, "rows": rows, "versions": versions(),
-           "files": {"json": os.path.join(out, "sweep.json"), "csv": os.path.join(out, "sweep.csv"),
-                     "png": os.path.join(out, "sweep.png")}}
+    doc = {
+        "scenes": list(scenes),
+        "param": param,
+        "values": values,
+        "with": with_,
+        "metrics": metrics,
+        "preset": preset,
+        "overrides": overrides or {},
+        "rows": rows,
+        "versions": versions(),
+        "files": {
+            "json": os.path.join(out, "sweep.json"),
+            "csv": os.path.join(out, "sweep.csv"),
+            "png": os.path.join(out, "sweep.png"),
+        },
+    }
     with open(doc["files"]["json"], "w") as f:
         json.dump(doc, f, indent=2, default=float)
     cols = ["scene", param, *with_, *[c for m in metrics for c in (m, f"{m}_error")], "failed"]
@@ -87,8 +111,10 @@ def run_sweep(scenes, param: str, values, with_: dict | None = None, metrics=Non
 
 def _plot(rows, metrics, param, scenes, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4), squeeze=False)
     for ax, m in zip(axes[0], metrics):
         for k, s in enumerate(scenes):

@@ -9,10 +9,11 @@ Example
 >>> s.n
 5
 """
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -60,7 +61,7 @@ class Box:
                 shift[:, a] = s
         return x, shift
 
-    def copy(self) -> "Box":
+    def copy(self) -> Box:
         return Box(self.lengths.copy(), self.periodic.copy())
 
     def to_dict(self) -> dict:
@@ -124,11 +125,13 @@ class System:
     ):
         self.positions = np.array(positions, dtype=np.float64).reshape(-1, 3)
         n = len(self.positions)
-        self.velocities = (np.zeros((n, 3)) if velocities is None
-                           else np.array(velocities, dtype=np.float64).reshape(n, 3))
+        self.velocities = (
+            np.zeros((n, 3)) if velocities is None else np.array(velocities, dtype=np.float64).reshape(n, 3)
+        )
         self.masses = np.broadcast_to(np.asarray(masses, dtype=np.float64), (n,)).copy()
-        self.types = (np.zeros(n, dtype=np.int32) if types is None
-                      else np.asarray(types, dtype=np.int32).reshape(n).copy())
+        self.types = (
+            np.zeros(n, dtype=np.int32) if types is None else np.asarray(types, dtype=np.int32).reshape(n).copy()
+        )
         ntypes = int(self.types.max()) + 1 if n else 1
         if type_names is None:
             type_names = [chr(ord("A") + i) if i < 26 else f"T{i}" for i in range(ntypes)]
@@ -161,25 +164,37 @@ class System:
             return np.arange(self.n)
         if name not in self.groups:
             from .errors import suggest
+
             raise ValidationError(f"unknown group {name!r}{suggest(name, list(self.groups) + ['all'])}")
         return self.groups[name]
 
     def type_index(self, name: str) -> int:
         if name not in self.type_names:
             from .errors import suggest
+
             raise ValidationError(f"unknown particle type {name!r}{suggest(name, self.type_names)}")
         return self.type_names.index(name)
 
     def kinetic_energy(self) -> float:
-        return 0.5 * float(np.sum(self.masses[:, None] * self.velocities ** 2))
+        return 0.5 * float(np.sum(self.masses[:, None] * self.velocities**2))
 
     def unwrapped_positions(self) -> np.ndarray:
         return self.positions + self.images * self.box.lengths
 
-    def copy(self) -> "System":
-        s = System(self.positions.copy(), self.box.copy(), self.velocities.copy(), self.masses.copy(),
-                   self.types.copy(), list(self.type_names), {k: v.copy() for k, v in self.groups.items()},
-                   self.topology, {k: v.copy() for k, v in self.arrays.items()}, self.units, self.images.copy())
+    def copy(self) -> System:
+        s = System(
+            self.positions.copy(),
+            self.box.copy(),
+            self.velocities.copy(),
+            self.masses.copy(),
+            self.types.copy(),
+            list(self.type_names),
+            {k: v.copy() for k, v in self.groups.items()},
+            self.topology,
+            {k: v.copy() for k, v in self.arrays.items()},
+            self.units,
+            self.images.copy(),
+        )
         s.step, s.time = self.step, self.time
         return s
 
@@ -197,7 +212,9 @@ class System:
                 raise ValidationError(f"{name} contain NaN or Inf ({int(bad.sum())} particles, first index {i})")
         if self.masses.shape != (n,) or np.any(~np.isfinite(self.masses)) or np.any(self.masses <= 0):
             i = int(np.flatnonzero(~(self.masses > 0))[0]) if np.any(~(self.masses > 0)) else -1
-            raise ValidationError(f"masses must be finite and > 0 (particle {i} has {self.masses[i] if i >= 0 else '?'})")
+            raise ValidationError(
+                f"masses must be finite and > 0 (particle {i} has {self.masses[i] if i >= 0 else '?'})"
+            )
         if np.any(self.types < 0) or np.any(self.types >= self.n_types):
             raise ValidationError(f"type codes must lie in 0..{self.n_types - 1} (type_names={self.type_names})")
         for g, idx in self.groups.items():
@@ -214,8 +231,10 @@ class System:
                     raise ValidationError(f"topology {name} reference particles outside 0..{n - 1}")
 
     def __repr__(self) -> str:
-        return (f"System(n={self.n}, types={self.type_names}, box={self.box.lengths.tolist()}, "
-                f"periodic={self.box.periodic.tolist()}, groups={list(self.groups)}, units={self.units!r})")
+        return (
+            f"System(n={self.n}, types={self.type_names}, box={self.box.lengths.tolist()}, "
+            f"periodic={self.box.periodic.tolist()}, groups={list(self.groups)}, units={self.units!r})"
+        )
 
 
 def fcc_lattice(n_cells: int | Sequence[int], density: float) -> tuple[np.ndarray, np.ndarray]:

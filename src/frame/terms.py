@@ -17,6 +17,7 @@ below; reference, OpenMM and, through frame-lammps, LAMMPS).
 ``body_force`` — a uniform acceleration along one axis on a group (BODY_FORCE_DOC
 below: a pressure-gradient drive; reference, OpenMM, LAMMPS).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -50,26 +51,44 @@ def lj_check_cutoffs(rt, system) -> None:
 
 def _lj_example():
     from .system import Box, System
+
     rng = np.random.default_rng(7)
     pos = np.array([[i, j, k] for i in range(3) for j in range(3) for k in range(3)], float) * 1.2
     pos += rng.normal(0, 0.08, pos.shape)
     s = System(pos, Box([3.6, 3.6, 3.6]), types=np.arange(27) % 2, type_names=["A", "B"])
-    t = Term("lj_cut_shift", params={"r_cut": 1.7},
-             pairs={("A", "A"): {"epsilon": 1.0, "sigma": 1.0}, ("A", "B"): {"epsilon": 0.8, "sigma": 1.05},
-                    ("B", "B"): {"epsilon": 1.2, "sigma": 0.95, "r_cut": 1.5}})
+    t = Term(
+        "lj_cut_shift",
+        params={"r_cut": 1.7},
+        pairs={
+            ("A", "A"): {"epsilon": 1.0, "sigma": 1.0},
+            ("A", "B"): {"epsilon": 0.8, "sigma": 1.05},
+            ("B", "B"): {"epsilon": 1.2, "sigma": 0.95, "r_cut": 1.5},
+        },
+    )
     return s, t
 
 
 LJ_SPEC = TermSpec(
     kind="lj_cut_shift",
     doc=__doc__.split("\n\n")[1],
-    params=[Param("r_cut", None, "length", "global cut-off", low=0, low_inclusive=False),
-            Param("r_cut_sigma", 2.5, "sigma", "cut-off in units of sigma_ij when r_cut is not set", low=0,
-                  low_inclusive=False),
-            Param("shift", True, "", "shift U to zero at the cut-off", kind=bool),
-            Param("exclude_bonded", True, "", "no LJ between bonded pairs (OpenMM backend)", kind=bool)],
-    pair_params=[Param("epsilon", unit="energy", low=0), Param("sigma", unit="length", low=0, low_inclusive=False),
-                 Param("r_cut", None, "length", low=0, low_inclusive=False)],
+    params=[
+        Param("r_cut", None, "length", "global cut-off", low=0, low_inclusive=False),
+        Param(
+            "r_cut_sigma",
+            2.5,
+            "sigma",
+            "cut-off in units of sigma_ij when r_cut is not set",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param("shift", True, "", "shift U to zero at the cut-off", kind=bool),
+        Param("exclude_bonded", True, "", "no LJ between bonded pairs (OpenMM backend)", kind=bool),
+    ],
+    pair_params=[
+        Param("epsilon", unit="energy", low=0),
+        Param("sigma", unit="length", low=0, low_inclusive=False),
+        Param("r_cut", None, "length", low=0, low_inclusive=False),
+    ],
     type_params=[Param("epsilon", unit="energy", low=0), Param("sigma", unit="length", low=0, low_inclusive=False)],
     mixing=_lj_mix,
     cutoff=lambda rt: float(np.max(rt.pair_tables["r_cut"])),
@@ -112,7 +131,7 @@ def plane_wall_field(positions, mask, axis: int, lo: float | None, hi: float | N
     hi = np.inf if hi is None else float(hi)
     d = np.where(x > hi, x - hi, np.where(x < lo, x - lo, 0.0)) * np.asarray(mask, bool)
     f = -float(k) * d
-    return f, 0.5 * float(k) * float((d ** 2).sum()), float((x * f).sum())
+    return f, 0.5 * float(k) * float((d**2).sum()), float((x * f).sum())
 
 
 def _plane_wall_validate(rt, system) -> None:
@@ -126,26 +145,32 @@ def _plane_wall_validate(rt, system) -> None:
     for side in ("lo", "hi"):
         v = p[side]
         if v is not None and system.box.periodic[a] and not 0.0 <= v <= L:
-            raise ValidationError(f"term {rt.label!r}: {side} = {v} lies outside the periodic box along "
-                                  f"{p['axis']} [0, {L}]: absolute walls need planes inside the box")
+            raise ValidationError(
+                f"term {rt.label!r}: {side} = {v} lies outside the periodic box along "
+                f"{p['axis']} [0, {L}]: absolute walls need planes inside the box"
+            )
 
 
 def _plane_wall_example():
     from .system import Box, System
+
     rng = np.random.default_rng(11)
     pos = rng.uniform(0.0, 4.0, (40, 3))
-    s = System(pos, Box([4.0, 4.0, 4.0]), types=np.zeros(40, int), type_names=["A"],
-               groups={"held": np.arange(0, 40, 2)})
+    s = System(
+        pos, Box([4.0, 4.0, 4.0]), types=np.zeros(40, int), type_names=["A"], groups={"held": np.arange(0, 40, 2)}
+    )
     return s, Term("plane_wall", params={"axis": "y", "lo": 1.0, "hi": 2.5, "k": 30.0}, groups=("held",))
 
 
 PLANE_WALL_SPEC = TermSpec(
     kind="plane_wall",
     doc=PLANE_WALL_DOC,
-    params=[Param("axis", "x", "", "axis normal to the walls", kind=str, choices=("x", "y", "z")),
-            Param("lo", None, "length", "lower wall plane (None: none)"),
-            Param("hi", None, "length", "upper wall plane (None: none)"),
-            Param("k", 100.0, "energy/length^2", "wall stiffness", low=0, low_inclusive=False)],
+    params=[
+        Param("axis", "x", "", "axis normal to the walls", kind=str, choices=("x", "y", "z")),
+        Param("lo", None, "length", "lower wall plane (None: none)"),
+        Param("hi", None, "length", "upper wall plane (None: none)"),
+        Param("k", 100.0, "energy/length^2", "wall stiffness", low=0, low_inclusive=False),
+    ],
     cutoff=lambda rt: 0.0,
     pairwise=False,
     validate=_plane_wall_validate,
@@ -153,8 +178,9 @@ PLANE_WALL_SPEC = TermSpec(
 )
 
 
-def plane_wall_term(axis: str = "x", lo: float | None = None, hi: float | None = None, k: float = 100.0,
-                    groups=("all",), name=None) -> Term:
+def plane_wall_term(
+    axis: str = "x", lo: float | None = None, hi: float | None = None, k: float = 100.0, groups=("all",), name=None
+) -> Term:
     """A :data:`PLANE_WALL_SPEC` term: particles of ``groups`` kept at lo ≤ x_axis ≤ hi.
 
     >>> plane_wall_term("x", hi=3.0, k=500.0, groups=("reservoir",)).params["hi"]
@@ -186,18 +212,27 @@ def body_force_field(positions, masses, mask, axis: int, g: float):
 
 def _body_force_example():
     from .system import Box, System
+
     rng = np.random.default_rng(13)
     pos = rng.uniform(0.0, 4.0, (30, 3))
-    s = System(pos, Box([4.0, 4.0, 4.0]), types=np.zeros(30, int), type_names=["A"],
-               masses=rng.uniform(0.5, 2.0, 30), groups={"driven": np.arange(1, 30, 3)})
+    s = System(
+        pos,
+        Box([4.0, 4.0, 4.0]),
+        types=np.zeros(30, int),
+        type_names=["A"],
+        masses=rng.uniform(0.5, 2.0, 30),
+        groups={"driven": np.arange(1, 30, 3)},
+    )
     return s, Term("body_force", params={"axis": "x", "g": 0.7}, groups=("driven",))
 
 
 BODY_FORCE_SPEC = TermSpec(
     kind="body_force",
     doc=BODY_FORCE_DOC,
-    params=[Param("axis", "x", "", "axis of the acceleration", kind=str, choices=("x", "y", "z")),
-            Param("g", 0.0, "length/time^2", "acceleration (either sign)")],
+    params=[
+        Param("axis", "x", "", "axis of the acceleration", kind=str, choices=("x", "y", "z")),
+        Param("g", 0.0, "length/time^2", "acceleration (either sign)"),
+    ],
     cutoff=lambda rt: 0.0,
     pairwise=False,
     example=_body_force_example,

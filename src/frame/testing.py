@@ -14,6 +14,7 @@ Example
 ...         print("interrupted at step", exc.step)
 interrupted at step 250
 """
+
 from __future__ import annotations
 
 import os
@@ -34,6 +35,7 @@ def interrupt_after(label: str, steps: int, signum=signal.SIGINT):
     :meth:`frame.Scene.run`, which turns the signal into a checkpoint and
     :class:`frame.runctl.RunInterrupted`."""
     from .simulation import Simulation
+
     real = Simulation._advance_steps
     state = {"sent": False}
 
@@ -48,6 +50,7 @@ def interrupt_after(label: str, steps: int, signum=signal.SIGINT):
                 os.kill(os.getpid(), signum)
                 return real(self, n_steps - first)
         return real(self, n_steps)
+
     Simulation._advance_steps = patched
     try:
         yield state
@@ -65,13 +68,15 @@ def same_results(a, b, skip=TIMING_RESULTS) -> None:
         ra, rb = a.results[k], b.results[k]
         np.testing.assert_array_equal(np.asarray(ra.value), np.asarray(rb.value), err_msg=k)
         if ra.error is not None or rb.error is not None:
-            np.testing.assert_array_equal(np.asarray(ra.error, dtype=float), np.asarray(rb.error, dtype=float),
-                                          err_msg=k)
+            np.testing.assert_array_equal(
+                np.asarray(ra.error, dtype=float), np.asarray(rb.error, dtype=float), err_msg=k
+            )
 
 
 def same_h5(a, b) -> None:
     """Assert two HDF5 files (trajectories) hold the same datasets, bit for bit."""
     import h5py
+
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
         na, nb = [], []
         fa.visit(lambda n: na.append(n) if isinstance(fa[n], h5py.Dataset) else None)
@@ -90,6 +95,7 @@ def assert_resumes_exactly(name: str, params: dict, label: str, steps: int, tmp_
 
     from .runctl import RunInterrupted
     from .scene import scene
+
     if reference is None:
         out_a = os.path.join(str(tmp_path), "uninterrupted")
         reference = (scene(name, **params).run(out=out_a, progress=False), out_a)

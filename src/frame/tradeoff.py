@@ -58,6 +58,7 @@ Example
 >>> round(m, 6), round(e, 6), dof
 (1.0, 0.11547, 2)
 """
+
 from __future__ import annotations
 
 import csv
@@ -77,6 +78,7 @@ CONFIDENCE = 0.95
 # ------------------------------------------------------------------ statistics
 def _t(q: float, dof: float) -> float:
     from scipy import stats
+
     return float(stats.norm.ppf(q) if not np.isfinite(dof) else stats.t.ppf(q, max(dof, 1e-9)))
 
 
@@ -105,7 +107,7 @@ def replicate_statistics(values, errors):
     e = np.asarray([np.nan if x is None else x for x in errors], float)
     k = len(v)
     mean = float(v.mean())
-    blocks = float(np.sqrt(np.sum(e ** 2)) / k) if np.all(np.isfinite(e)) else math.nan
+    blocks = float(np.sqrt(np.sum(e**2)) / k) if np.all(np.isfinite(e)) else math.nan
     reps = float(v.std(ddof=1) / np.sqrt(k)) if k >= 2 else math.nan
     err, dof = _point_error(k, blocks, reps)
     return mean, err, dof, blocks, reps
@@ -122,8 +124,8 @@ def _point_error(k: int, blocks: float, reps: float):
 
 def welch_dof(e1, d1, e2, d2) -> float:
     """Welch–Satterthwaite degrees of freedom of ``sqrt(e1^2 + e2^2)``."""
-    num = (e1 ** 2 + e2 ** 2) ** 2
-    den = sum(e ** 4 / d for e, d in ((e1, d1), (e2, d2)) if np.isfinite(d) and e > 0)
+    num = (e1**2 + e2**2) ** 2
+    den = sum(e**4 / d for e, d in ((e1, d1), (e2, d2)) if np.isfinite(d) and e > 0)
     return math.inf if den == 0 else float(num / den)
 
 
@@ -136,6 +138,7 @@ def fit_extrapolation(x, y, err=None, order: float | None = None) -> dict:
     dof. Example: ``fit_extrapolation([.01, .02, .04], [1.0001, 1.0004, 1.0016], order=2)["v0"]`` ≈ 1.
     """
     from scipy.optimize import curve_fit
+
     x = np.asarray(x, float)
     y = np.asarray(y, float)
     s = None if err is None else np.asarray(err, float)
@@ -143,35 +146,60 @@ def fit_extrapolation(x, y, err=None, order: float | None = None) -> dict:
     if order is not None:
         if len(x) < 2:
             raise ValidationError("an extrapolation of fixed order needs at least two points")
-        A = np.column_stack([np.ones_like(x), x ** order])
-        w = 1 / s ** 2 if weighted else np.ones_like(x)
+        A = np.column_stack([np.ones_like(x), x**order])
+        w = 1 / s**2 if weighted else np.ones_like(x)
         cov = np.linalg.inv(A.T @ (A * w[:, None]))
         coef = cov @ (A.T @ (w * y))
         r = y - A @ coef
         dof = len(x) - 2
-        chi2 = float(np.sum(w * r ** 2))
+        chi2 = float(np.sum(w * r**2))
         if not weighted:
             cov = cov * (chi2 / dof if dof > 0 else np.nan)
-        return {"v0": float(coef[0]), "v0_error": float(np.sqrt(cov[0, 0])), "a": float(coef[1]),
-                "a_error": float(np.sqrt(cov[1, 1])), "p": float(order), "p_error": 0.0, "order_fixed": True,
-                "chi2": chi2, "dof": dof}
+        return {
+            "v0": float(coef[0]),
+            "v0_error": float(np.sqrt(cov[0, 0])),
+            "a": float(coef[1]),
+            "a_error": float(np.sqrt(cov[1, 1])),
+            "p": float(order),
+            "p_error": 0.0,
+            "order_fixed": True,
+            "chi2": chi2,
+            "dof": dof,
+        }
     if len(x) < 3:
-        raise ValidationError("fitting the order of an extrapolation needs at least three knob values "
-                              "(or give the order)")
+        raise ValidationError(
+            "fitting the order of an extrapolation needs at least three knob values (or give the order)"
+        )
     i0, i1 = int(np.argmin(x)), int(np.argmax(x))
     a0 = (y[i1] - y[i0]) / (x[i1] ** 2 - x[i0] ** 2) if x[i1] != x[i0] else 0.0
     p0 = (y[i0] - a0 * x[i0] ** 2, a0 if a0 != 0 else 1e-12, 2.0)
     try:
-        popt, pcov = curve_fit(lambda xx, v0, a, p: v0 + a * xx ** p, x, y, p0=p0,
-                               sigma=s if weighted else None, absolute_sigma=weighted,
-                               bounds=([-np.inf, -np.inf, 0.25], [np.inf, np.inf, 8.0]), maxfev=20000)
+        popt, pcov = curve_fit(
+            lambda xx, v0, a, p: v0 + a * xx**p,
+            x,
+            y,
+            p0=p0,
+            sigma=s if weighted else None,
+            absolute_sigma=weighted,
+            bounds=([-np.inf, -np.inf, 0.25], [np.inf, np.inf, 8.0]),
+            maxfev=20000,
+        )
     except (RuntimeError, ValueError) as exc:
         raise FrameError(f"the extrapolation fit did not converge: {exc}") from None
     r = y - (popt[0] + popt[1] * x ** popt[2])
-    chi2 = float(np.sum((r / s) ** 2)) if weighted else float(np.sum(r ** 2))
+    chi2 = float(np.sum((r / s) ** 2)) if weighted else float(np.sum(r**2))
     perr = np.sqrt(np.abs(np.diag(pcov)))
-    return {"v0": float(popt[0]), "v0_error": float(perr[0]), "a": float(popt[1]), "a_error": float(perr[1]),
-            "p": float(popt[2]), "p_error": float(perr[2]), "order_fixed": False, "chi2": chi2, "dof": len(x) - 3}
+    return {
+        "v0": float(popt[0]),
+        "v0_error": float(perr[0]),
+        "a": float(popt[1]),
+        "a_error": float(perr[1]),
+        "p": float(popt[2]),
+        "p_error": float(perr[2]),
+        "order_fixed": False,
+        "chi2": chi2,
+        "dof": len(x) - 3,
+    }
 
 
 def pareto_front(cost, err) -> np.ndarray:
@@ -192,8 +220,9 @@ def parse_tolerance(text: str):
     try:
         x = float(val)
     except ValueError:
-        raise ValidationError(f"tolerance {text!r}: give a relative tolerance (0.05) or an absolute one "
-                              f"(abs:1e-4)") from None
+        raise ValidationError(
+            f"tolerance {text!r}: give a relative tolerance (0.05) or an absolute one (abs:1e-4)"
+        ) from None
     if not (x > 0 and np.isfinite(x)):
         raise ValidationError(f"tolerance {text!r} must be positive and finite")
     return kind, x
@@ -204,12 +233,28 @@ def _label(point: dict) -> str:
     return ",".join(f"{k}={v}" for k, v in point.items())
 
 
-def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: str = "default",
-                 overrides: dict | None = None, backend=None, out: str = "runs/tradeoff",
-                 reference="best", reference_metric: str | None = None, progress: bool = False, *,
-                 grid: dict | None = None, seeds: int = 1, tolerance: dict | None = None,
-                 confidence: float = CONFIDENCE, order: float | None = None, plot: bool = True,
-                 log=None, rows: list | None = None, fixed_time: bool = True) -> dict:
+def run_tradeoff(
+    scene_name: str,
+    knob: str | None = None,
+    values=None,
+    preset: str = "default",
+    overrides: dict | None = None,
+    backend=None,
+    out: str = "runs/tradeoff",
+    reference="best",
+    reference_metric: str | None = None,
+    progress: bool = False,
+    *,
+    grid: dict | None = None,
+    seeds: int = 1,
+    tolerance: dict | None = None,
+    confidence: float = CONFIDENCE,
+    order: float | None = None,
+    plot: bool = True,
+    log=None,
+    rows: list | None = None,
+    fixed_time: bool = True,
+) -> dict:
     """Run the trade-off report (see the module docstring); returns the report as a dict.
 
     ``out=None`` runs without writing anything (each scene run, too); ``plot=False`` skips the PNG;
@@ -218,6 +263,7 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
     ``fixed_time``: with a ``dt`` knob, scale the scene's ``tradeoff_time_steps`` parameters by
     dt0/dt so every point simulates the same time (False: the step counts stay as given)."""
     from .scene import versions
+
     cls = get_registry().scene(scene_name)
     params = {p.name: p for p in cls.parameters}
     grid = dict(grid or {})
@@ -228,15 +274,16 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
     declared = dict(cls.tradeoff_knobs)
     for k, vals in grid.items():
         if k not in declared:
-            raise ValidationError(f"scene {scene_name!r} does not declare {k!r} as a trade-off knob"
-                                  f"{suggest(k, declared)}; its knobs: {', '.join(declared) or 'none'}")
+            raise ValidationError(
+                f"scene {scene_name!r} does not declare {k!r} as a trade-off knob"
+                f"{suggest(k, declared)}; its knobs: {', '.join(declared) or 'none'}"
+            )
         grid[k] = [cls.parse_value(k, str(v)) if isinstance(v, str) else v for v in vals]
         if len(grid[k]) < 2 and len(grid) == 1:
             raise ValidationError("a trade-off needs at least two knob values")
     statistical = [k for k in grid if k in getattr(cls, "tradeoff_statistical_knobs", ())]
     if statistical and len(grid) > 1:
-        raise ValidationError(f"{statistical[0]!r} changes the statistics, not the cost per time unit: "
-                              f"report it alone")
+        raise ValidationError(f"{statistical[0]!r} changes the statistics, not the cost per time unit: report it alone")
     best = {}
     for k, vals in grid.items():
         d = declared[k]
@@ -259,8 +306,10 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
     tol = {}
     for m, t in (tolerance or {}).items():
         if m not in metrics:
-            raise ValidationError(f"tolerance on {m!r}: not a trade-off metric of {scene_name!r}"
-                                  f"{suggest(m, metrics)}; metrics: {', '.join(metrics)}")
+            raise ValidationError(
+                f"tolerance on {m!r}: not a trade-off metric of {scene_name!r}"
+                f"{suggest(m, metrics)}; metrics: {', '.join(metrics)}"
+            )
         tol[m] = parse_tolerance(t) if isinstance(t, str) else (("rel", float(t)) if np.isscalar(t) else tuple(t))
     mode = reference if isinstance(reference, str) else "value"
     if mode not in ("best", "extrapolate", "value"):
@@ -281,24 +330,28 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
     # a time-step knob holds the simulated time fixed: the scene's step-count parameters are scaled
     # by dt0/dt (dt0: the time step of the preset and overrides), so that a dt scan does not also
     # change how long the start equilibrates and how long the statistics run
-    time_steps = [k for k in getattr(cls, "tradeoff_time_steps", ()) if k in params and k not in grid] \
-        if ("dt" in grid and fixed_time) else []
+    time_steps = (
+        [k for k in getattr(cls, "tradeoff_time_steps", ()) if k in params and k not in grid]
+        if ("dt" in grid and fixed_time)
+        else []
+    )
     dt0 = float(base.get("dt", params["dt"].default)) if time_steps else None
 
     def scaled_steps(point):
         if not time_steps:
             return {}
         out = {}
-        for k in time_steps:   # scaled, but never below the parameter's own lower bound
+        for k in time_steps:  # scaled, but never below the parameter's own lower bound
             n = int(round(int(base.get(k, params[k].default)) * dt0 / float(point["dt"])))
             low = params[k].low
             out[k] = max(n, int(np.ceil(low)) if low is not None else 0)
         return out
+
     if out is not None:
         os.makedirs(out, exist_ok=True)
     measured = [_measured_only(r) for r in rows] if rows is not None else None
     rows = measured if measured is not None else []
-    for point in (points if measured is None else []):
+    for point in points if measured is None else []:
         row = {"knobs": dict(point), "label": _label(point), "seeds": seeds}
         if len(grid) == 1:
             row["knob"], row["value"] = next(iter(point.items()))
@@ -310,8 +363,9 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
             kw = {**(overrides or {}), **steps, **point}
             if seeds > 1:
                 kw["seed"] = seed0 + s
-            where = None if out is None else \
-                os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
+            where = (
+                None if out is None else os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
+            )
             n_done = len(rows) * seeds + s + 1
             try:
                 sc = cls(preset=preset, backend=backend, **kw)
@@ -319,17 +373,29 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
             except (SimulationError, ValidationError) as exc:  # the stability edge: a row that says why
                 failure = exc
                 if log is not None:
-                    print(f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: failed: {exc}",
-                          file=log, flush=True)
+                    print(
+                        f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: failed: {exc}",
+                        file=log,
+                        flush=True,
+                    )
                 break
             if log is not None:
                 tw = runs[-1].performance.get("total_wall_seconds")
-                print(f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: done in "
-                      f"{tw:.1f} s", file=log, flush=True)
+                print(
+                    f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: done in {tw:.1f} s",
+                    file=log,
+                    flush=True,
+                )
         if failure is not None:
-            row.update({"failed": str(failure), "failed_step": getattr(failure, "step", None),
-                        "failed_quantity": getattr(failure, "quantity", None),
-                        "wall_seconds_per_time_unit": None, "particle_steps_per_second": None})
+            row.update(
+                {
+                    "failed": str(failure),
+                    "failed_step": getattr(failure, "step", None),
+                    "failed_quantity": getattr(failure, "quantity", None),
+                    "wall_seconds_per_time_unit": None,
+                    "particle_steps_per_second": None,
+                }
+            )
             rows.append(row)
             continue
         perfs = [r.performance.get("production", r.performance) for r in runs]
@@ -362,8 +428,10 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
             v = scene_refs[m]
             if isinstance(v, str):
                 if v not in params:
-                    raise ValidationError(f"scene {scene_name!r}: tradeoff_references[{m!r}] names {v!r}, "
-                                          f"which is not one of its parameters")
+                    raise ValidationError(
+                        f"scene {scene_name!r}: tradeoff_references[{m!r}] names {v!r}, "
+                        f"which is not one of its parameters"
+                    )
                 v = base.get(v, params[v].default)
             refs[m] = {"kind": "analytic (declared by the scene)", "value": float(v), "error": 0.0, "dof": math.inf}
         elif mode == "extrapolate":
@@ -376,32 +444,53 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
                 errs = np.array([r[m + "_error"] for r in ok], float)
                 try:
                     fit = fit_extrapolation(x, [r[m] for r in ok], errs, order=order)
-                    refs[m] = {"kind": f"extrapolated to {ek} -> " + ("0" if declared[ek] == "low" else "inf"),
-                               "value": fit["v0"], "error": fit["v0_error"], "dof": math.inf, "fit": fit}
+                    refs[m] = {
+                        "kind": f"extrapolated to {ek} -> " + ("0" if declared[ek] == "low" else "inf"),
+                        "value": fit["v0"],
+                        "error": fit["v0_error"],
+                        "dof": math.inf,
+                        "fit": fit,
+                    }
                 except FrameError as exc:
                     notes.append(f"{m}: {exc}; reference = most accurate run")
         if m not in refs and ref_row is not None and m in ref_row:
-            refs[m] = {"kind": f"most accurate run ({ref_label})", "value": ref_row[m],
-                       "error": ref_row[m + "_error"], "dof": ref_row[m + "_dof"], "is_row": True}
+            refs[m] = {
+                "kind": f"most accurate run ({ref_label})",
+                "value": ref_row[m],
+                "error": ref_row[m + "_error"],
+                "dof": ref_row[m + "_dof"],
+                "is_row": True,
+            }
         if m not in refs:
             notes.append(f"{m}: no reference (the most accurate run {ref_label} failed or lacks it)")
     if seeds > 1:
         for m in metrics:
-            ratio = [r[m + "_error_replicates"] / r[m + "_error_blocks"] for r in rows
-                     if r.get(m + "_error_blocks") and np.isfinite(r.get(m + "_error_blocks", np.nan))
-                     and r[m + "_error_blocks"] > 0 and np.isfinite(r.get(m + "_error_replicates", np.nan))]
+            ratio = [
+                r[m + "_error_replicates"] / r[m + "_error_blocks"]
+                for r in rows
+                if r.get(m + "_error_blocks")
+                and np.isfinite(r.get(m + "_error_blocks", np.nan))
+                and r[m + "_error_blocks"] > 0
+                and np.isfinite(r.get(m + "_error_replicates", np.nan))
+            ]
             if len(ratio) >= 2 and float(np.exp(np.mean(np.log(np.maximum(ratio, 1e-300))))) > 2:
-                notes.append(f"{m}: the replicate spread is {np.exp(np.mean(np.log(ratio))):.3g}× the runs' own "
-                             f"(block) errors (geometric mean over the points): the block errors miss run-to-run "
-                             f"scatter, so one run's error bar would understate the noise")
+                notes.append(
+                    f"{m}: the replicate spread is {np.exp(np.mean(np.log(ratio))):.3g}× the runs' own "
+                    f"(block) errors (geometric mean over the points): the block errors miss run-to-run "
+                    f"scatter, so one run's error bar would understate the noise"
+                )
     if time_steps:
-        notes.append(f"every dt simulates the same time: {', '.join(time_steps)} scaled by dt0/dt from their "
-                     f"values at dt0 = {dt0:g} (row 'steps')")
+        notes.append(
+            f"every dt simulates the same time: {', '.join(time_steps)} scaled by dt0/dt from their "
+            f"values at dt0 = {dt0:g} (row 'steps')"
+        )
     if measured is not None:
         notes.append("re-analysed from the stored rows of an earlier report: nothing was re-run")
     if mode == "extrapolate":
-        notes.append("the extrapolated reference is fitted to the same runs it is compared with; that "
-                     "correlation is not propagated into the deviation errors")
+        notes.append(
+            "the extrapolated reference is fitted to the same runs it is compared with; that "
+            "correlation is not propagated into the deviation errors"
+        )
     for r in rows:
         for m, ref in refs.items():
             if m not in r:
@@ -412,36 +501,51 @@ def run_tradeoff(scene_name: str, knob: str | None = None, values=None, preset: 
             dof = r[m + "_dof"] if is_ref else welch_dof(r[m + "_error"], r[m + "_dof"], ref["error"], ref["dof"])
             r["deviation_" + m], r["deviation_" + m + "_error"] = dev, e
             r["relative_deviation_" + m] = dev / abs(ref["value"]) if ref["value"] != 0 else None
-            r["significant_" + m] = None if (is_ref or not np.isfinite(e)) else \
-                bool(abs(dev) > two_sided(confidence, dof) * e)
+            r["significant_" + m] = (
+                None if (is_ref or not np.isfinite(e)) else bool(abs(dev) > two_sided(confidence, dof) * e)
+            )
             r["upper_deviation_" + m] = abs(dev) + one_sided(confidence, dof) * e if np.isfinite(e) else None
             if ref["value"] == 0:
                 r["abs_" + m] = abs(r[m])
     ok_rows = [r for r in rows if "failed" not in r]
     for m in refs:
-        mask = pareto_front([r.get("cost") for r in ok_rows],
-                            [np.nan if r.get("upper_deviation_" + m) is None else r["upper_deviation_" + m]
-                             for r in ok_rows])
+        mask = pareto_front(
+            [r.get("cost") for r in ok_rows],
+            [np.nan if r.get("upper_deviation_" + m) is None else r["upper_deviation_" + m] for r in ok_rows],
+        )
         for r, on in zip(ok_rows, mask):
             r["pareto_" + m] = bool(on)
     decision = None
     if tol:
         decision = _decide(rows, refs, tol, ref_row, confidence)
-    doc = {"scene": scene_name, "knobs": {k: list(v) for k, v in grid.items()}, "preset": preset,
-           "overrides": dict(overrides or {}), "seeds": seeds, "confidence": confidence,
-           "most_accurate": best[next(iter(grid))] if len(grid) == 1 else dict(best),
-           "most_accurate_label": ref_label, "reference_mode": mode,
-           "references": {m: {k: v for k, v in ref.items() if k != "is_row"} for m, ref in refs.items()},
-           "statistical": bool(statistical), "cost_measure": cost_key, "decision": decision, "notes": notes, "rows": rows,
-           "versions": versions()}
+    doc = {
+        "scene": scene_name,
+        "knobs": {k: list(v) for k, v in grid.items()},
+        "preset": preset,
+        "overrides": dict(overrides or {}),
+        "seeds": seeds,
+        "confidence": confidence,
+        "most_accurate": best[next(iter(grid))] if len(grid) == 1 else dict(best),
+        "most_accurate_label": ref_label,
+        "reference_mode": mode,
+        "references": {m: {k: v for k, v in ref.items() if k != "is_row"} for m, ref in refs.items()},
+        "statistical": bool(statistical),
+        "cost_measure": cost_key,
+        "decision": decision,
+        "notes": notes,
+        "rows": rows,
+        "versions": versions(),
+    }
     if len(grid) == 1:
         doc["knob"] = next(iter(grid))
     if out is None:
         return doc
     with open(os.path.join(out, "tradeoff.json"), "w") as fh:
         json.dump(doc, fh, indent=2, default=_json_default)
-    keys = sorted({k for r in rows for k in r if not isinstance(r[k], (dict, list))},
-                  key=lambda k: (k not in ("label", "knob", "value"), k))
+    keys = sorted(
+        {k for r in rows for k in r if not isinstance(r[k], (dict, list))},
+        key=lambda k: (k not in ("label", "knob", "value"), k),
+    )
     with open(os.path.join(out, "tradeoff.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -464,13 +568,19 @@ _ANALYSIS_KEYS = ("deviation_", "relative_deviation_", "significant_", "upper_de
 
 
 def _measured_only(row: dict) -> dict:
-    out = {k: v for k, v in row.items() if not k.startswith(_ANALYSIS_KEYS) and k != "within_tolerance"
-           and not (k.startswith("abs_") and not k.startswith("abs_error_"))}
-    for k in list(out):   # replicate points: the error by this version's rule
-        if k.endswith("_error_replicates") and k[:-len("_replicates")] + "_blocks" in out:
-            m = k[:-len("_error_replicates")]
+    out = {
+        k: v
+        for k, v in row.items()
+        if not k.startswith(_ANALYSIS_KEYS)
+        and k != "within_tolerance"
+        and not (k.startswith("abs_") and not k.startswith("abs_error_"))
+    }
+    for k in list(out):  # replicate points: the error by this version's rule
+        if k.endswith("_error_replicates") and k[: -len("_replicates")] + "_blocks" in out:
+            m = k[: -len("_error_replicates")]
             out[m + "_error"], out[m + "_dof"] = _point_error(
-                int(out.get("seeds", 1)), float(out[m + "_error_blocks"]), float(out[k]))
+                int(out.get("seeds", 1)), float(out[m + "_error_blocks"]), float(out[k])
+            )
     return out
 
 
@@ -493,9 +603,16 @@ def reanalyse(path: str, out: str | None = None, scene: str | None = None, **opt
     bad = sorted(set(options) - allowed)
     if bad:
         raise ValidationError(f"reanalyse: unknown option(s) {', '.join(bad)}; options: {', '.join(sorted(allowed))}")
-    return run_tradeoff(doc["scene"], grid=doc["knobs"], preset=doc["preset"], overrides=doc["overrides"],
-                        seeds=doc["seeds"], out=out if out is not None else os.path.dirname(os.path.abspath(f)),
-                        rows=doc["rows"], **options)
+    return run_tradeoff(
+        doc["scene"],
+        grid=doc["knobs"],
+        preset=doc["preset"],
+        overrides=doc["overrides"],
+        seeds=doc["seeds"],
+        out=out if out is not None else os.path.dirname(os.path.abspath(f)),
+        rows=doc["rows"],
+        **options,
+    )
 
 
 def _json_default(x):
@@ -510,11 +627,13 @@ def _decide(rows, refs, tol, ref_row, confidence) -> dict:
     bounds = {}
     for m, (kind, x) in tol.items():
         if m not in refs:
-            return {"tolerance": {k: list(v) for k, v in tol.items()}, "cheapest": None,
-                    "reason": f"no reference for {m}"}
+            return {
+                "tolerance": {k: list(v) for k, v in tol.items()},
+                "cheapest": None,
+                "reason": f"no reference for {m}",
+            }
         if kind == "rel" and refs[m]["value"] == 0:
-            raise ValidationError(f"tolerance on {m!r}: its reference is 0, so give an absolute tolerance "
-                                  f"(abs:VALUE)")
+            raise ValidationError(f"tolerance on {m!r}: its reference is 0, so give an absolute tolerance (abs:VALUE)")
         bounds[m] = x * abs(refs[m]["value"]) if kind == "rel" else x
     qualifying = []
     for r in rows:
@@ -526,16 +645,30 @@ def _decide(rows, refs, tol, ref_row, confidence) -> dict:
         if r["within_tolerance"]:
             qualifying.append(r)
     base_cost = ref_row.get("cost") if ref_row is not None and "failed" not in ref_row else None
-    doc = {"tolerance": {m: {"kind": k, "value": x, "bound": bounds[m]} for m, (k, x) in tol.items()},
-           "confidence": confidence, "qualifying": [r["label"] for r in qualifying],
-           "most_accurate_cost": base_cost}
+    doc = {
+        "tolerance": {m: {"kind": k, "value": x, "bound": bounds[m]} for m, (k, x) in tol.items()},
+        "confidence": confidence,
+        "qualifying": [r["label"] for r in qualifying],
+        "most_accurate_cost": base_cost,
+    }
     if not qualifying:
-        loose = [r["label"] for r in rows if "failed" not in r and all(
-            r.get("upper_deviation_" + m) is not None and abs(r["deviation_" + m]) <= bounds[m] for m in bounds)]
-        doc.update({"cheapest": None, "reason": (
-            "no setting's upper confidence bound lies within the tolerance; the error bars are too large to "
-            "decide (run longer or more seeds): " + ", ".join(loose)) if loose else
-            "no setting lies within the tolerance"})
+        loose = [
+            r["label"]
+            for r in rows
+            if "failed" not in r
+            and all(r.get("upper_deviation_" + m) is not None and abs(r["deviation_" + m]) <= bounds[m] for m in bounds)
+        ]
+        doc.update(
+            {
+                "cheapest": None,
+                "reason": (
+                    "no setting's upper confidence bound lies within the tolerance; the error bars are too large to "
+                    "decide (run longer or more seeds): " + ", ".join(loose)
+                )
+                if loose
+                else "no setting lies within the tolerance",
+            }
+        )
         return doc
     pick = min(qualifying, key=lambda r: r["cost"])
     doc.update({"cheapest": pick["label"], "cheapest_knobs": pick["knobs"], "cost": pick["cost"]})
@@ -544,8 +677,11 @@ def _decide(rows, refs, tol, ref_row, confidence) -> dict:
     return doc
 
 
-COST_NAMES = {"wall_seconds_per_time_unit": "cost [wall s / time unit]", "wall_seconds": "production wall [s]",
-              "total_wall_seconds": "cost [wall s per run]"}
+COST_NAMES = {
+    "wall_seconds_per_time_unit": "cost [wall s / time unit]",
+    "wall_seconds": "production wall [s]",
+    "total_wall_seconds": "cost [wall s per run]",
+}
 
 
 def _fmt(x, e=None) -> str:
@@ -562,10 +698,15 @@ def markdown_table(doc: dict) -> str:
     metrics = [m for m in doc["references"]] or []
     knobs = list(doc["knobs"])
     cost_name = COST_NAMES.get(doc["cost_measure"], doc["cost_measure"])
-    ref_cost = next((r.get("cost") for r in rows if r["label"] == doc["most_accurate_label"] and "failed" not in r),
-                    None)
-    head = knobs + [cost_name, "× cheaper"] + [f"{m} [{next((r['unit_' + m] for r in rows if 'unit_' + m in r), '')}]"
-                                  for m in metrics] + [f"Δ{m}" for m in metrics]
+    ref_cost = next(
+        (r.get("cost") for r in rows if r["label"] == doc["most_accurate_label"] and "failed" not in r), None
+    )
+    head = (
+        knobs
+        + [cost_name, "× cheaper"]
+        + [f"{m} [{next((r['unit_' + m] for r in rows if 'unit_' + m in r), '')}]" for m in metrics]
+        + [f"Δ{m}" for m in metrics]
+    )
     if doc.get("decision"):
         head.append("within tolerance")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -585,25 +726,44 @@ def markdown_table(doc: dict) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     seeds = doc["seeds"]
     out = "\n".join(lines) + "\n\n"
-    out += (f"Scene `{doc['scene']}`, preset `{doc['preset']}`"
-            + (f", overrides {json.dumps(doc['overrides'])}" if doc["overrides"] else "")
-            + f"; {seeds} seed(s) per point; errors are one standard error; * = deviation significant at "
-              f"{100 * doc['confidence']:.0f} % (two-sided).\n")
+    out += (
+        f"Scene `{doc['scene']}`, preset `{doc['preset']}`"
+        + (f", overrides {json.dumps(doc['overrides'])}" if doc["overrides"] else "")
+        + f"; {seeds} seed(s) per point; errors are one standard error; * = deviation significant at "
+        f"{100 * doc['confidence']:.0f} % (two-sided).\n"
+    )
     for m, ref in doc["references"].items():
         fit = ref.get("fit")
-        extra = (f" (fit v0 + a·x^p: p = {fit['p']:.3g}" + ("" if fit["order_fixed"] else f" ± {fit['p_error']:.2g}")
-                 + f", χ² = {fit['chi2']:.3g} for {fit['dof']} dof)") if fit else ""
+        extra = (
+            (
+                f" (fit v0 + a·x^p: p = {fit['p']:.3g}"
+                + ("" if fit["order_fixed"] else f" ± {fit['p_error']:.2g}")
+                + f", χ² = {fit['chi2']:.3g} for {fit['dof']} dof)"
+            )
+            if fit
+            else ""
+        )
         out += f"- reference of {m}: {ref['kind']}: {_fmt(ref['value'], ref['error'])}{extra}\n"
     for n in doc["notes"]:
         out += f"- note: {n}\n"
     d = doc.get("decision")
     if d:
-        tl = ", ".join(f"|Δ{m}| ≤ {t['bound']:.3g}" + (f" ({100 * t['value']:.3g} %)" if t["kind"] == "rel" else "")
-                       for m, t in d["tolerance"].items())
+        tl = ", ".join(
+            f"|Δ{m}| ≤ {t['bound']:.3g}" + (f" ({100 * t['value']:.3g} %)" if t["kind"] == "rel" else "")
+            for m, t in d["tolerance"].items()
+        )
         if d.get("cheapest"):
-            sv = (f", {d['speedup']:.3g}× cheaper than the most accurate setting ({100 * d['cost_saved_fraction']:.0f} % "
-                  f"of its cost saved)") if d.get("speedup") else ""
-            out += f"\n**Decision** ({tl} at {100 * doc['confidence']:.0f} %): cheapest setting `{d['cheapest']}`{sv}.\n"
+            sv = (
+                (
+                    f", {d['speedup']:.3g}× cheaper than the most accurate setting ({100 * d['cost_saved_fraction']:.0f} % "
+                    f"of its cost saved)"
+                )
+                if d.get("speedup")
+                else ""
+            )
+            out += (
+                f"\n**Decision** ({tl} at {100 * doc['confidence']:.0f} %): cheapest setting `{d['cheapest']}`{sv}.\n"
+            )
         else:
             out += f"\n**Decision** ({tl} at {100 * doc['confidence']:.0f} %): none — {d['reason']}.\n"
     return out
@@ -613,8 +773,10 @@ def _plot(doc, metrics, path):
     """Value ± error against cost (log cost, linear value) per metric; the deviation's upper bound and the
     Pareto front beneath; failed points listed."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     rows, refs = doc["rows"], doc["references"]
     ms = [m for m in metrics if m in refs]
     n = max(1, len(ms))
@@ -639,8 +801,9 @@ def _plot(doc, metrics, path):
                 ax.axhline(ref["value"] + s * d["bound"], color="tab:green", ls="--", lw=0.8)
         for mask, col, lab in ((~sig, "tab:blue", "not significant"), (sig, "tab:red", "significant")):
             if mask.any():
-                ax.errorbar(c[mask], v[mask], yerr=np.nan_to_num(e[mask]), fmt="o", color=col, ms=4, capsize=2,
-                            label=lab)
+                ax.errorbar(
+                    c[mask], v[mask], yerr=np.nan_to_num(e[mask]), fmt="o", color=col, ms=4, capsize=2, label=lab
+                )
         for ci, vi, r in zip(c, v, pts):
             ax.annotate(r["label"], (ci, vi), fontsize=6, xytext=(3, 3), textcoords="offset points")
         ax.set_xscale("log")
@@ -663,8 +826,13 @@ def _plot(doc, metrics, path):
         bx.set_ylabel(f"|Δ{m}|")
         bx.legend(fontsize=6)
     if failed:
-        fig.text(0.01, 0.005, "failed: " + "; ".join(f"{r['label']} ({r['failed'][:60]})" for r in failed),
-                 fontsize=6, color="tab:red")
+        fig.text(
+            0.01,
+            0.005,
+            "failed: " + "; ".join(f"{r['label']} ({r['failed'][:60]})" for r in failed),
+            fontsize=6,
+            color="tab:red",
+        )
     fig.tight_layout(rect=(0, 0.03 if failed else 0, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -673,8 +841,10 @@ def _plot(doc, metrics, path):
 def _plot_statistical(rows, metrics, knob, path):
     """Error bar of each metric against the production wall time, with a 1/√t guide."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     ms = [m for m in metrics if any(r.get("abs_error_" + m) is not None for r in rows)]
     fig, axes = plt.subplots(1, max(1, len(ms)), figsize=(4 * max(1, len(ms)), 3.6), squeeze=False)
     ok = [r for r in rows if r.get("wall_seconds")]

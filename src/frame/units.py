@@ -4,6 +4,7 @@
 units of epsilon or k_BT). ``openmm`` is OpenMM's: nm, ps, amu (g/mol),
 kJ/mol, K, with k_B = 0.0083144626 kJ/(mol K).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -11,8 +12,8 @@ from dataclasses import dataclass
 from .errors import ValidationError
 
 BOLTZMANN_KJ_PER_MOL_K = 0.00831446261815324  # k_B * N_A [kJ/(mol K)]
-KJ_PER_MOL_PER_EV = 96.48533212331002          # [kJ/mol per eV] (CODATA e * N_A / 1000)
-EV_PER_KJ_PER_MOL = 1.0 / KJ_PER_MOL_PER_EV     # [eV per kJ/mol]
+KJ_PER_MOL_PER_EV = 96.48533212331002  # [kJ/mol per eV] (CODATA e * N_A / 1000)
+EV_PER_KJ_PER_MOL = 1.0 / KJ_PER_MOL_PER_EV  # [eV per kJ/mol]
 
 
 @dataclass(frozen=True)
@@ -40,4 +41,5 @@ def get_units(name: str) -> UnitSystem:
         return UNIT_SYSTEMS[name]
     except KeyError:
         from .errors import suggest
+
         raise ValidationError(f"unknown unit system {name!r}{suggest(name, UNIT_SYSTEMS)}") from None

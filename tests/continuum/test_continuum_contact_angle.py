@@ -103,16 +103,24 @@ def test_fit_generalized_eggers_coverage():
 def test_fit_cox_and_eggers_coverage():
     theta0, ln_ratio = math.radians(25), 4.0
     th_c = cox_theta_cubic(CA, theta0, ln_ratio)
-    cov = _coverage(fit_cox, lambda rng: (CA, th_c + rng.normal(0, SIG_TH, CA.size), SIG_TH),
-                    {"slope": 9 * ln_ratio, "theta0_cubed": theta0**3})
+    cov = _coverage(
+        fit_cox,
+        lambda rng: (CA, th_c + rng.normal(0, SIG_TH, CA.size), SIG_TH),
+        {"slope": 9 * ln_ratio, "theta0_cubed": theta0**3},
+    )
     th_x = cox_theta(CA, theta0, ln_ratio)
-    cov.update(_coverage(lambda c, t, e: fit_cox_exact(c, t, e, theta0=theta0),
-                         lambda rng: (CA, th_x + rng.normal(0, SIG_TH, CA.size), SIG_TH),
-                         {"ln_r_over_s": ln_ratio}))
+    cov.update(
+        _coverage(
+            lambda c, t, e: fit_cox_exact(c, t, e, theta0=theta0),
+            lambda rng: (CA, th_x + rng.normal(0, SIG_TH, CA.size), SIG_TH),
+            {"ln_r_over_s": ln_ratio},
+        )
+    )
     k = 1.85 * 30.0
     th_e = eggers_theta(CA, 30.0)
-    cov.update(_coverage(fit_eggers, lambda rng: (CA, th_e + rng.normal(0, SIG_TH, CA.size), SIG_TH),
-                         {"ln_k": math.log(k)}))
+    cov.update(
+        _coverage(fit_eggers, lambda rng: (CA, th_e + rng.normal(0, SIG_TH, CA.size), SIG_TH), {"ln_k": math.log(k)})
+    )
     for key, frac in cov.items():
         assert 0.55 <= frac <= 0.80, (key, frac)
 
@@ -121,9 +129,12 @@ def test_fit_blake_coverage_and_recovery():
     a, b = 0.05, 3.0
     ca = np.linspace(0.01, 0.3, 8)
     th_true = blake_theta(ca, math.radians(10), a, b)
-    cov = _coverage(lambda c, t, e: fit_blake(c, t, theta0=math.radians(10), theta_err=e),
-                    lambda rng: (ca, th_true + rng.normal(0, SIG_TH, ca.size), SIG_TH),
-                    {"a": a, "b": b}, n_seeds=200)
+    cov = _coverage(
+        lambda c, t, e: fit_blake(c, t, theta0=math.radians(10), theta_err=e),
+        lambda rng: (ca, th_true + rng.normal(0, SIG_TH, ca.size), SIG_TH),
+        {"a": a, "b": b},
+        n_seeds=200,
+    )
     for key, frac in cov.items():
         assert 0.55 <= frac <= 0.80, (key, frac)
     # noiseless data: exact recovery and good fit

@@ -1,7 +1,6 @@
 """Imbibition laws against closed forms and independent quadrature."""
 
 import math
-import warnings
 
 import numpy as np
 import pytest
@@ -110,7 +109,7 @@ def test_slip_constant_against_quad():
     for b in (1e-9, 20.4e-9, 1e-5):
         for ls0, m in ((2e-9, 0.3), (0.5e-9, 2.0)):
             f = linear_slip_length(ls0, m)
-            ref, _ = integrate.quad(lambda xi: 1 / (1 + 6 * f(xi) / b), -ls0 / m, 0.0, epsabs=0, epsrel=1e-12)
+            ref, _ = integrate.quad(lambda xi: 1 / (1 + 6 * f(xi) / b), -ls0 / m, 0.0, epsabs=0, epsrel=1e-12)  # noqa: B023
             assert slip_constant_i(b, ls0, m) == pytest.approx(ref, rel=1e-9)
 
 
@@ -143,8 +142,10 @@ def test_closed_form_5_15_equals_5_14_integrated_numerically():
     # beyond L_s(0)/m_L the speed obeys (5.15) exactly
     i_c = slip_constant_i(B, ls0, m)
     dt = 1e-15
-    v = (modified_lucas_washburn_linear(t[-1] + dt, SIGMA, B, ETA, ls0, m)
-         - modified_lucas_washburn_linear(t[-1] - dt, SIGMA, B, ETA, ls0, m)) / (2 * dt)
+    v = (
+        modified_lucas_washburn_linear(t[-1] + dt, SIGMA, B, ETA, ls0, m)
+        - modified_lucas_washburn_linear(t[-1] - dt, SIGMA, B, ETA, ls0, m)
+    ) / (2 * dt)
     assert v == pytest.approx(SIGMA * B / (6 * ETA * (i_c + closed[-1] - ls0 / m)), rel=1e-5)
     # slip makes the rise faster than Lucas-Washburn
     assert np.all(closed > lucas_washburn(t, SIGMA, B, ETA))
@@ -156,8 +157,9 @@ def test_zero_and_constant_slip_give_lucas_washburn_back():
     np.testing.assert_allclose(modified_lucas_washburn(t, SIGMA, B, ETA, slip=0.0), lw, rtol=1e-7, atol=1e-15)
     np.testing.assert_allclose(modified_lucas_washburn_linear(t, SIGMA, B, ETA, 0.0, 0.5), lw, rtol=1e-12)
     ls = 1e-9  # constant slip: effective factor (1 + 6 L_s/b)
-    np.testing.assert_allclose(modified_lucas_washburn(t, SIGMA, B, ETA, slip=ls),
-                               lw * math.sqrt(1 + 6 * ls / B), rtol=1e-7, atol=1e-15)
+    np.testing.assert_allclose(
+        modified_lucas_washburn(t, SIGMA, B, ETA, slip=ls), lw * math.sqrt(1 + 6 * ls / B), rtol=1e-7, atol=1e-15
+    )
 
 
 def test_time_dependent_angle_and_constitutive_law():
@@ -220,11 +222,12 @@ def test_invalid_inputs_raise_clear_errors():
 # --------------------------------------------------- slip length from layer velocities
 def test_slip_length_from_layers_inverts_a_navier_profile():
     from frame.continuum import slip_length_from_layers
-    rate, ls, u_w = 2.0e9, 1.3e-9, 5.0                     # 1/s, m, m/s
+
+    rate, ls, u_w = 2.0e9, 1.3e-9, 5.0  # 1/s, m, m/s
     z2, z3 = 0.75e-9, 1.15e-9
     u = lambda z: u_w + rate * (z + ls)
     assert slip_length_from_layers(u(z2), u(z3), z2, z3, u_wall=u_w) == pytest.approx(ls, rel=1e-12)
-    assert slip_length_from_layers(3.0, 3.0, z2, z3) == math.inf          # plug flow: no shear
+    assert slip_length_from_layers(3.0, 3.0, z2, z3) == math.inf  # plug flow: no shear
     with pytest.raises(ValueError):
         slip_length_from_layers(1.0, 2.0, z3, z2)
 
@@ -236,6 +239,7 @@ def test_fit_linear_slip_recovers_a_known_law_from_noisy_layers():
     40 noisy realisations the errors the fit states match the scatter (z-scores
     with unit spread)."""
     from frame.continuum import fit_linear_slip, slip_length_from_layers
+
     ls0, m_l, rate = 2e-9, 0.5, 1.0e9
     xi = np.linspace(-8e-9, 0.0, 41)
     truth = linear_slip_length(ls0, m_l)(xi)
@@ -243,7 +247,7 @@ def test_fit_linear_slip_recovers_a_known_law_from_noisy_layers():
     rng = np.random.default_rng(3)
     z_ls0, z_m = [], []
     for _ in range(40):
-        u2 = rate * (z2 + truth) + rng.normal(0, 0.005, xi.size)         # m/s of noise: γ̇ to 2 %
+        u2 = rate * (z2 + truth) + rng.normal(0, 0.005, xi.size)  # m/s of noise: γ̇ to 2 %
         u3 = rate * (z3 + truth) + rng.normal(0, 0.005, xi.size)
         ls, err = slip_length_from_layers(u2, u3, z2, z3, u_err=0.005)
         r = fit_linear_slip(xi, ls, err)

@@ -55,8 +55,7 @@ def test_similarity_solutions_scale_as_ca_one_third(kind):
         hs, xs, ss, ks = similarity_scales(ca, length)
         assert ss == pytest.approx(ca ** (1 / 3)) and xs == pytest.approx(length * ca ** (-1 / 3))
         kwargs = dict(slip=length) if kind == "slip" else dict(ca_m=ca, h_m=length)
-        x, h, hp, hpp = thin_film_profile(ca, 5.0 * xs, y0[0] * hs, y0[1] * ss, y0[2] * ks,
-                                          n_points=200, **kwargs)
+        x, h, hp, hpp = thin_film_profile(ca, 5.0 * xs, y0[0] * hs, y0[1] * ss, y0[2] * ks, n_points=200, **kwargs)
         np.testing.assert_allclose(x / xs, X, rtol=1e-12)
         np.testing.assert_allclose(h / hs, Y[0], rtol=1e-7)
         np.testing.assert_allclose(hp / ss, Y[1], rtol=1e-6, atol=1e-9)
@@ -105,8 +104,9 @@ def test_large_gaps_approach_cox_voinov():
 
 def test_disjoining_pressure_round_trip():
     amp = 1e7  # [Pa]
-    pi = lambda h: amp * np.cos(2 * np.pi * h / (0.43 * NM)) * np.exp(-h / (0.6 * NM)) * (
-        1 - fermi_step(h, 2 * NM, 0.1 * NM))
+    pi = lambda h: (
+        amp * np.cos(2 * np.pi * h / (0.43 * NM)) * np.exp(-h / (0.6 * NM)) * (1 - fermi_step(h, 2 * NM, 0.1 * NM))
+    )
     ca = 0.05
     r = solve_meniscus(ca, 20 * NM, 2.2 * NM, 1.0, ca_m=ca, h_m=0.43 * NM, pi_s=pi, sigma=SIGMA, n_points=3000)
     sel = r.phi < math.radians(60)
@@ -117,7 +117,13 @@ def test_disjoining_pressure_round_trip():
     assert np.max(np.abs(res.pi_s[m] - pi(res.h[m]))) < 0.01 * amp
     # the profile differs from the one without Pi_s near the wall
     r0 = solve_meniscus(ca, 20 * NM, 2.2 * NM, 1.0, ca_m=ca, h_m=0.43 * NM)
-    assert abs(np.interp(1.0 * NM, r.h[:r.i_sp], r.phi[:r.i_sp]) - np.interp(1.0 * NM, r0.h[:r0.i_sp], r0.phi[:r0.i_sp])) > 1e-3
+    assert (
+        abs(
+            np.interp(1.0 * NM, r.h[: r.i_sp], r.phi[: r.i_sp])
+            - np.interp(1.0 * NM, r0.h[: r0.i_sp], r0.phi[: r0.i_sp])
+        )
+        > 1e-3
+    )
     # cut-off: zero beyond h_cut
     assert np.all(np.abs(res.pi_s[res.h > 2.8 * NM]) < 1e-3 * amp)
 
@@ -143,8 +149,9 @@ def test_fermi_treatment_of_a_layered_contour():
     assert np.all(np.diff(x) > 0)
     np.testing.assert_allclose(p.x_of_h(np.interp(x, x, h)), x, rtol=1e-12)
     # a contour that overhangs cannot be inverted: clear error
-    bad = fit_layered_profile([0, 1 * NM, 0.5 * NM, 0.4 * NM], [0.1 * NM, 0.3 * NM, 0.5 * NM, 0.7 * NM],
-                              [0.4 * NM], 0.01 * NM)
+    bad = fit_layered_profile(
+        [0, 1 * NM, 0.5 * NM, 0.4 * NM], [0.1 * NM, 0.3 * NM, 0.5 * NM, 0.7 * NM], [0.4 * NM], 0.01 * NM
+    )
     with pytest.raises(ValueError, match="not monotonic"):
         bad.h_of_x(0.1 * NM, 0.7 * NM)
 

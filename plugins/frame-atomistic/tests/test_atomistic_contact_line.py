@@ -1,18 +1,20 @@
 """The driven slug of atomistic.contact_line: builder, drive, y-thermostat, the
 Au–CH_x virial, the meniscus and layer analysis, and a tiny run."""
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 import frame
 from frame_atomistic.builders import FIRST_LAYER_NM, propane_gold_slug, to_system
-from frame_atomistic.contact_line import (find_layers, rescale_velocities_y, slug_integrity, slug_menisci)
+from frame_atomistic.contact_line import find_layers, rescale_velocities_y, slug_integrity, slug_menisci
 
 
 @pytest.mark.parametrize("prewet", [False, True])
 def test_slug_assembly_geometry_and_groups(prewet):
-    asm = propane_gold_slug(cells_y=8, b=3.5, wall_length=10.0, slug_length=5.0, prewet=prewet, fixed_length=2.0,
-                            seed=3)
+    asm = propane_gold_slug(
+        cells_y=8, b=3.5, wall_length=10.0, slug_length=5.0, prewet=prewet, fixed_length=2.0, seed=3
+    )
     info, L = asm.info, asm.box
     lo, hi = info["surface_z"]
     assert hi - lo == pytest.approx(3.5)
@@ -34,7 +36,7 @@ def test_slug_assembly_geometry_and_groups(prewet):
         d = np.minimum(np.abs(mono[:, 2] - lo), np.abs(mono[:, 2] - hi))
         assert np.allclose(d, FIRST_LAYER_NM, atol=0.05)
         fx = s.positions[s.groups["propane_fixed"]][1::3, 0]
-        dist0 = np.abs(np.mod(fx + L[0] / 2, L[0]) - L[0] / 2)          # from x = 0 through the boundary
+        dist0 = np.abs(np.mod(fx + L[0] / 2, L[0]) - L[0] / 2)  # from x = 0 through the boundary
         assert info["n_fixed_molecules"] > 0 and np.all(dist0 < 1.0 + 1e-9)
         assert np.all(s.velocities[s.groups["propane_fixed"]] == 0)
     else:
@@ -52,6 +54,7 @@ def test_slug_assembly_refuses_bad_geometry():
 
 def test_rescale_velocities_y_sets_the_y_temperature_only_and_is_idempotent():
     from frame.terms import _lj_example
+
     s, term = _lj_example()
     s.velocities[:] = np.random.default_rng(2).normal(0, 1.3, s.velocities.shape)
     sim = frame.Simulation(s, frame.ForceField([term]), frame.VelocityVerlet(dt=0.002), backend="reference")
@@ -63,8 +66,8 @@ def test_rescale_velocities_y_sets_the_y_temperature_only_and_is_idempotent():
     vy = v1[idx, 1]
     mean = (m * vy).sum() / m.sum()
     assert (m * (vy - mean) ** 2).sum() / len(idx) == pytest.approx(0.8, rel=1e-12)
-    assert mean == pytest.approx((m * v0[idx, 1]).sum() / m.sum(), abs=1e-12)       # momentum kept
-    assert np.array_equal(v1[:, [0, 2]], v0[:, [0, 2]])                             # x, z untouched
+    assert mean == pytest.approx((m * v0[idx, 1]).sum() / m.sum(), abs=1e-12)  # momentum kept
+    assert np.array_equal(v1[:, [0, 2]], v0[:, [0, 2]])  # x, z untouched
     others = np.setdiff1d(np.arange(27), idx)
     assert np.array_equal(v1[others], v0[others])
     assert f1 != pytest.approx(1.0)
@@ -78,6 +81,7 @@ def test_au_ch_site_virial_against_brute_force():
     from frame_atomistic.builders import propane_gold_slit
     from frame_atomistic.forcefield import PROPANE
     from frame_atomistic.observables import PropaneVirial
+
     asm = propane_gold_slit(size=(4, 4), b=2.2, density=600.0, seed=5)
     s = to_system(asm)
     x = s.positions + np.random.default_rng(1).normal(0, 0.01, s.positions.shape)
@@ -89,10 +93,10 @@ def test_au_ch_site_virial_against_brute_force():
     xp, xg = x[s.group("propane")], x[s.group("au")]
     d = xp[:, None, :] - xg[None, :, :]
     d -= L * np.rint(d / L)
-    r2 = (d ** 2).sum(-1)
+    r2 = (d**2).sum(-1)
     inside = r2 < (2.5 * sg) ** 2
-    s6 = (sg ** 2 / r2) ** 3
-    fr = np.where(inside, 24 * e * (2 * s6 ** 2 - s6) / r2, 0.0)
+    s6 = (sg**2 / r2) ** 3
+    fr = np.where(inside, 24 * e * (2 * s6**2 - s6) / r2, 0.0)
     brute = float((fr * d[..., 0] * d[..., 2]).sum())
     assert inside.sum() > 200
     assert with_gold - only == pytest.approx(brute, rel=1e-10, abs=1e-8)
@@ -104,10 +108,12 @@ def _slug_map(theta_a, theta_r, lo=1.0, hi=5.0, xa=3.0, xr=-3.0, w=0.25, level=6
     xi = np.arange(-7.95, 8.0, 0.1)
     z = np.arange(0.0125, 6.0, 0.025)
     zc = 0.5 * (lo + hi)
+
     def front(th):
         R = 0.5 * (hi - lo) / np.cos(np.radians(th))
-        return R - np.sqrt(np.maximum(R ** 2 - (z - zc) ** 2, 0.0))
-    ea = xa + front(theta_a)             # the wall points ahead of the centre line (wetting)
+        return R - np.sqrt(np.maximum(R**2 - (z - zc) ** 2, 0.0))
+
+    ea = xa + front(theta_a)  # the wall points ahead of the centre line (wetting)
     er = xr - front(theta_r)
     m = 0.25 * level * (1 - np.tanh((xi[None, :] - ea[:, None]) / w)) * (1 + np.tanh((xi[None, :] - er[:, None]) / w))
     m[(z < lo) | (z > hi)] = 0.0
@@ -136,12 +142,22 @@ def test_find_layers_and_integrity_flags():
         find_layers(d, np.where(d > 0.25, 600.0, 0.0))
     m, xi, z = _slug_map(60.0, 60.0)
     assert slug_integrity(m, xi, z, (1.0, 5.0), 6.0)[1] > 0.9
-    m[:, np.abs(xi - 0.5) < 0.3] *= 0.2                   # a cavity across the gap
+    m[:, np.abs(xi - 0.5) < 0.3] *= 0.2  # a cavity across the gap
     assert slug_integrity(m, xi, z, (1.0, 5.0), 6.0)[1] < 0.5
 
 
-TINY = dict(width=3.5, wall_length=9.0, slug_length=5.0, n_relax=300, n_spinup=1000, n_steps=2000, blocks=4,
-            ca=1.0, stress_every=40, frame_every=1000)
+TINY = dict(
+    width=3.5,
+    wall_length=9.0,
+    slug_length=5.0,
+    n_relax=300,
+    n_spinup=1000,
+    n_steps=2000,
+    blocks=4,
+    ca=1.0,
+    stress_every=40,
+    frame_every=1000,
+)
 
 
 def test_contact_line_tiny(tmp_path):
@@ -168,8 +184,13 @@ def test_contact_line_tiny(tmp_path):
     # P_xz with the Au–CH_x pairs: finite in the liquid; at this size the momentum balance ρ g (≈ 2 MPa/nm)
     # is below the noise (the study-size runs in the README resolve it)
     assert np.isfinite(r["shear_stress_slope"].value) and r["shear_stress_slope_momentum_balance"].value > 0
-    for f in ("summary.json", "trajectory.h5", "contact_line_fields.png", "contact_line_layers.png",
-              "contact_line_maps.npz"):
+    for f in (
+        "summary.json",
+        "trajectory.h5",
+        "contact_line_fields.png",
+        "contact_line_layers.png",
+        "contact_line_maps.npz",
+    ):
         assert (tmp_path / f).exists(), f
 
 
@@ -187,7 +208,7 @@ def _arc_contour(theta, b, n=40):
     of width b: x from the contact line into the liquid, h from the wall."""
     R = 0.5 * b / np.cos(np.radians(theta))
     h = np.linspace(0.2, 0.5 * b - 0.05, n)
-    return np.sqrt(R ** 2 - (0.5 * b - h) ** 2) - R * np.sin(np.radians(theta)), h
+    return np.sqrt(R**2 - (0.5 * b - h) ** 2) - R * np.sin(np.radians(theta)), h
 
 
 def test_lubrication_angles_on_a_static_circular_meniscus():
@@ -195,11 +216,12 @@ def test_lubrication_angles_on_a_static_circular_meniscus():
     contour's (h_SP, m_SP) returns the circle's contact angle; smoothing the layered
     region by lines keeps it within 1°."""
     from frame_atomistic.dynamic_angle import lubrication_angles, smooth_contour
+
     x, h = _arc_contour(50.0, 4.0)
     xs, hs = smooth_contour(x, h, [0.0, 0.6, 1.0], 4.0, 0.05)
     assert np.all(np.diff(xs) > 0) and hs[-1] == pytest.approx(1.98)
     sel = hs > 1.2
-    assert np.interp(hs[sel], h, x) == pytest.approx(xs[sel], abs=0.02)     # the arc kept above the layers
+    assert np.interp(hs[sel], h, x) == pytest.approx(xs[sel], abs=0.02)  # the arc kept above the layers
     r = lubrication_angles(x, h, [0.0, 0.6, 1.0], 4.0, 0.0, 0.0, 0.0, 0.0, 0.015, 1.5, 1.0)
     assert r["theta_no_pi"] == pytest.approx(50.0, abs=1.0)
     assert np.isfinite(r["theta_pi"])
@@ -213,14 +235,31 @@ def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
     """analyse_sweep on angles made by (5.18) with α = 40, β = 0.4 and 1° errors: the
     fit returns α and β within two standard errors and Ca_min = α^(−1/β)."""
     from frame.continuum.contact_angle import generalized_eggers_theta_cubed
+
     sc = frame.scene("atomistic.dynamic_contact_angle", lubrication=False)
     ca = np.array([0.03, 0.06, 0.1, 0.2, 0.35])
     th = np.degrees(np.cbrt(generalized_eggers_theta_cubed(ca, 40.0, 0.4)))
     th_noisy = th + np.random.default_rng(4).normal(0, 1.0, len(th))
     lay = {"profile": (np.array([1.0, 1.1]), np.array([1.0, 2.0])), "xi_cl": 2.0}
-    rows = [{"target": c, "ca": c, "ca_err": 0.0, "theta": t, "theta_err": 1.0, "theta_steady": 0.0, "theta_r": 0.0,
-             "ca_m": 0.0, "ls0": 0.0, "m_l": 0.0, "U": 0.0, "flags": [], "lay": lay, "surf": (0.0, 4.0)}
-            for c, t in zip(ca, th_noisy)]
+    rows = [
+        {
+            "target": c,
+            "ca": c,
+            "ca_err": 0.0,
+            "theta": t,
+            "theta_err": 1.0,
+            "theta_steady": 0.0,
+            "theta_r": 0.0,
+            "ca_m": 0.0,
+            "ls0": 0.0,
+            "m_l": 0.0,
+            "U": 0.0,
+            "flags": [],
+            "lay": lay,
+            "surf": (0.0, 4.0),
+        }
+        for c, t in zip(ca, th_noisy)
+    ]
     r = sc.analyse_sweep(rows)
     b, db = r["eggers_generalized_beta"].value, r["eggers_generalized_beta"].error
     la, dla = r["eggers_generalized_ln_alpha"].value, r["eggers_generalized_ln_alpha"].error
@@ -237,6 +276,8 @@ def test_contact_line_docstring_examples():
     """The runnable examples of the contact-line helpers (find_layers, slug_integrity,
     run_flags: the flags for a broken slug, an angle beyond theta_max, an unsteady one)."""
     import doctest
+
     import frame_atomistic.contact_line as mod
+
     res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert res.attempted >= 5 and res.failed == 0

@@ -1,6 +1,7 @@
 """Integration on walls and bath: thermostat mask, fixed gold, bath temperature,
 minimisation of overlapping starts, too-large time steps, precision drift, and
 the cosine-shear integrator."""
+
 import numpy as np
 import pytest
 
@@ -23,8 +24,9 @@ def gold_and_far_propane():
     L = np.array(L)
     x = fa.pack_propane([0, 0, 2.3], [L[0], L[1], 3.3], L, n_molecules=30, seed=3)
     tags = slab.get_tags()
-    s = fa.to_system(gold=g, propane=x, box=L, gold_fixed=tags >= 3, gold_layer=tags.max() - tags,
-                     temperature=150.0, seed=2)
+    s = fa.to_system(
+        gold=g, propane=x, box=L, gold_fixed=tags >= 3, gold_layer=tags.max() - tags, temperature=150.0, seed=2
+    )
     return s
 
 
@@ -65,7 +67,7 @@ def test_inner_gold_reaches_bath_temperature():
     for _ in range(30):
         sim.run(20)
         v = sim.engine.fetch({"velocities"}).velocities[th]
-        T.append((s.masses[th][:, None] * v ** 2).sum() / (3 * len(th) * frame.units.BOLTZMANN_KJ_PER_MOL_K))
+        T.append((s.masses[th][:, None] * v**2).sum() / (3 * len(th) * frame.units.BOLTZMANN_KJ_PER_MOL_K))
     assert abs(np.mean(T) - 150.0) < 15.0, np.mean(T)
 
 
@@ -82,8 +84,9 @@ def test_overlapping_start_is_minimised_then_runs():
 
 def test_minimize_holds_fixed_gold():
     s = gold_and_far_propane()
-    sim = frame.Simulation(s, fa.propane_gold_forcefield(), frame.VelocityVerlet(dt=0.002, fixed="au_fixed"),
-                           backend=CPU)
+    sim = frame.Simulation(
+        s, fa.propane_gold_forcefield(), frame.VelocityVerlet(dt=0.002, fixed="au_fixed"), backend=CPU
+    )
     fa.minimize(sim, max_iterations=50)
     r = sim.to_system()
     fx = s.group("au_fixed")
@@ -103,8 +106,14 @@ def test_too_large_time_step_refused_and_detected():
     x = fa.pack_propane([0, 0, 0], L, L, density=600.0, seed=4)
     s = fa.to_system(propane=x, box=L, temperature=150.0)
     dt = 1.2 * bond_stability_limit_ps()
-    sim = frame.Simulation(s, fa.propane_forcefield(), frame.VelocityVerlet(dt=dt), backend=CPU,
-                           observables=[frame.Thermo(every=10)], energy_drift_limit=10.0)
+    sim = frame.Simulation(
+        s,
+        fa.propane_forcefield(),
+        frame.VelocityVerlet(dt=dt),
+        backend=CPU,
+        observables=[frame.Thermo(every=10)],
+        energy_drift_limit=10.0,
+    )
     with pytest.raises(frame.SimulationError) as exc:
         sim.run(2000)
     assert exc.value.step is not None and exc.value.quantity
@@ -116,19 +125,29 @@ def test_precision_drift_reference_double_vs_cpu_mixed():
     L = np.array([2.2, 2.2, 2.2])
     x = fa.pack_propane([0, 0, 0], L, L, density=600.0, seed=6)
     s0 = fa.to_system(propane=x, box=L, temperature=150.0)
-    prep = frame.Simulation(s0, fa.propane_forcefield(), frame.Langevin(dt=0.002, kT=KT150, gamma=5.0, seed=2),
-                            backend=CPU)
+    prep = frame.Simulation(
+        s0, fa.propane_forcefield(), frame.Langevin(dt=0.002, kT=KT150, gamma=5.0, seed=2), backend=CPU
+    )
     fa.minimize(prep)
     prep.run(500)
     s = prep.to_system()
     drift = {}
     plats = [("Reference", "double"), ("CPU", "mixed")]
-    plats += [(p, pr) for p in ("CUDA", "OpenCL") if p in frame.backends.openmm_backend.available_platforms()
-              for pr in ("single", "mixed", "double")]
+    plats += [
+        (p, pr)
+        for p in ("CUDA", "OpenCL")
+        if p in frame.backends.openmm_backend.available_platforms()
+        for pr in ("single", "mixed", "double")
+    ]
     for plat, prec in plats:
         th = frame.Thermo(every=10)
-        sim = frame.Simulation(s, fa.propane_forcefield(), frame.VelocityVerlet(dt=0.002),
-                               backend=frame.OpenMMBackend(plat, precision=prec), observables=[th])
+        sim = frame.Simulation(
+            s,
+            fa.propane_forcefield(),
+            frame.VelocityVerlet(dt=0.002),
+            backend=frame.OpenMMBackend(plat, precision=prec),
+            observables=[th],
+        )
         sim.run(600)
         drift[(plat, prec)] = sim.results()["energy_drift"]
     for k, d in drift.items():
@@ -140,8 +159,9 @@ def test_cosine_shear_builds_the_cosine_profile():
     L = np.array([2.2, 2.2, 4.4])
     x = fa.pack_propane([0, 0, 0], L, L, density=600.0, seed=8, min_distance=0.27)
     s = fa.to_system(propane=x, box=L, temperature=150.0)
-    prep = frame.Simulation(s, fa.propane_forcefield(), frame.Langevin(dt=0.002, kT=KT150, gamma=5.0, seed=2),
-                            backend=CPU)
+    prep = frame.Simulation(
+        s, fa.propane_forcefield(), frame.Langevin(dt=0.002, kT=KT150, gamma=5.0, seed=2), backend=CPU
+    )
     fa.minimize(prep)
     prep.run(200)
     s = prep.to_system()

@@ -1,15 +1,16 @@
 """EAM gold on OpenMM (CustomGBForce) against independent references:
 ASE's EAM calculator on the same tables, LAMMPS pair_style eam, and the
 ZJW model's published lattice constant / cohesive energy / bulk modulus."""
+
 import numpy as np
 import pytest
 from ase.build import bulk, fcc100
 from ase.calculators.eam import EAM
 
 import frame
-from frame.ase import FrameCalculator
 import frame_atomistic as fa
-from frame_atomistic.eam import EAMTables, ZJW_AU
+from frame.ase import FrameCalculator
+from frame_atomistic.eam import EAMTables
 from frame_atomistic.lammps_ref import lammps_available, lammps_eam, lammps_potential
 
 REL = 1e-5
@@ -22,10 +23,12 @@ def omm_calc(potential="zjw", mode="auto", platform="Reference", **kw):
 
 def configs():
     rng = np.random.default_rng(42)
-    b = bulk("Au", "fcc", a=4.08, cubic=True).repeat(4)          # 256 atoms, 1.63 nm > 2 r_c
+    b = bulk("Au", "fcc", a=4.08, cubic=True).repeat(4)  # 256 atoms, 1.63 nm > 2 r_c
     s = fcc100("Au", size=(6, 6, 4), a=4.08, vacuum=8.0, orthogonal=True, periodic=True)  # (100) slab
-    p1 = s.copy(); p1.positions += rng.normal(scale=0.08, size=p1.positions.shape)
-    p2 = b.copy(); p2.positions += rng.normal(scale=0.15, size=p2.positions.shape)
+    p1 = s.copy()
+    p1.positions += rng.normal(scale=0.08, size=p1.positions.shape)
+    p2 = b.copy()
+    p2.positions += rng.normal(scale=0.15, size=p2.positions.shape)
     return {"bulk": b, "slab100": s, "slab_perturbed": p1, "bulk_perturbed": p2}
 
 
@@ -44,7 +47,7 @@ def check_same(atoms, calc, ref, rel=REL):
 def test_zjw_openmm_equals_ase(mode):
     ref = EAMTables.zjw_au().ase_calculator()
     calc = omm_calc("zjw", mode)
-    for name, atoms in configs().items():
+    for _name, atoms in configs().items():
         check_same(atoms, calc, ref)
 
 
@@ -91,6 +94,7 @@ def test_au_u3_equals_lammps():
     # LAMMPS converts funcfl charges with 27.2*0.529 eV Å (ASE: CODATA Hartree*Bohr)
     ff = frame.ForceField([fa.eam_term(pot, group="all")])
     from frame_atomistic import eam as eam_mod
+
     t = EAMTables.from_file(pot, z2r="lammps")
     eam_mod._TABLE_CACHE[(pot, 4000)] = t
     try:
@@ -121,10 +125,10 @@ def test_zjw_lattice_constant_cohesive_energy_bulk_modulus():
         at = bulk("Au", "fcc", a=a, cubic=True).repeat(4)
         at.calc = calc
         E.append(at.get_potential_energy() / len(at))
-    V = a_s ** 3 / 4
+    V = a_s**3 / 4
     c = np.polyfit(V, E, 3)
     roots = np.roots(np.polyder(c))
-    V0 = float(np.real(roots[np.argmin(np.abs(roots - 4.08 ** 3 / 4))]))
+    V0 = float(np.real(roots[np.argmin(np.abs(roots - 4.08**3 / 4))]))
     a0 = (4 * V0) ** (1 / 3)
     E0 = float(np.polyval(c, V0))
     B = V0 * np.polyval(np.polyder(c, 2), V0) * 160.21766  # GPa
@@ -152,10 +156,11 @@ def test_missing_file_clear_error():
 
 def test_ase_optimisation_and_dynamics_of_gold_cluster():
     """FrameCalculator + EAM drives ASE: BFGS relaxes a perturbed Au55 cluster, then NVE conserves energy."""
+    from ase import units
     from ase.cluster import Icosahedron
     from ase.md.verlet import VelocityVerlet
     from ase.optimize import BFGS
-    from ase import units
+
     at = Icosahedron("Au", 3)
     at.positions += np.random.default_rng(3).normal(scale=0.05, size=at.positions.shape)
     at.center(vacuum=8.0)
@@ -165,8 +170,9 @@ def test_ase_optimisation_and_dynamics_of_gold_cluster():
     BFGS(at, logfile=None).run(fmax=0.01, steps=200)
     assert np.abs(at.get_forces()).max() < 0.011 < f0
     assert -3.5 < at.get_potential_energy() / len(at) < -3.0
-    at.set_momenta(np.random.default_rng(1).normal(size=(len(at), 3))
-                   * np.sqrt(at.get_masses()[:, None] * units.kB * 150.0))
+    at.set_momenta(
+        np.random.default_rng(1).normal(size=(len(at), 3)) * np.sqrt(at.get_masses()[:, None] * units.kB * 150.0)
+    )
     e0 = at.get_total_energy()
     VelocityVerlet(at, timestep=2 * units.fs).run(100)
     assert abs(at.get_total_energy() - e0) < 1.5e-3  # eV over 0.2 ps for 55 atoms (kT(150 K) = 12.9 meV)

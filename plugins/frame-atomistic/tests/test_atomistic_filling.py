@@ -1,12 +1,13 @@
 """Capillary-filling builders (slit + reservoir, dry and pre-wetted, closed start) and the
 frozen-gold model of the slit scene."""
+
 import h5py
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 import frame
-from frame_atomistic.builders import (FIRST_LAYER_NM, molecules_per_nm3, propane_gold_filling, to_system)
+from frame_atomistic.builders import FIRST_LAYER_NM, molecules_per_nm3, propane_gold_filling, to_system
 
 
 def _min_distance(a, b, L):
@@ -26,7 +27,7 @@ def test_filling_assembly_geometry_density_and_groups(prewet):
     surf = g[asm.gold_layer == asm.gold_layer.max()]
     assert sorted(np.unique(np.round(surf[:, 2], 6))) == pytest.approx([s_bot, s_top])
     assert s_top - s_bot == pytest.approx(3.0) and (s_bot + s_top) / 2 == pytest.approx(L[2] / 2)
-    assert asm.gold_fixed.sum() == len(g) // 2           # 2 of 4 layers per wall
+    assert asm.gold_fixed.sum() == len(g) // 2  # 2 of 4 layers per wall
     # vacuum beyond both ends (x is non-periodic in the model): more than the largest cut-off
     assert x0 - info["reservoir_x"][0] == pytest.approx(6.5) and info["reservoir_x"][0] >= 2.0 - 1e-9
     assert L[0] - x1 >= 2.0 - 1e-9
@@ -43,7 +44,7 @@ def test_filling_assembly_geometry_density_and_groups(prewet):
     assert np.intersect1d(mono, s.groups["reservoir"]).size == 0
     if prewet:
         assert info["n_monolayer"] > 0
-        zm = s.positions[mono][1::3, 2]        # CH2 sites
+        zm = s.positions[mono][1::3, 2]  # CH2 sites
         d = np.minimum(np.abs(zm - s_bot), np.abs(zm - s_top))
         assert np.allclose(d, FIRST_LAYER_NM, atol=0.05)
         fx = s.positions[s.groups["propane_fixed"]][1::3, 0]
@@ -70,8 +71,16 @@ def test_filling_assembly_refuses_bad_geometry():
 def test_frozen_gold_slit_keeps_gold_on_its_sites_and_layers(tmp_path):
     """gold=frozen: no EAM, every Au atom at its fcc site for the whole run, propane NVE
     against the rigid wall; the first adsorbed layer forms as with EAM gold."""
-    r = frame.scene("atomistic.propane_gold.slit", cells=7, width=2.4, n_equil=100, n_steps=200,
-                    sample_every=20, frame_every=100, gold="frozen").run(out=str(tmp_path), progress=False)
+    r = frame.scene(
+        "atomistic.propane_gold.slit",
+        cells=7,
+        width=2.4,
+        n_equil=100,
+        n_steps=200,
+        sample_every=20,
+        frame_every=100,
+        gold="frozen",
+    ).run(out=str(tmp_path), progress=False)
     assert r["first_layer_density_ratio"].value > 1.5
     assert 0.2 < r["first_layer_distance"].value < 0.5
     with h5py.File(tmp_path / "trajectory.h5", "r") as f:
@@ -83,8 +92,8 @@ def test_frozen_gold_slit_keeps_gold_on_its_sites_and_layers(tmp_path):
     au = species == names.index("Au")
     assert x.shape[0] >= 2 and au.sum() > 0
     assert np.array_equal(img[0][au], img[-1][au])
-    assert np.abs(x[-1][au] - x[0][au]).max() < 1e-6          # frozen: not a femtometre of motion
-    assert np.abs(x[-1][~au] - x[0][~au]).max() > 0.01        # the liquid moves
+    assert np.abs(x[-1][au] - x[0][au]).max() < 1e-6  # frozen: not a femtometre of motion
+    assert np.abs(x[-1][~au] - x[0][~au]).max() > 0.01  # the liquid moves
 
 
 # ------------------------------------------------------------ the filling scene
@@ -95,7 +104,7 @@ def test_filling_builder_closes_the_channel_behind_the_walls():
     asm = propane_gold_filling(cells_y=7, b=3.0, slit_length=3.0, reservoir_length=5.0)
     z = np.sort(np.unique(np.round(asm.gold[:, 2], 6)))
     H = asm.box[2]
-    assert (z[0] + H) - z[-1] == pytest.approx(0.408, abs=1e-6)    # the plate's missing-layer gap: a
+    assert (z[0] + H) - z[-1] == pytest.approx(0.408, abs=1e-6)  # the plate's missing-layer gap: a
     with pytest.raises(frame.ValidationError, match="channel behind the walls"):
         propane_gold_filling(cells_y=7, b=3.0, slit_length=3.0, reservoir_length=5.0, reservoir_height=6.5)
     with pytest.raises(frame.ValidationError, match="at least a ="):
@@ -109,13 +118,14 @@ def test_meniscus_from_map_recovers_a_circular_meniscus():
     noise (50 counts per bin) the equimolar interface scatters by a few degrees
     about 50° without a bias beyond 3 standard errors."""
     from frame_atomistic.filling import meniscus_from_map
+
     lo, hi, x0 = 1.0, 5.0, 10.0
     b = hi - lo
     R = 0.5 * b / np.cos(np.radians(50.0))
     apex = x0 + 2.0
     xc = np.arange(0.05, 20.0, 0.1)
     zc = np.arange(0.05, 6.0, 0.1)
-    xi = apex + R - np.sqrt(R ** 2 - (zc - 0.5 * (lo + hi)) ** 2)
+    xi = apex + R - np.sqrt(R**2 - (zc - 0.5 * (lo + hi)) ** 2)
     m = 300.0 * (1 - np.tanh((xc[None, :] - xi[:, None]) / 0.3))
     centre = np.abs(zc - 3.0) < 1.0
     for method in ("half_density", "equimolar"):
@@ -124,8 +134,10 @@ def test_meniscus_from_map_recovers_a_circular_meniscus():
         assert xs == pytest.approx(np.mean(xi[centre]) - x0, abs=0.02), method
     # counting noise of 50 sites per bin (a map of ~25 samples): no bias beyond the scatter
     rng = np.random.default_rng(5)
-    fits = [meniscus_from_map(m * rng.poisson(50.0, m.shape) / 50.0, xc, zc, x0, (lo, hi), 600.0, exclude=0.6)
-            for _ in range(24)]
+    fits = [
+        meniscus_from_map(m * rng.poisson(50.0, m.shape) / 50.0, xc, zc, x0, (lo, hi), 600.0, exclude=0.6)
+        for _ in range(24)
+    ]
     th = np.array([f[1] for f in fits])
     xs = np.array([f[0] for f in fits])
     assert np.isfinite(th).all() and np.std(th) < 10.0
@@ -142,10 +154,11 @@ def test_fit_washburn_recovers_the_slip_modified_law():
     t = t0 + (α/2)x² + α X0 x gives α = 6η/(σb) and X0 = I − L_s(0)/m_L."""
     from frame.continuum.imbibition import modified_lucas_washburn_linear, slip_constant_i
     from frame_atomistic.filling import fit_washburn
+
     sigma, b, eta, ls0, m_l = 0.015, 3e-9, 3e-4, 2e-9, 1.0
     t = np.linspace(40e-12, 200e-12, 60)
     x = modified_lucas_washburn_linear(t, sigma, b, eta, ls0=ls0, m_l=m_l)
-    assert x.min() > ls0 / m_l                                  # beyond the slip zone: (5.15) applies
+    assert x.min() > ls0 / m_l  # beyond the slip zone: (5.15) applies
     alpha, da, X0, dX0 = fit_washburn(t, x)
     assert alpha == pytest.approx(6 * eta / (sigma * b), rel=1e-6)
     assert X0 == pytest.approx(slip_constant_i(b, ls0, m_l) - ls0 / m_l, rel=1e-5)
@@ -156,16 +169,29 @@ def test_fit_washburn_recovers_the_slip_modified_law():
 
 def test_plane_wall_refuses_bad_planes():
     from frame.terms import plane_wall_term
+
     s = to_system(propane=np.array([[1.0, 1.0, 1.0], [1.1, 1.0, 1.0], [1.2, 1.0, 1.0]]), box=[3.0, 3.0, 3.0])
-    for term, msg in ((plane_wall_term("x"), "give lo, hi or both"),
-                      (plane_wall_term("x", lo=2.0, hi=1.0), "must be below"),
-                      (plane_wall_term("z", hi=4.0), "outside the periodic box")):
+    for term, msg in (
+        (plane_wall_term("x"), "give lo, hi or both"),
+        (plane_wall_term("x", lo=2.0, hi=1.0), "must be below"),
+        (plane_wall_term("z", hi=4.0), "outside the periodic box"),
+    ):
         with pytest.raises(frame.ValidationError, match=msg):
             frame.Simulation(s, frame.ForceField([term]), frame.VelocityVerlet(dt=0.001), backend="reference")
 
 
-TINY_FILLING = dict(width=2.6, cells_y=7, slit_length=2.5, reservoir_length=4.0, dt=4.0, n_relax=1000,
-                    n_steps=5000, sample_every=10, block=25, frame_every=1000)
+TINY_FILLING = dict(
+    width=2.6,
+    cells_y=7,
+    slit_length=2.5,
+    reservoir_length=4.0,
+    dt=4.0,
+    n_relax=1000,
+    n_steps=5000,
+    sample_every=10,
+    block=25,
+    frame_every=1000,
+)
 
 
 def test_capillary_filling_tiny(tmp_path):
@@ -180,13 +206,17 @@ def test_capillary_filling_tiny(tmp_path):
     # molecules gone elsewhere (vapour): at most a few, against what the slit took up (the default
     # runs lose 1-3 of 67-160; multithreaded OpenMM runs differ, so one run may lose one here)
     assert r["mass_balance_error"].value <= 3.0 and r["mass_balance_error"].value < 0.2 * r["slit_gain"].value
-    assert r["slit_gain"].value > 10.0                            # molecules taken up in 20 ps
+    assert r["slit_gain"].value > 10.0  # molecules taken up in 20 ps
     xs = r["rise_height_series"].value
-    assert np.nanmax(xs[len(xs) // 2:]) > np.nanmin(xs[: len(xs) // 4]) + 0.2
-    assert abs(r["energy_drift"].value) < 2e-4                   # kJ/mol/ps per mobile site (NVE)
+    assert np.nanmax(xs[len(xs) // 2 :]) > np.nanmin(xs[: len(xs) // 4]) + 0.2
+    assert abs(r["energy_drift"].value) < 2e-4  # kJ/mol/ps per mobile site (NVE)
     assert 120 < r["liquid_temperature_start"].value < 180
-    for f in ("summary.json", "trajectory.h5", "atomistic_capillary_filling.png",
-              "atomistic_capillary_filling_frames.png"):
+    for f in (
+        "summary.json",
+        "trajectory.h5",
+        "atomistic_capillary_filling.png",
+        "atomistic_capillary_filling_frames.png",
+    ):
         assert (tmp_path / f).exists(), f
 
 

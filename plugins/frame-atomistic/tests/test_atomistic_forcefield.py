@@ -1,6 +1,7 @@
 """Propane / propane–gold force field and builders: hand-computed single terms,
 per-pair cut-and-shift continuity, forces = −∇E, LAMMPS on the same system,
 NVE drift bound."""
+
 import numpy as np
 import pytest
 
@@ -34,7 +35,7 @@ def test_propane_geometry_and_packing():
     assert n == round(molecules_per_nm3(600.0) * 27.0)
     s = fa.to_system(propane=x, box=L)
     d = s.box.minimum_image(x[:, None, :] - x[None, :, :])
-    r = np.sqrt((d ** 2).sum(-1))
+    r = np.sqrt((d**2).sum(-1))
     mol = s.topology.molecules
     r[mol[:, None] == mol[None, :]] = np.inf
     assert r.min() >= 0.3
@@ -43,7 +44,7 @@ def test_propane_geometry_and_packing():
     assert np.allclose(np.linalg.norm(xs[:, 0] - xs[:, 1], axis=1), 0.154)
     ee = xs[:, 2] - xs[:, 0]
     ee /= np.linalg.norm(ee, axis=1)[:, None]
-    assert np.abs((ee ** 2).mean(0) - 1 / 3).max() < 0.1
+    assert np.abs((ee**2).mean(0) - 1 / 3).max() < 0.1
     assert s.topology.bonds.shape == (2 * n, 2) and s.topology.angles.shape == (n, 3)
     assert len(s.group("propane")) == 3 * n
 
@@ -173,7 +174,8 @@ def test_forces_are_minus_gradient():
         for a in range(3):
             e = []
             for sg in (1, -1):
-                x = x0.copy(); x[i, a] += sg * h
+                x = x0.copy()
+                x[i, a] += sg * h
                 eng.set_positions(x)
                 e.append(eng.evaluate(("energy",)).potential_energy)
             fd = -(e[0] - e[1]) / (2 * h)
@@ -199,13 +201,15 @@ def test_nve_drift_liquid_propane_default_dt():
     x = fa.pack_propane([0, 0, 0], L, L, density=600.0, seed=4)
     s = fa.to_system(propane=x, box=L, temperature=150.0)
     cpu = frame.OpenMMBackend("CPU", threads=2)
-    prep = frame.Simulation(s, fa.propane_forcefield(), frame.Langevin(dt=0.002, kT=1.2472, gamma=5.0, seed=1),
-                            backend=cpu)
+    prep = frame.Simulation(
+        s, fa.propane_forcefield(), frame.Langevin(dt=0.002, kT=1.2472, gamma=5.0, seed=1), backend=cpu
+    )
     fa.minimize(prep)
     prep.run(1000)
     th = frame.Thermo(every=20)
-    sim = frame.Simulation(prep.to_system(), fa.propane_forcefield(), frame.VelocityVerlet(dt=0.002), backend=cpu,
-                           observables=[th])
+    sim = frame.Simulation(
+        prep.to_system(), fa.propane_forcefield(), frame.VelocityVerlet(dt=0.002), backend=cpu, observables=[th]
+    )
     sim.run(2000)
     r = sim.results()
     assert abs(r["energy_drift"].value) < 2e-4, r["energy_drift"]

@@ -2,6 +2,7 @@
 OpenMM backend on the same configurations: propane (bonds, angles, LJ with
 every intramolecular pair excluded) to round-off, EAM gold to the tables'
 interpolation error, and the propane–gold slit with both."""
+
 import numpy as np
 import pytest
 
@@ -11,10 +12,10 @@ from frame_atomistic.eam import _eam_example
 from frame_atomistic.forcefield import _propane_example, propane_forcefield, propane_gold_forcefield
 
 REG = frame.get_registry()
-pytestmark = [pytest.mark.lammps,
-              pytest.mark.skipif("lammps" not in REG.backends, reason="frame-lammps not installed")]
+pytestmark = [pytest.mark.lammps, pytest.mark.skipif("lammps" not in REG.backends, reason="frame-lammps not installed")]
 if "lammps" in REG.backends:
     from frame_lammps.runtime import available
+
     _ok, _why = available()
     if not _ok:
         pytestmark.append(pytest.mark.skip(reason=f"LAMMPS unavailable: {_why}"))
@@ -60,7 +61,7 @@ def test_propane_gold_slit_equals_openmm_and_runs():
     for k, e in sb.term_energies.items():
         assert sa.term_energies[k] == pytest.approx(e, rel=1e-9, abs=1e-6), k
     mov = np.ones(s.n, bool)
-    mov[s.group("au_fixed")] = False     # frame reports zero force on fixed particles (OpenMM reports theirs)
+    mov[s.group("au_fixed")] = False  # frame reports zero force on fixed particles (OpenMM reports theirs)
     scale = np.abs(sb.forces[mov]).max()
     np.testing.assert_allclose(sa.forces[mov], sb.forces[mov], rtol=0, atol=1e-7 * scale)
     assert np.all(sa.forces[~mov] == 0)
@@ -82,24 +83,30 @@ def test_minimize_and_energy_at():
     out = a.minimize(tolerance=50.0)
     after = a.evaluate(("energy", "forces"))
     assert out["energy_after"] < out["energy_before"] and after.potential_energy == pytest.approx(out["energy_after"])
-    assert np.sqrt((after.forces ** 2).mean()) < np.sqrt((before.forces ** 2).mean())
+    assert np.sqrt((after.forces**2).mean()) < np.sqrt((before.forces**2).mean())
 
 
 def test_langevin_propane_temperature_and_energy_agree_with_openmm():
     """Liquid propane under Langevin at 150 K on both backends (each its own
     thermostat discretisation and noise): ⟨T⟩ and ⟨U⟩ within combined errors."""
     from frame.units import BOLTZMANN_KJ_PER_MOL_K as KB
+
     s, _ = _propane_example("lj_molecular")
     ff = propane_forcefield()
     out = {}
     for b in ("lammps", "openmm"):
-        sim = frame.Simulation(s, ff, frame.Langevin(dt=0.002, kT=KB * 150, gamma=5.0, seed=2), backend=b,
-                               observables=[frame.Thermo(every=20, skip=50)])
+        sim = frame.Simulation(
+            s,
+            ff,
+            frame.Langevin(dt=0.002, kT=KB * 150, gamma=5.0, seed=2),
+            backend=b,
+            observables=[frame.Thermo(every=20, skip=50)],
+        )
         sim.engine.minimize(50.0)
         sim.run(4000)
         out[b] = sim.results()
     for k in ("temperature", "potential_energy"):
         x, y = out["lammps"][k], out["openmm"][k]
         assert abs(x.value - y.value) < 4 * np.hypot(x.error, y.error), (k, x, y)
-    dof = 3 * s.n   # Thermo counts 3N - 3 degrees of freedom; the thermostat acts on all 3N
+    dof = 3 * s.n  # Thermo counts 3N - 3 degrees of freedom; the thermostat acts on all 3N
     assert out["lammps"]["temperature"].value == pytest.approx(150.0 * dof / (dof - 3), abs=4.0)

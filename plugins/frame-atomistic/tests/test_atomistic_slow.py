@@ -1,5 +1,6 @@
 """Long validations (``-m slow``): the trade-off report over the time step and the
 default scenes end to end."""
+
 import json
 
 import numpy as np
@@ -11,8 +12,14 @@ import frame
 @pytest.mark.slow
 def test_tradeoff_dt_slab(tmp_path):
     from frame.tradeoff import run_tradeoff
-    doc = run_tradeoff("atomistic.propane.slab", "dt", [1.0, 2.0, 4.0], out=str(tmp_path),
-                       overrides={"n_molecules": 150, "lateral": 2.4, "n_equil": 2000, "n_steps": 3000})
+
+    doc = run_tradeoff(
+        "atomistic.propane.slab",
+        "dt",
+        [1.0, 2.0, 4.0],
+        out=str(tmp_path),
+        overrides={"n_molecules": 150, "lateral": 2.4, "n_equil": 2000, "n_steps": 3000},
+    )
     rows = {r["value"]: r for r in doc["rows"]}
     assert abs(rows[4.0]["energy_drift"]) < 1e-3
     assert abs(rows[2.0]["deviation_liquid_density"]) < 40
@@ -20,8 +27,9 @@ def test_tradeoff_dt_slab(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["atomistic.propane.slab", "atomistic.propane.viscosity",
-                                  "atomistic.propane_gold.slit"])
+@pytest.mark.parametrize(
+    "name", ["atomistic.propane.slab", "atomistic.propane.viscosity", "atomistic.propane_gold.slit"]
+)
 def test_default_scenes_run(name, tmp_path):
     r = frame.scene(name).run(out=str(tmp_path), progress=False)
     assert (tmp_path / "summary.json").exists()
@@ -37,10 +45,10 @@ def test_surface_tension_two_routes_agree_default_preset():
     r = frame.scene("atomistic.propane.slab").run(out=None, progress=False)
     g, ta = r["surface_tension"], r["surface_tension_test_area"]
     assert g.error is not None and ta.error is not None and g.error > 0 and ta.error > 0
-    assert abs(g.value - ta.value) < 2 * (g.error ** 2 + ta.error ** 2) ** 0.5, (g, ta)
+    assert abs(g.value - ta.value) < 2 * (g.error**2 + ta.error**2) ** 0.5, (g, ta)
     # the two signs of the test area agree with each other too
     tp, tm = r["surface_tension_test_area_plus"], r["surface_tension_test_area_minus"]
-    assert abs(tp.value - tm.value) < 2 * (tp.error ** 2 + tm.error ** 2) ** 0.5, (tp, tm)
+    assert abs(tp.value - tm.value) < 2 * (tp.error**2 + tm.error**2) ** 0.5, (tp, tm)
 
 
 @pytest.mark.slow

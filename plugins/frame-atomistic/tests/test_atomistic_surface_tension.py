@@ -1,14 +1,14 @@
 """Surface tension of the propane slab by two routes (observables.PressureTensor with
 the analytic pair virial, observables.TestArea): fast checks of the estimators on a
 tiny system (Reference platform, double precision) and of the bad inputs."""
+
 import numpy as np
 import pytest
 
 import frame
 from frame_atomistic.builders import pack_propane, to_system
 from frame_atomistic.forcefield import propane_forcefield
-from frame_atomistic.observables import (KJMOL_NM2_TO_MN_M, PropaneVirial, TestArea, blocking,
-                                         area_perturbed_positions)
+from frame_atomistic.observables import KJMOL_NM2_TO_MN_M, PropaneVirial, TestArea, area_perturbed_positions, blocking
 
 
 @pytest.fixture(scope="module")
@@ -19,10 +19,15 @@ def tiny():
     x = pack_propane([0, 0, 1.5], [2.2, 2.2, 3.3], box, n_molecules=40, seed=3)
     s = to_system(propane=x, box=box, temperature=150.0, seed=3)
     ff = propane_forcefield()
-    sim = frame.Simulation(s, ff, frame.Langevin(dt=0.002, kT=frame.units.BOLTZMANN_KJ_PER_MOL_K * 150, gamma=5.0,
-                                                 seed=3), backend=frame.OpenMMBackend(platform="Reference"),
-                           progress=False)
+    sim = frame.Simulation(
+        s,
+        ff,
+        frame.Langevin(dt=0.002, kT=frame.units.BOLTZMANN_KJ_PER_MOL_K * 150, gamma=5.0, seed=3),
+        backend=frame.OpenMMBackend(platform="Reference"),
+        progress=False,
+    )
     from frame_atomistic.dynamics import minimize
+
     minimize(sim)
     sim.run(200)
     return sim
@@ -62,8 +67,9 @@ def test_test_area_delta_u_equals_energy_difference(tiny):
         ref = _energy_of(s, xp, bp) - u0
         assert du == pytest.approx(ref, rel=1e-6, abs=1e-9)
     # bonds and angles unchanged: rigid translation of molecules
-    assert np.allclose(np.linalg.norm(xp[1::3] - xp[0::3], axis=1), np.linalg.norm(x[1::3] - x[0::3], axis=1),
-                       rtol=1e-12)
+    assert np.allclose(
+        np.linalg.norm(xp[1::3] - xp[0::3], axis=1), np.linalg.norm(x[1::3] - x[0::3], axis=1), rtol=1e-12
+    )
 
 
 def test_test_area_derivative_equals_molecular_virial(tiny):
@@ -91,7 +97,7 @@ def test_test_area_overlap_refused(tiny):
 
 def test_blocking_plateau_and_too_short():
     rng = np.random.default_rng(0)
-    x = np.repeat(rng.normal(size=512), 8)   # correlated over 8 samples
+    x = np.repeat(rng.normal(size=512), 8)  # correlated over 8 samples
     b = blocking(x)
     assert b["plateau"] and b["block_length"][0] == 1
     assert b["error"] == pytest.approx(np.sqrt(1 / 512), rel=0.3)
@@ -108,7 +114,7 @@ def test_slab_too_short_for_a_block_is_refused():
 def test_test_area_estimator_units_and_signs():
     """Constant ΔU± = ±γ ΔA gives back γ for both signs, in mN/m."""
     ta = TestArea(every=1, strain=1e-3, kT=1.247)
-    ta.area2 = 2 * 3.2 ** 2
+    ta.area2 = 2 * 3.2**2
     gamma = 8.0  # kJ/(mol nm²)
     dA = 1e-3 * ta.area2
     ta.series = {"dU_plus": [gamma * dA] * 20, "dU_minus": [-gamma * dA] * 20}

@@ -1,4 +1,5 @@
 """Extent measures (3.26), (3.32) and the 3D analogues against uniformly filled bodies."""
+
 import numpy as np
 import pytest
 
@@ -43,7 +44,7 @@ def test_sphere_radius_and_volume():
     p = _ball(rng, N, R) + 10.0
     tol = 5 * 4 / 3 * R * np.sqrt(3 / 5 - 9 / 16) / np.sqrt(N)
     assert abs(extent.sphere_radius(p) - R) < tol
-    assert extent.volume(p, "sphere") == pytest.approx(4 / 3 * np.pi * R ** 3, rel=3 * tol / R)
+    assert extent.volume(p, "sphere") == pytest.approx(4 / 3 * np.pi * R**3, rel=3 * tol / R)
 
 
 def test_cube_and_cylinder_volume():
@@ -51,9 +52,10 @@ def test_cube_and_cylinder_volume():
     a = 4.0
     p = a * rng.random((N, 3))
     assert np.allclose(extent.box_lengths(p), a, rtol=0.005)
-    assert extent.volume(p, "box") == pytest.approx(a ** 3, rel=0.01)
+    assert extent.volume(p, "box") == pytest.approx(a**3, rel=0.01)
     # cylinder of radius 2, height 5 along z
-    rho = 2.0 * np.sqrt(rng.random(N)); phi = 2 * np.pi * rng.random(N)
+    rho = 2.0 * np.sqrt(rng.random(N))
+    phi = 2 * np.pi * rng.random(N)
     c = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), 5.0 * rng.random(N)])
     assert extent.volume(c, "cylinder") == pytest.approx(np.pi * 4.0 * 5.0, rel=0.01)
 
@@ -67,13 +69,16 @@ def test_extent_errors():
 
 def test_extent_observable_in_a_run():
     from frame_dem.observables import ExtentObservable
+
     rng = np.random.default_rng(5)
     g = np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3) * 2.5
     pos = g + rng.normal(scale=0.01, size=g.shape)
     s = frame.System(pos, frame.Box([40.0] * 3, [False] * 3), arrays={"radius": np.ones(len(pos))}, units="dem")
     ff = frame.ForceField([frame.Term("dem_coube", params={})])
-    obs = [ExtentObservable(every=5, shape="rod", axis=2, name="rod"),
-           ExtentObservable(every=5, shape="volume", volume_shape="box", name="vol")]
+    obs = [
+        ExtentObservable(every=5, shape="rod", axis=2, name="rod"),
+        ExtentObservable(every=5, shape="volume", volume_shape="box", name="vol"),
+    ]
     sim = frame.Simulation(s, ff, frame.VelocityVerlet(dt=0.01), observables=obs)
     sim.run(10)
     assert obs[0].array("extent")[-1] == pytest.approx(extent.rod_length(pos[:, 2]), rel=1e-12)

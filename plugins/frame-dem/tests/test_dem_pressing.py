@@ -1,4 +1,5 @@
 """Coube contact law with history, die walls, punch, stress (3.8-3.10), restart."""
+
 import shutil
 
 import numba
@@ -60,8 +61,9 @@ def test_loading_unloading_reloading_follows_history():
     survives rebuilds."""
     sim = _pair_sim(2.0)
     eng = sim.engine
-    path = np.concatenate([np.linspace(0, 0.08, 9), np.linspace(0.08, 0.03, 6), np.linspace(0.03, 0.12, 10),
-                           np.linspace(0.12, 0.0, 13)])
+    path = np.concatenate(
+        [np.linspace(0, 0.08, 9), np.linspace(0.08, 0.03, 6), np.linspace(0.03, 0.12, 10), np.linspace(0.12, 0.0, 13)]
+    )
     dmin = 0.0
     builds = eng.n_builds
     for d in path:
@@ -80,18 +82,21 @@ def test_loading_unloading_reloading_follows_history():
 def test_history_survives_separation_beyond_list():
     sim = _pair_sim(1.95)
     eng = sim.engine
-    p = eng.pos.copy(); p[1, 0] += 6.0            # far outside the list range
-    eng.set_positions(p); eng.compute_forces()
+    p = eng.pos.copy()
+    p[1, 0] += 6.0  # far outside the list range
+    eng.set_positions(p)
+    eng.compute_forces()
     assert len(eng.nbrs) == 0
-    p[1, 0] = p[0, 0] + 1.99                      # back, inside the unloading range of delta_min 0.05
-    eng.set_positions(p); eng.compute_forces()
+    p[1, 0] = p[0, 0] + 1.99  # back, inside the unloading range of delta_min 0.05
+    eng.set_positions(p)
+    eng.compute_forces()
     assert eng.force[1, 0] == pytest.approx(coube_ref(0.01, 0.05), rel=1e-9)
 
 
 def test_damping_3_5():
     sim = _pair_sim(1.9, damping=0.7)
     eng = sim.engine
-    eng.vel[1, 0] = 0.3                           # separating: v_ij . e_ij = -0.3 for i = 0 (e from 1 to 0)
+    eng.vel[1, 0] = 0.3  # separating: v_ij . e_ij = -0.3 for i = 0 (e from 1 to 0)
     eng.compute_forces()
     f0 = coube_ref(0.1, 0.1)
     assert eng.force[0, 0] == pytest.approx(-(f0 - 0.7 * 0.3), rel=1e-12)
@@ -111,10 +116,11 @@ def test_stress_hand_computed():
         d = pos[i] - pos[j]
         r = np.linalg.norm(d)
         f = coube_ref(2.0 - r, 2.0 - r, 1.0, 2.0) * d / r
-        pairs.append((i, j)); forces.append(f)
+        pairs.append((i, j))
+        forces.append(f)
     ref = pair_stress(pos, forces, pairs, V)
     # by hand: pair (0,1): F = k_L 2 * 0.1 along x, r = 1.9 -> sigma_xx = F r / V; pair (0,2) r = sqrt(3.69)
-    r02 = np.sqrt(1.2 ** 2 + 1.5 ** 2)
+    r02 = np.sqrt(1.2**2 + 1.5**2)
     f02 = KL * 2.0 * (2 - r02)
     hand = np.zeros((3, 3))
     hand[0, 0] = KL * 2.0 * 0.1 * 1.9 / V
@@ -126,7 +132,7 @@ def test_stress_hand_computed():
     # particle 2 at theta = 90 deg (its rr is the yy of its own share)
     cyl = cylindrical_stress(pos, w, V, axis_xy=(0.0, 0.0))
     ww = [np.array([[x[0], x[1], x[2]], [x[1], x[3], x[4]], [x[2], x[4], x[5]]]) for x in w]
-    rr = (ww[1][0, 0] + ww[2][1, 1] + ww[0][0, 0]) / V    # particle 0 sits on the axis: theta = atan2(0, 0) = 0
+    rr = (ww[1][0, 0] + ww[2][1, 1] + ww[0][0, 0]) / V  # particle 0 sits on the axis: theta = atan2(0, 0) = 0
     assert cyl["sigma_rr"] == pytest.approx(rr, rel=1e-12)
     assert cyl["sigma_zz"] == pytest.approx(hand[2, 2], rel=1e-10)
     assert cyl["sigma_rz"] == pytest.approx((ww[1][0, 2] + ww[2][1, 2] + ww[0][0, 2]) / V, rel=1e-12)
@@ -197,8 +203,15 @@ def test_too_large_dt_or_punch_speed_is_detected(die, what):
 
 
 def test_pressing_scene(tmp_path):
-    res = frame.scene("dem.pressing", n_particles=150, n_contact=200, max_time=600.0, sample_every=100,
-                      frame_every=1000, punch_speed=0.02).run(out=str(tmp_path), progress=False)
+    res = frame.scene(
+        "dem.pressing",
+        n_particles=150,
+        n_contact=200,
+        max_time=600.0,
+        sample_every=100,
+        frame_every=1000,
+        punch_speed=0.02,
+    ).run(out=str(tmp_path), progress=False)
     for k in ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio"):
         assert k in res and np.isfinite(res[k].value)
     assert res["final_relative_density"].value > 0.6
@@ -212,20 +225,30 @@ def test_thread_count_independent(term):
     """Newton's-third-law kernels over the colour schedule (here x-plane blocks:
     8 cells per edge): 1 and 2 threads give the same trajectory to the bit, and
     the forces sum to zero (each pair once, F_j = -F_i)."""
-    a = 2 * np.sqrt(2) * (0.99 if term == "dem_coube" else 1.0006)   # fcc, nearest neighbours at 1.98 / 2.0012 R
-    pos, L = frame.fcc_lattice(8, 4 / a ** 3)
+    a = 2 * np.sqrt(2) * (0.99 if term == "dem_coube" else 1.0006)  # fcc, nearest neighbours at 1.98 / 2.0012 R
+    pos, L = frame.fcc_lattice(8, 4 / a**3)
     rng = np.random.default_rng(5)
     pos = pos + rng.normal(scale=0.002 if term == "dem_coube" else 0.0001, size=pos.shape)
     n = len(pos)
     params = {"sigma_n": 1.0, "damping": 0.5} if term == "dem_coube" else {"epsilon": 1.0}
     out = []
     for threads in (1, 2):
-        s = frame.System(pos, frame.Box(L), arrays={"radius": np.ones(n)}, units="dem",
-                         velocities=rng.normal(scale=0.01, size=(n, 3)) if threads == 1 else out[0][2])
+        s = frame.System(
+            pos,
+            frame.Box(L),
+            arrays={"radius": np.ones(n)},
+            units="dem",
+            velocities=rng.normal(scale=0.01, size=(n, 3)) if threads == 1 else out[0][2],
+        )
         from frame_dem.integrators import Damped
+
         integ = frame.VelocityVerlet(dt=0.005) if term == "dem_coube" else Damped(dt=1e-3, gamma=1.0)
-        sim = frame.Simulation(s, frame.ForceField([frame.Term(term, params=params)]), integ,
-                               backend=frame.NumbaBackend(skin=0.2, threads=threads))
+        sim = frame.Simulation(
+            s,
+            frame.ForceField([frame.Term(term, params=params)]),
+            integ,
+            backend=frame.NumbaBackend(skin=0.2, threads=threads),
+        )
         assert sim.engine.hlist.ncell[0] >= 8
         f = sim.engine.force
         assert np.abs(f).max() > 1e-3 and np.abs(f.sum(0)).max() < 1e-12 * np.abs(f).sum()

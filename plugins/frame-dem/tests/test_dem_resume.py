@@ -1,6 +1,7 @@
 """dem.pressing interrupted (Ctrl-C) mid-production and in the packing it
 starts from, then resumed: the same results and trajectory as an
 uninterrupted run, bit for bit (its stop criterion runs through run_until)."""
+
 import pytest
 
 import frame

@@ -3,6 +3,7 @@
 References: the dense SVD pseudo-inverse (the thesis' method), Newton's third
 law (rows/columns of M), the power balance v.Mv = b.v, the two-particle
 force balance solved as an ODE by SciPy, and the law's formulas by hand."""
+
 import math
 import os
 import signal
@@ -42,8 +43,8 @@ def test_matrix_rows_and_columns_sum_to_zero(body, eta):
     assert abs(M.sum(axis=1)).max() < 1e-12 * scale
     assert abs(M - M.T).max() < 1e-14 * scale
     w = np.linalg.eigvalsh(M.toarray())
-    assert w.min() > -1e-10 * w.max()                   # positive semi-definite: dissipation >= 0
-    assert abs(b.sum(0)).max() < 1e-12 * abs(b).max()   # internal forces: no net force
+    assert w.min() > -1e-10 * w.max()  # positive semi-definite: dissipation >= 0
+    assert abs(b.sum(0)).max() < 1e-12 * abs(b).max()  # internal forces: no net force
 
 
 @pytest.mark.parametrize("eta,methods", [(0.1, ("cg", "jacobi", "amg", "splu")), (0.0, ("cg",))])
@@ -63,6 +64,7 @@ def test_sparse_solution_equals_svd_pseudo_inverse(body, eta, methods):
 def test_bond_operator_factors_the_eta0_matrix(body):
     """At eta = 0, M = B^T diag(f_v) B and b = B^T (-f_s) with the bond operator B."""
     from frame_dem.inertia_free import bond_operator
+
     law, pairs, rij, r, M, b = system(body, 0.0)
     fs, fv, _, _ = law.coefficients(r)
     B = bond_operator(len(body), pairs, rij / r[:, None])
@@ -92,8 +94,10 @@ def test_floppy_network_tikhonov_approaches_pseudo_inverse(body):
     minimum-norm solution as the drag goes to zero."""
     law, pairs, rij, r, M, b = system(body, 0.0)
     ref, _ = solve_velocities(M, b, body, pairs, law, "svd")
-    dev = [np.abs(solve_velocities(M, b, body, pairs, law, "splu", regularization=z)[0] - ref).max()
-           for z in (1e-4, 1e-6, 1e-8)]
+    dev = [
+        np.abs(solve_velocities(M, b, body, pairs, law, "splu", regularization=z)[0] - ref).max()
+        for z in (1e-4, 1e-6, 1e-8)
+    ]
     assert dev[0] > dev[1] > dev[2]
     assert dev[2] < 1e-4 * np.abs(ref).max()
 
@@ -114,7 +118,7 @@ def test_every_bond_approaches_at_fs_over_fv(body):
         np.testing.assert_allclose(approach, -fs / fv, rtol=1e-4 if eta > 0 else 1e-9)
         vs[eta] = v
     assert np.abs(vs[0.01] - vs[0.1]).max() < 1e-4 * np.abs(vs[0.1]).max()
-    assert np.abs(vs[0.0] - vs[0.1]).max() > 0.1 * np.abs(vs[0.1]).max()   # eta = 0: a different selection
+    assert np.abs(vs[0.0] - vs[0.1]).max() > 0.1 * np.abs(vs[0.1]).max()  # eta = 0: a different selection
 
 
 def test_two_particles_against_ode():
@@ -124,14 +128,21 @@ def test_two_particles_against_ode():
     run = SinteringRun(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), law, shape="box", max_disp=2.5e-4)
     run.advance(n_steps=400)
     t = np.asarray(run.history["time"])
-    sol = solve_ivp(lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]], (0.0, run.time), [2.0],
-                    rtol=1e-10, atol=1e-12, dense_output=True, method="LSODA")
+    sol = solve_ivp(
+        lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]],
+        (0.0, run.time),
+        [2.0],
+        rtol=1e-10,
+        atol=1e-12,
+        dense_output=True,
+        method="LSODA",
+    )
     r_end = float(np.linalg.norm(run.pos[1] - run.pos[0]))
-    assert r_end < 1.85                                   # the neck grew: c > 0.54 R
+    assert r_end < 1.85  # the neck grew: c > 0.54 R
     assert r_end == pytest.approx(float(sol.sol(run.time)[0]), abs=2e-3)
     c_end = float(law.neck(np.array([r_end]))[0])
     assert c_end == pytest.approx(float(law.neck(sol.sol(run.time))[0]), rel=5e-3)
-    assert np.allclose(run.pos.mean(0), [1.0, 0, 0])     # the centre of mass stays put
+    assert np.allclose(run.pos.mean(0), [1.0, 0, 0])  # the centre of mass stays put
     assert len(t) == 400
 
 
@@ -176,12 +187,12 @@ def test_disconnected_bodies_and_broken_bonds():
     np.testing.assert_allclose(v[:3].mean(0), 0, atol=1e-9 * np.abs(v).max())
     np.testing.assert_allclose(v[3:].mean(0), 0, atol=1e-9 * np.abs(v).max())
     pos2 = pos.copy()
-    pos2[2, 0] += 0.1                                         # stretch bond (1, 2) past 2R + break_gap
+    pos2[2, 0] += 0.1  # stretch bond (1, 2) past 2R + break_gap
     pairs, rij, r = bonds.update(pos2, law)
     assert bonds.broken == 1 and len(pairs) == 2
     M, b = assemble(5, pairs, rij, r, law)
     v, info = solve_velocities(M, b, pos2, pairs, law, "cg", rtol=1e-12)
-    assert info.n_components == 3 and np.all(v[2] == 0)       # the lone particle does not move
+    assert info.n_components == 3 and np.all(v[2] == 0)  # the lone particle does not move
     ncomp, labels = components(5, pairs)
     np.testing.assert_allclose(remove_rigid(v, pos2, labels, ncomp, False), v, atol=1e-9 * np.abs(v).max())
 
@@ -217,8 +228,17 @@ def test_step_that_passes_pairs_through_each_other_stops():
         run.advance(n_steps=3)
 
 
-KW = dict(n_particles=160, n_contact=1000, n_contact_max=2000, n_bond=200, n_steps=40, etas="0,0.1",
-          sample_every=2, frame_every=10, shape_size=0.9)
+KW = dict(
+    n_particles=160,
+    n_contact=1000,
+    n_contact_max=2000,
+    n_bond=200,
+    n_steps=40,
+    etas="0,0.1",
+    sample_every=2,
+    frame_every=10,
+    shape_size=0.9,
+)
 
 
 def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
@@ -227,11 +247,12 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     from frame.runctl import RunInterrupted
     from frame.testing import same_h5, same_results
     from frame_dem import sintering_run
+
     a = frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "a"), progress=False)
     for eta in ("0", "0.1"):
         assert a[f"final_rho_ratio_eta{eta}"].value > 1.002
     t0, t1 = a["tangential_over_radial_eta0"], a["tangential_over_radial_eta0.1"]
-    assert t1.value + 3 * t1.error < t0.value - 3 * t0.error       # eta = 0.1 moves more affinely
+    assert t1.value + 3 * t1.error < t0.value - 3 * t0.error  # eta = 0.1 moves more affinely
     assert os.path.exists(tmp_path / "a" / "sintering.png")
     real = sintering_run.SinteringRun.sample
 
@@ -239,6 +260,7 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
         if self.step == 20:
             os.kill(os.getpid(), signal.SIGINT)
         return real(self, v, dt, info)
+
     monkeypatch.setattr(sintering_run.SinteringRun, "sample", sample)
     with pytest.raises(RunInterrupted):
         frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "b"), progress=False)
@@ -248,15 +270,23 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     for eta in ("0", "0.1"):
         same_h5(tmp_path / "a" / f"trajectory_eta{eta}.h5", tmp_path / "b" / f"trajectory_eta{eta}.h5")
     # the green body read back from the first frame of a trajectory: the other eta alone, bit for bit
-    c = frame.scene("dem.sintering", **{**KW, "etas": "0", "green_body": str(tmp_path / "a" / "trajectory_eta0.1.h5")}
-                    ).run(out=str(tmp_path / "c"), progress=False)
-    for k in ("final_rho_ratio_eta0", "tangential_over_radial_eta0", "z_inner_final_eta0", "steps_eta0",
-              "n_particles_body", "rho0"):
+    c = frame.scene(
+        "dem.sintering", **{**KW, "etas": "0", "green_body": str(tmp_path / "a" / "trajectory_eta0.1.h5")}
+    ).run(out=str(tmp_path / "c"), progress=False)
+    for k in (
+        "final_rho_ratio_eta0",
+        "tangential_over_radial_eta0",
+        "z_inner_final_eta0",
+        "steps_eta0",
+        "n_particles_body",
+        "rho0",
+    ):
         assert c[k].value == a[k].value, k
 
 
 def test_green_body_file_is_checked_before_work(tmp_path):
     import h5py
+
     with pytest.raises(frame.ValidationError, match="no such file"):
         frame.scene("dem.sintering", green_body=str(tmp_path / "missing.h5"))
     bad = tmp_path / "big.h5"
@@ -275,11 +305,18 @@ def test_mass_scaled_pair_approaches_inertia_free_as_mass_shrinks():
     put (Newton's third law) and the pair distance approaches the inertia-free ODE
     dr/dt = -f_s/f_v monotonically as m -> 0."""
     from frame_dem.mass_scaling import run_mass_scaled
+
     law = SinteringLaw(eta=0.1)
     pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
     t_end = 2e-5
-    sol = solve_ivp(lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]], (0.0, t_end), [2.0],
-                    rtol=1e-10, atol=1e-12, method="LSODA")
+    sol = solve_ivp(
+        lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]],
+        (0.0, t_end),
+        [2.0],
+        rtol=1e-10,
+        atol=1e-12,
+        method="LSODA",
+    )
     r_ode = float(sol.y[0, -1])
     dev = []
     for m in (1e-8, 1e-9, 1e-10):
@@ -292,6 +329,7 @@ def test_mass_scaled_pair_approaches_inertia_free_as_mass_shrinks():
 
 def test_mass_scaled_step_that_passes_pairs_through_stops():
     from frame_dem.mass_scaling import mass_scaled_model
+
     law = SinteringLaw()
     s, ff, integ, _ = mass_scaled_model(np.array([[0.0, 0, 0], [2.0, 0, 0]]), law, 1e-12, 1e-6)
     sim = frame.Simulation(s, ff, integ, backend="numba")
@@ -300,8 +338,16 @@ def test_mass_scaled_step_that_passes_pairs_through_stops():
 
 
 def test_mass_scan_scene_deviation_shrinks_with_mass(tmp_path):
-    res = frame.scene("dem.sintering_mass_scan", n_particles=160, n_contact=1000, n_contact_max=2000, n_bond=200,
-                      masses="1e-8,1e-9,1e-10", t_end=2e-6, n_samples=4).run(out=str(tmp_path / "m"), progress=False)
+    res = frame.scene(
+        "dem.sintering_mass_scan",
+        n_particles=160,
+        n_contact=1000,
+        n_contact_max=2000,
+        n_bond=200,
+        masses="1e-8,1e-9,1e-10",
+        t_end=2e-6,
+        n_samples=4,
+    ).run(out=str(tmp_path / "m"), progress=False)
     assert res["deviation_monotone"].value
     d = res["deviations"].value
     assert d[-1] < 0.8 * d[0]
@@ -315,7 +361,8 @@ def test_solver_thread_count_independent(body, eta, monkeypatch):
     import numba
 
     from frame_dem import inertia_free
-    monkeypatch.setattr(inertia_free, "SERIAL_BELOW", 0)      # threaded even for this small body
+
+    monkeypatch.setattr(inertia_free, "SERIAL_BELOW", 0)  # threaded even for this small body
     law, pairs, rij, r, M, b = system(body, eta)
     old = numba.get_num_threads()
     try:
@@ -337,11 +384,12 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     to 1.006, and the DEM does not follow it.)"""
     from frame_dem.mass_scaling import run_mass_scaled
     from frame_dem.sintering import radial_tangential_rates, relative_density
+
     law = SinteringLaw(eta=0.0)
     t_end = 4e-6
     rho0 = relative_density(body, "box")
     run = SinteringRun(body, law, shape="box", max_disp=5e-4)
-    run.advance(n_steps=10 ** 6, t_end=t_end)
+    run.advance(n_steps=10**6, t_end=t_end)
     ref = relative_density(run.pos, "box") / rho0
     dev = []
     for m in (1e-9, 1e-10, 3e-11):
@@ -351,7 +399,7 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     # measured: rho/rho0 - 1 = 0.0155; deviations 0.0065, 0.0011, 0.0014: converged to ~10 % of the
     # densification from m = 1e-10 on (the remaining difference is below the Euler error of the reference)
     assert max(dev[1:]) < min(dev[0], 0.15 * (ref - 1.0))
-    assert rt / rn > 0.5                              # the DEM rearranges too
+    assert rt / rn > 0.5  # the DEM rearranges too
 
 
 def test_crack_scene_runs_and_stress_vanishes_at_eta0(tmp_path):
@@ -359,8 +407,16 @@ def test_crack_scene_runs_and_stress_vanishes_at_eta0(tmp_path):
     the under-constrained network is balanced by itself (F_ij = 0 to round-off), so the local
     stress (3.24) vanishes; eta = 0.1 carries stress. The notch is seen as a crack of about
     its depth."""
-    res = frame.scene("dem.sintering_crack", n_particles=600, n_contact=1000, n_contact_max=2000, n_bond=200,
-                      n_steps=20, sample_every=5, frame_every=10).run(out=str(tmp_path / "c"), progress=False)
+    res = frame.scene(
+        "dem.sintering_crack",
+        n_particles=600,
+        n_contact=1000,
+        n_contact_max=2000,
+        n_bond=200,
+        n_steps=20,
+        sample_every=5,
+        frame_every=10,
+    ).run(out=str(tmp_path / "c"), progress=False)
     assert res["stress_norm_max_end_eta0"].value < 1e-5 * res["stress_norm_max_end_eta0.1"].value
     assert res["stress_norm_mean_end_eta0"].value < 1e-5 * res["stress_norm_mean_end_eta0.1"].value
     depth = res["notch_tip_depth"].value

@@ -1,6 +1,7 @@
 """The lammps backend against frame's numba backend on the same models (one
 configuration to round-off; runs within error bars), its refusals, its errors,
 and a two-rank run equal to the one-rank run."""
+
 import json
 import os
 import subprocess
@@ -39,15 +40,30 @@ def _lj_mixture(seed=3, n_cells=4):
     pos, L = frame.fcc_lattice(n_cells, 0.8)
     pos = (pos + rng.normal(0, 0.05, pos.shape)) % L
     n = len(pos)
-    masses = np.where(np.arange(n) % 3 == 0, 2.0, 1.0)       # per-particle masses inside one type
-    s = frame.System(pos, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)), masses=masses,
-                     types=rng.integers(0, 2, n), type_names=["A", "B"])
+    masses = np.where(np.arange(n) % 3 == 0, 2.0, 1.0)  # per-particle masses inside one type
+    s = frame.System(
+        pos,
+        frame.Box(L),
+        velocities=rng.normal(0, 1, (n, 3)),
+        masses=masses,
+        types=rng.integers(0, 2, n),
+        type_names=["A", "B"],
+    )
     s.groups["held"] = np.arange(0, n, 17)
     s.groups["some"] = np.flatnonzero(rng.random(n) < 0.7)
-    ff = frame.ForceField([frame.Term("lj_cut_shift", groups=("some",), pairs={
-        ("A", "A"): {"epsilon": 1.0, "sigma": 1.0, "r_cut": 2.5},
-        ("B", "B"): {"epsilon": 0.5, "sigma": 1.2, "r_cut": 2.2},
-        ("A", "B"): {"epsilon": 0.8, "sigma": 1.1, "r_cut": 2.0}})])
+    ff = frame.ForceField(
+        [
+            frame.Term(
+                "lj_cut_shift",
+                groups=("some",),
+                pairs={
+                    ("A", "A"): {"epsilon": 1.0, "sigma": 1.0, "r_cut": 2.5},
+                    ("B", "B"): {"epsilon": 0.5, "sigma": 1.2, "r_cut": 2.2},
+                    ("A", "B"): {"epsilon": 0.8, "sigma": 1.1, "r_cut": 2.0},
+                },
+            )
+        ]
+    )
     return s, ff
 
 
@@ -91,7 +107,7 @@ def test_lj_free_axis_and_timestep_change():
     a, b = _both(s, ff, frame.VelocityVerlet(dt=0.002))
     a.advance(100)
     b.advance(100)
-    a.set_timestep(0.004)   # numba's velocity Verlet cannot: a new engine from its state
+    a.set_timestep(0.004)  # numba's velocity Verlet cannot: a new engine from its state
     b = frame.make_backend("numba", threads=1).compile(b.to_system(), ff, frame.VelocityVerlet(dt=0.004))
     a.advance(100)
     b.advance(100)
@@ -106,13 +122,24 @@ def test_mdpd_lucy_equals_numba_and_body_force():
     """mdpd (Lucy kernel, LAMMPS force weight) with two types and a double body
     force: densities, forces, frame's many-body energy and the virial to round-off."""
     from frame_mdpd import body_force_term, mdpd_term
+
     rng = np.random.default_rng(11)
     L = np.array([5.0, 5.5, 6.0])
     n = int(6 * L.prod())
-    s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(0, 1, (n, 3)),
-                     types=np.arange(n) % 2, type_names=["L", "W"], units="dpd")
-    ff = frame.ForceField([mdpd_term(A=-40.0, types=("L", "W"), pairs={("L", "W"): -30.0}, kernel="lucy",
-                                     force_weight="lammps"), body_force_term(0.05)])
+    s = frame.System(
+        rng.random((n, 3)) * L,
+        frame.Box(L),
+        velocities=rng.normal(0, 1, (n, 3)),
+        types=np.arange(n) % 2,
+        type_names=["L", "W"],
+        units="dpd",
+    )
+    ff = frame.ForceField(
+        [
+            mdpd_term(A=-40.0, types=("L", "W"), pairs={("L", "W"): -30.0}, kernel="lucy", force_weight="lammps"),
+            body_force_term(0.05),
+        ]
+    )
     a, b = _both(s, ff, frame.VelocityVerlet(dt=0.005))
     sa, sb = a.evaluate(), b.evaluate()
     np.testing.assert_allclose(a.provide("mdpd_density"), b.provide("mdpd_density"), rtol=1e-12)
@@ -131,6 +158,7 @@ def test_mdpd_dpd_vv_temperature_and_pressure_agree_with_numba():
     """dpd_vv on LAMMPS (fix mvv/dpd, pair mdpd's thermostat) against frame's own
     dpd_vv: ⟨T⟩ and ⟨p⟩ of a bulk Lucy fluid within combined errors."""
     from frame_mdpd import DPDVelocityVerlet, mdpd_term
+
     rng = np.random.default_rng(2)
     L = np.array([5.0, 5.0, 5.0])
     n = int(6 * L.prod())
@@ -138,8 +166,13 @@ def test_mdpd_dpd_vv_temperature_and_pressure_agree_with_numba():
     ff = frame.ForceField([mdpd_term(kernel="lucy", force_weight="lammps")])
     out = {}
     for b in ("lammps", "numba"):
-        sim = frame.Simulation(s, ff, DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=5), backend=b,
-                               observables=[frame.Thermo(every=10, pressure=True, skip=20)])
+        sim = frame.Simulation(
+            s,
+            ff,
+            DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=5),
+            backend=b,
+            observables=[frame.Thermo(every=10, pressure=True, skip=20)],
+        )
         sim.run(1500)
         out[b] = sim.results()
     for k in ("temperature", "pressure"):
@@ -157,7 +190,7 @@ def test_langevin_thermostats_its_group_to_kT():
     sim = frame.Simulation(s, ff, frame.Langevin(dt=0.004, kT=1.5, gamma=2.0, seed=2), backend="lammps")
     sim.run(1500)
     v = sim.to_system().velocities
-    T = float((v ** 2).mean())
+    T = float((v**2).mean())
     assert T == pytest.approx(1.5, rel=0.08)
 
 
@@ -166,13 +199,16 @@ def test_refusals_name_what_has_no_counterpart():
     s, ff = _lj_mixture()
     if HAVE_MDPD:
         from frame_mdpd import mdpd_term
+
         sd = frame.System(np.random.default_rng(1).random((200, 3)) * 3.0, frame.Box([3.0] * 3), units="dpd")
         with pytest.raises(frame.UnsupportedError, match="kernel='warren'"):
-            frame.make_backend("lammps").compile(sd, frame.ForceField([mdpd_term(kernel="warren")]),
-                                                 frame.VelocityVerlet(dt=0.01))
+            frame.make_backend("lammps").compile(
+                sd, frame.ForceField([mdpd_term(kernel="warren")]), frame.VelocityVerlet(dt=0.01)
+            )
         with pytest.raises(frame.UnsupportedError, match="force_weight='gradient'"):
-            frame.make_backend("lammps").compile(sd, frame.ForceField([mdpd_term(kernel="lucy")]),
-                                                 frame.VelocityVerlet(dt=0.01))
+            frame.make_backend("lammps").compile(
+                sd, frame.ForceField([mdpd_term(kernel="lucy")]), frame.VelocityVerlet(dt=0.01)
+            )
     kinds = [k for k in reg.terms if ("lammps", k) not in reg.table("term_impls")]
     if kinds:
         spec = reg.term_spec(kinds[0])
@@ -190,8 +226,9 @@ def test_lammps_error_becomes_simulation_error_with_its_message():
     pos, L = frame.fcc_lattice(3, 0.8)
     pos[1] = pos[0] + [0.05, 0, 0]
     s = frame.System(pos, frame.Box(L))
-    sim = frame.Simulation(s, frame.ForceField([frame.lj_term(r_cut=2.5)]), frame.VelocityVerlet(dt=0.005),
-                           backend="lammps")
+    sim = frame.Simulation(
+        s, frame.ForceField([frame.lj_term(r_cut=2.5)]), frame.VelocityVerlet(dt=0.005), backend="lammps"
+    )
     with pytest.raises(frame.SimulationError) as err:
         sim.run(200)
     assert err.value.step is not None and ("LAMMPS" in str(err.value) or "NaN" in str(err.value))
@@ -203,12 +240,14 @@ def test_exact_restart_continues_to_the_bit(tmp_path):
     a = frame.Simulation(s, ff, frame.VelocityVerlet(dt=0.002), backend=frame.make_backend("lammps", **be))
     a.run(120)
     ck = str(tmp_path / "ck.h5")
-    b = frame.Simulation(s, ff, frame.VelocityVerlet(dt=0.002), backend=frame.make_backend("lammps", **be),
-                         checkpoint=ck)
+    b = frame.Simulation(
+        s, ff, frame.VelocityVerlet(dt=0.002), backend=frame.make_backend("lammps", **be), checkpoint=ck
+    )
     b.run(70)
     b.save_checkpoint(ck)
-    c = frame.Simulation(s, ff, frame.VelocityVerlet(dt=0.002), backend=frame.make_backend("lammps", **be),
-                         checkpoint=ck, restart=True)
+    c = frame.Simulation(
+        s, ff, frame.VelocityVerlet(dt=0.002), backend=frame.make_backend("lammps", **be), checkpoint=ck, restart=True
+    )
     c.run(50)
     assert np.array_equal(a.to_system().positions, c.to_system().positions)
     assert np.array_equal(a.to_system().velocities, c.to_system().velocities)
@@ -249,6 +288,7 @@ TWO_RANK = textwrap.dedent("""
 
 def test_two_ranks_equal_one_rank_to_round_off(tmp_path):
     from frame.peers import lammps_env
+
     mpiexec = _mpiexec()
     script = tmp_path / "two.py"
     script.write_text(TWO_RANK)
@@ -256,8 +296,13 @@ def test_two_ranks_equal_one_rank_to_round_off(tmp_path):
     out = {}
     for n in (1, 2):
         path = str(tmp_path / f"r{n}.npz")
-        r = subprocess.run([mpiexec, "-n", str(n), sys.executable, str(script), path], env=env,
-                           capture_output=True, text=True, timeout=300)
+        r = subprocess.run(
+            [mpiexec, "-n", str(n), sys.executable, str(script), path],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert r.returncode == 0, r.stderr[-2000:]
         out[n] = np.load(path)
     assert int(out[2]["ranks"]) == 2 and int(out[1]["ranks"]) == 1
@@ -274,6 +319,7 @@ def test_mdpd_virial_split_conservative_dissipative_random():
     equals numba's on the same configuration; with k_BT -> 0 (no noise) the random
     part vanishes, which checks the dissipative part against what LAMMPS applied."""
     from frame_mdpd import DPDVelocityVerlet, mdpd_term
+
     rng = np.random.default_rng(8)
     L = np.array([5.0, 5.0, 5.0])
     n = int(6 * L.prod())
@@ -286,11 +332,13 @@ def test_mdpd_virial_split_conservative_dissipative_random():
     wb = b.evaluate(("virial",)).virial
     np.testing.assert_allclose(st.virial, wb, rtol=0, atol=1e-10 * np.abs(wb).max())
     wc = st.extra["per_particle_virial"].sum(0)
-    np.testing.assert_allclose(wc, [wb[0, 0], wb[0, 1], wb[0, 2], wb[1, 1], wb[1, 2], wb[2, 2]], atol=1e-9 * np.abs(wb).max())
+    np.testing.assert_allclose(
+        wc, [wb[0, 0], wb[0, 1], wb[0, 2], wb[1, 1], wb[1, 2], wb[2, 2]], atol=1e-9 * np.abs(wb).max()
+    )
     wd = st.extra["mdpd_dissipative_virial"]
     wr = st.extra["mdpd_random_virial"]
-    assert np.abs(wd).max() > 1.0                       # the thermostat acts
-    assert np.abs(wr).max() < 1e-8 * np.abs(wd).max()   # and no noise at k_BT -> 0
+    assert np.abs(wd).max() > 1.0  # the thermostat acts
+    assert np.abs(wr).max() < 1e-8 * np.abs(wd).max()  # and no noise at k_BT -> 0
 
 
 @pytest.mark.slow
@@ -299,8 +347,17 @@ def test_mdpd_slab_scene_on_lammps_agrees_with_numba(tmp_path):
     """mdpd.slab, unchanged, with kernel=lucy on both backends: σ and the liquid
     density within combined errors (the Irving–Kirkwood 'all' form is not available
     on LAMMPS: its noise cannot be recomputed)."""
-    kw = dict(kernel="lucy", force_weight="lammps", L_xy=5.0, L_z=16.0, width=6.0, n_equil=300, n_steps=1500,
-              bins=32, noise="gaussian")
+    kw = dict(
+        kernel="lucy",
+        force_weight="lammps",
+        L_xy=5.0,
+        L_z=16.0,
+        width=6.0,
+        n_equil=300,
+        n_steps=1500,
+        bins=32,
+        noise="gaussian",
+    )
     r_l = frame.scene("mdpd.slab", backend="lammps", **kw).run(out=str(tmp_path / "l"), progress=False)
     r_n = frame.scene("mdpd.slab", backend="numba", **kw).run(out=str(tmp_path / "n"), progress=False)
     for k in ("surface_tension", "liquid_density", "temperature"):
@@ -309,7 +366,7 @@ def test_mdpd_slab_scene_on_lammps_agrees_with_numba(tmp_path):
     assert np.isfinite(r_l["ik_surface_tension"].value)
 
 
-@pytest.mark.slow   # launched from a long pytest session it hung in 2 of 5 runs (see the issue note)
+@pytest.mark.slow  # launched from a long pytest session it hung in 2 of 5 runs (see the issue note)
 def test_scene_under_two_ranks_writes_once(tmp_path):
     """`mpiexec -n 2 frame run lj.fluid --backend lammps`: both ranks run the scene,
     rank 0 alone writes the folder (H5MD, summary, plot): one complete summary, a
@@ -319,17 +376,24 @@ def test_scene_under_two_ranks_writes_once(tmp_path):
     if not os.path.exists(frame_exe):
         pytest.skip("no frame executable in the environment")
     from frame.peers import lammps_env
+
     out = tmp_path / "two"
     args = ["--set", "n_cells=3", "--set", "n_equil=200", "--set", "n_steps=400"]
-    r = subprocess.run([mpiexec, "-n", "2", frame_exe, "run", "lj.fluid", "--backend", "lammps", "--out", str(out),
-                        "--quiet", *args], env=lammps_env(), capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [mpiexec, "-n", "2", frame_exe, "run", "lj.fluid", "--backend", "lammps", "--out", str(out), "--quiet", *args],
+        env=lammps_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-3000:])
     doc = json.loads((out / "summary.json").read_text())
     assert doc["status"] == "complete" and doc["backend"]["name"] == "lammps"
     assert (out / "trajectory.h5").exists() and (out / "lj_fluid.png").exists()
     assert not (out / "RUNNING").exists()
     import h5py
-    with h5py.File(out / "trajectory.h5", "r") as f:     # one writer: a valid file, frames in order
+
+    with h5py.File(out / "trajectory.h5", "r") as f:  # one writer: a valid file, frames in order
         steps = f["particles/all/position/step"][:]
         assert len(steps) >= 1 and np.all(np.diff(steps) > 0)
 
@@ -349,10 +413,12 @@ FAILING_RANK = textwrap.dedent("""
 def test_a_failing_rank_aborts_every_rank(tmp_path):
     """A Python error on one rank aborts the job (MPI_Abort), not a hung mpiexec."""
     from frame.peers import lammps_env
+
     mpiexec = _mpiexec()
     script = tmp_path / "fail.py"
     script.write_text(FAILING_RANK)
-    r = subprocess.run([mpiexec, "-n", "2", sys.executable, str(script)], env=lammps_env(), capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        [mpiexec, "-n", "2", sys.executable, str(script)], env=lammps_env(), capture_output=True, text=True, timeout=120
+    )
     assert r.returncode != 0
     assert "rank 0 fails on purpose" in r.stdout + r.stderr

@@ -1,5 +1,6 @@
 """DPD thermostat and integrator: momentum, thread-count independence,
 equations of state (pure DPD and MDPD), temperature control, extremes."""
+
 import numba
 import numpy as np
 import pytest
@@ -12,8 +13,12 @@ from frame_mdpd import DPDVelocityVerlet, mdpd_term, warren_eos
 def short_sim(threads=1, n=None, dt=0.01, noise="uniform", gamma=18.0, seed=3):
     s = random_fluid(6.0, 3.0, seed=seed)
     ff = frame.ForceField([mdpd_term()])
-    return frame.Simulation(s, ff, DPDVelocityVerlet(dt=dt, gamma=gamma, seed=seed, noise=noise),
-                            backend=frame.NumbaBackend(threads=threads))
+    return frame.Simulation(
+        s,
+        ff,
+        DPDVelocityVerlet(dt=dt, gamma=gamma, seed=seed, noise=noise),
+        backend=frame.NumbaBackend(threads=threads),
+    )
 
 
 @pytest.mark.parametrize("noise", ["uniform", "gaussian"])
@@ -34,11 +39,14 @@ def test_momentum_conserved_every_step(noise):
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 def test_thread_count_independent_trajectory():
-    a = short_sim(threads=1); a.run(60)
-    b = short_sim(threads=2); b.run(60)
+    a = short_sim(threads=1)
+    a.run(60)
+    b = short_sim(threads=2)
+    b.run(60)
     assert np.array_equal(a.engine.pos, b.engine.pos)
     assert np.array_equal(a.engine.vel, b.engine.vel)
-    c = short_sim(threads=2, seed=4); c.run(60)
+    c = short_sim(threads=2, seed=4)
+    c.run(60)
     assert not np.array_equal(a.engine.pos, c.engine.pos)
 
 
@@ -50,15 +58,16 @@ def test_pair_noise_symmetric_and_unit_variance():
     ff = frame.ForceField([mdpd_term(A=0.0, B=0.0)])
     sim = frame.Simulation(s, ff, DPDVelocityVerlet(dt=1e-8, gamma=2.0, seed=7), backend=frame.NumbaBackend(threads=1))
     from frame_mdpd import reference as R
+
     _, r = R.pair_geometry(np.array(sim.engine.pos), s.box.lengths, np.array([True] * 3))
     w2 = (np.clip(1 - r, 0, None) ** 2).sum(1)
-    expected = 2.0 * 2.0 * 1.0 / 1e-8 * w2.sum()   # Σ_i E|F_i|² = σ²/δt Σ_i Σ_j ω²
+    expected = 2.0 * 2.0 * 1.0 / 1e-8 * w2.sum()  # Σ_i E|F_i|² = σ²/δt Σ_i Σ_j ω²
     acc = []
     for _ in range(40):
         sim.run(1)
         F = sim.engine.force
         assert np.abs(F.sum(0)).max() < 1e-9 * np.abs(F).max()
-        acc.append((F ** 2).sum())
+        acc.append((F**2).sum())
     assert np.mean(acc) == pytest.approx(expected, rel=0.04)
 
 
@@ -75,7 +84,7 @@ def test_pure_dpd_equation_of_state():
     assert abs(alpha - 0.101) < 0.001 + 3 * err, (alpha, err)
     res, _ = bulk_run(3.0, 5.0, 25.0, 0.0, gamma=4.5, n_equil=1500, n_steps=2500)
     p = res["pressure"]
-    assert abs(p.value - 23.637) < 3 * p.error + 0.05, p   # +0.05: T = 1 + O(δt²) heating allowance
+    assert abs(p.value - 23.637) < 3 * p.error + 0.05, p  # +0.05: T = 1 + O(δt²) heating allowance
     alpha3 = (p.value - 3.0) / 225.0
     assert 0.088 < alpha3 < 0.096, alpha3
 
@@ -87,7 +96,9 @@ def test_mdpd_temperature_and_warren_eos():
     T, p = res["temperature"], res["pressure"]
     assert abs(T.value - 1.0) < 0.02 + 2 * T.error, T
     pw, _ = warren_eos(6.0)
-    print(f"MDPD rho=6: p = {p.value:.3f} ± {p.error:.3f}, Warren fit {float(pw):.3f}, T = {T.value:.4f} ± {T.error:.4f}")
+    print(
+        f"MDPD rho=6: p = {p.value:.3f} ± {p.error:.3f}, Warren fit {float(pw):.3f}, T = {T.value:.4f} ± {T.error:.4f}"
+    )
     assert abs(p.value - float(pw)) < 2.5 + 3 * p.error
 
 
@@ -151,5 +162,6 @@ def test_gaussian_noise_quantile_is_exact():
     from scipy.special import ndtri
 
     from frame_mdpd.kernels import normal_ppf_array
+
     p = np.concatenate([np.logspace(-15, -1, 300), np.linspace(0.01, 0.99, 2001), 1 - np.logspace(-15, -1, 300)])
     assert np.allclose(normal_ppf_array(p), ndtri(p), rtol=2e-9, atol=1e-12)

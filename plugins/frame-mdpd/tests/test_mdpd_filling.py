@@ -3,6 +3,7 @@ walls' push-back against hand-computed forces, and a small filling run — the
 liquid enters, every particle is accounted for, the reservoir feeds the slit,
 and the inertial model with the measured reservoir momentum follows the rise
 more closely than Lucas–Washburn at early times."""
+
 import numpy as np
 import pytest
 
@@ -25,17 +26,29 @@ CASES = {
 def test_slit_confinement_pushes_out_through_the_nearest_face(backend, case):
     x, axis, f = CASES[case]
     s = frame.System(np.array([x]), frame.Box([10.0, 4.0, 8.0]), units="dpd", groups={"liquid": [0]})
-    st = frame.Simulation(s, frame.ForceField([slit_confinement_term(2.0, 8.0, 3.0, 5.0)]),
-                          frame.VelocityVerlet(dt=0.01), backend=backend).engine.evaluate()
+    st = frame.Simulation(
+        s, frame.ForceField([slit_confinement_term(2.0, 8.0, 3.0, 5.0)]), frame.VelocityVerlet(dt=0.01), backend=backend
+    ).engine.evaluate()
     expect = np.zeros(3)
     expect[axis] = f
     np.testing.assert_allclose(st.forces[0], expect, atol=1e-12)
     assert st.potential_energy == pytest.approx(0.5 * f * f / 25.0, abs=1e-12)
-    assert st.virial[axis, axis] == pytest.approx(-f * f / 25.0, abs=1e-12)       # (x − x_t) F, (4.16)
+    assert st.virial[axis, axis] == pytest.approx(-f * f / 25.0, abs=1e-12)  # (x − x_t) F, (4.16)
 
 
-FILL_KW = dict(b=6.0, L_y=4.0, reservoir=10.0, slit=8.0, buffer=3.0, n_warm=50, n_equil=200, n_relax=200,
-               n_steps=1500, block=10, frame_every=500)
+FILL_KW = dict(
+    b=6.0,
+    L_y=4.0,
+    reservoir=10.0,
+    slit=8.0,
+    buffer=3.0,
+    n_warm=50,
+    n_equil=200,
+    n_relax=200,
+    n_steps=1500,
+    block=10,
+    frame_every=500,
+)
 
 
 def test_small_filling_run(tmp_path):
@@ -46,7 +59,7 @@ def test_small_filling_run(tmp_path):
     good = np.isfinite(xs)
     assert xs[good][-1] > xs[good][0] + 1.0 and res["liquid_in_slit"].value > 100
     pr = res["reservoir_momentum_series"].value
-    assert np.mean(pr[len(pr) // 2:]) > 0                         # the reservoir flows towards the slit
+    assert np.mean(pr[len(pr) // 2 :]) > 0  # the reservoir flows towards the slit
     assert res["rms_inertial_early"].value < res["rms_lucas_washburn_early"].value
     assert res["ohnesorge"].value == pytest.approx(7.63 / np.sqrt(6.0 * 6.0 * 7.56))
 

@@ -1,5 +1,6 @@
 """Conservative MDPD forces: −∇U by finite differences, virial = −dU/dε by
 finite box strains, numba vs the NumPy reference, both kernels."""
+
 import numpy as np
 import pytest
 
@@ -21,8 +22,9 @@ def config(n=80, L=3.3, seed=0, types=1):
 
 def engine(system, term, threads=None):
     ff = frame.ForceField([term])
-    return frame.Simulation(system, ff, frame.VelocityVerlet(dt=0.01),
-                            backend=frame.NumbaBackend(skin=0.3, threads=threads)).engine
+    return frame.Simulation(
+        system, ff, frame.VelocityVerlet(dt=0.01), backend=frame.NumbaBackend(skin=0.3, threads=threads)
+    ).engine
 
 
 def A_table(system, A, pairs):
@@ -53,8 +55,10 @@ def test_force_is_minus_gradient_of_energy(kernel):
     worst = 0.0
     for i in rng.choice(len(pos), 8, replace=False):
         for a in range(3):
-            p1 = pos.copy(); p1[i, a] += h
-            p2 = pos.copy(); p2[i, a] -= h
+            p1 = pos.copy()
+            p1[i, a] += h
+            p2 = pos.copy()
+            p2[i, a] -= h
             fd = -(U(p1) - U(p2)) / (2 * h)
             worst = max(worst, abs(fd - st.forces[i, a]) / (np.abs(st.forces).max()))
     assert worst < 1e-7, worst
@@ -89,7 +93,8 @@ def test_virial_is_volume_derivative(kernel):
     L = s.box.lengths.copy()
     h = 1e-6
     for a in range(3):
-        S = np.ones(3); S[a] += h
+        S = np.ones(3)
+        S[a] += h
         up = R.energy(pos * S, L * S, PER, -40.0, 25.0, 1.0, 0.75, kernel)
         S[a] -= 2 * h
         dn = R.energy(pos * S, L * S, PER, -40.0, 25.0, 1.0, 0.75, kernel)
@@ -98,11 +103,13 @@ def test_virial_is_volume_derivative(kernel):
     d, r = R.pair_geometry(pos, L, PER)
 
     def U_sheared(g):
-        dd = d.copy(); dd[..., 0] += g * dd[..., 1]
-        rr = np.sqrt((dd ** 2).sum(-1)); np.fill_diagonal(rr, 1e30)
+        dd = d.copy()
+        dd[..., 0] += g * dd[..., 1]
+        rr = np.sqrt((dd**2).sum(-1))
+        np.fill_diagonal(rr, 1e30)
         rho = R.kernel_w(rr, 0.75, kernel).sum(1)
         wc = np.clip(1 - rr, 0, None)
-        return np.pi * 0.75 ** 4 * 25.0 / 30 * (rho ** 2).sum() + 0.25 * (-40.0 * wc ** 2).sum()
+        return np.pi * 0.75**4 * 25.0 / 30 * (rho**2).sum() + 0.25 * (-40.0 * wc**2).sum()
 
     shear = -(U_sheared(h) - U_sheared(-h)) / (2 * h)
     assert shear == pytest.approx(st.virial[0, 1], rel=1e-5, abs=1e-6 * abs(st.virial).max())
@@ -112,7 +119,7 @@ def test_energy_force_pure_dpd_pairwise():
     """B = 0: U = Σ A r_c ω²/2 and F = A ω e (Groot–Warren soft repulsion), checked on two particles."""
     s = frame.System(np.array([[1.0, 1.0, 1.0], [1.6, 1.0, 1.0]]), frame.Box([4.0, 4.0, 4.0]), units="dpd")
     st = engine(s, mdpd_term(A=25.0, B=0.0)).evaluate()
-    assert st.potential_energy == pytest.approx(25.0 * 0.4 ** 2 / 2)
+    assert st.potential_energy == pytest.approx(25.0 * 0.4**2 / 2)
     assert st.forces[0, 0] == pytest.approx(-25.0 * 0.4)
     assert st.forces[1, 0] == pytest.approx(25.0 * 0.4)
 

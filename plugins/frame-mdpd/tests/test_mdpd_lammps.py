@@ -1,8 +1,8 @@
 """frame vs LAMMPS (DPD-MESO) on the Lucy-kernel model: forces on one
 configuration, bulk pressure and slab surface tension within error bars."""
+
 import numpy as np
 import pytest
-from mdpd_helpers import random_fluid
 
 import frame
 from frame_mdpd import DPDVelocityVerlet, lammps_peer, mdpd_term
@@ -37,8 +37,12 @@ def equilibrated(rho, L, n_equil, seed=2, lo=None, hi=None):
     rng = np.random.default_rng(seed)
     lo = np.zeros(3) if lo is None else np.asarray(lo, float)
     hi = L if hi is None else np.asarray(hi, float)
-    s = frame.System(lo + rng.random((n, 3)) * (hi - lo), frame.Box(L),
-                     velocities=frame.maxwell_boltzmann(np.ones(n), 1.0, seed), units="dpd")
+    s = frame.System(
+        lo + rng.random((n, 3)) * (hi - lo),
+        frame.Box(L),
+        velocities=frame.maxwell_boltzmann(np.ones(n), 1.0, seed),
+        units="dpd",
+    )
     ff = frame.ForceField([mdpd_term(**LUCY)])
     be = frame.NumbaBackend(threads=1)
     sim = frame.Simulation(s, ff, DPDVelocityVerlet(dt=0.0025, gamma=18.0, seed=seed), backend=be)
@@ -50,20 +54,30 @@ def equilibrated(rho, L, n_equil, seed=2, lo=None, hi=None):
 
 def frame_series(system, ff, n_steps, every=10, seed=9):
     from frame_mdpd.observables import PressureTensor
+
     obs = PressureTensor(every=every, normal="z")
-    sim = frame.Simulation(system, ff, DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=seed, noise="gaussian"),
-                           backend=frame.NumbaBackend(threads=1), observables=[obs, frame.Thermo(every=every)])
+    sim = frame.Simulation(
+        system,
+        ff,
+        DPDVelocityVerlet(dt=0.01, gamma=18.0, seed=seed, noise="gaussian"),
+        backend=frame.NumbaBackend(threads=1),
+        observables=[obs, frame.Thermo(every=every)],
+    )
     sim.run(n_steps)
     return sim.results()
 
 
 def lammps_results(system, n_steps, every=10):
-    ser = lammps_peer.pressure_series(system.positions, system.box.lengths, system.velocities, n_steps=n_steps,
-                                      sample_every=every, seed=12345)
+    ser = lammps_peer.pressure_series(
+        system.positions, system.box.lengths, system.velocities, n_steps=n_steps, sample_every=every, seed=12345
+    )
     pxx, pyy, pzz, T = ser[:, 1], ser[:, 2], ser[:, 3], ser[:, 7]
     Lz = system.box.lengths[2]
-    return {"pressure": frame.block_average((pxx + pyy + pzz) / 3), "temperature": frame.block_average(T),
-            "surface_tension": tuple(0.5 * Lz * np.asarray(frame.block_average(pzz - 0.5 * (pxx + pyy))))}
+    return {
+        "pressure": frame.block_average((pxx + pyy + pzz) / 3),
+        "temperature": frame.block_average(T),
+        "surface_tension": tuple(0.5 * Lz * np.asarray(frame.block_average(pzz - 0.5 * (pxx + pyy)))),
+    }
 
 
 def agree(a, b, k=3.0):
@@ -75,8 +89,10 @@ def test_bulk_pressure_matches_lammps():
     fr = frame_series(system, ff, 3000)
     lm = lammps_results(system, 3000)
     f = (fr["pressure"].value, fr["pressure"].error)
-    print(f"bulk rho=6 N={system.n}: frame p = {f[0]:.3f} ± {f[1]:.3f}, LAMMPS p = {lm['pressure'][0]:.3f} ± "
-          f"{lm['pressure'][1]:.3f}; T {fr['temperature'].value:.4f} vs {lm['temperature'][0]:.4f}")
+    print(
+        f"bulk rho=6 N={system.n}: frame p = {f[0]:.3f} ± {f[1]:.3f}, LAMMPS p = {lm['pressure'][0]:.3f} ± "
+        f"{lm['pressure'][1]:.3f}; T {fr['temperature'].value:.4f} vs {lm['temperature'][0]:.4f}"
+    )
     assert agree(f, lm["pressure"])
     assert agree((fr["temperature"].value, fr["temperature"].error), lm["temperature"])
 
@@ -88,6 +104,8 @@ def test_slab_surface_tension_matches_lammps():
     fr = frame_series(system, ff, 10000)
     lm = lammps_results(system, 10000)
     f = (fr["surface_tension"].value, fr["surface_tension"].error)
-    print(f"slab N={system.n}: frame sigma = {f[0]:.3f} ± {f[1]:.3f}, LAMMPS sigma = {lm['surface_tension'][0]:.3f} ± "
-          f"{lm['surface_tension'][1]:.3f}")
+    print(
+        f"slab N={system.n}: frame sigma = {f[0]:.3f} ± {f[1]:.3f}, LAMMPS sigma = {lm['surface_tension'][0]:.3f} ± "
+        f"{lm['surface_tension'][1]:.3f}"
+    )
     assert agree(f, lm["surface_tension"])

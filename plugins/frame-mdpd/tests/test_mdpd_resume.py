@@ -1,5 +1,6 @@
 """mdpd.slab interrupted in equilibration and in production, then resumed:
 the same results and trajectory as an uninterrupted run, bit for bit."""
+
 import pytest
 
 import frame

@@ -1,4 +1,5 @@
 """Scenes, observables and the trade-off report on tiny systems (smoke + sanity)."""
+
 import json
 import os
 
@@ -20,11 +21,12 @@ def test_registered():
 
 
 def test_bulk_scene_scan(tmp_path):
-    r = frame.scene("mdpd.bulk", L=4.0, scan="5.8,6.2", n_equil=150, n_steps=300, **FAST).run(out=str(tmp_path),
-                                                                                                 progress=False)
+    r = frame.scene("mdpd.bulk", L=4.0, scan="5.8,6.2", n_equil=150, n_steps=300, **FAST).run(
+        out=str(tmp_path), progress=False
+    )
     for k in ("pressure", "dp_drho", "temperature", "rdf", "warren_eos_pressure"):
         assert k in r
-    assert 10 < r["dp_drho"].value < 120          # Warren's fit: 45.3
+    assert 10 < r["dp_drho"].value < 120  # Warren's fit: 45.3
     g = r["rdf"].value
     assert np.isfinite(g).all() and g.max() > 1.2  # short-range order of the MDPD liquid
     doc = json.load(open(tmp_path / "summary.json"))
@@ -33,8 +35,9 @@ def test_bulk_scene_scan(tmp_path):
 
 
 def test_slab_scene(tmp_path):
-    r = frame.scene("mdpd.slab", L_xy=5.0, L_z=16.0, width=6.0, n_equil=150, n_steps=300, bins=32,
-                    **FAST).run(out=str(tmp_path), progress=False)
+    r = frame.scene("mdpd.slab", L_xy=5.0, L_z=16.0, width=6.0, n_equil=150, n_steps=300, bins=32, **FAST).run(
+        out=str(tmp_path), progress=False
+    )
     assert 4.5 < r["liquid_density"].value < 7.0
     assert r["vapour_density"].value < 0.5
     assert r["surface_tension"].value > 0
@@ -43,11 +46,12 @@ def test_slab_scene(tmp_path):
 
 
 def test_poiseuille_scene(tmp_path):
-    r = frame.scene("mdpd.poiseuille", L_xy=4.0, L_z=10.0, g=0.2, n_equil=300, n_steps=300, bins=20,
-                    **FAST).run(out=str(tmp_path), progress=False)
+    r = frame.scene("mdpd.poiseuille", L_xy=4.0, L_z=10.0, g=0.2, n_equil=300, n_steps=300, bins=20, **FAST).run(
+        out=str(tmp_path), progress=False
+    )
     assert np.isfinite(r["viscosity"].value) and r["viscosity"].value > 0
     v = r["profile_velocity"].value
-    assert v[:10].mean() > 0 > v[10:].mean()        # +g lower half, -g upper half
+    assert v[:10].mean() > 0 > v[10:].mean()  # +g lower half, -g upper half
     assert os.path.exists(tmp_path / "mdpd_poiseuille.png")
 
 
@@ -58,17 +62,19 @@ def test_viscosity_fit_exact_parabolas():
     v = np.where(z < h, rho * g / (2 * eta) * z * (h - z), -rho * g / (2 * eta) * (z - h) * (L - z))
     lo, hi, c_lo, _ = viscosity_from_profile(z, v, L, rho, g)
     assert lo == pytest.approx(eta) and hi == pytest.approx(eta)
-    c, cov = fit_parabola(z, 1 + 2 * z + 3 * z ** 2)
+    c, cov = fit_parabola(z, 1 + 2 * z + 3 * z**2)
     assert np.allclose(c, [1, 2, 3])
 
 
 def test_profile_and_pressure_tensor_on_known_state():
     """Uniform lattice at rest, no forces: density profile = N/V, pressure = kinetic only."""
     from frame_mdpd.observables import PressureTensor, Profile
+
     pos, L = frame.fcc_lattice(3, 4.0)
     n = len(pos)
     rng = np.random.default_rng(0)
-    v = rng.normal(size=(n, 3)); v -= v.mean(0)
+    v = rng.normal(size=(n, 3))
+    v -= v.mean(0)
     s = frame.System(pos, frame.Box(L), velocities=v, units="dpd")
     ff = frame.ForceField([frame.Term("mdpd", params={"B": 0.0}, pairs={("A", "A"): {"A": 0.0}})])
     prof = Profile(every=1, bins=3, pressure=True)
@@ -77,17 +83,22 @@ def test_profile_and_pressure_tensor_on_known_state():
     sim.run(2)
     res = sim.results()
     assert np.allclose(res["profile_density"].value, 4.0)
-    kin = (v ** 2).sum() / (3 * s.box.volume)
+    kin = (v**2).sum() / (3 * s.box.volume)
     assert res["pressure"].value == pytest.approx(kin, rel=1e-4)
 
 
 def test_tradeoff_dt(tmp_path):
     from frame.tradeoff import run_tradeoff
-    doc = run_tradeoff("mdpd.slab", "dt", ["0.01", "0.02", "0.2"], overrides=dict(L_xy=5.0, L_z=16.0, width=6.0,
-                                                                          n_equil=60, n_steps=100, bins=16, **FAST),
-                       out=str(tmp_path))
+
+    doc = run_tradeoff(
+        "mdpd.slab",
+        "dt",
+        ["0.01", "0.02", "0.2"],
+        overrides=dict(L_xy=5.0, L_z=16.0, width=6.0, n_equil=60, n_steps=100, bins=16, **FAST),
+        out=str(tmp_path),
+    )
     assert len(doc["rows"]) == 3 and "deviation_temperature" in doc["rows"][1]
-    assert "blew up" in doc["rows"][2]["failed"] and doc["rows"][2]["failed_step"] > 0   # dt = 0.2: loud, not NaN
+    assert "blew up" in doc["rows"][2]["failed"] and doc["rows"][2]["failed_step"] > 0  # dt = 0.2: loud, not NaN
     assert os.path.exists(tmp_path / "tradeoff.png")
 
 
@@ -103,6 +114,7 @@ def test_irving_kirkwood_profile_sum_rule():
     tensor exactly: Σ_bins p_N V_bin = V P_zz, and σ_IK = σ_virial."""
     from frame_mdpd import mdpd_term
     from frame_mdpd.observables import IKProfile, PressureTensor
+
     rng = np.random.default_rng(4)
     L = np.array([5.0, 5.0, 14.0])
     n = int(6 * 25 * 6)
@@ -111,7 +123,8 @@ def test_irving_kirkwood_profile_sum_rule():
     ik, pt = IKProfile(every=1, bins=28), PressureTensor(every=1, normal="z")
     sim = frame.Simulation(s, frame.ForceField([mdpd_term()]), frame.VelocityVerlet(dt=0.001), observables=[ik, pt])
     sim.run(3)
-    pn = np.array(ik.series["p_normal"]); pzz = np.array(pt.series["p"])[:, 5]
+    pn = np.array(ik.series["p_normal"])
+    pzz = np.array(pt.series["p"])[:, 5]
     assert np.allclose(pn.sum(1) / 28, pzz, rtol=1e-10)
     r = sim.results()
     assert r["ik_surface_tension"].value == pytest.approx(r["surface_tension"].value, rel=1e-9)

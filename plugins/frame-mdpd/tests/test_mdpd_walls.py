@@ -2,6 +2,7 @@
 confinement against hand-computed forces, the wall cut, and a short channel
 between tethered walls: the liquid stays in, and the walls neither heat nor cool
 it (temperature of the liquid and of the wall within their errors of k_BT)."""
+
 import numpy as np
 import pytest
 
@@ -11,9 +12,13 @@ from frame_mdpd.walls import confinement_term, cut_walls, tether_term
 
 
 def one_particle(x, tp, tv=(0, 0, 0), t=0.0, periodic=(True, True, True)):
-    s = frame.System(np.array([x], float), frame.Box([4.0, 4.0, 4.0], periodic), units="dpd",
-                     groups={"wall": [0], "liquid": [0]},
-                     arrays={"tether_point": np.array([tp], float), "tether_velocity": np.array([tv], float)})
+    s = frame.System(
+        np.array([x], float),
+        frame.Box([4.0, 4.0, 4.0], periodic),
+        units="dpd",
+        groups={"wall": [0], "liquid": [0]},
+        arrays={"tether_point": np.array([tp], float), "tether_velocity": np.array([tv], float)},
+    )
     s.time = t
     return s
 
@@ -21,25 +26,29 @@ def one_particle(x, tp, tv=(0, 0, 0), t=0.0, periodic=(True, True, True)):
 @pytest.mark.parametrize("backend", ["numba", "reference"])
 def test_tether_force_follows_the_moving_point(backend):
     s = one_particle([1.0, 2.0, 3.9], [1.2, 1.9, 0.1], tv=[0.5, 0.0, -0.1], t=2.0)
-    st = frame.Simulation(s, frame.ForceField([tether_term(k_s=3.0)]), frame.VelocityVerlet(dt=0.01),
-                          backend=backend).engine.evaluate()
+    st = frame.Simulation(
+        s, frame.ForceField([tether_term(k_s=3.0)]), frame.VelocityVerlet(dt=0.01), backend=backend
+    ).engine.evaluate()
     r0 = np.array([1.2 + 1.0, 1.9, 0.1 - 0.2])
     d = np.array([1.0, 2.0, 3.9]) - r0
-    d -= 4.0 * np.rint(d / 4.0)                       # minimum image across z
+    d -= 4.0 * np.rint(d / 4.0)  # minimum image across z
     np.testing.assert_allclose(st.forces[0], -3.0 * d, rtol=1e-12, atol=1e-14)
-    assert st.potential_energy == pytest.approx(1.5 * (d ** 2).sum(), rel=1e-12)
+    assert st.potential_energy == pytest.approx(1.5 * (d**2).sum(), rel=1e-12)
 
 
 @pytest.mark.parametrize("backend", ["numba", "reference"])
-@pytest.mark.parametrize("z,expect", [(3.4, -25.0 * (3.4 - 3.25)), (0.6, -25.0 * (0.6 - 0.75)), (2.0, 0.0),
-                                      (3.2, 0.0)])
+@pytest.mark.parametrize("z,expect", [(3.4, -25.0 * (3.4 - 3.25)), (0.6, -25.0 * (0.6 - 0.75)), (2.0, 0.0), (3.2, 0.0)])
 def test_confinement_pushes_back_beyond_the_planes(backend, z, expect):
     s = one_particle([1.0, 1.0, z], [0, 0, 0], periodic=(True, True, False))
-    st = frame.Simulation(s, frame.ForceField([confinement_term(1.0, 3.0, d=0.25, k=25.0)]),
-                          frame.VelocityVerlet(dt=0.01), backend=backend).engine.evaluate()
+    st = frame.Simulation(
+        s,
+        frame.ForceField([confinement_term(1.0, 3.0, d=0.25, k=25.0)]),
+        frame.VelocityVerlet(dt=0.01),
+        backend=backend,
+    ).engine.evaluate()
     assert st.forces[0, 2] == pytest.approx(expect, abs=1e-12)
     assert st.forces[0, 0] == 0.0 and st.forces[0, 1] == 0.0
-    assert st.virial[2, 2] == pytest.approx(expect * (expect / -25.0), abs=1e-12)    # (z - z_t) F_z (4.16)
+    assert st.virial[2, 2] == pytest.approx(expect * (expect / -25.0), abs=1e-12)  # (z - z_t) F_z (4.16)
 
 
 def test_cut_walls_and_bad_input():
@@ -63,10 +72,10 @@ def test_cut_walls_and_bad_input():
 
 def test_channel_between_tethered_walls_keeps_liquid_in_and_temperature():
     """6 × 6 × 10 box, ρ = 6 liquid equilibrated periodic, walls cut at z < 2 and
-    z > 8 (k_s = 3, A_sl = −35, confinement d = 0.25, k = B), 1000 relaxation steps
-    then 1500 sampled: no liquid particle deeper than 1 r_c into a wall (the push-back
-starts at 0.25 r_c; thermal excursions beyond it reach ~0.6 r_c), ⟨T⟩ of
-    liquid and wall within 3 standard errors of k_BT = 1."""
+        z > 8 (k_s = 3, A_sl = −35, confinement d = 0.25, k = B), 1000 relaxation steps
+        then 1500 sampled: no liquid particle deeper than 1 r_c into a wall (the push-back
+    starts at 0.25 r_c; thermal excursions beyond it reach ~0.6 r_c), ⟨T⟩ of
+        liquid and wall within 3 standard errors of k_BT = 1."""
     rng = np.random.default_rng(4)
     L = np.array([6.0, 6.0, 10.0])
     n = int(6 * L.prod())
@@ -77,8 +86,13 @@ starts at 0.25 r_c; thermal excursions beyond it reach ~0.6 r_c), ⟨T⟩ of
         sim.run(k)
         s = sim.to_system()
     w = cut_walls(s, 2.0, 8.0)
-    ff = frame.ForceField([frame_mdpd.mdpd_term(types=("A", "S"), pairs={("A", "S"): -35.0}),
-                           tether_term(k_s=3.0), confinement_term(2.0, 8.0, d=0.25, k=25.0)])
+    ff = frame.ForceField(
+        [
+            frame_mdpd.mdpd_term(types=("A", "S"), pairs={("A", "S"): -35.0}),
+            tether_term(k_s=3.0),
+            confinement_term(2.0, 8.0, d=0.25, k=25.0),
+        ]
+    )
     sim = frame.Simulation(w, ff, frame_mdpd.DPDVelocityVerlet(dt=0.01, kT=1.0, gamma=18.0, seed=9))
     sim.run(1000)
     liq, wall = w.group("liquid"), w.group("wall")
@@ -91,14 +105,24 @@ starts at 0.25 r_c; thermal excursions beyond it reach ~0.6 r_c), ⟨T⟩ of
         tw.append((v[wall] ** 2).sum() / (3 * len(wall)))
         zmin.append(st.positions[liq, 2].min())
         zmax.append(st.positions[liq, 2].max())
-    assert min(zmin) > 2.0 - 1.0 and max(zmax) < 8.0 + 1.0     # none through half the 2 r_c wall
+    assert min(zmin) > 2.0 - 1.0 and max(zmax) < 8.0 + 1.0  # none through half the 2 r_c wall
     for t in (np.array(tl), np.array(tw)):
         m, e = frame.block_average(t)
         assert abs(m - 1.0) < max(3 * e, 0.01), (m, e)
 
 
-WALL_KW = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=300, n_steps=800, kinds="rough,fcc",
-               bins=50, frame_every=200)
+WALL_KW = dict(
+    L_x=5.0,
+    L_y=5.0,
+    L_z=10.0,
+    n_warm=50,
+    n_equil=300,
+    n_relax=300,
+    n_steps=800,
+    kinds="rough,fcc",
+    bins=50,
+    frame_every=200,
+)
 
 
 @pytest.fixture(scope="module")
@@ -123,6 +147,7 @@ def test_wall_kinds_layer_the_liquid_as_the_thesis_says(wall_run):
 
 def test_wall_scene_resumes_exactly(wall_run, tmp_path):
     from frame.testing import assert_resumes_exactly
+
     assert_resumes_exactly("mdpd.wall", WALL_KW, "mdpd.wall fcc", 500, tmp_path, reference=wall_run)
 
 
@@ -138,11 +163,21 @@ def test_couette_between_moving_rough_walls(tmp_path):
     at the channel centre, the liquid at k_BT under shear, and Navier slip lengths
     (4.18) of a fraction of r_c, positive for partial wetting (A_sl = −35) as the
     thesis reports (negative only for complete wetting)."""
-    kw = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=400, n_steps=1500, kinds="rough",
-              shear_velocity=1.0, bins=50)
+    kw = dict(
+        L_x=5.0,
+        L_y=5.0,
+        L_z=10.0,
+        n_warm=50,
+        n_equil=300,
+        n_relax=400,
+        n_steps=1500,
+        kinds="rough",
+        shear_velocity=1.0,
+        bins=50,
+    )
     res = frame.scene("mdpd.wall", **kw).run(out=str(tmp_path / "c"), progress=False)
     b = res["rough_shear_rate"]
-    assert b.value == pytest.approx(2.0 / 6.0, rel=0.5) and b.error < 0.1 * b.value   # walls 6 r_c apart, with slip
+    assert b.value == pytest.approx(2.0 / 6.0, rel=0.5) and b.error < 0.1 * b.value  # walls 6 r_c apart, with slip
     for side in ("lower", "upper"):
         ls = res[f"rough_slip_length_{side}"]
         assert 0 < ls.value < 1.0 and ls.error < 0.5, (side, ls)

@@ -2,13 +2,21 @@
 synthetic data with known answers, the wall builders, the momentum balance of
 the wall model, and the two scenes — Young's angle from pressure-tensor
 tensions against the meniscus' circle fit on the same model."""
+
 import numpy as np
 import pytest
 
 import frame
 import frame_mdpd
-from frame_mdpd.walls import (confinement_term, cut_walls, restart_clock, select, tether_extension,
-                              tether_particles, tether_term)
+from frame_mdpd.walls import (
+    confinement_term,
+    cut_walls,
+    restart_clock,
+    select,
+    tether_extension,
+    tether_particles,
+    tether_term,
+)
 from frame_mdpd.wetting import circle_contact_angle, fit_circle, interface_positions, young_angle
 
 
@@ -42,7 +50,7 @@ def test_circle_fit_gives_the_angle_where_the_circle_meets_the_wall(theta):
 
 def test_circle_that_does_not_reach_the_wall_is_complete_wetting():
     t = np.linspace(-1.2, 1.2, 15)
-    x, z = 3.0 - 3.0 * np.cos(t), 3.0 * np.sin(t)          # R = 3 inside a gap of ±4
+    x, z = 3.0 - 3.0 * np.cos(t), 3.0 * np.sin(t)  # R = 3 inside a gap of ±4
     xc, zc, R = fit_circle(x, z)
     assert circle_contact_angle(xc, zc, R, 4.0, x) == 0.0
     with pytest.raises(frame.ValidationError, match="3 interface points"):
@@ -55,20 +63,25 @@ def test_interface_positions_of_tanh_profiles():
     rho = 3.0 * (1 - np.tanh((xc[None, :] - np.nan_to_num(x0, nan=-5.0)[:, None]) / 0.7))
     got = interface_positions(rho, xc, 3.0, x_start=3.0)
     np.testing.assert_allclose(got[:3], x0[:3], atol=0.01)
-    assert np.isnan(got[3])                                  # no liquid at x_start: no interface
+    assert np.isnan(got[3])  # no liquid at x_start: no interface
 
 
 def test_young_angle_and_its_error():
     th, e, c, ce = young_angle(12.0, 8.0, 7.5, (0.1, 0.2, 0.15))
     assert c == pytest.approx(4.0 / 7.5) and th == pytest.approx(np.degrees(np.arccos(4.0 / 7.5)))
+
     # error against finite differences of θ(γ_sv, γ_sl, γ_lv)
     def f(a, b, g):
         return np.degrees(np.arccos((a - b) / g))
+
     h = 1e-6
-    grads = [(f(12 + h, 8, 7.5) - f(12 - h, 8, 7.5)) / (2 * h), (f(12, 8 + h, 7.5) - f(12, 8 - h, 7.5)) / (2 * h),
-             (f(12, 8, 7.5 + h) - f(12, 8, 7.5 - h)) / (2 * h)]
+    grads = [
+        (f(12 + h, 8, 7.5) - f(12 - h, 8, 7.5)) / (2 * h),
+        (f(12, 8 + h, 7.5) - f(12, 8 - h, 7.5)) / (2 * h),
+        (f(12, 8, 7.5 + h) - f(12, 8, 7.5 - h)) / (2 * h),
+    ]
     assert e == pytest.approx(np.sqrt(sum((gi * ei) ** 2 for gi, ei in zip(grads, (0.1, 0.2, 0.15)))), rel=1e-5)
-    assert young_angle(20.0, 8.0, 7.5)[0] == 0.0             # S = γ_sv − γ_sl − γ_lv > 0: complete wetting
+    assert young_angle(20.0, 8.0, 7.5)[0] == 0.0  # S = γ_sv − γ_sl − γ_lv > 0: complete wetting
     with pytest.raises(frame.ValidationError, match="gamma_lv"):
         young_angle(1.0, 0.0, 0.0)
 
@@ -95,14 +108,16 @@ def test_select_tether_particles_and_restart_clock():
     piston &= w.positions[:, 0] < 1.0
     w2 = tether_particles(w, piston)
     assert set(w2.group("wall")) == set(w.group("wall")) | set(np.flatnonzero(piston))
-    assert np.all(w2.arrays["tether_velocity"][piston] == 0)                       # a fixed piston
-    np.testing.assert_array_equal(w2.arrays["tether_velocity"][w.group("wall")],
-                                  w.arrays["tether_velocity"][w.group("wall")])
+    assert np.all(w2.arrays["tether_velocity"][piston] == 0)  # a fixed piston
+    np.testing.assert_array_equal(
+        w2.arrays["tether_velocity"][w.group("wall")], w.arrays["tether_velocity"][w.group("wall")]
+    )
     keep = w2.positions[:, 0] < 3.0
     w3 = select(w2, keep)
     assert w3.n == keep.sum()
-    np.testing.assert_array_equal(w3.positions[w3.group("wall")],
-                                  w2.positions[np.intersect1d(w2.group("wall"), np.flatnonzero(keep))])
+    np.testing.assert_array_equal(
+        w3.positions[w3.group("wall")], w2.positions[np.intersect1d(w2.group("wall"), np.flatnonzero(keep))]
+    )
     np.testing.assert_array_equal(w3.arrays["tether_point"], w2.arrays["tether_point"][keep])
     # restart_clock: the same forces at time t and after folding u t into the tether points
     w3.time = 3.7
@@ -132,13 +147,14 @@ def test_momentum_balance_of_the_wall_model():
         s2 = sim.to_system()
         f = frame.Simulation(s2, ext, frame.VelocityVerlet(dt=dt)).engine.evaluate().forces.sum(0)
         return (s2.masses[:, None] * s2.velocities).sum(0), f
+
     p0, f0 = state()
     worst = 0.0
     for _ in range(10):
         sim.run(1)
         p1, f1 = state()
         worst = max(worst, float(np.abs(p1 - p0 - 0.5 * dt * (f0 + f1)).max()))
-        assert np.abs(f0).max() > 1.0                       # the external forces are not negligible
+        assert np.abs(f0).max() > 1.0  # the external forces are not negligible
         p0, f0 = p1, f1
     assert worst < 1e-9, worst
 
@@ -152,10 +168,21 @@ def test_wetting_scenes_refuse_bad_input():
         frame.scene("mdpd.meniscus", n_steps=500, block=50)
 
 
-YOUNG_KW = dict(L_x=5.0, L_y=5.0, film=6.0, gap=6.0, n_warm=50, n_equil=300, n_relax=300, n_steps=2500, bins=128,
-                frame_every=500)
-MEN_KW = dict(L_y=3.0, gap=7.0, liquid=7.0, vacuum=6.0, n_warm=50, n_equil=300, n_relax=1000, n_steps=2500,
-              block=25, frame_every=500)
+YOUNG_KW = dict(
+    L_x=5.0, L_y=5.0, film=6.0, gap=6.0, n_warm=50, n_equil=300, n_relax=300, n_steps=2500, bins=128, frame_every=500
+)
+MEN_KW = dict(
+    L_y=3.0,
+    gap=7.0,
+    liquid=7.0,
+    vacuum=6.0,
+    n_warm=50,
+    n_equil=300,
+    n_relax=1000,
+    n_steps=2500,
+    block=25,
+    frame_every=500,
+)
 
 
 @pytest.fixture(scope="module")
@@ -188,6 +215,7 @@ def test_meniscus_resumes_exactly(meniscus_pair, tmp_path):
     """Interrupted in the sampling phase (the block density maps are checkpointed
     with the run) and resumed: every result and the trajectory equal to the bit."""
     from frame.testing import assert_resumes_exactly
+
     assert_resumes_exactly("mdpd.meniscus", MEN_KW, "mdpd.meniscus sample", 1030, tmp_path, reference=meniscus_pair)
 
 
@@ -205,9 +233,10 @@ def test_navier_slip_of_known_profiles():
     """(4.18) on exact profiles: a line v = a + b z between walls at ±U that meets
     each wall's speed L_s beyond the interface; a parabola with slip."""
     from frame_mdpd.flow_scenes import navier_slip
+
     lo, hi, U, Ls = 2.0, 8.0, 1.0, 0.4
     b = 2 * U / (hi - lo + 2 * Ls)
-    a = -U - b * (lo - Ls)                          # v(lo − L_s) = −U
+    a = -U - b * (lo - Ls)  # v(lo − L_s) = −U
     cov = np.diag([1e-6, 1e-8])
     assert navier_slip(np.array([a, b]), cov, lo, -U, 1.0)[0] == pytest.approx(Ls, rel=1e-12)
     assert navier_slip(np.array([a, b]), cov, hi, U, -1.0)[0] == pytest.approx(Ls, rel=1e-12)
@@ -224,8 +253,9 @@ def test_couette_slip_length_does_not_depend_on_U(tmp_path):
     """Rough walls (A_sl = −35, k_s = 3) sheared at U = 0.5 and 2 (twice the thermal
     velocity): each slip length a positive fraction of r_c, the set consistent with
     one L_s (χ²/dof small), the liquid at k_BT within 1.5 % under shear."""
-    kw = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=1500, n_steps=2000, bins=50,
-              velocities="0.5,2.0")
+    kw = dict(
+        L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=1500, n_steps=2000, bins=50, velocities="0.5,2.0"
+    )
     res = frame.scene("mdpd.couette", **kw).run(out=str(tmp_path / "c"), progress=False)
     for U in ("0.5", "2"):
         for side in ("lower", "upper"):
@@ -235,7 +265,7 @@ def test_couette_slip_length_does_not_depend_on_U(tmp_path):
         assert abs(t.value - 1.0) < 0.015 + 3 * t.error, (U, t)
     assert res["slip_length_chi2"].value < 4.0, res["slip_length_chi2"]
     sr = res["shear_rates"].value
-    assert sr[1] / sr[0] == pytest.approx(4.0, rel=0.1)               # linear response in U
+    assert sr[1] / sr[0] == pytest.approx(4.0, rel=0.1)  # linear response in U
 
 
 def test_wall_poiseuille_flux_viscosity_and_slip(tmp_path):
@@ -278,12 +308,14 @@ def test_driven_walls_raise_the_contact_angle(meniscus_run, tmp_path):
 
 def test_theta_ca_fits_recover_synthetic_laws():
     from frame_mdpd.dynamics import fit_theta_ca
+
     ca = np.array([0.05, 0.1, 0.2, 0.4])
     th = np.degrees(np.cbrt(np.radians(40.0) ** 3 + 9 * 1.2 * ca))
     f = fit_theta_ca(ca, th, np.full(4, 0.5), law="cox")
     assert f.derived["ln_r_over_s"][0] == pytest.approx(1.2, rel=1e-8)
     assert np.degrees(f.derived["theta0"][0]) == pytest.approx(40.0, rel=1e-8)
     from frame.continuum import eggers_theta
+
     the = np.degrees(eggers_theta(ca, 30.0))
     g = fit_theta_ca(ca, the, np.full(4, 0.5), law="eggers")
     assert g.derived["r_over_lambda"][0] == pytest.approx(30.0, rel=1e-8)
@@ -297,7 +329,9 @@ def test_theta_ca_sweep_reuses_finished_runs_and_combines_seeds(tmp_path, monkey
     larger of the seed scatter's and the block errors' standard error, and recovers a
     synthetic Cox law (θ₀ = 55°, ln(R/s) = 1.4) with θ₀ free and fixed."""
     import json
+
     import frame_mdpd.dynamics as dyn
+
     rng = np.random.default_rng(7)
     us = [0.025, 0.05, 0.1, 0.2]
     truth = {u: float(np.degrees(np.cbrt(np.radians(55.0) ** 3 + 9 * 1.4 * 7.63 * u / 7.56))) for u in us}
@@ -308,9 +342,12 @@ def test_theta_ca_sweep_reuses_finished_runs_and_combines_seeds(tmp_path, monkey
             seen.setdefault(u, []).append(th)
             d = tmp_path / "A_sl=-35" / f"U={u:g}" / f"seed={seed}"
             d.mkdir(parents=True)
-            res = {"contact_angle_dynamic": {"value": th, "error": 0.1}, "capillary_number": {"value": 7.63 * u / 7.56,
-                   "error": None}, "contact_angle_dynamic_drift": {"value": 0.0, "error": 0.2},
-                   "steady": {"value": 1, "error": None}}
+            res = {
+                "contact_angle_dynamic": {"value": th, "error": 0.1},
+                "capillary_number": {"value": 7.63 * u / 7.56, "error": None},
+                "contact_angle_dynamic_drift": {"value": 0.0, "error": 0.2},
+                "steady": {"value": 1, "error": None},
+            }
             (d / "summary.json").write_text(json.dumps({"status": "complete", "results": res}))
 
     real = frame.scene
@@ -319,6 +356,7 @@ def test_theta_ca_sweep_reuses_finished_runs_and_combines_seeds(tmp_path, monkey
         if k.get("U") is not None:
             raise AssertionError("a finished run was run again")
         return real(*a, **k)
+
     monkeypatch.setattr(frame, "scene", no_runs)
     doc = dyn.theta_ca_sweep(us, A_sl=(-35.0,), theta0={-35.0: 55.0}, seeds=(1, 2, 3), out=str(tmp_path))
     s = doc["series"][0]
@@ -368,8 +406,7 @@ def test_couette_far_beyond_the_thermal_velocity(tmp_path, capsys):
     follows the walls (shear rate far below 2U/gap — the scene says so on stderr
     and in ``wall_coupling``), and the DPD thermostat still holds its temperature
     within the 5 % tolerance; at ±1 the coupling is near 1."""
-    kw = dict(L_x=4.0, L_y=4.0, L_z=9.0, n_warm=50, n_equil=200, n_relax=300, n_steps=400, bins=36,
-              velocities="1,6")
+    kw = dict(L_x=4.0, L_y=4.0, L_z=9.0, n_warm=50, n_equil=200, n_relax=300, n_steps=400, bins=36, velocities="1,6")
     r = frame.scene("mdpd.couette", **kw).run(out=str(tmp_path / "c"), progress=False)
     assert r["U6_wall_coupling"].value < 0.3 and r["U1_wall_coupling"].value > 0.7
     assert "U = 6" in capsys.readouterr().err
@@ -397,7 +434,8 @@ def test_slip_length_orders_with_wetting(tmp_path):
 def static_35(tmp_path_factory):
     """mdpd.meniscus at A_sl = −35, k_s = 3, 12 000 sampled steps (U = 0 of the dynamic set-up)."""
     return frame.scene("mdpd.meniscus", A_sl=-35.0, k_s=3.0, n_steps=12000).run(
-        out=str(tmp_path_factory.mktemp("static35")), progress=False)
+        out=str(tmp_path_factory.mktemp("static35")), progress=False
+    )
 
 
 @pytest.mark.slow
@@ -409,7 +447,7 @@ def test_dynamic_angle_independent_of_piston_position(tmp_path):
     kw = dict(A_sl=-35.0, k_s=3.0, U=0.1, n_steps=8000)
     a = frame.scene("mdpd.dynamic_contact_angle", **kw).run(out=str(tmp_path / "l8"), progress=False)
     b = frame.scene("mdpd.dynamic_contact_angle", liquid=12.0, **kw).run(out=str(tmp_path / "l12"), progress=False)
-    assert b["meniscus_position"].value - a["meniscus_position"].value > 1.5       # the meniscus sits further out
+    assert b["meniscus_position"].value - a["meniscus_position"].value > 1.5  # the meniscus sits further out
     for r in (a, b):
         d = r["contact_angle_dynamic_drift"]
         assert r["steady"].value == 1 and abs(d.value) < 3 * d.error, d
@@ -425,12 +463,13 @@ def test_dynamic_angle_approaches_the_static_angle_as_ca_falls(static_35, tmp_pa
     above it (by more than 3 combined errors)."""
     t0 = static_35["contact_angle"]
     lo = frame.scene("mdpd.dynamic_contact_angle", A_sl=-35.0, k_s=3.0, U=0.0125, n_steps=12000).run(
-        out=str(tmp_path / "lo"), progress=False)
+        out=str(tmp_path / "lo"), progress=False
+    )
     hi = frame.scene("mdpd.dynamic_contact_angle", A_sl=-35.0, k_s=3.0, U=0.1, n_steps=12000).run(
-        out=str(tmp_path / "hi"), progress=False)
+        out=str(tmp_path / "hi"), progress=False
+    )
     ca = lo["capillary_number"].value
     cox = np.degrees(np.cbrt(np.radians(t0.value) ** 3 + 9 * ca * np.log(4.0))) - t0.value
     tl, th = lo["contact_angle_dynamic"], hi["contact_angle_dynamic"]
     assert abs(tl.value - t0.value) < 3 * np.hypot(tl.error, t0.error) + cox, (tl, t0, cox)
     assert th.value - t0.value > 3 * np.hypot(th.error, t0.error), (th, t0)
-

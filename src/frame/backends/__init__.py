@@ -5,4 +5,5 @@
 - ``reference``: plain NumPy O(N^2), for testing small cases.
 - ``openmm``: compiles the force field to an OpenMM System (any platform).
 """
+
 from .base import Backend, Engine, State  # noqa: F401

@@ -6,6 +6,7 @@ The run loop asks the engine for a :class:`State` holding exactly what the
 due observables require (``positions``, ``velocities``, ``forces``,
 ``energy``, ``virial``, ``images``), fetched once per sampled step.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -19,8 +20,7 @@ from ..registry import get_registry
 REQUIREMENTS = ("positions", "velocities", "forces", "energy", "virial", "images")
 
 #: requirement -> what the force evaluation of that step must compute
-FORCE_PASS = {"energy": "energy", "virial": "virial", "per_particle_energy": "energy",
-              "per_particle_virial": "virial"}
+FORCE_PASS = {"energy": "energy", "virial": "virial", "per_particle_energy": "energy", "per_particle_virial": "virial"}
 
 
 def force_pass_needs(requires) -> frozenset:
@@ -64,7 +64,7 @@ class State:
 
     @property
     def kinetic_energy(self) -> float:
-        return 0.5 * float(np.sum(self.masses[:, None] * self.velocities ** 2))
+        return 0.5 * float(np.sum(self.masses[:, None] * self.velocities**2))
 
     def kinetic_tensor(self) -> np.ndarray:
         return np.einsum("i,ia,ib->ab", self.masses, self.velocities, self.velocities)
@@ -115,7 +115,7 @@ class Backend:
     name = "backend"
     options: dict = {}
 
-    def compile(self, system, forcefield, integrator, registry=None) -> "Engine":
+    def compile(self, system, forcefield, integrator, registry=None) -> Engine:
         """Build an Engine; implementations are looked up in ``registry``
         (``Simulation`` passes its own; None: the process-wide one)."""
         raise NotImplementedError
@@ -187,10 +187,14 @@ class Engine:
     def provide(self, name: str):
         """A declared quantity ``name`` from the compiled terms / integrator (summed
         over providers when several give arrays, e.g. per-particle virials)."""
-        vals = [v for v in (getattr(t, "provide", lambda n, e: None)(name, self) for t in self.implementations())
-                if v is not None]
+        vals = [
+            v
+            for v in (getattr(t, "provide", lambda n, e: None)(name, self) for t in self.implementations())
+            if v is not None
+        ]
         if not vals:
             from ..errors import ValidationError
+
             raise ValidationError(f"nothing in this simulation provides {name!r} on backend {self.backend_name!r}")
         return vals[0] if len(vals) == 1 else sum(vals[1:], vals[0])
 
@@ -231,7 +235,9 @@ class Engine:
                     f"simulation blew up by step {self.step}: {name} of {len(bad)} particles are NaN/Inf "
                     f"(first particle {int(bad[0])}); last good frame is step {good}. Likely cause: time step "
                     f"too large for the forces, or overlapping particles. Reduce dt or relax the start.",
-                    step=self.step, quantity=name)
+                    step=self.step,
+                    quantity=name,
+                )
         self._remember()
 
     def _remember(self) -> None:

@@ -7,6 +7,7 @@ the thread count). It holds every pair within ``r_list = r_cut + skin`` and
 is rebuilt when any particle has moved more than ``skin/2`` since the last
 build (md-basics.md, "Neighbour search").
 """
+
 from __future__ import annotations
 
 import functools
@@ -247,11 +248,11 @@ def _half_list(pos, lengths, periodic, r_list, cap_hint=0, cells_out=None, out=N
         occ = int(np.max(np.diff(cell_start))) if n else 0
         vol = float(np.prod(size))
         dens = occ / vol if vol > 0 else float(n)
-        cap_hint = int(0.75 * dens * 4.18879 * r_list ** 3) + 16
+        cap_hint = int(0.75 * dens * 4.18879 * r_list**3) + 16
     cap = min(max(cap_hint, 8), max(n - 1, 1))
     while True:
         if out is not None and out.shape[0] == n and cap + 1 <= out.shape[1] <= 2 * cap + 2:
-            half = out               # reuse: a fresh table costs its page faults (~40 % of a scan)
+            half = out  # reuse: a fresh table costs its page faults (~40 % of a scan)
             cap = out.shape[1] - 1
         else:
             half = np.empty((n, cap + 1), dtype=np.int32)  # one spare column for the branch-free append
@@ -303,7 +304,7 @@ def _x_blocks(ncell):
         return None
     b = 8 if nx >= 16 else 4
     nb = 2 * b
-    bounds = (np.arange(nb + 1) * nx) // nb           # plane bounds of the blocks (each >= 1 plane)
+    bounds = (np.arange(nb + 1) * nx) // nb  # plane bounds of the blocks (each >= 1 plane)
     per_plane = ny * nz
     units = [np.arange(bounds[k] * per_plane, bounds[k + 1] * per_plane, dtype=np.int64) for k in range(nb)]
     order = [k for k in range(0, nb, 2)] + [k for k in range(1, nb, 2)]
@@ -398,8 +399,9 @@ class HalfList:
         self.rank[self.order] = np.arange(len(self.order))
         self.cell_start = cells["cell_start"]
         self.ncell = cells["ncell"]
-        self.class_start, self.unit_start, self.class_cells = _schedule(tuple(int(k) for k in self.ncell),
-                                                                        tuple(bool(p) for p in periodic))
+        self.class_start, self.unit_start, self.class_cells = _schedule(
+            tuple(int(k) for k in self.ncell), tuple(bool(p) for p in periodic)
+        )
         self.chunk_start = self._chunks(N_CHUNKS) if np.diff(self.class_start).max() < 2 else None
         self.max_count = int(self.counts.max()) if len(self.counts) else 0
         self._full = None
@@ -494,6 +496,6 @@ def brute_force_pairs(pos, lengths, periodic, r):
     for a in range(3):
         if periodic[a]:
             d[..., a] -= lengths[a] * np.rint(d[..., a] / lengths[a])
-    r2 = (d ** 2).sum(-1)
+    r2 = (d**2).sum(-1)
     i, j = np.nonzero(np.triu(r2 < r * r, 1))
     return set(zip(i.tolist(), j.tolist()))

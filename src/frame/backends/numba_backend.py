@@ -6,6 +6,7 @@ Example
 >>> scene = frame.scene("lj.fluid", n_cells=3, n_equil=10, n_steps=10)
 >>> sim = scene.build(backend=frame.NumbaBackend(skin=0.3))
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -36,7 +37,9 @@ class NumbaBackend(Backend):
         if not (skin >= 0):
             raise ValidationError(f"numba backend: skin must be >= 0, got {skin}")
         if threads is not None and not (1 <= int(threads) <= numba.config.NUMBA_NUM_THREADS):
-            raise ValidationError(f"numba backend: threads must be in 1..{numba.config.NUMBA_NUM_THREADS}, got {threads}")
+            raise ValidationError(
+                f"numba backend: threads must be in 1..{numba.config.NUMBA_NUM_THREADS}, got {threads}"
+            )
         self.skin = float(skin)
         self.threads = threads
         self.options = {"skin": self.skin, "threads": threads}
@@ -87,7 +90,7 @@ class NumbaEngine(Engine):
         self.r_list = self.r_cut + self.skin
         self._check_box()
         self.integ = registry.integrator_impl(self.impl_backend, integrator.name)(integrator, self)
-        self.attach_all()   # phase 2: each implementation sees the whole compiled set
+        self.attach_all()  # phase 2: each implementation sees the whole compiled set
         self.ref_pos = None
         self._orig_list = None
         self.n_builds = 0
@@ -144,8 +147,10 @@ class NumbaEngine(Engine):
         if h is None:
             h = self._histories[name] = PairHistory(name, self.n, fields, combine)
         elif h.fields != tuple(fields) or h.combine != combine:
-            raise ValidationError(f"pair history {name!r} exists with fields {h.fields} / {h.combine!r}; "
-                                  f"asked for {tuple(fields)} / {combine!r}")
+            raise ValidationError(
+                f"pair history {name!r} exists with fields {h.fields} / {h.combine!r}; "
+                f"asked for {tuple(fields)} / {combine!r}"
+            )
         return h
 
     @property
@@ -159,8 +164,10 @@ class NumbaEngine(Engine):
             raise ValidationError(f"time step must be finite and > 0, got {dt!r}")
         set_dt = getattr(self.integ, "set_dt", None)
         if set_dt is None:
-            raise UnsupportedError(f"integrator {self.integrator.name!r} on backend {self.backend_name!r} "
-                                   "cannot change its time step during a run")
+            raise UnsupportedError(
+                f"integrator {self.integrator.name!r} on backend {self.backend_name!r} "
+                "cannot change its time step during a run"
+            )
         set_dt(float(dt))
         self.integrator.dt = float(dt)
 
@@ -189,7 +196,8 @@ class NumbaEngine(Engine):
             if self.periodic[a] and self.r_cut > 0 and self.r_cut > 0.5 * self.lengths[a]:
                 raise ValidationError(
                     f"cut-off {self.r_cut:g} is larger than half the periodic box edge "
-                    f"{self.lengths[a]:g} along axis {'xyz'[a]}: enlarge the box or shorten the cut-off")
+                    f"{self.lengths[a]:g} along axis {'xyz'[a]}: enlarge the box or shorten the cut-off"
+                )
 
     # ----------------------------------------------------------- neighbours
     def ensure_neighbors(self) -> bool:
@@ -200,10 +208,14 @@ class NumbaEngine(Engine):
             d, i = max_displacement(self.pos, self.ref_pos)
             if not (d <= max(self.r_list, 1e-300)):
                 from ..errors import SimulationError
+
                 raise SimulationError(
                     f"simulation blew up at step {self.step + 1}: particle {i} moved {d:.3g} since the last neighbour-list "
                     f"build ({self.r_list:g} allowed). Likely cause: time step too large for the forces, or "
-                    f"overlapping particles. Reduce dt or relax the start.", step=self.step + 1, quantity="positions")
+                    f"overlapping particles. Reduce dt or relax the start.",
+                    step=self.step + 1,
+                    quantity="positions",
+                )
         wrap_positions(self.pos, self.images, self.lengths, self.periodic)
         self._build(self.pos)
         return True
@@ -216,8 +228,9 @@ class NumbaEngine(Engine):
         # row capacity from the last build (+ margin): an overflow costs a second scan
         old = self.hlist
         cap = int(1.1 * old.max_count) + 4 if old is not None else 0
-        self.hlist = HalfList(self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap,
-                              out=None if old is None else old.half)
+        self.hlist = HalfList(
+            self.ref_pos, self.lengths, self.periodic, self.r_list, cap_hint=cap, out=None if old is None else old.half
+        )
         self.n_builds += 1
         self.hlist.version = self.n_builds
         self.order, self.rank = self.hlist.order, self.hlist.rank
@@ -306,13 +319,20 @@ class NumbaEngine(Engine):
     def fetch(self, requires) -> State:
         requires = set(requires)
         extra_names = requires - set(REQUIREMENTS)
-        if (("energy" in requires and self.energy is None) or ("virial" in requires and self.virial is None)
-                or (extra_names and (self.energy is None or self.virial is None
-                                     or getattr(self, "_totals_only", False)))):
+        if (
+            ("energy" in requires and self.energy is None)
+            or ("virial" in requires and self.virial is None)
+            or (extra_names and (self.energy is None or self.virial is None or getattr(self, "_totals_only", False)))
+        ):
             self.compute_forces(need_energy=True, need_virial=True)
         extra = {k: self.provide(k) for k in extra_names}
-        return State(extra=extra,
-            step=self.step, time=self.time, box=self.system.box, masses=self.masses, types=self.types,
+        return State(
+            extra=extra,
+            step=self.step,
+            time=self.time,
+            box=self.system.box,
+            masses=self.masses,
+            types=self.types,
             positions=readonly(self.pos) if "positions" in requires else None,
             velocities=readonly(self.vel) if "velocities" in requires else None,
             forces=readonly(self.force) if "forces" in requires else None,
@@ -335,9 +355,15 @@ class NumbaEngine(Engine):
 
     # ------------------------------------------------------------ checkpoint
     def get_checkpoint(self) -> dict:
-        d = {"step": self.step, "time": self.time, "positions": self.pos.copy(), "velocities": self.vel.copy(),
-             "images": self.images.copy(), "ref_positions": None if self.ref_pos is None else self.ref_pos.copy(),
-             "forces": self.force.copy()}
+        d = {
+            "step": self.step,
+            "time": self.time,
+            "positions": self.pos.copy(),
+            "velocities": self.vel.copy(),
+            "images": self.images.copy(),
+            "ref_positions": None if self.ref_pos is None else self.ref_pos.copy(),
+            "forces": self.force.copy(),
+        }
         for k, t in enumerate(self.terms):
             if hasattr(t, "get_state"):
                 for key, val in t.get_state().items():
@@ -352,16 +378,18 @@ class NumbaEngine(Engine):
 
     def set_checkpoint(self, d: dict) -> None:
         self.step, self.time = int(d["step"]), float(d["time"])
-        self.pos[:] = d["positions"]; self.vel[:] = d["velocities"]; self.images[:] = d["images"]
+        self.pos[:] = d["positions"]
+        self.vel[:] = d["velocities"]
+        self.images[:] = d["images"]
         for k, t in enumerate(self.terms):
             if hasattr(t, "set_state"):
                 pre = f"term{k}/"
-                t.set_state({key[len(pre):]: v for key, v in d.items() if key.startswith(pre)})
+                t.set_state({key[len(pre) :]: v for key, v in d.items() if key.startswith(pre)})
         if hasattr(self.integ, "set_state"):
             self.integ.set_state({key[11:]: v for key, v in d.items() if key.startswith("integrator/")})
         for name, h in self._histories.items():
             pre = f"history/{name}/"
-            h.set_state({key[len(pre):]: v for key, v in d.items() if key.startswith(pre)})
+            h.set_state({key[len(pre) :]: v for key, v in d.items() if key.startswith(pre)})
         # rebuild the list exactly as it was (same reference positions -> same pair order)
         if d.get("ref_positions") is not None:
             self._build(np.asarray(d["ref_positions"]))
@@ -376,7 +404,9 @@ class NumbaEngine(Engine):
 
     def to_system(self):
         s = self.system.copy()
-        s.positions = self.pos.copy(); s.velocities = self.vel.copy(); s.images = self.images.copy()
+        s.positions = self.pos.copy()
+        s.velocities = self.vel.copy()
+        s.images = self.images.copy()
         s.step, s.time = self.step, self.time
         return s
 
@@ -388,10 +418,10 @@ class NumbaLJ:
     def __init__(self, rt, engine):
         eps, sig, rc = rt.pair_tables["epsilon"], rt.pair_tables["sigma"], rt.pair_tables["r_cut"]
         self.label = rt.label
-        self.c12 = 4 * eps * sig ** 12
-        self.c6 = 4 * eps * sig ** 6
-        self.rc2 = rc ** 2
-        self.shift = (self.c12 / rc ** 12 - self.c6 / rc ** 6) if rt.params["shift"] else np.zeros_like(rc)
+        self.c12 = 4 * eps * sig**12
+        self.c6 = 4 * eps * sig**6
+        self.rc2 = rc**2
+        self.shift = (self.c12 / rc**12 - self.c6 / rc**6) if rt.params["shift"] else np.zeros_like(rc)
         self.cutoff = float(np.max(rc))
         self.mask = rt.mask
         self.maskf = rt.mask.astype(np.float64)
@@ -428,8 +458,17 @@ class NumbaLJ:
             w_s[:] = 0.0
         h = eng.hlist
         serial = numba.get_num_threads() == 1
-        sched = (self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.unit_start, h.class_cells,
-                 h.counts, h.half)
+        sched = (
+            self._pos_s,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.class_start,
+            h.unit_start,
+            h.class_cells,
+            h.counts,
+            h.half,
+        )
         if self.uniform is not None and h.chunk_start is not None:
             self._chunked(eng, h, need_energy, need_virial, e_s, w_s)
         elif self.uniform is not None:
@@ -446,8 +485,21 @@ class NumbaLJ:
                 kernel(*sched, c12, c6, rc2, shift, self._f_s, e_s, w_s, need_energy, need_virial)
         else:
             kernel = K.lj_forces_half_serial if serial else K.lj_forces_half
-            kernel(self._pos_s, self._types_s, *sched[1:], self.c12, self.c6, self.rc2, self.shift, self._maskf_s,
-                   self._f_s, e_s, w_s, need_energy, need_virial)
+            kernel(
+                self._pos_s,
+                self._types_s,
+                *sched[1:],
+                self.c12,
+                self.c6,
+                self.rc2,
+                self.shift,
+                self._maskf_s,
+                self._f_s,
+                e_s,
+                w_s,
+                need_energy,
+                need_virial,
+            )
         K.scatter_add_rows(self._f_s, eng.order, eng.force)
         e = float(np.sum(e_s)) if need_energy else 0.0
         w = sym6_to_3x3(w_s.sum(axis=0)) if need_virial else None
@@ -469,9 +521,25 @@ class NumbaLJ:
         ebuf = np.zeros((p, n, 1)) if need_energy else np.zeros((p, 1, 1))
         wbuf = np.zeros((p, n, 6)) if need_virial else np.zeros((p, 1, 6))
         c12, c6, rc2, shift = self.uniform
-        K.lj_uniform_chunks(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.chunk_start, h.class_cells,
-                            h.counts, h.half, c12, c6, rc2, shift, self._fbuf, ebuf[:, :, 0], wbuf, need_energy,
-                            need_virial)
+        K.lj_uniform_chunks(
+            self._pos_s,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.chunk_start,
+            h.class_cells,
+            h.counts,
+            h.half,
+            c12,
+            c6,
+            rc2,
+            shift,
+            self._fbuf,
+            ebuf[:, :, 0],
+            wbuf,
+            need_energy,
+            need_virial,
+        )
         K.reduce_chunks(self._fbuf, self._f_s)
         if need_energy:
             K.reduce_chunks(ebuf, e_s.reshape(n, 1))
@@ -503,14 +571,26 @@ class NumbaLangevin:
     def __init__(self, integrator, engine):
         self.dt = float(integrator.dt)
         self.c1 = float(np.exp(-integrator.gamma * integrator.dt))
-        self.c2 = float(np.sqrt(max(0.0, 1.0 - self.c1 ** 2)))
+        self.c2 = float(np.sqrt(max(0.0, 1.0 - self.c1**2)))
         self.kT = float(integrator.kT)
         self.seed = int(integrator.seed)
         self.thermo = np.zeros(engine.n, dtype=np.bool_)
         self.thermo[engine.system.group(integrator.group)] = True
 
     def step(self, eng, need_energy, need_virial):
-        K.baoab_first_half(eng.pos, eng.vel, eng.force, eng.invm, self.dt, eng.movable, self.thermo,
-                           self.c1, self.c2, self.kT, self.seed, eng.step)
+        K.baoab_first_half(
+            eng.pos,
+            eng.vel,
+            eng.force,
+            eng.invm,
+            self.dt,
+            eng.movable,
+            self.thermo,
+            self.c1,
+            self.c2,
+            self.kT,
+            self.seed,
+            eng.step,
+        )
         eng.compute_forces(need_energy, need_virial)
         K.vv_second_half(eng.vel, eng.force, eng.invm, self.dt, eng.movable)

@@ -3,6 +3,7 @@
 All loops over particles run in ``prange`` and write only their own
 particle's entries, so they are race-free and thread-count independent.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,12 +16,24 @@ from .rng import gaussian
 def add_pair_virial(virial_i, i, j, h, dx, dy, dz):
     """Half of the pair virial r_ij ⊗ f_ij to each of i and j: ``h`` = f/(2r)
     [energy/length²] times (xx, xy, xz, yy, yz, zz) of the displacement."""
-    w0 = h * dx * dx; w1 = h * dx * dy; w2 = h * dx * dz
-    w3 = h * dy * dy; w4 = h * dy * dz; w5 = h * dz * dz
-    virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-    virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-    virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-    virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
+    w0 = h * dx * dx
+    w1 = h * dx * dy
+    w2 = h * dx * dz
+    w3 = h * dy * dy
+    w4 = h * dy * dz
+    w5 = h * dz * dz
+    virial_i[i, 0] += w0
+    virial_i[i, 1] += w1
+    virial_i[i, 2] += w2
+    virial_i[i, 3] += w3
+    virial_i[i, 4] += w4
+    virial_i[i, 5] += w5
+    virial_i[j, 0] += w0
+    virial_i[j, 1] += w1
+    virial_i[j, 2] += w2
+    virial_i[j, 3] += w3
+    virial_i[j, 4] += w4
+    virial_i[j, 5] += w5
 
 
 @njit(inline="always", cache=True)
@@ -31,8 +44,14 @@ def box_scalars(lengths, periodic):
     lx = lengths[0] if periodic[0] else 0.0
     ly = lengths[1] if periodic[1] else 0.0
     lz = lengths[2] if periodic[2] else 0.0
-    return (lx, ly, lz, 1.0 / lx if periodic[0] else 0.0, 1.0 / ly if periodic[1] else 0.0,
-            1.0 / lz if periodic[2] else 0.0)
+    return (
+        lx,
+        ly,
+        lz,
+        1.0 / lx if periodic[0] else 0.0,
+        1.0 / ly if periodic[1] else 0.0,
+        1.0 / lz if periodic[2] else 0.0,
+    )
 
 
 @njit(inline="always", cache=True)
@@ -58,34 +77,83 @@ def _lj_pair(r2, c12, c6, rc2, shift, weight):
 
 
 @njit(inline="always", fastmath=True, cache=True)
-def _lj_cell(c, pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, maskf, force,
-             energy_i, virial_i, need_energy, need_virial):
+def _lj_cell(
+    c,
+    pos,
+    types,
+    lengths,
+    periodic,
+    cell_start,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    maskf,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     box = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         mi = maskf[i]
         ti = types[i]
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         for m in range(counts[i]):
             j = half[i, m]
             tj = types[j]
             dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
-            fr, u = _lj_pair(dx * dx + dy * dy + dz * dz, c12[ti, tj], c6[ti, tj], rc2[ti, tj], shift[ti, tj],
-                             mi * maskf[j])
-            gx = fr * dx; gy = fr * dy; gz = fr * dz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            fr, u = _lj_pair(
+                dx * dx + dy * dy + dz * dz, c12[ti, tj], c6[ti, tj], rc2[ti, tj], shift[ti, tj], mi * maskf[j]
+            )
+            gx = fr * dx
+            gy = fr * dy
+            gz = fr * dz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
             if need_energy:
                 energy_i[i] += u
                 energy_i[j] += u
             if need_virial:
                 add_pair_virial(virial_i, i, j, 0.5 * fr, dx, dy, dz)
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def lj_forces_half(pos, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                   c12, c6, rc2, shift, maskf, force, energy_i, virial_i, need_energy, need_virial):
+def lj_forces_half(
+    pos,
+    types,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    maskf,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """Cut-and-shift LJ (2.7) over a half list with Newton's third law:
     F_i += f_ij, F_j −= f_ij, f_ij = (48 ε σ¹²/r¹⁴ − 24 ε σ⁶/r⁸) r_ij for r < r_c.
 
@@ -97,140 +165,477 @@ def lj_forces_half(pos, types, lengths, periodic, cell_start, class_start, unit_
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
-                         shift, maskf, force, energy_i, virial_i, need_energy, need_virial)
+                _lj_cell(
+                    class_cells[q],
+                    pos,
+                    types,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    c12,
+                    c6,
+                    rc2,
+                    shift,
+                    maskf,
+                    force,
+                    energy_i,
+                    virial_i,
+                    need_energy,
+                    need_virial,
+                )
 
 
 @njit(fastmath=True, cache=True)
-def lj_forces_half_serial(pos, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                          c12, c6, rc2, shift, maskf, force, energy_i, virial_i, need_energy, need_virial):
+def lj_forces_half_serial(
+    pos,
+    types,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    maskf,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`lj_forces_half` on one thread without parallel regions (one per
     colour class there): the same cell sequence, so the same bits."""
     for q in range(class_cells.shape[0]):
-        _lj_cell(class_cells[q], pos, types, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
-                 maskf, force, energy_i, virial_i, need_energy, need_virial)
+        _lj_cell(
+            class_cells[q],
+            pos,
+            types,
+            lengths,
+            periodic,
+            cell_start,
+            counts,
+            half,
+            c12,
+            c6,
+            rc2,
+            shift,
+            maskf,
+            force,
+            energy_i,
+            virial_i,
+            need_energy,
+            need_virial,
+        )
 
 
 @njit(inline="always", fastmath=True, cache=True)
-def _lj_cell_uniform(c, pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, force,
-                     energy_i, virial_i, need_energy, need_virial):
+def _lj_cell_uniform(
+    c,
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`_lj_cell` for one parameter set and every particle in the term
     (scalars instead of per-type tables: ~40 % fewer loads per pair)."""
     box = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         row = half[i]
         for m in range(counts[i]):
             j = row[m]
             dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
             fr, u = _lj_pair(dx * dx + dy * dy + dz * dz, c12, c6, rc2, shift, 1.0)
-            gx = fr * dx; gy = fr * dy; gz = fr * dz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            gx = fr * dx
+            gy = fr * dy
+            gz = fr * dz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
             if need_energy:
                 energy_i[i] += u
                 energy_i[j] += u
             if need_virial:
                 add_pair_virial(virial_i, i, j, 0.5 * fr, dx, dy, dz)
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
 
 
 @njit(inline="always", fastmath=True, cache=True)
-def _lj_cell_uniform_totals(c, pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift, force,
-                            energy_i, virial_i, need_energy, need_virial):
+def _lj_cell_uniform_totals(
+    c,
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`_lj_cell_uniform` for a pass that needs only the total energy and
     virial: each pair's whole energy and virial go to its row particle, kept in
     registers (the per-particle split is not formed; the sums are the same)."""
     box = box_scalars(lengths, periodic)
     for i in range(cell_start[c], cell_start[c + 1]):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        fx = 0.0; fy = 0.0; fz = 0.0
-        ei = 0.0; w0 = 0.0; w1 = 0.0; w2 = 0.0; w3 = 0.0; w4 = 0.0; w5 = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        ei = 0.0
+        w0 = 0.0
+        w1 = 0.0
+        w2 = 0.0
+        w3 = 0.0
+        w4 = 0.0
+        w5 = 0.0
         row = half[i]
         for m in range(counts[i]):
             j = row[m]
             dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
             fr, u = _lj_pair(dx * dx + dy * dy + dz * dz, c12, c6, rc2, shift, 1.0)
-            gx = fr * dx; gy = fr * dy; gz = fr * dz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            gx = fr * dx
+            gy = fr * dy
+            gz = fr * dz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
             ei += u
-            w0 += gx * dx; w1 += gx * dy; w2 += gx * dz
-            w3 += gy * dy; w4 += gy * dz; w5 += gz * dz
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+            w0 += gx * dx
+            w1 += gx * dy
+            w2 += gx * dz
+            w3 += gy * dy
+            w4 += gy * dz
+            w5 += gz * dz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
         if need_energy:
             energy_i[i] += 2.0 * ei
         if need_virial:
-            virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-            virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
+            virial_i[i, 0] += w0
+            virial_i[i, 1] += w1
+            virial_i[i, 2] += w2
+            virial_i[i, 3] += w3
+            virial_i[i, 4] += w4
+            virial_i[i, 5] += w5
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def lj_uniform_half_totals(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                           c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+def lj_uniform_half_totals(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`lj_uniform_half` for totals only (see :func:`_lj_cell_uniform_totals`)."""
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _lj_cell_uniform_totals(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6,
-                                        rc2, shift, force, energy_i, virial_i, need_energy, need_virial)
+                _lj_cell_uniform_totals(
+                    class_cells[q],
+                    pos,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    c12,
+                    c6,
+                    rc2,
+                    shift,
+                    force,
+                    energy_i,
+                    virial_i,
+                    need_energy,
+                    need_virial,
+                )
 
 
 @njit(fastmath=True, cache=True)
-def lj_uniform_half_totals_serial(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
-                                  half, c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+def lj_uniform_half_totals_serial(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`lj_uniform_half_totals` on one thread (same cell order, same bits)."""
     for q in range(class_cells.shape[0]):
-        _lj_cell_uniform_totals(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
-                                shift, force, energy_i, virial_i, need_energy, need_virial)
+        _lj_cell_uniform_totals(
+            class_cells[q],
+            pos,
+            lengths,
+            periodic,
+            cell_start,
+            counts,
+            half,
+            c12,
+            c6,
+            rc2,
+            shift,
+            force,
+            energy_i,
+            virial_i,
+            need_energy,
+            need_virial,
+        )
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def lj_uniform_half(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                    c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+def lj_uniform_half(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`lj_forces_half` with one parameter set (c12 = 4εσ¹², c6 = 4εσ⁶,
     rc2 = r_c², shift = the energy shift), all particles in the term."""
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
-                                 shift, force, energy_i, virial_i, need_energy, need_virial)
+                _lj_cell_uniform(
+                    class_cells[q],
+                    pos,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    c12,
+                    c6,
+                    rc2,
+                    shift,
+                    force,
+                    energy_i,
+                    virial_i,
+                    need_energy,
+                    need_virial,
+                )
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def lj_uniform_half_forces(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                           c12, c6, rc2, force, energy_i, virial_i):
+def lj_uniform_half_forces(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    force,
+    energy_i,
+    virial_i,
+):
     """:func:`lj_uniform_half`, forces only (the flags are constants here, so
     the energy and virial code is compiled out of the pair loop)."""
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
-                                 0.0, force, energy_i, virial_i, False, False)
+                _lj_cell_uniform(
+                    class_cells[q],
+                    pos,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    c12,
+                    c6,
+                    rc2,
+                    0.0,
+                    force,
+                    energy_i,
+                    virial_i,
+                    False,
+                    False,
+                )
 
 
 @njit(fastmath=True, cache=True)
-def lj_uniform_half_serial(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                           c12, c6, rc2, shift, force, energy_i, virial_i, need_energy, need_virial):
+def lj_uniform_half_serial(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    force,
+    energy_i,
+    virial_i,
+    need_energy,
+    need_virial,
+):
     """:func:`lj_uniform_half` on one thread (same cell order, same bits)."""
     for q in range(class_cells.shape[0]):
-        _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, shift,
-                         force, energy_i, virial_i, need_energy, need_virial)
+        _lj_cell_uniform(
+            class_cells[q],
+            pos,
+            lengths,
+            periodic,
+            cell_start,
+            counts,
+            half,
+            c12,
+            c6,
+            rc2,
+            shift,
+            force,
+            energy_i,
+            virial_i,
+            need_energy,
+            need_virial,
+        )
 
 
 @njit(fastmath=True, cache=True)
-def lj_uniform_half_forces_serial(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
-                                  half, c12, c6, rc2, force, energy_i, virial_i):
+def lj_uniform_half_forces_serial(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    force,
+    energy_i,
+    virial_i,
+):
     """:func:`lj_uniform_half_forces` on one thread (same cell order, same bits)."""
     for q in range(class_cells.shape[0]):
-        _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2, 0.0,
-                         force, energy_i, virial_i, False, False)
+        _lj_cell_uniform(
+            class_cells[q],
+            pos,
+            lengths,
+            periodic,
+            cell_start,
+            counts,
+            half,
+            c12,
+            c6,
+            rc2,
+            0.0,
+            force,
+            energy_i,
+            virial_i,
+            False,
+            False,
+        )
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def lj_uniform_chunks(pos, lengths, periodic, cell_start, chunk_start, class_cells, counts, half, c12, c6, rc2,
-                      shift, fbuf, ebuf, wbuf, need_energy, need_virial):
+def lj_uniform_chunks(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    chunk_start,
+    class_cells,
+    counts,
+    half,
+    c12,
+    c6,
+    rc2,
+    shift,
+    fbuf,
+    ebuf,
+    wbuf,
+    need_energy,
+    need_virial,
+):
     """:func:`lj_uniform_half` for cell grids too small to colour (fewer than
     two units per class, e.g. 5 cells per periodic edge): the cells are cut
     into a fixed number of chunks (``chunk_start`` into ``class_cells``), each
@@ -243,11 +648,43 @@ def lj_uniform_chunks(pos, lengths, periodic, cell_start, chunk_start, class_cel
         w = wbuf[p]
         for q in range(chunk_start[p], chunk_start[p + 1]):
             if need_energy or need_virial:
-                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
-                                 shift, f, e, w, need_energy, need_virial)
+                _lj_cell_uniform(
+                    class_cells[q],
+                    pos,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    c12,
+                    c6,
+                    rc2,
+                    shift,
+                    f,
+                    e,
+                    w,
+                    need_energy,
+                    need_virial,
+                )
             else:
-                _lj_cell_uniform(class_cells[q], pos, lengths, periodic, cell_start, counts, half, c12, c6, rc2,
-                                 0.0, f, e, w, False, False)
+                _lj_cell_uniform(
+                    class_cells[q],
+                    pos,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    c12,
+                    c6,
+                    rc2,
+                    0.0,
+                    f,
+                    e,
+                    w,
+                    False,
+                    False,
+                )
 
 
 @njit(parallel=True, cache=True)

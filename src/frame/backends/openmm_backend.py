@@ -15,6 +15,7 @@ Example
 >>> import frame
 >>> sim = frame.scene("lj.fluid", n_cells=3).build(backend=frame.OpenMMBackend(platform="Reference"))
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,6 +26,7 @@ from .base import Backend, Engine, State, advance_time, readonly, resolve_regist
 
 def _mm():
     import openmm
+
     return openmm
 
 
@@ -46,11 +48,18 @@ class OpenMMBackend(Backend):
 
     name = "openmm"
 
-    def __init__(self, platform: str | None = None, precision: str = "mixed", threads: int | None = None,
-                 deterministic: bool = True, device_index: str | int | None = None):
+    def __init__(
+        self,
+        platform: str | None = None,
+        precision: str = "mixed",
+        threads: int | None = None,
+        deterministic: bool = True,
+        device_index: str | int | None = None,
+    ):
         plats = available_platforms()
         if platform is not None and platform not in plats:
             from ..errors import suggest
+
             raise ValidationError(f"OpenMM platform {platform!r} is not available here{suggest(platform, plats)}")
         if precision not in ("single", "mixed", "double"):
             raise ValidationError(f"OpenMM precision must be single, mixed or double, got {precision!r}")
@@ -59,8 +68,12 @@ class OpenMMBackend(Backend):
         self.threads = threads
         self.deterministic = deterministic
         self.device_index = None if device_index is None else str(device_index)
-        self.options = {"platform": platform, "precision": precision, "threads": threads,
-                        "device_index": self.device_index}
+        self.options = {
+            "platform": platform,
+            "precision": precision,
+            "threads": threads,
+            "device_index": self.device_index,
+        }
 
     def compile(self, system, forcefield, integrator, registry=None):
         return OpenMMEngine(system, forcefield, integrator, resolve_registry(registry), self)
@@ -83,8 +96,10 @@ class OpenMMBuilder:
             return force_cls.CutoffPeriodic
         if not per.any():
             return force_cls.CutoffNonPeriodic
-        raise UnsupportedError("backend 'openmm' cannot run mixed periodic/free boundaries "
-                               f"(periodic={per.tolist()}); use the numba backend")
+        raise UnsupportedError(
+            "backend 'openmm' cannot run mixed periodic/free boundaries "
+            f"(periodic={per.tolist()}); use the numba backend"
+        )
 
     def add_force(self, force, integrate: bool = True) -> int:
         """Add ``force`` in its own force group; returns the group index.
@@ -128,15 +143,16 @@ class OpenMMEngine(Engine):
             if s.box.periodic[a] and self.r_cut > 0.5 * L[a]:
                 raise ValidationError(
                     f"cut-off {self.r_cut:g} is larger than half the periodic box edge {L[a]:g} along axis "
-                    f"{'xyz'[a]}: enlarge the box or shorten the cut-off")
+                    f"{'xyz'[a]}: enlarge the box or shorten the cut-off"
+                )
         self.omm_system = omm
         self.movable = np.ones(self.n, dtype=bool)
         if integrator.fixed is not None:
             self.movable[s.group(integrator.fixed)] = False
         self.integ_impl = registry.integrator_impl("openmm", integrator.name)(integrator, self)
-        self.attach_all()   # phase 2 (frame.api): the compiled set, before the Context exists
+        self.attach_all()  # phase 2 (frame.api): the compiled set, before the Context exists
         if self.builder.energy_only_groups:
-            mask = (2 ** 32 - 1) & ~sum(1 << g for g in self.builder.energy_only_groups)
+            mask = (2**32 - 1) & ~sum(1 << g for g in self.builder.energy_only_groups)
             self.integ_impl.omm_integrator.setIntegrationForceGroups(mask)
         plat = mm.Platform.getPlatformByName(backend.platform) if backend.platform else None
         props = {}
@@ -170,19 +186,21 @@ class OpenMMEngine(Engine):
             if "nan" not in str(exc).lower():
                 raise
             from ..errors import SimulationError
+
             good = self._last_good["step"] if self._last_good else None
             raise SimulationError(
                 f"simulation blew up between steps {self.step} and {self.step + int(n)}: OpenMM reports NaN "
                 f"particle coordinates; last good frame is step {good}. Likely cause: time step too large "
                 f"for the forces, or overlapping particles. Reduce dt or relax the start.",
-                step=self.step + int(n), quantity="positions") from exc
+                step=self.step + int(n),
+                quantity="positions",
+            ) from exc
         self.step += int(n)
         self.time = advance_time(self.time, self.integrator.dt, n)
         self._cache = None
 
     def _get(self, positions=True, velocities=True, forces=False, energy=False):
-        st = self.context.getState(getPositions=positions, getVelocities=velocities, getForces=forces,
-                                   getEnergy=energy)
+        st = self.context.getState(getPositions=positions, getVelocities=velocities, getForces=forces, getEnergy=energy)
         out = {}
         if positions:
             out["positions"] = np.asarray(st.getPositions(asNumpy=True)._value, dtype=np.float64)
@@ -277,8 +295,10 @@ class OpenMMEngine(Engine):
         e1 = float(ctx.getState(getEnergy=True).getPotentialEnergy()._value)
         if not np.isfinite(e1):
             from ..errors import SimulationError
-            raise SimulationError(f"energy minimisation ended at a non-finite energy ({e1})", step=self.step,
-                                  quantity="potential energy")
+
+            raise SimulationError(
+                f"energy minimisation ended at a non-finite energy ({e1})", step=self.step, quantity="potential energy"
+            )
         return {"energy_before": e0, "energy_after": e1}
 
     def energy_at(self, positions, lengths=None) -> float:
@@ -288,9 +308,13 @@ class OpenMMEngine(Engine):
         mm = self.mm
         if getattr(self, "_spare", None) is None:
             import copy
+
             plat = self.context.getPlatform()
-            keys = {"CPU": ("Threads", "DeterministicForces"), "CUDA": ("Precision", "DeviceIndex"),
-                    "OpenCL": ("Precision", "DeviceIndex")}.get(plat.getName(), ())
+            keys = {
+                "CPU": ("Threads", "DeterministicForces"),
+                "CUDA": ("Precision", "DeviceIndex"),
+                "OpenCL": ("Precision", "DeviceIndex"),
+            }.get(plat.getName(), ())
             props = {}
             for k in keys:
                 try:
@@ -305,11 +329,19 @@ class OpenMMEngine(Engine):
 
     def fetch(self, requires) -> State:
         requires = set(requires)
-        d = self._get(positions=True, velocities="velocities" in requires, forces="forces" in requires,
-                      energy="energy" in requires)
+        d = self._get(
+            positions=True,
+            velocities="velocities" in requires,
+            forces="forces" in requires,
+            energy="energy" in requires,
+        )
         pos, images = self.system.box.wrap(d["positions"])
         return State(
-            step=self.step, time=self.time, box=self.system.box, masses=self.system.masses, types=self.system.types,
+            step=self.step,
+            time=self.time,
+            box=self.system.box,
+            masses=self.system.masses,
+            types=self.system.types,
             positions=readonly(pos) if "positions" in requires else None,
             velocities=readonly(d.get("velocities")),
             forces=readonly(d.get("forces")),
@@ -327,9 +359,14 @@ class OpenMMEngine(Engine):
 
     def get_checkpoint(self) -> dict:
         d = self._get()
-        return {"step": self.step, "time": self.time, "positions": d["positions"], "velocities": d["velocities"],
-                "openmm_checkpoint": np.frombuffer(self.context.createCheckpoint(), dtype=np.uint8).copy(),
-                "openmm_platform": self.platform_name}
+        return {
+            "step": self.step,
+            "time": self.time,
+            "positions": d["positions"],
+            "velocities": d["velocities"],
+            "openmm_checkpoint": np.frombuffer(self.context.createCheckpoint(), dtype=np.uint8).copy(),
+            "openmm_platform": self.platform_name,
+        }
 
     def set_checkpoint(self, d: dict) -> None:
         self.step, self.time = int(d["step"]), float(d["time"])
@@ -356,8 +393,9 @@ class OpenMMEngine(Engine):
 def _lorentz_berthelot(eps, sig):
     """Per-type (eps, sigma) if the pair tables follow Lorentz–Berthelot, else None."""
     e, sg = np.diag(eps).copy(), np.diag(sig).copy()
-    if np.allclose(np.sqrt(np.outer(e, e)), eps, rtol=1e-12, atol=0) and \
-            np.allclose(0.5 * (sg[:, None] + sg[None, :]), sig, rtol=1e-12, atol=0):
+    if np.allclose(np.sqrt(np.outer(e, e)), eps, rtol=1e-12, atol=0) and np.allclose(
+        0.5 * (sg[:, None] + sg[None, :]), sig, rtol=1e-12, atol=0
+    ):
         return e, sg
     return None
 
@@ -377,15 +415,18 @@ class OpenMMLJ:
         mm = _mm()
         eps, sig, rc = rt.pair_tables["epsilon"], rt.pair_tables["sigma"], rt.pair_tables["r_cut"]
         nt = eps.shape[0]
-        c12 = 4 * eps * sig ** 12
-        c6 = 4 * eps * sig ** 6
-        shift = (c12 / rc ** 12 - c6 / rc ** 6) if rt.params["shift"] else np.zeros_like(rc)
+        c12 = 4 * eps * sig**12
+        c6 = 4 * eps * sig**6
+        shift = (c12 / rc**12 - c6 / rc**6) if rt.params["shift"] else np.zeros_like(rc)
         self.label = rt.label
         self.cutoff = float(np.max(rc))
         types = b.system.types
         topo = b.system.topology
-        excl = [(int(i), int(j)) for i, j in topo.bonds] if (
-            topo is not None and len(topo.bonds) and rt.params.get("exclude_bonded", True)) else []
+        excl = (
+            [(int(i), int(j)) for i, j in topo.bonds]
+            if (topo is not None and len(topo.bonds) and rt.params.get("exclude_bonded", True))
+            else []
+        )
         lb = _lorentz_berthelot(eps, sig)
         self.groups = []
         if lb is not None and np.allclose(rc, self.cutoff, rtol=1e-14, atol=0) and rt.mask.all():
@@ -403,7 +444,7 @@ class OpenMMLJ:
             self.groups.append(b.add_force(nb))
             if np.any(shift != 0):
                 corr = mm.CustomNonbondedForce("-step(rc2 - r^2) * shiftt(type1, type2)")
-                corr.addGlobalParameter("rc2", self.cutoff ** 2)
+                corr.addGlobalParameter("rc2", self.cutoff**2)
                 corr.addTabulatedFunction("shiftt", mm.Discrete2DFunction(nt, nt, shift.T.ravel().tolist()))
                 corr.addPerParticleParameter("type")
                 for t in types:
@@ -419,8 +460,9 @@ class OpenMMLJ:
         # single/mixed precision 0/r^12 would be 0/0 = NaN)
         f = mm.CustomNonbondedForce(
             "step(rc2 - r^2) * select(a, a/r^12 - c/r^6 - s, 0);"
-            "a = c12t(type1, type2); c = c6t(type1, type2); s = shiftt(type1, type2); rc2 = rc2t(type1, type2)")
-        for name, tab in (("c12t", c12), ("c6t", c6), ("shiftt", shift), ("rc2t", rc ** 2)):
+            "a = c12t(type1, type2); c = c6t(type1, type2); s = shiftt(type1, type2); rc2 = rc2t(type1, type2)"
+        )
+        for name, tab in (("c12t", c12), ("c6t", c6), ("shiftt", shift), ("rc2t", rc**2)):
             f.addTabulatedFunction(name, mm.Discrete2DFunction(nt, nt, np.asarray(tab, dtype=float).T.ravel().tolist()))
         f.addPerParticleParameter("type")
         for t in types:

@@ -28,6 +28,7 @@ Example
 >>> h.lookup(1, 2), h.lookup(3, 0), h.lookup(0, 1)
 (0.1, 0.2, 0.0)
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -169,9 +170,9 @@ class PairHistory:
         self.combine = combine
         self.keys = np.zeros(0, dtype=np.int64)
         self.values = np.zeros((0, len(fields)))
-        self._list = None          # the neighbour list the live slots belong to
+        self._list = None  # the neighbour list the live slots belong to
         self._slot_start = None
-        self._slots = None         # (S, k) live values
+        self._slots = None  # (S, k) live values
         self._views = None
 
     # --------------------------------------------------------- keyed store
@@ -185,8 +186,13 @@ class PairHistory:
         if len(keys) == 0:
             return
         o = np.argsort(keys, kind="stable")
-        self.keys, vals = _merge(self.keys, self.values, np.ascontiguousarray(keys[o]),
-                                 np.ascontiguousarray(values[o]), COMBINE[self.combine])
+        self.keys, vals = _merge(
+            self.keys,
+            self.values,
+            np.ascontiguousarray(keys[o]),
+            np.ascontiguousarray(values[o]),
+            COMBINE[self.combine],
+        )
         keep = np.any(vals != 0.0, axis=1)
         self.keys, self.values = (self.keys, vals) if keep.all() else (self.keys[keep], vals[keep])
 
@@ -243,10 +249,14 @@ class PairHistory:
         if self._list is None:
             return
         h = self._list
-        slots = np.stack([self._views[f] for f in self.fields], axis=1) if len(self.fields) > 1 \
+        slots = (
+            np.stack([self._views[f] for f in self.fields], axis=1)
+            if len(self.fields) > 1
             else self._views[self.fields[0]].reshape(-1, 1)
-        keys, vals = _slots_to_store(h.order, h.counts, h.half, self._slot_start, np.ascontiguousarray(slots),
-                                     self.combine == "last")
+        )
+        keys, vals = _slots_to_store(
+            h.order, h.counts, h.half, self._slot_start, np.ascontiguousarray(slots), self.combine == "last"
+        )
         self._fold(keys, vals)
 
     def _invalidate(self) -> None:

@@ -4,6 +4,7 @@ Every pair is evaluated directly with the minimum image; no neighbour list.
 The integrators use the same keyed random stream as the numba backend, so
 both give the same Langevin trajectory to round-off.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,9 +25,12 @@ class ReferenceBackend(Backend):
 
     def compile(self, system, forcefield, integrator, registry=None):
         from ..errors import ValidationError
+
         if system.n > self.max_particles:
-            raise ValidationError(f"reference backend is O(N^2) and limited to {self.max_particles} particles "
-                                  f"(got {system.n}); use the numba backend")
+            raise ValidationError(
+                f"reference backend is O(N^2) and limited to {self.max_particles} particles "
+                f"(got {system.n}); use the numba backend"
+            )
         return ReferenceEngine(system, forcefield, integrator, resolve_registry(registry), self)
 
 
@@ -66,19 +70,19 @@ class ReferenceLJ:
 
     def compute(self, eng, need_energy, need_virial):
         d = eng.pair_displacements()
-        r2 = (d ** 2).sum(-1)
+        r2 = (d**2).sum(-1)
         ti, tj = eng.types[:, None], eng.types[None, :]
         eps, sig, rc = self.eps[ti, tj], self.sig[ti, tj], self.rc[ti, tj]
-        inside = (r2 < rc ** 2) & self.mask[:, None] & self.mask[None, :]
+        inside = (r2 < rc**2) & self.mask[:, None] & self.mask[None, :]
         np.fill_diagonal(inside, False)
         r2s = np.where(inside, r2, 1.0)
-        sr6 = (sig ** 2 / r2s) ** 3
-        u = 4 * eps * (sr6 ** 2 - sr6)
+        sr6 = (sig**2 / r2s) ** 3
+        u = 4 * eps * (sr6**2 - sr6)
         if self.shift_on:
             src6 = (sig / rc) ** 6
-            u = u - 4 * eps * (src6 ** 2 - src6)
+            u = u - 4 * eps * (src6**2 - src6)
         u = np.where(inside, u, 0.0)
-        fr = np.where(inside, 24 * eps * (2 * sr6 ** 2 - sr6) / r2s, 0.0)  # F_ij = fr * d_ij
+        fr = np.where(inside, 24 * eps * (2 * sr6**2 - sr6) / r2s, 0.0)  # F_ij = fr * d_ij
         eng.forces[:] += (fr[..., None] * d).sum(axis=1)
         e = 0.5 * float(u.sum()) if need_energy else 0.0
         w = 0.5 * np.einsum("ij,ija,ijb->ab", fr, d, d) if need_virial else None
@@ -101,7 +105,7 @@ class ReferenceLangevin:
     def __init__(self, integrator, engine):
         self.dt = float(integrator.dt)
         self.c1 = float(np.exp(-integrator.gamma * integrator.dt))
-        self.c2 = float(np.sqrt(max(0.0, 1.0 - self.c1 ** 2)))
+        self.c2 = float(np.sqrt(max(0.0, 1.0 - self.c1**2)))
         self.kT, self.seed = float(integrator.kT), int(integrator.seed)
         self.thermo = np.zeros(engine.n, dtype=bool)
         self.thermo[engine.group(integrator.group)] = True
@@ -116,7 +120,9 @@ class ReferenceLangevin:
         if idx.size:
             eng.positions[th] += 0.5 * dt * eng.velocities[th]
             xi = gaussian_np(self.seed, eng.step, idx[:, None], 0, np.arange(3)[None, :])
-            eng.velocities[th] = self.c1 * eng.velocities[th] + self.c2 * np.sqrt(self.kT * eng.inv_masses[th])[:, None] * xi
+            eng.velocities[th] = (
+                self.c1 * eng.velocities[th] + self.c2 * np.sqrt(self.kT * eng.inv_masses[th])[:, None] * xi
+            )
             eng.positions[th] += 0.5 * dt * eng.velocities[th]
         eng.compute_forces(need_energy, need_virial)
         eng.velocities[m] += 0.5 * dt * eng.forces[m] * eng.inv_masses[m, None]
@@ -147,6 +153,7 @@ class ReferencePlaneWall(_ReferenceAxisField):
 
     def field(self, eng):
         from ..terms import plane_wall_field
+
         return plane_wall_field(eng.positions, self.mask, self.a, self.lo, self.hi, self.k)
 
 
@@ -160,4 +167,5 @@ class ReferenceBodyForce(_ReferenceAxisField):
 
     def field(self, eng):
         from ..terms import body_force_field
+
         return body_force_field(eng.positions, eng.masses, self.mask, self.a, self.g)

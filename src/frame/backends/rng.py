@@ -5,6 +5,7 @@ gives the same random forces whatever the thread count, pair order or
 restart point. Both a numba (scalar, inlinable) and a NumPy (vectorised)
 version are provided; they agree bit for bit.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,7 +54,9 @@ def _mix_np(z):
 def uniform_np(seed, step, i, j, k):
     """Vectorised :func:`uniform` (NumPy broadcasting over i, j, k)."""
     with np.errstate(over="ignore"):
-        i = np.asarray(i, dtype=np.uint64); j = np.asarray(j, dtype=np.uint64); k = np.asarray(k, dtype=np.uint64)
+        i = np.asarray(i, dtype=np.uint64)
+        j = np.asarray(j, dtype=np.uint64)
+        k = np.asarray(k, dtype=np.uint64)
         z = _mix_np(np.uint64(seed) * _G + np.uint64(step))
         z = _mix_np(z ^ (i * _G))
         z = _mix_np(z ^ (j * _C1 + k))

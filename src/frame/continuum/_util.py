@@ -4,7 +4,7 @@ constants, callables or sampled series)."""
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -62,15 +62,11 @@ def as_function(value, name: str) -> Callable[[float], float]:
     try:
         ts, vs = value
     except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"{name} must be a number, a callable or a pair (t_samples, values)"
-        ) from exc
+        raise ValueError(f"{name} must be a number, a callable or a pair (t_samples, values)") from exc
     ts = finite_array(ts, f"{name} sample times").ravel()
     vs = finite_array(vs, f"{name} sample values").ravel()
     if ts.size != vs.size or ts.size < 2:
-        raise ValueError(
-            f"{name}: sample times and values must have the same length >= 2"
-        )
+        raise ValueError(f"{name}: sample times and values must have the same length >= 2")
     if np.any(np.diff(ts) <= 0):
         raise ValueError(f"{name}: sample times must be strictly increasing")
     return lambda t: float(np.interp(t, ts, vs))

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional
 
 import numpy as np
 from scipy import optimize
@@ -291,9 +291,9 @@ class FitResult:
     """
 
     model: str
-    param_names: List[str]
-    params: Dict[str, float]
-    errors: Dict[str, float]
+    param_names: list[str]
+    params: dict[str, float]
+    errors: dict[str, float]
     covariance: np.ndarray
     chi2: float
     dof: int
@@ -301,12 +301,12 @@ class FitResult:
     r_squared: float
     n_points: int
     absolute_sigma: bool
-    derived: Dict[str, tuple] = field(default_factory=dict)
-    ca_min: Optional[float] = None
+    derived: dict[str, tuple] = field(default_factory=dict)
+    ca_min: float | None = None
     negative_region: str = ""
     negative_in_range: bool = False
-    notes: List[str] = field(default_factory=list)
-    predictor: Optional[Callable] = field(default=None, repr=False)
+    notes: list[str] = field(default_factory=list)
+    predictor: Callable | None = field(default=None, repr=False)
 
     def predict(self, ca):
         """The fitted law's theta_D [rad] (or theta_D^3 for the cubic laws, see
@@ -332,7 +332,7 @@ def _prepare(ca, theta_d, theta_err, need_positive_ca: bool):
     return ca_arr, th, err
 
 
-def _linear_fit(design: np.ndarray, y: np.ndarray, sigma_y: Optional[np.ndarray]):
+def _linear_fit(design: np.ndarray, y: np.ndarray, sigma_y: np.ndarray | None):
     n, p = design.shape
     if n < p:
         raise ValueError(f"need at least {p} data points for {p} parameters, got {n}")
@@ -373,7 +373,7 @@ def _result(model, names, coef, cov, chi2, dof, red, r2, n, absolute, predictor,
     )
 
 
-def fit_cox(ca, theta_d, theta_err=None, theta0: Optional[float] = None) -> FitResult:
+def fit_cox(ca, theta_d, theta_err=None, theta0: float | None = None) -> FitResult:
     """Fit the cubic Cox law (4.26) theta_D^3 = theta_0^3 + slope Ca, slope = 9 ln(R/s).
 
     ca [-], theta_d [rad]; theta_err [rad] standard errors of the angles
@@ -410,7 +410,7 @@ def fit_cox(ca, theta_d, theta_err=None, theta0: Optional[float] = None) -> FitR
     return res
 
 
-def fit_cox_exact(ca, theta_d, theta_err=None, theta0: Optional[float] = None) -> FitResult:
+def fit_cox_exact(ca, theta_d, theta_err=None, theta0: float | None = None) -> FitResult:
     """Fit Cox's law (4.24) g(theta_D) = g(theta_0) + Ca ln(R/s) (linear in ln(R/s)).
 
     Errors of the angles propagate as g'(theta) err. Params 'ln_r_over_s'
@@ -461,8 +461,19 @@ def fit_eggers(ca, theta_d, theta_err=None) -> FitResult:
     y = th**3 + 3.0 * ca_arr * np.log(ca_arr)
     sy = None if err is None else 3.0 * th**2 * err
     coef, cov, chi2, dof, red, r2 = _linear_fit((9.0 * ca_arr)[:, None], y, sy)
-    res = _result("eggers (theta^3)", ["ln_k"], coef, cov, chi2, dof, red, r2, ca_arr.size, err is not None,
-                  lambda c: 9.0 * c * (coef[0] - np.log(c) / 3.0))
+    res = _result(
+        "eggers (theta^3)",
+        ["ln_k"],
+        coef,
+        cov,
+        chi2,
+        dof,
+        red,
+        r2,
+        ca_arr.size,
+        err is not None,
+        lambda c: 9.0 * c * (coef[0] - np.log(c) / 3.0),
+    )
     k = math.exp(coef[0])
     ek = k * res.errors["ln_k"]
     res.derived["k"] = (k, ek)
@@ -496,8 +507,19 @@ def fit_generalized_eggers(ca, theta_d, theta_err=None) -> FitResult:
     sy = None if err is None else 3.0 * th**2 * err
     design = np.column_stack([9.0 * ca_arr, 9.0 * ca_arr * np.log(ca_arr)])
     coef, cov, chi2, dof, red, r2 = _linear_fit(design, y, sy)
-    res = _result("generalized_eggers (theta^3)", ["ln_alpha", "beta"], coef, cov, chi2, dof, red, r2,
-                  ca_arr.size, err is not None, lambda c: 9.0 * c * (coef[0] + coef[1] * np.log(c)))
+    res = _result(
+        "generalized_eggers (theta^3)",
+        ["ln_alpha", "beta"],
+        coef,
+        cov,
+        chi2,
+        dof,
+        red,
+        r2,
+        ca_arr.size,
+        err is not None,
+        lambda c: 9.0 * c * (coef[0] + coef[1] * np.log(c)),
+    )
     ln_a, beta = float(coef[0]), float(coef[1])
     alpha = math.exp(ln_a)
     res.derived["alpha"] = (alpha, alpha * res.errors["ln_alpha"])
@@ -547,8 +569,19 @@ def fit_blake(ca, theta_d, theta0: float = 0.0, theta_err=None, linear: bool = F
         if sy is not None:
             sy = np.where(sy > 0, sy, err)  # theta = 0: fall back to the angle error
         coef, cov, chi2, dof, red, r2 = _linear_fit(ca_arr[:, None], y, sy)
-        return _result("blake_linear (cos)", ["zeta_ratio"], coef, cov, chi2, dof, red, r2, ca_arr.size,
-                       err is not None, lambda c: np.arccos(np.clip(c0 - coef[0] * c, -1.0, 1.0)))
+        return _result(
+            "blake_linear (cos)",
+            ["zeta_ratio"],
+            coef,
+            cov,
+            chi2,
+            dof,
+            red,
+            r2,
+            ca_arr.size,
+            err is not None,
+            lambda c: np.arccos(np.clip(c0 - coef[0] * c, -1.0, 1.0)),
+        )
     if ca_arr.size < 3:
         raise ValueError("the nonlinear Blake fit needs at least 3 points")
 
@@ -561,13 +594,13 @@ def fit_blake(ca, theta_d, theta0: float = 0.0, theta_err=None, linear: bool = F
     # start: B = 1, A = 1/k (A B = 1/zeta_ratio in the linear limit)
     p0 = [math.log(1.0 / k), 0.0]
     try:
-        popt, pcov = optimize.curve_fit(model, ca_arr, th, p0=p0, sigma=err, absolute_sigma=err is not None,
-                                        maxfev=20000)
+        popt, pcov = optimize.curve_fit(
+            model, ca_arr, th, p0=p0, sigma=err, absolute_sigma=err is not None, maxfev=20000
+        )
     except RuntimeError as exc:
         raise ValueError(f"nonlinear Blake fit did not converge: {exc}") from exc
     if not np.all(np.isfinite(pcov)):
-        raise ValueError("nonlinear Blake fit: A and B are not separately determined by these data "
-                         "(use linear=True)")
+        raise ValueError("nonlinear Blake fit: A and B are not separately determined by these data (use linear=True)")
     resid = th - model(ca_arr, *popt)
     w = np.ones_like(th) if err is None else 1.0 / err
     chi2 = float(np.sum((w * resid) ** 2))
@@ -579,8 +612,19 @@ def fit_blake(ca, theta_d, theta0: float = 0.0, theta_err=None, linear: bool = F
     # covariance of (a, b) from that of the logs
     jac = np.diag([a, bb])
     cov_ab = jac @ pcov @ jac
-    res = _result("blake (theta)", ["a", "b"], [a, bb], cov_ab, chi2, dof, chi2 / dof if dof > 0 else math.inf,
-                  r2, th.size, err is not None, lambda c: model(c, *popt))
+    res = _result(
+        "blake (theta)",
+        ["a", "b"],
+        [a, bb],
+        cov_ab,
+        chi2,
+        dof,
+        chi2 / dof if dof > 0 else math.inf,
+        r2,
+        th.size,
+        err is not None,
+        lambda c: model(c, *popt),
+    )
     res.derived["log_a"] = (float(popt[0]), float(math.sqrt(pcov[0, 0])))
     res.derived["log_b"] = (float(popt[1]), float(math.sqrt(pcov[1, 1])))
     return res

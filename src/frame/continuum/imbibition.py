@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 import numpy as np
 from scipy import integrate, optimize
@@ -270,8 +270,14 @@ def inertial_imbibition(
         warnings.warn(msg, RuntimeWarning, stacklevel=2)
     theta_arr = np.array([float(theta_f(s)) for s in tt])
     return ImbibitionResult(
-        t=tt, x=x, v=v, p_s=rho * b * length * dudt, theta_d=theta_arr, p_r=p_r_arr,
-        clipped=clipped, message=msg,
+        t=tt,
+        x=x,
+        v=v,
+        p_s=rho * b * length * dudt,
+        theta_d=theta_arr,
+        p_r=p_r_arr,
+        clipped=clipped,
+        message=msg,
     )
 
 
@@ -329,7 +335,7 @@ def slip_length_from_layers(u_2, u_3, z_2: float, z_3: float, u_wall=0.0, u_err=
         ls = np.where(rate != 0, (u_2 - np.asarray(u_wall, float)) / rate - z_2, np.inf)
         if u_err is not None:
             a = (u_2 - np.asarray(u_wall, float)) / (rate * (z_3 - z_2))
-            err = np.asarray(u_err, float) / np.abs(rate) * np.sqrt((1 + a) ** 2 + a ** 2)
+            err = np.asarray(u_err, float) / np.abs(rate) * np.sqrt((1 + a) ** 2 + a**2)
             return (ls, err) if ls.ndim else (float(ls), float(err))
     return ls if ls.ndim else float(ls)
 
@@ -389,7 +395,7 @@ def fit_linear_slip(xi, ls, ls_err=None) -> SlipFit:
 
     sol = optimize.least_squares(lambda p: (model(p) - y) * w, [c0, m0], bounds=([0.0, 1e-9], [np.inf, np.inf]))
     dof = max(len(u) - 2, 1)
-    chi2 = float(np.sum(sol.fun ** 2))
+    chi2 = float(np.sum(sol.fun**2))
     J = sol.jac
     try:
         cov = np.linalg.inv(J.T @ J)
@@ -398,8 +404,14 @@ def fit_linear_slip(xi, ls, ls_err=None) -> SlipFit:
     if err is None:
         cov = cov * chi2 / dof
     e = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    return SlipFit(float(sol.x[0] * scale), float(e[0] * scale), float(sol.x[1]), float(e[1]),
-                   chi2 / dof * (1.0 if err is not None else scale ** 2), int(len(u)))
+    return SlipFit(
+        float(sol.x[0] * scale),
+        float(e[0] * scale),
+        float(sol.x[1]),
+        float(e[1]),
+        chi2 / dof * (1.0 if err is not None else scale**2),
+        int(len(u)),
+    )
 
 
 def slip_constant_i(b: float, ls0: float, m_l: float) -> float:
@@ -460,7 +472,7 @@ def modified_lucas_washburn(
     eta: float,
     slip=0.0,
     theta_d=0.0,
-    theta_of_ca: Optional[Callable[[float], float]] = None,
+    theta_of_ca: Callable[[float], float] | None = None,
     n_grid: int = 4001,
 ):
     """Modified Lucas–Washburn law with position-dependent slip (5.14):
@@ -500,6 +512,7 @@ def modified_lucas_washburn(
         return float(out[0]) if scalar else out
 
     if theta_of_ca is not None:
+
         def cos_of_v(v):
             th = float(theta_of_ca(eta * v / sigma))
             if not math.isfinite(th):
@@ -514,7 +527,7 @@ def modified_lucas_washburn(
             inv_v = np.zeros_like(x)
             for j in range(1, x.size):
                 vmax = a_coef / f[j]
-                fun = lambda v: v * f[j] - a_coef * cos_of_v(v)
+                fun = lambda v: v * f[j] - a_coef * cos_of_v(v)  # noqa: B023  (used in this iteration only)
                 if fun(vmax) <= 0.0:
                     inv_v[j] = 1.0 / vmax
                     continue
@@ -573,9 +586,7 @@ def _g_linear(x: np.ndarray, a: float, k: float) -> np.ndarray:
     return a / k**2 * np.where(small, series, full)
 
 
-def modified_lucas_washburn_linear(
-    t, sigma: float, b: float, eta: float, ls0: float, m_l: float, theta_d: float = 0.0
-):
+def modified_lucas_washburn_linear(t, sigma: float, b: float, eta: float, ls0: float, m_l: float, theta_d: float = 0.0):
     """Closed form of (5.14) for the linear slip law (5.16), i.e. (5.15):
 
         dx_S/dt = sigma b cos(theta_D) / (6 eta (I + x_S - L_s(0)/m_L))   for x_S > L_s(0)/m_L,
@@ -618,7 +629,10 @@ def modified_lucas_washburn_linear(
             out[j] = 0.0
             continue
         out[j] = optimize.brentq(
-            lambda xx: float(_g_linear(np.array([xx]), a, k)[0]) - y[j], 0.0, ell,
-            xtol=1e-15 * max(ell, 1e-300), rtol=1e-13,
+            lambda xx: float(_g_linear(np.array([xx]), a, k)[0]) - y[j],  # noqa: B023  (this iteration only)
+            0.0,
+            ell,
+            xtol=1e-15 * max(ell, 1e-300),
+            rtol=1e-13,
         )
     return float(out[0]) if scalar else out

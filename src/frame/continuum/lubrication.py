@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, List, Optional, Sequence
 
 import numpy as np
 from scipy import integrate, optimize, special
@@ -195,8 +195,14 @@ def _shoot(model: _Model, u: float, hb: float, s_max: float, rtol: float, dense:
     ev_wall.direction = -1
 
     sol = integrate.solve_ivp(
-        model.rhs, (0.0, s_max), model.y0(u), method="DOP853", rtol=rtol, atol=rtol * 1e-3,
-        events=[ev_bottom, ev_over, ev_flat, ev_wall], dense_output=dense,
+        model.rhs,
+        (0.0, s_max),
+        model.y0(u),
+        method="DOP853",
+        rtol=rtol,
+        atol=rtol * 1e-3,
+        events=[ev_bottom, ev_over, ev_flat, ev_wall],
+        dense_output=dense,
     )
     if sol.status == -1:
         raise RuntimeError(f"solve_meniscus: integration failed: {sol.message}")
@@ -218,10 +224,10 @@ def solve_meniscus(
     ca_m: float = 0.0,
     h_m: float = 0.0,
     slip=0.0,
-    pi_s: Optional[Callable[[float], float]] = None,
-    dpi_dh: Optional[Callable[[float], float]] = None,
-    sigma: Optional[float] = None,
-    h_stop: Optional[float] = None,
+    pi_s: Callable[[float], float] | None = None,
+    dpi_dh: Callable[[float], float] | None = None,
+    sigma: float | None = None,
+    h_stop: float | None = None,
     rtol: float = 1e-10,
     n_points: int = 1500,
 ) -> MeniscusResult:
@@ -310,7 +316,7 @@ def solve_meniscus(
         raise ValueError("solve_meniscus: could not bracket the start curvature (upper side)")
     u_star = optimize.brentq(f, lo, hi, xtol=1e-14 * max(abs(hi), 1e-300), rtol=4e-15, maxiter=200)
     miss, sol, kind = _shoot(model, u_star, hb, s_max, rtol, dense=True)
-    messages: List[str] = []
+    messages: list[str] = []
     if kind != "bottom" or abs(miss) > 1e-5:
         raise ValueError(
             f"solve_meniscus: no meniscus through h_sp={h_sp:g}, m_sp={m_sp:g} reaches the centre "
@@ -345,8 +351,14 @@ def solve_meniscus(
     ev_turn.terminal = True
 
     back = integrate.solve_ivp(
-        model.rhs, (0.0, -50.0), model.y0(u_star), method="LSODA", rtol=max(rtol, 1e-10),
-        atol=1e-13, events=[ev_stop, ev_turn], dense_output=True,
+        model.rhs,
+        (0.0, -50.0),
+        model.y0(u_star),
+        method="LSODA",
+        rtol=max(rtol, 1e-10),
+        atol=1e-13,
+        events=[ev_stop, ev_turn],
+        dense_output=True,
     )
     if back.status == -1:
         raise RuntimeError(f"solve_meniscus: backward integration failed: {back.message}")
@@ -371,10 +383,22 @@ def solve_meniscus(
     if not np.all(np.isfinite(y_all)):
         raise RuntimeError("solve_meniscus: non-finite values in the profile")
     return MeniscusResult(
-        s=s_all * scale, x=y_all[0] * scale, h=y_all[1] * scale, phi=y_all[2], kappa=y_all[3] / scale,
-        i_sp=int(s_back.size), theta_app=theta_app, theta_end=phi_end, h_end=h_end,
-        x_contact=x_contact, x_bottom=float(y_end[0]) * scale, kappa_sp=-u_star / scale, b=b, ca=ca,
-        iterations=count[0], message="; ".join(messages),
+        s=s_all * scale,
+        x=y_all[0] * scale,
+        h=y_all[1] * scale,
+        phi=y_all[2],
+        kappa=y_all[3] / scale,
+        i_sp=int(s_back.size),
+        theta_app=theta_app,
+        theta_end=phi_end,
+        h_end=h_end,
+        x_contact=x_contact,
+        x_bottom=float(y_end[0]) * scale,
+        kappa_sp=-u_star / scale,
+        b=b,
+        ca=ca,
+        iterations=count[0],
+        message="; ".join(messages),
     )
 
 
@@ -389,8 +413,8 @@ class GapScanResult:
     b: np.ndarray
     theta_app: np.ndarray
     theta_end: np.ndarray
-    failures: List[tuple] = field(default_factory=list)
-    messages: List[str] = field(default_factory=list)
+    failures: list[tuple] = field(default_factory=list)
+    messages: list[str] = field(default_factory=list)
 
 
 def scan_gap_widths(b_values: Sequence[float], ca: float, h_sp: float, m_sp: float, **kwargs) -> GapScanResult:
@@ -463,8 +487,15 @@ def thin_film_profile(
         return [y[1], y[2], -3.0 * (ca * h - ca_m * h_m) / (h * h * (h + 3.0 * slip))]
 
     xs = np.linspace(0.0, x_end, n_points)
-    sol = integrate.solve_ivp(rhs, (0.0, x_end), [h0, slope0, curv0], t_eval=xs, method="DOP853",
-                              rtol=rtol, atol=rtol * 1e-6 * max(h0, x_end * abs(slope0), 1e-300))
+    sol = integrate.solve_ivp(
+        rhs,
+        (0.0, x_end),
+        [h0, slope0, curv0],
+        t_eval=xs,
+        method="DOP853",
+        rtol=rtol,
+        atol=rtol * 1e-6 * max(h0, x_end * abs(slope0), 1e-300),
+    )
     if not sol.success:
         raise RuntimeError(f"thin_film_profile: {sol.message}")
     return sol.t, sol.y[0], sol.y[1], sol.y[2]
@@ -611,7 +642,7 @@ def disjoining_pressure_from_profile(
     slip=0.0,
     h_cut: float = 2e-9,
     cut_width: float = 0.1e-9,
-    x_ref: Optional[float] = None,
+    x_ref: float | None = None,
 ) -> DisjoiningPressureResult:
     """Structural disjoining pressure from a single-valued profile h(x) (5.26):
 
@@ -632,8 +663,9 @@ def disjoining_pressure_from_profile(
     if xa.size != ha.size or xa.size < 5:
         raise ValueError("x and h must have the same length >= 5")
     if np.any(np.diff(xa) <= 0):
-        raise ValueError("x must be strictly increasing (single-valued profile); "
-                         "use fit_layered_profile for layered contours")
+        raise ValueError(
+            "x must be strictly increasing (single-valued profile); use fit_layered_profile for layered contours"
+        )
     if np.any(ha <= 0):
         raise ValueError("h must be > 0")
     ca = finite(ca, "ca")
@@ -656,8 +688,9 @@ def disjoining_pressure_from_profile(
     order = np.argsort(ha)
     hs, ps = ha[order], pi[order]
     if np.any(np.diff(hs) <= 0):
-        warnings.warn("h(x) is not monotonic: Pi_s(h) is ambiguous; pi_of_h uses sorted samples",
-                      RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            "h(x) is not monotonic: Pi_s(h) is ambiguous; pi_of_h uses sorted samples", RuntimeWarning, stacklevel=2
+        )
 
     def pi_of_h(hv):
         return np.interp(hv, hs, ps, left=ps[0], right=0.0)

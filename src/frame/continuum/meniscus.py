@@ -12,6 +12,7 @@ Example (a circle of radius 5 centred 3 units beyond a meniscus in a channel
 >>> round(float(circle_contact_angle(xc, zc, R, 4.0, x)), 3)   # arccos(4/5)
 36.87
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -36,6 +37,7 @@ def fit_circle(x, z):
 
     def res(p):
         return np.hypot(x - p[0], z - p[1]) - p[2]
+
     # a nearly flat interface has a huge radius: scale the problem by it
     sol = least_squares(res, [a, b, R0], x_scale=[max(R0, 1.0)] * 3)
     xc, zc, R = sol.x
@@ -66,6 +68,7 @@ def fit_symmetric_meniscus(x, z, z_centre):
     if len(x) < 3:
         raise ValidationError(f"fit_symmetric_meniscus: needs at least 3 interface points, got {len(x)}")
     from scipy.optimize import least_squares
+
     wmax = float(np.max(np.abs(w))) or 1.0
     kmax = (1.0 - 1e-9) / wmax
 
@@ -158,13 +161,14 @@ def equimolar_positions(density, x_centres, rho_liquid, x_start, x_end=None):
     if not np.all(ref > 0):
         raise ValidationError("equimolar_positions: rho_liquid must be > 0 everywhere")
     x_end = float(xc[-1] + 0.5 * (xc[-1] - xc[-2])) if x_end is None else float(x_end)
-    edges = np.concatenate([[xc[0] - 0.5 * (xc[1] - xc[0])], 0.5 * (xc[1:] + xc[:-1]),
-                            [xc[-1] + 0.5 * (xc[-1] - xc[-2])]])
+    edges = np.concatenate(
+        [[xc[0] - 0.5 * (xc[1] - xc[0])], 0.5 * (xc[1:] + xc[:-1]), [xc[-1] + 0.5 * (xc[-1] - xc[-2])]]
+    )
     lo = np.clip(edges[:-1], x_start, x_end)
     hi = np.clip(edges[1:], x_start, x_end)
-    w = np.maximum(hi - lo, 0.0)                  # each bin's length inside [x_start, x_end]
+    w = np.maximum(hi - lo, 0.0)  # each bin's length inside [x_start, x_end]
     i0 = min(int(np.searchsorted(xc, x_start)), len(xc) - 1)
     out = x_start + (density / ref * w[None, :]).sum(1)
-    here = density[:, max(i0 - 4, 0): i0 + 1].mean(1)      # the liquid check over 5 bins: noise-robust
+    here = density[:, max(i0 - 4, 0) : i0 + 1].mean(1)  # the liquid check over 5 bins: noise-robust
     out[here < 0.5 * ref[:, i0]] = np.nan
     return out

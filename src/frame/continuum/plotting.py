@@ -7,7 +7,7 @@ Each function returns the figure and, given ``path``, writes a PNG there.
 from __future__ import annotations
 
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -30,8 +30,9 @@ def _finish(fig, path):
     return fig
 
 
-def plot_rise_curves(t, curves: Mapping[str, np.ndarray], measured=None, path=None,
-                     t_unit: float = 1e-12, x_unit: float = 1e-9):
+def plot_rise_curves(
+    t, curves: Mapping[str, np.ndarray], measured=None, path=None, t_unit: float = 1e-12, x_unit: float = 1e-9
+):
     """Rise height x_S(t) for several laws (dict label -> x [m] at t [s]);
     ``measured`` optional (t, x) pair. Axes in ps and nm by default.
 

@@ -1,1 +1,1 @@
-from .h5md import H5MDWriter, read_checkpoint, write_checkpoint, read_h5md  # noqa: F401
+from .h5md import H5MDWriter, read_checkpoint, read_h5md, write_checkpoint  # noqa: F401

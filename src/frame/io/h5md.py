@@ -49,6 +49,7 @@ dataset, which is converted).
 Checkpoints are separate small HDF5 files written to a temporary name and
 renamed atomically, so a checkpoint on disk is never half-written.
 """
+
 from __future__ import annotations
 
 import json
@@ -62,11 +63,12 @@ from ..errors import ValidationError
 
 #: unit systems whose symbols are SI(-accepted) units that H5MD readers know
 SI_SYSTEMS = ("openmm",)
-_SI_SYMBOLS = {"amu": "u"}   # frame name -> H5MD/SI symbol
+_SI_SYMBOLS = {"amu": "u"}  # frame name -> H5MD/SI symbol
 
 
 def _versions() -> dict:
     from .. import versions
+
     return versions()
 
 
@@ -118,7 +120,7 @@ def h5md_unit(unit: str | None) -> str:
             i += 1
         elif kind == "sym":
             i += 1
-            if i < len(toks) and toks[i][0] == "(":   # a function such as sqrt(...)
+            if i < len(toks) and toks[i][0] == "(":  # a function such as sqrt(...)
                 raise ValueError
             fs, num = [(v, 1)], 1.0
         elif kind == "num":
@@ -130,12 +132,14 @@ def h5md_unit(unit: str | None) -> str:
         if i < len(toks) and toks[i][0] == "pow":
             i += 1
             if i < len(toks) and toks[i][0] in ("num", "int"):
-                p = int(toks[i][1]); i += 1
+                p = int(toks[i][1])
+                i += 1
             else:
                 raise ValueError
         elif i < len(toks) and toks[i][0] == "int":
-            p = int(toks[i][1]); i += 1
-        return [(a, e * p) for a, e in fs], num ** p
+            p = int(toks[i][1])
+            i += 1
+        return [(a, e * p) for a, e in fs], num**p
 
     def product():
         nonlocal i
@@ -168,8 +172,17 @@ class H5MDWriter:
     continues an existing one, first dropping entries after ``truncate_step``.
     """
 
-    def __init__(self, path, system, group="all", mode="w", truncate_step=None, parameters=None,
-                 write_velocities=True, author="frame"):
+    def __init__(
+        self,
+        path,
+        system,
+        group="all",
+        mode="w",
+        truncate_step=None,
+        parameters=None,
+        write_velocities=True,
+        author="frame",
+    ):
         self.path = str(path)
         self.group_name = group
         self.write_velocities = write_velocities
@@ -178,12 +191,20 @@ class H5MDWriter:
         self.si = system.units in SI_SYSTEMS
         self.time_unit = self._sym(u.time)
         # units of the particle elements: only physical units (see the module docstring)
-        self.particle_units = {"length": self._sym(u.length), "time": self._sym(u.time),
-                               "velocity": h5md_unit(f"{u.length}/{u.time}"), "mass": self._sym(u.mass)} \
-            if self.si else {}
-        self._cache = {}            # group name -> [step, time, value datasets, length]: h5py lookups are slow
+        self.particle_units = (
+            {
+                "length": self._sym(u.length),
+                "time": self._sym(u.time),
+                "velocity": h5md_unit(f"{u.length}/{u.time}"),
+                "mass": self._sym(u.mass),
+            }
+            if self.si
+            else {}
+        )
+        self._cache = {}  # group name -> [step, time, value datasets, length]: h5py lookups are slow
         from ..runctl import output_rank
-        if not output_rank():       # another MPI rank writes nothing (rank 0 writes the file)
+
+        if not output_rank():  # another MPI rank writes nothing (rank 0 writes the file)
             self.f = None
             return
         if mode == "a" and os.path.exists(self.path):
@@ -214,8 +235,10 @@ class H5MDWriter:
         f = self.f
         h = f.create_group("h5md")
         h.attrs["version"] = np.array([1, 1], dtype=np.int32)
-        a = h.create_group("author"); a.attrs["name"] = author
-        c = h.create_group("creator"); c.attrs["name"] = "frame"
+        a = h.create_group("author")
+        a.attrs["name"] = author
+        c = h.create_group("creator")
+        c.attrs["name"] = "frame"
         c.attrs["version"] = _versions().get("frame", "?")
         self._units_module(system)
         pu = self.particle_units
@@ -248,7 +271,7 @@ class H5MDWriter:
         if p is None or "box" not in p:
             return
         edges = p["box"].get("edges")
-        if isinstance(edges, h5py.Dataset):   # fixed edges: one entry per existing frame
+        if isinstance(edges, h5py.Dataset):  # fixed edges: one entry per existing frame
             L = edges[()]
             del p["box/edges"]
             pu = self.particle_units
@@ -266,8 +289,9 @@ class H5MDWriter:
         if time_unit:
             t.attrs["unit"] = time_unit
         chunk = (1,) + tuple(shape) if int(np.prod(shape)) > 64 else (256,) + tuple(shape)
-        v = g.create_dataset("value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape), dtype=dtype,
-                             chunks=chunk)
+        v = g.create_dataset(
+            "value", shape=(0,) + tuple(shape), maxshape=(None,) + tuple(shape), dtype=dtype, chunks=chunk
+        )
         if unit:
             v.attrs["unit"] = unit
         return g
@@ -301,6 +325,7 @@ class H5MDWriter:
                 keep = int(np.searchsorted(steps, step, side="right"))
                 for key in ("step", "time", "value"):
                     obj[key].resize(keep, axis=0)
+
         self.f.visititems(visit)
 
     # ---------------------------------------------------------------- writes
@@ -331,8 +356,13 @@ class H5MDWriter:
             if c is None:
                 og = self.f["observables"] if og is None else og
                 path = f"{obs_name}/{key}"
-                g = og[path] if path in og else self._element(og, path, val.shape, np.float64,
-                                                              h5md_unit((units or {}).get(key, "")), self.time_unit)
+                g = (
+                    og[path]
+                    if path in og
+                    else self._element(
+                        og, path, val.shape, np.float64, h5md_unit((units or {}).get(key, "")), self.time_unit
+                    )
+                )
                 c = self._handles(g)
             self._push(c, step, time, val)
         self.f.flush()
@@ -348,9 +378,11 @@ def read_h5md(path) -> dict:
     """Read an H5MD file into nested dicts of NumPy arrays (small files)."""
     out = {}
     with h5py.File(path, "r") as f:
+
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset):
                 out[name] = obj[()]
+
         f.visititems(visit)
     return out
 
@@ -359,6 +391,7 @@ def write_checkpoint(path, data: dict, attrs: dict | None = None) -> None:
     """Write ``data`` (flat dict: 'a/b' keys -> arrays/scalars/None) atomically
     (on MPI rank 0 only: see :func:`frame.runctl.output_rank`)."""
     from ..runctl import output_rank
+
     if not output_rank():
         return
     path = str(path)
@@ -380,10 +413,12 @@ def read_checkpoint(path) -> tuple[dict, dict]:
     """Inverse of :func:`write_checkpoint`: (data, attrs)."""
     data, attrs = {}, {}
     with h5py.File(path, "r") as f:
+
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset):
                 v = obj[()]
                 data[name] = v
+
         f.visititems(visit)
         for k, v in f.attrs.items():
             if k.startswith("str:"):

@@ -11,6 +11,7 @@ Reduced LJ units (sigma, epsilon, m, tau = sigma sqrt(m/epsilon)).
 Trade-off (``frame tradeoff lj.fluid --knob dt=...``): see README for the
 measured drift against dt.
 """
+
 from __future__ import annotations
 
 import os
@@ -34,8 +35,14 @@ class LJFluid(Scene):
         Param("n_cells", 6, "", "fcc cells per edge (N = 4 n_cells^3)", low=2, kind=int),
         Param("density", 0.8442, "sigma^-3", "number density", low=0, low_inclusive=False, high=1.5),
         Param("kT", 0.72, "epsilon", "temperature of the start and thermostat", low=0, low_inclusive=False),
-        Param("kT_melt", 1.5, "epsilon", "thermostat temperature of the first half of the start (melts the lattice)",
-              low=0, low_inclusive=False),
+        Param(
+            "kT_melt",
+            1.5,
+            "epsilon",
+            "thermostat temperature of the first half of the start (melts the lattice)",
+            low=0,
+            low_inclusive=False,
+        ),
         Param("r_cut", 2.5, "sigma", "cut-off (cut and shifted)", low=0.5),
         Param("dt", 0.005, "tau", "time step; drift grows ~dt^2 (tested 0.001..0.01)", low=0, low_inclusive=False),
         Param("gamma", 1.0, "1/tau", "Langevin friction of the start", low=0),
@@ -50,7 +57,7 @@ class LJFluid(Scene):
     # n_cells: system size (finite-size effects); n_steps: the statistics themselves
     tradeoff_knobs = {"dt": "low", "skin": "low", "r_cut": "high", "n_cells": "high", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
-    tradeoff_time_steps = ("n_equil", "n_steps")   # a dt scan keeps the simulated times
+    tradeoff_time_steps = ("n_equil", "n_steps")  # a dt scan keeps the simulated times
     # an exact integration conserves the energy: drift and fluctuation are errors themselves
     tradeoff_references = {"energy_drift": 0.0, "energy_fluctuation": 0.0}
     term_kinds = ("lj_cut_shift",)
@@ -72,8 +79,13 @@ class LJFluid(Scene):
         p = self.params
         if backend is not None:
             self.backend = backend
-        return Simulation(self.make_system(), ForceField([lj_term(r_cut=p["r_cut"])]),
-                          VelocityVerlet(dt=p["dt"]), backend=self.make_backend(), **kw)
+        return Simulation(
+            self.make_system(),
+            ForceField([lj_term(r_cut=p["r_cut"])]),
+            VelocityVerlet(dt=p["dt"]),
+            backend=self.make_backend(),
+            **kw,
+        )
 
     def execute(self, out, progress):
         p = self.params
@@ -86,18 +98,36 @@ class LJFluid(Scene):
         for label, kT, n in (("melt", p["kT_melt"], n_melt), ("equilibrate", p["kT"], p["n_equil"] - n_melt)):
             if n == 0:
                 continue
-            eq = Simulation(system, ff, Langevin(dt=p["dt"], kT=kT, gamma=p["gamma"], seed=p["seed"]),
-                            backend=backend, progress=progress, label=f"lj.fluid {label}")
+            eq = Simulation(
+                system,
+                ff,
+                Langevin(dt=p["dt"], kT=kT, gamma=p["gamma"], seed=p["seed"]),
+                backend=backend,
+                progress=progress,
+                label=f"lj.fluid {label}",
+            )
             eq.run(n)
             system = eq.to_system()
             perf[label] = eq.performance()
         traj = os.path.join(out, "trajectory.h5") if out else None
         r_max = min(3.0, 0.5 * float(system.box.lengths.min()) * 0.999)
-        obs = [Thermo(every=p["sample_every"], pressure=True), Momentum(every=p["sample_every"]),
-               RDF(every=max(p["sample_every"], p["n_steps"] // 20), r_max=r_max)]
-        nve = Simulation(system, ff, VelocityVerlet(dt=p["dt"]), backend=backend, observables=obs,
-                         trajectory=traj, trajectory_every=p["frame_every"], progress=progress,
-                         parameters=dict(p), label="lj.fluid NVE")
+        obs = [
+            Thermo(every=p["sample_every"], pressure=True),
+            Momentum(every=p["sample_every"]),
+            RDF(every=max(p["sample_every"], p["n_steps"] // 20), r_max=r_max),
+        ]
+        nve = Simulation(
+            system,
+            ff,
+            VelocityVerlet(dt=p["dt"]),
+            backend=backend,
+            observables=obs,
+            trajectory=traj,
+            trajectory_every=p["frame_every"],
+            progress=progress,
+            parameters=dict(p),
+            label="lj.fluid NVE",
+        )
         try:
             nve.run(p["n_steps"])
         finally:
@@ -105,8 +135,9 @@ class LJFluid(Scene):
         res = nve.results()
         self._thermo = obs[0]
         perf["production"] = nve.performance()
-        res["particle_steps_per_second"] = Result(perf["production"]["particle_steps_per_second"], None,
-                                                  "particle-steps/s", f"backend {backend.name}")
+        res["particle_steps_per_second"] = Result(
+            perf["production"]["particle_steps_per_second"], None, "particle-steps/s", f"backend {backend.name}"
+        )
         res["n_particles"] = Result(system.n, None, "")
         if traj:
             files["trajectory"] = traj
@@ -114,15 +145,19 @@ class LJFluid(Scene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         th = self._thermo
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         t = np.asarray(th.times)
         n = results["n_particles"].value
         ax[0].plot(t, th.array("total_energy") / n, label="total")
         ax[0].plot(t, th.array("potential_energy") / n, label="potential")
-        ax[0].set_xlabel("t [tau]"); ax[0].set_ylabel("energy per particle [epsilon]"); ax[0].legend()
+        ax[0].set_xlabel("t [tau]")
+        ax[0].set_ylabel("energy per particle [epsilon]")
+        ax[0].legend()
         d = results.get("energy_drift")
         if d is not None and d.error is not None:
             ax[0].set_title(f"NVE, drift {d.value:.2e} ± {d.error:.1e} eps/tau")
@@ -131,7 +166,8 @@ class LJFluid(Scene):
         if "rdf" in results:
             ax[1].plot(results["rdf_r"].value, results["rdf"].value)
             ax[1].axhline(1, color="k", lw=0.5)
-            ax[1].set_xlabel("r [sigma]"); ax[1].set_ylabel("g(r)")
+            ax[1].set_xlabel("r [sigma]")
+            ax[1].set_ylabel("g(r)")
             if "temperature" in results and "pressure" in results:
                 ax[1].set_title(f"T*={results['temperature'].value:.3f}, p*={results['pressure'].value:.3f}")
         fig.tight_layout()

@@ -11,14 +11,37 @@ Example
 >>> system = fa.to_system(slab)
 >>> ff = frame.ForceField([fa.eam_term()])
 """
-from .builders import (gold_slab, pack_propane, propane_molecule, propane_gold_slit, to_system,
-                       PROPANE_BOND_NM, PROPANE_ANGLE_DEG)
-from .eam import EAMTables, eam_term, zjw_au_functions
-from .forcefield import (propane_forcefield, propane_gold_forcefield, bond_term, angle_term, lj_term_molecular,
-                         PROPANE)
-from .dynamics import minimize, check_time_step
 
-__all__ = ["gold_slab", "pack_propane", "propane_molecule", "propane_gold_slit", "to_system", "EAMTables",
-           "eam_term", "zjw_au_functions", "propane_forcefield", "propane_gold_forcefield", "bond_term",
-           "angle_term", "lj_term_molecular", "PROPANE", "minimize", "check_time_step", "PROPANE_BOND_NM",
-           "PROPANE_ANGLE_DEG"]
+from .builders import (
+    PROPANE_ANGLE_DEG,
+    PROPANE_BOND_NM,
+    gold_slab,
+    pack_propane,
+    propane_gold_slit,
+    propane_molecule,
+    to_system,
+)
+from .dynamics import check_time_step, minimize
+from .eam import EAMTables, eam_term, zjw_au_functions
+from .forcefield import PROPANE, angle_term, bond_term, lj_term_molecular, propane_forcefield, propane_gold_forcefield
+
+__all__ = [
+    "gold_slab",
+    "pack_propane",
+    "propane_molecule",
+    "propane_gold_slit",
+    "to_system",
+    "EAMTables",
+    "eam_term",
+    "zjw_au_functions",
+    "propane_forcefield",
+    "propane_gold_forcefield",
+    "bond_term",
+    "angle_term",
+    "lj_term_molecular",
+    "PROPANE",
+    "minimize",
+    "check_time_step",
+    "PROPANE_BOND_NM",
+    "PROPANE_ANGLE_DEG",
+]

@@ -24,6 +24,7 @@ Interpretation: "the two outermost layers fixed" is read as the two layers
 of each wall farthest from the liquid (the back of the wall); the layers
 facing the liquid are dynamic and Langevin-thermostatted.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -50,10 +51,12 @@ def molecules_per_nm3(density_kg_m3: float) -> float:
 def gold_slab(size=(8, 8), layers: int = 4, a: float = 4.08, vacuum: float | None = None):
     """Au(100) slab (ASE Atoms, Å) of ``size`` = (nx, ny) surface cells, orthogonal cell."""
     from ase.build import fcc100
+
     if layers < 1:
         raise ValidationError(f"gold_slab: layers must be >= 1, got {layers}")
-    return fcc100("Au", size=(int(size[0]), int(size[1]), int(layers)), a=a, orthogonal=True, vacuum=vacuum,
-                  periodic=True)
+    return fcc100(
+        "Au", size=(int(size[0]), int(size[1]), int(layers)), a=a, orthogonal=True, vacuum=vacuum, periodic=True
+    )
 
 
 def random_rotations(n: int, rng) -> np.ndarray:
@@ -61,10 +64,14 @@ def random_rotations(n: int, rng) -> np.ndarray:
     q = rng.normal(size=(n, 4))
     q /= np.linalg.norm(q, axis=1)[:, None]
     w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        1,
+    )
 
 
 def propane_molecule(r0: float = PROPANE_BOND_NM, theta0_deg: float = PROPANE_ANGLE_DEG) -> np.ndarray:
@@ -76,16 +83,18 @@ def propane_molecule(r0: float = PROPANE_BOND_NM, theta0_deg: float = PROPANE_AN
 def _min_dist_per_site(x, mol, L, periodic, r):
     """Per site: distance to the nearest site of another molecule (inf if none within r)."""
     from scipy.spatial import cKDTree
+
     xw = np.where(periodic, np.mod(x, L), x)
-    tree = cKDTree(xw, boxsize=np.where(periodic, L, 1e9) if periodic.any() else None) if periodic.any() \
-        else cKDTree(xw)
+    tree = (
+        cKDTree(xw, boxsize=np.where(periodic, L, 1e9) if periodic.any() else None) if periodic.any() else cKDTree(xw)
+    )
     pairs = tree.query_pairs(r, output_type="ndarray")
     dmin = np.full(len(x), np.inf)
     if len(pairs) == 0:
         return dmin
     d = xw[pairs[:, 0]] - xw[pairs[:, 1]]
     d -= np.where(periodic, L * np.round(d / L), 0.0)
-    rr = np.sqrt((d ** 2).sum(1))
+    rr = np.sqrt((d**2).sum(1))
     inter = mol[pairs[:, 0]] != mol[pairs[:, 1]]
     p, rr = pairs[inter], rr[inter]
     np.minimum.at(dmin, p[:, 0], rr)
@@ -93,9 +102,18 @@ def _min_dist_per_site(x, mol, L, periodic, r):
     return dmin
 
 
-def pack_propane(region_lo, region_hi, box, n_molecules: int | None = None, density: float = 650.0,
-                 avoid=None, min_distance: float = 0.3, seed: int = 1, periodic=(True, True, True),
-                 max_iter: int = 400) -> np.ndarray:
+def pack_propane(
+    region_lo,
+    region_hi,
+    box,
+    n_molecules: int | None = None,
+    density: float = 650.0,
+    avoid=None,
+    min_distance: float = 0.3,
+    seed: int = 1,
+    periodic=(True, True, True),
+    max_iter: int = 400,
+) -> np.ndarray:
     """Propane sites (3 n, 3) [nm] packed without overlaps in the box region [lo, hi) [nm].
 
     ``density`` [kg/m³] sets n_molecules = ρ V / M when not given. ``avoid``
@@ -143,7 +161,7 @@ def pack_propane(region_lo, region_hi, box, n_molecules: int | None = None, dens
     sites = place(np.arange(n_molecules), centres, rot).reshape(-1, 3)
     mol = np.repeat(np.arange(n_molecules), 3)
     all_mol = np.concatenate([mol, -1 - np.arange(nav)]) if nav else mol
-    for it in range(max_iter):
+    for _it in range(max_iter):
         x = sites if not nav else np.vstack([sites, np.asarray(avoid, float)])
         dmin = _min_dist_per_site(x, all_mol, L, per, min_distance)[: 3 * n_molecules]
         bad = np.unique(mol[dmin < min_distance])
@@ -155,11 +173,13 @@ def pack_propane(region_lo, region_hi, box, n_molecules: int | None = None, dens
     raise ValidationError(
         f"pack_propane: {len(bad)} of {n_molecules} molecules still closer than min_distance={min_distance} nm "
         f"after {max_iter} re-orientations: the density is too high for this spacing; lower the density or "
-        "min_distance and minimise the energy before dynamics")
+        "min_distance and minimise the energy before dynamics"
+    )
 
 
-def flat_monolayer(x_range, Ly: float, z_surface: float, side: int, density: float, rng,
-                   distance: float = 0.37) -> np.ndarray:
+def flat_monolayer(
+    x_range, Ly: float, z_surface: float, side: int, density: float, rng, distance: float = 0.37
+) -> np.ndarray:
     """Flat propane molecules (n, 3, 3) [nm] on a square grid over x in ``x_range`` and
     y in [0, Ly), their plane ``distance`` [nm] (the Au–CH minimum, 2^(1/6) σ) from
     the surface atoms at ``z_surface`` on the ``side`` (+1: above, -1: below), at
@@ -170,8 +190,9 @@ def flat_monolayer(x_range, Ly: float, z_surface: float, side: int, density: flo
     nx = max(1, int(round(np.sqrt(n * (x1 - x0) / Ly))))
     ny = int(np.ceil(n / nx))
     g = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij"), -1).reshape(-1, 2)[:n]
-    c = np.column_stack([x0 + (g[:, 0] + 0.5) * (x1 - x0) / nx, (g[:, 1] + 0.5) * Ly / ny,
-                         np.full(len(g), z_surface + side * distance)])
+    c = np.column_stack(
+        [x0 + (g[:, 0] + 0.5) * (x1 - x0) / nx, (g[:, 1] + 0.5) * Ly / ny, np.full(len(g), z_surface + side * distance)]
+    )
     ang = rng.uniform(0, 2 * np.pi, len(g))
     R = np.zeros((len(g), 3, 3))
     R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = np.cos(ang), -np.sin(ang), np.sin(ang), np.cos(ang), 1
@@ -183,18 +204,28 @@ class Assembly:
     """A built configuration: gold positions [nm] with layer index, propane sites [nm], box [nm]."""
 
     box: np.ndarray
-    gold: np.ndarray            # (M, 3) nm
-    gold_layer: np.ndarray      # (M,) 0 = layer farthest from the liquid ... layers-1 facing it
-    gold_fixed: np.ndarray      # (M,) bool
-    propane: np.ndarray         # (3 n, 3) nm
+    gold: np.ndarray  # (M, 3) nm
+    gold_layer: np.ndarray  # (M,) 0 = layer farthest from the liquid ... layers-1 facing it
+    gold_fixed: np.ndarray  # (M,) bool
+    propane: np.ndarray  # (3 n, 3) nm
     info: dict
     #: extra site groups, indices into ``propane`` (e.g. reservoir, monolayer, propane_fixed)
     groups: dict = field(default_factory=dict)
 
 
-def propane_gold_slit(size=(8, 8), b: float = 4.0, layers: int = 4, fixed_layers: int = 2, a: float = 4.08,
-                      density: float = 650.0, prewet: bool = False, monolayer_density: float = 2.2,
-                      back_vacuum: float = 1.2, seed: int = 1, min_distance: float = 0.25) -> Assembly:
+def propane_gold_slit(
+    size=(8, 8),
+    b: float = 4.0,
+    layers: int = 4,
+    fixed_layers: int = 2,
+    a: float = 4.08,
+    density: float = 650.0,
+    prewet: bool = False,
+    monolayer_density: float = 2.2,
+    back_vacuum: float = 1.2,
+    seed: int = 1,
+    min_distance: float = 0.25,
+) -> Assembly:
     """Two Au(100) walls with a propane-filled gap of width ``b`` [nm] along z.
 
     The liquid region starts 0.30 nm from each wall's surface atoms; the
@@ -211,11 +242,13 @@ def propane_gold_slit(size=(8, 8), b: float = 4.0, layers: int = 4, fixed_layers
     thick = (layers - 1) * dz
     z0 = back_vacuum / 2
     # bottom wall: back (fixed) at low z, surface at z0 + thick
-    bot = x.copy(); bot[:, 2] += z0
-    bot_layer = layers - tags            # top tag (1) faces the liquid -> layer index layers-1
+    bot = x.copy()
+    bot[:, 2] += z0
+    bot_layer = layers - tags  # top tag (1) faces the liquid -> layer index layers-1
     surf_bot = z0 + thick
     surf_top = surf_bot + b
-    top = x.copy(); top[:, 2] = surf_top + (thick - x[:, 2])  # mirrored: surface at surf_top
+    top = x.copy()
+    top[:, 2] = surf_top + (thick - x[:, 2])  # mirrored: surface at surf_top
     top_layer = bot_layer.copy()
     Lz = surf_top + thick + back_vacuum / 2
     box = np.array([Lx, Ly, Lz])
@@ -246,11 +279,23 @@ FIRST_LAYER_NM = 0.37
 LAYER_THICKNESS_NM = 0.45
 
 
-def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 8.0,
-                         reservoir_length: float = 6.0, reservoir_height: float | None = None, layers: int = 4,
-                         fixed_layers: int = 2, a: float = 4.08, density: float = 615.0, prewet: bool = False,
-                         monolayer_density: float = 2.2, fixed_end: float = 3.5, vacuum: float = 2.0,
-                         seed: int = 1, min_distance: float = 0.25) -> Assembly:
+def propane_gold_filling(
+    cells_y: int = 8,
+    b: float = 4.0,
+    slit_length: float = 8.0,
+    reservoir_length: float = 6.0,
+    reservoir_height: float | None = None,
+    layers: int = 4,
+    fixed_layers: int = 2,
+    a: float = 4.08,
+    density: float = 615.0,
+    prewet: bool = False,
+    monolayer_density: float = 2.2,
+    fixed_end: float = 3.5,
+    vacuum: float = 2.0,
+    seed: int = 1,
+    min_distance: float = 0.25,
+) -> Assembly:
     """Slit + reservoir of the capillary filling (spec/atomistic.md section 5), closed-slit start.
 
     Axes: x along the slit (the filling direction; non-periodic in the model, a
@@ -275,11 +320,13 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     """
     need = 2 * (FIRST_LAYER_NM + LAYER_THICKNESS_NM) + (2 * LAYER_THICKNESS_NM if prewet else 0.0)
     if b < need:
-        raise ValidationError(f"slit width b = {b} nm is narrower than the first adsorbed layers and a liquid "
-                              f"between them ({need:.2f} nm{' with the pre-wetting monolayers' if prewet else ''})")
+        raise ValidationError(
+            f"slit width b = {b} nm is narrower than the first adsorbed layers and a liquid "
+            f"between them ({need:.2f} nm{' with the pre-wetting monolayers' if prewet else ''})"
+        )
     if fixed_end < 0 or (prewet and fixed_end >= slit_length):
         raise ValidationError(f"fixed_end = {fixed_end} nm must lie in [0, slit_length = {slit_length} nm)")
-    cell = a / 10.0 / np.sqrt(2.0)          # Au(100) surface cell [nm]
+    cell = a / 10.0 / np.sqrt(2.0)  # Au(100) surface cell [nm]
     nx = max(1, int(round(slit_length / cell)))
     slab = gold_slab((nx, cells_y), layers, a)
     xg = slab.positions / 10.0
@@ -287,24 +334,30 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     tags = slab.get_tags()
     xg[:, 2] -= xg[:, 2].min()
     thick = (layers - 1) * a / 20.0
-    plate = a / 10.0                       # back layers one lattice constant apart: one fcc plate
+    plate = a / 10.0  # back layers one lattice constant apart: one fcc plate
     H = b + 2 * thick + plate if reservoir_height is None else float(reservoir_height)
     gap = H - (b + 2 * thick)
     if gap < plate - 1e-9:
-        raise ValidationError(f"reservoir_height = {H} nm must exceed the slit assembly (b + walls = "
-                              f"{b + 2 * thick:.3f} nm) by at least a = {plate:.3f} nm (the walls' back layers "
-                              f"meet through the periodic boundary)")
+        raise ValidationError(
+            f"reservoir_height = {H} nm must exceed the slit assembly (b + walls = "
+            f"{b + 2 * thick:.3f} nm) by at least a = {plate:.3f} nm (the walls' back layers "
+            f"meet through the periodic boundary)"
+        )
     if gap >= 2 * FIRST_LAYER_NM:
-        raise ValidationError(f"reservoir_height = {H} nm leaves a {gap:.2f} nm channel behind the walls (through "
-                              f"the periodic boundary in z) that the liquid would fill besides the slit: keep "
-                              f"it below {2 * FIRST_LAYER_NM:.2f} nm (default: a = {plate:.3f} nm, one plate)")
+        raise ValidationError(
+            f"reservoir_height = {H} nm leaves a {gap:.2f} nm channel behind the walls (through "
+            f"the periodic boundary in z) that the liquid would fill besides the slit: keep "
+            f"it below {2 * FIRST_LAYER_NM:.2f} nm (default: a = {plate:.3f} nm, one plate)"
+        )
     zc = H / 2
     s_bot, s_top = zc - b / 2, zc + b / 2
-    bot = xg.copy(); bot[:, 2] = s_bot - thick + xg[:, 2]          # surface (top tag) at s_bot
-    top = xg.copy(); top[:, 2] = s_top + thick - xg[:, 2]          # mirrored: surface at s_top
-    layer = np.concatenate([layers - tags, layers - tags])          # layers-1 faces the gap
+    bot = xg.copy()
+    bot[:, 2] = s_bot - thick + xg[:, 2]  # surface (top tag) at s_bot
+    top = xg.copy()
+    top[:, 2] = s_top + thick - xg[:, 2]  # mirrored: surface at s_top
+    layer = np.concatenate([layers - tags, layers - tags])  # layers-1 faces the gap
     x_lo = -float(reservoir_length)
-    shift = vacuum - x_lo                                           # box coordinates: x + shift
+    shift = vacuum - x_lo  # box coordinates: x + shift
     Lx = shift + Ls + vacuum
     gold = np.vstack([bot, top])
     gold[:, 0] += shift
@@ -313,9 +366,11 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     slit_volume = Ls * Ly * b
     res_volume = (reservoir_length - 0.3) * Ly * H
     if res_volume < 1.1 * slit_volume:
-        raise ValidationError(f"the reservoir ({res_volume:.1f} nm³) is too small to feed the rise into the slit "
-                              f"({slit_volume:.1f} nm³): make reservoir_length at least "
-                              f"{1.1 * slit_volume / (Ly * H) + 0.3:.1f} nm")
+        raise ValidationError(
+            f"the reservoir ({res_volume:.1f} nm³) is too small to feed the rise into the slit "
+            f"({slit_volume:.1f} nm³): make reservoir_length at least "
+            f"{1.1 * slit_volume / (Ly * H) + 0.3:.1f} nm"
+        )
     rng = np.random.default_rng(seed + 7)
     mono = []
     if prewet:
@@ -324,29 +379,65 @@ def propane_gold_filling(cells_y: int = 8, b: float = 4.0, slit_length: float = 
     mono = np.concatenate(mono) if mono else np.zeros((0, 3, 3))
     lo = np.array([shift + x_lo, 0.0, 0.0])
     hi = np.array([shift - 0.3, Ly, H])
-    res = pack_propane(lo, hi, box, density=density, avoid=np.vstack([gold, mono.reshape(-1, 3)]),
-                       min_distance=min_distance, seed=seed, periodic=(False, True, True))
+    res = pack_propane(
+        lo,
+        hi,
+        box,
+        density=density,
+        avoid=np.vstack([gold, mono.reshape(-1, 3)]),
+        min_distance=min_distance,
+        seed=seed,
+        periodic=(False, True, True),
+    )
     prop = np.vstack([mono.reshape(-1, 3), res])
     n_mono, n_res = len(mono), len(res) // 3
     mol_fixed = np.zeros(n_mono + n_res, bool)
     if prewet:
         mol_fixed[:n_mono] = mono[:, 1, 0] > shift + Ls - fixed_end
     sites = np.arange(3 * (n_mono + n_res))
-    groups = {"monolayer": sites[: 3 * n_mono], "reservoir": sites[3 * n_mono:],
-              "propane_fixed": sites[np.repeat(mol_fixed, 3)]}
-    info = {"b": b, "slit_length": float(Ls), "entrance_x": float(shift), "far_end_x": float(shift + Ls),
-            "surface_z": (float(s_bot), float(s_top)), "z_centre": float(zc), "wall_thickness": float(thick),
-            "reservoir_x": (float(shift + x_lo), float(shift - 0.3)), "reservoir_height": float(H),
-            "reservoir_volume": float(res_volume), "slit_volume": float(slit_volume), "prewet": prewet,
-            "n_monolayer": int(n_mono), "n_fixed_molecules": int(mol_fixed.sum()), "n_reservoir": int(n_res),
-            "n_molecules": int(n_mono + n_res), "density": density, "fixed_end": fixed_end}
+    groups = {
+        "monolayer": sites[: 3 * n_mono],
+        "reservoir": sites[3 * n_mono :],
+        "propane_fixed": sites[np.repeat(mol_fixed, 3)],
+    }
+    info = {
+        "b": b,
+        "slit_length": float(Ls),
+        "entrance_x": float(shift),
+        "far_end_x": float(shift + Ls),
+        "surface_z": (float(s_bot), float(s_top)),
+        "z_centre": float(zc),
+        "wall_thickness": float(thick),
+        "reservoir_x": (float(shift + x_lo), float(shift - 0.3)),
+        "reservoir_height": float(H),
+        "reservoir_volume": float(res_volume),
+        "slit_volume": float(slit_volume),
+        "prewet": prewet,
+        "n_monolayer": int(n_mono),
+        "n_fixed_molecules": int(mol_fixed.sum()),
+        "n_reservoir": int(n_res),
+        "n_molecules": int(n_mono + n_res),
+        "density": density,
+        "fixed_end": fixed_end,
+    }
     return Assembly(box, gold, layer, fixed, prop, info, groups)
 
 
-def propane_gold_slug(cells_y: int = 8, b: float = 4.0, wall_length: float = 14.0, slug_length: float = 8.0,
-                      layers: int = 4, fixed_layers: int = 2, a: float = 4.08, density: float = 650.0,
-                      prewet: bool = False, monolayer_density: float = 2.2, fixed_length: float = 3.5,
-                      seed: int = 1, min_distance: float = 0.25) -> Assembly:
+def propane_gold_slug(
+    cells_y: int = 8,
+    b: float = 4.0,
+    wall_length: float = 14.0,
+    slug_length: float = 8.0,
+    layers: int = 4,
+    fixed_layers: int = 2,
+    a: float = 4.08,
+    density: float = 650.0,
+    prewet: bool = False,
+    monolayer_density: float = 2.2,
+    fixed_length: float = 3.5,
+    seed: int = 1,
+    min_distance: float = 0.25,
+) -> Assembly:
     """A propane slug between two long Au(100) walls (spec/atomistic.md section 6).
 
     Axes: x along the walls, periodic (the walls are ``wall_length`` [nm] rounded to
@@ -369,18 +460,24 @@ def propane_gold_slug(cells_y: int = 8, b: float = 4.0, wall_length: float = 14.
     """
     need = 2 * (FIRST_LAYER_NM + LAYER_THICKNESS_NM) + (2 * LAYER_THICKNESS_NM if prewet else 0.0)
     if b < need:
-        raise ValidationError(f"slit width b = {b} nm is narrower than the first adsorbed layers and a liquid "
-                              f"between them ({need:.2f} nm{' with the pre-wetting monolayers' if prewet else ''})")
+        raise ValidationError(
+            f"slit width b = {b} nm is narrower than the first adsorbed layers and a liquid "
+            f"between them ({need:.2f} nm{' with the pre-wetting monolayers' if prewet else ''})"
+        )
     cell = a / 10.0 / np.sqrt(2.0)
     nx = max(1, int(round(wall_length / cell)))
     Lx = nx * cell
     if Lx - slug_length < 3.0:
-        raise ValidationError(f"wall_length = {Lx:.2f} nm leaves {Lx - slug_length:.2f} nm of dry wall beside a "
-                              f"{slug_length} nm slug: at least 3 nm are needed so that its two menisci do not "
-                              f"interact through the periodic boundary")
+        raise ValidationError(
+            f"wall_length = {Lx:.2f} nm leaves {Lx - slug_length:.2f} nm of dry wall beside a "
+            f"{slug_length} nm slug: at least 3 nm are needed so that its two menisci do not "
+            f"interact through the periodic boundary"
+        )
     if prewet and not 0 <= fixed_length < Lx - slug_length - 1.0:
-        raise ValidationError(f"fixed_length = {fixed_length} nm must lie in [0, {Lx - slug_length - 1.0:.1f}) nm "
-                              f"(the dry stretch beside the slug, less 1 nm)")
+        raise ValidationError(
+            f"fixed_length = {fixed_length} nm must lie in [0, {Lx - slug_length - 1.0:.1f}) nm "
+            f"(the dry stretch beside the slug, less 1 nm)"
+        )
     slab = gold_slab((nx, cells_y), layers, a)
     xg = slab.positions / 10.0
     Ly = float(np.diag(slab.cell.array)[1] / 10.0)
@@ -390,8 +487,10 @@ def propane_gold_slug(cells_y: int = 8, b: float = 4.0, wall_length: float = 14.
     H = b + 2 * thick + a / 10.0
     zc = H / 2
     s_bot, s_top = zc - b / 2, zc + b / 2
-    bot = xg.copy(); bot[:, 2] = s_bot - thick + xg[:, 2]
-    top = xg.copy(); top[:, 2] = s_top + thick - xg[:, 2]
+    bot = xg.copy()
+    bot[:, 2] = s_bot - thick + xg[:, 2]
+    top = xg.copy()
+    top[:, 2] = s_top + thick - xg[:, 2]
     layer = np.concatenate([layers - tags, layers - tags])
     gold = np.vstack([bot, top])
     box = np.array([Lx, Ly, H])
@@ -403,27 +502,57 @@ def propane_gold_slug(cells_y: int = 8, b: float = 4.0, wall_length: float = 14.
     mono = np.concatenate(mono) if mono else np.zeros((0, 3, 3))
     x0, x1 = 0.5 * (Lx - slug_length), 0.5 * (Lx + slug_length)
     gap = 0.30 + (0.45 if prewet else 0.0)
-    slug = pack_propane(np.array([x0, 0.0, s_bot + gap]), np.array([x1, Ly, s_top - gap]), box,
-                        density=density, avoid=np.vstack([gold, mono.reshape(-1, 3)]),
-                        min_distance=min_distance, seed=seed, periodic=(False, True, False))
+    slug = pack_propane(
+        np.array([x0, 0.0, s_bot + gap]),
+        np.array([x1, Ly, s_top - gap]),
+        box,
+        density=density,
+        avoid=np.vstack([gold, mono.reshape(-1, 3)]),
+        min_distance=min_distance,
+        seed=seed,
+        periodic=(False, True, False),
+    )
     prop = np.vstack([mono.reshape(-1, 3), slug])
     n_mono, n_slug = len(mono), len(slug) // 3
     mol_fixed = np.zeros(n_mono + n_slug, bool)
     if prewet:
-        xm = np.mod(mono[:, 1, 0] + 0.5 * Lx, Lx) - 0.5 * Lx          # distance from x = 0 through the boundary
+        xm = np.mod(mono[:, 1, 0] + 0.5 * Lx, Lx) - 0.5 * Lx  # distance from x = 0 through the boundary
         mol_fixed[:n_mono] = np.abs(xm) < 0.5 * fixed_length
     sites = np.arange(3 * (n_mono + n_slug))
-    groups = {"monolayer": sites[: 3 * n_mono], "slug": sites[3 * n_mono:],
-              "propane_fixed": sites[np.repeat(mol_fixed, 3)]}
-    info = {"b": b, "surface_z": (float(s_bot), float(s_top)), "z_centre": float(zc), "slug_x": (float(x0), float(x1)),
-            "wall_length": float(Lx), "Ly": Ly, "wall_thickness": float(thick), "prewet": prewet,
-            "n_monolayer": int(n_mono), "n_fixed_molecules": int(mol_fixed.sum()), "n_slug": int(n_slug),
-            "density": density, "fixed_length": fixed_length}
+    groups = {
+        "monolayer": sites[: 3 * n_mono],
+        "slug": sites[3 * n_mono :],
+        "propane_fixed": sites[np.repeat(mol_fixed, 3)],
+    }
+    info = {
+        "b": b,
+        "surface_z": (float(s_bot), float(s_top)),
+        "z_centre": float(zc),
+        "slug_x": (float(x0), float(x1)),
+        "wall_length": float(Lx),
+        "Ly": Ly,
+        "wall_thickness": float(thick),
+        "prewet": prewet,
+        "n_monolayer": int(n_mono),
+        "n_fixed_molecules": int(mol_fixed.sum()),
+        "n_slug": int(n_slug),
+        "density": density,
+        "fixed_length": fixed_length,
+    }
     return Assembly(box, gold, layer, layer < fixed_layers, prop, info, groups)
 
 
-def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=None, thermostat_layers=None,
-              temperature: float | None = None, seed: int = 1, propane_groups: dict | None = None) -> frame.System:
+def to_system(
+    gold=None,
+    propane=None,
+    box=None,
+    gold_fixed=None,
+    gold_layer=None,
+    thermostat_layers=None,
+    temperature: float | None = None,
+    seed: int = 1,
+    propane_groups: dict | None = None,
+) -> frame.System:
     """A frame System (units ``openmm``) of gold and/or propane.
 
     ``gold``: ASE Atoms (Å; the slab's cell is the box unless ``box`` is given,
@@ -437,8 +566,16 @@ def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=Non
     """
     if isinstance(gold, Assembly):
         asm = gold
-        return to_system(asm.gold, asm.propane, asm.box, asm.gold_fixed, asm.gold_layer,
-                         temperature=temperature, seed=seed, propane_groups=asm.groups)
+        return to_system(
+            asm.gold,
+            asm.propane,
+            asm.box,
+            asm.gold_fixed,
+            asm.gold_layer,
+            temperature=temperature,
+            seed=seed,
+            propane_groups=asm.groups,
+        )
     if gold is not None and hasattr(gold, "get_positions"):
         atoms = gold
         if box is None:
@@ -461,8 +598,11 @@ def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=Non
     m = PROPANE["mass"]
     masses = np.concatenate([np.tile([m["CH3"], m["CH2"], m["CH3"]], n_mol), np.full(ng, 196.96654)])
     base = 3 * np.arange(n_mol)
-    bonds = np.concatenate([np.stack([base, base + 1], 1), np.stack([base + 1, base + 2], 1)]) if n_mol else \
-        np.zeros((0, 2), int)
+    bonds = (
+        np.concatenate([np.stack([base, base + 1], 1), np.stack([base + 1, base + 2], 1)])
+        if n_mol
+        else np.zeros((0, 2), int)
+    )
     angles = np.stack([base, base + 1, base + 2], 1) if n_mol else np.zeros((0, 3), int)
     molecules = np.concatenate([np.repeat(np.arange(n_mol), 3), np.full(ng, -1)])
     topo = frame.Topology(bonds=bonds, angles=angles, molecules=molecules)
@@ -488,6 +628,17 @@ def to_system(gold=None, propane=None, box=None, gold_fixed=None, gold_layer=Non
     arrays = {}
     if gold_layer is not None and ng:
         arrays["gold_layer"] = np.concatenate([np.full(3 * n_mol, -1.0), np.asarray(gold_layer, float)])
-    s = frame.System(wrapped, b, velocities=vel, masses=masses, types=types, type_names=names, groups=groups,
-                     topology=topo, arrays=arrays, units="openmm", images=images)
+    s = frame.System(
+        wrapped,
+        b,
+        velocities=vel,
+        masses=masses,
+        types=types,
+        type_names=names,
+        groups=groups,
+        topology=topo,
+        arrays=arrays,
+        units="openmm",
+        images=images,
+    )
     return s

@@ -64,6 +64,7 @@ Flagged, not silently fitted: a slug that breaks up or cavitates under the drive
 (a column in its middle below half the liquid density, or a meniscus not found),
 Ca beyond the circle fit's range (an advancing angle above ``theta_max``).
 """
+
 from __future__ import annotations
 
 import os
@@ -83,7 +84,7 @@ from .filling import NM_PER_PS, arc_angle
 from .observables import AMU_NM3_TO_KG_M3, LocalStress
 from .scenes import COMMON, KB, _GoldWallScene
 
-M_S2_PER_NM_PS2 = 1e15       # 1 nm/ps² in m/s²
+M_S2_PER_NM_PS2 = 1e15  # 1 nm/ps² in m/s²
 
 
 def rescale_velocities_y(engine, idx, masses, kT: float) -> float:
@@ -155,21 +156,31 @@ class SlugProbe(frame.MapObservable):
         cell = w * self.bins[0] + u
         nc = self.bins[0] * self.bins[1]
         v = vel[mob] - v_cm
-        grid = np.stack([np.bincount(cell, weights=m, minlength=nc), np.bincount(cell, weights=m * v[:, 0], minlength=nc),
-                         np.bincount(cell, weights=m * v[:, 2], minlength=nc)]).reshape(3, self.bins[1], self.bins[0])
+        grid = np.stack(
+            [
+                np.bincount(cell, weights=m, minlength=nc),
+                np.bincount(cell, weights=m * v[:, 0], minlength=nc),
+                np.bincount(cell, weights=m * v[:, 2], minlength=nc),
+            ]
+        ).reshape(3, self.bins[1], self.bins[0])
         self.blocks.add(grid, st.step)
         vm = vel[mob]
         vbar = (m[:, None] * vm).sum(0) / m.sum()
         pec = vm - vbar
-        T = float((m[:, None] * pec ** 2).sum()) / (3 * len(mob) * KB)
+        T = float((m[:, None] * pec**2).sum()) / (3 * len(mob) * KB)
         Ty = float((m * pec[:, 1] ** 2).sum()) / (len(mob) * KB)
         if self.stress is not None and self._k % self.stress_every == 0:
             ps = pos.copy()
             ps[:, 0] = pos[:, 0] - self.x_cm + 0.5 * Lx
             self.sblocks.add(self.stress.sample_map(ps, vel), st.step)
         self._k += 1
-        return {"x_cm": self.x_cm, "v_cm": float(v_cm[0]), "vz_cm": float(v_cm[2]), "temperature": T,
-                "temperature_y": Ty}
+        return {
+            "x_cm": self.x_cm,
+            "v_cm": float(v_cm[0]),
+            "vz_cm": float(v_cm[2]),
+            "temperature": T,
+            "temperature_y": Ty,
+        }
 
     def get_state(self):
         d = super().get_state()
@@ -211,6 +222,7 @@ def find_layers(d, rho, n: int = 3, d_max: float = 1.8):
     [0.36, 0.81, 1.26]
     """
     from scipy.signal import find_peaks
+
     d, rho = np.asarray(d, float), np.asarray(rho, float)
     # both walls folded give the same distances twice: average them
     d, inv = np.unique(np.round(d, 9), return_inverse=True)
@@ -225,8 +237,8 @@ def find_layers(d, rho, n: int = 3, d_max: float = 1.8):
     peaks = list(peaks[:n])
     bounds = [0.0]
     for a, b in zip(peaks[:-1], peaks[1:]):
-        bounds.append(float(dd[a + int(np.argmin(rs[a:b + 1]))]))
-    tail = peaks[-1] + int(np.argmin(rs[peaks[-1]: min(len(rs), peaks[-1] + int(0.5 / step) + 1)]))
+        bounds.append(float(dd[a + int(np.argmin(rs[a : b + 1]))]))
+    tail = peaks[-1] + int(np.argmin(rs[peaks[-1] : min(len(rs), peaks[-1] + int(0.5 / step) + 1)]))
     bounds.append(float(dd[tail]))
     return np.array([dd[k] for k in peaks]), np.array(bounds)
 
@@ -290,19 +302,26 @@ def run_flags(worst_column, theta_a, theta_diff, theta_diff_err, theta_max, ca):
     """
     flags = []
     if worst_column < 0.5:
-        flags.append(f"the slug is broken or cavitated: a column within 0.35 slug_length of its centre holds "
-                     f"{worst_column:.0%} of the liquid density")
+        flags.append(
+            f"the slug is broken or cavitated: a column within 0.35 slug_length of its centre holds "
+            f"{worst_column:.0%} of the liquid density"
+        )
     if not np.isfinite(theta_a):
         flags.append("no advancing meniscus found (the liquid detached or left the slit?)")
     elif theta_a == 0.0:
-        flags.append("the advancing arc is at its curvature bound (θ_A = 0: the rows next to the excluded layers "
-                     "lead the meniscus; raise exclude, or the gap is too narrow for a bulk meniscus)")
+        flags.append(
+            "the advancing arc is at its curvature bound (θ_A = 0: the rows next to the excluded layers "
+            "lead the meniscus; raise exclude, or the gap is too narrow for a bulk meniscus)"
+        )
     elif theta_a > theta_max:
-        flags.append(f"advancing angle {theta_a:.0f}° above theta_max = {theta_max:.0f}°: Ca = {ca:.2f} is "
-                     f"beyond the range where the circle fit describes the meniscus")
+        flags.append(
+            f"advancing angle {theta_a:.0f}° above theta_max = {theta_max:.0f}°: Ca = {ca:.2f} is "
+            f"beyond the range where the circle fit describes the meniscus"
+        )
     if np.isfinite(theta_diff) and abs(theta_diff) > 3 * theta_diff_err:
-        flags.append(f"the advancing angle is not steady: first half − second half = {theta_diff:.1f} ± "
-                     f"{theta_diff_err:.1f}°")
+        flags.append(
+            f"the advancing angle is not steady: first half − second half = {theta_diff:.1f} ± {theta_diff_err:.1f}°"
+        )
     return flags
 
 
@@ -329,8 +348,11 @@ def jackknife_angles(maps, angles):
     for k in range(len(full)):
         col = loo[:, k]
         ok = np.isfinite(col)
-        err = float(np.sqrt((ok.sum() - 1) / ok.sum() * np.sum((col[ok] - col[ok].mean()) ** 2))) \
-            if ok.sum() > 1 else np.nan
+        err = (
+            float(np.sqrt((ok.sum() - 1) / ok.sum() * np.sum((col[ok] - col[ok].mean()) ** 2)))
+            if ok.sum() > 1
+            else np.nan
+        )
         out.append((float(full[k]), err, float(first[k] - second[k]), 2.0 * err))
     return (*out, loo)
 
@@ -357,57 +379,123 @@ class AtomisticContactLine(_GoldWallScene):
     """A driven propane slug between long gold walls (see the module docstring)."""
 
     name = "atomistic.contact_line"
-    description = "a propane slug driven along two long Au(100) walls: flow field, layering and layer " \
-                  "velocities at the contact line, slip length L_s(x) (5.16), shear stress (5.17), θ_D"
+    description = (
+        "a propane slug driven along two long Au(100) walls: flow field, layering and layer "
+        "velocities at the contact line, slip length L_s(x) (5.16), shear stress (5.17), θ_D"
+    )
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam", "body_force")
     tradeoff_time_steps = ("n_relax", "n_spinup", "n_steps")
     tradeoff_knobs = {"dt": "low", "gold": "eam", "r_cut_sigma": "high"}
     tradeoff_metrics = ("wall_speed", "contact_angle_advancing", "slip_length_contact_line", "slip_slope")
     parameters = [p for p in COMMON if p.name != "frame_every"] + [
-        Param("surface", "dry", "", "dry gold, or prewet: one flat propane monolayer on both walls, anchored by a "
-              "held strip opposite the slug", kind=str, choices=("dry", "prewet")),
-        Param("gold", "frozen", "", "frozen: gold fixed on its fcc sites (3 layers: the 4th is beyond the Au–CH "
-              "cut-off), no EAM; eam: 4 layers, EAM, 2 fixed and 2 Langevin (the spec's walls)", kind=str,
-              choices=("frozen", "eam")),
-        Param("eam_mode", "auto", "", "EAM as analytic ZJW expressions or tables (gold=eam)", kind=str,
-              choices=("auto", "analytic", "table")),
+        Param(
+            "surface",
+            "dry",
+            "",
+            "dry gold, or prewet: one flat propane monolayer on both walls, anchored by a held strip opposite the slug",
+            kind=str,
+            choices=("dry", "prewet"),
+        ),
+        Param(
+            "gold",
+            "frozen",
+            "",
+            "frozen: gold fixed on its fcc sites (3 layers: the 4th is beyond the Au–CH "
+            "cut-off), no EAM; eam: 4 layers, EAM, 2 fixed and 2 Langevin (the spec's walls)",
+            kind=str,
+            choices=("frozen", "eam"),
+        ),
+        Param(
+            "eam_mode",
+            "auto",
+            "",
+            "EAM as analytic ZJW expressions or tables (gold=eam)",
+            kind=str,
+            choices=("auto", "analytic", "table"),
+        ),
         Param("width", 4.0, "nm", "gap b between the Au surface atom planes", low=1.5),
         Param("cells_y", 8, "", "Au(100) surface cells along y (a/√2 = 0.2885 nm each)", low=7, kind=int),
         Param("wall_length", 12.0, "nm", "wall length along x, periodic (rounded to whole cells)", low=5.0),
         Param("slug_length", 6.5, "nm", "length of the liquid slug", low=2.0),
         Param("fixed_length", 2.0, "nm", "prewet: the held strip of the monolayer, opposite the slug", low=0),
-        Param("density", 650.0, "kg/m^3", "packing density of the slug (from 0.3 nm off each wall)", low=300,
-              high=800),
-        Param("ca", 0.2, "", "target capillary number ηU/σ (sets g; the measured U gives the reported Ca; the "
-              "thesis: 0.186)", low=0),
+        Param("density", 650.0, "kg/m^3", "packing density of the slug (from 0.3 nm off each wall)", low=300, high=800),
+        Param(
+            "ca",
+            0.2,
+            "",
+            "target capillary number ηU/σ (sets g; the measured U gives the reported Ca; the thesis: 0.186)",
+            low=0,
+        ),
         Param("slip_guess", 0.5, "nm", "slip length in the estimate that turns ca into g", low=0),
-        Param("thermostat", "auto", "", "y_rescale: the propane's y-velocities rescaled to T every segment; none; "
-              "auto: y_rescale with frozen gold, none with eam (the gold bath)", kind=str,
-              choices=("auto", "y_rescale", "none")),
-        Param("segment", 200, "", "steps between y-velocity rescalings (the heat of a spreading film on dry gold "
-              "warms the liquid by ~10 K in 1 ps at the start)", low=10, kind=int),
+        Param(
+            "thermostat",
+            "auto",
+            "",
+            "y_rescale: the propane's y-velocities rescaled to T every segment; none; "
+            "auto: y_rescale with frozen gold, none with eam (the gold bath)",
+            kind=str,
+            choices=("auto", "y_rescale", "none"),
+        ),
+        Param(
+            "segment",
+            200,
+            "",
+            "steps between y-velocity rescalings (the heat of a spreading film on dry gold "
+            "warms the liquid by ~10 K in 1 ps at the start)",
+            low=10,
+            kind=int,
+        ),
         Param("n_relax", 1500, "", "Langevin steps without drive (the slug settles, menisci form)", low=0, kind=int),
-        Param("n_spinup", 5000, "", "driven steps before sampling (τ_vis = ρb²/(4η) ≈ 7.5 ps at b = 4 nm)", low=0,
-              kind=int),
+        Param(
+            "n_spinup",
+            5000,
+            "",
+            "driven steps before sampling (τ_vis = ρb²/(4η) ≈ 7.5 ps at b = 4 nm)",
+            low=0,
+            kind=int,
+        ),
         Param("n_steps", 20000, "", "driven, sampled steps", low=100, kind=int),
         Param("sample_every", 10, "", "sampling interval [steps]", low=1, kind=int),
-        Param("blocks", 6, "", "block averages over the production (errors, steadiness; the slug's velocity "
-              "decorrelates over ~5 ps: keep blocks longer than that)", low=2, kind=int),
+        Param(
+            "blocks",
+            6,
+            "",
+            "block averages over the production (errors, steadiness; the slug's velocity "
+            "decorrelates over ~5 ps: keep blocks longer than that)",
+            low=2,
+            kind=int,
+        ),
         Param("dx_fine", 0.1, "nm", "fine grid along x (density map, layers)", low=0.01),
         Param("dz_fine", 0.025, "nm", "fine grid across the gap", low=0.005),
         Param("flow_cell", 0.4, "nm", "cells of the flow field and of the layer velocities along x", low=0.05),
-        Param("dz_theta", 0.1, "nm", "rows of the maps the menisci are read on (the fine rows summed)",
-              low=0.005),
+        Param("dz_theta", 0.1, "nm", "rows of the maps the menisci are read on (the fine rows summed)", low=0.005),
         Param("stress_every", 50, "", "P_xz sampling interval [steps] (0: none)", low=0, kind=int),
         Param("stress_cell", 0.4, "nm", "cells of the P_xz grid", low=0.1),
-        Param("exclude", 0.0, "nm", "next to each wall left out of the circle fits; 0: the first two adsorbed "
-              "layers (to the measured outer boundary of the second), which run ahead as films on dry gold", low=0),
-        Param("theta_max", 150.0, "deg", "advancing angles above this are flagged: the arc no longer describes "
-              "the meniscus", low=90, high=180),
-        Param("sigma", 15.0, "mN/m", "surface tension for Ca (atomistic.propane.slab, plugin README)", low=0,
-              low_inclusive=False),
-        Param("eta", 0.32, "mPa s", "shear viscosity for Ca (atomistic.propane.viscosity)", low=0,
-              low_inclusive=False),
+        Param(
+            "exclude",
+            0.0,
+            "nm",
+            "next to each wall left out of the circle fits; 0: the first two adsorbed "
+            "layers (to the measured outer boundary of the second), which run ahead as films on dry gold",
+            low=0,
+        ),
+        Param(
+            "theta_max",
+            150.0,
+            "deg",
+            "advancing angles above this are flagged: the arc no longer describes the meniscus",
+            low=90,
+            high=180,
+        ),
+        Param(
+            "sigma",
+            15.0,
+            "mN/m",
+            "surface tension for Ca (atomistic.propane.slab, plugin README)",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param("eta", 0.32, "mPa s", "shear viscosity for Ca (atomistic.propane.viscosity)", low=0, low_inclusive=False),
         Param("rho", 602.0, "kg/m^3", "liquid density for the drive estimate", low=0, low_inclusive=False),
         Param("frame_every", 5000, "", "trajectory frame interval [steps]", low=1, kind=int),
     ]
@@ -415,9 +503,23 @@ class AtomisticContactLine(_GoldWallScene):
         "default": {},
         # thesis 5.3: 132 nm of wall (~156 000 Au with 4 layers), a 40 nm slug (~73 000 molecules dry), b = 20.4
         # nm, Ca = 0.186 (U = 9.8 m/s), EAM gold; ns runs: a GPU or the LAMMPS backend on a cluster
-        "paper": {"width": 20.4, "cells_y": 42, "wall_length": 132.0, "slug_length": 40.0, "gold": "eam",
-                  "ca": 0.186, "n_relax": 20000, "n_spinup": 250000, "n_steps": 1000000, "sample_every": 50,
-                  "blocks": 10, "stress_every": 1000, "exclude": 1.2, "frame_every": 50000, "fixed_length": 3.5},
+        "paper": {
+            "width": 20.4,
+            "cells_y": 42,
+            "wall_length": 132.0,
+            "slug_length": 40.0,
+            "gold": "eam",
+            "ca": 0.186,
+            "n_relax": 20000,
+            "n_spinup": 250000,
+            "n_steps": 1000000,
+            "sample_every": 50,
+            "blocks": 10,
+            "stress_every": 1000,
+            "exclude": 1.2,
+            "frame_every": 50000,
+            "fixed_length": 3.5,
+        },
     }
 
     @classmethod
@@ -425,23 +527,36 @@ class AtomisticContactLine(_GoldWallScene):
         super().check(params)
         p = params
         if p["width"] <= 2 * p["exclude"] + 4 * p["dz_fine"]:
-            raise ValidationError(f"{cls.name}: width = {p['width']} nm leaves no rows for the circle fits between "
-                                  f"the excluded layers (exclude = {p['exclude']} nm)")
+            raise ValidationError(
+                f"{cls.name}: width = {p['width']} nm leaves no rows for the circle fits between "
+                f"the excluded layers (exclude = {p['exclude']} nm)"
+            )
         if p["flow_cell"] < p["dx_fine"]:
-            raise ValidationError(f"{cls.name}: flow_cell = {p['flow_cell']} nm is finer than dx_fine = "
-                                  f"{p['dx_fine']} nm")
+            raise ValidationError(
+                f"{cls.name}: flow_cell = {p['flow_cell']} nm is finer than dx_fine = {p['dx_fine']} nm"
+            )
         if p["n_steps"] // p["sample_every"] < 2 * p["blocks"]:
-            raise ValidationError(f"{cls.name}: {p['n_steps'] // p['sample_every']} samples for {p['blocks']} "
-                                  f"blocks: raise n_steps or lower sample_every / blocks")
+            raise ValidationError(
+                f"{cls.name}: {p['n_steps'] // p['sample_every']} samples for {p['blocks']} "
+                f"blocks: raise n_steps or lower sample_every / blocks"
+            )
 
     # ----------------------------------------------------------- build
     def build_system(self):
         p = self.params
         frozen = p["gold"] == "frozen"
-        asm = propane_gold_slug(cells_y=p["cells_y"], b=p["width"], wall_length=p["wall_length"],
-                                slug_length=p["slug_length"], density=p["density"], prewet=p["surface"] == "prewet",
-                                fixed_length=p["fixed_length"], seed=p["seed"], layers=3 if frozen else 4,
-                                fixed_layers=3 if frozen else 2)
+        asm = propane_gold_slug(
+            cells_y=p["cells_y"],
+            b=p["width"],
+            wall_length=p["wall_length"],
+            slug_length=p["slug_length"],
+            density=p["density"],
+            prewet=p["surface"] == "prewet",
+            fixed_length=p["fixed_length"],
+            seed=p["seed"],
+            layers=3 if frozen else 4,
+            fixed_layers=3 if frozen else 2,
+        )
         self._asm = asm
         s = to_system(asm, temperature=p["temperature"], seed=p["seed"])
         self.add_frozen_group(s)
@@ -458,7 +573,7 @@ class AtomisticContactLine(_GoldWallScene):
         sig, eta, rho = p["sigma"] * 1e-3, p["eta"] * 1e-3, p["rho"]
         u = ca * sig / eta
         bh = (p["width"] - 2 * FIRST_LAYER_NM) * 1e-9
-        g = 12 * eta * u / (rho * bh ** 2 * (1 + 6 * p["slip_guess"] * 1e-9 / bh))
+        g = 12 * eta * u / (rho * bh**2 * (1 + 6 * p["slip_guess"] * 1e-9 / bh))
         return g / M_S2_PER_NM_PS2
 
     def forcefield(self, g: float):
@@ -477,8 +592,16 @@ class AtomisticContactLine(_GoldWallScene):
         (thermostat); ``traj``: trajectory keywords of the Simulation; returns
         (system, performance)."""
         p = self.params
-        sim = frame.Simulation(system, self.forcefield(g), self.production_integrator(), backend=self.make_backend(),
-                               observables=observables, progress=progress, label=label, **(traj or {}))
+        sim = frame.Simulation(
+            system,
+            self.forcefield(g),
+            self.production_integrator(),
+            backend=self.make_backend(),
+            observables=observables,
+            progress=progress,
+            label=label,
+            **(traj or {}),
+        )
         try:
             mob = np.setdiff1d(system.group("propane"), system.group(self.held))
             done = 0
@@ -495,8 +618,15 @@ class AtomisticContactLine(_GoldWallScene):
     def relax(self, progress, label):
         """The slug built and Langevin-relaxed without drive: (system, performance)."""
         p = self.params
-        system, perf = self.prepare(self.build_system(), self.forcefield(0.0), p["n_relax"], progress,
-                                    f"{label}: relax", group="all", fixed=self.held)
+        system, perf = self.prepare(
+            self.build_system(),
+            self.forcefield(0.0),
+            p["n_relax"],
+            progress,
+            f"{label}: relax",
+            group="all",
+            fixed=self.held,
+        )
         system.step, system.time = 0, 0.0
         return system, perf
 
@@ -517,12 +647,17 @@ class AtomisticContactLine(_GoldWallScene):
         stress = None
         if with_stress and p["stress_every"]:
             k = max(1, p["stress_every"] // p["sample_every"])
-            stress = LocalStress(p["stress_every"], bins=(int(round(L[0] / p["stress_cell"])),
-                                                          int(round(L[2] / p["stress_cell"]))),
-                                 component=(0, 2), r_cut_sigma=p["r_cut_sigma"], gold=True)
+            stress = LocalStress(
+                p["stress_every"],
+                bins=(int(round(L[0] / p["stress_cell"])), int(round(L[2] / p["stress_cell"]))),
+                component=(0, 2),
+                r_cut_sigma=p["r_cut_sigma"],
+                gold=True,
+            )
             n_st = (n_samples + k - 1) // k
-            probe = SlugProbe(p["sample_every"], L, nb, max(1, n_samples // p["blocks"]), stress, k,
-                              max(1, n_st // p["blocks"]))
+            probe = SlugProbe(
+                p["sample_every"], L, nb, max(1, n_samples // p["blocks"]), stress, k, max(1, n_st // p["blocks"])
+            )
         else:
             probe = SlugProbe(p["sample_every"], L, nb, max(1, n_samples // p["blocks"]))
         system, perf = self.driven_run(system, g, p["n_steps"], [probe], progress, f"{label}: production", traj)
@@ -539,20 +674,29 @@ class AtomisticContactLine(_GoldWallScene):
             self.save_maps(probe, system, files["maps"])
         wall = perf["production"].get("wall_seconds")
         if wall:
-            res["cost_wall_seconds_per_ps"] = Result(float(wall) / (p["n_steps"] * p["dt"] * 1e-3), None, "s/ps",
-                                                     "production (driven, sampled)")
+            res["cost_wall_seconds_per_ps"] = Result(
+                float(wall) / (p["n_steps"] * p["dt"] * 1e-3), None, "s/ps", "production (driven, sampled)"
+            )
         return res, files, perf
 
     def save_maps(self, probe, system, path):
         """The block maps and series behind the analysis (re-analysis without a rerun)."""
-        d = {"maps": np.asarray(probe.maps), "times": np.asarray(probe.times), "box": system.box.lengths,
-             **{k: probe.array(k) for k in ("v_cm", "x_cm", "temperature", "temperature_y")}}
+        d = {
+            "maps": np.asarray(probe.maps),
+            "times": np.asarray(probe.times),
+            "box": system.box.lengths,
+            **{k: probe.array(k) for k in ("v_cm", "x_cm", "temperature", "temperature_y")},
+        }
         if probe.sblocks is not None and len(probe.sblocks.maps):
             d["stress_maps"] = np.asarray(probe.sblocks.maps)
         lay = getattr(self, "_lay", None)
         if lay:
-            d.update({f"layer_{k}": np.asarray(lay[k], float) for k in ("xi", "u", "u_err", "ls", "ls_err",
-                                                                         "peaks", "bounds")})
+            d.update(
+                {
+                    f"layer_{k}": np.asarray(lay[k], float)
+                    for k in ("xi", "u", "u_err", "ls", "ls_err", "peaks", "bounds")
+                }
+            )
         np.savez_compressed(path, **d)
 
     # --------------------------------------------------------- analysis
@@ -561,7 +705,7 @@ class AtomisticContactLine(_GoldWallScene):
         info = self._asm.info
         L = np.asarray(system.box.lengths, float)
         lo, hi = info["surface_z"]
-        maps = np.asarray(probe.maps)                       # (blocks, 3, nz, nx)
+        maps = np.asarray(probe.maps)  # (blocks, 3, nz, nx)
         if len(maps) < 2:
             raise ValidationError(f"{self.name}: {len(maps)} block maps: raise n_steps")
         nb, _, nz, nx = maps.shape
@@ -570,7 +714,7 @@ class AtomisticContactLine(_GoldWallScene):
         xi_c = (np.arange(nx) + 0.5) * dxf - 0.5 * L[0]
         z_c = (np.arange(nz) + 0.5) * dzf
         to_rho = AMU_NM3_TO_KG_M3 / vbin
-        rho_b = maps[:, 0] * to_rho                          # per block (nz, nx) kg/m³
+        rho_b = maps[:, 0] * to_rho  # per block (nz, nx) kg/m³
         rho = rho_b.mean(0)
         t = np.asarray(probe.times)
         v_cm = probe.array("v_cm")
@@ -593,7 +737,7 @@ class AtomisticContactLine(_GoldWallScene):
         try:
             peaks, bounds = find_layers(d[inside], prof[inside], 3)
         except ValueError as e:
-            raise RuntimeError(f"{self.name}: {e} in the slug's middle: no layered liquid (the slug left?)")
+            raise RuntimeError(f"{self.name}: {e} in the slug's middle: no layered liquid (the slug left?)") from None
         # ---- layer velocities against ξ on flow_cell bins (walls' frame: + U), both walls folded
         f = max(1, int(round(p["flow_cell"] / dxf)))
         xi_l = rebin_x(xi_c[None, :], f)[0] / f
@@ -607,7 +751,7 @@ class AtomisticContactLine(_GoldWallScene):
                 u_layers[k] = np.where(M > 0, P / M, np.nan) + u_blocks[:, None]
             m_layers[k] = M
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)        # cells outside the liquid: NaN
+            warnings.simplefilter("ignore", RuntimeWarning)  # cells outside the liquid: NaN
             u_mean = np.nanmean(u_layers, 1)
             u_err = np.nanstd(u_layers, 1, ddof=1) / np.sqrt(nb)
         # ---- advancing contact line: equimolar edge of the layers 1-3 band
@@ -617,15 +761,19 @@ class AtomisticContactLine(_GoldWallScene):
         xi_cl = float(equimolar_positions(band_rho[None, :], xi_c, ref, 0.0)[0])
         xi_cl_r = -float(equimolar_positions(band_rho[None, ::-1], -xi_c[::-1], ref, 0.0)[0])
         # ---- slip length from layers 2 and 3 (walls at rest)
-        ls, ls_e = slip_length_from_layers(u_mean[1], u_mean[2], peaks[1], peaks[2], 0.0,
-                                           np.maximum(u_err[1], u_err[2]))
-        filled = (m_layers[1].mean(0) > 0.5 * np.nanmax(m_layers[1].mean(0)))
+        ls, ls_e = slip_length_from_layers(
+            u_mean[1], u_mean[2], peaks[1], peaks[2], 0.0, np.maximum(u_err[1], u_err[2])
+        )
+        filled = m_layers[1].mean(0) > 0.5 * np.nanmax(m_layers[1].mean(0))
         fit_sel = filled & (xi_l > -0.25 * p["slug_length"]) & (xi_l < xi_cl - 0.5 * p["flow_cell"]) & np.isfinite(ls)
         slip = None
         if fit_sel.sum() >= 3:
             try:
-                slip = fit_linear_slip((xi_l[fit_sel] - xi_cl) * 1e-9, ls[fit_sel] * 1e-9,
-                                       ls_e[fit_sel] * 1e-9 if np.all(np.isfinite(ls_e[fit_sel])) else None)
+                slip = fit_linear_slip(
+                    (xi_l[fit_sel] - xi_cl) * 1e-9,
+                    ls[fit_sel] * 1e-9,
+                    ls_e[fit_sel] * 1e-9 if np.all(np.isfinite(ls_e[fit_sel])) else None,
+                )
             except ValueError as e:
                 flags.append(f"no slip fit: {e}")
         else:
@@ -643,62 +791,126 @@ class AtomisticContactLine(_GoldWallScene):
         rho_t = np.stack([rebin_x(rb.T, fz).T / fz for rb in rho_b])
         excl = p["exclude"] or float(bounds[2])
         (thA, thA_e, thA_d, thA_de), (thR, thR_e, thR_d, thR_de), th = jackknife_angles(
-            rho_t, lambda m: slug_menisci(m, xi_c, zt, (lo, hi), excl, p["slug_length"])[:2])
+            rho_t, lambda m: slug_menisci(m, xi_c, zt, (lo, hi), excl, p["slug_length"])[:2]
+        )
         _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), excl, p["slug_length"])
         _, _, pts_all = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), 0.5 * p["dz_theta"], p["slug_length"])
         flags = run_flags(worst, thA, thA_d, thA_de, p["theta_max"], ca) + flags
-        self._lay = dict(xi=xi_l, u=u_mean, u_err=u_err, ls=ls, ls_err=ls_e, fit=fit_sel, slip=slip,
-                         xi_cl=xi_cl, xi_cl_r=xi_cl_r, peaks=peaks, bounds=bounds, U=U, profile=pts_all[0],
-                         ca=ca, ca_m=eta * (U - u1) * NM_PER_PS / sig, theta_a=thA)
-        self._maps = dict(rho=rho, xi=xi_c, z=z_c, flow=(maps[:, 1].sum(0), maps[:, 2].sum(0), maps[:, 0].sum(0)),
-                          pts=pts, surf=(lo, hi), f=f, prof=(d[inside], prof[inside]))
+        self._lay = dict(
+            xi=xi_l,
+            u=u_mean,
+            u_err=u_err,
+            ls=ls,
+            ls_err=ls_e,
+            fit=fit_sel,
+            slip=slip,
+            xi_cl=xi_cl,
+            xi_cl_r=xi_cl_r,
+            peaks=peaks,
+            bounds=bounds,
+            U=U,
+            profile=pts_all[0],
+            ca=ca,
+            ca_m=eta * (U - u1) * NM_PER_PS / sig,
+            theta_a=thA,
+        )
+        self._maps = dict(
+            rho=rho,
+            xi=xi_c,
+            z=z_c,
+            flow=(maps[:, 1].sum(0), maps[:, 2].sum(0), maps[:, 0].sum(0)),
+            pts=pts,
+            surf=(lo, hi),
+            f=f,
+            prof=(d[inside], prof[inside]),
+        )
         self._series = dict(t=t, v=v_cm, T=T, Ty=Ty)
         d_layer = float(peaks[2] - peaks[1])
-        est = 2 * U * NM_PER_PS * eta / (d_layer * 1e-9) * 1e-6        # MPa
-        res.update({
-            "wall_speed": Result(U * NM_PER_PS, dU * NM_PER_PS, "m/s", "the slug's mean velocity relative to the "
-                                 "walls (block error); in its rest frame the walls move at −U"),
-            "wall_speed_steadiness": Result(dU_half * NM_PER_PS, dU_half_e * NM_PER_PS, "m/s",
-                                            "first half − second half of the production"),
-            "capillary_number": Result(ca, eta * dU * NM_PER_PS / sig if np.isfinite(dU) else None, "",
-                                       f"ηU/σ (η = {p['eta']} mPa s, σ = {p['sigma']} mN/m)"),
-            "capillary_number_target": Result(self.target_ca, None, "", "the target that set g"),
-            "drive_acceleration": Result(g, None, "nm/ps^2", "body_force g on every mobile propane site"),
-            "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
-            "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
-            "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
-            "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
-            "contact_angle_blocks": Result(th[:, 0], None, "deg", "advancing angle of each leave-one-block-out map"),
-            "contact_angle_exclude": Result(excl, None, "nm", "rows this close to a wall left out of the arcs"),
-            "layer_distances": Result(peaks, None, "nm", "density peaks of the first three adsorbed layers from "
-                                      "the surface atom plane (slug middle, both walls)"),
-            "layer_spacing": Result(d_layer, None, "nm", "d_3 − d_2"),
-            "layer_velocity_xi": Result(xi_l, None, "nm", "ξ of the layer-velocity cells (slug centre = 0)"),
-            "layer_velocities": Result(u_mean, None, "nm/ps", "wall-parallel velocity of layers 1-3 against ξ, "
-                                       "walls' frame"),
-            "layer_velocity_errors": Result(u_err, None, "nm/ps", "block errors"),
-            "contact_line_position": Result(xi_cl, None, "nm", "ξ_CL: advancing edge of the layer 1-3 band"),
-            "monolayer_speed": Result((U - u1) * NM_PER_PS, u1_e * NM_PER_PS, "m/s", "U_M = U − u_1: the first "
-                                      "layer's speed between the slug's centre and ξ_CL in the thesis' meniscus "
-                                      "frame (pre-wetted: ≈ U; negative: it runs ahead of the meniscus)"),
-            "capillary_number_monolayer": Result(eta * (U - u1) * NM_PER_PS / sig, None, "", "Ca_M = ηU_M/σ (5.20)"),
-            "slip_length_profile": Result(ls, None, "nm", "L_s(ξ) from layers 2 and 3"),
-            "slip_length_middle": Result(ls_mid, None, "nm", "median L_s over the slug's middle half"),
-            "slip_length_contact_line": Result(slip.ls0 * 1e9 if slip else np.nan,
-                                               slip.ls0_error * 1e9 if slip else None, "nm",
-                                               "L_s(0) of the (5.16) fit"),
-            "slip_slope": Result(slip.m_l if slip else np.nan, slip.m_l_error if slip else None, "",
-                                 "m_L of the (5.16) fit"),
-            "slip_fit_chi2_dof": Result(slip.chi2_dof if slip else np.nan, None, "", f"{slip.n if slip else 0} "
-                                        "cells"),
-            "liquid_density_middle": Result(rho_liq, None, "kg/m^3", "slug middle, 0.5 nm off the walls"),
-            "liquid_temperature": Result(float(np.mean(T)), float(np.std(T) / np.sqrt(len(T))), "K",
-                                         "mobile propane about its centre of mass"),
-            "liquid_temperature_steadiness": Result(float(np.mean(T[: len(T) // 2]) - np.mean(T[len(T) // 2:])),
-                                                    None, "K", "first half − second half (heating)"),
-            "shear_stress_estimate": Result(est, None, "MPa", "2Uη/d_L, d_L = layer spacing"),
-            "flags": Result(flags, None, "", "what the analysis distrusts"),
-        })
+        est = 2 * U * NM_PER_PS * eta / (d_layer * 1e-9) * 1e-6  # MPa
+        res.update(
+            {
+                "wall_speed": Result(
+                    U * NM_PER_PS,
+                    dU * NM_PER_PS,
+                    "m/s",
+                    "the slug's mean velocity relative to the "
+                    "walls (block error); in its rest frame the walls move at −U",
+                ),
+                "wall_speed_steadiness": Result(
+                    dU_half * NM_PER_PS, dU_half_e * NM_PER_PS, "m/s", "first half − second half of the production"
+                ),
+                "capillary_number": Result(
+                    ca,
+                    eta * dU * NM_PER_PS / sig if np.isfinite(dU) else None,
+                    "",
+                    f"ηU/σ (η = {p['eta']} mPa s, σ = {p['sigma']} mN/m)",
+                ),
+                "capillary_number_target": Result(self.target_ca, None, "", "the target that set g"),
+                "drive_acceleration": Result(g, None, "nm/ps^2", "body_force g on every mobile propane site"),
+                "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
+                "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
+                "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
+                "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
+                "contact_angle_blocks": Result(
+                    th[:, 0], None, "deg", "advancing angle of each leave-one-block-out map"
+                ),
+                "contact_angle_exclude": Result(excl, None, "nm", "rows this close to a wall left out of the arcs"),
+                "layer_distances": Result(
+                    peaks,
+                    None,
+                    "nm",
+                    "density peaks of the first three adsorbed layers from "
+                    "the surface atom plane (slug middle, both walls)",
+                ),
+                "layer_spacing": Result(d_layer, None, "nm", "d_3 − d_2"),
+                "layer_velocity_xi": Result(xi_l, None, "nm", "ξ of the layer-velocity cells (slug centre = 0)"),
+                "layer_velocities": Result(
+                    u_mean, None, "nm/ps", "wall-parallel velocity of layers 1-3 against ξ, walls' frame"
+                ),
+                "layer_velocity_errors": Result(u_err, None, "nm/ps", "block errors"),
+                "contact_line_position": Result(xi_cl, None, "nm", "ξ_CL: advancing edge of the layer 1-3 band"),
+                "monolayer_speed": Result(
+                    (U - u1) * NM_PER_PS,
+                    u1_e * NM_PER_PS,
+                    "m/s",
+                    "U_M = U − u_1: the first "
+                    "layer's speed between the slug's centre and ξ_CL in the thesis' meniscus "
+                    "frame (pre-wetted: ≈ U; negative: it runs ahead of the meniscus)",
+                ),
+                "capillary_number_monolayer": Result(
+                    eta * (U - u1) * NM_PER_PS / sig, None, "", "Ca_M = ηU_M/σ (5.20)"
+                ),
+                "slip_length_profile": Result(ls, None, "nm", "L_s(ξ) from layers 2 and 3"),
+                "slip_length_middle": Result(ls_mid, None, "nm", "median L_s over the slug's middle half"),
+                "slip_length_contact_line": Result(
+                    slip.ls0 * 1e9 if slip else np.nan,
+                    slip.ls0_error * 1e9 if slip else None,
+                    "nm",
+                    "L_s(0) of the (5.16) fit",
+                ),
+                "slip_slope": Result(
+                    slip.m_l if slip else np.nan, slip.m_l_error if slip else None, "", "m_L of the (5.16) fit"
+                ),
+                "slip_fit_chi2_dof": Result(
+                    slip.chi2_dof if slip else np.nan, None, "", f"{slip.n if slip else 0} cells"
+                ),
+                "liquid_density_middle": Result(rho_liq, None, "kg/m^3", "slug middle, 0.5 nm off the walls"),
+                "liquid_temperature": Result(
+                    float(np.mean(T)),
+                    float(np.std(T) / np.sqrt(len(T))),
+                    "K",
+                    "mobile propane about its centre of mass",
+                ),
+                "liquid_temperature_steadiness": Result(
+                    float(np.mean(T[: len(T) // 2]) - np.mean(T[len(T) // 2 :])),
+                    None,
+                    "K",
+                    "first half − second half (heating)",
+                ),
+                "shear_stress_estimate": Result(est, None, "MPa", "2Uη/d_L, d_L = layer spacing"),
+                "flags": Result(flags, None, "", "what the analysis distrusts"),
+            }
+        )
         if stress and probe.sblocks is not None and len(probe.sblocks.maps):
             res.update(self.analyse_stress(probe, L, (lo, hi), g, rho_liq, xi_cl, est))
         for fl in flags:
@@ -710,18 +922,18 @@ class AtomisticContactLine(_GoldWallScene):
         wall-adjacent cells at the advancing contact line against 2Uη/d_L."""
         p = self.params
         lo, hi = surf
-        S = np.asarray(probe.sblocks.maps)                 # (blocks, nz, nx) MPa
+        S = np.asarray(probe.sblocks.maps)  # (blocks, nz, nx) MPa
         nbs, nz, nx = S.shape
         xc = (np.arange(nx) + 0.5) * L[0] / nx - 0.5 * L[0]
         zc = (np.arange(nz) + 0.5) * L[2] / nz
         h = 0.5 * L[2] / nz
         liquid = (zc - h > lo + 0.25) & (zc + h < hi - 0.25)
         mid = np.abs(xc) < 0.25 * p["slug_length"]
-        prof_b = S[:, liquid][:, :, mid].mean(2)           # (blocks, rows)
+        prof_b = S[:, liquid][:, :, mid].mean(2)  # (blocks, rows)
         z_l = zc[liquid] - 0.5 * (lo + hi)
         slopes = np.array([np.polyfit(z_l, pb, 1)[0] for pb in prof_b])
         sl, sl_e, _, _ = block_stats(slopes)
-        expect = rho_liq * g * M_S2_PER_NM_PS2 * 1e-9 * 1e-6      # ρ g [MPa/nm]
+        expect = rho_liq * g * M_S2_PER_NM_PS2 * 1e-9 * 1e-6  # ρ g [MPa/nm]
         # cells next to each wall within one cell of the contact line, antisymmetric part
         near = np.abs(xc - xi_cl) <= 1.5 * p["stress_cell"]
         bot = int(np.argmax(liquid))
@@ -734,19 +946,28 @@ class AtomisticContactLine(_GoldWallScene):
         self._stress = dict(S=np.where(gold_rows[:, None], np.nan, S.mean(0)), x=xc, z=zc)
         return {
             "shear_stress_slope": Result(sl, sl_e, "MPa/nm", "dP_xz/dz across the gap in the slug's middle"),
-            "shear_stress_slope_momentum_balance": Result(expect, None, "MPa/nm", "ρ g: steady flow's momentum "
-                                                          "balance (independent of η)"),
-            "shear_stress_contact_line": Result(c, c_e, "MPa", "P_xz in the wall-adjacent liquid cells within 1.5 "
-                                                "cells of the advancing contact line (bottom − top)/2"),
-            "shear_stress_wall_middle": Result(w, w_e, "MPa", "the same in the slug's middle (Poiseuille: ρ g b/2 "
-                                               "at the wall)"),
+            "shear_stress_slope_momentum_balance": Result(
+                expect, None, "MPa/nm", "ρ g: steady flow's momentum balance (independent of η)"
+            ),
+            "shear_stress_contact_line": Result(
+                c,
+                c_e,
+                "MPa",
+                "P_xz in the wall-adjacent liquid cells within 1.5 "
+                "cells of the advancing contact line (bottom − top)/2",
+            ),
+            "shear_stress_wall_middle": Result(
+                w, w_e, "MPa", "the same in the slug's middle (Poiseuille: ρ g b/2 at the wall)"
+            ),
         }
 
     # ------------------------------------------------------------ plots
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         mp, ly = self._maps, self._lay
         lo, hi = mp["surf"]
         xi, z = mp["xi"], mp["z"]
@@ -756,8 +977,11 @@ class AtomisticContactLine(_GoldWallScene):
         vmax = 2.5 * results["liquid_density_middle"].value
         ax[0].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="viridis", vmin=0, vmax=vmax)
         ax[0].set_ylabel("z [nm]")
-        ax[0].set_title(f"density on {self.params['dx_fine']:g} × {self.params['dz_fine']:g} nm bins (rest frame; "
-                        f"{self.params['surface']} gold, Ca = {results['capillary_number'].value:.3f})", fontsize=10)
+        ax[0].set_title(
+            f"density on {self.params['dx_fine']:g} × {self.params['dz_fine']:g} nm bins (rest frame; "
+            f"{self.params['surface']} gold, Ca = {results['capillary_number'].value:.3f})",
+            fontsize=10,
+        )
         for (xa, za), c in zip(mp["pts"], ("C3", "C1")):
             ok = np.isfinite(xa)
             ax[0].plot(xa[ok], za[ok], ".", color=c, ms=3)
@@ -774,17 +998,28 @@ class AtomisticContactLine(_GoldWallScene):
             ok = Mx > 0.1 * np.nanmax(Mx)
             U_ = np.where(ok, Px / Mx, np.nan)
             W_ = np.where(ok, Pz / Mx, np.nan)
-        ax[1].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="Greys", vmin=0, vmax=vmax,
-                     alpha=0.5)
+        ax[1].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="Greys", vmin=0, vmax=vmax, alpha=0.5)
         X, Z = np.meshgrid(xq, zq)
-        ax[1].quiver(X, Z, U_, W_, color="C0", angles="xy", scale_units="xy",
-                     scale=max(np.nanmax(np.hypot(U_, W_)), 1e-12) / (0.9 * self.params["flow_cell"]), width=0.002)
+        ax[1].quiver(
+            X,
+            Z,
+            U_,
+            W_,
+            color="C0",
+            angles="xy",
+            scale_units="xy",
+            scale=max(np.nanmax(np.hypot(U_, W_)), 1e-12) / (0.9 * self.params["flow_cell"]),
+            width=0.002,
+        )
         for zs in (lo, hi):
             ax[1].axhline(zs, color="goldenrod", lw=1.5)
         ax[1].set_xlabel("ξ = x − x_cm [nm] (drive → +x; walls move at −U in this frame)")
         ax[1].set_ylabel("z [nm]")
-        ax[1].set_title(f"flow field on {self.params['flow_cell']:g} nm cells, rest frame (U = "
-                        f"{results['wall_speed'].value:.1f} m/s)", fontsize=10)
+        ax[1].set_title(
+            f"flow field on {self.params['flow_cell']:g} nm cells, rest frame (U = "
+            f"{results['wall_speed'].value:.1f} m/s)",
+            fontsize=10,
+        )
         fig.tight_layout()
         path = os.path.join(out, "contact_line_fields.png")
         fig.savefig(path, dpi=100)
@@ -792,37 +1027,66 @@ class AtomisticContactLine(_GoldWallScene):
         files["fields"] = path
         fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
         for k in range(3):
-            ax[0].errorbar(ly["xi"], ly["u"][k] * NM_PER_PS, ly["u_err"][k] * NM_PER_PS, fmt="o-", ms=3,
-                           label=f"layer {k + 1} (d = {ly['peaks'][k]:.2f} nm)")
+            ax[0].errorbar(
+                ly["xi"],
+                ly["u"][k] * NM_PER_PS,
+                ly["u_err"][k] * NM_PER_PS,
+                fmt="o-",
+                ms=3,
+                label=f"layer {k + 1} (d = {ly['peaks'][k]:.2f} nm)",
+            )
         ax[0].axhline(ly["U"] * NM_PER_PS, color="0.4", ls=":", label="slug U")
         ax[0].axvline(ly["xi_cl"], color="C3", lw=0.8, label="advancing contact line")
-        ax[0].set_xlabel("ξ [nm]"); ax[0].set_ylabel("u_x [m/s] (walls' frame)")
+        ax[0].set_xlabel("ξ [nm]")
+        ax[0].set_ylabel("u_x [m/s] (walls' frame)")
         ax[0].legend(fontsize=7)
         ok = ly["fit"]
         ax[1].errorbar(ly["xi"] - ly["xi_cl"], ly["ls"], ly["ls_err"], fmt="o", ms=3, color="0.6")
-        ax[1].errorbar((ly["xi"] - ly["xi_cl"])[ok], ly["ls"][ok], ly["ls_err"][ok], fmt="o", ms=4, color="C0",
-                       label="fitted cells")
+        ax[1].errorbar(
+            (ly["xi"] - ly["xi_cl"])[ok],
+            ly["ls"][ok],
+            ly["ls_err"][ok],
+            fmt="o",
+            ms=4,
+            color="C0",
+            label="fitted cells",
+        )
         if ly["slip"] is not None:
             s = ly["slip"]
             xx = np.linspace(np.min((ly["xi"] - ly["xi_cl"])[ok]), 0, 50)
-            ax[1].plot(xx, np.maximum(s.m_l * xx + s.ls0 * 1e9, 0), "C3-",
-                       label=f"(5.16): L_s(0) = {s.ls0 * 1e9:.2f} ± {s.ls0_error * 1e9:.2f} nm, "
-                             f"m_L = {s.m_l:.2f} ± {s.m_l_error:.2f}")
+            ax[1].plot(
+                xx,
+                np.maximum(s.m_l * xx + s.ls0 * 1e9, 0),
+                "C3-",
+                label=f"(5.16): L_s(0) = {s.ls0 * 1e9:.2f} ± {s.ls0_error * 1e9:.2f} nm, "
+                f"m_L = {s.m_l:.2f} ± {s.m_l_error:.2f}",
+            )
         ax[1].set_ylim(-2, 8)
-        ax[1].set_xlabel("ξ − ξ_CL [nm]"); ax[1].set_ylabel("L_s [nm] (layers 2, 3)")
+        ax[1].set_xlabel("ξ − ξ_CL [nm]")
+        ax[1].set_ylabel("L_s [nm] (layers 2, 3)")
         ax[1].legend(fontsize=7)
         if hasattr(self, "_stress"):
             st = self._stress
             x_ = st["x"]
-            im = ax[2].imshow(st["S"], origin="lower", aspect="auto", cmap="RdBu_r",
-                              extent=(x_[0] - 0.5 * (x_[1] - x_[0]), x_[-1] + 0.5 * (x_[1] - x_[0]), 0,
-                                      st["z"][-1] + 0.5 * (st["z"][1] - st["z"][0])),
-                              vmin=-3 * abs(results["shear_stress_estimate"].value),
-                              vmax=3 * abs(results["shear_stress_estimate"].value))
+            im = ax[2].imshow(
+                st["S"],
+                origin="lower",
+                aspect="auto",
+                cmap="RdBu_r",
+                extent=(
+                    x_[0] - 0.5 * (x_[1] - x_[0]),
+                    x_[-1] + 0.5 * (x_[1] - x_[0]),
+                    0,
+                    st["z"][-1] + 0.5 * (st["z"][1] - st["z"][0]),
+                ),
+                vmin=-3 * abs(results["shear_stress_estimate"].value),
+                vmax=3 * abs(results["shear_stress_estimate"].value),
+            )
             fig.colorbar(im, ax=ax[2], label="P_xz [MPa]")
             for zs in (lo, hi):
                 ax[2].axhline(zs, color="goldenrod", lw=1)
-            ax[2].set_xlabel("ξ [nm]"); ax[2].set_ylabel("z [nm]")
+            ax[2].set_xlabel("ξ [nm]")
+            ax[2].set_ylabel("z [nm]")
             ax[2].set_title("virial shear stress (5.17)", fontsize=10)
         else:
             ax[2].axis("off")

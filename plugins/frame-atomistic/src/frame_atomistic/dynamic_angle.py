@@ -25,6 +25,7 @@ m_SP the measured slope at h_SP, to the gap's centre, without and with Π_s, and
 its apparent angle is compared with θ_A. Flagged and skipped per Ca: θ_A ≥ 90°
 (no lubrication profile), a contour that cannot be inverted, a shot that fails.
 """
+
 from __future__ import annotations
 
 import os
@@ -36,7 +37,7 @@ from frame import Param, Result, ValidationError
 
 from .contact_line import AtomisticContactLine
 
-M = 1e-9            # nm → m
+M = 1e-9  # nm → m
 
 
 def meniscus_contour(points, surface_z, xi_cl):
@@ -61,16 +62,21 @@ def smooth_contour(x, h, layer_bounds, b, gap_width):
     Fermi step. Returns (x, h) on 800 heights up to b/2, or raises ValueError where
     x(h) is not increasing."""
     from scipy.special import expit
+
     from frame.continuum import fit_layered_profile
     from frame.continuum.meniscus import fit_symmetric_meniscus
+
     x, h = np.asarray(x, float), np.asarray(h, float)
     gaps = [g for g in layer_bounds[1:] if h.min() < g < h.max()]
     top = gaps[-1] if gaps else h.min()
     up = h > top
     h_grid = np.linspace(max(float(h.min()), 0.05), 0.5 * b - 0.02, 800)
     if gaps and (h < top).sum() >= 2:
-        lp = fit_layered_profile(x[h < top], h[h < top], gaps[:-1], gap_width) if len(gaps) > 1 else \
-            fit_layered_profile(x[h < top], h[h < top], [], gap_width)
+        lp = (
+            fit_layered_profile(x[h < top], h[h < top], gaps[:-1], gap_width)
+            if len(gaps) > 1
+            else fit_layered_profile(x[h < top], h[h < top], [], gap_width)
+        )
         lower = lp.x_of_h(h_grid)
     else:
         lower = None
@@ -93,13 +99,16 @@ def smooth_contour(x, h, layer_bounds, b, gap_width):
     else:
         xs = lower + (arc - lower) * expit((h_grid - top) / gap_width)
     if np.any(np.diff(xs) <= 0):
-        raise ValueError(f"the smoothed contour x(h) is not increasing near h = {h_grid[np.argmax(np.diff(xs) <= 0)]:.3g}"
-                         f" nm: cannot invert to h(x)")
+        raise ValueError(
+            f"the smoothed contour x(h) is not increasing near h = {h_grid[np.argmax(np.diff(xs) <= 0)]:.3g}"
+            f" nm: cannot invert to h(x)"
+        )
     return xs, h_grid
 
 
-def lubrication_angles(x, h, layer_bounds, b, ca, ca_m, h_m, slip, sigma, h_sp, h_cut,
-                       gap_widths=(0.05, 0.1, 0.2), rtols=(1e-5, 1e-9)):
+def lubrication_angles(
+    x, h, layer_bounds, b, ca, ca_m, h_m, slip, sigma, h_sp, h_cut, gap_widths=(0.05, 0.1, 0.2), rtols=(1e-5, 1e-9)
+):
     """θ_app [deg] of (5.20) shot from the measured contour's (h_SP, m_SP) without
     and with the Π_s (5.26) extracted from it; lengths in nm, ``slip`` a callable
     L_s(x) [nm] of the distance x from the contact line into the liquid (or a
@@ -109,6 +118,7 @@ def lubrication_angles(x, h, layer_bounds, b, ca, ca_m, h_m, slip, sigma, h_sp, 
     contours may need 1e-9, about a minute a shot). Returns a dict (theta_no_pi, theta_pi, m_sp, pi: (h, Π_s
     [MPa]), profile: (x, h) smoothed, shots, gap_width) or raises ValueError."""
     from frame.continuum import disjoining_pressure_from_profile, solve_meniscus
+
     err = None
     for w in gap_widths:
         try:
@@ -119,20 +129,32 @@ def lubrication_angles(x, h, layer_bounds, b, ca, ca_m, h_m, slip, sigma, h_sp, 
     else:
         raise ValueError(f"{err} (Fermi gaps up to {gap_widths[-1]} nm)")
     slip_x = slip if callable(slip) else (lambda v, c=float(slip): c)
-    dpr = disjoining_pressure_from_profile(xs * M, hs * M, ca, sigma, ca_m, h_m * M,
-                                           slip=lambda v: slip_x(v / M) * M, h_cut=h_cut * M)
+    dpr = disjoining_pressure_from_profile(
+        xs * M, hs * M, ca, sigma, ca_m, h_m * M, slip=lambda v: slip_x(v / M) * M, h_cut=h_cut * M
+    )
     x_sp = float(np.interp(h_sp, hs, xs))
     dxdh = np.gradient(xs, hs)
     m_sp = 1.0 / float(np.interp(h_sp, hs, dxdh))
     if not np.isfinite(m_sp) or m_sp <= 0:
         raise ValueError(f"the measured contour has no positive slope at h_SP = {h_sp} nm")
-    slip_sp = (lambda v: slip_x(v / M + x_sp) * M)
+    slip_sp = lambda v: slip_x(v / M + x_sp) * M
     out = {"m_sp": m_sp, "pi": (hs, dpr.pi_s * 1e-6), "profile": (xs, hs), "shots": {}, "gap_width": w}
     for tag, pi in (("no_pi", None), ("pi", dpr.pi_of_h)):
         for k, rtol in enumerate(rtols):
             try:
-                r = solve_meniscus(ca, b * M, h_sp * M, m_sp, ca_m=ca_m, h_m=h_m * M, slip=slip_sp, pi_s=pi,
-                                   sigma=sigma if pi is not None else None, rtol=rtol, n_points=400)
+                r = solve_meniscus(
+                    ca,
+                    b * M,
+                    h_sp * M,
+                    m_sp,
+                    ca_m=ca_m,
+                    h_m=h_m * M,
+                    slip=slip_sp,
+                    pi_s=pi,
+                    sigma=sigma if pi is not None else None,
+                    rtol=rtol,
+                    n_points=400,
+                )
                 break
             except ValueError:
                 if k == len(rtols) - 1:
@@ -146,27 +168,56 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
     """θ_D(Ca) of the driven slug (see the module docstring)."""
 
     name = "atomistic.dynamic_contact_angle"
-    description = "the advancing angle of a driven propane slug on gold over a Ca sweep: generalized Eggers " \
-                  "(5.18), lubrication (5.20) with and without the structural disjoining pressure (5.26)"
+    description = (
+        "the advancing angle of a driven propane slug on gold over a Ca sweep: generalized Eggers "
+        "(5.18), lubrication (5.20) with and without the structural disjoining pressure (5.26)"
+    )
     tradeoff_metrics = ("eggers_generalized_beta", "eggers_generalized_ln_alpha")
     parameters = [p for p in AtomisticContactLine.parameters if p.name not in ("ca", "stress_every")] + [
-        Param("ca_values", "0.1,0.2,0.4", "", "target capillary numbers, comma separated (the thesis: 0.023, "
-              "0.047, 0.070, 0.093, 0.186)", kind=str),
-        Param("stress_every", 0, "", "P_xz sampling interval [steps] (0: none; the sweep does not need it)", low=0,
-              kind=int),
+        Param(
+            "ca_values",
+            "0.1,0.2,0.4",
+            "",
+            "target capillary numbers, comma separated (the thesis: 0.023, 0.047, 0.070, 0.093, 0.186)",
+            kind=str,
+        ),
+        Param(
+            "stress_every",
+            0,
+            "",
+            "P_xz sampling interval [steps] (0: none; the sweep does not need it)",
+            low=0,
+            kind=int,
+        ),
         Param("lubrication", True, "", "compare each θ_A with the lubrication equation (5.20)", kind=bool),
-        Param("h_sp", 0.0, "nm", "start height of the shooting (0: half the half-gap; thesis 2.2 nm at b = "
-              "20.4 nm)", low=0),
+        Param(
+            "h_sp",
+            0.0,
+            "nm",
+            "start height of the shooting (0: half the half-gap; thesis 2.2 nm at b = 20.4 nm)",
+            low=0,
+        ),
         Param("h_m", 0.43, "nm", "monolayer thickness in (5.20) (thesis, by particle count)", low=0),
         Param("h_cut", 2.0, "nm", "Π_s set to zero beyond this height (thesis 2 nm)", low=0, low_inclusive=False),
     ]
     presets = {
         # three Ca on a 10 nm wall: about 9 minutes on OpenMM here; Ca from 0.2 up, since the 5 nm slug's
         # centre-of-mass velocity scatters by ~3.6 m/s over 12 ps (Ca = 0.1 is U = 4.7 m/s)
-        "default": {"ca_values": "0.2,0.4,0.8", "wall_length": 10.0, "slug_length": 5.0, "n_relax": 1000,
-                    "n_spinup": 4000, "n_steps": 6000, "blocks": 4},
-        "paper": {**{k: v for k, v in AtomisticContactLine.presets["paper"].items() if k != "ca"}, "ca_values": "0.023,0.047,0.070,0.093,0.186",
-                  "stress_every": 0, "h_sp": 2.2},
+        "default": {
+            "ca_values": "0.2,0.4,0.8",
+            "wall_length": 10.0,
+            "slug_length": 5.0,
+            "n_relax": 1000,
+            "n_spinup": 4000,
+            "n_steps": 6000,
+            "blocks": 4,
+        },
+        "paper": {
+            **{k: v for k, v in AtomisticContactLine.presets["paper"].items() if k != "ca"},
+            "ca_values": "0.023,0.047,0.070,0.093,0.186",
+            "stress_every": 0,
+            "h_sp": 2.2,
+        },
     }
 
     @classmethod
@@ -190,24 +241,36 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         cas = self.ca_list(p)
         system, perf_relax = self.relax(progress, "dynamic contact angle")
         rows, perf = [], {"relax": perf_relax}
-        for k, ca in enumerate(cas):
+        for _k, ca in enumerate(cas):
             g = self.acceleration(ca)
             traj = {}
             if out:
-                traj = {"trajectory": os.path.join(out, f"trajectory_ca{ca:g}.h5"),
-                        "trajectory_every": p["frame_every"], "parameters": {**p, "ca": ca}}
+                traj = {
+                    "trajectory": os.path.join(out, f"trajectory_ca{ca:g}.h5"),
+                    "trajectory_every": p["frame_every"],
+                    "parameters": {**p, "ca": ca},
+                }
             probe, system, pf = self.run_at(g, traj, progress, f"Ca = {ca:g}", with_stress=False, system=system)
             perf[f"ca{ca:g}"] = pf
             r = self.analyse(probe, system, g, stress=False)
             if out:
                 self.save_maps(probe, system, os.path.join(out, f"maps_ca{ca:g}.npz"))
-            row = {"target": ca, "ca": r["capillary_number"].value, "ca_err": r["capillary_number"].error,
-                   "theta": r["contact_angle_advancing"].value, "theta_err": r["contact_angle_advancing"].error,
-                   "theta_steady": r["contact_angle_advancing_steadiness"].value,
-                   "theta_r": r["contact_angle_receding"].value, "ca_m": r["capillary_number_monolayer"].value,
-                   "ls0": r["slip_length_contact_line"].value, "m_l": r["slip_slope"].value,
-                   "U": r["wall_speed"].value, "flags": list(r["flags"].value), "lay": dict(self._lay),
-                   "surf": self._maps["surf"]}
+            row = {
+                "target": ca,
+                "ca": r["capillary_number"].value,
+                "ca_err": r["capillary_number"].error,
+                "theta": r["contact_angle_advancing"].value,
+                "theta_err": r["contact_angle_advancing"].error,
+                "theta_steady": r["contact_angle_advancing_steadiness"].value,
+                "theta_r": r["contact_angle_receding"].value,
+                "ca_m": r["capillary_number_monolayer"].value,
+                "ls0": r["slip_length_contact_line"].value,
+                "m_l": r["slip_slope"].value,
+                "U": r["wall_speed"].value,
+                "flags": list(r["flags"].value),
+                "lay": dict(self._lay),
+                "surf": self._maps["surf"],
+            }
             rows.append(row)
         res = self.analyse_sweep(rows)
         files = {f"trajectory_ca{ca:g}": os.path.join(out, f"trajectory_ca{ca:g}.h5") for ca in cas} if out else {}
@@ -218,6 +281,7 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
 
     def analyse_sweep(self, rows):
         from frame.continuum import fit_eggers, fit_generalized_eggers
+
         p = self.params
         ca = np.array([r["ca"] for r in rows])
         th = np.array([r["theta"] for r in rows])
@@ -244,13 +308,14 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
             lay = r["lay"]
             if p["lubrication"] and np.isfinite(r["theta"]) and r["theta"] < 90:
                 x, h = meniscus_contour(lay["profile"], r["surf"], lay["xi_cl"])
-                keep = h >= lay["peaks"][0]            # no liquid between the wall and its first layer
+                keep = h >= lay["peaks"][0]  # no liquid between the wall and its first layer
                 x, h = x[keep], h[keep]
                 s = lay["slip"]
                 slip = (lambda v, s=s: max(s.ls0 * 1e9 - s.m_l * v, 0.0)) if s is not None else 0.0
                 try:
-                    entry = lubrication_angles(x, h, lay["bounds"], b, r["ca"], r["ca_m"], p["h_m"], slip, sig,
-                                               h_sp, p["h_cut"])
+                    entry = lubrication_angles(
+                        x, h, lay["bounds"], b, r["ca"], r["ca_m"], p["h_m"], slip, sig, h_sp, p["h_cut"]
+                    )
                 except (ValueError, RuntimeError) as e:
                     flags.append(f"Ca = {r['target']:g}: no lubrication comparison: {e}")
             elif p["lubrication"]:
@@ -260,35 +325,52 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         self._sweep = dict(rows=rows, fits=fits, lub=lub)
         g = fits.get("generalized")
         e = fits.get("eggers")
-        res.update({
-            "capillary_numbers": Result(ca, np.array([r["ca_err"] or np.nan for r in rows]), "", "measured ηU/σ"),
-            "capillary_numbers_target": Result(np.array([r["target"] for r in rows]), None, ""),
-            "contact_angle_advancing": Result(th, te, "deg", "θ_A at each Ca (block errors)"),
-            "contact_angle_advancing_steadiness": Result(np.array([r["theta_steady"] for r in rows]), None, "deg",
-                                                         "first half − second half at each Ca"),
-            "contact_angle_receding": Result(np.array([r["theta_r"] for r in rows]), None, "deg"),
-            "capillary_numbers_monolayer": Result(np.array([r["ca_m"] for r in rows]), None, "", "Ca_M (5.20)"),
-            "slip_length_contact_line": Result(np.array([r["ls0"] for r in rows]), None, "nm", "L_s(0) of (5.16)"),
-            "slip_slope": Result(np.array([r["m_l"] for r in rows]), None, "", "m_L of (5.16)"),
-            "eggers_generalized_ln_alpha": Result(g.params["ln_alpha"] if g else np.nan,
-                                                  g.errors["ln_alpha"] if g else None, "", "(5.18)"),
-            "eggers_generalized_beta": Result(g.params["beta"] if g else np.nan, g.errors["beta"] if g else None,
-                                              "", "(5.18)"),
-            "eggers_generalized_ca_min": Result(g.derived["ca_min"][0] if g and "ca_min" in g.derived else np.nan,
-                                                g.derived["ca_min"][1] if g and "ca_min" in g.derived else None, "",
-                                                "below it (5.18) gives θ_D³ < 0"),
-            "eggers_generalized_reduced_chi2": Result(g.reduced_chi2 if g else np.nan, None, ""),
-            "eggers_k": Result(e.derived["k"][0] if e else np.nan, e.derived["k"][1] if e else None, "",
-                               "1.85 R/λ of (4.27)"),
-            "eggers_reduced_chi2": Result(e.reduced_chi2 if e else np.nan, None, ""),
-            "lubrication_theta_no_pi": Result(np.array([q["theta_no_pi"] for q in lub]), None, "deg",
-                                              "(5.20) without Π_s, from the measured (h_SP, m_SP)"),
-            "lubrication_theta_pi": Result(np.array([q["theta_pi"] for q in lub]), None, "deg",
-                                           "(5.20) with Π_s (5.26) from the measured contour"),
-            "lubrication_h_sp": Result(h_sp, None, "nm"),
-            "flags": Result(flags, None, ""),
-        })
-        for k, (r, q) in enumerate(zip(rows, lub)):
+        res.update(
+            {
+                "capillary_numbers": Result(ca, np.array([r["ca_err"] or np.nan for r in rows]), "", "measured ηU/σ"),
+                "capillary_numbers_target": Result(np.array([r["target"] for r in rows]), None, ""),
+                "contact_angle_advancing": Result(th, te, "deg", "θ_A at each Ca (block errors)"),
+                "contact_angle_advancing_steadiness": Result(
+                    np.array([r["theta_steady"] for r in rows]), None, "deg", "first half − second half at each Ca"
+                ),
+                "contact_angle_receding": Result(np.array([r["theta_r"] for r in rows]), None, "deg"),
+                "capillary_numbers_monolayer": Result(np.array([r["ca_m"] for r in rows]), None, "", "Ca_M (5.20)"),
+                "slip_length_contact_line": Result(np.array([r["ls0"] for r in rows]), None, "nm", "L_s(0) of (5.16)"),
+                "slip_slope": Result(np.array([r["m_l"] for r in rows]), None, "", "m_L of (5.16)"),
+                "eggers_generalized_ln_alpha": Result(
+                    g.params["ln_alpha"] if g else np.nan, g.errors["ln_alpha"] if g else None, "", "(5.18)"
+                ),
+                "eggers_generalized_beta": Result(
+                    g.params["beta"] if g else np.nan, g.errors["beta"] if g else None, "", "(5.18)"
+                ),
+                "eggers_generalized_ca_min": Result(
+                    g.derived["ca_min"][0] if g and "ca_min" in g.derived else np.nan,
+                    g.derived["ca_min"][1] if g and "ca_min" in g.derived else None,
+                    "",
+                    "below it (5.18) gives θ_D³ < 0",
+                ),
+                "eggers_generalized_reduced_chi2": Result(g.reduced_chi2 if g else np.nan, None, ""),
+                "eggers_k": Result(
+                    e.derived["k"][0] if e else np.nan, e.derived["k"][1] if e else None, "", "1.85 R/λ of (4.27)"
+                ),
+                "eggers_reduced_chi2": Result(e.reduced_chi2 if e else np.nan, None, ""),
+                "lubrication_theta_no_pi": Result(
+                    np.array([q["theta_no_pi"] for q in lub]),
+                    None,
+                    "deg",
+                    "(5.20) without Π_s, from the measured (h_SP, m_SP)",
+                ),
+                "lubrication_theta_pi": Result(
+                    np.array([q["theta_pi"] for q in lub]),
+                    None,
+                    "deg",
+                    "(5.20) with Π_s (5.26) from the measured contour",
+                ),
+                "lubrication_h_sp": Result(h_sp, None, "nm"),
+                "flags": Result(flags, None, ""),
+            }
+        )
+        for _k, (r, q) in enumerate(zip(rows, lub)):
             tag = f"ca{r['target']:g}"
             res[f"capillary_number_{tag}"] = Result(r["ca"], r["ca_err"], "", f"measured at target {r['target']:g}")
             res[f"contact_angle_advancing_{tag}"] = Result(r["theta"], r["theta_err"], "deg")
@@ -302,22 +384,49 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         """dynamic_contact_angle.json: one row per Ca (measured Ca, θ_A, θ_R, Ca_M, the
         slip fit, the lubrication angles, flags)."""
         import json
+
         sw = self._sweep
-        keys = ("target", "ca", "ca_err", "theta", "theta_err", "theta_steady", "theta_r", "ca_m", "ls0", "m_l",
-                "U", "flags")
-        rows = [{**{k: r[k] for k in keys}, "lubrication_theta_no_pi": q["theta_no_pi"],
-                 "lubrication_theta_pi": q["theta_pi"], "m_sp": q.get("m_sp")} for r, q in zip(sw["rows"], sw["lub"])]
-        fits = {n: {"params": f.params, "errors": f.errors, "derived": f.derived, "reduced_chi2": f.reduced_chi2}
-                for n, f in sw["fits"].items()}
+        keys = (
+            "target",
+            "ca",
+            "ca_err",
+            "theta",
+            "theta_err",
+            "theta_steady",
+            "theta_r",
+            "ca_m",
+            "ls0",
+            "m_l",
+            "U",
+            "flags",
+        )
+        rows = [
+            {
+                **{k: r[k] for k in keys},
+                "lubrication_theta_no_pi": q["theta_no_pi"],
+                "lubrication_theta_pi": q["theta_pi"],
+                "m_sp": q.get("m_sp"),
+            }
+            for r, q in zip(sw["rows"], sw["lub"])
+        ]
+        fits = {
+            n: {"params": f.params, "errors": f.errors, "derived": f.derived, "reduced_chi2": f.reduced_chi2}
+            for n, f in sw["fits"].items()
+        }
         with open(path, "w") as fh:
-            json.dump({"rows": rows, "fits": fits, "units": {"theta": "deg", "U": "m/s", "ls0": "nm"}}, fh, indent=2,
-                      default=lambda v: None if v is None or (isinstance(v, float) and not np.isfinite(v)) else
-                      float(v))
+            json.dump(
+                {"rows": rows, "fits": fits, "units": {"theta": "deg", "U": "m/s", "ls0": "nm"}},
+                fh,
+                indent=2,
+                default=lambda v: None if v is None or (isinstance(v, float) and not np.isfinite(v)) else float(v),
+            )
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         sw = self._sweep
         rows, fits, lub = sw["rows"], sw["fits"], sw["lub"]
         ca = results["capillary_numbers"].value
@@ -331,10 +440,12 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
             if f is not None:
                 y = np.asarray(f.predict(cc), float)
                 ax[0].plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), "-", color=f"C{k}", label=lab)
-        ax[0].plot(ca, results["lubrication_theta_no_pi"].value, "s", mfc="none", color="C2",
-                   label="(5.20) without Π_s")
+        ax[0].plot(
+            ca, results["lubrication_theta_no_pi"].value, "s", mfc="none", color="C2", label="(5.20) without Π_s"
+        )
         ax[0].plot(ca, results["lubrication_theta_pi"].value, "D", mfc="none", color="C3", label="(5.20) with Π_s")
-        ax[0].set_xlabel("Ca = ηU/σ"); ax[0].set_ylabel("θ_D [deg]")
+        ax[0].set_xlabel("Ca = ηU/σ")
+        ax[0].set_ylabel("θ_D [deg]")
         ax[0].legend(fontsize=7)
         for k, (r, q) in enumerate(zip(rows, lub)):
             x, h = q["contour"]
@@ -345,10 +456,12 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
                     ax[1].plot(xs, hs, ls, color=f"C{k}", lw=1)
             if "pi" in q:
                 ax[2].plot(q["pi"][0], q["pi"][1], color=f"C{k}", label=f"Ca = {r['ca']:.3f}")
-        ax[1].set_xlabel("x = ξ_CL − ξ [nm] (into the liquid)"); ax[1].set_ylabel("h [nm]")
+        ax[1].set_xlabel("x = ξ_CL − ξ [nm] (into the liquid)")
+        ax[1].set_ylabel("h [nm]")
         ax[1].set_title("contours (dots), (5.20) without (--) and with (—) Π_s", fontsize=9)
         ax[1].legend(fontsize=7)
-        ax[2].set_xlabel("h [nm]"); ax[2].set_ylabel("Π_s [MPa] (5.26)")
+        ax[2].set_xlabel("h [nm]")
+        ax[2].set_ylabel("Π_s [MPa] (5.26)")
         ax[2].axhline(0, color="0.6", lw=0.6)
         ax[2].legend(fontsize=7)
         fig.tight_layout()

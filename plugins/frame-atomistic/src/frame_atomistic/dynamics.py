@@ -20,6 +20,7 @@
   The Langevin thermostat acts only on the y and z velocity components
   (they carry no flow), removing the viscous heat without biasing v_x.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -42,8 +43,10 @@ def minimize(sim, tolerance: float = 10.0, max_iterations: int = 0) -> dict:
     'energy_after'} [kJ/mol]. ``tolerance`` [kJ/(mol nm)] RMS force."""
     eng = _engine(sim)
     if not hasattr(eng, "minimize"):
-        raise ValidationError(f"minimize needs an engine with energy minimisation (the OpenMM backend), "
-                              f"not {getattr(eng, 'backend_name', type(eng).__name__)!r}")
+        raise ValidationError(
+            f"minimize needs an engine with energy minimisation (the OpenMM backend), "
+            f"not {getattr(eng, 'backend_name', type(eng).__name__)!r}"
+        )
     return eng.minimize(tolerance, max_iterations)
 
 
@@ -61,7 +64,8 @@ def check_time_step(dt_ps: float, safety: float = 0.5) -> None:
         raise ValidationError(
             f"time step {dt_ps * 1000:g} fs is too large: the CH3–CH2 bond (k_V = {PROPANE['bond_k']:g} kJ/(mol nm²)) "
             f"has velocity Verlet stability limit 2/ω = {lim * 1000:.1f} fs; steps above {safety * lim * 1000:.1f} fs "
-            "are refused (energy drift is acceptable up to about 4 fs)")
+            "are refused (energy drift is acceptable up to about 4 fs)"
+        )
 
 
 # ------------------------------------------------------------- cosine NEMD
@@ -81,6 +85,7 @@ class CosineShear(frame.Integrator):
     @classmethod
     def example(cls):
         from .forcefield import LJ_MOLECULAR_SPEC, propane_forcefield
+
         s, _ = LJ_MOLECULAR_SPEC.example()
         return s, propane_forcefield(), cls(dt=0.001, kT=1.2471, gamma=2.0, amplitude=0.5, seed=3)
 

@@ -42,6 +42,7 @@ the first usable table point, raises :class:`frame.ValidationError`
 linearly beyond ρ_max with the slope at ρ_max (LAMMPS' convention) — never
 read past the table.
 """
+
 from __future__ import annotations
 
 import os
@@ -89,8 +90,9 @@ def zjw_au_functions(p: ZJWParameters = ZJW_AU):
 
     def phi(r):
         s = np.asarray(r, float) / p.re
-        return (p.A * np.exp(-p.alpha * (s - 1)) / (1 + (s - p.kappa) ** 20)
-                - p.B * np.exp(-p.beta * (s - 1)) / (1 + (s - p.lam) ** 20))
+        return p.A * np.exp(-p.alpha * (s - 1)) / (1 + (s - p.kappa) ** 20) - p.B * np.exp(-p.beta * (s - 1)) / (
+            1 + (s - p.lam) ** 20
+        )
 
     def dens(r):
         s = np.asarray(r, float) / p.re
@@ -101,8 +103,8 @@ def zjw_au_functions(p: ZJWParameters = ZJW_AU):
         rn, ro = 0.85 * p.rhoe, 1.15 * p.rhoe
         x1 = rho / rn - 1
         x2 = rho / p.rhoe - 1
-        low = sum(c * x1 ** i for i, c in enumerate(p.Fn))
-        mid = sum(c * x2 ** i for i, c in enumerate(p.F))
+        low = sum(c * x1**i for i, c in enumerate(p.Fn))
+        mid = sum(c * x2**i for i, c in enumerate(p.F))
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(rho > 0, rho / p.rhos, 1.0) ** p.eta
             high = p.Fe * (1 - np.log(t)) * t
@@ -116,8 +118,10 @@ def _zjw_openmm_expressions(p: ZJWParameters = ZJW_AU) -> tuple[str, str, str]:
     ev = EV_TO_KJMOL
     re_nm = p.re / 10.0
     dens = f"({p.fe!r}*exp(-{p.beta!r}*(r/{re_nm!r}-1))/(1+(r/{re_nm!r}-{p.lam!r})^20))"
-    phi = (f"({ev!r}*({p.A!r}*exp(-{p.alpha!r}*(r/{re_nm!r}-1))/(1+(r/{re_nm!r}-{p.kappa!r})^20)"
-           f"-{p.B!r}*exp(-{p.beta!r}*(r/{re_nm!r}-1))/(1+(r/{re_nm!r}-{p.lam!r})^20)))")
+    phi = (
+        f"({ev!r}*({p.A!r}*exp(-{p.alpha!r}*(r/{re_nm!r}-1))/(1+(r/{re_nm!r}-{p.kappa!r})^20)"
+        f"-{p.B!r}*exp(-{p.beta!r}*(r/{re_nm!r}-1))/(1+(r/{re_nm!r}-{p.lam!r})^20)))"
+    )
     rn, ro = 0.85 * p.rhoe, 1.15 * p.rhoe
 
     def poly(cs, ref):
@@ -172,43 +176,66 @@ class EAMTables:
 
     # -- sources ---------------------------------------------------------
     @classmethod
-    def zjw_au(cls, nr: int = 4000, nrho: int = 4000, rho_max: float = 60.0,
-               p: ZJWParameters = ZJW_AU) -> "EAMTables":
+    def zjw_au(cls, nr: int = 4000, nrho: int = 4000, rho_max: float = 60.0, p: ZJWParameters = ZJW_AU) -> EAMTables:
         """ZJW Au sampled: r on [0, cutoff] (nr points), ρ on [0, rho_max] (3× ρ_e by default)."""
         phi, dens, embed = zjw_au_functions(p)
         dr = p.cutoff / (nr - 1)
         r = np.arange(nr) * dr
         drho = rho_max / (nrho - 1)
         rho = np.arange(nrho) * drho
-        return cls("Au", 79, p.mass, p.a, "fcc", dr, dens(r), r * phi(r), drho, embed(rho), p.cutoff,
-                   source=f"ZJW 2004 analytic Au, nr={nr}, nrho={nrho}")
+        return cls(
+            "Au",
+            79,
+            p.mass,
+            p.a,
+            "fcc",
+            dr,
+            dens(r),
+            r * phi(r),
+            drho,
+            embed(rho),
+            p.cutoff,
+            source=f"ZJW 2004 analytic Au, nr={nr}, nrho={nrho}",
+        )
 
     @classmethod
-    def from_file(cls, path: str, z2r: str = "ase") -> "EAMTables":
+    def from_file(cls, path: str, z2r: str = "ase") -> EAMTables:
         """Read a DYNAMO funcfl (``.eam``) or setfl (``.eam.alloy``, one element) file through ASE.
 
         funcfl stores effective charges: r φ = c Z(r)² with c = Hartree·Bohr. ASE uses
         CODATA (c = 14.39965 eV Å); LAMMPS uses 27.2 × 0.529 = 14.3888 eV Å (0.075 % smaller
         pair term). ``z2r="lammps"`` rescales to LAMMPS' convention (to compare with it)."""
         from ase.calculators.eam import EAM
+
         if not os.path.exists(path):
             raise ValidationError(f"EAM potential file {path!r} not found")
         calc = EAM(potential=path)
         if calc.Nelements != 1:
-            raise ValidationError(f"EAM file {path!r} holds {calc.Nelements} elements; only single-element "
-                                  "potentials are supported")
+            raise ValidationError(
+                f"EAM file {path!r} holds {calc.Nelements} elements; only single-element potentials are supported"
+            )
         rphi = np.array(calc.rphi_data[0, 0], float)
         if z2r == "lammps" and calc.form == "eam":
             from ase.units import Bohr, Hartree
+
             rphi *= 27.2 * 0.529 / (Hartree * Bohr)
-        return cls(str(calc.elements[0]), int(np.atleast_1d(calc.Z)[0]), float(np.atleast_1d(calc.mass)[0]),
-                   float(np.atleast_1d(calc.a)[0]), str(calc.lattice[0]), float(calc.dr),
-                   np.array(calc.density_data[0], float), rphi,
-                   float(calc.drho), np.array(calc.embedded_data[0], float), float(calc.cutoff),
-                   source=os.path.basename(path) + (" (LAMMPS z2r)" if z2r == "lammps" else ""))
+        return cls(
+            str(calc.elements[0]),
+            int(np.atleast_1d(calc.Z)[0]),
+            float(np.atleast_1d(calc.mass)[0]),
+            float(np.atleast_1d(calc.a)[0]),
+            str(calc.lattice[0]),
+            float(calc.dr),
+            np.array(calc.density_data[0], float),
+            rphi,
+            float(calc.drho),
+            np.array(calc.embedded_data[0], float),
+            float(calc.cutoff),
+            source=os.path.basename(path) + (" (LAMMPS z2r)" if z2r == "lammps" else ""),
+        )
 
     @classmethod
-    def resolve(cls, potential: str) -> "EAMTables":
+    def resolve(cls, potential: str) -> EAMTables:
         if potential == "zjw":
             return cls.zjw_au()
         return cls.from_file(potential)
@@ -217,27 +244,50 @@ class EAMTables:
     def splines(self):
         """(F(ρ), f(r), φ(r)) as scipy cubic splines, identical to ASE's ``set_splines``."""
         from scipy.interpolate import InterpolatedUnivariateSpline as spline
+
         r = self.r
-        return (spline(self.rho, self.embedding, k=3), spline(r, self.density, k=3),
-                spline(r[1:], self.rphi[1:] / r[1:], k=3))
+        return (
+            spline(self.rho, self.embedding, k=3),
+            spline(r, self.density, k=3),
+            spline(r[1:], self.rphi[1:] / r[1:], k=3),
+        )
 
     def ase_calculator(self):
         """ASE's EAM calculator on these tables (eV, Å): the independent reference."""
         from ase.calculators.eam import EAM
+
         F, f, phi = self.splines()
-        return EAM(elements=[self.element], embedded_energy=np.array([F]), electron_density=np.array([f]),
-                   phi=np.array([[phi]]), d_embedded_energy=np.array([F.derivative()]),
-                   d_electron_density=np.array([f.derivative()]), d_phi=np.array([[phi.derivative()]]),
-                   cutoff=self.cutoff, form="alloy", Z=[self.Z], nr=len(self.density), nrho=len(self.embedding),
-                   dr=self.dr, drho=self.drho, lattice=[self.lattice], mass=[self.mass], a=[self.a])
+        return EAM(
+            elements=[self.element],
+            embedded_energy=np.array([F]),
+            electron_density=np.array([f]),
+            phi=np.array([[phi]]),
+            d_embedded_energy=np.array([F.derivative()]),
+            d_electron_density=np.array([f.derivative()]),
+            d_phi=np.array([[phi.derivative()]]),
+            cutoff=self.cutoff,
+            form="alloy",
+            Z=[self.Z],
+            nr=len(self.density),
+            nrho=len(self.embedding),
+            dr=self.dr,
+            drho=self.drho,
+            lattice=[self.lattice],
+            mass=[self.mass],
+            a=[self.a],
+        )
 
     def setfl_text(self, energy_scale: float = 1.0, note: str = "") -> str:
         """The DYNAMO setfl (``.eam.alloy``) text: F(ρ), f(r), r φ(r), 17 significant
         digits; energies times ``energy_scale`` (1: eV, as the format has it)."""
-        lines = [f"frame-atomistic {self.source}{note}", "setfl written by frame_atomistic.eam", "",
-                 f"1 {self.element}",
-                 f"{len(self.embedding)} {self.drho!r} {len(self.density)} {self.dr!r} {self.cutoff!r}",
-                 f"{self.Z} {self.mass!r} {self.a!r} {self.lattice}"]
+        lines = [
+            f"frame-atomistic {self.source}{note}",
+            "setfl written by frame_atomistic.eam",
+            "",
+            f"1 {self.element}",
+            f"{len(self.embedding)} {self.drho!r} {len(self.density)} {self.dr!r} {self.cutoff!r}",
+            f"{self.Z} {self.mass!r} {self.a!r} {self.lattice}",
+        ]
         for arr, scale in ((self.embedding, energy_scale), (self.density, 1.0), (self.rphi, energy_scale)):
             lines += [f"{x:.17e}" for x in np.asarray(arr, float) * scale]
         return "\n".join(lines) + "\n"
@@ -251,6 +301,7 @@ class EAMTables:
     def densities(self, positions_A: np.ndarray, cell_A: np.ndarray | None, pbc) -> tuple[np.ndarray, float]:
         """ρ_i of every atom and the smallest pair distance [Å] (numpy/scipy, for range checks)."""
         from scipy.spatial import cKDTree
+
         x = np.asarray(positions_A, float)
         pbc = np.asarray(pbc, bool)
         if pbc.all() and cell_A is not None:
@@ -266,7 +317,7 @@ class EAMTables:
         d = xq[pairs[:, 0]] - xq[pairs[:, 1]]
         if pbc.all() and cell_A is not None:
             d -= L * np.round(d / L)
-        r = np.sqrt((d ** 2).sum(1))
+        r = np.sqrt((d**2).sum(1))
         _, f, _ = self.splines()
         fr = f(r)
         rho = np.zeros(len(x))
@@ -283,8 +334,10 @@ def _eam_validate(rt, system) -> None:
     if not rt.mask.any():
         raise ValidationError(f"term {rt.label!r}: no particles in groups {list(rt.term.groups)}")
     if p["potential"] != "zjw" and not os.path.exists(p["potential"]):
-        raise ValidationError(f"term {rt.label!r}: EAM potential file {p['potential']!r} not found "
-                              "(give 'zjw' for the built-in Zhou–Johnson–Wadley Au or a funcfl/setfl path)")
+        raise ValidationError(
+            f"term {rt.label!r}: EAM potential file {p['potential']!r} not found "
+            "(give 'zjw' for the built-in Zhou–Johnson–Wadley Au or a funcfl/setfl path)"
+        )
     if p["mode"] == "analytic" and p["potential"] != "zjw":
         raise ValidationError(f"term {rt.label!r}: mode='analytic' exists only for potential='zjw'")
 
@@ -312,15 +365,29 @@ def _tables_for(rt) -> EAMTables:
 EAM_SPEC = TermSpec(
     kind="eam",
     doc=__doc__.split("\n\n")[1],
-    params=[Param("potential", "zjw", "", "'zjw' (built-in Zhou–Johnson–Wadley Au) or a DYNAMO funcfl/setfl path",
-                  kind=str),
-            Param("mode", "auto", "", "analytic expressions (zjw only) or tables; auto: analytic for zjw",
-                  kind=str, choices=("auto", "analytic", "table")),
-            Param("table_points", 4000, "", "samples of the built-in ZJW tables (mode=table)", low=50, kind=int),
-            Param("refine", 4, "", "OpenMM table points per file table interval (resampled ASE spline)", low=1,
-                  kind=int),
-            Param("out_of_range", "error", "", "start with densities/distances outside the tables: error or "
-                  "extrapolate (F linear beyond rho_max)", kind=str, choices=("error", "extrapolate"))],
+    params=[
+        Param(
+            "potential", "zjw", "", "'zjw' (built-in Zhou–Johnson–Wadley Au) or a DYNAMO funcfl/setfl path", kind=str
+        ),
+        Param(
+            "mode",
+            "auto",
+            "",
+            "analytic expressions (zjw only) or tables; auto: analytic for zjw",
+            kind=str,
+            choices=("auto", "analytic", "table"),
+        ),
+        Param("table_points", 4000, "", "samples of the built-in ZJW tables (mode=table)", low=50, kind=int),
+        Param("refine", 4, "", "OpenMM table points per file table interval (resampled ASE spline)", low=1, kind=int),
+        Param(
+            "out_of_range",
+            "error",
+            "",
+            "start with densities/distances outside the tables: error or extrapolate (F linear beyond rho_max)",
+            kind=str,
+            choices=("error", "extrapolate"),
+        ),
+    ],
     cutoff=_eam_cutoff,
     validate=_eam_validate,
     pairwise=False,
@@ -334,6 +401,7 @@ def _eam_example():
     from ase.build import bulk
 
     from .builders import to_system
+
     atoms = bulk("Au", "fcc", a=4.08, cubic=True).repeat((4, 4, 4))
     atoms.positions += np.random.default_rng(2).normal(0, 0.05, atoms.positions.shape)
     s = to_system(gold=atoms, box=np.diag(atoms.cell.array) / 10.0)

@@ -51,6 +51,7 @@ Ohnesorge number Oh = η/√(ρσb) and the crossover time Oh⁻² √(ρb³/σ)
 parameters (defaults: this model measured by atomistic.propane.slab and
 atomistic.propane.viscosity; see the plugin README).
 """
+
 from __future__ import annotations
 
 import os
@@ -60,15 +61,19 @@ import numpy as np
 
 import frame
 from frame import Param, Result, ValidationError
-from frame.continuum.meniscus import (equimolar_positions, fit_symmetric_meniscus, interface_positions,
-                                     symmetric_contact_angle)
+from frame.continuum.meniscus import (
+    equimolar_positions,
+    fit_symmetric_meniscus,
+    interface_positions,
+    symmetric_contact_angle,
+)
 from frame.terms import plane_wall_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_filling, to_system
 from .observables import AMU_NM3_TO_KG_M3
 from .scenes import COMMON, KB, _GoldWallScene
 
-NM_PER_PS = 1000.0           # 1 nm/ps in m/s
+NM_PER_PS = 1000.0  # 1 nm/ps in m/s
 
 
 class FillingProbe(frame.MapObservable):
@@ -106,23 +111,32 @@ class FillingProbe(frame.MapObservable):
         res = x < g["entrance_x"]
         u = np.minimum((x / self.L[0] * self.bins[0]).astype(np.int64), self.bins[0] - 1)
         w = np.minimum((np.mod(z, self.L[2]) / self.L[2] * self.bins[1]).astype(np.int64), self.bins[1] - 1)
-        self.blocks.add(np.bincount(w * self.bins[0] + np.clip(u, 0, None), weights=m,
-                                    minlength=self.bins[0] * self.bins[1]).reshape(self.bins[1], self.bins[0]), st.step)
+        self.blocks.add(
+            np.bincount(
+                w * self.bins[0] + np.clip(u, 0, None), weights=m, minlength=self.bins[0] * self.bins[1]
+            ).reshape(self.bins[1], self.bins[0]),
+            st.step,
+        )
         mv = m[:, None] * v
         mob = self.mobile
         ke_mob = 0.5 * float((self.m_all[mob, None] * vel[mob] ** 2).sum())
-        ke_all = 0.5 * float((self.m_all[:, None] * vel ** 2).sum())
+        ke_all = 0.5 * float((self.m_all[:, None] * vel**2).sum())
         ptot = (self.m_all[mob, None] * vel[mob]).sum(0)
-        return {"m_slit": float(m[slit].sum()), "m_reservoir": float(m[res].sum()),
-                "m_else": float(m[~slit & ~res].sum()),
-                "p_slit": float(mv[slit, 0].sum()), "p_reservoir": float(mv[res, 0].sum()),
-                "px": float(ptot[0]), "py": float(ptot[1]), "pz": float(ptot[2]),
-                "temperature": 2.0 * ke_mob / (3 * len(mob) * KB),
-                "total_energy": float(st.potential_energy) + ke_all}
+        return {
+            "m_slit": float(m[slit].sum()),
+            "m_reservoir": float(m[res].sum()),
+            "m_else": float(m[~slit & ~res].sum()),
+            "p_slit": float(mv[slit, 0].sum()),
+            "p_reservoir": float(mv[res, 0].sum()),
+            "px": float(ptot[0]),
+            "py": float(ptot[1]),
+            "pz": float(ptot[2]),
+            "temperature": 2.0 * ke_mob / (3 * len(mob) * KB),
+            "total_energy": float(st.potential_energy) + ke_all,
+        }
 
 
-def interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_bulk, exclude, method="equimolar",
-                     x_end=None):
+def interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_bulk, exclude, method="equimolar", x_end=None):
     """Interface of one density map ``m`` (nz × nx): (x_S − x_0 [nm], x_i, z_i) for
     the rows more than ``exclude`` from each wall, searched from 1 nm before the
     entrance x_0.
@@ -149,8 +163,13 @@ def interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_bulk, e
         ref = np.where(xc[None, :] < entrance_x, rho_bulk, np.asarray(ref_rows, float)[:, None])
         if method == "equimolar":
             return equimolar_positions(m[sel], xc, ref, x_start, x_end)
-        return np.array([interface_positions(m[k][None, :], xc, 0.5 * r, x_start)[0]
-                         for k, r in zip(np.flatnonzero(sel), ref[:, -1])])
+        return np.array(
+            [
+                interface_positions(m[k][None, :], xc, 0.5 * r, x_start)[0]
+                for k, r in zip(np.flatnonzero(sel), ref[:, -1])
+            ]
+        )
+
     xcen = read(centre, np.full(centre.sum(), rho_bulk))
     xs = float(np.nanmean(xcen)) - entrance_x if np.isfinite(xcen).any() else np.nan
     rho_rows = np.full(len(z_centres), float(rho_bulk))
@@ -177,14 +196,14 @@ def arc_angle(points, mid, half_width):
     return symmetric_contact_angle(kappa, half_width)
 
 
-def meniscus_from_map(m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method="equimolar",
-                      x_end=None):
+def meniscus_from_map(
+    m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method="equimolar", x_end=None
+):
     """(x_S − x_0 [nm], θ_D [deg], (x_i, z_i)) of one map: :func:`interface_points`
     and :func:`arc_angle` (NaN while the interface is more than 1 nm before the
     entrance: the slit is still empty)."""
     lo, hi = surface_z
-    xs, xi, zi = interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method,
-                                  x_end)
+    xs, xi, zi = interface_points(m, x_centres, z_centres, entrance_x, surface_z, rho_liquid, exclude, method, x_end)
     th = arc_angle([(xi, zi)], 0.5 * (lo + hi), 0.5 * (hi - lo)) if np.isfinite(xs) and xs > -1.0 else np.nan
     return xs, th, (xi, zi)
 
@@ -206,20 +225,20 @@ def fit_washburn(t, x):
     module docstring): (α, error, X_0, error) from linear least squares of t on
     (1, x, x²) with the residual scatter as the error scale."""
     t, x = np.asarray(t, float), np.asarray(x, float)
-    ts, xs = float(np.max(np.abs(t))) or 1.0, float(np.max(np.abs(x))) or 1.0   # scaled: any units
+    ts, xs = float(np.max(np.abs(t))) or 1.0, float(np.max(np.abs(x))) or 1.0  # scaled: any units
     u, y = x / xs, t / ts
     A = np.vstack([np.ones_like(u), u, u * u]).T
     coef, *_ = np.linalg.lstsq(A, y, rcond=None)
     dof = max(len(t) - 3, 1)
     s2 = float(np.sum((y - A @ coef) ** 2)) / dof
-    scale = np.array([ts, ts / xs, ts / xs ** 2])
+    scale = np.array([ts, ts / xs, ts / xs**2])
     cov = s2 * np.linalg.pinv(A.T @ A) * np.outer(scale, scale)
     coef = coef * scale
     c1, c2 = coef[1], coef[2]
     alpha = 2.0 * c2
     x0 = c1 / (2.0 * c2) if c2 != 0 else np.nan
     # error propagation of X_0 = c1 / (2 c2)
-    j = np.array([0.0, 1.0 / (2 * c2), -c1 / (2 * c2 ** 2)]) if c2 != 0 else np.zeros(3)
+    j = np.array([0.0, 1.0 / (2 * c2), -c1 / (2 * c2**2)]) if c2 != 0 else np.zeros(3)
     return float(alpha), float(2.0 * np.sqrt(cov[2, 2])), float(x0), float(np.sqrt(max(j @ cov @ j, 0.0)))
 
 
@@ -227,65 +246,163 @@ class AtomisticCapillaryFilling(_GoldWallScene):
     """Capillary filling of a Au(100) slit by propane (see the module docstring)."""
 
     name = "atomistic.capillary_filling"
-    description = "propane filling a Au(100) slit from a reservoir at 150 K: x_S(t), theta_D(t), p_R(t); " \
-                  "the early speed against (5.6), the later rise against (5.15)"
+    description = (
+        "propane filling a Au(100) slit from a reservoir at 150 K: x_S(t), theta_D(t), p_R(t); "
+        "the early speed against (5.6), the later rise against (5.15)"
+    )
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam", "plane_wall")
     tradeoff_time_steps = ("n_relax", "n_steps")
     tradeoff_knobs = {"dt": "low", "gold": "eam", "r_cut_sigma": "high"}
-    tradeoff_metrics = ("early_speed", "contact_angle_dynamic_mean", "rise_height", "slit_gain",
-                        "liquid_temperature_end")
+    tradeoff_metrics = (
+        "early_speed",
+        "contact_angle_dynamic_mean",
+        "rise_height",
+        "slit_gain",
+        "liquid_temperature_end",
+    )
     parameters = [p for p in COMMON if p.name != "frame_every"] + [
-        Param("surface", "dry", "", "dry gold, or prewet: one flat propane monolayer per wall, the molecules "
-              "within fixed_end of the far end held", kind=str, choices=("dry", "prewet")),
-        Param("gold", "frozen", "", "frozen: every gold atom fixed on its fcc site, no EAM, no heat bath (the "
-              "cheap model); eam: dynamic EAM gold, the two back layers fixed and the two facing the gap a "
-              "Langevin bath (spec)", kind=str, choices=("frozen", "eam")),
-        Param("eam_mode", "auto", "", "EAM as analytic ZJW expressions or tables (gold=eam)", kind=str,
-              choices=("auto", "analytic", "table")),
+        Param(
+            "surface",
+            "dry",
+            "",
+            "dry gold, or prewet: one flat propane monolayer per wall, the molecules "
+            "within fixed_end of the far end held",
+            kind=str,
+            choices=("dry", "prewet"),
+        ),
+        Param(
+            "gold",
+            "frozen",
+            "",
+            "frozen: every gold atom fixed on its fcc site, no EAM, no heat bath (the "
+            "cheap model); eam: dynamic EAM gold, the two back layers fixed and the two facing the gap a "
+            "Langevin bath (spec)",
+            kind=str,
+            choices=("frozen", "eam"),
+        ),
+        Param(
+            "eam_mode",
+            "auto",
+            "",
+            "EAM as analytic ZJW expressions or tables (gold=eam)",
+            kind=str,
+            choices=("auto", "analytic", "table"),
+        ),
         Param("width", 4.0, "nm", "slit width b between the Au surface atom planes", low=1.5),
         Param("cells_y", 8, "", "Au(100) surface cells along y (a/√2 = 0.2885 nm each)", low=7, kind=int),
         Param("slit_length", 5.0, "nm", "slit length L_s along x (rounded to whole cells)", low=2.0),
         Param("reservoir_length", 7.0, "nm", "reservoir length along x", low=2.0),
-        Param("fixed_end", 3.5, "nm", "prewet: monolayer molecules within this distance of the far end are held",
-              low=0),
+        Param(
+            "fixed_end", 3.5, "nm", "prewet: monolayer molecules within this distance of the far end are held", low=0
+        ),
         Param("density", 602.0, "kg/m^3", "propane density of the packed reservoir", low=300, high=800),
-        Param("shutter_gap", 0.3, "nm", "closed start: the reservoir's sites held at x <= x_0 - shutter_gap",
-              low=0.0, high=2.0),
+        Param(
+            "shutter_gap",
+            0.3,
+            "nm",
+            "closed start: the reservoir's sites held at x <= x_0 - shutter_gap",
+            low=0.0,
+            high=2.0,
+        ),
         Param("shutter_k", 5000.0, "kJ/(mol nm^2)", "stiffness of the shutter wall", low=0, low_inclusive=False),
         Param("n_relax", 3000, "", "Langevin steps of the closed start", low=0, kind=int),
         Param("n_steps", 25000, "", "filling steps after the slit opens (propane NVE)", low=100, kind=int),
         Param("sample_every", 20, "", "sampling interval [steps]", low=1, kind=int),
-        Param("block", 25, "", "samples per density map (the time resolution of x_S and θ_D; ~50 sites per "
-              "0.2 nm bin at the default size: θ_D scatters by ~5° from map to map)", low=1, kind=int),
+        Param(
+            "block",
+            25,
+            "",
+            "samples per density map (the time resolution of x_S and θ_D; ~50 sites per "
+            "0.2 nm bin at the default size: θ_D scatters by ~5° from map to map)",
+            low=1,
+            kind=int,
+        ),
         Param("dx", 0.2, "nm", "density-map bin along x", low=0.02),
         Param("dz", 0.2, "nm", "density-map bin across the slit", low=0.02),
-        Param("interface", "equimolar", "", "interface of each row of a map: equimolar (Gibbs dividing surface: "
-              "the 50 % crossing of a symmetric interface, averaged over every bin) or half_density (the first 50 % "
-              "crossing, noisier)", kind=str, choices=("equimolar", "half_density")),
-        Param("exclude", 0.5, "nm", "next to each wall left out of the circle fit: the first adsorbed layer (at "
-              "0.3 nm; the rows beyond are read against their own layered density)", low=0),
-        Param("theta_window", 5, "", "maps per θ_D fit: the interfaces of this many consecutive maps, aligned on "
-              "their centre-line positions (θ_D's time resolution: theta_window × block × sample_every steps)",
-              low=1, kind=int),
-        Param("sigma", 15.0, "mN/m", "surface tension for the models (atomistic.propane.slab: 13.8-16.7 ± 1.5 at "
-              "1-4 fs, plugin README)", low=0, low_inclusive=False),
-        Param("eta", 0.32, "mPa s", "shear viscosity for the models (atomistic.propane.viscosity default: 0.324 ± "
-              "0.018 at 615 kg/m³, 150.8 K, plugin README)", low=0, low_inclusive=False),
-        Param("rho", 602.0, "kg/m^3", "liquid density for the models (slab coexistence, README)", low=0,
-              low_inclusive=False),
+        Param(
+            "interface",
+            "equimolar",
+            "",
+            "interface of each row of a map: equimolar (Gibbs dividing surface: "
+            "the 50 % crossing of a symmetric interface, averaged over every bin) or half_density (the first 50 % "
+            "crossing, noisier)",
+            kind=str,
+            choices=("equimolar", "half_density"),
+        ),
+        Param(
+            "exclude",
+            0.5,
+            "nm",
+            "next to each wall left out of the circle fit: the first adsorbed layer (at "
+            "0.3 nm; the rows beyond are read against their own layered density)",
+            low=0,
+        ),
+        Param(
+            "theta_window",
+            5,
+            "",
+            "maps per θ_D fit: the interfaces of this many consecutive maps, aligned on "
+            "their centre-line positions (θ_D's time resolution: theta_window × block × sample_every steps)",
+            low=1,
+            kind=int,
+        ),
+        Param(
+            "sigma",
+            15.0,
+            "mN/m",
+            "surface tension for the models (atomistic.propane.slab: 13.8-16.7 ± 1.5 at 1-4 fs, plugin README)",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param(
+            "eta",
+            0.32,
+            "mPa s",
+            "shear viscosity for the models (atomistic.propane.viscosity default: 0.324 ± "
+            "0.018 at 615 kg/m³, 150.8 K, plugin README)",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param(
+            "rho",
+            602.0,
+            "kg/m^3",
+            "liquid density for the models (slab coexistence, README)",
+            low=0,
+            low_inclusive=False,
+        ),
         Param("c_window_start", 0.0, "ps", "start of the early-speed fit window (0 with end 0: τ_Men)", low=0),
-        Param("c_window_end", 0.0, "ps", "end of the early-speed fit window (0: 3 τ_Men, at most 60 % of the run)",
-              low=0),
-        Param("frame_every", 2500, "", "trajectory frame interval [steps] (trajectory.h5: every site, nm)", low=1,
-              kind=int),
+        Param(
+            "c_window_end", 0.0, "ps", "end of the early-speed fit window (0: 3 τ_Men, at most 60 % of the run)", low=0
+        ),
+        Param(
+            "frame_every",
+            2500,
+            "",
+            "trajectory frame interval [steps] (trajectory.h5: every site, nm)",
+            low=1,
+            kind=int,
+        ),
     ]
     presets = {
         "default": {},
         # the thesis' slit: b = 20.4 nm, 42 y cells (12.1 nm), ~70 000 Au for 60 nm of slit, a reservoir of
         # ~150 000 molecules (70 nm here), 3.054 ns; for OpenMM on a GPU or the LAMMPS backend on a cluster
-        "paper": {"width": 20.4, "cells_y": 42, "slit_length": 60.0, "reservoir_length": 70.0, "gold": "eam",
-                  "n_relax": 50000, "n_steps": 1527000, "sample_every": 250, "block": 8, "dx": 0.4, "dz": 0.4,
-                  "exclude": 1.2, "frame_every": 50000},
+        "paper": {
+            "width": 20.4,
+            "cells_y": 42,
+            "slit_length": 60.0,
+            "reservoir_length": 70.0,
+            "gold": "eam",
+            "n_relax": 50000,
+            "n_steps": 1527000,
+            "sample_every": 250,
+            "block": 8,
+            "dx": 0.4,
+            "dz": 0.4,
+            "exclude": 1.2,
+            "frame_every": 50000,
+        },
     }
 
     @classmethod
@@ -295,19 +412,31 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         if p["reservoir_length"] <= p["shutter_gap"] + 1.0:
             raise ValidationError("atomistic.capillary_filling: reservoir_length must exceed shutter_gap + 1 nm")
         if p["width"] <= 2 * p["exclude"] + 4 * p["dz"]:
-            raise ValidationError(f"atomistic.capillary_filling: width = {p['width']} nm leaves fewer than 4 bins "
-                                  f"of dz = {p['dz']} between the excluded layers (exclude = {p['exclude']} nm); "
-                                  f"no circle fit is possible")
+            raise ValidationError(
+                f"atomistic.capillary_filling: width = {p['width']} nm leaves fewer than 4 bins "
+                f"of dz = {p['dz']} between the excluded layers (exclude = {p['exclude']} nm); "
+                f"no circle fit is possible"
+            )
         if p["exclude"] < FIRST_LAYER_NM:
-            print(f"atomistic.capillary_filling: warning: exclude = {p['exclude']} nm keeps the first adsorbed "
-                  f"layer (at {FIRST_LAYER_NM} nm) in the circle fit", file=sys.stderr)
+            print(
+                f"atomistic.capillary_filling: warning: exclude = {p['exclude']} nm keeps the first adsorbed "
+                f"layer (at {FIRST_LAYER_NM} nm) in the circle fit",
+                file=sys.stderr,
+            )
 
     # ----------------------------------------------------------- build
     def build_system(self):
         p = self.params
-        asm = propane_gold_filling(cells_y=p["cells_y"], b=p["width"], slit_length=p["slit_length"],
-                                   reservoir_length=p["reservoir_length"], density=p["density"],
-                                   prewet=p["surface"] == "prewet", fixed_end=p["fixed_end"], seed=p["seed"])
+        asm = propane_gold_filling(
+            cells_y=p["cells_y"],
+            b=p["width"],
+            slit_length=p["slit_length"],
+            reservoir_length=p["reservoir_length"],
+            density=p["density"],
+            prewet=p["surface"] == "prewet",
+            fixed_end=p["fixed_end"],
+            seed=p["seed"],
+        )
         self._asm = asm
         s = to_system(asm, temperature=p["temperature"], seed=p["seed"])
         self.add_frozen_group(s)
@@ -318,17 +447,33 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         ff = self.gold_forcefield()
         if shutter:
             g = self._asm.info
-            ff = frame.ForceField(list(ff.terms) + [plane_wall_term(
-                "x", hi=g["entrance_x"] - p["shutter_gap"], k=p["shutter_k"], groups=("reservoir",),
-                name="shutter")])
+            ff = frame.ForceField(
+                list(ff.terms)
+                + [
+                    plane_wall_term(
+                        "x",
+                        hi=g["entrance_x"] - p["shutter_gap"],
+                        k=p["shutter_k"],
+                        groups=("reservoir",),
+                        name="shutter",
+                    )
+                ]
+            )
         return ff
 
     def execute(self, out, progress):
         p = self.params
         system0 = self.build_system()
         g = self._asm.info
-        system, perf_relax = self.prepare(system0, self.forcefield(shutter=True), p["n_relax"], progress,
-                                          "capillary filling: closed slit", group="all", fixed=self.held)
+        system, perf_relax = self.prepare(
+            system0,
+            self.forcefield(shutter=True),
+            p["n_relax"],
+            progress,
+            "capillary filling: closed slit",
+            group="all",
+            fixed=self.held,
+        )
         system.step, system.time = 0, 0.0
         # zero the centre-of-mass momentum of the reservoir and of the mobile monolayer (it matters: spec 5)
         held = set(system.group(self.held).tolist())
@@ -342,9 +487,16 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         L = system.box.lengths
         nb = (int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"])))
         probe = FillingProbe(p["sample_every"], g, L, nb, p["block"])
-        sim = frame.Simulation(system, self.forcefield(shutter=False), integ, backend=self.make_backend(),
-                               observables=[probe], progress=progress, label="capillary filling",
-                               **self.trajectory(out))
+        sim = frame.Simulation(
+            system,
+            self.forcefield(shutter=False),
+            integ,
+            backend=self.make_backend(),
+            observables=[probe],
+            progress=progress,
+            label="capillary filling",
+            **self.trajectory(out),
+        )
         try:
             sim.run(p["n_steps"])
         finally:
@@ -359,8 +511,9 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         if wall:
             sim_ps = p["n_steps"] * dt
             res["cost_wall_seconds_per_ps"] = Result(float(wall) / sim_ps, None, "s/ps", "filling phase")
-            res["mobile_atom_steps_per_second"] = Result(mob * p["n_steps"] / float(wall), None, "1/s",
-                                                         f"{mob} mobile particles")
+            res["mobile_atom_steps_per_second"] = Result(
+                mob * p["n_steps"] / float(wall), None, "1/s", f"{mob} mobile particles"
+            )
         return res, self.files(out), perf
 
     # --------------------------------------------------------- analysis
@@ -371,6 +524,7 @@ class AtomisticCapillaryFilling(_GoldWallScene):
 
     def analyse(self, probe, system):
         from frame.continuum import inertial_speed, ohnesorge, tau_meniscus, tau_viscous
+
         p = self.params
         g = self._asm.info
         L = system.box.lengths
@@ -382,8 +536,10 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         etot = probe.array("total_energy")
         maps = list(probe.maps)
         if len(maps) < 4:
-            raise ValidationError(f"atomistic.capillary_filling: only {len(maps)} density maps: raise n_steps or "
-                                  f"lower block / sample_every")
+            raise ValidationError(
+                f"atomistic.capillary_filling: only {len(maps)} density maps: raise n_steps or "
+                f"lower block / sample_every"
+            )
         tb = np.asarray(probe.map_steps) * p["dt"] * 1e-3
         nx, nz = maps[0].shape[1], maps[0].shape[0]
         xc = (np.arange(nx) + 0.5) * L[0] / nx
@@ -393,8 +549,10 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         cols = (xc > rx0 + 1.5) & (xc < rx1 - 1.0)
         bulk = float(np.mean(maps[0][:, cols])) if cols.any() else p["rho"]
         level = 0.5 * bulk
-        pts = [interface_points(m, xc, zc, x0, g["surface_z"], bulk, p["exclude"], p["interface"],
-                                g["far_end_x"] + 1.0) for m in maps]
+        pts = [
+            interface_points(m, xc, zc, x0, g["surface_z"], bulk, p["exclude"], p["interface"], g["far_end_x"] + 1.0)
+            for m in maps
+        ]
         xs = np.array([q[0] for q in pts])
         lo_s, hi_s = g["surface_z"]
         K = p["theta_window"]
@@ -403,18 +561,23 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             if not (np.isfinite(xs[i]) and xs[i] > -1.0):
                 continue
             js = [j for j in range(max(0, i - K // 2), min(len(maps), i + K // 2 + 1)) if np.isfinite(xs[j])]
-            th[i] = arc_angle([(pts[j][1] - xs[j] + xs[i], pts[j][2]) for j in js], 0.5 * (lo_s + hi_s),
-                              0.5 * (hi_s - lo_s))
+            th[i] = arc_angle(
+                [(pts[j][1] - xs[j] + xs[i], pts[j][2]) for j in js], 0.5 * (lo_s + hi_s), 0.5 * (hi_s - lo_s)
+            )
         fits = [(xs[i], th[i], (pts[i][1], pts[i][2])) for i in range(len(maps))]
         good = np.isfinite(xs)
         if good.sum() < 3:
-            raise RuntimeError("atomistic.capillary_filling: no meniscus found on the slit's centre line "
-                               "(did the liquid enter?)")
+            raise RuntimeError(
+                "atomistic.capillary_filling: no meniscus found on the slit's centre line (did the liquid enter?)"
+            )
         if np.nanmax(xs) > g["slit_length"] - max(1.0, p["fixed_end"] if p["surface"] == "prewet" else 1.0):
-            print(f"atomistic.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} nm of the "
-                  f"slit's {g['slit_length']:.1f} nm: the late points feel its end", file=sys.stderr)
+            print(
+                f"atomistic.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} nm of the "
+                f"slit's {g['slit_length']:.1f} nm: the late points feel its end",
+                file=sys.stderr,
+            )
         sig, eta, rho, b = self.models()
-        tau_m, tau_v = tau_meniscus(rho, b, sig) * 1e12, tau_viscous(rho, b, eta) * 1e12      # ps
+        tau_m, tau_v = tau_meniscus(rho, b, sig) * 1e12, tau_viscous(rho, b, eta) * 1e12  # ps
         oh = ohnesorge(eta, b, rho, sig)
         # ---- mass balance (molecules: 3 sites, 44.1 amu)
         m_mol = float(system.masses[:3].sum()) if system.n >= 3 else 44.1
@@ -438,11 +601,17 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             tw = th[win & np.isfinite(th)]
             th_win = float(np.mean(tw)) if len(tw) else np.nan
         else:
-            print(f"atomistic.capillary_filling: warning: {int(win.sum())} maps in the early window "
-                  f"[{wa:.1f}, {wb:.1f}] ps: no early-speed fit (raise n_steps or lower block)", file=sys.stderr)
+            print(
+                f"atomistic.capillary_filling: warning: {int(win.sum())} maps in the early window "
+                f"[{wa:.1f}, {wb:.1f}] ps: no early-speed fit (raise n_steps or lower block)",
+                file=sys.stderr,
+            )
         c0 = inertial_speed(sig, b, rho, 0.0) / NM_PER_PS
-        c_th = inertial_speed(sig, b, rho, np.radians(th_win)) / NM_PER_PS if np.isfinite(th_win) and th_win < 90 \
+        c_th = (
+            inertial_speed(sig, b, rho, np.radians(th_win)) / NM_PER_PS
+            if np.isfinite(th_win) and th_win < 90
             else np.nan
+        )
         # ---- later rise against (5.15)
         late = good & (tb > wb) & (xs > 0)
         alpha = dalpha = X0 = dX0 = np.nan
@@ -450,10 +619,12 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         if late.sum() >= 5:
             alpha, dalpha, X0, dX0 = fit_washburn(tb[late], xs[late])
             if not (alpha > 0 and dalpha < 0.5 * alpha):
-                print(f"atomistic.capillary_filling: warning: the later rise ({int(late.sum())} maps after "
-                      f"{wb:.1f} ps, x_S {np.nanmin(xs[late]):.2f} to {np.nanmax(xs[late]):.2f} nm) does not "
-                      f"determine (5.15) (α = {alpha:.3g} ± {dalpha:.2g} ps/nm²): reported as NaN; run longer",
-                      file=sys.stderr)
+                print(
+                    f"atomistic.capillary_filling: warning: the later rise ({int(late.sum())} maps after "
+                    f"{wb:.1f} ps, x_S {np.nanmin(xs[late]):.2f} to {np.nanmax(xs[late]):.2f} nm) does not "
+                    f"determine (5.15) (α = {alpha:.3g} ± {dalpha:.2g} ps/nm²): reported as NaN; run longer",
+                    file=sys.stderr,
+                )
                 alpha = dalpha = X0 = dX0 = np.nan
         # α of (5.15) in ps/nm²: 6η/(σ b cos θ) [s/m²] × 1e12 ps/s × 1e-18 m²/nm²
         alpha_lw = 6 * eta / (sig * b) * 1e-6
@@ -462,72 +633,138 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         n_mob = len(np.setdiff1d(system.group("propane"), system.group(self.held)))
         drift = float(np.polyfit(t, etot, 1)[0]) / n_mob if len(t) > 2 else np.nan
         th_valid = np.isfinite(th)
-        self._series = dict(t=t, p_r=p_r, p_s=p_s, T=T, tb=tb, xs=xs, th=th, x_mass=x_mass, gain=gain, loss=loss,
-                            window=(wa, wb), c=c, alpha=alpha, X0=X0, late=late, alpha_lw=alpha_lw)
+        self._series = dict(
+            t=t,
+            p_r=p_r,
+            p_s=p_s,
+            T=T,
+            tb=tb,
+            xs=xs,
+            th=th,
+            x_mass=x_mass,
+            gain=gain,
+            loss=loss,
+            window=(wa, wb),
+            c=c,
+            alpha=alpha,
+            X0=X0,
+            late=late,
+            alpha_lw=alpha_lw,
+        )
         pick = np.unique(np.linspace(0, len(maps) - 1, 6).astype(int))
         self._strip = [(tb[i], maps[i], fits[i][2]) for i in pick]
         self._geom = (L, g, bulk)
         p0 = float(np.linalg.norm(ptot[0]))
         scale = float(np.sum(system.masses[system.group("propane")]) * np.sqrt(3 * KB * p["temperature"] / 14.0))
-        res.update({
-            "rise_height": Result(float(xs[good][-1]), float(p["dx"]), "nm", f"x_S at t = {tb[good][-1]:.1f} ps "
-                                  "(centre-line interface, from the entrance)"),
-            "rise_height_t": Result(tb, None, "ps", "times of the density maps (block ends)"),
-            "rise_height_series": Result(xs, None, "nm", "x_S(t) from each block map"),
-            "rise_height_from_mass_series": Result(x_mass, None, "nm", "(mass gained by the slit)/(ρ L_y b) at "
-                                                   "every sample: a plug of bulk density"),
-            "contact_angle_dynamic_series": Result(th, None, "deg", "θ_D(t) by the circle fit (NaN while the "
-                                                   "interface is more than 1 nm before the entrance)"),
-            "contact_angle_dynamic_first": Result(float(th[th_valid][0]) if th_valid.any() else np.nan, None, "deg",
-                                                  "first valid θ_D (the flat start: near 90°)"),
-            "contact_angle_dynamic_mean": Result(float(np.nanmean(th)) if th_valid.any() else np.nan,
-                                                 float(np.nanstd(th) / np.sqrt(th_valid.sum()))
-                                                 if th_valid.sum() > 1 else None, "deg", "mean θ_D over the rise"),
-            "early_speed": Result(c, dc, "nm/ps", f"slope of x_S(t) on [{wa:.1f}, {wb:.1f}] ps (error from the "
-                                  "residuals; map-to-map correlation not modelled)"),
-            "early_speed_window": Result([float(wa), float(wb)], None, "ps"),
-            "early_speed_56_theta0": Result(c0, None, "nm/ps", "(5.6) c = √(2σ/(ρb)) at θ_D = 0"),
-            "early_speed_56_theta_mean": Result(c_th, None, "nm/ps", f"(5.6) at the window's mean θ_D = "
-                                                f"{th_win:.1f}°"),
-            "washburn_alpha": Result(alpha, dalpha, "ps/nm^2", "fit of the later rise to (5.15): t = t0 + (α/2)x² + "
-                                     "α X0 x"),
-            "washburn_offset": Result(X0, dX0, "nm", "X0 = I − L_s(0)/m_L of (5.15) from the fit (entrance and "
-                                      "slip; 0 for Lucas–Washburn without slip)"),
-            "washburn_alpha_lw_theta0": Result(alpha_lw, None, "ps/nm^2", "(5.15) α = 6η/(σb) at θ_D = 0"),
-            "washburn_alpha_lw_theta_mean": Result(alpha_lw_th, None, "ps/nm^2", f"α at the later rise's mean "
-                                                   f"θ_D = {th_late:.1f}°"),
-            "washburn_points": Result(int(late.sum()), None, "", "maps in the later-rise fit"),
-            "reservoir_momentum_series": Result(p_r, None, "amu nm/ps", "p_R(t), x-momentum of the propane at "
-                                                "x < x_0"),
-            "momentum_at_opening": Result(p0, None, "amu nm/ps", "|total momentum of the mobile propane| at t = 0 "
-                                          "(zeroed: round-off)"),
-            "momentum_at_opening_relative": Result(p0 / scale, None, "", "over Σm·√(3kT/m_CH2): 0 to round-off"),
-            "mass_balance_error": Result(float(np.max(np.abs(gain - loss))), None, "molecules",
-                                         "largest |slit gain − reservoir loss| over the samples (what went "
-                                         "elsewhere: vapour, beyond the far end)"),
-            "slit_gain": Result(float(gain[-1]), None, "molecules", "propane taken up by the slit at the end"),
-            "liquid_temperature_start": Result(float(np.mean(T[: max(1, len(T) // 10)])), None, "K",
-                                               "mobile propane, first 10 % of the samples"),
-            "liquid_temperature_end": Result(float(np.mean(T[-max(1, len(T) // 10):])), None, "K",
-                                             "last 10 %: no thermostat on the liquid (heat of wetting)"),
-            "energy_drift": Result(drift, None, "kJ/mol/ps", "slope of the total energy per mobile site (gold=frozen: "
-                                   "NVE; gold=eam: the bath exchanges heat, not conserved)"),
-            "bulk_density": Result(bulk, None, "kg/m^3", "reservoir interior in the first map (50 % level: "
-                                   f"{level:.0f})"),
-            "tau_meniscus": Result(tau_m, None, "ps", "√(ρ b³/(8σ))"),
-            "tau_viscous": Result(tau_v, None, "ps", "ρ b²/(4η)"),
-            "tau_relaxation": Result(tau_m + tau_v, None, "ps", "τ_Men + τ_vis"),
-            "ohnesorge": Result(oh, None, "", "Oh = η/√(ρσb)"),
-            "crossover_time": Result(oh ** -2 * np.sqrt(rho * b ** 3 / sig) * 1e12, None, "ps",
-                                     "inertial-to-viscous crossover Oh⁻² √(ρb³/σ)"),
-        })
+        res.update(
+            {
+                "rise_height": Result(
+                    float(xs[good][-1]),
+                    float(p["dx"]),
+                    "nm",
+                    f"x_S at t = {tb[good][-1]:.1f} ps (centre-line interface, from the entrance)",
+                ),
+                "rise_height_t": Result(tb, None, "ps", "times of the density maps (block ends)"),
+                "rise_height_series": Result(xs, None, "nm", "x_S(t) from each block map"),
+                "rise_height_from_mass_series": Result(
+                    x_mass, None, "nm", "(mass gained by the slit)/(ρ L_y b) at every sample: a plug of bulk density"
+                ),
+                "contact_angle_dynamic_series": Result(
+                    th,
+                    None,
+                    "deg",
+                    "θ_D(t) by the circle fit (NaN while the interface is more than 1 nm before the entrance)",
+                ),
+                "contact_angle_dynamic_first": Result(
+                    float(th[th_valid][0]) if th_valid.any() else np.nan,
+                    None,
+                    "deg",
+                    "first valid θ_D (the flat start: near 90°)",
+                ),
+                "contact_angle_dynamic_mean": Result(
+                    float(np.nanmean(th)) if th_valid.any() else np.nan,
+                    float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1 else None,
+                    "deg",
+                    "mean θ_D over the rise",
+                ),
+                "early_speed": Result(
+                    c,
+                    dc,
+                    "nm/ps",
+                    f"slope of x_S(t) on [{wa:.1f}, {wb:.1f}] ps (error from the "
+                    "residuals; map-to-map correlation not modelled)",
+                ),
+                "early_speed_window": Result([float(wa), float(wb)], None, "ps"),
+                "early_speed_56_theta0": Result(c0, None, "nm/ps", "(5.6) c = √(2σ/(ρb)) at θ_D = 0"),
+                "early_speed_56_theta_mean": Result(
+                    c_th, None, "nm/ps", f"(5.6) at the window's mean θ_D = {th_win:.1f}°"
+                ),
+                "washburn_alpha": Result(
+                    alpha, dalpha, "ps/nm^2", "fit of the later rise to (5.15): t = t0 + (α/2)x² + α X0 x"
+                ),
+                "washburn_offset": Result(
+                    X0,
+                    dX0,
+                    "nm",
+                    "X0 = I − L_s(0)/m_L of (5.15) from the fit (entrance and slip; 0 for Lucas–Washburn without slip)",
+                ),
+                "washburn_alpha_lw_theta0": Result(alpha_lw, None, "ps/nm^2", "(5.15) α = 6η/(σb) at θ_D = 0"),
+                "washburn_alpha_lw_theta_mean": Result(
+                    alpha_lw_th, None, "ps/nm^2", f"α at the later rise's mean θ_D = {th_late:.1f}°"
+                ),
+                "washburn_points": Result(int(late.sum()), None, "", "maps in the later-rise fit"),
+                "reservoir_momentum_series": Result(
+                    p_r, None, "amu nm/ps", "p_R(t), x-momentum of the propane at x < x_0"
+                ),
+                "momentum_at_opening": Result(
+                    p0, None, "amu nm/ps", "|total momentum of the mobile propane| at t = 0 (zeroed: round-off)"
+                ),
+                "momentum_at_opening_relative": Result(p0 / scale, None, "", "over Σm·√(3kT/m_CH2): 0 to round-off"),
+                "mass_balance_error": Result(
+                    float(np.max(np.abs(gain - loss))),
+                    None,
+                    "molecules",
+                    "largest |slit gain − reservoir loss| over the samples (what went "
+                    "elsewhere: vapour, beyond the far end)",
+                ),
+                "slit_gain": Result(float(gain[-1]), None, "molecules", "propane taken up by the slit at the end"),
+                "liquid_temperature_start": Result(
+                    float(np.mean(T[: max(1, len(T) // 10)])), None, "K", "mobile propane, first 10 % of the samples"
+                ),
+                "liquid_temperature_end": Result(
+                    float(np.mean(T[-max(1, len(T) // 10) :])),
+                    None,
+                    "K",
+                    "last 10 %: no thermostat on the liquid (heat of wetting)",
+                ),
+                "energy_drift": Result(
+                    drift,
+                    None,
+                    "kJ/mol/ps",
+                    "slope of the total energy per mobile site (gold=frozen: "
+                    "NVE; gold=eam: the bath exchanges heat, not conserved)",
+                ),
+                "bulk_density": Result(
+                    bulk, None, "kg/m^3", f"reservoir interior in the first map (50 % level: {level:.0f})"
+                ),
+                "tau_meniscus": Result(tau_m, None, "ps", "√(ρ b³/(8σ))"),
+                "tau_viscous": Result(tau_v, None, "ps", "ρ b²/(4η)"),
+                "tau_relaxation": Result(tau_m + tau_v, None, "ps", "τ_Men + τ_vis"),
+                "ohnesorge": Result(oh, None, "", "Oh = η/√(ρσb)"),
+                "crossover_time": Result(
+                    oh**-2 * np.sqrt(rho * b**3 / sig) * 1e12, None, "ps", "inertial-to-viscous crossover Oh⁻² √(ρb³/σ)"
+                ),
+            }
+        )
         return res
 
     # ------------------------------------------------------------ plots
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         s = self._series
         L, g, bulk = self._geom
         tb, xs, th = s["tb"], s["xs"], s["th"]
@@ -543,8 +780,9 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             sel = (tb >= wa) & (tb <= wb)
             x_at = np.interp(0.5 * (wa + wb), tb[sel], xs[sel]) if sel.any() else 0.0
             tw = np.linspace(wa, wb, 20)
-            ax[0].plot(tw, x_at + s["c"] * (tw - 0.5 * (wa + wb)), "-", lw=2, color="C3",
-                       label=f"fit c = {s['c']:.3f} nm/ps")
+            ax[0].plot(
+                tw, x_at + s["c"] * (tw - 0.5 * (wa + wb)), "-", lw=2, color="C3", label=f"fit c = {s['c']:.3f} nm/ps"
+            )
         x_lw = np.sqrt(sig * b * tt * 1e-12 / (3 * eta)) * 1e9
         ax[0].plot(tt, x_lw, "--", color="C2", label="Lucas–Washburn (no slip, θ = 0)")
         if np.isfinite(s["alpha"]):
@@ -552,22 +790,34 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             xl = np.linspace(np.nanmin(xs[late]), np.nanmax(xs[late]), 50)
             t1, x1 = tb[late][0], xs[late][0]
             tl = t1 + 0.5 * s["alpha"] * ((xl + s["X0"]) ** 2 - (x1 + s["X0"]) ** 2)
-            ax[0].plot(tl, xl, "-", color="C4", lw=2, label=f"(5.15) fit: α = {s['alpha']:.2f} ps/nm² "
-                       f"(no-slip θ=0: {s['alpha_lw']:.2f})")
+            ax[0].plot(
+                tl,
+                xl,
+                "-",
+                color="C4",
+                lw=2,
+                label=f"(5.15) fit: α = {s['alpha']:.2f} ps/nm² (no-slip θ=0: {s['alpha_lw']:.2f})",
+            )
         ax[0].axvspan(wa, wb, color="C3", alpha=0.08)
-        ax[0].set_xlabel("t [ps]"); ax[0].set_ylabel("x_S [nm]")
+        ax[0].set_xlabel("t [ps]")
+        ax[0].set_ylabel("x_S [nm]")
         ax[0].set_ylim(bottom=min(-0.5, np.nanmin(xs) - 0.2), top=max(1.0, 1.15 * np.nanmax(xs)))
-        ax[0].set_title(f"{self.params['surface']} gold ({self.params['gold']}), b = {self.params['width']:g} nm, "
-                        f"Oh = {results['ohnesorge'].value:.3f}", fontsize=10)
+        ax[0].set_title(
+            f"{self.params['surface']} gold ({self.params['gold']}), b = {self.params['width']:g} nm, "
+            f"Oh = {results['ohnesorge'].value:.3f}",
+            fontsize=10,
+        )
         ax[0].legend(fontsize=7)
         ax[1].plot(tb, th, "o-", ms=3)
         tau = results["tau_relaxation"].value
         ax[1].axvline(tau, color="0.5", lw=0.8, ls="--", label=f"τ_Men + τ_vis = {tau:.1f} ps")
-        ax[1].set_xlabel("t [ps]"); ax[1].set_ylabel("θ_D [deg] (circle fit)")
+        ax[1].set_xlabel("t [ps]")
+        ax[1].set_ylabel("θ_D [deg] (circle fit)")
         ax[1].legend(fontsize=8)
         ax[2].plot(s["t"], s["p_r"], lw=0.8, label="reservoir p_R")
         ax[2].plot(s["t"], s["p_s"], lw=0.8, label="slit p_S")
-        ax[2].set_xlabel("t [ps]"); ax[2].set_ylabel("x-momentum [amu nm/ps]")
+        ax[2].set_xlabel("t [ps]")
+        ax[2].set_ylabel("x-momentum [amu nm/ps]")
         a2 = ax[2].twinx()
         a2.plot(s["t"], s["T"], color="C3", lw=0.6)
         a2.set_ylabel("T of the liquid [K]", color="C3")
@@ -580,8 +830,15 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         fig, axs = plt.subplots(len(self._strip), 1, figsize=(9, 1.3 * len(self._strip) + 0.6), sharex=True)
         x0 = g["entrance_x"]
         for a, (tt, m, (xi, zi)) in zip(np.atleast_1d(axs), self._strip):
-            a.imshow(m, origin="lower", extent=(-x0, L[0] - x0, 0, L[2]), aspect="equal", cmap="Blues", vmin=0,
-                     vmax=1.6 * bulk)
+            a.imshow(
+                m,
+                origin="lower",
+                extent=(-x0, L[0] - x0, 0, L[2]),
+                aspect="equal",
+                cmap="Blues",
+                vmin=0,
+                vmax=1.6 * bulk,
+            )
             for zs in g["surface_z"]:
                 a.plot([0, g["slit_length"]], [zs, zs], color="goldenrod", lw=1.5)
             ok = np.isfinite(xi)

@@ -17,6 +17,7 @@
   interpolation error, not to round-off (the built-in ZJW Au is sampled at
   20 000 points for LAMMPS: ~1e-9 of the forces).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,7 +35,7 @@ class LammpsHarmonicBond:
 
     def bond_style(self, ctx):
         u = ctx.units
-        return "harmonic", f"{lammps_num(0.5 * self.k * u.energy / u.length ** 2)} {lammps_num(self.r0 * u.length)}"
+        return "harmonic", f"{lammps_num(0.5 * self.k * u.energy / u.length**2)} {lammps_num(self.r0 * u.length)}"
 
     def energy(self, ctx) -> float:
         return ctx.bonded_energy("ebond")
@@ -54,7 +55,6 @@ class LammpsHarmonicAngle:
         return ctx.bonded_energy("eangle")
 
 
-
 class LammpsLJMolecular:
     def __init__(self, rt, ctx):
         self.label = rt.label
@@ -65,11 +65,21 @@ class LammpsLJMolecular:
 
     def pair_styles(self, ctx, seed_step=None):
         u = ctx.units
-        coeffs = {(i, j): f"{lammps_num(self.eps[a, b] * u.energy)} {lammps_num(self.sig[a, b] * u.length)} "
-                          f"{lammps_num(self.rc[a, b] * u.length)}"
-                  for i, j, a, b in lammps_type_pairs(ctx, self.mask) if self.eps[a, b] > 0}
-        return [LammpsPairStyle("lj/cut", lammps_num(self.cutoff * u.length), coeffs,
-                                modify=("shift yes",) if self.shift else (), zero="0.0 1.0")]
+        coeffs = {
+            (i, j): f"{lammps_num(self.eps[a, b] * u.energy)} {lammps_num(self.sig[a, b] * u.length)} "
+            f"{lammps_num(self.rc[a, b] * u.length)}"
+            for i, j, a, b in lammps_type_pairs(ctx, self.mask)
+            if self.eps[a, b] > 0
+        }
+        return [
+            LammpsPairStyle(
+                "lj/cut",
+                lammps_num(self.cutoff * u.length),
+                coeffs,
+                modify=("shift yes",) if self.shift else (),
+                zero="0.0 1.0",
+            )
+        ]
 
     def setup_commands(self, ctx):
         return ["neigh_modify exclude molecule/intra all"]
@@ -82,6 +92,7 @@ class LammpsEAM:
 
     def __init__(self, rt, ctx):
         from .eam import EAMTables, _tables_for
+
         self.label = rt.label
         self.mask = rt.mask
         zjw = rt.params["potential"] == "zjw"
@@ -91,7 +102,7 @@ class LammpsEAM:
     def setfl(self, ctx) -> str:
         """frame's tables as a setfl file in LAMMPS' energy unit (kcal/mol for real:
         the file carries no UNITS tag, so LAMMPS reads it as it is)."""
-        c = KJ_PER_MOL_PER_EV * ctx.units.energy      # LAMMPS energy per eV
+        c = KJ_PER_MOL_PER_EV * ctx.units.energy  # LAMMPS energy per eV
         text = self.tables.setfl_text(c, f" (energies in LAMMPS {ctx.units.style} units)")
         return lammps_input_file(text, ".eam.alloy")
 

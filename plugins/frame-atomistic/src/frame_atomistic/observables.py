@@ -36,6 +36,7 @@ hold over two successive doublings), with the error at every block length kept
   optionally relative to the group's centre of mass (circular mean on a
   periodic axis, so a drifting slab stays centred).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -46,8 +47,8 @@ from frame import Result, block_average
 from .builders import AMU_KG
 
 KJMOL_NM2_TO_MN_M = 1e3 / 6.02214076e23 * 1e18 * 1e3  # kJ/(mol nm²) -> mN/m  (= 1.66054)
-AMU_NM3_TO_KG_M3 = AMU_KG * 1e27                         # amu/nm³ -> kg/m³   (= 1.66054)
-KJMOL_NM3_TO_MPA = 1e3 / 6.02214076e23 * 1e27 * 1e-6     # kJ/(mol nm³) -> MPa (= 1.66054)
+AMU_NM3_TO_KG_M3 = AMU_KG * 1e27  # amu/nm³ -> kg/m³   (= 1.66054)
+KJMOL_NM3_TO_MPA = 1e3 / 6.02214076e23 * 1e27 * 1e-6  # kJ/(mol nm³) -> MPa (= 1.66054)
 
 
 # ------------------------------------------------------------------ blocking
@@ -66,25 +67,35 @@ def blocking(x, min_blocks: int = 8, min_block_length: int = 1) -> dict:
     ``uncertainties`` over all levels with at least ``min_blocks`` blocks."""
     x = np.asarray(x, dtype=np.float64).ravel()
     n = len(x)
-    out = {"mean": float(x.mean()) if n else float("nan"), "error": float("nan"), "plateau": False,
-           "too_short": n < 2 * min_blocks, "block_length": [], "n_blocks": [], "errors": [], "uncertainties": [],
-           "n_samples": n}
+    out = {
+        "mean": float(x.mean()) if n else float("nan"),
+        "error": float("nan"),
+        "plateau": False,
+        "too_short": n < 2 * min_blocks,
+        "block_length": [],
+        "n_blocks": [],
+        "errors": [],
+        "uncertainties": [],
+        "n_samples": n,
+    }
     if out["too_short"]:
         return out
     y, b = x.copy(), 1
     while len(y) >= min_blocks:
         m = len(y)
         e = float(np.sqrt(y.var() / (m - 1)))
-        out["block_length"].append(b); out["n_blocks"].append(m)
-        out["errors"].append(e); out["uncertainties"].append(e / np.sqrt(2.0 * (m - 1)))
-        y = 0.5 * (y[: m // 2 * 2: 2] + y[1: m // 2 * 2: 2])
+        out["block_length"].append(b)
+        out["n_blocks"].append(m)
+        out["errors"].append(e)
+        out["uncertainties"].append(e / np.sqrt(2.0 * (m - 1)))
+        y = 0.5 * (y[: m // 2 * 2 : 2] + y[1 : m // 2 * 2 : 2])
         b *= 2
     errs, uncs = out["errors"], out["uncertainties"]
     k0 = next((k for k, b in enumerate(out["block_length"]) if b >= min_block_length), len(errs))
     for k in range(k0, len(errs) - 2):
         # plateau: the estimate stays within the combined uncertainty over two successive doublings
         if all(abs(errs[k + d] - errs[k]) < np.hypot(uncs[k], uncs[k + d]) for d in (1, 2)):
-            out["error"], out["plateau"] = max(errs[k: k + 3]), True
+            out["error"], out["plateau"] = max(errs[k : k + 3]), True
             out["plateau_block_length"] = out["block_length"][k]
             break
     else:
@@ -98,9 +109,16 @@ def blocking(x, min_blocks: int = 8, min_block_length: int = 1) -> dict:
 PLATEAU_MIN_PS = 0.3
 
 
-def blocking_result(x, unit: str, doc: str, scale: float = 1.0, mean: float | None = None,
-                    sample_interval: float | None = None, min_blocks: int = 8,
-                    plateau_min_ps: float = PLATEAU_MIN_PS) -> tuple[Result, dict]:
+def blocking_result(
+    x,
+    unit: str,
+    doc: str,
+    scale: float = 1.0,
+    mean: float | None = None,
+    sample_interval: float | None = None,
+    min_blocks: int = 8,
+    plateau_min_ps: float = PLATEAU_MIN_PS,
+) -> tuple[Result, dict]:
     """(Result with the blocking error, blocking table); ``scale`` multiplies mean and
     errors, ``mean`` replaces the series mean (for linearised estimators). A series
     too short for one blocking level gets error None and a doc that says so. With
@@ -109,8 +127,13 @@ def blocking_result(x, unit: str, doc: str, scale: float = 1.0, mean: float | No
     bl = blocking(x, min_blocks, max(1, mb))
     value = bl["mean"] * scale if mean is None else mean
     if bl["too_short"]:
-        return Result(value, None, unit, doc + f"; NO ERROR BAR: {bl['n_samples']} samples are too short for "
-                      f"block averaging (needs >= {2 * min_blocks}); run longer"), bl
+        return Result(
+            value,
+            None,
+            unit,
+            doc + f"; NO ERROR BAR: {bl['n_samples']} samples are too short for "
+            f"block averaging (needs >= {2 * min_blocks}); run longer",
+        ), bl
     note = "" if bl["plateau"] else "; no plateau over block lengths: the error is a lower bound, run longer"
     if sample_interval is not None:
         bl["block_length_ps"] = [b * sample_interval for b in bl["block_length"]]
@@ -157,6 +180,7 @@ class PropaneVirial:
 
     def __init__(self, system, r_cut_sigma: float | None = None, gold: bool = False):
         from .forcefield import PROPANE
+
         self.P = PROPANE
         kc = PROPANE["r_cut_sigma"] if r_cut_sigma is None else float(r_cut_sigma)
         names = list(system.type_names)
@@ -166,8 +190,9 @@ class PropaneVirial:
             # to_system's layout: the propane sites first, then the gold
             n_p = len(system.group("propane"))
             if not np.array_equal(system.group("propane"), np.arange(n_p)):
-                raise frame.ValidationError("PropaneVirial(gold=True): the propane sites must come first "
-                                            "(builders.to_system's layout)")
+                raise frame.ValidationError(
+                    "PropaneVirial(gold=True): the propane sites must come first (builders.to_system's layout)"
+                )
             self.n_p = n_p
             e, s_ = PROPANE["au_ch"]
             self.au_eps, self.au_rc = e, kc * s_
@@ -178,8 +203,9 @@ class PropaneVirial:
         per_type = {}
         for t, nm in enumerate(names):
             if (nm, nm) not in PROPANE["lj"]:
-                raise frame.ValidationError(f"PropaneVirial: type {nm!r} is not a propane site (CH3, CH2 only; "
-                                            f"Au with gold=True)")
+                raise frame.ValidationError(
+                    f"PropaneVirial: type {nm!r} is not a propane site (CH3, CH2 only; Au with gold=True)"
+                )
             per_type[t] = PROPANE["lj"][(nm, nm)]
         nt = len(names)
         eps = np.array([[np.sqrt(per_type[i][0] * per_type[j][0]) for j in range(nt)] for i in range(nt)])
@@ -208,6 +234,7 @@ class PropaneVirial:
     def _lj_pairs(self, x, L):
         """Intermolecular LJ pairs inside their cut-offs: (i, j, d = r_i − r_j, F_ij on i)."""
         from scipy.spatial import cKDTree
+
         L = np.asarray(L, float)
         xm = np.mod(np.asarray(x, float), L)
         pairs = cKDTree(xm, boxsize=L).query_pairs(self.r_max, output_type="ndarray")
@@ -223,21 +250,22 @@ class PropaneVirial:
         if not inside.all():
             i, j, d, r2, tij = i[inside], j[inside], d[inside], r2[inside], tij[inside]
         s6 = (self.sig.ravel()[tij] ** 2 / r2) ** 3
-        fr = 24.0 * self.eps.ravel()[tij] * (2.0 * s6 * s6 - s6) / r2        # |F|/r: F_ij = fr * d
+        fr = 24.0 * self.eps.ravel()[tij] * (2.0 * s6 * s6 - s6) / r2  # |F|/r: F_ij = fr * d
         return i, j, d, d * fr[:, None]
 
     def _au_pairs(self, x, L):
         """Au–CH_x pairs inside r_c (gold=True): (propane index, global gold index,
         d = r_i − r_j, F on the propane site)."""
         from scipy.spatial import cKDTree
+
         xm = np.mod(np.asarray(x, float), L)
-        tp, tg = cKDTree(xm[: self.n_p], boxsize=L), cKDTree(xm[self.n_p:], boxsize=L)
+        tp, tg = cKDTree(xm[: self.n_p], boxsize=L), cKDTree(xm[self.n_p :], boxsize=L)
         sp = tp.sparse_distance_matrix(tg, self.au_rc, output_type="ndarray")
         i, j = sp["i"].astype(np.int64), sp["j"].astype(np.int64) + self.n_p
         d = xm[i] - xm[j]
         d -= L * np.rint(d / L)
         r2 = np.einsum("pa,pa->p", d, d)
-        s6 = (self.au_sig ** 2 / r2) ** 3
+        s6 = (self.au_sig**2 / r2) ** 3
         fr = 24.0 * self.au_eps * (2.0 * s6 * s6 - s6) / r2
         return i, j, d, d * fr[:, None]
 
@@ -257,7 +285,7 @@ class PropaneVirial:
             a, b = self.bonds[:, 0], self.bonds[:, 1]
             db = xw[a] - xw[b]
             r = np.sqrt(np.einsum("pa,pa->p", db, db))
-            f = -self.P["bond_k"] * (r - self.P["bond_r0"]) / r           # F_a = f * db
+            f = -self.P["bond_k"] * (r - self.P["bond_r0"]) / r  # F_a = f * db
             out.append((db, db * f[:, None], (a, b)))
         if len(self.angles):
             a, c, b = self.angles[:, 0], self.angles[:, 1], self.angles[:, 2]
@@ -266,9 +294,9 @@ class PropaneVirial:
             cos = np.clip(np.einsum("pa,pa->p", u, v) / (ru * rv), -1.0, 1.0)
             th = np.arccos(cos)
             sin = np.maximum(np.sqrt(1.0 - cos * cos), 1e-12)
-            pre = self.P["angle_k"] * (th - np.deg2rad(self.P["angle_theta0_deg"])) / sin   # F = pre * dcos/dr
-            Fa = pre[:, None] * (v / (ru * rv)[:, None] - (cos / ru ** 2)[:, None] * u)
-            Fb = pre[:, None] * (u / (ru * rv)[:, None] - (cos / rv ** 2)[:, None] * v)
+            pre = self.P["angle_k"] * (th - np.deg2rad(self.P["angle_theta0_deg"])) / sin  # F = pre * dcos/dr
+            Fa = pre[:, None] * (v / (ru * rv)[:, None] - (cos / ru**2)[:, None] * u)
+            Fb = pre[:, None] * (u / (ru * rv)[:, None] - (cos / rv**2)[:, None] * v)
             out += [(u, Fa, (a, c)), (v, Fb, (b, c))]
         if self.gold:
             gi, gj, gd, gf = self._au_pairs(x_all, L)
@@ -284,8 +312,13 @@ class PropaneVirial:
         # W_mol = W_LJ − Σ_sites o ⊗ f_LJ with f_LJ the total LJ force on each site
         o = xw - self.com(xw)[self.mol]
         n = len(x)
-        f_site = np.stack([np.bincount(i, weights=fd[:, a], minlength=n) - np.bincount(j, weights=fd[:, a], minlength=n)
-                           for a in range(3)], 1)
+        f_site = np.stack(
+            [
+                np.bincount(i, weights=fd[:, a], minlength=n) - np.bincount(j, weights=fd[:, a], minlength=n)
+                for a in range(3)
+            ],
+            1,
+        )
         w_mol = terms[0][0].T @ terms[0][1] - o.T @ f_site
         return w, w_mol
 
@@ -336,11 +369,17 @@ class PressureTensor(frame.Observable):
         self.Lz = float(self.L[2])
         self.dt = float(sim.integrator.dt)
         self.virial = PropaneVirial(sim.system) if self.method == "pairs" else None
-        self.units = {"p_xx": "kJ/(mol nm^3)", "p_yy": "kJ/(mol nm^3)", "p_zz": "kJ/(mol nm^3)",
-                      "surface_tension": "mN/m", "surface_tension_molecular": "mN/m"}
+        self.units = {
+            "p_xx": "kJ/(mol nm^3)",
+            "p_yy": "kJ/(mol nm^3)",
+            "p_zz": "kJ/(mol nm^3)",
+            "surface_tension": "mN/m",
+            "surface_tension_molecular": "mN/m",
+        }
 
     def sample(self, st):
         import time
+
         t0 = time.perf_counter()
         k = st.kinetic_tensor()
         if self.method == "pairs":
@@ -366,14 +405,21 @@ class PressureTensor(frame.Observable):
         kind = "pair forces" if self.method == "pairs" else "finite strains of OpenMM energies"
         out = {}
         r, self.tables["surface_tension"] = blocking_result(
-            g, "mN/m", f"(L_z/2)[P_zz − (P_xx+P_yy)/2], atomic virial (LJ, bonds, angles) from {kind}, "
-            f"{len(g)} samples", sample_interval=self.sample_interval())
+            g,
+            "mN/m",
+            f"(L_z/2)[P_zz − (P_xx+P_yy)/2], atomic virial (LJ, bonds, angles) from {kind}, {len(g)} samples",
+            sample_interval=self.sample_interval(),
+        )
         out["surface_tension"] = r
         gm = self.array("surface_tension_molecular")
         if len(gm):
             r, self.tables["surface_tension_molecular"] = blocking_result(
-                gm, "mN/m", f"(L_z/2)[P_zz − (P_xx+P_yy)/2], molecular virial (centre-of-mass separations, "
-                f"molecular kinetic tensor), {len(gm)} samples", sample_interval=self.sample_interval())
+                gm,
+                "mN/m",
+                f"(L_z/2)[P_zz − (P_xx+P_yy)/2], molecular virial (centre-of-mass separations, "
+                f"molecular kinetic tensor), {len(gm)} samples",
+                sample_interval=self.sample_interval(),
+            )
             out["surface_tension_molecular"] = r
         return out
 
@@ -403,15 +449,23 @@ class TestArea(frame.Observable):
     requires = frozenset({"positions"})
     __test__ = False  # not a pytest class
 
-    def __init__(self, every=20, strain: float = 5e-4, kT: float | None = None, overlap_kT: float = 50.0,
-                 max_strain: float = 0.05, name=None):
+    def __init__(
+        self,
+        every=20,
+        strain: float = 5e-4,
+        kT: float | None = None,
+        overlap_kT: float = 50.0,
+        max_strain: float = 0.05,
+        name=None,
+    ):
         super().__init__(every, name)
         strain = float(strain)
         if not 0 < strain <= max_strain:
             raise frame.ValidationError(
                 f"test-area strain must be in (0, {max_strain}], got {strain}: a perturbation this large compresses "
                 f"L_z by {1 - 1 / (1 + abs(strain)):.1%} and molecules overlap (ΔU ≫ k_BT); the method needs "
-                "|ΔU| of order k_BT (ε ≈ 1e-4 .. 1e-3)")
+                "|ΔU| of order k_BT (ε ≈ 1e-4 .. 1e-3)"
+            )
         self.strain, self.kT, self.overlap_kT = strain, kT, float(overlap_kT)
         self.wall_seconds = 0.0
         self.tables = {}
@@ -429,16 +483,17 @@ class TestArea(frame.Observable):
         self.first = first_sites(self.mol)
         self.masses = np.asarray(s.masses, float)
         self.L = np.asarray(s.box.lengths, float)
-        self.area2 = 2.0 * self.L[0] * self.L[1]    # two interfaces
+        self.area2 = 2.0 * self.L[0] * self.L[1]  # two interfaces
         self.dt = float(sim.integrator.dt)
-        self._sim = sim          # the engine is compiled after the observables' setup
+        self._sim = sim  # the engine is compiled after the observables' setup
 
     def energy(self, x, box):
         """U [kJ/mol] of positions ``x`` in a box of edges ``box`` (the engine's ``energy_at``)."""
         eng = getattr(self._sim, "engine", None)
         if not hasattr(eng, "energy_at"):
-            raise frame.ValidationError("TestArea needs an engine that evaluates energies of perturbed boxes "
-                                        "(energy_at: the OpenMM backend)")
+            raise frame.ValidationError(
+                "TestArea needs an engine that evaluates energies of perturbed boxes (energy_at: the OpenMM backend)"
+            )
         return eng.energy_at(x, box)
 
     def delta_u(self, positions):
@@ -453,11 +508,13 @@ class TestArea(frame.Observable):
         if not np.isfinite(bad) or bad > self.overlap_kT:
             raise frame.ValidationError(
                 f"test-area perturbation ε = ±{self.strain} makes molecules overlap: ΔU = {max(du):.4g} kJ/mol "
-                f"= {bad:.3g} k_BT in one sample (limit {self.overlap_kT:g} k_BT); use a smaller strain")
+                f"= {bad:.3g} k_BT in one sample (limit {self.overlap_kT:g} k_BT); use a smaller strain"
+            )
         return du[0], du[1]
 
     def sample(self, st):
         import time
+
         t0 = time.perf_counter()
         dp, dm = self.delta_u(st.positions)
         self.wall_seconds += time.perf_counter() - t0
@@ -474,7 +531,7 @@ class TestArea(frame.Observable):
         for key, sgn in (("plus", 1), ("minus", -1)):
             du = self.array("dU_" + key)
             dA = sgn * self.strain * self.area2
-            w = np.exp(-(du - du.mean()) / self.kT)      # shifted for range; the shift cancels below
+            w = np.exp(-(du - du.mean()) / self.kT)  # shifted for range; the shift cancels below
             mw = w.mean()
             g = (-(self.kT / dA) * (np.log(mw) - du.mean() / self.kT)) * KJMOL_NM2_TO_MN_M
             # delta method: δγ = −(kT/ΔA) δ⟨w⟩/⟨w⟩ → per-sample linearised series with mean γ
@@ -489,8 +546,10 @@ class TestArea(frame.Observable):
         n = len(self.array("dU_plus"))
         dt = self.sample_interval()
         out = {}
-        base = (f"test area, ΔA/A = ±{self.strain:g} at constant volume, molecular centres scaled, ΔU from "
-                f"OpenMM energies, {n} samples")
+        base = (
+            f"test area, ΔA/A = ±{self.strain:g} at constant volume, molecular centres scaled, ΔU from "
+            f"OpenMM energies, {n} samples"
+        )
         for key, (g, series) in self.gammas().items():
             name = "surface_tension_test_area" + ("" if key == "mean" else "_" + key)
             doc = base + {"plus": ", A(1+ε)", "minus": ", A(1−ε)", "mean": ", mean of the two signs"}[key]
@@ -519,8 +578,9 @@ class LocalStress(frame.Observable):
     name = "local_stress"
     requires = frozenset({"positions", "velocities"})
 
-    def __init__(self, every=20, bins=(1, 20), component=(0, 2), r_cut_sigma: float | None = None, gold=False,
-                 name=None):
+    def __init__(
+        self, every=20, bins=(1, 20), component=(0, 2), r_cut_sigma: float | None = None, gold=False, name=None
+    ):
         super().__init__(every, name)
         self.gold = bool(gold)
         self.bins = (int(bins[0]), int(bins[1]))
@@ -533,8 +593,10 @@ class LocalStress(frame.Observable):
         s = sim.system
         self.idx = s.group("propane")
         if len(self.idx) != s.n and not self.gold:
-            raise frame.ValidationError("LocalStress: a system with gold needs gold=True (the Au–CH_x pairs' virial; "
-                                        "Au–Au is left out, so only cells without gold are complete)")
+            raise frame.ValidationError(
+                "LocalStress: a system with gold needs gold=True (the Au–CH_x pairs' virial; "
+                "Au–Au is left out, so only cells without gold are complete)"
+            )
         self.vir = PropaneVirial(s, self.r_cut_sigma, gold=self.gold)
         self.L = np.asarray(s.box.lengths, float)
         self.vcell = self.L.prod() / (self.bins[0] * self.bins[1])
@@ -583,8 +645,16 @@ class DensityProfile(frame.Observable):
     name = "density_profile"
     requires = frozenset({"positions"})
 
-    def __init__(self, every=100, group: str = "propane", axis: int = 2, bins: int = 100, center: bool = False,
-                 central_halfwidth: float | None = None, name=None):
+    def __init__(
+        self,
+        every=100,
+        group: str = "propane",
+        axis: int = 2,
+        bins: int = 100,
+        center: bool = False,
+        central_halfwidth: float | None = None,
+        name=None,
+    ):
         super().__init__(every, name)
         self.group, self.axis, self.bins, self.center = group, axis, int(bins), center
         self.central_halfwidth = central_halfwidth
@@ -597,8 +667,11 @@ class DensityProfile(frame.Observable):
         self.m = s.masses[self.idx]
         self.L = float(s.box.lengths[self.axis])
         area = float(np.prod(np.delete(s.box.lengths, self.axis)))
-        self.edges = (np.linspace(-0.5 * self.L, 0.5 * self.L, self.bins + 1) if self.center
-                      else np.linspace(0.0, self.L, self.bins + 1))
+        self.edges = (
+            np.linspace(-0.5 * self.L, 0.5 * self.L, self.bins + 1)
+            if self.center
+            else np.linspace(0.0, self.L, self.bins + 1)
+        )
         self.bin_volume = area * self.L / self.bins
         self.hist = np.zeros(self.bins)
         self.units = {"central_density": "kg/m^3"}

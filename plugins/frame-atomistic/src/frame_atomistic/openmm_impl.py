@@ -3,6 +3,7 @@ frame.api contract for the OpenMM backend: each term implementation receives
 the OpenMM builder and adds its forces; the integrator builds its
 CustomIntegrator). Specs: forcefield.py (propane terms), eam.py (EAM),
 dynamics.py (cosine_shear)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,6 +21,7 @@ def _pbc(b) -> bool:
 class OpenMMHarmonicBond:
     def __init__(self, rt, b):
         import openmm as mm
+
         f = mm.HarmonicBondForce()
         for i, j in b.system.topology.bonds:
             f.addBond(int(i), int(j), float(rt.params["r0"]), float(rt.params["k"]))
@@ -31,6 +33,7 @@ class OpenMMHarmonicBond:
 class OpenMMHarmonicAngle:
     def __init__(self, rt, b):
         import openmm as mm
+
         f = mm.HarmonicAngleForce()
         th0 = np.deg2rad(rt.params["theta0"])
         for i, j, k in b.system.topology.angles:
@@ -108,6 +111,7 @@ class OpenMMLJMolecular:
 
     def __init__(self, rt, b):
         import openmm as mm
+
         eps, sig, rc = rt.pair_tables["epsilon"], rt.pair_tables["sigma"], rt.pair_tables["r_cut"]
         nt = eps.shape[0]
         kc = float(rt.params["r_cut_sigma"])
@@ -123,9 +127,14 @@ class OpenMMLJMolecular:
         mixed = [t for t in range(nt) if active[t, t]]
 
         def lb_ok(i, j):
-            e = np.sqrt(eps[i, i] * eps[j, j]); s_ = 0.5 * (sig[i, i] + sig[j, j])
-            return (np.isclose(eps[i, j], e, rtol=1e-12, atol=0) and np.isclose(sig[i, j], s_, rtol=1e-12)
-                    and np.isclose(rc[i, j], kc * s_, rtol=1e-12))
+            e = np.sqrt(eps[i, i] * eps[j, j])
+            s_ = 0.5 * (sig[i, i] + sig[j, j])
+            return (
+                np.isclose(eps[i, j], e, rtol=1e-12, atol=0)
+                and np.isclose(sig[i, j], s_, rtol=1e-12)
+                and np.isclose(rc[i, j], kc * s_, rtol=1e-12)
+            )
+
         if not all(lb_ok(i, j) for i in mixed for j in mixed):
             mixed = []
         handled = np.zeros((nt, nt), bool)
@@ -166,9 +175,9 @@ class OpenMMLJMolecular:
             self.forces.append(nb)
             self.groups.append(b.add_force(nb))
             if do_shift:
-                f = new_force(f"-step({rc0!r} - r)*4*se1*se2*{(kc ** -12 - kc ** -6)!r}", rc0)
+                f = new_force(f"-step({rc0!r} - r)*4*se1*se2*{(kc**-12 - kc**-6)!r}", rc0)
                 f.addPerParticleParameter("se")
-                for i, t in enumerate(types):     # √ε = 0 outside the mixed types: no pair
+                for i, t in enumerate(types):  # √ε = 0 outside the mixed types: no pair
                     t = int(t)
                     ok = t in mixed and bool(in_term[i])
                     f.addParticle([float(np.sqrt(eps[t, t])) if ok else 0.0])
@@ -183,13 +192,15 @@ class OpenMMLJMolecular:
                 for j in mixed:
                     handled[i, j] = True
         elif mixed:
-            shift = f"{(kc ** -12 - kc ** -6)!r}" if do_shift else "0"
-            f = new_force("step(rc - r)*4*eps*((sg/r)^12 - (sg/r)^6 - " + shift + ");"
-                          f"rc = {kc!r}*sg; eps = se1*se2; sg = 0.5*(s1 + s2)",
-                          max(rc[i, j] for i in mixed for j in mixed))
+            shift = f"{(kc**-12 - kc**-6)!r}" if do_shift else "0"
+            f = new_force(
+                "step(rc - r)*4*eps*((sg/r)^12 - (sg/r)^6 - " + shift + ");"
+                f"rc = {kc!r}*sg; eps = se1*se2; sg = 0.5*(s1 + s2)",
+                max(rc[i, j] for i in mixed for j in mixed),
+            )
             f.addPerParticleParameter("se")
             f.addPerParticleParameter("s")
-            for i, t in enumerate(types):         # √ε = 0 outside the mixed types: no pair
+            for i, t in enumerate(types):  # √ε = 0 outside the mixed types: no pair
                 t = int(t)
                 ok = t in mixed and bool(in_term[i])
                 f.addParticle([float(np.sqrt(eps[t, t])) if ok else 0.0, float(sig[t, t]) if ok else 1.0])
@@ -204,8 +215,8 @@ class OpenMMLJMolecular:
                 if active[i, j] and not handled[i, j]:
                     sets.setdefault((float(eps[i, j]), float(sig[i, j]), float(rc[i, j])), []).append((i, j))
         for (e, s_, r_c), pairs in sets.items():
-            c12, c6 = 4 * e * s_ ** 12, 4 * e * s_ ** 6
-            sh = (c12 / r_c ** 12 - c6 / r_c ** 6) if do_shift else 0.0
+            c12, c6 = 4 * e * s_**12, 4 * e * s_**6
+            sh = (c12 / r_c**12 - c6 / r_c**6) if do_shift else 0.0
             for S, T in _product_sets(pairs):
                 sel = "fs1*fs2" if S == T else "(fs1*ft2 + ft1*fs2)"
                 f = new_force(f"{sel}*step({r_c!r} - r)*({c12!r}/r^12 - {c6!r}/r^6 - {sh!r})", r_c)
@@ -223,6 +234,7 @@ class OpenMMEAM:
 
     def __init__(self, rt, b):
         import openmm as mm
+
         p = rt.params
         mode = p["mode"]
         if mode == "auto":
@@ -251,13 +263,15 @@ class OpenMMEAM:
             rho_g = np.linspace(0.0, t.rho_max, k * (len(t.embedding) - 1) + 1)
             dF = float(F.derivative()(t.rho_max)) * EV_TO_KJMOL
             gb.addTabulatedFunction("fden", mm.Continuous1DFunction(f(rg).tolist(), 0.0, r_end / 10.0))
-            gb.addTabulatedFunction("phit", mm.Continuous1DFunction((phi(rg_phi) * EV_TO_KJMOL).tolist(),
-                                                                    t.r[1] / 10.0, r_end / 10.0))
-            gb.addTabulatedFunction("femb", mm.Continuous1DFunction((F(rho_g) * EV_TO_KJMOL).tolist(), 0.0,
-                                                                    t.rho_max))
+            gb.addTabulatedFunction(
+                "phit", mm.Continuous1DFunction((phi(rg_phi) * EV_TO_KJMOL).tolist(), t.r[1] / 10.0, r_end / 10.0)
+            )
+            gb.addTabulatedFunction("femb", mm.Continuous1DFunction((F(rho_g) * EV_TO_KJMOL).tolist(), 0.0, t.rho_max))
             gb.addComputedValue("rho", "au1*au2*fden(r)", mm.CustomGBForce.ParticlePairNoExclusions)
-            gb.addEnergyTerm(f"au*(femb(rc) + {dF!r}*max(0, rho - {t.rho_max!r})); rc = min(rho, {t.rho_max!r})",
-                             mm.CustomGBForce.SingleParticle)
+            gb.addEnergyTerm(
+                f"au*(femb(rc) + {dF!r}*max(0, rho - {t.rho_max!r})); rc = min(rho, {t.rho_max!r})",
+                mm.CustomGBForce.SingleParticle,
+            )
             gb.addEnergyTerm("au1*au2*phit(r)", mm.CustomGBForce.ParticlePairNoExclusions)
             self._check_range(rt, b, t)
         for a in au:
@@ -279,11 +293,13 @@ class OpenMMEAM:
                 raise ValidationError(
                     f"term {rt.label!r}: EAM density {rho.max():.4g} at particle {i} exceeds the embedding table "
                     f"of {t.source} (rho_max = {t.rho_max:.4g}): atoms overlap or the structure is compressed "
-                    "far beyond the potential's range; relax the start, or pass out_of_range='extrapolate'")
+                    "far beyond the potential's range; relax the start, or pass out_of_range='extrapolate'"
+                )
             if rmin < t.r_min:
                 raise ValidationError(
                     f"term {rt.label!r}: EAM pair distance {rmin:.4g} Å is below the first table point "
-                    f"{t.r_min:.4g} Å of {t.source}: overlapping atoms")
+                    f"{t.r_min:.4g} Å of {t.source}: overlapping atoms"
+                )
 
 
 # ---------------------------------------------------------- integrators
@@ -294,6 +310,7 @@ class OpenMMCosineShear:
 
     def __init__(self, integrator, engine):
         import openmm as mm
+
         dt = float(integrator.dt)
         Lz = float(engine.system.box.lengths[2])
         k = 2 * np.pi / Lz
@@ -324,7 +341,7 @@ class OpenMMCosineShear:
         ci.addComputePerDof("fd", f"f{g}")
         ci.addComputePerDof("v", f"v + movable*0.5*dt*{fexpr}/m")
         if integrator.seed:
-            ci.setRandomNumberSeed(int(integrator.seed) % 2 ** 31)
+            ci.setRandomNumberSeed(int(integrator.seed) % 2**31)
         self.omm_integrator = ci
         n = engine.n
         self.thermo = np.zeros((n, 3))
@@ -336,6 +353,7 @@ class OpenMMCosineShear:
 
     def bind(self, engine):
         import openmm as mm
+
         ci = self.omm_integrator
         ci.setPerDofVariableByName("thermo", [mm.Vec3(*t) for t in self.thermo])
         ci.setPerDofVariableByName("ex", [mm.Vec3(*t) for t in self.ex])

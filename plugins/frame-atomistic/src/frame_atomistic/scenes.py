@@ -40,6 +40,7 @@ Defaults are small and short (about a minute each on 2 cores) and NOT
 converged; the ``paper`` presets hold thesis-like sizes and run lengths.
 Time steps are given in fs (``dt``); OpenMM platform CPU unless ``platform``.
 """
+
 from __future__ import annotations
 
 import os
@@ -52,36 +53,69 @@ from frame import Param, Result, ValidationError, block_average
 from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, to_system
 from .dynamics import CosineShear, check_time_step, minimize
 from .forcefield import propane_forcefield, propane_gold_forcefield
-from .observables import (AMU_NM3_TO_KG_M3, KJMOL_NM3_TO_MPA, DensityProfile, LocalStress, PressureTensor,
-                          TestArea, fit_slab_profile)
+from .observables import (
+    AMU_NM3_TO_KG_M3,
+    KJMOL_NM3_TO_MPA,
+    DensityProfile,
+    LocalStress,
+    PressureTensor,
+    TestArea,
+    fit_slab_profile,
+)
 
 KB = frame.units.BOLTZMANN_KJ_PER_MOL_K
 AMU_NM_PS_TO_MPAS = 1.66053906660e-27 / (1e-9 * 1e-12) * 1e3  # amu/(nm ps) -> mPa s (= 1.6605e-3)
 
 COMMON = [
     Param("temperature", 150.0, "K", "temperature of preparation and bath", low=0, low_inclusive=False),
-    Param("dt", 2.0, "fs", "time step; tested 1-4 fs (trade-off, 150-molecule slab, 8 ps NVE: |drift| <= 1e-5 "
-          "kJ/mol/ps per site at every dt, density differences not resolved at that length); refused above half "
-          "the bond stability limit (10.9 fs)", low=0, low_inclusive=False),
+    Param(
+        "dt",
+        2.0,
+        "fs",
+        "time step; tested 1-4 fs (trade-off, 150-molecule slab, 8 ps NVE: |drift| <= 1e-5 "
+        "kJ/mol/ps per site at every dt, density differences not resolved at that length); refused above half "
+        "the bond stability limit (10.9 fs)",
+        low=0,
+        low_inclusive=False,
+    ),
     Param("gamma", 2.0, "1/ps", "Langevin friction of the preparation / bath", low=0),
-    Param("r_cut_sigma", 2.5, "sigma", "LJ cut-off of each pair in units of its σ_ij (cut and shifted; the "
-          "thesis' 2.5; a trade-off knob)", low=1.5, high=5.0),
+    Param(
+        "r_cut_sigma",
+        2.5,
+        "sigma",
+        "LJ cut-off of each pair in units of its σ_ij (cut and shifted; the thesis' 2.5; a trade-off knob)",
+        low=1.5,
+        high=5.0,
+    ),
     Param("seed", 1, "", "random seed", low=0, kind=int),
     Param("platform", "CPU", "", "OpenMM platform (Reference, CPU, CUDA, OpenCL)", kind=str),
-    Param("precision", "mixed", "", "OpenMM precision (CUDA/OpenCL; CPU is mixed, Reference double)", kind=str,
-          choices=("single", "mixed", "double")),
+    Param(
+        "precision",
+        "mixed",
+        "",
+        "OpenMM precision (CUDA/OpenCL; CPU is mixed, Reference double)",
+        kind=str,
+        choices=("single", "mixed", "double"),
+    ),
     Param("threads", 0, "", "CPU platform threads (0: OpenMM's default)", low=0, kind=int),
-    Param("reproducible", False, "", "bit-reproducible runs and resumes: one CPU thread (with several, OpenMM's "
-          "custom and bonded force sums depend on thread timing even with DeterministicForces, and runs diverge "
-          "chaotically: 5e-4 nm after 2000 steps); Reference is always reproducible", kind=bool),
-    Param("frame_every", 1000, "", "trajectory frame interval [steps] (trajectory.h5: every site, nm)", low=1,
-          kind=int),
+    Param(
+        "reproducible",
+        False,
+        "",
+        "bit-reproducible runs and resumes: one CPU thread (with several, OpenMM's "
+        "custom and bonded force sums depend on thread timing even with DeterministicForces, and runs diverge "
+        "chaotically: 5e-4 nm after 2000 steps); Reference is always reproducible",
+        kind=bool,
+    ),
+    Param(
+        "frame_every", 1000, "", "trajectory frame interval [steps] (trajectory.h5: every site, nm)", low=1, kind=int
+    ),
 ]
 
 
 class _AtomisticScene(frame.Scene):
     units = "openmm"
-    tradeoff_time_steps = ("n_equil", "n_steps")   # a dt scan keeps the simulated times
+    tradeoff_time_steps = ("n_equil", "n_steps")  # a dt scan keeps the simulated times
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle")
     integrator_names = ("langevin", "velocity_verlet")
 
@@ -93,8 +127,11 @@ class _AtomisticScene(frame.Scene):
         """Trajectory keywords of a production Simulation (H5MD in nm, ps)."""
         if not out:
             return {}
-        return {"trajectory": os.path.join(out, "trajectory.h5"), "trajectory_every": self.params["frame_every"],
-                "parameters": dict(self.params)}
+        return {
+            "trajectory": os.path.join(out, "trajectory.h5"),
+            "trajectory_every": self.params["frame_every"],
+            "parameters": dict(self.params),
+        }
 
     @classmethod
     def check(cls, params):
@@ -109,8 +146,10 @@ class _AtomisticScene(frame.Scene):
 
     def make_backend(self):
         if isinstance(self.backend, str) and self.backend not in ("openmm", "lammps"):
-            raise frame.UnsupportedError(f"scene {self.name!r} runs on the OpenMM or LAMMPS backends "
-                                         f"(EAM, molecular exclusions), not {self.backend!r}")
+            raise frame.UnsupportedError(
+                f"scene {self.name!r} runs on the OpenMM or LAMMPS backends "
+                f"(EAM, molecular exclusions), not {self.backend!r}"
+            )
         return super().make_backend()
 
     @property
@@ -120,10 +159,15 @@ class _AtomisticScene(frame.Scene):
     def prepare(self, system, ff, n_steps, progress, label, group="all", fixed=None):
         """Minimise, then Langevin for ``n_steps``; returns (system, performance)."""
         p = self.params
-        sim = frame.Simulation(system, ff, frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"],
-                                                          group=group, seed=p["seed"], fixed=fixed),
-                               backend=self.make_backend(), progress=progress, label=label)
-        if not sim.restored:        # a resumed run continues from the checkpoint, minimised already
+        sim = frame.Simulation(
+            system,
+            ff,
+            frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], group=group, seed=p["seed"], fixed=fixed),
+            backend=self.make_backend(),
+            progress=progress,
+            label=label,
+        )
+        if not sim.restored:  # a resumed run continues from the checkpoint, minimised already
             minimize(sim)
         if n_steps:
             sim.run(n_steps)
@@ -157,8 +201,9 @@ class _GoldWallScene(_AtomisticScene):
         dt = p["dt"] * 1e-3
         if p["gold"] == "frozen":
             return frame.VelocityVerlet(dt=dt, fixed="frozen_held")
-        return frame.Langevin(dt=dt, kT=self.kT, gamma=p["gamma"], group="au_thermostat", fixed="held",
-                              seed=p["seed"] + 2)
+        return frame.Langevin(
+            dt=dt, kT=self.kT, gamma=p["gamma"], group="au_thermostat", fixed="held", seed=p["seed"] + 2
+        )
 
 
 # ------------------------------------------------------------------- slab
@@ -171,32 +216,65 @@ class PropaneSlab(_AtomisticScene):
         Param("vacuum", 3.0, "nm", "vacuum on each side of the initial slab", low=1.0),
         Param("start_density", 620.0, "kg/m^3", "density of the packed start", low=100, high=800),
         Param("n_equil", 4000, "", "Langevin preparation steps", low=0, kind=int),
-        Param("n_steps", 20000, "", "NVE production steps (the statistical trade-off knob: `frame tradeoff "
-              "atomistic.propane.slab --knob n_steps=...` shows error against cost)", low=10, kind=int),
+        Param(
+            "n_steps",
+            20000,
+            "",
+            "NVE production steps (the statistical trade-off knob: `frame tradeoff "
+            "atomistic.propane.slab --knob n_steps=...` shows error against cost)",
+            low=10,
+            kind=int,
+        ),
         Param("sample_every", 100, "", "density profile and thermo sampling interval [steps]", low=1, kind=int),
-        Param("virial_every", 20, "", "pressure-tensor sampling interval [steps] (atomic pair virial, one "
-              "neighbour search per sample)", low=1, kind=int),
-        Param("test_area_every", 40, "", "test-area sampling interval [steps] (3 OpenMM energies per sample)",
-              low=1, kind=int),
-        Param("test_area_strain", 5e-4, "", "test-area perturbation ε: A → A(1 ± ε), L_z → L_z/(1 ± ε)", low=0,
-              high=0.05, low_inclusive=False),
+        Param(
+            "virial_every",
+            20,
+            "",
+            "pressure-tensor sampling interval [steps] (atomic pair virial, one neighbour search per sample)",
+            low=1,
+            kind=int,
+        ),
+        Param(
+            "test_area_every",
+            40,
+            "",
+            "test-area sampling interval [steps] (3 OpenMM energies per sample)",
+            low=1,
+            kind=int,
+        ),
+        Param(
+            "test_area_strain",
+            5e-4,
+            "",
+            "test-area perturbation ε: A → A(1 ± ε), L_z → L_z/(1 ± ε)",
+            low=0,
+            high=0.05,
+            low_inclusive=False,
+        ),
     ]
     # paper: sized for a surface-tension error <= 1 mN/m with margin. Measured (2 cores, loaded):
     # σ·√t_sim = 10–14 mN/m √ps at 300 molecules / 3.2 nm, 8.0 at 1200 / 5.0 nm, >= 7.2 (virial) and
     # >= 6.8 (test area; 20 ps, no plateau yet) at 2000 / 7.0 nm: allowing 10, 300 ps give <= 0.6
     # mN/m per route (README, "Surface tension"); about 40 min on 2 cores.
-    presets = {"default": {},
-               "paper": {"n_molecules": 2000, "lateral": 7.0, "n_equil": 50000, "n_steps": 150000,
-                         "sample_every": 250}}
+    presets = {
+        "default": {},
+        "paper": {"n_molecules": 2000, "lateral": 7.0, "n_equil": 50000, "n_steps": 150000, "sample_every": 250},
+    }
     # precision is a string knob: its most accurate value is named (`frame tradeoff ...
     # --knob precision=mixed,double`; on CPU-only machines use platform Reference for double).
     # n_steps is statistical: the report plots the error bar against the production wall time.
-    tradeoff_knobs = {"dt": "low", "precision": "double", "platform": "Reference", "r_cut_sigma": "high",
-                      "n_molecules": "high", "n_steps": "high"}
+    tradeoff_knobs = {
+        "dt": "low",
+        "precision": "double",
+        "platform": "Reference",
+        "r_cut_sigma": "high",
+        "n_molecules": "high",
+        "n_steps": "high",
+    }
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension", "surface_tension_test_area")
     tradeoff_references = {"energy_drift": 0.0}
-    MIN_SAMPLES = 16    # blocking needs >= 2 levels of >= 8 blocks
+    MIN_SAMPLES = 16  # blocking needs >= 2 levels of >= 8 blocks
 
     @classmethod
     def check(cls, params):
@@ -207,7 +285,8 @@ class PropaneSlab(_AtomisticScene):
                 raise ValidationError(
                     f"n_steps = {params['n_steps']} with {every} = {params[every]} gives {n} surface-tension "
                     f"samples: too short for one block of the block-averaged error (needs >= {cls.MIN_SAMPLES} "
-                    f"samples, and >= 8 blocks of about a picosecond for a converged error bar); run longer")
+                    f"samples, and >= 8 blocks of about a picosecond for a converged error bar); run longer"
+                )
 
     def build_system(self):
         p = self.params
@@ -215,8 +294,13 @@ class PropaneSlab(_AtomisticScene):
         h = p["n_molecules"] / (molecules_per_nm3(p["start_density"]) * A)
         Lz = h + 2 * p["vacuum"]
         box = np.array([p["lateral"], p["lateral"], Lz])
-        x = pack_propane([0, 0, p["vacuum"]], [p["lateral"], p["lateral"], p["vacuum"] + h], box,
-                         n_molecules=p["n_molecules"], seed=p["seed"])
+        x = pack_propane(
+            [0, 0, p["vacuum"]],
+            [p["lateral"], p["lateral"], p["vacuum"] + h],
+            box,
+            n_molecules=p["n_molecules"],
+            seed=p["seed"],
+        )
         return to_system(propane=x, box=box, temperature=p["temperature"], seed=p["seed"])
 
     def execute(self, out, progress):
@@ -225,14 +309,22 @@ class PropaneSlab(_AtomisticScene):
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "propane slab prep")
         Lz = float(system.box.lengths[2])
         h = p["n_molecules"] / (molecules_per_nm3(p["start_density"]) * p["lateral"] ** 2)
-        dprof = DensityProfile(every=p["sample_every"], group="propane", bins=int(Lz / 0.1), center=True,
-                               central_halfwidth=0.25 * h)
+        dprof = DensityProfile(
+            every=p["sample_every"], group="propane", bins=int(Lz / 0.1), center=True, central_halfwidth=0.25 * h
+        )
         ptens = PressureTensor(every=p["virial_every"], method="pairs")
         tarea = TestArea(every=p["test_area_every"], strain=p["test_area_strain"], kT=self.kT)
         thermo = frame.Thermo(every=p["sample_every"], skip=0)
-        sim = frame.Simulation(system, ff, frame.VelocityVerlet(dt=p["dt"] * 1e-3), backend=self.make_backend(),
-                               observables=[thermo, ptens, tarea, dprof], progress=progress,
-                               label="propane slab NVE", **self.trajectory(out))
+        sim = frame.Simulation(
+            system,
+            ff,
+            frame.VelocityVerlet(dt=p["dt"] * 1e-3),
+            backend=self.make_backend(),
+            observables=[thermo, ptens, tarea, dprof],
+            progress=progress,
+            label="propane slab NVE",
+            **self.trajectory(out),
+        )
         sim.run(p["n_steps"])
         sim.close()
         res = sim.results()
@@ -241,8 +333,12 @@ class PropaneSlab(_AtomisticScene):
         c = res.get("central_density")
         perf = {"preparation": perf_eq, "production": sim.performance()}
         out_res = {
-            "liquid_density": Result(c.value, c.error, "kg/m^3",
-                                     f"central region |z| < {0.25 * h:.2f} nm, block-averaged, N={p['n_molecules']}"),
+            "liquid_density": Result(
+                c.value,
+                c.error,
+                "kg/m^3",
+                f"central region |z| < {0.25 * h:.2f} nm, block-averaged, N={p['n_molecules']}",
+            ),
             "liquid_density_tanh_fit": Result(float(fit["rho_l"]), float(fit["rho_l_err"]), "kg/m^3"),
             "vapour_density": Result(float(fit["rho_v"]), None, "kg/m^3"),
             "interface_width": Result(float(fit["d"]), None, "nm", "tanh width d"),
@@ -258,18 +354,29 @@ class PropaneSlab(_AtomisticScene):
             t = tables[key]
             if t["too_short"]:
                 continue
-            out_res[key + "_blocking_ps"] = Result(np.asarray(t["block_length_ps"]), None, "ps",
-                                                   "block length of the blocking analysis")
-            out_res[key + "_blocking_error"] = Result(np.asarray(t["errors"]), np.asarray(t["uncertainties"]),
-                                                      "mN/m", "block-average error at each block length (plateau: "
-                                                      f"{'yes' if t['plateau'] else 'NO'})")
-        out_res.update({
-            "temperature": res["temperature"],
-            "energy_drift": Result(res["energy_drift"].value, res["energy_drift"].error, "kJ/mol/ps",
-                                   "NVE slope of the total energy per site"),
-            "density_profile_z": res["density_profile_z"], "density_profile": res["density_profile"],
-            "n_sites": Result(system.n, None, ""),
-        })
+            out_res[key + "_blocking_ps"] = Result(
+                np.asarray(t["block_length_ps"]), None, "ps", "block length of the blocking analysis"
+            )
+            out_res[key + "_blocking_error"] = Result(
+                np.asarray(t["errors"]),
+                np.asarray(t["uncertainties"]),
+                "mN/m",
+                f"block-average error at each block length (plateau: {'yes' if t['plateau'] else 'NO'})",
+            )
+        out_res.update(
+            {
+                "temperature": res["temperature"],
+                "energy_drift": Result(
+                    res["energy_drift"].value,
+                    res["energy_drift"].error,
+                    "kJ/mol/ps",
+                    "NVE slope of the total energy per site",
+                ),
+                "density_profile_z": res["density_profile_z"],
+                "density_profile": res["density_profile"],
+                "n_sites": Result(system.n, None, ""),
+            }
+        )
         self._profile = (z, rho, fit)
         self._tables = tables
         return out_res, self.files(out), perf
@@ -287,33 +394,54 @@ class PropaneSlab(_AtomisticScene):
         for key, obs in (("virial", ptens), ("test_area", tarea)):
             t = md + obs.wall_seconds
             e = res["surface_tension" if key == "virial" else "surface_tension_test_area"].error
-            out[key] = {"samples": len(obs.steps), "sample_interval_ps": obs.sample_interval(),
-                        "sampling_wall_seconds": obs.wall_seconds, "route_wall_seconds": t,
-                        "error": e, "error_sqrt_wall_seconds": float(e * np.sqrt(t)) if e is not None else None}
+            out[key] = {
+                "samples": len(obs.steps),
+                "sample_interval_ps": obs.sample_interval(),
+                "sampling_wall_seconds": obs.wall_seconds,
+                "route_wall_seconds": t,
+                "error": e,
+                "error_sqrt_wall_seconds": float(e * np.sqrt(t)) if e is not None else None,
+            }
         return out
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         z, rho, fit = self._profile
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4))
         ax.plot(z, rho, label="propane")
         ax.axhline(results["liquid_density"].value, color="k", lw=0.5)
-        ax.set_xlabel("z − z_COM [nm]"); ax.set_ylabel("ρ [kg/m³]")
+        ax.set_xlabel("z − z_COM [nm]")
+        ax.set_ylabel("ρ [kg/m³]")
         g, ta = results["surface_tension"], results["surface_tension_test_area"]
         fmt = lambda r: f"{r.value:.1f} ± {r.error:.1f}" if r.error is not None else f"{r.value:.1f} (no error)"  # noqa: E731
-        ax.set_title(f"ρ_l = {results['liquid_density'].value:.0f} kg/m³\nγ virial {fmt(g)}, test area {fmt(ta)} mN/m",
-                     fontsize=9)
-        labels = {"surface_tension": "virial (atomic)", "surface_tension_molecular": "virial (molecular)",
-                  "surface_tension_test_area": "test area (mean ±)"}
+        ax.set_title(
+            f"ρ_l = {results['liquid_density'].value:.0f} kg/m³\nγ virial {fmt(g)}, test area {fmt(ta)} mN/m",
+            fontsize=9,
+        )
+        labels = {
+            "surface_tension": "virial (atomic)",
+            "surface_tension_molecular": "virial (molecular)",
+            "surface_tension_test_area": "test area (mean ±)",
+        }
         for key, lab in labels.items():
             t = self._tables.get(key)
             if t and not t["too_short"]:
-                bx.errorbar(t["block_length_ps"], t["errors"], yerr=t["uncertainties"], marker="o", ms=3,
-                            capsize=2, label=lab + ("" if t["plateau"] else " (no plateau)"))
+                bx.errorbar(
+                    t["block_length_ps"],
+                    t["errors"],
+                    yerr=t["uncertainties"],
+                    marker="o",
+                    ms=3,
+                    capsize=2,
+                    label=lab + ("" if t["plateau"] else " (no plateau)"),
+                )
         bx.set_xscale("log")
-        bx.set_xlabel("block length [ps]"); bx.set_ylabel("block-average error of γ [mN/m]")
+        bx.set_xlabel("block length [ps]")
+        bx.set_ylabel("block-average error of γ [mN/m]")
         bx.set_title("blocking: error against block length (plateau = error bar)", fontsize=9)
         bx.legend(fontsize=8)
         fig.tight_layout()
@@ -358,17 +486,25 @@ class PropaneViscosity(_AtomisticScene):
         Param("aspect", 2.0, "", "L_z / L_x (cosine along z)", low=1.0),
         Param("amplitude", 0.05, "nm/ps^2", "cosine acceleration amplitude A", low=0, low_inclusive=False),
         Param("n_equil", 2000, "", "Langevin preparation steps", low=0, kind=int),
-        Param("n_transient", 1500, "", "driven steps discarded (profile build-up, τ = ρ/(η k²) ~ 1 ps)", low=0,
-              kind=int),
+        Param(
+            "n_transient", 1500, "", "driven steps discarded (profile build-up, τ = ρ/(η k²) ~ 1 ps)", low=0, kind=int
+        ),
         Param("n_steps", 24000, "", "driven production steps", low=10, kind=int),
         Param("sample_every", 20, "", "sampling interval [steps]", low=1, kind=int),
-        Param("stress_every", 40, "", "local shear stress sampling interval [steps] (one neighbour search each)",
-              low=1, kind=int),
+        Param(
+            "stress_every",
+            40,
+            "",
+            "local shear stress sampling interval [steps] (one neighbour search each)",
+            low=1,
+            kind=int,
+        ),
         Param("stress_bins", 16, "", "cells of the local stress along z", low=4, kind=int),
     ]
-    presets = {"default": {},
-               "paper": {"n_molecules": 3000, "n_equil": 50000, "n_transient": 20000, "n_steps": 1000000,
-                         "amplitude": 0.04}}
+    presets = {
+        "default": {},
+        "paper": {"n_molecules": 3000, "n_equil": 50000, "n_transient": 20000, "n_steps": 1000000, "amplitude": 0.04},
+    }
     tradeoff_knobs = {"dt": "low", "amplitude": "low", "r_cut_sigma": "high", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("viscosity",)
@@ -387,13 +523,28 @@ class PropaneViscosity(_AtomisticScene):
         p = self.params
         ff = propane_forcefield(r_cut_sigma=self.params["r_cut_sigma"])
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "propane viscosity prep")
-        integ = CosineShear(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], amplitude=p["amplitude"],
-                            group="propane", seed=p["seed"] + 1)
+        integ = CosineShear(
+            dt=p["dt"] * 1e-3,
+            kT=self.kT,
+            gamma=p["gamma"],
+            amplitude=p["amplitude"],
+            group="propane",
+            seed=p["seed"] + 1,
+        )
         amp = VelocityAmplitude(every=p["sample_every"])
-        stress = LocalStress(every=p["stress_every"], bins=(1, p["stress_bins"]), component=(0, 2),
-                             r_cut_sigma=p["r_cut_sigma"])
-        sim = frame.Simulation(system, ff, integ, backend=self.make_backend(), observables=[amp, stress],
-                               progress=progress, label="propane cosine NEMD", **self.trajectory(out))
+        stress = LocalStress(
+            every=p["stress_every"], bins=(1, p["stress_bins"]), component=(0, 2), r_cut_sigma=p["r_cut_sigma"]
+        )
+        sim = frame.Simulation(
+            system,
+            ff,
+            integ,
+            backend=self.make_backend(),
+            observables=[amp, stress],
+            progress=progress,
+            label="propane cosine NEMD",
+            **self.trajectory(out),
+        )
         sim.run(p["n_transient"] + p["n_steps"])
         sim.close()
         steps = np.asarray(amp.steps)
@@ -405,19 +556,31 @@ class PropaneViscosity(_AtomisticScene):
         eta_mpas = eta * AMU_NM_PS_TO_MPAS
         T = block_average(amp.array("temperature_yz")[sel])
         st_sel = np.asarray(stress.steps) > steps[0] + p["n_transient"]
-        Ap, dAp = block_average(stress.array("sin_amplitude")[st_sel])          # MPa
-        balance = rho * p["amplitude"] / k * KJMOL_NM3_TO_MPA                     # ρA/k [MPa]
-        eta_s = Ap / KJMOL_NM3_TO_MPA / (V * k) * AMU_NM_PS_TO_MPAS               # mPa s
+        Ap, dAp = block_average(stress.array("sin_amplitude")[st_sel])  # MPa
+        balance = rho * p["amplitude"] / k * KJMOL_NM3_TO_MPA  # ρA/k [MPa]
+        eta_s = Ap / KJMOL_NM3_TO_MPA / (V * k) * AMU_NM_PS_TO_MPAS  # mPa s
         res = {
-            "viscosity": Result(eta_mpas, abs(eta_mpas * dV / V), "mPa s",
-                                f"cosine NEMD, A = {p['amplitude']} nm/ps², max shear rate kV = {k * V:.3g} 1/ps, "
-                                f"N = {p['n_molecules']} molecules"),
-            "viscosity_stress": Result(eta_s, abs(eta_s) * np.hypot(dAp / Ap, dV / V) if Ap else None, "mPa s",
-                                       "second route: the local shear stress P_xz(z) (virial + kinetic, LocalStress) "
-                                       "projected on sin kz, over the shear-rate amplitude V k"),
+            "viscosity": Result(
+                eta_mpas,
+                abs(eta_mpas * dV / V),
+                "mPa s",
+                f"cosine NEMD, A = {p['amplitude']} nm/ps², max shear rate kV = {k * V:.3g} 1/ps, "
+                f"N = {p['n_molecules']} molecules",
+            ),
+            "viscosity_stress": Result(
+                eta_s,
+                abs(eta_s) * np.hypot(dAp / Ap, dV / V) if Ap else None,
+                "mPa s",
+                "second route: the local shear stress P_xz(z) (virial + kinetic, LocalStress) "
+                "projected on sin kz, over the shear-rate amplitude V k",
+            ),
             "shear_stress_amplitude": Result(Ap, dAp, "MPa", "P_xz = A_p sin kz from the local stress"),
-            "shear_stress_momentum_balance": Result(balance, None, "MPa", "ρA/k: the amplitude the steady-state "
-                                                    "momentum balance ∂P_xz/∂z = ρ A cos kz requires"),
+            "shear_stress_momentum_balance": Result(
+                balance,
+                None,
+                "MPa",
+                "ρA/k: the amplitude the steady-state momentum balance ∂P_xz/∂z = ρ A cos kz requires",
+            ),
             "velocity_amplitude": Result(V, dV, "nm/ps"),
             "max_shear_rate": Result(float(k * V), None, "1/ps"),
             "temperature": Result(*T, "K", "from the y, z velocity components"),
@@ -429,13 +592,16 @@ class PropaneViscosity(_AtomisticScene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         t, V = self._series
         fig, ax = plt.subplots(figsize=(6, 4))
         ax.plot(t, V)
         ax.axhline(results["velocity_amplitude"].value, color="k", lw=0.5)
-        ax.set_xlabel("t [ps]"); ax.set_ylabel("V [nm/ps]")
+        ax.set_xlabel("t [ps]")
+        ax.set_ylabel("V [nm/ps]")
         r = results["viscosity"]
         ax.set_title(f"η = {r.value:.3f} ± {r.error:.3f} mPa s")
         fig.tight_layout()
@@ -450,6 +616,7 @@ def layer_analysis(z, rho, surface_z, min_separation: float = 0.2):
     """Peaks of ρ(z) beyond a wall surface: (distances from ``surface_z`` [nm], peak densities).
     Peaks need a prominence of 5 % of the maximum and ``min_separation`` [nm] between them."""
     from scipy.signal import find_peaks
+
     dz = float(z[1] - z[0]) if len(z) > 1 else 1.0
     pk, _ = find_peaks(rho, prominence=0.05 * np.max(rho), distance=max(1, int(min_separation / dz)))
     d = z[pk] - surface_z
@@ -462,55 +629,107 @@ class PropaneGoldSlit(_AtomisticScene):
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam")
     description = "propane in a Au(100) slit at 150 K: layering of the density profile"
     parameters = COMMON + [
-        Param("cells", 8, "", "Au(100) surface cells along x and y (a/√2 = 0.2885 nm each; "
-              "paper: 42 = 12.1 nm, the thesis' 30 a)", low=7, kind=int),
+        Param(
+            "cells",
+            8,
+            "",
+            "Au(100) surface cells along x and y (a/√2 = 0.2885 nm each; paper: 42 = 12.1 nm, the thesis' 30 a)",
+            low=7,
+            kind=int,
+        ),
         Param("width", 4.0, "nm", "slit width b between the surface atom planes", low=1.5),
-        Param("density", 615.0, "kg/m^3", "propane density of the packed start (slab coexistence value)", low=100,
-              high=800),
-        Param("surface", "dry", "", "dry gold, or prewet with one flat propane monolayer", kind=str,
-              choices=("dry", "prewet")),
-        Param("eam_mode", "auto", "", "EAM as analytic ZJW expressions or tables", kind=str,
-              choices=("auto", "analytic", "table")),
-        Param("gold", "eam", "", "eam: dynamic EAM gold, inner layers a Langevin heat bath (spec); frozen: every "
-              "gold atom fixed at its fcc site, no EAM, the propane–gold LJ kept and no heat bath (the cheap "
-              "model: `frame tradeoff ... --knob gold=eam,frozen` measures what it changes)", kind=str,
-              choices=("eam", "frozen")),
+        Param(
+            "density",
+            615.0,
+            "kg/m^3",
+            "propane density of the packed start (slab coexistence value)",
+            low=100,
+            high=800,
+        ),
+        Param(
+            "surface",
+            "dry",
+            "",
+            "dry gold, or prewet with one flat propane monolayer",
+            kind=str,
+            choices=("dry", "prewet"),
+        ),
+        Param(
+            "eam_mode",
+            "auto",
+            "",
+            "EAM as analytic ZJW expressions or tables",
+            kind=str,
+            choices=("auto", "analytic", "table"),
+        ),
+        Param(
+            "gold",
+            "eam",
+            "",
+            "eam: dynamic EAM gold, inner layers a Langevin heat bath (spec); frozen: every "
+            "gold atom fixed at its fcc site, no EAM, the propane–gold LJ kept and no heat bath (the cheap "
+            "model: `frame tradeoff ... --knob gold=eam,frozen` measures what it changes)",
+            kind=str,
+            choices=("eam", "frozen"),
+        ),
         Param("n_equil", 2000, "", "Langevin preparation steps (all movable particles)", low=0, kind=int),
         Param("n_steps", 4000, "", "production steps (gold bath only, propane NVE)", low=10, kind=int),
         Param("sample_every", 50, "", "sampling interval [steps]", low=1, kind=int),
         Param("bin_width", 0.02, "nm", "density profile bin width", low=0.001),
     ]
-    presets = {"default": {},
-               "paper": {"cells": 42, "width": 20.4, "n_equil": 100000, "n_steps": 1000000, "bin_width": 0.025}}
+    presets = {
+        "default": {},
+        "paper": {"cells": 42, "width": 20.4, "n_equil": 100000, "n_steps": 1000000, "bin_width": 0.025},
+    }
     tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high", "gold": "eam"}
     tradeoff_metrics = ("layer_spacing", "first_layer_distance", "first_layer_density_ratio", "centre_density")
 
     def build_system(self):
         p = self.params
-        asm = propane_gold_slit(size=(p["cells"], p["cells"]), b=p["width"], density=p["density"],
-                                prewet=p["surface"] == "prewet", seed=p["seed"])
+        asm = propane_gold_slit(
+            size=(p["cells"], p["cells"]),
+            b=p["width"],
+            density=p["density"],
+            prewet=p["surface"] == "prewet",
+            seed=p["seed"],
+        )
         self._asm = asm
         return to_system(asm, temperature=p["temperature"], seed=p["seed"])
 
     def execute(self, out, progress):
         p = self.params
         frozen = p["gold"] == "frozen"
-        if frozen:   # no EAM: gold is a fixed lattice that only the propane–gold LJ sees
+        if frozen:  # no EAM: gold is a fixed lattice that only the propane–gold LJ sees
             ff = propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
         else:
             ff = propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
         held = "au" if frozen else "au_fixed"
-        system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "slit prep",
-                                       group="all", fixed=held)
+        system, perf_eq = self.prepare(
+            self.build_system(), ff, p["n_equil"], progress, "slit prep", group="all", fixed=held
+        )
         Lz = float(system.box.lengths[2])
         prof = DensityProfile(every=p["sample_every"], group="propane", bins=int(round(Lz / p["bin_width"])))
-        if frozen:   # propane NVE against a rigid wall: no heat bath at all
+        if frozen:  # propane NVE against a rigid wall: no heat bath at all
             bath = frame.VelocityVerlet(dt=p["dt"] * 1e-3, fixed="au")
         else:
-            bath = frame.Langevin(dt=p["dt"] * 1e-3, kT=self.kT, gamma=p["gamma"], group="au_thermostat",
-                                  fixed="au_fixed", seed=p["seed"] + 2)
-        sim = frame.Simulation(system, ff, bath, backend=self.make_backend(), observables=[prof],
-                               progress=progress, label="slit production", **self.trajectory(out))
+            bath = frame.Langevin(
+                dt=p["dt"] * 1e-3,
+                kT=self.kT,
+                gamma=p["gamma"],
+                group="au_thermostat",
+                fixed="au_fixed",
+                seed=p["seed"] + 2,
+            )
+        sim = frame.Simulation(
+            system,
+            ff,
+            bath,
+            backend=self.make_backend(),
+            observables=[prof],
+            progress=progress,
+            label="slit production",
+            **self.trajectory(out),
+        )
         sim.run(p["n_steps"])
         sim.close()
         z, rho = prof.profile()
@@ -528,11 +747,13 @@ class PropaneGoldSlit(_AtomisticScene):
         ratio = float(rp[0] / rho_c) if len(rp) and rho_c > 0 else np.nan
         res = {
             "layer_spacing": Result(spacing, float(p["bin_width"]), "nm", "first to second peak of ρ(z)"),
-            "first_layer_distance": Result(float(d[0]) if len(d) else np.nan, float(p["bin_width"]), "nm",
-                                           "first peak from the Au surface plane"),
+            "first_layer_distance": Result(
+                float(d[0]) if len(d) else np.nan, float(p["bin_width"]), "nm", "first peak from the Au surface plane"
+            ),
             "first_layer_density_ratio": Result(ratio, None, "", "first peak over the centre density"),
             "centre_density": Result(rho_c, None, "kg/m^3", "|z − mid| < b/4"),
-            "density_profile_z": Result(z, None, "nm"), "density_profile": Result(rho, None, "kg/m^3"),
+            "density_profile_z": Result(z, None, "nm"),
+            "density_profile": Result(rho, None, "kg/m^3"),
             "n_gold": Result(int(len(system.group("au"))), None, ""),
             "n_sites": Result(int(len(system.group("propane"))), None, ""),
         }
@@ -541,15 +762,21 @@ class PropaneGoldSlit(_AtomisticScene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         z, rho, a, b = self._profile
         fig, ax = plt.subplots(figsize=(7, 4))
         ax.plot(z - a, rho)
-        ax.axvline(0, color="goldenrod"); ax.axvline(b - a, color="goldenrod")
-        ax.set_xlabel("z − z_surface [nm]"); ax.set_ylabel("ρ_propane [kg/m³]")
-        ax.set_title(f"layer spacing {results['layer_spacing'].value:.3f} nm, first-layer ratio "
-                     f"{results['first_layer_density_ratio'].value:.2f}")
+        ax.axvline(0, color="goldenrod")
+        ax.axvline(b - a, color="goldenrod")
+        ax.set_xlabel("z − z_surface [nm]")
+        ax.set_ylabel("ρ_propane [kg/m³]")
+        ax.set_title(
+            f"layer spacing {results['layer_spacing'].value:.3f} nm, first-layer ratio "
+            f"{results['first_layer_density_ratio'].value:.2f}"
+        )
         fig.tight_layout()
         path = os.path.join(out, "propane_gold_slit.png")
         fig.savefig(path, dpi=100)

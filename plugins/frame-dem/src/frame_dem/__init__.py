@@ -4,4 +4,5 @@
 - extent of amorphous bodies (3.26, 3.32, volume analogue): :mod:`frame_dem.extent`
 - die pressing with the Coube contact law: scene ``dem.pressing``, :mod:`frame_dem.pressing`
 """
+
 __version__ = "0.1.0"

@@ -11,6 +11,7 @@ insensitive to outliers (mean absolute deviations instead of extremes).
 Distances are from the centroid (or a given centre); positions must be
 unwrapped (no periodic images).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -64,6 +64,7 @@ Example
 >>> bool(np.isclose(v[1, 0] - v[0, 0], -fs[0] / fv[0]))      # approach rate f_s / f_v
 True
 """
+
 from __future__ import annotations
 
 import math
@@ -92,6 +93,7 @@ def _one_blas_thread():
     loaded libraries, about 4 ms)."""
     if not _BLAS:
         from threadpoolctl import ThreadpoolController
+
         _BLAS.append(ThreadpoolController())
     return _BLAS[0].limit(limits=1, user_api="blas")
 
@@ -147,15 +149,23 @@ def bond_space_velocities(n, pairs, rij, law: SinteringLaw, rtol: float, max_ite
     (A warm start from the last step's w saves next to nothing: f_s/f_v of the young necks
     changes by tens of percent per step.)"""
     from .solver_kernels import cg_csr
-    r = np.sqrt((rij ** 2).sum(1))
+
+    r = np.sqrt((rij**2).sum(1))
     e = rij / r[:, None]
     fs, fv = law.coefficients(r)[:2] if coefficients is None else coefficients
     B = bond_operator(n, pairs, e)
     G = (B @ B.T).tocsr()
     G.sort_indices()
     w = np.zeros(len(pairs))
-    its, res, flag = cg_csr(G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data,
-                            np.ascontiguousarray(-fs / fv), w, float(rtol), int(max_iter))
+    its, res, flag = cg_csr(
+        G.indptr.astype(np.int64),
+        G.indices.astype(np.int64),
+        G.data,
+        np.ascontiguousarray(-fs / fv),
+        w,
+        float(rtol),
+        int(max_iter),
+    )
     return B.T @ w, int(its), float(res), int(flag)
 
 
@@ -190,7 +200,7 @@ def remove_rigid(v, pos, labels, ncomp, rotations):
         cm = np.stack([np.bincount(labels, pos[:, a], ncomp) for a in range(3)], 1) / cnt[:, None]
         d = pos - cm[labels]
         L = np.stack([np.bincount(labels, x, ncomp) for x in np.cross(d, v).T], 1)
-        dd = (d ** 2).sum(1)
+        dd = (d**2).sum(1)
         inertia = np.zeros((ncomp, 3, 3))
         outer = dd[:, None, None] * np.eye(3)[None] - d[:, :, None] * d[:, None, :]
         np.add.at(inertia, labels, outer)
@@ -236,6 +246,7 @@ def _block_jacobi(M, n, eps=1e-10):
 
     def apply(x):
         return np.einsum("kab,kb->ka", Dinv, x.reshape(n, 3)).ravel()
+
     return spla.LinearOperator(M.shape, matvec=apply, dtype=float)
 
 
@@ -273,9 +284,24 @@ class SolverState:
     extra: dict = field(default_factory=dict)
 
 
-def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0=None, rtol: float = 1e-10,
-                     max_iter: int = 20000, regularization: float = 1e-8, amg=None, info: SolverState | None = None,
-                     strict: bool = True, rotation_axes=(True, True, True), rij=None, bond_space="auto"):
+def solve_velocities(
+    M,
+    b,
+    pos,
+    pairs,
+    law: SinteringLaw,
+    method: str = "cg",
+    x0=None,
+    rtol: float = 1e-10,
+    max_iter: int = 20000,
+    regularization: float = 1e-8,
+    amg=None,
+    info: SolverState | None = None,
+    strict: bool = True,
+    rotation_axes=(True, True, True),
+    rij=None,
+    bond_space="auto",
+):
     """Solve M v = b (3.21) for the velocities (n, 3), rigid modes of every body projected out.
 
     ``rij`` (m, 3): the bond vectors r_i - r_j (minimum image) for the eta = 0 bond-space
@@ -313,10 +339,11 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
 
     def count(_):
         it[0] += 1
+
     if method == "svd":
         t1 = time.perf_counter()
         Md = M.toarray()
-        with _one_blas_thread():   # 2x faster than threaded next to numba's pool
+        with _one_blas_thread():  # 2x faster than threaded next to numba's pool
             u, s, vt = np.linalg.svd(Md)
         keep = s > 1e-12 * s.max()
         x = vt[keep].T @ ((u[:, keep].T @ bf) / s[keep])
@@ -344,38 +371,59 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
         if method == "amg":
             if amg is None:
                 import pyamg
-                amg = pyamg.smoothed_aggregation_solver(sp.csr_matrix(A), B=rigid_candidates(pos),
-                                                        symmetry="symmetric", strength="symmetric", max_coarse=500)
+
+                amg = pyamg.smoothed_aggregation_solver(
+                    sp.csr_matrix(A),
+                    B=rigid_candidates(pos),
+                    symmetry="symmetric",
+                    strength="symmetric",
+                    max_coarse=500,
+                )
             pre = amg.aspreconditioner(cycle="V")
             info.extra["amg"] = amg
         elif method == "jacobi":
             pre = _point_jacobi(A)
         elif method == "cg":
             from .solver_kernels import pcg
+
             Mb = _bsr3(A)
             dinv = np.zeros((n, 3, 3)) if floppy else block_diagonal_inverse(Mb, n)
             x = np.zeros(3 * n) if x_init is None else x_init.copy()
             t1 = time.perf_counter()
             info.seconds_setup = t1 - t0
             import numba
+
             threads = numba.get_num_threads()
             if n < SERIAL_BELOW:
                 numba.set_num_threads(1)
             try:
                 if floppy and bond_space and len(pairs):
                     from .sintering import separation
+
                     d = separation(pos, pairs) if rij is None else np.asarray(rij, float)
-                    fs, fv = law.coefficients(np.sqrt((d ** 2).sum(1)))[:2]
+                    fs, fv = law.coefficients(np.sqrt((d**2).sum(1)))[:2]
                     use = bond_space is True or float(fv.max()) > 10.0 * float(fv.min())
                     info.extra["bond_space_used"] = bool(use)
                 if floppy and bond_space and len(pairs) and use:
-                    x, its1, res1, flag1 = bond_space_velocities(n, pairs, d, law, max(1e-2 * rtol, 1e-13), max_iter,
-                                                                 coefficients=(fs, fv))
+                    x, its1, res1, flag1 = bond_space_velocities(
+                        n, pairs, d, law, max(1e-2 * rtol, 1e-13), max_iter, coefficients=(fs, fv)
+                    )
                     info.extra.update(bond_space_iterations=its1, bond_space_residual=res1, bond_space_flag=flag1)
-                    info.extra["selection"] = ("minimum norm: bond-space CG (B B^T w = -f_s/f_v, v = B^T w), then "
-                                               "unpreconditioned CG on M from it (both in the range of M)")
-                its, _, flag = pcg(Mb.indptr.astype(np.int64), Mb.indices.astype(np.int64), Mb.data, dinv,
-                                   not floppy, np.ascontiguousarray(bf), x, float(rtol), int(max_iter))
+                    info.extra["selection"] = (
+                        "minimum norm: bond-space CG (B B^T w = -f_s/f_v, v = B^T w), then "
+                        "unpreconditioned CG on M from it (both in the range of M)"
+                    )
+                its, _, flag = pcg(
+                    Mb.indptr.astype(np.int64),
+                    Mb.indices.astype(np.int64),
+                    Mb.data,
+                    dinv,
+                    not floppy,
+                    np.ascontiguousarray(bf),
+                    x,
+                    float(rtol),
+                    int(max_iter),
+                )
             finally:
                 numba.set_num_threads(threads)
             it[0] = int(its) + int(info.extra.get("bond_space_iterations", 0))
@@ -388,7 +436,7 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
         # there (6x slower on 2 busy cores: 9.1 s against 1.5 s at N = 10^4)
         with _one_blas_thread():
             if method == "cg":
-                pass                 # solved above by the numba kernel
+                pass  # solved above by the numba kernel
             elif method == "minres":
                 x, flag = spla.minres(A, bf, x0=x_init, rtol=rtol, maxiter=max_iter, M=pre, callback=count)
             else:
@@ -404,9 +452,11 @@ def solve_velocities(M, b, pos, pairs, law: SinteringLaw, method: str = "cg", x0
     if not np.all(np.isfinite(v)):
         raise SimulationError(f"inertia-free solver ({method}): non-finite velocities")
     if strict and method in ("cg", "jacobi", "minres", "amg") and res > max(100 * rtol, 1e-6):
-        raise SimulationError(f"inertia-free solver ({method}): no convergence in {it[0]} iterations "
-                              f"(relative residual {res:.2e} > tolerance {rtol:g}); raise max_iter or use "
-                              f"method='amg'")
+        raise SimulationError(
+            f"inertia-free solver ({method}): no convergence in {it[0]} iterations "
+            f"(relative residual {res:.2e} > tolerance {rtol:g}); raise max_iter or use "
+            f"method='amg'"
+        )
     return v, info
 
 
@@ -448,12 +498,28 @@ class InertiaFreeDynamics:
         M, b = assemble(len(pos), pairs, rij, r, self.law)
         info.seconds_assembly = time.perf_counter() - t0
         amg = None
-        if self.method == "amg" and self._amg is not None and self._amg_age < self.amg_reuse \
-                and self._amg.levels[0].A.shape == M.shape:
+        if (
+            self.method == "amg"
+            and self._amg is not None
+            and self._amg_age < self.amg_reuse
+            and self._amg.levels[0].A.shape == M.shape
+        ):
             amg = self._amg
-        v, info = solve_velocities(M, b, pos, pairs, self.law, self.method, x0=v0 if self.warm else None,
-                                   rtol=self.rtol, max_iter=self.max_iter, amg=amg, info=info,
-                                   rotation_axes=rotation_axes(self.box), rij=rij)
+        v, info = solve_velocities(
+            M,
+            b,
+            pos,
+            pairs,
+            self.law,
+            self.method,
+            x0=v0 if self.warm else None,
+            rtol=self.rtol,
+            max_iter=self.max_iter,
+            amg=amg,
+            info=info,
+            rotation_axes=rotation_axes(self.box),
+            rij=rij,
+        )
         if self.method == "amg":
             if amg is None:
                 self._amg, self._amg_age = info.extra["amg"], 0
@@ -465,7 +531,7 @@ class InertiaFreeDynamics:
         """One Euler step; returns (new positions, v, dt, info). Raises SimulationError
         (naming the step) if a bonded pair would pass through itself."""
         v, pairs, rij, r, info = self.velocities(pos, bonds, v0)
-        vmax = float(np.sqrt((v ** 2).sum(1)).max()) if len(v) else 0.0
+        vmax = float(np.sqrt((v**2).sum(1)).max()) if len(v) else 0.0
         dt = self.dt_max if vmax == 0 else min(self.dt_max, self.max_disp / vmax)
         if not math.isfinite(dt):
             raise SimulationError(f"inertia-free dynamics, step {step}: no motion and no dt_max to advance by")
@@ -478,13 +544,16 @@ def check_passage(old, new, pairs, box, step):
     """Refuse a step after which a bonded pair's separation vector has turned by more than
     90 degrees or its centre distance is below R: the step let the pair pass through itself."""
     from .sintering import separation
+
     if len(pairs) == 0:
         return
     a = separation(old, pairs, box)
     b = separation(new, pairs, box)
-    bad = ((a * b).sum(1) <= 0) | ((b ** 2).sum(1) < 1.0)
+    bad = ((a * b).sum(1) <= 0) | ((b**2).sum(1) < 1.0)
     if bad.any():
         k = int(np.argmax(bad))
-        raise SimulationError(f"step {step}: bonded pair ({pairs[k, 0]}, {pairs[k, 1]}) passed through itself "
-                              f"(centre distance {math.sqrt(float((b[k] ** 2).sum())):.4g} R): the time step is "
-                              f"too large; lower max_disp / dt")
+        raise SimulationError(
+            f"step {step}: bonded pair ({pairs[k, 0]}, {pairs[k, 1]}) passed through itself "
+            f"(centre distance {math.sqrt(float((b[k] ** 2).sum())):.4g} R): the time step is "
+            f"too large; lower max_disp / dt"
+        )

@@ -13,6 +13,7 @@
   so that the punch never moves faster than v_max (about two orders of
   magnitude below the powder's sound speed: quasi-static).
 """
+
 from __future__ import annotations
 
 import math
@@ -41,6 +42,7 @@ class Overdamped(Integrator):
         from frame import ForceField
 
         from .terms import REPULSION_SPEC
+
         s, t = REPULSION_SPEC.example()[:2]
         return s, ForceField([t]), cls(dt=1e-3, kT=0.5, seed=4)
 
@@ -76,6 +78,7 @@ class Damped(Integrator):
         from frame import ForceField
 
         from .terms import CONTACT_SPEC
+
         s, t = CONTACT_SPEC.example()[:2]
         return s, ForceField([t]), cls(dt=1e-3, gamma=1.0, kT=0.2, seed=6)
 
@@ -106,9 +109,13 @@ class Pressing(Integrator):
         from frame import ForceField, Term
 
         from .terms import DIE_SPEC
+
         s, die = DIE_SPEC.example()[:2]
-        return s, ForceField([Term("dem_coube", params={"damping": 0.5}), die]), cls(dt=0.01, pressure=0.5,
-                                                                                       punch_speed=0.05)
+        return (
+            s,
+            ForceField([Term("dem_coube", params={"damping": 0.5}), die]),
+            cls(dt=0.01, pressure=0.5, punch_speed=0.05),
+        )
 
     def validate(self, system):
         super().validate(system)

@@ -7,6 +7,7 @@ thread count.
 Lengths in units of the particle radius R (packing) or in any consistent unit
 (pressing runs in reduced units R = sigma_N = m = 1, see ``pressing.py``).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,15 +24,43 @@ CONTACT_POTENTIAL = 1
 
 
 @njit(inline="always", cache=True)
-def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut, a, xc, ec, mask, all_in, force,
-              energy_i, virial_i, min_gap, stiff, bad, need_energy, need_virial):
+def _gap_rows(
+    i0,
+    i1,
+    kind,
+    pos,
+    radius,
+    box,
+    counts,
+    half,
+    eps,
+    delta,
+    gap_cut,
+    a,
+    xc,
+    ec,
+    mask,
+    all_in,
+    force,
+    energy_i,
+    virial_i,
+    min_gap,
+    stiff,
+    bad,
+    need_energy,
+    need_virial,
+):
     """Rows i0..i1-1 of :func:`gap_forces_half` for ``kind`` (a constant at each call site)."""
     for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
-        xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
         ri = radius[i]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         gi = min_gap[i]
         for m in range(counts[i]):
             j = half[i, m]
@@ -66,28 +95,60 @@ def _gap_rows(i0, i1, kind, pos, radius, box, counts, half, eps, delta, gap_cut,
             else:
                 ix2 = ix * ix
                 ix5 = ix2 * ix2 * ix
-                fmag = eps * (a * ix5 - ix2) / rb          # > 0 repulsive
+                fmag = eps * (a * ix5 - ix2) / rb  # > 0 repulsive
                 fr = fmag / r
                 k = abs(eps * (5.0 * a * ix5 * ix - 2.0 * ix2 * ix) / (rb * rb)) + abs(fr)
                 u = eps * (0.25 * a * ix2 * ix2 - ix) - ec
             stiff[i] += k
             stiff[j] += k
-            gx = fr * dx; gy = fr * dy; gz = fr * dz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            gx = fr * dx
+            gy = fr * dy
+            gz = fr * dz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
             if need_energy:
                 energy_i[i] += 0.5 * u
                 energy_i[j] += 0.5 * u
             if need_virial:
                 add_pair_virial(virial_i, i, j, 0.5 * fr, dx, dy, dz)
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
         min_gap[i] = gi
 
 
 @njit(parallel=True, cache=True)
-def gap_forces_half(kind, pos, radius, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
-                    half, eps, theta, delta, gap_cut, mask, all_in, force, energy_i, virial_i, min_gap, stiff, bad,
-                    need_energy, need_virial):
+def gap_forces_half(
+    kind,
+    pos,
+    radius,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    eps,
+    theta,
+    delta,
+    gap_cut,
+    mask,
+    all_in,
+    force,
+    energy_i,
+    virial_i,
+    min_gap,
+    stiff,
+    bad,
+    need_energy,
+    need_virial,
+):
     """The packing potentials over the engine's cell-sorted half list, each pair
     once with Newton's third law, colour classes of cell units in parallel
     (race-free, the same bits for any thread count). ``kind`` REPULSION: (3.1)
@@ -103,23 +164,69 @@ def gap_forces_half(kind, pos, radius, lengths, periodic, cell_start, class_star
     if kind == REPULSION:
         a = 0.0
         xc = gap_cut
-        ec = eps / (4.0 * gap_cut ** 4)
+        ec = eps / (4.0 * gap_cut**4)
     else:
         a = (theta - 2.0 + delta) ** 3
         xc = gap_cut - 2.0 + delta
-        ec = eps * (a / (4.0 * xc ** 4) - 1.0 / xc)
+        ec = eps * (a / (4.0 * xc**4) - 1.0 / xc)
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
                 c = class_cells[q]
                 if kind == REPULSION:
-                    _gap_rows(cell_start[c], cell_start[c + 1], REPULSION, pos, radius, box, counts, half, eps,
-                              delta, gap_cut, a, xc, ec, mask, all_in, force, energy_i, virial_i, min_gap, stiff,
-                              bad, need_energy, need_virial)
+                    _gap_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        REPULSION,
+                        pos,
+                        radius,
+                        box,
+                        counts,
+                        half,
+                        eps,
+                        delta,
+                        gap_cut,
+                        a,
+                        xc,
+                        ec,
+                        mask,
+                        all_in,
+                        force,
+                        energy_i,
+                        virial_i,
+                        min_gap,
+                        stiff,
+                        bad,
+                        need_energy,
+                        need_virial,
+                    )
                 else:
-                    _gap_rows(cell_start[c], cell_start[c + 1], CONTACT_POTENTIAL, pos, radius, box, counts, half,
-                              eps, delta, gap_cut, a, xc, ec, mask, all_in, force, energy_i, virial_i, min_gap,
-                              stiff, bad, need_energy, need_virial)
+                    _gap_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        CONTACT_POTENTIAL,
+                        pos,
+                        radius,
+                        box,
+                        counts,
+                        half,
+                        eps,
+                        delta,
+                        gap_cut,
+                        a,
+                        xc,
+                        ec,
+                        mask,
+                        all_in,
+                        force,
+                        energy_i,
+                        virial_i,
+                        min_gap,
+                        stiff,
+                        bad,
+                        need_energy,
+                        need_virial,
+                    )
 
 
 @njit(inline="always", cache=True)
@@ -140,8 +247,28 @@ def coube_normal_force(delta, delta_min, rb, sigma_n, big_i, big_j):
 
 
 @njit(inline="always", cache=True)
-def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big_j, damping, mask, all_in,
-                slot_start, dmin, force, virial_i, row_max, need_virial):
+def _coube_rows(
+    i0,
+    i1,
+    pos,
+    vel,
+    radius,
+    box,
+    counts,
+    half,
+    sigma_n,
+    big_i,
+    big_j,
+    damping,
+    mask,
+    all_in,
+    slot_start,
+    dmin,
+    force,
+    virial_i,
+    row_max,
+    need_virial,
+):
     """Rows i0..i1-1 of :func:`coube_half_par`. Branch-free in the pair loop
     (most list pairs are not in contact, and a mispredicted branch costs more
     than the arithmetic): every pair is evaluated and multiplied by its
@@ -150,10 +277,16 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
     for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
-        xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
-        vxi = vel[i, 0]; vyi = vel[i, 1]; vzi = vel[i, 2]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        vxi = vel[i, 0]
+        vyi = vel[i, 1]
+        vzi = vel[i, 2]
         ri = radius[i]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         moi = 0.0
         s0 = slot_start[i]
         for m in range(counts[i]):
@@ -179,20 +312,50 @@ def _coube_rows(i0, i1, pos, vel, radius, box, counts, half, sigma_n, big_i, big
                 vn = (dx * (vxi - vel[j, 0]) + dy * (vyi - vel[j, 1]) + dz * (vzi - vel[j, 2])) * ir
                 f -= damping * vn
             f *= w * ir
-            gx = f * dx; gy = f * dy; gz = f * dz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            gx = f * dx
+            gy = f * dy
+            gz = f * dz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
             moi = max(moi, w * dl * irb)
             if need_virial:
                 add_pair_virial(virial_i, i, j, 0.5 * f, dx, dy, dz)
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
         row_max[i] = moi
 
 
 @njit(parallel=True, cache=True)
-def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts,
-                   half, sigma_n, big_i, big_j, damping, mask, all_in, slot_start, dmin, force, virial_i, row_max,
-                   need_virial):
+def coube_half_par(
+    pos,
+    vel,
+    radius,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    sigma_n,
+    big_i,
+    big_j,
+    damping,
+    mask,
+    all_in,
+    slot_start,
+    dmin,
+    force,
+    virial_i,
+    row_max,
+    need_virial,
+):
     """Coube pair force with history and normal damping (3.5) over the engine's
     cell-sorted half list, each pair
     once with Newton's third law (F_j −= F_ij), colour classes of cell units in
@@ -210,16 +373,74 @@ def coube_half_par(pos, vel, radius, lengths, periodic, cell_start, class_start,
                 c = class_cells[q]
                 if all_in and damping == 0.0 and not need_virial:
                     # the common case with constants: mask, velocity and virial code compile out of this copy
-                    _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
-                                big_i, big_j, 0.0, mask, True, slot_start, dmin, force, virial_i, row_max, False)
-                elif all_in:   # a constant inside: the mask loads compile out of this copy of the loop
-                    _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
-                                big_i, big_j, damping, mask, True, slot_start, dmin, force, virial_i, row_max,
-                                need_virial)
+                    _coube_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        pos,
+                        vel,
+                        radius,
+                        box,
+                        counts,
+                        half,
+                        sigma_n,
+                        big_i,
+                        big_j,
+                        0.0,
+                        mask,
+                        True,
+                        slot_start,
+                        dmin,
+                        force,
+                        virial_i,
+                        row_max,
+                        False,
+                    )
+                elif all_in:  # a constant inside: the mask loads compile out of this copy of the loop
+                    _coube_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        pos,
+                        vel,
+                        radius,
+                        box,
+                        counts,
+                        half,
+                        sigma_n,
+                        big_i,
+                        big_j,
+                        damping,
+                        mask,
+                        True,
+                        slot_start,
+                        dmin,
+                        force,
+                        virial_i,
+                        row_max,
+                        need_virial,
+                    )
                 else:
-                    _coube_rows(cell_start[c], cell_start[c + 1], pos, vel, radius, box, counts, half, sigma_n,
-                                big_i, big_j, damping, mask, False, slot_start, dmin, force, virial_i, row_max,
-                                need_virial)
+                    _coube_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        pos,
+                        vel,
+                        radius,
+                        box,
+                        counts,
+                        half,
+                        sigma_n,
+                        big_i,
+                        big_j,
+                        damping,
+                        mask,
+                        False,
+                        slot_start,
+                        dmin,
+                        force,
+                        virial_i,
+                        row_max,
+                        need_virial,
+                    )
 
 
 @njit(cache=True)
@@ -251,8 +472,9 @@ def contact_counts(pos, radius, lengths, periodic, counts, half, mask, all_in, n
 
 
 @njit(parallel=True, cache=True)
-def die_wall_forces(pos, vel, radius, cx, cy, r_die, z_bottom, z_punch, sigma_n, damping, mask,
-                    force, wall_force_i, punch_force_i):
+def die_wall_forces(
+    pos, vel, radius, cx, cy, r_die, z_bottom, z_punch, sigma_n, damping, mask, force, wall_force_i, punch_force_i
+):
     """Die wall and punches as external potentials (3.6): F_ext(n) n_hat with n the
     distance of the centre to the wall and F_ext twice the loading law (3.3) at the
     wall overlap delta_w = R - n (a mirror particle at distance 2n):
@@ -276,8 +498,9 @@ def die_wall_forces(pos, vel, radius, cx, cy, r_die, z_bottom, z_punch, sigma_n,
         rho = np.sqrt(dx * dx + dy * dy)
         dw = R - (r_die - rho)
         if dw > 0.0 and rho > 0.0:
-            ux = dx / rho; uy = dy / rho
-            vn = ux * vel[i, 0] + uy * vel[i, 1]      # outward speed
+            ux = dx / rho
+            uy = dy / rho
+            vn = ux * vel[i, 0] + uy * vel[i, 1]  # outward speed
             f = k * dw + damping * vn
             if f < 0.0:
                 f = 0.0
@@ -313,7 +536,9 @@ def overdamped_step(pos, vel, force, stiff, min_gap, movable, dt, gamma, kT, cap
     n = pos.shape[0]
     for i in prange(n):
         if not movable[i]:
-            vel[i, 0] = 0.0; vel[i, 1] = 0.0; vel[i, 2] = 0.0
+            vel[i, 0] = 0.0
+            vel[i, 1] = 0.0
+            vel[i, 2] = 0.0
             continue
         den = gamma + 2.0 * stiff[i] * dt
         sd = np.sqrt(2.0 * kT * gamma * dt) if kT > 0.0 else 0.0
@@ -327,7 +552,9 @@ def overdamped_step(pos, vel, force, stiff, min_gap, movable, dt, gamma, kT, cap
         lim = cap * min_gap[i]
         if m > lim:
             sc = lim / m
-            dx[0] *= sc; dx[1] *= sc; dx[2] *= sc
+            dx[0] *= sc
+            dx[1] *= sc
+            dx[2] *= sc
         for a in range(3):
             pos[i, a] += dx[a]
             vel[i, a] = dx[a] / dt
@@ -348,7 +575,9 @@ def damped_step(pos, vel, force, invm, min_gap, movable, dt, gamma, cap, kT, see
     c2 = 1.0 / (1.0 + 0.5 * gamma * dt)
     for i in prange(n):
         if not movable[i]:
-            vel[i, 0] = 0.0; vel[i, 1] = 0.0; vel[i, 2] = 0.0
+            vel[i, 0] = 0.0
+            vel[i, 1] = 0.0
+            vel[i, 2] = 0.0
             continue
         sd = np.sqrt(2.0 * gamma * kT * dt * invm[i]) if kT > 0.0 else 0.0
         for a in range(3):
@@ -358,23 +587,55 @@ def damped_step(pos, vel, force, invm, min_gap, movable, dt, gamma, cap, kT, see
         lim = cap * min_gap[i]
         if m > lim:
             sc = lim / m
-            vel[i, 0] *= sc; vel[i, 1] *= sc; vel[i, 2] *= sc
+            vel[i, 0] *= sc
+            vel[i, 1] *= sc
+            vel[i, 2] *= sc
         for a in range(3):
             pos[i, a] += dt * vel[i, a]
 
 
 @njit(inline="always", cache=True)
-def _sinter_rows(i0, i1, pos, vel, rad, box, counts, half, phi, eta, c_min, gamma_s, diffusion, r_bond, r_break,
-                 mask, all_in, slot_start, bonded, force, virial_i, nbond, min_r, need_virial):
+def _sinter_rows(
+    i0,
+    i1,
+    pos,
+    vel,
+    rad,
+    box,
+    counts,
+    half,
+    phi,
+    eta,
+    c_min,
+    gamma_s,
+    diffusion,
+    r_bond,
+    r_break,
+    mask,
+    all_in,
+    slot_start,
+    bonded,
+    force,
+    virial_i,
+    nbond,
+    min_r,
+    need_virial,
+):
     """Rows i0..i1-1 of :func:`sinter_half_par`."""
     cphi = np.cos(phi)
     sphi = np.sin(phi)
     for i in range(i0, i1):
         if not all_in and not mask[i]:
             continue
-        xi = pos[i, 0]; yi = pos[i, 1]; zi = pos[i, 2]
-        vxi = vel[i, 0]; vyi = vel[i, 1]; vzi = vel[i, 2]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        vxi = vel[i, 0]
+        vyi = vel[i, 1]
+        vzi = vel[i, 2]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         rmin = 1e300
         s0 = slot_start[i]
         for m in range(counts[i]):
@@ -389,33 +650,83 @@ def _sinter_rows(i0, i1, pos, vel, rad, box, counts, half, phi, eta, c_min, gamm
             nbond[i] += 1
             nbond[j] += 1
             rmin = min(rmin, r)
-            ex = dx / r; ey = dy / r; ez = dz / r
+            ex = dx / r
+            ey = dy / r
+            ez = dz / r
             c2 = max(2.0 * rad * (2.0 * rad - r), c_min * c_min)
             c = np.sqrt(c2)
             fs = np.pi * gamma_s * (4.0 * rad * (1.0 - cphi) + c * sphi)
             fv = np.pi * c2 * c2 / (8.0 * diffusion)
             ft = eta * np.pi * c2 * rad * rad / (8.0 * diffusion)
-            wx = vxi - vel[j, 0]; wy = vyi - vel[j, 1]; wz = vzi - vel[j, 2]
+            wx = vxi - vel[j, 0]
+            wy = vyi - vel[j, 1]
+            wz = vzi - vel[j, 2]
             vn = ex * wx + ey * wy + ez * wz
             a = -fs - (fv - ft) * vn
-            gx = a * ex - ft * wx; gy = a * ey - ft * wy; gz = a * ez - ft * wz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
-            if need_virial:   # half of the symmetrised F (x) r_ij to each of i and j
-                w0 = 0.5 * gx * dx; w3 = 0.5 * gy * dy; w5 = 0.5 * gz * dz
-                w1 = 0.25 * (gx * dy + gy * dx); w2 = 0.25 * (gx * dz + gz * dx); w4 = 0.25 * (gy * dz + gz * dy)
-                virial_i[i, 0] += w0; virial_i[i, 1] += w1; virial_i[i, 2] += w2
-                virial_i[i, 3] += w3; virial_i[i, 4] += w4; virial_i[i, 5] += w5
-                virial_i[j, 0] += w0; virial_i[j, 1] += w1; virial_i[j, 2] += w2
-                virial_i[j, 3] += w3; virial_i[j, 4] += w4; virial_i[j, 5] += w5
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+            gx = a * ex - ft * wx
+            gy = a * ey - ft * wy
+            gz = a * ez - ft * wz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
+            if need_virial:  # half of the symmetrised F (x) r_ij to each of i and j
+                w0 = 0.5 * gx * dx
+                w3 = 0.5 * gy * dy
+                w5 = 0.5 * gz * dz
+                w1 = 0.25 * (gx * dy + gy * dx)
+                w2 = 0.25 * (gx * dz + gz * dx)
+                w4 = 0.25 * (gy * dz + gz * dy)
+                virial_i[i, 0] += w0
+                virial_i[i, 1] += w1
+                virial_i[i, 2] += w2
+                virial_i[i, 3] += w3
+                virial_i[i, 4] += w4
+                virial_i[i, 5] += w5
+                virial_i[j, 0] += w0
+                virial_i[j, 1] += w1
+                virial_i[j, 2] += w2
+                virial_i[j, 3] += w3
+                virial_i[j, 4] += w4
+                virial_i[j, 5] += w5
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
         min_r[i] = rmin
 
 
 @njit(parallel=True, cache=True)
-def sinter_half_par(pos, vel, rad, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half,
-                    phi, eta, c_min, gamma_s, diffusion, r_bond, r_break, mask, all_in, slot_start, bonded, force,
-                    virial_i, nbond, min_r, need_virial):
+def sinter_half_par(
+    pos,
+    vel,
+    rad,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    phi,
+    eta,
+    c_min,
+    gamma_s,
+    diffusion,
+    r_bond,
+    r_break,
+    mask,
+    all_in,
+    slot_start,
+    bonded,
+    force,
+    virial_i,
+    nbond,
+    min_r,
+    need_virial,
+):
     """Sintering pair law (3.14, 3.20) over the engine's cell-sorted half list, colour
     classes in parallel (race-free, the same bits for any thread count). Force on i of
     a bonded pair, e = r_ij / r, v_ij = v_i - v_j:
@@ -434,10 +745,56 @@ def sinter_half_par(pos, vel, rad, lengths, periodic, cell_start, class_start, u
             for q in range(unit_start[u], unit_start[u + 1]):
                 c = class_cells[q]
                 if all_in:
-                    _sinter_rows(cell_start[c], cell_start[c + 1], pos, vel, rad, box, counts, half, phi, eta, c_min,
-                                 gamma_s, diffusion, r_bond, r_break, mask, True, slot_start, bonded, force,
-                                 virial_i, nbond, min_r, need_virial)
+                    _sinter_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        pos,
+                        vel,
+                        rad,
+                        box,
+                        counts,
+                        half,
+                        phi,
+                        eta,
+                        c_min,
+                        gamma_s,
+                        diffusion,
+                        r_bond,
+                        r_break,
+                        mask,
+                        True,
+                        slot_start,
+                        bonded,
+                        force,
+                        virial_i,
+                        nbond,
+                        min_r,
+                        need_virial,
+                    )
                 else:
-                    _sinter_rows(cell_start[c], cell_start[c + 1], pos, vel, rad, box, counts, half, phi, eta, c_min,
-                                 gamma_s, diffusion, r_bond, r_break, mask, False, slot_start, bonded, force,
-                                 virial_i, nbond, min_r, need_virial)
+                    _sinter_rows(
+                        cell_start[c],
+                        cell_start[c + 1],
+                        pos,
+                        vel,
+                        rad,
+                        box,
+                        counts,
+                        half,
+                        phi,
+                        eta,
+                        c_min,
+                        gamma_s,
+                        diffusion,
+                        r_bond,
+                        r_break,
+                        mask,
+                        False,
+                        slot_start,
+                        bonded,
+                        force,
+                        virial_i,
+                        nbond,
+                        min_r,
+                        need_virial,
+                    )

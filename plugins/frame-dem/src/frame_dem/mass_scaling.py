@@ -22,6 +22,7 @@ Example
 >>> body_size(g), float(f"{propose_mass(g):.2e}")     # box extent measure: 8 R; 8.6e-11 (13.9/8)^2
 (8.0, 2.58e-10)
 """
+
 from __future__ import annotations
 
 import math
@@ -41,6 +42,7 @@ THESIS_EDGE = (381 * 4.0 / 3.0 * math.pi / 0.60) ** (1.0 / 3.0)
 def body_size(pos) -> float:
     """The body's largest dimension L [R]: the largest edge of its box extent measure (3.26)."""
     from .extent import box_lengths
+
     return float(np.max(box_lengths(pos)))
 
 
@@ -52,11 +54,12 @@ def propose_mass(pos, m_ref: float = THESIS_MASS, l_ref: float = THESIS_EDGE) ->
     return m_ref * (l_ref / L) ** 2
 
 
-def stable_dt(mass: float, law: SinteringLaw, c_max: float = 0.6, bonds_per_particle: float = 12.0,
-              safety: float = 0.5) -> float:
+def stable_dt(
+    mass: float, law: SinteringLaw, c_max: float = 0.6, bonds_per_particle: float = 12.0, safety: float = 0.5
+) -> float:
     """dt = safety * 2 m / zeta, zeta = Z (f_v + f_t) at neck c_max [R] with Z bonds per particle."""
-    c2 = c_max ** 2
-    zeta = bonds_per_particle * math.pi * c2 * (c2 + law.eta * law.radius ** 2) / (8.0 * law.diffusion)
+    c2 = c_max**2
+    zeta = bonds_per_particle * math.pi * c2 * (c2 + law.eta * law.radius**2) / (8.0 * law.diffusion)
     return safety * 2.0 * mass / zeta
 
 
@@ -66,6 +69,7 @@ def mass_scaled_model(pos, law: SinteringLaw, mass: float, dt: float, bonds=None
     parameters (bonds from ``bonds`` keys i N + j, else r < r_bond at the first step);
     velocity Verlet with time step dt."""
     import frame
+
     if law.model != "parhami_mcmeeking":
         raise ValidationError("mass-scaled DEM: the dem_sintering term implements parhami_mcmeeking only")
     if not (mass > 0 and math.isfinite(mass)):
@@ -75,27 +79,51 @@ def mass_scaled_model(pos, law: SinteringLaw, mass: float, dt: float, bonds=None
     pos = np.asarray(pos, float)
     lo = pos.min(0) - 5.0
     span = pos.max(0) - lo + 5.0
-    system = frame.System(pos - lo, frame.Box(span, [False] * 3), velocities=np.zeros_like(pos), masses=mass,
-                          arrays={"radius": np.full(len(pos), law.radius)}, units="dem")
-    params = {"phi": law.phi, "eta": law.eta, "c_min": law.c_min, "gamma_s": law.gamma_s,
-              "diffusion": law.diffusion, "r_bond": law.r_bond, "break_gap": law.break_gap}
+    system = frame.System(
+        pos - lo,
+        frame.Box(span, [False] * 3),
+        velocities=np.zeros_like(pos),
+        masses=mass,
+        arrays={"radius": np.full(len(pos), law.radius)},
+        units="dem",
+    )
+    params = {
+        "phi": law.phi,
+        "eta": law.eta,
+        "c_min": law.c_min,
+        "gamma_s": law.gamma_s,
+        "diffusion": law.diffusion,
+        "r_bond": law.r_bond,
+        "break_gap": law.break_gap,
+    }
     state = {"bonds": {"keys": np.asarray(bonds, np.int64)}} if bonds is not None else {}
     term = frame.Term("dem_sintering", params=params, state=state)
     return system, frame.ForceField([term]), frame.VelocityVerlet(dt=dt), lo
 
 
-def mass_dt(mass: float, law: SinteringLaw, t_end: float, c_max: float = 0.6, safety: float = 0.5,
-            min_steps: int = 2000) -> float:
+def mass_dt(
+    mass: float, law: SinteringLaw, t_end: float, c_max: float = 0.6, safety: float = 0.5, min_steps: int = 2000
+) -> float:
     """The velocity-Verlet step of a mass-scaled run to ``t_end``: :func:`stable_dt`, and at
     least ``min_steps`` steps."""
     return min(stable_dt(mass, law, c_max, safety=safety), t_end / min_steps)
 
 
-def run_mass_scaled(pos, law: SinteringLaw, mass: float, times, backend="numba", c_max: float = 0.6,
-                    safety: float = 0.5, label: str = "mass-scaled sintering", progress: bool = False):
+def run_mass_scaled(
+    pos,
+    law: SinteringLaw,
+    mass: float,
+    times,
+    backend="numba",
+    c_max: float = 0.6,
+    safety: float = 0.5,
+    label: str = "mass-scaled sintering",
+    progress: bool = False,
+):
     """Mass-scaled DEM of the body ``pos`` from rest, sampled at ``times`` (increasing) [t0].
     Returns (dt, steps, [(positions, velocities) at each time]) in the frame of ``pos``."""
     import frame
+
     times = np.asarray(times, float)
     dt = mass_dt(mass, law, float(times[-1]), c_max, safety)
     system, ff, integ, lo = mass_scaled_model(pos, law, mass, dt)

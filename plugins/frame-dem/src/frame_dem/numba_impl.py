@@ -1,5 +1,6 @@
 """numba implementations of the DEM terms and integrators (frame.api contract).
 Orchestration only; the loops are in kernels.py. Specs: terms.py, integrators.py."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -48,9 +49,13 @@ class _GapTerm(_Base):
         self.stiffness = np.zeros(n)
         self.bad = np.full(n, -1, dtype=np.int64)
         self._built = None
-        self._pos_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
-        self._e_s = np.zeros(n); self._w_s = np.zeros((n, 6))
-        self._g_s = np.zeros(n); self._k_s = np.zeros(n); self._b_s = np.full(n, -1, dtype=np.int64)
+        self._pos_s = np.zeros((n, 3))
+        self._f_s = np.zeros((n, 3))
+        self._e_s = np.zeros(n)
+        self._w_s = np.zeros((n, 6))
+        self._g_s = np.zeros(n)
+        self._k_s = np.zeros(n)
+        self._b_s = np.full(n, -1, dtype=np.int64)
         self._radius_s = np.zeros(n)
 
     def _check(self, eng):
@@ -58,11 +63,14 @@ class _GapTerm(_Base):
             i = int(np.flatnonzero(self.bad >= 0)[0])
             j = int(self.bad[i])
             d = eng.system.box.minimum_image(eng.positions[i] - eng.positions[j])
-            r = float(np.sqrt((d ** 2).sum()))
+            r = float(np.sqrt((d**2).sum()))
             raise SimulationError(
                 f"term {self.label!r}: particles {i} and {j} at r = {r:.6g} are at or inside the singularity of "
                 f"{self.equation} (R_i + R_j = {self.radius[i] + self.radius[j]:.6g}, minus delta); "
-                f"overlapping start or time step too large", step=eng.step, quantity="pair distance")
+                f"overlapping start or time step too large",
+                step=eng.step,
+                quantity="pair distance",
+            )
 
     def compute(self, eng, need_energy, need_virial):
         h = eng.neighbors()
@@ -70,7 +78,7 @@ class _GapTerm(_Base):
         if self._built is not h:
             self._mask_s = np.ascontiguousarray(self.mask[order])
             self._built = h
-        np.take(self.radius, order, out=self._radius_s)   # radii may change between steps (growth)
+        np.take(self.radius, order, out=self._radius_s)  # radii may change between steps (growth)
         gather_rows(eng.positions, order, self._pos_s)
         self._f_s[:] = 0.0
         self._e_s[:] = 0.0
@@ -78,11 +86,33 @@ class _GapTerm(_Base):
         self._g_s[:] = self.no_gap
         self._k_s[:] = 0.0
         self._b_s[:] = -1
-        K.gap_forces_half(self.kind, self._pos_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
-                          h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.eps,
-                          getattr(self, "theta", 0.0), self.delta, self.gap_cut, self._mask_s, self.all_in,
-                          self._f_s, self._e_s, self._w_s, self._g_s, self._k_s, self._b_s, need_energy,
-                          need_virial)
+        K.gap_forces_half(
+            self.kind,
+            self._pos_s,
+            self._radius_s,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.class_start,
+            h.unit_start,
+            h.class_cells,
+            h.counts,
+            h.half,
+            self.eps,
+            getattr(self, "theta", 0.0),
+            self.delta,
+            self.gap_cut,
+            self._mask_s,
+            self.all_in,
+            self._f_s,
+            self._e_s,
+            self._w_s,
+            self._g_s,
+            self._k_s,
+            self._b_s,
+            need_energy,
+            need_virial,
+        )
         scatter_add_rows(self._f_s, order, eng.forces)
         self.min_gap[order] = self._g_s
         self.stiffness[order] = self._k_s
@@ -117,8 +147,12 @@ class NumbaContact(_GapTerm):
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
         p = rt.params
-        self.eps, self.theta, self.delta, self.r_cut = (float(p["epsilon"]), float(p["theta"]), float(p["delta"]),
-                                                        float(p["r_cut"]))
+        self.eps, self.theta, self.delta, self.r_cut = (
+            float(p["epsilon"]),
+            float(p["theta"]),
+            float(p["delta"]),
+            float(p["r_cut"]),
+        )
         self.gap_cut = self.r_cut
         self.cutoff = self.r_cut * float(np.max(self.radius))
 
@@ -139,12 +173,16 @@ class NumbaCoube(_Base):
         n = engine.n
         self.all_in = bool(self.mask.all())
         self.history = None
-        self._slots_of = None       # the list the slot arrays belong to
+        self._slots_of = None  # the list the slot arrays belong to
         self._counted = None
         self._lengths = engine.lengths
         self._periodic = engine.periodic
-        self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
-        self._w_s = np.zeros((n, 6)); self._row_max = np.zeros(n); self._radius_s = np.zeros(n)
+        self._pos_s = np.zeros((n, 3))
+        self._vel_s = np.zeros((n, 3))
+        self._f_s = np.zeros((n, 3))
+        self._w_s = np.zeros((n, 6))
+        self._row_max = np.zeros(n)
+        self._radius_s = np.zeros(n)
         self._dummy_w = np.zeros((1, 6))
 
     def attach(self, ctx):
@@ -163,20 +201,41 @@ class NumbaCoube(_Base):
         if self._slots_of is not h:
             self._mask_s = np.ascontiguousarray(self.mask[order])
             self._slots_of = h
-        np.take(self.radius, order, out=self._radius_s)   # radii may change between steps
+        np.take(self.radius, order, out=self._radius_s)  # radii may change between steps
         gather_rows(eng.positions, order, self._pos_s)
-        if self.damping != 0.0:   # the kernel reads velocities only for the damping (3.5)
+        if self.damping != 0.0:  # the kernel reads velocities only for the damping (3.5)
             gather_rows(eng.velocities, order, self._vel_s)
         self._f_s[:] = 0.0
         w_s = self._w_s if need_virial else self._dummy_w
         if need_virial:
             w_s[:] = 0.0
-        K.coube_half_par(self._pos_s, self._vel_s, self._radius_s, eng.lengths, eng.periodic, h.cell_start,
-                         h.class_start, h.unit_start, h.class_cells, h.counts, h.half, self.sigma_n, self.big_i,
-                         self.big_j, self.damping, self._mask_s, self.all_in, slot_start, views["delta_min"],
-                         self._f_s, w_s, self._row_max, need_virial)
+        K.coube_half_par(
+            self._pos_s,
+            self._vel_s,
+            self._radius_s,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.class_start,
+            h.unit_start,
+            h.class_cells,
+            h.counts,
+            h.half,
+            self.sigma_n,
+            self.big_i,
+            self.big_j,
+            self.damping,
+            self._mask_s,
+            self.all_in,
+            slot_start,
+            views["delta_min"],
+            self._f_s,
+            w_s,
+            self._row_max,
+            need_virial,
+        )
         scatter_add_rows(self._f_s, order, eng.forces)
-        self._counted = None   # contacts per particle: counted on demand from these positions
+        self._counted = None  # contacts per particle: counted on demand from these positions
         if need_virial:
             self._w[order] = w_s
         self._have = (False, need_virial)
@@ -186,7 +245,10 @@ class NumbaCoube(_Base):
             raise SimulationError(
                 f"term {self.label!r}: overlap {mo:.3g} R at particle {i} exceeds max_overlap = "
                 f"{self.max_overlap_limit:g} R at step {eng.step}: the time step or the punch speed is too large "
-                f"for the Coube law (3.3) (reduce dt or punch_speed)", step=eng.step, quantity="overlap")
+                f"for the Coube law (3.3) (reduce dt or punch_speed)",
+                step=eng.step,
+                quantity="overlap",
+            )
         w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
         return 0.0, w
 
@@ -196,8 +258,18 @@ class NumbaCoube(_Base):
             h = self._slots_of
             nc = np.zeros(len(h.order), dtype=np.int64)
             mo = np.zeros(len(h.order))
-            K.contact_counts(self._pos_s, self._radius_s, self._lengths, self._periodic, h.counts, h.half,
-                             self._mask_s, self.all_in, nc, mo)
+            K.contact_counts(
+                self._pos_s,
+                self._radius_s,
+                self._lengths,
+                self._periodic,
+                h.counts,
+                h.half,
+                self._mask_s,
+                self.all_in,
+                nc,
+                mo,
+            )
             a, b = np.empty_like(nc), np.empty_like(mo)
             a[h.order] = nc
             b[h.order] = mo
@@ -246,9 +318,13 @@ class NumbaSintering(_Base):
         self.all_in = bool(self.mask.all())
         self.history = None
         self._slots_of = None
-        self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
-        self._w_s = np.zeros((n, 6)); self._dummy_w = np.zeros((1, 6))
-        self._nb_s = np.zeros(n, dtype=np.int64); self._minr_s = np.zeros(n)
+        self._pos_s = np.zeros((n, 3))
+        self._vel_s = np.zeros((n, 3))
+        self._f_s = np.zeros((n, 3))
+        self._w_s = np.zeros((n, 6))
+        self._dummy_w = np.zeros((1, 6))
+        self._nb_s = np.zeros(n, dtype=np.int64)
+        self._minr_s = np.zeros(n)
         self.nbond = np.zeros(n, dtype=np.int64)
 
     def attach(self, ctx):
@@ -272,10 +348,35 @@ class NumbaSintering(_Base):
         if need_virial:
             w_s[:] = 0.0
         self._minr_s[:] = 1e300
-        K.sinter_half_par(self._pos_s, self._vel_s, self.R, eng.lengths, eng.periodic, h.cell_start, h.class_start,
-                          h.unit_start, h.class_cells, h.counts, h.half, self.phi, self.eta, self.c_min, self.gamma_s,
-                          self.diffusion, self.r_bond, self.r_break, self._mask_s, self.all_in, slot_start,
-                          views["bonded"], self._f_s, w_s, self._nb_s, self._minr_s, need_virial)
+        K.sinter_half_par(
+            self._pos_s,
+            self._vel_s,
+            self.R,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.class_start,
+            h.unit_start,
+            h.class_cells,
+            h.counts,
+            h.half,
+            self.phi,
+            self.eta,
+            self.c_min,
+            self.gamma_s,
+            self.diffusion,
+            self.r_bond,
+            self.r_break,
+            self._mask_s,
+            self.all_in,
+            slot_start,
+            views["bonded"],
+            self._f_s,
+            w_s,
+            self._nb_s,
+            self._minr_s,
+            need_virial,
+        )
         scatter_add_rows(self._f_s, order, eng.forces)
         self.nbond[order] = self._nb_s
         if need_virial:
@@ -287,7 +388,10 @@ class NumbaSintering(_Base):
             raise SimulationError(
                 f"term {self.label!r}: bonded particle {i} at centre distance {rmin:.4g} from a neighbour (below "
                 f"min_distance = {self.min_distance:g}) at step {eng.step}: the time step lets pairs pass through "
-                f"each other (reduce dt or raise the mass)", step=eng.step, quantity="bond distance")
+                f"each other (reduce dt or raise the mass)",
+                step=eng.step,
+                quantity="bond distance",
+            )
         w = sym6_to_3x3(self._w.sum(axis=0)) if need_virial else None
         return 0.0, w
 
@@ -319,14 +423,28 @@ class NumbaDie:
         self.sigma_n = float(p["sigma_n"])
         self.damping = float(p["damping"])
         self.cutoff = 0.0
-        self.area = np.pi * self.r_die ** 2
+        self.area = np.pi * self.r_die**2
         self.wall_force = np.zeros(engine.n)
         self.punch_force = np.zeros(engine.n)
         self.reaction = 0.0
 
     def compute(self, eng, need_energy, need_virial):
-        K.die_wall_forces(eng.positions, eng.velocities, self.radius, self.cx, self.cy, self.r_die, self.z_bottom, self.z_punch,
-                          self.sigma_n, self.damping, self.mask, eng.forces, self.wall_force, self.punch_force)
+        K.die_wall_forces(
+            eng.positions,
+            eng.velocities,
+            self.radius,
+            self.cx,
+            self.cy,
+            self.r_die,
+            self.z_bottom,
+            self.z_punch,
+            self.sigma_n,
+            self.damping,
+            self.mask,
+            eng.forces,
+            self.wall_force,
+            self.punch_force,
+        )
         self.reaction = float(self.punch_force.sum())
         return 0.0, (np.zeros((3, 3)) if need_virial else None)
 
@@ -371,8 +489,20 @@ class NumbaOverdamped:
     def step(self, eng, need_energy, need_virial):
         gap, k = self._gap_and_stiffness(eng)
         it = self.it
-        K.overdamped_step(eng.positions, eng.velocities, eng.forces, k, gap, eng.movable, self.dt, float(it.gamma), float(it.kT),
-                          float(it.cap), int(it.seed), int(eng.step))
+        K.overdamped_step(
+            eng.positions,
+            eng.velocities,
+            eng.forces,
+            k,
+            gap,
+            eng.movable,
+            self.dt,
+            float(it.gamma),
+            float(it.kT),
+            float(it.cap),
+            int(it.seed),
+            int(eng.step),
+        )
         eng.compute_forces(need_energy, need_virial)
 
 
@@ -380,8 +510,20 @@ class NumbaDamped(NumbaOverdamped):
     def step(self, eng, need_energy, need_virial):
         gap, _ = self._gap_and_stiffness(eng)
         it = self.it
-        K.damped_step(eng.positions, eng.velocities, eng.forces, eng.inv_masses, gap, eng.movable, self.dt, float(it.gamma),
-                      float(it.cap), float(it.kT), int(it.seed), int(eng.step))
+        K.damped_step(
+            eng.positions,
+            eng.velocities,
+            eng.forces,
+            eng.inv_masses,
+            gap,
+            eng.movable,
+            self.dt,
+            float(it.gamma),
+            float(it.cap),
+            float(it.kT),
+            int(it.seed),
+            int(eng.step),
+        )
         eng.compute_forces(need_energy, need_virial)
 
 
@@ -404,8 +546,10 @@ class NumbaPressing:
         if self.it.die is not None:
             dies = [t for t in dies if t.label == self.it.die]
         if len(dies) != 1:
-            raise ValidationError(f"dem_pressing needs exactly one term with a punch (a dem_die term; "
-                                  f"die={self.it.die!r}), found {len(dies)}")
+            raise ValidationError(
+                f"dem_pressing needs exactly one term with a punch (a dem_die term; "
+                f"die={self.it.die!r}), found {len(dies)}"
+            )
         self.die = dies[0]
 
     def step(self, eng, need_energy, need_virial):

@@ -8,6 +8,7 @@
 - :class:`ExtentObservable`: extent (3.26, 3.32, volume analogue) of the body during a run.
 - :class:`PressingObservable`: die-pressing time series (stress, strain, density, Z, punch).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,10 +59,12 @@ def cylindrical_stress(positions, per_particle_virial, volume, axis_xy=(0.0, 0.0
     th = np.arctan2(p[:, 1] - axis_xy[1], p[:, 0] - axis_xy[0])
     c, s = np.cos(th), np.sin(th)
     xx, xy, xz, yy, yz, zz = (w[:, k] for k in range(6))
-    return {"sigma_zz": float(zz.sum() / volume),
-            "sigma_rr": float((c * c * xx + 2 * c * s * xy + s * s * yy).sum() / volume),
-            "sigma_tt": float((s * s * xx - 2 * c * s * xy + c * c * yy).sum() / volume),
-            "sigma_rz": float((c * xz + s * yz).sum() / volume)}
+    return {
+        "sigma_zz": float(zz.sum() / volume),
+        "sigma_rr": float((c * c * xx + 2 * c * s * xy + s * s * yy).sum() / volume),
+        "sigma_tt": float((s * s * xx - 2 * c * s * xy + c * c * yy).sum() / volume),
+        "sigma_rz": float((c * xz + s * yz).sum() / volume),
+    }
 
 
 def log_strain(length, length0) -> float:
@@ -112,8 +115,11 @@ class ExtentObservable(Observable):
         if len(e) == 0:
             return {}
         n = self.name
-        return {f"{n}_initial": Result(float(e[0])), f"{n}_final": Result(float(e[-1])),
-                f"{n}_log_strain": Result(log_strain(e[-1], e[0]), None, "", "(3.11)")}
+        return {
+            f"{n}_initial": Result(float(e[0])),
+            f"{n}_final": Result(float(e[-1])),
+            f"{n}_log_strain": Result(log_strain(e[-1], e[0]), None, "", "(3.11)"),
+        }
 
 
 class PressingObservable(Observable):
@@ -145,7 +151,7 @@ class PressingObservable(Observable):
         self.axis_xy = (float(p.get("center_x", 0.0)), float(p.get("center_y", 0.0)))
         self.z_bottom = float(p.get("z_bottom", 0.0))
         self.solid_volume = float(4.0 / 3.0 * np.pi * np.sum(sim.system.arrays["radius"] ** 3))
-        self.area = np.pi * self.r_die ** 2
+        self.area = np.pi * self.r_die**2
         self.mean_radius = float(np.mean(sim.system.arrays["radius"]))
 
     def sample(self, st):
@@ -159,23 +165,36 @@ class PressingObservable(Observable):
         zc = st.extra["coordination"]
         self.last_z = np.asarray(zc).copy()
         self.last_positions = np.asarray(st.positions).copy()
-        return {"z_punch": z_p, "height": h, "punch_reaction": reaction, "punch_pressure": reaction / self.area,
-                "wall_force": wall, "relative_density": self.solid_volume / v, "stress_volume": v_stress,
-                "extent_z": extent.rod_length(st.positions[:, 2]),
-                "sigma": sig, **cyl, "mean_coordination": float(np.mean(zc))}
+        return {
+            "z_punch": z_p,
+            "height": h,
+            "punch_reaction": reaction,
+            "punch_pressure": reaction / self.area,
+            "wall_force": wall,
+            "relative_density": self.solid_volume / v,
+            "stress_volume": v_stress,
+            "extent_z": extent.rod_length(st.positions[:, 2]),
+            "sigma": sig,
+            **cyl,
+            "mean_coordination": float(np.mean(zc)),
+        }
 
     def results(self):
         if not self.steps:
             return {}
         a = self.array
-        out = {"final_relative_density": Result(float(a("relative_density")[-1]), None, ""),
-               "final_mean_coordination": Result(float(a("mean_coordination")[-1]), None, ""),
-               "final_sigma_zz": Result(float(a("sigma_zz")[-1])), "final_sigma_rr": Result(float(a("sigma_rr")[-1])),
-               "final_sigma_rz": Result(float(a("sigma_rz")[-1])),
-               "final_punch_pressure": Result(float(a("punch_pressure")[-1]))}
+        out = {
+            "final_relative_density": Result(float(a("relative_density")[-1]), None, ""),
+            "final_mean_coordination": Result(float(a("mean_coordination")[-1]), None, ""),
+            "final_sigma_zz": Result(float(a("sigma_zz")[-1])),
+            "final_sigma_rr": Result(float(a("sigma_rr")[-1])),
+            "final_sigma_rz": Result(float(a("sigma_rz")[-1])),
+            "final_punch_pressure": Result(float(a("punch_pressure")[-1])),
+        }
         srr = float(a("sigma_rr")[-1])
-        out["axial_to_radial_stress_ratio"] = Result(float(a("sigma_zz")[-1]) / srr if srr > 0 else float("nan"),
-                                                     None, "", "sigma_zz / sigma_rr at the end")
+        out["axial_to_radial_stress_ratio"] = Result(
+            float(a("sigma_zz")[-1]) / srr if srr > 0 else float("nan"), None, "", "sigma_zz / sigma_rr at the end"
+        )
         return out
 
     def get_state(self):

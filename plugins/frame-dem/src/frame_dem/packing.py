@@ -21,6 +21,7 @@
 ``cut_out`` cuts a sphere, cylinder or gear out of a periodic block; a short
 repeat of step 3 (non-periodic) then bonds its surface.
 """
+
 from __future__ import annotations
 
 import os
@@ -56,7 +57,7 @@ def fcc_fill(n_particles: int, relative_density: float, seed: int = 0, radius: f
     if not (0 < relative_density <= RANDOM_CLOSE + 1e-12):
         raise ValidationError(f"relative_density must be in (0, {RANDOM_CLOSE}], got {relative_density}")
     n = int(n_particles)
-    L = (n * 4.0 / 3.0 * np.pi * radius ** 3 / relative_density) ** (1.0 / 3.0)
+    L = (n * 4.0 / 3.0 * np.pi * radius**3 / relative_density) ** (1.0 / 3.0)
     nc = int(np.ceil((n / 4.0) ** (1.0 / 3.0) - 1e-9))
     a = L / nc
     basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]) + 0.25
@@ -91,9 +92,28 @@ def shake(pos, L, n_steps=500, dt=0.005, kT=1.0, epsilon=1.0, seed=0, backend=No
     return sim.engine.positions.copy()
 
 
-def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, gap_cut=0.5,
-         overlap_tolerance=0.0, save_every=20, backoff=0.5, min_ds=1e-8, max_steps=2_000_000,
-         periodic=True, backend=None, log=None, dynamics="damped", gamma=1.0, kT0=1.0, seed=0):
+def grow(
+    pos,
+    L,
+    radius=1.0,
+    start_radius=0.5,
+    ds=1e-4,
+    dt=1e-3,
+    epsilon=1.0,
+    gap_cut=0.5,
+    overlap_tolerance=0.0,
+    save_every=20,
+    backoff=0.5,
+    min_ds=1e-8,
+    max_steps=2_000_000,
+    periodic=True,
+    backend=None,
+    log=None,
+    dynamics="damped",
+    gamma=1.0,
+    kT0=1.0,
+    seed=0,
+):
     """Step 2: grow the radii from ``start_radius`` to ``radius`` (see module doc).
 
     Returns positions with all radii = ``radius`` and every gap r - 2R >=
@@ -105,13 +125,14 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
         integ = Overdamped(dt=dt, kT=0.0)
     else:
         from frame import maxwell_boltzmann
+
         system.velocities = maxwell_boltzmann(np.ones(n), kT0, seed)
         integ = Damped(dt=dt, gamma=gamma)
     sim = Simulation(system, ff, integ, backend=_backend(backend, 0.2))
     eng = sim.engine
-    rad = eng.arrays["radius"]          # the array the term reads
+    rad = eng.arrays["radius"]  # the array the term reads
     term = eng.providers("singularity_gap")[0]
-    allowed = DELTA - overlap_tolerance        # smallest allowed x = gap + Delta
+    allowed = DELTA - overlap_tolerance  # smallest allowed x = gap + Delta
     s = start_radius
     saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
     steps = 0
@@ -135,21 +156,24 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
             eng.velocities[:] = v0
             eng.compute_forces()
             ds *= 0.5
-            eng.set_timestep(0.5 * eng.dt)   # half the time step, the same growth per unit time
+            eng.set_timestep(0.5 * eng.dt)  # half the time step, the same growth per unit time
             backoffs += 1
             if ds < min_ds:
                 raise SimulationError(
                     f"packing growth jammed at R' = {s:.6f} R (relative density "
-                    f"{n * 4 / 3 * np.pi * s ** 3 / L ** 3:.4f}): the radius increment fell below {min_ds:g}",
-                    step=eng.step, quantity="radius")
+                    f"{n * 4 / 3 * np.pi * s**3 / L**3:.4f}): the radius increment fell below {min_ds:g}",
+                    step=eng.step,
+                    quantity="radius",
+                )
             saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
             continue
         s = s_try
         if steps % save_every == 0:
             saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
         if steps > max_steps:
-            raise SimulationError(f"packing growth needed more than {max_steps} steps (R' = {s:.5f})",
-                                  step=eng.step, quantity="radius")
+            raise SimulationError(
+                f"packing growth needed more than {max_steps} steps (R' = {s:.5f})", step=eng.step, quantity="radius"
+            )
     # relax at the final radius until the gaps have settled
     eng.advance(max(10, save_every))
     if log is not None:
@@ -158,8 +182,9 @@ def grow(pos, L, radius=1.0, start_radius=0.5, ds=1e-4, dt=1e-3, epsilon=1.0, ga
         log.final_ds = ds
         log.final_dt = eng.dt
     if float(term.min_gap.min()) < allowed:
-        raise SimulationError("packing growth ended with an overlap beyond the tolerance", step=eng.step,
-                              quantity="overlap")
+        raise SimulationError(
+            "packing growth ended with an overlap beyond the tolerance", step=eng.step, quantity="overlap"
+        )
     return eng.positions.copy()
 
 
@@ -191,9 +216,28 @@ class ContactHistory:
     report: object = None
 
 
-def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1.0, theta=THETA, r_cut=3.0,
-                  n_quench=500, dt_quench=2e-5, gamma_quench=5000.0, max_steps=40000, check_every=5000,
-                  target_connected=0.99, tolerance=None, backend=None, log=None, history=None, cap=0.25):
+def form_contacts(
+    pos,
+    box,
+    radius,
+    n_steps=10000,
+    dt=1e-3,
+    gamma=1.0,
+    epsilon=1.0,
+    theta=THETA,
+    r_cut=3.0,
+    n_quench=500,
+    dt_quench=2e-5,
+    gamma_quench=5000.0,
+    max_steps=40000,
+    check_every=5000,
+    target_connected=0.99,
+    tolerance=None,
+    backend=None,
+    log=None,
+    history=None,
+    cap=0.25,
+):
     """Step 3: contact formation under (3.2), damped dynamics of unit masses, no random forces.
 
     Phase A: ``n_steps`` steps of ``dt`` with weak damping ``gamma``
@@ -223,11 +267,13 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
     fast the network forms (see the plugin README).
     ``radius`` (N,); ``history``: a :class:`ContactHistory` to fill."""
     from .stats import connected_fraction, contact_pairs
+
     if tolerance is not None and not tolerance > 0:
         raise ValidationError(f"contact-formation tolerance must be > 0, got {tolerance}")
     if max_steps < 1 or check_every < 1:
-        raise ValidationError(f"contact formation needs max_steps >= 1 and check_every >= 1 "
-                              f"(got {max_steps}, {check_every})")
+        raise ValidationError(
+            f"contact formation needs max_steps >= 1 and check_every >= 1 (got {max_steps}, {check_every})"
+        )
     radius = np.asarray(radius, float)
     ff = ForceField([Term("dem_contact", params={"epsilon": epsilon, "theta": theta, "r_cut": r_cut})])
     be = _backend(backend, 0.2)
@@ -237,10 +283,13 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
     while True:
         system = System(q, box, arrays={"radius": radius.copy()}, units="dem")
         sim = _run(system, ff, Damped(dt=dt, gamma=gamma, cap=cap), be, steps)
-        doubled = steps == done          # this block doubled the steps (a block cut short by the cap did not)
+        doubled = steps == done  # this block doubled the steps (a block cut short by the cap did not)
         done += steps
-        q = _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.positions.copy() \
-            if n_quench > 0 else sim.engine.positions.copy()
+        q = (
+            _run(sim.to_system(), ff, Damped(dt=dt_quench, gamma=gamma_quench), be, n_quench).engine.positions.copy()
+            if n_quench > 0
+            else sim.engine.positions.copy()
+        )
         if box.periodic.all():
             q = np.mod(q, box.lengths)
         if tolerance is None and target_connected <= 0:
@@ -268,17 +317,29 @@ def form_contacts(pos, box, radius, n_steps=10000, dt=1e-3, gamma=1.0, epsilon=1
     return q
 
 
-def generate_packing(n_particles: int, relative_density: float, seed: int = 0, periodic: bool = True,
-                     n_shake: int = 500, ds: float = 1e-4, n_contact: int = 30000, overlap_tolerance: float = 0.0,
-                     log: PackingLog | None = None, backend=None, contact_tolerance: float | None = None,
-                     contact_check_every: int = 5000, n_contact_max: int = 40000,
-                     contact_history: ContactHistory | None = None):
+def generate_packing(
+    n_particles: int,
+    relative_density: float,
+    seed: int = 0,
+    periodic: bool = True,
+    n_shake: int = 500,
+    ds: float = 1e-4,
+    n_contact: int = 30000,
+    overlap_tolerance: float = 0.0,
+    log: PackingLog | None = None,
+    backend=None,
+    contact_tolerance: float | None = None,
+    contact_check_every: int = 5000,
+    n_contact_max: int = 40000,
+    contact_history: ContactHistory | None = None,
+):
     """The three-step generator. Returns (positions, radii, box) in units of R
     with the packing in a cubic box of edge L (periodic or not for step 3).
     ``n_contact``: steps of contact formation (step 3); Z and the split second
     peak of g(r) grow with it: 30 000 (default) gives Z = 5.4 and the 2 sqrt(3) R
     sub-peak at 0.60; 10 000 gives Z = 4.6 and only a shoulder there."""
     import time
+
     log = log if log is not None else PackingLog()
     t0 = time.perf_counter()
     pos, L = fcc_fill(n_particles, relative_density, seed)
@@ -291,9 +352,18 @@ def generate_packing(n_particles: int, relative_density: float, seed: int = 0, p
     radius = np.ones(len(pos))
     if periodic:
         pos = np.mod(pos, L)
-    pos = form_contacts(pos, box, radius, n_steps=n_contact, backend=backend, log=log, tolerance=contact_tolerance,
-                        check_every=contact_check_every, max_steps=max(n_contact_max, n_contact),
-                        history=contact_history)
+    pos = form_contacts(
+        pos,
+        box,
+        radius,
+        n_steps=n_contact,
+        backend=backend,
+        log=log,
+        tolerance=contact_tolerance,
+        check_every=contact_check_every,
+        max_steps=max(n_contact_max, n_contact),
+        history=contact_history,
+    )
     if periodic:
         pos = np.mod(pos, L)
     t3 = time.perf_counter()
@@ -302,15 +372,16 @@ def generate_packing(n_particles: int, relative_density: float, seed: int = 0, p
 
 
 # ------------------------------------------------------------------ shapes
-def in_shape(pos, center, shape: str, size: float, height: float | None = None, teeth: int = 12,
-             tooth_depth: float = 0.2):
+def in_shape(
+    pos, center, shape: str, size: float, height: float | None = None, teeth: int = 12, tooth_depth: float = 0.2
+):
     """Mask of the centres inside a shape about ``center``:
     ``sphere`` (radius ``size``), ``cylinder`` (radius ``size``, axis z, ``height``),
     ``gear`` (cylinder whose outer radius alternates between ``size`` and
     ``(1 - tooth_depth) size`` over ``teeth`` teeth), ``cube`` (half edge ``size``)."""
     d = np.asarray(pos, float) - np.asarray(center, float)
     if shape == "sphere":
-        return (d ** 2).sum(1) < size ** 2
+        return (d**2).sum(1) < size**2
     if shape == "cube":
         return np.all(np.abs(d) < size, axis=1)
     rho = np.hypot(d[:, 0], d[:, 1])
@@ -336,8 +407,9 @@ def cut_out(pos, radius, box, shape: str, size: float, height=None, n_bond: int 
         raise ValidationError(f"cut-out {shape} of size {size} holds fewer than 2 particles")
     p, r = p[m], np.asarray(radius)[m]
     if n_bond > 0:
-        p = form_contacts(p, Box(L, [False] * 3), r, n_steps=n_bond, max_steps=4 * n_bond, target_connected=0.995,
-                          backend=backend)
+        p = form_contacts(
+            p, Box(L, [False] * 3), r, n_steps=n_bond, max_steps=4 * n_bond, target_connected=0.995, backend=backend
+        )
     return p, r
 
 
@@ -347,12 +419,20 @@ def write_packing(out, pos, radius, box, stats: dict, stem="packing"):
     ``x y z R`` (one particle a line). Returns {name: path}."""
     from frame import State
     from frame.io.h5md import H5MDWriter
+
     os.makedirs(out, exist_ok=True)
     system = System(pos, box, arrays={"radius": radius}, units="dem")
     h5 = os.path.join(out, f"{stem}.h5")
     w = H5MDWriter(h5, system, write_velocities=False)
-    st = State(step=0, time=0.0, box=box, masses=system.masses, types=system.types, positions=system.positions,
-               images=system.images)
+    st = State(
+        step=0,
+        time=0.0,
+        box=box,
+        masses=system.masses,
+        types=system.types,
+        positions=system.positions,
+        images=system.images,
+    )
     w.write_frame(st)
     g = w.f["particles/all"]
     ds = g.create_dataset("radius", data=np.asarray(radius, float))
@@ -362,6 +442,10 @@ def write_packing(out, pos, radius, box, stats: dict, stem="packing"):
             w.f["observables"].attrs[k] = stats[k]
     w.close()
     txt = os.path.join(out, f"{stem}.txt")
-    np.savetxt(txt, np.column_stack([pos, radius]), fmt="%.10f",
-               header=f"x y z R [R]; box {box.lengths.tolist()} periodic {box.periodic.tolist()}")
+    np.savetxt(
+        txt,
+        np.column_stack([pos, radius]),
+        fmt="%.10f",
+        header=f"x y z R [R]; box {box.lengths.tolist()} periodic {box.periodic.tolist()}",
+    )
     return {"packing_h5md": h5, "packing_txt": txt}

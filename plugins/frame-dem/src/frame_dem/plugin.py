@@ -1,4 +1,5 @@
 """Hook implementations of frame-dem (entry point ``dem`` in group ``frame``)."""
+
 from __future__ import annotations
 
 import frame
@@ -7,6 +8,7 @@ import frame
 @frame.hookimpl
 def register_terms(register):
     from .terms import CONTACT_SPEC, COUBE_SPEC, DIE_SPEC, REPULSION_SPEC, SINTERING_SPEC
+
     for spec in (REPULSION_SPEC, CONTACT_SPEC, COUBE_SPEC, DIE_SPEC, SINTERING_SPEC):
         register(spec)
 
@@ -14,6 +16,7 @@ def register_terms(register):
 @frame.hookimpl
 def register_term_implementations(register):
     from .numba_impl import NumbaContact, NumbaCoube, NumbaDie, NumbaRepulsion, NumbaSintering
+
     register("numba", "dem_repulsion", NumbaRepulsion)
     register("numba", "dem_contact", NumbaContact)
     register("numba", "dem_coube", NumbaCoube)
@@ -24,6 +27,7 @@ def register_term_implementations(register):
 @frame.hookimpl
 def register_integrators(register):
     from .integrators import Damped, Overdamped, Pressing
+
     register("dem_overdamped", Overdamped)
     register("dem_damped", Damped)
     register("dem_pressing", Pressing)
@@ -32,6 +36,7 @@ def register_integrators(register):
 @frame.hookimpl
 def register_integrator_implementations(register):
     from .numba_impl import NumbaDamped, NumbaOverdamped, NumbaPressing
+
     register("numba", "dem_overdamped", NumbaOverdamped)
     register("numba", "dem_damped", NumbaDamped)
     register("numba", "dem_pressing", NumbaPressing)
@@ -40,6 +45,7 @@ def register_integrator_implementations(register):
 @frame.hookimpl
 def register_observables(register):
     from .observables import ExtentObservable, PressingObservable
+
     register("dem_extent", ExtentObservable)
     register("dem_pressing", PressingObservable)
 
@@ -48,6 +54,7 @@ def register_observables(register):
 def register_scenes(register):
     from .scenes import PackingScene, PressingScene
     from .sintering_scenes import SinteringCrackScene, SinteringMassScanScene, SinteringScene
+
     register(PackingScene)
     register(PressingScene)
     register(SinteringScene)

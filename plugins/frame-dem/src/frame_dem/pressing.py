@@ -10,6 +10,7 @@ P / sigma_N, and the sound speed of the powder is about
 c = 2 sqrt(k_L) R/t0 (contact stiffness k_L sigma_N R, particle mass m).
 Results are converted back to SI (stress [Pa], time [s]).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,25 +31,33 @@ def sound_speed_reduced() -> float:
 
 @dataclass
 class ReducedUnits:
-    radius: float          # R [m]
-    sigma_n: float         # [Pa]
-    density: float         # rho_s [kg/m^3]
+    radius: float  # R [m]
+    sigma_n: float  # [Pa]
+    density: float  # rho_s [kg/m^3]
 
     @property
-    def mass(self) -> float:          # [kg]
-        return self.density * 4.0 / 3.0 * np.pi * self.radius ** 3
+    def mass(self) -> float:  # [kg]
+        return self.density * 4.0 / 3.0 * np.pi * self.radius**3
 
     @property
-    def time(self) -> float:          # t0 [s]
+    def time(self) -> float:  # t0 [s]
         return float(np.sqrt(self.mass / (self.sigma_n * self.radius)))
 
     @property
-    def stress(self) -> float:        # [Pa]
+    def stress(self) -> float:  # [Pa]
         return self.sigma_n
 
 
-def die_packing(n_target: int, relative_density: float, seed: int = 0, n_shake: int = 300, ds: float = 1e-4,
-                n_contact: int = 2000, max_block_density: float = 0.62, backend=None):
+def die_packing(
+    n_target: int,
+    relative_density: float,
+    seed: int = 0,
+    n_shake: int = 300,
+    ds: float = 1e-4,
+    n_contact: int = 2000,
+    max_block_density: float = 0.62,
+    backend=None,
+):
     """A cylinder (height = diameter) of about ``n_target`` particles cut out of a
     periodic block packing made by the generator (steps 1-3), in reduced units.
 
@@ -87,11 +96,15 @@ def pressing_model(pos, radius, r_die, height, pressure, punch_speed, dt, dampin
     """(System, ForceField, Integrator) of the die in reduced units."""
     L = 2.0 * max(2 * r_die, height) + 4.0
     system = System(pos, Box([L, L, L], [False] * 3), arrays={"radius": np.asarray(radius, float)}, units="dem")
-    ff = ForceField([
-        Term("dem_coube", params={"sigma_n": 1.0, "damping": damping, "max_overlap": max_overlap}),
-        Term("dem_die", params={"radius": r_die, "z_bottom": 0.0, "z_punch": height, "sigma_n": 1.0,
-                                "damping": damping}),
-    ])
+    ff = ForceField(
+        [
+            Term("dem_coube", params={"sigma_n": 1.0, "damping": damping, "max_overlap": max_overlap}),
+            Term(
+                "dem_die",
+                params={"radius": r_die, "z_bottom": 0.0, "z_punch": height, "sigma_n": 1.0, "damping": damping},
+            ),
+        ]
+    )
     integ = Pressing(dt=dt, pressure=pressure, punch_speed=punch_speed)
     return system, ff, integ
 
@@ -100,6 +113,7 @@ def rearrangement_end(relative_density, sigma_zz, pressure, rcp=0.64, fraction=0
     """Index of the first sample where the rearrangement phase has ended: the
     density reached random close packing ``rcp`` or the axial stress exceeds
     ``fraction`` of the applied pressure."""
-    rd = np.asarray(relative_density); sz = np.asarray(sigma_zz)
+    rd = np.asarray(relative_density)
+    sz = np.asarray(sigma_zz)
     idx = np.flatnonzero((rd >= rcp) | (sz >= fraction * pressure))
     return int(idx[0]) if len(idx) else len(rd) - 1

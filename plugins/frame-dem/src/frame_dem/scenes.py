@@ -13,6 +13,7 @@ with it). Measured (N = 1000, seed 1): see the plugin README.
 ``dem.pressing`` — die pressing with the Coube law (thesis 3.2), SI input,
 reduced run (see :mod:`frame_dem.pressing`).
 """
+
 from __future__ import annotations
 
 import json
@@ -39,33 +40,71 @@ class PackingScene(Scene):
         Param("periodic", True, "", "step 3 (contact formation) with periodic boundaries", kind=bool),
         Param("seed", 1, "", "random seed (lattice sites, random forces)", low=0, kind=int),
         Param("n_shake", 500, "", "step 1: Brownian steps of the halved-diameter gas", low=0, kind=int),
-        Param("ds", 1e-4, "R", "step 2: radius increment per step (halved at every stop); tested 5e-5..2.5e-4",
-              low=0, low_inclusive=False, high=0.01),
-        Param("n_contact", 10000, "", "step 3: contact-formation steps under (3.2) before the first convergence "
-              "check; later checks after 2, 4, 8 ... times as many", low=1, kind=int),
-        Param("contact_tolerance", 0.02, "contacts/particle", "step 3 has converged when the mean coordination Z "
-              "(quenched) changes by at most this per doubling of the contact-formation steps", low=0,
-              low_inclusive=False),
-        Param("n_contact_max", 160000, "", "step 3: cap on its steps; a run that hits it says so (summary, stderr)",
-              low=1, kind=int),
+        Param(
+            "ds",
+            1e-4,
+            "R",
+            "step 2: radius increment per step (halved at every stop); tested 5e-5..2.5e-4",
+            low=0,
+            low_inclusive=False,
+            high=0.01,
+        ),
+        Param(
+            "n_contact",
+            10000,
+            "",
+            "step 3: contact-formation steps under (3.2) before the first convergence "
+            "check; later checks after 2, 4, 8 ... times as many",
+            low=1,
+            kind=int,
+        ),
+        Param(
+            "contact_tolerance",
+            0.02,
+            "contacts/particle",
+            "step 3 has converged when the mean coordination Z "
+            "(quenched) changes by at most this per doubling of the contact-formation steps",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param(
+            "n_contact_max",
+            160000,
+            "",
+            "step 3: cap on its steps; a run that hits it says so (summary, stderr)",
+            low=1,
+            kind=int,
+        ),
         Param("shape", "block", "", "cut-out shape", choices=("block", "sphere", "cylinder", "gear")),
-        Param("shape_size", 0.9, "L/2", "radius of the cut-out (outer radius of the gear) in units of half the box",
-              low=0.1, high=1.0),
+        Param(
+            "shape_size",
+            0.9,
+            "L/2",
+            "radius of the cut-out (outer radius of the gear) in units of half the box",
+            low=0.1,
+            high=1.0,
+        ),
         Param("n_bond", 1000, "", "steps of the non-periodic repeat of step 3 after a cut-out", low=0, kind=int),
         Param("rdf_r_max", 5.0, "R", "g(r) range", low=2.5),
     ]
     # the default preset caps step 3 at 40 000 steps (about a minute here; at f = 0.60 Z is then still rising,
     # which the summary and stderr say); paper: 10^5 particles, cap 640 000
     presets = {"default": {"n_contact_max": 40000}, "paper": {"n_particles": 100_000, "n_contact_max": 640000}}
-    tradeoff_knobs = {"ds": "low", "n_contact": "high", "n_contact_max": "high", "contact_tolerance": "low",
-                      "n_particles": "high"}
-    tradeoff_cost = "total_wall_seconds"   # the knobs set the work of one packing, not a rate
+    tradeoff_knobs = {
+        "ds": "low",
+        "n_contact": "high",
+        "n_contact_max": "high",
+        "contact_tolerance": "low",
+        "n_particles": "high",
+    }
+    tradeoff_cost = "total_wall_seconds"  # the knobs set the work of one packing, not a rate
     term_kinds = ("dem_repulsion", "dem_contact")
     integrator_names = ("dem_overdamped", "dem_damped")
 
     def planned_steps(self) -> int:
-        p = self.params   # upper bound: step 3 stops when Z has converged; growth steps not counted
+        p = self.params  # upper bound: step 3 stops when Z has converged; growth steps not counted
         return p["n_shake"] + max(p["n_contact"], p["n_contact_max"]) + (p["n_bond"] if p["shape"] != "block" else 0)
+
     tradeoff_metrics = ("relative_density", "mean_coordination", "connected_fraction")
 
     @classmethod
@@ -78,38 +117,63 @@ class PackingScene(Scene):
         log = PackingLog()
         hist = ContactHistory()
         if progress:
+
             def report(h):
                 dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
-                print(f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
-                      f"(tolerance {p['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}", file=sys.stderr)
+                print(
+                    f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
+                    f"(tolerance {p['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}",
+                    file=sys.stderr,
+                )
+
             hist.report = report
         t0 = time.perf_counter()
-        pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
-                                         periodic=p["periodic"], n_shake=p["n_shake"], ds=p["ds"],
-                                         n_contact=p["n_contact"], log=log, contact_tolerance=p["contact_tolerance"],
-                                         n_contact_max=p["n_contact_max"], contact_history=hist,
-                                         backend=self.backend)
+        pos, rad, box = generate_packing(
+            p["n_particles"],
+            p["relative_density"],
+            seed=p["seed"],
+            periodic=p["periodic"],
+            n_shake=p["n_shake"],
+            ds=p["ds"],
+            n_contact=p["n_contact"],
+            log=log,
+            contact_tolerance=p["contact_tolerance"],
+            n_contact_max=p["n_contact_max"],
+            contact_history=hist,
+            backend=self.backend,
+        )
         wall = time.perf_counter() - t0
         if not hist.converged:
             dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
-            print(f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
-                  f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
-                  f"raise n_contact_max or the tolerance", file=sys.stderr)
+            print(
+                f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
+                f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
+                f"raise n_contact_max or the tolerance",
+                file=sys.stderr,
+            )
         self._hist = hist
-        st = packing_statistics(pos, rad, box, volume=box.volume,
-                                rdf_r_max=min(p["rdf_r_max"], 0.499 * float(box.lengths.min())))
-        res = {"n_particles": Result(len(pos)),
-               "relative_density": Result(st["relative_density"], None, "", "N 4/3 pi R^3 / V"),
-               "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
-               "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
-               "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
-               "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
-               "contact_converged": Result(bool(hist.converged), None, "",
-                                           f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
-                                           if hist.converged else "the step cap ended contact formation"),
-               "contact_steps": Result(int(log.steps.get("contacts", 0)), None, "steps", "step 3, phase A in all"),
-               "contact_z_history": Result(np.asarray(hist.z), None, "", "Z of the quenched packing at each check"),
-               "contact_z_steps": Result(np.asarray(hist.steps), None, "steps", "phase-A steps before each check")}
+        st = packing_statistics(
+            pos, rad, box, volume=box.volume, rdf_r_max=min(p["rdf_r_max"], 0.499 * float(box.lengths.min()))
+        )
+        res = {
+            "n_particles": Result(len(pos)),
+            "relative_density": Result(st["relative_density"], None, "", "N 4/3 pi R^3 / V"),
+            "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
+            "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
+            "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
+            "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
+            "contact_converged": Result(
+                bool(hist.converged),
+                None,
+                "",
+                f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
+                if hist.converged
+                else "the step cap ended contact formation",
+            ),
+            "contact_steps": Result(int(log.steps.get("contacts", 0)), None, "steps", "step 3, phase A in all"),
+            "contact_z_history": Result(np.asarray(hist.z), None, "", "Z of the quenched packing at each check"),
+            "contact_z_steps": Result(np.asarray(hist.steps), None, "steps", "phase-A steps before each check"),
+        }
         if box.periodic.all():
             f, e = covered_fraction(pos, rad, box, seed=p["seed"])
             res["relative_density_sampled"] = Result(f, e, "", "Monte Carlo covered fraction")
@@ -124,51 +188,72 @@ class PackingScene(Scene):
         if p["shape"] != "block":
             L = float(box.lengths[0])
             size = p["shape_size"] * 0.5 * L
-            sp, sr = cut_out(pos, rad, box, p["shape"], size, height=0.9 * L, n_bond=p["n_bond"],
-                             backend=self.backend)
+            sp, sr = cut_out(pos, rad, box, p["shape"], size, height=0.9 * L, n_bond=p["n_bond"], backend=self.backend)
             sst = packing_statistics(sp, sr, None)
             vshape = "sphere" if p["shape"] == "sphere" else "cylinder"
             res["shape_n_particles"] = Result(len(sp))
             res["shape_mean_coordination"] = Result(sst["mean_coordination"])
             res["shape_connected_fraction"] = Result(sst["connected_fraction"])
-            res["shape_volume_extent"] = Result(extent.volume(sp, vshape), None, "R^3",
-                                                f"{vshape} volume measure of the centres")
+            res["shape_volume_extent"] = Result(
+                extent.volume(sp, vshape), None, "R^3", f"{vshape} volume measure of the centres"
+            )
             if out:
                 from frame import Box
+
                 files.update(write_packing(out, sp, sr, Box(box.lengths, [False] * 3), sst, stem=f"{p['shape']}"))
             self._shape = (sp, sst["z"])
         self._stats = st
         if out:
             path = os.path.join(out, "packing_stats.json")
             with open(path, "w") as fh:
-                json.dump({"p_z": st["p_z"].tolist(), "rdf_r": st.get("rdf_r", np.zeros(0)).tolist(),
-                           "rdf": st.get("rdf", np.zeros(0)).tolist(), "log": log.__dict__}, fh, indent=1)
+                json.dump(
+                    {
+                        "p_z": st["p_z"].tolist(),
+                        "rdf_r": st.get("rdf_r", np.zeros(0)).tolist(),
+                        "rdf": st.get("rdf", np.zeros(0)).tolist(),
+                        "log": log.__dict__,
+                    },
+                    fh,
+                    indent=1,
+                )
             files["stats"] = path
         steps = sum(log.steps.values())
-        perf = {"generation": {"wall_seconds": wall, "steps": steps, "stage_wall_seconds": log.wall,
-                               "backoffs": log.backoffs,
-                               "particle_steps_per_second": len(pos) * steps / wall if wall > 0 else None}}
+        perf = {
+            "generation": {
+                "wall_seconds": wall,
+                "steps": steps,
+                "stage_wall_seconds": log.wall,
+                "backoffs": log.backoffs,
+                "particle_steps_per_second": len(pos) * steps / wall if wall > 0 else None,
+            }
+        }
         return res, files, perf
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(1, 3, figsize=(15, 4))
         pz = results["p_z"].value
         ax[0].bar(np.arange(len(pz)), pz)
-        ax[0].set_xlabel("Z"); ax[0].set_ylabel("p(Z)")
+        ax[0].set_xlabel("Z")
+        ax[0].set_ylabel("p(Z)")
         ax[0].set_title(f"f = {results['relative_density'].value:.3f}, <Z> = {results['mean_coordination'].value:.2f}")
         if "rdf" in results:
             ax[1].plot(results["rdf_r"].value, results["rdf"].value)
             for x in (2.0, 2 * np.sqrt(3), 4.0):
                 ax[1].axvline(x, color="k", lw=0.5, ls=":")
-            ax[1].set_xlabel("r [R]"); ax[1].set_ylabel("g(r)"); ax[1].set_ylim(0, 6)
+            ax[1].set_xlabel("r [R]")
+            ax[1].set_ylabel("g(r)")
+            ax[1].set_ylim(0, 6)
         zs, zz = results["contact_z_steps"].value, results["contact_z_history"].value
         if len(zz):
             ax[2].plot(zs, zz, "o-")
-            ax[2].set_xscale("log")     # the checks are a doubling apart
-        ax[2].set_xlabel("contact-formation steps"); ax[2].set_ylabel("Z (quenched)")
+            ax[2].set_xscale("log")  # the checks are a doubling apart
+        ax[2].set_xlabel("contact-formation steps")
+        ax[2].set_ylabel("Z (quenched)")
         conv = "converged" if results["contact_converged"].value else "cap reached (not converged)"
         ax[2].set_title(f"step 3: {conv}, tol {self.params['contact_tolerance']:g}")
         fig.tight_layout()
@@ -182,7 +267,9 @@ class PackingScene(Scene):
             c = sp.mean(0)
             sl = np.abs(sp[:, 2] - c[2]) < 2.0
             sc = ax.scatter(sp[sl, 0], sp[sl, 1], c=z[sl], s=12, cmap="viridis", vmin=0, vmax=10)
-            fig.colorbar(sc, label="Z"); ax.set_aspect("equal"); ax.set_title(f"{self.params['shape']}: slice |z|<2R")
+            fig.colorbar(sc, label="Z")
+            ax.set_aspect("equal")
+            ax.set_title(f"{self.params['shape']}: slice |z|<2R")
             p2 = os.path.join(out, "shape.png")
             fig.savefig(p2, dpi=100)
             plt.close(fig)
@@ -202,13 +289,20 @@ class PressingScene(Scene):
         Param("pressure", 370e6, "Pa", "pressure on the top punch", low=0, low_inclusive=False),
         Param("solid_density", 7800.0, "kg/m^3", "density of the particle material", low=0, low_inclusive=False),
         Param("damping", 1.0, "sqrt(m sigma_N R)", "normal damping C (3.5), also at the walls", low=0),
-        Param("dt", 0.02, "t0", "time step in t0 = sqrt(m/(sigma_N R)); tested 0.005..0.05", low=0,
-              low_inclusive=False),
-        Param("punch_speed", 0.01, "c", "punch speed limit in units of the sound speed c = 2 sqrt(k_L) R/t0",
-              low=0, low_inclusive=False, high=1.0),
+        Param(
+            "dt", 0.02, "t0", "time step in t0 = sqrt(m/(sigma_N R)); tested 0.005..0.05", low=0, low_inclusive=False
+        ),
+        Param(
+            "punch_speed",
+            0.01,
+            "c",
+            "punch speed limit in units of the sound speed c = 2 sqrt(k_L) R/t0",
+            low=0,
+            low_inclusive=False,
+            high=1.0,
+        ),
         Param("max_time", 3000.0, "t0", "longest simulated time", low=0, low_inclusive=False),
-        Param("equilibrium_tolerance", 2e-3, "", "stop when |v_punch| < tol v_max (quasi-static equilibrium)",
-              low=0),
+        Param("equilibrium_tolerance", 2e-3, "", "stop when |v_punch| < tol v_max (quasi-static equilibrium)", low=0),
         Param("sample_every", 100, "", "observable interval [steps]", low=1, kind=int),
         Param("frame_every", 2000, "", "trajectory interval [steps]", low=1, kind=int),
         Param("n_contact", 2000, "", "contact-formation steps of the initial packing", low=0, kind=int),
@@ -221,31 +315,44 @@ class PressingScene(Scene):
 
     def planned_steps(self) -> int:
         p = self.params
-        return int(np.ceil(p["max_time"] / p["dt"]))   # upper bound: the run stops at equilibrium
+        return int(np.ceil(p["max_time"] / p["dt"]))  # upper bound: the run stops at equilibrium
+
     tradeoff_metrics = ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio")
 
     def execute(self, out, progress):
         from .observables import PressingObservable, storakers_stress
         from .pressing import ReducedUnits, die_packing, pressing_model, rearrangement_end, sound_speed_reduced
+
         p = self.params
         units = ReducedUnits(p["radius"], p["sigma_n"], p["solid_density"])
         t0 = time.perf_counter()
-        pos, rad, r_die, h0 = die_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
-                                          n_contact=p["n_contact"], backend=self.backend)
+        pos, rad, r_die, h0 = die_packing(
+            p["n_particles"], p["relative_density"], seed=p["seed"], n_contact=p["n_contact"], backend=self.backend
+        )
         t_pack = time.perf_counter() - t0
         v_max = p["punch_speed"] * sound_speed_reduced()
         pr = p["pressure"] / p["sigma_n"]
         system, ff, integ = pressing_model(pos, rad, r_die, h0, pr, v_max, p["dt"], damping=p["damping"])
         obs = PressingObservable(every=p["sample_every"])
         traj = os.path.join(out, "trajectory.h5") if out else None
-        sim = Simulation(system, ff, integ, backend=self.make_backend(), observables=[obs], trajectory=traj,
-                         trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
-                         label="dem.pressing")
+        sim = Simulation(
+            system,
+            ff,
+            integ,
+            backend=self.make_backend(),
+            observables=[obs],
+            trajectory=traj,
+            trajectory_every=p["frame_every"],
+            progress=progress,
+            parameters=dict(p),
+            label="dem.pressing",
+        )
         n_max = int(np.ceil(p["max_time"] / p["dt"]))
 
-        def settled(s):   # quasi-static equilibrium of the punch, checked every 20 samples
+        def settled(s):  # quasi-static equilibrium of the punch, checked every 20 samples
             v = abs(float(s.engine.provide("punch_velocity")))
             return v < p["equilibrium_tolerance"] * v_max and obs.array("relative_density")[-1] > 0.64
+
         try:
             sim.run_until(settled, n_max, every=20 * p["sample_every"])
         finally:
@@ -254,9 +361,10 @@ class PressingScene(Scene):
         a = obs.array
         S = units.stress
         k_end = rearrangement_end(a("relative_density"), a("sigma_zz"), pr)
-        d0 = float(a("relative_density")[k_end]); z0 = float(a("mean_coordination")[k_end])
+        d0 = float(a("relative_density")[k_end])
+        z0 = float(a("mean_coordination")[k_end])
         lz = a("extent_z")
-        eps = np.log(lz[k_end] / lz)                 # compression positive after rearrangement
+        eps = np.log(lz[k_end] / lz)  # compression positive after rearrangement
         eps[:k_end] = 0.0
         sto = storakers_stress(eps, d0, z0, 1.0)
         out_res = dict(res)
@@ -272,8 +380,18 @@ class PressingScene(Scene):
         out_res["simulated_time"] = Result(sim.engine.time * units.time, None, "s")
         out_res["time_unit"] = Result(units.time, None, "s", "t0 = sqrt(m/(sigma_N R))")
         out_res["applied_pressure"] = Result(p["pressure"], None, "Pa")
-        self._series = {k: a(k) for k in ("relative_density", "sigma_zz", "sigma_rr", "sigma_rz", "mean_coordination",
-                                          "extent_z", "punch_pressure")}
+        self._series = {
+            k: a(k)
+            for k in (
+                "relative_density",
+                "sigma_zz",
+                "sigma_rr",
+                "sigma_rz",
+                "mean_coordination",
+                "extent_z",
+                "punch_pressure",
+            )
+        }
         self._series["eps"] = np.log(lz[0] / lz)
         self._series["storakers_zz"] = sto["sigma_zz"]
         self._series["storakers_rr"] = sto["sigma_rr"]
@@ -292,8 +410,10 @@ class PressingScene(Scene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         s, S = self._series, self._S / 1e6
         fig, ax = plt.subplots(1, 2, figsize=(11, 4))
         e = s["eps"]
@@ -301,15 +421,22 @@ class PressingScene(Scene):
         ax[0].plot(e, s["sigma_rr"] * S, label="sim sigma_rr")
         ax[0].plot(e, s["storakers_zz"] * S, "--", label="Storakers sigma_zz")
         ax[0].plot(e, s["storakers_rr"] * S, "--", label="Storakers sigma_rr")
-        ax[0].set_xlabel("log strain |ln(L/L0)| (3.11)"); ax[0].set_ylabel("stress [MPa]"); ax[0].legend()
-        ax2 = ax[0].twinx(); ax2.plot(e, s["relative_density"], "k:", lw=1); ax2.set_ylabel("relative density")
+        ax[0].set_xlabel("log strain |ln(L/L0)| (3.11)")
+        ax[0].set_ylabel("stress [MPa]")
+        ax[0].legend()
+        ax2 = ax[0].twinx()
+        ax2.plot(e, s["relative_density"], "k:", lw=1)
+        ax2.set_ylabel("relative density")
         pos, z, r_die = self._snapshot
         sl = np.abs(pos[:, 1]) < 2.0
         sc = ax[1].scatter(pos[sl, 0], pos[sl, 2], c=z[sl], s=10, cmap="viridis", vmin=0, vmax=12)
         fig.colorbar(sc, ax=ax[1], label="Z")
-        ax[1].set_aspect("equal"); ax[1].set_xlabel("x [R]"); ax[1].set_ylabel("z [R]")
-        ax[1].set_title(f"final slice |y| < 2R, ratio sigma_zz/sigma_rr = "
-                        f"{results['axial_to_radial_stress_ratio'].value:.2f}")
+        ax[1].set_aspect("equal")
+        ax[1].set_xlabel("x [R]")
+        ax[1].set_ylabel("z [R]")
+        ax[1].set_title(
+            f"final slice |y| < 2R, ratio sigma_zz/sigma_rr = {results['axial_to_radial_stress_ratio'].value:.2f}"
+        )
         fig.tight_layout()
         path = os.path.join(out, "pressing.png")
         fig.savefig(path, dpi=100)

@@ -44,6 +44,7 @@ Example
 >>> round(float(c[0]), 4), round(float(fs[0]), 3)      # c^2 = 2 R delta = 0.2
 (0.4472, 10.785)
 """
+
 from __future__ import annotations
 
 import math
@@ -65,12 +66,15 @@ ARZT_C = 15.5
 def dihedral_angle(gamma_b: float, gamma_s: float = 1.0) -> float:
     """(3.13) phi [rad] from cos(phi) = gamma_b / (2 gamma_s); gamma_b, gamma_s >= 0 [energy/area]."""
     if not (math.isfinite(gamma_b) and math.isfinite(gamma_s)) or gamma_s <= 0 or gamma_b < 0:
-        raise ValidationError(f"dihedral angle: need gamma_s > 0 and gamma_b >= 0, got gamma_b={gamma_b}, "
-                              f"gamma_s={gamma_s}")
+        raise ValidationError(
+            f"dihedral angle: need gamma_s > 0 and gamma_b >= 0, got gamma_b={gamma_b}, gamma_s={gamma_s}"
+        )
     x = gamma_b / (2.0 * gamma_s)
     if x >= 1.0:
-        raise ValidationError(f"dihedral angle: gamma_b / (2 gamma_s) = {x:g} >= 1 has no angle (the grain "
-                              f"boundary costs more than two free surfaces: no neck forms)")
+        raise ValidationError(
+            f"dihedral angle: gamma_b / (2 gamma_s) = {x:g} >= 1 has no angle (the grain "
+            f"boundary costs more than two free surfaces: no neck forms)"
+        )
     return float(math.acos(x))
 
 
@@ -126,15 +130,18 @@ class SinteringLaw:
             if getattr(self, k) <= 0:
                 raise ValidationError(f"sintering law: {k} must be > 0, got {getattr(self, k)}")
         if self.model == "parhami_mcmeeking" and self.c_min <= 0:
-            raise ValidationError("sintering law: c_min must be > 0 (a bond with no neck has no viscosity, "
-                                  "and M would be singular)")
+            raise ValidationError(
+                "sintering law: c_min must be > 0 (a bond with no neck has no viscosity, and M would be singular)"
+            )
         if not self.r_bond > 0:
             raise ValidationError(f"sintering law: r_bond must be > 0, got {self.r_bond}")
         if self.model == "riedel":
             if self.y_s is None:
-                raise ValidationError("sintering law 'riedel' needs Y_s(f, phi) (y_s=callable or a table "
-                                      "(f, Y_s)): frame ships no Svoboda-Riedel-Zipse coefficients; use "
-                                      "model='parhami_mcmeeking' for the complete published law")
+                raise ValidationError(
+                    "sintering law 'riedel' needs Y_s(f, phi) (y_s=callable or a table "
+                    "(f, Y_s)): frame ships no Svoboda-Riedel-Zipse coefficients; use "
+                    "model='parhami_mcmeeking' for the complete published law"
+                )
             if not callable(self.y_s):
                 try:
                     f, y = (np.asarray(a, float) for a in self.y_s)
@@ -145,14 +152,27 @@ class SinteringLaw:
 
     # ------------------------------------------------------------------ law
     def units(self) -> dict:
-        return {"length": "R", "energy_per_area": "gamma_s", "time": "k_B T R^4 / (gamma_s Omega delta D_b)",
-                "force": "gamma_s R", "eta": "k_B T R^2 / (8 Omega delta D_b)",
-                "mass": "(k_B T)^2 R^8 / (gamma_s Omega^2 delta^2 D_b^2)"}
+        return {
+            "length": "R",
+            "energy_per_area": "gamma_s",
+            "time": "k_B T R^4 / (gamma_s Omega delta D_b)",
+            "force": "gamma_s R",
+            "eta": "k_B T R^2 / (8 Omega delta D_b)",
+            "mass": "(k_B T)^2 R^8 / (gamma_s Omega^2 delta^2 D_b^2)",
+        }
 
     def describe(self) -> dict:
-        d = {"model": self.model, "phi_rad": self.phi, "phi_deg": math.degrees(self.phi), "eta": self.eta,
-             "c_min": self.c_min, "gamma_s": self.gamma_s, "diffusion": self.diffusion, "r_bond": self.r_bond,
-             "break_gap": self.break_gap}
+        d = {
+            "model": self.model,
+            "phi_rad": self.phi,
+            "phi_deg": math.degrees(self.phi),
+            "eta": self.eta,
+            "c_min": self.c_min,
+            "gamma_s": self.gamma_s,
+            "diffusion": self.diffusion,
+            "r_bond": self.r_bond,
+            "break_gap": self.break_gap,
+        }
         if self.model == "riedel":
             d["y_s"] = "callable" if callable(self.y_s) else "table"
         return d
@@ -162,8 +182,10 @@ class SinteringLaw:
             return np.asarray(self.y_s(f, self.phi), float) * np.ones_like(f)
         tf, ty = (np.asarray(a, float) for a in self.y_s)
         if np.any(f < tf[0]) or np.any(f > tf[-1]):
-            raise ValidationError(f"sintering law: porosity f in [{f.min():.4f}, {f.max():.4f}] is outside the "
-                                  f"Y_s table [{tf[0]:g}, {tf[-1]:g}]")
+            raise ValidationError(
+                f"sintering law: porosity f in [{f.min():.4f}, {f.max():.4f}] is outside the "
+                f"Y_s table [{tf[0]:g}, {tf[-1]:g}]"
+            )
         return np.interp(f, tf, ty)
 
     def neck(self, r):
@@ -171,7 +193,7 @@ class SinteringLaw:
         r = np.asarray(r, float)
         R = self.radius
         if self.model == "parhami_mcmeeking":
-            return np.sqrt(np.maximum(2.0 * R * (2.0 * R - r), self.c_min ** 2))
+            return np.sqrt(np.maximum(2.0 * R * (2.0 * R - r), self.c_min**2))
         return R * riedel_neck(bcc_porosity(r, R), self.phi)
 
     def coefficients(self, r):
@@ -188,8 +210,8 @@ class SinteringLaw:
             if np.any(f >= 1.0):
                 raise ValidationError("sintering law 'riedel': centre distance too large (porosity >= 1)")
             fs = math.pi ** (2 / 3) * R * self.gamma_s * self._ys(f) / (3.0 ** (1 / 6) * (1.0 - f) ** (2 / 3))
-        fv = math.pi * c ** 4 / (8.0 * self.diffusion)
-        ft = self.eta * math.pi * c ** 2 * R ** 2 / (8.0 * self.diffusion)
+        fv = math.pi * c**4 / (8.0 * self.diffusion)
+        ft = self.eta * math.pi * c**2 * R**2 / (8.0 * self.diffusion)
         return fs * np.ones_like(r), fv, ft * np.ones_like(r), c
 
     def pair_forces(self, rij, vij):
@@ -197,7 +219,7 @@ class SinteringLaw:
         and relative velocities v_ij = v_i - v_j; shape (n, 3)."""
         rij = np.asarray(rij, float)
         vij = np.asarray(vij, float)
-        r = np.sqrt((rij ** 2).sum(1))
+        r = np.sqrt((rij**2).sum(1))
         e = rij / r[:, None]
         fs, fv, ft, _ = self.coefficients(r)
         vn = (e * vij).sum(1)
@@ -244,7 +266,7 @@ class Bonds:
         self.keys = merged
         p = self.pairs()
         rij = separation(pos, p, box)
-        return p, rij, np.sqrt((rij ** 2).sum(1))
+        return p, rij, np.sqrt((rij**2).sum(1))
 
 
 def neighbour_pairs(pos, r_max, box=None):
@@ -275,10 +297,11 @@ def separation(pos, pairs, box=None):
 def relative_density(pos, shape: str = "box", radius: float = 1.0, volume=None):
     """N (4/3) pi R^3 / V with V the extent volume measure (spec section 2) of the centres."""
     from . import extent
+
     v = extent.volume(pos, shape) if volume is None else volume
     if not v > 0:
-        return float("nan")          # a degenerate body (a pair, a chain): no volume measure
-    return len(pos) * 4.0 / 3.0 * math.pi * radius ** 3 / v
+        return float("nan")  # a degenerate body (a pair, a chain): no volume measure
+    return len(pos) * 4.0 / 3.0 * math.pi * radius**3 / v
 
 
 def radial_tangential_rates(pos, vel, center=None):
@@ -289,13 +312,13 @@ def radial_tangential_rates(pos, vel, center=None):
     c = pos.mean(0) if center is None else np.asarray(center, float)
     v = vel - vel.mean(0)
     d = pos - c
-    r = np.sqrt((d ** 2).sum(1))
+    r = np.sqrt((d**2).sum(1))
     ok = r > 1e-12
     e = d[ok] / r[ok, None]
     vn = (e * v[ok]).sum(1)
     rate_n = np.abs(vn) / r[ok]
-    vt = v[ok] - vn[:, None] * e                      # (e x v) x e = v - (e.v) e
-    rate_t = np.sqrt((vt ** 2).sum(1)) / r[ok]
+    vt = v[ok] - vn[:, None] * e  # (e x v) x e = v - (e.v) e
+    rate_t = np.sqrt((vt**2).sum(1)) / r[ok]
     return float(rate_n.mean()), float(rate_t.mean())
 
 
@@ -314,4 +337,4 @@ def local_stress(pairs, forces_on_i, rij, v_loc, n):
     np.add.at(s, pairs[:, 0], w)
     np.add.at(s, pairs[:, 1], w)
     s /= 2.0 * v_loc
-    return s, np.sqrt((s ** 2).sum((1, 2)))
+    return s, np.sqrt((s**2).sum((1, 2)))

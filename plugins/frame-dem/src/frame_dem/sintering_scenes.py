@@ -17,6 +17,7 @@ start and the end. All quantities in the reduced units of
 
 Example: ``frame run dem.sintering --set etas=0.1 --set n_steps=200``.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,8 +42,9 @@ def _float_list(text, where: str, what: str, positive: bool):
     except ValueError:
         v = []
     if not v or any(not (math.isfinite(x) and (x > 0 if positive else x >= 0)) for x in v):
-        raise ValidationError(f"{where}: {what} must be a comma-separated list of {what} "
-                              f"{'> 0' if positive else '>= 0'}, got {text!r}")
+        raise ValidationError(
+            f"{where}: {what} must be a comma-separated list of {what} {'> 0' if positive else '>= 0'}, got {text!r}"
+        )
     return v
 
 
@@ -54,6 +56,7 @@ def read_green_body(path):
     """Centres (n, 3) [R] of the first frame of the H5MD file ``path`` (particles/all), or a
     ValidationError naming what is wrong: no such file, no positions, radii other than R = 1."""
     import h5py
+
     if not os.path.isfile(path):
         raise ValidationError(f"dem.sintering: green_body {path!r}: no such file")
     try:
@@ -61,13 +64,16 @@ def read_green_body(path):
             pos = np.array(f["particles/all/position/value"][0], float)
             rad = np.array(f["particles/all/radius"][()], float) if "particles/all/radius" in f else None
     except (OSError, KeyError, IndexError) as exc:
-        raise ValidationError(f"dem.sintering: green_body {path!r} holds no H5MD frame of particles/all "
-                              f"({exc})") from None
+        raise ValidationError(
+            f"dem.sintering: green_body {path!r} holds no H5MD frame of particles/all ({exc})"
+        ) from None
     if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) < 2 or not np.all(np.isfinite(pos)):
         raise ValidationError(f"dem.sintering: green_body {path!r}: need finite (n >= 2, 3) positions, got {pos.shape}")
     if rad is not None and not np.allclose(rad, 1.0, rtol=0, atol=1e-12):
-        raise ValidationError(f"dem.sintering: green_body {path!r}: radii from {rad.min():g} to {rad.max():g}; the "
-                              "sintering law is in units of R = 1")
+        raise ValidationError(
+            f"dem.sintering: green_body {path!r}: radii from {rad.min():g} to {rad.max():g}; the "
+            "sintering law is in units of R = 1"
+        )
     return pos
 
 
@@ -80,42 +86,95 @@ class SinteringScene(Scene):
         Param("relative_density", 0.60, "", "relative density rho0 of the packing", low=0.05, high=0.64),
         Param("seed", 1, "", "random seed of the packing", low=0, kind=int),
         Param("n_contact", 10000, "", "packing step 3: steps before the first convergence check", low=1, kind=int),
-        Param("contact_tolerance", 0.05, "contacts/particle", "packing step 3 convergence tolerance", low=0,
-              low_inclusive=False),
+        Param(
+            "contact_tolerance",
+            0.05,
+            "contacts/particle",
+            "packing step 3 convergence tolerance",
+            low=0,
+            low_inclusive=False,
+        ),
         Param("n_contact_max", 20000, "", "packing step 3: cap on its steps", low=1, kind=int),
         Param("shape", "cube", "", "green body cut out of the packing", choices=("cube", "sphere")),
-        Param("shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2,
-              high=1.0),
-        Param("n_bond", 1000, "", "steps of the non-periodic contact formation that bonds the cut surface", low=0,
-              kind=int),
-        Param("model", "parhami_mcmeeking", "", "driving force f_s (riedel needs a Y_s: Python API only)",
-              choices=MODELS),
-        Param("gamma_b", 0.5, "gamma_s", "grain-boundary energy; dihedral angle cos(phi) = gamma_b/(2 gamma_s)",
-              low=0, high=2.0),
-        Param("etas", "0.0,0.1", "k_B T R^2/(8 Omega delta D_b)", "tangential viscosities eta to compare "
-              "(comma separated)", kind=str),
+        Param(
+            "shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2, high=1.0
+        ),
+        Param(
+            "n_bond",
+            1000,
+            "",
+            "steps of the non-periodic contact formation that bonds the cut surface",
+            low=0,
+            kind=int,
+        ),
+        Param(
+            "model", "parhami_mcmeeking", "", "driving force f_s (riedel needs a Y_s: Python API only)", choices=MODELS
+        ),
+        Param(
+            "gamma_b",
+            0.5,
+            "gamma_s",
+            "grain-boundary energy; dihedral angle cos(phi) = gamma_b/(2 gamma_s)",
+            low=0,
+            high=2.0,
+        ),
+        Param(
+            "etas",
+            "0.0,0.1",
+            "k_B T R^2/(8 Omega delta D_b)",
+            "tangential viscosities eta to compare (comma separated)",
+            kind=str,
+        ),
         Param("c_min", 0.05, "R", "smallest neck radius of a bond", low=0, low_inclusive=False, high=1.0),
         Param("break_gap", 0.1, "R", "a bond breaks when r > 2R + break_gap", low=0),
         Param("method", "cg", "", "inertia-free solver", choices=("cg", "jacobi", "minres", "amg", "splu", "svd")),
         Param("rtol", 1e-8, "", "relative residual of the iterative solvers", low=0, low_inclusive=False),
-        Param("max_disp", 2e-3, "R", "step control: largest displacement of a particle per Euler step", low=0,
-              low_inclusive=False, high=0.1),
+        Param(
+            "max_disp",
+            2e-3,
+            "R",
+            "step control: largest displacement of a particle per Euler step",
+            low=0,
+            low_inclusive=False,
+            high=0.1,
+        ),
         Param("n_steps", 400, "", "Euler steps at most (per eta)", low=1, kind=int),
         Param("rho_stop", 1.15, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False),
-        Param("inner_fraction", 0.5, "", "share of the particles (nearest the centre) in the inner region", low=0.01,
-              high=1.0),
+        Param(
+            "inner_fraction",
+            0.5,
+            "",
+            "share of the particles (nearest the centre) in the inner region",
+            low=0.01,
+            high=1.0,
+        ),
         Param("arzt_c", ARZT_C, "", "C of Arzt's Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1) (Z0 = 7.3)", low=0),
         Param("sample_every", 5, "", "observable interval [steps]", low=1, kind=int),
         Param("frame_every", 50, "", "trajectory interval [steps]", low=1, kind=int),
-        Param("green_body", "", "", "H5MD file whose first frame is the green body to sinter, radii R = 1 (a "
-              "trajectory_eta*.h5 of dem.sintering: another eta on the same body; dem.packing's packing.h5 of a "
-              "shape); empty: generate it from the packing parameters above", kind=str),
+        Param(
+            "green_body",
+            "",
+            "",
+            "H5MD file whose first frame is the green body to sinter, radii R = 1 (a "
+            "trajectory_eta*.h5 of dem.sintering: another eta on the same body; dem.packing's packing.h5 of a "
+            "shape); empty: generate it from the packing parameters above",
+            kind=str,
+        ),
     ]
-    presets = {"default": {},
-               # the contact formation capped at 40 000 steps: the paper-size run of the README (160 000
-               # would cost over an hour more on one core; Z of the inner half is 5.61 at the cap)
-               "paper": {"n_particles": 34000, "shape_size": 0.85, "n_contact_max": 40000, "n_steps": 4000,
-                         "rho_stop": 1.3, "sample_every": 10, "frame_every": 200}}
+    presets = {
+        "default": {},
+        # the contact formation capped at 40 000 steps: the paper-size run of the README (160 000
+        # would cost over an hour more on one core; Z of the inner half is 5.61 at the cap)
+        "paper": {
+            "n_particles": 34000,
+            "shape_size": 0.85,
+            "n_contact_max": 40000,
+            "n_steps": 4000,
+            "rho_stop": 1.3,
+            "sample_every": 10,
+            "frame_every": 200,
+        },
+    }
     tradeoff_knobs = {"max_disp": "low", "rtol": "low", "n_contact": "high"}
     tradeoff_metrics = ("final_rho_ratio", "time_to_rho_common")
     term_kinds = ("dem_repulsion", "dem_contact")
@@ -128,10 +187,12 @@ class SinteringScene(Scene):
         if p.get("green_body"):
             read_green_body(p["green_body"])
         if p["model"] == "riedel":
-            raise ValidationError("dem.sintering: model 'riedel' needs a user-supplied Y_s(f, phi) (frame ships no "
-                                  "Svoboda-Riedel-Zipse coefficients): use the Python API "
-                                  "(frame_dem.sintering.SinteringLaw(model='riedel', y_s=...)) or "
-                                  "model=parhami_mcmeeking")
+            raise ValidationError(
+                "dem.sintering: model 'riedel' needs a user-supplied Y_s(f, phi) (frame ships no "
+                "Svoboda-Riedel-Zipse coefficients): use the Python API "
+                "(frame_dem.sintering.SinteringLaw(model='riedel', y_s=...)) or "
+                "model=parhami_mcmeeking"
+            )
 
     def planned_steps(self) -> int:
         p = self.params
@@ -140,16 +201,26 @@ class SinteringScene(Scene):
 
     def laws(self):
         p = self.params
-        return [SinteringLaw(phi=dihedral_angle(p["gamma_b"]), eta=eta, model=p["model"], c_min=p["c_min"],
-                             break_gap=p["break_gap"]) for eta in _etas(p["etas"])]
+        return [
+            SinteringLaw(
+                phi=dihedral_angle(p["gamma_b"]), eta=eta, model=p["model"], c_min=p["c_min"], break_gap=p["break_gap"]
+            )
+            for eta in _etas(p["etas"])
+        ]
 
     def green_body(self):
         p = self.params
-        if p.get("green_body"):      # dem.sintering only (the mass scan cuts its own body)
+        if p.get("green_body"):  # dem.sintering only (the mass scan cuts its own body)
             return read_green_body(p["green_body"])
-        pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
-                                         n_contact=p["n_contact"], contact_tolerance=p["contact_tolerance"],
-                                         n_contact_max=p["n_contact_max"], backend=self.backend)
+        pos, rad, box = generate_packing(
+            p["n_particles"],
+            p["relative_density"],
+            seed=p["seed"],
+            n_contact=p["n_contact"],
+            contact_tolerance=p["contact_tolerance"],
+            n_contact_max=p["n_contact_max"],
+            backend=self.backend,
+        )
         size = p["shape_size"] * 0.5 * float(box.lengths[0])
         body, _ = cut_out(pos, rad, box, p["shape"], size, height=2 * size, n_bond=p["n_bond"], backend=self.backend)
         return body
@@ -157,6 +228,7 @@ class SinteringScene(Scene):
     def execute(self, out, progress):
         from frame import Box, System
         from frame.io.h5md import H5MDWriter
+
         p = self.params
         t0 = time.perf_counter()
         body = self.green_body()
@@ -166,8 +238,15 @@ class SinteringScene(Scene):
         self._runs = []
         for law in self.laws():
             tag = f"{law.eta:g}"
-            run = SinteringRun(body, law, shape=vshape, inner_fraction=p["inner_fraction"], method=p["method"],
-                               rtol=p["rtol"], max_disp=p["max_disp"])
+            run = SinteringRun(
+                body,
+                law,
+                shape=vshape,
+                inner_fraction=p["inner_fraction"],
+                method=p["method"],
+                rtol=p["rtol"],
+                max_disp=p["max_disp"],
+            )
             z0 = coordination(run.n, run.bonds.pairs())
             writer = None
             if out:
@@ -178,8 +257,16 @@ class SinteringScene(Scene):
                 files[f"trajectory_eta{tag}"] = path
             tw = time.perf_counter()
             try:
-                run_phase(run, f"dem.sintering eta={tag}", p["n_steps"], p["sample_every"], p["frame_every"],
-                          writer=writer, rho_stop=p["rho_stop"], progress=progress)
+                run_phase(
+                    run,
+                    f"dem.sintering eta={tag}",
+                    p["n_steps"],
+                    p["sample_every"],
+                    p["frame_every"],
+                    writer=writer,
+                    rho_stop=p["rho_stop"],
+                    progress=progress,
+                )
             finally:
                 if writer is not None:
                     writer.close()
@@ -190,35 +277,61 @@ class SinteringScene(Scene):
             late = h["rho_ratio"] > 1.0 + 0.1 * (h["rho_ratio"][-1] - 1.0)
             ratio = h["rate_t"][late] / h["rate_n"][late]
             sfx = f"_eta{tag}"
-            res.update({
-                f"final_rho_ratio{sfx}": Result(float(h["rho_ratio"][-1]), None, "rho0",
-                                                f"rho/rho0 at the last sample, step {int(h['step'][-1])}"),
-                f"final_time{sfx}": Result(float(h["time"][-1]), None, "t0", "sintering time of the last sample"),
-                f"tangential_over_radial{sfx}": Result(float(np.mean(ratio)), float(np.std(ratio) / math.sqrt(len(ratio))),
-                                                       "", "mean rho_dot_t / rho_dot_n after the first 10 % of the "
-                                                       "densification (error: standard error of the samples)"),
-                f"z_inner_final{sfx}": Result(float(h["z_inner"][-1]), None, "", "mean Z of the inner region"),
-                f"z_arzt_final{sfx}": Result(float(arzt_coordination(h["rho_ratio"][-1], ARZT_Z0, p["arzt_c"])), None,
-                                             "", "Arzt (3.23) at the final rho/rho0"),
-                f"bonds_formed{sfx}": Result(int(run.bonds.formed)), f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
-                f"solver_iterations_mean{sfx}": Result(float(np.mean(h["iterations"])), None, "",
-                                                       f"{p['method']} iterations per solve"),
-                f"solver_seconds_per_step{sfx}": Result(float(np.mean(h["solve_seconds"])), None, "s",
-                                                        "assembly + setup + solve per Euler step"),
-                f"steps{sfx}": Result(int(run.step))})
-            perf[f"sintering_eta{tag}"] = {"wall_seconds": wall, "steps": run.step,
-                                           "solver_seconds": run.solver_seconds, "memory_bytes_peak": run.memory_bytes,
-                                           "memory_bytes_per_particle": run.memory_bytes / run.n}
+            res.update(
+                {
+                    f"final_rho_ratio{sfx}": Result(
+                        float(h["rho_ratio"][-1]),
+                        None,
+                        "rho0",
+                        f"rho/rho0 at the last sample, step {int(h['step'][-1])}",
+                    ),
+                    f"final_time{sfx}": Result(float(h["time"][-1]), None, "t0", "sintering time of the last sample"),
+                    f"tangential_over_radial{sfx}": Result(
+                        float(np.mean(ratio)),
+                        float(np.std(ratio) / math.sqrt(len(ratio))),
+                        "",
+                        "mean rho_dot_t / rho_dot_n after the first 10 % of the "
+                        "densification (error: standard error of the samples)",
+                    ),
+                    f"z_inner_final{sfx}": Result(float(h["z_inner"][-1]), None, "", "mean Z of the inner region"),
+                    f"z_arzt_final{sfx}": Result(
+                        float(arzt_coordination(h["rho_ratio"][-1], ARZT_Z0, p["arzt_c"])),
+                        None,
+                        "",
+                        "Arzt (3.23) at the final rho/rho0",
+                    ),
+                    f"bonds_formed{sfx}": Result(int(run.bonds.formed)),
+                    f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
+                    f"solver_iterations_mean{sfx}": Result(
+                        float(np.mean(h["iterations"])), None, "", f"{p['method']} iterations per solve"
+                    ),
+                    f"solver_seconds_per_step{sfx}": Result(
+                        float(np.mean(h["solve_seconds"])), None, "s", "assembly + setup + solve per Euler step"
+                    ),
+                    f"steps{sfx}": Result(int(run.step)),
+                }
+            )
+            perf[f"sintering_eta{tag}"] = {
+                "wall_seconds": wall,
+                "steps": run.step,
+                "solver_seconds": run.solver_seconds,
+                "memory_bytes_peak": run.memory_bytes,
+                "memory_bytes_per_particle": run.memory_bytes / run.n,
+            }
         # densification compared at a common rho/rho0 (the smallest final one)
         common = min(float(h["rho_ratio"][-1]) for _, h, _, _ in self._runs)
         for law, h, _, _ in self._runs:
-            t = float(np.interp(common, h["rho_ratio"], h["time"])) if np.all(np.diff(h["rho_ratio"]) > -1e-3) \
+            t = (
+                float(np.interp(common, h["rho_ratio"], h["time"]))
+                if np.all(np.diff(h["rho_ratio"]) > -1e-3)
                 else float(h["time"][np.argmax(h["rho_ratio"] >= common - 1e-12)])
+            )
             res[f"time_to_rho_common_eta{law.eta:g}"] = Result(t, None, "t0", f"time to rho/rho0 = {common:.4f}")
         res["rho_common"] = Result(common, None, "rho0", "common rho/rho0 of the time comparison")
         res["n_particles_body"] = Result(int(len(body)))
-        res["rho0"] = Result(float(self._runs[0][1]["rho"][0]), None, "", "relative density of the green body "
-                             f"({vshape} extent measure)")
+        res["rho0"] = Result(
+            float(self._runs[0][1]["rho"][0]), None, "", f"relative density of the green body ({vshape} extent measure)"
+        )
         res["phi_deg"] = Result(math.degrees(self._runs[0][0].phi), None, "deg", "dihedral angle (3.13)")
         res["units"] = Result(str(self._runs[0][0].units()), None, "", "reduced units of the sintering law")
         res["law"] = Result(str({k: v for k, v in self._runs[0][0].describe().items() if k != "eta"}))
@@ -226,8 +339,10 @@ class SinteringScene(Scene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         p = self.params
         fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
         ax = ax.ravel()
@@ -243,19 +358,29 @@ class SinteringScene(Scene):
         ax[4].plot(k, self._runs[0][2], "k--", label="green body")
         xs = np.linspace(1.0, max(h["rho_ratio"].max() for _, h, _, _ in self._runs), 50)
         ax[3].plot(xs, arzt_coordination(xs, ARZT_Z0, p["arzt_c"]), "k--", label=f"Arzt (3.23), C = {p['arzt_c']:g}")
-        ax[0].set_xlabel("t [k_B T R^4/(gamma_s Omega delta D_b)]"); ax[0].set_ylabel("rho / rho0")
-        ax[1].set_xlabel("rho / rho0"); ax[1].set_ylabel("densification rate rho_dot/rho [1/t0]")
-        ax[2].set_xlabel("rho / rho0"); ax[2].set_ylabel("rho_dot_t / rho_dot_n")
-        ax[3].set_xlabel("rho / rho0"); ax[3].set_ylabel("Z, inner region")
-        ax[4].set_xlabel("Z"); ax[4].set_ylabel("p(Z), inner region")
+        ax[0].set_xlabel("t [k_B T R^4/(gamma_s Omega delta D_b)]")
+        ax[0].set_ylabel("rho / rho0")
+        ax[1].set_xlabel("rho / rho0")
+        ax[1].set_ylabel("densification rate rho_dot/rho [1/t0]")
+        ax[2].set_xlabel("rho / rho0")
+        ax[2].set_ylabel("rho_dot_t / rho_dot_n")
+        ax[3].set_xlabel("rho / rho0")
+        ax[3].set_ylabel("Z, inner region")
+        ax[4].set_xlabel("Z")
+        ax[4].set_ylabel("p(Z), inner region")
         for a in ax[:5]:
             a.legend(fontsize=8)
         law, h = self._runs[-1][0], self._runs[-1][1]
         ax[5].axis("off")
-        ax[5].text(0.0, 0.95, f"dem.sintering: N = {int(results['n_particles_body'].value)}, "
-                   f"rho0 = {results['rho0'].value:.3f}\nphi = {results['phi_deg'].value:.1f} deg, "
-                   f"{p['model']}, c_min = {p['c_min']} R\nsolver {p['method']}, max_disp = {p['max_disp']} R",
-                   va="top", fontsize=10)
+        ax[5].text(
+            0.0,
+            0.95,
+            f"dem.sintering: N = {int(results['n_particles_body'].value)}, "
+            f"rho0 = {results['rho0'].value:.3f}\nphi = {results['phi_deg'].value:.1f} deg, "
+            f"{p['model']}, c_min = {p['c_min']} R\nsolver {p['method']}, max_disp = {p['max_disp']} R",
+            va="top",
+            fontsize=10,
+        )
         fig.tight_layout()
         path = os.path.join(out, "sintering.png")
         fig.savefig(path, dpi=100)
@@ -270,24 +395,54 @@ def _masses(text):
 class SinteringMassScanScene(SinteringScene):
     name = "dem.sintering_mass_scan"
     description = "Mass-scaled DEM against the inertia-free solver on the same green body (thesis 3.3.2)"
-    parameters = [q for q in SinteringScene.parameters
-                  if q.name not in ("etas", "n_steps", "rho_stop", "sample_every", "frame_every", "inner_fraction",
-                                    "arzt_c", "shape", "shape_size", "green_body")] + [
+    parameters = [
+        q
+        for q in SinteringScene.parameters
+        if q.name
+        not in (
+            "etas",
+            "n_steps",
+            "rho_stop",
+            "sample_every",
+            "frame_every",
+            "inner_fraction",
+            "arzt_c",
+            "shape",
+            "shape_size",
+            "green_body",
+        )
+    ] + [
         Param("shape", "sphere", "", "green body cut out of the packing", choices=("cube", "sphere")),
-        Param("shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2,
-              high=1.0),
+        Param(
+            "shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2, high=1.0
+        ),
         Param("eta", 0.1, "k_B T R^2/(8 Omega delta D_b)", "tangential viscosity", low=0),
-        Param("masses", "1e-8,1e-9,1e-10,3e-11", "(k_B T)^2 R^8/(gamma_s Omega^2 delta^2 D_b^2)",
-              "artificial masses (comma separated)", kind=str),
+        Param(
+            "masses",
+            "1e-8,1e-9,1e-10,3e-11",
+            "(k_B T)^2 R^8/(gamma_s Omega^2 delta^2 D_b^2)",
+            "artificial masses (comma separated)",
+            kind=str,
+        ),
         Param("t_end", 4e-6, "t0", "sintering time compared", low=0, low_inclusive=False),
         Param("n_samples", 8, "", "comparison times (evenly spaced up to t_end)", low=2, kind=int),
-        Param("dt_safety", 0.5, "", "velocity Verlet step as a fraction of the dashpot stability limit", low=0,
-              low_inclusive=False, high=1.0),
+        Param(
+            "dt_safety",
+            0.5,
+            "",
+            "velocity Verlet step as a fraction of the dashpot stability limit",
+            low=0,
+            low_inclusive=False,
+            high=1.0,
+        ),
         Param("c_max", 0.6, "R", "largest neck the stability limit assumes", low=0, low_inclusive=False),
         Param("max_disp", 5e-4, "R", "inertia-free step control", low=0, low_inclusive=False, high=0.1),
-        Param("skin", 0.2, "R", "Verlet skin of the DEM runs", low=0, low_inclusive=False)]
-    presets = {"default": {}, "paper": {"n_particles": 1200, "masses": "1e-8,1e-9,1e-10,3e-11,1e-11",
-                                        "t_end": 2e-5, "n_samples": 16}}
+        Param("skin", 0.2, "R", "Verlet skin of the DEM runs", low=0, low_inclusive=False),
+    ]
+    presets = {
+        "default": {},
+        "paper": {"n_particles": 1200, "masses": "1e-8,1e-9,1e-10,3e-11,1e-11", "t_end": 2e-5, "n_samples": 16},
+    }
     tradeoff_knobs = {"dt_safety": "low"}
     tradeoff_metrics = ()
     term_kinds = ("dem_repulsion", "dem_contact", "dem_sintering")
@@ -307,13 +462,17 @@ class SinteringMassScanScene(SinteringScene):
         p = self.params
         law = SinteringLaw(eta=p["eta"], c_min=p["c_min"])
         from .mass_scaling import mass_dt
-        steps = sum(int(math.ceil(p["t_end"] / mass_dt(m, law, p["t_end"], p["c_max"], p["dt_safety"])))
-                    for m in _masses(p["masses"]))
+
+        steps = sum(
+            int(math.ceil(p["t_end"] / mass_dt(m, law, p["t_end"], p["c_max"], p["dt_safety"])))
+            for m in _masses(p["masses"])
+        )
         return p["n_contact_max"] + p["n_bond"] + steps
 
     def execute(self, out, progress):
         from .mass_scaling import body_size, propose_mass, run_mass_scaled
         from .sintering import relative_density
+
         p = self.params
         body = self.green_body()
         vshape = "box" if p["shape"] == "cube" else "sphere"
@@ -324,36 +483,49 @@ class SinteringMassScanScene(SinteringScene):
         run = SinteringRun(body, law, shape=vshape, method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"])
         ref = [1.0]
         for t in ts[1:]:
-            run.advance(n_steps=10 ** 7, t_end=t)
+            run.advance(n_steps=10**7, t_end=t)
             ref.append(relative_density(run.pos, vshape) / rho0)
         ref = np.array(ref)
         perf = {"inertia_free": {"steps": run.step, "wall_seconds": time.perf_counter() - tw}}
         curves, devs, res = {}, [], {}
         for m in _masses(p["masses"]):
             tw = time.perf_counter()
-            dt, done, states = run_mass_scaled(body, law, m, ts[1:], backend=self.make_backend(), c_max=p["c_max"],
-                                               safety=p["dt_safety"], label=f"dem.sintering_mass_scan m={m:g}",
-                                               progress=progress)
+            dt, done, states = run_mass_scaled(
+                body,
+                law,
+                m,
+                ts[1:],
+                backend=self.make_backend(),
+                c_max=p["c_max"],
+                safety=p["dt_safety"],
+                label=f"dem.sintering_mass_scan m={m:g}",
+                progress=progress,
+            )
             rho = [1.0] + [relative_density(q, vshape) / rho0 for q, _ in states]
             rho = np.array(rho)
             curves[m] = rho
             dev = float(np.max(np.abs(rho - ref)))
             devs.append(dev)
-            res[f"deviation_m{m:g}"] = Result(dev, None, "rho0", f"max |rho_m - rho_IF| / rho0 over t <= {p['t_end']:g}"
-                                              f" (dt = {dt:.3g}, {done} steps)")
-            res[f"deviation_end_m{m:g}"] = Result(float(abs(rho[-1] - ref[-1])), None, "rho0",
-                                                  "|rho_m - rho_IF| / rho0 at t_end")
+            res[f"deviation_m{m:g}"] = Result(
+                dev, None, "rho0", f"max |rho_m - rho_IF| / rho0 over t <= {p['t_end']:g} (dt = {dt:.3g}, {done} steps)"
+            )
+            res[f"deviation_end_m{m:g}"] = Result(
+                float(abs(rho[-1] - ref[-1])), None, "rho0", "|rho_m - rho_IF| / rho0 at t_end"
+            )
             perf[f"m{m:g}"] = {"steps": done, "dt": dt, "wall_seconds": time.perf_counter() - tw}
         masses = _masses(p["masses"])
         self._scan = (ts, ref, curves, masses, devs)
         res["masses"] = Result(np.array(masses), None, "mass unit")
         res["deviations"] = Result(np.array(devs), None, "rho0")
-        res["deviation_monotone"] = Result(bool(np.all(np.diff(devs) < 0)), None, "",
-                                           "the deviation shrinks with every smaller mass")
-        res["densification_inertia_free"] = Result(float(ref[-1] - 1.0), None, "rho0",
-                                                   "rho/rho0 - 1 of the inertia-free run at t_end")
-        res["proposed_mass"] = Result(propose_mass(body), None, "mass unit",
-                                      "m ~ 1/L^2 from the thesis' 8.6e-11 for its 381-particle body")
+        res["deviation_monotone"] = Result(
+            bool(np.all(np.diff(devs) < 0)), None, "", "the deviation shrinks with every smaller mass"
+        )
+        res["densification_inertia_free"] = Result(
+            float(ref[-1] - 1.0), None, "rho0", "rho/rho0 - 1 of the inertia-free run at t_end"
+        )
+        res["proposed_mass"] = Result(
+            propose_mass(body), None, "mass unit", "m ~ 1/L^2 from the thesis' 8.6e-11 for its 381-particle body"
+        )
         res["n_particles_body"] = Result(int(len(body)))
         res["body_size"] = Result(body_size(body), None, "R", "largest edge of the box extent measure")
         files = {}
@@ -361,16 +533,21 @@ class SinteringMassScanScene(SinteringScene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         ts, ref, curves, masses, devs = self._scan
         fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
         ax[0].plot(ts, ref, "k-", lw=2, label="inertia-free (3.21)")
         for m in masses:
             ax[0].plot(ts, curves[m], "o-", ms=3, label=f"m = {m:g}")
-        ax[0].set_xlabel("t [t0]"); ax[0].set_ylabel("rho / rho0"); ax[0].legend(fontsize=8)
+        ax[0].set_xlabel("t [t0]")
+        ax[0].set_ylabel("rho / rho0")
+        ax[0].legend(fontsize=8)
         ax[1].loglog(masses, devs, "o-")
-        ax[1].set_xlabel("mass m"); ax[1].set_ylabel("max |rho_m - rho_IF| / rho0")
+        ax[1].set_xlabel("mass m")
+        ax[1].set_ylabel("max |rho_m - rho_IF| / rho0")
         ax[1].set_title(f"N = {int(results['n_particles_body'].value)}, L = {results['body_size'].value:.1f} R")
         fig.tight_layout()
         path = os.path.join(out, "mass_scan.png")
@@ -398,23 +575,56 @@ class SinteringCrackScene(SinteringScene):
 
     name = "dem.sintering_crack"
     description = "Crack growth from a notch in a green body clamped along x (inertia-free sintering, thesis 3.3.4)"
-    parameters = [q for q in SinteringScene.parameters
-                  if q.name not in ("shape", "shape_size", "inner_fraction", "arzt_c", "rho_stop", "relative_density",
-                                    "n_particles", "green_body")] + [
+    parameters = [
+        q
+        for q in SinteringScene.parameters
+        if q.name
+        not in (
+            "shape",
+            "shape_size",
+            "inner_fraction",
+            "arzt_c",
+            "rho_stop",
+            "relative_density",
+            "n_particles",
+            "green_body",
+        )
+    ] + [
         Param("n_particles", 3000, "", "particles of the periodic packing the slab is cut from", low=50, kind=int),
         Param("relative_density", 0.48, "", "relative density of the packing", low=0.05, high=0.64),
         Param("width", 0.7, "L", "slab width along y in units of the box edge L", low=0.1, high=1.0),
         Param("height", 0.8, "L", "slab height along z in units of the box edge L", low=0.1, high=1.0),
-        Param("notch_depth", 0.5, "height", "notch depth from the top in units of the slab height (at 0.3 the "
-              "default slab tears at a random weak section instead)", low=0.0, high=0.9),
+        Param(
+            "notch_depth",
+            0.5,
+            "height",
+            "notch depth from the top in units of the slab height (at 0.3 the "
+            "default slab tears at a random weak section instead)",
+            low=0.0,
+            high=0.9,
+        ),
         Param("notch_width", 2.5, "R", "notch width along x", low=0.0),
-        Param("crack_band", 3.0, "R", "half-width of the band about the notch plane whose broken bonds count "
-              "as the crack's (bonds_broken_near_notch)", low=0.0),
-        Param("rho_stop", 10.0, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False)]
-    presets = {"default": {},
-               # the contact formation capped at 20 000 steps as in the default: the README's paper-size run
-               "paper": {"n_particles": 60000, "n_contact_max": 20000, "n_steps": 4000, "sample_every": 20,
-                         "frame_every": 200}}
+        Param(
+            "crack_band",
+            3.0,
+            "R",
+            "half-width of the band about the notch plane whose broken bonds count "
+            "as the crack's (bonds_broken_near_notch)",
+            low=0.0,
+        ),
+        Param("rho_stop", 10.0, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False),
+    ]
+    presets = {
+        "default": {},
+        # the contact formation capped at 20 000 steps as in the default: the README's paper-size run
+        "paper": {
+            "n_particles": 60000,
+            "n_contact_max": 20000,
+            "n_steps": 4000,
+            "sample_every": 20,
+            "frame_every": 200,
+        },
+    }
     tradeoff_knobs = {"max_disp": "low"}
     tradeoff_metrics = ()
 
@@ -431,11 +641,19 @@ class SinteringCrackScene(SinteringScene):
 
     def notched_body(self):
         from frame import Box
+
         from .packing import form_contacts
+
         p = self.params
-        pos, rad, box = generate_packing(p["n_particles"], p["relative_density"], seed=p["seed"],
-                                         n_contact=p["n_contact"], contact_tolerance=p["contact_tolerance"],
-                                         n_contact_max=p["n_contact_max"], backend=self.backend)
+        pos, rad, box = generate_packing(
+            p["n_particles"],
+            p["relative_density"],
+            seed=p["seed"],
+            n_contact=p["n_contact"],
+            contact_tolerance=p["contact_tolerance"],
+            n_contact_max=p["n_contact_max"],
+            backend=self.backend,
+        )
         L = float(box.lengths[0])
         pos = np.mod(pos, L)
         c = 0.5 * L
@@ -447,16 +665,25 @@ class SinteringCrackScene(SinteringScene):
         pos = pos[~notch]
         slab_box = Box([L, L, L], [True, False, False])
         if p["n_bond"] > 0:
-            pos = form_contacts(pos, slab_box, np.ones(len(pos)), n_steps=p["n_bond"], max_steps=4 * p["n_bond"],
-                                target_connected=0.99, backend=self.backend)
+            pos = form_contacts(
+                pos,
+                slab_box,
+                np.ones(len(pos)),
+                n_steps=p["n_bond"],
+                max_steps=4 * p["n_bond"],
+                target_connected=0.99,
+                backend=self.backend,
+            )
             pos[:, 0] = np.mod(pos[:, 0], L)
         return pos, slab_box, c, top - depth
 
     def execute(self, out, progress):
         from frame import System
         from frame.io.h5md import H5MDWriter
+
         from . import extent
         from .sintering import local_stress
+
         p = self.params
         t0 = time.perf_counter()
         body, box, xc, z_tip0 = self.notched_body()
@@ -468,6 +695,7 @@ class SinteringCrackScene(SinteringScene):
 
         def volume(q):
             return L * extent.rod_length(q[:, 1]) * extent.rod_length(q[:, 2])
+
         v0 = volume(body)
         rho0 = len(body) * 4.0 / 3.0 * math.pi / v0
         vz = 4.0 / 3.0 * math.pi / rho0
@@ -478,10 +706,11 @@ class SinteringCrackScene(SinteringScene):
             d[:, 0] -= L * np.round(d[:, 0] / L)
             x0 = q[pairs[:, 1], 0]
             x1 = x0 + d[:, 0]
-            return ((x0 - xp) * (x1 - xp) < 0) | ((x0 - xp - L) * (x1 - xp - L) < 0) | \
-                ((x0 - xp + L) * (x1 - xp + L) < 0)
+            return (
+                ((x0 - xp) * (x1 - xp) < 0) | ((x0 - xp - L) * (x1 - xp - L) < 0) | ((x0 - xp + L) * (x1 - xp + L) < 0)
+            )
 
-        planes = (np.arange(int(L)) + 0.5) * L / int(L)        # section planes about 1 R apart
+        planes = (np.arange(int(L)) + 0.5) * L / int(L)  # section planes about 1 R apart
 
         def sections(q, pairs):
             """Bonds crossing each plane x = planes[k]: where the body can tear."""
@@ -513,16 +742,19 @@ class SinteringCrackScene(SinteringScene):
 
         for law in self.laws():
             tag = f"{law.eta:g}"
-            run = SinteringRun(body, law, shape="box", method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"],
-                               box=box)
+            run = SinteringRun(
+                body, law, shape="box", method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"], box=box
+            )
             snaps = [(0, 0.0) + snapshot(run, law)]
             sec0 = sections(run.pos, run.bonds.pairs())
             writer = None
             if out:
                 from frame import Box
+
                 path = os.path.join(out, f"trajectory_eta{tag}.h5")
-                system = System(wrapped(body), Box([L, hi[1] - lo[1], hi[2] - lo[2]], [True, False, False]),
-                                units="dem")
+                system = System(
+                    wrapped(body), Box([L, hi[1] - lo[1], hi[2] - lo[2]], [True, False, False]), units="dem"
+                )
                 writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
                 files[f"trajectory_eta{tag}"] = path
             tw = time.perf_counter()
@@ -535,16 +767,28 @@ class SinteringCrackScene(SinteringScene):
             mid0 = body[pairs0[:, 0], 0] + 0.5 * (d0 - L * np.round(d0 / L))
             near = np.abs((mid0 - xc + 0.5 * L) % L - 0.5 * L) <= p["crack_band"]
 
-            def extra(r, v, law=law, snaps=snaps, near0=keys0[near], far0=keys0[~near]):
-                if r.step == middle:        # the middle snapshot (a run resumed past it plots start and end only)
+            def extra(r, v, law=law, snaps=snaps, near0=keys0[near], far0=keys0[~near], middle=middle):
+                if r.step == middle:  # the middle snapshot (a run resumed past it plots start and end only)
                     snaps.append((r.step, r.time) + snapshot(r, law))
-                return {"crack_length": crack_length(r.pos, r.bonds.pairs()),
-                        "broken_near_notch": len(near0) - int(np.isin(near0, r.bonds.keys).sum()),
-                        "broken_elsewhere": len(far0) - int(np.isin(far0, r.bonds.keys).sum())}
+                return {
+                    "crack_length": crack_length(r.pos, r.bonds.pairs()),
+                    "broken_near_notch": len(near0) - int(np.isin(near0, r.bonds.keys).sum()),
+                    "broken_elsewhere": len(far0) - int(np.isin(far0, r.bonds.keys).sum()),
+                }
+
             try:
-                run_phase(run, f"dem.sintering_crack eta={tag}", p["n_steps"], p["sample_every"], p["frame_every"],
-                          writer=writer, rho_stop=p["rho_stop"], progress=progress, extra=extra,
-                          frame_positions=wrapped)
+                run_phase(
+                    run,
+                    f"dem.sintering_crack eta={tag}",
+                    p["n_steps"],
+                    p["sample_every"],
+                    p["frame_every"],
+                    writer=writer,
+                    rho_stop=p["rho_stop"],
+                    progress=progress,
+                    extra=extra,
+                    frame_positions=wrapped,
+                )
             finally:
                 if writer is not None:
                     writer.close()
@@ -553,45 +797,77 @@ class SinteringCrackScene(SinteringScene):
             h = {k: np.asarray(v) for k, v in run.history.items()}
             ts, cl = h["time"], h["crack_length"]
             sec1 = sections(run.pos, run.bonds.pairs())
-            far = np.abs((planes - xc + 0.5 * L) % L - 0.5 * L) > 3.0      # sections away from the notch
+            far = np.abs((planes - xc + 0.5 * L) % L - 0.5 * L) > 3.0  # sections away from the notch
             k_notch = int(np.argmin(np.abs(planes - xc)))
             k_weak = int(np.flatnonzero(far)[np.argmin(sec1[far])])
             self._runs.append((law, h, ts, cl, snaps, (sec0, sec1)))
             sfx = f"_eta{tag}"
             if sec1[k_weak] < sec1[k_notch]:
-                print(f"dem.sintering_crack eta={tag}: warning: the body is weakest away from the notch: "
-                      f"{sec1[k_weak]} bonds cross x = {planes[k_weak]:.1f} against {sec1[k_notch]} at the notch "
-                      f"(x = {xc:.1f}); it tears there (a larger body or a deeper notch)", file=sys.stderr)
-            res.update({
-                f"notch_section_bonds_start{sfx}": Result(int(sec0[k_notch]), None, "bonds",
-                                                          "bonds across the notch plane at t = 0"),
-                f"notch_section_bonds_end{sfx}": Result(int(sec1[k_notch]), None, "bonds",
-                                                        "bonds across the notch plane at the end"),
-                f"weakest_other_section_bonds_end{sfx}": Result(int(sec1[k_weak]), None, "bonds",
-                                                                f"bonds across the weakest plane more than 3 R "
-                                                                f"from the notch (x = {planes[k_weak]:.1f}) at the end"),
-                f"section_bonds_end{sfx}": Result(sec1, None, "bonds", "bonds across each plane x = const (1 R "
-                                                  "apart) at the end"),
-                f"crack_length_start{sfx}": Result(float(cl[0]), None, "R", "depth of the notch plane without bonds "
-                                                   "across"),
-                f"crack_length_end{sfx}": Result(float(cl[-1]), None, "R", f"after {run.step} steps, t = {run.time:.3g}"),
-                f"crack_growth{sfx}": Result(float(cl[-1] - cl[0]), None, "R", "crack length end - start"),
-                f"final_rho_ratio{sfx}": Result(float(h["rho_ratio"][-1]), None, "rho0",
-                                                "box extent measure (y, z; x clamped)"),
-                f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
-                f"bonds_broken_near_notch{sfx}": Result(int(h["broken_near_notch"][-1]), None, "bonds",
-                                                        f"bonds of t = 0 within {p['crack_band']:g} R of the notch "
-                                                        f"plane that are gone (of {int(near.sum())})"),
-                f"bonds_broken_elsewhere{sfx}": Result(int(h["broken_elsewhere"][-1]), None, "bonds",
-                                                       f"the other bonds of t = 0 that are gone (of "
-                                                       f"{int((~near).sum())})"),
-                f"bonds_near_notch_start{sfx}": Result(int(near.sum()), None, "bonds", "bonds at t = 0 within "
-                                                       "crack_band of the notch plane"),
-                f"bonds_elsewhere_start{sfx}": Result(int((~near).sum()), None, "bonds", "the other bonds at t = 0"),
-                f"stress_norm_max_end{sfx}": Result(float(snaps[-1][3].max()), None, "pi^(2/3) gamma_s/(3^(1/6) R)",
-                                                    "largest ||sigma_i|| (3.25) at the end"),
-                f"stress_norm_mean_end{sfx}": Result(float(snaps[-1][3].mean()), None,
-                                                     "pi^(2/3) gamma_s/(3^(1/6) R)")})
+                print(
+                    f"dem.sintering_crack eta={tag}: warning: the body is weakest away from the notch: "
+                    f"{sec1[k_weak]} bonds cross x = {planes[k_weak]:.1f} against {sec1[k_notch]} at the notch "
+                    f"(x = {xc:.1f}); it tears there (a larger body or a deeper notch)",
+                    file=sys.stderr,
+                )
+            res.update(
+                {
+                    f"notch_section_bonds_start{sfx}": Result(
+                        int(sec0[k_notch]), None, "bonds", "bonds across the notch plane at t = 0"
+                    ),
+                    f"notch_section_bonds_end{sfx}": Result(
+                        int(sec1[k_notch]), None, "bonds", "bonds across the notch plane at the end"
+                    ),
+                    f"weakest_other_section_bonds_end{sfx}": Result(
+                        int(sec1[k_weak]),
+                        None,
+                        "bonds",
+                        f"bonds across the weakest plane more than 3 R "
+                        f"from the notch (x = {planes[k_weak]:.1f}) at the end",
+                    ),
+                    f"section_bonds_end{sfx}": Result(
+                        sec1, None, "bonds", "bonds across each plane x = const (1 R apart) at the end"
+                    ),
+                    f"crack_length_start{sfx}": Result(
+                        float(cl[0]), None, "R", "depth of the notch plane without bonds across"
+                    ),
+                    f"crack_length_end{sfx}": Result(
+                        float(cl[-1]), None, "R", f"after {run.step} steps, t = {run.time:.3g}"
+                    ),
+                    f"crack_growth{sfx}": Result(float(cl[-1] - cl[0]), None, "R", "crack length end - start"),
+                    f"final_rho_ratio{sfx}": Result(
+                        float(h["rho_ratio"][-1]), None, "rho0", "box extent measure (y, z; x clamped)"
+                    ),
+                    f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
+                    f"bonds_broken_near_notch{sfx}": Result(
+                        int(h["broken_near_notch"][-1]),
+                        None,
+                        "bonds",
+                        f"bonds of t = 0 within {p['crack_band']:g} R of the notch "
+                        f"plane that are gone (of {int(near.sum())})",
+                    ),
+                    f"bonds_broken_elsewhere{sfx}": Result(
+                        int(h["broken_elsewhere"][-1]),
+                        None,
+                        "bonds",
+                        f"the other bonds of t = 0 that are gone (of {int((~near).sum())})",
+                    ),
+                    f"bonds_near_notch_start{sfx}": Result(
+                        int(near.sum()), None, "bonds", "bonds at t = 0 within crack_band of the notch plane"
+                    ),
+                    f"bonds_elsewhere_start{sfx}": Result(
+                        int((~near).sum()), None, "bonds", "the other bonds at t = 0"
+                    ),
+                    f"stress_norm_max_end{sfx}": Result(
+                        float(snaps[-1][3].max()),
+                        None,
+                        "pi^(2/3) gamma_s/(3^(1/6) R)",
+                        "largest ||sigma_i|| (3.25) at the end",
+                    ),
+                    f"stress_norm_mean_end{sfx}": Result(
+                        float(snaps[-1][3].mean()), None, "pi^(2/3) gamma_s/(3^(1/6) R)"
+                    ),
+                }
+            )
             perf[f"crack_eta{tag}"] = {"wall_seconds": time.perf_counter() - tw, "steps": run.step}
         self._box_x, self._notch_x = L, xc
         res["n_particles_body"] = Result(int(len(body)))
@@ -601,8 +877,10 @@ class SinteringCrackScene(SinteringScene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         files = {}
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
         axb = ax.twinx()
@@ -613,11 +891,14 @@ class SinteringCrackScene(SinteringScene):
             xs = (np.arange(len(sec0)) + 0.5) * self._box_x / len(sec0)
             ax2.plot(xs, sec0, ":", color=f"C{k}", label=f"eta = {law.eta:g}, start")
             ax2.plot(xs, sec1, "-", color=f"C{k}", label=f"eta = {law.eta:g}, end")
-        ax.set_xlabel("t [t0]"); ax.set_ylabel("crack length [R] (solid)"); ax.legend(loc="upper left", fontsize=7)
+        ax.set_xlabel("t [t0]")
+        ax.set_ylabel("crack length [R] (solid)")
+        ax.legend(loc="upper left", fontsize=7)
         axb.set_ylabel("bonds of t = 0 broken (dashed: near the notch, dotted: elsewhere)", fontsize=8)
         axb.legend(loc="lower right", fontsize=7)
         ax2.axvline(self._notch_x, color="k", lw=0.8)
-        ax2.set_xlabel("x [R] (notch: vertical line)"); ax2.set_ylabel("bonds across the plane x")
+        ax2.set_xlabel("x [R] (notch: vertical line)")
+        ax2.set_ylabel("bonds across the plane x")
         ax2.legend(fontsize=7)
         fig.tight_layout()
         path = os.path.join(out, "crack_length.png")
@@ -629,23 +910,34 @@ class SinteringCrackScene(SinteringScene):
         for what, idx, cmap in (("stress", 3, "viridis"), ("coordination", 4, "plasma")):
             fig, axs = plt.subplots(2 * nrow, ncol, figsize=(4.2 * ncol, 3.2 * 2 * nrow), squeeze=False)
             vmax = max(float(np.percentile(s[idx], 99)) for run in self._runs for s in run[4])
-            for r, (law, h, ts, cl, snaps, _) in enumerate(self._runs):
+            for r, (law, _h, _ts, _cl, snaps, _) in enumerate(self._runs):
                 for c_, s in enumerate(snaps):
                     step, t, q, norm, z = s
                     val = norm if idx == 3 else z
                     for k, (a, b, lab) in enumerate(((0, 2, "x-z"), (0, 1, "x-y"))):
                         axx = axs[2 * r + k, c_]
                         order = np.argsort(q[:, 1 if b == 2 else 2])
-                        sc = axx.scatter(q[order, a], q[order, b], c=val[order], s=6, cmap=cmap, vmin=0,
-                                         vmax=vmax if idx == 3 else 10)
+                        sc = axx.scatter(
+                            q[order, a],
+                            q[order, b],
+                            c=val[order],
+                            s=6,
+                            cmap=cmap,
+                            vmin=0,
+                            vmax=vmax if idx == 3 else 10,
+                        )
                         axx.set_aspect("equal")
                         axx.set_title(f"eta = {law.eta:g}, step {step}, {lab}", fontsize=8)
-                        axx.set_xticks([]); axx.set_yticks([])
-            fig.colorbar(sc, ax=axs.ravel().tolist(), shrink=0.6,
-                         label="||sigma_i|| [pi^(2/3) gamma_s/(3^(1/6) R)]" if idx == 3 else "Z")
+                        axx.set_xticks([])
+                        axx.set_yticks([])
+            fig.colorbar(
+                sc,
+                ax=axs.ravel().tolist(),
+                shrink=0.6,
+                label="||sigma_i|| [pi^(2/3) gamma_s/(3^(1/6) R)]" if idx == 3 else "Z",
+            )
             path = os.path.join(out, f"crack_{what}.png")
             fig.savefig(path, dpi=90)
             plt.close(fig)
             files[f"crack_{what}_plot"] = path
         return files
-

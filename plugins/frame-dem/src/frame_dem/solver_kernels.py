@@ -9,6 +9,7 @@ for any thread count; the block rows of the matrix-vector product are
 independent. The preconditioner is a 3 x 3 block-diagonal inverse (block
 Jacobi) or none.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -152,5 +153,4 @@ def pcg(indptr, indices, data, dinv, use_pre, b, x, rtol, max_iter):
 @njit(cache=True)
 def cg_csr(indptr, indices, data, b, x, rtol, max_iter):
     """Unpreconditioned CG for a scalar CSR A x = b; as :func:`pcg`."""
-    return _cg(False, indptr, indices, np.zeros((0, 3, 3)), data, np.zeros((0, 3, 3)), False, b, x, rtol,
-               max_iter)
+    return _cg(False, indptr, indices, np.zeros((0, 3, 3)), data, np.zeros((0, 3, 3)), False, b, x, rtol, max_iter)

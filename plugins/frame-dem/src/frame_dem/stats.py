@@ -5,6 +5,7 @@ relative density (exact and by Monte Carlo point sampling).
 Lengths in units of R unless stated; contacts are pairs with
 r < (CONTACT / 2) (R_i + R_j), CONTACT = 2.001 (section 3.1 of the spec).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -35,7 +36,7 @@ def pair_distances(pos, box, r_max):
     d = p[pairs[:, 0]] - p[pairs[:, 1]]
     if box is not None and np.all(box.periodic):
         d = box.minimum_image(d)
-    return pairs, np.sqrt((d ** 2).sum(1))
+    return pairs, np.sqrt((d**2).sum(1))
 
 
 def contact_pairs(pos, radius, box, factor: float = CONTACT):
@@ -65,8 +66,11 @@ def connected_fraction(n, pairs):
     """Fraction of particles in the largest cluster of the contact network."""
     if n == 0:
         return 0.0
-    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) if len(pairs) else \
-        coo_matrix((n, n))
+    g = (
+        coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        if len(pairs)
+        else coo_matrix((n, n))
+    )
     k, lab = connected_components(g, directed=False)
     return float(np.bincount(lab).max()) / n
 
@@ -106,7 +110,8 @@ def rdf_peaks(r, g, radius: float = 1.0, smooth: int = 5, half_width: int = 3, c
     on synthetic plateaus with Poisson noise 0 of 200 false positives. Large
     packings resolve a sharp 2 sqrt(3) R spike on the rising plateau that a
     running mean smears out; small ones fall back to the smoothed rule."""
-    r = np.asarray(r); g = np.asarray(g)
+    r = np.asarray(r)
+    g = np.asarray(g)
     k = np.ones(smooth) / smooth
     gs = np.convolve(g, k, mode="same") if smooth > 1 else g
     raw_peak = None
@@ -116,7 +121,7 @@ def rdf_peaks(r, g, radius: float = 1.0, smooth: int = 5, half_width: int = 3, c
         dr = float(r[1] - r[0]) if len(r) > 1 else 1.0
         ahead = max(1, int(round(0.15 * radius / dr)))
         for i in np.flatnonzero((r >= 3.2 * radius) & (r <= 3.75 * radius)):
-            if not (g[i] > 1.0 and g[i] >= g[max(0, i - 2):i + 3].max()):
+            if not (g[i] > 1.0 and g[i] >= g[max(0, i - 2) : i + 3].max()):
                 continue
             seg = slice(i + 1, min(len(g), i + 1 + ahead))
             if g[seg].size == 0:
@@ -140,8 +145,12 @@ def rdf_peaks(r, g, radius: float = 1.0, smooth: int = 5, half_width: int = 3, c
     arg = peak(3.2, 3.75, gs)
     if raw_peak is not None:
         first_local = raw_peak
-    return {"first": peak(1.9, 2.3, g), "second_a": first_local if first_local is not None else arg,
-            "second_a_argmax": arg, "second_b": peak(3.8, 4.3, gs)}
+    return {
+        "first": peak(1.9, 2.3, g),
+        "second_a": first_local if first_local is not None else arg,
+        "second_a_argmax": arg,
+        "second_b": peak(3.8, 4.3, gs),
+    }
 
 
 def relative_density_exact(radius, volume):
@@ -159,7 +168,8 @@ def covered_fraction(pos, radius, box, n_samples: int = 200_000, seed: int = 0):
     radius = np.asarray(radius, float)
     k = 8
     dist, idx = tree.query(pts, k=min(k, len(p)))
-    dist = np.atleast_2d(dist); idx = np.atleast_2d(idx)
+    dist = np.atleast_2d(dist)
+    idx = np.atleast_2d(idx)
     inside = (dist < radius[idx]).any(axis=1)
     f = float(inside.mean())
     return f, float(np.sqrt(f * (1 - f) / n_samples))
@@ -170,8 +180,14 @@ def packing_statistics(pos, radius, box, volume=None, rdf_r_max=None):
     n = len(pos)
     pairs = contact_pairs(pos, radius, box)
     z = coordination(n, pairs)
-    out = {"n_particles": n, "n_contacts": len(pairs), "z": z, "mean_coordination": float(z.mean()),
-           "p_z": p_of_z(z), "connected_fraction": connected_fraction(n, pairs)}
+    out = {
+        "n_particles": n,
+        "n_contacts": len(pairs),
+        "z": z,
+        "mean_coordination": float(z.mean()),
+        "p_z": p_of_z(z),
+        "connected_fraction": connected_fraction(n, pairs),
+    }
     if volume is not None:
         out["relative_density"] = relative_density_exact(radius, volume)
     if box is not None and np.all(box.periodic):

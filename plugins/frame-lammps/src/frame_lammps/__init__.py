@@ -4,4 +4,5 @@ Python module, in-process on one rank or on N ranks under ``mpiexec``.
 >>> import frame
 >>> backend = frame.make_backend("lammps")      # doctest: +SKIP
 """
+
 __version__ = "0.1.0"

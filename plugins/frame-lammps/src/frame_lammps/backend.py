@@ -46,6 +46,7 @@ Example
 >>> import frame
 >>> sc = frame.scene("lj.fluid", n_cells=3, n_equil=20, n_steps=40, backend="lammps")  # doctest: +SKIP
 """
+
 from __future__ import annotations
 
 import copy
@@ -123,6 +124,7 @@ class LammpsBackend(Backend):
 
     def compile(self, system, forcefield, integrator, registry=None):
         from frame import get_registry
+
         return LammpsEngine(system, forcefield, integrator, registry or get_registry(), self)
 
 
@@ -134,8 +136,9 @@ def _lammps_call(eng, fn, what: str, running: bool = False):
         msg = str(exc).strip() or type(exc).__name__
         if running:
             step = eng._lammps_step()
-            raise SimulationError(f"LAMMPS stopped at step {step} ({what}): {msg}",
-                                  step=step, quantity="lammps") from None
+            raise SimulationError(
+                f"LAMMPS stopped at step {step} ({what}): {msg}", step=step, quantity="lammps"
+            ) from None
         raise ValidationError(f"LAMMPS refused {what}: {msg}") from None
 
 
@@ -155,7 +158,7 @@ class LammpsEngine(Engine):
         if s.units not in UNITS:
             raise UnsupportedError(f"lammps backend: no LAMMPS unit style for frame units {s.units!r}")
         self.units = UNITS[s.units]
-        self.integrator = copy.copy(integrator)   # set_timestep changes dt: not the caller's spec
+        self.integrator = copy.copy(integrator)  # set_timestep changes dt: not the caller's spec
         self.masses, self.types = s.masses, s.types
         self.lengths, self.periodic = s.box.lengths.copy(), s.box.periodic.copy()
         self.movable = np.ones(self.n, dtype=bool)
@@ -173,10 +176,11 @@ class LammpsEngine(Engine):
             if self.periodic[a] and self.r_cut > 0.5 * self.lengths[a]:
                 raise ValidationError(
                     f"cut-off {self.r_cut:g} is larger than half the periodic box edge {self.lengths[a]:g} along "
-                    f"axis {'xyz'[a]}: enlarge the box or shorten the cut-off")
+                    f"axis {'xyz'[a]}: enlarge the box or shorten the cut-off"
+                )
         self._type_map()
-        self.dirty = True          # the next run must do LAMMPS' setup (state changed from Python)
-        self._eval_step = None     # LAMMPS step of the last full evaluation (thermo output)
+        self.dirty = True  # the next run must do LAMMPS' setup (state changed from Python)
+        self._eval_step = None  # LAMMPS step of the last full evaluation (thermo output)
         self.lmp = None
         self._start()
 
@@ -249,8 +253,9 @@ class LammpsEngine(Engine):
         cls = load_lammps()
         comm = self.backend.comm if self.backend.comm is not None else world_comm()
         args = ["-log", "none", "-screen", "none", "-nocite"]
-        self.lmp = _lammps_call(self, lambda: cls(cmdargs=args, comm=comm) if comm is not None
-                                else cls(cmdargs=args), "starting LAMMPS")
+        self.lmp = _lammps_call(
+            self, lambda: cls(cmdargs=args, comm=comm) if comm is not None else cls(cmdargs=args), "starting LAMMPS"
+        )
         self.rank = int(self.lmp.extract_setting("world_rank"))
         self.n_ranks = int(self.lmp.extract_setting("world_size"))
         if self.n_ranks > 1:
@@ -269,9 +274,12 @@ class LammpsEngine(Engine):
         lo, hi = lo * u.length, hi * u.length
         style = self._atom_style()
         self.atom_style = style
-        cmds = [f"units {u.style}", f"atom_style {style}",
-                "atom_modify map array" + (" sort 0 0.0" if self.backend.exact else ""),
-                "boundary " + " ".join("p" if p else "m" for p in self.periodic)]
+        cmds = [
+            f"units {u.style}",
+            f"atom_style {style}",
+            "atom_modify map array" + (" sort 0 0.0" if self.backend.exact else ""),
+            "boundary " + " ".join("p" if p else "m" for p in self.periodic),
+        ]
         if style == "mdpd":
             cmds.append("comm_modify vel yes")
         vel = np.where(self.movable[:, None], self.system.velocities, 0.0)
@@ -279,24 +287,32 @@ class LammpsEngine(Engine):
             self._commands(cmds, "the atom style")
             self._read_molecular(pos, vel, lo, hi)
         else:
-            cmds += [f"region fbox block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(lo[2])} "
-                     f"{num(hi[2])}", f"create_box {self.n_ltypes} fbox"]
+            cmds += [
+                f"region fbox block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(lo[2])} {num(hi[2])}",
+                f"create_box {self.n_ltypes} fbox",
+            ]
             cmds += [f"mass {I + 1} {num(m * u.mass)}" for I, m in enumerate(self.ltype_mass)]
             self._commands(cmds, "the box and types")
             ids = list(range(1, self.n + 1))
             x, v = (pos * u.length).ravel().tolist(), (vel * u.velocity).ravel().tolist()
             packed = self._encode_images(self.images).tolist()
-            _lammps_call(self, lambda: self.lmp.create_atoms(self.n, ids, (self.ltype + 1).tolist(), x, v, packed,
-                                                             shrinkexceed=True), "creating the atoms")
+            _lammps_call(
+                self,
+                lambda: self.lmp.create_atoms(self.n, ids, (self.ltype + 1).tolist(), x, v, packed, shrinkexceed=True),
+                "creating the atoms",
+            )
         if int(self.lmp.get_natoms()) != self.n:
             raise ValidationError(f"LAMMPS kept {self.lmp.get_natoms()} of {self.n} atoms: positions outside the box")
         self._commands(self._pair_commands(), "the force field")
         for t in self.terms:
             self._commands(list(getattr(t, "setup_commands", lambda eng: [])(self)), f"the set-up of {t.label!r}")
         skin = self.backend.skin * u.length
-        cmds = [f"neighbor {num(skin)} bin",
-                "neigh_modify every 1 delay 0 check " + ("no" if self.backend.exact else "yes"),
-                f"timestep {num(self.dt * u.time)}", self.group_command("fmovable", self.movable)]
+        cmds = [
+            f"neighbor {num(skin)} bin",
+            "neigh_modify every 1 delay 0 check " + ("no" if self.backend.exact else "yes"),
+            f"timestep {num(self.dt * u.time)}",
+            self.group_command("fmovable", self.movable),
+        ]
         self._commands(cmds, "neighbour settings and groups")
         fixes = []
         for k, t in enumerate(self.terms):
@@ -322,6 +338,7 @@ class LammpsEngine(Engine):
         else:
             from scipy.sparse import coo_matrix
             from scipy.sparse.csgraph import connected_components
+
             b = topo.bonds if topo is not None else np.zeros((0, 2), np.int64)
             g = coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])), shape=(self.n, self.n))
             _, mol = connected_components(g, directed=False)
@@ -354,18 +371,30 @@ class LammpsEngine(Engine):
         mol = self.molecule_ids()
         x = pos * u.length
         v = vel * u.velocity
-        lines = ["frame data file (frame_lammps)", "", f"{self.n} atoms", f"{len(bonds)} bonds", f"{len(angles)} angles",
-                 f"{self.n_ltypes} atom types", f"{1 if len(bonds) else 0} bond types",
-                 f"{1 if len(angles) else 0} angle types", ""]
+        lines = [
+            "frame data file (frame_lammps)",
+            "",
+            f"{self.n} atoms",
+            f"{len(bonds)} bonds",
+            f"{len(angles)} angles",
+            f"{self.n_ltypes} atom types",
+            f"{1 if len(bonds) else 0} bond types",
+            f"{1 if len(angles) else 0} angle types",
+            "",
+        ]
         for a, ax in enumerate("xyz"):
             lines.append(f"{num(lo[a])} {num(hi[a])} {ax}lo {ax}hi")
         lines += ["", "Masses", ""] + [f"{I + 1} {num(m * u.mass)}" for I, m in enumerate(self.ltype_mass)]
         lines += ["", "Atoms # molecular", ""]
         img = self.images
-        lines += [f"{i + 1} {mol[i]} {self.ltype[i] + 1} {num(x[i, 0])} {num(x[i, 1])} {num(x[i, 2])} "
-                  f"{img[i, 0]} {img[i, 1]} {img[i, 2]}" for i in range(self.n)]
-        lines += ["", "Velocities", ""] + [f"{i + 1} {num(v[i, 0])} {num(v[i, 1])} {num(v[i, 2])}"
-                                           for i in range(self.n)]
+        lines += [
+            f"{i + 1} {mol[i]} {self.ltype[i] + 1} {num(x[i, 0])} {num(x[i, 1])} {num(x[i, 2])} "
+            f"{img[i, 0]} {img[i, 1]} {img[i, 2]}"
+            for i in range(self.n)
+        ]
+        lines += ["", "Velocities", ""] + [
+            f"{i + 1} {num(v[i, 0])} {num(v[i, 1])} {num(v[i, 2])}" for i in range(self.n)
+        ]
         if len(bonds):
             lines += ["", "Bonds", ""] + [f"{k + 1} 1 {b[0] + 1} {b[1] + 1}" for k, b in enumerate(bonds)]
         if len(angles):
@@ -377,7 +406,7 @@ class LammpsEngine(Engine):
                 continue
             style, coeff = styles.get(what, ("zero", ""))
             cmds += [f"{what}_style {style}", f"{what}_coeff 1 {coeff}".rstrip()]
-        cmds.append("special_bonds lj/coul 1.0 1.0 1.0")   # exclusions are the terms' business
+        cmds.append("special_bonds lj/coul 1.0 1.0 1.0")  # exclusions are the terms' business
         self._commands(cmds, "the molecular topology")
 
     def minimize(self, tolerance: float = 10.0, max_iterations: int = 0) -> dict:
@@ -391,8 +420,9 @@ class LammpsEngine(Engine):
         if not self.movable.all():
             cmds += [self.group_command("ffixedmin", ~self.movable), "fix ffixmin ffixedmin setforce 0.0 0.0 0.0"]
         self._commands(cmds, "the minimiser")
-        _lammps_call(self, lambda: self.lmp.command(f"minimize 0.0 {num(ftol)} {it} {10 * it}"), "minimize",
-                     running=True)
+        _lammps_call(
+            self, lambda: self.lmp.command(f"minimize 0.0 {num(ftol)} {it} {10 * it}"), "minimize", running=True
+        )
         if not self.movable.all():
             self._commands(["unfix ffixmin"], "the minimiser")
         self._commands([f"reset_timestep {self.step}"], "the step after minimising")
@@ -411,8 +441,12 @@ class LammpsEngine(Engine):
         L0 = self.lengths.copy()
 
         def box(L):
-            return "change_box all " + " ".join(f"{ax} final 0.0 {num(L[a] * u.length)}"
-                                                for a, ax in enumerate("xyz") if self.periodic[a]) + " units box"
+            return (
+                "change_box all "
+                + " ".join(f"{ax} final 0.0 {num(L[a] * u.length)}" for a, ax in enumerate("xyz") if self.periodic[a])
+                + " units box"
+            )
+
         try:
             self._commands([box(lengths)], "the perturbed box")
             self.lengths = lengths.copy()
@@ -438,8 +472,9 @@ class LammpsEngine(Engine):
             return ["pair_style zero 1.0", "pair_coeff * *"]
         names = [ps.style for _, ps in styles]
         if len(set(names)) != len(names):
-            raise UnsupportedError(f"lammps backend: two terms map to the same pair style ({names}); "
-                                   "merge them into one term")
+            raise UnsupportedError(
+                f"lammps backend: two terms map to the same pair style ({names}); merge them into one term"
+            )
         nt = self.n_ltypes
         out = []
         if len(styles) == 1:
@@ -469,10 +504,16 @@ class LammpsEngine(Engine):
         return out
 
     def _compute_commands(self) -> list:
-        cmds = ["compute fpv all pressure NULL virial", "compute fke all ke", "compute fpea all pe/atom",
-                "compute fsva all stress/atom NULL virial", "compute fsvap all stress/atom NULL pair",
-                "compute fpeas all reduce sum c_fpea", "compute fsvas all reduce sum c_fsva[1]",
-                "compute fsvaps all reduce sum c_fsvap[1]"]
+        cmds = [
+            "compute fpv all pressure NULL virial",
+            "compute fke all ke",
+            "compute fpea all pe/atom",
+            "compute fsva all stress/atom NULL virial",
+            "compute fsvap all stress/atom NULL pair",
+            "compute fpeas all reduce sum c_fpea",
+            "compute fsvas all reduce sum c_fsva[1]",
+            "compute fsvaps all reduce sum c_fsvap[1]",
+        ]
         # per-atom tallies at the end of every run (one step in a run's worth: cheap), so
         # per-particle quantities never need a second force evaluation (which would also
         # draw new random forces for the DPD thermostat)
@@ -484,8 +525,7 @@ class LammpsEngine(Engine):
                 cmds.append(f"compute {cid} all pair {ps.style}")
                 keys.append(f"c_{cid}")
                 self._energy_computes.setdefault(k, []).append(cid)
-        return cmds + ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no",
-                       "thermo 0"]
+        return cmds + ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no", "thermo 0"]
 
     def _commands(self, cmds, what: str) -> None:
         for c in cmds:
@@ -512,6 +552,7 @@ class LammpsEngine(Engine):
 
     def _scatter(self, name: str, arr, dtype: int = 1) -> None:
         import ctypes
+
         a = np.ascontiguousarray(arr, np.float64 if dtype == 1 else np.int32).ravel()
         ct = ctypes.c_double if dtype == 1 else ctypes.c_int
         buf = (ct * a.size)(*a.tolist())
@@ -530,6 +571,7 @@ class LammpsEngine(Engine):
 
     def _run(self, n: int) -> None:
         import time
+
         pre = "" if self.dirty else " pre no post no"
         what = f"run {n}"
         t0 = time.perf_counter()
@@ -562,7 +604,10 @@ class LammpsEngine(Engine):
             raise SimulationError(
                 f"simulation blew up by step {self.step}: {q} is NaN/Inf ({len(bad)} particles with non-finite "
                 f"positions or velocities); last good frame is step {good}. Likely cause: time step too large "
-                f"for the forces, or overlapping particles. Reduce dt or relax the start.", step=self.step, quantity=q)
+                f"for the forces, or overlapping particles. Reduce dt or relax the start.",
+                step=self.step,
+                quantity=q,
+            )
         self._remember()
 
     def _evaluated(self) -> None:
@@ -673,10 +718,21 @@ class LammpsEngine(Engine):
             w = self.virial()
         extra = {k: self.provide(k) for k in extra_names}
         ro = _readonly
-        return State(step=self.step, time=self.time, box=self.system.box, masses=self.masses, types=self.types,
-                     positions=ro(pos) if "positions" in requires else None, velocities=ro(vel),
-                     forces=ro(frc), images=ro(img) if "images" in requires else None,
-                     potential_energy=energy, term_energies=tes, virial=w, extra=extra)
+        return State(
+            step=self.step,
+            time=self.time,
+            box=self.system.box,
+            masses=self.masses,
+            types=self.types,
+            positions=ro(pos) if "positions" in requires else None,
+            velocities=ro(vel),
+            forces=ro(frc),
+            images=ro(img) if "images" in requires else None,
+            potential_energy=energy,
+            term_energies=tes,
+            virial=w,
+            extra=extra,
+        )
 
     def evaluate(self, requires=("energy", "forces", "virial")) -> State:
         self._run(0)
@@ -716,8 +772,16 @@ class LammpsEngine(Engine):
         x, v = self.gather("x"), self.gather("v")
         img = self._decode_images(self.gather("image", 1, 0))
         u = self.units
-        return {"step": self.step, "time": self.time, "dt": self.dt, "positions": x / u.length,
-                "velocities": v / u.velocity, "images": img, "lammps_x": x, "lammps_v": v}
+        return {
+            "step": self.step,
+            "time": self.time,
+            "dt": self.dt,
+            "positions": x / u.length,
+            "velocities": v / u.velocity,
+            "images": img,
+            "lammps_x": x,
+            "lammps_v": v,
+        }
 
     def set_checkpoint(self, d: dict) -> None:
         u = self.units
@@ -763,6 +827,7 @@ def _abort_all_ranks_on_error(comm) -> None:
     """Under MPI a Python exception on one rank would leave the others waiting in a
     collective call (a hung mpiexec): print it, then abort every rank."""
     import sys
+
     if getattr(sys.excepthook, "_frame_mpi_abort", False):
         return
     previous = sys.excepthook
@@ -774,10 +839,13 @@ def _abort_all_ranks_on_error(comm) -> None:
             if comm is not None:
                 comm.Abort(1)
             from mpi4py import MPI
+
             MPI.COMM_WORLD.Abort(1)
         except Exception:  # noqa: BLE001 - no mpi4py: LAMMPS' MPI ends with the process
             import os
+
             os._exit(1)
+
     hook._frame_mpi_abort = True
     sys.excepthook = hook
 
@@ -810,8 +878,9 @@ class _ExternalField:
     def _callback(self, caller, ntimestep, nlocal, tag, x, f):
         u = self.eng.units
         idx = np.asarray(tag).reshape(-1)[:nlocal] - 1
-        F, e, w = self.term.external_field(self.eng, idx, np.asarray(x)[:nlocal] / u.length,
-                                           self.eng.time_at(ntimestep))
+        F, e, w = self.term.external_field(
+            self.eng, idx, np.asarray(x)[:nlocal] / u.length, self.eng.time_at(ntimestep)
+        )
         f[:nlocal] = np.asarray(F) * u.force
         self.energy, self.virial = float(e), np.asarray(w, float)
 

@@ -11,6 +11,7 @@ numbers, ``reseed_commands(ctx, step, group)``. Only exact counterparts are
 mapped; anything else is refused with :class:`frame.UnsupportedError` naming
 the parameter that has no LAMMPS counterpart.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,13 +19,10 @@ import math
 import numpy as np
 
 from frame import UnsupportedError, ValidationError
-
-from frame.api import SYM6
+from frame.api import SYM6, lammps_type_pairs
 from frame.api import LammpsPairStyle as PairStyle
 from frame.api import lammps_num as num
 from frame.api import lammps_seed as seed_at
-from frame.api import lammps_type_pairs
-
 
 _pairs_in = lammps_type_pairs
 
@@ -45,17 +43,28 @@ class LammpsLJ:
 
     def pair_styles(self, eng, seed_step=None):
         u = eng.units
-        coeffs = {(I, J): f"{num(self.eps[a, b] * u.energy)} {num(self.sig[a, b] * u.length)} {num(self.rc[a, b] * u.length)}"
-                  for I, J, a, b in _pairs_in(eng, self.mask)}
-        return [PairStyle("lj/cut", f"{num(self.cutoff * u.length)}", coeffs,
-                          modify=("shift yes",) if self.shift else (), zero="0.0 1.0")]
+        coeffs = {
+            (I, J): f"{num(self.eps[a, b] * u.energy)} {num(self.sig[a, b] * u.length)} {num(self.rc[a, b] * u.length)}"
+            for I, J, a, b in _pairs_in(eng, self.mask)
+        }
+        return [
+            PairStyle(
+                "lj/cut",
+                f"{num(self.cutoff * u.length)}",
+                coeffs,
+                modify=("shift yes",) if self.shift else (),
+                zero="0.0 1.0",
+            )
+        ]
 
     def provide(self, name, eng):
         if name not in ("per_particle_energy", "per_particle_virial"):
             return None
         if len([t for t in eng.terms if hasattr(t, "pair_styles") or hasattr(t, "fix_commands")]) > 1:
-            raise UnsupportedError(f"lammps backend: {name} of term {self.label!r} alone is not available when "
-                                   "other terms contribute (LAMMPS' per-atom computes sum every style)")
+            raise UnsupportedError(
+                f"lammps backend: {name} of term {self.label!r} alone is not available when "
+                "other terms contribute (LAMMPS' per-atom computes sum every style)"
+            )
         return eng.per_atom_energy() if name == "per_particle_energy" else eng.per_atom_virial()
 
 
@@ -78,17 +87,19 @@ class LammpsMDPD:
         if p["kernel"] != "lucy":
             raise UnsupportedError(
                 f"term {rt.label!r}: mdpd kernel={p['kernel']!r} has no LAMMPS counterpart (pair mdpd/rhosum is "
-                "the Lucy kernel): use kernel='lucy' with force_weight='lammps' on the lammps backend")
+                "the Lucy kernel): use kernel='lucy' with force_weight='lammps' on the lammps backend"
+            )
         if p["force_weight"] != "lammps":
             raise UnsupportedError(
                 f"term {rt.label!r}: mdpd force_weight={p['force_weight']!r} has no LAMMPS counterpart (pair mdpd "
-                "weights the repulsion 1 - r/r_d): use force_weight='lammps' on the lammps backend")
+                "weights the repulsion 1 - r/r_d): use force_weight='lammps' on the lammps backend"
+            )
         self.label = rt.label
         self.mask = rt.mask
         self.A = rt.pair_tables["A"]
         self.B, self.rc, self.rd = float(p["B"]), float(p["r_c"]), float(p["r_d"])
         self.cutoff = max(self.rc, self.rd)
-        self.thermostat = None   # the dpd_vv integrator spec (gamma, kT, seed), set in its attach
+        self.thermostat = None  # the dpd_vv integrator spec (gamma, kT, seed), set in its attach
 
     def pair_styles(self, eng, seed_step=None):
         th = self.thermostat
@@ -98,8 +109,10 @@ class LammpsMDPD:
         for I, J, a, b in _pairs_in(eng, self.mask):
             rho[(I, J)] = f"{num(self.rd)}"
             frc[(I, J)] = f"{num(self.A[a, b])} {num(self.B)} {num(gamma)} {num(self.rc)} {num(self.rd)}"
-        return [PairStyle("mdpd/rhosum", "", rho, energy=False),
-                PairStyle("mdpd", f"{num(kT)} {num(self.rc)} {lseed}", frc, energy=False)]
+        return [
+            PairStyle("mdpd/rhosum", "", rho, energy=False),
+            PairStyle("mdpd", f"{num(kT)} {num(self.rc)} {lseed}", frc, energy=False),
+        ]
 
     def density(self, eng) -> np.ndarray:
         return eng.gather("rho", 1)
@@ -150,15 +163,14 @@ class LammpsMDPD:
     def energy(self, eng) -> float:
         p = self._pairs(eng)
         e_a = 0.5 * float(np.sum(self.A[eng.types[p["i"]], eng.types[p["j"]]] * self.rc * p["wc"] ** 2))
-        return float(math.pi * self.rd ** 4 * self.B / 30.0 * np.sum(p["rho"] ** 2)) + e_a
+        return float(math.pi * self.rd**4 * self.B / 30.0 * np.sum(p["rho"] ** 2)) + e_a
 
     def provide(self, name, eng):
         if name == "mdpd_density":
             out = np.zeros(eng.n)
             out[self.mask] = self.density(eng)[self.mask]
             return out
-        if name not in ("per_particle_virial", "mdpd_dissipative_virial", "mdpd_random_virial",
-                        "per_particle_energy"):
+        if name not in ("per_particle_virial", "mdpd_dissipative_virial", "mdpd_random_virial", "per_particle_energy"):
             return None
         p = self._pairs(eng)
         if name == "per_particle_virial":
@@ -170,7 +182,7 @@ class LammpsMDPD:
             np.add.at(e, p["j"], ua)
             rho = np.zeros(eng.n)
             rho[self.mask] = p["rho"]
-            return e + math.pi * self.rd ** 4 * self.B / 30.0 * rho ** 2
+            return e + math.pi * self.rd**4 * self.B / 30.0 * rho**2
         th = self.thermostat
         gamma = float(th.gamma) if th is not None else 0.0
         ve = eng.gather("vest") / eng.units.velocity
@@ -189,6 +201,7 @@ def pairs_within(x, lengths, periodic, r, vectors=False):
     """(i, j, r_ij[, r_i - r_j]) of every pair i < j closer than ``r`` (minimum image
     on the periodic axes)."""
     from scipy.spatial import cKDTree
+
     x = np.array(x, float)
     box = np.empty(3)
     for a in range(3):
@@ -204,7 +217,7 @@ def pairs_within(x, lengths, periodic, r, vectors=False):
     for a in range(3):
         if periodic[a]:
             d[:, a] -= lengths[a] * np.rint(d[:, a] / lengths[a])
-    dist = np.sqrt((d ** 2).sum(axis=1))
+    dist = np.sqrt((d**2).sum(axis=1))
     return (pairs[:, 0], pairs[:, 1], dist, d) if vectors else (pairs[:, 0], pairs[:, 1], dist)
 
 
@@ -276,6 +289,7 @@ class LammpsPlaneWall(_LammpsAxisField):
 
     def field(self, idx, positions):
         from frame.terms import plane_wall_field
+
         return plane_wall_field(positions, self.mask[idx], self.a, self.lo, self.hi, self.k)
 
 
@@ -296,11 +310,15 @@ class LammpsUniformBodyForce:
         grp = f"gbf{k}"
         comp = ["0.0", "0.0", "0.0"]
         comp[self.a] = f"v_bfa{k}"
-        return [eng.group_command(grp, self.mask), f"variable bfa{k} atom mass*{num(self.g * u.force / u.mass)}",
-                f"fix fbfa{k} {grp} addforce {' '.join(comp)}"]
+        return [
+            eng.group_command(grp, self.mask),
+            f"variable bfa{k} atom mass*{num(self.g * u.force / u.mass)}",
+            f"fix fbfa{k} {grp} addforce {' '.join(comp)}",
+        ]
 
     def _field(self, eng):
         from frame.terms import body_force_field
+
         x = eng.gather("x") / eng.units.length
         return body_force_field(x, self.masses, self.mask, self.a, self.g)
 
@@ -347,8 +365,9 @@ class LammpsLangevin:
         return [f"fix flgv flgv langevin {num(T)} {num(T)} {num(damp)} {seed_at(it.seed, step)}"]
 
     def fix_commands(self, eng, group):
-        return [f"fix fint {group} nve", eng.group_command("flgv", self.mask & eng.movable)] + \
-            self._langevin(eng, eng.step)
+        return [f"fix fint {group} nve", eng.group_command("flgv", self.mask & eng.movable)] + self._langevin(
+            eng, eng.step
+        )
 
     def reseed_commands(self, eng, step, group):
         return (["unfix flgv"] + self._langevin(eng, step)) if self.integrator.gamma > 0 else []
@@ -368,8 +387,9 @@ class LammpsDPDVV:
     def attach(self, eng):
         hosts = eng.providers("pair_thermostat")
         if not hosts:
-            raise ValidationError("dpd_vv on the lammps backend needs an mdpd term: LAMMPS' DPD thermostat "
-                                  "lives in pair_style mdpd")
+            raise ValidationError(
+                "dpd_vv on the lammps backend needs an mdpd term: LAMMPS' DPD thermostat lives in pair_style mdpd"
+            )
         hosts[0].thermostat = self.integrator
 
     def fix_commands(self, eng, group):
@@ -381,16 +401,23 @@ class LammpsDPDVV:
         ``dpd_step_thermostat``: LAMMPS' noise cannot be recomputed pair by pair."""
         if name == "dpd_step_thermostat":
             it = self.integrator
-            return {"valid": False, "vpred": None, "step": eng.step, "gamma": float(it.gamma),
-                    "sigma_dt": float(it.sigma) / np.sqrt(eng.dt), "seed": int(it.seed), "gaussian": True,
-                    "unavailable": "LAMMPS draws its own pair noise: F_D and F_R of a step cannot be recomputed"}
+            return {
+                "valid": False,
+                "vpred": None,
+                "step": eng.step,
+                "gamma": float(it.gamma),
+                "sigma_dt": float(it.sigma) / np.sqrt(eng.dt),
+                "seed": int(it.seed),
+                "gaussian": True,
+                "unavailable": "LAMMPS draws its own pair noise: F_D and F_R of a step cannot be recomputed",
+            }
         if name != "dpd_drift_kinetic":
             return None
         u = eng.units
         v = eng.gather("v") / u.velocity
         f = eng.gather("f") / u.force
         m = eng.masses
-        c = 0.25 * eng.dt ** 2 / m * eng.movable
+        c = 0.25 * eng.dt**2 / m * eng.movable
         out = np.empty((eng.n, 6))
         for k, (a, b) in enumerate(SYM6):
             out[:, k] = m * v[:, a] * v[:, b] + c * f[:, a] * f[:, b]

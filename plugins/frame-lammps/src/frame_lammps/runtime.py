@@ -7,6 +7,7 @@ library by path (``RTLD_GLOBAL``) before ``liblammps.so`` is opened, so the
 backend works in any Python process of the venv. A site-built LAMMPS (its own
 MPI on the library path) is used as it is.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -15,9 +16,11 @@ import sys
 
 from frame import UnsupportedError
 
-INSTALL = ("the lammps backend needs the LAMMPS Python module: pip install lammps mpich "
-           "(and mpi4py for runs under mpiexec), or `pip install -e plugins/frame-lammps[lammps]`; "
-           "on a cluster, a site-built LAMMPS with its Python module on PYTHONPATH")
+INSTALL = (
+    "the lammps backend needs the LAMMPS Python module: pip install lammps mpich "
+    "(and mpi4py for runs under mpiexec), or `pip install -e plugins/frame-lammps[lammps]`; "
+    "on a cluster, a site-built LAMMPS with its Python module on PYTHONPATH"
+)
 
 _preloaded = False
 
@@ -50,6 +53,7 @@ def world_comm():
     """The mpi4py COMM_WORLD when this process runs under mpiexec with more than one
     rank and mpi4py is installed, else None (LAMMPS then uses MPI_COMM_WORLD itself)."""
     from frame.runctl import mpi_launch
+
     if not mpi_launch():
         return None
     _preload_mpi()

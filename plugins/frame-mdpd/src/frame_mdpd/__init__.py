@@ -11,6 +11,7 @@ Example
 >>> term = frame_mdpd.mdpd_term(A=-40.0, B=25.0, r_d=0.75)
 >>> integ = frame_mdpd.DPDVelocityVerlet(dt=0.01, kT=1.0, gamma=18.0, seed=1)
 """
+
 from __future__ import annotations
 
 from .integrators import DPDVelocityVerlet

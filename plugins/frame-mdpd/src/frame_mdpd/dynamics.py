@@ -19,6 +19,7 @@ Example (synthetic Cox data, θ₀ = 50°, ln(R/s) = 1.5):
 >>> round(f.derived["ln_r_over_s"][0], 6)
 1.5
 """
+
 from __future__ import annotations
 
 import json
@@ -33,6 +34,7 @@ def fit_theta_ca(ca, theta_deg, err_deg=None, theta0=None, law="cox"):
     """Fit θ_D(Ca) [deg] with ``law`` = ``cox`` (θ₀ [deg] fixed when given, else
     fitted) or ``eggers``. Returns ``frame.continuum``'s FitResult."""
     from frame.continuum import fit_cox, fit_eggers
+
     ca = np.asarray(ca, float)
     th = np.radians(np.asarray(theta_deg, float))
     err = None if err_deg is None else np.radians(np.asarray(err_deg, float))
@@ -49,6 +51,7 @@ def run_or_reuse(overrides, preset, out, progress, scene="mdpd.dynamic_contact_a
     when one was interrupted, else run fresh (so a long series survives being
     stopped)."""
     from frame import scene as make_scene
+
     path = os.path.join(out, "summary.json")
     if os.path.exists(path):
         with open(path) as f:
@@ -61,8 +64,9 @@ def run_or_reuse(overrides, preset, out, progress, scene="mdpd.dynamic_contact_a
     return {k: {"value": r.value, "error": r.error} for k, r in res.scalars().items()}
 
 
-def theta_ca_series(velocities, A_sl, k_s, seeds=(1,), preset="default", overrides=None, out="runs/theta_ca",
-                    progress=False):
+def theta_ca_series(
+    velocities, A_sl, k_s, seeds=(1,), preset="default", overrides=None, out="runs/theta_ca", progress=False
+):
     """θ_D at each wall speed U for one wall (A_sl, k_s), over ``seeds``: one run per
     (U, seed) in ``out/U=<U>/seed=<s>`` (finished runs are reused, interrupted ones
     resumed). Per U: Ca, the mean θ_D over the seeds [deg] and its error — the seed
@@ -84,19 +88,37 @@ def theta_ca_series(velocities, A_sl, k_s, seeds=(1,), preset="default", overrid
             continue
         th = np.array([g["contact_angle_dynamic"]["value"] for g in got])
         be = np.array([g["contact_angle_dynamic"]["error"] for g in got])
-        err = float(np.sqrt(np.sum(be ** 2)) / len(th))
+        err = float(np.sqrt(np.sum(be**2)) / len(th))
         if len(th) > 1:
             err = max(err, float(th.std(ddof=1) / np.sqrt(len(th))))
-        rows.append({"U": u, "ca": float(got[0]["capillary_number"]["value"]), "theta": float(th.mean()),
-                     "theta_error": err, "theta_seeds": th.tolist(), "theta_block_errors": be.tolist(),
-                     "drift": [g["contact_angle_dynamic_drift"]["value"] for g in got],
-                     "drift_error": [g["contact_angle_dynamic_drift"]["error"] for g in got],
-                     "steady": [int(g["steady"]["value"]) for g in got], "seeds": len(th)})
+        rows.append(
+            {
+                "U": u,
+                "ca": float(got[0]["capillary_number"]["value"]),
+                "theta": float(th.mean()),
+                "theta_error": err,
+                "theta_seeds": th.tolist(),
+                "theta_block_errors": be.tolist(),
+                "drift": [g["contact_angle_dynamic_drift"]["value"] for g in got],
+                "drift_error": [g["contact_angle_dynamic_drift"]["error"] for g in got],
+                "steady": [int(g["steady"]["value"]) for g in got],
+                "seeds": len(th),
+            }
+        )
     return rows, failed
 
 
-def theta_ca_sweep(velocities, A_sl=(-35.0, -40.0), k_s=None, theta0=None, preset="default", overrides=None,
-                   out="runs/theta_ca", progress=False, seeds=(1,)):
+def theta_ca_sweep(
+    velocities,
+    A_sl=(-35.0, -40.0),
+    k_s=None,
+    theta0=None,
+    preset="default",
+    overrides=None,
+    out="runs/theta_ca",
+    progress=False,
+    seeds=(1,),
+):
     """Run mdpd.dynamic_contact_angle at each wall speed for each A_sl (k_s: one per
     A_sl, default 3 for partial and 12.5 for A_sl <= -40) over ``seeds``
     (:func:`theta_ca_series`) and fit Cox to the partial- and Eggers to the complete-
@@ -105,16 +127,34 @@ def theta_ca_sweep(velocities, A_sl=(-35.0, -40.0), k_s=None, theta0=None, prese
     and the free fit's θ₀ is compared with the static one (the check θ_D → θ₀ as
     Ca → 0). Writes ``theta_ca.json`` and ``theta_ca.png`` in ``out``."""
     from frame import scene as make_scene
+
     k_s = k_s or [12.5 if a <= -40 else 3.0 for a in A_sl]
     gap = make_scene("mdpd.dynamic_contact_angle", preset=preset, **(overrides or {})).params["gap"]
     series = {}
     for a, k in zip(A_sl, k_s):
-        rows, failed = theta_ca_series(velocities, a, k, seeds=seeds, preset=preset, overrides=overrides,
-                                       out=os.path.join(out, f"A_sl={a:g}"), progress=progress)
+        rows, failed = theta_ca_series(
+            velocities,
+            a,
+            k,
+            seeds=seeds,
+            preset=preset,
+            overrides=overrides,
+            out=os.path.join(out, f"A_sl={a:g}"),
+            progress=progress,
+        )
         law = "eggers" if a <= -40 else "cox"
-        s = {"A_sl": a, "k_s": k, "law": law, "seeds": list(seeds), "rows": rows,
-             "ca": [r["ca"] for r in rows], "theta": [r["theta"] for r in rows],
-             "theta_error": [r["theta_error"] for r in rows], "failed": failed, "half_gap": 0.5 * gap}
+        s = {
+            "A_sl": a,
+            "k_s": k,
+            "law": law,
+            "seeds": list(seeds),
+            "rows": rows,
+            "ca": [r["ca"] for r in rows],
+            "theta": [r["theta"] for r in rows],
+            "theta_error": [r["theta_error"] for r in rows],
+            "failed": failed,
+            "half_gap": 0.5 * gap,
+        }
         if law == "cox":
             s["ln_R_over_s_expected"] = float(np.log(0.5 * gap / 1.0))
         fits = fit_series(s, (theta0 or {}).get(a))
@@ -143,8 +183,12 @@ def fit_series(s, theta0=None):
     if law == "cox" and theta0 is not None and len(ca) >= 2:
         fits["fixed"] = fixed = fit_theta_ca(ca, th, te, theta0=theta0, law="cox")
         s["theta0_static"] = theta0
-        s["fixed_theta0"] = {"params": fixed.params, "errors": fixed.errors, "derived": fixed.derived,
-                             "reduced_chi2": fixed.reduced_chi2}
+        s["fixed_theta0"] = {
+            "params": fixed.params,
+            "errors": fixed.errors,
+            "derived": fixed.derived,
+            "reduced_chi2": fixed.reduced_chi2,
+        }
     return fits
 
 
@@ -152,13 +196,22 @@ def plot_theta_ca(series, path):
     """θ_D(Ca) with its fits: Cox with θ₀ free (solid) and fixed at the static angle
     (dashed, the static θ₀ drawn at Ca = 0), Eggers for complete wetting."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for k, (a, (s, fits)) in enumerate(series.items()):
         ca = np.asarray(s["ca"])
-        ax.errorbar(ca, s["theta"], s["theta_error"], fmt="o", color=f"C{k}", capsize=3,
-                    label=f"A_sl = {a:g} (MDPD, {len(s['seeds'])} seed{'s' if len(s['seeds']) > 1 else ''})")
+        ax.errorbar(
+            ca,
+            s["theta"],
+            s["theta_error"],
+            fmt="o",
+            color=f"C{k}",
+            capsize=3,
+            label=f"A_sl = {a:g} (MDPD, {len(s['seeds'])} seed{'s' if len(s['seeds']) > 1 else ''})",
+        )
         if not len(ca):
             continue
         cc = np.linspace(0.0 if s["law"] == "cox" else 0.2 * ca.min(), 1.1 * ca.max(), 100)
@@ -172,8 +225,10 @@ def plot_theta_ca(series, path):
                 lab = "Eggers: 1.85 R/lambda = {:.2g}".format(fit.derived["k"][0])
             else:
                 lab = "Cox{}: 9 ln(R/s) = {:.1f} ± {:.1f}".format(
-                    "" if kind == "free" else f" (theta_0 = {s['theta0_static']:.1f} fixed)", fit.params["slope"],
-                    fit.errors["slope"])
+                    "" if kind == "free" else f" (theta_0 = {s['theta0_static']:.1f} fixed)",
+                    fit.params["slope"],
+                    fit.errors["slope"],
+                )
             ax.plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), style, color=f"C{k}", label=lab)
         if s.get("theta0_static") is not None:
             ax.plot([0.0], [s["theta0_static"]], "s", mfc="none", color=f"C{k}", ms=8, label="static theta_0")

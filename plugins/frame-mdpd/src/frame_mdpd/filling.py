@@ -26,6 +26,7 @@ x_S = √(σ b t/(3η)) (4.37, θ = 0) and the inertial model (4.35) d(p_S + p_R
 2lσ cos θ_D − 12η(l/b)x_S v_S, p_S = ρ b l x_S v_S, l = L_y, with the measured
 p_R(t) and θ_D(t); Ohnesorge Oh = η/√(bρσ), τ_Men, τ_vis.
 """
+
 from __future__ import annotations
 
 import os
@@ -36,8 +37,8 @@ import numpy as np
 from frame import BlockMaps, ForceField, MapObservable, Param, Result, Simulation, ValidationError
 
 from .scenes import COMMON, MDPDScene
-from .walls import confinement_term, restart_clock, select, slit_confinement_term, tether_particles, tether_term
 from .terms import mdpd_term
+from .walls import confinement_term, restart_clock, select, slit_confinement_term, tether_particles, tether_term
 from .wetting import circle_contact_angle, fit_circle, interface_positions
 
 
@@ -55,8 +56,11 @@ class FillingProbe(MapObservable):
         self.x_res, self.x0, self.L = float(x_res), float(x0), np.asarray(lengths, float)
         self.bins, self.block = (int(bins[0]), int(bins[1])), int(block)
         self.requires = frozenset({"positions", "velocities", "forces"})
-        self.blocks = BlockMaps((self.bins[1], self.bins[0]), block,
-                                scale=1.0 / (self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1]))
+        self.blocks = BlockMaps(
+            (self.bins[1], self.bins[0]),
+            block,
+            scale=1.0 / (self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1]),
+        )
 
     def setup(self, sim):
         self.idx = sim.system.group("liquid")
@@ -70,12 +74,22 @@ class FillingProbe(MapObservable):
         res = (x < self.x0) & (x >= self.x_res - 2.0)
         u = np.minimum((x / self.L[0] * self.bins[0]).astype(np.int64), self.bins[0] - 1)
         w = np.minimum((p[:, 2] / self.L[2] * self.bins[1]).astype(np.int64), self.bins[1] - 1)
-        self.blocks.add(np.bincount(w * self.bins[0] + u, minlength=self.bins[0] * self.bins[1]).reshape(
-            self.bins[1], self.bins[0]), st.step)
+        self.blocks.add(
+            np.bincount(w * self.bins[0] + u, minlength=self.bins[0] * self.bins[1]).reshape(
+                self.bins[1], self.bins[0]
+            ),
+            st.step,
+        )
         f = np.asarray(st.forces)[self.idx, 0]
-        return {"n_slit": int(slit.sum()), "n_reservoir": int(res.sum()), "n_else": int((~slit & ~res).sum()),
-                "f_slit": float(f[slit].sum()), "f_reservoir": float(f[res].sum()),
-                "p_slit": float((m * v[:, 0])[slit].sum()), "p_reservoir": float((m * v[:, 0])[res].sum())}
+        return {
+            "n_slit": int(slit.sum()),
+            "n_reservoir": int(res.sum()),
+            "n_else": int((~slit & ~res).sum()),
+            "f_slit": float(f[slit].sum()),
+            "f_reservoir": float(f[res].sum()),
+            "p_slit": float((m * v[:, 0])[slit].sum()),
+            "p_reservoir": float((m * v[:, 0])[res].sum()),
+        }
 
 
 class MDPDCapillaryFilling(MDPDScene):
@@ -83,8 +97,9 @@ class MDPDCapillaryFilling(MDPDScene):
     module docstring)."""
 
     name = "mdpd.capillary_filling"
-    description = "MDPD capillary filling of a slit: x_S(t), theta_D(t), p_R(t) against Lucas-Washburn and the " \
-                  "inertial model"
+    description = (
+        "MDPD capillary filling of a slit: x_S(t), theta_D(t), p_R(t) against Lucas-Washburn and the inertial model"
+    )
     term_kinds = ("mdpd", "mdpd_tether", "mdpd_slit_confinement", "mdpd_wall_confinement")
     tradeoff_knobs = {"dt": "low", "skin": "low"}
     parameters = [
@@ -98,10 +113,17 @@ class MDPDCapillaryFilling(MDPDScene):
         Param("A_sl", -40.0, "k_BT/r_c", "solid-liquid attraction (-40: complete wetting)"),
         Param("k_s", 12.5, "k_BT/r_c^2", "tether stiffness (12.5 for complete wetting)", low=0, low_inclusive=False),
         Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls (4.14)", low=0),
-        Param("eta", 7.63, "m/(r_c tau)", "viscosity for the models (mdpd.poiseuille, README)", low=0,
-              low_inclusive=False),
-        Param("sigma", 7.56, "k_BT/r_c^2", "surface tension for the models (mdpd.slab paper preset)", low=0,
-              low_inclusive=False),
+        Param(
+            "eta", 7.63, "m/(r_c tau)", "viscosity for the models (mdpd.poiseuille, README)", low=0, low_inclusive=False
+        ),
+        Param(
+            "sigma",
+            7.56,
+            "k_BT/r_c^2",
+            "surface tension for the models (mdpd.slab paper preset)",
+            low=0,
+            low_inclusive=False,
+        ),
         Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
         Param("n_relax", 1000, "", "steps of the closed slit (reservoir held at x < x_0)", low=0, kind=int),
         Param("n_steps", 6000, "", "filling steps after the slit opens", low=100, kind=int),
@@ -110,9 +132,19 @@ class MDPDCapillaryFilling(MDPDScene):
         Param("dz", 0.5, "r_c", "density-map bin across the slit", low=0.1),
         Param("exclude", 1.0, "r_c", "mixing region next to each wall left out of the circle fit", low=0),
     ] + COMMON
-    presets = {"default": {},
-               "paper": {"b": 20.0, "L_y": 12.0, "reservoir": 40.0, "slit": 40.0, "n_equil": 2000, "n_relax": 2000,
-                         "n_steps": 40000, "block": 40}}
+    presets = {
+        "default": {},
+        "paper": {
+            "b": 20.0,
+            "L_y": 12.0,
+            "reservoir": 40.0,
+            "slit": 40.0,
+            "n_equil": 2000,
+            "n_relax": 2000,
+            "n_steps": 40000,
+            "block": 40,
+        },
+    }
     tradeoff_metrics = ("rise_height",)
 
     @classmethod
@@ -120,14 +152,17 @@ class MDPDCapillaryFilling(MDPDScene):
         p = params
         Lz = p["b"] + 2 * p["wall"]
         if p["reservoir"] * Lz <= 1.1 * p["slit"] * p["b"]:
-            raise ValidationError(f"mdpd.capillary_filling: the reservoir ({p['reservoir']:g} x {Lz:g} r_c^2 per y) "
-                                  f"is too small to feed the rise: it must hold more than the slit "
-                                  f"({p['slit']:g} x {p['b']:g}); raise reservoir")
+            raise ValidationError(
+                f"mdpd.capillary_filling: the reservoir ({p['reservoir']:g} x {Lz:g} r_c^2 per y) "
+                f"is too small to feed the rise: it must hold more than the slit "
+                f"({p['slit']:g} x {p['b']:g}); raise reservoir"
+            )
         if p["b"] <= 2 * p["exclude"] + 2.0:
             raise ValidationError("mdpd.capillary_filling: the slit must be wider than 2 exclude + 2 r_c")
         if p["k_s"] < 4.0 * p["kT"] / p["wall"] ** 2:
-            raise ValidationError(f"mdpd.capillary_filling: k_s = {p['k_s']:g} is too soft for walls {p['wall']:g} "
-                                  f"r_c thick")
+            raise ValidationError(
+                f"mdpd.capillary_filling: k_s = {p['k_s']:g} is too soft for walls {p['wall']:g} r_c thick"
+            )
 
     def geometry(self):
         p = self.params
@@ -145,8 +180,9 @@ class MDPDCapillaryFilling(MDPDScene):
         p = self.params
         x_res, x0, x1, L = self.geometry()
         n = int(round(p["rho"] * L.prod()))
-        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
-                                  "filling liquid", p["n_equil"])
+        liquid = self.equilibrate(
+            self.random_system(L, n), ForceField([self.term()]), progress, perf, "filling liquid", p["n_equil"]
+        )
         x, z = liquid.positions[:, 0], liquid.positions[:, 2]
         gap = (z > p["wall"]) & (z < p["wall"] + p["b"])
         in_slit = (x > x0) & (x < x1)
@@ -159,10 +195,19 @@ class MDPDCapillaryFilling(MDPDScene):
     def forcefield(self, hold):
         p = self.params
         x_res, x0, x1, L = self.geometry()
-        terms = [mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"], force_weight=p["force_weight"],
-                           types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
-                 slit_confinement_term(x0, x1, p["wall"], p["wall"] + p["b"], d=p["d"], k=p["B"]),
-                 tether_term(k_s=p["k_s"])]
+        terms = [
+            mdpd_term(
+                A=p["A"],
+                B=p["B"],
+                r_d=p["r_d"],
+                kernel=p["kernel"],
+                force_weight=p["force_weight"],
+                types=("A", "S"),
+                pairs={("A", "S"): p["A_sl"]},
+            ),
+            slit_confinement_term(x0, x1, p["wall"], p["wall"] + p["b"], d=p["d"], k=p["B"]),
+            tether_term(k_s=p["k_s"]),
+        ]
         if hold:
             terms.append(confinement_term(p["d"], x0 - p["d"], d=p["d"], k=p["B"], axis="x", name="closed_slit"))
         return ForceField(terms)
@@ -173,18 +218,33 @@ class MDPDCapillaryFilling(MDPDScene):
         perf = {}
         s = self.build(progress, perf)
         be = self.make_backend()
-        relax = Simulation(s, self.forcefield(hold=True), self.integrator(seed_offset=10), backend=be, progress=progress,
-                           label="capillary filling: closed slit")
+        relax = Simulation(
+            s,
+            self.forcefield(hold=True),
+            self.integrator(seed_offset=10),
+            backend=be,
+            progress=progress,
+            label="capillary filling: closed slit",
+        )
         relax.run(p["n_relax"])
         s = restart_clock(relax.to_system())
         liq = s.group("liquid")
-        s.velocities[liq] -= s.velocities[liq].mean(0)            # the reservoir at rest as a whole
+        s.velocities[liq] -= s.velocities[liq].mean(0)  # the reservoir at rest as a whole
         nb = (int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"])))
         probe = FillingProbe(p["sample_every"], x_res, x0, L, nb, p["block"])
         traj = os.path.join(out, "trajectory.h5") if out else None
-        sim = Simulation(s, self.forcefield(hold=False), self.integrator(seed_offset=20), backend=be, observables=[probe], trajectory=traj,
-                         trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
-                         label="capillary filling")
+        sim = Simulation(
+            s,
+            self.forcefield(hold=False),
+            self.integrator(seed_offset=20),
+            backend=be,
+            observables=[probe],
+            trajectory=traj,
+            trajectory_every=p["frame_every"],
+            progress=progress,
+            parameters=dict(p),
+            label="capillary filling",
+        )
         try:
             sim.run(p["n_steps"])
         finally:
@@ -220,6 +280,7 @@ class MDPDCapillaryFilling(MDPDScene):
 
     def analyse(self, probe, n_liquid):
         from frame.continuum import inertial_imbibition, lucas_washburn, ohnesorge, tau_meniscus, tau_viscous
+
         p = self.params
         x_res, x0, x1, L = self.geometry()
         t = np.asarray(probe.times)
@@ -234,8 +295,11 @@ class MDPDCapillaryFilling(MDPDScene):
         if not np.isfinite(xs).sum() >= 3:
             raise RuntimeError("mdpd.capillary_filling: no meniscus found in the slit (did the liquid enter?)")
         if np.nanmax(xs) > 0.9 * p["slit"]:
-            print(f"mdpd.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} of the slit's "
-                  f"{p['slit']:g} r_c: the end of the slit is near; the late points feel it", file=sys.stderr)
+            print(
+                f"mdpd.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} of the slit's "
+                f"{p['slit']:g} r_c: the end of the slit is near; the late points feel it",
+                file=sys.stderr,
+            )
         rho, b, eta, sig = p["rho"], p["b"], p["eta"], p["sigma"]
         good = np.isfinite(xs)
         x_lw = lucas_washburn(np.maximum(tb, 0.0), sig, b, eta)
@@ -245,12 +309,19 @@ class MDPDCapillaryFilling(MDPDScene):
         if isinstance(th_series, tuple) and th_series[0][0] > 0:
             th_series = (np.concatenate([[0.0], th_series[0]]), np.concatenate([[th_series[1][0]], th_series[1]]))
         import warnings
+
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)      # reported as inertial_model_clipped instead
-            inert = inertial_imbibition(np.concatenate([[0.0], tb]), sig, b, eta, rho, theta_d=th_series,
-                                        p_r=(t, p_r) if t[0] <= 0 else (np.concatenate([[0.0], t]),
-                                                                         np.concatenate([[0.0], p_r])),
-                                        length=p["L_y"])
+            warnings.simplefilter("ignore", RuntimeWarning)  # reported as inertial_model_clipped instead
+            inert = inertial_imbibition(
+                np.concatenate([[0.0], tb]),
+                sig,
+                b,
+                eta,
+                rho,
+                theta_d=th_series,
+                p_r=(t, p_r) if t[0] <= 0 else (np.concatenate([[0.0], t]), np.concatenate([[0.0], p_r])),
+                length=p["L_y"],
+            )
         pick = np.unique(np.linspace(0, len(probe.maps) - 1, 5).astype(int))
         self._maps_for_strip = [(tb[i], probe.maps[i]) for i in pick]
         x_in = inert.x[1:]
@@ -262,49 +333,86 @@ class MDPDCapillaryFilling(MDPDScene):
         drift = n_else.max() - n_else.min()
         balance = np.abs((n_slit + n_res + n_else) - n_liquid).max()
         late = good & (tb > 0.5 * tb[-1])
-        slope = float(np.polyfit(np.log(tb[late]), np.log(np.maximum(xs[late], 1e-9)), 1)[0]) \
-            if late.sum() >= 3 and np.all(xs[late] > 0) else np.nan
+        slope = (
+            float(np.polyfit(np.log(tb[late]), np.log(np.maximum(xs[late], 1e-9)), 1)[0])
+            if late.sum() >= 3 and np.all(xs[late] > 0)
+            else np.nan
+        )
         return {
-            "rise_height": Result(float(xs[good][-1]), float(p["dx"]), "r_c", f"x_S at t = {tb[good][-1]:g} tau "
-                                  f"(centre-line half-density crossing, from the entrance)"),
+            "rise_height": Result(
+                float(xs[good][-1]),
+                float(p["dx"]),
+                "r_c",
+                f"x_S at t = {tb[good][-1]:g} tau (centre-line half-density crossing, from the entrance)",
+            ),
             "rise_height_t": Result(tb, None, "tau", "times of the density maps"),
             "rise_height_series": Result(xs, None, "r_c", "x_S(t) from each block map"),
-            "contact_angle_dynamic_series": Result(th, None, "deg", "theta_D(t) by the circle fit (NaN while the "
-                                                   "meniscus' centre is still outside the slit)"),
-            "contact_angle_dynamic_mean": Result(float(np.nanmean(th)) if th_valid.any() else float("nan"),
-                                                 float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1
-                                                 else None, "deg", "mean theta_D over the rise"),
+            "contact_angle_dynamic_series": Result(
+                th,
+                None,
+                "deg",
+                "theta_D(t) by the circle fit (NaN while the meniscus' centre is still outside the slit)",
+            ),
+            "contact_angle_dynamic_mean": Result(
+                float(np.nanmean(th)) if th_valid.any() else float("nan"),
+                float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1 else None,
+                "deg",
+                "mean theta_D over the rise",
+            ),
             "reservoir_momentum_series": Result(p_r, None, "m r_c/tau", "p_R(t), x-momentum of the reservoir"),
             "lucas_washburn_series": Result(x_lw, None, "r_c", "(4.37) at the map times"),
             "inertial_model_series": Result(x_in, None, "r_c", "(4.35) with the measured p_R(t), theta_D(t)"),
             "rms_lucas_washburn_early": Result(rms_lw, None, "r_c", "rms of x_S - LW over the first half of the run"),
             "rms_inertial_early": Result(rms_in, None, "r_c", "rms of x_S - inertial model over the first half"),
-            "late_exponent": Result(slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial "
-                                    "start: 1)"),
-            "liquid_force_over_capillary": Result(float(np.mean(f_tot) / (2 * p["L_y"] * sig)),
-                                                  float(np.std(f_tot) / np.sqrt(len(f_tot)) / (2 * p["L_y"] * sig)),
-                                                  "", "mean x-force of the walls on all liquid (pull, confinement, "
-                                                  "friction; the thermostat's pair forces included) over 2 l sigma: "
-                                                  "the momentum budget of (4.35) (error without correlation)"),
-            "inertial_model_clipped": Result(int(inert.clipped), None, "", "1: the measured p_R exceeded the "
-                                             "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
-                                             "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)"),
+            "late_exponent": Result(
+                slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial start: 1)"
+            ),
+            "liquid_force_over_capillary": Result(
+                float(np.mean(f_tot) / (2 * p["L_y"] * sig)),
+                float(np.std(f_tot) / np.sqrt(len(f_tot)) / (2 * p["L_y"] * sig)),
+                "",
+                "mean x-force of the walls on all liquid (pull, confinement, "
+                "friction; the thermostat's pair forces included) over 2 l sigma: "
+                "the momentum budget of (4.35) (error without correlation)",
+            ),
+            "inertial_model_clipped": Result(
+                int(inert.clipped),
+                None,
+                "",
+                "1: the measured p_R exceeded the "
+                "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
+                "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)",
+            ),
             "ohnesorge": Result(oh, None, "", "Oh = eta / sqrt(b rho sigma)"),
-            "crossover_oh_minus_2": Result(oh ** -2, None, "sqrt(rho b^3/sigma)", "inertial-to-viscous crossover "
-                                           f"time scale Oh^-2 (= {oh ** -2 * np.sqrt(rho * b ** 3 / sig):.1f} tau)"),
+            "crossover_oh_minus_2": Result(
+                oh**-2,
+                None,
+                "sqrt(rho b^3/sigma)",
+                f"inertial-to-viscous crossover time scale Oh^-2 (= {oh**-2 * np.sqrt(rho * b**3 / sig):.1f} tau)",
+            ),
             "tau_meniscus": Result(tau_meniscus(rho, b, sig), None, "tau", "sqrt(rho b^3 / (8 sigma))"),
             "tau_viscous": Result(tau_viscous(rho, b, eta), None, "tau", "rho b^2 / (4 eta)"),
-            "mass_balance_error": Result(int(balance), None, "particles", "largest |N_slit + N_reservoir + N_else - "
-                                         "N_liquid| over the samples (0: every particle accounted for)"),
-            "liquid_elsewhere_change": Result(int(drift), None, "particles", "range of the liquid outside slit and "
-                                              "reservoir (evaporation, wrap-around): small against N_slit"),
+            "mass_balance_error": Result(
+                int(balance),
+                None,
+                "particles",
+                "largest |N_slit + N_reservoir + N_else - N_liquid| over the samples (0: every particle accounted for)",
+            ),
+            "liquid_elsewhere_change": Result(
+                int(drift),
+                None,
+                "particles",
+                "range of the liquid outside slit and reservoir (evaporation, wrap-around): small against N_slit",
+            ),
             "liquid_in_slit": Result(int(n_slit[-1]), None, "particles", "at the end"),
         }
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         t, n_slit, p_r, p_s, tb, xs, th = self._series
         x_lw, x_in = self._models
         fig, ax = plt.subplots(1, 3, figsize=(16, 4.3))
@@ -335,8 +443,15 @@ class MDPDCapillaryFilling(MDPDScene):
             x_res, x0, x1, L = self.geometry()
             fig, axs = plt.subplots(len(maps), 1, figsize=(9, 1.4 * len(maps)), sharex=True)
             for a, (tt, m) in zip(np.atleast_1d(axs), maps):
-                a.imshow(m, origin="lower", extent=(0, L[0], 0, L[2]), aspect="equal", cmap="Blues", vmin=0,
-                         vmax=1.2 * self.params["rho"])
+                a.imshow(
+                    m,
+                    origin="lower",
+                    extent=(0, L[0], 0, L[2]),
+                    aspect="equal",
+                    cmap="Blues",
+                    vmin=0,
+                    vmax=1.2 * self.params["rho"],
+                )
                 a.axvline(x0, color="k", lw=0.6)
                 a.set_ylabel(f"t = {tt:.0f}")
             np.atleast_1d(axs)[-1].set_xlabel("x [r_c]")

@@ -9,6 +9,7 @@ liquid slips; negative, it reaches the wall speed inside the liquid (complete
 wetting: an effective narrowing of the channel). Temperatures are from the
 velocity fluctuations about each bin's mean (the flow subtracted).
 """
+
 from __future__ import annotations
 
 import os
@@ -25,7 +26,7 @@ from .walls import restart_clock
 
 
 def _weighted_line(z, v, e):
-    w = 1.0 / e ** 2
+    w = 1.0 / e**2
     A = np.vstack([np.ones_like(z), z]).T
     cov = np.linalg.inv(A.T @ (A * w[:, None]))
     return cov @ (A.T @ (w * v)), cov
@@ -36,12 +37,12 @@ def navier_slip(coef, cov, z_wall, u_wall, inward):
     covariance ``cov`` at the wall plane ``z_wall`` moving at ``u_wall``;
     ``inward`` = +1 for the lower wall (liquid above), −1 for the upper."""
     k = np.arange(len(coef))
-    g_v = z_wall ** k                                   # ∂v(z_w)/∂c
+    g_v = z_wall**k  # ∂v(z_w)/∂c
     g_d = np.where(k > 0, k * z_wall ** np.maximum(k - 1, 0), 0.0)
     v = float(g_v @ coef)
-    dv = inward * float(g_d @ coef)                     # ∂v/∂n
+    dv = inward * float(g_d @ coef)  # ∂v/∂n
     ls = (v - u_wall) / dv
-    grad = g_v / dv - (v - u_wall) / dv ** 2 * inward * g_d
+    grad = g_v / dv - (v - u_wall) / dv**2 * inward * g_d
     return float(ls), float(np.sqrt(grad @ cov @ grad))
 
 
@@ -61,7 +62,7 @@ def blockwise_slip(z, series, core, walls, degree, blocks=8):
     zc = np.asarray(z)[core]
     per, coefs = [], []
     for k in range(nb):
-        v = np.nanmean(a[edges[k]:edges[k + 1]], axis=0)
+        v = np.nanmean(a[edges[k] : edges[k + 1]], axis=0)
         ok = np.isfinite(v)
         c = np.polyfit(zc[ok], v[ok], degree)[::-1]
         coefs.append(c)
@@ -69,8 +70,11 @@ def blockwise_slip(z, series, core, walls, degree, blocks=8):
     per = np.asarray(per)
     se = per.std(0, ddof=1) / np.sqrt(nb)
     avg = per.mean(1)
-    return ([(float(m), float(e)) for m, e in zip(per.mean(0), se)],
-            (float(avg.mean()), float(avg.std(ddof=1) / np.sqrt(nb))), np.mean(coefs, 0))
+    return (
+        [(float(m), float(e)) for m, e in zip(per.mean(0), se)],
+        (float(avg.mean()), float(avg.std(ddof=1) / np.sqrt(nb))),
+        np.mean(coefs, 0),
+    )
 
 
 class _Flow(MDPDWall):
@@ -89,21 +93,33 @@ class _Flow(MDPDWall):
         p = self.params
         L = np.array([p["L_x"], p["L_y"], p["L_z"]])
         n = int(round(p["rho"] * L.prod()))
-        return self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf, label,
-                                p["n_equil"]), n
+        return self.equilibrate(
+            self.random_system(L, n), ForceField([self.term()]), progress, perf, label, p["n_equil"]
+        ), n
 
     def flow_run(self, liquid, label, progress, perf, U=0.0, extra=()):
         p = self.params
         s, ff, _ = self.walled(liquid, "rough", U=U, extra=extra)
         be = self.make_backend()
-        relax = Simulation(s, ff, self.integrator(seed_offset=10), backend=be, progress=progress, label=f"{self.name} {label} relax")
+        relax = Simulation(
+            s, ff, self.integrator(seed_offset=10), backend=be, progress=progress, label=f"{self.name} {label} relax"
+        )
         relax.run(p["n_relax"])
         s = restart_clock(relax.to_system())
-        obs = [Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name="prof"),
-               Profile(every=p["sample_every"], axis="x", bins=p["x_bins"], flow_axis="x", group="liquid",
-                       name="xprof")]
-        sim = Simulation(s, ff, self.integrator(seed_offset=20), backend=be, observables=obs, progress=progress, parameters=dict(p),
-                         label=f"{self.name} {label}")
+        obs = [
+            Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name="prof"),
+            Profile(every=p["sample_every"], axis="x", bins=p["x_bins"], flow_axis="x", group="liquid", name="xprof"),
+        ]
+        sim = Simulation(
+            s,
+            ff,
+            self.integrator(seed_offset=20),
+            backend=be,
+            observables=obs,
+            progress=progress,
+            parameters=dict(p),
+            label=f"{self.name} {label}",
+        )
         sim.run(p["n_steps"])
         perf[label] = sim.performance()
         return sim.results(), obs
@@ -119,26 +135,40 @@ class _Flow(MDPDWall):
         te = float(np.sqrt(np.sum((w * Te[inside]) ** 2)) / np.sum(w))
         dev = np.abs(T[inside] - p["kT"]) / np.where(Te[inside] > 0, Te[inside], np.inf)
         if abs(tl - p["kT"]) > p["temperature_tolerance"]:
-            raise RuntimeError(f"{self.name}: at {label} the liquid's temperature is {tl:.4f} against kT = "
-                               f"{p['kT']:g} (temperature_tolerance {p['temperature_tolerance']:g}): the DPD "
-                               f"thermostat does not hold the temperature at this driving; lower it")
-        return {f"{label}_liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature, flow "
-                                                      "subtracted"),
-                f"{label}_wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "liquid temperature minus kT"),
-                f"{label}_temperature_max_deviation": Result(float(np.nanmax(dev)), None, "sigma",
-                                                             "largest |T(z) - kT| of a channel bin in its error")}
+            raise RuntimeError(
+                f"{self.name}: at {label} the liquid's temperature is {tl:.4f} against kT = "
+                f"{p['kT']:g} (temperature_tolerance {p['temperature_tolerance']:g}): the DPD "
+                f"thermostat does not hold the temperature at this driving; lower it"
+            )
+        return {
+            f"{label}_liquid_temperature": Result(
+                tl, te, "k_BT", "density-weighted liquid temperature, flow subtracted"
+            ),
+            f"{label}_wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "liquid temperature minus kT"),
+            f"{label}_temperature_max_deviation": Result(
+                float(np.nanmax(dev)), None, "sigma", "largest |T(z) - kT| of a channel bin in its error"
+            ),
+        }
 
     def flux(self, r, label):
         """Mass flux ρ v_x through planes x = const (steady flow: the same at every x)."""
         j = r["xprof_density"].value * r["xprof_velocity"].value
-        je = np.hypot(r["xprof_density"].error * r["xprof_velocity"].value,
-                      r["xprof_density"].value * r["xprof_velocity"].error)
+        je = np.hypot(
+            r["xprof_density"].error * r["xprof_velocity"].value, r["xprof_density"].value * r["xprof_velocity"].error
+        )
         m = float(np.mean(j))
-        return {f"{label}_mass_flux": Result(m, float(np.sqrt(np.mean(je ** 2) / len(j))), "1/(r_c^2 tau)",
-                                             "rho v_x averaged over planes x = const"),
-                f"{label}_mass_flux_spread": Result(float(np.max(np.abs(j - m)) / abs(m)), None, "",
-                                                    "largest relative deviation of one x plane's flux from the mean "
-                                                    "(steady flow: the same through every plane)")}
+        return {
+            f"{label}_mass_flux": Result(
+                m, float(np.sqrt(np.mean(je**2) / len(j))), "1/(r_c^2 tau)", "rho v_x averaged over planes x = const"
+            ),
+            f"{label}_mass_flux_spread": Result(
+                float(np.max(np.abs(j - m)) / abs(m)),
+                None,
+                "",
+                "largest relative deviation of one x plane's flux from the mean "
+                "(steady flow: the same through every plane)",
+            ),
+        }
 
 
 class MDPDCouette(_Flow):
@@ -151,15 +181,29 @@ class MDPDCouette(_Flow):
     name = "mdpd.couette"
     description = "MDPD Couette flow between rough walls at +-U: Navier slip length against U"
     parameters = [p for p in MDPDWall.parameters if p.name not in ("kinds", "shear_velocity")] + [
-        Param("velocities", "0.5,1.0,2.0", "r_c/tau", "wall speeds U (comma separated; the thermal velocity is "
-              "sqrt(kT/m) = 1)", kind=str),
+        Param(
+            "velocities",
+            "0.5,1.0,2.0",
+            "r_c/tau",
+            "wall speeds U (comma separated; the thermal velocity is sqrt(kT/m) = 1)",
+            kind=str,
+        ),
         Param("fit_margin", 1.0, "r_c", "profile points this close to an interface are left out of the fit", low=0),
         Param("x_bins", 8, "", "bins along x for the mass-flux check", low=2, kind=int),
         Param("blocks", 8, "", "time blocks for the errors of the slip lengths", low=2, kind=int),
-        Param("temperature_tolerance", 0.05, "k_BT", "stop when the sheared liquid's temperature leaves kT by more",
-              low=0, low_inclusive=False)]
-    presets = {"default": {"n_relax": 3000, "n_steps": 3000},
-               "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240}}
+        Param(
+            "temperature_tolerance",
+            0.05,
+            "k_BT",
+            "stop when the sheared liquid's temperature leaves kT by more",
+            low=0,
+            low_inclusive=False,
+        ),
+    ]
+    presets = {
+        "default": {"n_relax": 3000, "n_steps": 3000},
+        "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240},
+    }
     tradeoff_metrics = ("slip_length",)
 
     @classmethod
@@ -174,8 +218,10 @@ class MDPDCouette(_Flow):
         except ValueError:
             u = []
         if not u or any(not x > 0 for x in u):
-            raise ValidationError(f"mdpd.couette: velocities must be a comma-separated list of positive speeds, got "
-                                  f"{params['velocities']!r}")
+            raise ValidationError(
+                f"mdpd.couette: velocities must be a comma-separated list of positive speeds, got "
+                f"{params['velocities']!r}"
+            )
         return u
 
     def kinds(self):
@@ -204,44 +250,65 @@ class MDPDCouette(_Flow):
             z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
             core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
             walls = (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0))
-            per, avg, coef = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 1,
-                                            p["blocks"])
+            per, avg, coef = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 1, p["blocks"])
             slopes = self._block_slopes(z, obs[0].array("velocity"), core, p["blocks"])
-            res[f"{label}_shear_rate"] = Result(float(np.mean(slopes)), float(np.std(slopes, ddof=1)
-                                                                              / np.sqrt(len(slopes))), "1/tau",
-                                                f"dv_x/dz inside the channel (walls at +-{U:g})")
+            res[f"{label}_shear_rate"] = Result(
+                float(np.mean(slopes)),
+                float(np.std(slopes, ddof=1) / np.sqrt(len(slopes))),
+                "1/tau",
+                f"dv_x/dz inside the channel (walls at +-{U:g})",
+            )
             for (side, *_), (ls, le) in zip(walls, per):
-                res[f"{label}_slip_length_{side}"] = Result(ls, le, "r_c", "Navier slip length (4.18), error from "
-                                                            f"{p['blocks']} time blocks")
-            res[f"{label}_slip_length"] = Result(*avg, "r_c", "mean of the two walls (the liquid's centre-of-mass "
-                                                 "wander cancels)")
+                res[f"{label}_slip_length_{side}"] = Result(
+                    ls, le, "r_c", f"Navier slip length (4.18), error from {p['blocks']} time blocks"
+                )
+            res[f"{label}_slip_length"] = Result(
+                *avg, "r_c", "mean of the two walls (the liquid's centre-of-mass wander cancels)"
+            )
             coupling = res[f"{label}_shear_rate"].value * (hi - lo) / (2 * U)
-            res[f"{label}_wall_coupling"] = Result(float(coupling), None, "", "shear rate x channel / 2U (1: no "
-                                                   "slip; << 1: the liquid no longer follows the walls)")
+            res[f"{label}_wall_coupling"] = Result(
+                float(coupling),
+                None,
+                "",
+                "shear rate x channel / 2U (1: no slip; << 1: the liquid no longer follows the walls)",
+            )
             if coupling < 0.5:
-                print(f"{self.name}: warning: at U = {U:g} the liquid follows the walls only to {coupling:.2f} "
-                      f"(shear rate {res[f'{label}_shear_rate'].value:.3g}): beyond the range where the wall model "
-                      f"drags the liquid; its slip length is not a Navier slip length", file=sys.stderr)
+                print(
+                    f"{self.name}: warning: at U = {U:g} the liquid follows the walls only to {coupling:.2f} "
+                    f"(shear rate {res[f'{label}_shear_rate'].value:.3g}): beyond the range where the wall model "
+                    f"drags the liquid; its slip length is not a Navier slip length",
+                    file=sys.stderr,
+                )
             ls_all.append(avg)
             res.update(self.temperature(r, label))
             self._prof[U] = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
         a = np.array(ls_all)
         w = 1 / a[:, 1] ** 2
         m = float(np.sum(w * a[:, 0]) / np.sum(w))
-        res["slip_length"] = Result(m, float(1 / np.sqrt(np.sum(w))), "r_c",
-                                    f"weighted mean over U = {p['velocities']} of the walls' mean slip length")
-        res["slip_length_chi2"] = Result(float(np.sum(w * (a[:, 0] - m) ** 2) / max(len(a) - 1, 1)), None, "",
-                                         "chi^2 per degree of freedom of the slip lengths at the U about their mean "
-                                         "(about 1: independent of U)")
-        res["shear_rates"] = Result(np.array([res[f"U{U:g}_shear_rate"].value for U in self.speeds(p)]), None,
-                                    "1/tau", "shear rate at each U")
+        res["slip_length"] = Result(
+            m,
+            float(1 / np.sqrt(np.sum(w))),
+            "r_c",
+            f"weighted mean over U = {p['velocities']} of the walls' mean slip length",
+        )
+        res["slip_length_chi2"] = Result(
+            float(np.sum(w * (a[:, 0] - m) ** 2) / max(len(a) - 1, 1)),
+            None,
+            "",
+            "chi^2 per degree of freedom of the slip lengths at the U about their mean (about 1: independent of U)",
+        )
+        res["shear_rates"] = Result(
+            np.array([res[f"U{U:g}_shear_rate"].value for U in self.speeds(p)]), None, "1/tau", "shear rate at each U"
+        )
         res["n_particles"] = Result(n)
         return res, {}, perf
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         p = self.params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         fig, ax = plt.subplots(1, 2, figsize=(12, 4))
@@ -259,8 +326,11 @@ class MDPDCouette(_Flow):
         ax[1].set_ylabel("temperature, flow subtracted [k_BT]")
         ax[1].axhline(p["kT"], color="k", lw=0.5)
         ls = results["slip_length"]
-        ax[0].set_title(f"A_sl = {p['A_sl']:g}: L_s = {ls.value:.2f} ± {ls.error:.2f} r_c "
-                        f"(chi2/dof {results['slip_length_chi2'].value:.2f})", fontsize=10)
+        ax[0].set_title(
+            f"A_sl = {p['A_sl']:g}: L_s = {ls.value:.2f} ± {ls.error:.2f} r_c "
+            f"(chi2/dof {results['slip_length_chi2'].value:.2f})",
+            fontsize=10,
+        )
         fig.tight_layout()
         path = os.path.join(out, "mdpd_couette.png")
         fig.savefig(path, dpi=100)
@@ -283,11 +353,27 @@ class MDPDWallPoiseuille(_Flow):
         Param("fit_margin", 1.0, "r_c", "profile points this close to an interface are left out of the fit", low=0),
         Param("x_bins", 8, "", "bins along x for the mass-flux check", low=2, kind=int),
         Param("blocks", 8, "", "time blocks for the errors of the slip lengths and eta", low=2, kind=int),
-        Param("temperature_tolerance", 0.05, "k_BT", "stop when the liquid's temperature leaves kT by more",
-              low=0, low_inclusive=False)]
-    presets = {"default": {"g": 0.1, "n_relax": 4000, "n_steps": 6000},
-               "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_relax": 10000,
-                         "n_steps": 40000, "bins": 240}}
+        Param(
+            "temperature_tolerance",
+            0.05,
+            "k_BT",
+            "stop when the liquid's temperature leaves kT by more",
+            low=0,
+            low_inclusive=False,
+        ),
+    ]
+    presets = {
+        "default": {"g": 0.1, "n_relax": 4000, "n_steps": 6000},
+        "paper": {
+            "L_x": 20.0,
+            "L_y": 12.0,
+            "L_z": 24.0,
+            "n_equil": 5000,
+            "n_relax": 10000,
+            "n_steps": 40000,
+            "bins": 240,
+        },
+    }
     tradeoff_metrics = ("slip_length", "viscosity")
 
     def kinds(self):
@@ -311,20 +397,33 @@ class MDPDWallPoiseuille(_Flow):
         rho_c = float(np.mean(rho[core]))
         a = np.asarray(obs[0].array("velocity"), float)[:, core]
         edges = np.linspace(0, len(a), min(p["blocks"], len(a)) + 1).astype(int)
-        etas = [rho_c * p["g"] / (2 * abs(np.polyfit(z[core], np.nanmean(a[e0:e1], 0), 2)[0]))
-                for e0, e1 in zip(edges, edges[1:])]
-        res = {"viscosity": Result(float(rho_c * p["g"] / (2 * abs(coef[2]))),
-                                   float(np.std(etas, ddof=1) / np.sqrt(len(etas))), "m/(r_c tau)",
-                                   f"eta = rho g / (2 |c2|) of the parabola inside the channel (error from "
-                                   f"{len(etas)} time blocks)"),
-               "peak_velocity": Result(float(np.nanmax(v)), None, "r_c/tau", "largest bin velocity"),
-               "flow_velocity_drift": drift_result(np.nanmean(obs[0].array("velocity")[:, core], axis=1), "r_c/tau",
-                                                   "mean liquid velocity in the channel (steady flow)")}
+        etas = [
+            rho_c * p["g"] / (2 * abs(np.polyfit(z[core], np.nanmean(a[e0:e1], 0), 2)[0]))
+            for e0, e1 in zip(edges, edges[1:])
+        ]
+        res = {
+            "viscosity": Result(
+                float(rho_c * p["g"] / (2 * abs(coef[2]))),
+                float(np.std(etas, ddof=1) / np.sqrt(len(etas))),
+                "m/(r_c tau)",
+                f"eta = rho g / (2 |c2|) of the parabola inside the channel (error from {len(etas)} time blocks)",
+            ),
+            "peak_velocity": Result(float(np.nanmax(v)), None, "r_c/tau", "largest bin velocity"),
+            "flow_velocity_drift": drift_result(
+                np.nanmean(obs[0].array("velocity")[:, core], axis=1),
+                "r_c/tau",
+                "mean liquid velocity in the channel (steady flow)",
+            ),
+        }
         walls = (("lower", lo, 0.0, 1.0), ("upper", hi, 0.0, -1.0))
         per, avg, _ = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 2, p["blocks"])
         for (side, *_), (a, e) in zip(walls, per):
-            res[f"slip_length_{side}"] = Result(a, e, "r_c", f"Navier slip length (4.18) from the parabola at z_int, "
-                                                f"error from {p['blocks']} time blocks")
+            res[f"slip_length_{side}"] = Result(
+                a,
+                e,
+                "r_c",
+                f"Navier slip length (4.18) from the parabola at z_int, error from {p['blocks']} time blocks",
+            )
         res["slip_length"] = Result(*avg, "r_c", f"mean of both walls (g = {p['g']:g})")
         res.update(self.temperature(r, "flow"))
         res.update(self.flux(r, "flow"))
@@ -334,15 +433,17 @@ class MDPDWallPoiseuille(_Flow):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         p = self.params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         z, v, ve, c, T, Te = self._prof
         fig, ax = plt.subplots(1, 2, figsize=(12, 4))
         ax[0].errorbar(z, v, ve, fmt="o", ms=2, label="v_x(z), liquid")
         zz = np.linspace(lo - 1, hi + 1, 100)
-        ax[0].plot(zz, c[0] + c[1] * zz + c[2] * zz ** 2, "-", label="parabola (fit inside)")
+        ax[0].plot(zz, c[0] + c[1] * zz + c[2] * zz**2, "-", label="parabola (fit inside)")
         ax[0].axhline(0, color="k", lw=0.5)
         ax[1].errorbar(z, T, Te, fmt="-o", ms=2)
         ax[1].axhline(p["kT"], color="k", lw=0.5)
@@ -354,8 +455,11 @@ class MDPDWallPoiseuille(_Flow):
         ax[0].set_ylabel("v_x [r_c/tau]")
         ax[1].set_ylabel("temperature, flow subtracted [k_BT]")
         ls, eta = results["slip_length"], results["viscosity"]
-        ax[0].set_title(f"g = {p['g']:g}, A_sl = {p['A_sl']:g}: L_s = {ls.value:.2f} ± {ls.error:.2f} r_c, "
-                        f"eta = {eta.value:.2f} ± {eta.error:.2f}", fontsize=10)
+        ax[0].set_title(
+            f"g = {p['g']:g}, A_sl = {p['A_sl']:g}: L_s = {ls.value:.2f} ± {ls.error:.2f} r_c, "
+            f"eta = {eta.value:.2f} ± {eta.error:.2f}",
+            fontsize=10,
+        )
         fig.tight_layout()
         path = os.path.join(out, "mdpd_wall_poiseuille.png")
         fig.savefig(path, dpi=100)

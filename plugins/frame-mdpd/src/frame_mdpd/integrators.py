@@ -14,6 +14,7 @@ independent of thread count and pair order. This is LAMMPS' ``fix mvv/dpd λ``.
 
 The thesis writes the noise amplitude as q: q² = 2γk_BT, so q = 6 gives γ = 18.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,6 +49,7 @@ class DPDVelocityVerlet(Integrator):
         from frame import ForceField
 
         from .terms import MDPD_SPEC
+
         s, t = MDPD_SPEC.example()
         return s, ForceField([t]), cls(dt=0.005, kT=1.0, gamma=4.5, seed=3)
 

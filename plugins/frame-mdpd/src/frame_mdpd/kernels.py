@@ -11,6 +11,7 @@ The O(N) per-particle kernels (integrator halves, gathers) are serial: a
 thread launch costs more than they do, and on a loaded machine every
 parallel region waits for its slowest thread.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,19 +21,30 @@ from frame.api import add_pair_virial, box_scalars, uniform
 
 WARREN = 0
 LUCY = 1
-C_WARREN = 15.0 / (2.0 * np.pi)       # w = C/r_d^3 (1 - r/r_d)^2
-C_LUCY = 105.0 / (16.0 * np.pi)       # w = C/r_d^3 (1 + 3 r/r_d)(1 - r/r_d)^3
+C_WARREN = 15.0 / (2.0 * np.pi)  # w = C/r_d^3 (1 - r/r_d)^2
+C_LUCY = 105.0 / (16.0 * np.pi)  # w = C/r_d^3 (1 + 3 r/r_d)(1 - r/r_d)^3
 SQRT3 = np.sqrt(3.0)
 
 
 # Acklam's rational approximation of the standard normal quantile (|rel. error| < 1.2e-9)
-_A = (-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02, 1.383577518672690e+02,
-      -3.066479806614716e+01, 2.506628277459239e+00)
-_B = (-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02, 6.680131188771972e+01,
-      -1.328068155288572e+01)
-_C = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00, -2.549732539343734e+00,
-      4.374664141464968e+00, 2.938163982698783e+00)
-_D = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00, 3.754408661907416e+00)
+_A = (
+    -3.969683028665376e01,
+    2.209460984245205e02,
+    -2.759285104469687e02,
+    1.383577518672690e02,
+    -3.066479806614716e01,
+    2.506628277459239e00,
+)
+_B = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01, -1.328068155288572e01)
+_C = (
+    -7.784894002430293e-03,
+    -3.223964580411365e-01,
+    -2.400758277161838e00,
+    -2.549732539343734e00,
+    4.374664141464968e00,
+    2.938163982698783e00,
+)
+_D = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
 _P_LOW = 0.02425
 
 
@@ -43,13 +55,17 @@ def normal_ppf(p):
     than Box–Muller."""
     if p < _P_LOW or p > 1.0 - _P_LOW:
         q = np.sqrt(-2.0 * np.log(p if p < 0.5 else 1.0 - p))
-        x = (((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5]) / \
-            ((((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0)
+        x = (((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5]) / (
+            (((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0
+        )
         return x if p < 0.5 else -x
     q = p - 0.5
     r = q * q
-    return (((((_A[0] * r + _A[1]) * r + _A[2]) * r + _A[3]) * r + _A[4]) * r + _A[5]) * q / \
-        (((((_B[0] * r + _B[1]) * r + _B[2]) * r + _B[3]) * r + _B[4]) * r + 1.0)
+    return (
+        (((((_A[0] * r + _A[1]) * r + _A[2]) * r + _A[3]) * r + _A[4]) * r + _A[5])
+        * q
+        / (((((_B[0] * r + _B[1]) * r + _B[2]) * r + _B[3]) * r + _B[4]) * r + 1.0)
+    )
 
 
 @njit(cache=True)
@@ -79,7 +95,7 @@ def density_pass(pos, lengths, periodic, start, nbrs, mask, all_in, rd, rc, kern
     ``mask``. Also keeps, per particle, the list neighbours closer than ``rc``
     (``near[start[i]:start[i]+n_near[i]]``), so that pass 2 skips the skin shell."""
     n = pos.shape[0]
-    rd2 = rd * rd
+    rd * rd
     rc2 = rc * rc
     ird = 1.0 / rd
     cw = (C_WARREN if kernel == WARREN else C_LUCY) / (rd * rd * rd)
@@ -115,8 +131,29 @@ def density_pass(pos, lengths, periodic, start, nbrs, mask, all_in, rd, rc, kern
 
 
 @njit(inline="always", cache=True)
-def _pair_force(dx, dy, dz, r2, a_ij, rc_ij, b, rho_sum, ird, plain_weight, thermo, dvx, dvy, dvz, gamma, sigma_dt,
-                seed, step, id_i, id_j, gaussian_noise):
+def _pair_force(
+    dx,
+    dy,
+    dz,
+    r2,
+    a_ij,
+    rc_ij,
+    b,
+    rho_sum,
+    ird,
+    plain_weight,
+    thermo,
+    dvx,
+    dvy,
+    dvz,
+    gamma,
+    sigma_dt,
+    seed,
+    step,
+    id_i,
+    id_j,
+    gaussian_noise,
+):
     """One pair of pass 2 (see :func:`force_pass`): returns (f/r with the
     thermostat, f_C/r conservative only, f_D/r dissipative only, ω_C, 1/r) for
     0 < r < r_c (the random part is f − f_C − f_D);
@@ -125,7 +162,7 @@ def _pair_force(dx, dy, dz, r2, a_ij, rc_ij, b, rho_sum, ird, plain_weight, ther
     ir = 1.0 / r
     wc = 1.0 - r / rc_ij
     fc = a_ij * wc
-    u = max(1.0 - r * ird, 0.0)   # branch-free: 0 beyond r_d
+    u = max(1.0 - r * ird, 0.0)  # branch-free: 0 beyond r_d
     if plain_weight:
         fc += b * rho_sum * u
     else:
@@ -151,19 +188,59 @@ def _add_thermo_virial(vt, i, j, f, fc, fd, dx, dy, dz):
     ``vt[:, 0:6]`` dissipative, ``vt[:, 6:12]`` random (xx xy xz yy yz zz)."""
     hd = 0.5 * fd
     hr = 0.5 * (f - fc - fd)
-    xx = dx * dx; xy = dx * dy; xz = dx * dz; yy = dy * dy; yz = dy * dz; zz = dz * dz
+    xx = dx * dx
+    xy = dx * dy
+    xz = dx * dz
+    yy = dy * dy
+    yz = dy * dz
+    zz = dz * dz
     for k in range(2):
         p = i if k == 0 else j
-        vt[p, 0] += hd * xx; vt[p, 1] += hd * xy; vt[p, 2] += hd * xz
-        vt[p, 3] += hd * yy; vt[p, 4] += hd * yz; vt[p, 5] += hd * zz
-        vt[p, 6] += hr * xx; vt[p, 7] += hr * xy; vt[p, 8] += hr * xz
-        vt[p, 9] += hr * yy; vt[p, 10] += hr * yz; vt[p, 11] += hr * zz
+        vt[p, 0] += hd * xx
+        vt[p, 1] += hd * xy
+        vt[p, 2] += hd * xz
+        vt[p, 3] += hd * yy
+        vt[p, 4] += hd * yz
+        vt[p, 5] += hd * zz
+        vt[p, 6] += hr * xx
+        vt[p, 7] += hr * xy
+        vt[p, 8] += hr * xz
+        vt[p, 9] += hr * yy
+        vt[p, 10] += hr * yz
+        vt[p, 11] += hr * zz
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc, rd, kernel, lammps_weight,
-               rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
-               force, energy_i, virial_i, virial_t, need_energy, need_virial):
+def force_pass(
+    pos,
+    vel,
+    types,
+    lengths,
+    periodic,
+    start,
+    near,
+    n_near,
+    A,
+    B,
+    rc,
+    rd,
+    kernel,
+    lammps_weight,
+    rho,
+    thermo,
+    gamma,
+    sigma_dt,
+    seed,
+    step,
+    gaussian_noise,
+    ids,
+    force,
+    energy_i,
+    virial_i,
+    virial_t,
+    need_energy,
+    need_virial,
+):
     """Pass 2: pair forces f_ij e_ij added to ``force`` [k_BT/r_c]:
 
     f_ij = A_ij ω_C + B (ρ̄_i+ρ̄_j) ω_B                       (4.8)
@@ -185,7 +262,7 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
     n = pos.shape[0]
     ird = 1.0 / rd
     plain_weight = kernel == WARREN or lammps_weight
-    ce = np.pi * rd ** 4 * B / 30.0
+    ce = np.pi * rd**4 * B / 30.0
     L0, L1, L2 = lengths[0], lengths[1], lengths[2]
     p0, p1, p2 = periodic[0], periodic[1], periodic[2]
     for i in prange(n):
@@ -193,9 +270,16 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         vxi, vyi, vzi = vel[i, 0], vel[i, 1], vel[i, 2]
         rhoi = rho[i]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         e = 0.0
-        w00 = 0.0; w01 = 0.0; w02 = 0.0; w11 = 0.0; w12 = 0.0; w22 = 0.0
+        w00 = 0.0
+        w01 = 0.0
+        w02 = 0.0
+        w11 = 0.0
+        w12 = 0.0
+        w22 = 0.0
         for k in range(start[i], start[i] + n_near[i]):
             j = near[k]
             tj = types[j]
@@ -206,16 +290,42 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rcij * rcij or r2 == 0.0:
                 continue
-            f, fc, fd, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight,
-                                            thermo, vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma,
-                                            sigma_dt, seed, step, ids[i], ids[j], gaussian_noise)
-            fx += f * dx; fy += f * dy; fz += f * dz
+            f, fc, fd, wc, ir = _pair_force(
+                dx,
+                dy,
+                dz,
+                r2,
+                A[ti, tj],
+                rcij,
+                B,
+                rhoi + rho[j],
+                ird,
+                plain_weight,
+                thermo,
+                vxi - vel[j, 0],
+                vyi - vel[j, 1],
+                vzi - vel[j, 2],
+                gamma,
+                sigma_dt,
+                seed,
+                step,
+                ids[i],
+                ids[j],
+                gaussian_noise,
+            )
+            fx += f * dx
+            fy += f * dy
+            fz += f * dz
             if need_energy:
                 e += 0.25 * A[ti, tj] * rcij * wc * wc
             if need_virial:
                 h = 0.5 * fc
-                w00 += h * dx * dx; w01 += h * dx * dy; w02 += h * dx * dz
-                w11 += h * dy * dy; w12 += h * dy * dz; w22 += h * dz * dz
+                w00 += h * dx * dx
+                w01 += h * dx * dy
+                w02 += h * dx * dz
+                w11 += h * dy * dy
+                w12 += h * dy * dz
+                w22 += h * dz * dz
                 if thermo:
                     hd = 0.5 * fd
                     hr = 0.5 * (f - fc - fd)
@@ -223,12 +333,18 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
                     for c in range(6):
                         virial_t[i, c] += hd * d6[c]
                         virial_t[i, 6 + c] += hr * d6[c]
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
         if need_energy:
             energy_i[i] = e + ce * rhoi * rhoi
         if need_virial:
-            virial_i[i, 0] = w00; virial_i[i, 1] = w01; virial_i[i, 2] = w02
-            virial_i[i, 3] = w11; virial_i[i, 4] = w12; virial_i[i, 5] = w22
+            virial_i[i, 0] = w00
+            virial_i[i, 1] = w01
+            virial_i[i, 2] = w02
+            virial_i[i, 3] = w11
+            virial_i[i, 4] = w12
+            virial_i[i, 5] = w22
 
 
 # ------------------------------------------------------------------------------
@@ -239,9 +355,11 @@ def force_pass(pos, vel, types, lengths, periodic, start, near, n_near, A, B, rc
 # contributions in the same order whatever the thread count (bit-identical
 # results). One thread runs the same cell sequence without parallel regions.
 
+
 @njit(inline="always", cache=True)
-def _density_cell(c, pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird, rc2, kernel, rho,
-                  near, n_near):
+def _density_cell(
+    c, pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird, rc2, kernel, rho, near, n_near
+):
     L0, L1, L2 = lengths[0], lengths[1], lengths[2]
     p0, p1, p2 = periodic[0], periodic[1], periodic[2]
     for i in range(cell_start[c], cell_start[c + 1]):
@@ -259,7 +377,7 @@ def _density_cell(c, pos, lengths, periodic, cell_start, counts, half, mask, all
             dy = _mi(yi - pos[j, 1], L1, p1)
             dz = _mi(zi - pos[j, 2], L2, p2)
             r2 = dx * dx + dy * dy + dz * dz
-            near[i, cnt] = j          # branch-free: always write, advance inside r_c
+            near[i, cnt] = j  # branch-free: always write, advance inside r_c
             cnt += 1 if r2 < rc2 else 0
             u = max(1.0 - np.sqrt(r2) * ird, 0.0)
             if kernel == WARREN:
@@ -273,8 +391,25 @@ def _density_cell(c, pos, lengths, periodic, cell_start, counts, half, mask, all
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def density_half_par(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask,
-                     all_in, rd, rc, kernel, rho, near, n_near):
+def density_half_par(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    mask,
+    all_in,
+    rd,
+    rc,
+    kernel,
+    rho,
+    near,
+    n_near,
+):
     """Pass 1 (4.8) over the half list, colour classes in parallel: ρ̄_i = Σ_{j≠i} w_ρ(r_ij)
     (unnormalised here: the caller multiplies by C/r_d³ and must zero ``rho`` first).
     ``near[i, :n_near[i]]``: the half-list partners closer than ``rc`` (for pass 2)."""
@@ -282,24 +417,98 @@ def density_half_par(pos, lengths, periodic, cell_start, class_start, unit_start
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _density_cell(class_cells[q], pos, lengths, periodic, cell_start, counts, half, mask, all_in,
-                              ird, rc * rc, kernel, rho, near, n_near)
+                _density_cell(
+                    class_cells[q],
+                    pos,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    counts,
+                    half,
+                    mask,
+                    all_in,
+                    ird,
+                    rc * rc,
+                    kernel,
+                    rho,
+                    near,
+                    n_near,
+                )
 
 
 @njit(cache=True)
-def density_half_ser(pos, lengths, periodic, cell_start, class_start, unit_start, class_cells, counts, half, mask,
-                     all_in, rd, rc, kernel, rho, near, n_near):
+def density_half_ser(
+    pos,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    counts,
+    half,
+    mask,
+    all_in,
+    rd,
+    rc,
+    kernel,
+    rho,
+    near,
+    n_near,
+):
     """:func:`density_half_par` on one thread (same cell order, same bits)."""
     ird = 1.0 / rd
     for q in range(class_cells.shape[0]):
-        _density_cell(class_cells[q], pos, lengths, periodic, cell_start, counts, half, mask, all_in, ird,
-                      rc * rc, kernel, rho, near, n_near)
+        _density_cell(
+            class_cells[q],
+            pos,
+            lengths,
+            periodic,
+            cell_start,
+            counts,
+            half,
+            mask,
+            all_in,
+            ird,
+            rc * rc,
+            kernel,
+            rho,
+            near,
+            n_near,
+        )
 
 
 @njit(inline="always", cache=True)
-def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc, ird, plain_weight,
-                rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force, energy_i, virial_i,
-                virial_t, need_energy, need_virial):
+def _force_cell(
+    c,
+    pos,
+    vel,
+    types,
+    lengths,
+    periodic,
+    cell_start,
+    near,
+    n_near,
+    A,
+    B,
+    rc,
+    ird,
+    plain_weight,
+    rho,
+    thermo,
+    gamma,
+    sigma_dt,
+    seed,
+    step,
+    gaussian_noise,
+    ids,
+    force,
+    energy_i,
+    virial_i,
+    virial_t,
+    need_energy,
+    need_virial,
+):
     L0, L1, L2 = lengths[0], lengths[1], lengths[2]
     p0, p1, p2 = periodic[0], periodic[1], periodic[2]
     for i in range(cell_start[c], cell_start[c + 1]):
@@ -308,7 +517,9 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
         vxi, vyi, vzi = vel[i, 0], vel[i, 1], vel[i, 2]
         rhoi = rho[i]
         gi = ids[i]
-        fx = 0.0; fy = 0.0; fz = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
         for m in range(n_near[i]):
             j = near[i, m]
             tj = types[j]
@@ -319,12 +530,38 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rcij * rcij or r2 == 0.0:
                 continue
-            f, fc, fd, wc, ir = _pair_force(dx, dy, dz, r2, A[ti, tj], rcij, B, rhoi + rho[j], ird, plain_weight,
-                                            thermo, vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2], gamma,
-                                            sigma_dt, seed, step, gi, ids[j], gaussian_noise)
-            gx = f * dx; gy = f * dy; gz = f * dz
-            fx += gx; fy += gy; fz += gz
-            force[j, 0] -= gx; force[j, 1] -= gy; force[j, 2] -= gz
+            f, fc, fd, wc, ir = _pair_force(
+                dx,
+                dy,
+                dz,
+                r2,
+                A[ti, tj],
+                rcij,
+                B,
+                rhoi + rho[j],
+                ird,
+                plain_weight,
+                thermo,
+                vxi - vel[j, 0],
+                vyi - vel[j, 1],
+                vzi - vel[j, 2],
+                gamma,
+                sigma_dt,
+                seed,
+                step,
+                gi,
+                ids[j],
+                gaussian_noise,
+            )
+            gx = f * dx
+            gy = f * dy
+            gz = f * dz
+            fx += gx
+            fy += gy
+            fz += gz
+            force[j, 0] -= gx
+            force[j, 1] -= gy
+            force[j, 2] -= gz
             if need_energy:
                 eh = 0.25 * A[ti, tj] * rcij * wc * wc
                 energy_i[i] += eh
@@ -333,13 +570,45 @@ def _force_cell(c, pos, vel, types, lengths, periodic, cell_start, near, n_near,
                 add_pair_virial(virial_i, i, j, 0.5 * fc, dx, dy, dz)
                 if thermo:
                     _add_thermo_virial(virial_t, i, j, f, fc, fd, dx, dy, dz)
-        force[i, 0] += fx; force[i, 1] += fy; force[i, 2] += fz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near,
-                   A, B, rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise,
-                   ids, force, energy_i, virial_i, virial_t, need_energy, need_virial):
+def force_half_par(
+    pos,
+    vel,
+    types,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    near,
+    n_near,
+    A,
+    B,
+    rc,
+    rd,
+    kernel,
+    lammps_weight,
+    rho,
+    thermo,
+    gamma,
+    sigma_dt,
+    seed,
+    step,
+    gaussian_noise,
+    ids,
+    force,
+    energy_i,
+    virial_i,
+    virial_t,
+    need_energy,
+    need_virial,
+):
     """Pass 2 over the half list (same pair force as :func:`force_pass`, each pair
     computed once: f_ji = −f_ij exactly, one noise draw per pair). Adds to
     ``force``, ``energy_i`` (pair part, ½ to each side) and ``virial_i``."""
@@ -348,22 +617,106 @@ def force_half_par(pos, vel, types, lengths, periodic, cell_start, class_start, 
     for k in range(class_start.shape[0] - 1):
         for u in prange(class_start[k], class_start[k + 1]):
             for q in range(unit_start[u], unit_start[u + 1]):
-                _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B,
-                            rc, ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids,
-                            force, energy_i, virial_i, virial_t, need_energy, need_virial)
+                _force_cell(
+                    class_cells[q],
+                    pos,
+                    vel,
+                    types,
+                    lengths,
+                    periodic,
+                    cell_start,
+                    near,
+                    n_near,
+                    A,
+                    B,
+                    rc,
+                    ird,
+                    plain_weight,
+                    rho,
+                    thermo,
+                    gamma,
+                    sigma_dt,
+                    seed,
+                    step,
+                    gaussian_noise,
+                    ids,
+                    force,
+                    energy_i,
+                    virial_i,
+                    virial_t,
+                    need_energy,
+                    need_virial,
+                )
 
 
 @njit(cache=True)
-def force_half_ser(pos, vel, types, lengths, periodic, cell_start, class_start, unit_start, class_cells, near, n_near,
-                   A, B, rc, rd, kernel, lammps_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise,
-                   ids, force, energy_i, virial_i, virial_t, need_energy, need_virial):
+def force_half_ser(
+    pos,
+    vel,
+    types,
+    lengths,
+    periodic,
+    cell_start,
+    class_start,
+    unit_start,
+    class_cells,
+    near,
+    n_near,
+    A,
+    B,
+    rc,
+    rd,
+    kernel,
+    lammps_weight,
+    rho,
+    thermo,
+    gamma,
+    sigma_dt,
+    seed,
+    step,
+    gaussian_noise,
+    ids,
+    force,
+    energy_i,
+    virial_i,
+    virial_t,
+    need_energy,
+    need_virial,
+):
     """:func:`force_half_par` on one thread (same cell order, same bits)."""
     ird = 1.0 / rd
     plain_weight = kernel == WARREN or lammps_weight
     for q in range(class_cells.shape[0]):
-        _force_cell(class_cells[q], pos, vel, types, lengths, periodic, cell_start, near, n_near, A, B, rc,
-                    ird, plain_weight, rho, thermo, gamma, sigma_dt, seed, step, gaussian_noise, ids, force,
-                    energy_i, virial_i, virial_t, need_energy, need_virial)
+        _force_cell(
+            class_cells[q],
+            pos,
+            vel,
+            types,
+            lengths,
+            periodic,
+            cell_start,
+            near,
+            n_near,
+            A,
+            B,
+            rc,
+            ird,
+            plain_weight,
+            rho,
+            thermo,
+            gamma,
+            sigma_dt,
+            seed,
+            step,
+            gaussian_noise,
+            ids,
+            force,
+            energy_i,
+            virial_i,
+            virial_t,
+            need_energy,
+            need_virial,
+        )
 
 
 @njit(cache=True)
@@ -424,8 +777,33 @@ def scatter_add(src, order, dst):
 
 
 @njit(cache=True)
-def ik_profile(pos, rho, lengths, periodic, start, nbrs, axis, nbins, A, B, rc, rd, kernel, lammps_weight,
-               thermo, vpred, gamma, sigma_dt, seed, step, gaussian_noise, pn, pt, pn_t, pt_t):
+def ik_profile(
+    pos,
+    rho,
+    lengths,
+    periodic,
+    start,
+    nbrs,
+    axis,
+    nbins,
+    A,
+    B,
+    rc,
+    rd,
+    kernel,
+    lammps_weight,
+    thermo,
+    vpred,
+    gamma,
+    sigma_dt,
+    seed,
+    step,
+    gaussian_noise,
+    pn,
+    pt,
+    pn_t,
+    pt_t,
+):
     """Irving–Kirkwood planar pressure profile, pair (virial) part: every pair's
     r_n f_n and ½(r_t1 f_t1 + r_t2 f_t2) is spread uniformly over the bins
     crossed by the segment between the two particles along ``axis`` (the bin
@@ -454,16 +832,35 @@ def ik_profile(pos, rho, lengths, periodic, start, nbrs, axis, nbins, A, B, rc, 
             r2 = d0 * d0 + d1 * d1 + d2 * d2
             if r2 >= rc * rc or r2 == 0.0:
                 continue
-            f, fc, fd, wc, ir = _pair_force(d0, d1, d2, r2, A, rc, B, rho[i] + rho[j], ird, plain_weight, thermo,
-                                            vpred[i, 0] - vpred[j, 0], vpred[i, 1] - vpred[j, 1],
-                                            vpred[i, 2] - vpred[j, 2], gamma, sigma_dt, seed, step, i, j,
-                                            gaussian_noise)
+            f, fc, fd, wc, ir = _pair_force(
+                d0,
+                d1,
+                d2,
+                r2,
+                A,
+                rc,
+                B,
+                rho[i] + rho[j],
+                ird,
+                plain_weight,
+                thermo,
+                vpred[i, 0] - vpred[j, 0],
+                vpred[i, 1] - vpred[j, 1],
+                vpred[i, 2] - vpred[j, 2],
+                gamma,
+                sigma_dt,
+                seed,
+                step,
+                i,
+                j,
+                gaussian_noise,
+            )
             d = (d0, d1, d2)
             gn = d[axis] * d[axis]
             gt = 0.5 * (d[t1] * d[t1] + d[t2] * d[t2])
             ft = f - fc
             dz = d[axis]
-            z0 = zi - dz if dz > 0 else zi          # segment [z0, z0 + |dz|] (unwrapped)
+            z0 = zi - dz if dz > 0 else zi  # segment [z0, z0 + |dz|] (unwrapped)
             ln = abs(dz)
             if ln < 1e-12 * dz_bin:
                 zm = zi - 0.5 * dz
@@ -515,7 +912,7 @@ def energy_full_list(pos, lengths, periodic, start, nbrs, A, B, rc, rd, kernel):
             else:
                 s += (4.0 - 3.0 * u) * u * u * u
         urho += (cw * s) ** 2
-    return upair + np.pi * rd ** 4 * B / 30.0 * urho
+    return upair + np.pi * rd**4 * B / 30.0 * urho
 
 
 @njit(parallel=True, cache=True)
@@ -543,8 +940,12 @@ def tether_forces(pos, tp, tv, t, k_s, mask, lengths, periodic, force, e_i, w_i)
         force[i, 1] += fy
         force[i, 2] += fz
         e_i[i] = 0.5 * k_s * (dx * dx + dy * dy + dz * dz)
-        w_i[i, 0] = dx * fx; w_i[i, 1] = dx * fy; w_i[i, 2] = dx * fz
-        w_i[i, 3] = dy * fy; w_i[i, 4] = dy * fz; w_i[i, 5] = dz * fz
+        w_i[i, 0] = dx * fx
+        w_i[i, 1] = dx * fy
+        w_i[i, 2] = dx * fz
+        w_i[i, 3] = dy * fy
+        w_i[i, 4] = dy * fz
+        w_i[i, 5] = dz * fz
 
 
 @njit(parallel=True, cache=True)

@@ -15,6 +15,7 @@ in float64 (exact, at the cost of a Python call per step):
 The conservative ``mdpd`` pair term and the body force map onto native LAMMPS
 styles in frame-lammps itself.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -13,6 +13,7 @@ The ``lammps`` wheel loads ``libmpi.so.12`` from the venv's ``lib/``: every
 LAMMPS call here runs in a child Python process started with that folder on
 LD_LIBRARY_PATH (``python -m frame_mdpd.lammps_peer``).
 """
+
 from __future__ import annotations
 
 import json
@@ -34,31 +35,54 @@ def lammps_status() -> tuple[bool, str]:
 
 def setup_commands(lengths, A, B, gamma, kT, r_c, r_d, seed, skin=0.3, dt=0.01, lam=0.5):
     L = lengths
-    return ["units lj", "atom_style mdpd", "comm_modify vel yes", "atom_modify map array",
-            f"region box block 0 {L[0]!r} 0 {L[1]!r} 0 {L[2]!r}", "create_box 1 box", "mass 1 1.0",
-            f"pair_style hybrid/overlay mdpd/rhosum mdpd {kT!r} {r_c!r} {int(seed)}",
-            f"pair_coeff 1 1 mdpd/rhosum {r_d!r}",
-            f"pair_coeff 1 1 mdpd {A!r} {B!r} {gamma!r} {r_c!r} {r_d!r}",
-            f"neighbor {skin!r} bin", "neigh_modify every 1 delay 0 check yes",
-            f"timestep {dt!r}", f"fix 1 all mvv/dpd {lam!r}"]
+    return [
+        "units lj",
+        "atom_style mdpd",
+        "comm_modify vel yes",
+        "atom_modify map array",
+        f"region box block 0 {L[0]!r} 0 {L[1]!r} 0 {L[2]!r}",
+        "create_box 1 box",
+        "mass 1 1.0",
+        f"pair_style hybrid/overlay mdpd/rhosum mdpd {kT!r} {r_c!r} {int(seed)}",
+        f"pair_coeff 1 1 mdpd/rhosum {r_d!r}",
+        f"pair_coeff 1 1 mdpd {A!r} {B!r} {gamma!r} {r_c!r} {r_d!r}",
+        f"neighbor {skin!r} bin",
+        "neigh_modify every 1 delay 0 check yes",
+        f"timestep {dt!r}",
+        f"fix 1 all mvv/dpd {lam!r}",
+    ]
 
 
 def _child(task: dict, out: str) -> None:
     from lammps import lammps
+
     lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     pos = np.load(task["positions"])
     n = len(pos)
-    lmp.commands_list(setup_commands(task["lengths"], task["A"], task["B"], task["gamma"], task["kT"],
-                                     task["r_c"], task["r_d"], task["seed"], task.get("skin", 0.3),
-                                     task.get("dt", 0.01), task.get("lam", 0.5)))
+    lmp.commands_list(
+        setup_commands(
+            task["lengths"],
+            task["A"],
+            task["B"],
+            task["gamma"],
+            task["kT"],
+            task["r_c"],
+            task["r_d"],
+            task["seed"],
+            task.get("skin", 0.3),
+            task.get("dt", 0.01),
+            task.get("lam", 0.5),
+        )
+    )
     lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, pos.ravel().tolist())
     if task.get("velocities"):
         v = np.load(task["velocities"])
         vv = lmp.numpy.extract_atom("v")
         ids = lmp.numpy.extract_atom("id")
         vv[:] = v[ids - 1]
-    lmp.commands_list(["compute pv all pressure NULL virial", "thermo_style custom step temp c_pv",
-                       "thermo_modify norm no"])
+    lmp.commands_list(
+        ["compute pv all pressure NULL virial", "thermo_style custom step temp c_pv", "thermo_modify norm no"]
+    )
     res = {}
     if task["kind"] == "forces":
         lmp.command("run 0")
@@ -71,9 +95,13 @@ def _child(task: dict, out: str) -> None:
         se = int(task["sample_every"])
         lmp.command(f"run {int(task['n_equil'])}")
         fn = os.path.join(os.path.dirname(out), "p_series.dat")
-        lmp.commands_list(["compute p all pressure thermo_temp",
-                           f"fix pav all ave/time {se} 1 {se} c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_thermo_temp "
-                           f"file {fn}", f"run {int(task['n_steps'])}"])
+        lmp.commands_list(
+            [
+                "compute p all pressure thermo_temp",
+                f"fix pav all ave/time {se} 1 {se} c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_thermo_temp file {fn}",
+                f"run {int(task['n_steps'])}",
+            ]
+        )
         lmp.command("unfix pav")
         data = np.loadtxt(fn, comments="#")
         res["series"] = data
@@ -95,8 +123,13 @@ def run(task: dict, positions, velocities=None, timeout=600) -> dict:
         tp = os.path.join(tmp, "task.json")
         with open(tp, "w") as fh:
             json.dump(task, fh)
-        r = subprocess.run([sys.executable, "-m", "frame_mdpd.lammps_peer", tp, out], env=lammps_env(),
-                           capture_output=True, text=True, timeout=timeout)
+        r = subprocess.run(
+            [sys.executable, "-m", "frame_mdpd.lammps_peer", tp, out],
+            env=lammps_env(),
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         if r.returncode != 0:
             raise RuntimeError(f"LAMMPS child failed: {(r.stderr or r.stdout)[-2000:]}")
         with np.load(out) as d:
@@ -105,16 +138,62 @@ def run(task: dict, positions, velocities=None, timeout=600) -> dict:
 
 def forces(positions, lengths, A=-40.0, B=25.0, r_c=1.0, r_d=0.75) -> dict:
     """LAMMPS conservative forces (γ = 0), densities and virial (xx yy zz xy xz yz) of one configuration."""
-    return run({"kind": "forces", "lengths": list(map(float, lengths)), "A": A, "B": B, "gamma": 0.0, "kT": 1.0,
-                "r_c": r_c, "r_d": r_d, "seed": 1}, positions)
+    return run(
+        {
+            "kind": "forces",
+            "lengths": list(map(float, lengths)),
+            "A": A,
+            "B": B,
+            "gamma": 0.0,
+            "kT": 1.0,
+            "r_c": r_c,
+            "r_d": r_d,
+            "seed": 1,
+        },
+        positions,
+    )
 
 
-def pressure_series(positions, lengths, velocities=None, A=-40.0, B=25.0, gamma=18.0, kT=1.0, r_c=1.0, r_d=0.75,
-                    dt=0.01, n_equil=0, n_steps=1000, sample_every=10, seed=1, skin=0.3, timeout=600) -> np.ndarray:
+def pressure_series(
+    positions,
+    lengths,
+    velocities=None,
+    A=-40.0,
+    B=25.0,
+    gamma=18.0,
+    kT=1.0,
+    r_c=1.0,
+    r_d=0.75,
+    dt=0.01,
+    n_equil=0,
+    n_steps=1000,
+    sample_every=10,
+    seed=1,
+    skin=0.3,
+    timeout=600,
+) -> np.ndarray:
     """Pressure tensor series (columns step, pxx, pyy, pzz, pxy, pxz, pyz, T) of a LAMMPS run."""
-    r = run({"kind": "sample", "lengths": list(map(float, lengths)), "A": A, "B": B, "gamma": gamma, "kT": kT,
-             "r_c": r_c, "r_d": r_d, "seed": seed, "dt": dt, "n_equil": n_equil, "n_steps": n_steps,
-             "sample_every": sample_every, "skin": skin}, positions, velocities, timeout=timeout)
+    r = run(
+        {
+            "kind": "sample",
+            "lengths": list(map(float, lengths)),
+            "A": A,
+            "B": B,
+            "gamma": gamma,
+            "kT": kT,
+            "r_c": r_c,
+            "r_d": r_d,
+            "seed": seed,
+            "dt": dt,
+            "n_equil": n_equil,
+            "n_steps": n_steps,
+            "sample_every": sample_every,
+            "skin": skin,
+        },
+        positions,
+        velocities,
+        timeout=timeout,
+    )
     return r["series"]
 
 

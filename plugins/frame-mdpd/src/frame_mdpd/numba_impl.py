@@ -1,5 +1,6 @@
 """numba backend implementations: the ``mdpd`` term, ``mdpd_body_force`` and
 the ``dpd_vv`` integrator. Orchestration only; the loops are in kernels.py."""
+
 from __future__ import annotations
 
 import numba
@@ -57,19 +58,19 @@ class NumbaMDPD:
         self._w = np.zeros((n, 6))
         self._dummy_e = np.zeros(1)
         self._dummy_w = np.zeros((1, 6))
-        self._wt = np.zeros((n, 12))          # thermostat virial per particle: dissipative (0:6), random (6:12)
+        self._wt = np.zeros((n, 12))  # thermostat virial per particle: dissipative (0:6), random (6:12)
         self._dummy_wt = np.zeros((1, 12))
         self._have = (False, False)
         self._have_thermo = False
         self.ids = np.arange(n, dtype=np.int64)
         self._built = -1
         self._pos_s = None
-        self.thermostat = None     # lent by a dpd_vv integrator (capability pair_thermostat)
+        self.thermostat = None  # lent by a dpd_vv integrator (capability pair_thermostat)
 
     def compute(self, eng, need_energy, need_virial):
         th = self.thermostat
         thermo = th is not None and th.active
-        th_args = ((th.gamma, th.sigma_dt, th.seed, th.key_step, th.gaussian) if thermo else (0.0, 0.0, 0, 0, True))
+        th_args = (th.gamma, th.sigma_dt, th.seed, th.key_step, th.gaussian) if thermo else (0.0, 0.0, 0, 0, True)
         nl = eng.neighbors()
         if nl is not None:
             self._compute_sorted(eng, thermo, th_args, need_energy, need_virial)
@@ -95,15 +96,51 @@ class NumbaMDPD:
         """Loop over the engine's list in original particle order."""
         start, nbrs = eng.full_neighbors()
         self._ensure_near(nbrs.shape[0])
-        K.density_pass(eng.positions, eng.lengths, eng.periodic, start, nbrs, self.mask, self.all_in, self.rd,
-                       self.rc_max, self.kernel, self.rho, self.near, self.n_near)
+        K.density_pass(
+            eng.positions,
+            eng.lengths,
+            eng.periodic,
+            start,
+            nbrs,
+            self.mask,
+            self.all_in,
+            self.rd,
+            self.rc_max,
+            self.kernel,
+            self.rho,
+            self.near,
+            self.n_near,
+        )
         e_i = self._e if need_energy else self._dummy_e
         w_i = self._w if need_virial else self._dummy_w
         wt = self._wt if need_virial and thermo else self._dummy_wt
         wt[:] = 0.0
-        K.force_pass(eng.positions, eng.velocities, eng.types, eng.lengths, eng.periodic, start, self.near, self.n_near,
-                     self.A, self.B, self.rc, self.rd, self.kernel, self.lammps_weight, self.rho,
-                     thermo, *th_args, self.ids, eng.forces, e_i, w_i, wt, need_energy, need_virial)
+        K.force_pass(
+            eng.positions,
+            eng.velocities,
+            eng.types,
+            eng.lengths,
+            eng.periodic,
+            start,
+            self.near,
+            self.n_near,
+            self.A,
+            self.B,
+            self.rc,
+            self.rd,
+            self.kernel,
+            self.lammps_weight,
+            self.rho,
+            thermo,
+            *th_args,
+            self.ids,
+            eng.forces,
+            e_i,
+            w_i,
+            wt,
+            need_energy,
+            need_virial,
+        )
 
     def _compute_sorted(self, eng, thermo, th_args, need_energy, need_virial):
         """Both passes over the engine's cell-sorted half list (each pair once,
@@ -120,8 +157,12 @@ class NumbaMDPD:
             if self._near2.shape != h.half.shape:
                 self._near2 = np.empty(h.half.shape, dtype=np.int32)
         if self._pos_s is None:
-            self._pos_s = np.zeros((n, 3)); self._vel_s = np.zeros((n, 3)); self._f_s = np.zeros((n, 3))
-            self._rho_s = np.zeros(n); self._e_s = np.zeros(n); self._w_s = np.zeros((n, 6))
+            self._pos_s = np.zeros((n, 3))
+            self._vel_s = np.zeros((n, 3))
+            self._f_s = np.zeros((n, 3))
+            self._rho_s = np.zeros(n)
+            self._e_s = np.zeros(n)
+            self._w_s = np.zeros((n, 6))
             self._wt_s = np.zeros((n, 12))
         serial = numba.get_num_threads() == 1
         dens = K.density_half_ser if serial else K.density_half_par
@@ -130,10 +171,26 @@ class NumbaMDPD:
         if thermo:
             K.gather(eng.velocities, order, self._vel_s)
         self._rho_s[:] = 0.0
-        dens(self._pos_s, eng.lengths, eng.periodic, h.cell_start, h.class_start, h.unit_start, h.class_cells,
-             h.counts, h.half, self._mask_s, self.all_in, self.rd, self.rc_max, self.kernel, self._rho_s,
-             self._near2, self.n_near)
-        self._rho_s *= (K.C_WARREN if self.kernel == K.WARREN else K.C_LUCY) / self.rd ** 3
+        dens(
+            self._pos_s,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.class_start,
+            h.unit_start,
+            h.class_cells,
+            h.counts,
+            h.half,
+            self._mask_s,
+            self.all_in,
+            self.rd,
+            self.rc_max,
+            self.kernel,
+            self._rho_s,
+            self._near2,
+            self.n_near,
+        )
+        self._rho_s *= (K.C_WARREN if self.kernel == K.WARREN else K.C_LUCY) / self.rd**3
         self._f_s[:] = 0.0
         e_s = self._e_s if need_energy else self._dummy_e
         w_s = self._w_s if need_virial else self._dummy_w
@@ -143,14 +200,39 @@ class NumbaMDPD:
             w_s[:] = 0.0
         wt_s = self._wt_s if need_virial and thermo else self._dummy_wt
         wt_s[:] = 0.0
-        force(self._pos_s, self._vel_s, self._types_s, eng.lengths, eng.periodic, h.cell_start, h.class_start,
-              h.unit_start, h.class_cells, self._near2, self.n_near, self.A, self.B, self.rc, self.rd, self.kernel,
-              self.lammps_weight, self._rho_s, thermo, *th_args, self._ids_s, self._f_s, e_s, w_s, wt_s,
-              need_energy, need_virial)
+        force(
+            self._pos_s,
+            self._vel_s,
+            self._types_s,
+            eng.lengths,
+            eng.periodic,
+            h.cell_start,
+            h.class_start,
+            h.unit_start,
+            h.class_cells,
+            self._near2,
+            self.n_near,
+            self.A,
+            self.B,
+            self.rc,
+            self.rd,
+            self.kernel,
+            self.lammps_weight,
+            self._rho_s,
+            thermo,
+            *th_args,
+            self._ids_s,
+            self._f_s,
+            e_s,
+            w_s,
+            wt_s,
+            need_energy,
+            need_virial,
+        )
         K.scatter_add(self._f_s, order, eng.forces)
         self.rho[order] = self._rho_s
         if need_energy:
-            e_s += (np.pi * self.rd ** 4 * self.B / 30.0) * self._rho_s ** 2
+            e_s += (np.pi * self.rd**4 * self.B / 30.0) * self._rho_s**2
             self._e[order] = e_s
         if need_virial:
             self._w[order] = w_s
@@ -204,16 +286,18 @@ class NumbaDPDVV:
         self.gamma = float(integrator.gamma)
         self.vest = np.zeros((engine.n, 3))
         self.f_prev = None
-        self.vpred = None          # ṽ of the last step that computed the virial (for Irving–Kirkwood)
+        self.vpred = None  # ṽ of the last step that computed the virial (for Irving–Kirkwood)
         self.vpred_step = -1
 
     def attach(self, ctx):
         """Lend the thermostat to the first term with capability ``pair_thermostat``."""
         hosts = ctx.providers("pair_thermostat")
         if not hosts and self.gamma > 0:
-            raise UnsupportedError("dpd_vv: the DPD thermostat is evaluated in the pair loop of a term with the "
-                                   "capability 'pair_thermostat' (an 'mdpd' term; B=0 gives plain DPD); add one "
-                                   "or use gamma=0")
+            raise UnsupportedError(
+                "dpd_vv: the DPD thermostat is evaluated in the pair loop of a term with the "
+                "capability 'pair_thermostat' (an 'mdpd' term; B=0 gives plain DPD); add one "
+                "or use gamma=0"
+            )
         self.host = hosts[0] if hosts else None
         if self.host is not None:
             self.host.thermostat = self.thermostat
@@ -252,8 +336,15 @@ class NumbaDPDVV:
         if name == "dpd_step_thermostat":
             th = self.thermostat
             ok = self.vpred is not None and self.vpred_step == eng.step
-            return {"valid": ok, "vpred": self.vpred.copy() if ok else None, "step": eng.step, "gamma": th.gamma,
-                    "sigma_dt": th.sigma_dt, "seed": th.seed, "gaussian": th.gaussian}
+            return {
+                "valid": ok,
+                "vpred": self.vpred.copy() if ok else None,
+                "step": eng.step,
+                "gamma": th.gamma,
+                "sigma_dt": th.sigma_dt,
+                "seed": th.seed,
+                "gaussian": th.gaussian,
+            }
         if name != "dpd_drift_kinetic":
             return None
         f = eng.forces if self.f_prev is None else self.f_prev
@@ -308,8 +399,19 @@ class NumbaTether(_ExternalTerm):
         self.tv = np.zeros((engine.n, 3)) if tv is None else np.ascontiguousarray(tv)
 
     def compute(self, eng, need_energy, need_virial):
-        K.tether_forces(eng.positions, self.tp, self.tv, float(eng.time), self.k_s, self.mask, eng.lengths,
-                        eng.periodic, eng.forces, self._e, self._w)
+        K.tether_forces(
+            eng.positions,
+            self.tp,
+            self.tv,
+            float(eng.time),
+            self.k_s,
+            self.mask,
+            eng.lengths,
+            eng.periodic,
+            eng.forces,
+            self._e,
+            self._w,
+        )
         return self._totals(need_energy, need_virial)
 
 
@@ -325,8 +427,9 @@ class NumbaConfinement(_ExternalTerm):
         self.k = float(p["k"])
 
     def compute(self, eng, need_energy, need_virial):
-        K.confinement_forces(eng.positions, self.axis, self.z_lo, self.z_hi, self.k, self.mask, eng.forces, self._e,
-                             self._w)
+        K.confinement_forces(
+            eng.positions, self.axis, self.z_lo, self.z_hi, self.k, self.mask, eng.forces, self._e, self._w
+        )
         return self._totals(need_energy, need_virial)
 
 
@@ -339,6 +442,14 @@ class NumbaSlitConfinement(_ExternalTerm):
         self.args = (float(p["x0"]), float(p["x1"]), float(p["z_lo"]), float(p["z_hi"]), float(p["d"]), float(p["k"]))
 
     def compute(self, eng, need_energy, need_virial):
-        K.slit_confinement_forces(eng.positions, *self.args, float(eng.lengths[2]), bool(eng.periodic[2]), self.mask,
-                                  eng.forces, self._e, self._w)
+        K.slit_confinement_forces(
+            eng.positions,
+            *self.args,
+            float(eng.lengths[2]),
+            bool(eng.periodic[2]),
+            self.mask,
+            eng.forces,
+            self._e,
+            self._w,
+        )
         return self._totals(need_energy, need_virial)

@@ -4,6 +4,7 @@ velocity, temperature, pressure tensor, surface tension from the profile).
 
 Errors are one standard error by block averaging (frame.block_average).
 """
+
 from __future__ import annotations
 
 import warnings
@@ -28,8 +29,11 @@ def _uses_dpd_thermostat(sim) -> bool:
     """True when the simulation runs ``dpd_vv`` with an ``mdpd`` term (which then
     provides the thermostat's pair virials and the integrator the drift kinetic tensor)."""
     integ = getattr(sim, "integrator", None)
-    return (getattr(integ, "name", None) == "dpd_vv" and float(getattr(integ, "gamma", 0.0)) > 0
-            and any(t.kind == "mdpd" for t in sim.forcefield.terms))
+    return (
+        getattr(integ, "name", None) == "dpd_vv"
+        and float(getattr(integ, "gamma", 0.0)) > 0
+        and any(t.kind == "mdpd" for t in sim.forcefield.terms)
+    )
 
 
 def halves_drift(x):
@@ -38,7 +42,7 @@ def halves_drift(x):
     x = np.asarray(x, float)
     h = len(x) // 2
     m1, e1 = block_average(x[:h])
-    m2, e2 = block_average(x[h:2 * h])
+    m2, e2 = block_average(x[h : 2 * h])
     d = m2 - m1
     e = float(np.hypot(e1, e2))
     return float(d), e, (abs(d) / e if e > 0 else float("inf"))
@@ -46,8 +50,13 @@ def halves_drift(x):
 
 def drift_result(x, unit, what):
     d, e, z = halves_drift(x)
-    return Result(d, e, unit, f"{what}: second half of the production run minus the first "
-                              f"({z:.1f} standard errors; > 3 means not equilibrated)")
+    return Result(
+        d,
+        e,
+        unit,
+        f"{what}: second half of the production run minus the first "
+        f"({z:.1f} standard errors; > 3 means not equilibrated)",
+    )
 
 
 class PressureTensor(Observable):
@@ -97,8 +106,10 @@ class PressureTensor(Observable):
         self.lengths = sim.system.box.lengths.copy()
         self.units = {"p": "k_BT/r_c^3"}
         self.thermo = _uses_dpd_thermostat(sim)
-        self.requires = frozenset({"velocities", "virial"} | ({"mdpd_dissipative_virial", "mdpd_random_virial",
-                                                               "dpd_drift_kinetic"} if self.thermo else set()))
+        self.requires = frozenset(
+            {"velocities", "virial"}
+            | ({"mdpd_dissipative_virial", "mdpd_random_virial", "dpd_drift_kinetic"} if self.thermo else set())
+        )
 
     def _aniso(self, P6):
         n = AXES[self.normal]
@@ -133,27 +144,36 @@ class PressureTensor(Observable):
         p = self.array("p")[sl]
         po = self.array("p_other")[sl]
         note = f"virial: {self.virial}" + ("" if self.thermo else " (no DPD thermostat: both forms agree)")
-        out = {"pressure": Result(*block_average(self.array("pressure")[sl]), "k_BT/r_c^3", f"tr P / 3, {note}"),
-               f"pressure_{other}": Result(*block_average(po[:, _DIAG].mean(1)), "k_BT/r_c^3", f"virial: {other}")}
+        out = {
+            "pressure": Result(*block_average(self.array("pressure")[sl]), "k_BT/r_c^3", f"tr P / 3, {note}"),
+            f"pressure_{other}": Result(*block_average(po[:, _DIAG].mean(1)), "k_BT/r_c^3", f"virial: {other}"),
+        }
         for k, c in (("p_xx", 0), ("p_yy", 3), ("p_zz", 5)):
             out[k] = Result(*block_average(p[:, c]), "k_BT/r_c^3", note)
             out[f"{k}_{other}"] = Result(*block_average(po[:, c]), "k_BT/r_c^3", f"virial: {other}")
         if self.normal is not None:
             n = AXES[self.normal]
             c = _sym(n, n)
-            for key, lab in (("w_d", "virial_dissipative"), ("w_r", "virial_random"),
-                             ("k_d", "kinetic_drift_minus_step")):
-                out[f"{lab}_{self.normal * 2}"] = Result(*block_average(self.array(key)[sl][:, c]), "k_BT/r_c^3",
-                                                         "part of p_nn(all) - p_nn(conservative)")
+            for key, lab in (
+                ("w_d", "virial_dissipative"),
+                ("w_r", "virial_random"),
+                ("k_d", "kinetic_drift_minus_step"),
+            ):
+                out[f"{lab}_{self.normal * 2}"] = Result(
+                    *block_average(self.array(key)[sl][:, c]), "k_BT/r_c^3", "part of p_nn(all) - p_nn(conservative)"
+                )
             L = self.lengths[n]
             m, e = block_average(self.array("anisotropy")[sl])
-            out["surface_tension"] = Result(0.5 * L * m, 0.5 * L * e, "k_BT/r_c^2",
-                                            f"virial anisotropy, two interfaces (4.15); {note}")
+            out["surface_tension"] = Result(
+                0.5 * L * m, 0.5 * L * e, "k_BT/r_c^2", f"virial anisotropy, two interfaces (4.15); {note}"
+            )
             m, e = block_average(self.array("anisotropy_other")[sl])
-            out[f"surface_tension_{other}"] = Result(0.5 * L * m, 0.5 * L * e, "k_BT/r_c^2",
-                                                     f"virial anisotropy (4.15); virial: {other}")
-            out["surface_tension_drift"] = drift_result(0.5 * L * self.array("anisotropy")[sl], "k_BT/r_c^2",
-                                                        "surface tension")
+            out[f"surface_tension_{other}"] = Result(
+                0.5 * L * m, 0.5 * L * e, "k_BT/r_c^2", f"virial anisotropy (4.15); virial: {other}"
+            )
+            out["surface_tension_drift"] = drift_result(
+                0.5 * L * self.array("anisotropy")[sl], "k_BT/r_c^2", "surface tension"
+            )
         return out
 
 
@@ -179,8 +199,19 @@ class Profile(Observable):
 
     name = "profile"
 
-    def __init__(self, every=10, axis="z", bins=50, flow_axis="x", pressure=False, center=False, skip=0,
-                 virial="conservative", group=None, name=None):
+    def __init__(
+        self,
+        every=10,
+        axis="z",
+        bins=50,
+        flow_axis="x",
+        pressure=False,
+        center=False,
+        skip=0,
+        virial="conservative",
+        group=None,
+        name=None,
+    ):
         super().__init__(every, name)
         self.group = group
         if virial not in VIRIALS:
@@ -221,16 +252,28 @@ class Profile(Observable):
         safe = np.where(mass > 0, mass, 1.0)
         vmean = np.stack([np.bincount(b, weights=m * v[:, a], minlength=self.bins) / safe for a in range(3)], 1)
         dv = v - vmean[b]
-        ke2 = np.bincount(b, weights=m * (dv ** 2).sum(1), minlength=self.bins)
+        ke2 = np.bincount(b, weights=m * (dv**2).sum(1), minlength=self.bins)
         dof = np.maximum(3 * (cnt - 1), 1)
-        row = {"density": cnt / self.vbin, "velocity": vmean[:, self.flow_axis],
-               "temperature": np.where(cnt > 1, ke2 / dof, np.nan)}
+        row = {
+            "density": cnt / self.vbin,
+            "velocity": vmean[:, self.flow_axis],
+            "temperature": np.where(cnt > 1, ke2 / dof, np.nan),
+        }
         if self.pressure:
             w = np.asarray(st.extra["per_particle_virial"])[sel]
             n = self.axis
             t = [a for a in range(3) if a != n]
-            kin = np.stack([m * v[:, 0] ** 2, m * v[:, 0] * v[:, 1], m * v[:, 0] * v[:, 2], m * v[:, 1] ** 2,
-                            m * v[:, 1] * v[:, 2], m * v[:, 2] ** 2], 1)
+            kin = np.stack(
+                [
+                    m * v[:, 0] ** 2,
+                    m * v[:, 0] * v[:, 1],
+                    m * v[:, 0] * v[:, 2],
+                    m * v[:, 1] ** 2,
+                    m * v[:, 1] * v[:, 2],
+                    m * v[:, 2] ** 2,
+                ],
+                1,
+            )
             if self.full:
                 w = w + st.extra["mdpd_dissipative_virial"][sel] + st.extra["mdpd_random_virial"][sel]
                 kin = st.extra["dpd_drift_kinetic"][sel]
@@ -243,12 +286,16 @@ class Profile(Observable):
         return row
 
     def _mean_err(self, key):
-        a = self.array(key)[self.skip:]
+        a = self.array(key)[self.skip :]
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(a, axis=0)
-        err = np.array([block_average(a[:, k][np.isfinite(a[:, k])])[1] if np.isfinite(a[:, k]).sum() > 1
-                        else np.nan for k in range(a.shape[1])])
+        err = np.array(
+            [
+                block_average(a[:, k][np.isfinite(a[:, k])])[1] if np.isfinite(a[:, k]).sum() > 1 else np.nan
+                for k in range(a.shape[1])
+            ]
+        )
         return mean, err
 
     def results(self):
@@ -256,20 +303,29 @@ class Profile(Observable):
             return {}
         nm = self.name
         out = {f"{nm}_z": Result(self.z, None, "r_c")}
-        for key, unit in (("density", "r_c^-3"), ("velocity", "r_c/tau"), ("temperature", "k_BT"),
-                          ("p_normal", "k_BT/r_c^3"), ("p_tangential", "k_BT/r_c^3")):
+        for key, unit in (
+            ("density", "r_c^-3"),
+            ("velocity", "r_c/tau"),
+            ("temperature", "k_BT"),
+            ("p_normal", "k_BT/r_c^3"),
+            ("p_tangential", "k_BT/r_c^3"),
+        ):
             if key in self.series:
                 m, e = self._mean_err(key)
                 out[f"{nm}_{key}"] = Result(m, e, unit)
         if "surface_tension" in self.series:
-            out[f"{nm}_surface_tension"] = Result(*block_average(self.array("surface_tension")[self.skip:]),
-                                                  "k_BT/r_c^2", "½ ∫ (p_N − p_T) dz from the binned pressure tensor")
+            out[f"{nm}_surface_tension"] = Result(
+                *block_average(self.array("surface_tension")[self.skip :]),
+                "k_BT/r_c^2",
+                "½ ∫ (p_N − p_T) dz from the binned pressure tensor",
+            )
         return out
 
 
 def fit_parabola(z, v, err=None):
     """Least-squares v = c0 + c1 z + c2 z²; returns (coefficients, covariance)."""
-    z = np.asarray(z, float); v = np.asarray(v, float)
+    z = np.asarray(z, float)
+    v = np.asarray(v, float)
     X = np.vstack([np.ones_like(z), z, z * z]).T
     wts = None if err is None else 1.0 / np.maximum(np.asarray(err, float), 1e-300) ** 2
     if wts is None:
@@ -284,7 +340,6 @@ def fit_parabola(z, v, err=None):
     return coef, cov
 
 
-
 def single_mdpd_term(sim, what: str):
     """(parameters, A) of the one ``mdpd`` term of a one-type system; the
     observables that recompute MDPD pair quantities need exactly that."""
@@ -293,6 +348,7 @@ def single_mdpd_term(sim, what: str):
         raise ValidationError(f"{what}: needs exactly one 'mdpd' term and one particle type")
     rt = [r for r in sim.forcefield.resolve(sim.system) if r.kind == "mdpd"][0]
     return dict(rt.params), float(rt.pair_tables["A"][0, 0])
+
 
 class IKProfile(Observable):
     """Irving–Kirkwood pressure profile along ``axis`` (4.15) for a one-type
@@ -335,18 +391,43 @@ class IKProfile(Observable):
         from frame.api import build_verlet_list
 
         from . import kernels as K
+
         pos = np.ascontiguousarray(st.positions)
         start, nbrs = build_verlet_list(pos, self.lengths, self.periodic, float(self.p["r_c"]))
-        pn = np.zeros(self.bins); pt = np.zeros(self.bins)
-        pn_t = np.zeros(self.bins); pt_t = np.zeros(self.bins)
+        pn = np.zeros(self.bins)
+        pt = np.zeros(self.bins)
+        pn_t = np.zeros(self.bins)
+        pt_t = np.zeros(self.bins)
         th = st.extra.get("dpd_step_thermostat") if self.thermo else None
         on = bool(th is not None and th["valid"])
         vp = np.ascontiguousarray(th["vpred"]) if on else np.zeros((1, 3))
-        K.ik_profile(pos, np.ascontiguousarray(st.extra["mdpd_density"]), self.lengths, self.periodic, start, nbrs,
-                     self.axis, self.bins, self.A, float(self.p["B"]), float(self.p["r_c"]), float(self.p["r_d"]),
-                     K.WARREN if self.p["kernel"] == "warren" else K.LUCY, self.p["force_weight"] == "lammps",
-                     on, vp, th["gamma"] if on else 0.0, th["sigma_dt"] if on else 0.0, th["seed"] if on else 0,
-                     int(th["step"]) if on else 0, bool(th["gaussian"]) if on else True, pn, pt, pn_t, pt_t)
+        K.ik_profile(
+            pos,
+            np.ascontiguousarray(st.extra["mdpd_density"]),
+            self.lengths,
+            self.periodic,
+            start,
+            nbrs,
+            self.axis,
+            self.bins,
+            self.A,
+            float(self.p["B"]),
+            float(self.p["r_c"]),
+            float(self.p["r_d"]),
+            K.WARREN if self.p["kernel"] == "warren" else K.LUCY,
+            self.p["force_weight"] == "lammps",
+            on,
+            vp,
+            th["gamma"] if on else 0.0,
+            th["sigma_dt"] if on else 0.0,
+            th["seed"] if on else 0,
+            int(th["step"]) if on else 0,
+            bool(th["gaussian"]) if on else True,
+            pn,
+            pt,
+            pn_t,
+            pt_t,
+        )
         L = self.lengths[self.axis]
         x = pos[:, self.axis] % L
         b = np.minimum((x / self.dz).astype(np.int64), self.bins - 1)
@@ -372,8 +453,9 @@ class IKProfile(Observable):
             row["p_normal_all"] = row["p_normal"]
             row["p_tangential_all"] = row["p_tangential"]
         for sfx in ("", "_all"):
-            row["surface_tension" + sfx] = 0.5 * float(((row["p_normal" + sfx] - row["p_tangential" + sfx])
-                                                        * self.dz).sum())
+            row["surface_tension" + sfx] = 0.5 * float(
+                ((row["p_normal" + sfx] - row["p_tangential" + sfx]) * self.dz).sum()
+            )
         return row
 
     def results(self):
@@ -384,17 +466,20 @@ class IKProfile(Observable):
         forms = (("", "_all"), ("_conservative", "")) if self.virial == "all" else (("", ""), ("_all", "_all"))
         for rs, ss in forms:
             for key in ("p_normal", "p_tangential"):
-                a = self.array(key + ss)[self.skip:]
+                a = self.array(key + ss)[self.skip :]
                 err = np.array([block_average(a[:, k])[1] for k in range(a.shape[1])])
                 out[f"ik_{key}{rs}"] = Result(a.mean(0), err, "k_BT/r_c^3")
             form = "all" if ss else "conservative"
-            out[f"ik_surface_tension{rs}"] = Result(*block_average(self.array("surface_tension" + ss)[self.skip:]),
-                                                    "k_BT/r_c^2", f"Irving-Kirkwood profile, virial: {form}")
+            out[f"ik_surface_tension{rs}"] = Result(
+                *block_average(self.array("surface_tension" + ss)[self.skip :]),
+                "k_BT/r_c^2",
+                f"Irving-Kirkwood profile, virial: {form}",
+            )
         return out
 
 
 class TestArea(Observable):
-    __test__ = False          # not a pytest class
+    __test__ = False  # not a pytest class
     """Surface tension by the test-area (energy) route (Gloor, Jackson, Blas, de
     Miguel 2005) for a slab with two interfaces normal to ``normal``: each
     sample scales the configuration affinely at constant volume, tangential
@@ -437,12 +522,24 @@ class TestArea(Observable):
         from frame.api import build_verlet_list
 
         from . import kernels as K
+
         p = self.p
         cut = float(max(p["r_c"], p["r_d"]))
         start, nbrs = build_verlet_list(pos, lengths, self.periodic, cut)
-        return float(K.energy_full_list(pos, lengths, self.periodic, start, nbrs, self.A, float(p["B"]),
-                                        float(p["r_c"]), float(p["r_d"]), K.WARREN if p["kernel"] == "warren"
-                                        else K.LUCY))
+        return float(
+            K.energy_full_list(
+                pos,
+                lengths,
+                self.periodic,
+                start,
+                nbrs,
+                self.A,
+                float(p["B"]),
+                float(p["r_c"]),
+                float(p["r_d"]),
+                K.WARREN if p["kernel"] == "warren" else K.LUCY,
+            )
+        )
 
     def delta_u(self, positions):
         """(ΔU₊, ΔU₋) of the configuration (wrapped into the box first)."""
@@ -464,21 +561,29 @@ class TestArea(Observable):
         out = {}
         sig = {}
         for key, e in (("plus", self.eps), ("minus", -self.eps)):
-            du = self.array(f"du_{key}")[self.skip:]
+            du = self.array(f"du_{key}")[self.skip :]
             dA = 2.0 * e * self.area
-            c = float(np.min(du))          # shift for a stable exponential average
+            c = float(np.min(du))  # shift for a stable exponential average
             x = np.exp(-(du - c) / self.kT)
             m, err = block_average(x)
             val = -(self.kT / dA) * (np.log(m) - c / self.kT)
             sig[key] = (val, abs(self.kT / dA) * err / m)
-            out[f"test_area_surface_tension_{key}"] = Result(float(val), float(sig[key][1]), "k_BT/r_c^2",
-                                                             f"test-area route, dA/A = {2 * e:+g} (two interfaces)")
+            out[f"test_area_surface_tension_{key}"] = Result(
+                float(val), float(sig[key][1]), "k_BT/r_c^2", f"test-area route, dA/A = {2 * e:+g} (two interfaces)"
+            )
         # the ± estimates are strongly anti-correlated through <dU>: error from the blocked ½(σ+ + σ−) series
         # to first order, ½(ΔU₊/ΔA₊ + ΔU₋/ΔA₋) per sample
-        lin = 0.5 * (self.array("du_plus")[self.skip:] - self.array("du_minus")[self.skip:]) / (2 * self.eps * self.area)
-        out["test_area_surface_tension"] = Result(0.5 * (sig["plus"][0] + sig["minus"][0]),
-                                                  float(block_average(lin)[1]), "k_BT/r_c^2",
-                                                  "test-area (energy) route, ½(σ₊ + σ₋)")
+        lin = (
+            0.5
+            * (self.array("du_plus")[self.skip :] - self.array("du_minus")[self.skip :])
+            / (2 * self.eps * self.area)
+        )
+        out["test_area_surface_tension"] = Result(
+            0.5 * (sig["plus"][0] + sig["minus"][0]),
+            float(block_average(lin)[1]),
+            "k_BT/r_c^2",
+            "test-area (energy) route, ½(σ₊ + σ₋)",
+        )
         return out
 
 
@@ -496,8 +601,18 @@ class DensityMap(Observable):
 
     name = "density_map"
 
-    def __init__(self, every=10, axes=("x", "z"), bins=(40, 40), group=None, block=50, region=None, skip=0,
-                 velocities=False, name=None):
+    def __init__(
+        self,
+        every=10,
+        axes=("x", "z"),
+        bins=(40, 40),
+        group=None,
+        block=50,
+        region=None,
+        skip=0,
+        velocities=False,
+        name=None,
+    ):
         super().__init__(every, name)
         self.velocities = bool(velocities)
         self.vmaps: list[np.ndarray] = []
@@ -537,8 +652,9 @@ class DensityMap(Observable):
             if self.velocities:
                 v = np.asarray(st.velocities)[sel]
                 for k, a in enumerate(self.ax):
-                    self._vacc[k] += np.bincount(cell, weights=v[:, a], minlength=nb).reshape(self.bins[1],
-                                                                                            self.bins[0])
+                    self._vacc[k] += np.bincount(cell, weights=v[:, a], minlength=nb).reshape(
+                        self.bins[1], self.bins[0]
+                    )
             self._n += 1
             if self._n == self.block:
                 self.maps.append(self._acc / (self._n * self.vbin))
@@ -575,8 +691,11 @@ class DensityMap(Observable):
         z = (np.arange(self.bins[1]) + 0.5) * self.L[1] / self.bins[1]
         m = self.block_maps()
         err = m.std(0, ddof=1) / np.sqrt(len(m)) if len(m) > 1 else np.full(m.shape[1:], np.nan)
-        return {f"{nm}_x": Result(x, None, "r_c"), f"{nm}_z": Result(z, None, "r_c"),
-                f"{nm}_density": Result(m.mean(0), err, "r_c^-3", f"mean of {len(m)} block maps")}
+        return {
+            f"{nm}_x": Result(x, None, "r_c"),
+            f"{nm}_z": Result(z, None, "r_c"),
+            f"{nm}_density": Result(m.mean(0), err, "r_c^-3", f"mean of {len(m)} block maps"),
+        }
 
     def get_state(self):
         d = super().get_state()

@@ -1,4 +1,5 @@
 """Hook implementations of the frame-mdpd plugin."""
+
 from __future__ import annotations
 
 import frame
@@ -8,6 +9,7 @@ import frame
 def register_terms(register):
     from .terms import BODY_FORCE_SPEC, MDPD_SPEC
     from .walls import CONFINEMENT_SPEC, SLIT_CONFINEMENT_SPEC, TETHER_SPEC
+
     for spec in (MDPD_SPEC, BODY_FORCE_SPEC, TETHER_SPEC, CONFINEMENT_SPEC, SLIT_CONFINEMENT_SPEC):
         register(spec)
 
@@ -16,6 +18,7 @@ def register_terms(register):
 def register_term_implementations(register):
     from .numba_impl import NumbaBodyForce, NumbaConfinement, NumbaMDPD, NumbaSlitConfinement, NumbaTether
     from .reference import ReferenceConfinement, ReferenceMDPD, ReferenceSlitConfinement, ReferenceTether
+
     register("numba", "mdpd", NumbaMDPD)
     register("numba", "mdpd_body_force", NumbaBodyForce)
     register("numba", "mdpd_tether", NumbaTether)
@@ -27,6 +30,7 @@ def register_term_implementations(register):
     register("reference", "mdpd_slit_confinement", ReferenceSlitConfinement)
     # the lammps backend (plugin frame-lammps): the wall terms through fix external
     from .lammps_impl import LammpsConfinement, LammpsSlitConfinement, LammpsTether
+
     register("lammps", "mdpd_tether", LammpsTether)
     register("lammps", "mdpd_wall_confinement", LammpsConfinement)
     register("lammps", "mdpd_slit_confinement", LammpsSlitConfinement)
@@ -35,18 +39,21 @@ def register_term_implementations(register):
 @frame.hookimpl
 def register_integrators(register):
     from .integrators import DPDVelocityVerlet
+
     register("dpd_vv", DPDVelocityVerlet)
 
 
 @frame.hookimpl
 def register_integrator_implementations(register):
     from .numba_impl import NumbaDPDVV
+
     register("numba", "dpd_vv", NumbaDPDVV)
 
 
 @frame.hookimpl
 def register_observables(register):
     from .observables import DensityMap, IKProfile, PressureTensor, Profile
+
     register("mdpd_density_map", DensityMap)
     register("mdpd_pressure", PressureTensor)
     register("mdpd_profile", Profile)
@@ -56,16 +63,20 @@ def register_observables(register):
 @frame.hookimpl
 def register_scenes(register):
     from .scenes import MDPDBulk, MDPDPoiseuille, MDPDSlab, MDPDWall
+
     register(MDPDBulk)
     register(MDPDSlab)
     register(MDPDPoiseuille)
     register(MDPDWall)
     from .wetting_scenes import MDPDDynamicContactAngle, MDPDMeniscus, MDPDYoung
+
     register(MDPDYoung)
     register(MDPDMeniscus)
     register(MDPDDynamicContactAngle)
     from .flow_scenes import MDPDCouette, MDPDWallPoiseuille
+
     register(MDPDCouette)
     register(MDPDWallPoiseuille)
     from .filling import MDPDCapillaryFilling
+
     register(MDPDCapillaryFilling)

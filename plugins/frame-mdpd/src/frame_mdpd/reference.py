@@ -1,6 +1,7 @@
 """Plain NumPy O(N²) reference of the ``mdpd`` conservative model, for tests
 and the ``reference`` backend. Same equations as kernels.py, written
 independently (all pairs, dense matrices)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,7 +15,7 @@ def pair_geometry(pos, lengths, periodic):
     for a in range(3):
         if periodic[a]:
             d[..., a] -= lengths[a] * np.rint(d[..., a] / lengths[a])
-    r = np.sqrt((d ** 2).sum(-1))
+    r = np.sqrt((d**2).sum(-1))
     np.fill_diagonal(r, 1e30)  # no self term
     return d, r
 
@@ -23,8 +24,8 @@ def kernel_w(r, rd, kernel):
     """w_ρ(r) [r_c⁻³] (zero beyond r_d)."""
     u = np.clip(1.0 - r / rd, 0.0, None)
     if kernel == "warren":
-        return C_WARREN / rd ** 3 * u ** 2
-    return C_LUCY / rd ** 3 * (1.0 + 3.0 * r / rd) * u ** 3
+        return C_WARREN / rd**3 * u**2
+    return C_LUCY / rd**3 * (1.0 + 3.0 * r / rd) * u**3
 
 
 def density(pos, lengths, periodic, rd, kernel="warren"):
@@ -38,7 +39,7 @@ def energy(pos, lengths, periodic, A, B, rc, rd, kernel="warren", types=None):
     rho = kernel_w(r, rd, kernel).sum(axis=1)
     Aij = _pair_A(A, types, len(pos))
     wc = np.clip(1.0 - r / rc, 0.0, None)
-    return float(np.pi * rd ** 4 * B / 30.0 * (rho ** 2).sum() + 0.25 * (Aij * rc * wc ** 2).sum())
+    return float(np.pi * rd**4 * B / 30.0 * (rho**2).sum() + 0.25 * (Aij * rc * wc**2).sum())
 
 
 def _pair_A(A, types, n):
@@ -59,7 +60,7 @@ def forces(pos, lengths, periodic, A, B, rc, rd, kernel="warren", force_weight="
     if kernel == "warren" or force_weight == "lammps":
         wb = u
     else:
-        wb = 5.25 * (r / rd) * u ** 2
+        wb = 5.25 * (r / rd) * u**2
     f = Aij * wc + B * (rho[:, None] + rho[None, :]) * wb
     fr = f / r
     F = (fr[..., None] * d).sum(axis=1)
@@ -83,11 +84,24 @@ class ReferenceMDPD:
         p = self.p
         idx = np.flatnonzero(self.mask)
         pos = eng.positions[idx]
-        F, W, _ = forces(pos, eng.lengths, eng.periodic, self.A, p["B"], p["r_c"], p["r_d"], p["kernel"],
-                         p["force_weight"], eng.types[idx])
+        F, W, _ = forces(
+            pos,
+            eng.lengths,
+            eng.periodic,
+            self.A,
+            p["B"],
+            p["r_c"],
+            p["r_d"],
+            p["kernel"],
+            p["force_weight"],
+            eng.types[idx],
+        )
         eng.forces[idx] += F
-        e = energy(pos, eng.lengths, eng.periodic, self.A, p["B"], p["r_c"], p["r_d"], p["kernel"],
-                   eng.types[idx]) if need_energy else 0.0
+        e = (
+            energy(pos, eng.lengths, eng.periodic, self.A, p["B"], p["r_c"], p["r_d"], p["kernel"], eng.types[idx])
+            if need_energy
+            else 0.0
+        )
         return e, (W if need_virial else None)
 
 
@@ -110,7 +124,7 @@ class ReferenceTether:
         d[~self.mask] = 0.0
         f = -self.k * d
         eng.forces[:] += f
-        return 0.5 * self.k * float((d ** 2).sum()), (d.T @ f if need_virial else None)
+        return 0.5 * self.k * float((d**2).sum()), (d.T @ f if need_virial else None)
 
 
 class ReferenceConfinement:
@@ -129,7 +143,7 @@ class ReferenceConfinement:
         eng.forces[:, self.a] += -self.k * d
         w = np.zeros((3, 3))
         w[self.a, self.a] = float((d * (-self.k * d)).sum())
-        return 0.5 * self.k * float((d ** 2).sum()), (w if need_virial else None)
+        return 0.5 * self.k * float((d**2).sum()), (w if need_virial else None)
 
 
 class ReferenceSlitConfinement:
@@ -150,9 +164,15 @@ class ReferenceSlitConfinement:
         big = np.full_like(x, np.inf)
         below = z <= p["z_lo"]
         per = bool(eng.periodic[2])
-        depth = np.stack([x - p["x0"], p["x1"] - x,
-                          np.where(below, p["z_lo"] - z, (p["z_lo"] + L - z) if per else big),
-                          np.where(below, (z + L - p["z_hi"]) if per else big, z - p["z_hi"])], 1)
+        depth = np.stack(
+            [
+                x - p["x0"],
+                p["x1"] - x,
+                np.where(below, p["z_lo"] - z, (p["z_lo"] + L - z) if per else big),
+                np.where(below, (z + L - p["z_hi"]) if per else big, z - p["z_hi"]),
+            ],
+            1,
+        )
         face = np.argmin(depth, 1)
         pen = np.where(inside, np.clip(depth[np.arange(len(x)), face] - p["d"], 0, None), 0.0)
         axis = np.array([0, 0, 2, 2])[face]
@@ -163,4 +183,4 @@ class ReferenceSlitConfinement:
             sel = axis == a
             eng.forces[sel, a] += f[sel]
             w[a, a] = -p["k"] * float((pen[sel] ** 2).sum())
-        return 0.5 * p["k"] * float((pen ** 2).sum()), (w if need_virial else None)
+        return 0.5 * p["k"] * float((pen**2).sum()), (w if need_virial else None)

@@ -13,14 +13,27 @@ Time step (``frame tradeoff mdpd.slab --knob dt=0.005,0.01,0.02,0.03,0.04``):
 DPD velocity Verlet heats the fluid as δt grows (measured T − k_BT and σ
 error are in the README of this plugin); 0.01 is the default.
 """
+
 from __future__ import annotations
 
 import os
 
 import numpy as np
 
-from frame import (RDF, Box, ForceField, Param, Result, Scene, Simulation, System, Thermo,
-                   ValidationError, block_average, maxwell_boltzmann)
+from frame import (
+    RDF,
+    Box,
+    ForceField,
+    Param,
+    Result,
+    Scene,
+    Simulation,
+    System,
+    Thermo,
+    ValidationError,
+    block_average,
+    maxwell_boltzmann,
+)
 
 from .integrators import DPDVelocityVerlet
 from .observables import IKProfile, PressureTensor, Profile, TestArea, drift_result, fit_parabola
@@ -32,12 +45,14 @@ COMMON = [
     Param("B", 25.0, "k_BT r_c^4", "many-body repulsion", low=0),
     Param("r_d", 0.75, "r_c", "density kernel range", low=0, low_inclusive=False, high=1.0),
     Param("kernel", "warren", "", "density kernel", kind=str, choices=("warren", "lucy")),
-    Param("force_weight", "gradient", "", "'gradient' or 'lammps' (Lucy only)", kind=str,
-          choices=("gradient", "lammps")),
+    Param(
+        "force_weight", "gradient", "", "'gradient' or 'lammps' (Lucy only)", kind=str, choices=("gradient", "lammps")
+    ),
     Param("gamma", 18.0, "m/tau", "DPD friction (thesis q = 6: gamma = q^2/2 kT = 18)", low=0),
     Param("kT", 1.0, "k_BT", "temperature", low=0, low_inclusive=False),
-    Param("dt", 0.01, "tau", "time step (tested 0.005..0.04; DPD-VV heats with dt)", low=0, low_inclusive=False,
-          high=0.2),
+    Param(
+        "dt", 0.01, "tau", "time step (tested 0.005..0.04; DPD-VV heats with dt)", low=0, low_inclusive=False, high=0.2
+    ),
     Param("lam", 0.5, "", "Groot-Warren lambda (0.5 = velocity Verlet)", low=0, high=1),
     Param("noise", "uniform", "", "pair noise distribution (unit variance)", kind=str, choices=("uniform", "gaussian")),
     Param("n_warm", 100, "", "steps at dt/4 after the random start", low=0, kind=int),
@@ -46,23 +61,30 @@ COMMON = [
     Param("skin", 0.3, "r_c", "Verlet skin", low=0),
     Param("threads", 0, "", "numba threads (0: numba's default)", low=0, kind=int),
     Param("seed", 1, "", "random seed", low=0, kind=int),
-    Param("virial", "conservative", "", "pair forces in the reported pressure tensor: 'conservative' (F_C, kinetic "
-          "at t+dt) or 'all' (F_C+F_D+F_R, drift kinetic at the same level); the other form is reported too",
-          kind=str, choices=("conservative", "all")),
+    Param(
+        "virial",
+        "conservative",
+        "",
+        "pair forces in the reported pressure tensor: 'conservative' (F_C, kinetic "
+        "at t+dt) or 'all' (F_C+F_D+F_R, drift kinetic at the same level); the other form is reported too",
+        kind=str,
+        choices=("conservative", "all"),
+    ),
 ]
 
 VIRIAL_REASON = {
     "conservative": "conservative virial (F_C, many-body term included) and kinetic m v v at t+dt: the equilibrium "
-                    "estimator of (4.15); the thermostat's random virial has zero mean but noise ~ 1/sqrt(dt)",
+    "estimator of (4.15); the thermostat's random virial has zero mean but noise ~ 1/sqrt(dt)",
     "all": "all pair forces of the step (F_C + F_D + F_R) with the drift kinetic tensor at the same time level: "
-           "the momentum flux of the discrete dynamics (p_zz uniform at every dt), noisier by the random virial"}
+    "the momentum flux of the discrete dynamics (p_zz uniform at every dt), noisier by the random virial",
+}
 
 
 class MDPDScene(Scene):
     units = "dpd"
     tradeoff_knobs = {"dt": "low", "lam": "low", "skin": "low", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
-    tradeoff_time_steps = ("n_warm", "n_equil", "n_relax", "n_steps")   # a dt scan keeps the simulated times
+    tradeoff_time_steps = ("n_warm", "n_equil", "n_relax", "n_steps")  # a dt scan keeps the simulated times
     # DPD-VV samples k_BT exactly only as dt -> 0 (it heats at large dt)
     tradeoff_references = {"temperature": "kT"}
     term_kinds = ("mdpd",)
@@ -74,8 +96,9 @@ class MDPDScene(Scene):
 
     def integrator(self, dt=None, seed_offset=0):
         p = self.params
-        return DPDVelocityVerlet(dt=dt or p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + seed_offset,
-                                 lam=p["lam"], noise=p["noise"])
+        return DPDVelocityVerlet(
+            dt=dt or p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + seed_offset, lam=p["lam"], noise=p["noise"]
+        )
 
     def backend_preferences(self):
         p = self.params
@@ -89,20 +112,21 @@ class MDPDScene(Scene):
         hi = L if hi is None else np.asarray(hi, float)
         pos = lo + rng.random((n, 3)) * (hi - lo)
         m = np.ones(n)
-        return System(pos, Box(L, periodic), velocities=maxwell_boltzmann(m, p["kT"], p["seed"]), masses=m,
-                      units="dpd")
+        return System(pos, Box(L, periodic), velocities=maxwell_boltzmann(m, p["kT"], p["seed"]), masses=m, units="dpd")
 
     def equilibrate(self, system, ff, progress, perf, label, n_equil):
         p = self.params
         be = self.make_backend()
         if p["n_warm"] > 0:
-            sim = Simulation(system, ff, self.integrator(dt=0.25 * p["dt"], seed_offset=1), backend=be,
-                             label=f"{label} warm-up")
+            sim = Simulation(
+                system, ff, self.integrator(dt=0.25 * p["dt"], seed_offset=1), backend=be, label=f"{label} warm-up"
+            )
             sim.run(p["n_warm"])
             system = sim.to_system()
         if n_equil > 0:
-            sim = Simulation(system, ff, self.integrator(seed_offset=2), backend=be, progress=progress,
-                             label=f"{label} equilibrate")
+            sim = Simulation(
+                system, ff, self.integrator(seed_offset=2), backend=be, progress=progress, label=f"{label} equilibrate"
+            )
             sim.run(n_equil)
             perf[f"{label} equilibrate"] = sim.performance()
             system = sim.to_system()
@@ -112,9 +136,18 @@ class MDPDScene(Scene):
     def production(self, system, ff, obs, out, progress, label, n_steps, name="trajectory"):
         p = self.params
         traj = os.path.join(out, f"{name}.h5") if out else None
-        sim = Simulation(system, ff, self.integrator(seed_offset=3), backend=self.make_backend(), observables=obs,
-                         trajectory=traj, trajectory_every=p["frame_every"], progress=progress,
-                         parameters=dict(p), label=label)
+        sim = Simulation(
+            system,
+            ff,
+            self.integrator(seed_offset=3),
+            backend=self.make_backend(),
+            observables=obs,
+            trajectory=traj,
+            trajectory_every=p["frame_every"],
+            progress=progress,
+            parameters=dict(p),
+            label=label,
+        )
         try:
             sim.run(n_steps)
         finally:
@@ -130,13 +163,14 @@ class MDPDBulk(MDPDScene):
 
     name = "mdpd.bulk"
     description = "bulk MDPD fluid: pressure, EOS scan and dp/drho, g(r)"
-    parameters = [Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
-                  Param("L", 5.0, "r_c", "cubic box edge", low=2.0),
-                  Param("scan", "5.6,6.0,6.4", "r_c^-3", "densities of the EOS scan ('' = none)", kind=str),
-                  Param("n_equil", 500, "", "equilibration steps", low=0, kind=int),
-                  Param("n_steps", 2000, "", "production steps per density", low=10, kind=int)] + COMMON
-    presets = {"default": {},
-               "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
+    parameters = [
+        Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
+        Param("L", 5.0, "r_c", "cubic box edge", low=2.0),
+        Param("scan", "5.6,6.0,6.4", "r_c^-3", "densities of the EOS scan ('' = none)", kind=str),
+        Param("n_equil", 500, "", "equilibration steps", low=0, kind=int),
+        Param("n_steps", 2000, "", "production steps per density", low=10, kind=int),
+    ] + COMMON
+    presets = {"default": {}, "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
     tradeoff_metrics = ("pressure", "temperature")
 
     def planned_steps(self) -> int:
@@ -157,19 +191,29 @@ class MDPDBulk(MDPDScene):
     def run_density(self, rho, out, progress, perf, with_rdf):
         p = self.params
         L = p["L"]
-        n = int(round(rho * L ** 3))
+        n = int(round(rho * L**3))
         ff = ForceField([self.term()])
         system = self.equilibrate(self.random_system([L] * 3, n), ff, progress, perf, f"rho={rho:g}", p["n_equil"])
-        obs = [Thermo(every=p["sample_every"], pressure=True),
-               PressureTensor(every=p["sample_every"], virial=p["virial"])]
+        obs = [
+            Thermo(every=p["sample_every"], pressure=True),
+            PressureTensor(every=p["sample_every"], virial=p["virial"]),
+        ]
         if with_rdf:
             obs.append(RDF(every=max(p["sample_every"], p["n_steps"] // 50), r_max=min(2.5, 0.499 * L)))
-        sim, traj = self.production(system, ff, obs, out, progress, f"mdpd.bulk rho={rho:g}", p["n_steps"],
-                                    name="trajectory" if with_rdf else f"trajectory_rho{rho:g}")
+        sim, traj = self.production(
+            system,
+            ff,
+            obs,
+            out,
+            progress,
+            f"mdpd.bulk rho={rho:g}",
+            p["n_steps"],
+            name="trajectory" if with_rdf else f"trajectory_rho{rho:g}",
+        )
         perf[f"rho={rho:g} production"] = sim.performance()
         res = sim.results()
         pt = [o for o in sim.observables if isinstance(o, PressureTensor)][0]
-        res.update(pt.results())                     # the pressure tensor's pressure, not Thermo's
+        res.update(pt.results())  # the pressure tensor's pressure, not Thermo's
         res["pressure_drift"] = drift_result(pt.array("pressure"), "k_BT/r_c^3", "pressure")
         return res, sim, traj
 
@@ -182,14 +226,29 @@ class MDPDBulk(MDPDScene):
             files["trajectory"] = traj
         n = int(round(p["rho"] * p["L"] ** 3))
         other = "all" if p["virial"] == "conservative" else "conservative"
-        out_res = {k: res[k] for k in ("pressure", f"pressure_{other}", "pressure_drift", "temperature", "p_xx",
-                                       "p_yy", "p_zz", "rdf", "rdf_r", "rdf_first_peak") if k in res}
+        out_res = {
+            k: res[k]
+            for k in (
+                "pressure",
+                f"pressure_{other}",
+                "pressure_drift",
+                "temperature",
+                "p_xx",
+                "p_yy",
+                "p_zz",
+                "rdf",
+                "rdf_r",
+                "rdf_first_peak",
+            )
+            if k in res
+        }
         out_res["pressure"].doc = VIRIAL_REASON[p["virial"]]
         out_res["n_particles"] = Result(n, None, "")
         pe, dpe = warren_eos(p["rho"], p["A"], p["B"], p["r_d"], p["kT"])
         out_res["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
-        out_res["eos_deviation"] = Result(res["pressure"].value - float(pe), res["pressure"].error, "k_BT/r_c^3",
-                                          "measured minus Warren's fit")
+        out_res["eos_deviation"] = Result(
+            res["pressure"].value - float(pe), res["pressure"].error, "k_BT/r_c^3", "measured minus Warren's fit"
+        )
         dens = [float(x) for x in p["scan"].split(",") if x.strip()]
         if dens:
             ps, es, ps_o, es_o = [], [], [], []
@@ -198,10 +257,16 @@ class MDPDBulk(MDPDScene):
                     r = res
                 else:
                     r, _, _ = self.run_density(rho, None, progress, perf, False)
-                ps.append(r["pressure"].value); es.append(max(r["pressure"].error or 0.0, 1e-6))
-                ps_o.append(r[f"pressure_{other}"].value); es_o.append(max(r[f"pressure_{other}"].error or 0., 1e-6))
-                out_res[f"pressure_at_rho_{rho:g}"] = Result(r["pressure"].value, r["pressure"].error, "k_BT/r_c^3",
-                                                             f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}")
+                ps.append(r["pressure"].value)
+                es.append(max(r["pressure"].error or 0.0, 1e-6))
+                ps_o.append(r[f"pressure_{other}"].value)
+                es_o.append(max(r[f"pressure_{other}"].error or 0.0, 1e-6))
+                out_res[f"pressure_at_rho_{rho:g}"] = Result(
+                    r["pressure"].value,
+                    r["pressure"].error,
+                    "k_BT/r_c^3",
+                    f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}",
+                )
             dens, ps, es = np.array(dens), np.array(ps), np.array(es)
             # local slope: weighted straight line through the three densities nearest to rho
             # (far points may sit in the van der Waals loop and cavitate, which a global fit would feel)
@@ -213,25 +278,33 @@ class MDPDBulk(MDPDScene):
                 Wt = 1.0 / ee[near] ** 2
                 cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
                 coef = cov @ (X.T @ (Wt * yy[near]))
-                out_res[key] = Result(float(coef[1]), float(np.sqrt(cov[1, 1])), "k_BT",
-                                      f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
-                                      + (p["virial"] if key == "dp_drho" else other))
+                out_res[key] = Result(
+                    float(coef[1]),
+                    float(np.sqrt(cov[1, 1])),
+                    "k_BT",
+                    f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
+                    + (p["virial"] if key == "dp_drho" else other),
+                )
             out_res["warren_eos_dp_drho"] = Result(float(dpe), None, "k_BT", "Warren 2003 empirical fit")
             out_res["scan_rho"] = Result(dens, None, "r_c^-3")
             out_res["scan_pressure"] = Result(ps, es, "k_BT/r_c^3")
-        out_res["particle_steps_per_second"] = Result(perf["production"]["particle_steps_per_second"], None,
-                                                      "particle-steps/s")
+        out_res["particle_steps_per_second"] = Result(
+            perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+        )
         return out_res, files, perf
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         if "rdf" in results:
             ax[0].plot(results["rdf_r"].value, results["rdf"].value)
             ax[0].axhline(1, color="k", lw=0.5)
-            ax[0].set_xlabel("r [r_c]"); ax[0].set_ylabel("g(r)")
+            ax[0].set_xlabel("r [r_c]")
+            ax[0].set_ylabel("g(r)")
         if "scan_rho" in results:
             p = self.params
             r = np.asarray(results["scan_rho"].value)
@@ -240,7 +313,9 @@ class MDPDBulk(MDPDScene):
             ax[1].plot(rr, warren_eos(rr, p["A"], p["B"], p["r_d"], p["kT"])[0], label="Warren 2003 fit")
             d = results["dp_drho"]
             ax[1].set_title(f"dp/drho = {d.value:.2f} ± {d.error:.2f}")
-            ax[1].set_xlabel("rho [r_c^-3]"); ax[1].set_ylabel("p [k_BT/r_c^3]"); ax[1].legend()
+            ax[1].set_xlabel("rho [r_c^-3]")
+            ax[1].set_ylabel("p [k_BT/r_c^3]")
+            ax[1].legend()
         fig.tight_layout()
         path = os.path.join(out, "mdpd_bulk.png")
         fig.savefig(path, dpi=100)
@@ -261,19 +336,32 @@ class MDPDSlab(MDPDScene):
 
     name = "mdpd.slab"
     description = "MDPD liquid slab: surface tension, density profile, liquid/vapour density"
-    parameters = [Param("rho", 6.0, "r_c^-3", "density of the initial slab", low=0, low_inclusive=False),
-                  Param("L_xy", 8.0, "r_c", "box edge in x and y", low=2.0),
-                  Param("L_z", 24.0, "r_c", "box edge normal to the slab", low=4.0),
-                  Param("width", 10.0, "r_c", "initial slab width", low=1.0),
-                  Param("bins", 60, "", "profile bins along z", low=4, kind=int),
-                  Param("n_equil", 1000, "", "equilibration steps", low=0, kind=int),
-                  Param("n_steps", 3000, "", "production steps", low=10, kind=int)] + COMMON
-    presets = {"default": {},
-               "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000}}
-    tradeoff_knobs = {**MDPDScene.tradeoff_knobs, "L_xy": "high"}   # L_xy: finite-size effects
-    tradeoff_metrics = ("surface_tension", "surface_tension_all", "surface_tension_conservative",
-                        "test_area_surface_tension", "p_zz_minus_vapour", "p_zz_minus_vapour_all",
-                        "p_zz_minus_vapour_conservative", "temperature", "liquid_density", "pressure")
+    parameters = [
+        Param("rho", 6.0, "r_c^-3", "density of the initial slab", low=0, low_inclusive=False),
+        Param("L_xy", 8.0, "r_c", "box edge in x and y", low=2.0),
+        Param("L_z", 24.0, "r_c", "box edge normal to the slab", low=4.0),
+        Param("width", 10.0, "r_c", "initial slab width", low=1.0),
+        Param("bins", 60, "", "profile bins along z", low=4, kind=int),
+        Param("n_equil", 1000, "", "equilibration steps", low=0, kind=int),
+        Param("n_steps", 3000, "", "production steps", low=10, kind=int),
+    ] + COMMON
+    presets = {
+        "default": {},
+        "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000},
+    }
+    tradeoff_knobs = {**MDPDScene.tradeoff_knobs, "L_xy": "high"}  # L_xy: finite-size effects
+    tradeoff_metrics = (
+        "surface_tension",
+        "surface_tension_all",
+        "surface_tension_conservative",
+        "test_area_surface_tension",
+        "p_zz_minus_vapour",
+        "p_zz_minus_vapour_all",
+        "p_zz_minus_vapour_conservative",
+        "temperature",
+        "liquid_density",
+        "pressure",
+    )
 
     @classmethod
     def check(cls, p):
@@ -311,32 +399,62 @@ class MDPDSlab(MDPDScene):
         half = 0.5 * n / (max(rho_z[core].mean(), 1e-9) * L[0] * L[1])
         core = d < 0.5 * half
         vap = d > half + 3.0
-        out_res = {k: res[k] for k in ("surface_tension", f"surface_tension_{other}", "surface_tension_drift",
-                                       "pressure", "temperature", "p_xx", "p_yy", "p_zz", f"p_zz_{other}",
-                                       "virial_dissipative_zz", "virial_random_zz", "kinetic_drift_minus_step_zz",
-                                       "profile_z", "profile_density", "profile_temperature", "profile_p_normal",
-                                       "profile_p_tangential", "test_area_surface_tension") if k in res}
+        out_res = {
+            k: res[k]
+            for k in (
+                "surface_tension",
+                f"surface_tension_{other}",
+                "surface_tension_drift",
+                "pressure",
+                "temperature",
+                "p_xx",
+                "p_yy",
+                "p_zz",
+                f"p_zz_{other}",
+                "virial_dissipative_zz",
+                "virial_random_zz",
+                "kinetic_drift_minus_step_zz",
+                "profile_z",
+                "profile_density",
+                "profile_temperature",
+                "profile_p_normal",
+                "profile_p_tangential",
+                "test_area_surface_tension",
+            )
+            if k in res
+        }
         out_res["surface_tension"].doc = f"virial anisotropy (4.15), two interfaces; {VIRIAL_REASON[vir]}"
         out_res["surface_tension_profile"] = res["profile_surface_tension"]
-        for k in ("ik_surface_tension", f"ik_surface_tension_{other}", "ik_z", "ik_p_normal", "ik_p_tangential",
-                  f"ik_p_normal_{other}"):
+        for k in (
+            "ik_surface_tension",
+            f"ik_surface_tension_{other}",
+            "ik_z",
+            "ik_p_normal",
+            "ik_p_tangential",
+            f"ik_p_normal_{other}",
+        ):
             if k in res:
                 out_res[k] = res[k]
-        out_res["liquid_density"] = Result(*block_average(dens_series[:, core].mean(axis=1)), "r_c^-3",
-                                           "mean density of the central half of the slab")
+        out_res["liquid_density"] = Result(
+            *block_average(dens_series[:, core].mean(axis=1)), "r_c^-3", "mean density of the central half of the slab"
+        )
         out_res["liquid_density_drift"] = drift_result(dens_series[:, core].mean(axis=1), "r_c^-3", "liquid density")
         out_res["temperature_drift"] = drift_result(thermo.array("temperature"), "k_BT", "temperature")
         rho_v = 0.0
         if vap.any():
-            out_res["vapour_density"] = Result(*block_average(dens_series[:, vap].mean(axis=1)), "r_c^-3",
-                                               "mean density farther than 3 r_c from the surfaces")
+            out_res["vapour_density"] = Result(
+                *block_average(dens_series[:, vap].mean(axis=1)),
+                "r_c^-3",
+                "mean density farther than 3 r_c from the surfaces",
+            )
             rho_v = out_res["vapour_density"].value
         # mechanical equilibrium: p_zz = vapour pressure (ideal gas at this density) and flat across z
         pv = rho_v * p["kT"]
         for sfx in ("", f"_{other}"):
             r = res[f"p_zz{sfx}"]
-            out_res[f"p_zz_minus_vapour{sfx}"] = Result(r.value - pv, r.error, "k_BT/r_c^3",
-                                                        "p_zz - rho_v kT; zero at mechanical equilibrium")
+            out_res[f"p_zz_minus_vapour{sfx}"] = Result(
+                r.value - pv, r.error, "k_BT/r_c^3", "p_zz - rho_v kT; zero at mechanical equilibrium"
+            )
         # the Irving-Kirkwood p_N inside the liquid and in the vapour (bins fixed in the box: the
         # slab's centre of mass does not move, total momentum being conserved)
         zi = res["ik_z"].value
@@ -345,29 +463,40 @@ class MDPDSlab(MDPDScene):
         for sfx, form in (("", vir), (f"_{other}", other)):
             a = np.asarray(ik.array("p_normal_all" if form == "all" else "p_normal"))
             if ci.any():
-                out_res[f"ik_p_normal_liquid{sfx}"] = Result(*block_average(a[:, ci].mean(1)), "k_BT/r_c^3",
-                                                             f"IK p_N in the central half of the slab ({form})")
+                out_res[f"ik_p_normal_liquid{sfx}"] = Result(
+                    *block_average(a[:, ci].mean(1)), "k_BT/r_c^3", f"IK p_N in the central half of the slab ({form})"
+                )
             if vi.any():
-                out_res[f"ik_p_normal_vapour{sfx}"] = Result(*block_average(a[:, vi].mean(1)), "k_BT/r_c^3",
-                                                             f"IK p_N farther than 3 r_c from the surfaces ({form})")
-        out_res["eos_liquid_density"] = Result(eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]), None,
-                                               "r_c^-3", "liquid branch of Warren's fit at the vapour pressure "
-                                                         "(p = rho_v kT): the coexisting liquid it predicts")
+                out_res[f"ik_p_normal_vapour{sfx}"] = Result(
+                    *block_average(a[:, vi].mean(1)),
+                    "k_BT/r_c^3",
+                    f"IK p_N farther than 3 r_c from the surfaces ({form})",
+                )
+        out_res["eos_liquid_density"] = Result(
+            eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]),
+            None,
+            "r_c^-3",
+            "liquid branch of Warren's fit at the vapour pressure (p = rho_v kT): the coexisting liquid it predicts",
+        )
         out_res["slab_half_width"] = Result(half, None, "r_c")
         out_res["n_particles"] = Result(n, None, "")
-        out_res["particle_steps_per_second"] = Result(perf["production"]["particle_steps_per_second"], None,
-                                                      "particle-steps/s")
+        out_res["particle_steps_per_second"] = Result(
+            perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+        )
         files = {"trajectory": traj} if traj else {}
         return out_res, files, perf
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         z = results["profile_z"].value
         ax[0].errorbar(z, results["profile_density"].value, results["profile_density"].error, lw=1)
-        ax[0].set_xlabel("z [r_c]"); ax[0].set_ylabel("rho [r_c^-3]")
+        ax[0].set_xlabel("z [r_c]")
+        ax[0].set_ylabel("rho [r_c^-3]")
         ld = results["liquid_density"]
         ax[0].set_title(f"rho_l = {ld.value:.3f} ± {ld.error:.3f}")
         ax[1].plot(z, results["profile_p_normal"].value, lw=0.8, label="p_N (per particle)")
@@ -377,7 +506,9 @@ class MDPDSlab(MDPDScene):
             ax[1].plot(results["ik_z"].value, results["ik_p_tangential"].value, "k--", label="p_T (Irving-Kirkwood)")
         s = results["surface_tension"]
         ax[1].set_title(f"sigma = {s.value:.2f} ± {s.error:.2f} (virial)")
-        ax[1].set_xlabel("z [r_c]"); ax[1].set_ylabel("p [k_BT/r_c^3]"); ax[1].legend()
+        ax[1].set_xlabel("z [r_c]")
+        ax[1].set_ylabel("p [k_BT/r_c^3]")
+        ax[1].legend()
         fig.tight_layout()
         path = os.path.join(out, "mdpd_slab.png")
         fig.savefig(path, dpi=100)
@@ -391,7 +522,8 @@ def viscosity_from_profile(z, v, L_z, rho, g, exclude=1.0):
     (body force +g for z < L_z/2, −g above), leaving out ``exclude`` [r_c]
     next to the half boundaries; η = ∓ρ g/(2 c2) [m/(r_c τ)] per half.
     Returns (eta_lower, eta_upper, coef_lower, coef_upper)."""
-    z = np.asarray(z); v = np.asarray(v)
+    z = np.asarray(z)
+    v = np.asarray(v)
     h = 0.5 * L_z
     lo = (z > exclude) & (z < h - exclude)
     hi = (z > h + exclude) & (z < L_z - exclude)
@@ -409,18 +541,27 @@ class MDPDPoiseuille(MDPDScene):
     term_kinds = ("mdpd", "mdpd_body_force")
     name = "mdpd.poiseuille"
     description = "MDPD double Poiseuille flow: shear viscosity"
-    parameters = [Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
-                  Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
-                  Param("L_z", 16.0, "r_c", "box edge across the flow", low=4.0),
-                  Param("g", 0.05, "k_BT/r_c", "body force per particle", low=0, low_inclusive=False),
-                  Param("g2", 0.1, "k_BT/r_c", "second body force (a second run: eta must not depend on g in "
-                        "linear response; 0 = none)", low=0),
-                  Param("bins", 32, "", "profile bins along z", low=8, kind=int),
-                  Param("blocks", 8, "", "blocks for the error of eta", low=2, kind=int),
-                  Param("n_equil", 2000, "", "steps to establish the flow (> 2 viscous times)", low=0, kind=int),
-                  Param("n_steps", 4000, "", "production steps", low=10, kind=int)] + COMMON
-    presets = {"default": {},
-               "paper": {"L_xy": 10.0, "L_z": 40.0, "g": 0.02, "bins": 80, "n_equil": 10000, "n_steps": 100000}}
+    parameters = [
+        Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
+        Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
+        Param("L_z", 16.0, "r_c", "box edge across the flow", low=4.0),
+        Param("g", 0.05, "k_BT/r_c", "body force per particle", low=0, low_inclusive=False),
+        Param(
+            "g2",
+            0.1,
+            "k_BT/r_c",
+            "second body force (a second run: eta must not depend on g in linear response; 0 = none)",
+            low=0,
+        ),
+        Param("bins", 32, "", "profile bins along z", low=8, kind=int),
+        Param("blocks", 8, "", "blocks for the error of eta", low=2, kind=int),
+        Param("n_equil", 2000, "", "steps to establish the flow (> 2 viscous times)", low=0, kind=int),
+        Param("n_steps", 4000, "", "production steps", low=10, kind=int),
+    ] + COMMON
+    presets = {
+        "default": {},
+        "paper": {"L_xy": 10.0, "L_z": 40.0, "g": 0.02, "bins": 80, "n_equil": 10000, "n_steps": 100000},
+    }
     tradeoff_metrics = ("viscosity", "temperature")
 
     def planned_steps(self) -> int:
@@ -446,67 +587,93 @@ class MDPDPoiseuille(MDPDScene):
         edges = np.linspace(0, len(vser), nb + 1).astype(int)
         etas = []
         for k in range(nb):
-            vb = vser[edges[k]:edges[k + 1]].mean(axis=0)
+            vb = vser[edges[k] : edges[k + 1]].mean(axis=0)
             a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, g)
             etas.append(0.5 * (a + b))
         etas = np.array(etas)
         eta = 0.5 * (eta_lo + eta_hi)
         err = float(etas.std(ddof=1) / np.sqrt(nb))
         h = nb // 2
-        d = float(etas[h:2 * h].mean() - etas[:h].mean())
-        de = float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h:2 * h].std(ddof=1) / np.sqrt(h))) if h > 1 \
+        d = float(etas[h : 2 * h].mean() - etas[:h].mean())
+        de = (
+            float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h : 2 * h].std(ddof=1) / np.sqrt(h)))
+            if h > 1
             else float("nan")
-        drift = Result(d, de, "m/(r_c tau)", f"viscosity: second half of the production run minus the first "
-                                             f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)")
+        )
+        drift = Result(
+            d,
+            de,
+            "m/(r_c tau)",
+            f"viscosity: second half of the production run minus the first "
+            f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)",
+        )
         return sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift)
 
     def execute(self, out, progress):
         p = self.params
         perf = {}
         sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift) = self.flow_run(
-            p["g"], out, progress, perf, "poiseuille", "trajectory")
+            p["g"], out, progress, perf, "poiseuille", "trajectory"
+        )
         perf["production"] = sim.performance()
         nb = p["blocks"]
-        out_res = {"viscosity": Result(float(eta), err, "m/(r_c tau)",
-                                       f"mean of both halves; error from {nb} blocks; g = {p['g']:g}"),
-                   "viscosity_drift": drift,
-                   "viscosity_lower": Result(float(eta_lo), None, "m/(r_c tau)"),
-                   "viscosity_upper": Result(float(eta_hi), None, "m/(r_c tau)"),
-                   "temperature": Result(*block_average(np.nanmean(prof.array("temperature"), axis=1)), "k_BT",
-                                         "from velocity fluctuations about each bin's mean (flow removed)"),
-                   "temperature_with_flow": res["temperature"],
-                   "profile_z": res["profile_z"], "profile_velocity": res["profile_velocity"],
-                   "profile_density": res["profile_density"], "profile_temperature": res["profile_temperature"],
-                   "fit_lower": Result(c_lo, None, "c0, c1, c2"), "fit_upper": Result(c_hi, None, "c0, c1, c2"),
-                   "n_particles": Result(n, None, ""),
-                   "particle_steps_per_second": Result(perf["production"]["particle_steps_per_second"], None,
-                                                       "particle-steps/s")}
+        out_res = {
+            "viscosity": Result(
+                float(eta), err, "m/(r_c tau)", f"mean of both halves; error from {nb} blocks; g = {p['g']:g}"
+            ),
+            "viscosity_drift": drift,
+            "viscosity_lower": Result(float(eta_lo), None, "m/(r_c tau)"),
+            "viscosity_upper": Result(float(eta_hi), None, "m/(r_c tau)"),
+            "temperature": Result(
+                *block_average(np.nanmean(prof.array("temperature"), axis=1)),
+                "k_BT",
+                "from velocity fluctuations about each bin's mean (flow removed)",
+            ),
+            "temperature_with_flow": res["temperature"],
+            "profile_z": res["profile_z"],
+            "profile_velocity": res["profile_velocity"],
+            "profile_density": res["profile_density"],
+            "profile_temperature": res["profile_temperature"],
+            "fit_lower": Result(c_lo, None, "c0, c1, c2"),
+            "fit_upper": Result(c_hi, None, "c0, c1, c2"),
+            "n_particles": Result(n, None, ""),
+            "particle_steps_per_second": Result(
+                perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+            ),
+        }
         if p["g2"] > 0:
-            _, _, _, _, _, (eta2, err2, _, _, _, _, drift2) = self.flow_run(p["g2"], None, progress, perf,
-                                                                          "poiseuille g2", "trajectory_g2")
+            _, _, _, _, _, (eta2, err2, _, _, _, _, drift2) = self.flow_run(
+                p["g2"], None, progress, perf, "poiseuille g2", "trajectory_g2"
+            )
             out_res["viscosity_g2"] = Result(float(eta2), err2, "m/(r_c tau)", f"the same at g = {p['g2']:g}")
             out_res["viscosity_g2_drift"] = drift2
-            out_res["viscosity_g2_minus_g"] = Result(float(eta2 - eta), float(np.hypot(err, err2)), "m/(r_c tau)",
-                                                     "zero within errors in linear response")
+            out_res["viscosity_g2_minus_g"] = Result(
+                float(eta2 - eta), float(np.hypot(err, err2)), "m/(r_c tau)", "zero within errors in linear response"
+            )
         files = {"trajectory": traj} if traj else {}
         return out_res, files, perf
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         p = self.params
         fig, ax = plt.subplots(figsize=(6, 4))
         z = results["profile_z"].value
-        ax.errorbar(z, results["profile_velocity"].value, results["profile_velocity"].error, fmt="o", ms=3,
-                    label="v_x(z)")
+        ax.errorbar(
+            z, results["profile_velocity"].value, results["profile_velocity"].error, fmt="o", ms=3, label="v_x(z)"
+        )
         h = 0.5 * p["L_z"]
         for key, zz in (("fit_lower", np.linspace(0, h, 50)), ("fit_upper", np.linspace(h, p["L_z"], 50))):
             c = results[key].value
-            ax.plot(zz, c[0] + c[1] * zz + c[2] * zz ** 2, "-", label=key.replace("_", " "))
+            ax.plot(zz, c[0] + c[1] * zz + c[2] * zz**2, "-", label=key.replace("_", " "))
         e = results["viscosity"]
         ax.set_title(f"eta = {e.value:.2f} ± {e.error:.2f}")
-        ax.set_xlabel("z [r_c]"); ax.set_ylabel("v_x [r_c/tau]"); ax.legend()
+        ax.set_xlabel("z [r_c]")
+        ax.set_ylabel("v_x [r_c/tau]")
+        ax.legend()
         fig.tight_layout()
         path = os.path.join(out, "mdpd_poiseuille.png")
         fig.savefig(path, dpi=100)
@@ -526,7 +693,7 @@ def fcc100_wall(lengths, z0, z1, rho):
     nx = max(1, int(round(lengths[0] / a)))
     ny = max(1, int(round(lengths[1] / a)))
     ax, ay = lengths[0] / nx, lengths[1] / ny
-    az = 4.0 / (rho * ax * ay)                      # keep the density exact with the fitted in-plane edges
+    az = 4.0 / (rho * ax * ay)  # keep the density exact with the fitted in-plane edges
     pts = []
     k = 0
     z = z0 + 0.25 * az
@@ -555,23 +722,33 @@ class MDPDWall(MDPDScene):
     name = "mdpd.wall"
     description = "MDPD liquid between walls: density and temperature profiles for rough, amorphous and fcc walls"
     term_kinds = ("mdpd", "mdpd_tether", "mdpd_wall_confinement")
-    parameters = [Param("rho", 6.0, "r_c^-3", "liquid (and wall) number density", low=0, low_inclusive=False),
-                  Param("L_x", 8.0, "r_c", "box edge along x", low=2.0),
-                  Param("L_y", 8.0, "r_c", "box edge along y", low=2.0),
-                  Param("L_z", 14.0, "r_c", "box edge across the channel (walls included)", low=5.0),
-                  Param("wall", 2.0, "r_c", "wall thickness at each side", low=1.0),
-                  Param("kinds", "rough,amorphous,fcc", "", "wall kinds to run (comma separated)", kind=str),
-                  Param("A_sl", -35.0, "k_BT/r_c", "solid-liquid attraction (-40 complete wetting)"),
-                  Param("k_s", 3.0, "k_BT/r_c^2", "tether stiffness of rough walls (12.5 for A_sl = -40)", low=0),
-                  Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls", low=0),
-                  Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
-                  Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
-                  Param("n_steps", 2000, "", "sampled steps per wall kind", low=10, kind=int),
-                  Param("bins", 70, "", "profile bins across the box", low=8, kind=int),
-                  Param("shear_velocity", 0.0, "r_c/tau", "Couette: the tether points of the upper wall move at "
-                        "+U and of the lower at -U along x (rough walls only); slip lengths (4.18)", low=0)] + COMMON
-    presets = {"default": {},
-               "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240}}
+    parameters = [
+        Param("rho", 6.0, "r_c^-3", "liquid (and wall) number density", low=0, low_inclusive=False),
+        Param("L_x", 8.0, "r_c", "box edge along x", low=2.0),
+        Param("L_y", 8.0, "r_c", "box edge along y", low=2.0),
+        Param("L_z", 14.0, "r_c", "box edge across the channel (walls included)", low=5.0),
+        Param("wall", 2.0, "r_c", "wall thickness at each side", low=1.0),
+        Param("kinds", "rough,amorphous,fcc", "", "wall kinds to run (comma separated)", kind=str),
+        Param("A_sl", -35.0, "k_BT/r_c", "solid-liquid attraction (-40 complete wetting)"),
+        Param("k_s", 3.0, "k_BT/r_c^2", "tether stiffness of rough walls (12.5 for A_sl = -40)", low=0),
+        Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls", low=0),
+        Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
+        Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
+        Param("n_steps", 2000, "", "sampled steps per wall kind", low=10, kind=int),
+        Param("bins", 70, "", "profile bins across the box", low=8, kind=int),
+        Param(
+            "shear_velocity",
+            0.0,
+            "r_c/tau",
+            "Couette: the tether points of the upper wall move at "
+            "+U and of the lower at -U along x (rough walls only); slip lengths (4.18)",
+            low=0,
+        ),
+    ] + COMMON
+    presets = {
+        "default": {},
+        "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240},
+    }
     tradeoff_metrics = ("rough_liquid_temperature", "rough_density_overshoot")
 
     @classmethod
@@ -580,15 +757,20 @@ class MDPDWall(MDPDScene):
         bad = [k for k in kinds if k not in WALL_KINDS]
         if not kinds or bad:
             from frame import ValidationError
-            raise ValidationError(f"mdpd.wall: kinds must be a comma-separated subset of {', '.join(WALL_KINDS)}, "
-                                  f"got {params['kinds']!r}")
+
+            raise ValidationError(
+                f"mdpd.wall: kinds must be a comma-separated subset of {', '.join(WALL_KINDS)}, got {params['kinds']!r}"
+            )
         if params["L_z"] - 2 * params["wall"] < 3.0:
             from frame import ValidationError
+
             raise ValidationError("mdpd.wall: the channel L_z - 2 wall must be at least 3 r_c")
         if params["shear_velocity"] > 0 and any(k != "rough" for k in kinds):
             from frame import ValidationError
-            raise ValidationError("mdpd.wall: only rough (tethered) walls move; with shear_velocity > 0 use "
-                                  "kinds=rough")
+
+            raise ValidationError(
+                "mdpd.wall: only rough (tethered) walls move; with shear_velocity > 0 use kinds=rough"
+            )
 
     def kinds(self):
         return [k.strip() for k in str(self.params["kinds"]).split(",") if k.strip()]
@@ -602,6 +784,7 @@ class MDPDWall(MDPDScene):
         liquid; ``U``: tether velocity ±U of the upper/lower wall (default the
         ``shear_velocity`` parameter); ``extra``: more terms (a body force)."""
         from .walls import confinement_term, cut_walls, tether_term
+
         p = self.params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         if kind == "fcc":
@@ -612,17 +795,40 @@ class MDPDWall(MDPDScene):
             n_l = int(keep.sum())
             vel = np.vstack([liquid.velocities[keep], np.zeros_like(sites)])
             types = np.concatenate([np.zeros(n_l, int), np.ones(len(sites), int)])
-            s = System(pos, Box(L, [True, True, False]), velocities=vel, masses=np.ones(len(pos)), types=types,
-                       type_names=["A", "S"], groups={"wall": np.arange(n_l, len(pos)), "liquid": np.arange(n_l)},
-                       units="dpd")
+            s = System(
+                pos,
+                Box(L, [True, True, False]),
+                velocities=vel,
+                masses=np.ones(len(pos)),
+                types=types,
+                type_names=["A", "S"],
+                groups={"wall": np.arange(n_l, len(pos)), "liquid": np.arange(n_l)},
+                units="dpd",
+            )
         else:
             U = p["shear_velocity"] if U is None else U
             mid = 0.5 * p["L_z"]
-            s = cut_walls(liquid, lo, hi, tether_velocity=(lambda x: np.where(x[:, 2:3] > mid, 1.0, -1.0)
-                                                            * np.array([U, 0.0, 0.0])) if U > 0 else None)
-        terms = [mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"], force_weight=p["force_weight"],
-                           types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
-                 confinement_term(lo, hi, d=p["d"], k=p["B"]), *extra]
+            s = cut_walls(
+                liquid,
+                lo,
+                hi,
+                tether_velocity=(lambda x: np.where(x[:, 2:3] > mid, 1.0, -1.0) * np.array([U, 0.0, 0.0]))
+                if U > 0
+                else None,
+            )
+        terms = [
+            mdpd_term(
+                A=p["A"],
+                B=p["B"],
+                r_d=p["r_d"],
+                kernel=p["kernel"],
+                force_weight=p["force_weight"],
+                types=("A", "S"),
+                pairs={("A", "S"): p["A_sl"]},
+            ),
+            confinement_term(lo, hi, d=p["d"], k=p["B"]),
+            *extra,
+        ]
         if kind == "rough":
             terms.append(tether_term(k_s=p["k_s"]))
         return s, ForceField(terms), (None if kind == "rough" else "wall")
@@ -632,33 +838,60 @@ class MDPDWall(MDPDScene):
         L = np.array([p["L_x"], p["L_y"], p["L_z"]])
         n = int(round(p["rho"] * L.prod()))
         perf = {}
-        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf, "wall liquid",
-                                  p["n_equil"])
+        liquid = self.equilibrate(
+            self.random_system(L, n), ForceField([self.term()]), progress, perf, "wall liquid", p["n_equil"]
+        )
         res, files, self._profiles = {}, {}, {}
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         for kind in self.kinds():
             s, ff, fixed = self.walled(liquid, kind)
             be = self.make_backend()
-            integ = DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + 10, lam=p["lam"],
-                                      noise=p["noise"], fixed=fixed)
+            integ = DPDVelocityVerlet(
+                dt=p["dt"],
+                kT=p["kT"],
+                gamma=p["gamma"],
+                seed=p["seed"] + 10,
+                lam=p["lam"],
+                noise=p["noise"],
+                fixed=fixed,
+            )
             relax = Simulation(s, ff, integ, backend=be, progress=progress, label=f"mdpd.wall {kind} relax")
             relax.run(p["n_relax"])
-            s = restart_clock(relax.to_system())      # the moving tethers keep their place
+            s = restart_clock(relax.to_system())  # the moving tethers keep their place
             prof = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name=f"{kind}_profile")
             traj = os.path.join(out, f"trajectory_{kind}.h5") if out else None
-            integ = DPDVelocityVerlet(dt=p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + 20, lam=p["lam"],
-                                      noise=p["noise"], fixed=fixed)
-            sim = Simulation(s, ff, integ, backend=be, observables=[prof], trajectory=traj,
-                             trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
-                             label=f"mdpd.wall {kind}")
+            integ = DPDVelocityVerlet(
+                dt=p["dt"],
+                kT=p["kT"],
+                gamma=p["gamma"],
+                seed=p["seed"] + 20,
+                lam=p["lam"],
+                noise=p["noise"],
+                fixed=fixed,
+            )
+            sim = Simulation(
+                s,
+                ff,
+                integ,
+                backend=be,
+                observables=[prof],
+                trajectory=traj,
+                trajectory_every=p["frame_every"],
+                progress=progress,
+                parameters=dict(p),
+                label=f"mdpd.wall {kind}",
+            )
             try:
                 sim.run(p["n_steps"])
             finally:
                 sim.close()
             perf[kind] = sim.performance()
             r = sim.results()
-            z, rho, rho_e = r[f"{kind}_profile_z"].value, r[f"{kind}_profile_density"].value, \
-                r[f"{kind}_profile_density"].error
+            z, rho, rho_e = (
+                r[f"{kind}_profile_z"].value,
+                r[f"{kind}_profile_density"].value,
+                r[f"{kind}_profile_density"].error,
+            )
             T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
             self._profiles[kind] = (z, rho, rho_e, T, T_e)
             self._velocity = getattr(self, "_velocity", {})
@@ -668,19 +901,28 @@ class MDPDWall(MDPDScene):
             near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
             rc = float(np.mean(rho[centre]))
             k = np.flatnonzero(near)[np.argmax(rho[near])]
-            res[f"{kind}_centre_density"] = Result(rc, float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
-                                                   "r_c^-3", "liquid density in the middle half of the channel")
-            res[f"{kind}_density_overshoot"] = Result(float(rho[k] / rc - 1.0), float(rho_e[k] / rc), "",
-                                                      "largest liquid density within 1.5 r_c of an interface, "
-                                                      "relative to the centre, minus 1")
+            res[f"{kind}_centre_density"] = Result(
+                rc,
+                float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
+                "r_c^-3",
+                "liquid density in the middle half of the channel",
+            )
+            res[f"{kind}_density_overshoot"] = Result(
+                float(rho[k] / rc - 1.0),
+                float(rho_e[k] / rc),
+                "",
+                "largest liquid density within 1.5 r_c of an interface, relative to the centre, minus 1",
+            )
             w = np.where(inside & np.isfinite(T), rho, 0.0)
             tl = float(np.sum(w * np.nan_to_num(T)) / np.sum(w))
             te = float(np.sqrt(np.sum((w * np.nan_to_num(T_e)) ** 2)) / np.sum(w))
-            res[f"{kind}_liquid_temperature"] = Result(tl, te, "k_BT", "density-weighted mean of the liquid's "
-                                                       "temperature profile inside the channel")
+            res[f"{kind}_liquid_temperature"] = Result(
+                tl, te, "k_BT", "density-weighted mean of the liquid's temperature profile inside the channel"
+            )
             dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
-            res[f"{kind}_temperature_max_deviation"] = Result(float(np.nanmax(dev)), None, "sigma",
-                                                              "largest |T(z) - kT| of a channel bin in its error")
+            res[f"{kind}_temperature_max_deviation"] = Result(
+                float(np.nanmax(dev)), None, "sigma", "largest |T(z) - kT| of a channel bin in its error"
+            )
             if p["shear_velocity"] > 0:
                 res.update(self.slip(kind, r, lo, hi, p["shear_velocity"]))
             if traj:
@@ -700,8 +942,14 @@ class MDPDWall(MDPDScene):
         A = np.vstack([np.ones(core.sum()), z[core]]).T
         cov = np.linalg.inv(A.T @ (A * w[:, None]))
         a, b = cov @ (A.T @ (w * v[core]))
-        out = {f"{kind}_shear_rate": Result(float(b), float(np.sqrt(cov[1, 1])), "1/tau",
-                                            f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})")}
+        out = {
+            f"{kind}_shear_rate": Result(
+                float(b),
+                float(np.sqrt(cov[1, 1])),
+                "1/tau",
+                f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})",
+            )
+        }
         for side, zw, uw, sgn in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
             vz = a + b * zw
             ls = sgn * (vz - uw) / b
@@ -713,15 +961,24 @@ class MDPDWall(MDPDScene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         p = self.params
-        fig, ax = plt.subplots(1, 3 if p["shear_velocity"] > 0 else 2, figsize=(16 if p["shear_velocity"] > 0
-                                                                                  else 11, 4))
+        fig, ax = plt.subplots(
+            1, 3 if p["shear_velocity"] > 0 else 2, figsize=(16 if p["shear_velocity"] > 0 else 11, 4)
+        )
         if p["shear_velocity"] > 0:
             for kind in self._profiles:
-                ax[2].errorbar(self._profiles[kind][0], self._velocity[kind][0], self._velocity[kind][1], ms=2,
-                               fmt="o", label=f"{kind}: v_x(z)")
+                ax[2].errorbar(
+                    self._profiles[kind][0],
+                    self._velocity[kind][0],
+                    self._velocity[kind][1],
+                    ms=2,
+                    fmt="o",
+                    label=f"{kind}: v_x(z)",
+                )
             ax[2].axhline(p["shear_velocity"], color="k", lw=0.5)
             ax[2].axhline(-p["shear_velocity"], color="k", lw=0.5)
             ax[2].set_ylabel("v_x [r_c/tau]")

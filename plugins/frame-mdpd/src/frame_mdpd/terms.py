@@ -33,6 +33,7 @@ half (``profile="double"``: periodic double Poiseuille flow) or +g
 everywhere (``profile="uniform"``). It does no work on average and has no
 potential: energy and virial contributions are reported as zero.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,16 +59,27 @@ MDPD_SPEC = TermSpec(
         Param("r_c", 1.0, "r_c", "cut-off of the attraction A", low=0, low_inclusive=False),
         Param("r_d", 0.75, "r_c", "range of the density kernel and of the repulsion", low=0, low_inclusive=False),
         Param("kernel", "warren", "", "density kernel", kind=str, choices=("warren", "lucy")),
-        Param("force_weight", "gradient", "", "'gradient' (exact -grad U) or 'lammps' (1 - r/r_d, as pair_style mdpd)",
-              kind=str, choices=("gradient", "lammps")),
+        Param(
+            "force_weight",
+            "gradient",
+            "",
+            "'gradient' (exact -grad U) or 'lammps' (1 - r/r_d, as pair_style mdpd)",
+            kind=str,
+            choices=("gradient", "lammps"),
+        ),
     ],
     pair_params=[Param("A", unit="k_BT/r_c", doc="attraction amplitude (A < 0 attractive)")],
     type_params=[Param("A", unit="k_BT/r_c", doc="per-type A, mixed arithmetically")],
     mixing=_mix_mean,
     cutoff=lambda rt: float(max(rt.params["r_c"], rt.params["r_d"])),
     validate=_validate_mdpd,
-    provides=("per_particle_energy", "per_particle_virial", "mdpd_dissipative_virial", "mdpd_random_virial",
-              "mdpd_density"),
+    provides=(
+        "per_particle_energy",
+        "per_particle_virial",
+        "mdpd_dissipative_virial",
+        "mdpd_random_virial",
+        "mdpd_density",
+    ),
     example=lambda: _example("mdpd"),
 )
 
@@ -80,8 +92,14 @@ BODY_FORCE_SPEC = TermSpec(
         Param("g", 0.02, "k_BT/r_c", "body force per particle", low=None),
         Param("flow_axis", "x", "", "direction of the force", kind=str, choices=("x", "y", "z")),
         Param("gradient_axis", "z", "", "axis split in two halves (double profile)", kind=str, choices=("x", "y", "z")),
-        Param("profile", "double", "", "'double' (+g lower half, -g upper half) or 'uniform'", kind=str,
-              choices=("double", "uniform")),
+        Param(
+            "profile",
+            "double",
+            "",
+            "'double' (+g lower half, -g upper half) or 'uniform'",
+            kind=str,
+            choices=("double", "uniform"),
+        ),
     ],
     cutoff=lambda rt: 0.0,
     pairwise=False,
@@ -95,21 +113,40 @@ def _example(kind):
     types in a 3 r_c box, random velocities; A per type pair (Lucy kernel for mdpd)."""
 
     from frame import Box, System
+
     rng = np.random.default_rng(5)
     n = 162
     pos = rng.random((n, 3)) * 3.0
-    s = System(pos, Box([3.0, 3.0, 3.0]), velocities=rng.normal(0, 1, (n, 3)), types=np.arange(n) % 2,
-               type_names=["L", "S"], units="dpd")
+    s = System(
+        pos,
+        Box([3.0, 3.0, 3.0]),
+        velocities=rng.normal(0, 1, (n, 3)),
+        types=np.arange(n) % 2,
+        type_names=["L", "S"],
+        units="dpd",
+    )
     if kind == "mdpd":
-        t = Term("mdpd", params={"B": 25.0, "kernel": "lucy"},
-                 pairs={("L", "L"): {"A": -40.0}, ("L", "S"): {"A": -30.0}, ("S", "S"): {"A": -40.0}})
+        t = Term(
+            "mdpd",
+            params={"B": 25.0, "kernel": "lucy"},
+            pairs={("L", "L"): {"A": -40.0}, ("L", "S"): {"A": -30.0}, ("S", "S"): {"A": -40.0}},
+        )
     else:
         t = Term("mdpd_body_force", params={"g": 0.05})
     return s, t
 
 
-def mdpd_term(A: float = -40.0, B: float = 25.0, r_c: float = 1.0, r_d: float = 0.75, kernel: str = "warren",
-              force_weight: str = "gradient", types=("A",), pairs: dict | None = None, name=None) -> Term:
+def mdpd_term(
+    A: float = -40.0,
+    B: float = 25.0,
+    r_c: float = 1.0,
+    r_d: float = 0.75,
+    kernel: str = "warren",
+    force_weight: str = "gradient",
+    types=("A",),
+    pairs: dict | None = None,
+    name=None,
+) -> Term:
     """An ``mdpd`` term: the same A for every pair of ``types`` unless ``pairs``
     ({(t1, t2): A}) overrides some (e.g. A_sl for wall-liquid pairs)."""
     pp = {}
@@ -118,13 +155,21 @@ def mdpd_term(A: float = -40.0, B: float = 25.0, r_c: float = 1.0, r_d: float = 
             pp[(a, b)] = {"A": float(A)}
     for k, v in (pairs or {}).items():
         pp[tuple(k)] = {"A": float(v)}
-    return Term("mdpd", params={"B": B, "r_c": r_c, "r_d": r_d, "kernel": kernel, "force_weight": force_weight},
-                pairs=pp, name=name)
+    return Term(
+        "mdpd",
+        params={"B": B, "r_c": r_c, "r_d": r_d, "kernel": kernel, "force_weight": force_weight},
+        pairs=pp,
+        name=name,
+    )
 
 
 def body_force_term(g: float, flow_axis="x", gradient_axis="z", profile="double", groups=("all",), name=None) -> Term:
-    return Term("mdpd_body_force", params={"g": g, "flow_axis": flow_axis, "gradient_axis": gradient_axis,
-                                           "profile": profile}, groups=groups, name=name)
+    return Term(
+        "mdpd_body_force",
+        params={"g": g, "flow_axis": flow_axis, "gradient_axis": gradient_axis, "profile": profile},
+        groups=groups,
+        name=name,
+    )
 
 
 def warren_eos(rho, A=-40.0, B=25.0, r_d=0.75, kT=1.0, alpha=0.101, c=4.16, d=18.0):
@@ -132,15 +177,15 @@ def warren_eos(rho, A=-40.0, B=25.0, r_d=0.75, kT=1.0, alpha=0.101, c=4.16, d=18
     p = ρ k_BT + α A ρ² + 2 α B r_d⁴ (ρ³ − c ρ² + d)  [k_BT/r_c³];
     returns (p, dp/dρ)."""
     rho = np.asarray(rho, float)
-    p = rho * kT + alpha * A * rho ** 2 + 2 * alpha * B * r_d ** 4 * (rho ** 3 - c * rho ** 2 + d)
-    dp = kT + 2 * alpha * A * rho + 2 * alpha * B * r_d ** 4 * (3 * rho ** 2 - 2 * c * rho)
+    p = rho * kT + alpha * A * rho**2 + 2 * alpha * B * r_d**4 * (rho**3 - c * rho**2 + d)
+    dp = kT + 2 * alpha * A * rho + 2 * alpha * B * r_d**4 * (3 * rho**2 - 2 * c * rho)
     return p, dp
 
 
 def groot_warren_eos(rho, A, kT=1.0, alpha=0.101):
     """Pure DPD (Groot & Warren 1997): p = ρ k_BT + α A ρ² (valid for ρ > 2)."""
     rho = np.asarray(rho, float)
-    return rho * kT + alpha * A * rho ** 2
+    return rho * kT + alpha * A * rho**2
 
 
 def eos_liquid_density(p=0.0, A=-40.0, B=25.0, r_d=0.75, kT=1.0, **kw):

@@ -22,11 +22,13 @@ Example (Young's angle from three tensions):
 >>> round(young_angle(10.0, 4.0, 12.0)[0], 3)   # arccos(1/2)
 60.0
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from frame import ValidationError
+
 # the meniscus geometry is shared with the atomistic scenes: it lives in frame.continuum
 from frame.continuum.meniscus import circle_contact_angle, fit_circle, interface_positions  # noqa: F401
 
@@ -40,7 +42,7 @@ def young_angle(gamma_sv, gamma_sl, gamma_lv, errors=(0.0, 0.0, 0.0)):
         raise ValidationError(f"young_angle: gamma_lv must be positive, got {gamma_lv}")
     e_sv, e_sl, e_lv = errors
     c = (gamma_sv - gamma_sl) / gamma_lv
-    ce = float(np.sqrt(e_sv ** 2 + e_sl ** 2 + (c * e_lv) ** 2) / gamma_lv)
+    ce = float(np.sqrt(e_sv**2 + e_sl**2 + (c * e_lv) ** 2) / gamma_lv)
     if c >= 1.0:
         return 0.0, float(np.degrees(np.arccos(max(1.0 - ce, -1.0)))), float(c), ce
     if c <= -1.0:

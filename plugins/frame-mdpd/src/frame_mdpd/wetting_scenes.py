@@ -26,6 +26,7 @@ density, a circle fitted to the interface points more than ``exclude`` from the
 walls (the mixing region), θ₀ where the circle meets z_int (Fig. 4.4); the
 error from the spread of the fits to block-averaged maps.
 """
+
 from __future__ import annotations
 
 import os
@@ -38,20 +39,26 @@ from frame import ForceField, Param, Result, Simulation, ValidationError, block_
 from .observables import DensityMap, Profile
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
-from .walls import (confinement_term, cut_walls, restart_clock, select, tether_extension, tether_particles,
-                    tether_term)
+from .walls import confinement_term, cut_walls, restart_clock, select, tether_extension, tether_particles, tether_term
 from .wetting import circle_contact_angle, fit_circle, interface_positions, young_angle
 
 WALL_PARAMS = [
     Param("rho", 6.0, "r_c^-3", "liquid (and wall) number density", low=0, low_inclusive=False),
     Param("wall", 2.0, "r_c", "wall thickness", low=1.0),
     Param("A_sl", -35.0, "k_BT/r_c", "solid-liquid attraction (-40 complete wetting; -37.5, -35, -32.5 partial)"),
-    Param("k_s", 3.0, "k_BT/r_c^2", "tether stiffness (3.0 partial, 12.5 complete wetting)", low=0,
-          low_inclusive=False),
+    Param(
+        "k_s", 3.0, "k_BT/r_c^2", "tether stiffness (3.0 partial, 12.5 complete wetting)", low=0, low_inclusive=False
+    ),
     Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls (4.14)", low=0),
-    Param("max_tether_extension", 0.0, "r_c", "stop when a wall particle is farther than this from its tether "
-          "point (k_s too small for the walls to hold), about the mean lag of its wall; 0 = 8 sqrt(kT/k_s), eight "
-          "thermal widths (a driven wall also deforms by drag/k_s where the liquid touches it)", low=0),
+    Param(
+        "max_tether_extension",
+        0.0,
+        "r_c",
+        "stop when a wall particle is farther than this from its tether "
+        "point (k_s too small for the walls to hold), about the mean lag of its wall; 0 = 8 sqrt(kT/k_s), eight "
+        "thermal widths (a driven wall also deforms by drag/k_s where the liquid touches it)",
+        low=0,
+    ),
     Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
     Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
 ]
@@ -68,9 +75,11 @@ class WettingScene(MDPDScene):
         not keep their particles in place."""
         lo = 4.0 * params["kT"] / params["wall"] ** 2
         if params["k_s"] < lo:
-            raise ValidationError(f"{cls.name}: k_s = {params['k_s']:g} is too soft for walls {params['wall']:g} r_c "
-                                  f"thick (thermal excursion sqrt(kT/k_s) = {np.sqrt(params['kT'] / params['k_s']):.2f}"
-                                  f" r_c > half the wall): use k_s >= {lo:.3g} (3.0 partial, 12.5 complete wetting)")
+            raise ValidationError(
+                f"{cls.name}: k_s = {params['k_s']:g} is too soft for walls {params['wall']:g} r_c "
+                f"thick (thermal excursion sqrt(kT/k_s) = {np.sqrt(params['kT'] / params['k_s']):.2f}"
+                f" r_c > half the wall): use k_s >= {lo:.3g} (3.0 partial, 12.5 complete wetting)"
+            )
 
     term_kinds = ("mdpd", "mdpd_tether", "mdpd_wall_confinement")
     tradeoff_knobs = {"dt": "low", "skin": "low", "n_steps": "high"}
@@ -78,26 +87,46 @@ class WettingScene(MDPDScene):
     def forcefield(self, L_z, extra=()):
         p = self.params
         lo, hi = p["wall"], L_z - p["wall"]
-        return ForceField([mdpd_term(A=p["A"], B=p["B"], r_d=p["r_d"], kernel=p["kernel"],
-                                     force_weight=p["force_weight"], types=("A", "S"), pairs={("A", "S"): p["A_sl"]}),
-                           confinement_term(lo, hi, d=p["d"], k=p["B"], name="confinement_z"),
-                           tether_term(k_s=p["k_s"]), *extra])
+        return ForceField(
+            [
+                mdpd_term(
+                    A=p["A"],
+                    B=p["B"],
+                    r_d=p["r_d"],
+                    kernel=p["kernel"],
+                    force_weight=p["force_weight"],
+                    types=("A", "S"),
+                    pairs={("A", "S"): p["A_sl"]},
+                ),
+                confinement_term(lo, hi, d=p["d"], k=p["B"], name="confinement_z"),
+                tether_term(k_s=p["k_s"]),
+                *extra,
+            ]
+        )
 
     def check_tethers(self, system, when):
         p = self.params
         ext = tether_extension(system)
         bound = p["max_tether_extension"] or 8.0 * np.sqrt(p["kT"] / p["k_s"])
         if ext > bound:
-            raise RuntimeError(f"{self.name}: {when}, a wall particle is {ext:.2f} r_c from its tether point "
-                               f"(max_tether_extension = {bound:.3g}): k_s = {p['k_s']:g} is too "
-                               f"small for the walls to hold at A_sl = {p['A_sl']:g}; raise k_s (12.5 for complete "
-                               f"wetting)")
+            raise RuntimeError(
+                f"{self.name}: {when}, a wall particle is {ext:.2f} r_c from its tether point "
+                f"(max_tether_extension = {bound:.3g}): k_s = {p['k_s']:g} is too "
+                f"small for the walls to hold at A_sl = {p['A_sl']:g}; raise k_s (12.5 for complete "
+                f"wetting)"
+            )
         return ext
 
     def relax(self, system, ff, progress, perf):
         p = self.params
-        sim = Simulation(system, ff, self.integrator(seed_offset=10), backend=self.make_backend(), progress=progress,
-                         label=f"{self.name} relax")
+        sim = Simulation(
+            system,
+            ff,
+            self.integrator(seed_offset=10),
+            backend=self.make_backend(),
+            progress=progress,
+            label=f"{self.name} relax",
+        )
         sim.run(p["n_relax"])
         perf["relax"] = sim.performance()
         s = restart_clock(sim.to_system())
@@ -107,9 +136,18 @@ class WettingScene(MDPDScene):
     def sample(self, system, ff, obs, out, progress, perf):
         p = self.params
         traj = os.path.join(out, "trajectory.h5") if out else None
-        sim = Simulation(system, ff, self.integrator(seed_offset=20), backend=self.make_backend(), observables=obs, trajectory=traj,
-                         trajectory_every=p["frame_every"], progress=progress, parameters=dict(p),
-                         label=f"{self.name} sample")
+        sim = Simulation(
+            system,
+            ff,
+            self.integrator(seed_offset=20),
+            backend=self.make_backend(),
+            observables=obs,
+            trajectory=traj,
+            trajectory_every=p["frame_every"],
+            progress=progress,
+            parameters=dict(p),
+            label=f"{self.name} sample",
+        )
         try:
             sim.run(p["n_steps"])
         finally:
@@ -127,17 +165,22 @@ class MDPDYoung(WettingScene):
 
     name = "mdpd.young"
     description = "MDPD static contact angle by Young: gamma_sv, gamma_sl, gamma_lv from pressure-tensor profiles"
-    parameters = WALL_PARAMS + [
-        Param("L_x", 6.0, "r_c", "box edge along x", low=2.0),
-        Param("L_y", 6.0, "r_c", "box edge along y", low=2.0),
-        Param("film", 7.0, "r_c", "liquid film thickness on the lower wall", low=3.0),
-        Param("gap", 7.0, "r_c", "vapour gap between the film and the upper wall", low=3.0),
-        Param("n_steps", 5000, "", "sampled steps", low=10, kind=int),
-        Param("bins", 144, "", "pressure-tensor bins across the box", low=8, kind=int),
-    ] + COMMON
-    presets = {"default": {},
-               "paper": {"L_x": 20.0, "L_y": 12.0, "film": 10.0, "gap": 10.0, "n_equil": 5000, "n_steps": 40000,
-                         "bins": 300}}
+    parameters = (
+        WALL_PARAMS
+        + [
+            Param("L_x", 6.0, "r_c", "box edge along x", low=2.0),
+            Param("L_y", 6.0, "r_c", "box edge along y", low=2.0),
+            Param("film", 7.0, "r_c", "liquid film thickness on the lower wall", low=3.0),
+            Param("gap", 7.0, "r_c", "vapour gap between the film and the upper wall", low=3.0),
+            Param("n_steps", 5000, "", "sampled steps", low=10, kind=int),
+            Param("bins", 144, "", "pressure-tensor bins across the box", low=8, kind=int),
+        ]
+        + COMMON
+    )
+    presets = {
+        "default": {},
+        "paper": {"L_x": 20.0, "L_y": 12.0, "film": 10.0, "gap": 10.0, "n_equil": 5000, "n_steps": 40000, "bins": 300},
+    }
     tradeoff_metrics = ("contact_angle", "gamma_lv")
 
     @classmethod
@@ -156,8 +199,9 @@ class MDPDYoung(WettingScene):
         p = self.params
         L = np.array([p["L_x"], p["L_y"], self.L_z()])
         n = int(round(p["rho"] * L.prod()))
-        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
-                                  "young liquid", p["n_equil"])
+        liquid = self.equilibrate(
+            self.random_system(L, n), ForceField([self.term()]), progress, perf, "young liquid", p["n_equil"]
+        )
         s = cut_walls(liquid, p["wall"], L[2] - p["wall"])
         liq = np.zeros(s.n, bool)
         liq[s.group("liquid")] = True
@@ -182,8 +226,15 @@ class MDPDYoung(WettingScene):
         res.update(self.fluid_checks(r, z, res))
         res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
         res["n_particles"] = Result(s.n)
-        self._prof = (z, rho_l, r["stress_p_normal"].value, r["stress_p_tangential"].value,
-                      r["stress_p_normal"].error, r["stress_p_tangential"].error, r["liquid_temperature"])
+        self._prof = (
+            z,
+            rho_l,
+            r["stress_p_normal"].value,
+            r["stress_p_tangential"].value,
+            r["stress_p_normal"].error,
+            r["stress_p_tangential"].error,
+            r["liquid_temperature"],
+        )
         return res, ({"trajectory": traj} if traj else {}), perf
 
     def check_film(self, s):
@@ -197,9 +248,11 @@ class MDPDYoung(WettingScene):
         near = np.count_nonzero((z > lo) & (z < lo + 1.0)) / area
         mid = np.count_nonzero(np.abs(z - (lo + 0.5 * p["film"])) < 1.0) / (2 * area)
         if near < 0.5 * mid:
-            raise RuntimeError(f"mdpd.young: after the relaxation the liquid has left the lower wall (density "
-                               f"{near:.2f} in the first r_c against {mid:.2f} in the film): A_sl = {p['A_sl']:g} "
-                               f"is outside the range where the liquid stays on the wall")
+            raise RuntimeError(
+                f"mdpd.young: after the relaxation the liquid has left the lower wall (density "
+                f"{near:.2f} in the first r_c against {mid:.2f} in the film): A_sl = {p['A_sl']:g} "
+                f"is outside the range where the liquid stays on the wall"
+            )
 
     def tensions(self, z, dz, pn, pt, rho_l):
         """γ_sl, γ_lv, γ_sv per sample from the anisotropy series, split at the
@@ -217,14 +270,15 @@ class MDPDYoung(WettingScene):
         g_lv = a[:, (z >= z_l) & (z < z_v)].sum(1)
         g_sv = a[:, z >= z_v].sum(1)
         out = {}
-        for key, series, doc in (("gamma_sl", g_sl, "int_0^z_l (p_N - p_T) dz: solid-liquid, with the outer face"),
-                                 ("gamma_lv", g_lv, "int_z_l^z_v (p_N - p_T) dz: the film's free surface"),
-                                 ("gamma_sv", g_sv, "int_z_v^L_z (p_N - p_T) dz: solid-vapour, with the outer face"),
-                                 ("gamma_sv_minus_sl", g_sv - g_sl, "gamma_sv - gamma_sl (the outer faces cancel)")):
+        for key, series, doc in (
+            ("gamma_sl", g_sl, "int_0^z_l (p_N - p_T) dz: solid-liquid, with the outer face"),
+            ("gamma_lv", g_lv, "int_z_l^z_v (p_N - p_T) dz: the film's free surface"),
+            ("gamma_sv", g_sv, "int_z_v^L_z (p_N - p_T) dz: solid-vapour, with the outer face"),
+            ("gamma_sv_minus_sl", g_sv - g_sl, "gamma_sv - gamma_sl (the outer faces cancel)"),
+        ):
             m, e = block_average(series)
             if not e > 0:
-                raise RuntimeError(f"mdpd.young: {key} has no error bar from {len(series)} samples; run more "
-                                   f"n_steps")
+                raise RuntimeError(f"mdpd.young: {key} has no error bar from {len(series)} samples; run more n_steps")
             out[key] = Result(float(m), float(e), "k_BT/r_c^2", doc)
         out["film_surface"] = Result(z_lv, dz, "r_c", "z where the liquid density falls to half the film's")
         out["liquid_density"] = Result(2 * half, None, "r_c^-3", "film density (lower half of the film)")
@@ -242,17 +296,23 @@ class MDPDYoung(WettingScene):
         te = float(np.sqrt(np.sum((w * Te[inside]) ** 2)) / np.sum(w))
         pn, pne = r["stress_p_normal"].value, r["stress_p_normal"].error
         fluid = (z > lo + 1.0) & (z < hi - 1.0)
-        return {"liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature in the film"),
-                "wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "film temperature minus kT"),
-                "normal_pressure_fluid": Result(float(np.mean(pn[fluid])), float(np.sqrt(np.mean(pne[fluid] ** 2)
-                                                                                      / fluid.sum())),
-                                                "k_BT/r_c^3", "mean p_N between the walls (mechanical balance: "
-                                                "uniform, about the vapour pressure)")}
+        return {
+            "liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature in the film"),
+            "wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "film temperature minus kT"),
+            "normal_pressure_fluid": Result(
+                float(np.mean(pn[fluid])),
+                float(np.sqrt(np.mean(pne[fluid] ** 2) / fluid.sum())),
+                "k_BT/r_c^3",
+                "mean p_N between the walls (mechanical balance: uniform, about the vapour pressure)",
+            ),
+        }
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         z, rho, pn, pt, pne, pte, _ = self._prof
         fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
         ax[0].plot(z, rho, "-", label="liquid density")
@@ -269,10 +329,13 @@ class MDPDYoung(WettingScene):
                 a.axvline(zz, color="k", lw=0.5, ls=":")
             a.legend()
         th = results["contact_angle"]
-        ax[0].set_title(f"A_sl = {self.params['A_sl']:g}: gamma_sv - gamma_sl = "
-                        f"{results['gamma_sv_minus_sl'].value:.2f} ± {results['gamma_sv_minus_sl'].error:.2f}, "
-                        f"gamma_lv = {results['gamma_lv'].value:.2f} ± {results['gamma_lv'].error:.2f}, "
-                        f"theta_0 = {th.value:.1f} ± {th.error:.1f} deg", fontsize=9)
+        ax[0].set_title(
+            f"A_sl = {self.params['A_sl']:g}: gamma_sv - gamma_sl = "
+            f"{results['gamma_sv_minus_sl'].value:.2f} ± {results['gamma_sv_minus_sl'].error:.2f}, "
+            f"gamma_lv = {results['gamma_lv'].value:.2f} ± {results['gamma_lv'].error:.2f}, "
+            f"theta_0 = {th.value:.1f} ± {th.error:.1f} deg",
+            fontsize=9,
+        )
         fig.tight_layout()
         path = os.path.join(out, "mdpd_young.png")
         fig.savefig(path, dpi=100)
@@ -283,11 +346,22 @@ class MDPDYoung(WettingScene):
 def young_results(res):
     g, gl = res["gamma_sv_minus_sl"], res["gamma_lv"]
     th, the, c, ce = young_angle(g.value, 0.0, gl.value, (g.error, 0.0, gl.error))
-    return {"contact_angle": Result(th, the, "deg", "Young (4.17): cos theta_0 = (gamma_sv - gamma_sl)/gamma_lv; "
-                                    "0 when the spreading coefficient is >= 0 (complete wetting)"),
-            "cos_contact_angle": Result(c, ce, "", "(gamma_sv - gamma_sl)/gamma_lv"),
-            "spreading_coefficient": Result(g.value - gl.value, float(np.hypot(g.error, gl.error)), "k_BT/r_c^2",
-                                            "gamma_sv - gamma_sl - gamma_lv (>= 0: complete wetting)")}
+    return {
+        "contact_angle": Result(
+            th,
+            the,
+            "deg",
+            "Young (4.17): cos theta_0 = (gamma_sv - gamma_sl)/gamma_lv; "
+            "0 when the spreading coefficient is >= 0 (complete wetting)",
+        ),
+        "cos_contact_angle": Result(c, ce, "", "(gamma_sv - gamma_sl)/gamma_lv"),
+        "spreading_coefficient": Result(
+            g.value - gl.value,
+            float(np.hypot(g.error, gl.error)),
+            "k_BT/r_c^2",
+            "gamma_sv - gamma_sl - gamma_lv (>= 0: complete wetting)",
+        ),
+    }
 
 
 # -------------------------------------------------------------------- meniscus
@@ -297,31 +371,52 @@ class MDPDMeniscus(WettingScene):
 
     name = "mdpd.meniscus"
     description = "MDPD static contact angle from a circle fit to a meniscus between two walls"
-    parameters = WALL_PARAMS + [
-        Param("L_y", 4.0, "r_c", "box edge along y (translation invariant)", low=2.0),
-        Param("gap", 8.0, "r_c", "distance between the nominal interfaces (2 |z_int|)", low=4.0),
-        Param("piston", 2.0, "r_c", "piston thickness along x", low=1.0),
-        Param("liquid", 8.0, "r_c", "length of the liquid column at the start", low=3.0),
-        Param("vacuum", 8.0, "r_c", "length of the empty channel beyond the liquid", low=3.0),
-        Param("dx", 0.25, "r_c", "density-map bin along x", low=0.05),
-        Param("dz", 0.5, "r_c", "slice thickness across the channel", low=0.05),
-        Param("exclude", 1.0, "r_c", "mixing region next to each wall left out of the circle fit", low=0),
-        Param("block", 50, "", "samples per block map (the error of theta_0 is the spread of block fits)", low=1,
-              kind=int),
-        Param("n_steps", 4000, "", "sampled steps", low=10, kind=int),
-    ] + COMMON
-    presets = {"default": {"n_relax": 5000},
-               "paper": {"L_y": 12.0, "gap": 20.0, "liquid": 20.0, "vacuum": 20.0, "n_equil": 5000, "n_relax": 5000,
-                         "n_steps": 10000}}
+    parameters = (
+        WALL_PARAMS
+        + [
+            Param("L_y", 4.0, "r_c", "box edge along y (translation invariant)", low=2.0),
+            Param("gap", 8.0, "r_c", "distance between the nominal interfaces (2 |z_int|)", low=4.0),
+            Param("piston", 2.0, "r_c", "piston thickness along x", low=1.0),
+            Param("liquid", 8.0, "r_c", "length of the liquid column at the start", low=3.0),
+            Param("vacuum", 8.0, "r_c", "length of the empty channel beyond the liquid", low=3.0),
+            Param("dx", 0.25, "r_c", "density-map bin along x", low=0.05),
+            Param("dz", 0.5, "r_c", "slice thickness across the channel", low=0.05),
+            Param("exclude", 1.0, "r_c", "mixing region next to each wall left out of the circle fit", low=0),
+            Param(
+                "block",
+                50,
+                "",
+                "samples per block map (the error of theta_0 is the spread of block fits)",
+                low=1,
+                kind=int,
+            ),
+            Param("n_steps", 4000, "", "sampled steps", low=10, kind=int),
+        ]
+        + COMMON
+    )
+    presets = {
+        "default": {"n_relax": 5000},
+        "paper": {
+            "L_y": 12.0,
+            "gap": 20.0,
+            "liquid": 20.0,
+            "vacuum": 20.0,
+            "n_equil": 5000,
+            "n_relax": 5000,
+            "n_steps": 10000,
+        },
+    }
     tradeoff_metrics = ("contact_angle",)
 
     @classmethod
     def check(cls, params):
         cls.check_walls(params)
         if params["n_steps"] // params["sample_every"] < 2 * params["block"]:
-            raise ValidationError(f"mdpd.meniscus: n_steps / sample_every = {params['n_steps'] // params['sample_every']}"
-                                  f" samples make fewer than two blocks of {params['block']}: no error bar for "
-                                  f"theta_0; raise n_steps or lower block")
+            raise ValidationError(
+                f"mdpd.meniscus: n_steps / sample_every = {params['n_steps'] // params['sample_every']}"
+                f" samples make fewer than two blocks of {params['block']}: no error bar for "
+                f"theta_0; raise n_steps or lower block"
+            )
         if params["gap"] <= 2 * params["exclude"] + 1.0:
             raise ValidationError("mdpd.meniscus: the gap must exceed 2 exclude + 1 r_c (slices left to fit)")
 
@@ -341,8 +436,9 @@ class MDPDMeniscus(WettingScene):
         p = self.params
         L = self.lengths()
         n = int(round(p["rho"] * L.prod()))
-        liquid = self.equilibrate(self.random_system(L, n), ForceField([self.term()]), progress, perf,
-                                  "meniscus liquid", p["n_equil"])
+        liquid = self.equilibrate(
+            self.random_system(L, n), ForceField([self.term()]), progress, perf, "meniscus liquid", p["n_equil"]
+        )
         s = cut_walls(liquid, p["wall"], L[2] - p["wall"], tether_velocity=self.wall_velocity())
         liq = np.zeros(s.n, bool)
         liq[s.group("liquid")] = True
@@ -360,8 +456,15 @@ class MDPDMeniscus(WettingScene):
         ff = self.forcefield(L[2], extra=[piston])
         s = self.relax(self.build(progress, perf), ff, progress, perf)
         nx, nz = int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"]))
-        dmap = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid", block=p["block"],
-                          region=(0.0, 0.5 * p["piston"]), name="map")
+        dmap = DensityMap(
+            every=p["sample_every"],
+            axes=("x", "z"),
+            bins=(nx, nz),
+            group="liquid",
+            block=p["block"],
+            region=(0.0, 0.5 * p["piston"]),
+            name="map",
+        )
         sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
         r = sim.results()
         x, z = r["map_x"].value, r["map_z"].value
@@ -374,23 +477,36 @@ class MDPDMeniscus(WettingScene):
         thetas = np.asarray(thetas)
         ok = np.isfinite(thetas)
         if ok.sum() < 2:
-            raise RuntimeError(f"mdpd.meniscus: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block "
-                               f"maps (no interface inside the channel: has the liquid left it?)")
+            raise RuntimeError(
+                f"mdpd.meniscus: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block "
+                f"maps (no interface inside the channel: has the liquid left it?)"
+            )
         th_mean, fit_mean = self.fit(x, z, r["map_density"].value)
-        res["contact_angle"] = Result(float(thetas[ok].mean()), float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
-                                      "deg", f"circle fit where it meets z_int, mean of {int(ok.sum())} block maps "
-                                      f"of {p['block'] * p['sample_every']} steps")
+        res["contact_angle"] = Result(
+            float(thetas[ok].mean()),
+            float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
+            "deg",
+            f"circle fit where it meets z_int, mean of {int(ok.sum())} block maps "
+            f"of {p['block'] * p['sample_every']} steps",
+        )
         res["contact_angle_of_mean_map"] = Result(th_mean, None, "deg", "the same fit to the run's mean map")
-        res["meniscus_radius"] = Result(fit_mean[2], float(np.std([f[2] for f in fits], ddof=1) / np.sqrt(len(fits))),
-                                        "r_c", "radius of the fitted circle")
-        res["meniscus_position"] = Result(*block_average(dmap.array("centre")), "r_c",
-                                          "centre of the liquid along x")
+        res["meniscus_radius"] = Result(
+            fit_mean[2],
+            float(np.std([f[2] for f in fits], ddof=1) / np.sqrt(len(fits))),
+            "r_c",
+            "radius of the fitted circle",
+        )
+        res["meniscus_position"] = Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x")
         leak = int(np.max(dmap.array("in_region")))
-        res["piston_leak"] = Result(leak, None, "", "most liquid particles seen in the piston's back half in one "
-                                    "sample (0: it holds)")
+        res["piston_leak"] = Result(
+            leak, None, "", "most liquid particles seen in the piston's back half in one sample (0: it holds)"
+        )
         if leak > max(2, 0.002 * len(s.group("liquid"))):
-            print(f"mdpd.meniscus: warning: up to {leak} liquid particles inside the piston: it leaks (raise k_s, "
-                  f"B or d)", file=sys.stderr)
+            print(
+                f"mdpd.meniscus: warning: up to {leak} liquid particles inside the piston: it leaks (raise k_s, "
+                f"B or d)",
+                file=sys.stderr,
+            )
         res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
         res["n_particles"] = Result(s.n)
         self._plot = (x, z, r["map_density"].value, fit_mean)
@@ -416,13 +532,20 @@ class MDPDMeniscus(WettingScene):
 
     def plot(self, results, out):
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         x, z, m, (xc, zc, R, xi, zi) = self._plot
         p = self.params
         fig, ax = plt.subplots(figsize=(9, 4.5))
-        im = ax.imshow(m, origin="lower", extent=(0, x[-1] + 0.5 * (x[1] - x[0]), 0, z[-1] + 0.5 * (z[1] - z[0])),
-                       aspect="equal", cmap="Blues")
+        im = ax.imshow(
+            m,
+            origin="lower",
+            extent=(0, x[-1] + 0.5 * (x[1] - x[0]), 0, z[-1] + 0.5 * (z[1] - z[0])),
+            aspect="equal",
+            cmap="Blues",
+        )
         fig.colorbar(im, ax=ax, label="liquid density [r_c^-3]")
         ax.plot(xi, zi, "o", color="C3", ms=3, label="interface (half density)")
         if np.isfinite(R):
@@ -470,20 +593,42 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
     description = "MDPD dynamic contact angle: walls driven at U under a meniscus held by a piston"
     parameters = MDPDMeniscus.parameters + [
         Param("U", 0.2, "r_c/tau", "speed of both channel walls along -x", low=0, low_inclusive=False),
-        Param("eta", 7.63, "m/(r_c tau)", "liquid viscosity for Ca (mdpd.poiseuille, README)", low=0,
-              low_inclusive=False),
-        Param("sigma", 7.56, "k_BT/r_c^2", "liquid-vapour surface tension for Ca (mdpd.slab paper preset)", low=0,
-              low_inclusive=False),
+        Param(
+            "eta", 7.63, "m/(r_c tau)", "liquid viscosity for Ca (mdpd.poiseuille, README)", low=0, low_inclusive=False
+        ),
+        Param(
+            "sigma",
+            7.56,
+            "k_BT/r_c^2",
+            "liquid-vapour surface tension for Ca (mdpd.slab paper preset)",
+            low=0,
+            low_inclusive=False,
+        ),
         Param("segment", 1000, "", "steps per segment of the steady-state detection", low=100, kind=int),
-        Param("steady_tolerance", 3.0, "deg", "steady when theta_D changes less than this over four segments",
-              low=0, low_inclusive=False),
-        Param("max_relax", 20000, "", "cap on the steps spent reaching steady state (after n_relax)", low=0,
-              kind=int),
+        Param(
+            "steady_tolerance",
+            3.0,
+            "deg",
+            "steady when theta_D changes less than this over four segments",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param("max_relax", 20000, "", "cap on the steps spent reaching steady state (after n_relax)", low=0, kind=int),
         Param("cell", 1.0, "r_c", "cell of the velocity-field plot", low=0.25),
     ]
-    presets = {"default": {"n_relax": 3000, "n_steps": 4000},
-               "paper": {"L_y": 12.0, "gap": 20.0, "liquid": 20.0, "vacuum": 20.0, "n_equil": 5000, "n_relax": 5000,
-                         "n_steps": 20000, "segment": 2000}}
+    presets = {
+        "default": {"n_relax": 3000, "n_steps": 4000},
+        "paper": {
+            "L_y": 12.0,
+            "gap": 20.0,
+            "liquid": 20.0,
+            "vacuum": 20.0,
+            "n_equil": 5000,
+            "n_relax": 5000,
+            "n_steps": 20000,
+            "segment": 2000,
+        },
+    }
     tradeoff_metrics = ("contact_angle_dynamic",)
 
     @classmethod
@@ -517,10 +662,22 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         z = (np.arange(nz) + 0.5) * L[2] / nz
         history, done, steady = [], 0, False
         while done < p["max_relax"] or len(history) < 4:
-            m = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid",
-                           block=p["segment"] // p["sample_every"], name="seg")
-            sim = Simulation(s, ff, self.integrator(seed_offset=30 + len(history)), backend=self.make_backend(), observables=[m],
-                             label=f"{self.name} steady? segment {len(history) + 1}")
+            m = DensityMap(
+                every=p["sample_every"],
+                axes=("x", "z"),
+                bins=(nx, nz),
+                group="liquid",
+                block=p["segment"] // p["sample_every"],
+                name="seg",
+            )
+            sim = Simulation(
+                s,
+                ff,
+                self.integrator(seed_offset=30 + len(history)),
+                backend=self.make_backend(),
+                observables=[m],
+                label=f"{self.name} steady? segment {len(history) + 1}",
+            )
             sim.run(p["segment"])
             done += p["segment"]
             s = restart_clock(sim.to_system())
@@ -543,12 +700,22 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         s = self.relax(self.build(progress, perf), ff, progress, perf)
         s, steady, spent, history = self.reach_steady(s, ff, progress, perf)
         if not steady:
-            print(f"{self.name}: warning: no steady state within max_relax = {p['max_relax']} steps (theta_D of the "
-                  f"last segments: {', '.join(f'{h:.1f}' for h in history[-4:])}); the result is flagged",
-                  file=sys.stderr)
+            print(
+                f"{self.name}: warning: no steady state within max_relax = {p['max_relax']} steps (theta_D of the "
+                f"last segments: {', '.join(f'{h:.1f}' for h in history[-4:])}); the result is flagged",
+                file=sys.stderr,
+            )
         nx, nz = int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"]))
-        dmap = DensityMap(every=p["sample_every"], axes=("x", "z"), bins=(nx, nz), group="liquid", block=p["block"],
-                          region=(0.0, 0.5 * p["piston"]), velocities=True, name="map")
+        dmap = DensityMap(
+            every=p["sample_every"],
+            axes=("x", "z"),
+            bins=(nx, nz),
+            group="liquid",
+            block=p["block"],
+            region=(0.0, 0.5 * p["piston"]),
+            velocities=True,
+            name="map",
+        )
         sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
         r = sim.results()
         x, z = r["map_x"].value, r["map_z"].value
@@ -557,32 +724,45 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         thetas = np.array([self.fit(x, z, m)[0] for m in dmap.block_maps()])
         ok = np.isfinite(thetas)
         if ok.sum() < 4:
-            raise RuntimeError(f"{self.name}: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block maps "
-                               f"at U = {p['U']:g}: the meniscus has detached or left the channel; lower U")
+            raise RuntimeError(
+                f"{self.name}: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block maps "
+                f"at U = {p['U']:g}: the meniscus has detached or left the channel; lower U"
+            )
         th = thetas[ok]
         h = len(th) // 2
         th_mean, fit_mean = self.fit(x, z, mean)
         se = float(th.std(ddof=1) / np.sqrt(len(th)))
-        d1, d2 = th[:h], th[h:2 * h]
+        d1, d2 = th[:h], th[h : 2 * h]
         drift = float(d2.mean() - d1.mean())
         drift_e = float(np.hypot(d1.std(ddof=1) / np.sqrt(len(d1)), d2.std(ddof=1) / np.sqrt(len(d2))))
         ca = p["eta"] * p["U"] / p["sigma"]
-        res = {"contact_angle_dynamic": Result(float(th.mean()), se, "deg", f"apparent theta_D: circle fit to "
-                                               f"{len(th)} block maps of {p['block'] * p['sample_every']} steps"),
-               "contact_angle_dynamic_of_mean_map": Result(th_mean, None, "deg", "the same fit to the mean map"),
-               "contact_angle_dynamic_drift": Result(drift, drift_e, "deg", "second half of the sampled run minus "
-                                                     "the first (steady: within ~2 errors of 0)"),
-               "capillary_number": Result(ca, None, "", f"Ca = eta U / sigma with eta = {p['eta']:g}, "
-                                          f"sigma = {p['sigma']:g}"),
-               "steady": Result(int(steady), None, "", "1: steady state detected before sampling"),
-               "steps_to_steady": Result(p["n_relax"] + spent, None, "", "relaxation + detection steps"),
-               "meniscus_radius": Result(fit_mean[2], None, "r_c", "radius of the circle fitted to the mean map"),
-               "meniscus_position": Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x"),
-               "piston_leak": Result(int(np.max(dmap.array("in_region"))), None, "", "most liquid particles seen in "
-                                     "the piston's back half in one sample"),
-               "max_tether_extension": Result(ext, None, "r_c", "largest wall-particle distance from its tether "
-                                              "point"),
-               "n_particles": Result(s.n)}
+        res = {
+            "contact_angle_dynamic": Result(
+                float(th.mean()),
+                se,
+                "deg",
+                f"apparent theta_D: circle fit to {len(th)} block maps of {p['block'] * p['sample_every']} steps",
+            ),
+            "contact_angle_dynamic_of_mean_map": Result(th_mean, None, "deg", "the same fit to the mean map"),
+            "contact_angle_dynamic_drift": Result(
+                drift, drift_e, "deg", "second half of the sampled run minus the first (steady: within ~2 errors of 0)"
+            ),
+            "capillary_number": Result(
+                ca, None, "", f"Ca = eta U / sigma with eta = {p['eta']:g}, sigma = {p['sigma']:g}"
+            ),
+            "steady": Result(int(steady), None, "", "1: steady state detected before sampling"),
+            "steps_to_steady": Result(p["n_relax"] + spent, None, "", "relaxation + detection steps"),
+            "meniscus_radius": Result(fit_mean[2], None, "r_c", "radius of the circle fitted to the mean map"),
+            "meniscus_position": Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x"),
+            "piston_leak": Result(
+                int(np.max(dmap.array("in_region"))),
+                None,
+                "",
+                "most liquid particles seen in the piston's back half in one sample",
+            ),
+            "max_tether_extension": Result(ext, None, "r_c", "largest wall-particle distance from its tether point"),
+            "n_particles": Result(s.n),
+        }
         res["theta_history"] = Result(np.asarray(history), None, "deg", "theta_D of each detection segment")
         self._plot = (x, z, mean, fit_mean)
         self._flow = dmap.velocity_map()
@@ -598,14 +778,18 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         bulk = (x > p["piston"] + 1.5) & (x < p["piston"] + 0.5 * p["liquid"])
         a, b = float(np.mean(m[np.ix_(chan, near)])), float(np.mean(m[np.ix_(chan, bulk)]))
         if a < 0.5 * b:
-            raise RuntimeError(f"{self.name}: the liquid has left the piston (density {a:.2f} next to it against "
-                               f"{b:.2f} in the column) at U = {p['U']:g}; lower U")
+            raise RuntimeError(
+                f"{self.name}: the liquid has left the piston (density {a:.2f} next to it against "
+                f"{b:.2f} in the column) at U = {p['U']:g}; lower U"
+            )
 
     def plot(self, results, out):
         files = super().plot({"contact_angle": results["contact_angle_dynamic"]}, out)
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         p = self.params
         x, z, m, (xc, zc, R, xi, zi) = self._plot
         L = self.lengths()
@@ -614,17 +798,27 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
 
         def coarse(a):
             import warnings
+
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 return np.nanmean(a[:ny, :nx].reshape(ny // f[1], f[1], nx // f[0], f[0]), axis=(1, 3))
+
         w = coarse(m)
         vx, vz = coarse(self._flow[0] * m) / w, coarse(self._flow[1] * m) / w
         X, Z = coarse(np.broadcast_to(x, m.shape)), coarse(np.broadcast_to(z[:, None], m.shape))
         show = w > 0.5 * np.nanmax(w) * 0.5
         fig, ax = plt.subplots(figsize=(9, 4.5))
         ax.imshow(m, origin="lower", extent=(0, L[0], 0, L[2]), aspect="equal", cmap="Blues", alpha=0.6)
-        ax.quiver(X[show], Z[show], vx[show], vz[show], angles="xy", scale_units="xy",
-                  scale=max(float(np.nanmax(np.hypot(vx[show], vz[show]))), 1e-9) / p["cell"], width=0.003)
+        ax.quiver(
+            X[show],
+            Z[show],
+            vx[show],
+            vz[show],
+            angles="xy",
+            scale_units="xy",
+            scale=max(float(np.nanmax(np.hypot(vx[show], vz[show]))), 1e-9) / p["cell"],
+            width=0.003,
+        )
         for zz in (p["wall"], L[2] - p["wall"]):
             ax.axhline(zz, color="k", lw=0.8)
         ax.axvline(p["piston"], color="k", lw=0.8)
@@ -632,8 +826,11 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         ax.set_ylim(0, L[2])
         ax.set_xlabel("x [r_c]")
         ax.set_ylabel("z [r_c]")
-        ax.set_title(f"liquid velocity in the meniscus' rest frame (walls at -{p['U']:g} along x), "
-                     f"Ca = {results['capillary_number'].value:.3f}", fontsize=9)
+        ax.set_title(
+            f"liquid velocity in the meniscus' rest frame (walls at -{p['U']:g} along x), "
+            f"Ca = {results['capillary_number'].value:.3f}",
+            fontsize=9,
+        )
         fig.tight_layout()
         path = os.path.join(out, "mdpd_contact_line_flow.png")
         fig.savefig(path, dpi=100)
