@@ -348,11 +348,15 @@ class FrameCalculator(Calculator):
             out = self._pair_path(resolved, types, pos, cell, pbc)
 
         e = out["energy"] * es
+        if out.get("energies") is not None:
+            self.results["energies"] = np.array(out["energies"]) * es
+            if self.path == "pair_list":
+                # the energy is the sum of the per-atom energies in eV, exactly (scaling each
+                # term and then summing is not the same float as scaling the sum)
+                e = float(np.sum(self.results["energies"]))
         self.results["energy"] = e
         self.results["free_energy"] = e
         self.results["forces"] = np.array(out["forces"]) * es / ls
-        if out.get("energies") is not None:
-            self.results["energies"] = np.array(out["energies"]) * es
         w = out.get("virial")
         if pbc.all() and w is not None and np.isfinite(w).all():
             V = abs(float(np.linalg.det(cell))) * ls**3  # [Å^3]
