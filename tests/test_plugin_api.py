@@ -251,3 +251,83 @@ def test_pair_history_store_semantics():
         m.merge(np.array([[1, 1]]), {"x": [1.0]})
     with pytest.raises(frame.ValidationError):
         api.PairHistory("bad", n=3, combine="sum")
+
+
+# ------------------------------------------------------------------ a toy scene plugin
+class ToyGas(frame.Scene):
+    """A staged scene written against the public API only: a dilute LJ gas in NVE.
+
+    simulate -> RunData (the Thermo samples), analyse (pure), plot."""
+
+    name = "toy.gas"
+    description = "dilute LJ gas, NVE (a toy staged scene)"
+    parameters = [
+        frame.Param("n_side", 3, "", "particles per edge of the start lattice", low=2, kind=int),
+        frame.Param("spacing", 2.0, "sigma", "lattice spacing", low=1.2),
+        frame.Param("n_steps", 200, "", "NVE steps", low=1, kind=int),
+        frame.Param("skip", 0, "", "samples dropped before the averages (analysis only)", low=0, kind=int),
+    ]
+    analysis_parameters = ("skip",)
+    smoke_overrides = {"n_steps": 50}
+    term_kinds = ("lj_cut_shift",)
+    integrator_names = ("velocity_verlet",)
+
+    def simulate(self, out, progress):
+        p = self.params
+        g = np.arange(p["n_side"]) * p["spacing"]
+        pos = np.array([[x, y, z] for x in g for y in g for z in g]) + 0.5
+        m = np.ones(len(pos))
+        vel = frame.maxwell_boltzmann(m, 1.0, 7)
+        system = frame.System(pos, frame.Box([p["n_side"] * p["spacing"]] * 3), velocities=vel, masses=m)
+        thermo = frame.Thermo(every=5)
+        sim = frame.Simulation(
+            system,
+            frame.ForceField([frame.lj_term(r_cut=2.5)]),
+            frame.VelocityVerlet(dt=0.002),
+            backend=self.make_backend(),
+            observables=[thermo],
+        )
+        sim.run(p["n_steps"])
+        data = frame.RunData(meta={"n": system.n}, performance={"production": sim.performance()})
+        data.add_observable(thermo)
+        return data
+
+    @classmethod
+    def analyse(cls, params, data):
+        th = data.observable("thermo")
+        th.skip = params["skip"]
+        res = th.results()
+        e = th.array("total_energy")
+        res["energy_change"] = frame.Result(float(np.abs(e - e[0]).max() / data.meta["n"]), None, "epsilon")
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
+        return {}
+
+
+class ToyScenePlugin:
+    @frame.hookimpl
+    def register_scenes(self, register):
+        register(ToyGas)
+
+
+@pytest.fixture
+def toy_scene():
+    frame.register_plugin(ToyScenePlugin(), name="toy-scene")
+    yield
+    frame.unregister_plugin("toy-scene")
+
+
+def test_a_toy_scene_plugin_runs_in_three_stages_and_is_analysed_again(toy_scene, tmp_path):
+    out = tmp_path / "gas"
+    res = frame.scene("toy.gas").run(out=str(out), progress=False)
+    # physics: NVE conserves the energy (velocity Verlet, dt = 0.002: |dE|/N far below kT)
+    assert res["energy_change"].value < 1e-3
+    same = frame.analyse_run(str(out))
+    assert same["temperature"].value == res["temperature"].value
+    later = frame.analyse_run(str(out), {"skip": 20})
+    assert later["temperature"].value != res["temperature"].value
+    assert later["energy_change"].value == res["energy_change"].value  # the whole series: unchanged
+    with pytest.raises(frame.ValidationError, match="not an analysis parameter"):
+        frame.analyse_run(str(out), {"n_steps": 10})

@@ -439,7 +439,7 @@ def test_provenance_and_files_in_the_summary(tmp_path):
     prov = s["provenance"]
     assert prov["command"] == ["frame", "test"] and prov["started"] and prov["ended"] and prov["host"]
     assert prov["engines"] and all(e["backend"] == "numba" and e["threads"] >= 1 for e in prov["engines"])
-    assert set(s["files"]) == {"trajectory", "plot", "summary"}
+    assert set(s["files"]) == {"trajectory", "plot", "summary", "rundata"}
     assert all((tmp_path / "r" / f).exists() for f in s["files"].values())
     assert res.files["trajectory"].endswith("trajectory.h5")
 

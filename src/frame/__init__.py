@@ -33,7 +33,8 @@ from .observables import (
 )
 from .registry import Registry, get_registry, register_plugin, unregister_plugin
 from .runctl import RunControl, RunInterrupted
-from .scene import Scene, SceneResult, scene, versions
+from .rundata import RunData
+from .scene import Scene, SceneResult, analyse_run, scene, versions
 from .simulation import Simulation, make_backend
 from .system import Box, System, Topology, fcc_lattice, maxwell_boltzmann
 from .terms import lj_term
@@ -73,8 +74,10 @@ __all__ = [
     "get_registry",
     "register_plugin",
     "unregister_plugin",
+    "RunData",
     "Scene",
     "SceneResult",
+    "analyse_run",
     "scene",
     "versions",
     "Simulation",

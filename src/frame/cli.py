@@ -1,4 +1,4 @@
-"""Command line: ``frame list``, ``frame run``, ``frame tradeoff``, ``frame sweep``.
+"""Command line: ``frame list``, ``frame run``, ``frame analyse``, ``frame tradeoff``, ``frame sweep``.
 
 Examples
 --------
@@ -7,6 +7,7 @@ Examples
     frame run lj.fluid --set n_steps=2000 --out runs/lj
     frame run lj.fluid --set n_steps=2000 --out runs/lj --dry-run
     frame run lj.fluid --resume runs/lj          # after a kill or Ctrl-C
+    frame analyse runs/lj --set skip_samples=50  # the stored run analysed again
     frame tradeoff lj.fluid --knob dt=0.002,0.005,0.01 --set n_steps=2000
     frame sweep mdpd.young,mdpd.meniscus --param A_sl=-40,-35 --with k_s=12.5,3 --metric contact_angle
 """
@@ -200,6 +201,31 @@ def cmd_run(args):
     )
     rows = {k: r.to_dict() for k, r in res.scalars().items()}
     print(json.dumps({"scene": args.scene, "out": out, "status": "complete", "results": rows}, indent=2, default=str))
+    return 0
+
+
+def cmd_analyse(args):
+    """``frame analyse DIR [--set KEY=VALUE ...]``: a stored run analysed again."""
+    from .scene import analyse_run
+
+    rec = os.path.join(args.dir, "run.json")
+    overrides = {}
+    if args.set:
+        try:
+            with open(rec) as fh:
+                name = json.load(fh)["scene"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise FrameError(f"nothing to analyse in {args.dir!r}: no readable run.json there") from None
+        overrides = _parse_sets(get_registry().scene(name), args.set)
+    res = analyse_run(args.dir, overrides)
+    rows = {k: r.to_dict() for k, r in res.scalars().items()}
+    print(
+        json.dumps(
+            {"scene": res.scene, "analysed": args.dir, "summary": res.files["summary"], "results": rows},
+            indent=2,
+            default=str,
+        )
+    )
     return 0
 
 
@@ -465,6 +491,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--backend", default=None, help="backend")
     t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOBS)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
+    a = sub.add_parser(
+        "analyse",
+        help="analyse a stored run again (other analysis parameters), without running it",
+        description="Read DIR/rundata.h5 of a finished run of a staged scene and run the scene's analysis "
+        "and plots again, with the analysis parameters changed by --set (frame show SCENE lists "
+        "them). The new summary.json and plots go to DIR/analyses/<changes>/ beside the old.",
+    )
+    a.add_argument("dir", help="the run folder (the --out of frame run)")
+    a.add_argument("--set", action="append", metavar="KEY=VALUE", help="change an analysis parameter (repeatable)")
     w = sub.add_parser(
         "sweep",
         help="run scenes over the values of one parameter: one table, one plot",
@@ -503,9 +538,15 @@ def main(argv=None) -> int:
     args.debug = debug
     args.argv = argv
     try:
-        return {"list": cmd_list, "show": cmd_show, "run": cmd_run, "tradeoff": cmd_tradeoff, "sweep": cmd_sweep}[
-            args.cmd
-        ](args)
+        commands = {
+            "list": cmd_list,
+            "show": cmd_show,
+            "run": cmd_run,
+            "analyse": cmd_analyse,
+            "tradeoff": cmd_tradeoff,
+            "sweep": cmd_sweep,
+        }
+        return commands[args.cmd](args)
     except RunInterrupted as exc:
         if args.debug:
             traceback.print_exc()

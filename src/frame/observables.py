@@ -172,6 +172,28 @@ class Observable:
     def results(self) -> dict[str, Result]:
         return {}
 
+    # analysis from stored run data (frame.rundata): what results() needs besides the samples
+    def context(self) -> dict:
+        """The numbers and strings :meth:`results` needs besides the samples (set in
+        :meth:`setup`): stored with the samples by :meth:`frame.RunData.add_observable`.
+        Subclasses whose ``setup`` sets more extend it and :meth:`restore_context`."""
+        return {"units": dict(self.units)}
+
+    def restore_context(self, ctx: dict) -> None:
+        """Set what :meth:`setup` would have set, from :meth:`context`'s dict."""
+        self.units = dict(ctx.get("units", {}))
+
+    @classmethod
+    def from_data(cls, name: str, state: dict, context: dict) -> Observable:
+        """The observable as it stood at the end of a run, rebuilt from stored data
+        (no simulation): its samples from ``state`` (:meth:`get_state`'s dict) and
+        its set-up from ``context``."""
+        obs = cls.__new__(cls)
+        Observable.__init__(obs, 1, name)
+        obs.restore_context(context)
+        obs.set_state(state)
+        return obs
+
     # restart support: the samples so far
     def get_state(self) -> dict:
         d = {"steps": np.asarray(self.steps, dtype=np.int64), "times": np.asarray(self.times)}
@@ -221,6 +243,24 @@ class Thermo(Observable):
             "temperature": u.temperature,
             "pressure": f"{u.energy}/{u.length}^3",
         }
+
+    def context(self):
+        return {
+            **super().context(),
+            "kB": self.kB,
+            "volume": self.volume,
+            "n": self.n,
+            "dof_eff": self.dof_eff,
+            "time_unit": self.time_unit,
+            "pressure": self.pressure,
+            "skip": self.skip,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        for k in ("kB", "volume", "n", "dof_eff", "time_unit", "pressure", "skip"):
+            setattr(self, k, ctx[k])
+        self.dof = None
 
     def sample(self, st):
         ke = st.kinetic_energy
@@ -394,6 +434,15 @@ class RDF(Observable):
         self.n = sim.system.n
         self.edges = np.linspace(0.0, self.r_max, self.bins + 1)
         self.units = {"r": sim.system.unit_system.length}
+        self.volume = float(box.volume)
+
+    def context(self):
+        return {**super().context(), "r_max": self.r_max, "bins": self.bins, "n": self.n, "volume": self.volume}
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.r_max, self.bins, self.n, self.volume = float(ctx["r_max"]), int(ctx["bins"]), int(ctx["n"]), ctx["volume"]
+        self.edges = np.linspace(0.0, self.r_max, self.bins + 1)
 
     def sample(self, st):
         from .backends.neighbors import HalfList
@@ -414,7 +463,7 @@ class RDF(Observable):
     def g(self):
         edges = self.edges
         shell = 4 / 3 * np.pi * (edges[1:] ** 3 - edges[:-1] ** 3)
-        rho = self.n / self.box.volume
+        rho = self.n / self.volume
         g = self.hist / (self.count * self.n * rho * shell)
         return 0.5 * (edges[1:] + edges[:-1]), g
 

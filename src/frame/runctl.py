@@ -115,10 +115,11 @@ class RunControl:
             # every rank: under MPI checkpoints come by steps only (--checkpoint-every)
             self.checkpoint_wall = None
 
-    def claim(self) -> None:
-        """Record in the run folder's manifest every file frame has written there so far."""
+    def claim(self, *expected: str) -> None:
+        """Record in the run folder's manifest every file frame has written there so far,
+        and the ``expected`` paths it is about to write."""
         if self.manifest is not None:
-            self.manifest.claim()
+            self.manifest.claim(expected)
 
     def next_checkpoint(self, label: str) -> str | None:
         """Path of the checkpoint of the next simulation the scene creates."""

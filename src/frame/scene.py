@@ -1,10 +1,21 @@
 """Scenes: named, validated recipes that build and run a simulation.
 
 A scene declares its parameters (:class:`frame.Param`: default, unit,
-bounds, doc), presets (``default``: laptop, about a minute; ``paper``: the
-thesis' sizes), and implements :meth:`Scene.execute`, which builds System,
-ForceField, Integrator and Observables and runs them. :meth:`Scene.run`
-wraps it: output folder, H5MD, ``summary.json``, plots.
+bounds, doc) and presets (``default``: laptop, about a minute; ``paper``: the
+thesis' sizes). A *staged* scene implements three stages with data between
+them (:mod:`frame.rundata`):
+
+- ``simulate(self, out, progress) -> RunData``: build System, ForceField,
+  Integrator and Observables, run them, keep what analysis needs;
+- ``analyse(cls, params, data) -> {name: Result}`` (a classmethod: pure, no
+  engine and no scene state);
+- ``plot(cls, params, data, results, out) -> {name: path}``.
+
+:meth:`Scene.run` wraps them: output folder, ``rundata.h5`` (the analysis
+reads the copy saved there), ``summary.json``, plots; ``frame analyse OUT
+[--set ...]`` (:func:`analyse_run`) analyses a stored run again with other
+``analysis_parameters``. Scenes not yet staged implement ``execute(out,
+progress) -> (results, files, performance)`` and ``plot(results, out)``.
 
 Example
 -------
@@ -20,6 +31,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import time as _time
 from dataclasses import dataclass, field
 
@@ -27,6 +39,7 @@ from .errors import ValidationError, suggest
 from .forcefield import REQUIRED
 from .observables import Result
 from .registry import get_registry
+from .rundata import RunData
 
 
 @dataclass
@@ -83,6 +96,11 @@ class Scene:
     #: step-count parameters that a ``dt`` trade-off scales by dt0/dt, so that every point
     #: simulates the same time (equilibration and production)
     tradeoff_time_steps: tuple = ()
+    #: parameters that only ``analyse``/``plot`` read: ``frame analyse OUT --set`` may change them
+    analysis_parameters: tuple = ()
+    #: small parameter values with which the registry's tests run the scene end to end
+    #: (a staged scene's re-analysis test; seconds, not physics)
+    smoke_overrides: dict = {}
 
     def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:
@@ -155,14 +173,51 @@ class Scene:
                     raise ValidationError(f"{key} must be {what}, got {text!r}") from None
         return text
 
-    # -- to implement ---------------------------------------------------------
-    def execute(self, out: str | None, progress: bool) -> tuple[dict, dict, dict]:
-        """Build and run; return (results, files, performance)."""
+    # -- to implement: a staged scene ---------------------------------------------
+    def simulate(self, out: str | None, progress: bool) -> RunData:
+        """Build and run the simulations; return what the analysis needs (:class:`frame.RunData`)."""
         raise NotImplementedError
 
-    def plot(self, results: dict, out: str) -> dict:
-        """Write PNG plots; return name -> path."""
+    @classmethod
+    def analyse(cls, params: dict, data: RunData) -> dict:
+        """Results {name: :class:`frame.Result`} from the parameters and the run data alone."""
+        raise NotImplementedError
+
+    @classmethod
+    def staged(cls) -> bool:
+        """True when the scene implements ``simulate``/``analyse`` (its runs can be analysed again)."""
+        return cls.simulate is not Scene.simulate
+
+    # -- to implement: a scene not yet staged --------------------------------------
+    def execute(self, out: str | None, progress: bool) -> tuple[dict, dict, dict]:
+        """Build, run and analyse in one; return (results, files, performance)."""
+        raise NotImplementedError
+
+    def plot(self, *args) -> dict:
+        """Write PNG plots; return name -> path. Staged scenes: a classmethod
+        ``plot(cls, params, data, results, out)``; others ``plot(self, results, out)``."""
         return {}
+
+    def _work(self, out, progress):
+        """Run the scene's simulation stage: a RunData (staged) or execute's triple."""
+        if self.staged():
+            return self.simulate(out, progress)
+        return self.execute(out, progress)
+
+    def _conclude(self, out, work, writes: bool, ctl=None):
+        """(results, files, performance, data) from the work: a staged scene's data is saved to
+        ``out/rundata.h5`` and analysed as read back from there."""
+        if not self.staged():
+            results, files, perf = work
+            return results, files, perf, None
+        data = work
+        if writes:
+            if ctl is not None:
+                ctl.claim(os.path.join(out, "rundata.h5"))
+            data.save(out)
+            data = RunData.load(out)
+        results = type(self).analyse(dict(self.params), data)
+        return results, dict(data.files), dict(data.performance), data
 
     # -- backends ----------------------------------------------------------------
     #: term kinds and integrator names the scene builds (for the backend check)
@@ -239,6 +294,7 @@ class Scene:
 
             prepare_out(out, self, resume=resume, overwrite=overwrite)
             ctl.manifest = Manifest(out)
+            ctl.claim(*(os.path.join(out, f) for f in ("RUNNING", "run.json", "summary.json")))
             _write_json(
                 os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(), "started": _iso(started)}
             )
@@ -255,7 +311,8 @@ class Scene:
         t0 = _time.perf_counter()
         try:
             with active(ctl):
-                results, files, perf = self.execute(out, progress)
+                work = self._work(out, progress)
+            results, files, perf, data = self._conclude(out, work, writes, ctl)
         except BaseException as exc:
             if writes and os.path.isdir(out):
                 interrupted = isinstance(exc, (RunInterrupted, KeyboardInterrupt))
@@ -274,7 +331,11 @@ class Scene:
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
         if writes:
-            files.update(self.plot(results, out))
+            if data is not None:
+                files.update(type(self).plot(dict(self.params), data, results, out))
+                files["rundata"] = os.path.join(out, "rundata.h5")
+            else:
+                files.update(self.plot(results, out))
             res.files = dict(files)
             path = os.path.join(out, "summary.json")
             res.files["summary"] = path
@@ -302,7 +363,7 @@ class Scene:
         t0 = _time.perf_counter()
         try:
             with active(ctl):
-                self.execute(None, False)
+                self._work(None, False)
         except DryRunStop:
             pass
         setup = _time.perf_counter() - t0
@@ -491,6 +552,61 @@ def read_run_record(out, scene_name: str) -> dict:
     if doc.get("scene") != scene_name:
         raise ValidationError(f"{out!r} holds a run of scene {doc.get('scene')!r}, not {scene_name!r}")
     return doc
+
+
+def analyse_run(out: str, overrides: dict | None = None, write: bool = True) -> SceneResult:
+    """Analyse the stored run in ``out`` again (``frame analyse OUT --set KEY=VALUE``).
+
+    Rebuilds the scene from ``out/run.json``, changes only its
+    ``analysis_parameters`` (any other key is refused), reads ``out/rundata.h5``
+    and runs the scene's ``analyse`` and ``plot``. With ``write``, the new
+    summary and plots go to ``out/analyses/<tag>/`` (``tag``: the changed
+    parameters, ``as-run`` for none), beside the run's own ``summary.json``,
+    which stays as it was. With no change the results equal the stored ones
+    bit for bit: the run itself analysed the same file.
+    """
+    from .io.manifest import Manifest
+
+    overrides = dict(overrides or {})
+    if not os.path.isdir(out):
+        raise ValidationError(f"nothing to analyse: {out!r} is not a folder")
+    rec = os.path.join(out, "run.json")
+    if not os.path.exists(rec):
+        raise ValidationError(f"nothing to analyse in {out!r}: no run.json there")
+    try:
+        with open(rec) as fh:
+            doc = json.load(fh)
+        name = doc["scene"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ValidationError(f"{rec} is not a frame run record (unreadable or without a scene)") from None
+    cls = get_registry().scene(name)
+    if not cls.staged():
+        raise ValidationError(f"scene {name!r} keeps no run data yet (not a staged scene): run it again instead")
+    sim_keys = sorted(k for k in overrides if k not in cls.analysis_parameters)
+    if sim_keys:
+        allowed = ", ".join(cls.analysis_parameters) or "none"
+        raise ValidationError(
+            f"{', '.join(sim_keys)}: not an analysis parameter of {name!r}; a stored run can change only "
+            f"{allowed} (run the scene again for the others)"
+        )
+    sc = cls(preset=doc.get("preset", "default"), **{**dict(doc.get("parameters") or {}), **overrides})
+    sc.backend = doc.get("backend")
+    data = RunData.load(out)
+    results = cls.analyse(dict(sc.params), data)
+    res = SceneResult(name, results, dict(sc.params), dict(data.files), dict(data.performance))
+    if not write:
+        return res
+    tag = ",".join(f"{k}={overrides[k]}" for k in sorted(overrides)) or "as-run"
+    where = os.path.join(out, "analyses", re.sub(r"[^A-Za-z0-9=.,_+-]+", "_", tag))
+    man = Manifest(out)
+    os.makedirs(where, exist_ok=True)
+    res.files.update(cls.plot(dict(sc.params), data, results, where))
+    path = os.path.join(where, "summary.json")
+    res.files["summary"] = path
+    prov = {"analysed": out, "analysis_overrides": overrides, "git_commit": git_commit(), "host": platform.node()}
+    write_summary(path, res, sc, status="complete", provenance=prov, note="frame analyse of the stored run data")
+    man.claim()
+    return res
 
 
 def write_run_record(out, scene: Scene, command) -> None:

@@ -209,6 +209,8 @@ class Simulation:
             if not (checkpoint and os.path.exists(checkpoint)):
                 raise ValidationError(f"restart requested but no checkpoint at {checkpoint!r}")
             self.load_checkpoint(checkpoint)
+        if ctl is not None:
+            ctl.claim(*(p for p in (trajectory, checkpoint) if p))  # listed before they are written
         if trajectory:
             self.writer = H5MDWriter(
                 trajectory,
@@ -217,8 +219,6 @@ class Simulation:
                 truncate_step=self.engine.step if restart else None,
                 parameters=self.parameters,
             )
-        if ctl is not None:
-            ctl.claim()  # the trajectory (and checkpoint folder) are frame's from now on
 
     # ------------------------------------------------------------------ api
     @property
@@ -441,6 +441,8 @@ class Simulation:
             for k, v in o.get_state().items():
                 data[f"observables/{o.name}/{k}"] = v
         steps, wall = self._counters()
+        if self.control is not None:
+            self.control.claim(path)  # listed before it is written: a kill mid-write leaves it listed
         write_checkpoint(
             path,
             data,
@@ -454,8 +456,6 @@ class Simulation:
                 "n_particles": int(self.system.n),
             },
         )
-        if self.control is not None:
-            self.control.claim()
         return path
 
     def load_checkpoint(self, path) -> None:

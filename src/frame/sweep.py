@@ -10,9 +10,11 @@ bars). A value at which a scene stops with an error becomes a row that says so.
 
 Example (a tiny LJ sweep, about a second):
 
->>> doc = run_sweep(["lj.fluid"], "temperature", [1.0, 1.5], out="/tmp/frame-sweep-doc",
+>>> doc = run_sweep(["lj.fluid"], "kT", [1.0, 1.5], out="frame-sweep-doc",
 ...                 overrides={"n_cells": 3, "n_equil": 20, "n_steps": 40},
-...                 metrics=["potential_energy"])        # doctest: +SKIP
+...                 metrics=["potential_energy"])
+>>> [row["kT"] for row in doc["rows"]], "potential_energy" in doc["rows"][0]
+([1.0, 1.5], True)
 """
 
 from __future__ import annotations

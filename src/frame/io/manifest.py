@@ -103,16 +103,23 @@ class Manifest:
         present, present_dirs = _walk(root) if os.path.isdir(root) else (set(), set())
         self.foreign = (present - self.files - {NAME}) | (present_dirs - self.dirs)
 
-    def claim(self) -> None:
-        """Record every file and folder now in the run folder that is not foreign."""
+    def claim(self, expected=()) -> None:
+        """Record every file and folder now in the run folder that is not foreign, and the
+        ``expected`` paths (files frame is about to write: listed before they exist, so a
+        kill while writing them leaves nothing unlisted)."""
         if not os.path.isdir(self.root):
             return
         present, present_dirs = _walk(self.root)
         self.files |= {f for f in present if f not in self.foreign and not f.endswith(".tmp")}
         self.dirs |= {d for d in present_dirs if d not in self.foreign}
-        # files a resume truncated or a run removed are dropped again
-        self.files &= present | {NAME}
-        self.dirs &= present_dirs
+        for path in expected:
+            rel = os.path.normpath(os.path.relpath(os.path.abspath(path), os.path.abspath(self.root)))
+            if not rel.startswith(".."):
+                self.files.add(rel)
+                parent = os.path.dirname(rel)
+                while parent:
+                    self.dirs.add(parent)
+                    parent = os.path.dirname(parent)
         try:
             _write(self.root, self.files, self.dirs)
         except OSError:
@@ -127,7 +134,8 @@ def foreign_files(root: str) -> list:
         return sorted(files | dirs)
     known = set(doc["files"]) | {NAME}
     known_dirs = set(doc["dirs"])
-    foreign = {f for f in files if f not in known}
+    # a temporary file of a listed one (a write cut short by a kill) is frame's too
+    foreign = {f for f in files if f not in known and not (f.endswith(".tmp") and f[:-4] in known)}
     # a folder frame did not list but that holds a listed file is frame's (a foreign file
     # inside it is named on its own); an unlisted folder with no listed file is foreign
     foreign |= {d for d in dirs - known_dirs if not any(f.startswith(d + os.sep) for f in known)}
@@ -162,11 +170,11 @@ def clear(root: str, shown: str | None = None) -> None:
     (see :func:`check_clearable`)."""
     doc = check_clearable(root, shown)
     for f in sorted(set(doc["files"]) | {NAME}):
-        q = os.path.join(root, f)
-        if os.path.islink(q) or os.path.isfile(q):
-            os.remove(q)
-        elif os.path.isdir(q):
-            shutil.rmtree(q)
+        for q in (os.path.join(root, f), os.path.join(root, f) + ".tmp"):
+            if os.path.islink(q) or os.path.isfile(q):
+                os.remove(q)
+            elif os.path.isdir(q):
+                shutil.rmtree(q)
     for d in sorted(doc["dirs"], key=lambda s: -s.count(os.sep)):
         q = os.path.join(root, d)
         if os.path.isdir(q) and not os.path.islink(q):

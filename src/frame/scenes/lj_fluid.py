@@ -10,6 +10,20 @@ Reduced LJ units (sigma, epsilon, m, tau = sigma sqrt(m/epsilon)).
 
 Trade-off (``frame tradeoff lj.fluid --knob dt=...``): see README for the
 measured drift against dt.
+
+A staged scene (:mod:`frame.rundata`): ``simulate`` keeps the observables'
+samples in ``rundata.h5``; ``analyse`` reads them back; ``frame analyse OUT
+--set skip_samples=50`` averages a stored run again without its first 50
+samples.
+
+Example
+-------
+>>> import frame
+>>> sc = frame.scene("lj.fluid", n_cells=3, n_equil=20, n_steps=100, sample_every=5)
+>>> data = sc.simulate(None, False)
+>>> res = sc.analyse(sc.params, data)
+>>> int(res["n_particles"].value), res["temperature"].unit
+(108, 'epsilon/k_B')
 """
 
 from __future__ import annotations
@@ -21,6 +35,7 @@ import numpy as np
 from ..forcefield import ForceField, Param
 from ..integrators import Langevin, VelocityVerlet
 from ..observables import RDF, Momentum, Result, Thermo
+from ..rundata import RunData
 from ..scene import Scene
 from ..simulation import Simulation
 from ..system import Box, System, fcc_lattice, maxwell_boltzmann
@@ -52,7 +67,18 @@ class LJFluid(Scene):
         Param("frame_every", 500, "", "trajectory frame interval [steps]", low=1, kind=int),
         Param("skin", 0.3, "sigma", "Verlet skin (numba backend)", low=0),
         Param("seed", 1, "", "random seed", low=0, kind=int),
+        Param(
+            "skip_samples",
+            0,
+            "",
+            "production samples dropped before the thermodynamic averages and the drift (analysis only: "
+            "frame analyse OUT --set skip_samples=N)",
+            low=0,
+            kind=int,
+        ),
     ]
+    analysis_parameters = ("skip_samples",)
+    smoke_overrides = {"n_cells": 3, "n_equil": 20, "n_steps": 100, "sample_every": 5}
     presets = {"default": {}, "paper": {"n_cells": 20, "n_equil": 10000, "n_steps": 50000}}
     # n_cells: system size (finite-size effects); n_steps: the statistics themselves
     tradeoff_knobs = {"dt": "low", "skin": "low", "r_cut": "high", "n_cells": "high", "n_steps": "high"}
@@ -87,13 +113,13 @@ class LJFluid(Scene):
             **kw,
         )
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Melt and equilibrate with Langevin, then NVE with the observables; keep their samples."""
         p = self.params
         system = self.make_system()
         ff = ForceField([lj_term(r_cut=p["r_cut"])])
         backend = self.make_backend()
-        files = {}
-        perf = {}
+        data = RunData(meta={"backend": backend.name})
         n_melt = p["n_equil"] // 2
         for label, kT, n in (("melt", p["kT_melt"], n_melt), ("equilibrate", p["kT"], p["n_equil"] - n_melt)):
             if n == 0:
@@ -108,7 +134,7 @@ class LJFluid(Scene):
             )
             eq.run(n)
             system = eq.to_system()
-            perf[label] = eq.performance()
+            data.performance[label] = eq.performance()
         traj = os.path.join(out, "trajectory.h5") if out else None
         r_max = min(3.0, 0.5 * float(system.box.lengths.min()) * 0.999)
         obs = [
@@ -132,24 +158,39 @@ class LJFluid(Scene):
             nve.run(p["n_steps"])
         finally:
             nve.close()
-        res = nve.results()
-        self._thermo = obs[0]
-        perf["production"] = nve.performance()
-        res["particle_steps_per_second"] = Result(
-            perf["production"]["particle_steps_per_second"], None, "particle-steps/s", f"backend {backend.name}"
-        )
-        res["n_particles"] = Result(system.n, None, "")
+        for o in obs:
+            data.add_observable(o)
+        data.meta["n_particles"] = system.n
+        data.performance["production"] = nve.performance()
         if traj:
-            files["trajectory"] = traj
-        return res, files, perf
+            data.files["trajectory"] = traj
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Block-averaged T, p, U/N, the NVE energy drift (least-squares slope) and g(r)."""
+        thermo = data.observable("thermo")
+        thermo.skip = params["skip_samples"]
+        res = thermo.results()
+        for name in ("momentum", "rdf"):
+            res.update(data.observable(name).results())
+        res["particle_steps_per_second"] = Result(
+            data.performance["production"]["particle_steps_per_second"],
+            None,
+            "particle-steps/s",
+            f"backend {data.meta['backend']}",
+        )
+        res["n_particles"] = Result(data.meta["n_particles"], None, "")
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        th = self._thermo
+        th = data.observable("thermo")
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         t = np.asarray(th.times)
         n = results["n_particles"].value
