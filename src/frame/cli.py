@@ -286,6 +286,7 @@ def cmd_tradeoff(args):
             order=args.order,
             log=sys.stderr,
             fixed_time=not args.fixed_steps,
+            jobs=args.jobs,
         )
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
@@ -318,7 +319,9 @@ def cmd_sweep(args):
         overrides=_parse_sets(cls, args.set),
         backend=args.backend,
         out=args.out or f"runs/sweep-{'+'.join(scenes)}-{name}",
-        progress=not args.quiet,
+        progress=not args.quiet and args.jobs == 1,
+        jobs=args.jobs,
+        log=sys.stderr,
     )
     cols = ["scene", name, *with_] + [c for m in doc["metrics"] for c in (m, f"{m}_error")]
     print("  ".join(f"{c:>18s}" for c in cols))
@@ -491,6 +494,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--backend", default=None, help="backend")
     t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOBS)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
+    t.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="points run side by side, each backend on cores/N threads (default 1). Finished points in "
+        "the output folder are reused, interrupted ones resumed: a stopped study started again runs only "
+        "what is missing",
+    )
     a = sub.add_parser(
         "analyse",
         help="analyse a stored run again (other analysis parameters), without running it",
@@ -523,6 +535,15 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--backend", default=None, help="backend")
     w.add_argument("--out", default=None, help="output folder (default: runs/sweep-SCENES-PARAM)")
     w.add_argument("--quiet", action="store_true", help="no progress bars")
+    w.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="points run side by side, each backend on cores/N threads (default 1). Finished points in "
+        "the output folder are reused, interrupted ones resumed: a stopped study started again runs only "
+        "what is missing",
+    )
     return p
 
 

@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from .errors import FrameError, SimulationError, ValidationError, suggest
+from .errors import FrameError, ValidationError, suggest
 from .registry import get_registry
 
 
@@ -40,7 +40,13 @@ def run_sweep(
     backend=None,
     out: str = "runs/sweep",
     progress: bool = False,
+    jobs: int = 1,
+    log=None,
 ) -> dict:
+    """Run the sweep (module doc) through :func:`frame.batch.run_points`: each point a run
+    folder ``out/<scene>-<param>=<value>,...``; finished points are reused, interrupted
+    ones resumed, failed ones kept as rows that say why; ``jobs`` points side by side."""
+    from .batch import Point, run_points
     from .scene import versions
 
     reg = get_registry()
@@ -59,27 +65,26 @@ def run_sweep(
             raise ValidationError(f"--with {k}: {len(v)} values for {len(values)} values of {param}")
     if metrics is None:
         metrics = sorted({m for cls in classes for m in cls.tradeoff_metrics})
-    os.makedirs(out, exist_ok=True)
-    rows = []
+    points, rows = [], []
     for cls in classes:
         for i, v in enumerate(values):
             extra = {k: cls.parse_value(k, str(vals[i])) for k, vals in with_.items()}
             val = cls.parse_value(param, str(v))
-            row = {"scene": cls.name, param: val, **extra}
-            sc = cls(preset=preset, backend=backend, **{**(overrides or {}), **extra, param: val})
+            rows.append({"scene": cls.name, param: val, **extra})
             tag = ",".join(f"{k}={x}" for k, x in {param: val, **extra}.items())
-            try:
-                res = sc.run(out=os.path.join(out, f"{cls.name}-{tag}"), progress=progress, overwrite=True)
-            except (SimulationError, RuntimeError) as exc:
-                row["failed"] = str(exc)
-                rows.append(row)
-                continue
-            for k, r in res.scalars().items():
-                if isinstance(r.value, (int, float, np.floating, np.integer)) and not isinstance(r.value, bool):
-                    row[k] = float(r.value)
-                    if r.error is not None:
-                        row[f"{k}_error"] = float(r.error)
-            rows.append(row)
+            folder = os.path.join(out, f"{cls.name}-{tag}")
+            points.append(Point(cls.name, {**(overrides or {}), **extra, param: val}, folder, preset, backend))
+    os.makedirs(out, exist_ok=True)
+    for row, outcome in zip(rows, run_points(points, jobs=jobs, progress=progress, log=log)):
+        row["run"] = outcome.how
+        if outcome.failed:
+            row["failed"] = outcome.error
+            continue
+        for k, r in outcome.result.scalars().items():
+            if isinstance(r.value, (int, float, np.floating, np.integer)) and not isinstance(r.value, bool):
+                row[k] = float(r.value)
+                if r.error is not None:
+                    row[f"{k}_error"] = float(r.error)
     missing = [m for m in metrics if not any(m in r for r in rows)]
     if missing and len(missing) == len(metrics):
         raise FrameError(f"sweep: none of the metrics {metrics} is a scalar result of {scenes}")

@@ -233,6 +233,42 @@ def _label(point: dict) -> str:
     return ",".join(f"{k}={v}" for k, v in point.items())
 
 
+def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs):
+    """Every (point, seed) run of a trade-off through :func:`frame.batch.run_points`, in order.
+    Without an output folder (``out=None``) the runs write nothing and are not reused."""
+    from .batch import Outcome, Point, check_points, run_points
+
+    todo = []
+    for point in points:
+        for s in range(seeds):
+            kw = {**(overrides or {}), **scaled_steps(point), **point}
+            if seeds > 1:
+                kw["seed"] = seed0 + s
+            where = (
+                None if out is None else os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
+            )
+            todo.append(Point(cls.name, kw, where, preset, backend))
+    if out is not None:
+        return run_points(todo, jobs=jobs, progress=progress, log=log)
+    check_points([Point(p.scene, p.params, f"point {k}", p.preset, p.backend) for k, p in enumerate(todo)])
+    outcomes = []
+    for p in todo:
+        try:
+            res = cls(preset=preset, backend=backend, **p.params).run(out=None, progress=progress)
+            outcomes.append(Outcome(p, "ran", res))
+        except (SimulationError, ValidationError) as exc:
+            outcomes.append(
+                Outcome(
+                    p,
+                    "failed",
+                    error=str(exc),
+                    failed_step=getattr(exc, "step", None),
+                    failed_quantity=getattr(exc, "quantity", None),
+                )
+            )
+    return outcomes
+
+
 def run_tradeoff(
     scene_name: str,
     knob: str | None = None,
@@ -254,6 +290,7 @@ def run_tradeoff(
     log=None,
     rows: list | None = None,
     fixed_time: bool = True,
+    jobs: int = 1,
 ) -> dict:
     """Run the trade-off report (see the module docstring); returns the report as a dict.
 
@@ -351,47 +388,27 @@ def run_tradeoff(
         os.makedirs(out, exist_ok=True)
     measured = [_measured_only(r) for r in rows] if rows is not None else None
     rows = measured if measured is not None else []
+    outcomes = iter(
+        []
+        if measured is not None
+        else _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs)
+    )
     for point in points if measured is None else []:
         row = {"knobs": dict(point), "label": _label(point), "seeds": seeds}
         if len(grid) == 1:
             row["knob"], row["value"] = next(iter(point.items()))
-        runs, failure = [], None
         steps = scaled_steps(point)
         if steps:
             row["steps"] = steps
-        for s in range(seeds):
-            kw = {**(overrides or {}), **steps, **point}
-            if seeds > 1:
-                kw["seed"] = seed0 + s
-            where = (
-                None if out is None else os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
-            )
-            n_done = len(rows) * seeds + s + 1
-            try:
-                sc = cls(preset=preset, backend=backend, **kw)
-                runs.append(sc.run(out=where, progress=progress, overwrite=True))
-            except (SimulationError, ValidationError) as exc:  # the stability edge: a row that says why
-                failure = exc
-                if log is not None:
-                    print(
-                        f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: failed: {exc}",
-                        file=log,
-                        flush=True,
-                    )
-                break
-            if log is not None:
-                tw = runs[-1].performance.get("total_wall_seconds")
-                print(
-                    f"[{n_done}/{len(points) * seeds}] {_label(point)} seed {kw.get('seed')}: done in {tw:.1f} s",
-                    file=log,
-                    flush=True,
-                )
+        got = [next(outcomes) for _ in range(seeds)]
+        failure = next((o for o in got if o.failed), None)
+        runs = [o.result for o in got if not o.failed]
         if failure is not None:
             row.update(
                 {
-                    "failed": str(failure),
-                    "failed_step": getattr(failure, "step", None),
-                    "failed_quantity": getattr(failure, "quantity", None),
+                    "failed": failure.error,
+                    "failed_step": failure.failed_step,
+                    "failed_quantity": failure.failed_quantity,
                     "wall_seconds_per_time_unit": None,
                     "particle_steps_per_second": None,
                 }

@@ -46,22 +46,16 @@ def fit_theta_ca(ca, theta_deg, err_deg=None, theta0=None, law="cox"):
 
 
 def run_or_reuse(overrides, preset, out, progress, scene="mdpd.dynamic_contact_angle"):
-    """The scalars ({name: {"value", "error"}}) of ``scene`` run into ``out``: read
-    from its summary.json when a run there completed, resumed from its checkpoints
-    when one was interrupted, else run fresh (so a long series survives being
-    stopped)."""
-    from frame import scene as make_scene
+    """The scalars ({name: {"value", "error"}}) of ``scene`` run into ``out``, through the
+    core's many-run rule (:func:`frame.batch.run_point`): a complete run of the same
+    set-up there is reused, an interrupted one resumed, else it runs fresh (so a long
+    series survives being stopped). A failed run raises its error."""
+    from frame.batch import Point, run_point
 
-    path = os.path.join(out, "summary.json")
-    if os.path.exists(path):
-        with open(path) as f:
-            doc = json.load(f)
-        if doc.get("status") == "complete":
-            return {k: v for k, v in doc["results"].items() if isinstance(v, dict) and "value" in v}
-    sc = make_scene(scene, preset=preset, **overrides)
-    resume = os.path.isdir(os.path.join(out, "checkpoints"))
-    res = sc.run(out=out, progress=progress, resume=resume, overwrite=not resume)
-    return {k: {"value": r.value, "error": r.error} for k, r in res.scalars().items()}
+    got = run_point(Point(scene, dict(overrides), out, preset), progress)
+    if got.failed:
+        raise ValidationError(f"{out}: {got.error}")
+    return {k: {"value": r.value, "error": r.error} for k, r in got.result.scalars().items()}
 
 
 def theta_ca_series(
