@@ -349,15 +349,15 @@ def test_theta_ca_sweep_reuses_finished_runs_and_combines_seeds(tmp_path, monkey
                 "steady": {"value": 1, "error": None},
             }
             (d / "summary.json").write_text(json.dumps({"status": "complete", "results": res}))
-
-    real = frame.scene
+            # the run record of that set-up: what frame.batch compares before it reuses a run
+            sc = frame.scene("mdpd.dynamic_contact_angle", A_sl=-35.0, k_s=3.0, U=u, seed=seed)
+            rec = {"scene": sc.name, "preset": "default", "parameters": sc.params, "backend": None}
+            (d / "run.json").write_text(json.dumps(rec, default=str))
 
     def no_runs(*a, **k):
-        if k.get("U") is not None:
-            raise AssertionError("a finished run was run again")
-        return real(*a, **k)
+        raise AssertionError("a finished run was run again")
 
-    monkeypatch.setattr(frame, "scene", no_runs)
+    monkeypatch.setattr(frame.Scene, "run", no_runs)
     doc = dyn.theta_ca_sweep(us, A_sl=(-35.0,), theta0={-35.0: 55.0}, seeds=(1, 2, 3), out=str(tmp_path))
     s = doc["series"][0]
     for row, u in zip(s["rows"], us):
