@@ -12,6 +12,7 @@ import warnings
 import numpy as np
 
 from frame import Observable, Result, ValidationError, block_average
+from frame.stats import drift_result, half_drift
 
 AXES = {"x": 0, "y": 1, "z": 2}
 _SYM = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (1, 1): 3, (1, 2): 4, (2, 2): 5}
@@ -36,27 +37,8 @@ def _uses_dpd_thermostat(sim) -> bool:
     )
 
 
-def halves_drift(x):
-    """Equilibration check: mean of the second half of a series minus that of the
-    first, with its standard error (block averages of each half), and the ratio."""
-    x = np.asarray(x, float)
-    h = len(x) // 2
-    m1, e1 = block_average(x[:h])
-    m2, e2 = block_average(x[h : 2 * h])
-    d = m2 - m1
-    e = float(np.hypot(e1, e2))
-    return float(d), e, (abs(d) / e if e > 0 else float("inf"))
-
-
-def drift_result(x, unit, what):
-    d, e, z = halves_drift(x)
-    return Result(
-        d,
-        e,
-        unit,
-        f"{what}: second half of the production run minus the first "
-        f"({z:.1f} standard errors; > 3 means not equilibrated)",
-    )
+# the half-run drift (second half − first half) lives in the core, with its sign pinned
+halves_drift = half_drift
 
 
 class PressureTensor(Observable):
