@@ -207,3 +207,24 @@ def test_openmm_blowup_is_a_simulation_error(lj_ff):
             sim.run(1000)
         assert exc.value.step is not None and exc.value.quantity in ("positions", "velocities")
         assert "step" in str(exc.value) and "dt" in str(exc.value)
+
+
+def test_every_choice_parameter_is_declared_with_the_type_of_its_choices():
+    """Issue 30, item 5: a Param with choices declares ``kind`` as its choices' type
+    (``kind=str`` for names), its default is one of them, and ``--set KEY=CHOICE``
+    reads every choice back (dem.packing's shape was declared a float: 'shape must be
+    a number, got sphere')."""
+    reg = frame.get_registry()
+    seen = 0
+    for name, cls in sorted(reg.scenes.items()):
+        for p in cls.parameters:
+            if p.choices is None:
+                continue
+            seen += 1
+            assert all(type(c) is p.kind for c in p.choices), (name, p.name, p.kind, p.choices)
+            assert p.default in p.choices, (name, p.name)
+            for c in p.choices:
+                assert cls.parse_value(p.name, str(c)) == c, (name, p.name, c)
+            with pytest.raises(frame.ValidationError, match=f"{p.name} must be one of"):
+                cls.parse_value(p.name, "no-such-choice")
+    assert seen > 0

@@ -118,7 +118,7 @@ def cmd_show(args):
         hi = "" if p.high is None else _fmt(p.high) + "]"
         bounds = f"{lo or '(-inf'}, {hi or 'inf)'}" if (p.low is not None or p.high is not None) else ""
         if p.choices:
-            bounds = "|".join(map(str, p.choices))
+            bounds = "one of " + "|".join(map(str, p.choices))
         rows.append((p.name, _fmt(p.default), _fmt(sc.params[p.name]), p.unit or "-", p.kind.__name__, bounds, p.doc))
     head = ("parameter", "default", args.preset, "unit", "type", "bounds", "doc")
     w = [max(len(str(r[k])) for r in rows + [head]) for k in range(6)]

@@ -137,6 +137,8 @@ class Scene:
         if key not in known:
             raise ValidationError(f"scene {cls.name!r}: unknown parameter {key!r}{suggest(key, known)}")
         p = known[key]
+        if p.choices is not None:
+            return parse_choice(p, text)
         if p.kind is bool:
             if text.lower() in ("1", "true", "yes", "on"):
                 return True
@@ -372,6 +374,26 @@ class Scene:
 
     def backend_description(self) -> dict:
         return self.make_backend().describe()
+
+
+def parse_choice(p, text: str):
+    """The choice of Param ``p`` that the command-line ``text`` names, typed as that
+    choice is (``"sphere"`` -> ``"sphere"``, ``"4"`` -> ``4`` for integer choices), or a
+    ValidationError listing the choices."""
+    for c in p.choices:
+        if isinstance(c, str):
+            if text == c:
+                return c
+        elif isinstance(c, bool):
+            if text.lower() in (("1", "true", "yes", "on") if c else ("0", "false", "no", "off")):
+                return c
+        else:
+            try:
+                if float(text) == c:
+                    return c
+            except (TypeError, ValueError):
+                pass
+    raise ValidationError(f"{p.name} must be one of {', '.join(map(str, p.choices))}, got {text!r}")
 
 
 def _iso(t) -> str:

@@ -75,7 +75,7 @@ class PackingScene(Scene):
             low=1,
             kind=int,
         ),
-        Param("shape", "block", "", "cut-out shape", choices=("block", "sphere", "cylinder", "gear")),
+        Param("shape", "block", "", "cut-out shape", kind=str, choices=("block", "sphere", "cylinder", "gear")),
         Param(
             "shape_size",
             0.9,

@@ -95,7 +95,7 @@ class SinteringScene(Scene):
             low_inclusive=False,
         ),
         Param("n_contact_max", 20000, "", "packing step 3: cap on its steps", low=1, kind=int),
-        Param("shape", "cube", "", "green body cut out of the packing", choices=("cube", "sphere")),
+        Param("shape", "cube", "", "green body cut out of the packing", kind=str, choices=("cube", "sphere")),
         Param(
             "shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2, high=1.0
         ),
@@ -108,7 +108,12 @@ class SinteringScene(Scene):
             kind=int,
         ),
         Param(
-            "model", "parhami_mcmeeking", "", "driving force f_s (riedel needs a Y_s: Python API only)", choices=MODELS
+            "model",
+            "parhami_mcmeeking",
+            "",
+            "driving force f_s (riedel needs a Y_s: Python API only)",
+            kind=str,
+            choices=MODELS,
         ),
         Param(
             "gamma_b",
@@ -127,7 +132,14 @@ class SinteringScene(Scene):
         ),
         Param("c_min", 0.05, "R", "smallest neck radius of a bond", low=0, low_inclusive=False, high=1.0),
         Param("break_gap", 0.1, "R", "a bond breaks when r > 2R + break_gap", low=0),
-        Param("method", "cg", "", "inertia-free solver", choices=("cg", "jacobi", "minres", "amg", "splu", "svd")),
+        Param(
+            "method",
+            "cg",
+            "",
+            "inertia-free solver",
+            kind=str,
+            choices=("cg", "jacobi", "minres", "amg", "splu", "svd"),
+        ),
         Param("rtol", 1e-8, "", "relative residual of the iterative solvers", low=0, low_inclusive=False),
         Param(
             "max_disp",
@@ -412,7 +424,7 @@ class SinteringMassScanScene(SinteringScene):
             "green_body",
         )
     ] + [
-        Param("shape", "sphere", "", "green body cut out of the packing", choices=("cube", "sphere")),
+        Param("shape", "sphere", "", "green body cut out of the packing", kind=str, choices=("cube", "sphere")),
         Param(
             "shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2, high=1.0
         ),
