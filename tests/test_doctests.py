@@ -10,6 +10,7 @@ MODULES = [
     "frame.scene",
     "frame.simulation",
     "frame.runctl",
+    "frame.io.record",
     "frame.testing",
     "frame.terms",
     "frame.observables",

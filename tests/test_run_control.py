@@ -526,3 +526,146 @@ def test_chunked_advance_is_bit_identical_to_one_call():
     assert b.step == a.step == 1000
     np.testing.assert_array_equal(a.to_system().positions, b.to_system().positions)
     np.testing.assert_array_equal(a.observables[0].array("total_energy"), b.observables[0].array("total_energy"))
+
+
+# ------------------------------------------- edited, damaged and bad resume input
+TINY = ["--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=10", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A finished tiny lj.fluid run with a checkpoint of each of its three phases."""
+    out = tmp_path_factory.mktemp("tiny") / "run"
+    assert main(["run", SCENE, *TINY, "--out", str(out), "--checkpoint-every", "5"]) == 0
+    return out
+
+
+def _copy_run(tiny_run, tmp_path):
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(tiny_run, out)
+    return out
+
+
+def _one_line_error(err):
+    assert "Traceback" not in err, err
+    lines = [ln for ln in err.strip().splitlines() if "error:" in ln]
+    assert len(lines) == 1 and err.strip().startswith("frame: error: "), err
+    return lines[0]
+
+
+def test_checkpoints_and_run_json_carry_the_record_digest(tiny_run):
+    from frame.io import record
+
+    doc = json.load(open(tiny_run / "run.json"))
+    assert doc["record_sha256"] == record.digest(record.record_of(doc)) == record.digest(doc["record"])
+    paths = record.checkpoint_files(tiny_run)
+    assert [os.path.basename(p)[:3] for p in paths] == ["001", "002", "003"]
+    for p in paths:
+        sha, rec = record.checkpoint_record(p)
+        assert sha == doc["record_sha256"] and rec == doc["record"]
+
+
+@pytest.mark.parametrize(
+    "key,new,checkpoints",
+    [("dt", 0.004, True), ("seed", 2, True), ("dt", 0.004, False)],
+)
+def test_resume_refuses_an_edited_run_json_before_work(tiny_run, tmp_path, capsys, key, new, checkpoints):
+    """Item 3: run.json edited after the run started (dt 0.005 -> 0.004, seed 1 -> 2):
+    refused, naming the key and both values, and nothing in the folder changes."""
+    import shutil
+
+    out = _copy_run(tiny_run, tmp_path)
+    if not checkpoints:
+        shutil.rmtree(out / "checkpoints")
+    doc = json.load(open(out / "run.json"))
+    old = doc["parameters"][key]
+    doc["parameters"][key] = new
+    json.dump(doc, open(out / "run.json", "w"))
+    summary = (out / "summary.json").read_text()
+    capsys.readouterr()
+    rc = main(["run", SCENE, "--resume", str(out), "--quiet"])
+    line = _one_line_error(capsys.readouterr().err)
+    made = "the checkpoints were made" if checkpoints else "the run started"
+    assert rc == 2
+    assert f"run.json was edited after the run started: parameters.{key} is {new}, {made} with {old}" in line
+    assert (out / "summary.json").read_text() == summary  # refused before any work
+    assert not (out / "RUNNING").exists()
+
+
+def _corrupt(path, keep=0):
+    """Random bytes over ``path`` from byte ``keep`` on (HDF5 superblock kept if keep > 0)."""
+    b = bytearray(open(path, "rb").read())
+    b[keep:] = np.random.default_rng(3).integers(0, 256, len(b) - keep, dtype=np.uint8).tobytes()
+    open(path, "wb").write(bytes(b))
+
+
+def _bad_resume_input(case, out):
+    """Spoil the run folder ``out`` as ``case`` says; return the extra CLI arguments."""
+    ckpt = out / "checkpoints" / "003-lj-fluid-NVE.h5"
+    if case == "run_json_empty":
+        (out / "run.json").write_text("")
+    elif case == "run_json_not_json":
+        (out / "run.json").write_text('{"scene": "lj.fluid", ')
+    elif case == "run_json_list":
+        (out / "run.json").write_text("[1, 2]")
+    elif case == "checkpoint_shape":
+        with h5py.File(ckpt, "a") as f:
+            del f["engine/positions"]
+            f["engine/positions"] = np.zeros((108, 2))
+    elif case == "checkpoint_bytes":
+        _corrupt(ckpt)
+    elif case == "checkpoint_inner_bytes":
+        _corrupt(ckpt, keep=2048)
+    elif case == "trajectory_bytes":
+        _corrupt(out / "trajectory.h5", keep=2048)
+    elif case == "resume_preset":
+        return ["--preset", "paper"]
+    return []
+
+
+@pytest.mark.parametrize(
+    "case,rc,want",
+    [
+        ("run_json_empty", 1, "run.json is damaged: empty"),
+        ("run_json_not_json", 1, "run.json is damaged: not JSON"),
+        ("run_json_list", 2, "does not hold a run record (a JSON object), but a JSON list"),
+        ("checkpoint_shape", 2, "003-lj-fluid-NVE.h5 does not fit this run (positions of shape (108, 2)"),
+        ("checkpoint_bytes", 1, "003-lj-fluid-NVE.h5 is damaged"),
+        ("checkpoint_inner_bytes", 1, "003-lj-fluid-NVE.h5 is damaged"),
+        ("trajectory_bytes", 1, "trajectory.h5 is damaged"),
+        ("resume_preset", 2, "it ran with preset 'default', not 'paper'"),
+    ],
+)
+def test_bad_resume_input_is_one_line_no_traceback(tiny_run, tmp_path, capsys, case, rc, want):
+    """Items 6 and 8: a damaged or unfitting run.json, checkpoint or trajectory, and a
+    --preset other than the run's: one line ``frame: error: ...``; exit 1 for a file
+    that cannot be read (damaged), 2 for input that does not fit."""
+    out = _copy_run(tiny_run, tmp_path)
+    extra = _bad_resume_input(case, out)
+    capsys.readouterr()
+    got = main(["run", SCENE, "--resume", str(out), "--quiet", *extra])
+    line = _one_line_error(capsys.readouterr().err)
+    assert got == rc and want in line, line
+    if case.startswith("checkpoint_") and case != "checkpoint_shape":
+        assert "restarted from that phase (lj-fluid-NVE)" in line and "intact" not in line
+
+
+@pytest.mark.parametrize(
+    "case,args,want",
+    [
+        ("skin_text", ["--backend-option", "skin=abc"], "option skin must be a number, got 'abc'"),
+        ("threads_fraction", ["--backend-option", "threads=1.5"], "option threads must be an integer or none"),
+        ("skin_none", ["--backend-option", "skin=none"], "option skin must be a number, got None"),
+        ("set_twice", ["--set", "n_steps=20"], "--set n_steps given twice"),
+    ],
+)
+def test_bad_run_input_is_one_line_no_traceback_no_output(tmp_path, capsys, case, args, want):
+    """Items 6 and 8: backend options of the wrong type and a repeated --set are refused
+    (exit 2) before anything is written."""
+    out = tmp_path / "out"
+    rc = main(["run", SCENE, *TINY, "--out", str(out), *args])
+    line = _one_line_error(capsys.readouterr().err)
+    assert rc == 2 and want in line, line
+    assert not out.exists()

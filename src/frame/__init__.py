@@ -15,7 +15,7 @@ from .backends.base import Backend, Engine, State
 from .backends.numba_backend import NumbaBackend
 from .backends.openmm_backend import OpenMMBackend
 from .backends.reference import ReferenceBackend
-from .errors import FrameError, RegistryError, SimulationError, UnsupportedError, ValidationError
+from .errors import DamagedFileError, FrameError, RegistryError, SimulationError, UnsupportedError, ValidationError
 from .forcefield import ForceField, Param, ResolvedTerm, Term, TermSpec
 from .hookspecs import hookimpl
 from .integrators import Integrator, Langevin, VelocityVerlet
@@ -45,6 +45,7 @@ __all__ = [
     "NumbaBackend",
     "OpenMMBackend",
     "ReferenceBackend",
+    "DamagedFileError",
     "FrameError",
     "RegistryError",
     "SimulationError",

@@ -29,6 +29,8 @@ def _parse_sets(cls, items):
         if "=" not in it:
             raise FrameError(f"--set expects key=value, got {it!r}")
         k, v = it.split("=", 1)
+        if k.strip() in out:
+            raise FrameError(f"--set {k.strip()} given twice: give each parameter once")
         out[k.strip()] = cls.parse_value(k.strip(), v.strip())
     return out
 
@@ -144,6 +146,30 @@ def cmd_show(args):
     return 0
 
 
+def _resumed_scene(args, cls, overrides):
+    """The scene that ``--resume DIR`` continues, rebuilt from DIR/run.json: its preset,
+    parameters, backend and backend options (others given on the line are refused)."""
+    from .scene import read_run_record, scene
+
+    if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
+        raise FrameError("--resume DIR continues DIR: do not give another --out")
+    doc = read_run_record(args.resume, args.scene)
+    preset = doc.get("preset", "default")
+    if args.preset is not None and args.preset != preset:
+        raise FrameError(
+            f"--resume continues the run with its own preset: it ran with preset {preset!r}, not {args.preset!r}"
+        )
+    backend = args.backend if args.backend is not None else doc.get("backend")
+    bopts = (
+        _parse_backend_options(args.backend_option) if args.backend_option else dict(doc.get("backend_options") or {})
+    )
+    given = dict(doc.get("parameters", {}))
+    for k, v in overrides.items():
+        if k in given and cls.validate({**given, k: v})[k] != given[k]:
+            raise FrameError(f"--resume continues the run with its own parameters: {k} was {given[k]!r}")
+    return scene(args.scene, preset=preset, backend=backend, backend_options=bopts, **given)
+
+
 def cmd_run(args):
     from .scene import scene
 
@@ -151,28 +177,12 @@ def cmd_run(args):
     overrides = _parse_sets(cls, args.set)
     command = ["frame"] + list(args.argv)
     if args.resume:
-        if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
-            raise FrameError("--resume DIR continues DIR: do not give another --out")
-        from .scene import read_run_record
-
-        doc = read_run_record(args.resume, args.scene)
-        preset = doc.get("preset", "default")
-        backend = args.backend if args.backend is not None else doc.get("backend")
-        bopts = (
-            _parse_backend_options(args.backend_option)
-            if args.backend_option
-            else dict(doc.get("backend_options") or {})
-        )
-        given = dict(doc.get("parameters", {}))
-        for k, v in overrides.items():
-            if k in given and cls.validate({**given, k: v})[k] != given[k]:
-                raise FrameError(f"--resume continues the run with its own parameters: {k} was {given[k]!r}")
-        sc = scene(args.scene, preset=preset, backend=backend, backend_options=bopts, **given)
+        sc = _resumed_scene(args, cls, overrides)
         out = args.resume
     else:
         sc = scene(
             args.scene,
-            preset=args.preset,
+            preset=args.preset or "default",
             backend=args.backend,
             backend_options=_parse_backend_options(args.backend_option),
             **overrides,
@@ -366,7 +376,11 @@ def build_parser() -> argparse.ArgumentParser:
         "trajectory, summary.json, PNG plots, checkpoints/ (resumable).",
     )
     r.add_argument("scene", help="scene name (see 'frame list')")
-    r.add_argument("--preset", default="default", help="parameter preset: default (small) or paper (thesis size)")
+    r.add_argument(
+        "--preset",
+        default=None,
+        help="parameter preset: default (small) or paper (thesis size); with --resume only the run's own",
+    )
     r.add_argument(
         "--set",
         action="append",
@@ -529,7 +543,7 @@ def main(argv=None) -> int:
         if args.debug:
             traceback.print_exc()
         print(f"frame: error: {exc}", file=sys.stderr)
-        return 2
+        return getattr(exc, "exit_code", 2)  # 1 for a damaged file (DamagedFileError), 2 for bad input
     except BrokenPipeError:
         # the reader went away (``frame show X | head``): not an error of the run
         try:

@@ -25,6 +25,14 @@ class UnsupportedError(FrameError):
     """A backend cannot run a term or integrator."""
 
 
+class DamagedFileError(FrameError):
+    """A file frame wrote (run.json, a checkpoint, a trajectory) cannot be read back:
+    its bytes are not JSON or HDF5 any more. The command line exits 1 (an I/O
+    failure), not 2 (bad input)."""
+
+    exit_code = 1
+
+
 class SimulationError(FrameError, RuntimeError):
     """A run blew up; carries the step and the quantity that diverged."""
 

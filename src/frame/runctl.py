@@ -19,7 +19,10 @@ created under it
   remainder. A phase that finished is thus restored at its end, and the
   scene's code after it sees exactly the state an uninterrupted run saw, so
   summary, plots and trajectories come out the same (bit for bit on the
-  numba and reference backends).
+  numba and reference backends);
+- carries the run's record (scene, preset, parameters, backend, backend
+  options) and its SHA-256 as attributes (:mod:`frame.io.record`), so that a
+  resume refuses a ``run.json`` edited after the run started.
 
 Code between two ``run()`` calls of one Simulation that *reads* the state to
 decide what to do next (stop criteria) must use
@@ -103,6 +106,10 @@ class RunControl:
     engines: list = field(default_factory=list)  # engine_info() of every engine compiled
     #: the run folder's :class:`frame.io.manifest.Manifest` (set by Scene.run on the writing rank)
     manifest: object = None
+    #: the run's record as canonical JSON and its SHA-256 (:mod:`frame.io.record`), written
+    #: into every checkpoint (set by Scene.run through :meth:`set_record`)
+    record: str | None = None
+    record_sha256: str | None = None
     _seq: int = 0
 
     def __post_init__(self):
@@ -114,6 +121,19 @@ class RunControl:
             # each rank's clock would decide for itself, and a checkpoint gathers from
             # every rank: under MPI checkpoints come by steps only (--checkpoint-every)
             self.checkpoint_wall = None
+
+    def set_record(self, record: dict) -> None:
+        """Carry the run record ``record`` (and its digest) into every checkpoint."""
+        from .io.record import canonical, digest
+
+        self.record = canonical(record)
+        self.record_sha256 = digest(record)
+
+    def checkpoint_attrs(self) -> dict:
+        """Attributes of every checkpoint of this run: ``run_record``, ``run_sha256``."""
+        if self.record is None:
+            return {}
+        return {"run_record": self.record, "run_sha256": self.record_sha256}
 
     def claim(self) -> None:
         """Record in the run folder's manifest every file frame has written there so far."""

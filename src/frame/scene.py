@@ -23,7 +23,7 @@ import platform
 import time as _time
 from dataclasses import dataclass, field
 
-from .errors import ValidationError, suggest
+from .errors import DamagedFileError, ValidationError, suggest
 from .forcefield import REQUIRED
 from .observables import Result
 from .registry import get_registry
@@ -96,6 +96,7 @@ class Scene:
         self.backend_options = dict(backend_options or {})
         if self.backend_options:
             from .simulation import backend_options as accepted_options
+            from .simulation import check_option_types
 
             if self.backend is not None and not isinstance(self.backend, str):
                 raise ValidationError("backend_options go with a backend name, not a built backend")
@@ -106,6 +107,7 @@ class Scene:
                     f"backend {cls.name!r} has no option(s) {', '.join(bad)}; it accepts: "
                     f"{', '.join(accepted_options(cls))}"
                 )
+            check_option_types(cls, self.backend_options)
         given = {**self.presets[preset], **overrides}
         self.params = self.validate(given)
 
@@ -234,6 +236,7 @@ class Scene:
         self.check_backend()
         started = _time.time()
         ctl = RunControl(out=out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
+        ctl.set_record(run_record(self))  # every checkpoint carries it (a resume compares)
         # under MPI (lammps backend) every rank runs the scene; rank 0 writes the folder
         writes = out is not None and output_rank()
         if writes:
@@ -453,27 +456,7 @@ def prepare_out(out: str, scene: Scene, resume=False, overwrite=False, dry_run=F
         if alive:
             raise ValidationError(f"output folder {out!r} has a run in progress (pid {pid}); wait for it or stop it")
     if resume:
-        doc = read_run_record(out, scene.name)
-        want = json.loads(json.dumps(dict(scene.params), default=str))
-        if doc.get("parameters") != want:
-            diff = sorted(
-                k for k in set(want) | set(doc.get("parameters", {})) if want.get(k) != doc.get("parameters", {}).get(k)
-            )
-            raise ValidationError(
-                f"cannot resume {out!r} with other parameters (differ: {', '.join(diff)}); "
-                f"resume with the run's own settings or start a new run"
-            )
-        if dict(doc.get("backend_options") or {}) != json.loads(json.dumps(scene.backend_options, default=str)):
-            raise ValidationError(
-                f"cannot resume {out!r} with backend options {scene.backend_options}: it ran "
-                f"with {doc.get('backend_options') or {}}"
-            )
-        if str(doc.get("backend")) != str(
-            scene.backend if isinstance(scene.backend, (str, type(None))) else repr(scene.backend)
-        ):
-            raise ValidationError(
-                f"cannot resume {out!r} on backend {scene.backend!r}: it ran on {doc.get('backend')!r}"
-            )
+        check_resume(out, scene)
     elif entries:
         if not overwrite:
             raise ValidationError(
@@ -503,34 +486,87 @@ def prepare_out(out: str, scene: Scene, resume=False, overwrite=False, dry_run=F
         raise ValidationError(f"output folder {out!r} is not writable: {exc.strerror}") from None
 
 
+def check_resume(out, scene: Scene) -> None:
+    """Refuse a resume of ``out`` by ``scene`` unless the folder's run record (read and
+    verified by :func:`read_run_record`) has the scene's preset, parameters, backend
+    options and backend."""
+    doc = read_run_record(out, scene.name)
+    if doc.get("preset", "default") != scene.preset:
+        raise ValidationError(
+            f"cannot resume {out!r} with preset {scene.preset!r}: it ran with preset {doc.get('preset')!r}"
+        )
+    want = json.loads(json.dumps(dict(scene.params), default=str))
+    if doc.get("parameters") != want:
+        diff = sorted(
+            k for k in set(want) | set(doc.get("parameters", {})) if want.get(k) != doc.get("parameters", {}).get(k)
+        )
+        raise ValidationError(
+            f"cannot resume {out!r} with other parameters (differ: {', '.join(diff)}); "
+            f"resume with the run's own settings or start a new run"
+        )
+    if dict(doc.get("backend_options") or {}) != json.loads(json.dumps(scene.backend_options, default=str)):
+        raise ValidationError(
+            f"cannot resume {out!r} with backend options {scene.backend_options}: it ran "
+            f"with {doc.get('backend_options') or {}}"
+        )
+    if str(doc.get("backend")) != str(
+        scene.backend if isinstance(scene.backend, (str, type(None))) else repr(scene.backend)
+    ):
+        raise ValidationError(f"cannot resume {out!r} on backend {scene.backend!r}: it ran on {doc.get('backend')!r}")
+
+
 def read_run_record(out, scene_name: str) -> dict:
-    """``out/run.json`` of a run of ``scene_name`` (what a resume rebuilds), or a clear error."""
+    """``out/run.json`` of a run of ``scene_name`` (what a resume rebuilds), or a clear
+    error: no run.json, one that is not JSON (:class:`DamagedFileError`), not a run
+    record, of another scene, edited after the run started, or a run folder whose
+    checkpoints or trajectories cannot be read (:func:`frame.io.record.verify`)."""
+    from .io import record
+
     rec = os.path.join(out, "run.json")
     if not os.path.exists(rec):
         raise ValidationError(f"nothing to resume in {out!r}: no run.json there")
-    with open(rec) as fh:
-        doc = json.load(fh)
+    with open(rec, "rb") as fh:
+        raw = fh.read()
+    try:
+        doc = json.loads(raw)
+    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError
+        what = "empty" if not raw.strip() else f"not JSON ({exc})"
+        raise DamagedFileError(
+            f"{rec} is damaged: {what}; frame cannot tell which run to resume: start afresh with --overwrite"
+        ) from None
+    if not isinstance(doc, dict):
+        raise ValidationError(f"{rec} does not hold a run record (a JSON object), but a JSON {type(doc).__name__}")
+    for key in ("parameters", "backend_options"):
+        if not isinstance(doc.get(key) or {}, dict):
+            raise ValidationError(f"{rec}: {key} must be a JSON object, got {doc[key]!r}")
     if doc.get("scene") != scene_name:
         raise ValidationError(f"{out!r} holds a run of scene {doc.get('scene')!r}, not {scene_name!r}")
+    record.verify(out, doc)
     return doc
 
 
+def run_record(scene: Scene) -> dict:
+    """The record of a run of ``scene`` (:mod:`frame.io.record`): scene, preset,
+    parameters, backend and backend options, as run.json holds them."""
+    return {
+        "scene": scene.name,
+        "preset": scene.preset,
+        "parameters": json.loads(json.dumps(dict(scene.params), default=str)),
+        "backend": scene.backend if isinstance(scene.backend, (str, type(None))) else repr(scene.backend),
+        "backend_options": json.loads(json.dumps(scene.backend_options, default=str)),
+    }
+
+
 def write_run_record(out, scene: Scene, command) -> None:
-    """``run.json``: what a resume needs to rebuild the run (scene, preset, parameters, backend)."""
+    """``run.json``: what a resume needs to rebuild the run (scene, preset, parameters,
+    backend), the command, and the record with its digest (``record``, ``record_sha256``)."""
+    from .io import record
+
     path = os.path.join(out, "run.json")
     if os.path.exists(path):
         return
-    _write_json(
-        path,
-        {
-            "scene": scene.name,
-            "preset": scene.preset,
-            "parameters": json.loads(json.dumps(dict(scene.params), default=str)),
-            "backend": scene.backend if isinstance(scene.backend, (str, type(None))) else repr(scene.backend),
-            "backend_options": json.loads(json.dumps(scene.backend_options, default=str)),
-            "command": command,
-        },
-    )
+    rec = run_record(scene)
+    _write_json(path, {**rec, "command": command, "record": rec, "record_sha256": record.digest(rec)})
 
 
 def resume_command(scene: Scene, out) -> str:

@@ -23,7 +23,7 @@ import os
 import time as _time
 
 from .backends.base import force_pass_needs
-from .errors import SimulationError, ValidationError
+from .errors import FrameError, SimulationError, ValidationError
 from .io.h5md import H5MDWriter, read_checkpoint, write_checkpoint
 from .observables import Observable, as_trigger
 from .registry import get_registry
@@ -36,6 +36,59 @@ def backend_options(cls) -> list[str]:
 
     sig = inspect.signature(cls.__init__)
     return [k for k, p in sig.parameters.items() if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+
+
+#: what a backend option's annotation allows, as the error names it
+_TYPE_WORDS = {"int": "an integer", "float": "a number", "str": "a string", "bool": "true or false", "None": "none"}
+
+
+def _annotation_types(annotation) -> tuple | None:
+    """The names of the types a backend option's annotation allows (``"int | None"`` ->
+    ``("int", "None")``), or None where it is absent or not of these simple types."""
+    import inspect
+
+    if annotation is inspect.Parameter.empty:
+        return None
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    names = tuple(x.strip() for x in str(text).replace("NoneType", "None").split("|"))
+    return names if all(n in _TYPE_WORDS for n in names) else None
+
+
+def _fits(value, names: tuple) -> bool:
+    """True when ``value`` has one of the types ``names`` (an integer fits a number;
+    a bool fits neither)."""
+    import numbers
+
+    import numpy as np
+
+    if value is None:
+        return "None" in names
+    if isinstance(value, (bool, np.bool_)):
+        return "bool" in names
+    if isinstance(value, numbers.Integral):
+        return "int" in names or "float" in names
+    if isinstance(value, numbers.Real):
+        return "float" in names
+    if isinstance(value, str):
+        return "str" in names
+    return False
+
+
+def check_option_types(cls, options: dict) -> None:
+    """Refuse, before any work, a backend option whose value is not of the type the
+    backend's ``__init__`` annotates (``skin: float``, ``threads: int | None``): e.g.
+    ``skin='abc'`` or ``threads=1.5``. Options without such an annotation pass."""
+    import inspect
+
+    sig = inspect.signature(cls.__init__)
+    for key, value in options.items():
+        p = sig.parameters.get(key)
+        names = _annotation_types(p.annotation) if p is not None else None
+        if names is not None and not _fits(value, names):
+            what = " or ".join(_TYPE_WORDS[n] for n in names)
+            raise ValidationError(
+                f"backend {getattr(cls, 'name', cls.__name__)!r}: option {key} must be {what}, got {value!r}"
+            )
 
 
 def make_backend(backend=None, registry=None, *, prefer: dict | None = None, **options):
@@ -65,6 +118,7 @@ def make_backend(backend=None, registry=None, *, prefer: dict | None = None, **o
                 f"backend {getattr(backend, 'name', backend.__name__)!r} has no option(s) "
                 f"{', '.join(bad)}; it accepts: {', '.join(accepted) or 'none'}"
             )
+        check_option_types(backend, options)
         kw = {k: v for k, v in (prefer or {}).items() if k in accepted and v is not None}
         kw.update(options)
         return backend(**kw)
@@ -115,6 +169,19 @@ def engine_info(engine) -> dict:
         count = getattr(engine, "thread_count", None)
         d["threads"] = int(count() if callable(count) else numba.get_num_threads())
     return d
+
+
+def _check_particle_arrays(eng: dict, n: int) -> None:
+    """Refuse checkpoint engine arrays of one row per particle whose shape is not (n, 3)
+    (NumPy would broadcast a single row over every particle)."""
+    import numpy as np
+
+    for key in ("positions", "velocities", "images", "forces", "ref_positions"):
+        if key not in eng:
+            continue
+        shape = np.shape(eng[key])
+        if shape != (n, 3):
+            raise ValueError(f"{key} of shape {shape}, the run has ({n}, 3)")
 
 
 class Simulation:
@@ -452,6 +519,7 @@ class Simulation:
                 "stopped": int(self.stopped),
                 "label": self.label,
                 "n_particles": int(self.system.n),
+                **(self.control.checkpoint_attrs() if self.control is not None else {}),
             },
         )
         if self.control is not None:
@@ -459,7 +527,15 @@ class Simulation:
         return path
 
     def load_checkpoint(self, path) -> None:
-        data, attrs = read_checkpoint(path)
+        """Restore engine, counters and observables from the checkpoint ``path``; a damaged
+        file (:class:`frame.DamagedFileError`) or one that does not fit this run (other
+        particle count, backend or array shapes: :class:`ValidationError`) names it."""
+        from .io.record import damaged_checkpoint, mismatched_checkpoint
+
+        try:
+            data, attrs = read_checkpoint(path)
+        except (OSError, RuntimeError, ValueError, KeyError) as exc:
+            raise damaged_checkpoint(path, exc) from None
         eng = {k[7:]: v for k, v in data.items() if k.startswith("engine/")}
         if attrs.get("backend") not in (None, self.engine.backend_name):
             raise ValidationError(
@@ -470,13 +546,19 @@ class Simulation:
                 f"checkpoint {path} holds {int(attrs['n_particles'])} particles, this run "
                 f"{self.system.n}: it belongs to another run (parameters changed?)"
             )
-        self.engine.set_checkpoint(eng)
-        self.steps_done = int(attrs.get("steps_done", 0))
-        self.wall_time = float(attrs.get("wall_seconds", 0.0))
-        self.stopped = bool(int(attrs.get("stopped", 0)))
-        for o in self.observables:
-            pre = f"observables/{o.name}/"
-            o.set_state({k[len(pre) :]: v for k, v in data.items() if k.startswith(pre)})
+        try:
+            _check_particle_arrays(eng, self.system.n)
+            self.engine.set_checkpoint(eng)
+            self.steps_done = int(attrs.get("steps_done", 0))
+            self.wall_time = float(attrs.get("wall_seconds", 0.0))
+            self.stopped = bool(int(attrs.get("stopped", 0)))
+            for o in self.observables:
+                pre = f"observables/{o.name}/"
+                o.set_state({k[len(pre) :]: v for k, v in data.items() if k.startswith(pre)})
+        except FrameError:
+            raise
+        except (ValueError, TypeError, KeyError, IndexError) as exc:
+            raise mismatched_checkpoint(path, exc) from None
 
     # -------------------------------------------------------------- results
     def results(self) -> dict:

@@ -1,7 +1,8 @@
-"""The DEM scenes' choice parameters from the command line (shape, model, method):
-accepted or refused in one line (``frame: error: ...``, exit 2), never a
-traceback (issue 30, item 5)."""
+"""The DEM scenes' choice parameters from the command line (shape, model, method)
+and a green body file of the wrong content: accepted or refused in one line
+(``frame: error: ...``, exit 2), never a traceback (issue 30, items 5 and 6)."""
 
+import numpy as np
 import pytest
 
 import frame
@@ -63,3 +64,16 @@ def test_show_lists_the_choices_and_their_type(capsys):
     for key, choices in (("shape", "cube|sphere"), ("method", "cg|jacobi|minres|amg|splu|svd")):
         assert " str " in rows[key] and f"one of {choices}" in rows[key], rows[key]
         assert "float" not in rows[key]
+
+
+def test_a_green_body_of_string_positions_is_one_line(tmp_path, capsys):
+    import h5py
+
+    path = tmp_path / "strings.h5"
+    with h5py.File(path, "w") as f:
+        f["particles/all/position/value"] = np.array([[["a", "b", "c"], ["d", "e", "f"]]], dtype="S1")
+    out = tmp_path / "s"
+    rc = main(["run", "dem.sintering", "--set", f"green_body={path}", "--out", str(out)])
+    line = _one_line_error(capsys.readouterr().err)
+    assert rc == 2 and "green_body" in line and "must be numbers" in line, line
+    assert not out.exists()

@@ -34,8 +34,12 @@ class NumbaBackend(Backend):
     name = "numba"
 
     def __init__(self, skin: float = 0.3, threads: int | None = None):
-        if not (skin >= 0):
-            raise ValidationError(f"numba backend: skin must be >= 0, got {skin}")
+        import numbers
+
+        if isinstance(skin, (bool, np.bool_)) or not isinstance(skin, numbers.Real) or not (0 <= skin < np.inf):
+            raise ValidationError(f"numba backend: skin must be a finite number >= 0, got {skin!r}")
+        if threads is not None and (isinstance(threads, (bool, np.bool_)) or not isinstance(threads, numbers.Integral)):
+            raise ValidationError(f"numba backend: threads must be an integer, got {threads!r}")
         if threads is not None and not (1 <= int(threads) <= numba.config.NUMBA_NUM_THREADS):
             raise ValidationError(
                 f"numba backend: threads must be in 1..{numba.config.NUMBA_NUM_THREADS}, got {threads}"

@@ -208,15 +208,35 @@ class H5MDWriter:
             self.f = None
             return
         if mode == "a" and os.path.exists(self.path):
-            self.f = h5py.File(self.path, "a")
-            self._upgrade(system)
-            if truncate_step is not None:
-                self._truncate(int(truncate_step))
+            self._continue(system, truncate_step)
         else:
             os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
             self.f = h5py.File(self.path, "w")  # superblock v0: no open-for-write flag left by a kill
             self._create(system, parameters, author)
         self.f.flush()
+
+    def _continue(self, system, truncate_step):
+        """Open the existing file to append (``mode='a'``), dropping entries after
+        ``truncate_step``; a damaged file raises :class:`frame.DamagedFileError` naming it."""
+        from ..errors import DamagedFileError
+
+        self.f = None
+        try:
+            self.f = h5py.File(self.path, "a")
+            self._upgrade(system)
+            if truncate_step is not None:
+                self._truncate(int(truncate_step))
+        except (OSError, RuntimeError, KeyError, ValueError) as exc:
+            if self.f is not None:
+                try:
+                    self.f.close()
+                except Exception:  # noqa: BLE001 - the file is damaged; the error below says so
+                    pass
+            self.f = None
+            raise DamagedFileError(
+                f"trajectory {self.path} is damaged (not readable as HDF5: {str(exc).strip() or type(exc).__name__}); "
+                f"it cannot be continued: start the run afresh with --overwrite"
+            ) from None
 
     @staticmethod
     def _sym(name):

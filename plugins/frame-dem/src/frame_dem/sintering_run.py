@@ -258,13 +258,17 @@ def run_phase(
     checkpointed and written with the others; ``frame_positions(pos)``: the positions
     a frame stores (e.g. wrapped into the box)."""
     from frame import State, runctl
-    from frame.io.h5md import read_checkpoint, write_checkpoint
+    from frame.io.h5md import write_checkpoint
+    from frame.io.record import mismatched_checkpoint, read_run_checkpoint
 
     ctl = runctl.current()
     path = ctl.next_checkpoint(label) if ctl is not None else None
     if ctl is not None and ctl.resume and path and os.path.exists(path):
-        data, attrs = read_checkpoint(path)
-        run.restore(data)
+        data, attrs = read_run_checkpoint(path)
+        try:
+            run.restore(data)
+        except (ValueError, TypeError, KeyError, IndexError) as exc:
+            raise mismatched_checkpoint(path, exc) from None
         if writer is not None:
             writer._truncate(run.step - 1)
         if attrs.get("done"):
@@ -274,7 +278,7 @@ def run_phase(
 
     def save(done=False):
         if path:
-            write_checkpoint(path, run.state(), {"label": label, "done": int(done)})
+            write_checkpoint(path, run.state(), {"label": label, "done": int(done), **ctl.checkpoint_attrs()})
 
     last = [time.perf_counter()]
 

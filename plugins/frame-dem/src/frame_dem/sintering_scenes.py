@@ -63,9 +63,13 @@ def read_green_body(path):
         with h5py.File(path, "r") as f:
             pos = np.array(f["particles/all/position/value"][0], float)
             rad = np.array(f["particles/all/radius"][()], float) if "particles/all/radius" in f else None
-    except (OSError, KeyError, IndexError) as exc:
+    except (OSError, RuntimeError, KeyError, IndexError) as exc:
         raise ValidationError(
             f"dem.sintering: green_body {path!r} holds no H5MD frame of particles/all ({exc})"
+        ) from None
+    except (ValueError, TypeError) as exc:  # strings or other non-numbers where numbers belong
+        raise ValidationError(
+            f"dem.sintering: green_body {path!r}: positions and radii must be numbers ({exc})"
         ) from None
     if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) < 2 or not np.all(np.isfinite(pos)):
         raise ValidationError(f"dem.sintering: green_body {path!r}: need finite (n >= 2, 3) positions, got {pos.shape}")
