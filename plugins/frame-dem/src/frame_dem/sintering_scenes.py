@@ -63,9 +63,13 @@ def read_green_body(path):
         with h5py.File(path, "r") as f:
             pos = np.array(f["particles/all/position/value"][0], float)
             rad = np.array(f["particles/all/radius"][()], float) if "particles/all/radius" in f else None
-    except (OSError, KeyError, IndexError) as exc:
+    except (OSError, RuntimeError, KeyError, IndexError) as exc:
         raise ValidationError(
             f"dem.sintering: green_body {path!r} holds no H5MD frame of particles/all ({exc})"
+        ) from None
+    except (ValueError, TypeError) as exc:  # strings or other non-numbers where numbers belong
+        raise ValidationError(
+            f"dem.sintering: green_body {path!r}: positions and radii must be numbers ({exc})"
         ) from None
     if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) < 2 or not np.all(np.isfinite(pos)):
         raise ValidationError(f"dem.sintering: green_body {path!r}: need finite (n >= 2, 3) positions, got {pos.shape}")
@@ -95,7 +99,7 @@ class SinteringScene(Scene):
             low_inclusive=False,
         ),
         Param("n_contact_max", 20000, "", "packing step 3: cap on its steps", low=1, kind=int),
-        Param("shape", "cube", "", "green body cut out of the packing", choices=("cube", "sphere")),
+        Param("shape", "cube", "", "green body cut out of the packing", kind=str, choices=("cube", "sphere")),
         Param(
             "shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2, high=1.0
         ),
@@ -108,7 +112,12 @@ class SinteringScene(Scene):
             kind=int,
         ),
         Param(
-            "model", "parhami_mcmeeking", "", "driving force f_s (riedel needs a Y_s: Python API only)", choices=MODELS
+            "model",
+            "parhami_mcmeeking",
+            "",
+            "driving force f_s (riedel needs a Y_s: Python API only)",
+            kind=str,
+            choices=MODELS,
         ),
         Param(
             "gamma_b",
@@ -127,7 +136,14 @@ class SinteringScene(Scene):
         ),
         Param("c_min", 0.05, "R", "smallest neck radius of a bond", low=0, low_inclusive=False, high=1.0),
         Param("break_gap", 0.1, "R", "a bond breaks when r > 2R + break_gap", low=0),
-        Param("method", "cg", "", "inertia-free solver", choices=("cg", "jacobi", "minres", "amg", "splu", "svd")),
+        Param(
+            "method",
+            "cg",
+            "",
+            "inertia-free solver",
+            kind=str,
+            choices=("cg", "jacobi", "minres", "amg", "splu", "svd"),
+        ),
         Param("rtol", 1e-8, "", "relative residual of the iterative solvers", low=0, low_inclusive=False),
         Param(
             "max_disp",
@@ -412,7 +428,7 @@ class SinteringMassScanScene(SinteringScene):
             "green_body",
         )
     ] + [
-        Param("shape", "sphere", "", "green body cut out of the packing", choices=("cube", "sphere")),
+        Param("shape", "sphere", "", "green body cut out of the packing", kind=str, choices=("cube", "sphere")),
         Param(
             "shape_size", 0.8, "L/2", "half edge (cube) or radius (sphere) in units of half the box", low=0.2, high=1.0
         ),
