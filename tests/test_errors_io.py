@@ -3,6 +3,7 @@ last good frame; H5MD files stay readable when a run is killed; restarts
 are exact."""
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -228,3 +229,43 @@ def test_every_choice_parameter_is_declared_with_the_type_of_its_choices():
             with pytest.raises(frame.ValidationError, match=f"{p.name} must be one of"):
                 cls.parse_value(p.name, "no-such-choice")
     assert seen > 0
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    """A 3 MB tmpfs (root only; skipped where mounting is not allowed)."""
+    d = tmp_path / "disk"
+    d.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3M", "tmpfs", str(d)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.decode().strip()}")
+    try:
+        yield d
+    finally:
+        subprocess.run(["umount", "-l", str(d)], capture_output=True)
+
+
+def test_a_full_disk_is_one_line_exit_1_a_failed_summary_and_a_resume(tiny_disk, tmp_path):
+    """Issue 30, item 7: a real full disk (a 3 MB tmpfs fills with the trajectory). Before:
+    the one-line error, ~85 lines of h5py noise, a segmentation fault (rc 139), the summary
+    left 'interrupted', an empty summary.json.tmp and RUNNING left behind."""
+    out = tiny_disk / "run"
+    cli = [sys.executable, "-c", "import sys; from frame.cli import main; sys.exit(main(sys.argv[1:]))"]
+    sets = ["--set", "n_cells=4", "--set", "n_equil=100", "--set", "n_steps=20000", "--set", "frame_every=10"]
+    r = subprocess.run(
+        [*cli, "run", "lj.fluid", *sets, "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 1, r.stderr[-2000:]
+    assert r.stderr.strip().count("\n") == 0 and "disk full" in r.stderr and "Traceback" not in r.stderr
+    s = json.load(open(out / "summary.json"))
+    assert s["status"] == "failed" and "No space left" in s["note"]
+    left = sorted(p.name for p in out.rglob("*"))
+    assert not [n for n in left if n.endswith(".tmp")] and "RUNNING" not in left
+    # the cause fixed (the folder moved to a disk with room): the run resumes and completes
+    room = tmp_path / "room"
+    shutil.copytree(out, room)
+    r = subprocess.run(
+        [*cli, "run", "lj.fluid", "--resume", str(room), "--quiet"], capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.load(open(room / "summary.json"))["status"] == "complete"

@@ -625,6 +625,12 @@ def main(argv=None) -> int:
             f"(resume with --resume once the cause is fixed)",
             file=sys.stderr,
         )
+        if exc.errno == errno.ENOSPC:
+            # HDF5 would try its unwritable buffers once more at the interpreter's exit, and
+            # crash there: every file frame reports on is closed or released, so leave now
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(1)
         return 1
 
 

@@ -321,17 +321,19 @@ class Scene:
         except BaseException as exc:
             if writes and os.path.isdir(out):
                 interrupted = isinstance(exc, (RunInterrupted, KeyboardInterrupt))
-                write_summary(
-                    os.path.join(out, "summary.json"),
-                    None,
-                    self,
-                    status="interrupted" if interrupted else "failed",
-                    provenance=self._provenance(ctl, command, started, _time.time()),
-                    note=f"{type(exc).__name__}: {exc}",
-                    resume=resume_command(self, out),
-                )
-                _remove(os.path.join(out, "RUNNING"))
-                ctl.claim()
+                try:
+                    write_summary(
+                        os.path.join(out, "summary.json"),
+                        None,
+                        self,
+                        status="interrupted" if interrupted else "failed",
+                        provenance=self._provenance(ctl, command, started, _time.time()),
+                        note=f"{type(exc).__name__}: {exc}",
+                        resume=resume_command(self, out),
+                    )
+                finally:  # the run's own error is the one to report, even if this write fails too
+                    _remove(os.path.join(out, "RUNNING"))
+                    ctl.claim()
             raise
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
@@ -472,10 +474,25 @@ def _remove(path):
 
 
 def _write_json(path, doc):
+    """Write ``doc`` to ``path`` through a temporary file (never half-written). On a full
+    disk the temporary file is removed and, where ``path`` exists, it is rewritten in
+    place from its own freed blocks (a short document fits in them: a failed run's
+    summary still says so); else the OSError is raised."""
+    import errno
+
     tmp = path + ".tmp"
-    with open(tmp, "w") as fh:
-        json.dump(doc, fh, indent=2, default=str)
-    os.replace(tmp, path)
+    text = json.dumps(doc, indent=2, default=str)
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        _remove(tmp)
+        if exc.errno != errno.ENOSPC or not os.path.exists(path):
+            raise
+        with open(path, "r+") as fh:
+            fh.truncate(0)
+            fh.write(json.dumps(doc, separators=(",", ":"), default=str))
 
 
 #: what marks a folder as a frame run folder (``--overwrite`` clears only those)

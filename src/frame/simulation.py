@@ -463,7 +463,7 @@ class Simulation:
             if bar is not None:
                 bar.close()
             if self.writer is not None and self.writer.f is not None:
-                self.writer.f.flush()
+                self.writer.flush()
 
     def _counters(self):
         """(steps done, wall seconds) including the call in progress."""

@@ -213,7 +213,7 @@ class H5MDWriter:
             os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
             self.f = h5py.File(self.path, "w")  # superblock v0: no open-for-write flag left by a kill
             self._create(system, parameters, author)
-        self.f.flush()
+        _flush(self.f, self.path)
 
     def _continue(self, system, truncate_step):
         """Open the existing file to append (``mode='a'``), dropping entries after
@@ -364,7 +364,7 @@ class H5MDWriter:
             self._append(p["image"], state.step, state.time, state.images.astype(np.int32))
         if self.write_velocities and state.velocities is not None:
             self._append(p["velocity"], state.step, state.time, state.velocities)
-        self.f.flush()
+        _flush(self.f, self.path)
 
     def write_observable(self, obs_name, step, time, row: dict, units: dict | None = None) -> None:
         if self.f is None:
@@ -385,13 +385,83 @@ class H5MDWriter:
                 )
                 c = self._handles(g)
             self._push(c, step, time, val)
-        self.f.flush()
+        _flush(self.f, self.path)
+
+    def flush(self) -> None:
+        """Flush the file (an OSError on a full disk, never h5py's RuntimeError)."""
+        if self.f is not None and self.f.id.valid:
+            _flush(self.f, self.path)
 
     def close(self):
-        if self.f is not None and self.f.id.valid:
-            self.f.flush()
-            self.f.close()
-        self.f = None
+        """Flush and close the file. If the flush fails (a full disk), the file and every
+        cached dataset handle are released all the same before the error is raised: an
+        HDF5 object left to the interpreter's exit would try to write again there (and
+        crash it)."""
+        f, self.f = self.f, None
+        if f is None or not f.id.valid:
+            self._cache.clear()
+            return
+        try:
+            _flush(f, self.path)
+        except OSError:
+            _release(f, self._cache)
+            raise
+        self._cache.clear()
+        f.close()
+
+
+def _release(f, cache: dict) -> None:
+    """Let go of a file whose buffers cannot be written (a full disk): its dataset handles
+    and the file itself."""
+    cache.clear()
+    try:
+        f.close()
+    except (OSError, RuntimeError):
+        if f.id.valid:
+            f.id.close()
+
+
+def _quiet_full_disk():
+    """From the first full-disk write on, h5py's complaint at every handle it releases
+    (one traceback each, 'Can't decrement id ref count ... errno = 28') is not printed:
+    the run reports the one error that matters. Other errors still are. (h5py's Cython
+    deallocator prints through sys.excepthook, then sys.unraisablehook: both are filtered.)"""
+    import sys
+
+    def full(exc) -> bool:
+        return isinstance(exc, RuntimeError) and "errno = 28" in str(exc)
+
+    previous_unraisable = sys.unraisablehook
+    previous_except = sys.excepthook
+    if getattr(previous_unraisable, "frame_full_disk_filter", False):
+        return
+
+    def unraisable(u):
+        if not full(u.exc_value):
+            previous_unraisable(u)
+
+    def excepthook(kind, value, tb):
+        if not full(value):
+            previous_except(kind, value, tb)
+
+    unraisable.frame_full_disk_filter = True
+    sys.unraisablehook = unraisable
+    sys.excepthook = excepthook
+
+
+def _flush(f, path) -> None:
+    """``f.flush()``, with h5py's RuntimeError for a failed write turned into the OSError it
+    is (ENOSPC for a full disk), so that callers report it as I/O: one line, exit 1."""
+    import errno
+
+    try:
+        f.flush()
+    except RuntimeError as exc:
+        text = str(exc)
+        code = errno.ENOSPC if ("errno = 28" in text or "No space left" in text) else errno.EIO
+        if code == errno.ENOSPC:
+            _quiet_full_disk()
+        raise OSError(code, f"{os.strerror(code)} (writing {path})") from None
 
 
 def read_h5md(path) -> dict:
