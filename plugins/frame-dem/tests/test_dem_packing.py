@@ -388,3 +388,18 @@ def test_a_block_cut_short_by_the_cap_is_not_a_convergence():
     )  # checks at 1000, 2000, 2100
     assert h.steps == [1000, 2000, 2100] and abs(h.z[1] - h.z[0]) > 0.1 and abs(h.z[-1] - h.z[-2]) <= 0.1
     assert h.converged is False
+
+
+def test_a_stored_packing_is_analysed_again_with_another_rdf_range(tmp_path):
+    """dem.packing is staged: g(r) of a stored run is recomputed to another range
+    from rundata.h5 (the bins they share are the same), and nothing else changes."""
+    out = str(tmp_path / "p")
+    smoke = frame.registry.get_registry().scene("dem.packing").smoke_overrides
+    frame.scene("dem.packing", **smoke).run(out=out, progress=False)
+    a = frame.analyse_run(out, write=False)
+    b = frame.analyse_run(out, {"rdf_r_max": 4.5}, write=False)
+    assert a["rdf_r"].value[-1] > 4.9 and b["rdf_r"].value[-1] < 4.5
+    n = len(b["rdf"].value) - 1  # the last bin of a histogram is closed on the right
+    np.testing.assert_array_equal(b["rdf"].value[:n], a["rdf"].value[:n])
+    for k in ("mean_coordination", "relative_density_sampled", "shape_mean_coordination", "contact_steps"):
+        assert b[k].value == a[k].value, k

@@ -9,6 +9,10 @@ periodic block and bonds its surface with a short non-periodic step 3.
 Trade-off knobs: ``ds`` (radius increment per growth step; smaller = closer to
 quasi-static, more steps), ``n_contact`` (contact-formation steps: Z rises
 with it). Measured (N = 1000, seed 1): see the plugin README.
+Staged: ``simulate`` generates the packing (and the cut-out) and writes the
+packing files; ``analyse`` computes every statistic from the stored positions
+(``frame analyse OUT --set rdf_r_max=4`` recomputes g(r) of a stored run);
+``plot`` writes the figures and ``packing_stats.json``.
 
 ``dem.pressing`` — die pressing with the Coube law (thesis 3.2), SI input,
 reduced run (see :mod:`frame_dem.pressing`).
@@ -23,11 +27,11 @@ import time
 
 import numpy as np
 
-from frame import Param, Result, Scene, Simulation, ValidationError
+from frame import Box, Param, Result, RunData, Scene, Simulation, ValidationError
 
 from . import extent
 from .packing import ContactHistory, PackingLog, cut_out, generate_packing, write_packing
-from .stats import covered_fraction, packing_statistics, rdf_peaks
+from .stats import contact_statistics, covered_fraction, packing_statistics, rdf_peaks
 
 
 class PackingScene(Scene):
@@ -85,8 +89,18 @@ class PackingScene(Scene):
             high=1.0,
         ),
         Param("n_bond", 1000, "", "steps of the non-periodic repeat of step 3 after a cut-out", low=0, kind=int),
-        Param("rdf_r_max", 5.0, "R", "g(r) range", low=2.5),
+        Param("rdf_r_max", 5.0, "R", "g(r) range (analysis only: frame analyse OUT --set rdf_r_max=4)", low=2.5),
     ]
+    analysis_parameters = ("rdf_r_max",)
+    # the scene tests' tiny run, with a cut-out so that the shape's analysis runs too
+    smoke_overrides = {
+        "n_particles": 300,
+        "n_shake": 100,
+        "n_contact": 500,
+        "n_contact_max": 1000,
+        "shape": "sphere",
+        "n_bond": 200,
+    }
     # the default preset caps step 3 at 40 000 steps (about a minute here; at f = 0.60 Z is then still rising,
     # which the summary and stderr say); paper: 10^5 particles, cap 640 000
     presets = {"default": {"n_contact_max": 40000}, "paper": {"n_particles": 100_000, "n_contact_max": 640000}}
@@ -112,21 +126,15 @@ class PackingScene(Scene):
         if p["shape"] != "block" and not p["periodic"]:
             raise ValidationError("dem.packing: cut-out shapes are cut from a periodic block (set periodic=True)")
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Steps 1-3 of the generator (thesis 3.1), then the cut-out and its bonding step;
+        writes the packings (``packing.h5``/``.txt``, ``<shape>.h5``/``.txt``) and keeps
+        positions, radii, box, the Z history of step 3 and the generator's log."""
         p = self.params
         log = PackingLog()
         hist = ContactHistory()
         if progress:
-
-            def report(h):
-                dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
-                print(
-                    f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
-                    f"(tolerance {p['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}",
-                    file=sys.stderr,
-                )
-
-            hist.report = report
+            hist.report = self._report_contacts
         t0 = time.perf_counter()
         pos, rad, box = generate_packing(
             p["n_particles"],
@@ -144,92 +152,74 @@ class PackingScene(Scene):
         )
         wall = time.perf_counter() - t0
         if not hist.converged:
-            dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
-            print(
-                f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
-                f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
-                f"raise n_contact_max or the tolerance",
-                file=sys.stderr,
-            )
-        self._hist = hist
-        st = packing_statistics(
-            pos, rad, box, volume=box.volume, rdf_r_max=min(p["rdf_r_max"], 0.499 * float(box.lengths.min()))
-        )
-        res = {
-            "n_particles": Result(len(pos)),
-            "relative_density": Result(st["relative_density"], None, "", "N 4/3 pi R^3 / V"),
-            "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
-            "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
-            "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
-            "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
-            "contact_converged": Result(
-                bool(hist.converged),
-                None,
-                "",
-                f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
-                if hist.converged
-                else "the step cap ended contact formation",
-            ),
-            "contact_steps": Result(int(log.steps.get("contacts", 0)), None, "steps", "step 3, phase A in all"),
-            "contact_z_history": Result(np.asarray(hist.z), None, "", "Z of the quenched packing at each check"),
-            "contact_z_steps": Result(np.asarray(hist.steps), None, "steps", "phase-A steps before each check"),
-        }
-        if box.periodic.all():
-            f, e = covered_fraction(pos, rad, box, seed=p["seed"])
-            res["relative_density_sampled"] = Result(f, e, "", "Monte Carlo covered fraction")
-            res["rdf_r"] = Result(st["rdf_r"], None, "R")
-            res["rdf"] = Result(st["rdf"], None, "")
-            pk = rdf_peaks(st["rdf_r"], st["rdf"], counts=st["rdf_counts"])
-            for k, v in pk.items():
-                res[f"rdf_peak_{k}"] = Result(v, None, "R")
-        files = {}
+            self._warn_cap(hist)
+        data = RunData(meta={"contact_converged": hist.converged})
+        _keep_packing(data, "packing", pos, rad, box)
+        data.arrays["contacts/steps"] = np.asarray(hist.steps, dtype=np.int64)
+        data.arrays["contacts/z"] = np.asarray(hist.z, dtype=float)
+        data.arrays["contacts/connected"] = np.asarray(hist.connected, dtype=float)
         if out:
-            files.update(write_packing(out, pos, rad, box, st))
+            data.files.update(write_packing(out, pos, rad, box, contact_statistics(pos, rad, box, volume=box.volume)))
         if p["shape"] != "block":
             L = float(box.lengths[0])
             size = p["shape_size"] * 0.5 * L
             sp, sr = cut_out(pos, rad, box, p["shape"], size, height=0.9 * L, n_bond=p["n_bond"], backend=self.backend)
-            sst = packing_statistics(sp, sr, None)
-            vshape = "sphere" if p["shape"] == "sphere" else "cylinder"
-            res["shape_n_particles"] = Result(len(sp))
-            res["shape_mean_coordination"] = Result(sst["mean_coordination"])
-            res["shape_connected_fraction"] = Result(sst["connected_fraction"])
-            res["shape_volume_extent"] = Result(
-                extent.volume(sp, vshape), None, "R^3", f"{vshape} volume measure of the centres"
-            )
+            free = Box(box.lengths, [False] * 3)
+            _keep_packing(data, "shape", sp, sr, free)
             if out:
-                from frame import Box
-
-                files.update(write_packing(out, sp, sr, Box(box.lengths, [False] * 3), sst, stem=f"{p['shape']}"))
-            self._shape = (sp, sst["z"])
-        self._stats = st
-        if out:
-            path = os.path.join(out, "packing_stats.json")
-            with open(path, "w") as fh:
-                json.dump(
-                    {
-                        "p_z": st["p_z"].tolist(),
-                        "rdf_r": st.get("rdf_r", np.zeros(0)).tolist(),
-                        "rdf": st.get("rdf", np.zeros(0)).tolist(),
-                        "log": log.__dict__,
-                    },
-                    fh,
-                    indent=1,
-                )
-            files["stats"] = path
+                data.files.update(write_packing(out, sp, sr, free, contact_statistics(sp, sr, None), stem=p["shape"]))
+        data.meta["log"] = dict(log.__dict__)
         steps = sum(log.steps.values())
-        perf = {
-            "generation": {
-                "wall_seconds": wall,
-                "steps": steps,
-                "stage_wall_seconds": log.wall,
-                "backoffs": log.backoffs,
-                "particle_steps_per_second": len(pos) * steps / wall if wall > 0 else None,
-            }
+        data.performance["generation"] = {
+            "wall_seconds": wall,
+            "steps": steps,
+            "stage_wall_seconds": log.wall,
+            "backoffs": log.backoffs,
+            "particle_steps_per_second": len(pos) * steps / wall if wall > 0 else None,
         }
-        return res, files, perf
+        return data
 
-    def plot(self, results, out):
+    def _report_contacts(self, h):
+        """Progress line after each convergence check of step 3."""
+        dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
+        print(
+            f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
+            f"(tolerance {self.params['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}",
+            file=sys.stderr,
+        )
+
+    def _warn_cap(self, hist):
+        """Say on stderr that the step cap, not the criterion, ended step 3."""
+        p = self.params
+        dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
+        print(
+            f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
+            f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
+            f"raise n_contact_max or the tolerance",
+            file=sys.stderr,
+        )
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Relative density, Z, p(Z), connected fraction, overlap, g(r) and its peaks (up to
+        ``rdf_r_max``), the Monte Carlo covered fraction and the step-3 history of the
+        stored packing; the same of the cut-out shape."""
+        pos, rad, box = _stored_packing(data, "packing")
+        r_max = min(params["rdf_r_max"], 0.499 * float(box.lengths.min()))
+        st = packing_statistics(pos, rad, box, volume=box.volume, rdf_r_max=r_max)
+        res = _block_results(st)
+        res.update(_contact_results(params, data))
+        if box.periodic.all():
+            res.update(_periodic_results(params, st, pos, rad, box))
+        if "shape/positions" in data.arrays:
+            sp, sr, _ = _stored_packing(data, "shape")
+            res.update(_shape_results(params, sp, sr))
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``packing.png`` (p(Z), g(r), Z of step 3), ``shape.png`` (a slice of the cut-out
+        coloured by Z) and ``packing_stats.json`` (p(Z), g(r), the generator's log)."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -255,26 +245,130 @@ class PackingScene(Scene):
         ax[2].set_xlabel("contact-formation steps")
         ax[2].set_ylabel("Z (quenched)")
         conv = "converged" if results["contact_converged"].value else "cap reached (not converged)"
-        ax[2].set_title(f"step 3: {conv}, tol {self.params['contact_tolerance']:g}")
+        ax[2].set_title(f"step 3: {conv}, tol {params['contact_tolerance']:g}")
         fig.tight_layout()
         path = os.path.join(out, "packing.png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
-        files = {"plot": path}
-        if hasattr(self, "_shape"):
-            sp, z = self._shape
-            fig, ax = plt.subplots(figsize=(5, 5))
-            c = sp.mean(0)
-            sl = np.abs(sp[:, 2] - c[2]) < 2.0
-            sc = ax.scatter(sp[sl, 0], sp[sl, 1], c=z[sl], s=12, cmap="viridis", vmin=0, vmax=10)
-            fig.colorbar(sc, label="Z")
-            ax.set_aspect("equal")
-            ax.set_title(f"{self.params['shape']}: slice |z|<2R")
-            p2 = os.path.join(out, "shape.png")
-            fig.savefig(p2, dpi=100)
-            plt.close(fig)
-            files["shape_plot"] = p2
+        files = {"plot": path, "stats": _write_stats(out, data, results)}
+        if "shape/positions" in data.arrays:
+            files["shape_plot"] = _plot_shape(params, data, out)
         return files
+
+
+def _keep_packing(data, key, pos, rad, box):
+    """Positions, radii and box of a packing in the run data under ``key/``."""
+    data.arrays[f"{key}/positions"] = np.asarray(pos, float)
+    data.arrays[f"{key}/radius"] = np.asarray(rad, float)
+    data.arrays[f"{key}/box_lengths"] = np.asarray(box.lengths, float)
+    data.arrays[f"{key}/box_periodic"] = np.asarray(box.periodic, bool)
+
+
+def _stored_packing(data, key):
+    """(positions, radii, Box) kept by :func:`_keep_packing`."""
+    g = data.group(key)
+    return g["positions"], g["radius"], Box(g["box_lengths"], g["box_periodic"])
+
+
+def _block_results(st) -> dict:
+    """Density, Z, p(Z), connectivity and overlap of the block (contacts r < 2.001 R)
+    from :func:`frame_dem.stats.packing_statistics`."""
+    return {
+        "n_particles": Result(st["n_particles"]),
+        "relative_density": Result(st["relative_density"], None, "", "N 4/3 pi R^3 / V"),
+        "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
+        "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
+        "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
+        "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
+    }
+
+
+def _contact_results(p, data) -> dict:
+    """Convergence of step 3: Z after each check, steps, whether the criterion was met."""
+    converged = bool(data.meta["contact_converged"])
+    c = data.group("contacts")
+    return {
+        "contact_converged": Result(
+            converged,
+            None,
+            "",
+            f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
+            if converged
+            else "the step cap ended contact formation",
+        ),
+        "contact_steps": Result(
+            int(data.meta["log"]["steps"].get("contacts", 0)), None, "steps", "step 3, phase A in all"
+        ),
+        "contact_z_history": Result(np.asarray(c["z"]), None, "", "Z of the quenched packing at each check"),
+        "contact_z_steps": Result(np.asarray(c["steps"]), None, "steps", "phase-A steps before each check"),
+    }
+
+
+def _periodic_results(p, st, pos, rad, box) -> dict:
+    """Monte Carlo covered fraction, g(r) and its peaks (periodic block only)."""
+    f, e = covered_fraction(pos, rad, box, seed=p["seed"])
+    res = {
+        "relative_density_sampled": Result(f, e, "", "Monte Carlo covered fraction"),
+        "rdf_r": Result(st["rdf_r"], None, "R"),
+        "rdf": Result(st["rdf"], None, ""),
+    }
+    pk = rdf_peaks(st["rdf_r"], st["rdf"], counts=st["rdf_counts"])
+    for k, v in pk.items():
+        res[f"rdf_peak_{k}"] = Result(v, None, "R")
+    return res
+
+
+def _shape_results(p, sp, sr) -> dict:
+    """Size, Z and connectivity of the cut-out, and the volume measure of its centres."""
+    sst = contact_statistics(sp, sr, None)
+    vshape = "sphere" if p["shape"] == "sphere" else "cylinder"
+    return {
+        "shape_n_particles": Result(len(sp)),
+        "shape_mean_coordination": Result(sst["mean_coordination"]),
+        "shape_connected_fraction": Result(sst["connected_fraction"]),
+        "shape_volume_extent": Result(
+            extent.volume(sp, vshape), None, "R^3", f"{vshape} volume measure of the centres"
+        ),
+    }
+
+
+def _write_stats(out, data, results) -> str:
+    """``packing_stats.json``: p(Z), g(r) (empty for a non-periodic block) and the generator's log."""
+    path = os.path.join(out, "packing_stats.json")
+    with open(path, "w") as fh:
+        json.dump(
+            {
+                "p_z": np.asarray(results["p_z"].value).tolist(),
+                "rdf_r": np.asarray(results["rdf_r"].value if "rdf" in results else []).tolist(),
+                "rdf": np.asarray(results["rdf"].value if "rdf" in results else []).tolist(),
+                "log": data.meta["log"],
+            },
+            fh,
+            indent=1,
+        )
+    return path
+
+
+def _plot_shape(p, data, out) -> str:
+    """``shape.png``: the slice |z| < 2R through the cut-out, coloured by Z."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sp, sr, _ = _stored_packing(data, "shape")
+    z = contact_statistics(sp, sr, None)["z"]
+    fig, ax = plt.subplots(figsize=(5, 5))
+    c = sp.mean(0)
+    sl = np.abs(sp[:, 2] - c[2]) < 2.0
+    sc = ax.scatter(sp[sl, 0], sp[sl, 1], c=z[sl], s=12, cmap="viridis", vmin=0, vmax=10)
+    fig.colorbar(sc, label="Z")
+    ax.set_aspect("equal")
+    ax.set_title(f"{p['shape']}: slice |z|<2R")
+    path = os.path.join(out, "shape.png")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 class PressingScene(Scene):

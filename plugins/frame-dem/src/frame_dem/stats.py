@@ -175,8 +175,9 @@ def covered_fraction(pos, radius, box, n_samples: int = 200_000, seed: int = 0):
     return f, float(np.sqrt(f * (1 - f) / n_samples))
 
 
-def packing_statistics(pos, radius, box, volume=None, rdf_r_max=None):
-    """Relative density, Z, p(Z), connected fraction, g(r) (periodic only)."""
+def contact_statistics(pos, radius, box, volume=None):
+    """Z per particle, its mean and p(Z), the connected fraction and, with
+    ``volume``, the relative density: the statistics that need no g(r)."""
     n = len(pos)
     pairs = contact_pairs(pos, radius, box)
     z = coordination(n, pairs)
@@ -190,6 +191,13 @@ def packing_statistics(pos, radius, box, volume=None, rdf_r_max=None):
     }
     if volume is not None:
         out["relative_density"] = relative_density_exact(radius, volume)
+    return out
+
+
+def packing_statistics(pos, radius, box, volume=None, rdf_r_max=None):
+    """Relative density, Z, p(Z), connected fraction (:func:`contact_statistics`),
+    g(r) (periodic only) and the largest overlap."""
+    out = contact_statistics(pos, radius, box, volume)
     if box is not None and np.all(box.periodic):
         r_max = rdf_r_max or min(5.0 * float(np.max(radius)), 0.499 * float(box.lengths.min()))
         out["rdf_r"], out["rdf"], out["rdf_counts"] = rdf(pos, box, r_max=r_max, return_counts=True)
