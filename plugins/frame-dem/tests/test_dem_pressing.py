@@ -217,6 +217,12 @@ def test_pressing_scene(tmp_path):
     assert res["final_relative_density"].value > 0.6
     assert res["final_punch_pressure"].value == pytest.approx(370e6, rel=0.02)
     assert (tmp_path / "pressing.png").exists() and (tmp_path / "trajectory.h5").exists()
+    # staged: the comparison with (3.12) of the stored run again, rearrangement ending later
+    again = frame.analyse_run(str(tmp_path), {"rearrangement_fraction": 0.2}, write=False)
+    assert again["rearrangement_end_density"].value > res["rearrangement_end_density"].value + 0.02
+    assert again["storakers_sigma_zz"].value != res["storakers_sigma_zz"].value
+    for k in ("final_relative_density", "final_sigma_zz", "axial_to_radial_stress_ratio", "final_log_strain"):
+        assert again[k].value == res[k].value, k
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")

@@ -197,9 +197,33 @@ class PressingObservable(Observable):
         )
         return out
 
+    def context(self):
+        return {
+            **super().context(),
+            "r_die": self.r_die,
+            "axis_xy": list(self.axis_xy),
+            "z_bottom": self.z_bottom,
+            "solid_volume": self.solid_volume,
+            "area": self.area,
+            "mean_radius": self.mean_radius,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        for k in ("r_die", "z_bottom", "solid_volume", "area", "mean_radius"):
+            setattr(self, k, float(ctx[k]))
+        self.axis_xy = tuple(float(x) for x in ctx["axis_xy"])
+
     def get_state(self):
+        """The samples and the last sampled configuration (positions, Z per particle)."""
         d = super().get_state()
+        if self.last_positions is not None:
+            d["last_positions"] = self.last_positions
+            d["last_z"] = self.last_z
         return d
 
     def set_state(self, d):
         super().set_state(d)
+        has = "last_positions" in d
+        self.last_positions = np.asarray(d["last_positions"], float).copy() if has else None
+        self.last_z = np.asarray(d["last_z"]).copy() if has else None

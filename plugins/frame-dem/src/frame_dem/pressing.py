@@ -117,3 +117,30 @@ def rearrangement_end(relative_density, sigma_zz, pressure, rcp=0.64, fraction=0
     sz = np.asarray(sigma_zz)
     idx = np.flatnonzero((rd >= rcp) | (sz >= fraction * pressure))
     return int(idx[0]) if len(idx) else len(rd) - 1
+
+
+def storakers_comparison(relative_density, sigma_zz, mean_coordination, extent_z, pressure, fraction=0.05) -> dict:
+    """The simulated compaction against (3.12), from the pressing time series (reduced
+    units, ``pressure`` = P / sigma_N): ``k_end`` (:func:`rearrangement_end` with
+    ``fraction``), D0 and Z there (``d0``, ``z0``), the logarithmic strain (3.11) of
+    the axial extent (3.26) after rearrangement (``eps``, zero before ``k_end``), that
+    from the start (``eps_total``) and the Storåkers stresses of ``eps`` with
+    sigma_N = 1 (``sigma_zz``, ``sigma_rr``)."""
+    from .observables import storakers_stress
+
+    k_end = rearrangement_end(relative_density, sigma_zz, pressure, fraction=fraction)
+    d0 = float(np.asarray(relative_density)[k_end])
+    z0 = float(np.asarray(mean_coordination)[k_end])
+    lz = np.asarray(extent_z, float)
+    eps = np.log(lz[k_end] / lz)  # compression positive after rearrangement
+    eps[:k_end] = 0.0
+    sto = storakers_stress(eps, d0, z0, 1.0)
+    return {
+        "k_end": k_end,
+        "d0": d0,
+        "z0": z0,
+        "eps": eps,
+        "eps_total": np.log(lz[0] / lz),
+        "sigma_zz": sto["sigma_zz"],
+        "sigma_rr": sto["sigma_rr"],
+    }

@@ -15,7 +15,11 @@ packing files; ``analyse`` computes every statistic from the stored positions
 ``plot`` writes the figures and ``packing_stats.json``.
 
 ``dem.pressing`` — die pressing with the Coube law (thesis 3.2), SI input,
-reduced run (see :mod:`frame_dem.pressing`).
+reduced run (see :mod:`frame_dem.pressing`). Staged: ``simulate`` keeps the
+pressing observable; ``analyse`` converts to SI and compares with Storåkers
+(3.12) from the end of rearrangement (``frame analyse OUT --set
+rearrangement_fraction=0.2`` moves that end); ``plot`` writes the figure and
+``pressing_series.json``.
 """
 
 from __future__ import annotations
@@ -401,7 +405,20 @@ class PressingScene(Scene):
         Param("frame_every", 2000, "", "trajectory interval [steps]", low=1, kind=int),
         Param("n_contact", 2000, "", "contact-formation steps of the initial packing", low=0, kind=int),
         Param("seed", 1, "", "random seed of the packing", low=0, kind=int),
+        Param(
+            "rearrangement_fraction",
+            0.05,
+            "",
+            "rearrangement ends at the first sample with relative density >= 0.64 or sigma_zz >= this "
+            "fraction of the punch pressure: D0, Z and the strain origin of (3.12) (analysis only)",
+            low=0,
+            low_inclusive=False,
+            high=1.0,
+        ),
     ]
+    analysis_parameters = ("rearrangement_fraction",)
+    # the resume test's run (150 particles, 30 t0)
+    smoke_overrides = {"n_particles": 150, "n_contact": 200, "max_time": 30.0, "sample_every": 20, "frame_every": 200}
     presets = {"default": {}, "paper": {"n_particles": 38000}}
     tradeoff_knobs = {"dt": "low", "damping": "high", "punch_speed": "low"}
     term_kinds = ("dem_repulsion", "dem_contact", "dem_coube", "dem_die")
@@ -413,20 +430,23 @@ class PressingScene(Scene):
 
     tradeoff_metrics = ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio")
 
-    def execute(self, out, progress):
-        from .observables import PressingObservable, storakers_stress
-        from .pressing import ReducedUnits, die_packing, pressing_model, rearrangement_end, sound_speed_reduced
+    def simulate(self, out, progress) -> RunData:
+        """The die packing, then pressing under the Coube law (3.3-3.5) until the punch is
+        at quasi-static equilibrium; keeps the pressing observable (its time series and
+        last configuration), the particle count and the simulated time."""
+        from .observables import PressingObservable
+        from .pressing import die_packing, pressing_model, sound_speed_reduced
 
         p = self.params
-        units = ReducedUnits(p["radius"], p["sigma_n"], p["solid_density"])
         t0 = time.perf_counter()
         pos, rad, r_die, h0 = die_packing(
             p["n_particles"], p["relative_density"], seed=p["seed"], n_contact=p["n_contact"], backend=self.backend
         )
         t_pack = time.perf_counter() - t0
         v_max = p["punch_speed"] * sound_speed_reduced()
-        pr = p["pressure"] / p["sigma_n"]
-        system, ff, integ = pressing_model(pos, rad, r_die, h0, pr, v_max, p["dt"], damping=p["damping"])
+        system, ff, integ = pressing_model(
+            pos, rad, r_die, h0, p["pressure"] / p["sigma_n"], v_max, p["dt"], damping=p["damping"]
+        )
         obs = PressingObservable(every=p["sample_every"])
         traj = os.path.join(out, "trajectory.h5") if out else None
         sim = Simulation(
@@ -451,77 +471,65 @@ class PressingScene(Scene):
             sim.run_until(settled, n_max, every=20 * p["sample_every"])
         finally:
             sim.close()
-        res = sim.results()
-        a = obs.array
-        S = units.stress
-        k_end = rearrangement_end(a("relative_density"), a("sigma_zz"), pr)
-        d0 = float(a("relative_density")[k_end])
-        z0 = float(a("mean_coordination")[k_end])
-        lz = a("extent_z")
-        eps = np.log(lz[k_end] / lz)  # compression positive after rearrangement
-        eps[:k_end] = 0.0
-        sto = storakers_stress(eps, d0, z0, 1.0)
-        out_res = dict(res)
-        for k in ("final_sigma_zz", "final_sigma_rr", "final_sigma_rz", "final_punch_pressure"):
-            out_res[k] = Result(res[k].value * S, None, "Pa")
-        out_res["storakers_sigma_zz"] = Result(float(sto["sigma_zz"][-1]) * S, None, "Pa", "(3.12) at the end")
-        out_res["storakers_sigma_rr"] = Result(float(sto["sigma_rr"][-1]) * S, None, "Pa", "(3.12) at the end")
-        out_res["storakers_axial_to_radial_ratio"] = Result(3.0, None, "", "(3.12) with only eps_zz != 0")
-        out_res["rearrangement_end_density"] = Result(d0, None, "", "D0 of (3.12)")
-        out_res["rearrangement_end_coordination"] = Result(z0, None, "", "Z of (3.12)")
-        out_res["final_log_strain"] = Result(float(np.log(lz[0] / lz[-1])), None, "", "(3.11) from extent (3.26)")
-        out_res["n_particles"] = Result(system.n)
-        out_res["simulated_time"] = Result(sim.engine.time * units.time, None, "s")
-        out_res["time_unit"] = Result(units.time, None, "s", "t0 = sqrt(m/(sigma_N R))")
-        out_res["applied_pressure"] = Result(p["pressure"], None, "Pa")
-        self._series = {
-            k: a(k)
-            for k in (
-                "relative_density",
-                "sigma_zz",
-                "sigma_rr",
-                "sigma_rz",
-                "mean_coordination",
-                "extent_z",
-                "punch_pressure",
-            )
-        }
-        self._series["eps"] = np.log(lz[0] / lz)
-        self._series["storakers_zz"] = sto["sigma_zz"]
-        self._series["storakers_rr"] = sto["sigma_rr"]
-        self._series["k_end"] = k_end
-        self._snapshot = (obs.last_positions, obs.last_z, r_die)
-        self._S = S
-        files = {}
-        if out:
-            files.update({"trajectory": traj})
-            path = os.path.join(out, "pressing_series.json")
-            with open(path, "w") as fh:
-                json.dump({k: np.asarray(v).tolist() for k, v in self._series.items()}, fh)
-            files["series"] = path
-        perf = {"packing_wall_seconds": t_pack, "production": sim.performance()}
-        return out_res, files, perf
+        data = RunData(meta={"n_particles": system.n, "reduced_time": sim.engine.time, "die_radius": r_die})
+        data.add_observable(obs)
+        data.performance = {"packing_wall_seconds": t_pack, "production": sim.performance()}
+        if traj:
+            data.files["trajectory"] = traj
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Final density, Z and stresses (3.8-3.10) in Pa, their ratio, and the comparison
+        with Storåkers (3.12) from the end of rearrangement (``rearrangement_fraction``)."""
+        from .pressing import ReducedUnits
+
+        p = params
+        units = ReducedUnits(p["radius"], p["sigma_n"], p["solid_density"])
+        S = units.stress
+        res = data.observable("dem_pressing").results()
+        c = _compaction(p, data)
+        for k in ("final_sigma_zz", "final_sigma_rr", "final_sigma_rz", "final_punch_pressure"):
+            res[k] = Result(res[k].value * S, None, "Pa")
+        res["storakers_sigma_zz"] = Result(float(c["sigma_zz"][-1]) * S, None, "Pa", "(3.12) at the end")
+        res["storakers_sigma_rr"] = Result(float(c["sigma_rr"][-1]) * S, None, "Pa", "(3.12) at the end")
+        res["storakers_axial_to_radial_ratio"] = Result(3.0, None, "", "(3.12) with only eps_zz != 0")
+        res["rearrangement_end_density"] = Result(c["d0"], None, "", "D0 of (3.12)")
+        res["rearrangement_end_coordination"] = Result(c["z0"], None, "", "Z of (3.12)")
+        res["final_log_strain"] = Result(float(c["eps_total"][-1]), None, "", "(3.11) from extent (3.26)")
+        res["n_particles"] = Result(data.meta["n_particles"])
+        res["simulated_time"] = Result(data.meta["reduced_time"] * units.time, None, "s")
+        res["time_unit"] = Result(units.time, None, "s", "t0 = sqrt(m/(sigma_N R))")
+        res["applied_pressure"] = Result(p["pressure"], None, "Pa")
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``pressing.png`` (stress-strain against (3.12), density; the final slice coloured
+        by Z) and ``pressing_series.json`` (the series and the Storåkers curves)."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        s, S = self._series, self._S / 1e6
+        from .pressing import ReducedUnits
+
+        obs = data.observable("dem_pressing")
+        c = _compaction(params, data)
+        S = ReducedUnits(params["radius"], params["sigma_n"], params["solid_density"]).stress / 1e6
         fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-        e = s["eps"]
-        ax[0].plot(e, s["sigma_zz"] * S, label="sim sigma_zz")
-        ax[0].plot(e, s["sigma_rr"] * S, label="sim sigma_rr")
-        ax[0].plot(e, s["storakers_zz"] * S, "--", label="Storakers sigma_zz")
-        ax[0].plot(e, s["storakers_rr"] * S, "--", label="Storakers sigma_rr")
+        e = c["eps_total"]
+        ax[0].plot(e, obs.array("sigma_zz") * S, label="sim sigma_zz")
+        ax[0].plot(e, obs.array("sigma_rr") * S, label="sim sigma_rr")
+        ax[0].plot(e, c["sigma_zz"] * S, "--", label="Storakers sigma_zz")
+        ax[0].plot(e, c["sigma_rr"] * S, "--", label="Storakers sigma_rr")
         ax[0].set_xlabel("log strain |ln(L/L0)| (3.11)")
         ax[0].set_ylabel("stress [MPa]")
         ax[0].legend()
         ax2 = ax[0].twinx()
-        ax2.plot(e, s["relative_density"], "k:", lw=1)
+        ax2.plot(e, obs.array("relative_density"), "k:", lw=1)
         ax2.set_ylabel("relative density")
-        pos, z, r_die = self._snapshot
+        pos, z = obs.last_positions, obs.last_z
         sl = np.abs(pos[:, 1]) < 2.0
         sc = ax[1].scatter(pos[sl, 0], pos[sl, 2], c=z[sl], s=10, cmap="viridis", vmin=0, vmax=12)
         fig.colorbar(sc, ax=ax[1], label="Z")
@@ -535,4 +543,45 @@ class PressingScene(Scene):
         path = os.path.join(out, "pressing.png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
-        return {"plot": path}
+        return {"plot": path, "series": _write_series(out, obs, c)}
+
+
+#: the pressing series written to ``pressing_series.json``
+PRESSING_SERIES = (
+    "relative_density",
+    "sigma_zz",
+    "sigma_rr",
+    "sigma_rz",
+    "mean_coordination",
+    "extent_z",
+    "punch_pressure",
+)
+
+
+def _compaction(p, data) -> dict:
+    """:func:`frame_dem.pressing.storakers_comparison` of the stored pressing series."""
+    from .pressing import storakers_comparison
+
+    a = data.observable("dem_pressing").array
+    return storakers_comparison(
+        a("relative_density"),
+        a("sigma_zz"),
+        a("mean_coordination"),
+        a("extent_z"),
+        p["pressure"] / p["sigma_n"],
+        fraction=p["rearrangement_fraction"],
+    )
+
+
+def _write_series(out, obs, c) -> str:
+    """``pressing_series.json``: the series (reduced units), the strain from the start and
+    the Storåkers stresses (3.12) with sigma_N = 1, the index where rearrangement ends."""
+    series = {k: obs.array(k) for k in PRESSING_SERIES}
+    series["eps"] = c["eps_total"]
+    series["storakers_zz"] = c["sigma_zz"]
+    series["storakers_rr"] = c["sigma_rr"]
+    series["k_end"] = c["k_end"]
+    path = os.path.join(out, "pressing_series.json")
+    with open(path, "w") as fh:
+        json.dump({k: np.asarray(v).tolist() for k, v in series.items()}, fh)
+    return path
