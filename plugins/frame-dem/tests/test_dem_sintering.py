@@ -254,6 +254,11 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     t0, t1 = a["tangential_over_radial_eta0"], a["tangential_over_radial_eta0.1"]
     assert t1.value + 3 * t1.error < t0.value - 3 * t0.error  # eta = 0.1 moves more affinely
     assert os.path.exists(tmp_path / "a" / "sintering.png")
+    # staged: the stored run compared with another Arzt constant; the simulated results stay
+    again = frame.analyse_run(str(tmp_path / "a"), {"arzt_c": 2.0}, write=False)
+    assert again["z_arzt_final_eta0.1"].value != a["z_arzt_final_eta0.1"].value
+    for k in ("final_rho_ratio_eta0.1", "tangential_over_radial_eta0", "z_inner_final_eta0", "time_to_rho_common_eta0"):
+        assert again[k].value == a[k].value, k
     real = sintering_run.SinteringRun.sample
 
     def sample(self, v, dt, info):

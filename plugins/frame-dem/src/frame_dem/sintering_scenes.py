@@ -15,6 +15,13 @@ Z of the inner region against rho/rho0 with Arzt (3.23), and p(Z) at the
 start and the end. All quantities in the reduced units of
 :mod:`frame_dem.sintering` (stated in ``summary.json``).
 
+Staged: ``simulate`` keeps, per eta, the series that
+:func:`frame_dem.sintering_run.run_phase` records, Z of the inner region at
+the start and the end and the bond counts; ``analyse`` and ``plot`` read only
+those (``frame analyse OUT --set arzt_c=2`` compares a stored run with another
+Arzt constant). ``dem.sintering_mass_scan`` and ``dem.sintering_crack`` are
+not staged yet.
+
 Example: ``frame run dem.sintering --set etas=0.1 --set n_steps=200``.
 """
 
@@ -27,7 +34,7 @@ import time
 
 import numpy as np
 
-from frame import Param, Result, Scene, ValidationError
+from frame import Param, Result, RunData, Scene, ValidationError
 
 from .packing import cut_out, generate_packing
 from .sintering import ARZT_C, ARZT_Z0, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
@@ -148,7 +155,13 @@ class SinteringScene(Scene):
             low=0.01,
             high=1.0,
         ),
-        Param("arzt_c", ARZT_C, "", "C of Arzt's Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1) (Z0 = 7.3)", low=0),
+        Param(
+            "arzt_c",
+            ARZT_C,
+            "",
+            "C of Arzt's Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1) (Z0 = 7.3) (analysis only)",
+            low=0,
+        ),
         Param("sample_every", 5, "", "observable interval [steps]", low=1, kind=int),
         Param("frame_every", 50, "", "trajectory interval [steps]", low=1, kind=int),
         Param(
@@ -175,6 +188,19 @@ class SinteringScene(Scene):
             "frame_every": 200,
         },
     }
+    analysis_parameters = ("arzt_c",)
+    # the scene test's run: a 160-particle packing, 40 steps per eta
+    smoke_overrides = {
+        "n_particles": 160,
+        "n_contact": 1000,
+        "n_contact_max": 2000,
+        "n_bond": 200,
+        "n_steps": 40,
+        "etas": "0,0.1",
+        "sample_every": 2,
+        "frame_every": 10,
+        "shape_size": 0.9,
+    }
     tradeoff_knobs = {"max_disp": "low", "rtol": "low", "n_contact": "high"}
     tradeoff_metrics = ("final_rho_ratio", "time_to_rho_common")
     term_kinds = ("dem_repulsion", "dem_contact")
@@ -200,13 +226,7 @@ class SinteringScene(Scene):
         return sintering if p.get("green_body") else p["n_contact_max"] + p["n_bond"] + sintering
 
     def laws(self):
-        p = self.params
-        return [
-            SinteringLaw(
-                phi=dihedral_angle(p["gamma_b"]), eta=eta, model=p["model"], c_min=p["c_min"], break_gap=p["break_gap"]
-            )
-            for eta in _etas(p["etas"])
-        ]
+        return _laws(self.params)
 
     def green_body(self):
         p = self.params
@@ -225,7 +245,10 @@ class SinteringScene(Scene):
         body, _ = cut_out(pos, rad, box, p["shape"], size, height=2 * size, n_bond=p["n_bond"], backend=self.backend)
         return body
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The green body, then one inertia-free run (3.21, 3.22) per eta through
+        :func:`frame_dem.sintering_run.run_phase`; keeps each run's densification series,
+        the inner region's Z at the start and the end, and its bond counts."""
         from frame import Box, System
         from frame.io.h5md import H5MDWriter
 
@@ -234,8 +257,8 @@ class SinteringScene(Scene):
         body = self.green_body()
         t_pack = time.perf_counter() - t0
         vshape = "box" if p["shape"] == "cube" else "sphere"
-        res, files, perf = {}, {}, {"packing_wall_seconds": t_pack}
-        self._runs = []
+        data = RunData(meta={"n_particles_body": int(len(body)), "runs": []})
+        data.performance["packing_wall_seconds"] = t_pack
         for law in self.laws():
             tag = f"{law.eta:g}"
             run = SinteringRun(
@@ -254,7 +277,7 @@ class SinteringScene(Scene):
                 lo, hi = body.min(0) - 2, body.max(0) + 2
                 system = System(body - lo, Box(hi - lo, [False] * 3), units="dem")
                 writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
-                files[f"trajectory_eta{tag}"] = path
+                data.files[f"trajectory_eta{tag}"] = path
             tw = time.perf_counter()
             try:
                 run_phase(
@@ -271,92 +294,73 @@ class SinteringScene(Scene):
                 if writer is not None:
                     writer.close()
             wall = time.perf_counter() - tw
-            h = {k: np.asarray(v) for k, v in run.history.items()}
-            z1 = coordination(run.n, run.bonds.pairs())
-            self._runs.append((law, h, p_of_z(z0[run.inner]), p_of_z(z1[run.inner])))
-            late = h["rho_ratio"] > 1.0 + 0.1 * (h["rho_ratio"][-1] - 1.0)
-            ratio = h["rate_t"][late] / h["rate_n"][late]
-            sfx = f"_eta{tag}"
-            res.update(
-                {
-                    f"final_rho_ratio{sfx}": Result(
-                        float(h["rho_ratio"][-1]),
-                        None,
-                        "rho0",
-                        f"rho/rho0 at the last sample, step {int(h['step'][-1])}",
-                    ),
-                    f"final_time{sfx}": Result(float(h["time"][-1]), None, "t0", "sintering time of the last sample"),
-                    f"tangential_over_radial{sfx}": Result(
-                        float(np.mean(ratio)),
-                        float(np.std(ratio) / math.sqrt(len(ratio))),
-                        "",
-                        "mean rho_dot_t / rho_dot_n after the first 10 % of the "
-                        "densification (error: standard error of the samples)",
-                    ),
-                    f"z_inner_final{sfx}": Result(float(h["z_inner"][-1]), None, "", "mean Z of the inner region"),
-                    f"z_arzt_final{sfx}": Result(
-                        float(arzt_coordination(h["rho_ratio"][-1], ARZT_Z0, p["arzt_c"])),
-                        None,
-                        "",
-                        "Arzt (3.23) at the final rho/rho0",
-                    ),
-                    f"bonds_formed{sfx}": Result(int(run.bonds.formed)),
-                    f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
-                    f"solver_iterations_mean{sfx}": Result(
-                        float(np.mean(h["iterations"])), None, "", f"{p['method']} iterations per solve"
-                    ),
-                    f"solver_seconds_per_step{sfx}": Result(
-                        float(np.mean(h["solve_seconds"])), None, "s", "assembly + setup + solve per Euler step"
-                    ),
-                    f"steps{sfx}": Result(int(run.step)),
-                }
-            )
-            perf[f"sintering_eta{tag}"] = {
+            _keep_run(data, tag, run, z0)
+            data.performance[f"sintering_eta{tag}"] = {
                 "wall_seconds": wall,
                 "steps": run.step,
                 "solver_seconds": run.solver_seconds,
                 "memory_bytes_peak": run.memory_bytes,
                 "memory_bytes_per_particle": run.memory_bytes / run.n,
             }
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Per eta: final rho/rho0, time, rho_dot_t / rho_dot_n, Z of the inner region against
+        Arzt (3.23), bonds, solver cost; the times to a common rho/rho0; the law."""
+        p = params
+        res = {}
+        runs = _stored_runs(data)
+        for r in runs:
+            res.update(_run_results(p, r))
         # densification compared at a common rho/rho0 (the smallest final one)
-        common = min(float(h["rho_ratio"][-1]) for _, h, _, _ in self._runs)
-        for law, h, _, _ in self._runs:
+        common = min(float(r["h"]["rho_ratio"][-1]) for r in runs)
+        for r in runs:
+            h = r["h"]
             t = (
                 float(np.interp(common, h["rho_ratio"], h["time"]))
                 if np.all(np.diff(h["rho_ratio"]) > -1e-3)
                 else float(h["time"][np.argmax(h["rho_ratio"] >= common - 1e-12)])
             )
-            res[f"time_to_rho_common_eta{law.eta:g}"] = Result(t, None, "t0", f"time to rho/rho0 = {common:.4f}")
+            res[f"time_to_rho_common_eta{r['tag']}"] = Result(t, None, "t0", f"time to rho/rho0 = {common:.4f}")
         res["rho_common"] = Result(common, None, "rho0", "common rho/rho0 of the time comparison")
-        res["n_particles_body"] = Result(int(len(body)))
+        res["n_particles_body"] = Result(int(data.meta["n_particles_body"]))
+        vshape = "box" if p["shape"] == "cube" else "sphere"
         res["rho0"] = Result(
-            float(self._runs[0][1]["rho"][0]), None, "", f"relative density of the green body ({vshape} extent measure)"
+            float(runs[0]["h"]["rho"][0]), None, "", f"relative density of the green body ({vshape} extent measure)"
         )
-        res["phi_deg"] = Result(math.degrees(self._runs[0][0].phi), None, "deg", "dihedral angle (3.13)")
-        res["units"] = Result(str(self._runs[0][0].units()), None, "", "reduced units of the sintering law")
-        res["law"] = Result(str({k: v for k, v in self._runs[0][0].describe().items() if k != "eta"}))
-        return res, files, perf
+        law = _laws(p)[0]
+        res["phi_deg"] = Result(math.degrees(law.phi), None, "deg", "dihedral angle (3.13)")
+        res["units"] = Result(str(law.units()), None, "", "reduced units of the sintering law")
+        res["law"] = Result(str({k: v for k, v in law.describe().items() if k != "eta"}))
+        return res
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``sintering.png``: rho/rho0(t), the densification rate, rho_dot_t / rho_dot_n and Z
+        of the inner region (with Arzt (3.23)) against rho/rho0, p(Z) at the start and the end."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
+        p = params
+        runs = _stored_runs(data)
         fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
         ax = ax.ravel()
-        for law, h, pz0, pz1 in self._runs:
-            lab = f"eta = {law.eta:g}"
+        for r in runs:
+            h = r["h"]
+            lab = f"eta = {r['eta']:g}"
             x = h["rho_ratio"]
             ax[0].plot(h["time"], x, label=lab)
             ax[1].semilogy(x, np.clip(h["rho_dot_over_rho"], 1e-3, None), label=lab)
             ax[2].plot(x, h["rate_t"] / h["rate_n"], label=lab)
             ax[3].plot(x, h["z_inner"], label=lab)
-            k = np.arange(len(pz0))
+            pz1 = p_of_z(r["z_inner_end"])
+            k = np.arange(len(pz1))
             ax[4].plot(k, pz1, "o-", label=f"{lab}, end (rho/rho0 = {x[-1]:.3f})")
-        ax[4].plot(k, self._runs[0][2], "k--", label="green body")
-        xs = np.linspace(1.0, max(h["rho_ratio"].max() for _, h, _, _ in self._runs), 50)
+        ax[4].plot(k, p_of_z(runs[0]["z_inner_start"]), "k--", label="green body")
+        xs = np.linspace(1.0, max(r["h"]["rho_ratio"].max() for r in runs), 50)
         ax[3].plot(xs, arzt_coordination(xs, ARZT_Z0, p["arzt_c"]), "k--", label=f"Arzt (3.23), C = {p['arzt_c']:g}")
         ax[0].set_xlabel("t [k_B T R^4/(gamma_s Omega delta D_b)]")
         ax[0].set_ylabel("rho / rho0")
@@ -370,7 +374,6 @@ class SinteringScene(Scene):
         ax[4].set_ylabel("p(Z), inner region")
         for a in ax[:5]:
             a.legend(fontsize=8)
-        law, h = self._runs[-1][0], self._runs[-1][1]
         ax[5].axis("off")
         ax[5].text(
             0.0,
@@ -388,12 +391,95 @@ class SinteringScene(Scene):
         return {"plot": path}
 
 
+def _laws(p) -> list:
+    """The sintering law of every eta in ``etas`` (dem.sintering, dem.sintering_crack)."""
+    return [
+        SinteringLaw(
+            phi=dihedral_angle(p["gamma_b"]), eta=eta, model=p["model"], c_min=p["c_min"], break_gap=p["break_gap"]
+        )
+        for eta in _etas(p["etas"])
+    ]
+
+
+def _keep_run(data, tag, run, z0) -> None:
+    """One sintering run in the run data: its series (``sintering/eta<tag>/history/...``),
+    Z of the inner region at the start and the end, and (meta) eta, bonds and steps."""
+    g = f"sintering/eta{tag}"
+    for k, v in run.history.items():
+        data.arrays[f"{g}/history/{k}"] = np.asarray(v)
+    z1 = coordination(run.n, run.bonds.pairs())
+    data.arrays[f"{g}/z_inner_start"] = z0[run.inner]
+    data.arrays[f"{g}/z_inner_end"] = z1[run.inner]
+    data.meta["runs"].append(
+        {
+            "tag": tag,
+            "eta": run.law.eta,
+            "steps": int(run.step),
+            "time": float(run.time),
+            "bonds_formed": int(run.bonds.formed),
+            "bonds_broken": int(run.bonds.broken),
+        }
+    )
+
+
+def _stored_runs(data) -> list:
+    """The runs kept by :func:`_keep_run`, in order: their meta with ``h`` (the series)
+    and the arrays of the run added."""
+    out = []
+    for m in data.meta["runs"]:
+        g = data.group(f"sintering/eta{m['tag']}")
+        h = {k[len("history/") :]: v for k, v in g.items() if k.startswith("history/")}
+        out.append({**m, **{k: v for k, v in g.items() if not k.startswith("history/")}, "h": h})
+    return out
+
+
+def _run_results(p, r) -> dict:
+    """The results of one eta (suffix ``_eta<tag>``) from its stored series."""
+    h = r["h"]
+    late = h["rho_ratio"] > 1.0 + 0.1 * (h["rho_ratio"][-1] - 1.0)
+    ratio = h["rate_t"][late] / h["rate_n"][late]
+    sfx = f"_eta{r['tag']}"
+    return {
+        f"final_rho_ratio{sfx}": Result(
+            float(h["rho_ratio"][-1]), None, "rho0", f"rho/rho0 at the last sample, step {int(h['step'][-1])}"
+        ),
+        f"final_time{sfx}": Result(float(h["time"][-1]), None, "t0", "sintering time of the last sample"),
+        f"tangential_over_radial{sfx}": Result(
+            float(np.mean(ratio)),
+            float(np.std(ratio) / math.sqrt(len(ratio))),
+            "",
+            "mean rho_dot_t / rho_dot_n after the first 10 % of the "
+            "densification (error: standard error of the samples)",
+        ),
+        f"z_inner_final{sfx}": Result(float(h["z_inner"][-1]), None, "", "mean Z of the inner region"),
+        f"z_arzt_final{sfx}": Result(
+            float(arzt_coordination(h["rho_ratio"][-1], ARZT_Z0, p["arzt_c"])),
+            None,
+            "",
+            "Arzt (3.23) at the final rho/rho0",
+        ),
+        f"bonds_formed{sfx}": Result(int(r["bonds_formed"])),
+        f"bonds_broken{sfx}": Result(int(r["bonds_broken"])),
+        f"solver_iterations_mean{sfx}": Result(
+            float(np.mean(h["iterations"])), None, "", f"{p['method']} iterations per solve"
+        ),
+        f"solver_seconds_per_step{sfx}": Result(
+            float(np.mean(h["solve_seconds"])), None, "s", "assembly + setup + solve per Euler step"
+        ),
+        f"steps{sfx}": Result(int(r["steps"])),
+    }
+
+
 def _masses(text):
     return sorted(set(_float_list(text, "dem.sintering_mass_scan", "masses", positive=True)), reverse=True)
 
 
 class SinteringMassScanScene(SinteringScene):
     name = "dem.sintering_mass_scan"
+    # not staged yet (execute and plot(self, results, out)): dem.sintering's stages are not its own
+    simulate = Scene.simulate
+    analysis_parameters = ()
+    smoke_overrides = {}
     description = "Mass-scaled DEM against the inertia-free solver on the same green body (thesis 3.3.2)"
     parameters = [
         q
@@ -574,6 +660,10 @@ class SinteringCrackScene(SinteringScene):
     (x-z) coloured by ||sigma_i|| and by Z at the start, the middle and the end."""
 
     name = "dem.sintering_crack"
+    # not staged yet (execute and plot(self, results, out)): dem.sintering's stages are not its own
+    simulate = Scene.simulate
+    analysis_parameters = ()
+    smoke_overrides = {}
     description = "Crack growth from a notch in a green body clamped along x (inertia-free sintering, thesis 3.3.4)"
     parameters = [
         q
