@@ -19,8 +19,9 @@ Staged: ``simulate`` keeps, per eta, the series that
 :func:`frame_dem.sintering_run.run_phase` records, Z of the inner region at
 the start and the end and the bond counts; ``analyse`` and ``plot`` read only
 those (``frame analyse OUT --set arzt_c=2`` compares a stored run with another
-Arzt constant). ``dem.sintering_mass_scan`` and ``dem.sintering_crack`` are
-not staged yet.
+Arzt constant). ``dem.sintering_mass_scan`` (staged: it keeps the positions of
+every run at the comparison times) compares mass-scaled DEM with the
+inertia-free solver; ``dem.sintering_crack`` is not staged yet.
 
 Example: ``frame run dem.sintering --set etas=0.1 --set n_steps=200``.
 """
@@ -476,10 +477,18 @@ def _masses(text):
 
 class SinteringMassScanScene(SinteringScene):
     name = "dem.sintering_mass_scan"
-    # not staged yet (execute and plot(self, results, out)): dem.sintering's stages are not its own
-    simulate = Scene.simulate
+    # none of its parameters is read by the analysis alone
     analysis_parameters = ()
-    smoke_overrides = {}
+    # the scene test's run: three masses to 2e-6 t0
+    smoke_overrides = {
+        "n_particles": 160,
+        "n_contact": 1000,
+        "n_contact_max": 2000,
+        "n_bond": 200,
+        "masses": "1e-8,1e-9,1e-10",
+        "t_end": 2e-6,
+        "n_samples": 4,
+    }
     description = "Mass-scaled DEM against the inertia-free solver on the same green body (thesis 3.3.2)"
     parameters = [
         q
@@ -555,25 +564,27 @@ class SinteringMassScanScene(SinteringScene):
         )
         return p["n_contact_max"] + p["n_bond"] + steps
 
-    def execute(self, out, progress):
-        from .mass_scaling import body_size, propose_mass, run_mass_scaled
-        from .sintering import relative_density
+    def simulate(self, out, progress) -> RunData:
+        """The green body, the inertia-free reference (3.21) to each comparison time, then
+        mass-scaled DEM for every mass; keeps the body and the positions of every run at
+        the comparison times, each DEM run's time step and step count."""
+        from .mass_scaling import run_mass_scaled
 
         p = self.params
         body = self.green_body()
         vshape = "box" if p["shape"] == "cube" else "sphere"
         law = SinteringLaw(phi=dihedral_angle(p["gamma_b"]), eta=p["eta"], c_min=p["c_min"], break_gap=p["break_gap"])
         ts = np.linspace(0.0, p["t_end"], p["n_samples"] + 1)
-        rho0 = relative_density(body, vshape)
         tw = time.perf_counter()
         run = SinteringRun(body, law, shape=vshape, method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"])
-        ref = [1.0]
+        ref = []
         for t in ts[1:]:
             run.advance(n_steps=10**7, t_end=t)
-            ref.append(relative_density(run.pos, vshape) / rho0)
-        ref = np.array(ref)
-        perf = {"inertia_free": {"steps": run.step, "wall_seconds": time.perf_counter() - tw}}
-        curves, devs, res = {}, [], {}
+            ref.append(run.pos.copy())
+        data = RunData(meta={"mass_runs": {}})
+        data.performance["inertia_free"] = {"steps": run.step, "wall_seconds": time.perf_counter() - tw}
+        data.arrays["body/positions"] = np.asarray(body, float)
+        data.arrays["inertia_free/positions"] = np.asarray(ref)
         for m in _masses(p["masses"]):
             tw = time.perf_counter()
             dt, done, states = run_mass_scaled(
@@ -587,20 +598,36 @@ class SinteringMassScanScene(SinteringScene):
                 label=f"dem.sintering_mass_scan m={m:g}",
                 progress=progress,
             )
-            rho = [1.0] + [relative_density(q, vshape) / rho0 for q, _ in states]
-            rho = np.array(rho)
-            curves[m] = rho
+            data.arrays[f"mass_scaled/m{m:g}/positions"] = np.asarray([q for q, _ in states])
+            data.meta["mass_runs"][f"{m:g}"] = {"dt": dt, "steps": done}
+            data.performance[f"m{m:g}"] = {"steps": done, "dt": dt, "wall_seconds": time.perf_counter() - tw}
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Per mass the largest and the final deviation of rho/rho0 from the inertia-free run;
+        whether it shrinks with the mass; the body's size and the proposed mass."""
+        from .mass_scaling import body_size, propose_mass
+
+        p = params
+        ts, ref, curves = _mass_scan_curves(p, data)
+        masses = _masses(p["masses"])
+        devs, res = [], {}
+        for m in masses:
+            rho = curves[m]
+            run = data.meta["mass_runs"][f"{m:g}"]
             dev = float(np.max(np.abs(rho - ref)))
             devs.append(dev)
             res[f"deviation_m{m:g}"] = Result(
-                dev, None, "rho0", f"max |rho_m - rho_IF| / rho0 over t <= {p['t_end']:g} (dt = {dt:.3g}, {done} steps)"
+                dev,
+                None,
+                "rho0",
+                f"max |rho_m - rho_IF| / rho0 over t <= {p['t_end']:g} (dt = {run['dt']:.3g}, {run['steps']} steps)",
             )
             res[f"deviation_end_m{m:g}"] = Result(
                 float(abs(rho[-1] - ref[-1])), None, "rho0", "|rho_m - rho_IF| / rho0 at t_end"
             )
-            perf[f"m{m:g}"] = {"steps": done, "dt": dt, "wall_seconds": time.perf_counter() - tw}
-        masses = _masses(p["masses"])
-        self._scan = (ts, ref, curves, masses, devs)
+        body = data.arrays["body/positions"]
         res["masses"] = Result(np.array(masses), None, "mass unit")
         res["deviations"] = Result(np.array(devs), None, "rho0")
         res["deviation_monotone"] = Result(
@@ -614,16 +641,18 @@ class SinteringMassScanScene(SinteringScene):
         )
         res["n_particles_body"] = Result(int(len(body)))
         res["body_size"] = Result(body_size(body), None, "R", "largest edge of the box extent measure")
-        files = {}
-        return res, files, perf
+        return res
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``mass_scan.png``: rho/rho0(t) of every run, and the deviation against the mass."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        ts, ref, curves, masses, devs = self._scan
+        ts, ref, curves = _mass_scan_curves(params, data)
+        masses, devs = results["masses"].value, results["deviations"].value
         fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
         ax[0].plot(ts, ref, "k-", lw=2, label="inertia-free (3.21)")
         for m in masses:
@@ -640,6 +669,23 @@ class SinteringMassScanScene(SinteringScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def _mass_scan_curves(p, data):
+    """(comparison times, rho/rho0 of the inertia-free run, {mass: rho/rho0 of its DEM run})
+    from the stored positions, with the extent volume measure of the body's shape."""
+    from .sintering import relative_density
+
+    vshape = "box" if p["shape"] == "cube" else "sphere"
+    rho0 = relative_density(data.arrays["body/positions"], vshape)
+    ts = np.linspace(0.0, p["t_end"], p["n_samples"] + 1)
+
+    def curve(positions):
+        return np.array([1.0] + [relative_density(q, vshape) / rho0 for q in positions])
+
+    ref = curve(data.arrays["inertia_free/positions"])
+    curves = {m: curve(data.arrays[f"mass_scaled/m{m:g}/positions"]) for m in _masses(p["masses"])}
+    return ts, ref, curves
 
 
 class SinteringCrackScene(SinteringScene):
