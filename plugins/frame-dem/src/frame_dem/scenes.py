@@ -9,9 +9,17 @@ periodic block and bonds its surface with a short non-periodic step 3.
 Trade-off knobs: ``ds`` (radius increment per growth step; smaller = closer to
 quasi-static, more steps), ``n_contact`` (contact-formation steps: Z rises
 with it). Measured (N = 1000, seed 1): see the plugin README.
+Staged: ``simulate`` generates the packing (and the cut-out) and writes the
+packing files; ``analyse`` computes every statistic from the stored positions
+(``frame analyse OUT --set rdf_r_max=4`` recomputes g(r) of a stored run);
+``plot`` writes the figures and ``packing_stats.json``.
 
 ``dem.pressing`` — die pressing with the Coube law (thesis 3.2), SI input,
-reduced run (see :mod:`frame_dem.pressing`).
+reduced run (see :mod:`frame_dem.pressing`). Staged: ``simulate`` keeps the
+pressing observable; ``analyse`` converts to SI and compares with Storåkers
+(3.12) from the end of rearrangement (``frame analyse OUT --set
+rearrangement_fraction=0.2`` moves that end); ``plot`` writes the figure and
+``pressing_series.json``.
 """
 
 from __future__ import annotations
@@ -23,11 +31,11 @@ import time
 
 import numpy as np
 
-from frame import Param, Result, Scene, Simulation, ValidationError
+from frame import Box, Param, Result, RunData, Scene, Simulation, ValidationError
 
 from . import extent
 from .packing import ContactHistory, PackingLog, cut_out, generate_packing, write_packing
-from .stats import covered_fraction, packing_statistics, rdf_peaks
+from .stats import contact_statistics, covered_fraction, packing_statistics, rdf_peaks
 
 
 class PackingScene(Scene):
@@ -85,8 +93,18 @@ class PackingScene(Scene):
             high=1.0,
         ),
         Param("n_bond", 1000, "", "steps of the non-periodic repeat of step 3 after a cut-out", low=0, kind=int),
-        Param("rdf_r_max", 5.0, "R", "g(r) range", low=2.5),
+        Param("rdf_r_max", 5.0, "R", "g(r) range (analysis only: frame analyse OUT --set rdf_r_max=4)", low=2.5),
     ]
+    analysis_parameters = ("rdf_r_max",)
+    # the scene tests' tiny run, with a cut-out so that the shape's analysis runs too
+    smoke_overrides = {
+        "n_particles": 300,
+        "n_shake": 100,
+        "n_contact": 500,
+        "n_contact_max": 1000,
+        "shape": "sphere",
+        "n_bond": 200,
+    }
     # the default preset caps step 3 at 40 000 steps (about a minute here; at f = 0.60 Z is then still rising,
     # which the summary and stderr say); paper: 10^5 particles, cap 640 000
     presets = {"default": {"n_contact_max": 40000}, "paper": {"n_particles": 100_000, "n_contact_max": 640000}}
@@ -112,21 +130,15 @@ class PackingScene(Scene):
         if p["shape"] != "block" and not p["periodic"]:
             raise ValidationError("dem.packing: cut-out shapes are cut from a periodic block (set periodic=True)")
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Steps 1-3 of the generator (thesis 3.1), then the cut-out and its bonding step;
+        writes the packings (``packing.h5``/``.txt``, ``<shape>.h5``/``.txt``) and keeps
+        positions, radii, box, the Z history of step 3 and the generator's log."""
         p = self.params
         log = PackingLog()
         hist = ContactHistory()
         if progress:
-
-            def report(h):
-                dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
-                print(
-                    f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
-                    f"(tolerance {p['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}",
-                    file=sys.stderr,
-                )
-
-            hist.report = report
+            hist.report = self._report_contacts
         t0 = time.perf_counter()
         pos, rad, box = generate_packing(
             p["n_particles"],
@@ -144,92 +156,74 @@ class PackingScene(Scene):
         )
         wall = time.perf_counter() - t0
         if not hist.converged:
-            dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
-            print(
-                f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
-                f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
-                f"raise n_contact_max or the tolerance",
-                file=sys.stderr,
-            )
-        self._hist = hist
-        st = packing_statistics(
-            pos, rad, box, volume=box.volume, rdf_r_max=min(p["rdf_r_max"], 0.499 * float(box.lengths.min()))
-        )
-        res = {
-            "n_particles": Result(len(pos)),
-            "relative_density": Result(st["relative_density"], None, "", "N 4/3 pi R^3 / V"),
-            "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
-            "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
-            "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
-            "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
-            "contact_converged": Result(
-                bool(hist.converged),
-                None,
-                "",
-                f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
-                if hist.converged
-                else "the step cap ended contact formation",
-            ),
-            "contact_steps": Result(int(log.steps.get("contacts", 0)), None, "steps", "step 3, phase A in all"),
-            "contact_z_history": Result(np.asarray(hist.z), None, "", "Z of the quenched packing at each check"),
-            "contact_z_steps": Result(np.asarray(hist.steps), None, "steps", "phase-A steps before each check"),
-        }
-        if box.periodic.all():
-            f, e = covered_fraction(pos, rad, box, seed=p["seed"])
-            res["relative_density_sampled"] = Result(f, e, "", "Monte Carlo covered fraction")
-            res["rdf_r"] = Result(st["rdf_r"], None, "R")
-            res["rdf"] = Result(st["rdf"], None, "")
-            pk = rdf_peaks(st["rdf_r"], st["rdf"], counts=st["rdf_counts"])
-            for k, v in pk.items():
-                res[f"rdf_peak_{k}"] = Result(v, None, "R")
-        files = {}
+            self._warn_cap(hist)
+        data = RunData(meta={"contact_converged": hist.converged})
+        _keep_packing(data, "packing", pos, rad, box)
+        data.arrays["contacts/steps"] = np.asarray(hist.steps, dtype=np.int64)
+        data.arrays["contacts/z"] = np.asarray(hist.z, dtype=float)
+        data.arrays["contacts/connected"] = np.asarray(hist.connected, dtype=float)
         if out:
-            files.update(write_packing(out, pos, rad, box, st))
+            data.files.update(write_packing(out, pos, rad, box, contact_statistics(pos, rad, box, volume=box.volume)))
         if p["shape"] != "block":
             L = float(box.lengths[0])
             size = p["shape_size"] * 0.5 * L
             sp, sr = cut_out(pos, rad, box, p["shape"], size, height=0.9 * L, n_bond=p["n_bond"], backend=self.backend)
-            sst = packing_statistics(sp, sr, None)
-            vshape = "sphere" if p["shape"] == "sphere" else "cylinder"
-            res["shape_n_particles"] = Result(len(sp))
-            res["shape_mean_coordination"] = Result(sst["mean_coordination"])
-            res["shape_connected_fraction"] = Result(sst["connected_fraction"])
-            res["shape_volume_extent"] = Result(
-                extent.volume(sp, vshape), None, "R^3", f"{vshape} volume measure of the centres"
-            )
+            free = Box(box.lengths, [False] * 3)
+            _keep_packing(data, "shape", sp, sr, free)
             if out:
-                from frame import Box
-
-                files.update(write_packing(out, sp, sr, Box(box.lengths, [False] * 3), sst, stem=f"{p['shape']}"))
-            self._shape = (sp, sst["z"])
-        self._stats = st
-        if out:
-            path = os.path.join(out, "packing_stats.json")
-            with open(path, "w") as fh:
-                json.dump(
-                    {
-                        "p_z": st["p_z"].tolist(),
-                        "rdf_r": st.get("rdf_r", np.zeros(0)).tolist(),
-                        "rdf": st.get("rdf", np.zeros(0)).tolist(),
-                        "log": log.__dict__,
-                    },
-                    fh,
-                    indent=1,
-                )
-            files["stats"] = path
+                data.files.update(write_packing(out, sp, sr, free, contact_statistics(sp, sr, None), stem=p["shape"]))
+        data.meta["log"] = dict(log.__dict__)
         steps = sum(log.steps.values())
-        perf = {
-            "generation": {
-                "wall_seconds": wall,
-                "steps": steps,
-                "stage_wall_seconds": log.wall,
-                "backoffs": log.backoffs,
-                "particle_steps_per_second": len(pos) * steps / wall if wall > 0 else None,
-            }
+        data.performance["generation"] = {
+            "wall_seconds": wall,
+            "steps": steps,
+            "stage_wall_seconds": log.wall,
+            "backoffs": log.backoffs,
+            "particle_steps_per_second": len(pos) * steps / wall if wall > 0 else None,
         }
-        return res, files, perf
+        return data
 
-    def plot(self, results, out):
+    def _report_contacts(self, h):
+        """Progress line after each convergence check of step 3."""
+        dz = f", change {h.z[-1] - h.z[-2]:+.4f}" if len(h.z) > 1 else ""
+        print(
+            f"dem.packing step 3: {h.steps[-1]} steps, Z = {h.z[-1]:.4f}{dz} "
+            f"(tolerance {self.params['contact_tolerance']:g} per doubling), connected {h.connected[-1]:.3f}",
+            file=sys.stderr,
+        )
+
+    def _warn_cap(self, hist):
+        """Say on stderr that the step cap, not the criterion, ended step 3."""
+        p = self.params
+        dz = abs(hist.z[-1] - hist.z[-2]) if len(hist.z) > 1 else float("nan")
+        print(
+            f"dem.packing: warning: contact formation hit its cap of {p['n_contact_max']} steps before Z "
+            f"converged (last change {dz:.4f} > tolerance {p['contact_tolerance']:g}, Z = {hist.z[-1]:.3f}); "
+            f"raise n_contact_max or the tolerance",
+            file=sys.stderr,
+        )
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Relative density, Z, p(Z), connected fraction, overlap, g(r) and its peaks (up to
+        ``rdf_r_max``), the Monte Carlo covered fraction and the step-3 history of the
+        stored packing; the same of the cut-out shape."""
+        pos, rad, box = _stored_packing(data, "packing")
+        r_max = min(params["rdf_r_max"], 0.499 * float(box.lengths.min()))
+        st = packing_statistics(pos, rad, box, volume=box.volume, rdf_r_max=r_max)
+        res = _block_results(st)
+        res.update(_contact_results(params, data))
+        if box.periodic.all():
+            res.update(_periodic_results(params, st, pos, rad, box))
+        if "shape/positions" in data.arrays:
+            sp, sr, _ = _stored_packing(data, "shape")
+            res.update(_shape_results(params, sp, sr))
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``packing.png`` (p(Z), g(r), Z of step 3), ``shape.png`` (a slice of the cut-out
+        coloured by Z) and ``packing_stats.json`` (p(Z), g(r), the generator's log)."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -255,26 +249,130 @@ class PackingScene(Scene):
         ax[2].set_xlabel("contact-formation steps")
         ax[2].set_ylabel("Z (quenched)")
         conv = "converged" if results["contact_converged"].value else "cap reached (not converged)"
-        ax[2].set_title(f"step 3: {conv}, tol {self.params['contact_tolerance']:g}")
+        ax[2].set_title(f"step 3: {conv}, tol {params['contact_tolerance']:g}")
         fig.tight_layout()
         path = os.path.join(out, "packing.png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
-        files = {"plot": path}
-        if hasattr(self, "_shape"):
-            sp, z = self._shape
-            fig, ax = plt.subplots(figsize=(5, 5))
-            c = sp.mean(0)
-            sl = np.abs(sp[:, 2] - c[2]) < 2.0
-            sc = ax.scatter(sp[sl, 0], sp[sl, 1], c=z[sl], s=12, cmap="viridis", vmin=0, vmax=10)
-            fig.colorbar(sc, label="Z")
-            ax.set_aspect("equal")
-            ax.set_title(f"{self.params['shape']}: slice |z|<2R")
-            p2 = os.path.join(out, "shape.png")
-            fig.savefig(p2, dpi=100)
-            plt.close(fig)
-            files["shape_plot"] = p2
+        files = {"plot": path, "stats": _write_stats(out, data, results)}
+        if "shape/positions" in data.arrays:
+            files["shape_plot"] = _plot_shape(params, data, out)
         return files
+
+
+def _keep_packing(data, key, pos, rad, box):
+    """Positions, radii and box of a packing in the run data under ``key/``."""
+    data.arrays[f"{key}/positions"] = np.asarray(pos, float)
+    data.arrays[f"{key}/radius"] = np.asarray(rad, float)
+    data.arrays[f"{key}/box_lengths"] = np.asarray(box.lengths, float)
+    data.arrays[f"{key}/box_periodic"] = np.asarray(box.periodic, bool)
+
+
+def _stored_packing(data, key):
+    """(positions, radii, Box) kept by :func:`_keep_packing`."""
+    g = data.group(key)
+    return g["positions"], g["radius"], Box(g["box_lengths"], g["box_periodic"])
+
+
+def _block_results(st) -> dict:
+    """Density, Z, p(Z), connectivity and overlap of the block (contacts r < 2.001 R)
+    from :func:`frame_dem.stats.packing_statistics`."""
+    return {
+        "n_particles": Result(st["n_particles"]),
+        "relative_density": Result(st["relative_density"], None, "", "N 4/3 pi R^3 / V"),
+        "mean_coordination": Result(st["mean_coordination"], None, "", "contacts r < 2.001 R"),
+        "connected_fraction": Result(st["connected_fraction"], None, "", "largest contact cluster / N"),
+        "p_z": Result(st["p_z"], None, "", "p(Z), Z = 0..14"),
+        "max_overlap": Result(st["max_overlap"], None, "R", "2R - min r"),
+    }
+
+
+def _contact_results(p, data) -> dict:
+    """Convergence of step 3: Z after each check, steps, whether the criterion was met."""
+    converged = bool(data.meta["contact_converged"])
+    c = data.group("contacts")
+    return {
+        "contact_converged": Result(
+            converged,
+            None,
+            "",
+            f"Z changed by <= {p['contact_tolerance']:g} between the last two checks"
+            if converged
+            else "the step cap ended contact formation",
+        ),
+        "contact_steps": Result(
+            int(data.meta["log"]["steps"].get("contacts", 0)), None, "steps", "step 3, phase A in all"
+        ),
+        "contact_z_history": Result(np.asarray(c["z"]), None, "", "Z of the quenched packing at each check"),
+        "contact_z_steps": Result(np.asarray(c["steps"]), None, "steps", "phase-A steps before each check"),
+    }
+
+
+def _periodic_results(p, st, pos, rad, box) -> dict:
+    """Monte Carlo covered fraction, g(r) and its peaks (periodic block only)."""
+    f, e = covered_fraction(pos, rad, box, seed=p["seed"])
+    res = {
+        "relative_density_sampled": Result(f, e, "", "Monte Carlo covered fraction"),
+        "rdf_r": Result(st["rdf_r"], None, "R"),
+        "rdf": Result(st["rdf"], None, ""),
+    }
+    pk = rdf_peaks(st["rdf_r"], st["rdf"], counts=st["rdf_counts"])
+    for k, v in pk.items():
+        res[f"rdf_peak_{k}"] = Result(v, None, "R")
+    return res
+
+
+def _shape_results(p, sp, sr) -> dict:
+    """Size, Z and connectivity of the cut-out, and the volume measure of its centres."""
+    sst = contact_statistics(sp, sr, None)
+    vshape = "sphere" if p["shape"] == "sphere" else "cylinder"
+    return {
+        "shape_n_particles": Result(len(sp)),
+        "shape_mean_coordination": Result(sst["mean_coordination"]),
+        "shape_connected_fraction": Result(sst["connected_fraction"]),
+        "shape_volume_extent": Result(
+            extent.volume(sp, vshape), None, "R^3", f"{vshape} volume measure of the centres"
+        ),
+    }
+
+
+def _write_stats(out, data, results) -> str:
+    """``packing_stats.json``: p(Z), g(r) (empty for a non-periodic block) and the generator's log."""
+    path = os.path.join(out, "packing_stats.json")
+    with open(path, "w") as fh:
+        json.dump(
+            {
+                "p_z": np.asarray(results["p_z"].value).tolist(),
+                "rdf_r": np.asarray(results["rdf_r"].value if "rdf" in results else []).tolist(),
+                "rdf": np.asarray(results["rdf"].value if "rdf" in results else []).tolist(),
+                "log": data.meta["log"],
+            },
+            fh,
+            indent=1,
+        )
+    return path
+
+
+def _plot_shape(p, data, out) -> str:
+    """``shape.png``: the slice |z| < 2R through the cut-out, coloured by Z."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sp, sr, _ = _stored_packing(data, "shape")
+    z = contact_statistics(sp, sr, None)["z"]
+    fig, ax = plt.subplots(figsize=(5, 5))
+    c = sp.mean(0)
+    sl = np.abs(sp[:, 2] - c[2]) < 2.0
+    sc = ax.scatter(sp[sl, 0], sp[sl, 1], c=z[sl], s=12, cmap="viridis", vmin=0, vmax=10)
+    fig.colorbar(sc, label="Z")
+    ax.set_aspect("equal")
+    ax.set_title(f"{p['shape']}: slice |z|<2R")
+    path = os.path.join(out, "shape.png")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 class PressingScene(Scene):
@@ -307,7 +405,20 @@ class PressingScene(Scene):
         Param("frame_every", 2000, "", "trajectory interval [steps]", low=1, kind=int),
         Param("n_contact", 2000, "", "contact-formation steps of the initial packing", low=0, kind=int),
         Param("seed", 1, "", "random seed of the packing", low=0, kind=int),
+        Param(
+            "rearrangement_fraction",
+            0.05,
+            "",
+            "rearrangement ends at the first sample with relative density >= 0.64 or sigma_zz >= this "
+            "fraction of the punch pressure: D0, Z and the strain origin of (3.12) (analysis only)",
+            low=0,
+            low_inclusive=False,
+            high=1.0,
+        ),
     ]
+    analysis_parameters = ("rearrangement_fraction",)
+    # the resume test's run (150 particles, 30 t0)
+    smoke_overrides = {"n_particles": 150, "n_contact": 200, "max_time": 30.0, "sample_every": 20, "frame_every": 200}
     presets = {"default": {}, "paper": {"n_particles": 38000}}
     tradeoff_knobs = {"dt": "low", "damping": "high", "punch_speed": "low"}
     term_kinds = ("dem_repulsion", "dem_contact", "dem_coube", "dem_die")
@@ -319,20 +430,23 @@ class PressingScene(Scene):
 
     tradeoff_metrics = ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio")
 
-    def execute(self, out, progress):
-        from .observables import PressingObservable, storakers_stress
-        from .pressing import ReducedUnits, die_packing, pressing_model, rearrangement_end, sound_speed_reduced
+    def simulate(self, out, progress) -> RunData:
+        """The die packing, then pressing under the Coube law (3.3-3.5) until the punch is
+        at quasi-static equilibrium; keeps the pressing observable (its time series and
+        last configuration), the particle count and the simulated time."""
+        from .observables import PressingObservable
+        from .pressing import die_packing, pressing_model, sound_speed_reduced
 
         p = self.params
-        units = ReducedUnits(p["radius"], p["sigma_n"], p["solid_density"])
         t0 = time.perf_counter()
         pos, rad, r_die, h0 = die_packing(
             p["n_particles"], p["relative_density"], seed=p["seed"], n_contact=p["n_contact"], backend=self.backend
         )
         t_pack = time.perf_counter() - t0
         v_max = p["punch_speed"] * sound_speed_reduced()
-        pr = p["pressure"] / p["sigma_n"]
-        system, ff, integ = pressing_model(pos, rad, r_die, h0, pr, v_max, p["dt"], damping=p["damping"])
+        system, ff, integ = pressing_model(
+            pos, rad, r_die, h0, p["pressure"] / p["sigma_n"], v_max, p["dt"], damping=p["damping"]
+        )
         obs = PressingObservable(every=p["sample_every"])
         traj = os.path.join(out, "trajectory.h5") if out else None
         sim = Simulation(
@@ -357,77 +471,65 @@ class PressingScene(Scene):
             sim.run_until(settled, n_max, every=20 * p["sample_every"])
         finally:
             sim.close()
-        res = sim.results()
-        a = obs.array
-        S = units.stress
-        k_end = rearrangement_end(a("relative_density"), a("sigma_zz"), pr)
-        d0 = float(a("relative_density")[k_end])
-        z0 = float(a("mean_coordination")[k_end])
-        lz = a("extent_z")
-        eps = np.log(lz[k_end] / lz)  # compression positive after rearrangement
-        eps[:k_end] = 0.0
-        sto = storakers_stress(eps, d0, z0, 1.0)
-        out_res = dict(res)
-        for k in ("final_sigma_zz", "final_sigma_rr", "final_sigma_rz", "final_punch_pressure"):
-            out_res[k] = Result(res[k].value * S, None, "Pa")
-        out_res["storakers_sigma_zz"] = Result(float(sto["sigma_zz"][-1]) * S, None, "Pa", "(3.12) at the end")
-        out_res["storakers_sigma_rr"] = Result(float(sto["sigma_rr"][-1]) * S, None, "Pa", "(3.12) at the end")
-        out_res["storakers_axial_to_radial_ratio"] = Result(3.0, None, "", "(3.12) with only eps_zz != 0")
-        out_res["rearrangement_end_density"] = Result(d0, None, "", "D0 of (3.12)")
-        out_res["rearrangement_end_coordination"] = Result(z0, None, "", "Z of (3.12)")
-        out_res["final_log_strain"] = Result(float(np.log(lz[0] / lz[-1])), None, "", "(3.11) from extent (3.26)")
-        out_res["n_particles"] = Result(system.n)
-        out_res["simulated_time"] = Result(sim.engine.time * units.time, None, "s")
-        out_res["time_unit"] = Result(units.time, None, "s", "t0 = sqrt(m/(sigma_N R))")
-        out_res["applied_pressure"] = Result(p["pressure"], None, "Pa")
-        self._series = {
-            k: a(k)
-            for k in (
-                "relative_density",
-                "sigma_zz",
-                "sigma_rr",
-                "sigma_rz",
-                "mean_coordination",
-                "extent_z",
-                "punch_pressure",
-            )
-        }
-        self._series["eps"] = np.log(lz[0] / lz)
-        self._series["storakers_zz"] = sto["sigma_zz"]
-        self._series["storakers_rr"] = sto["sigma_rr"]
-        self._series["k_end"] = k_end
-        self._snapshot = (obs.last_positions, obs.last_z, r_die)
-        self._S = S
-        files = {}
-        if out:
-            files.update({"trajectory": traj})
-            path = os.path.join(out, "pressing_series.json")
-            with open(path, "w") as fh:
-                json.dump({k: np.asarray(v).tolist() for k, v in self._series.items()}, fh)
-            files["series"] = path
-        perf = {"packing_wall_seconds": t_pack, "production": sim.performance()}
-        return out_res, files, perf
+        data = RunData(meta={"n_particles": system.n, "reduced_time": sim.engine.time, "die_radius": r_die})
+        data.add_observable(obs)
+        data.performance = {"packing_wall_seconds": t_pack, "production": sim.performance()}
+        if traj:
+            data.files["trajectory"] = traj
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Final density, Z and stresses (3.8-3.10) in Pa, their ratio, and the comparison
+        with Storåkers (3.12) from the end of rearrangement (``rearrangement_fraction``)."""
+        from .pressing import ReducedUnits
+
+        p = params
+        units = ReducedUnits(p["radius"], p["sigma_n"], p["solid_density"])
+        S = units.stress
+        res = data.observable("dem_pressing").results()
+        c = _compaction(p, data)
+        for k in ("final_sigma_zz", "final_sigma_rr", "final_sigma_rz", "final_punch_pressure"):
+            res[k] = Result(res[k].value * S, None, "Pa")
+        res["storakers_sigma_zz"] = Result(float(c["sigma_zz"][-1]) * S, None, "Pa", "(3.12) at the end")
+        res["storakers_sigma_rr"] = Result(float(c["sigma_rr"][-1]) * S, None, "Pa", "(3.12) at the end")
+        res["storakers_axial_to_radial_ratio"] = Result(3.0, None, "", "(3.12) with only eps_zz != 0")
+        res["rearrangement_end_density"] = Result(c["d0"], None, "", "D0 of (3.12)")
+        res["rearrangement_end_coordination"] = Result(c["z0"], None, "", "Z of (3.12)")
+        res["final_log_strain"] = Result(float(c["eps_total"][-1]), None, "", "(3.11) from extent (3.26)")
+        res["n_particles"] = Result(data.meta["n_particles"])
+        res["simulated_time"] = Result(data.meta["reduced_time"] * units.time, None, "s")
+        res["time_unit"] = Result(units.time, None, "s", "t0 = sqrt(m/(sigma_N R))")
+        res["applied_pressure"] = Result(p["pressure"], None, "Pa")
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``pressing.png`` (stress-strain against (3.12), density; the final slice coloured
+        by Z) and ``pressing_series.json`` (the series and the Storåkers curves)."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        s, S = self._series, self._S / 1e6
+        from .pressing import ReducedUnits
+
+        obs = data.observable("dem_pressing")
+        c = _compaction(params, data)
+        S = ReducedUnits(params["radius"], params["sigma_n"], params["solid_density"]).stress / 1e6
         fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-        e = s["eps"]
-        ax[0].plot(e, s["sigma_zz"] * S, label="sim sigma_zz")
-        ax[0].plot(e, s["sigma_rr"] * S, label="sim sigma_rr")
-        ax[0].plot(e, s["storakers_zz"] * S, "--", label="Storakers sigma_zz")
-        ax[0].plot(e, s["storakers_rr"] * S, "--", label="Storakers sigma_rr")
+        e = c["eps_total"]
+        ax[0].plot(e, obs.array("sigma_zz") * S, label="sim sigma_zz")
+        ax[0].plot(e, obs.array("sigma_rr") * S, label="sim sigma_rr")
+        ax[0].plot(e, c["sigma_zz"] * S, "--", label="Storakers sigma_zz")
+        ax[0].plot(e, c["sigma_rr"] * S, "--", label="Storakers sigma_rr")
         ax[0].set_xlabel("log strain |ln(L/L0)| (3.11)")
         ax[0].set_ylabel("stress [MPa]")
         ax[0].legend()
         ax2 = ax[0].twinx()
-        ax2.plot(e, s["relative_density"], "k:", lw=1)
+        ax2.plot(e, obs.array("relative_density"), "k:", lw=1)
         ax2.set_ylabel("relative density")
-        pos, z, r_die = self._snapshot
+        pos, z = obs.last_positions, obs.last_z
         sl = np.abs(pos[:, 1]) < 2.0
         sc = ax[1].scatter(pos[sl, 0], pos[sl, 2], c=z[sl], s=10, cmap="viridis", vmin=0, vmax=12)
         fig.colorbar(sc, ax=ax[1], label="Z")
@@ -441,4 +543,45 @@ class PressingScene(Scene):
         path = os.path.join(out, "pressing.png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
-        return {"plot": path}
+        return {"plot": path, "series": _write_series(out, obs, c)}
+
+
+#: the pressing series written to ``pressing_series.json``
+PRESSING_SERIES = (
+    "relative_density",
+    "sigma_zz",
+    "sigma_rr",
+    "sigma_rz",
+    "mean_coordination",
+    "extent_z",
+    "punch_pressure",
+)
+
+
+def _compaction(p, data) -> dict:
+    """:func:`frame_dem.pressing.storakers_comparison` of the stored pressing series."""
+    from .pressing import storakers_comparison
+
+    a = data.observable("dem_pressing").array
+    return storakers_comparison(
+        a("relative_density"),
+        a("sigma_zz"),
+        a("mean_coordination"),
+        a("extent_z"),
+        p["pressure"] / p["sigma_n"],
+        fraction=p["rearrangement_fraction"],
+    )
+
+
+def _write_series(out, obs, c) -> str:
+    """``pressing_series.json``: the series (reduced units), the strain from the start and
+    the Storåkers stresses (3.12) with sigma_N = 1, the index where rearrangement ends."""
+    series = {k: obs.array(k) for k in PRESSING_SERIES}
+    series["eps"] = c["eps_total"]
+    series["storakers_zz"] = c["sigma_zz"]
+    series["storakers_rr"] = c["sigma_rr"]
+    series["k_end"] = c["k_end"]
+    path = os.path.join(out, "pressing_series.json")
+    with open(path, "w") as fh:
+        json.dump({k: np.asarray(v).tolist() for k, v in series.items()}, fh)
+    return path
