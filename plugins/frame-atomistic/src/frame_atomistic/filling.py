@@ -50,6 +50,13 @@ L_s(0)/m_L (zero without slip): a least-squares fit gives α and X_0, compared w
 Ohnesorge number Oh = η/√(ρσb) and the crossover time Oh⁻² √(ρb³/σ). σ, η, ρ are
 parameters (defaults: this model measured by atomistic.propane.slab and
 atomistic.propane.viscosity; see the plugin README).
+
+A staged scene (:mod:`frame.rundata`): ``simulate`` keeps the probe (series and
+density maps) and the slit's geometry in ``rundata.h5``; the analysis
+(:func:`filling_analysis`) reads only them, so ``frame analyse OUT --set
+exclude=0.5 --set theta_window=5`` (any of ``analysis_parameters``: the interface
+reading, the θ_D window, the early-speed window, σ, η, ρ of the models) analyses a
+stored run again.
 """
 
 from __future__ import annotations
@@ -100,6 +107,25 @@ class FillingProbe(frame.MapObservable):
         self.mobile = np.setdiff1d(self.idx, held)
         self.m_all = np.asarray(s.masses, float)
         self.blocks.scale = AMU_NM3_TO_KG_M3 / (self.L[0] / self.bins[0] * self.L[2] / self.bins[1] * self.L[1])
+
+    def context(self):
+        """The slit's geometry, the box and the map bins (what the analysis and
+        :meth:`set_state` need besides the samples)."""
+        return {
+            **super().context(),
+            "geometry": self.g,
+            "box": [float(v) for v in self.L],
+            "bins": list(self.bins),
+            "block": self.block,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.g = dict(ctx["geometry"])
+        self.L = np.asarray(ctx["box"], float)
+        self.bins, self.block = (int(ctx["bins"][0]), int(ctx["bins"][1])), int(ctx["block"])
+        self.requires = frozenset({"positions", "velocities", "energy"})
+        self.blocks = frame.BlockMaps((self.bins[1], self.bins[0]), self.block)
 
     def sample(self, st):
         g = self.g
@@ -242,6 +268,278 @@ def fit_washburn(t, x):
     return float(alpha), float(2.0 * np.sqrt(cov[2, 2])), float(x0), float(np.sqrt(max(j @ cov @ j, 0.0)))
 
 
+# ------------------------------------------------- the analysis: pure, from parameters and stored data
+def filling_menisci(maps, box, geometry, params):
+    """The menisci of the density maps (n_z × n_x each): the bulk density (the
+    reservoir's interior in the first map; ``rho`` if it has none), x_S − x_0 [nm] and
+    (x_i, z_i) of each map (:func:`interface_points`), and θ_D [deg] of each map from
+    the interfaces of ``theta_window`` consecutive maps aligned on their centre-line
+    positions (:func:`arc_angle`; NaN before the liquid reaches the entrance)."""
+    p, g, L = params, geometry, box
+    nx, nz = maps[0].shape[1], maps[0].shape[0]
+    xc = (np.arange(nx) + 0.5) * L[0] / nx
+    zc = (np.arange(nz) + 0.5) * L[2] / nz
+    x0 = g["entrance_x"]
+    rx0, rx1 = g["reservoir_x"]
+    cols = (xc > rx0 + 1.5) & (xc < rx1 - 1.0)
+    bulk = float(np.mean(maps[0][:, cols])) if cols.any() else p["rho"]
+    pts = [
+        interface_points(m, xc, zc, x0, g["surface_z"], bulk, p["exclude"], p["interface"], g["far_end_x"] + 1.0)
+        for m in maps
+    ]
+    xs = np.array([q[0] for q in pts])
+    lo_s, hi_s = g["surface_z"]
+    K = p["theta_window"]
+    th = np.full(len(maps), np.nan)
+    for i in range(len(maps)):
+        if not (np.isfinite(xs[i]) and xs[i] > -1.0):
+            continue
+        js = [j for j in range(max(0, i - K // 2), min(len(maps), i + K // 2 + 1)) if np.isfinite(xs[j])]
+        th[i] = arc_angle(
+            [(pts[j][1] - xs[j] + xs[i], pts[j][2]) for j in js], 0.5 * (lo_s + hi_s), 0.5 * (hi_s - lo_s)
+        )
+    return bulk, xs, th, [(q[1], q[2]) for q in pts]
+
+
+def early_speed(tb, xs, th, good, tau_m, params, warn):
+    """The constant early speed c: a straight line x_S = x_0 + c t on the window
+    [``c_window_start``, ``c_window_end``] (both 0: [τ_Men, 3 τ_Men]; end 0: two τ_Men
+    from the start; within the run's first 60 %), for comparison with (5.6). Returns
+    (window start, end [ps], c, its error [nm/ps], the window's mean θ_D [deg]);
+    NaN with a note in ``warn`` where fewer than 3 maps lie in the window."""
+    t_end = float(tb[-1])
+    wa, wb = params["c_window_start"], params["c_window_end"]
+    if wa == 0 and wb == 0:
+        wa, wb = tau_m, min(3 * tau_m, 0.6 * t_end)
+    elif wb == 0:
+        wb = min(wa + 2 * tau_m, 0.6 * t_end)
+    win = good & (tb >= wa) & (tb <= wb)
+    c = dc = np.nan
+    th_win = np.nan
+    if win.sum() >= 3:
+        c, dc, _ = fit_line(tb[win], xs[win])
+        tw = th[win & np.isfinite(th)]
+        th_win = float(np.mean(tw)) if len(tw) else np.nan
+    else:
+        warn.append(
+            f"{int(win.sum())} maps in the early window [{wa:.1f}, {wb:.1f}] ps: no early-speed fit "
+            f"(raise n_steps or lower block)"
+        )
+    return wa, wb, c, dc, th_win
+
+
+def later_rise(tb, xs, th, good, wb, warn):
+    """The rise after the early window (x_S > 0) fitted to (5.15) by :func:`fit_washburn`:
+    (the maps used, α, its error [ps/nm²], X_0, its error [nm], their mean θ_D [deg]);
+    NaN with a note in ``warn`` where the fit does not determine α (α ≤ 0 or its error
+    above half of it); fewer than 5 maps: no fit."""
+    late = good & (tb > wb) & (xs > 0)
+    alpha = dalpha = X0 = dX0 = np.nan
+    th_late = float(np.nanmean(th[late])) if late.any() and np.isfinite(th[late]).any() else np.nan
+    if late.sum() >= 5:
+        alpha, dalpha, X0, dX0 = fit_washburn(tb[late], xs[late])
+        if not (alpha > 0 and dalpha < 0.5 * alpha):
+            warn.append(
+                f"the later rise ({int(late.sum())} maps after {wb:.1f} ps, x_S {np.nanmin(xs[late]):.2f} to "
+                f"{np.nanmax(xs[late]):.2f} nm) does not determine (5.15) (α = {alpha:.3g} ± {dalpha:.2g} "
+                f"ps/nm²): reported as NaN; run longer"
+            )
+            alpha = dalpha = X0 = dX0 = np.nan
+    return late, alpha, dalpha, X0, dX0, th_late
+
+
+def filling_models(params):
+    """(σ [N/m], η [Pa s], ρ [kg/m³], b [m]) for the continuum laws."""
+    p = params
+    return p["sigma"] * 1e-3, p["eta"] * 1e-3, p["rho"], p["width"] * 1e-9
+
+
+def filling_analysis(params, probe, meta):
+    """The filling's analysis (module docstring) from its :class:`FillingProbe` (live or
+    rebuilt from run data) and ``meta`` (the slit's ``geometry``, ``box``, the mass of a
+    molecule ``m_mol`` [amu], ``n_mobile_sites``, ``propane_mass`` [amu]): returns
+    (results, detail), detail holding what the plots read and the warnings. Pure."""
+    from frame.continuum import tau_meniscus, tau_viscous
+
+    p, g = params, meta["geometry"]
+    L = np.asarray(meta["box"], float)
+    maps = list(probe.maps)
+    if len(maps) < 4:
+        raise ValidationError(
+            f"atomistic.capillary_filling: only {len(maps)} density maps: raise n_steps or lower block / sample_every"
+        )
+    q = {"t": np.asarray(probe.times), "tb": np.asarray(probe.map_steps) * p["dt"] * 1e-3, "warn": []}
+    q["bulk"], q["xs"], q["th"], q["pts"] = filling_menisci(maps, L, g, p)
+    q["good"] = good = np.isfinite(q["xs"])
+    if good.sum() < 3:
+        raise RuntimeError(
+            "atomistic.capillary_filling: no meniscus found on the slit's centre line (did the liquid enter?)"
+        )
+    if np.nanmax(q["xs"]) > g["slit_length"] - max(1.0, p["fixed_end"] if p["surface"] == "prewet" else 1.0):
+        q["warn"].append(
+            f"the meniscus reached {np.nanmax(q['xs']):.1f} nm of the slit's {g['slit_length']:.1f} nm: the late "
+            f"points feel its end"
+        )
+    sig, eta, rho, b = filling_models(p)
+    q["tau_m"], q["tau_v"] = tau_meniscus(rho, b, sig) * 1e12, tau_viscous(rho, b, eta) * 1e12  # ps
+    tb, xs, th = q["tb"], q["xs"], q["th"]
+    q["wa"], q["wb"], q["c"], q["dc"], q["th_win"] = early_speed(tb, xs, th, good, q["tau_m"], p, q["warn"])
+    late = later_rise(tb, xs, th, good, q["wb"], q["warn"])
+    q["late"], q["alpha"], q["dalpha"], q["X0"], q["dX0"], q["th_late"] = late
+    q.update(filling_balance(probe, meta, p))
+    # α of (5.15) in ps/nm²: 6η/(σ b cos θ) [s/m²] × 1e12 ps/s × 1e-18 m²/nm²
+    q["alpha_lw"] = 6 * eta / (sig * b) * 1e-6
+    res = {**rise_results(p, q), **balance_results(p, q, meta)}
+    pick = np.unique(np.linspace(0, len(maps) - 1, 6).astype(int))
+    detail = {k: q[k] for k in ("t", "p_r", "p_s", "T", "tb", "xs", "th", "x_mass", "gain", "loss", "c", "alpha")}
+    detail.update(X0=q["X0"], late=late[0], alpha_lw=q["alpha_lw"], window=(q["wa"], q["wb"]), warnings=q["warn"])
+    detail["strip"] = [(tb[i], maps[i], q["pts"][i]) for i in pick]
+    detail["geom"] = (L, g, q["bulk"])
+    return res, detail
+
+
+def filling_balance(probe, meta, params):
+    """The sampled series: momenta p_R, p_S, the liquid's temperature, the total momentum
+    at the opening, the slit's gain and the reservoir's loss [molecules], x_S from the
+    mass taken up (a plug of bulk density ρ across the gap), the energy drift per
+    mobile site [kJ/mol/ps]."""
+    ms, mr = probe.array("m_slit"), probe.array("m_reservoir")
+    t = np.asarray(probe.times)
+    ptot = np.stack([probe.array(k) for k in ("px", "py", "pz")], 1)
+    etot = probe.array("total_energy")
+    m_mol, L = meta["m_mol"], meta["box"]
+    out = {"p_r": probe.array("p_reservoir"), "p_s": probe.array("p_slit"), "T": probe.array("temperature")}
+    out["gain"] = (ms - ms[0]) / m_mol
+    out["loss"] = (mr[0] - mr) / m_mol
+    out["x_mass"] = (ms - ms[0]) / (params["rho"] / AMU_NM3_TO_KG_M3 * L[1] * params["width"])
+    out["drift"] = float(np.polyfit(t, etot, 1)[0]) / meta["n_mobile_sites"] if len(t) > 2 else np.nan
+    out["p0"] = float(np.linalg.norm(ptot[0]))
+    return out
+
+
+def rise_results(params, q):
+    """The results of the rise: x_S(t), θ_D(t), the early speed against (5.6), the later
+    rise against (5.15)."""
+    from frame.continuum import inertial_speed
+
+    p = params
+    sig, eta, rho, b = filling_models(p)
+    tb, xs, th, good = q["tb"], q["xs"], q["th"], q["good"]
+    th_valid = np.isfinite(th)
+    wa, wb, th_win, th_late = q["wa"], q["wb"], q["th_win"], q["th_late"]
+    c0 = inertial_speed(sig, b, rho, 0.0) / NM_PER_PS
+    c_th = (
+        inertial_speed(sig, b, rho, np.radians(th_win)) / NM_PER_PS if np.isfinite(th_win) and th_win < 90 else np.nan
+    )
+    alpha_lw = q["alpha_lw"]
+    alpha_lw_th = alpha_lw / np.cos(np.radians(th_late)) if np.isfinite(th_late) and th_late < 90 else np.nan
+    return {
+        "rise_height": Result(
+            float(xs[good][-1]),
+            float(p["dx"]),
+            "nm",
+            f"x_S at t = {tb[good][-1]:.1f} ps (centre-line interface, from the entrance)",
+        ),
+        "rise_height_t": Result(tb, None, "ps", "times of the density maps (block ends)"),
+        "rise_height_series": Result(xs, None, "nm", "x_S(t) from each block map"),
+        "rise_height_from_mass_series": Result(
+            q["x_mass"], None, "nm", "(mass gained by the slit)/(ρ L_y b) at every sample: a plug of bulk density"
+        ),
+        "contact_angle_dynamic_series": Result(
+            th, None, "deg", "θ_D(t) by the circle fit (NaN while the interface is more than 1 nm before the entrance)"
+        ),
+        "contact_angle_dynamic_first": Result(
+            float(th[th_valid][0]) if th_valid.any() else np.nan,
+            None,
+            "deg",
+            "first valid θ_D (the flat start: near 90°)",
+        ),
+        "contact_angle_dynamic_mean": Result(
+            float(np.nanmean(th)) if th_valid.any() else np.nan,
+            float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1 else None,
+            "deg",
+            "mean θ_D over the rise",
+        ),
+        "early_speed": Result(
+            q["c"],
+            q["dc"],
+            "nm/ps",
+            f"slope of x_S(t) on [{wa:.1f}, {wb:.1f}] ps (error from the residuals; map-to-map correlation not modelled)",
+        ),
+        "early_speed_window": Result([float(wa), float(wb)], None, "ps"),
+        "early_speed_56_theta0": Result(c0, None, "nm/ps", "(5.6) c = √(2σ/(ρb)) at θ_D = 0"),
+        "early_speed_56_theta_mean": Result(c_th, None, "nm/ps", f"(5.6) at the window's mean θ_D = {th_win:.1f}°"),
+        "washburn_alpha": Result(
+            q["alpha"], q["dalpha"], "ps/nm^2", "fit of the later rise to (5.15): t = t0 + (α/2)x² + α X0 x"
+        ),
+        "washburn_offset": Result(
+            q["X0"],
+            q["dX0"],
+            "nm",
+            "X0 = I − L_s(0)/m_L of (5.15) from the fit (entrance and slip; 0 for Lucas–Washburn without slip)",
+        ),
+        "washburn_alpha_lw_theta0": Result(alpha_lw, None, "ps/nm^2", "(5.15) α = 6η/(σb) at θ_D = 0"),
+        "washburn_alpha_lw_theta_mean": Result(
+            alpha_lw_th, None, "ps/nm^2", f"α at the later rise's mean θ_D = {th_late:.1f}°"
+        ),
+        "washburn_points": Result(int(q["late"].sum()), None, "", "maps in the later-rise fit"),
+    }
+
+
+def balance_results(params, q, meta):
+    """The results of the mass, momentum and energy balances and the model's time
+    scales: τ_Men, τ_vis, Oh, the crossover time."""
+    from frame.continuum import ohnesorge
+
+    p = params
+    sig, eta, rho, b = filling_models(p)
+    tau_m, tau_v, T, gain, loss = q["tau_m"], q["tau_v"], q["T"], q["gain"], q["loss"]
+    oh = ohnesorge(eta, b, rho, sig)
+    scale = float(meta["propane_mass"] * np.sqrt(3 * KB * p["temperature"] / 14.0))
+    return {
+        "reservoir_momentum_series": Result(
+            q["p_r"], None, "amu nm/ps", "p_R(t), x-momentum of the propane at x < x_0"
+        ),
+        "momentum_at_opening": Result(
+            q["p0"], None, "amu nm/ps", "|total momentum of the mobile propane| at t = 0 (zeroed: round-off)"
+        ),
+        "momentum_at_opening_relative": Result(q["p0"] / scale, None, "", "over Σm·√(3kT/m_CH2): 0 to round-off"),
+        "mass_balance_error": Result(
+            float(np.max(np.abs(gain - loss))),
+            None,
+            "molecules",
+            "largest |slit gain − reservoir loss| over the samples (what went elsewhere: vapour, beyond the far end)",
+        ),
+        "slit_gain": Result(float(gain[-1]), None, "molecules", "propane taken up by the slit at the end"),
+        "liquid_temperature_start": Result(
+            float(np.mean(T[: max(1, len(T) // 10)])), None, "K", "mobile propane, first 10 % of the samples"
+        ),
+        "liquid_temperature_end": Result(
+            float(np.mean(T[-max(1, len(T) // 10) :])),
+            None,
+            "K",
+            "last 10 %: no thermostat on the liquid (heat of wetting)",
+        ),
+        "energy_drift": Result(
+            q["drift"],
+            None,
+            "kJ/mol/ps",
+            "slope of the total energy per mobile site (gold=frozen: NVE; gold=eam: the bath exchanges heat, not "
+            "conserved)",
+        ),
+        "bulk_density": Result(
+            q["bulk"], None, "kg/m^3", f"reservoir interior in the first map (50 % level: {0.5 * q['bulk']:.0f})"
+        ),
+        "tau_meniscus": Result(tau_m, None, "ps", "√(ρ b³/(8σ))"),
+        "tau_viscous": Result(tau_v, None, "ps", "ρ b²/(4η)"),
+        "tau_relaxation": Result(tau_m + tau_v, None, "ps", "τ_Men + τ_vis"),
+        "ohnesorge": Result(oh, None, "", "Oh = η/√(ρσb)"),
+        "crossover_time": Result(
+            oh**-2 * np.sqrt(rho * b**3 / sig) * 1e12, None, "ps", "inertial-to-viscous crossover Oh⁻² √(ρb³/σ)"
+        ),
+    }
+
+
 class AtomisticCapillaryFilling(_GoldWallScene):
     """Capillary filling of a Au(100) slit by propane (see the module docstring)."""
 
@@ -260,6 +558,30 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         "slit_gain",
         "liquid_temperature_end",
     )
+    #: read by the analysis alone: ``frame analyse OUT --set exclude=0.5 --set theta_window=5``
+    analysis_parameters = (
+        "exclude",
+        "interface",
+        "theta_window",
+        "c_window_start",
+        "c_window_end",
+        "sigma",
+        "eta",
+        "rho",
+    )
+    #: the plugin tests' tiny dry slit (frozen gold, ~1 300 particles, 6 000 steps)
+    smoke_overrides = {
+        "width": 2.6,
+        "cells_y": 7,
+        "slit_length": 2.5,
+        "reservoir_length": 4.0,
+        "dt": 4.0,
+        "n_relax": 1000,
+        "n_steps": 5000,
+        "sample_every": 10,
+        "block": 25,
+        "frame_every": 1000,
+    }
     parameters = [p for p in COMMON if p.name != "frame_every"] + [
         Param(
             "surface",
@@ -461,7 +783,9 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             )
         return ff
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> frame.RunData:
+        """The closed start (Langevin behind the shutter, momenta zeroed), then the
+        filling with the probe; keep the probe, the slit's geometry and the counts."""
         p = self.params
         system0 = self.build_system()
         g = self._asm.info
@@ -475,22 +799,14 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             fixed=self.held,
         )
         system.step, system.time = 0, 0.0
-        # zero the centre-of-mass momentum of the reservoir and of the mobile monolayer (it matters: spec 5)
-        held = set(system.group(self.held).tolist())
-        for name in ("reservoir", "monolayer"):
-            idx = np.array([i for i in system.group(name) if i not in held], int)
-            if len(idx):
-                m = system.masses[idx]
-                system.velocities[idx] -= (m[:, None] * system.velocities[idx]).sum(0) / m.sum()
-        dt = p["dt"] * 1e-3
-        integ = self.production_integrator()
+        self.zero_momenta(system)
         L = system.box.lengths
         nb = (int(round(L[0] / p["dx"])), int(round(L[2] / p["dz"])))
         probe = FillingProbe(p["sample_every"], g, L, nb, p["block"])
         sim = frame.Simulation(
             system,
             self.forcefield(shutter=False),
-            integ,
+            self.production_integrator(),
             backend=self.make_backend(),
             observables=[probe],
             progress=progress,
@@ -502,352 +818,159 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         finally:
             sim.close()
         perf = {"closed_start": perf_relax, "production": sim.performance()}
-        self._probe = probe
-        res = self.analyse(probe, system)
-        res["n_gold"] = Result(int(len(system.group("au"))), None, "")
-        res["n_sites"] = Result(int(len(system.group("propane"))), None, "")
-        mob = system.n - len(system.group(self.held))
-        wall = perf["production"].get("wall_seconds")
-        if wall:
-            sim_ps = p["n_steps"] * dt
-            res["cost_wall_seconds_per_ps"] = Result(float(wall) / sim_ps, None, "s/ps", "filling phase")
-            res["mobile_atom_steps_per_second"] = Result(
-                mob * p["n_steps"] / float(wall), None, "1/s", f"{mob} mobile particles"
-            )
-        return res, self.files(out), perf
+        data = frame.RunData(meta=self.filling_meta(system, g), performance=perf, files=self.files(out))
+        data.add_observable(probe, "filling")
+        return data
 
-    # --------------------------------------------------------- analysis
+    def zero_momenta(self, system) -> None:
+        """Zero the centre-of-mass momentum of the reservoir and of the mobile monolayer
+        (it matters: spec 5)."""
+        held = set(system.group(self.held).tolist())
+        for name in ("reservoir", "monolayer"):
+            idx = np.array([i for i in system.group(name) if i not in held], int)
+            if len(idx):
+                m = system.masses[idx]
+                system.velocities[idx] -= (m[:, None] * system.velocities[idx]).sum(0) / m.sum()
+
+    def filling_meta(self, system, geometry) -> dict:
+        """What the analysis needs of the system besides the probe."""
+        propane = system.group("propane")
+        return {
+            "geometry": dict(geometry),
+            "box": [float(v) for v in system.box.lengths],
+            "m_mol": float(system.masses[:3].sum()) if system.n >= 3 else 44.1,
+            "n_mobile_sites": int(len(np.setdiff1d(propane, system.group(self.held)))),
+            "propane_mass": float(np.sum(system.masses[propane])),
+            "n_gold": int(len(system.group("au"))),
+            "n_sites": int(len(propane)),
+            "n_mobile": int(system.n - len(system.group(self.held))),
+        }
+
     def models(self):
         """(σ [N/m], η [Pa s], ρ [kg/m³], b [m]) for the continuum laws."""
-        p = self.params
-        return p["sigma"] * 1e-3, p["eta"] * 1e-3, p["rho"], p["width"] * 1e-9
+        return filling_models(self.params)
 
-    def analyse(self, probe, system):
-        from frame.continuum import inertial_speed, ohnesorge, tau_meniscus, tau_viscous
-
-        p = self.params
-        g = self._asm.info
-        L = system.box.lengths
-        t = np.asarray(probe.times)
-        ms, mr, me = (probe.array(k) for k in ("m_slit", "m_reservoir", "m_else"))
-        p_r, p_s = probe.array("p_reservoir"), probe.array("p_slit")
-        ptot = np.stack([probe.array(k) for k in ("px", "py", "pz")], 1)
-        T = probe.array("temperature")
-        etot = probe.array("total_energy")
-        maps = list(probe.maps)
-        if len(maps) < 4:
-            raise ValidationError(
-                f"atomistic.capillary_filling: only {len(maps)} density maps: raise n_steps or "
-                f"lower block / sample_every"
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """:func:`filling_analysis` of the stored probe, the counts and the cost."""
+        res, detail = filling_analysis(params, data.observable("filling"), data.meta)
+        for w in detail["warnings"]:
+            print(f"{cls.name}: warning: {w}", file=sys.stderr)
+        res["n_gold"] = Result(data.meta["n_gold"], None, "")
+        res["n_sites"] = Result(data.meta["n_sites"], None, "")
+        mob = data.meta["n_mobile"]
+        wall = data.performance["production"].get("wall_seconds")
+        if wall:
+            sim_ps = params["n_steps"] * params["dt"] * 1e-3
+            res["cost_wall_seconds_per_ps"] = Result(float(wall) / sim_ps, None, "s/ps", "filling phase")
+            res["mobile_atom_steps_per_second"] = Result(
+                mob * params["n_steps"] / float(wall), None, "1/s", f"{mob} mobile particles"
             )
-        tb = np.asarray(probe.map_steps) * p["dt"] * 1e-3
-        nx, nz = maps[0].shape[1], maps[0].shape[0]
-        xc = (np.arange(nx) + 0.5) * L[0] / nx
-        zc = (np.arange(nz) + 0.5) * L[2] / nz
-        x0 = g["entrance_x"]
-        rx0, rx1 = g["reservoir_x"]
-        cols = (xc > rx0 + 1.5) & (xc < rx1 - 1.0)
-        bulk = float(np.mean(maps[0][:, cols])) if cols.any() else p["rho"]
-        level = 0.5 * bulk
-        pts = [
-            interface_points(m, xc, zc, x0, g["surface_z"], bulk, p["exclude"], p["interface"], g["far_end_x"] + 1.0)
-            for m in maps
-        ]
-        xs = np.array([q[0] for q in pts])
-        lo_s, hi_s = g["surface_z"]
-        K = p["theta_window"]
-        th = np.full(len(maps), np.nan)
-        for i in range(len(maps)):
-            if not (np.isfinite(xs[i]) and xs[i] > -1.0):
-                continue
-            js = [j for j in range(max(0, i - K // 2), min(len(maps), i + K // 2 + 1)) if np.isfinite(xs[j])]
-            th[i] = arc_angle(
-                [(pts[j][1] - xs[j] + xs[i], pts[j][2]) for j in js], 0.5 * (lo_s + hi_s), 0.5 * (hi_s - lo_s)
-            )
-        fits = [(xs[i], th[i], (pts[i][1], pts[i][2])) for i in range(len(maps))]
-        good = np.isfinite(xs)
-        if good.sum() < 3:
-            raise RuntimeError(
-                "atomistic.capillary_filling: no meniscus found on the slit's centre line (did the liquid enter?)"
-            )
-        if np.nanmax(xs) > g["slit_length"] - max(1.0, p["fixed_end"] if p["surface"] == "prewet" else 1.0):
-            print(
-                f"atomistic.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} nm of the "
-                f"slit's {g['slit_length']:.1f} nm: the late points feel its end",
-                file=sys.stderr,
-            )
-        sig, eta, rho, b = self.models()
-        tau_m, tau_v = tau_meniscus(rho, b, sig) * 1e12, tau_viscous(rho, b, eta) * 1e12  # ps
-        oh = ohnesorge(eta, b, rho, sig)
-        # ---- mass balance (molecules: 3 sites, 44.1 amu)
-        m_mol = float(system.masses[:3].sum()) if system.n >= 3 else 44.1
-        gain = (ms - ms[0]) / m_mol
-        loss = (mr[0] - mr) / m_mol
-        # ---- x_S from the mass taken up: a plug of the bulk density across the gap
-        x_mass = (ms - ms[0]) / (rho / AMU_NM3_TO_KG_M3 * L[1] * p["width"])
-        # ---- early speed c on a window
-        t_end = float(tb[-1])
-        wa, wb = p["c_window_start"], p["c_window_end"]
-        if wa == 0 and wb == 0:
-            wa, wb = tau_m, min(3 * tau_m, 0.6 * t_end)
-        elif wb == 0:
-            wb = min(wa + 2 * tau_m, 0.6 * t_end)
-        win = good & (tb >= wa) & (tb <= wb)
-        res = {}
-        c = dc = np.nan
-        th_win = np.nan
-        if win.sum() >= 3:
-            c, dc, _ = fit_line(tb[win], xs[win])
-            tw = th[win & np.isfinite(th)]
-            th_win = float(np.mean(tw)) if len(tw) else np.nan
-        else:
-            print(
-                f"atomistic.capillary_filling: warning: {int(win.sum())} maps in the early window "
-                f"[{wa:.1f}, {wb:.1f}] ps: no early-speed fit (raise n_steps or lower block)",
-                file=sys.stderr,
-            )
-        c0 = inertial_speed(sig, b, rho, 0.0) / NM_PER_PS
-        c_th = (
-            inertial_speed(sig, b, rho, np.radians(th_win)) / NM_PER_PS
-            if np.isfinite(th_win) and th_win < 90
-            else np.nan
-        )
-        # ---- later rise against (5.15)
-        late = good & (tb > wb) & (xs > 0)
-        alpha = dalpha = X0 = dX0 = np.nan
-        th_late = float(np.nanmean(th[late])) if late.any() and np.isfinite(th[late]).any() else np.nan
-        if late.sum() >= 5:
-            alpha, dalpha, X0, dX0 = fit_washburn(tb[late], xs[late])
-            if not (alpha > 0 and dalpha < 0.5 * alpha):
-                print(
-                    f"atomistic.capillary_filling: warning: the later rise ({int(late.sum())} maps after "
-                    f"{wb:.1f} ps, x_S {np.nanmin(xs[late]):.2f} to {np.nanmax(xs[late]):.2f} nm) does not "
-                    f"determine (5.15) (α = {alpha:.3g} ± {dalpha:.2g} ps/nm²): reported as NaN; run longer",
-                    file=sys.stderr,
-                )
-                alpha = dalpha = X0 = dX0 = np.nan
-        # α of (5.15) in ps/nm²: 6η/(σ b cos θ) [s/m²] × 1e12 ps/s × 1e-18 m²/nm²
-        alpha_lw = 6 * eta / (sig * b) * 1e-6
-        alpha_lw_th = alpha_lw / np.cos(np.radians(th_late)) if np.isfinite(th_late) and th_late < 90 else np.nan
-        # energy drift of the NVE run (frozen gold: the whole system conserves energy)
-        n_mob = len(np.setdiff1d(system.group("propane"), system.group(self.held)))
-        drift = float(np.polyfit(t, etot, 1)[0]) / n_mob if len(t) > 2 else np.nan
-        th_valid = np.isfinite(th)
-        self._series = dict(
-            t=t,
-            p_r=p_r,
-            p_s=p_s,
-            T=T,
-            tb=tb,
-            xs=xs,
-            th=th,
-            x_mass=x_mass,
-            gain=gain,
-            loss=loss,
-            window=(wa, wb),
-            c=c,
-            alpha=alpha,
-            X0=X0,
-            late=late,
-            alpha_lw=alpha_lw,
-        )
-        pick = np.unique(np.linspace(0, len(maps) - 1, 6).astype(int))
-        self._strip = [(tb[i], maps[i], fits[i][2]) for i in pick]
-        self._geom = (L, g, bulk)
-        p0 = float(np.linalg.norm(ptot[0]))
-        scale = float(np.sum(system.masses[system.group("propane")]) * np.sqrt(3 * KB * p["temperature"] / 14.0))
-        res.update(
-            {
-                "rise_height": Result(
-                    float(xs[good][-1]),
-                    float(p["dx"]),
-                    "nm",
-                    f"x_S at t = {tb[good][-1]:.1f} ps (centre-line interface, from the entrance)",
-                ),
-                "rise_height_t": Result(tb, None, "ps", "times of the density maps (block ends)"),
-                "rise_height_series": Result(xs, None, "nm", "x_S(t) from each block map"),
-                "rise_height_from_mass_series": Result(
-                    x_mass, None, "nm", "(mass gained by the slit)/(ρ L_y b) at every sample: a plug of bulk density"
-                ),
-                "contact_angle_dynamic_series": Result(
-                    th,
-                    None,
-                    "deg",
-                    "θ_D(t) by the circle fit (NaN while the interface is more than 1 nm before the entrance)",
-                ),
-                "contact_angle_dynamic_first": Result(
-                    float(th[th_valid][0]) if th_valid.any() else np.nan,
-                    None,
-                    "deg",
-                    "first valid θ_D (the flat start: near 90°)",
-                ),
-                "contact_angle_dynamic_mean": Result(
-                    float(np.nanmean(th)) if th_valid.any() else np.nan,
-                    float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1 else None,
-                    "deg",
-                    "mean θ_D over the rise",
-                ),
-                "early_speed": Result(
-                    c,
-                    dc,
-                    "nm/ps",
-                    f"slope of x_S(t) on [{wa:.1f}, {wb:.1f}] ps (error from the "
-                    "residuals; map-to-map correlation not modelled)",
-                ),
-                "early_speed_window": Result([float(wa), float(wb)], None, "ps"),
-                "early_speed_56_theta0": Result(c0, None, "nm/ps", "(5.6) c = √(2σ/(ρb)) at θ_D = 0"),
-                "early_speed_56_theta_mean": Result(
-                    c_th, None, "nm/ps", f"(5.6) at the window's mean θ_D = {th_win:.1f}°"
-                ),
-                "washburn_alpha": Result(
-                    alpha, dalpha, "ps/nm^2", "fit of the later rise to (5.15): t = t0 + (α/2)x² + α X0 x"
-                ),
-                "washburn_offset": Result(
-                    X0,
-                    dX0,
-                    "nm",
-                    "X0 = I − L_s(0)/m_L of (5.15) from the fit (entrance and slip; 0 for Lucas–Washburn without slip)",
-                ),
-                "washburn_alpha_lw_theta0": Result(alpha_lw, None, "ps/nm^2", "(5.15) α = 6η/(σb) at θ_D = 0"),
-                "washburn_alpha_lw_theta_mean": Result(
-                    alpha_lw_th, None, "ps/nm^2", f"α at the later rise's mean θ_D = {th_late:.1f}°"
-                ),
-                "washburn_points": Result(int(late.sum()), None, "", "maps in the later-rise fit"),
-                "reservoir_momentum_series": Result(
-                    p_r, None, "amu nm/ps", "p_R(t), x-momentum of the propane at x < x_0"
-                ),
-                "momentum_at_opening": Result(
-                    p0, None, "amu nm/ps", "|total momentum of the mobile propane| at t = 0 (zeroed: round-off)"
-                ),
-                "momentum_at_opening_relative": Result(p0 / scale, None, "", "over Σm·√(3kT/m_CH2): 0 to round-off"),
-                "mass_balance_error": Result(
-                    float(np.max(np.abs(gain - loss))),
-                    None,
-                    "molecules",
-                    "largest |slit gain − reservoir loss| over the samples (what went "
-                    "elsewhere: vapour, beyond the far end)",
-                ),
-                "slit_gain": Result(float(gain[-1]), None, "molecules", "propane taken up by the slit at the end"),
-                "liquid_temperature_start": Result(
-                    float(np.mean(T[: max(1, len(T) // 10)])), None, "K", "mobile propane, first 10 % of the samples"
-                ),
-                "liquid_temperature_end": Result(
-                    float(np.mean(T[-max(1, len(T) // 10) :])),
-                    None,
-                    "K",
-                    "last 10 %: no thermostat on the liquid (heat of wetting)",
-                ),
-                "energy_drift": Result(
-                    drift,
-                    None,
-                    "kJ/mol/ps",
-                    "slope of the total energy per mobile site (gold=frozen: "
-                    "NVE; gold=eam: the bath exchanges heat, not conserved)",
-                ),
-                "bulk_density": Result(
-                    bulk, None, "kg/m^3", f"reservoir interior in the first map (50 % level: {level:.0f})"
-                ),
-                "tau_meniscus": Result(tau_m, None, "ps", "√(ρ b³/(8σ))"),
-                "tau_viscous": Result(tau_v, None, "ps", "ρ b²/(4η)"),
-                "tau_relaxation": Result(tau_m + tau_v, None, "ps", "τ_Men + τ_vis"),
-                "ohnesorge": Result(oh, None, "", "Oh = η/√(ρσb)"),
-                "crossover_time": Result(
-                    oh**-2 * np.sqrt(rho * b**3 / sig) * 1e12, None, "ps", "inertial-to-viscous crossover Oh⁻² √(ρb³/σ)"
-                ),
-            }
-        )
         return res
 
-    # ------------------------------------------------------------ plots
-    def plot(self, results, out):
-        import matplotlib
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """x_S(t) against (5.6) and (5.15), θ_D(t), the momenta; and six density maps."""
+        _, detail = filling_analysis(params, data.observable("filling"), data.meta)
+        return {
+            "plot": plot_rise(params, results, detail, os.path.join(out, "atomistic_capillary_filling.png")),
+            "frames": plot_frames(detail, os.path.join(out, "atomistic_capillary_filling_frames.png")),
+        }
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        s = self._series
-        L, g, bulk = self._geom
-        tb, xs, th = s["tb"], s["xs"], s["th"]
-        fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
-        ax[0].plot(tb, xs, "o", ms=3, label="x_S (centre-line interface)")
-        ax[0].plot(s["t"], s["x_mass"], "-", lw=0.8, color="0.5", label="mass taken up / (ρ L_y b)")
-        wa, wb = s["window"]
-        tt = np.linspace(0, tb[-1], 200)
-        sig, eta, rho, b = self.models()
-        c0 = results["early_speed_56_theta0"].value
-        ax[0].plot(tt, c0 * tt, ":", color="k", label=f"(5.6) c t at θ_D = 0 ({c0:.3f} nm/ps)")
-        if np.isfinite(s["c"]):
-            sel = (tb >= wa) & (tb <= wb)
-            x_at = np.interp(0.5 * (wa + wb), tb[sel], xs[sel]) if sel.any() else 0.0
-            tw = np.linspace(wa, wb, 20)
-            ax[0].plot(
-                tw, x_at + s["c"] * (tw - 0.5 * (wa + wb)), "-", lw=2, color="C3", label=f"fit c = {s['c']:.3f} nm/ps"
-            )
-        x_lw = np.sqrt(sig * b * tt * 1e-12 / (3 * eta)) * 1e9
-        ax[0].plot(tt, x_lw, "--", color="C2", label="Lucas–Washburn (no slip, θ = 0)")
-        if np.isfinite(s["alpha"]):
-            late = s["late"]
-            xl = np.linspace(np.nanmin(xs[late]), np.nanmax(xs[late]), 50)
-            t1, x1 = tb[late][0], xs[late][0]
-            tl = t1 + 0.5 * s["alpha"] * ((xl + s["X0"]) ** 2 - (x1 + s["X0"]) ** 2)
-            ax[0].plot(
-                tl,
-                xl,
-                "-",
-                color="C4",
-                lw=2,
-                label=f"(5.15) fit: α = {s['alpha']:.2f} ps/nm² (no-slip θ=0: {s['alpha_lw']:.2f})",
-            )
-        ax[0].axvspan(wa, wb, color="C3", alpha=0.08)
-        ax[0].set_xlabel("t [ps]")
-        ax[0].set_ylabel("x_S [nm]")
-        ax[0].set_ylim(bottom=min(-0.5, np.nanmin(xs) - 0.2), top=max(1.0, 1.15 * np.nanmax(xs)))
-        ax[0].set_title(
-            f"{self.params['surface']} gold ({self.params['gold']}), b = {self.params['width']:g} nm, "
-            f"Oh = {results['ohnesorge'].value:.3f}",
-            fontsize=10,
+# ------------------------------------------------------------------ plots
+def plot_rise(params, results, detail, path):
+    """atomistic_capillary_filling.png: x_S(t) with (5.6), Lucas–Washburn and the (5.15)
+    fit; θ_D(t); the reservoir's and the slit's momenta and the liquid's temperature."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = detail
+    tb, th = s["tb"], s["th"]
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
+    _plot_rise_height(ax[0], params, results, s)
+    ax[0].set_title(
+        f"{params['surface']} gold ({params['gold']}), b = {params['width']:g} nm, "
+        f"Oh = {results['ohnesorge'].value:.3f}",
+        fontsize=10,
+    )
+    ax[1].plot(tb, th, "o-", ms=3)
+    tau = results["tau_relaxation"].value
+    ax[1].axvline(tau, color="0.5", lw=0.8, ls="--", label=f"τ_Men + τ_vis = {tau:.1f} ps")
+    ax[1].set_xlabel("t [ps]")
+    ax[1].set_ylabel("θ_D [deg] (circle fit)")
+    ax[1].legend(fontsize=8)
+    ax[2].plot(s["t"], s["p_r"], lw=0.8, label="reservoir p_R")
+    ax[2].plot(s["t"], s["p_s"], lw=0.8, label="slit p_S")
+    ax[2].set_xlabel("t [ps]")
+    ax[2].set_ylabel("x-momentum [amu nm/ps]")
+    a2 = ax[2].twinx()
+    a2.plot(s["t"], s["T"], color="C3", lw=0.6)
+    a2.set_ylabel("T of the liquid [K]", color="C3")
+    ax[2].legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _plot_rise_height(ax, params, results, s):
+    """x_S(t), the mass-based x_S, (5.6) at θ_D = 0, the early fit, Lucas–Washburn
+    without slip and the (5.15) fit."""
+    tb, xs = s["tb"], s["xs"]
+    ax.plot(tb, xs, "o", ms=3, label="x_S (centre-line interface)")
+    ax.plot(s["t"], s["x_mass"], "-", lw=0.8, color="0.5", label="mass taken up / (ρ L_y b)")
+    wa, wb = s["window"]
+    tt = np.linspace(0, tb[-1], 200)
+    sig, eta, rho, b = filling_models(params)
+    c0 = results["early_speed_56_theta0"].value
+    ax.plot(tt, c0 * tt, ":", color="k", label=f"(5.6) c t at θ_D = 0 ({c0:.3f} nm/ps)")
+    if np.isfinite(s["c"]):
+        sel = (tb >= wa) & (tb <= wb)
+        x_at = np.interp(0.5 * (wa + wb), tb[sel], xs[sel]) if sel.any() else 0.0
+        tw = np.linspace(wa, wb, 20)
+        ax.plot(tw, x_at + s["c"] * (tw - 0.5 * (wa + wb)), "-", lw=2, color="C3", label=f"fit c = {s['c']:.3f} nm/ps")
+    x_lw = np.sqrt(sig * b * tt * 1e-12 / (3 * eta)) * 1e9
+    ax.plot(tt, x_lw, "--", color="C2", label="Lucas–Washburn (no slip, θ = 0)")
+    if np.isfinite(s["alpha"]):
+        late = s["late"]
+        xl = np.linspace(np.nanmin(xs[late]), np.nanmax(xs[late]), 50)
+        t1, x1 = tb[late][0], xs[late][0]
+        tl = t1 + 0.5 * s["alpha"] * ((xl + s["X0"]) ** 2 - (x1 + s["X0"]) ** 2)
+        lab = f"(5.15) fit: α = {s['alpha']:.2f} ps/nm² (no-slip θ=0: {s['alpha_lw']:.2f})"
+        ax.plot(tl, xl, "-", color="C4", lw=2, label=lab)
+    ax.axvspan(wa, wb, color="C3", alpha=0.08)
+    ax.set_xlabel("t [ps]")
+    ax.set_ylabel("x_S [nm]")
+    ax.set_ylim(bottom=min(-0.5, np.nanmin(xs) - 0.2), top=max(1.0, 1.15 * np.nanmax(xs)))
+    ax.legend(fontsize=7)
+
+
+def plot_frames(detail, path):
+    """atomistic_capillary_filling_frames.png: six density maps over the run with the
+    gold surfaces and the interface points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    L, g, bulk = detail["geom"]
+    strip = detail["strip"]
+    fig, axs = plt.subplots(len(strip), 1, figsize=(9, 1.3 * len(strip) + 0.6), sharex=True)
+    x0 = g["entrance_x"]
+    for a, (tt, m, (xi, zi)) in zip(np.atleast_1d(axs), strip):
+        a.imshow(
+            m, origin="lower", extent=(-x0, L[0] - x0, 0, L[2]), aspect="equal", cmap="Blues", vmin=0, vmax=1.6 * bulk
         )
-        ax[0].legend(fontsize=7)
-        ax[1].plot(tb, th, "o-", ms=3)
-        tau = results["tau_relaxation"].value
-        ax[1].axvline(tau, color="0.5", lw=0.8, ls="--", label=f"τ_Men + τ_vis = {tau:.1f} ps")
-        ax[1].set_xlabel("t [ps]")
-        ax[1].set_ylabel("θ_D [deg] (circle fit)")
-        ax[1].legend(fontsize=8)
-        ax[2].plot(s["t"], s["p_r"], lw=0.8, label="reservoir p_R")
-        ax[2].plot(s["t"], s["p_s"], lw=0.8, label="slit p_S")
-        ax[2].set_xlabel("t [ps]")
-        ax[2].set_ylabel("x-momentum [amu nm/ps]")
-        a2 = ax[2].twinx()
-        a2.plot(s["t"], s["T"], color="C3", lw=0.6)
-        a2.set_ylabel("T of the liquid [K]", color="C3")
-        ax[2].legend(fontsize=8, loc="upper left")
-        fig.tight_layout()
-        path = os.path.join(out, "atomistic_capillary_filling.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        files = {"plot": path}
-        fig, axs = plt.subplots(len(self._strip), 1, figsize=(9, 1.3 * len(self._strip) + 0.6), sharex=True)
-        x0 = g["entrance_x"]
-        for a, (tt, m, (xi, zi)) in zip(np.atleast_1d(axs), self._strip):
-            a.imshow(
-                m,
-                origin="lower",
-                extent=(-x0, L[0] - x0, 0, L[2]),
-                aspect="equal",
-                cmap="Blues",
-                vmin=0,
-                vmax=1.6 * bulk,
-            )
-            for zs in g["surface_z"]:
-                a.plot([0, g["slit_length"]], [zs, zs], color="goldenrod", lw=1.5)
-            ok = np.isfinite(xi)
-            a.plot(xi[ok] - x0, zi[ok], ".", color="C3", ms=3)
-            a.set_ylabel(f"{tt:.0f} ps", fontsize=8)
-        np.atleast_1d(axs)[-1].set_xlabel("x − x_0 [nm] (propane density; gold surfaces; 50 % interface points)")
-        fig.tight_layout()
-        path = os.path.join(out, "atomistic_capillary_filling_frames.png")
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        files["frames"] = path
-        return files
+        for zs in g["surface_z"]:
+            a.plot([0, g["slit_length"]], [zs, zs], color="goldenrod", lw=1.5)
+        ok = np.isfinite(xi)
+        a.plot(xi[ok] - x0, zi[ok], ".", color="C3", ms=3)
+        a.set_ylabel(f"{tt:.0f} ps", fontsize=8)
+    np.atleast_1d(axs)[-1].set_xlabel("x − x_0 [nm] (propane density; gold surfaces; 50 % interface points)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
