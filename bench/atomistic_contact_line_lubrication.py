@@ -2,10 +2,13 @@
 atomistic.contact_line run: the advancing contour of its all-blocks map (rows of
 0.1 nm, both walls folded, from the first layer's peak), made single-valued by
 dynamic_angle.smooth_contour, Π_s (5.26) from it, and (5.20) shot from (h_SP, m_SP)
-without and with Π_s, against the run's θ_A. Needs DIR/reanalysed/results.json
-(bench/atomistic_contact_line_reanalyse.py DIR first). Not a test; minutes per h_SP.
+without and with Π_s, against the run's θ_A. The run's results come from
+DIR/summary.json or, with --summary PATH, from a re-analysis of it (``frame analyse
+DIR --set exclude=0`` writes DIR/analyses/exclude=0/summary.json). Not a test;
+minutes per h_SP.
 
-Usage: .venv/bin/python bench/atomistic_contact_line_lubrication.py DIR [h_sp ...]   (nm, default 1.0)
+Usage: .venv/bin/python bench/atomistic_contact_line_lubrication.py DIR [--summary PATH] [h_sp ...]
+(h_sp in nm, default 1.0)
 """
 
 import json
@@ -17,13 +20,17 @@ from frame_atomistic.contact_line import AtomisticContactLine, find_layers, fold
 from frame_atomistic.dynamic_angle import lubrication_angles, meniscus_contour
 
 d = sys.argv[1]
-h_sps = [float(v) for v in sys.argv[2:]] or [1.0]
+rest = sys.argv[2:]
+summary = f"{d}/summary.json"
+if rest[:1] == ["--summary"]:
+    summary, rest = rest[1], rest[2:]
+h_sps = [float(v) for v in rest] or [1.0]
 params = json.load(open(f"{d}/summary.json"))["parameters"]
 names = {q.name for q in AtomisticContactLine.parameters}
 sc = AtomisticContactLine(**{k: v for k, v in params.items() if k in names})
 sc.build_system()
 lo, hi = sc._asm.info["surface_z"]
-r = json.load(open(f"{d}/reanalysed/results.json"))
+r = json.load(open(summary))["results"]
 m = np.load(f"{d}/contact_line_maps.npz")
 maps, L = m["maps"], m["box"]
 nz, nx = maps.shape[2:]

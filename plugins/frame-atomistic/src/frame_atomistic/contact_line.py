@@ -63,6 +63,13 @@ mass and momentum on a fine (ξ, z) grid (``dx_fine`` × ``dz_fine``). From them
 Flagged, not silently fitted: a slug that breaks up or cavitates under the drive
 (a column in its middle below half the liquid density, or a meniscus not found),
 Ca beyond the circle fit's range (an advancing angle above ``theta_max``).
+
+A staged scene (:mod:`frame.rundata`): ``simulate`` keeps the probe (block maps,
+series, P_xz maps) and the geometry (box, surface planes, g) in ``rundata.h5``;
+the analysis (:func:`slug_analysis`) reads only them, so ``frame analyse OUT --set
+exclude=1.2`` (or ``dz_theta``, ``flow_cell``, ``theta_max``) analyses a stored run
+again; ``contact_line_maps.npz`` (the maps with the layer analysis' arrays) is
+written with the plots.
 """
 
 from __future__ import annotations
@@ -181,6 +188,31 @@ class SlugProbe(frame.MapObservable):
             "temperature": T,
             "temperature_y": Ty,
         }
+
+    def context(self):
+        """The grid and block sizes (what :meth:`set_state` needs to rebuild the maps)."""
+        sb = self.sblocks
+        return {
+            **super().context(),
+            "box": [float(v) for v in self.L],
+            "bins": list(self.bins),
+            "block": self.blocks.block,
+            "stress_every": self.stress_every,
+            "stress_shape": list(sb.shape) if sb is not None else None,
+            "stress_block": sb.block if sb is not None else 1,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.L = np.asarray(ctx["box"], float)
+        self.bins = (int(ctx["bins"][0]), int(ctx["bins"][1]))
+        self.requires = frozenset({"positions", "velocities"})
+        self.blocks = frame.BlockMaps((3, self.bins[1], self.bins[0]), int(ctx["block"]))
+        self.stress, self.stress_every = None, int(ctx["stress_every"])
+        shape = ctx["stress_shape"]
+        self.sblocks = frame.BlockMaps(tuple(shape), int(ctx["stress_block"])) if shape else None
+        self.x_cm = None
+        self._k = 0
 
     def get_state(self):
         d = super().get_state()
@@ -375,6 +407,350 @@ def block_stats(values):
     return mean, err, np.nan, np.nan
 
 
+# ------------------------------------------------- the analysis: pure, from parameters and stored data
+def slug_grid(maps, box):
+    """The fine (ξ, z) grid of block maps (blocks, 3, n_z, n_ξ) over ``box`` [nm]: the ξ
+    bin centres (relative to the slug's centre), the z bin centres, the bin sizes
+    dξ, dz [nm] and the factor from a bin's mass [amu] to density [kg/m³]."""
+    L = np.asarray(box, float)
+    _, _, nz, nx = maps.shape
+    dxf, dzf = L[0] / nx, L[2] / nz
+    vbin = dxf * dzf * L[1]
+    xi_c = (np.arange(nx) + 0.5) * dxf - 0.5 * L[0]
+    z_c = (np.arange(nz) + 0.5) * dzf
+    return xi_c, z_c, dxf, dzf, AMU_NM3_TO_KG_M3 / vbin
+
+
+def wall_speed_blocks(v_cm, n_blocks):
+    """The slug's mean velocity relative to the walls [nm/ps] in each of ``n_blocks``
+    consecutive parts of the series ``v_cm`` (the walls are at rest)."""
+    per = np.array_split(np.arange(len(v_cm)), n_blocks)
+    return np.array([v_cm[ix].mean() for ix in per])
+
+
+def slug_layers(rho, xi_c, z_c, surface_z, slug_length, name="atomistic.contact_line"):
+    """The adsorbed layers of the slug's middle (|ξ| < slug_length/4): the bins' distance
+    d from the nearer surface plane, the bins between the walls, the folded profile,
+    and :func:`find_layers`' peaks d_1 < d_2 < d_3 and boundaries. RuntimeError where
+    the middle holds no layered liquid."""
+    lo, hi = surface_z
+    mid = np.abs(xi_c) < 0.25 * slug_length
+    d, _ = fold_to_wall(z_c, (lo, hi))
+    prof = rho[:, mid].mean(1)
+    inside = (z_c > lo) & (z_c < hi)
+    try:
+        peaks, bounds = find_layers(d[inside], prof[inside], 3)
+    except ValueError as e:
+        raise RuntimeError(f"{name}: {e} in the slug's middle: no layered liquid (the slug left?)") from None
+    return d, inside, prof, peaks, bounds
+
+
+def layer_velocities(maps, d, inside, bounds, u_blocks, xi_c, f):
+    """Wall-parallel velocity of layers 1-3 against ξ on cells of ``f`` fine bins, both
+    walls folded, in the walls' frame (the rest-frame velocity + the block's U):
+    (ξ of the cells, mean (3, cells), block error (3, cells), mass (3, blocks, cells))."""
+    nb = len(maps)
+    xi_l = rebin_x(xi_c[None, :], f)[0] / f
+    u_layers = np.zeros((3, nb, len(xi_l)))
+    m_layers = np.zeros((3, nb, len(xi_l)))
+    for k in range(3):
+        sel = inside & (d >= bounds[k]) & (d < bounds[k + 1])
+        M = rebin_x(maps[:, 0][:, sel].sum(1), f)
+        P = rebin_x(maps[:, 1][:, sel].sum(1), f)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u_layers[k] = np.where(M > 0, P / M, np.nan) + u_blocks[:, None]
+        m_layers[k] = M
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # cells outside the liquid: NaN
+        u_mean = np.nanmean(u_layers, 1)
+        u_err = np.nanstd(u_layers, 1, ddof=1) / np.sqrt(nb)
+    return xi_l, u_mean, u_err, m_layers
+
+
+def contact_line_positions(maps, d, inside, bounds, xi_c, slug_length):
+    """(ξ_CL advancing, ξ_CL receding) [nm]: the equimolar edges of the band of layers
+    1-3, read against the band's density in the slug's middle."""
+    mid = np.abs(xi_c) < 0.25 * slug_length
+    band = inside & (d < bounds[3])
+    band_rho = maps[:, 0][:, band].sum(1).mean(0)
+    ref = band_rho[mid].mean()
+    xi_cl = float(equimolar_positions(band_rho[None, :], xi_c, ref, 0.0)[0])
+    xi_cl_r = -float(equimolar_positions(band_rho[None, ::-1], -xi_c[::-1], ref, 0.0)[0])
+    return xi_cl, xi_cl_r
+
+
+def slip_profile(u_mean, u_err, m_layers, peaks, xi_l, xi_cl, slug_length, flow_cell):
+    """L_s(ξ) from layers 2 and 3 (walls at rest; slip_length_from_layers) and its fit to
+    (5.16) against ξ − ξ_CL on the filled cells between the slug's middle and half a
+    cell before ξ_CL: (L_s, errors, fitted cells, the fit or None, median L_s of the
+    middle half [nm], flags)."""
+    flags = []
+    ls, ls_e = slip_length_from_layers(u_mean[1], u_mean[2], peaks[1], peaks[2], 0.0, np.maximum(u_err[1], u_err[2]))
+    filled = m_layers[1].mean(0) > 0.5 * np.nanmax(m_layers[1].mean(0))
+    fit_sel = filled & (xi_l > -0.25 * slug_length) & (xi_l < xi_cl - 0.5 * flow_cell) & np.isfinite(ls)
+    slip = None
+    if fit_sel.sum() >= 3:
+        try:
+            slip = fit_linear_slip(
+                (xi_l[fit_sel] - xi_cl) * 1e-9,
+                ls[fit_sel] * 1e-9,
+                ls_e[fit_sel] * 1e-9 if np.all(np.isfinite(ls_e[fit_sel])) else None,
+            )
+        except ValueError as e:
+            flags.append(f"no slip fit: {e}")
+    else:
+        flags.append(f"{int(fit_sel.sum())} layer-velocity cells behind the contact line: no slip fit")
+    ls_mid = float(np.nanmedian(ls[filled & (np.abs(xi_l) < 0.25 * slug_length)]))
+    return ls, ls_e, fit_sel, slip, ls_mid, flags
+
+
+def first_layer_speed(u_mean, u_err, xi_l, xi_cl):
+    """(u_1, error) [nm/ps]: the first layer's mean velocity between the slug's centre and
+    ξ_CL (walls' frame). The thesis' monolayer speed is U_M = U − u_1 (the wall moves
+    at U under a meniscus at rest; pre-wetted: u_1 = 0, U_M = U; a first layer running
+    ahead of the meniscus gives U_M < 0)."""
+    adv = (xi_l > 0) & (xi_l < xi_cl) & np.isfinite(u_mean[0])
+    u1 = float(np.mean(u_mean[0][adv])) if adv.any() else np.nan
+    u1_e = float(np.sqrt(np.sum(u_err[0][adv] ** 2)) / adv.sum()) if adv.any() else np.nan
+    return u1, u1_e
+
+
+def slug_angles(rho_b, xi_c, z_c, dzf, surface_z, bounds, params):
+    """Advancing and receding angles of the block density maps ``rho_b`` on rows of
+    ``dz_theta`` (:func:`jackknife_angles` of :func:`slug_menisci`, the rows within
+    ``exclude`` of a wall left out; 0: to the second layer's outer boundary). A dict:
+    A, R = (value, error, first half − second half, its error) [deg], loo (the
+    leave-one-out angles), exclude [nm], pts (the fitted rows' menisci), profile
+    (the advancing meniscus on every row)."""
+    p = params
+    fz = max(1, int(round(p["dz_theta"] / dzf)))
+    zt = rebin_x(z_c[None, :], fz)[0] / fz
+    rho_t = np.stack([rebin_x(rb.T, fz).T / fz for rb in rho_b])
+    excl = p["exclude"] or float(bounds[2])
+    a, r, loo = jackknife_angles(rho_t, lambda m: slug_menisci(m, xi_c, zt, surface_z, excl, p["slug_length"])[:2])
+    _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, surface_z, excl, p["slug_length"])
+    _, _, pts_all = slug_menisci(rho_t.mean(0), xi_c, zt, surface_z, 0.5 * p["dz_theta"], p["slug_length"])
+    return {"A": a, "R": r, "loo": loo, "exclude": excl, "pts": pts, "profile": pts_all[0]}
+
+
+def slug_analysis(params, probe, geometry, stress=True, name="atomistic.contact_line"):
+    """The contact-line analysis of one driven slug (module docstring) from its
+    :class:`SlugProbe` (live or rebuilt from run data) and ``geometry`` (``box``,
+    ``surface_z`` [nm], ``drive_acceleration`` g [nm/ps²], ``target_ca``): returns
+    (results, detail); detail holds what the plots and the maps file read (``lay``,
+    ``maps``, ``series``, ``stress``) and the flags are results["flags"]. Pure."""
+    p = params
+    L = np.asarray(geometry["box"], float)
+    surf = tuple(float(v) for v in geometry["surface_z"])
+    maps = np.asarray(probe.maps)  # (blocks, 3, nz, nx)
+    if len(maps) < 2:
+        raise ValidationError(f"{name}: {len(maps)} block maps: raise n_steps")
+    xi_c, z_c, dxf, dzf, to_rho = slug_grid(maps, L)
+    rho_b = maps[:, 0] * to_rho  # per block (nz, nx) kg/m³
+    rho = rho_b.mean(0)
+    q = {"maps": maps, "xi_c": xi_c, "z_c": z_c, "rho": rho, "surf": surf, "g": float(geometry["drive_acceleration"])}
+    q["target_ca"] = geometry["target_ca"]
+    q["t"], q["v_cm"] = np.asarray(probe.times), probe.array("v_cm")
+    q["T"], q["Ty"] = probe.array("temperature"), probe.array("temperature_y")
+    q["u_blocks"] = wall_speed_blocks(q["v_cm"], len(maps))
+    q["U"], q["dU"], q["dU_half"], q["dU_half_e"] = block_stats(q["u_blocks"])
+    q["ca"] = p["eta"] * 1e-3 * q["U"] * NM_PER_PS / (p["sigma"] * 1e-3)
+    q["rho_liq"], worst = slug_integrity(rho, xi_c, z_c, surf, p["slug_length"])
+    d, inside, prof, q["peaks"], q["bounds"] = slug_layers(rho, xi_c, z_c, surf, p["slug_length"], name)
+    q["f"] = max(1, int(round(p["flow_cell"] / dxf)))
+    q["xi_l"], q["u"], q["u_err"], m_layers = layer_velocities(
+        maps, d, inside, q["bounds"], q["u_blocks"], xi_c, q["f"]
+    )
+    q["xi_cl"], q["xi_cl_r"] = contact_line_positions(maps, d, inside, q["bounds"], xi_c, p["slug_length"])
+    sl = slip_profile(q["u"], q["u_err"], m_layers, q["peaks"], q["xi_l"], q["xi_cl"], p["slug_length"], p["flow_cell"])
+    q["ls"], q["ls_err"], q["fit"], q["slip"], q["ls_mid"], slip_flags = sl
+    q["u1"], q["u1_e"] = first_layer_speed(q["u"], q["u_err"], q["xi_l"], q["xi_cl"])
+    q["angles"] = ang = slug_angles(rho_b, xi_c, z_c, dzf, surf, q["bounds"], p)
+    q["flags"] = run_flags(worst, ang["A"][0], ang["A"][2], ang["A"][3], p["theta_max"], q["ca"]) + slip_flags
+    q["prof"] = (d[inside], prof[inside])
+    res = {**flow_results(p, q), **layer_results(p, q)}
+    detail = slug_detail(p, q)
+    if stress and probe.sblocks is not None and len(probe.sblocks.maps):
+        est = res["shear_stress_estimate"].value
+        more, detail["stress"] = stress_results(p, np.asarray(probe.sblocks.maps), L, surf, q, est)
+        res.update(more)
+    return res, detail
+
+
+def slug_detail(params, q):
+    """What the plots and the maps file read, from :func:`slug_analysis`' quantities."""
+    eta, sig = params["eta"] * 1e-3, params["sigma"] * 1e-3
+    lay = {k: q[k] for k in ("xi_cl", "xi_cl_r", "peaks", "bounds", "U", "ca", "ls", "ls_err", "fit", "slip", "u")}
+    lay.update(xi=q["xi_l"], u_err=q["u_err"], profile=q["angles"]["profile"], theta_a=q["angles"]["A"][0])
+    lay["ca_m"] = eta * (q["U"] - q["u1"]) * NM_PER_PS / sig
+    m = q["maps"]
+    flow = (m[:, 1].sum(0), m[:, 2].sum(0), m[:, 0].sum(0))
+    fields = dict(rho=q["rho"], xi=q["xi_c"], z=q["z_c"], flow=flow, pts=q["angles"]["pts"], surf=q["surf"], f=q["f"])
+    fields["prof"] = q["prof"]
+    return {"lay": lay, "maps": fields, "series": dict(t=q["t"], v=q["v_cm"], T=q["T"], Ty=q["Ty"])}
+
+
+def flow_results(params, q):
+    """The results of the slug's motion and of its menisci: U, Ca, the drive, θ_A, θ_R,
+    the temperature, the flags."""
+    p = params
+    sig, eta = p["sigma"] * 1e-3, p["eta"] * 1e-3
+    U, dU, T = q["U"], q["dU"], q["T"]
+    (thA, thA_e, thA_d, thA_de), (thR, thR_e, thR_d, thR_de) = q["angles"]["A"], q["angles"]["R"]
+    return {
+        "wall_speed": Result(
+            U * NM_PER_PS,
+            dU * NM_PER_PS,
+            "m/s",
+            "the slug's mean velocity relative to the walls (block error); in its rest frame the walls move at −U",
+        ),
+        "wall_speed_steadiness": Result(
+            q["dU_half"] * NM_PER_PS, q["dU_half_e"] * NM_PER_PS, "m/s", "first half − second half of the production"
+        ),
+        "capillary_number": Result(
+            q["ca"],
+            eta * dU * NM_PER_PS / sig if np.isfinite(dU) else None,
+            "",
+            f"ηU/σ (η = {p['eta']} mPa s, σ = {p['sigma']} mN/m)",
+        ),
+        "capillary_number_target": Result(q["target_ca"], None, "", "the target that set g"),
+        "drive_acceleration": Result(q["g"], None, "nm/ps^2", "body_force g on every mobile propane site"),
+        "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
+        "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
+        "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
+        "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
+        "contact_angle_blocks": Result(
+            q["angles"]["loo"][:, 0], None, "deg", "advancing angle of each leave-one-block-out map"
+        ),
+        "contact_angle_exclude": Result(
+            q["angles"]["exclude"], None, "nm", "rows this close to a wall left out of the arcs"
+        ),
+        "liquid_density_middle": Result(q["rho_liq"], None, "kg/m^3", "slug middle, 0.5 nm off the walls"),
+        "liquid_temperature": Result(
+            float(np.mean(T)), float(np.std(T) / np.sqrt(len(T))), "K", "mobile propane about its centre of mass"
+        ),
+        "liquid_temperature_steadiness": Result(
+            float(np.mean(T[: len(T) // 2]) - np.mean(T[len(T) // 2 :])),
+            None,
+            "K",
+            "first half − second half (heating)",
+        ),
+        "flags": Result(q["flags"], None, "", "what the analysis distrusts"),
+    }
+
+
+def layer_results(params, q):
+    """The results of the layers: distances, velocities, ξ_CL, U_M and Ca_M (5.20), the
+    slip length and its (5.16) fit, the shear-stress estimate 2Uη/d_L."""
+    sig, eta = params["sigma"] * 1e-3, params["eta"] * 1e-3
+    U, peaks, slip = q["U"], q["peaks"], q["slip"]
+    d_layer = float(peaks[2] - peaks[1])
+    est = 2 * U * NM_PER_PS * eta / (d_layer * 1e-9) * 1e-6  # MPa
+    return {
+        "layer_distances": Result(
+            peaks,
+            None,
+            "nm",
+            "density peaks of the first three adsorbed layers from the surface atom plane (slug middle, both walls)",
+        ),
+        "layer_spacing": Result(d_layer, None, "nm", "d_3 − d_2"),
+        "layer_velocity_xi": Result(q["xi_l"], None, "nm", "ξ of the layer-velocity cells (slug centre = 0)"),
+        "layer_velocities": Result(
+            q["u"], None, "nm/ps", "wall-parallel velocity of layers 1-3 against ξ, walls' frame"
+        ),
+        "layer_velocity_errors": Result(q["u_err"], None, "nm/ps", "block errors"),
+        "contact_line_position": Result(q["xi_cl"], None, "nm", "ξ_CL: advancing edge of the layer 1-3 band"),
+        "monolayer_speed": Result(
+            (U - q["u1"]) * NM_PER_PS,
+            q["u1_e"] * NM_PER_PS,
+            "m/s",
+            "U_M = U − u_1: the first layer's speed between the slug's centre and ξ_CL in the thesis' meniscus "
+            "frame (pre-wetted: ≈ U; negative: it runs ahead of the meniscus)",
+        ),
+        "capillary_number_monolayer": Result(eta * (U - q["u1"]) * NM_PER_PS / sig, None, "", "Ca_M = ηU_M/σ (5.20)"),
+        "slip_length_profile": Result(q["ls"], None, "nm", "L_s(ξ) from layers 2 and 3"),
+        "slip_length_middle": Result(q["ls_mid"], None, "nm", "median L_s over the slug's middle half"),
+        "slip_length_contact_line": Result(
+            slip.ls0 * 1e9 if slip else np.nan, slip.ls0_error * 1e9 if slip else None, "nm", "L_s(0) of the (5.16) fit"
+        ),
+        "slip_slope": Result(
+            slip.m_l if slip else np.nan, slip.m_l_error if slip else None, "", "m_L of the (5.16) fit"
+        ),
+        "slip_fit_chi2_dof": Result(slip.chi2_dof if slip else np.nan, None, "", f"{slip.n if slip else 0} cells"),
+        "shear_stress_estimate": Result(est, None, "MPa", "2Uη/d_L, d_L = layer spacing"),
+    }
+
+
+def stress_results(params, S, L, surf, q, est):
+    """P_xz (5.17) from its block maps ``S`` (blocks, n_z, n_x) [MPa]: the slope across
+    the gap in the slug's middle against ρ g (steady flow's momentum balance), and the
+    wall-adjacent cells at the advancing contact line against the estimate ``est`` =
+    2Uη/d_L. Returns (results, the mean map with the gold rows blanked, for the plot)."""
+    lo, hi = surf
+    nbs, nz, nx = S.shape
+    xc = (np.arange(nx) + 0.5) * L[0] / nx - 0.5 * L[0]
+    zc = (np.arange(nz) + 0.5) * L[2] / nz
+    h = 0.5 * L[2] / nz
+    liquid = (zc - h > lo + 0.25) & (zc + h < hi - 0.25)
+    mid = np.abs(xc) < 0.25 * params["slug_length"]
+    prof_b = S[:, liquid][:, :, mid].mean(2)  # (blocks, rows)
+    z_l = zc[liquid] - 0.5 * (lo + hi)
+    slopes = np.array([np.polyfit(z_l, pb, 1)[0] for pb in prof_b])
+    sl, sl_e, _, _ = block_stats(slopes)
+    expect = q["rho_liq"] * q["g"] * M_S2_PER_NM_PS2 * 1e-9 * 1e-6  # ρ g [MPa/nm]
+    # cells next to each wall within one cell of the contact line, antisymmetric part
+    near = np.abs(xc - q["xi_cl"]) <= 1.5 * params["stress_cell"]
+    bot = int(np.argmax(liquid))
+    top = int(len(liquid) - 1 - np.argmax(liquid[::-1]))
+    cl = 0.5 * (S[:, bot][:, near].mean(1) - S[:, top][:, near].mean(1))
+    wall_mid = 0.5 * (S[:, bot][:, mid].mean(1) - S[:, top][:, mid].mean(1))
+    c, c_e, _, _ = block_stats(cl)
+    w, w_e, _, _ = block_stats(wall_mid)
+    gold_rows = (zc + h <= lo) | (zc - h >= hi)
+    shown = dict(S=np.where(gold_rows[:, None], np.nan, S.mean(0)), x=xc, z=zc)
+    res = {
+        "shear_stress_slope": Result(sl, sl_e, "MPa/nm", "dP_xz/dz across the gap in the slug's middle"),
+        "shear_stress_slope_momentum_balance": Result(
+            expect, None, "MPa/nm", "ρ g: steady flow's momentum balance (independent of η)"
+        ),
+        "shear_stress_contact_line": Result(
+            c,
+            c_e,
+            "MPa",
+            "P_xz in the wall-adjacent liquid cells within 1.5 cells of the advancing contact line (bottom − top)/2",
+        ),
+        "shear_stress_wall_middle": Result(
+            w, w_e, "MPa", "the same in the slug's middle (Poiseuille: ρ g b/2 at the wall)"
+        ),
+    }
+    return res, shown
+
+
+def warn_flags(name, flags):
+    """Each flag of the analysis on stderr."""
+    for fl in flags:
+        print(f"{name}: warning: {fl}", file=sys.stderr)
+
+
+def save_maps(path, probe, box, lay=None):
+    """``path`` (.npz): the block maps and series behind the analysis, with the layer
+    analysis' arrays where ``lay`` (:func:`slug_analysis`' detail["lay"]) is given."""
+    d = {
+        "maps": np.asarray(probe.maps),
+        "times": np.asarray(probe.times),
+        "box": np.asarray(box, float),
+        **{k: probe.array(k) for k in ("v_cm", "x_cm", "temperature", "temperature_y")},
+    }
+    if probe.sblocks is not None and len(probe.sblocks.maps):
+        d["stress_maps"] = np.asarray(probe.sblocks.maps)
+    if lay:
+        d.update(
+            {f"layer_{k}": np.asarray(lay[k], float) for k in ("xi", "u", "u_err", "ls", "ls_err", "peaks", "bounds")}
+        )
+    np.savez_compressed(path, **d)
+    return path
+
+
 class AtomisticContactLine(_GoldWallScene):
     """A driven propane slug between long gold walls (see the module docstring)."""
 
@@ -387,6 +763,22 @@ class AtomisticContactLine(_GoldWallScene):
     tradeoff_time_steps = ("n_relax", "n_spinup", "n_steps")
     tradeoff_knobs = {"dt": "low", "gold": "eam", "r_cut_sigma": "high"}
     tradeoff_metrics = ("wall_speed", "contact_angle_advancing", "slip_length_contact_line", "slip_slope")
+    #: read by the analysis alone (``frame analyse OUT --set exclude=1.2``); sigma, eta and rho also set the
+    #: drive g, so they are simulation parameters
+    analysis_parameters = ("exclude", "dz_theta", "flow_cell", "theta_max")
+    #: the plugin tests' tiny slug (frozen gold, ~3 500 particles, 3 300 steps)
+    smoke_overrides = {
+        "width": 3.5,
+        "wall_length": 9.0,
+        "slug_length": 5.0,
+        "n_relax": 300,
+        "n_spinup": 1000,
+        "n_steps": 2000,
+        "blocks": 4,
+        "ca": 1.0,
+        "stress_every": 40,
+        "frame_every": 1000,
+    }
     parameters = [p for p in COMMON if p.name != "frame_every"] + [
         Param(
             "surface",
@@ -663,436 +1055,184 @@ class AtomisticContactLine(_GoldWallScene):
         system, perf = self.driven_run(system, g, p["n_steps"], [probe], progress, f"{label}: production", traj)
         return probe, system, {"relax": perf_relax, "spinup": perf_spin, "production": perf}
 
-    def execute(self, out, progress):
-        p = self.params
+    def slug_geometry(self, system, g) -> dict:
+        """What the analysis needs of the simulation besides the probe: the box, the
+        surface atom planes, the drive g and the target Ca that set it."""
+        return {
+            "box": [float(v) for v in system.box.lengths],
+            "surface_z": [float(v) for v in self._asm.info["surface_z"]],
+            "drive_acceleration": float(g),
+            "target_ca": self.target_ca,
+        }
+
+    def simulate(self, out, progress) -> frame.RunData:
+        """Relax, spin up and sample the driven slug; keep the probe (block maps, series,
+        P_xz maps) and the geometry."""
         g = self.acceleration()
         probe, system, perf = self.run_at(g, self.trajectory(out), progress, "contact line")
-        res = self.analyse(probe, system, g)
-        files = self.files(out)
-        if out:
-            files["maps"] = os.path.join(out, "contact_line_maps.npz")
-            self.save_maps(probe, system, files["maps"])
-        wall = perf["production"].get("wall_seconds")
+        data = frame.RunData(meta=self.slug_geometry(system, g), performance=perf, files=self.files(out))
+        data.add_observable(probe, "slug")
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """:func:`slug_analysis` of the stored probe, and the production's cost per ps."""
+        res, _ = slug_analysis(params, data.observable("slug"), data.meta, name=cls.name)
+        warn_flags(cls.name, res["flags"].value)
+        wall = data.performance["production"].get("wall_seconds")
         if wall:
             res["cost_wall_seconds_per_ps"] = Result(
-                float(wall) / (p["n_steps"] * p["dt"] * 1e-3), None, "s/ps", "production (driven, sampled)"
+                float(wall) / (params["n_steps"] * params["dt"] * 1e-3), None, "s/ps", "production (driven, sampled)"
             )
-        return res, files, perf
-
-    def save_maps(self, probe, system, path):
-        """The block maps and series behind the analysis (re-analysis without a rerun)."""
-        d = {
-            "maps": np.asarray(probe.maps),
-            "times": np.asarray(probe.times),
-            "box": system.box.lengths,
-            **{k: probe.array(k) for k in ("v_cm", "x_cm", "temperature", "temperature_y")},
-        }
-        if probe.sblocks is not None and len(probe.sblocks.maps):
-            d["stress_maps"] = np.asarray(probe.sblocks.maps)
-        lay = getattr(self, "_lay", None)
-        if lay:
-            d.update(
-                {
-                    f"layer_{k}": np.asarray(lay[k], float)
-                    for k in ("xi", "u", "u_err", "ls", "ls_err", "peaks", "bounds")
-                }
-            )
-        np.savez_compressed(path, **d)
-
-    # --------------------------------------------------------- analysis
-    def analyse(self, probe, system, g, stress=True):
-        p = self.params
-        info = self._asm.info
-        L = np.asarray(system.box.lengths, float)
-        lo, hi = info["surface_z"]
-        maps = np.asarray(probe.maps)  # (blocks, 3, nz, nx)
-        if len(maps) < 2:
-            raise ValidationError(f"{self.name}: {len(maps)} block maps: raise n_steps")
-        nb, _, nz, nx = maps.shape
-        dxf, dzf = L[0] / nx, L[2] / nz
-        vbin = dxf * dzf * L[1]
-        xi_c = (np.arange(nx) + 0.5) * dxf - 0.5 * L[0]
-        z_c = (np.arange(nz) + 0.5) * dzf
-        to_rho = AMU_NM3_TO_KG_M3 / vbin
-        rho_b = maps[:, 0] * to_rho  # per block (nz, nx) kg/m³
-        rho = rho_b.mean(0)
-        t = np.asarray(probe.times)
-        v_cm = probe.array("v_cm")
-        T, Ty = probe.array("temperature"), probe.array("temperature_y")
-        # ---- wall speed U: the slug's mean velocity relative to the walls, per block
-        per = np.array_split(np.arange(len(v_cm)), nb)
-        u_blocks = np.array([v_cm[ix].mean() for ix in per])
-        U, dU, dU_half, dU_half_e = block_stats(u_blocks)
-        sig, eta = p["sigma"] * 1e-3, p["eta"] * 1e-3
-        ca = eta * U * NM_PER_PS / sig
-        res = {}
-        flags = []
-        # ---- integrity of the slug (cavitation, break-up): every column of its middle filled
-        mid = np.abs(xi_c) < 0.25 * p["slug_length"]
-        rho_liq, worst = slug_integrity(rho, xi_c, z_c, (lo, hi), p["slug_length"])
-        # ---- layers from the folded profile in the slug's middle
-        d, wall_of = fold_to_wall(z_c, (lo, hi))
-        prof = rho[:, mid].mean(1)
-        inside = (z_c > lo) & (z_c < hi)
-        try:
-            peaks, bounds = find_layers(d[inside], prof[inside], 3)
-        except ValueError as e:
-            raise RuntimeError(f"{self.name}: {e} in the slug's middle: no layered liquid (the slug left?)") from None
-        # ---- layer velocities against ξ on flow_cell bins (walls' frame: + U), both walls folded
-        f = max(1, int(round(p["flow_cell"] / dxf)))
-        xi_l = rebin_x(xi_c[None, :], f)[0] / f
-        u_layers = np.zeros((3, nb, len(xi_l)))
-        m_layers = np.zeros((3, nb, len(xi_l)))
-        for k in range(3):
-            sel = inside & (d >= bounds[k]) & (d < bounds[k + 1])
-            M = rebin_x(maps[:, 0][:, sel].sum(1), f)
-            P = rebin_x(maps[:, 1][:, sel].sum(1), f)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                u_layers[k] = np.where(M > 0, P / M, np.nan) + u_blocks[:, None]
-            m_layers[k] = M
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # cells outside the liquid: NaN
-            u_mean = np.nanmean(u_layers, 1)
-            u_err = np.nanstd(u_layers, 1, ddof=1) / np.sqrt(nb)
-        # ---- advancing contact line: equimolar edge of the layers 1-3 band
-        band = inside & (d < bounds[3])
-        band_rho = maps[:, 0][:, band].sum(1).mean(0)
-        ref = band_rho[mid].mean()
-        xi_cl = float(equimolar_positions(band_rho[None, :], xi_c, ref, 0.0)[0])
-        xi_cl_r = -float(equimolar_positions(band_rho[None, ::-1], -xi_c[::-1], ref, 0.0)[0])
-        # ---- slip length from layers 2 and 3 (walls at rest)
-        ls, ls_e = slip_length_from_layers(
-            u_mean[1], u_mean[2], peaks[1], peaks[2], 0.0, np.maximum(u_err[1], u_err[2])
-        )
-        filled = m_layers[1].mean(0) > 0.5 * np.nanmax(m_layers[1].mean(0))
-        fit_sel = filled & (xi_l > -0.25 * p["slug_length"]) & (xi_l < xi_cl - 0.5 * p["flow_cell"]) & np.isfinite(ls)
-        slip = None
-        if fit_sel.sum() >= 3:
-            try:
-                slip = fit_linear_slip(
-                    (xi_l[fit_sel] - xi_cl) * 1e-9,
-                    ls[fit_sel] * 1e-9,
-                    ls_e[fit_sel] * 1e-9 if np.all(np.isfinite(ls_e[fit_sel])) else None,
-                )
-            except ValueError as e:
-                flags.append(f"no slip fit: {e}")
-        else:
-            flags.append(f"{int(fit_sel.sum())} layer-velocity cells behind the contact line: no slip fit")
-        ls_mid = float(np.nanmedian(ls[filled & (np.abs(xi_l) < 0.25 * p["slug_length"])]))
-        # ---- monolayer (first layer) speed at the advancing meniscus, in the thesis' convention: U_M = U − u_1
-        # (the wall moves at U under a meniscus at rest; pre-wetted: u_1 = 0, U_M = U; a first layer running
-        # ahead of the meniscus gives U_M < 0)
-        adv = (xi_l > 0) & (xi_l < xi_cl) & np.isfinite(u_mean[0])
-        u1 = float(np.mean(u_mean[0][adv])) if adv.any() else np.nan
-        u1_e = float(np.sqrt(np.sum(u_err[0][adv] ** 2)) / adv.sum()) if adv.any() else np.nan
-        # ---- contact angles per block, on rows of dz_theta
-        fz = max(1, int(round(p["dz_theta"] / dzf)))
-        zt = rebin_x(z_c[None, :], fz)[0] / fz
-        rho_t = np.stack([rebin_x(rb.T, fz).T / fz for rb in rho_b])
-        excl = p["exclude"] or float(bounds[2])
-        (thA, thA_e, thA_d, thA_de), (thR, thR_e, thR_d, thR_de), th = jackknife_angles(
-            rho_t, lambda m: slug_menisci(m, xi_c, zt, (lo, hi), excl, p["slug_length"])[:2]
-        )
-        _, _, pts = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), excl, p["slug_length"])
-        _, _, pts_all = slug_menisci(rho_t.mean(0), xi_c, zt, (lo, hi), 0.5 * p["dz_theta"], p["slug_length"])
-        flags = run_flags(worst, thA, thA_d, thA_de, p["theta_max"], ca) + flags
-        self._lay = dict(
-            xi=xi_l,
-            u=u_mean,
-            u_err=u_err,
-            ls=ls,
-            ls_err=ls_e,
-            fit=fit_sel,
-            slip=slip,
-            xi_cl=xi_cl,
-            xi_cl_r=xi_cl_r,
-            peaks=peaks,
-            bounds=bounds,
-            U=U,
-            profile=pts_all[0],
-            ca=ca,
-            ca_m=eta * (U - u1) * NM_PER_PS / sig,
-            theta_a=thA,
-        )
-        self._maps = dict(
-            rho=rho,
-            xi=xi_c,
-            z=z_c,
-            flow=(maps[:, 1].sum(0), maps[:, 2].sum(0), maps[:, 0].sum(0)),
-            pts=pts,
-            surf=(lo, hi),
-            f=f,
-            prof=(d[inside], prof[inside]),
-        )
-        self._series = dict(t=t, v=v_cm, T=T, Ty=Ty)
-        d_layer = float(peaks[2] - peaks[1])
-        est = 2 * U * NM_PER_PS * eta / (d_layer * 1e-9) * 1e-6  # MPa
-        res.update(
-            {
-                "wall_speed": Result(
-                    U * NM_PER_PS,
-                    dU * NM_PER_PS,
-                    "m/s",
-                    "the slug's mean velocity relative to the "
-                    "walls (block error); in its rest frame the walls move at −U",
-                ),
-                "wall_speed_steadiness": Result(
-                    dU_half * NM_PER_PS, dU_half_e * NM_PER_PS, "m/s", "first half − second half of the production"
-                ),
-                "capillary_number": Result(
-                    ca,
-                    eta * dU * NM_PER_PS / sig if np.isfinite(dU) else None,
-                    "",
-                    f"ηU/σ (η = {p['eta']} mPa s, σ = {p['sigma']} mN/m)",
-                ),
-                "capillary_number_target": Result(self.target_ca, None, "", "the target that set g"),
-                "drive_acceleration": Result(g, None, "nm/ps^2", "body_force g on every mobile propane site"),
-                "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
-                "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
-                "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
-                "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
-                "contact_angle_blocks": Result(
-                    th[:, 0], None, "deg", "advancing angle of each leave-one-block-out map"
-                ),
-                "contact_angle_exclude": Result(excl, None, "nm", "rows this close to a wall left out of the arcs"),
-                "layer_distances": Result(
-                    peaks,
-                    None,
-                    "nm",
-                    "density peaks of the first three adsorbed layers from "
-                    "the surface atom plane (slug middle, both walls)",
-                ),
-                "layer_spacing": Result(d_layer, None, "nm", "d_3 − d_2"),
-                "layer_velocity_xi": Result(xi_l, None, "nm", "ξ of the layer-velocity cells (slug centre = 0)"),
-                "layer_velocities": Result(
-                    u_mean, None, "nm/ps", "wall-parallel velocity of layers 1-3 against ξ, walls' frame"
-                ),
-                "layer_velocity_errors": Result(u_err, None, "nm/ps", "block errors"),
-                "contact_line_position": Result(xi_cl, None, "nm", "ξ_CL: advancing edge of the layer 1-3 band"),
-                "monolayer_speed": Result(
-                    (U - u1) * NM_PER_PS,
-                    u1_e * NM_PER_PS,
-                    "m/s",
-                    "U_M = U − u_1: the first "
-                    "layer's speed between the slug's centre and ξ_CL in the thesis' meniscus "
-                    "frame (pre-wetted: ≈ U; negative: it runs ahead of the meniscus)",
-                ),
-                "capillary_number_monolayer": Result(
-                    eta * (U - u1) * NM_PER_PS / sig, None, "", "Ca_M = ηU_M/σ (5.20)"
-                ),
-                "slip_length_profile": Result(ls, None, "nm", "L_s(ξ) from layers 2 and 3"),
-                "slip_length_middle": Result(ls_mid, None, "nm", "median L_s over the slug's middle half"),
-                "slip_length_contact_line": Result(
-                    slip.ls0 * 1e9 if slip else np.nan,
-                    slip.ls0_error * 1e9 if slip else None,
-                    "nm",
-                    "L_s(0) of the (5.16) fit",
-                ),
-                "slip_slope": Result(
-                    slip.m_l if slip else np.nan, slip.m_l_error if slip else None, "", "m_L of the (5.16) fit"
-                ),
-                "slip_fit_chi2_dof": Result(
-                    slip.chi2_dof if slip else np.nan, None, "", f"{slip.n if slip else 0} cells"
-                ),
-                "liquid_density_middle": Result(rho_liq, None, "kg/m^3", "slug middle, 0.5 nm off the walls"),
-                "liquid_temperature": Result(
-                    float(np.mean(T)),
-                    float(np.std(T) / np.sqrt(len(T))),
-                    "K",
-                    "mobile propane about its centre of mass",
-                ),
-                "liquid_temperature_steadiness": Result(
-                    float(np.mean(T[: len(T) // 2]) - np.mean(T[len(T) // 2 :])),
-                    None,
-                    "K",
-                    "first half − second half (heating)",
-                ),
-                "shear_stress_estimate": Result(est, None, "MPa", "2Uη/d_L, d_L = layer spacing"),
-                "flags": Result(flags, None, "", "what the analysis distrusts"),
-            }
-        )
-        if stress and probe.sblocks is not None and len(probe.sblocks.maps):
-            res.update(self.analyse_stress(probe, L, (lo, hi), g, rho_liq, xi_cl, est))
-        for fl in flags:
-            print(f"{self.name}: warning: {fl}", file=sys.stderr)
         return res
 
-    def analyse_stress(self, probe, L, surf, g, rho_liq, xi_cl, est):
-        """P_xz: the slope across the gap in the slug's middle against ρ g, and the
-        wall-adjacent cells at the advancing contact line against 2Uη/d_L."""
-        p = self.params
-        lo, hi = surf
-        S = np.asarray(probe.sblocks.maps)  # (blocks, nz, nx) MPa
-        nbs, nz, nx = S.shape
-        xc = (np.arange(nx) + 0.5) * L[0] / nx - 0.5 * L[0]
-        zc = (np.arange(nz) + 0.5) * L[2] / nz
-        h = 0.5 * L[2] / nz
-        liquid = (zc - h > lo + 0.25) & (zc + h < hi - 0.25)
-        mid = np.abs(xc) < 0.25 * p["slug_length"]
-        prof_b = S[:, liquid][:, :, mid].mean(2)  # (blocks, rows)
-        z_l = zc[liquid] - 0.5 * (lo + hi)
-        slopes = np.array([np.polyfit(z_l, pb, 1)[0] for pb in prof_b])
-        sl, sl_e, _, _ = block_stats(slopes)
-        expect = rho_liq * g * M_S2_PER_NM_PS2 * 1e-9 * 1e-6  # ρ g [MPa/nm]
-        # cells next to each wall within one cell of the contact line, antisymmetric part
-        near = np.abs(xc - xi_cl) <= 1.5 * p["stress_cell"]
-        bot = int(np.argmax(liquid))
-        top = int(len(liquid) - 1 - np.argmax(liquid[::-1]))
-        cl = 0.5 * (S[:, bot][:, near].mean(1) - S[:, top][:, near].mean(1))
-        wall_mid = 0.5 * (S[:, bot][:, mid].mean(1) - S[:, top][:, mid].mean(1))
-        c, c_e, _, _ = block_stats(cl)
-        w, w_e, _, _ = block_stats(wall_mid)
-        gold_rows = (zc + h <= lo) | (zc - h >= hi)
-        self._stress = dict(S=np.where(gold_rows[:, None], np.nan, S.mean(0)), x=xc, z=zc)
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """The density and flow fields, the layers (velocities, L_s against (5.16), P_xz),
+        and contact_line_maps.npz (the block maps with the layer analysis' arrays)."""
+        probe = data.observable("slug")
+        _, detail = slug_analysis(params, probe, data.meta, name=cls.name)
         return {
-            "shear_stress_slope": Result(sl, sl_e, "MPa/nm", "dP_xz/dz across the gap in the slug's middle"),
-            "shear_stress_slope_momentum_balance": Result(
-                expect, None, "MPa/nm", "ρ g: steady flow's momentum balance (independent of η)"
-            ),
-            "shear_stress_contact_line": Result(
-                c,
-                c_e,
-                "MPa",
-                "P_xz in the wall-adjacent liquid cells within 1.5 "
-                "cells of the advancing contact line (bottom − top)/2",
-            ),
-            "shear_stress_wall_middle": Result(
-                w, w_e, "MPa", "the same in the slug's middle (Poiseuille: ρ g b/2 at the wall)"
-            ),
+            "fields": plot_fields(params, results, detail, os.path.join(out, "contact_line_fields.png")),
+            "layers": plot_layers(results, detail, os.path.join(out, "contact_line_layers.png")),
+            "maps": save_maps(os.path.join(out, "contact_line_maps.npz"), probe, data.meta["box"], detail["lay"]),
         }
 
-    # ------------------------------------------------------------ plots
-    def plot(self, results, out):
-        import matplotlib
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+# ------------------------------------------------------------------ plots
+def plot_fields(params, results, detail, path):
+    """contact_line_fields.png: the rest-frame density map with the fitted menisci, and
+    the flow field on ``flow_cell`` cells over it."""
+    import matplotlib
 
-        mp, ly = self._maps, self._lay
-        lo, hi = mp["surf"]
-        xi, z = mp["xi"], mp["z"]
-        files = {}
-        fig, ax = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
-        ext = (xi[0] - 0.5 * (xi[1] - xi[0]), xi[-1] + 0.5 * (xi[1] - xi[0]), 0, z[-1] + 0.5 * (z[1] - z[0]))
-        vmax = 2.5 * results["liquid_density_middle"].value
-        ax[0].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="viridis", vmin=0, vmax=vmax)
-        ax[0].set_ylabel("z [nm]")
-        ax[0].set_title(
-            f"density on {self.params['dx_fine']:g} × {self.params['dz_fine']:g} nm bins (rest frame; "
-            f"{self.params['surface']} gold, Ca = {results['capillary_number'].value:.3f})",
-            fontsize=10,
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    mp = detail["maps"]
+    xi, z = mp["xi"], mp["z"]
+    fig, ax = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
+    ext = (xi[0] - 0.5 * (xi[1] - xi[0]), xi[-1] + 0.5 * (xi[1] - xi[0]), 0, z[-1] + 0.5 * (z[1] - z[0]))
+    vmax = 2.5 * results["liquid_density_middle"].value
+    ax[0].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="viridis", vmin=0, vmax=vmax)
+    ax[0].set_ylabel("z [nm]")
+    ax[0].set_title(
+        f"density on {params['dx_fine']:g} × {params['dz_fine']:g} nm bins (rest frame; "
+        f"{params['surface']} gold, Ca = {results['capillary_number'].value:.3f})",
+        fontsize=10,
+    )
+    for (xa, za), c in zip(mp["pts"], ("C3", "C1")):
+        ok = np.isfinite(xa)
+        ax[0].plot(xa[ok], za[ok], ".", color=c, ms=3)
+    ax[1].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="Greys", vmin=0, vmax=vmax, alpha=0.5)
+    _plot_flow(ax[1], mp, params["flow_cell"])
+    ax[1].set_title(
+        f"flow field on {params['flow_cell']:g} nm cells, rest frame (U = {results['wall_speed'].value:.1f} m/s)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _plot_flow(ax, mp, flow_cell):
+    """Arrows of the rest-frame velocity on ``flow_cell`` cells holding a tenth of the
+    densest cell's mass, and the surface planes."""
+    xi, z = mp["xi"], mp["z"]
+    px, pz, mm = mp["flow"]
+    fz = max(1, int(round(flow_cell / (z[1] - z[0]))))
+    f = mp["f"]
+    Mx = rebin_x(rebin_x(mm, f).T, fz).T
+    Px = rebin_x(rebin_x(px, f).T, fz).T
+    Pz = rebin_x(rebin_x(pz, f).T, fz).T
+    xq = rebin_x(xi[None, :], f)[0] / f
+    zq = rebin_x(z[None, :], fz)[0] / fz
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ok = Mx > 0.1 * np.nanmax(Mx)
+        U_ = np.where(ok, Px / Mx, np.nan)
+        W_ = np.where(ok, Pz / Mx, np.nan)
+    X, Z = np.meshgrid(xq, zq)
+    scale = max(np.nanmax(np.hypot(U_, W_)), 1e-12) / (0.9 * flow_cell)
+    ax.quiver(X, Z, U_, W_, color="C0", angles="xy", scale_units="xy", scale=scale, width=0.002)
+    for zs in mp["surf"]:
+        ax.axhline(zs, color="goldenrod", lw=1.5)
+    ax.set_xlabel("ξ = x − x_cm [nm] (drive → +x; walls move at −U in this frame)")
+    ax.set_ylabel("z [nm]")
+
+
+def plot_layers(results, detail, path):
+    """contact_line_layers.png: the layer velocities against ξ, L_s(ξ − ξ_CL) against the
+    (5.16) fit, and the P_xz map (5.17) where it was sampled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ly = detail["lay"]
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
+    for k in range(3):
+        ax[0].errorbar(
+            ly["xi"],
+            ly["u"][k] * NM_PER_PS,
+            ly["u_err"][k] * NM_PER_PS,
+            fmt="o-",
+            ms=3,
+            label=f"layer {k + 1} (d = {ly['peaks'][k]:.2f} nm)",
         )
-        for (xa, za), c in zip(mp["pts"], ("C3", "C1")):
-            ok = np.isfinite(xa)
-            ax[0].plot(xa[ok], za[ok], ".", color=c, ms=3)
-        # flow field on flow_cell cells
-        px, pz, mm = mp["flow"]
-        fz = max(1, int(round(self.params["flow_cell"] / (z[1] - z[0]))))
-        f = mp["f"]
-        Mx = rebin_x(rebin_x(mm, f).T, fz).T
-        Px = rebin_x(rebin_x(px, f).T, fz).T
-        Pz = rebin_x(rebin_x(pz, f).T, fz).T
-        xq = rebin_x(xi[None, :], f)[0] / f
-        zq = rebin_x(z[None, :], fz)[0] / fz
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ok = Mx > 0.1 * np.nanmax(Mx)
-            U_ = np.where(ok, Px / Mx, np.nan)
-            W_ = np.where(ok, Pz / Mx, np.nan)
-        ax[1].imshow(mp["rho"], origin="lower", extent=ext, aspect="auto", cmap="Greys", vmin=0, vmax=vmax, alpha=0.5)
-        X, Z = np.meshgrid(xq, zq)
-        ax[1].quiver(
-            X,
-            Z,
-            U_,
-            W_,
-            color="C0",
-            angles="xy",
-            scale_units="xy",
-            scale=max(np.nanmax(np.hypot(U_, W_)), 1e-12) / (0.9 * self.params["flow_cell"]),
-            width=0.002,
+    ax[0].axhline(ly["U"] * NM_PER_PS, color="0.4", ls=":", label="slug U")
+    ax[0].axvline(ly["xi_cl"], color="C3", lw=0.8, label="advancing contact line")
+    ax[0].set_xlabel("ξ [nm]")
+    ax[0].set_ylabel("u_x [m/s] (walls' frame)")
+    ax[0].legend(fontsize=7)
+    _plot_slip(ax[1], ly)
+    if "stress" in detail:
+        _plot_stress(fig, ax[2], detail["stress"], detail["maps"]["surf"], results["shear_stress_estimate"].value)
+    else:
+        ax[2].axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _plot_slip(ax, ly):
+    """L_s(ξ − ξ_CL) of every cell, the fitted ones, and the (5.16) line."""
+    ok = ly["fit"]
+    ax.errorbar(ly["xi"] - ly["xi_cl"], ly["ls"], ly["ls_err"], fmt="o", ms=3, color="0.6")
+    ax.errorbar(
+        (ly["xi"] - ly["xi_cl"])[ok], ly["ls"][ok], ly["ls_err"][ok], fmt="o", ms=4, color="C0", label="fitted cells"
+    )
+    if ly["slip"] is not None:
+        s = ly["slip"]
+        xx = np.linspace(np.min((ly["xi"] - ly["xi_cl"])[ok]), 0, 50)
+        ax.plot(
+            xx,
+            np.maximum(s.m_l * xx + s.ls0 * 1e9, 0),
+            "C3-",
+            label=f"(5.16): L_s(0) = {s.ls0 * 1e9:.2f} ± {s.ls0_error * 1e9:.2f} nm, "
+            f"m_L = {s.m_l:.2f} ± {s.m_l_error:.2f}",
         )
-        for zs in (lo, hi):
-            ax[1].axhline(zs, color="goldenrod", lw=1.5)
-        ax[1].set_xlabel("ξ = x − x_cm [nm] (drive → +x; walls move at −U in this frame)")
-        ax[1].set_ylabel("z [nm]")
-        ax[1].set_title(
-            f"flow field on {self.params['flow_cell']:g} nm cells, rest frame (U = "
-            f"{results['wall_speed'].value:.1f} m/s)",
-            fontsize=10,
-        )
-        fig.tight_layout()
-        path = os.path.join(out, "contact_line_fields.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        files["fields"] = path
-        fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
-        for k in range(3):
-            ax[0].errorbar(
-                ly["xi"],
-                ly["u"][k] * NM_PER_PS,
-                ly["u_err"][k] * NM_PER_PS,
-                fmt="o-",
-                ms=3,
-                label=f"layer {k + 1} (d = {ly['peaks'][k]:.2f} nm)",
-            )
-        ax[0].axhline(ly["U"] * NM_PER_PS, color="0.4", ls=":", label="slug U")
-        ax[0].axvline(ly["xi_cl"], color="C3", lw=0.8, label="advancing contact line")
-        ax[0].set_xlabel("ξ [nm]")
-        ax[0].set_ylabel("u_x [m/s] (walls' frame)")
-        ax[0].legend(fontsize=7)
-        ok = ly["fit"]
-        ax[1].errorbar(ly["xi"] - ly["xi_cl"], ly["ls"], ly["ls_err"], fmt="o", ms=3, color="0.6")
-        ax[1].errorbar(
-            (ly["xi"] - ly["xi_cl"])[ok],
-            ly["ls"][ok],
-            ly["ls_err"][ok],
-            fmt="o",
-            ms=4,
-            color="C0",
-            label="fitted cells",
-        )
-        if ly["slip"] is not None:
-            s = ly["slip"]
-            xx = np.linspace(np.min((ly["xi"] - ly["xi_cl"])[ok]), 0, 50)
-            ax[1].plot(
-                xx,
-                np.maximum(s.m_l * xx + s.ls0 * 1e9, 0),
-                "C3-",
-                label=f"(5.16): L_s(0) = {s.ls0 * 1e9:.2f} ± {s.ls0_error * 1e9:.2f} nm, "
-                f"m_L = {s.m_l:.2f} ± {s.m_l_error:.2f}",
-            )
-        ax[1].set_ylim(-2, 8)
-        ax[1].set_xlabel("ξ − ξ_CL [nm]")
-        ax[1].set_ylabel("L_s [nm] (layers 2, 3)")
-        ax[1].legend(fontsize=7)
-        if hasattr(self, "_stress"):
-            st = self._stress
-            x_ = st["x"]
-            im = ax[2].imshow(
-                st["S"],
-                origin="lower",
-                aspect="auto",
-                cmap="RdBu_r",
-                extent=(
-                    x_[0] - 0.5 * (x_[1] - x_[0]),
-                    x_[-1] + 0.5 * (x_[1] - x_[0]),
-                    0,
-                    st["z"][-1] + 0.5 * (st["z"][1] - st["z"][0]),
-                ),
-                vmin=-3 * abs(results["shear_stress_estimate"].value),
-                vmax=3 * abs(results["shear_stress_estimate"].value),
-            )
-            fig.colorbar(im, ax=ax[2], label="P_xz [MPa]")
-            for zs in (lo, hi):
-                ax[2].axhline(zs, color="goldenrod", lw=1)
-            ax[2].set_xlabel("ξ [nm]")
-            ax[2].set_ylabel("z [nm]")
-            ax[2].set_title("virial shear stress (5.17)", fontsize=10)
-        else:
-            ax[2].axis("off")
-        fig.tight_layout()
-        path = os.path.join(out, "contact_line_layers.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        files["layers"] = path
-        return files
+    ax.set_ylim(-2, 8)
+    ax.set_xlabel("ξ − ξ_CL [nm]")
+    ax.set_ylabel("L_s [nm] (layers 2, 3)")
+    ax.legend(fontsize=7)
+
+
+def _plot_stress(fig, ax, st, surf, est):
+    """The mean P_xz map (5.17), the colour range ±3 × the estimate 2Uη/d_L."""
+    x_ = st["x"]
+    ext = (
+        x_[0] - 0.5 * (x_[1] - x_[0]),
+        x_[-1] + 0.5 * (x_[1] - x_[0]),
+        0,
+        st["z"][-1] + 0.5 * (st["z"][1] - st["z"][0]),
+    )
+    im = ax.imshow(
+        st["S"], origin="lower", aspect="auto", cmap="RdBu_r", extent=ext, vmin=-3 * abs(est), vmax=3 * abs(est)
+    )
+    fig.colorbar(im, ax=ax, label="P_xz [MPa]")
+    for zs in surf:
+        ax.axhline(zs, color="goldenrod", lw=1)
+    ax.set_xlabel("ξ [nm]")
+    ax.set_ylabel("z [nm]")
+    ax.set_title("virial shear stress (5.17)", fontsize=10)

@@ -33,9 +33,10 @@ import sys
 
 import numpy as np
 
+import frame
 from frame import Param, Result, ValidationError
 
-from .contact_line import AtomisticContactLine
+from .contact_line import AtomisticContactLine, save_maps, slug_analysis, warn_flags
 
 M = 1e-9  # nm → m
 
@@ -173,6 +174,10 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         "(5.18), lubrication (5.20) with and without the structural disjoining pressure (5.26)"
     )
     tradeoff_metrics = ("eggers_generalized_beta", "eggers_generalized_ln_alpha")
+    # not staged yet (its contact-line base is): it runs execute and plot(results, out)
+    simulate = frame.Scene.simulate
+    analysis_parameters = ()
+    smoke_overrides = {}
     parameters = [p for p in AtomisticContactLine.parameters if p.name not in ("ca", "stress_every")] + [
         Param(
             "ca_values",
@@ -252,9 +257,10 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
                 }
             probe, system, pf = self.run_at(g, traj, progress, f"Ca = {ca:g}", with_stress=False, system=system)
             perf[f"ca{ca:g}"] = pf
-            r = self.analyse(probe, system, g, stress=False)
+            r, detail = slug_analysis(p, probe, self.slug_geometry(system, g), stress=False, name=self.name)
+            warn_flags(self.name, r["flags"].value)
             if out:
-                self.save_maps(probe, system, os.path.join(out, f"maps_ca{ca:g}.npz"))
+                save_maps(os.path.join(out, f"maps_ca{ca:g}.npz"), probe, system.box.lengths, detail["lay"])
             row = {
                 "target": ca,
                 "ca": r["capillary_number"].value,
@@ -268,8 +274,8 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
                 "m_l": r["slip_slope"].value,
                 "U": r["wall_speed"].value,
                 "flags": list(r["flags"].value),
-                "lay": dict(self._lay),
-                "surf": self._maps["surf"],
+                "lay": dict(detail["lay"]),
+                "surf": detail["maps"]["surf"],
             }
             rows.append(row)
         res = self.analyse_sweep(rows)
