@@ -676,6 +676,32 @@ class DensityProfile(frame.Observable):
         self.hist = np.zeros(self.bins)
         self.units = {"central_density": "kg/m^3"}
 
+    def context(self):
+        """The axis length, binning and bin volume (what :meth:`profile` and :meth:`results`
+        need besides the histogram)."""
+        return {
+            **super().context(),
+            "axis": self.axis,
+            "bins": self.bins,
+            "center": self.center,
+            "central_halfwidth": self.central_halfwidth,
+            "L": self.L,
+            "bin_volume": self.bin_volume,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.axis, self.bins, self.center = int(ctx["axis"]), int(ctx["bins"]), bool(ctx["center"])
+        self.central_halfwidth = ctx["central_halfwidth"]
+        self.L, self.bin_volume = float(ctx["L"]), float(ctx["bin_volume"])
+        self.edges = (
+            np.linspace(-0.5 * self.L, 0.5 * self.L, self.bins + 1)
+            if self.center
+            else np.linspace(0.0, self.L, self.bins + 1)
+        )
+        self.hist = np.zeros(self.bins)
+        self.count = 0
+
     def sample(self, st):
         z = np.mod(st.positions[self.idx, self.axis], self.L)
         if self.center:

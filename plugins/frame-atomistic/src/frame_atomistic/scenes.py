@@ -34,7 +34,10 @@ Langevin-thermostatted at T; propane NVE: no thermostat), ``dry`` or
 both relax to the same equilibrium). Results: density profile across the
 slit (symmetrised about the mid-plane), ``layer_spacing`` (first to second
 peak) and ``first_layer_density_ratio`` (first peak over the centre's
-density).
+density). A staged scene (:mod:`frame.rundata`): ``simulate`` keeps the
+density profile and the surface planes in ``rundata.h5``, ``analyse``
+(:func:`slit_layering`) reads only them (``frame analyse OUT`` repeats it; no
+parameter is the analysis' alone).
 
 Defaults are small and short (about a minute each on 2 cores) and NOT
 converged; the ``paper`` presets hold thesis-like sizes and run lengths.
@@ -624,6 +627,36 @@ def layer_analysis(z, rho, surface_z, min_separation: float = 0.2):
     return d[keep], rho[pk][keep]
 
 
+def slit_layering(z, rho, surface_z, bin_width):
+    """The layering of a slit's density profile ρ(z) [kg/m³] between the surface atom
+    planes ``surface_z`` [nm]: symmetrised about the mid-plane (distance from the
+    nearer wall), its peaks (:func:`layer_analysis`), the first peak's distance and its
+    density over the centre's (|z − mid| < b/4), the first-to-second peak spacing;
+    ``bin_width`` is their error. Results with the profile itself."""
+    s_bot, s_top = surface_z
+    mid = 0.5 * (s_bot + s_top)
+    # symmetrise: distance from the nearest wall surface
+    zb = z - s_bot
+    rho_sym = 0.5 * (rho + np.interp(s_top - zb, z, rho))
+    inside = (zb > 0) & (zb < 0.5 * (s_top - s_bot))
+    zz, rr = zb[inside], rho_sym[inside]
+    centre = np.abs(z - mid) < 0.25 * (s_top - s_bot) - 0.0
+    rho_c = float(np.mean(rho[centre])) if centre.any() else np.nan
+    d, rp = layer_analysis(zz, rr, 0.0)
+    spacing = float(d[1] - d[0]) if len(d) >= 2 else np.nan
+    ratio = float(rp[0] / rho_c) if len(rp) and rho_c > 0 else np.nan
+    return {
+        "layer_spacing": Result(spacing, float(bin_width), "nm", "first to second peak of ρ(z)"),
+        "first_layer_distance": Result(
+            float(d[0]) if len(d) else np.nan, float(bin_width), "nm", "first peak from the Au surface plane"
+        ),
+        "first_layer_density_ratio": Result(ratio, None, "", "first peak over the centre density"),
+        "centre_density": Result(rho_c, None, "kg/m^3", "|z − mid| < b/4"),
+        "density_profile_z": Result(z, None, "nm"),
+        "density_profile": Result(rho, None, "kg/m^3"),
+    }
+
+
 class PropaneGoldSlit(_AtomisticScene):
     name = "atomistic.propane_gold.slit"
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle", "eam")
@@ -683,6 +716,16 @@ class PropaneGoldSlit(_AtomisticScene):
     }
     tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high", "gold": "eam"}
     tradeoff_metrics = ("layer_spacing", "first_layer_distance", "first_layer_density_ratio", "centre_density")
+    #: the plugin tests' tiny frozen-gold slit (7 x 7 cells, b = 2.4 nm, 300 steps)
+    smoke_overrides = {
+        "cells": 7,
+        "width": 2.4,
+        "n_equil": 100,
+        "n_steps": 200,
+        "sample_every": 20,
+        "frame_every": 100,
+        "gold": "frozen",
+    }
 
     def build_system(self):
         p = self.params
@@ -696,7 +739,9 @@ class PropaneGoldSlit(_AtomisticScene):
         self._asm = asm
         return to_system(asm, temperature=p["temperature"], seed=p["seed"])
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> frame.RunData:
+        """Langevin preparation (gold held as the model asks), then the production with the
+        density profile; keep it, the surface planes and the counts."""
         p = self.params
         frozen = p["gold"] == "frozen"
         if frozen:  # no EAM: gold is a fixed lattice that only the propane–gold LJ sees
@@ -732,41 +777,34 @@ class PropaneGoldSlit(_AtomisticScene):
         )
         sim.run(p["n_steps"])
         sim.close()
-        z, rho = prof.profile()
-        s_bot, s_top = self._asm.info["surface_z"]
-        mid = 0.5 * (s_bot + s_top)
-        # symmetrise: distance from the nearest wall surface
-        zb = z - s_bot
-        rho_sym = 0.5 * (rho + np.interp(s_top - zb, z, rho))
-        inside = (zb > 0) & (zb < 0.5 * (s_top - s_bot))
-        zz, rr = zb[inside], rho_sym[inside]
-        centre = np.abs(z - mid) < 0.25 * (s_top - s_bot) - 0.0
-        rho_c = float(np.mean(rho[centre])) if centre.any() else np.nan
-        d, rp = layer_analysis(zz, rr, 0.0)
-        spacing = float(d[1] - d[0]) if len(d) >= 2 else np.nan
-        ratio = float(rp[0] / rho_c) if len(rp) and rho_c > 0 else np.nan
-        res = {
-            "layer_spacing": Result(spacing, float(p["bin_width"]), "nm", "first to second peak of ρ(z)"),
-            "first_layer_distance": Result(
-                float(d[0]) if len(d) else np.nan, float(p["bin_width"]), "nm", "first peak from the Au surface plane"
-            ),
-            "first_layer_density_ratio": Result(ratio, None, "", "first peak over the centre density"),
-            "centre_density": Result(rho_c, None, "kg/m^3", "|z − mid| < b/4"),
-            "density_profile_z": Result(z, None, "nm"),
-            "density_profile": Result(rho, None, "kg/m^3"),
-            "n_gold": Result(int(len(system.group("au"))), None, ""),
-            "n_sites": Result(int(len(system.group("propane"))), None, ""),
+        meta = {
+            "surface_z": [float(v) for v in self._asm.info["surface_z"]],
+            "n_gold": int(len(system.group("au"))),
+            "n_sites": int(len(system.group("propane"))),
         }
-        self._profile = (z, rho, s_bot, s_top)
-        return res, self.files(out), {"preparation": perf_eq, "production": sim.performance()}
+        perf = {"preparation": perf_eq, "production": sim.performance()}
+        data = frame.RunData(meta=meta, performance=perf, files=self.files(out))
+        data.add_observable(prof, "density_profile")
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """:func:`slit_layering` of the stored density profile, and the counts."""
+        z, rho = data.observable("density_profile").profile()
+        res = slit_layering(z, rho, data.meta["surface_z"], params["bin_width"])
+        res["n_gold"] = Result(data.meta["n_gold"], None, "")
+        res["n_sites"] = Result(data.meta["n_sites"], None, "")
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        z, rho, a, b = self._profile
+        z, rho = results["density_profile_z"].value, results["density_profile"].value
+        a, b = data.meta["surface_z"]
         fig, ax = plt.subplots(figsize=(7, 4))
         ax.plot(z - a, rho)
         ax.axvline(0, color="goldenrod")
