@@ -26,6 +26,9 @@ k V (shear thinning at large A): state A with the value. A second route,
 the virial split per site as (5.17) plus the kinetic part) projected on sin kz,
 over the shear-rate amplitude Vk; its amplitude must meet the steady momentum
 balance ρA/k (``shear_stress_momentum_balance``), a check of the stress itself.
+A staged scene: ``simulate`` keeps both observables' samples, the density and
+L_z in ``rundata.h5``; ``analyse`` (:func:`cosine_viscosity`) reads only them.
+``n_transient`` stays a simulation parameter (those steps are run).
 
 ``atomistic.propane_gold.slit`` — propane filling a slit between two Au(100)
 walls (4 layers each; the 2 back layers fixed, the 2 facing the liquid
@@ -479,6 +482,56 @@ class VelocityAmplitude(frame.Observable):
         return {"amplitude": V, "temperature_yz": Tyz}
 
 
+def cosine_viscosity(params, amp, stress, meta):
+    """η by the periodic perturbation method (Hess 2002): η = ρA/(V k²) from the
+    block-averaged amplitude V of v_x(z) = V cos kz after ``n_transient`` steps, and
+    the second route, the local shear stress P_xz = A_p sin kz over the shear-rate
+    amplitude V k, with the steady momentum balance ρA/k its amplitude must meet.
+    ``amp``: a :class:`VelocityAmplitude`, ``stress``: a LocalStress (live or rebuilt
+    from run data); ``meta``: the density [amu/nm³], L_z [nm], the site count."""
+    p = params
+    steps = np.asarray(amp.steps)
+    sel = steps > steps[0] + p["n_transient"]
+    V, dV = block_average(amp.array("amplitude")[sel])
+    rho = meta["density_amu_nm3"]  # amu/nm³
+    k = 2 * np.pi / meta["box_z"]
+    eta = rho * p["amplitude"] / (V * k * k)  # amu/(nm ps)
+    eta_mpas = eta * AMU_NM_PS_TO_MPAS
+    T = block_average(amp.array("temperature_yz")[sel])
+    st_sel = np.asarray(stress.steps) > steps[0] + p["n_transient"]
+    Ap, dAp = block_average(stress.array("sin_amplitude")[st_sel])  # MPa
+    balance = rho * p["amplitude"] / k * KJMOL_NM3_TO_MPA  # ρA/k [MPa]
+    eta_s = Ap / KJMOL_NM3_TO_MPA / (V * k) * AMU_NM_PS_TO_MPAS  # mPa s
+    return {
+        "viscosity": Result(
+            eta_mpas,
+            abs(eta_mpas * dV / V),
+            "mPa s",
+            f"cosine NEMD, A = {p['amplitude']} nm/ps², max shear rate kV = {k * V:.3g} 1/ps, "
+            f"N = {p['n_molecules']} molecules",
+        ),
+        "viscosity_stress": Result(
+            eta_s,
+            abs(eta_s) * np.hypot(dAp / Ap, dV / V) if Ap else None,
+            "mPa s",
+            "second route: the local shear stress P_xz(z) (virial + kinetic, LocalStress) "
+            "projected on sin kz, over the shear-rate amplitude V k",
+        ),
+        "shear_stress_amplitude": Result(Ap, dAp, "MPa", "P_xz = A_p sin kz from the local stress"),
+        "shear_stress_momentum_balance": Result(
+            balance,
+            None,
+            "MPa",
+            "ρA/k: the amplitude the steady-state momentum balance ∂P_xz/∂z = ρ A cos kz requires",
+        ),
+        "velocity_amplitude": Result(V, dV, "nm/ps"),
+        "max_shear_rate": Result(float(k * V), None, "1/ps"),
+        "temperature": Result(*T, "K", "from the y, z velocity components"),
+        "density": Result(rho * AMU_NM3_TO_KG_M3, None, "kg/m^3"),
+        "n_sites": Result(meta["n_sites"], None, ""),
+    }
+
+
 class PropaneViscosity(_AtomisticScene):
     name = "atomistic.propane.viscosity"
     integrator_names = ("langevin", "cosine_shear")
@@ -511,6 +564,8 @@ class PropaneViscosity(_AtomisticScene):
     tradeoff_knobs = {"dt": "low", "amplitude": "low", "r_cut_sigma": "high", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("viscosity",)
+    #: the plugin tests' tiny box (150 molecules, 1 500 steps)
+    smoke_overrides = {"n_molecules": 150, "n_equil": 300, "n_transient": 300, "n_steps": 900, "amplitude": 0.15}
 
     def build_system(self):
         p = self.params
@@ -522,7 +577,9 @@ class PropaneViscosity(_AtomisticScene):
         x = pack_propane([0, 0, 0], box, box, n_molecules=p["n_molecules"], seed=p["seed"], min_distance=0.26)
         return to_system(propane=x, box=box, temperature=p["temperature"], seed=p["seed"])
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> frame.RunData:
+        """Langevin preparation, then the cosine-shear run with the velocity amplitude and
+        the local shear stress; keep both, the density and L_z."""
         p = self.params
         ff = propane_forcefield(r_cut_sigma=self.params["r_cut_sigma"])
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "propane viscosity prep")
@@ -550,56 +607,32 @@ class PropaneViscosity(_AtomisticScene):
         )
         sim.run(p["n_transient"] + p["n_steps"])
         sim.close()
-        steps = np.asarray(amp.steps)
-        sel = steps > steps[0] + p["n_transient"]
-        V, dV = block_average(amp.array("amplitude")[sel])
-        rho = float(system.masses.sum() / system.box.volume)  # amu/nm³
-        k = 2 * np.pi / system.box.lengths[2]
-        eta = rho * p["amplitude"] / (V * k * k)  # amu/(nm ps)
-        eta_mpas = eta * AMU_NM_PS_TO_MPAS
-        T = block_average(amp.array("temperature_yz")[sel])
-        st_sel = np.asarray(stress.steps) > steps[0] + p["n_transient"]
-        Ap, dAp = block_average(stress.array("sin_amplitude")[st_sel])  # MPa
-        balance = rho * p["amplitude"] / k * KJMOL_NM3_TO_MPA  # ρA/k [MPa]
-        eta_s = Ap / KJMOL_NM3_TO_MPA / (V * k) * AMU_NM_PS_TO_MPAS  # mPa s
-        res = {
-            "viscosity": Result(
-                eta_mpas,
-                abs(eta_mpas * dV / V),
-                "mPa s",
-                f"cosine NEMD, A = {p['amplitude']} nm/ps², max shear rate kV = {k * V:.3g} 1/ps, "
-                f"N = {p['n_molecules']} molecules",
-            ),
-            "viscosity_stress": Result(
-                eta_s,
-                abs(eta_s) * np.hypot(dAp / Ap, dV / V) if Ap else None,
-                "mPa s",
-                "second route: the local shear stress P_xz(z) (virial + kinetic, LocalStress) "
-                "projected on sin kz, over the shear-rate amplitude V k",
-            ),
-            "shear_stress_amplitude": Result(Ap, dAp, "MPa", "P_xz = A_p sin kz from the local stress"),
-            "shear_stress_momentum_balance": Result(
-                balance,
-                None,
-                "MPa",
-                "ρA/k: the amplitude the steady-state momentum balance ∂P_xz/∂z = ρ A cos kz requires",
-            ),
-            "velocity_amplitude": Result(V, dV, "nm/ps"),
-            "max_shear_rate": Result(float(k * V), None, "1/ps"),
-            "temperature": Result(*T, "K", "from the y, z velocity components"),
-            "density": Result(rho * AMU_NM3_TO_KG_M3, None, "kg/m^3"),
-            "n_sites": Result(system.n, None, ""),
+        meta = {
+            "density_amu_nm3": float(system.masses.sum() / system.box.volume),
+            "box_z": float(system.box.lengths[2]),
+            "n_sites": int(system.n),
         }
-        self._series = (np.asarray(amp.times), amp.array("amplitude"))
-        return res, self.files(out), {"preparation": perf_eq, "production": sim.performance()}
+        perf = {"preparation": perf_eq, "production": sim.performance()}
+        data = frame.RunData(meta=meta, performance=perf, files=self.files(out))
+        data.add_observable(amp, "velocity_amplitude")
+        data.add_observable(stress, "local_stress")
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """:func:`cosine_viscosity` of the stored velocity amplitude and shear stress."""
+        amp, stress = data.observable("velocity_amplitude"), data.observable("local_stress")
+        return cosine_viscosity(params, amp, stress, data.meta)
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        t, V = self._series
+        amp = data.observable("velocity_amplitude")
+        t, V = np.asarray(amp.times), amp.array("amplitude")
         fig, ax = plt.subplots(figsize=(6, 4))
         ax.plot(t, V)
         ax.axhline(results["velocity_amplitude"].value, color="k", lw=0.5)
