@@ -78,7 +78,12 @@ def test_at_least_the_core_scene_is_staged():
     assert "lj.fluid" in STAGED
 
 
-@pytest.mark.parametrize("name", STAGED)
+def _param(name):
+    slow = get_registry().scene(name).smoke_slow
+    return pytest.param(name, marks=pytest.mark.slow) if slow else name
+
+
+@pytest.mark.parametrize("name", [_param(n) for n in STAGED])
 def test_every_staged_scene_reanalyses_to_its_summary(name, tmp_path):
     """Registry test: each staged scene, run at its smoke size, analysed again from its
     rundata.h5 gives its summary.json's results exactly."""

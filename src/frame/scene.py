@@ -101,6 +101,9 @@ class Scene:
     #: small parameter values with which the registry's tests run the scene end to end
     #: (a staged scene's re-analysis test; seconds, not physics)
     smoke_overrides: dict = {}
+    #: the smoke run takes more than ~20 s: the registry's re-analysis test of it is in the
+    #: slow tier, and the scene's own default test calls frame.testing.check_reanalysis
+    smoke_slow: bool = False
 
     def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:

@@ -109,3 +109,19 @@ def assert_resumes_exactly(name: str, params: dict, label: str, steps: int, tmp_
     if os.path.exists(traj):
         same_h5(traj, os.path.join(out, "trajectory.h5"))
     return reference
+
+
+def check_reanalysis(out) -> None:
+    """Assert that ``frame analyse`` of the finished staged run in ``out`` reproduces its
+    ``summary.json`` results exactly (the registry's test, for a scene whose smoke run is
+    too long to run twice: its own test runs it once and calls this)."""
+    import json
+
+    from .scene import analyse_run
+
+    again = analyse_run(str(out))
+    with open(again.files["summary"]) as fh:
+        new = json.load(fh)["results"]
+    with open(os.path.join(str(out), "summary.json")) as fh:
+        old = json.load(fh)["results"]
+    assert new == old, sorted(k for k in set(new) | set(old) if new.get(k) != old.get(k))

@@ -6,6 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import frame
+from frame.testing import check_reanalysis
 from frame_atomistic.builders import FIRST_LAYER_NM, propane_gold_slug, to_system
 from frame_atomistic.contact_line import find_layers, rescale_velocities_y, slug_integrity, slug_menisci
 
@@ -192,6 +193,7 @@ def test_contact_line_tiny(tmp_path):
         "contact_line_maps.npz",
     ):
         assert (tmp_path / f).exists(), f
+    check_reanalysis(tmp_path)  # the registry's re-analysis check, on this run (smoke_slow)
 
 
 def test_contact_line_refuses_bad_input():

@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import frame
+from frame.testing import check_reanalysis
 from frame_atomistic.builders import FIRST_LAYER_NM, molecules_per_nm3, propane_gold_filling, to_system
 
 
@@ -218,6 +219,7 @@ def test_capillary_filling_tiny(tmp_path):
         "atomistic_capillary_filling_frames.png",
     ):
         assert (tmp_path / f).exists(), f
+    check_reanalysis(tmp_path)  # the registry's re-analysis check, on this run (smoke_slow)
 
 
 def test_capillary_filling_refuses_bad_input():

@@ -767,6 +767,7 @@ class AtomisticContactLine(_GoldWallScene):
     #: drive g, so they are simulation parameters
     analysis_parameters = ("exclude", "dz_theta", "flow_cell", "theta_max")
     #: the plugin tests' tiny slug (frozen gold, ~3 500 particles, 3 300 steps)
+    smoke_slow = True  # ~80 s: its own test_contact_line_tiny checks the re-analysis
     smoke_overrides = {
         "width": 3.5,
         "wall_length": 9.0,

@@ -570,6 +570,7 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         "rho",
     )
     #: the plugin tests' tiny dry slit (frozen gold, ~1 300 particles, 6 000 steps)
+    smoke_slow = True  # ~70 s: its own test_capillary_filling_tiny checks the re-analysis
     smoke_overrides = {
         "width": 2.6,
         "cells_y": 7,
