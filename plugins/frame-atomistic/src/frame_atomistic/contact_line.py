@@ -53,7 +53,7 @@ mass and momentum on a fine (ξ, z) grid (``dx_fine`` × ``dz_fine``). From them
   the first two layers run ahead of the meniscus as films on dry gold), a
   symmetric arc fit (as atomistic.capillary_filling) to the all-blocks map, its
   error by the jackknife over the blocks (each block alone is too noisy for a
-  curvature), steadiness as the first-half map's angle − the second half's;
+  curvature), steadiness as the second-half map's angle − the first half's (frame.stats' sign);
 * every ``stress_every`` steps the virial shear stress P_xz on ``stress_cell``
   cells (5.17; observables.LocalStress with the Au–CH_x pairs): in the slug's
   middle its slope across the gap must equal ρ g (the momentum balance of steady
@@ -352,7 +352,7 @@ def run_flags(worst_column, theta_a, theta_diff, theta_diff_err, theta_max, ca):
         )
     if np.isfinite(theta_diff) and abs(theta_diff) > 3 * theta_diff_err:
         flags.append(
-            f"the advancing angle is not steady: first half − second half = {theta_diff:.1f} ± {theta_diff_err:.1f}°"
+            f"the advancing angle is not steady: second half − first half = {theta_diff:.1f} ± {theta_diff_err:.1f}°"
         )
     return flags
 
@@ -366,7 +366,7 @@ def jackknife_angles(maps, angles):
     >>> m = np.ones((4, 2, 2)) * np.arange(1, 5)[:, None, None]
     >>> (v, e, d, de), loo = jackknife_angles(m, lambda x: (float(x.mean()),))
     >>> round(v, 6), round(e, 6), round(d, 6)       # jackknife of a mean: the standard error
-    (2.5, 0.645497, -2.0)
+    (2.5, 0.645497, 2.0)
     """
     maps = np.asarray(maps, float)
     n = len(maps)
@@ -385,13 +385,13 @@ def jackknife_angles(maps, angles):
             if ok.sum() > 1
             else np.nan
         )
-        out.append((float(full[k]), err, float(first[k] - second[k]), 2.0 * err))
+        out.append((float(full[k]), err, float(second[k] - first[k]), 2.0 * err))
     return (*out, loo)
 
 
 def block_stats(values):
-    """(mean, standard error, first-half mean − second-half mean, its error) of
-    per-block values (NaNs dropped)."""
+    """(mean, standard error, second-half mean − first-half mean (frame.stats' sign), its
+    error) of per-block values (NaNs dropped)."""
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]
     if len(v) == 0:
@@ -403,7 +403,7 @@ def block_stats(values):
         a, b = v[:h], v[h:]
         ea = a.std(ddof=1) / np.sqrt(len(a)) if len(a) > 1 else err * np.sqrt(2)
         eb = b.std(ddof=1) / np.sqrt(len(b)) if len(b) > 1 else err * np.sqrt(2)
-        return mean, err, float(a.mean() - b.mean()), float(np.hypot(ea, eb))
+        return mean, err, float(b.mean() - a.mean()), float(np.hypot(ea, eb))
     return mean, err, np.nan, np.nan
 
 
@@ -519,7 +519,7 @@ def slug_angles(rho_b, xi_c, z_c, dzf, surface_z, bounds, params):
     """Advancing and receding angles of the block density maps ``rho_b`` on rows of
     ``dz_theta`` (:func:`jackknife_angles` of :func:`slug_menisci`, the rows within
     ``exclude`` of a wall left out; 0: to the second layer's outer boundary). A dict:
-    A, R = (value, error, first half − second half, its error) [deg], loo (the
+    A, R = (value, error, second half − first half, its error) [deg], loo (the
     leave-one-out angles), exclude [nm], pts (the fitted rows' menisci), profile
     (the advancing meniscus on every row)."""
     p = params
@@ -605,7 +605,7 @@ def flow_results(params, q):
             "the slug's mean velocity relative to the walls (block error); in its rest frame the walls move at −U",
         ),
         "wall_speed_steadiness": Result(
-            q["dU_half"] * NM_PER_PS, q["dU_half_e"] * NM_PER_PS, "m/s", "first half − second half of the production"
+            q["dU_half"] * NM_PER_PS, q["dU_half_e"] * NM_PER_PS, "m/s", "second half − first half of the production"
         ),
         "capillary_number": Result(
             q["ca"],
@@ -616,9 +616,9 @@ def flow_results(params, q):
         "capillary_number_target": Result(q["target_ca"], None, "", "the target that set g"),
         "drive_acceleration": Result(q["g"], None, "nm/ps^2", "body_force g on every mobile propane site"),
         "contact_angle_advancing": Result(thA, thA_e, "deg", "symmetric arc on each block's map (block error)"),
-        "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "first half − second half"),
+        "contact_angle_advancing_steadiness": Result(thA_d, thA_de, "deg", "second half − first half"),
         "contact_angle_receding": Result(thR, thR_e, "deg", "the slug's back meniscus"),
-        "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "first half − second half"),
+        "contact_angle_receding_steadiness": Result(thR_d, thR_de, "deg", "second half − first half"),
         "contact_angle_blocks": Result(
             q["angles"]["loo"][:, 0], None, "deg", "advancing angle of each leave-one-block-out map"
         ),
@@ -630,10 +630,10 @@ def flow_results(params, q):
             float(np.mean(T)), float(np.std(T) / np.sqrt(len(T))), "K", "mobile propane about its centre of mass"
         ),
         "liquid_temperature_steadiness": Result(
-            float(np.mean(T[: len(T) // 2]) - np.mean(T[len(T) // 2 :])),
+            float(np.mean(T[len(T) // 2 :]) - np.mean(T[: len(T) // 2])),
             None,
             "K",
-            "first half − second half (heating)",
+            "second half − first half (heating: > 0)",
         ),
         "flags": Result(q["flags"], None, "", "what the analysis distrusts"),
     }

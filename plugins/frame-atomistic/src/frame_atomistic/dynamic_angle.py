@@ -337,7 +337,7 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
                 "capillary_numbers_target": Result(np.array([r["target"] for r in rows]), None, ""),
                 "contact_angle_advancing": Result(th, te, "deg", "θ_A at each Ca (block errors)"),
                 "contact_angle_advancing_steadiness": Result(
-                    np.array([r["theta_steady"] for r in rows]), None, "deg", "first half − second half at each Ca"
+                    np.array([r["theta_steady"] for r in rows]), None, "deg", "second half − first half at each Ca"
                 ),
                 "contact_angle_receding": Result(np.array([r["theta_r"] for r in rows]), None, "deg"),
                 "capillary_numbers_monolayer": Result(np.array([r["ca_m"] for r in rows]), None, "", "Ca_M (5.20)"),
