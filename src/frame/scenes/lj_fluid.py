@@ -35,6 +35,7 @@ import numpy as np
 from ..forcefield import ForceField, Param
 from ..integrators import Langevin, VelocityVerlet
 from ..observables import RDF, Momentum, Result, Thermo
+from ..plotting import pyplot, save_figure
 from ..rundata import RunData
 from ..scene import Scene
 from ..simulation import Simulation
@@ -185,10 +186,7 @@ class LJFluid(Scene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         th = data.observable("thermo")
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
@@ -211,8 +209,5 @@ class LJFluid(Scene):
             ax[1].set_ylabel("g(r)")
             if "temperature" in results and "pressure" in results:
                 ax[1].set_title(f"T*={results['temperature'].value:.3f}, p*={results['pressure'].value:.3f}")
-        fig.tight_layout()
-        path = os.path.join(out, "lj_fluid.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "lj_fluid.png")
         return {"plot": path}

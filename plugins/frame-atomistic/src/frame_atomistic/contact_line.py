@@ -84,6 +84,7 @@ import frame
 from frame import Param, Result, ValidationError
 from frame.continuum.imbibition import fit_linear_slip, slip_length_from_layers
 from frame.continuum.meniscus import equimolar_positions
+from frame.plotting import pyplot, write_figure
 from frame.terms import body_force_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_slug, to_system
@@ -1104,10 +1105,7 @@ class AtomisticContactLine(_GoldWallScene):
 def plot_fields(params, results, detail, path):
     """contact_line_fields.png: the rest-frame density map with the fitted menisci, and
     the flow field on ``flow_cell`` cells over it."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     mp = detail["maps"]
     xi, z = mp["xi"], mp["z"]
@@ -1130,9 +1128,7 @@ def plot_fields(params, results, detail, path):
         f"flow field on {params['flow_cell']:g} nm cells, rest frame (U = {results['wall_speed'].value:.1f} m/s)",
         fontsize=10,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    write_figure(fig, path)
     return path
 
 
@@ -1164,10 +1160,7 @@ def _plot_flow(ax, mp, flow_cell):
 def plot_layers(results, detail, path):
     """contact_line_layers.png: the layer velocities against ξ, L_s(ξ − ξ_CL) against the
     (5.16) fit, and the P_xz map (5.17) where it was sampled."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     ly = detail["lay"]
     fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
@@ -1190,9 +1183,7 @@ def plot_layers(results, detail, path):
         _plot_stress(fig, ax[2], detail["stress"], detail["maps"]["surf"], results["shear_stress_estimate"].value)
     else:
         ax[2].axis("off")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    write_figure(fig, path)
     return path
 
 

@@ -35,6 +35,7 @@ import numpy as np
 
 import frame
 from frame import Param, Result, ValidationError
+from frame.plotting import pyplot, save_figure
 
 from .contact_line import AtomisticContactLine, save_maps, slug_analysis, warn_flags
 
@@ -428,10 +429,7 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
             )
 
     def plot(self, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         sw = self._sweep
         rows, fits, lub = sw["rows"], sw["fits"], sw["lub"]
@@ -470,8 +468,5 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         ax[2].set_ylabel("Π_s [MPa] (5.26)")
         ax[2].axhline(0, color="0.6", lw=0.6)
         ax[2].legend(fontsize=7)
-        fig.tight_layout()
-        path = os.path.join(out, "dynamic_contact_angle.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "dynamic_contact_angle.png")
         return {"plot": path}

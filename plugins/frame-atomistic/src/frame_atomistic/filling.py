@@ -74,6 +74,7 @@ from frame.continuum.meniscus import (
     interface_positions,
     symmetric_contact_angle,
 )
+from frame.plotting import pyplot, write_figure
 from frame.terms import plane_wall_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_filling, to_system
@@ -883,10 +884,7 @@ class AtomisticCapillaryFilling(_GoldWallScene):
 def plot_rise(params, results, detail, path):
     """atomistic_capillary_filling.png: x_S(t) with (5.6), Lucas–Washburn and the (5.15)
     fit; θ_D(t); the reservoir's and the slit's momenta and the liquid's temperature."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     s = detail
     tb, th = s["tb"], s["th"]
@@ -911,9 +909,7 @@ def plot_rise(params, results, detail, path):
     a2.plot(s["t"], s["T"], color="C3", lw=0.6)
     a2.set_ylabel("T of the liquid [K]", color="C3")
     ax[2].legend(fontsize=8, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    write_figure(fig, path)
     return path
 
 
@@ -952,10 +948,7 @@ def _plot_rise_height(ax, params, results, s):
 def plot_frames(detail, path):
     """atomistic_capillary_filling_frames.png: six density maps over the run with the
     gold surfaces and the interface points."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     L, g, bulk = detail["geom"]
     strip = detail["strip"]
@@ -971,7 +964,5 @@ def plot_frames(detail, path):
         a.plot(xi[ok] - x0, zi[ok], ".", color="C3", ms=3)
         a.set_ylabel(f"{tt:.0f} ps", fontsize=8)
     np.atleast_1d(axs)[-1].set_xlabel("x − x_0 [nm] (propane density; gold surfaces; 50 % interface points)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    write_figure(fig, path, dpi=90)
     return path

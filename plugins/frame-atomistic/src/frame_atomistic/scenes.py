@@ -55,6 +55,7 @@ import numpy as np
 
 import frame
 from frame import Param, Result, ValidationError, block_average
+from frame.plotting import pyplot, save_figure
 
 from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, to_system
 from .dynamics import CosineShear, check_time_step, minimize
@@ -411,10 +412,7 @@ class PropaneSlab(_AtomisticScene):
         return out
 
     def plot(self, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         z, rho, fit = self._profile
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4))
@@ -450,10 +448,7 @@ class PropaneSlab(_AtomisticScene):
         bx.set_ylabel("block-average error of γ [mN/m]")
         bx.set_title("blocking: error against block length (plateau = error bar)", fontsize=9)
         bx.legend(fontsize=8)
-        fig.tight_layout()
-        path = os.path.join(out, "propane_slab.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "propane_slab.png")
         return {"plot": path}
 
 
@@ -626,10 +621,7 @@ class PropaneViscosity(_AtomisticScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         amp = data.observable("velocity_amplitude")
         t, V = np.asarray(amp.times), amp.array("amplitude")
@@ -640,10 +632,7 @@ class PropaneViscosity(_AtomisticScene):
         ax.set_ylabel("V [nm/ps]")
         r = results["viscosity"]
         ax.set_title(f"η = {r.value:.3f} ± {r.error:.3f} mPa s")
-        fig.tight_layout()
-        path = os.path.join(out, "propane_viscosity.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "propane_viscosity.png")
         return {"plot": path}
 
 
@@ -831,10 +820,7 @@ class PropaneGoldSlit(_AtomisticScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         z, rho = results["density_profile_z"].value, results["density_profile"].value
         a, b = data.meta["surface_z"]
@@ -848,8 +834,5 @@ class PropaneGoldSlit(_AtomisticScene):
             f"layer spacing {results['layer_spacing'].value:.3f} nm, first-layer ratio "
             f"{results['first_layer_density_ratio'].value:.2f}"
         )
-        fig.tight_layout()
-        path = os.path.join(out, "propane_gold_slit.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "propane_gold_slit.png")
         return {"plot": path}

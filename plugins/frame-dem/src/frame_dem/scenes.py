@@ -32,6 +32,7 @@ import time
 import numpy as np
 
 from frame import Box, Param, Result, RunData, Scene, Simulation, ValidationError
+from frame.plotting import pyplot, save_figure
 
 from . import extent
 from .packing import ContactHistory, PackingLog, cut_out, generate_packing, write_packing
@@ -224,10 +225,7 @@ class PackingScene(Scene):
     def plot(cls, params, data, results, out):
         """``packing.png`` (p(Z), g(r), Z of step 3), ``shape.png`` (a slice of the cut-out
         coloured by Z) and ``packing_stats.json`` (p(Z), g(r), the generator's log)."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, ax = plt.subplots(1, 3, figsize=(15, 4))
         pz = results["p_z"].value
@@ -250,10 +248,7 @@ class PackingScene(Scene):
         ax[2].set_ylabel("Z (quenched)")
         conv = "converged" if results["contact_converged"].value else "cap reached (not converged)"
         ax[2].set_title(f"step 3: {conv}, tol {params['contact_tolerance']:g}")
-        fig.tight_layout()
-        path = os.path.join(out, "packing.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "packing.png")
         files = {"plot": path, "stats": _write_stats(out, data, results)}
         if "shape/positions" in data.arrays:
             files["shape_plot"] = _plot_shape(params, data, out)
@@ -355,10 +350,7 @@ def _write_stats(out, data, results) -> str:
 
 def _plot_shape(p, data, out) -> str:
     """``shape.png``: the slice |z| < 2R through the cut-out, coloured by Z."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     sp, sr, _ = _stored_packing(data, "shape")
     z = contact_statistics(sp, sr, None)["z"]
@@ -369,9 +361,7 @@ def _plot_shape(p, data, out) -> str:
     fig.colorbar(sc, label="Z")
     ax.set_aspect("equal")
     ax.set_title(f"{p['shape']}: slice |z|<2R")
-    path = os.path.join(out, "shape.png")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    path = save_figure(fig, out, "shape.png", tight=False)
     return path
 
 
@@ -507,10 +497,7 @@ class PressingScene(Scene):
     def plot(cls, params, data, results, out):
         """``pressing.png`` (stress-strain against (3.12), density; the final slice coloured
         by Z) and ``pressing_series.json`` (the series and the Storåkers curves)."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         from .pressing import ReducedUnits
 
@@ -539,10 +526,7 @@ class PressingScene(Scene):
         ax[1].set_title(
             f"final slice |y| < 2R, ratio sigma_zz/sigma_rr = {results['axial_to_radial_stress_ratio'].value:.2f}"
         )
-        fig.tight_layout()
-        path = os.path.join(out, "pressing.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "pressing.png")
         return {"plot": path, "series": _write_series(out, obs, c)}
 
 

@@ -36,6 +36,7 @@ import time
 import numpy as np
 
 from frame import Param, Result, RunData, Scene, ValidationError
+from frame.plotting import pyplot, save_figure
 
 from .packing import cut_out, generate_packing
 from .sintering import ARZT_C, ARZT_Z0, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
@@ -356,10 +357,7 @@ class SinteringScene(Scene):
     def plot(cls, params, data, results, out):
         """``sintering.png``: rho/rho0(t), the densification rate, rho_dot_t / rho_dot_n and Z
         of the inner region (with Arzt (3.23)) against rho/rho0, p(Z) at the start and the end."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         runs = _stored_runs(data)
@@ -401,10 +399,7 @@ class SinteringScene(Scene):
             va="top",
             fontsize=10,
         )
-        fig.tight_layout()
-        path = os.path.join(out, "sintering.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "sintering.png")
         return {"plot": path}
 
 
@@ -662,10 +657,7 @@ class SinteringMassScanScene(SinteringScene):
     @classmethod
     def plot(cls, params, data, results, out):
         """``mass_scan.png``: rho/rho0(t) of every run, and the deviation against the mass."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         ts, ref, curves = _mass_scan_curves(params, data)
         masses, devs = results["masses"].value, results["deviations"].value
@@ -680,10 +672,7 @@ class SinteringMassScanScene(SinteringScene):
         ax[1].set_xlabel("mass m")
         ax[1].set_ylabel("max |rho_m - rho_IF| / rho0")
         ax[1].set_title(f"N = {int(results['n_particles_body'].value)}, L = {results['body_size'].value:.1f} R")
-        fig.tight_layout()
-        path = os.path.join(out, "mass_scan.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mass_scan.png")
         return {"plot": path}
 
 
@@ -1028,10 +1017,7 @@ class SinteringCrackScene(SinteringScene):
         return res, files, perf
 
     def plot(self, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         files = {}
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
@@ -1052,10 +1038,7 @@ class SinteringCrackScene(SinteringScene):
         ax2.set_xlabel("x [R] (notch: vertical line)")
         ax2.set_ylabel("bonds across the plane x")
         ax2.legend(fontsize=7)
-        fig.tight_layout()
-        path = os.path.join(out, "crack_length.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "crack_length.png")
         files["crack_length_plot"] = path
         nrow = len(self._runs)
         ncol = max(len(r[4]) for r in self._runs)
@@ -1088,8 +1071,6 @@ class SinteringCrackScene(SinteringScene):
                 shrink=0.6,
                 label="||sigma_i|| [pi^(2/3) gamma_s/(3^(1/6) R)]" if idx == 3 else "Z",
             )
-            path = os.path.join(out, f"crack_{what}.png")
-            fig.savefig(path, dpi=90)
-            plt.close(fig)
+            path = save_figure(fig, out, f"crack_{what}.png", dpi=90, tight=False)
             files[f"crack_{what}_plot"] = path
         return files
