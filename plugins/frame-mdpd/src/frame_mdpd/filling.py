@@ -25,6 +25,11 @@ Models (η, σ from the calibration scenes, ρ the bulk density): Lucas–Washbu
 x_S = √(σ b t/(3η)) (4.37, θ = 0) and the inertial model (4.35) d(p_S + p_R)/dt =
 2lσ cos θ_D − 12η(l/b)x_S v_S, p_S = ρ b l x_S v_S, l = L_y, with the measured
 p_R(t) and θ_D(t); Ohnesorge Oh = η/√(bρσ), τ_Men, τ_vis.
+
+A staged scene (:mod:`frame.rundata`): ``simulate`` keeps the probe's samples and
+block maps; ``analyse`` (:func:`filling_results`) reads only them, so ``frame
+analyse OUT --set eta=... --set sigma=... --set exclude=...`` compares a stored
+run with other model parameters or another circle-fit margin.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ import sys
 
 import numpy as np
 
-from frame import BlockMaps, ForceField, MapObservable, Param, Result, Simulation, ValidationError
+from frame import BlockMaps, ForceField, MapObservable, Param, Result, RunData, Simulation, ValidationError
 
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
@@ -64,6 +69,24 @@ class FillingProbe(MapObservable):
 
     def setup(self, sim):
         self.idx = sim.system.group("liquid")
+
+    def context(self):
+        """The geometry and map layout (constructor arguments): what rebuilds the probe
+        from stored data (:meth:`frame.Observable.from_data`)."""
+        return {
+            **super().context(),
+            "every": self.trigger.period,
+            "x_res": self.x_res,
+            "x0": self.x0,
+            "lengths": self.L.tolist(),
+            "bins": list(self.bins),
+            "block": self.block,
+        }
+
+    def restore_context(self, ctx):
+        every = ctx["every"]
+        FillingProbe.__init__(self, every, ctx["x_res"], ctx["x0"], ctx["lengths"], ctx["bins"], ctx["block"])
+        super().restore_context(ctx)
 
     def sample(self, st):
         p = np.asarray(st.positions)[self.idx]
@@ -146,6 +169,22 @@ class MDPDCapillaryFilling(MDPDScene):
         },
     }
     tradeoff_metrics = ("rise_height",)
+    #: read only by the analysis: the models' viscosity and surface tension, the circle fit's wall margin
+    analysis_parameters = ("eta", "sigma", "exclude")
+    smoke_overrides = {
+        "b": 6.0,
+        "L_y": 4.0,
+        "reservoir": 10.0,
+        "slit": 8.0,
+        "buffer": 3.0,
+        "n_warm": 20,
+        "n_equil": 100,
+        "n_relax": 100,
+        "n_steps": 600,
+        "block": 10,
+        "frame_every": 500,
+        "threads": 1,
+    }
 
     @classmethod
     def check(cls, params):
@@ -165,12 +204,8 @@ class MDPDCapillaryFilling(MDPDScene):
             )
 
     def geometry(self):
-        p = self.params
-        x_res = p["buffer"]
-        x0 = x_res + p["reservoir"]
-        x1 = x0 + p["slit"]
-        L = np.array([x1 + p["buffer"], p["L_y"], p["b"] + 2 * p["wall"]])
-        return x_res, x0, x1, L
+        """(x_R, x_0, x_1, box edges) of this scene's parameters (:func:`geometry`)."""
+        return geometry(self.params)
 
     def planned_steps(self) -> int:
         p = self.params
@@ -212,7 +247,9 @@ class MDPDCapillaryFilling(MDPDScene):
             terms.append(confinement_term(p["d"], x0 - p["d"], d=p["d"], k=p["B"], axis="x", name="closed_slit"))
         return ForceField(terms)
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The closed slit relaxes, the reservoir is set at rest, the slit opens and
+        fills; keeps the probe's samples and block maps."""
         p = self.params
         x_res, x0, x1, L = self.geometry()
         perf = {}
@@ -250,185 +287,46 @@ class MDPDCapillaryFilling(MDPDScene):
         finally:
             sim.close()
         perf["filling"] = sim.performance()
-        self._probe = probe
-        res = self.analyse(probe, len(liq))
-        res["n_particles"] = Result(s.n)
-        return res, ({"trajectory": traj} if traj else {}), perf
+        data = RunData(meta={"n_liquid": len(liq), "n_particles": s.n}, performance=perf)
+        data.add_observable(probe, "filling")
+        if traj:
+            data.files["trajectory"] = traj
+        return data
 
-    # ------------------------------------------------------------ analysis
-    def meniscus(self, m):
-        """(x_S − x_0, θ_D [deg], interface points) of one block map (θ_D NaN while
-        the meniscus' centre is still outside the slit)."""
-        p = self.params
-        x_res, x0, x1, L = self.geometry()
-        x = (np.arange(m.shape[1]) + 0.5) * L[0] / m.shape[1]
-        z = (np.arange(m.shape[0]) + 0.5) * L[2] / m.shape[0]
-        lo, hi = p["wall"], p["wall"] + p["b"]
-        res_cols = (x > x_res + 2.0) & (x < x0 - 2.0)
-        bulk = float(np.mean(m[:, res_cols]))
-        rows = (z > lo + p["exclude"]) & (z < hi - p["exclude"])
-        xi = interface_positions(m[rows], x, 0.5 * bulk, x0 - 1.0)
-        zi = z[rows]
-        centre = np.abs(zi - 0.5 * (lo + hi)) < 0.25 * p["b"]
-        xs = float(np.nanmean(xi[centre])) - x0 if np.isfinite(xi[centre]).any() else np.nan
-        th = np.nan
-        ok = np.isfinite(xi)
-        if np.isfinite(xs) and xs > 0.0 and ok.sum() >= 3:
-            xc, zc, R = fit_circle(xi[ok], zi[ok])
-            th = 0.5 * (circle_contact_angle(xc, zc, R, lo, xi[ok]) + circle_contact_angle(xc, zc, R, hi, xi[ok]))
-        return xs, th, (xi, zi)
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """x_S(t), θ_D(t) of the block maps against (4.37) and (4.35): :func:`filling_results`."""
+        res = filling_results(params, data.observable("filling"), data.meta["n_liquid"])
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
 
-    def analyse(self, probe, n_liquid):
-        from frame.continuum import inertial_imbibition, lucas_washburn, ohnesorge, tau_meniscus, tau_viscous
-
-        p = self.params
-        x_res, x0, x1, L = self.geometry()
-        t = np.asarray(probe.times)
-        n_slit, n_res, n_else = (probe.array(k) for k in ("n_slit", "n_reservoir", "n_else"))
-        p_r, p_s = probe.array("p_reservoir"), probe.array("p_slit")
-        f_tot = probe.array("f_slit") + probe.array("f_reservoir")
-        tb = np.asarray(probe.map_steps) * p["dt"]
-        fits = [self.meniscus(m) for m in probe.maps]
-        xs = np.array([f[0] for f in fits])
-        th = np.array([f[1] for f in fits])
-        self._series = (t, n_slit, p_r, p_s, tb, xs, th)
-        if not np.isfinite(xs).sum() >= 3:
-            raise RuntimeError("mdpd.capillary_filling: no meniscus found in the slit (did the liquid enter?)")
-        if np.nanmax(xs) > 0.9 * p["slit"]:
-            print(
-                f"mdpd.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} of the slit's "
-                f"{p['slit']:g} r_c: the end of the slit is near; the late points feel it",
-                file=sys.stderr,
-            )
-        rho, b, eta, sig = p["rho"], p["b"], p["eta"], p["sigma"]
-        good = np.isfinite(xs)
-        x_lw = lucas_washburn(np.maximum(tb, 0.0), sig, b, eta)
-        th_valid = np.isfinite(th)
-        th_series = (tb[th_valid], np.radians(th[th_valid])) if th_valid.sum() >= 2 else 0.0
-        # before the first valid angle the model uses the first measured one (complete wetting: about 0)
-        if isinstance(th_series, tuple) and th_series[0][0] > 0:
-            th_series = (np.concatenate([[0.0], th_series[0]]), np.concatenate([[th_series[1][0]], th_series[1]]))
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # reported as inertial_model_clipped instead
-            inert = inertial_imbibition(
-                np.concatenate([[0.0], tb]),
-                sig,
-                b,
-                eta,
-                rho,
-                theta_d=th_series,
-                p_r=(t, p_r) if t[0] <= 0 else (np.concatenate([[0.0], t]), np.concatenate([[0.0], p_r])),
-                length=p["L_y"],
-            )
-        pick = np.unique(np.linspace(0, len(probe.maps) - 1, 5).astype(int))
-        self._maps_for_strip = [(tb[i], probe.maps[i]) for i in pick]
-        x_in = inert.x[1:]
-        early = good & (tb <= 0.5 * tb[-1])
-        rms_lw = float(np.sqrt(np.mean((xs[early] - x_lw[early]) ** 2)))
-        rms_in = float(np.sqrt(np.mean((xs[early] - x_in[early]) ** 2)))
-        self._models = (x_lw, x_in)
-        oh = ohnesorge(eta, b, rho, sig)
-        drift = n_else.max() - n_else.min()
-        balance = np.abs((n_slit + n_res + n_else) - n_liquid).max()
-        late = good & (tb > 0.5 * tb[-1])
-        slope = (
-            float(np.polyfit(np.log(tb[late]), np.log(np.maximum(xs[late], 1e-9)), 1)[0])
-            if late.sum() >= 3 and np.all(xs[late] > 0)
-            else np.nan
-        )
-        return {
-            "rise_height": Result(
-                float(xs[good][-1]),
-                float(p["dx"]),
-                "r_c",
-                f"x_S at t = {tb[good][-1]:g} tau (centre-line half-density crossing, from the entrance)",
-            ),
-            "rise_height_t": Result(tb, None, "tau", "times of the density maps"),
-            "rise_height_series": Result(xs, None, "r_c", "x_S(t) from each block map"),
-            "contact_angle_dynamic_series": Result(
-                th,
-                None,
-                "deg",
-                "theta_D(t) by the circle fit (NaN while the meniscus' centre is still outside the slit)",
-            ),
-            "contact_angle_dynamic_mean": Result(
-                float(np.nanmean(th)) if th_valid.any() else float("nan"),
-                float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1 else None,
-                "deg",
-                "mean theta_D over the rise",
-            ),
-            "reservoir_momentum_series": Result(p_r, None, "m r_c/tau", "p_R(t), x-momentum of the reservoir"),
-            "lucas_washburn_series": Result(x_lw, None, "r_c", "(4.37) at the map times"),
-            "inertial_model_series": Result(x_in, None, "r_c", "(4.35) with the measured p_R(t), theta_D(t)"),
-            "rms_lucas_washburn_early": Result(rms_lw, None, "r_c", "rms of x_S - LW over the first half of the run"),
-            "rms_inertial_early": Result(rms_in, None, "r_c", "rms of x_S - inertial model over the first half"),
-            "late_exponent": Result(
-                slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial start: 1)"
-            ),
-            "liquid_force_over_capillary": Result(
-                float(np.mean(f_tot) / (2 * p["L_y"] * sig)),
-                float(np.std(f_tot) / np.sqrt(len(f_tot)) / (2 * p["L_y"] * sig)),
-                "",
-                "mean x-force of the walls on all liquid (pull, confinement, "
-                "friction; the thermostat's pair forces included) over 2 l sigma: "
-                "the momentum budget of (4.35) (error without correlation)",
-            ),
-            "inertial_model_clipped": Result(
-                int(inert.clipped),
-                None,
-                "",
-                "1: the measured p_R exceeded the "
-                "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
-                "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)",
-            ),
-            "ohnesorge": Result(oh, None, "", "Oh = eta / sqrt(b rho sigma)"),
-            "crossover_oh_minus_2": Result(
-                oh**-2,
-                None,
-                "sqrt(rho b^3/sigma)",
-                f"inertial-to-viscous crossover time scale Oh^-2 (= {oh**-2 * np.sqrt(rho * b**3 / sig):.1f} tau)",
-            ),
-            "tau_meniscus": Result(tau_meniscus(rho, b, sig), None, "tau", "sqrt(rho b^3 / (8 sigma))"),
-            "tau_viscous": Result(tau_viscous(rho, b, eta), None, "tau", "rho b^2 / (4 eta)"),
-            "mass_balance_error": Result(
-                int(balance),
-                None,
-                "particles",
-                "largest |N_slit + N_reservoir + N_else - N_liquid| over the samples (0: every particle accounted for)",
-            ),
-            "liquid_elsewhere_change": Result(
-                int(drift),
-                None,
-                "particles",
-                "range of the liquid outside slit and reservoir (evaporation, wrap-around): small against N_slit",
-            ),
-            "liquid_in_slit": Result(int(n_slit[-1]), None, "particles", "at the end"),
-        }
-
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """x_S(t) with both models, θ_D(t), p_R and p_S; an image strip of five block maps."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        t, n_slit, p_r, p_s, tb, xs, th = self._series
-        x_lw, x_in = self._models
+        probe = data.observable("filling")
+        tb = results["rise_height_t"].value
         fig, ax = plt.subplots(1, 3, figsize=(16, 4.3))
-        ax[0].plot(tb, xs, "o", ms=3, label="MDPD x_S(t)")
-        ax[0].plot(tb, x_lw, "-", label="Lucas-Washburn (4.37)")
-        ax[0].plot(tb, x_in, "-", label="inertial model (4.35), measured p_R, theta_D")
+        ax[0].plot(tb, results["rise_height_series"].value, "o", ms=3, label="MDPD x_S(t)")
+        ax[0].plot(tb, results["lucas_washburn_series"].value, "-", label="Lucas-Washburn (4.37)")
+        ax[0].plot(
+            tb, results["inertial_model_series"].value, "-", label="inertial model (4.35), measured p_R, theta_D"
+        )
         ax[0].set_xlabel("t [tau]")
         ax[0].set_ylabel("x_S [r_c]")
         oh = results["ohnesorge"].value
-        ax[0].set_title(f"b = {self.params['b']:g}, Oh = {oh:.3f}", fontsize=10)
+        ax[0].set_title(f"b = {params['b']:g}, Oh = {oh:.3f}", fontsize=10)
         ax[0].legend(fontsize=8)
-        ax[1].plot(tb, th, "o-", ms=3)
+        ax[1].plot(tb, results["contact_angle_dynamic_series"].value, "o-", ms=3)
         ax[1].set_xlabel("t [tau]")
         ax[1].set_ylabel("theta_D [deg]")
-        ax[2].plot(t, p_r, "-", lw=0.8, label="reservoir p_R")
-        ax[2].plot(t, p_s, "-", lw=0.8, label="slit p_S")
+        t = np.asarray(probe.times)
+        ax[2].plot(t, probe.array("p_reservoir"), "-", lw=0.8, label="reservoir p_R")
+        ax[2].plot(t, probe.array("p_slit"), "-", lw=0.8, label="slit p_S")
         ax[2].set_xlabel("t [tau]")
         ax[2].set_ylabel("x-momentum [m r_c/tau]")
         ax[2].legend(fontsize=8)
@@ -437,27 +335,247 @@ class MDPDCapillaryFilling(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         files = {"plot": path}
-        # image strip of the density field as the liquid rises
-        maps = self._maps_for_strip
-        if maps:
-            x_res, x0, x1, L = self.geometry()
-            fig, axs = plt.subplots(len(maps), 1, figsize=(9, 1.4 * len(maps)), sharex=True)
-            for a, (tt, m) in zip(np.atleast_1d(axs), maps):
-                a.imshow(
-                    m,
-                    origin="lower",
-                    extent=(0, L[0], 0, L[2]),
-                    aspect="equal",
-                    cmap="Blues",
-                    vmin=0,
-                    vmax=1.2 * self.params["rho"],
-                )
-                a.axvline(x0, color="k", lw=0.6)
-                a.set_ylabel(f"t = {tt:.0f}")
-            np.atleast_1d(axs)[-1].set_xlabel("x [r_c]")
-            fig.tight_layout()
-            path = os.path.join(out, "mdpd_capillary_filling_frames.png")
-            fig.savefig(path, dpi=90)
-            plt.close(fig)
-            files["frames"] = path
+        pick = np.unique(np.linspace(0, len(probe.maps) - 1, 5).astype(int))
+        if len(probe.maps):
+            files["frames"] = plot_frames(params, [(tb[i], probe.maps[i]) for i in pick], out)
         return files
+
+
+# ------------------------------------------------------------------ analysis
+def geometry(p):
+    """(x_R, x_0, x_1, box edges): reservoir start, slit entrance and exit along x,
+    and the box (see the module docstring) of the parameters ``p``."""
+    x_res = p["buffer"]
+    x0 = x_res + p["reservoir"]
+    x1 = x0 + p["slit"]
+    L = np.array([x1 + p["buffer"], p["L_y"], p["b"] + 2 * p["wall"]])
+    return x_res, x0, x1, L
+
+
+def meniscus(p, m):
+    """(x_S − x_0, θ_D [deg], interface points) of one block map (θ_D NaN while
+    the meniscus' centre is still outside the slit)."""
+    x_res, x0, x1, L = geometry(p)
+    x = (np.arange(m.shape[1]) + 0.5) * L[0] / m.shape[1]
+    z = (np.arange(m.shape[0]) + 0.5) * L[2] / m.shape[0]
+    lo, hi = p["wall"], p["wall"] + p["b"]
+    res_cols = (x > x_res + 2.0) & (x < x0 - 2.0)
+    bulk = float(np.mean(m[:, res_cols]))
+    rows = (z > lo + p["exclude"]) & (z < hi - p["exclude"])
+    xi = interface_positions(m[rows], x, 0.5 * bulk, x0 - 1.0)
+    zi = z[rows]
+    centre = np.abs(zi - 0.5 * (lo + hi)) < 0.25 * p["b"]
+    xs = float(np.nanmean(xi[centre])) - x0 if np.isfinite(xi[centre]).any() else np.nan
+    th = np.nan
+    ok = np.isfinite(xi)
+    if np.isfinite(xs) and xs > 0.0 and ok.sum() >= 3:
+        xc, zc, R = fit_circle(xi[ok], zi[ok])
+        th = 0.5 * (circle_contact_angle(xc, zc, R, lo, xi[ok]) + circle_contact_angle(xc, zc, R, hi, xi[ok]))
+    return xs, th, (xi, zi)
+
+
+def meniscus_series(p, probe):
+    """(map times, x_S, θ_D [deg]) of every block map of the probe; refuses a run
+    whose liquid never entered the slit and warns when the meniscus nears its end."""
+    tb = np.asarray(probe.map_steps) * p["dt"]
+    fits = [meniscus(p, m) for m in probe.maps]
+    xs = np.array([f[0] for f in fits])
+    th = np.array([f[1] for f in fits])
+    if not np.isfinite(xs).sum() >= 3:
+        raise RuntimeError("mdpd.capillary_filling: no meniscus found in the slit (did the liquid enter?)")
+    if np.nanmax(xs) > 0.9 * p["slit"]:
+        print(
+            f"mdpd.capillary_filling: warning: the meniscus reached {np.nanmax(xs):.1f} of the slit's "
+            f"{p['slit']:g} r_c: the end of the slit is near; the late points feel it",
+            file=sys.stderr,
+        )
+    return tb, xs, th
+
+
+def inertial_model(p, tb, th, t, p_r):
+    """The inertial model (4.35) at the map times ``tb`` with the measured θ_D(t)
+    [deg] and reservoir momentum p_R(t) (sample times ``t``); before the first valid
+    angle it uses the first measured one (complete wetting: about 0)."""
+    from frame.continuum import inertial_imbibition
+
+    th_valid = np.isfinite(th)
+    th_series = (tb[th_valid], np.radians(th[th_valid])) if th_valid.sum() >= 2 else 0.0
+    if isinstance(th_series, tuple) and th_series[0][0] > 0:
+        th_series = (np.concatenate([[0.0], th_series[0]]), np.concatenate([[th_series[1][0]], th_series[1]]))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # reported as inertial_model_clipped instead
+        return inertial_imbibition(
+            np.concatenate([[0.0], tb]),
+            p["sigma"],
+            p["b"],
+            p["eta"],
+            p["rho"],
+            theta_d=th_series,
+            p_r=(t, p_r) if t[0] <= 0 else (np.concatenate([[0.0], t]), np.concatenate([[0.0], p_r])),
+            length=p["L_y"],
+        )
+
+
+def filling_results(p, probe, n_liquid) -> dict:
+    """The results of a filling run from its probe (samples and block maps) alone:
+    x_S(t) and θ_D(t) (:func:`meniscus_series`), Lucas–Washburn (4.37) and the
+    inertial model (4.35), their early rms errors, the late exponent, the momentum
+    budget, the time scales and the mass balance."""
+    from frame.continuum import lucas_washburn
+
+    t = np.asarray(probe.times)
+    n_slit, n_res, n_else = (probe.array(k) for k in ("n_slit", "n_reservoir", "n_else"))
+    p_r = probe.array("p_reservoir")
+    f_tot = probe.array("f_slit") + probe.array("f_reservoir")
+    tb, xs, th = meniscus_series(p, probe)
+    good = np.isfinite(xs)
+    x_lw = lucas_washburn(np.maximum(tb, 0.0), p["sigma"], p["b"], p["eta"])
+    inert = inertial_model(p, tb, th, t, p_r)
+    x_in = inert.x[1:]
+    early = good & (tb <= 0.5 * tb[-1])
+    late = good & (tb > 0.5 * tb[-1])
+    slope = (
+        float(np.polyfit(np.log(tb[late]), np.log(np.maximum(xs[late], 1e-9)), 1)[0])
+        if late.sum() >= 3 and np.all(xs[late] > 0)
+        else np.nan
+    )
+    th_valid = np.isfinite(th)
+    out = {
+        "rise_height": Result(
+            float(xs[good][-1]),
+            float(p["dx"]),
+            "r_c",
+            f"x_S at t = {tb[good][-1]:g} tau (centre-line half-density crossing, from the entrance)",
+        ),
+        "rise_height_t": Result(tb, None, "tau", "times of the density maps"),
+        "rise_height_series": Result(xs, None, "r_c", "x_S(t) from each block map"),
+        "contact_angle_dynamic_series": Result(
+            th,
+            None,
+            "deg",
+            "theta_D(t) by the circle fit (NaN while the meniscus' centre is still outside the slit)",
+        ),
+        "contact_angle_dynamic_mean": Result(
+            float(np.nanmean(th)) if th_valid.any() else float("nan"),
+            float(np.nanstd(th) / np.sqrt(th_valid.sum())) if th_valid.sum() > 1 else None,
+            "deg",
+            "mean theta_D over the rise",
+        ),
+        "reservoir_momentum_series": Result(p_r, None, "m r_c/tau", "p_R(t), x-momentum of the reservoir"),
+        "lucas_washburn_series": Result(x_lw, None, "r_c", "(4.37) at the map times"),
+        "inertial_model_series": Result(x_in, None, "r_c", "(4.35) with the measured p_R(t), theta_D(t)"),
+        "rms_lucas_washburn_early": Result(
+            float(np.sqrt(np.mean((xs[early] - x_lw[early]) ** 2))),
+            None,
+            "r_c",
+            "rms of x_S - LW over the first half of the run",
+        ),
+        "rms_inertial_early": Result(
+            float(np.sqrt(np.mean((xs[early] - x_in[early]) ** 2))),
+            None,
+            "r_c",
+            "rms of x_S - inertial model over the first half",
+        ),
+        "late_exponent": Result(slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial start: 1)"),
+        **budget_results(p, f_tot, inert),
+        **time_scale_results(p),
+        **mass_balance_results(n_slit, n_res, n_else, n_liquid),
+    }
+    return out
+
+
+def budget_results(p, f_tot, inert) -> dict:
+    """The momentum budget of (4.35): the walls' mean x-force on the liquid over
+    2 l σ, and whether the inertial model had to clip x_S² < 0."""
+    scale = 2 * p["L_y"] * p["sigma"]
+    return {
+        "liquid_force_over_capillary": Result(
+            float(np.mean(f_tot) / scale),
+            float(np.std(f_tot) / np.sqrt(len(f_tot)) / scale),
+            "",
+            "mean x-force of the walls on all liquid (pull, confinement, "
+            "friction; the thermostat's pair forces included) over 2 l sigma: "
+            "the momentum budget of (4.35) (error without correlation)",
+        ),
+        "inertial_model_clipped": Result(
+            int(inert.clipped),
+            None,
+            "",
+            "1: the measured p_R exceeded the "
+            "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
+            "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)",
+        ),
+    }
+
+
+def time_scale_results(p) -> dict:
+    """Ohnesorge number, the inertial-to-viscous crossover Oh⁻², τ_Men and τ_vis
+    of the model parameters η, σ, ρ, b."""
+    from frame.continuum import ohnesorge, tau_meniscus, tau_viscous
+
+    rho, b, eta, sig = p["rho"], p["b"], p["eta"], p["sigma"]
+    oh = ohnesorge(eta, b, rho, sig)
+    return {
+        "ohnesorge": Result(oh, None, "", "Oh = eta / sqrt(b rho sigma)"),
+        "crossover_oh_minus_2": Result(
+            oh**-2,
+            None,
+            "sqrt(rho b^3/sigma)",
+            f"inertial-to-viscous crossover time scale Oh^-2 (= {oh**-2 * np.sqrt(rho * b**3 / sig):.1f} tau)",
+        ),
+        "tau_meniscus": Result(tau_meniscus(rho, b, sig), None, "tau", "sqrt(rho b^3 / (8 sigma))"),
+        "tau_viscous": Result(tau_viscous(rho, b, eta), None, "tau", "rho b^2 / (4 eta)"),
+    }
+
+
+def mass_balance_results(n_slit, n_res, n_else, n_liquid) -> dict:
+    """Every liquid particle accounted for at every sample, the liquid outside slit
+    and reservoir, and the liquid in the slit at the end."""
+    drift = n_else.max() - n_else.min()
+    balance = np.abs((n_slit + n_res + n_else) - n_liquid).max()
+    return {
+        "mass_balance_error": Result(
+            int(balance),
+            None,
+            "particles",
+            "largest |N_slit + N_reservoir + N_else - N_liquid| over the samples (0: every particle accounted for)",
+        ),
+        "liquid_elsewhere_change": Result(
+            int(drift),
+            None,
+            "particles",
+            "range of the liquid outside slit and reservoir (evaporation, wrap-around): small against N_slit",
+        ),
+        "liquid_in_slit": Result(int(n_slit[-1]), None, "particles", "at the end"),
+    }
+
+
+def plot_frames(p, maps, out) -> str:
+    """An image strip of the density maps ``[(t, map), ...]`` as the liquid rises."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x_res, x0, x1, L = geometry(p)
+    fig, axs = plt.subplots(len(maps), 1, figsize=(9, 1.4 * len(maps)), sharex=True)
+    for a, (tt, m) in zip(np.atleast_1d(axs), maps):
+        a.imshow(
+            m,
+            origin="lower",
+            extent=(0, L[0], 0, L[2]),
+            aspect="equal",
+            cmap="Blues",
+            vmin=0,
+            vmax=1.2 * p["rho"],
+        )
+        a.axvline(x0, color="k", lw=0.6)
+        a.set_ylabel(f"t = {tt:.0f}")
+    np.atleast_1d(axs)[-1].set_xlabel("x [r_c]")
+    fig.tight_layout()
+    path = os.path.join(out, "mdpd_capillary_filling_frames.png")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
