@@ -111,6 +111,23 @@ class PressureTensor(Observable):
             | ({"mdpd_dissipative_virial", "mdpd_random_virial", "dpd_drift_kinetic"} if self.thermo else set())
         )
 
+    def context(self):
+        """What :meth:`results` reads besides the samples (rebuilds it from stored data)."""
+        return {
+            **super().context(),
+            "normal": self.normal,
+            "skip": self.skip,
+            "virial": self.virial,
+            "volume": self.volume,
+            "lengths": self.lengths.tolist(),
+            "thermo": self.thermo,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.normal, self.skip, self.virial = ctx["normal"], int(ctx["skip"]), ctx["virial"]
+        self.volume, self.lengths, self.thermo = ctx["volume"], np.asarray(ctx["lengths"], float), ctx["thermo"]
+
     def _aniso(self, P6):
         n = AXES[self.normal]
         t = [a for a in range(3) if a != n]
@@ -233,6 +250,31 @@ class Profile(Observable):
         self.idx = None if self.group is None else sim.system.group(self.group)
         self.L = float(box.lengths[self.axis])
         self.area = float(box.volume / self.L)
+        self.dz = self.L / self.bins
+        self.vbin = self.area * self.dz
+        self.z = (np.arange(self.bins) + 0.5) * self.dz
+
+    def context(self):
+        """The binning and options (rebuilds the profile from stored data)."""
+        return {
+            **super().context(),
+            "axis": self.axis,
+            "flow_axis": self.flow_axis,
+            "bins": self.bins,
+            "pressure": self.pressure,
+            "center": self.center,
+            "skip": self.skip,
+            "virial": self.virial,
+            "group": self.group,
+            "L": self.L,
+            "area": self.area,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.axis, self.flow_axis, self.bins = int(ctx["axis"]), int(ctx["flow_axis"]), int(ctx["bins"])
+        self.pressure, self.center, self.skip = bool(ctx["pressure"]), bool(ctx["center"]), int(ctx["skip"])
+        self.virial, self.group, self.L, self.area = ctx["virial"], ctx["group"], ctx["L"], ctx["area"]
         self.dz = self.L / self.bins
         self.vbin = self.area * self.dz
         self.z = (np.arange(self.bins) + 0.5) * self.dz
@@ -387,6 +429,33 @@ class IKProfile(Observable):
         self.vbin = box.volume / self.bins
         self.z = (np.arange(self.bins) + 0.5) * self.dz
 
+    def context(self):
+        """The binning and form (rebuilds the profile from stored data)."""
+        return {
+            **super().context(),
+            "axis": self.axis,
+            "bins": self.bins,
+            "skip": self.skip,
+            "virial": self.virial,
+            "thermo": self.thermo,
+            "lengths": self.lengths.tolist(),
+            "periodic": self.periodic.tolist(),
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.axis, self.bins, self.skip, self.virial = (
+            int(ctx["axis"]),
+            int(ctx["bins"]),
+            int(ctx["skip"]),
+            ctx["virial"],
+        )
+        self.thermo = ctx["thermo"]
+        self.lengths, self.periodic = np.asarray(ctx["lengths"], float), np.asarray(ctx["periodic"], bool)
+        self.dz = float(self.lengths[self.axis]) / self.bins
+        self.vbin = float(np.prod(self.lengths)) / self.bins
+        self.z = (np.arange(self.bins) + 0.5) * self.dz
+
     def sample(self, st):
         from frame.api import build_verlet_list
 
@@ -511,6 +580,15 @@ class TestArea(Observable):
         self.lengths, self.periodic = box.lengths.copy(), box.periodic.copy()
         t = [a for a in range(3) if a != self.n]
         self.area = float(self.lengths[t[0]] * self.lengths[t[1]])
+
+    def context(self):
+        """What :meth:`results` reads besides the samples (rebuilds it from stored data)."""
+        return {**super().context(), "n": self.n, "eps": self.eps, "kT": self.kT, "skip": self.skip, "area": self.area}
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.n, self.eps, self.kT, self.skip = int(ctx["n"]), float(ctx["eps"]), float(ctx["kT"]), int(ctx["skip"])
+        self.area = float(ctx["area"])
 
     def scale(self, e):
         """Edge scale factors for a relative area change ``e``."""

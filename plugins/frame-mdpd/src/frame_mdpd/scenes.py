@@ -26,6 +26,7 @@ from frame import (
     ForceField,
     Param,
     Result,
+    RunData,
     Scene,
     Simulation,
     System,
@@ -350,6 +351,17 @@ class MDPDSlab(MDPDScene):
         "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000},
     }
     tradeoff_knobs = {**MDPDScene.tradeoff_knobs, "L_xy": "high"}  # L_xy: finite-size effects
+    smoke_overrides = {
+        "L_xy": 5.0,
+        "L_z": 16.0,
+        "width": 6.0,
+        "n_equil": 150,
+        "n_steps": 300,
+        "bins": 32,
+        "n_warm": 20,
+        "threads": 1,
+        "sample_every": 5,
+    }
     tradeoff_metrics = (
         "surface_tension",
         "surface_tension_all",
@@ -368,7 +380,9 @@ class MDPDSlab(MDPDScene):
         if p["width"] >= p["L_z"] - 2.0:
             raise ValidationError(f"mdpd.slab: width {p['width']} leaves no vapour gap in L_z={p['L_z']}")
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Random slab, equilibration, production with Thermo, the pressure tensor, the
+        binned and the Irving–Kirkwood profiles and the test-area probe; keeps their samples."""
         p = self.params
         L = np.array([p["L_xy"], p["L_xy"], p["L_z"]])
         n = int(round(p["rho"] * p["L_xy"] ** 2 * p["width"]))
@@ -379,114 +393,31 @@ class MDPDSlab(MDPDScene):
         system = self.equilibrate(system, ff, progress, perf, "slab", p["n_equil"])
         se = p["sample_every"]
         vir = p["virial"]
-        other = "all" if vir == "conservative" else "conservative"
-        prof = Profile(every=se, axis="z", bins=p["bins"], pressure=True, center=True, virial=vir)
-        ptens = PressureTensor(every=se, normal="z", virial=vir)
-        ik = IKProfile(every=5 * se, bins=p["bins"], virial=vir)
-        ta = TestArea(every=5 * se, normal="z", kT=p["kT"])
-        thermo = Thermo(every=se, pressure=True)
-        obs = [thermo, ptens, prof, ik, ta]
+        obs = [
+            Thermo(every=se, pressure=True),
+            PressureTensor(every=se, normal="z", virial=vir),
+            Profile(every=se, axis="z", bins=p["bins"], pressure=True, center=True, virial=vir),
+            IKProfile(every=5 * se, bins=p["bins"], virial=vir),
+            TestArea(every=5 * se, normal="z", kT=p["kT"]),
+        ]
         sim, traj = self.production(system, ff, obs, out, progress, "mdpd.slab", p["n_steps"])
         perf["production"] = sim.performance()
-        res = sim.results()
-        res.update(ptens.results())
-        z = res["profile_z"].value
-        rho_z = res["profile_density"].value
-        d = np.abs(z - zc)
-        # slab half-width from the mass: N / (rho_l A)
-        dens_series = prof.array("density")
-        core = d < 0.25 * p["width"]
-        half = 0.5 * n / (max(rho_z[core].mean(), 1e-9) * L[0] * L[1])
-        core = d < 0.5 * half
-        vap = d > half + 3.0
-        out_res = {
-            k: res[k]
-            for k in (
-                "surface_tension",
-                f"surface_tension_{other}",
-                "surface_tension_drift",
-                "pressure",
-                "temperature",
-                "p_xx",
-                "p_yy",
-                "p_zz",
-                f"p_zz_{other}",
-                "virial_dissipative_zz",
-                "virial_random_zz",
-                "kinetic_drift_minus_step_zz",
-                "profile_z",
-                "profile_density",
-                "profile_temperature",
-                "profile_p_normal",
-                "profile_p_tangential",
-                "test_area_surface_tension",
-            )
-            if k in res
-        }
-        out_res["surface_tension"].doc = f"virial anisotropy (4.15), two interfaces; {VIRIAL_REASON[vir]}"
-        out_res["surface_tension_profile"] = res["profile_surface_tension"]
-        for k in (
-            "ik_surface_tension",
-            f"ik_surface_tension_{other}",
-            "ik_z",
-            "ik_p_normal",
-            "ik_p_tangential",
-            f"ik_p_normal_{other}",
-        ):
-            if k in res:
-                out_res[k] = res[k]
-        out_res["liquid_density"] = Result(
-            *block_average(dens_series[:, core].mean(axis=1)), "r_c^-3", "mean density of the central half of the slab"
-        )
-        out_res["liquid_density_drift"] = drift_result(dens_series[:, core].mean(axis=1), "r_c^-3", "liquid density")
-        out_res["temperature_drift"] = drift_result(thermo.array("temperature"), "k_BT", "temperature")
-        rho_v = 0.0
-        if vap.any():
-            out_res["vapour_density"] = Result(
-                *block_average(dens_series[:, vap].mean(axis=1)),
-                "r_c^-3",
-                "mean density farther than 3 r_c from the surfaces",
-            )
-            rho_v = out_res["vapour_density"].value
-        # mechanical equilibrium: p_zz = vapour pressure (ideal gas at this density) and flat across z
-        pv = rho_v * p["kT"]
-        for sfx in ("", f"_{other}"):
-            r = res[f"p_zz{sfx}"]
-            out_res[f"p_zz_minus_vapour{sfx}"] = Result(
-                r.value - pv, r.error, "k_BT/r_c^3", "p_zz - rho_v kT; zero at mechanical equilibrium"
-            )
-        # the Irving-Kirkwood p_N inside the liquid and in the vapour (bins fixed in the box: the
-        # slab's centre of mass does not move, total momentum being conserved)
-        zi = res["ik_z"].value
-        ci = np.abs(zi - zc) < 0.5 * half
-        vi = np.abs(zi - zc) > half + 3.0
-        for sfx, form in (("", vir), (f"_{other}", other)):
-            a = np.asarray(ik.array("p_normal_all" if form == "all" else "p_normal"))
-            if ci.any():
-                out_res[f"ik_p_normal_liquid{sfx}"] = Result(
-                    *block_average(a[:, ci].mean(1)), "k_BT/r_c^3", f"IK p_N in the central half of the slab ({form})"
-                )
-            if vi.any():
-                out_res[f"ik_p_normal_vapour{sfx}"] = Result(
-                    *block_average(a[:, vi].mean(1)),
-                    "k_BT/r_c^3",
-                    f"IK p_N farther than 3 r_c from the surfaces ({form})",
-                )
-        out_res["eos_liquid_density"] = Result(
-            eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]),
-            None,
-            "r_c^-3",
-            "liquid branch of Warren's fit at the vapour pressure (p = rho_v kT): the coexisting liquid it predicts",
-        )
-        out_res["slab_half_width"] = Result(half, None, "r_c")
-        out_res["n_particles"] = Result(n, None, "")
-        out_res["particle_steps_per_second"] = Result(
-            perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
-        )
-        files = {"trajectory": traj} if traj else {}
-        return out_res, files, perf
+        data = RunData(meta={"n_particles": n}, performance=perf)
+        for o in obs:
+            data.add_observable(o)
+        if traj:
+            data.files["trajectory"] = traj
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Surface tension by (4.15) from the pressure tensor, the binned and the IK
+        profiles and the test area; liquid and vapour densities (:func:`slab_results`)."""
+        keys = ("thermo", "pressure_tensor", "profile", "ik", "test_area")
+        return slab_results(params, {k: data.observable(k) for k in keys}, data.meta["n_particles"], data.performance)
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
@@ -514,6 +445,133 @@ class MDPDSlab(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+# ----------------------------------------------------------- slab analysis
+SLAB_KEYS = (
+    "surface_tension",
+    "surface_tension_{other}",
+    "surface_tension_drift",
+    "pressure",
+    "temperature",
+    "p_xx",
+    "p_yy",
+    "p_zz",
+    "p_zz_{other}",
+    "virial_dissipative_zz",
+    "virial_random_zz",
+    "kinetic_drift_minus_step_zz",
+    "profile_z",
+    "profile_density",
+    "profile_temperature",
+    "profile_p_normal",
+    "profile_p_tangential",
+    "test_area_surface_tension",
+)
+
+
+def slab_results(p, obs, n, perf) -> dict:
+    """The results of ``mdpd.slab`` from its observables (``obs``: thermo,
+    pressure_tensor, profile, ik, test_area, rebuilt from the run data), the number
+    of particles and the performance: σ by (4.15) from the pressure tensor (its
+    pressure, not Thermo's), from the binned and the IK profiles and by the test
+    area; liquid and vapour densities, mechanical equilibrium, Warren's liquid branch."""
+    res = {}
+    for o in obs.values():
+        res.update(o.results())
+    res.update(obs["pressure_tensor"].results())
+    vir = p["virial"]
+    other = "all" if vir == "conservative" else "conservative"
+    out = {k.format(other=other): res[k.format(other=other)] for k in SLAB_KEYS if k.format(other=other) in res}
+    out["surface_tension"].doc = f"virial anisotropy (4.15), two interfaces; {VIRIAL_REASON[vir]}"
+    out["surface_tension_profile"] = res["profile_surface_tension"]
+    for k in (
+        "ik_surface_tension",
+        f"ik_surface_tension_{other}",
+        "ik_z",
+        "ik_p_normal",
+        "ik_p_tangential",
+        f"ik_p_normal_{other}",
+    ):
+        if k in res:
+            out[k] = res[k]
+    half = slab_half_width(p, res, n)
+    rho_v = slab_density_results(p, obs, res, half, out)
+    # mechanical equilibrium: p_zz = vapour pressure (ideal gas at this density) and flat across z
+    pv = rho_v * p["kT"]
+    for sfx in ("", f"_{other}"):
+        r = res[f"p_zz{sfx}"]
+        out[f"p_zz_minus_vapour{sfx}"] = Result(
+            r.value - pv, r.error, "k_BT/r_c^3", "p_zz - rho_v kT; zero at mechanical equilibrium"
+        )
+    out.update(ik_liquid_vapour(p, obs["ik"], res["ik_z"].value, half))
+    out["eos_liquid_density"] = Result(
+        eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]),
+        None,
+        "r_c^-3",
+        "liquid branch of Warren's fit at the vapour pressure (p = rho_v kT): the coexisting liquid it predicts",
+    )
+    out["slab_half_width"] = Result(half, None, "r_c")
+    out["n_particles"] = Result(n, None, "")
+    out["particle_steps_per_second"] = Result(perf["production"]["particle_steps_per_second"], None, "particle-steps/s")
+    return out
+
+
+def slab_half_width(p, res, n) -> float:
+    """The slab's half-width from its mass, N / (2 ρ_l A), with ρ_l the mean profile
+    density within a quarter of the initial width of the centre."""
+    z = res["profile_z"].value
+    rho_z = res["profile_density"].value
+    core = np.abs(z - 0.5 * p["L_z"]) < 0.25 * p["width"]
+    return 0.5 * n / (max(rho_z[core].mean(), 1e-9) * p["L_xy"] * p["L_xy"])
+
+
+def slab_density_results(p, obs, res, half, out) -> float:
+    """Liquid density (central half of the slab) and its drift, the temperature
+    drift and the vapour density (farther than 3 r_c from the surfaces) into
+    ``out``; returns the vapour density (0 when the box has no vapour region)."""
+    d = np.abs(res["profile_z"].value - 0.5 * p["L_z"])
+    dens_series = obs["profile"].array("density")
+    core = d < 0.5 * half
+    vap = d > half + 3.0
+    out["liquid_density"] = Result(
+        *block_average(dens_series[:, core].mean(axis=1)), "r_c^-3", "mean density of the central half of the slab"
+    )
+    out["liquid_density_drift"] = drift_result(dens_series[:, core].mean(axis=1), "r_c^-3", "liquid density")
+    out["temperature_drift"] = drift_result(obs["thermo"].array("temperature"), "k_BT", "temperature")
+    if not vap.any():
+        return 0.0
+    out["vapour_density"] = Result(
+        *block_average(dens_series[:, vap].mean(axis=1)),
+        "r_c^-3",
+        "mean density farther than 3 r_c from the surfaces",
+    )
+    return out["vapour_density"].value
+
+
+def ik_liquid_vapour(p, ik, zi, half) -> dict:
+    """The Irving–Kirkwood p_N inside the liquid and in the vapour, both forms (bins
+    fixed in the box: the slab's centre of mass does not move, total momentum being
+    conserved)."""
+    vir = p["virial"]
+    other = "all" if vir == "conservative" else "conservative"
+    zc = 0.5 * p["L_z"]
+    ci = np.abs(zi - zc) < 0.5 * half
+    vi = np.abs(zi - zc) > half + 3.0
+    out = {}
+    for sfx, form in (("", vir), (f"_{other}", other)):
+        a = np.asarray(ik.array("p_normal_all" if form == "all" else "p_normal"))
+        if ci.any():
+            out[f"ik_p_normal_liquid{sfx}"] = Result(
+                *block_average(a[:, ci].mean(1)), "k_BT/r_c^3", f"IK p_N in the central half of the slab ({form})"
+            )
+        if vi.any():
+            out[f"ik_p_normal_vapour{sfx}"] = Result(
+                *block_average(a[:, vi].mean(1)),
+                "k_BT/r_c^3",
+                f"IK p_N farther than 3 r_c from the surfaces ({form})",
+            )
+    return out
 
 
 # ---------------------------------------------------------------- poiseuille
