@@ -173,6 +173,15 @@ class MDPDBulk(MDPDScene):
     ] + COMMON
     presets = {"default": {}, "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
     tradeoff_metrics = ("pressure", "temperature")
+    smoke_overrides = {
+        "L": 4.0,
+        "scan": "5.8,6.2",
+        "n_equil": 150,
+        "n_steps": 300,
+        "n_warm": 20,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     def planned_steps(self) -> int:
         p = self.params
@@ -189,7 +198,9 @@ class MDPDBulk(MDPDScene):
         if len(dens) == 1 or any(d <= 0 for d in dens):
             raise ValidationError("mdpd.bulk: scan needs at least two positive densities (or '' for none)")
 
-    def run_density(self, rho, out, progress, perf, with_rdf):
+    def run_density(self, rho, out, progress, perf, with_rdf, data, key):
+        """Equilibrate and sample the fluid at density ``rho``; its observables go to
+        ``data`` under ``thermo_<key>``, ``pressure_tensor_<key>`` (and ``rdf``)."""
         p = self.params
         L = p["L"]
         n = int(round(rho * L**3))
@@ -212,89 +223,71 @@ class MDPDBulk(MDPDScene):
             name="trajectory" if with_rdf else f"trajectory_rho{rho:g}",
         )
         perf[f"rho={rho:g} production"] = sim.performance()
-        res = sim.results()
-        pt = [o for o in sim.observables if isinstance(o, PressureTensor)][0]
-        res.update(pt.results())  # the pressure tensor's pressure, not Thermo's
-        res["pressure_drift"] = drift_result(pt.array("pressure"), "k_BT/r_c^3", "pressure")
-        return res, sim, traj
+        data.add_observable(obs[0], f"thermo_{key}")
+        data.add_observable(obs[1], f"pressure_tensor_{key}")
+        if with_rdf:
+            data.add_observable(obs[2], "rdf")
+        return sim, traj
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The fluid at ``rho`` (with g(r) and the trajectory), then each other density
+        of the scan in order; keeps every run's observables."""
         p = self.params
-        perf, files = {}, {}
-        res, sim, traj = self.run_density(p["rho"], out, progress, perf, True)
+        data = RunData()
+        perf = data.performance
+        sim, traj = self.run_density(p["rho"], out, progress, perf, True, data, "main")
         perf["production"] = sim.performance()
         if traj:
-            files["trajectory"] = traj
+            data.files["trajectory"] = traj
+        keys = []
+        for i, rho in enumerate(scan_densities(p)):
+            if abs(rho - p["rho"]) < 1e-12:
+                keys.append("main")
+            else:
+                self.run_density(rho, None, progress, perf, False, data, f"scan{i}")
+                keys.append(f"scan{i}")
+        data.meta["scan_keys"] = keys
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Pressure (tensor route), temperature and g(r) at ``rho``, Warren's EOS, and the
+        scan's p(ρ) with the local slope ∂p/∂ρ (:func:`bulk_scan_results`)."""
+        p = params
+        res = bulk_density_results(data, "main")
         n = int(round(p["rho"] * p["L"] ** 3))
         other = "all" if p["virial"] == "conservative" else "conservative"
-        out_res = {
-            k: res[k]
-            for k in (
-                "pressure",
-                f"pressure_{other}",
-                "pressure_drift",
-                "temperature",
-                "p_xx",
-                "p_yy",
-                "p_zz",
-                "rdf",
-                "rdf_r",
-                "rdf_first_peak",
-            )
-            if k in res
-        }
-        out_res["pressure"].doc = VIRIAL_REASON[p["virial"]]
-        out_res["n_particles"] = Result(n, None, "")
+        keys = (
+            "pressure",
+            f"pressure_{other}",
+            "pressure_drift",
+            "temperature",
+            "p_xx",
+            "p_yy",
+            "p_zz",
+            "rdf",
+            "rdf_r",
+            "rdf_first_peak",
+        )
+        out = {k: res[k] for k in keys if k in res}
+        out["pressure"].doc = VIRIAL_REASON[p["virial"]]
+        out["n_particles"] = Result(n, None, "")
         pe, dpe = warren_eos(p["rho"], p["A"], p["B"], p["r_d"], p["kT"])
-        out_res["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
-        out_res["eos_deviation"] = Result(
+        out["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
+        out["eos_deviation"] = Result(
             res["pressure"].value - float(pe), res["pressure"].error, "k_BT/r_c^3", "measured minus Warren's fit"
         )
-        dens = [float(x) for x in p["scan"].split(",") if x.strip()]
-        if dens:
-            ps, es, ps_o, es_o = [], [], [], []
-            for rho in dens:
-                if abs(rho - p["rho"]) < 1e-12:
-                    r = res
-                else:
-                    r, _, _ = self.run_density(rho, None, progress, perf, False)
-                ps.append(r["pressure"].value)
-                es.append(max(r["pressure"].error or 0.0, 1e-6))
-                ps_o.append(r[f"pressure_{other}"].value)
-                es_o.append(max(r[f"pressure_{other}"].error or 0.0, 1e-6))
-                out_res[f"pressure_at_rho_{rho:g}"] = Result(
-                    r["pressure"].value,
-                    r["pressure"].error,
-                    "k_BT/r_c^3",
-                    f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}",
-                )
-            dens, ps, es = np.array(dens), np.array(ps), np.array(es)
-            # local slope: weighted straight line through the three densities nearest to rho
-            # (far points may sit in the van der Waals loop and cavitate, which a global fit would feel)
-            near = np.argsort(np.abs(dens - p["rho"]))[:3]
-            x = dens[near] - p["rho"]
-            X = np.vander(x, 2, increasing=True)
-            used = ", ".join(f"{d:g}" for d in sorted(dens[near]))
-            for key, yy, ee in (("dp_drho", ps, es), (f"dp_drho_{other}", np.array(ps_o), np.array(es_o))):
-                Wt = 1.0 / ee[near] ** 2
-                cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
-                coef = cov @ (X.T @ (Wt * yy[near]))
-                out_res[key] = Result(
-                    float(coef[1]),
-                    float(np.sqrt(cov[1, 1])),
-                    "k_BT",
-                    f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
-                    + (p["virial"] if key == "dp_drho" else other),
-                )
-            out_res["warren_eos_dp_drho"] = Result(float(dpe), None, "k_BT", "Warren 2003 empirical fit")
-            out_res["scan_rho"] = Result(dens, None, "r_c^-3")
-            out_res["scan_pressure"] = Result(ps, es, "k_BT/r_c^3")
-        out_res["particle_steps_per_second"] = Result(
-            perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+        if data.meta["scan_keys"]:
+            scan = [bulk_density_results(data, k) for k in data.meta["scan_keys"]]
+            out.update(bulk_scan_results(p, scan_densities(p), scan))
+            out["warren_eos_dp_drho"] = Result(float(dpe), None, "k_BT", "Warren 2003 empirical fit")
+        out["particle_steps_per_second"] = Result(
+            data.performance["production"]["particle_steps_per_second"], None, "particle-steps/s"
         )
-        return out_res, files, perf
+        return out
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
@@ -307,7 +300,7 @@ class MDPDBulk(MDPDScene):
             ax[0].set_xlabel("r [r_c]")
             ax[0].set_ylabel("g(r)")
         if "scan_rho" in results:
-            p = self.params
+            p = params
             r = np.asarray(results["scan_rho"].value)
             ax[1].errorbar(r, results["scan_pressure"].value, results["scan_pressure"].error, fmt="o", label="frame")
             rr = np.linspace(r.min() - 0.2, r.max() + 0.2, 100)
@@ -322,6 +315,63 @@ class MDPDBulk(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def scan_densities(p) -> list:
+    """The densities of ``mdpd.bulk``'s EOS scan (empty: none)."""
+    return [float(x) for x in p["scan"].split(",") if x.strip()]
+
+
+def bulk_density_results(data, key) -> dict:
+    """Thermo's, then the pressure tensor's results (its pressure, not Thermo's), g(r)
+    where stored, and the pressure's drift, of the run stored under ``key``."""
+    res = data.observable(f"thermo_{key}").results()
+    pt = data.observable(f"pressure_tensor_{key}")
+    if key == "main" and "rdf" in data.meta.get("observables", {}):
+        res.update(data.observable("rdf").results())
+    res.update(pt.results())
+    res["pressure_drift"] = drift_result(pt.array("pressure"), "k_BT/r_c^3", "pressure")
+    return res
+
+
+def bulk_scan_results(p, dens, scan) -> dict:
+    """The pressure at each scan density and ∂p/∂ρ at ``rho`` in both virial forms:
+    the slope of a weighted straight line through the three densities nearest to
+    ``rho`` (far points may sit in the van der Waals loop and cavitate, which a
+    global fit would feel)."""
+    other = "all" if p["virial"] == "conservative" else "conservative"
+    out = {}
+    ps, es, ps_o, es_o = [], [], [], []
+    for rho, r in zip(dens, scan):
+        ps.append(r["pressure"].value)
+        es.append(max(r["pressure"].error or 0.0, 1e-6))
+        ps_o.append(r[f"pressure_{other}"].value)
+        es_o.append(max(r[f"pressure_{other}"].error or 0.0, 1e-6))
+        out[f"pressure_at_rho_{rho:g}"] = Result(
+            r["pressure"].value,
+            r["pressure"].error,
+            "k_BT/r_c^3",
+            f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}",
+        )
+    dens, ps, es = np.array(dens), np.array(ps), np.array(es)
+    near = np.argsort(np.abs(dens - p["rho"]))[:3]
+    x = dens[near] - p["rho"]
+    X = np.vander(x, 2, increasing=True)
+    used = ", ".join(f"{d:g}" for d in sorted(dens[near]))
+    for key, yy, ee in (("dp_drho", ps, es), (f"dp_drho_{other}", np.array(ps_o), np.array(es_o))):
+        Wt = 1.0 / ee[near] ** 2
+        cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
+        coef = cov @ (X.T @ (Wt * yy[near]))
+        out[key] = Result(
+            float(coef[1]),
+            float(np.sqrt(cov[1, 1])),
+            "k_BT",
+            f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
+            + (p["virial"] if key == "dp_drho" else other),
+        )
+    out["scan_rho"] = Result(dens, None, "r_c^-3")
+    out["scan_pressure"] = Result(ps, es, "k_BT/r_c^3")
+    return out
 
 
 # --------------------------------------------------------------------- slab
