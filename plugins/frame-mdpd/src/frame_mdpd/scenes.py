@@ -671,63 +671,65 @@ class MDPDPoiseuille(MDPDScene):
         "paper": {"L_xy": 10.0, "L_z": 40.0, "g": 0.02, "bins": 80, "n_equil": 10000, "n_steps": 100000},
     }
     tradeoff_metrics = ("viscosity", "temperature")
+    #: read only by the analysis: the number of blocks for the error and the drift of eta
+    analysis_parameters = ("blocks",)
+    smoke_overrides = {
+        "L_xy": 4.0,
+        "L_z": 10.0,
+        "g": 0.2,
+        "n_equil": 300,
+        "n_steps": 300,
+        "bins": 20,
+        "n_warm": 20,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     def planned_steps(self) -> int:
         p = self.params
         return (2 if p["g2"] > 0 else 1) * (p["n_warm"] + p["n_equil"] + p["n_steps"])
 
-    def flow_run(self, g, out, progress, perf, label, traj_name):
+    def flow_run(self, g, out, progress, perf, label, traj_name, data, key):
+        """Equilibrate and sample the flow under body force ±g; its Thermo and Profile go
+        to ``data`` under ``thermo_<key>``, ``profile_<key>``."""
         p = self.params
-        L = np.array([p["L_xy"], p["L_xy"], p["L_z"]])
+        L = poiseuille_box(p)
         n = int(round(p["rho"] * L.prod()))
         ff = ForceField([self.term(), body_force_term(g)])
         system = self.equilibrate(self.random_system(L, n), ff, progress, perf, label, p["n_equil"])
         se = p["sample_every"]
-        prof = Profile(every=se, axis="z", bins=p["bins"], flow_axis="x")
-        obs = [Thermo(every=se), prof]
+        obs = [Thermo(every=se), Profile(every=se, axis="z", bins=p["bins"], flow_axis="x")]
         sim, traj = self.production(system, ff, obs, out, progress, f"mdpd.{label}", p["n_steps"], name=traj_name)
-        res = sim.results()
-        z = res["profile_z"].value
-        vser = prof.array("velocity")
-        rho = n / L.prod()
-        eta_lo, eta_hi, c_lo, c_hi = viscosity_from_profile(z, res["profile_velocity"].value, p["L_z"], rho, g)
-        nb = p["blocks"]
-        edges = np.linspace(0, len(vser), nb + 1).astype(int)
-        etas = []
-        for k in range(nb):
-            vb = vser[edges[k] : edges[k + 1]].mean(axis=0)
-            a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, g)
-            etas.append(0.5 * (a + b))
-        etas = np.array(etas)
-        eta = 0.5 * (eta_lo + eta_hi)
-        err = float(etas.std(ddof=1) / np.sqrt(nb))
-        h = nb // 2
-        d = float(etas[h : 2 * h].mean() - etas[:h].mean())
-        de = (
-            float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h : 2 * h].std(ddof=1) / np.sqrt(h)))
-            if h > 1
-            else float("nan")
-        )
-        drift = Result(
-            d,
-            de,
-            "m/(r_c tau)",
-            f"viscosity: second half of the production run minus the first "
-            f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)",
-        )
-        return sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift)
+        data.add_observable(obs[0], f"thermo_{key}")
+        data.add_observable(obs[1], f"profile_{key}")
+        return sim, traj
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The flow at g (with the trajectory), then, with g2 > 0, a second one at g2."""
         p = self.params
-        perf = {}
-        sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift) = self.flow_run(
-            p["g"], out, progress, perf, "poiseuille", "trajectory"
-        )
+        data = RunData(meta={"n_particles": int(round(p["rho"] * poiseuille_box(p).prod()))})
+        perf = data.performance
+        sim, traj = self.flow_run(p["g"], out, progress, perf, "poiseuille", "trajectory", data, "g")
         perf["production"] = sim.performance()
-        nb = p["blocks"]
-        out_res = {
+        if traj:
+            data.files["trajectory"] = traj
+        if p["g2"] > 0:
+            self.flow_run(p["g2"], None, progress, perf, "poiseuille g2", "trajectory_g2", data, "g2")
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """η from parabola fits to both halves, its error from ``blocks`` block profiles
+        (:func:`poiseuille_viscosity`); the temperature with the flow removed."""
+        p = params
+        n = data.meta["n_particles"]
+        res = data.observable("thermo_g").results()
+        prof = data.observable("profile_g")
+        res.update(prof.results())
+        eta, err, eta_lo, eta_hi, c_lo, c_hi, drift = poiseuille_viscosity(p, prof, n, p["g"])
+        out = {
             "viscosity": Result(
-                float(eta), err, "m/(r_c tau)", f"mean of both halves; error from {nb} blocks; g = {p['g']:g}"
+                float(eta), err, "m/(r_c tau)", f"mean of both halves; error from {p['blocks']} blocks; g = {p['g']:g}"
             ),
             "viscosity_drift": drift,
             "viscosity_lower": Result(float(eta_lo), None, "m/(r_c tau)"),
@@ -746,28 +748,26 @@ class MDPDPoiseuille(MDPDScene):
             "fit_upper": Result(c_hi, None, "c0, c1, c2"),
             "n_particles": Result(n, None, ""),
             "particle_steps_per_second": Result(
-                perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+                data.performance["production"]["particle_steps_per_second"], None, "particle-steps/s"
             ),
         }
         if p["g2"] > 0:
-            _, _, _, _, _, (eta2, err2, _, _, _, _, drift2) = self.flow_run(
-                p["g2"], None, progress, perf, "poiseuille g2", "trajectory_g2"
-            )
-            out_res["viscosity_g2"] = Result(float(eta2), err2, "m/(r_c tau)", f"the same at g = {p['g2']:g}")
-            out_res["viscosity_g2_drift"] = drift2
-            out_res["viscosity_g2_minus_g"] = Result(
+            eta2, err2, _, _, _, _, drift2 = poiseuille_viscosity(p, data.observable("profile_g2"), n, p["g2"])
+            out["viscosity_g2"] = Result(float(eta2), err2, "m/(r_c tau)", f"the same at g = {p['g2']:g}")
+            out["viscosity_g2_drift"] = drift2
+            out["viscosity_g2_minus_g"] = Result(
                 float(eta2 - eta), float(np.hypot(err, err2)), "m/(r_c tau)", "zero within errors in linear response"
             )
-        files = {"trajectory": traj} if traj else {}
-        return out_res, files, perf
+        return out
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
+        p = params
         fig, ax = plt.subplots(figsize=(6, 4))
         z = results["profile_z"].value
         ax.errorbar(
@@ -787,6 +787,48 @@ class MDPDPoiseuille(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def poiseuille_box(p):
+    """The box edges of ``mdpd.poiseuille``."""
+    return np.array([p["L_xy"], p["L_xy"], p["L_z"]])
+
+
+def poiseuille_viscosity(p, prof, n, g):
+    """(η, its error, η of the lower and upper halves, both fits' coefficients, the
+    drift Result) of a double Poiseuille profile under ±g: parabola fits to the mean
+    profile (:func:`viscosity_from_profile`); the error from fits to ``blocks``
+    block-averaged profiles, the drift from their second half minus the first."""
+    mean = prof.results()
+    z = mean["profile_z"].value
+    vser = prof.array("velocity")
+    rho = n / poiseuille_box(p).prod()
+    eta_lo, eta_hi, c_lo, c_hi = viscosity_from_profile(z, mean["profile_velocity"].value, p["L_z"], rho, g)
+    nb = p["blocks"]
+    edges = np.linspace(0, len(vser), nb + 1).astype(int)
+    etas = []
+    for k in range(nb):
+        vb = vser[edges[k] : edges[k + 1]].mean(axis=0)
+        a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, g)
+        etas.append(0.5 * (a + b))
+    etas = np.array(etas)
+    eta = 0.5 * (eta_lo + eta_hi)
+    err = float(etas.std(ddof=1) / np.sqrt(nb))
+    h = nb // 2
+    d = float(etas[h : 2 * h].mean() - etas[:h].mean())
+    de = (
+        float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h : 2 * h].std(ddof=1) / np.sqrt(h)))
+        if h > 1
+        else float("nan")
+    )
+    drift = Result(
+        d,
+        de,
+        "m/(r_c tau)",
+        f"viscosity: second half of the production run minus the first "
+        f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)",
+    )
+    return eta, err, eta_lo, eta_hi, c_lo, c_hi, drift
 
 
 # --------------------------------------------------------------------- walls
