@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from frame import ForceField, Param, Result, Simulation, ValidationError
+from frame import ForceField, Param, Result, RunData, Simulation, ValidationError
 
 from .observables import Profile, drift_result, fit_parabola
 from .scenes import MDPDWall
@@ -97,7 +97,10 @@ class _Flow(MDPDWall):
             self.random_system(L, n), ForceField([self.term()]), progress, perf, label, p["n_equil"]
         ), n
 
-    def flow_run(self, liquid, label, progress, perf, U=0.0, extra=()):
+    def flow_run(self, liquid, label, data, progress, U=0.0, extra=()):
+        """The walled channel (tethers at ±U, ``extra`` terms) relaxed, then sampled; its
+        profiles across (``<label>_prof``) and along (``<label>_xprof``) go to ``data``.
+        Returns their results (the simulation's stop criterion reads them)."""
         p = self.params
         s, ff, _ = self.walled(liquid, "rough", U=U, extra=extra)
         be = self.make_backend()
@@ -121,11 +124,21 @@ class _Flow(MDPDWall):
             label=f"{self.name} {label}",
         )
         sim.run(p["n_steps"])
-        perf[label] = sim.performance()
-        return sim.results(), obs
+        data.performance[label] = sim.performance()
+        data.add_observable(obs[0], f"{label}_prof")
+        data.add_observable(obs[1], f"{label}_xprof")
+        return sim.results()
 
-    def temperature(self, r, label):
-        p = self.params
+    @classmethod
+    def flow_results(cls, data, label) -> dict:
+        """The results of both profiles of the flow run ``label``, rebuilt from the data."""
+        return {**data.observable(f"{label}_prof").results(), **data.observable(f"{label}_xprof").results()}
+
+    @classmethod
+    def temperature(cls, p, r, label):
+        """Density-weighted liquid temperature (flow subtracted) inside the channel, its
+        deviation from kT and the largest bin deviation; raises when it leaves kT by more
+        than ``temperature_tolerance`` (the simulation checks it after each run)."""
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         z, rho = r["prof_z"].value, r["prof_density"].value
         T, Te = r["prof_temperature"].value, r["prof_temperature"].error
@@ -136,7 +149,7 @@ class _Flow(MDPDWall):
         dev = np.abs(T[inside] - p["kT"]) / np.where(Te[inside] > 0, Te[inside], np.inf)
         if abs(tl - p["kT"]) > p["temperature_tolerance"]:
             raise RuntimeError(
-                f"{self.name}: at {label} the liquid's temperature is {tl:.4f} against kT = "
+                f"{cls.name}: at {label} the liquid's temperature is {tl:.4f} against kT = "
                 f"{p['kT']:g} (temperature_tolerance {p['temperature_tolerance']:g}): the DPD "
                 f"thermostat does not hold the temperature at this driving; lower it"
             )
@@ -150,7 +163,8 @@ class _Flow(MDPDWall):
             ),
         }
 
-    def flux(self, r, label):
+    @staticmethod
+    def flux(r, label):
         """Mass flux ρ v_x through planes x = const (steady flow: the same at every x)."""
         j = r["xprof_density"].value * r["xprof_velocity"].value
         je = np.hypot(
@@ -205,6 +219,21 @@ class MDPDCouette(_Flow):
         "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240},
     }
     tradeoff_metrics = ("slip_length",)
+    #: read only by the analysis: the fit's distance from the interfaces, the time blocks of the errors
+    analysis_parameters = ("fit_margin", "blocks")
+    smoke_overrides = {
+        "L_x": 4.0,
+        "L_y": 4.0,
+        "L_z": 9.0,
+        "n_warm": 20,
+        "n_equil": 100,
+        "n_relax": 100,
+        "n_steps": 300,
+        "bins": 36,
+        "velocities": "1,6",
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     @classmethod
     def check(cls, params):
@@ -237,51 +266,30 @@ class MDPDCouette(_Flow):
         p = self.params
         return p["n_warm"] + p["n_equil"] + len(self.speeds(p)) * (p["n_relax"] + p["n_steps"])
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The liquid, then a sheared channel at each U in order (stopped when its liquid
+        leaves kT by more than ``temperature_tolerance``)."""
         p = self.params
-        perf = {}
-        liquid, n = self.liquid(progress, perf, "couette liquid")
-        lo, hi = p["wall"], p["L_z"] - p["wall"]
-        res, self._prof = {}, {}
-        ls_all = []
+        data = RunData()
+        liquid, n = self.liquid(progress, data.performance, "couette liquid")
+        data.meta["n_particles"] = n
         for U in self.speeds(p):
-            label = f"U{U:g}"
-            r, obs = self.flow_run(liquid, label, progress, perf, U=U)
-            z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
-            core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
-            walls = (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0))
-            per, avg, coef = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 1, p["blocks"])
-            slopes = self._block_slopes(z, obs[0].array("velocity"), core, p["blocks"])
-            res[f"{label}_shear_rate"] = Result(
-                float(np.mean(slopes)),
-                float(np.std(slopes, ddof=1) / np.sqrt(len(slopes))),
-                "1/tau",
-                f"dv_x/dz inside the channel (walls at +-{U:g})",
-            )
-            for (side, *_), (ls, le) in zip(walls, per):
-                res[f"{label}_slip_length_{side}"] = Result(
-                    ls, le, "r_c", f"Navier slip length (4.18), error from {p['blocks']} time blocks"
-                )
-            res[f"{label}_slip_length"] = Result(
-                *avg, "r_c", "mean of the two walls (the liquid's centre-of-mass wander cancels)"
-            )
-            coupling = res[f"{label}_shear_rate"].value * (hi - lo) / (2 * U)
-            res[f"{label}_wall_coupling"] = Result(
-                float(coupling),
-                None,
-                "",
-                "shear rate x channel / 2U (1: no slip; << 1: the liquid no longer follows the walls)",
-            )
-            if coupling < 0.5:
-                print(
-                    f"{self.name}: warning: at U = {U:g} the liquid follows the walls only to {coupling:.2f} "
-                    f"(shear rate {res[f'{label}_shear_rate'].value:.3g}): beyond the range where the wall model "
-                    f"drags the liquid; its slip length is not a Navier slip length",
-                    file=sys.stderr,
-                )
-            ls_all.append(avg)
-            res.update(self.temperature(r, label))
-            self._prof[U] = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
+            r = self.flow_run(liquid, f"U{U:g}", data, progress, U=U)
+            self.temperature(p, r, f"U{U:g}")
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Per U the shear rate, slip lengths (4.18) from ``blocks`` time blocks
+        (:meth:`speed_results`) and temperatures; the weighted mean slip length over U
+        with the χ² of its scatter."""
+        p = params
+        res, ls_all = {}, []
+        for U in cls.speeds(p):
+            r = cls.flow_results(data, f"U{U:g}")
+            res.update(cls.speed_results(p, U, r, data.observable(f"U{U:g}_prof").array("velocity")))
+            ls_all.append((res[f"U{U:g}_slip_length"].value, res[f"U{U:g}_slip_length"].error))
+            res.update(cls.temperature(p, r, f"U{U:g}"))
         a = np.array(ls_all)
         w = 1 / a[:, 1] ** 2
         m = float(np.sum(w * a[:, 0]) / np.sum(w))
@@ -298,25 +306,80 @@ class MDPDCouette(_Flow):
             "chi^2 per degree of freedom of the slip lengths at the U about their mean (about 1: independent of U)",
         )
         res["shear_rates"] = Result(
-            np.array([res[f"U{U:g}_shear_rate"].value for U in self.speeds(p)]), None, "1/tau", "shear rate at each U"
+            np.array([res[f"U{U:g}_shear_rate"].value for U in cls.speeds(p)]), None, "1/tau", "shear rate at each U"
         )
-        res["n_particles"] = Result(n)
-        return res, {}, perf
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
 
-    def plot(self, results, out):
+    @classmethod
+    def speed_results(cls, p, U, r, vseries) -> dict:
+        """Shear rate, slip lengths at both walls and their mean, and the wall coupling
+        of the run at wall speed U (``r``: its profiles' results; ``vseries``: the
+        velocity profile's samples), with a warning when the liquid no longer follows."""
+        label = f"U{U:g}"
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        z = r["prof_z"].value
+        core, walls, (per, avg, _) = cls.couette_fit(p, U, r, vseries)
+        slopes = cls._block_slopes(z, vseries, core, p["blocks"])
+        res = {
+            f"{label}_shear_rate": Result(
+                float(np.mean(slopes)),
+                float(np.std(slopes, ddof=1) / np.sqrt(len(slopes))),
+                "1/tau",
+                f"dv_x/dz inside the channel (walls at +-{U:g})",
+            )
+        }
+        for (side, *_), (ls, le) in zip(walls, per):
+            res[f"{label}_slip_length_{side}"] = Result(
+                ls, le, "r_c", f"Navier slip length (4.18), error from {p['blocks']} time blocks"
+            )
+        res[f"{label}_slip_length"] = Result(
+            *avg, "r_c", "mean of the two walls (the liquid's centre-of-mass wander cancels)"
+        )
+        coupling = res[f"{label}_shear_rate"].value * (hi - lo) / (2 * U)
+        res[f"{label}_wall_coupling"] = Result(
+            float(coupling),
+            None,
+            "",
+            "shear rate x channel / 2U (1: no slip; << 1: the liquid no longer follows the walls)",
+        )
+        if coupling < 0.5:
+            print(
+                f"{cls.name}: warning: at U = {U:g} the liquid follows the walls only to {coupling:.2f} "
+                f"(shear rate {res[f'{label}_shear_rate'].value:.3g}): beyond the range where the wall model "
+                f"drags the liquid; its slip length is not a Navier slip length",
+                file=sys.stderr,
+            )
+        return res
+
+    @staticmethod
+    def couette_fit(p, U, r, vseries):
+        """(fitted bins, walls, blockwise_slip's result) of the run at wall speed U: a
+        straight line in each time block, more than ``fit_margin`` from both interfaces."""
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
+        core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
+        walls = (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0))
+        return core, walls, blockwise_slip(z, vseries, core, [w[1:] for w in walls], 1, p["blocks"])
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
+        p = params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
         fig, ax = plt.subplots(1, 2, figsize=(12, 4))
-        for k, (U, (z, v, ve, coef, T, Te)) in enumerate(self._prof.items()):
-            ax[0].errorbar(z, v, ve, fmt="o", ms=2, color=f"C{k}", label=f"U = {U:g}")
+        for k, U in enumerate(cls.speeds(p)):
+            r = cls.flow_results(data, f"U{U:g}")
+            z, v, T = r["prof_z"].value, r["prof_velocity"], r["prof_temperature"]
+            coef = cls.couette_fit(p, U, r, data.observable(f"U{U:g}_prof").array("velocity"))[2][2]
+            ax[0].errorbar(z, v.value, v.error, fmt="o", ms=2, color=f"C{k}", label=f"U = {U:g}")
             zz = np.linspace(lo, hi, 50)
             ax[0].plot(zz, coef[0] + coef[1] * zz, "-", color=f"C{k}", lw=0.8)
-            ax[1].errorbar(z, T, Te, fmt="-o", ms=2, color=f"C{k}", label=f"U = {U:g}")
+            ax[1].errorbar(z, T.value, T.error, fmt="-o", ms=2, color=f"C{k}", label=f"U = {U:g}")
         for a in ax:
             for zz in (lo, hi):
                 a.axvline(zz, color="k", lw=0.5, ls="--")
@@ -375,6 +438,21 @@ class MDPDWallPoiseuille(_Flow):
         },
     }
     tradeoff_metrics = ("slip_length", "viscosity")
+    #: read only by the analysis: the fit's distance from the interfaces, the time blocks of the errors
+    analysis_parameters = ("fit_margin", "blocks")
+    smoke_overrides = {
+        "L_x": 5.0,
+        "L_y": 5.0,
+        "L_z": 10.0,
+        "n_warm": 20,
+        "n_equil": 100,
+        "n_relax": 200,
+        "n_steps": 300,
+        "bins": 50,
+        "g": 0.1,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     def kinds(self):
         return ["rough"]
@@ -383,19 +461,41 @@ class MDPDWallPoiseuille(_Flow):
         p = self.params
         return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The liquid, then the channel driven by g on the liquid (stopped when its liquid
+        leaves kT by more than ``temperature_tolerance``)."""
         p = self.params
-        perf = {}
-        liquid, n = self.liquid(progress, perf, "wall poiseuille liquid")
-        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        data = RunData()
+        liquid, n = self.liquid(progress, data.performance, "wall poiseuille liquid")
+        data.meta["n_particles"] = n
         force = body_force_term(p["g"], profile="uniform", groups=("liquid",))
-        r, obs = self.flow_run(liquid, "flow", progress, perf, extra=[force])
+        r = self.flow_run(liquid, "flow", data, progress, extra=[force])
+        self.temperature(p, r, "flow")
+        return data
+
+    @staticmethod
+    def parabola(p, r):
+        """(fitted bins, coefficients, covariance) of the weighted parabola fitted to
+        v_x(z) more than ``fit_margin`` from both interfaces."""
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
         z, v, ve = r["prof_z"].value, r["prof_velocity"].value, r["prof_velocity"].error
-        rho = r["prof_density"].value
         core = (z > lo + p["fit_margin"]) & (z < hi - p["fit_margin"]) & np.isfinite(v) & (ve > 0)
         coef, cov = fit_parabola(z[core], v[core], ve[core])
+        return core, coef, cov
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """η = ρ g/(2|c₂|) of the parabola with errors from ``blocks`` time blocks, slip
+        lengths (4.18) at both walls, steadiness, temperature and the mass flux."""
+        p = params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        r = cls.flow_results(data, "flow")
+        vseries = data.observable("flow_prof").array("velocity")
+        z, v = r["prof_z"].value, r["prof_velocity"].value
+        rho = r["prof_density"].value
+        core, coef, cov = cls.parabola(p, r)
         rho_c = float(np.mean(rho[core]))
-        a = np.asarray(obs[0].array("velocity"), float)[:, core]
+        a = np.asarray(vseries, float)[:, core]
         edges = np.linspace(0, len(a), min(p["blocks"], len(a)) + 1).astype(int)
         etas = [
             rho_c * p["g"] / (2 * abs(np.polyfit(z[core], np.nanmean(a[e0:e1], 0), 2)[0]))
@@ -410,42 +510,44 @@ class MDPDWallPoiseuille(_Flow):
             ),
             "peak_velocity": Result(float(np.nanmax(v)), None, "r_c/tau", "largest bin velocity"),
             "flow_velocity_drift": drift_result(
-                np.nanmean(obs[0].array("velocity")[:, core], axis=1),
+                np.nanmean(vseries[:, core], axis=1),
                 "r_c/tau",
                 "mean liquid velocity in the channel (steady flow)",
             ),
         }
         walls = (("lower", lo, 0.0, 1.0), ("upper", hi, 0.0, -1.0))
-        per, avg, _ = blockwise_slip(z, obs[0].array("velocity"), core, [w[1:] for w in walls], 2, p["blocks"])
-        for (side, *_), (a, e) in zip(walls, per):
+        per, avg, _ = blockwise_slip(z, vseries, core, [w[1:] for w in walls], 2, p["blocks"])
+        for (side, *_), (ls, e) in zip(walls, per):
             res[f"slip_length_{side}"] = Result(
-                a,
+                ls,
                 e,
                 "r_c",
                 f"Navier slip length (4.18) from the parabola at z_int, error from {p['blocks']} time blocks",
             )
         res["slip_length"] = Result(*avg, "r_c", f"mean of both walls (g = {p['g']:g})")
-        res.update(self.temperature(r, "flow"))
-        res.update(self.flux(r, "flow"))
-        res["n_particles"] = Result(n)
-        self._prof = (z, v, ve, coef, r["prof_temperature"].value, r["prof_temperature"].error)
-        return res, {}, perf
+        res.update(cls.temperature(p, r, "flow"))
+        res.update(cls.flux(r, "flow"))
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
+        p = params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
-        z, v, ve, c, T, Te = self._prof
+        r = cls.flow_results(data, "flow")
+        z, v, T = r["prof_z"].value, r["prof_velocity"], r["prof_temperature"]
+        c = cls.parabola(p, r)[1]
         fig, ax = plt.subplots(1, 2, figsize=(12, 4))
-        ax[0].errorbar(z, v, ve, fmt="o", ms=2, label="v_x(z), liquid")
+        ax[0].errorbar(z, v.value, v.error, fmt="o", ms=2, label="v_x(z), liquid")
         zz = np.linspace(lo - 1, hi + 1, 100)
         ax[0].plot(zz, c[0] + c[1] * zz + c[2] * zz**2, "-", label="parabola (fit inside)")
         ax[0].axhline(0, color="k", lw=0.5)
-        ax[1].errorbar(z, T, Te, fmt="-o", ms=2)
+        ax[1].errorbar(z, T.value, T.error, fmt="-o", ms=2)
         ax[1].axhline(p["kT"], color="k", lw=0.5)
         for a in ax:
             for q in (lo, hi):

@@ -900,6 +900,19 @@ class MDPDWall(MDPDScene):
         "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240},
     }
     tradeoff_metrics = ("rough_liquid_temperature", "rough_density_overshoot")
+    smoke_overrides = {
+        "L_x": 5.0,
+        "L_y": 5.0,
+        "L_z": 10.0,
+        "n_warm": 20,
+        "n_equil": 150,
+        "n_relax": 100,
+        "n_steps": 300,
+        "bins": 40,
+        "frame_every": 200,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     @classmethod
     def check(cls, params):
@@ -923,7 +936,7 @@ class MDPDWall(MDPDScene):
             )
 
     def kinds(self):
-        return [k.strip() for k in str(self.params["kinds"]).split(",") if k.strip()]
+        return self.wall_kinds(self.params)
 
     def planned_steps(self) -> int:
         p = self.params
@@ -983,46 +996,31 @@ class MDPDWall(MDPDScene):
             terms.append(tether_term(k_s=p["k_s"]))
         return s, ForceField(terms), (None if kind == "rough" else "wall")
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The periodic liquid, then for each wall kind in order: the cut, relaxation and
+        the sampled run; keeps each kind's liquid profile (``<kind>_profile``)."""
         p = self.params
         L = np.array([p["L_x"], p["L_y"], p["L_z"]])
         n = int(round(p["rho"] * L.prod()))
-        perf = {}
+        data = RunData(meta={"n_particles": n})
+        perf = data.performance
         liquid = self.equilibrate(
             self.random_system(L, n), ForceField([self.term()]), progress, perf, "wall liquid", p["n_equil"]
         )
-        res, files, self._profiles = {}, {}, {}
-        lo, hi = p["wall"], p["L_z"] - p["wall"]
         for kind in self.kinds():
             s, ff, fixed = self.walled(liquid, kind)
             be = self.make_backend()
-            integ = DPDVelocityVerlet(
-                dt=p["dt"],
-                kT=p["kT"],
-                gamma=p["gamma"],
-                seed=p["seed"] + 10,
-                lam=p["lam"],
-                noise=p["noise"],
-                fixed=fixed,
+            relax = Simulation(
+                s, ff, self.wall_integrator(10, fixed), backend=be, progress=progress, label=f"mdpd.wall {kind} relax"
             )
-            relax = Simulation(s, ff, integ, backend=be, progress=progress, label=f"mdpd.wall {kind} relax")
             relax.run(p["n_relax"])
             s = restart_clock(relax.to_system())  # the moving tethers keep their place
             prof = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name=f"{kind}_profile")
             traj = os.path.join(out, f"trajectory_{kind}.h5") if out else None
-            integ = DPDVelocityVerlet(
-                dt=p["dt"],
-                kT=p["kT"],
-                gamma=p["gamma"],
-                seed=p["seed"] + 20,
-                lam=p["lam"],
-                noise=p["noise"],
-                fixed=fixed,
-            )
             sim = Simulation(
                 s,
                 ff,
-                integ,
+                self.wall_integrator(20, fixed),
                 backend=be,
                 observables=[prof],
                 trajectory=traj,
@@ -1036,105 +1034,68 @@ class MDPDWall(MDPDScene):
             finally:
                 sim.close()
             perf[kind] = sim.performance()
-            r = sim.results()
-            z, rho, rho_e = (
-                r[f"{kind}_profile_z"].value,
-                r[f"{kind}_profile_density"].value,
-                r[f"{kind}_profile_density"].error,
-            )
-            T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
-            self._profiles[kind] = (z, rho, rho_e, T, T_e)
-            self._velocity = getattr(self, "_velocity", {})
-            self._velocity[kind] = (r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error)
-            inside = (z > lo + 0.5) & (z < hi - 0.5)
-            centre = np.abs(z - 0.5 * p["L_z"]) < 0.25 * (hi - lo)
-            near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
-            rc = float(np.mean(rho[centre]))
-            k = np.flatnonzero(near)[np.argmax(rho[near])]
-            res[f"{kind}_centre_density"] = Result(
-                rc,
-                float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
-                "r_c^-3",
-                "liquid density in the middle half of the channel",
-            )
-            res[f"{kind}_density_overshoot"] = Result(
-                float(rho[k] / rc - 1.0),
-                float(rho_e[k] / rc),
-                "",
-                "largest liquid density within 1.5 r_c of an interface, relative to the centre, minus 1",
-            )
-            w = np.where(inside & np.isfinite(T), rho, 0.0)
-            tl = float(np.sum(w * np.nan_to_num(T)) / np.sum(w))
-            te = float(np.sqrt(np.sum((w * np.nan_to_num(T_e)) ** 2)) / np.sum(w))
-            res[f"{kind}_liquid_temperature"] = Result(
-                tl, te, "k_BT", "density-weighted mean of the liquid's temperature profile inside the channel"
-            )
-            dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
-            res[f"{kind}_temperature_max_deviation"] = Result(
-                float(np.nanmax(dev)), None, "sigma", "largest |T(z) - kT| of a channel bin in its error"
-            )
-            if p["shear_velocity"] > 0:
-                res.update(self.slip(kind, r, lo, hi, p["shear_velocity"]))
+            data.add_observable(prof, f"{kind}_profile")
             if traj:
-                files[f"trajectory_{kind}"] = traj
-        res["n_particles"] = Result(n)
-        return res, files, perf
+                data.files[f"trajectory_{kind}"] = traj
+        return data
 
-    def slip(self, kind, r, lo, hi, U):
-        """Couette: a straight line fitted (weighted) to the liquid's v_x(z) more than
-        1 r_c from both interfaces; Navier slip lengths (4.18) at each wall,
-        v(z_int) − U_w = L_s ∂v/∂z with the outward sign at each wall (positive: the
-        liquid slips; negative: it reaches the wall speed inside the liquid)."""
-        z = r[f"{kind}_profile_z"].value
-        v, ve = r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error
-        core = (z > lo + 1.0) & (z < hi - 1.0) & np.isfinite(v) & (ve > 0)
-        w = 1.0 / ve[core] ** 2
-        A = np.vstack([np.ones(core.sum()), z[core]]).T
-        cov = np.linalg.inv(A.T @ (A * w[:, None]))
-        a, b = cov @ (A.T @ (w * v[core]))
-        out = {
-            f"{kind}_shear_rate": Result(
-                float(b),
-                float(np.sqrt(cov[1, 1])),
-                "1/tau",
-                f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})",
-            )
-        }
-        for side, zw, uw, sgn in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
-            vz = a + b * zw
-            ls = sgn * (vz - uw) / b
-            g = np.array([1.0, zw])
-            dvz = float(np.sqrt(g @ cov @ g))
-            err = float(abs(ls) * np.hypot(dvz / max(abs(vz - uw), 1e-12), np.sqrt(cov[1, 1]) / abs(b)))
-            out[f"{kind}_slip_length_{side}"] = Result(float(ls), err, "r_c", "Navier slip length (4.18)")
-        return out
+    def wall_integrator(self, seed_offset, fixed):
+        """DPD velocity Verlet with the wall particles of a frozen wall ``fixed``."""
+        p = self.params
+        return DPDVelocityVerlet(
+            dt=p["dt"],
+            kT=p["kT"],
+            gamma=p["gamma"],
+            seed=p["seed"] + seed_offset,
+            lam=p["lam"],
+            noise=p["noise"],
+            fixed=fixed,
+        )
 
-    def plot(self, results, out):
+    @classmethod
+    def wall_kinds(cls, params):
+        """The wall kinds of ``params`` in the order they run."""
+        return [k.strip() for k in str(params["kinds"]).split(",") if k.strip()]
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Per wall kind: centre density, overshoot next to the walls, liquid temperature
+        and its largest deviation (:func:`wall_profile_results`); with shear, the slip
+        lengths (4.18) (:func:`wall_slip`)."""
+        p = params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        res = {}
+        for kind in cls.wall_kinds(p):
+            r = data.observable(f"{kind}_profile").results()
+            res.update(wall_profile_results(p, kind, r))
+            if p["shear_velocity"] > 0:
+                res.update(wall_slip(kind, r, lo, hi, p["shear_velocity"]))
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
-        fig, ax = plt.subplots(
-            1, 3 if p["shear_velocity"] > 0 else 2, figsize=(16 if p["shear_velocity"] > 0 else 11, 4)
-        )
-        if p["shear_velocity"] > 0:
-            for kind in self._profiles:
-                ax[2].errorbar(
-                    self._profiles[kind][0],
-                    self._velocity[kind][0],
-                    self._velocity[kind][1],
-                    ms=2,
-                    fmt="o",
-                    label=f"{kind}: v_x(z)",
-                )
+        p = params
+        shear = p["shear_velocity"] > 0
+        fig, ax = plt.subplots(1, 3 if shear else 2, figsize=(16 if shear else 11, 4))
+        for kind in cls.wall_kinds(p):
+            r = data.observable(f"{kind}_profile").results()
+            z = r[f"{kind}_profile_z"].value
+            rho, T = r[f"{kind}_profile_density"], r[f"{kind}_profile_temperature"]
+            ax[0].errorbar(z, rho.value, rho.error, ms=2, fmt="-o", label=kind)
+            ax[1].errorbar(z, T.value, T.error, ms=2, fmt="-o", label=kind)
+            if shear:
+                v = r[f"{kind}_profile_velocity"]
+                ax[2].errorbar(z, v.value, v.error, ms=2, fmt="o", label=f"{kind}: v_x(z)")
+        if shear:
             ax[2].axhline(p["shear_velocity"], color="k", lw=0.5)
             ax[2].axhline(-p["shear_velocity"], color="k", lw=0.5)
             ax[2].set_ylabel("v_x [r_c/tau]")
-        for kind, (z, rho, rho_e, T, T_e) in self._profiles.items():
-            ax[0].errorbar(z, rho, rho_e, ms=2, fmt="-o", label=kind)
-            ax[1].errorbar(z, T, T_e, ms=2, fmt="-o", label=kind)
         for a in ax:
             for zz in (p["wall"], p["L_z"] - p["wall"]):
                 a.axvline(zz, color="k", lw=0.5, ls="--")
@@ -1149,3 +1110,76 @@ class MDPDWall(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def wall_profile_results(p, kind, r) -> dict:
+    """Of one wall kind's liquid profile ``r`` (its Profile's results): the centre
+    density (middle half of the channel), the overshoot within 1.5 r_c of an
+    interface, the density-weighted liquid temperature inside the channel and the
+    largest deviation of a bin's temperature from kT in its error."""
+    lo, hi = p["wall"], p["L_z"] - p["wall"]
+    z, rho, rho_e = (
+        r[f"{kind}_profile_z"].value,
+        r[f"{kind}_profile_density"].value,
+        r[f"{kind}_profile_density"].error,
+    )
+    T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
+    inside = (z > lo + 0.5) & (z < hi - 0.5)
+    centre = np.abs(z - 0.5 * p["L_z"]) < 0.25 * (hi - lo)
+    near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
+    rc = float(np.mean(rho[centre]))
+    k = np.flatnonzero(near)[np.argmax(rho[near])]
+    w = np.where(inside & np.isfinite(T), rho, 0.0)
+    tl = float(np.sum(w * np.nan_to_num(T)) / np.sum(w))
+    te = float(np.sqrt(np.sum((w * np.nan_to_num(T_e)) ** 2)) / np.sum(w))
+    dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
+    return {
+        f"{kind}_centre_density": Result(
+            rc,
+            float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
+            "r_c^-3",
+            "liquid density in the middle half of the channel",
+        ),
+        f"{kind}_density_overshoot": Result(
+            float(rho[k] / rc - 1.0),
+            float(rho_e[k] / rc),
+            "",
+            "largest liquid density within 1.5 r_c of an interface, relative to the centre, minus 1",
+        ),
+        f"{kind}_liquid_temperature": Result(
+            tl, te, "k_BT", "density-weighted mean of the liquid's temperature profile inside the channel"
+        ),
+        f"{kind}_temperature_max_deviation": Result(
+            float(np.nanmax(dev)), None, "sigma", "largest |T(z) - kT| of a channel bin in its error"
+        ),
+    }
+
+
+def wall_slip(kind, r, lo, hi, U) -> dict:
+    """Couette: a straight line fitted (weighted) to the liquid's v_x(z) more than
+    1 r_c from both interfaces; Navier slip lengths (4.18) at each wall,
+    v(z_int) − U_w = L_s ∂v/∂z with the outward sign at each wall (positive: the
+    liquid slips; negative: it reaches the wall speed inside the liquid)."""
+    z = r[f"{kind}_profile_z"].value
+    v, ve = r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error
+    core = (z > lo + 1.0) & (z < hi - 1.0) & np.isfinite(v) & (ve > 0)
+    w = 1.0 / ve[core] ** 2
+    A = np.vstack([np.ones(core.sum()), z[core]]).T
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    a, b = cov @ (A.T @ (w * v[core]))
+    out = {
+        f"{kind}_shear_rate": Result(
+            float(b),
+            float(np.sqrt(cov[1, 1])),
+            "1/tau",
+            f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})",
+        )
+    }
+    for side, zw, uw, sgn in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
+        vz = a + b * zw
+        ls = sgn * (vz - uw) / b
+        g = np.array([1.0, zw])
+        dvz = float(np.sqrt(g @ cov @ g))
+        err = float(abs(ls) * np.hypot(dvz / max(abs(vz - uw), 1e-12), np.sqrt(cov[1, 1]) / abs(b)))
+        out[f"{kind}_slip_length_{side}"] = Result(float(ls), err, "r_c", "Navier slip length (4.18)")
+    return out
