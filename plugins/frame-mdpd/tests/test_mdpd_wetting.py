@@ -296,7 +296,7 @@ def test_driven_walls_raise_the_contact_angle(meniscus_run, tmp_path):
     td, t0 = d["contact_angle_dynamic"], meniscus_run["contact_angle"]
     assert td.value - t0.value > 3 * np.hypot(td.error, t0.error), (td, t0)
     assert d["capillary_number"].value == pytest.approx(7.63 * 0.4 / 7.56)
-    vx = sc._flow[0]
+    vx = frame.RunData.load(str(tmp_path / "d")).observable("map").velocity_map()[0]  # the stored run's flow
     z = (np.arange(vx.shape[0]) + 0.5) * sc.lengths()[2] / vx.shape[0]
     x = (np.arange(vx.shape[1]) + 0.5) * sc.lengths()[0] / vx.shape[1]
     col = (x > 3.0) & (x < 6.0)

@@ -718,6 +718,31 @@ class DensityMap(Observable):
         if self.velocities and self._vacc is None:
             self._vacc = np.zeros((2, self.bins[1], self.bins[0]))
 
+    def context(self):
+        """The grid, blocking and options (rebuilds the map from stored data)."""
+        return {
+            **super().context(),
+            "ax": list(self.ax),
+            "bins": list(self.bins),
+            "group": self.group,
+            "block": self.block,
+            "region": None if self.region is None else [float(r) for r in self.region],
+            "skip": self.skip,
+            "velocities": self.velocities,
+            "L": list(self.L),
+            "vbin": self.vbin,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.ax, self.bins = tuple(int(a) for a in ctx["ax"]), tuple(int(b) for b in ctx["bins"])
+        self.group, self.block, self.skip = ctx["group"], int(ctx["block"]), int(ctx["skip"])
+        self.region = None if ctx["region"] is None else tuple(ctx["region"])
+        self.velocities = bool(ctx["velocities"])
+        self.L, self.vbin = tuple(float(v) for v in ctx["L"]), float(ctx["vbin"])
+        self.requires = frozenset({"positions", "velocities"} if self.velocities else {"positions"})
+        self.maps, self.vmaps, self._acc, self._vacc, self._n = [], [], None, None, 0
+
     def sample(self, st):
         sel = slice(None) if self.idx is None else self.idx
         p = np.asarray(st.positions)[sel]

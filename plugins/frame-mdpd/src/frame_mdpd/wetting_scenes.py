@@ -34,7 +34,7 @@ import sys
 
 import numpy as np
 
-from frame import ForceField, Param, Result, Simulation, ValidationError, block_average
+from frame import ForceField, Param, Result, RunData, Simulation, ValidationError, block_average
 
 from .observables import DensityMap, Profile
 from .scenes import COMMON, MDPDScene
@@ -182,6 +182,19 @@ class MDPDYoung(WettingScene):
         "paper": {"L_x": 20.0, "L_y": 12.0, "film": 10.0, "gap": 10.0, "n_equil": 5000, "n_steps": 40000, "bins": 300},
     }
     tradeoff_metrics = ("contact_angle", "gamma_lv")
+    smoke_overrides = {
+        "L_x": 5.0,
+        "L_y": 5.0,
+        "film": 6.0,
+        "gap": 6.0,
+        "n_warm": 20,
+        "n_equil": 150,
+        "n_relax": 100,
+        "n_steps": 600,
+        "bins": 64,
+        "frame_every": 300,
+        "threads": 1,
+    }
 
     @classmethod
     def check(cls, params):
@@ -192,8 +205,7 @@ class MDPDYoung(WettingScene):
         return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]
 
     def L_z(self):
-        p = self.params
-        return 2 * p["wall"] + p["film"] + p["gap"]
+        return young_L_z(self.params)
 
     def build(self, progress, perf):
         p = self.params
@@ -207,35 +219,45 @@ class MDPDYoung(WettingScene):
         liq[s.group("liquid")] = True
         return select(s, ~(liq & (s.positions[:, 2] > p["wall"] + p["film"])))
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Film on the lower wall, relaxed (stops when the liquid leaves the wall or a
+        tether overstretches), then sampled: the stress and the liquid profiles."""
         p = self.params
-        Lz = self.L_z()
-        perf = {}
-        ff = self.forcefield(Lz)
+        data = RunData()
+        perf = data.performance
+        ff = self.forcefield(self.L_z())
         s = self.relax(self.build(progress, perf), ff, progress, perf)
         self.check_film(s)
         stress = Profile(every=p["sample_every"], axis="z", bins=p["bins"], pressure=True, name="stress")
         dens = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name="liquid")
         sim, traj, ext = self.sample(s, ff, [stress, dens], out, progress, perf)
-        r = sim.results()
+        data.add_observable(stress, "stress")
+        data.add_observable(dens, "liquid")
+        data.meta.update({"max_tether_extension": ext, "n_particles": s.n})
+        if traj:
+            data.files["trajectory"] = traj
+        return data
+
+    @classmethod
+    def profiles(cls, data) -> dict:
+        """The results of the stress and the liquid profiles, rebuilt from the data."""
+        return {**data.observable("stress").results(), **data.observable("liquid").results()}
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """γ_sl, γ_lv, γ_sv (:func:`young_tensions`), θ₀ by Young (4.17), the film's
+        temperature and the normal pressure between the walls."""
+        p = params
+        stress = data.observable("stress")
+        r = cls.profiles(data)
         z = r["stress_z"].value
-        dz = z[1] - z[0]
-        rho_l = r["liquid_density"].value
-        res = self.tensions(z, dz, stress.array("p_normal"), stress.array("p_tangential"), rho_l)
+        res = young_tensions(p, z, stress.array("p_normal"), stress.array("p_tangential"), r["liquid_density"].value)
         res.update(young_results(res))
-        res.update(self.fluid_checks(r, z, res))
+        res.update(young_fluid_checks(p, r, z, res))
+        ext = data.meta["max_tether_extension"]
         res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
-        res["n_particles"] = Result(s.n)
-        self._prof = (
-            z,
-            rho_l,
-            r["stress_p_normal"].value,
-            r["stress_p_tangential"].value,
-            r["stress_p_normal"].error,
-            r["stress_p_tangential"].error,
-            r["liquid_temperature"],
-        )
-        return res, ({"trajectory": traj} if traj else {}), perf
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
 
     def check_film(self, s):
         """The liquid must stay a film on the lower wall (A_sl in the partial- or
@@ -254,66 +276,17 @@ class MDPDYoung(WettingScene):
                 f"is outside the range where the liquid stays on the wall"
             )
 
-    def tensions(self, z, dz, pn, pt, rho_l):
-        """γ_sl, γ_lv, γ_sv per sample from the anisotropy series, split at the
-        middles of the film and the vapour (the film's surface located from the
-        mean liquid profile at half its density)."""
-        p = self.params
-        lo, hi = p["wall"], self.L_z() - p["wall"]
-        film = (z > lo + 1.0) & (z < lo + 0.5 * p["film"])
-        half = 0.5 * float(np.mean(rho_l[film]))
-        above = np.flatnonzero((z > lo + 1.0) & (rho_l < half))
-        z_lv = float(z[above[0]]) if len(above) else lo + p["film"]
-        z_l, z_v = 0.5 * (lo + z_lv), 0.5 * (z_lv + hi)
-        a = (pn - pt) * dz
-        g_sl = a[:, z < z_l].sum(1)
-        g_lv = a[:, (z >= z_l) & (z < z_v)].sum(1)
-        g_sv = a[:, z >= z_v].sum(1)
-        out = {}
-        for key, series, doc in (
-            ("gamma_sl", g_sl, "int_0^z_l (p_N - p_T) dz: solid-liquid, with the outer face"),
-            ("gamma_lv", g_lv, "int_z_l^z_v (p_N - p_T) dz: the film's free surface"),
-            ("gamma_sv", g_sv, "int_z_v^L_z (p_N - p_T) dz: solid-vapour, with the outer face"),
-            ("gamma_sv_minus_sl", g_sv - g_sl, "gamma_sv - gamma_sl (the outer faces cancel)"),
-        ):
-            m, e = block_average(series)
-            if not e > 0:
-                raise RuntimeError(f"mdpd.young: {key} has no error bar from {len(series)} samples; run more n_steps")
-            out[key] = Result(float(m), float(e), "k_BT/r_c^2", doc)
-        out["film_surface"] = Result(z_lv, dz, "r_c", "z where the liquid density falls to half the film's")
-        out["liquid_density"] = Result(2 * half, None, "r_c^-3", "film density (lower half of the film)")
-        self._split = (z_l, z_lv, z_v)
-        return out
-
-    def fluid_checks(self, r, z, res):
-        p = self.params
-        lo, hi = p["wall"], self.L_z() - p["wall"]
-        T, Te = r["liquid_temperature"].value, r["liquid_temperature"].error
-        rho = r["liquid_density"].value
-        inside = (z > lo + 0.5) & (z < res["film_surface"].value - 1.0) & np.isfinite(T)
-        w = rho[inside]
-        tl = float(np.sum(w * T[inside]) / np.sum(w))
-        te = float(np.sqrt(np.sum((w * Te[inside]) ** 2)) / np.sum(w))
-        pn, pne = r["stress_p_normal"].value, r["stress_p_normal"].error
-        fluid = (z > lo + 1.0) & (z < hi - 1.0)
-        return {
-            "liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature in the film"),
-            "wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "film temperature minus kT"),
-            "normal_pressure_fluid": Result(
-                float(np.mean(pn[fluid])),
-                float(np.sqrt(np.mean(pne[fluid] ** 2) / fluid.sum())),
-                "k_BT/r_c^3",
-                "mean p_N between the walls (mechanical balance: uniform, about the vapour pressure)",
-            ),
-        }
-
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        z, rho, pn, pt, pne, pte, _ = self._prof
+        p = params
+        r = cls.profiles(data)
+        z, rho = r["stress_z"].value, r["liquid_density"].value
+        pn, pt = r["stress_p_normal"].value, r["stress_p_tangential"].value
         fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
         ax[0].plot(z, rho, "-", label="liquid density")
         ax[0].set_ylabel("density [r_c^-3]")
@@ -323,14 +296,14 @@ class MDPDYoung(WettingScene):
         ax[1].set_ylabel("pressure [k_BT/r_c^3]")
         ax[1].set_xlabel("z [r_c]")
         for a in ax:
-            for zz in (self.params["wall"], self.L_z() - self.params["wall"]):
+            for zz in (p["wall"], young_L_z(p) - p["wall"]):
                 a.axvline(zz, color="k", lw=0.8)
-            for zz in self._split:
+            for zz in young_split(p, z, rho)[:3]:
                 a.axvline(zz, color="k", lw=0.5, ls=":")
             a.legend()
         th = results["contact_angle"]
         ax[0].set_title(
-            f"A_sl = {self.params['A_sl']:g}: gamma_sv - gamma_sl = "
+            f"A_sl = {p['A_sl']:g}: gamma_sv - gamma_sl = "
             f"{results['gamma_sv_minus_sl'].value:.2f} ± {results['gamma_sv_minus_sl'].error:.2f}, "
             f"gamma_lv = {results['gamma_lv'].value:.2f} ± {results['gamma_lv'].error:.2f}, "
             f"theta_0 = {th.value:.1f} ± {th.error:.1f} deg",
@@ -341,6 +314,73 @@ class MDPDYoung(WettingScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def young_L_z(p) -> float:
+    """The box edge across the walls of ``mdpd.young``: two walls, the film and the gap."""
+    return 2 * p["wall"] + p["film"] + p["gap"]
+
+
+def young_split(p, z, rho_l):
+    """(z_l, z_lv, z_v, half): the middle of the film, its surface (where the mean
+    liquid profile falls to half its density), the middle of the vapour gap, and that
+    half density."""
+    lo, hi = p["wall"], young_L_z(p) - p["wall"]
+    film = (z > lo + 1.0) & (z < lo + 0.5 * p["film"])
+    half = 0.5 * float(np.mean(rho_l[film]))
+    above = np.flatnonzero((z > lo + 1.0) & (rho_l < half))
+    z_lv = float(z[above[0]]) if len(above) else lo + p["film"]
+    return 0.5 * (lo + z_lv), z_lv, 0.5 * (z_lv + hi), half
+
+
+def young_tensions(p, z, pn, pt, rho_l) -> dict:
+    """γ_sl, γ_lv, γ_sv per sample from the anisotropy series (samples × bins of p_N,
+    p_T), integrated Γ(a, b) = ∫ (p_N − p_T) dz split at the middles of the film and
+    the vapour (:func:`young_split`), block-averaged."""
+    dz = z[1] - z[0]
+    z_l, z_lv, z_v, half = young_split(p, z, rho_l)
+    a = (pn - pt) * dz
+    g_sl = a[:, z < z_l].sum(1)
+    g_lv = a[:, (z >= z_l) & (z < z_v)].sum(1)
+    g_sv = a[:, z >= z_v].sum(1)
+    out = {}
+    for key, series, doc in (
+        ("gamma_sl", g_sl, "int_0^z_l (p_N - p_T) dz: solid-liquid, with the outer face"),
+        ("gamma_lv", g_lv, "int_z_l^z_v (p_N - p_T) dz: the film's free surface"),
+        ("gamma_sv", g_sv, "int_z_v^L_z (p_N - p_T) dz: solid-vapour, with the outer face"),
+        ("gamma_sv_minus_sl", g_sv - g_sl, "gamma_sv - gamma_sl (the outer faces cancel)"),
+    ):
+        m, e = block_average(series)
+        if not e > 0:
+            raise RuntimeError(f"mdpd.young: {key} has no error bar from {len(series)} samples; run more n_steps")
+        out[key] = Result(float(m), float(e), "k_BT/r_c^2", doc)
+    out["film_surface"] = Result(z_lv, dz, "r_c", "z where the liquid density falls to half the film's")
+    out["liquid_density"] = Result(2 * half, None, "r_c^-3", "film density (lower half of the film)")
+    return out
+
+
+def young_fluid_checks(p, r, z, res) -> dict:
+    """The film's density-weighted temperature and its deviation from kT, and the
+    mean normal pressure between the walls (mechanical balance)."""
+    lo, hi = p["wall"], young_L_z(p) - p["wall"]
+    T, Te = r["liquid_temperature"].value, r["liquid_temperature"].error
+    rho = r["liquid_density"].value
+    inside = (z > lo + 0.5) & (z < res["film_surface"].value - 1.0) & np.isfinite(T)
+    w = rho[inside]
+    tl = float(np.sum(w * T[inside]) / np.sum(w))
+    te = float(np.sqrt(np.sum((w * Te[inside]) ** 2)) / np.sum(w))
+    pn, pne = r["stress_p_normal"].value, r["stress_p_normal"].error
+    fluid = (z > lo + 1.0) & (z < hi - 1.0)
+    return {
+        "liquid_temperature": Result(tl, te, "k_BT", "density-weighted liquid temperature in the film"),
+        "wall_temperature_deviation": Result(tl - p["kT"], te, "k_BT", "film temperature minus kT"),
+        "normal_pressure_fluid": Result(
+            float(np.mean(pn[fluid])),
+            float(np.sqrt(np.mean(pne[fluid] ** 2) / fluid.sum())),
+            "k_BT/r_c^3",
+            "mean p_N between the walls (mechanical balance: uniform, about the vapour pressure)",
+        ),
+    }
 
 
 def young_results(res):
@@ -407,6 +447,21 @@ class MDPDMeniscus(WettingScene):
         },
     }
     tradeoff_metrics = ("contact_angle",)
+    #: read only by the analysis: the wall margin of the circle fit
+    analysis_parameters = ("exclude",)
+    smoke_overrides = {
+        "L_y": 3.0,
+        "gap": 7.0,
+        "liquid": 7.0,
+        "vacuum": 6.0,
+        "n_warm": 20,
+        "n_equil": 150,
+        "n_relax": 200,
+        "n_steps": 1000,
+        "block": 25,
+        "frame_every": 500,
+        "threads": 1,
+    }
 
     @classmethod
     def check(cls, params):
@@ -425,7 +480,11 @@ class MDPDMeniscus(WettingScene):
         return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]
 
     def lengths(self):
-        p = self.params
+        return self.box(self.params)
+
+    @classmethod
+    def box(cls, p):
+        """The box edges: piston, liquid column and vacuum along x; the gap and both walls along z."""
         return np.array([p["piston"] + p["liquid"] + p["vacuum"], p["L_y"], p["gap"] + 2 * p["wall"]])
 
     def wall_velocity(self):
@@ -448,10 +507,12 @@ class MDPDMeniscus(WettingScene):
         liq[s.group("liquid")] = True
         return select(s, ~(liq & (s.positions[:, 0] >= p["piston"] + p["liquid"])))
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Liquid column against the piston, relaxed, then sampled: block density maps."""
         p = self.params
         L = self.lengths()
-        perf = {}
+        data = RunData()
+        perf = data.performance
         piston = confinement_term(p["piston"], L[0] - p["d"], d=p["d"], k=p["B"], axis="x", name="confinement_x")
         ff = self.forcefield(L[2], extra=[piston])
         s = self.relax(self.build(progress, perf), ff, progress, perf)
@@ -466,56 +527,65 @@ class MDPDMeniscus(WettingScene):
             name="map",
         )
         sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
-        r = sim.results()
+        data.add_observable(dmap, "map")
+        data.meta.update({"max_tether_extension": ext, "n_particles": s.n, "n_liquid": len(s.group("liquid"))})
+        if traj:
+            data.files["trajectory"] = traj
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """θ₀ from circle fits to the block maps (mean ± standard error), the fit to
+        the mean map, the meniscus' radius and position, and the piston's leak."""
+        p = params
+        dmap = data.observable("map")
+        r = dmap.results()
         x, z = r["map_x"].value, r["map_z"].value
-        res = {}
-        thetas, fits = [], []
-        for m in dmap.block_maps():
-            th, fit = self.fit(x, z, m)
-            thetas.append(th)
-            fits.append(fit)
-        thetas = np.asarray(thetas)
+        fits = [cls.fit(p, x, z, m) for m in dmap.block_maps()]
+        thetas = np.asarray([f[0] for f in fits])
         ok = np.isfinite(thetas)
         if ok.sum() < 2:
             raise RuntimeError(
                 f"mdpd.meniscus: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block "
                 f"maps (no interface inside the channel: has the liquid left it?)"
             )
-        th_mean, fit_mean = self.fit(x, z, r["map_density"].value)
-        res["contact_angle"] = Result(
-            float(thetas[ok].mean()),
-            float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
-            "deg",
-            f"circle fit where it meets z_int, mean of {int(ok.sum())} block maps "
-            f"of {p['block'] * p['sample_every']} steps",
-        )
-        res["contact_angle_of_mean_map"] = Result(th_mean, None, "deg", "the same fit to the run's mean map")
-        res["meniscus_radius"] = Result(
-            fit_mean[2],
-            float(np.std([f[2] for f in fits], ddof=1) / np.sqrt(len(fits))),
-            "r_c",
-            "radius of the fitted circle",
-        )
-        res["meniscus_position"] = Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x")
+        th_mean, fit_mean = cls.fit(p, x, z, r["map_density"].value)
+        res = {
+            "contact_angle": Result(
+                float(thetas[ok].mean()),
+                float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
+                "deg",
+                f"circle fit where it meets z_int, mean of {int(ok.sum())} block maps "
+                f"of {p['block'] * p['sample_every']} steps",
+            ),
+            "contact_angle_of_mean_map": Result(th_mean, None, "deg", "the same fit to the run's mean map"),
+            "meniscus_radius": Result(
+                fit_mean[2],
+                float(np.std([f[1][2] for f in fits], ddof=1) / np.sqrt(len(fits))),
+                "r_c",
+                "radius of the fitted circle",
+            ),
+            "meniscus_position": Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x"),
+        }
         leak = int(np.max(dmap.array("in_region")))
         res["piston_leak"] = Result(
             leak, None, "", "most liquid particles seen in the piston's back half in one sample (0: it holds)"
         )
-        if leak > max(2, 0.002 * len(s.group("liquid"))):
+        if leak > max(2, 0.002 * data.meta["n_liquid"]):
             print(
                 f"mdpd.meniscus: warning: up to {leak} liquid particles inside the piston: it leaks (raise k_s, "
                 f"B or d)",
                 file=sys.stderr,
             )
+        ext = data.meta["max_tether_extension"]
         res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
-        res["n_particles"] = Result(s.n)
-        self._plot = (x, z, r["map_density"].value, fit_mean)
-        return res, ({"trajectory": traj} if traj else {}), perf
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
 
-    def fit(self, x, z, m):
+    @classmethod
+    def fit(cls, p, x, z, m):
         """(θ₀ [deg], (x_c, z_c, R, x_i, z_i)) from one density map (rows = z slices)."""
-        p = self.params
-        lo, hi = p["wall"], self.lengths()[2] - p["wall"]
+        lo, hi = p["wall"], cls.box(p)[2] - p["wall"]
         x0 = p["piston"] + 1.0
         chan = (z > lo + 1.5) & (z < hi - 1.5)
         col = (x > x0) & (x < x0 + 0.5 * p["liquid"])
@@ -530,14 +600,23 @@ class MDPDMeniscus(WettingScene):
         th = 0.5 * (circle_contact_angle(xc, zc, R, lo, xi[ok]) + circle_contact_angle(xc, zc, R, hi, xi[ok]))
         return th, (xc, zc, R, xi, zi)
 
-    def plot(self, results, out):
+    @classmethod
+    def mean_map(cls, p, data):
+        """(x, z, mean density map, circle fit to it) of the stored block maps."""
+        r = data.observable("map").results()
+        x, z, m = r["map_x"].value, r["map_z"].value, r["map_density"].value
+        return x, z, m, cls.fit(p, x, z, m)[1]
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        x, z, m, (xc, zc, R, xi, zi) = self._plot
-        p = self.params
+        p = params
+        L = cls.box(p)
+        x, z, m, (xc, zc, R, xi, zi) = cls.mean_map(p, data)
         fig, ax = plt.subplots(figsize=(9, 4.5))
         im = ax.imshow(
             m,
@@ -552,11 +631,11 @@ class MDPDMeniscus(WettingScene):
             t = np.linspace(0, 2 * np.pi, 400)
             cx, cz = xc + R * np.cos(t), zc + R * np.sin(t)
             side = np.sign(np.nanmean(xi) - xc)
-            keep = (cz >= p["wall"]) & (cz <= self.lengths()[2] - p["wall"]) & (np.sign(cx - xc) == side)
+            keep = (cz >= p["wall"]) & (cz <= L[2] - p["wall"]) & (np.sign(cx - xc) == side)
             ax.plot(np.where(keep, cx, np.nan), cz, "-", color="C1", label="circle fit")
-        ax.set_xlim(0, self.lengths()[0])
-        ax.set_ylim(0, self.lengths()[2])
-        for zz in (p["wall"], self.lengths()[2] - p["wall"]):
+        ax.set_xlim(0, L[0])
+        ax.set_ylim(0, L[2])
+        for zz in (p["wall"], L[2] - p["wall"]):
             ax.axhline(zz, color="k", lw=0.8)
         ax.axvline(p["piston"], color="k", lw=0.8)
         th = results["contact_angle"]
@@ -630,6 +709,15 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         },
     }
     tradeoff_metrics = ("contact_angle_dynamic",)
+    #: read only by the analysis: eta and sigma of Ca, the cell of the velocity plot (exclude is not:
+    #: the steady-state detection fits circles during the run)
+    analysis_parameters = ("eta", "sigma", "cell")
+    smoke_overrides = {
+        **MDPDMeniscus.smoke_overrides,
+        "U": 0.4,
+        "segment": 200,
+        "max_relax": 800,
+    }
 
     @classmethod
     def check(cls, params):
@@ -681,7 +769,7 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
             sim.run(p["segment"])
             done += p["segment"]
             s = restart_clock(sim.to_system())
-            history.append(self.fit(x, z, m.block_maps()[-1])[0])
+            history.append(self.fit(p, x, z, m.block_maps()[-1])[0])
             if len(history) >= 4 and np.all(np.isfinite(history[-4:])):
                 if self.no_trend(history[-4:]):
                     steady = True
@@ -691,10 +779,13 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         self.check_tethers(s, "after reaching steady state")
         return s, steady, done, history
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Relaxation, the steady-state detection in segments, then the sampled run:
+        block density maps with the velocity field."""
         p = self.params
         L = self.lengths()
-        perf = {}
+        data = RunData()
+        perf = data.performance
         piston = confinement_term(p["piston"], L[0] - p["d"], d=p["d"], k=p["B"], axis="x", name="confinement_x")
         ff = self.forcefield(L[2], extra=[piston])
         s = self.relax(self.build(progress, perf), ff, progress, perf)
@@ -717,41 +808,58 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
             name="map",
         )
         sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
-        r = sim.results()
-        x, z = r["map_x"].value, r["map_z"].value
-        mean = r["map_density"].value
-        self.check_piston(x, z, mean)
-        thetas = np.array([self.fit(x, z, m)[0] for m in dmap.block_maps()])
+        data.add_observable(dmap, "map")
+        data.arrays["theta_history"] = np.asarray(history, float)
+        data.meta.update(
+            {"steady": bool(steady), "steps_to_steady": spent, "max_tether_extension": ext, "n_particles": s.n}
+        )
+        if traj:
+            data.files["trajectory"] = traj
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """θ_D from circle fits to the block maps (mean ± standard error, second half
+        minus first), Ca = η U/σ, the steady-state detection, the meniscus and piston."""
+        p = params
+        dmap = data.observable("map")
+        x, z, mean, fit_mean = cls.mean_map(p, data)
+        cls.check_piston(p, x, z, mean)
+        thetas = np.array([cls.fit(p, x, z, m)[0] for m in dmap.block_maps()])
         ok = np.isfinite(thetas)
         if ok.sum() < 4:
             raise RuntimeError(
-                f"{self.name}: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block maps "
+                f"{cls.name}: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block maps "
                 f"at U = {p['U']:g}: the meniscus has detached or left the channel; lower U"
             )
         th = thetas[ok]
         h = len(th) // 2
-        th_mean, fit_mean = self.fit(x, z, mean)
-        se = float(th.std(ddof=1) / np.sqrt(len(th)))
+        th_mean = cls.fit(p, x, z, mean)[0]
         d1, d2 = th[:h], th[h : 2 * h]
-        drift = float(d2.mean() - d1.mean())
         drift_e = float(np.hypot(d1.std(ddof=1) / np.sqrt(len(d1)), d2.std(ddof=1) / np.sqrt(len(d2))))
-        ca = p["eta"] * p["U"] / p["sigma"]
-        res = {
+        m = data.meta
+        return {
             "contact_angle_dynamic": Result(
                 float(th.mean()),
-                se,
+                float(th.std(ddof=1) / np.sqrt(len(th))),
                 "deg",
                 f"apparent theta_D: circle fit to {len(th)} block maps of {p['block'] * p['sample_every']} steps",
             ),
             "contact_angle_dynamic_of_mean_map": Result(th_mean, None, "deg", "the same fit to the mean map"),
             "contact_angle_dynamic_drift": Result(
-                drift, drift_e, "deg", "second half of the sampled run minus the first (steady: within ~2 errors of 0)"
+                float(d2.mean() - d1.mean()),
+                drift_e,
+                "deg",
+                "second half of the sampled run minus the first (steady: within ~2 errors of 0)",
             ),
             "capillary_number": Result(
-                ca, None, "", f"Ca = eta U / sigma with eta = {p['eta']:g}, sigma = {p['sigma']:g}"
+                p["eta"] * p["U"] / p["sigma"],
+                None,
+                "",
+                f"Ca = eta U / sigma with eta = {p['eta']:g}, sigma = {p['sigma']:g}",
             ),
-            "steady": Result(int(steady), None, "", "1: steady state detected before sampling"),
-            "steps_to_steady": Result(p["n_relax"] + spent, None, "", "relaxation + detection steps"),
+            "steady": Result(int(m["steady"]), None, "", "1: steady state detected before sampling"),
+            "steps_to_steady": Result(p["n_relax"] + m["steps_to_steady"], None, "", "relaxation + detection steps"),
             "meniscus_radius": Result(fit_mean[2], None, "r_c", "radius of the circle fitted to the mean map"),
             "meniscus_position": Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x"),
             "piston_leak": Result(
@@ -760,39 +868,40 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
                 "",
                 "most liquid particles seen in the piston's back half in one sample",
             ),
-            "max_tether_extension": Result(ext, None, "r_c", "largest wall-particle distance from its tether point"),
-            "n_particles": Result(s.n),
+            "max_tether_extension": Result(
+                m["max_tether_extension"], None, "r_c", "largest wall-particle distance from its tether point"
+            ),
+            "n_particles": Result(m["n_particles"]),
+            "theta_history": Result(data.arrays["theta_history"], None, "deg", "theta_D of each detection segment"),
         }
-        res["theta_history"] = Result(np.asarray(history), None, "deg", "theta_D of each detection segment")
-        self._plot = (x, z, mean, fit_mean)
-        self._flow = dmap.velocity_map()
-        return res, ({"trajectory": traj} if traj else {}), perf
 
-    def check_piston(self, x, z, m):
+    @classmethod
+    def check_piston(cls, p, x, z, m):
         """The liquid must stay at the piston: stop when the density next to it
         falls below half the bulk's (U too high: the walls pull the liquid off)."""
-        p = self.params
-        lo, hi = p["wall"], self.lengths()[2] - p["wall"]
+        lo, hi = p["wall"], cls.box(p)[2] - p["wall"]
         chan = (z > lo + 1.5) & (z < hi - 1.5)
         near = (x > p["piston"]) & (x < p["piston"] + 1.0)
         bulk = (x > p["piston"] + 1.5) & (x < p["piston"] + 0.5 * p["liquid"])
         a, b = float(np.mean(m[np.ix_(chan, near)])), float(np.mean(m[np.ix_(chan, bulk)]))
         if a < 0.5 * b:
             raise RuntimeError(
-                f"{self.name}: the liquid has left the piston (density {a:.2f} next to it against "
+                f"{cls.name}: the liquid has left the piston (density {a:.2f} next to it against "
                 f"{b:.2f} in the column) at U = {p['U']:g}; lower U"
             )
 
-    def plot(self, results, out):
-        files = super().plot({"contact_angle": results["contact_angle_dynamic"]}, out)
+    @classmethod
+    def plot(cls, params, data, results, out):
+        files = super().plot(params, data, {"contact_angle": results["contact_angle_dynamic"]}, out)
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
-        x, z, m, (xc, zc, R, xi, zi) = self._plot
-        L = self.lengths()
+        p = params
+        x, z, m, _ = cls.mean_map(p, data)
+        flow = data.observable("map").velocity_map()
+        L = cls.box(p)
         f = max(1, int(round(p["cell"] / p["dx"]))), max(1, int(round(p["cell"] / p["dz"])))
         ny, nx = (m.shape[0] // f[1]) * f[1], (m.shape[1] // f[0]) * f[0]
 
@@ -804,7 +913,7 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
                 return np.nanmean(a[:ny, :nx].reshape(ny // f[1], f[1], nx // f[0], f[0]), axis=(1, 3))
 
         w = coarse(m)
-        vx, vz = coarse(self._flow[0] * m) / w, coarse(self._flow[1] * m) / w
+        vx, vz = coarse(flow[0] * m) / w, coarse(flow[1] * m) / w
         X, Z = coarse(np.broadcast_to(x, m.shape)), coarse(np.broadcast_to(z[:, None], m.shape))
         show = w > 0.5 * np.nanmax(w) * 0.5
         fig, ax = plt.subplots(figsize=(9, 4.5))
