@@ -26,6 +26,7 @@ from frame import (
     ForceField,
     Param,
     Result,
+    RunData,
     Scene,
     Simulation,
     System,
@@ -172,6 +173,15 @@ class MDPDBulk(MDPDScene):
     ] + COMMON
     presets = {"default": {}, "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
     tradeoff_metrics = ("pressure", "temperature")
+    smoke_overrides = {
+        "L": 4.0,
+        "scan": "5.8,6.2",
+        "n_equil": 150,
+        "n_steps": 300,
+        "n_warm": 20,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     def planned_steps(self) -> int:
         p = self.params
@@ -188,7 +198,9 @@ class MDPDBulk(MDPDScene):
         if len(dens) == 1 or any(d <= 0 for d in dens):
             raise ValidationError("mdpd.bulk: scan needs at least two positive densities (or '' for none)")
 
-    def run_density(self, rho, out, progress, perf, with_rdf):
+    def run_density(self, rho, out, progress, perf, with_rdf, data, key):
+        """Equilibrate and sample the fluid at density ``rho``; its observables go to
+        ``data`` under ``thermo_<key>``, ``pressure_tensor_<key>`` (and ``rdf``)."""
         p = self.params
         L = p["L"]
         n = int(round(rho * L**3))
@@ -211,89 +223,71 @@ class MDPDBulk(MDPDScene):
             name="trajectory" if with_rdf else f"trajectory_rho{rho:g}",
         )
         perf[f"rho={rho:g} production"] = sim.performance()
-        res = sim.results()
-        pt = [o for o in sim.observables if isinstance(o, PressureTensor)][0]
-        res.update(pt.results())  # the pressure tensor's pressure, not Thermo's
-        res["pressure_drift"] = drift_result(pt.array("pressure"), "k_BT/r_c^3", "pressure")
-        return res, sim, traj
+        data.add_observable(obs[0], f"thermo_{key}")
+        data.add_observable(obs[1], f"pressure_tensor_{key}")
+        if with_rdf:
+            data.add_observable(obs[2], "rdf")
+        return sim, traj
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The fluid at ``rho`` (with g(r) and the trajectory), then each other density
+        of the scan in order; keeps every run's observables."""
         p = self.params
-        perf, files = {}, {}
-        res, sim, traj = self.run_density(p["rho"], out, progress, perf, True)
+        data = RunData()
+        perf = data.performance
+        sim, traj = self.run_density(p["rho"], out, progress, perf, True, data, "main")
         perf["production"] = sim.performance()
         if traj:
-            files["trajectory"] = traj
+            data.files["trajectory"] = traj
+        keys = []
+        for i, rho in enumerate(scan_densities(p)):
+            if abs(rho - p["rho"]) < 1e-12:
+                keys.append("main")
+            else:
+                self.run_density(rho, None, progress, perf, False, data, f"scan{i}")
+                keys.append(f"scan{i}")
+        data.meta["scan_keys"] = keys
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Pressure (tensor route), temperature and g(r) at ``rho``, Warren's EOS, and the
+        scan's p(ρ) with the local slope ∂p/∂ρ (:func:`bulk_scan_results`)."""
+        p = params
+        res = bulk_density_results(data, "main")
         n = int(round(p["rho"] * p["L"] ** 3))
         other = "all" if p["virial"] == "conservative" else "conservative"
-        out_res = {
-            k: res[k]
-            for k in (
-                "pressure",
-                f"pressure_{other}",
-                "pressure_drift",
-                "temperature",
-                "p_xx",
-                "p_yy",
-                "p_zz",
-                "rdf",
-                "rdf_r",
-                "rdf_first_peak",
-            )
-            if k in res
-        }
-        out_res["pressure"].doc = VIRIAL_REASON[p["virial"]]
-        out_res["n_particles"] = Result(n, None, "")
+        keys = (
+            "pressure",
+            f"pressure_{other}",
+            "pressure_drift",
+            "temperature",
+            "p_xx",
+            "p_yy",
+            "p_zz",
+            "rdf",
+            "rdf_r",
+            "rdf_first_peak",
+        )
+        out = {k: res[k] for k in keys if k in res}
+        out["pressure"].doc = VIRIAL_REASON[p["virial"]]
+        out["n_particles"] = Result(n, None, "")
         pe, dpe = warren_eos(p["rho"], p["A"], p["B"], p["r_d"], p["kT"])
-        out_res["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
-        out_res["eos_deviation"] = Result(
+        out["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
+        out["eos_deviation"] = Result(
             res["pressure"].value - float(pe), res["pressure"].error, "k_BT/r_c^3", "measured minus Warren's fit"
         )
-        dens = [float(x) for x in p["scan"].split(",") if x.strip()]
-        if dens:
-            ps, es, ps_o, es_o = [], [], [], []
-            for rho in dens:
-                if abs(rho - p["rho"]) < 1e-12:
-                    r = res
-                else:
-                    r, _, _ = self.run_density(rho, None, progress, perf, False)
-                ps.append(r["pressure"].value)
-                es.append(max(r["pressure"].error or 0.0, 1e-6))
-                ps_o.append(r[f"pressure_{other}"].value)
-                es_o.append(max(r[f"pressure_{other}"].error or 0.0, 1e-6))
-                out_res[f"pressure_at_rho_{rho:g}"] = Result(
-                    r["pressure"].value,
-                    r["pressure"].error,
-                    "k_BT/r_c^3",
-                    f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}",
-                )
-            dens, ps, es = np.array(dens), np.array(ps), np.array(es)
-            # local slope: weighted straight line through the three densities nearest to rho
-            # (far points may sit in the van der Waals loop and cavitate, which a global fit would feel)
-            near = np.argsort(np.abs(dens - p["rho"]))[:3]
-            x = dens[near] - p["rho"]
-            X = np.vander(x, 2, increasing=True)
-            used = ", ".join(f"{d:g}" for d in sorted(dens[near]))
-            for key, yy, ee in (("dp_drho", ps, es), (f"dp_drho_{other}", np.array(ps_o), np.array(es_o))):
-                Wt = 1.0 / ee[near] ** 2
-                cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
-                coef = cov @ (X.T @ (Wt * yy[near]))
-                out_res[key] = Result(
-                    float(coef[1]),
-                    float(np.sqrt(cov[1, 1])),
-                    "k_BT",
-                    f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
-                    + (p["virial"] if key == "dp_drho" else other),
-                )
-            out_res["warren_eos_dp_drho"] = Result(float(dpe), None, "k_BT", "Warren 2003 empirical fit")
-            out_res["scan_rho"] = Result(dens, None, "r_c^-3")
-            out_res["scan_pressure"] = Result(ps, es, "k_BT/r_c^3")
-        out_res["particle_steps_per_second"] = Result(
-            perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+        if data.meta["scan_keys"]:
+            scan = [bulk_density_results(data, k) for k in data.meta["scan_keys"]]
+            out.update(bulk_scan_results(p, scan_densities(p), scan))
+            out["warren_eos_dp_drho"] = Result(float(dpe), None, "k_BT", "Warren 2003 empirical fit")
+        out["particle_steps_per_second"] = Result(
+            data.performance["production"]["particle_steps_per_second"], None, "particle-steps/s"
         )
-        return out_res, files, perf
+        return out
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
@@ -306,7 +300,7 @@ class MDPDBulk(MDPDScene):
             ax[0].set_xlabel("r [r_c]")
             ax[0].set_ylabel("g(r)")
         if "scan_rho" in results:
-            p = self.params
+            p = params
             r = np.asarray(results["scan_rho"].value)
             ax[1].errorbar(r, results["scan_pressure"].value, results["scan_pressure"].error, fmt="o", label="frame")
             rr = np.linspace(r.min() - 0.2, r.max() + 0.2, 100)
@@ -321,6 +315,63 @@ class MDPDBulk(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def scan_densities(p) -> list:
+    """The densities of ``mdpd.bulk``'s EOS scan (empty: none)."""
+    return [float(x) for x in p["scan"].split(",") if x.strip()]
+
+
+def bulk_density_results(data, key) -> dict:
+    """Thermo's, then the pressure tensor's results (its pressure, not Thermo's), g(r)
+    where stored, and the pressure's drift, of the run stored under ``key``."""
+    res = data.observable(f"thermo_{key}").results()
+    pt = data.observable(f"pressure_tensor_{key}")
+    if key == "main" and "rdf" in data.meta.get("observables", {}):
+        res.update(data.observable("rdf").results())
+    res.update(pt.results())
+    res["pressure_drift"] = drift_result(pt.array("pressure"), "k_BT/r_c^3", "pressure")
+    return res
+
+
+def bulk_scan_results(p, dens, scan) -> dict:
+    """The pressure at each scan density and ∂p/∂ρ at ``rho`` in both virial forms:
+    the slope of a weighted straight line through the three densities nearest to
+    ``rho`` (far points may sit in the van der Waals loop and cavitate, which a
+    global fit would feel)."""
+    other = "all" if p["virial"] == "conservative" else "conservative"
+    out = {}
+    ps, es, ps_o, es_o = [], [], [], []
+    for rho, r in zip(dens, scan):
+        ps.append(r["pressure"].value)
+        es.append(max(r["pressure"].error or 0.0, 1e-6))
+        ps_o.append(r[f"pressure_{other}"].value)
+        es_o.append(max(r[f"pressure_{other}"].error or 0.0, 1e-6))
+        out[f"pressure_at_rho_{rho:g}"] = Result(
+            r["pressure"].value,
+            r["pressure"].error,
+            "k_BT/r_c^3",
+            f"Warren fit: {float(warren_eos(rho, p['A'], p['B'], p['r_d'], p['kT'])[0]):.3f}",
+        )
+    dens, ps, es = np.array(dens), np.array(ps), np.array(es)
+    near = np.argsort(np.abs(dens - p["rho"]))[:3]
+    x = dens[near] - p["rho"]
+    X = np.vander(x, 2, increasing=True)
+    used = ", ".join(f"{d:g}" for d in sorted(dens[near]))
+    for key, yy, ee in (("dp_drho", ps, es), (f"dp_drho_{other}", np.array(ps_o), np.array(es_o))):
+        Wt = 1.0 / ee[near] ** 2
+        cov = np.linalg.inv(X.T @ (X * Wt[:, None]))
+        coef = cov @ (X.T @ (Wt * yy[near]))
+        out[key] = Result(
+            float(coef[1]),
+            float(np.sqrt(cov[1, 1])),
+            "k_BT",
+            f"slope at rho={p['rho']:g} of a weighted line through rho = {used}; virial: "
+            + (p["virial"] if key == "dp_drho" else other),
+        )
+    out["scan_rho"] = Result(dens, None, "r_c^-3")
+    out["scan_pressure"] = Result(ps, es, "k_BT/r_c^3")
+    return out
 
 
 # --------------------------------------------------------------------- slab
@@ -350,6 +401,17 @@ class MDPDSlab(MDPDScene):
         "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000},
     }
     tradeoff_knobs = {**MDPDScene.tradeoff_knobs, "L_xy": "high"}  # L_xy: finite-size effects
+    smoke_overrides = {
+        "L_xy": 5.0,
+        "L_z": 16.0,
+        "width": 6.0,
+        "n_equil": 150,
+        "n_steps": 300,
+        "bins": 32,
+        "n_warm": 20,
+        "threads": 1,
+        "sample_every": 5,
+    }
     tradeoff_metrics = (
         "surface_tension",
         "surface_tension_all",
@@ -368,7 +430,9 @@ class MDPDSlab(MDPDScene):
         if p["width"] >= p["L_z"] - 2.0:
             raise ValidationError(f"mdpd.slab: width {p['width']} leaves no vapour gap in L_z={p['L_z']}")
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """Random slab, equilibration, production with Thermo, the pressure tensor, the
+        binned and the Irving–Kirkwood profiles and the test-area probe; keeps their samples."""
         p = self.params
         L = np.array([p["L_xy"], p["L_xy"], p["L_z"]])
         n = int(round(p["rho"] * p["L_xy"] ** 2 * p["width"]))
@@ -379,114 +443,31 @@ class MDPDSlab(MDPDScene):
         system = self.equilibrate(system, ff, progress, perf, "slab", p["n_equil"])
         se = p["sample_every"]
         vir = p["virial"]
-        other = "all" if vir == "conservative" else "conservative"
-        prof = Profile(every=se, axis="z", bins=p["bins"], pressure=True, center=True, virial=vir)
-        ptens = PressureTensor(every=se, normal="z", virial=vir)
-        ik = IKProfile(every=5 * se, bins=p["bins"], virial=vir)
-        ta = TestArea(every=5 * se, normal="z", kT=p["kT"])
-        thermo = Thermo(every=se, pressure=True)
-        obs = [thermo, ptens, prof, ik, ta]
+        obs = [
+            Thermo(every=se, pressure=True),
+            PressureTensor(every=se, normal="z", virial=vir),
+            Profile(every=se, axis="z", bins=p["bins"], pressure=True, center=True, virial=vir),
+            IKProfile(every=5 * se, bins=p["bins"], virial=vir),
+            TestArea(every=5 * se, normal="z", kT=p["kT"]),
+        ]
         sim, traj = self.production(system, ff, obs, out, progress, "mdpd.slab", p["n_steps"])
         perf["production"] = sim.performance()
-        res = sim.results()
-        res.update(ptens.results())
-        z = res["profile_z"].value
-        rho_z = res["profile_density"].value
-        d = np.abs(z - zc)
-        # slab half-width from the mass: N / (rho_l A)
-        dens_series = prof.array("density")
-        core = d < 0.25 * p["width"]
-        half = 0.5 * n / (max(rho_z[core].mean(), 1e-9) * L[0] * L[1])
-        core = d < 0.5 * half
-        vap = d > half + 3.0
-        out_res = {
-            k: res[k]
-            for k in (
-                "surface_tension",
-                f"surface_tension_{other}",
-                "surface_tension_drift",
-                "pressure",
-                "temperature",
-                "p_xx",
-                "p_yy",
-                "p_zz",
-                f"p_zz_{other}",
-                "virial_dissipative_zz",
-                "virial_random_zz",
-                "kinetic_drift_minus_step_zz",
-                "profile_z",
-                "profile_density",
-                "profile_temperature",
-                "profile_p_normal",
-                "profile_p_tangential",
-                "test_area_surface_tension",
-            )
-            if k in res
-        }
-        out_res["surface_tension"].doc = f"virial anisotropy (4.15), two interfaces; {VIRIAL_REASON[vir]}"
-        out_res["surface_tension_profile"] = res["profile_surface_tension"]
-        for k in (
-            "ik_surface_tension",
-            f"ik_surface_tension_{other}",
-            "ik_z",
-            "ik_p_normal",
-            "ik_p_tangential",
-            f"ik_p_normal_{other}",
-        ):
-            if k in res:
-                out_res[k] = res[k]
-        out_res["liquid_density"] = Result(
-            *block_average(dens_series[:, core].mean(axis=1)), "r_c^-3", "mean density of the central half of the slab"
-        )
-        out_res["liquid_density_drift"] = drift_result(dens_series[:, core].mean(axis=1), "r_c^-3", "liquid density")
-        out_res["temperature_drift"] = drift_result(thermo.array("temperature"), "k_BT", "temperature")
-        rho_v = 0.0
-        if vap.any():
-            out_res["vapour_density"] = Result(
-                *block_average(dens_series[:, vap].mean(axis=1)),
-                "r_c^-3",
-                "mean density farther than 3 r_c from the surfaces",
-            )
-            rho_v = out_res["vapour_density"].value
-        # mechanical equilibrium: p_zz = vapour pressure (ideal gas at this density) and flat across z
-        pv = rho_v * p["kT"]
-        for sfx in ("", f"_{other}"):
-            r = res[f"p_zz{sfx}"]
-            out_res[f"p_zz_minus_vapour{sfx}"] = Result(
-                r.value - pv, r.error, "k_BT/r_c^3", "p_zz - rho_v kT; zero at mechanical equilibrium"
-            )
-        # the Irving-Kirkwood p_N inside the liquid and in the vapour (bins fixed in the box: the
-        # slab's centre of mass does not move, total momentum being conserved)
-        zi = res["ik_z"].value
-        ci = np.abs(zi - zc) < 0.5 * half
-        vi = np.abs(zi - zc) > half + 3.0
-        for sfx, form in (("", vir), (f"_{other}", other)):
-            a = np.asarray(ik.array("p_normal_all" if form == "all" else "p_normal"))
-            if ci.any():
-                out_res[f"ik_p_normal_liquid{sfx}"] = Result(
-                    *block_average(a[:, ci].mean(1)), "k_BT/r_c^3", f"IK p_N in the central half of the slab ({form})"
-                )
-            if vi.any():
-                out_res[f"ik_p_normal_vapour{sfx}"] = Result(
-                    *block_average(a[:, vi].mean(1)),
-                    "k_BT/r_c^3",
-                    f"IK p_N farther than 3 r_c from the surfaces ({form})",
-                )
-        out_res["eos_liquid_density"] = Result(
-            eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]),
-            None,
-            "r_c^-3",
-            "liquid branch of Warren's fit at the vapour pressure (p = rho_v kT): the coexisting liquid it predicts",
-        )
-        out_res["slab_half_width"] = Result(half, None, "r_c")
-        out_res["n_particles"] = Result(n, None, "")
-        out_res["particle_steps_per_second"] = Result(
-            perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
-        )
-        files = {"trajectory": traj} if traj else {}
-        return out_res, files, perf
+        data = RunData(meta={"n_particles": n}, performance=perf)
+        for o in obs:
+            data.add_observable(o)
+        if traj:
+            data.files["trajectory"] = traj
+        return data
 
-    def plot(self, results, out):
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Surface tension by (4.15) from the pressure tensor, the binned and the IK
+        profiles and the test area; liquid and vapour densities (:func:`slab_results`)."""
+        keys = ("thermo", "pressure_tensor", "profile", "ik", "test_area")
+        return slab_results(params, {k: data.observable(k) for k in keys}, data.meta["n_particles"], data.performance)
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
@@ -514,6 +495,133 @@ class MDPDSlab(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+# ----------------------------------------------------------- slab analysis
+SLAB_KEYS = (
+    "surface_tension",
+    "surface_tension_{other}",
+    "surface_tension_drift",
+    "pressure",
+    "temperature",
+    "p_xx",
+    "p_yy",
+    "p_zz",
+    "p_zz_{other}",
+    "virial_dissipative_zz",
+    "virial_random_zz",
+    "kinetic_drift_minus_step_zz",
+    "profile_z",
+    "profile_density",
+    "profile_temperature",
+    "profile_p_normal",
+    "profile_p_tangential",
+    "test_area_surface_tension",
+)
+
+
+def slab_results(p, obs, n, perf) -> dict:
+    """The results of ``mdpd.slab`` from its observables (``obs``: thermo,
+    pressure_tensor, profile, ik, test_area, rebuilt from the run data), the number
+    of particles and the performance: σ by (4.15) from the pressure tensor (its
+    pressure, not Thermo's), from the binned and the IK profiles and by the test
+    area; liquid and vapour densities, mechanical equilibrium, Warren's liquid branch."""
+    res = {}
+    for o in obs.values():
+        res.update(o.results())
+    res.update(obs["pressure_tensor"].results())
+    vir = p["virial"]
+    other = "all" if vir == "conservative" else "conservative"
+    out = {k.format(other=other): res[k.format(other=other)] for k in SLAB_KEYS if k.format(other=other) in res}
+    out["surface_tension"].doc = f"virial anisotropy (4.15), two interfaces; {VIRIAL_REASON[vir]}"
+    out["surface_tension_profile"] = res["profile_surface_tension"]
+    for k in (
+        "ik_surface_tension",
+        f"ik_surface_tension_{other}",
+        "ik_z",
+        "ik_p_normal",
+        "ik_p_tangential",
+        f"ik_p_normal_{other}",
+    ):
+        if k in res:
+            out[k] = res[k]
+    half = slab_half_width(p, res, n)
+    rho_v = slab_density_results(p, obs, res, half, out)
+    # mechanical equilibrium: p_zz = vapour pressure (ideal gas at this density) and flat across z
+    pv = rho_v * p["kT"]
+    for sfx in ("", f"_{other}"):
+        r = res[f"p_zz{sfx}"]
+        out[f"p_zz_minus_vapour{sfx}"] = Result(
+            r.value - pv, r.error, "k_BT/r_c^3", "p_zz - rho_v kT; zero at mechanical equilibrium"
+        )
+    out.update(ik_liquid_vapour(p, obs["ik"], res["ik_z"].value, half))
+    out["eos_liquid_density"] = Result(
+        eos_liquid_density(pv, p["A"], p["B"], p["r_d"], p["kT"]),
+        None,
+        "r_c^-3",
+        "liquid branch of Warren's fit at the vapour pressure (p = rho_v kT): the coexisting liquid it predicts",
+    )
+    out["slab_half_width"] = Result(half, None, "r_c")
+    out["n_particles"] = Result(n, None, "")
+    out["particle_steps_per_second"] = Result(perf["production"]["particle_steps_per_second"], None, "particle-steps/s")
+    return out
+
+
+def slab_half_width(p, res, n) -> float:
+    """The slab's half-width from its mass, N / (2 ρ_l A), with ρ_l the mean profile
+    density within a quarter of the initial width of the centre."""
+    z = res["profile_z"].value
+    rho_z = res["profile_density"].value
+    core = np.abs(z - 0.5 * p["L_z"]) < 0.25 * p["width"]
+    return 0.5 * n / (max(rho_z[core].mean(), 1e-9) * p["L_xy"] * p["L_xy"])
+
+
+def slab_density_results(p, obs, res, half, out) -> float:
+    """Liquid density (central half of the slab) and its drift, the temperature
+    drift and the vapour density (farther than 3 r_c from the surfaces) into
+    ``out``; returns the vapour density (0 when the box has no vapour region)."""
+    d = np.abs(res["profile_z"].value - 0.5 * p["L_z"])
+    dens_series = obs["profile"].array("density")
+    core = d < 0.5 * half
+    vap = d > half + 3.0
+    out["liquid_density"] = Result(
+        *block_average(dens_series[:, core].mean(axis=1)), "r_c^-3", "mean density of the central half of the slab"
+    )
+    out["liquid_density_drift"] = drift_result(dens_series[:, core].mean(axis=1), "r_c^-3", "liquid density")
+    out["temperature_drift"] = drift_result(obs["thermo"].array("temperature"), "k_BT", "temperature")
+    if not vap.any():
+        return 0.0
+    out["vapour_density"] = Result(
+        *block_average(dens_series[:, vap].mean(axis=1)),
+        "r_c^-3",
+        "mean density farther than 3 r_c from the surfaces",
+    )
+    return out["vapour_density"].value
+
+
+def ik_liquid_vapour(p, ik, zi, half) -> dict:
+    """The Irving–Kirkwood p_N inside the liquid and in the vapour, both forms (bins
+    fixed in the box: the slab's centre of mass does not move, total momentum being
+    conserved)."""
+    vir = p["virial"]
+    other = "all" if vir == "conservative" else "conservative"
+    zc = 0.5 * p["L_z"]
+    ci = np.abs(zi - zc) < 0.5 * half
+    vi = np.abs(zi - zc) > half + 3.0
+    out = {}
+    for sfx, form in (("", vir), (f"_{other}", other)):
+        a = np.asarray(ik.array("p_normal_all" if form == "all" else "p_normal"))
+        if ci.any():
+            out[f"ik_p_normal_liquid{sfx}"] = Result(
+                *block_average(a[:, ci].mean(1)), "k_BT/r_c^3", f"IK p_N in the central half of the slab ({form})"
+            )
+        if vi.any():
+            out[f"ik_p_normal_vapour{sfx}"] = Result(
+                *block_average(a[:, vi].mean(1)),
+                "k_BT/r_c^3",
+                f"IK p_N farther than 3 r_c from the surfaces ({form})",
+            )
+    return out
 
 
 # ---------------------------------------------------------------- poiseuille
@@ -563,63 +671,65 @@ class MDPDPoiseuille(MDPDScene):
         "paper": {"L_xy": 10.0, "L_z": 40.0, "g": 0.02, "bins": 80, "n_equil": 10000, "n_steps": 100000},
     }
     tradeoff_metrics = ("viscosity", "temperature")
+    #: read only by the analysis: the number of blocks for the error and the drift of eta
+    analysis_parameters = ("blocks",)
+    smoke_overrides = {
+        "L_xy": 4.0,
+        "L_z": 10.0,
+        "g": 0.2,
+        "n_equil": 300,
+        "n_steps": 300,
+        "bins": 20,
+        "n_warm": 20,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     def planned_steps(self) -> int:
         p = self.params
         return (2 if p["g2"] > 0 else 1) * (p["n_warm"] + p["n_equil"] + p["n_steps"])
 
-    def flow_run(self, g, out, progress, perf, label, traj_name):
+    def flow_run(self, g, out, progress, perf, label, traj_name, data, key):
+        """Equilibrate and sample the flow under body force ±g; its Thermo and Profile go
+        to ``data`` under ``thermo_<key>``, ``profile_<key>``."""
         p = self.params
-        L = np.array([p["L_xy"], p["L_xy"], p["L_z"]])
+        L = poiseuille_box(p)
         n = int(round(p["rho"] * L.prod()))
         ff = ForceField([self.term(), body_force_term(g)])
         system = self.equilibrate(self.random_system(L, n), ff, progress, perf, label, p["n_equil"])
         se = p["sample_every"]
-        prof = Profile(every=se, axis="z", bins=p["bins"], flow_axis="x")
-        obs = [Thermo(every=se), prof]
+        obs = [Thermo(every=se), Profile(every=se, axis="z", bins=p["bins"], flow_axis="x")]
         sim, traj = self.production(system, ff, obs, out, progress, f"mdpd.{label}", p["n_steps"], name=traj_name)
-        res = sim.results()
-        z = res["profile_z"].value
-        vser = prof.array("velocity")
-        rho = n / L.prod()
-        eta_lo, eta_hi, c_lo, c_hi = viscosity_from_profile(z, res["profile_velocity"].value, p["L_z"], rho, g)
-        nb = p["blocks"]
-        edges = np.linspace(0, len(vser), nb + 1).astype(int)
-        etas = []
-        for k in range(nb):
-            vb = vser[edges[k] : edges[k + 1]].mean(axis=0)
-            a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, g)
-            etas.append(0.5 * (a + b))
-        etas = np.array(etas)
-        eta = 0.5 * (eta_lo + eta_hi)
-        err = float(etas.std(ddof=1) / np.sqrt(nb))
-        h = nb // 2
-        d = float(etas[h : 2 * h].mean() - etas[:h].mean())
-        de = (
-            float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h : 2 * h].std(ddof=1) / np.sqrt(h)))
-            if h > 1
-            else float("nan")
-        )
-        drift = Result(
-            d,
-            de,
-            "m/(r_c tau)",
-            f"viscosity: second half of the production run minus the first "
-            f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)",
-        )
-        return sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift)
+        data.add_observable(obs[0], f"thermo_{key}")
+        data.add_observable(obs[1], f"profile_{key}")
+        return sim, traj
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The flow at g (with the trajectory), then, with g2 > 0, a second one at g2."""
         p = self.params
-        perf = {}
-        sim, traj, res, prof, n, (eta, err, eta_lo, eta_hi, c_lo, c_hi, drift) = self.flow_run(
-            p["g"], out, progress, perf, "poiseuille", "trajectory"
-        )
+        data = RunData(meta={"n_particles": int(round(p["rho"] * poiseuille_box(p).prod()))})
+        perf = data.performance
+        sim, traj = self.flow_run(p["g"], out, progress, perf, "poiseuille", "trajectory", data, "g")
         perf["production"] = sim.performance()
-        nb = p["blocks"]
-        out_res = {
+        if traj:
+            data.files["trajectory"] = traj
+        if p["g2"] > 0:
+            self.flow_run(p["g2"], None, progress, perf, "poiseuille g2", "trajectory_g2", data, "g2")
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """η from parabola fits to both halves, its error from ``blocks`` block profiles
+        (:func:`poiseuille_viscosity`); the temperature with the flow removed."""
+        p = params
+        n = data.meta["n_particles"]
+        res = data.observable("thermo_g").results()
+        prof = data.observable("profile_g")
+        res.update(prof.results())
+        eta, err, eta_lo, eta_hi, c_lo, c_hi, drift = poiseuille_viscosity(p, prof, n, p["g"])
+        out = {
             "viscosity": Result(
-                float(eta), err, "m/(r_c tau)", f"mean of both halves; error from {nb} blocks; g = {p['g']:g}"
+                float(eta), err, "m/(r_c tau)", f"mean of both halves; error from {p['blocks']} blocks; g = {p['g']:g}"
             ),
             "viscosity_drift": drift,
             "viscosity_lower": Result(float(eta_lo), None, "m/(r_c tau)"),
@@ -638,28 +748,26 @@ class MDPDPoiseuille(MDPDScene):
             "fit_upper": Result(c_hi, None, "c0, c1, c2"),
             "n_particles": Result(n, None, ""),
             "particle_steps_per_second": Result(
-                perf["production"]["particle_steps_per_second"], None, "particle-steps/s"
+                data.performance["production"]["particle_steps_per_second"], None, "particle-steps/s"
             ),
         }
         if p["g2"] > 0:
-            _, _, _, _, _, (eta2, err2, _, _, _, _, drift2) = self.flow_run(
-                p["g2"], None, progress, perf, "poiseuille g2", "trajectory_g2"
-            )
-            out_res["viscosity_g2"] = Result(float(eta2), err2, "m/(r_c tau)", f"the same at g = {p['g2']:g}")
-            out_res["viscosity_g2_drift"] = drift2
-            out_res["viscosity_g2_minus_g"] = Result(
+            eta2, err2, _, _, _, _, drift2 = poiseuille_viscosity(p, data.observable("profile_g2"), n, p["g2"])
+            out["viscosity_g2"] = Result(float(eta2), err2, "m/(r_c tau)", f"the same at g = {p['g2']:g}")
+            out["viscosity_g2_drift"] = drift2
+            out["viscosity_g2_minus_g"] = Result(
                 float(eta2 - eta), float(np.hypot(err, err2)), "m/(r_c tau)", "zero within errors in linear response"
             )
-        files = {"trajectory": traj} if traj else {}
-        return out_res, files, perf
+        return out
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
+        p = params
         fig, ax = plt.subplots(figsize=(6, 4))
         z = results["profile_z"].value
         ax.errorbar(
@@ -679,6 +787,48 @@ class MDPDPoiseuille(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def poiseuille_box(p):
+    """The box edges of ``mdpd.poiseuille``."""
+    return np.array([p["L_xy"], p["L_xy"], p["L_z"]])
+
+
+def poiseuille_viscosity(p, prof, n, g):
+    """(η, its error, η of the lower and upper halves, both fits' coefficients, the
+    drift Result) of a double Poiseuille profile under ±g: parabola fits to the mean
+    profile (:func:`viscosity_from_profile`); the error from fits to ``blocks``
+    block-averaged profiles, the drift from their second half minus the first."""
+    mean = prof.results()
+    z = mean["profile_z"].value
+    vser = prof.array("velocity")
+    rho = n / poiseuille_box(p).prod()
+    eta_lo, eta_hi, c_lo, c_hi = viscosity_from_profile(z, mean["profile_velocity"].value, p["L_z"], rho, g)
+    nb = p["blocks"]
+    edges = np.linspace(0, len(vser), nb + 1).astype(int)
+    etas = []
+    for k in range(nb):
+        vb = vser[edges[k] : edges[k + 1]].mean(axis=0)
+        a, b, _, _ = viscosity_from_profile(z, vb, p["L_z"], rho, g)
+        etas.append(0.5 * (a + b))
+    etas = np.array(etas)
+    eta = 0.5 * (eta_lo + eta_hi)
+    err = float(etas.std(ddof=1) / np.sqrt(nb))
+    h = nb // 2
+    d = float(etas[h : 2 * h].mean() - etas[:h].mean())
+    de = (
+        float(np.hypot(etas[:h].std(ddof=1) / np.sqrt(h), etas[h : 2 * h].std(ddof=1) / np.sqrt(h)))
+        if h > 1
+        else float("nan")
+    )
+    drift = Result(
+        d,
+        de,
+        "m/(r_c tau)",
+        f"viscosity: second half of the production run minus the first "
+        f"({abs(d) / de if de > 0 else float('nan'):.1f} standard errors)",
+    )
+    return eta, err, eta_lo, eta_hi, c_lo, c_hi, drift
 
 
 # --------------------------------------------------------------------- walls
@@ -750,6 +900,19 @@ class MDPDWall(MDPDScene):
         "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240},
     }
     tradeoff_metrics = ("rough_liquid_temperature", "rough_density_overshoot")
+    smoke_overrides = {
+        "L_x": 5.0,
+        "L_y": 5.0,
+        "L_z": 10.0,
+        "n_warm": 20,
+        "n_equil": 150,
+        "n_relax": 100,
+        "n_steps": 300,
+        "bins": 40,
+        "frame_every": 200,
+        "threads": 1,
+        "sample_every": 5,
+    }
 
     @classmethod
     def check(cls, params):
@@ -773,7 +936,7 @@ class MDPDWall(MDPDScene):
             )
 
     def kinds(self):
-        return [k.strip() for k in str(self.params["kinds"]).split(",") if k.strip()]
+        return self.wall_kinds(self.params)
 
     def planned_steps(self) -> int:
         p = self.params
@@ -833,46 +996,31 @@ class MDPDWall(MDPDScene):
             terms.append(tether_term(k_s=p["k_s"]))
         return s, ForceField(terms), (None if kind == "rough" else "wall")
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> RunData:
+        """The periodic liquid, then for each wall kind in order: the cut, relaxation and
+        the sampled run; keeps each kind's liquid profile (``<kind>_profile``)."""
         p = self.params
         L = np.array([p["L_x"], p["L_y"], p["L_z"]])
         n = int(round(p["rho"] * L.prod()))
-        perf = {}
+        data = RunData(meta={"n_particles": n})
+        perf = data.performance
         liquid = self.equilibrate(
             self.random_system(L, n), ForceField([self.term()]), progress, perf, "wall liquid", p["n_equil"]
         )
-        res, files, self._profiles = {}, {}, {}
-        lo, hi = p["wall"], p["L_z"] - p["wall"]
         for kind in self.kinds():
             s, ff, fixed = self.walled(liquid, kind)
             be = self.make_backend()
-            integ = DPDVelocityVerlet(
-                dt=p["dt"],
-                kT=p["kT"],
-                gamma=p["gamma"],
-                seed=p["seed"] + 10,
-                lam=p["lam"],
-                noise=p["noise"],
-                fixed=fixed,
+            relax = Simulation(
+                s, ff, self.wall_integrator(10, fixed), backend=be, progress=progress, label=f"mdpd.wall {kind} relax"
             )
-            relax = Simulation(s, ff, integ, backend=be, progress=progress, label=f"mdpd.wall {kind} relax")
             relax.run(p["n_relax"])
             s = restart_clock(relax.to_system())  # the moving tethers keep their place
             prof = Profile(every=p["sample_every"], axis="z", bins=p["bins"], group="liquid", name=f"{kind}_profile")
             traj = os.path.join(out, f"trajectory_{kind}.h5") if out else None
-            integ = DPDVelocityVerlet(
-                dt=p["dt"],
-                kT=p["kT"],
-                gamma=p["gamma"],
-                seed=p["seed"] + 20,
-                lam=p["lam"],
-                noise=p["noise"],
-                fixed=fixed,
-            )
             sim = Simulation(
                 s,
                 ff,
-                integ,
+                self.wall_integrator(20, fixed),
                 backend=be,
                 observables=[prof],
                 trajectory=traj,
@@ -886,105 +1034,68 @@ class MDPDWall(MDPDScene):
             finally:
                 sim.close()
             perf[kind] = sim.performance()
-            r = sim.results()
-            z, rho, rho_e = (
-                r[f"{kind}_profile_z"].value,
-                r[f"{kind}_profile_density"].value,
-                r[f"{kind}_profile_density"].error,
-            )
-            T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
-            self._profiles[kind] = (z, rho, rho_e, T, T_e)
-            self._velocity = getattr(self, "_velocity", {})
-            self._velocity[kind] = (r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error)
-            inside = (z > lo + 0.5) & (z < hi - 0.5)
-            centre = np.abs(z - 0.5 * p["L_z"]) < 0.25 * (hi - lo)
-            near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
-            rc = float(np.mean(rho[centre]))
-            k = np.flatnonzero(near)[np.argmax(rho[near])]
-            res[f"{kind}_centre_density"] = Result(
-                rc,
-                float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
-                "r_c^-3",
-                "liquid density in the middle half of the channel",
-            )
-            res[f"{kind}_density_overshoot"] = Result(
-                float(rho[k] / rc - 1.0),
-                float(rho_e[k] / rc),
-                "",
-                "largest liquid density within 1.5 r_c of an interface, relative to the centre, minus 1",
-            )
-            w = np.where(inside & np.isfinite(T), rho, 0.0)
-            tl = float(np.sum(w * np.nan_to_num(T)) / np.sum(w))
-            te = float(np.sqrt(np.sum((w * np.nan_to_num(T_e)) ** 2)) / np.sum(w))
-            res[f"{kind}_liquid_temperature"] = Result(
-                tl, te, "k_BT", "density-weighted mean of the liquid's temperature profile inside the channel"
-            )
-            dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
-            res[f"{kind}_temperature_max_deviation"] = Result(
-                float(np.nanmax(dev)), None, "sigma", "largest |T(z) - kT| of a channel bin in its error"
-            )
-            if p["shear_velocity"] > 0:
-                res.update(self.slip(kind, r, lo, hi, p["shear_velocity"]))
+            data.add_observable(prof, f"{kind}_profile")
             if traj:
-                files[f"trajectory_{kind}"] = traj
-        res["n_particles"] = Result(n)
-        return res, files, perf
+                data.files[f"trajectory_{kind}"] = traj
+        return data
 
-    def slip(self, kind, r, lo, hi, U):
-        """Couette: a straight line fitted (weighted) to the liquid's v_x(z) more than
-        1 r_c from both interfaces; Navier slip lengths (4.18) at each wall,
-        v(z_int) − U_w = L_s ∂v/∂z with the outward sign at each wall (positive: the
-        liquid slips; negative: it reaches the wall speed inside the liquid)."""
-        z = r[f"{kind}_profile_z"].value
-        v, ve = r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error
-        core = (z > lo + 1.0) & (z < hi - 1.0) & np.isfinite(v) & (ve > 0)
-        w = 1.0 / ve[core] ** 2
-        A = np.vstack([np.ones(core.sum()), z[core]]).T
-        cov = np.linalg.inv(A.T @ (A * w[:, None]))
-        a, b = cov @ (A.T @ (w * v[core]))
-        out = {
-            f"{kind}_shear_rate": Result(
-                float(b),
-                float(np.sqrt(cov[1, 1])),
-                "1/tau",
-                f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})",
-            )
-        }
-        for side, zw, uw, sgn in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
-            vz = a + b * zw
-            ls = sgn * (vz - uw) / b
-            g = np.array([1.0, zw])
-            dvz = float(np.sqrt(g @ cov @ g))
-            err = float(abs(ls) * np.hypot(dvz / max(abs(vz - uw), 1e-12), np.sqrt(cov[1, 1]) / abs(b)))
-            out[f"{kind}_slip_length_{side}"] = Result(float(ls), err, "r_c", "Navier slip length (4.18)")
-        return out
+    def wall_integrator(self, seed_offset, fixed):
+        """DPD velocity Verlet with the wall particles of a frozen wall ``fixed``."""
+        p = self.params
+        return DPDVelocityVerlet(
+            dt=p["dt"],
+            kT=p["kT"],
+            gamma=p["gamma"],
+            seed=p["seed"] + seed_offset,
+            lam=p["lam"],
+            noise=p["noise"],
+            fixed=fixed,
+        )
 
-    def plot(self, results, out):
+    @classmethod
+    def wall_kinds(cls, params):
+        """The wall kinds of ``params`` in the order they run."""
+        return [k.strip() for k in str(params["kinds"]).split(",") if k.strip()]
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Per wall kind: centre density, overshoot next to the walls, liquid temperature
+        and its largest deviation (:func:`wall_profile_results`); with shear, the slip
+        lengths (4.18) (:func:`wall_slip`)."""
+        p = params
+        lo, hi = p["wall"], p["L_z"] - p["wall"]
+        res = {}
+        for kind in cls.wall_kinds(p):
+            r = data.observable(f"{kind}_profile").results()
+            res.update(wall_profile_results(p, kind, r))
+            if p["shear_velocity"] > 0:
+                res.update(wall_slip(kind, r, lo, hi, p["shear_velocity"]))
+        res["n_particles"] = Result(data.meta["n_particles"])
+        return res
+
+    @classmethod
+    def plot(cls, params, data, results, out):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        p = self.params
-        fig, ax = plt.subplots(
-            1, 3 if p["shear_velocity"] > 0 else 2, figsize=(16 if p["shear_velocity"] > 0 else 11, 4)
-        )
-        if p["shear_velocity"] > 0:
-            for kind in self._profiles:
-                ax[2].errorbar(
-                    self._profiles[kind][0],
-                    self._velocity[kind][0],
-                    self._velocity[kind][1],
-                    ms=2,
-                    fmt="o",
-                    label=f"{kind}: v_x(z)",
-                )
+        p = params
+        shear = p["shear_velocity"] > 0
+        fig, ax = plt.subplots(1, 3 if shear else 2, figsize=(16 if shear else 11, 4))
+        for kind in cls.wall_kinds(p):
+            r = data.observable(f"{kind}_profile").results()
+            z = r[f"{kind}_profile_z"].value
+            rho, T = r[f"{kind}_profile_density"], r[f"{kind}_profile_temperature"]
+            ax[0].errorbar(z, rho.value, rho.error, ms=2, fmt="-o", label=kind)
+            ax[1].errorbar(z, T.value, T.error, ms=2, fmt="-o", label=kind)
+            if shear:
+                v = r[f"{kind}_profile_velocity"]
+                ax[2].errorbar(z, v.value, v.error, ms=2, fmt="o", label=f"{kind}: v_x(z)")
+        if shear:
             ax[2].axhline(p["shear_velocity"], color="k", lw=0.5)
             ax[2].axhline(-p["shear_velocity"], color="k", lw=0.5)
             ax[2].set_ylabel("v_x [r_c/tau]")
-        for kind, (z, rho, rho_e, T, T_e) in self._profiles.items():
-            ax[0].errorbar(z, rho, rho_e, ms=2, fmt="-o", label=kind)
-            ax[1].errorbar(z, T, T_e, ms=2, fmt="-o", label=kind)
         for a in ax:
             for zz in (p["wall"], p["L_z"] - p["wall"]):
                 a.axvline(zz, color="k", lw=0.5, ls="--")
@@ -999,3 +1110,76 @@ class MDPDWall(MDPDScene):
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return {"plot": path}
+
+
+def wall_profile_results(p, kind, r) -> dict:
+    """Of one wall kind's liquid profile ``r`` (its Profile's results): the centre
+    density (middle half of the channel), the overshoot within 1.5 r_c of an
+    interface, the density-weighted liquid temperature inside the channel and the
+    largest deviation of a bin's temperature from kT in its error."""
+    lo, hi = p["wall"], p["L_z"] - p["wall"]
+    z, rho, rho_e = (
+        r[f"{kind}_profile_z"].value,
+        r[f"{kind}_profile_density"].value,
+        r[f"{kind}_profile_density"].error,
+    )
+    T, T_e = r[f"{kind}_profile_temperature"].value, r[f"{kind}_profile_temperature"].error
+    inside = (z > lo + 0.5) & (z < hi - 0.5)
+    centre = np.abs(z - 0.5 * p["L_z"]) < 0.25 * (hi - lo)
+    near = ((z > lo) & (z < lo + 1.5)) | ((z < hi) & (z > hi - 1.5))
+    rc = float(np.mean(rho[centre]))
+    k = np.flatnonzero(near)[np.argmax(rho[near])]
+    w = np.where(inside & np.isfinite(T), rho, 0.0)
+    tl = float(np.sum(w * np.nan_to_num(T)) / np.sum(w))
+    te = float(np.sqrt(np.sum((w * np.nan_to_num(T_e)) ** 2)) / np.sum(w))
+    dev = np.abs(T[inside] - p["kT"]) / np.where(T_e[inside] > 0, T_e[inside], np.inf)
+    return {
+        f"{kind}_centre_density": Result(
+            rc,
+            float(np.sqrt(np.mean(rho_e[centre] ** 2) / centre.sum())),
+            "r_c^-3",
+            "liquid density in the middle half of the channel",
+        ),
+        f"{kind}_density_overshoot": Result(
+            float(rho[k] / rc - 1.0),
+            float(rho_e[k] / rc),
+            "",
+            "largest liquid density within 1.5 r_c of an interface, relative to the centre, minus 1",
+        ),
+        f"{kind}_liquid_temperature": Result(
+            tl, te, "k_BT", "density-weighted mean of the liquid's temperature profile inside the channel"
+        ),
+        f"{kind}_temperature_max_deviation": Result(
+            float(np.nanmax(dev)), None, "sigma", "largest |T(z) - kT| of a channel bin in its error"
+        ),
+    }
+
+
+def wall_slip(kind, r, lo, hi, U) -> dict:
+    """Couette: a straight line fitted (weighted) to the liquid's v_x(z) more than
+    1 r_c from both interfaces; Navier slip lengths (4.18) at each wall,
+    v(z_int) − U_w = L_s ∂v/∂z with the outward sign at each wall (positive: the
+    liquid slips; negative: it reaches the wall speed inside the liquid)."""
+    z = r[f"{kind}_profile_z"].value
+    v, ve = r[f"{kind}_profile_velocity"].value, r[f"{kind}_profile_velocity"].error
+    core = (z > lo + 1.0) & (z < hi - 1.0) & np.isfinite(v) & (ve > 0)
+    w = 1.0 / ve[core] ** 2
+    A = np.vstack([np.ones(core.sum()), z[core]]).T
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    a, b = cov @ (A.T @ (w * v[core]))
+    out = {
+        f"{kind}_shear_rate": Result(
+            float(b),
+            float(np.sqrt(cov[1, 1])),
+            "1/tau",
+            f"dv_x/dz of the linear fit inside the channel (walls at +-{U:g})",
+        )
+    }
+    for side, zw, uw, sgn in (("lower", lo, -U, 1.0), ("upper", hi, U, -1.0)):
+        vz = a + b * zw
+        ls = sgn * (vz - uw) / b
+        g = np.array([1.0, zw])
+        dvz = float(np.sqrt(g @ cov @ g))
+        err = float(abs(ls) * np.hypot(dvz / max(abs(vz - uw), 1e-12), np.sqrt(cov[1, 1]) / abs(b)))
+        out[f"{kind}_slip_length_{side}"] = Result(float(ls), err, "r_c", "Navier slip length (4.18)")
+    return out
