@@ -26,6 +26,7 @@ import os
 import numpy as np
 
 from .errors import FrameError, ValidationError, suggest
+from .plotting import pyplot, write_figure
 from .registry import get_registry
 
 
@@ -117,10 +118,7 @@ def run_sweep(
 
 
 def _plot(rows, metrics, param, scenes, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4), squeeze=False)
     for ax, m in zip(axes[0], metrics):
@@ -132,6 +130,4 @@ def _plot(rows, metrics, param, scenes, path):
         ax.set_xlabel(param)
         ax.set_ylabel(m)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    write_figure(fig, path)

@@ -70,6 +70,7 @@ import os
 import numpy as np
 
 from .errors import FrameError, SimulationError, ValidationError, suggest
+from .plotting import pyplot, write_figure
 from .registry import get_registry
 
 CONFIDENCE = 0.95
@@ -789,10 +790,7 @@ def markdown_table(doc: dict) -> str:
 def _plot(doc, metrics, path):
     """Value ± error against cost (log cost, linear value) per metric; the deviation's upper bound and the
     Pareto front beneath; failed points listed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     rows, refs = doc["rows"], doc["references"]
     ms = [m for m in metrics if m in refs]
@@ -857,10 +855,7 @@ def _plot(doc, metrics, path):
 
 def _plot_statistical(rows, metrics, knob, path):
     """Error bar of each metric against the production wall time, with a 1/√t guide."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     ms = [m for m in metrics if any(r.get("abs_error_" + m) is not None for r in rows)]
     fig, axes = plt.subplots(1, max(1, len(ms)), figsize=(4 * max(1, len(ms)), 3.6), squeeze=False)
@@ -879,6 +874,4 @@ def _plot_statistical(rows, metrics, knob, path):
             ax.annotate(f"{knob}={r['value']}", (c, e if np.isfinite(e) else 1.0), fontsize=7)
         ax.set_xlabel("production wall time [s]")
         ax.set_ylabel(f"error bar of {m}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    write_figure(fig, path)

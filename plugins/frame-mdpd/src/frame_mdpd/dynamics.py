@@ -28,6 +28,7 @@ import os
 import numpy as np
 
 from frame import ValidationError
+from frame.plotting import pyplot, write_figure
 
 
 def fit_theta_ca(ca, theta_deg, err_deg=None, theta0=None, law="cox"):
@@ -189,10 +190,7 @@ def fit_series(s, theta0=None):
 def plot_theta_ca(series, path):
     """θ_D(Ca) with its fits: Cox with θ₀ free (solid) and fixed at the static angle
     (dashed, the static θ₀ drawn at Ca = 0), Eggers for complete wetting."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for k, (a, (s, fits)) in enumerate(series.items()):
@@ -230,6 +228,4 @@ def plot_theta_ca(series, path):
     ax.set_ylabel("theta_D [deg]")
     ax.set_xlim(left=-0.01)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    write_figure(fig, path)

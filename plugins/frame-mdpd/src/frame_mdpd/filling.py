@@ -40,6 +40,7 @@ import sys
 import numpy as np
 
 from frame import BlockMaps, ForceField, MapObservable, Param, Result, RunData, Simulation, ValidationError
+from frame.plotting import pyplot, save_figure
 
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
@@ -303,10 +304,7 @@ class MDPDCapillaryFilling(MDPDScene):
     @classmethod
     def plot(cls, params, data, results, out):
         """x_S(t) with both models, θ_D(t), p_R and p_S; an image strip of five block maps."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         probe = data.observable("filling")
         tb = results["rise_height_t"].value
@@ -330,10 +328,7 @@ class MDPDCapillaryFilling(MDPDScene):
         ax[2].set_xlabel("t [tau]")
         ax[2].set_ylabel("x-momentum [m r_c/tau]")
         ax[2].legend(fontsize=8)
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_capillary_filling.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_capillary_filling.png")
         files = {"plot": path}
         pick = np.unique(np.linspace(0, len(probe.maps) - 1, 5).astype(int))
         if len(probe.maps):
@@ -554,10 +549,7 @@ def mass_balance_results(n_slit, n_res, n_else, n_liquid) -> dict:
 
 def plot_frames(p, maps, out) -> str:
     """An image strip of the density maps ``[(t, map), ...]`` as the liquid rises."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     x_res, x0, x1, L = geometry(p)
     fig, axs = plt.subplots(len(maps), 1, figsize=(9, 1.4 * len(maps)), sharex=True)
@@ -574,8 +566,5 @@ def plot_frames(p, maps, out) -> str:
         a.axvline(x0, color="k", lw=0.6)
         a.set_ylabel(f"t = {tt:.0f}")
     np.atleast_1d(axs)[-1].set_xlabel("x [r_c]")
-    fig.tight_layout()
-    path = os.path.join(out, "mdpd_capillary_filling_frames.png")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    path = save_figure(fig, out, "mdpd_capillary_filling_frames.png", dpi=90)
     return path

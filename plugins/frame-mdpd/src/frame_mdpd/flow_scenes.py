@@ -12,12 +12,12 @@ velocity fluctuations about each bin's mean (the flow subtracted).
 
 from __future__ import annotations
 
-import os
 import sys
 
 import numpy as np
 
 from frame import ForceField, Param, Result, RunData, Simulation, ValidationError
+from frame.plotting import pyplot, save_figure
 
 from .observables import Profile, drift_result, fit_parabola
 from .scenes import MDPDWall
@@ -364,10 +364,7 @@ class MDPDCouette(_Flow):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
@@ -394,10 +391,7 @@ class MDPDCouette(_Flow):
             f"(chi2/dof {results['slip_length_chi2'].value:.2f})",
             fontsize=10,
         )
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_couette.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_couette.png")
         return {"plot": path}
 
 
@@ -532,10 +526,7 @@ class MDPDWallPoiseuille(_Flow):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         lo, hi = p["wall"], p["L_z"] - p["wall"]
@@ -562,8 +553,5 @@ class MDPDWallPoiseuille(_Flow):
             f"eta = {eta.value:.2f} ± {eta.error:.2f}",
             fontsize=10,
         )
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_wall_poiseuille.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_wall_poiseuille.png")
         return {"plot": path}

@@ -35,6 +35,7 @@ from frame import (
     block_average,
     maxwell_boltzmann,
 )
+from frame.plotting import pyplot, save_figure
 
 from .integrators import DPDVelocityVerlet
 from .observables import IKProfile, PressureTensor, Profile, TestArea, drift_result, fit_parabola
@@ -288,10 +289,7 @@ class MDPDBulk(MDPDScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         if "rdf" in results:
@@ -310,10 +308,7 @@ class MDPDBulk(MDPDScene):
             ax[1].set_xlabel("rho [r_c^-3]")
             ax[1].set_ylabel("p [k_BT/r_c^3]")
             ax[1].legend()
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_bulk.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_bulk.png")
         return {"plot": path}
 
 
@@ -468,10 +463,7 @@ class MDPDSlab(MDPDScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         z = results["profile_z"].value
@@ -490,10 +482,7 @@ class MDPDSlab(MDPDScene):
         ax[1].set_xlabel("z [r_c]")
         ax[1].set_ylabel("p [k_BT/r_c^3]")
         ax[1].legend()
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_slab.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_slab.png")
         return {"plot": path}
 
 
@@ -762,10 +751,7 @@ class MDPDPoiseuille(MDPDScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -782,10 +768,7 @@ class MDPDPoiseuille(MDPDScene):
         ax.set_xlabel("z [r_c]")
         ax.set_ylabel("v_x [r_c/tau]")
         ax.legend()
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_poiseuille.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_poiseuille.png")
         return {"plot": path}
 
 
@@ -1075,10 +1058,7 @@ class MDPDWall(MDPDScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         shear = p["shear_velocity"] > 0
@@ -1105,10 +1085,7 @@ class MDPDWall(MDPDScene):
         ax[1].set_ylabel("liquid temperature [k_BT]")
         ax[1].axhline(p["kT"], color="k", lw=0.5)
         ax[0].set_title(f"A_sl = {p['A_sl']:g}, k_s = {p['k_s']:g}; walls beyond the dashed lines")
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_wall.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_wall.png")
         return {"plot": path}
 
 

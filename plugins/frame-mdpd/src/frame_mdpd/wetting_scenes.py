@@ -35,6 +35,7 @@ import sys
 import numpy as np
 
 from frame import ForceField, Param, Result, RunData, Simulation, ValidationError, block_average
+from frame.plotting import pyplot, save_figure
 
 from .observables import DensityMap, Profile
 from .scenes import COMMON, MDPDScene
@@ -278,10 +279,7 @@ class MDPDYoung(WettingScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         r = cls.profiles(data)
@@ -309,10 +307,7 @@ class MDPDYoung(WettingScene):
             f"theta_0 = {th.value:.1f} ± {th.error:.1f} deg",
             fontsize=9,
         )
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_young.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_young.png")
         return {"plot": path}
 
 
@@ -609,10 +604,7 @@ class MDPDMeniscus(WettingScene):
 
     @classmethod
     def plot(cls, params, data, results, out):
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         L = cls.box(p)
@@ -643,10 +635,7 @@ class MDPDMeniscus(WettingScene):
         ax.set_xlabel("x [r_c]")
         ax.set_ylabel("z [r_c]")
         ax.legend(loc="upper right", fontsize=8)
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_meniscus.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_meniscus.png")
         return {"plot": path}
 
 
@@ -893,10 +882,7 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
     @classmethod
     def plot(cls, params, data, results, out):
         files = super().plot(params, data, {"contact_angle": results["contact_angle_dynamic"]}, out)
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         p = params
         x, z, m, _ = cls.mean_map(p, data)
@@ -940,9 +926,6 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
             f"Ca = {results['capillary_number'].value:.3f}",
             fontsize=9,
         )
-        fig.tight_layout()
-        path = os.path.join(out, "mdpd_contact_line_flow.png")
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        path = save_figure(fig, out, "mdpd_contact_line_flow.png")
         files["flow_plot"] = path
         return files
