@@ -88,6 +88,7 @@ from frame.plotting import pyplot, write_figure
 from frame.terms import body_force_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_slug, to_system
+from .constants import ETA, RHO, SIGMA
 from .filling import NM_PER_PS, arc_angle
 from .observables import AMU_NM3_TO_KG_M3, LocalStress
 from .scenes import COMMON, KB, _GoldWallScene
@@ -883,14 +884,21 @@ class AtomisticContactLine(_GoldWallScene):
         ),
         Param(
             "sigma",
-            15.0,
-            "mN/m",
+            SIGMA.value,
+            SIGMA.unit,
             "surface tension for Ca (atomistic.propane.slab, plugin README)",
             low=0,
             low_inclusive=False,
         ),
-        Param("eta", 0.32, "mPa s", "shear viscosity for Ca (atomistic.propane.viscosity)", low=0, low_inclusive=False),
-        Param("rho", 602.0, "kg/m^3", "liquid density for the drive estimate", low=0, low_inclusive=False),
+        Param(
+            "eta",
+            ETA.value,
+            ETA.unit,
+            "shear viscosity for Ca (atomistic.propane.viscosity)",
+            low=0,
+            low_inclusive=False,
+        ),
+        Param("rho", RHO.value, RHO.unit, "liquid density for the drive estimate", low=0, low_inclusive=False),
         Param("frame_every", 5000, "", "trajectory frame interval [steps]", low=1, kind=int),
     ]
     presets = {

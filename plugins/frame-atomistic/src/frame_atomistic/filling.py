@@ -78,6 +78,7 @@ from frame.plotting import pyplot, write_figure
 from frame.terms import plane_wall_term
 
 from .builders import FIRST_LAYER_NM, propane_gold_filling, to_system
+from .constants import ETA, RHO, SIGMA
 from .observables import AMU_NM3_TO_KG_M3
 from .scenes import COMMON, KB, _GoldWallScene
 
@@ -672,16 +673,16 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         ),
         Param(
             "sigma",
-            15.0,
-            "mN/m",
+            SIGMA.value,
+            SIGMA.unit,
             "surface tension for the models (atomistic.propane.slab: 13.8-16.7 ± 1.5 at 1-4 fs, plugin README)",
             low=0,
             low_inclusive=False,
         ),
         Param(
             "eta",
-            0.32,
-            "mPa s",
+            ETA.value,
+            ETA.unit,
             "shear viscosity for the models (atomistic.propane.viscosity default: 0.324 ± "
             "0.018 at 615 kg/m³, 150.8 K, plugin README)",
             low=0,
@@ -689,8 +690,8 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         ),
         Param(
             "rho",
-            602.0,
-            "kg/m^3",
+            RHO.value,
+            RHO.unit,
             "liquid density for the models (slab coexistence, README)",
             low=0,
             low_inclusive=False,

@@ -42,6 +42,7 @@ import numpy as np
 from frame import BlockMaps, ForceField, MapObservable, Param, Result, RunData, Simulation, ValidationError
 from frame.plotting import pyplot, save_figure
 
+from .constants import ETA, SIGMA
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
 from .walls import confinement_term, restart_clock, select, slit_confinement_term, tether_particles, tether_term
@@ -138,13 +139,18 @@ class MDPDCapillaryFilling(MDPDScene):
         Param("k_s", 12.5, "k_BT/r_c^2", "tether stiffness (12.5 for complete wetting)", low=0, low_inclusive=False),
         Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls (4.14)", low=0),
         Param(
-            "eta", 7.63, "m/(r_c tau)", "viscosity for the models (mdpd.poiseuille, README)", low=0, low_inclusive=False
+            "eta",
+            ETA.value,
+            ETA.unit,
+            "viscosity for the models (measured: frame_mdpd.constants.ETA)",
+            low=0,
+            low_inclusive=False,
         ),
         Param(
             "sigma",
-            7.56,
-            "k_BT/r_c^2",
-            "surface tension for the models (mdpd.slab paper preset)",
+            SIGMA.value,
+            SIGMA.unit,
+            "surface tension for the models (measured: frame_mdpd.constants.SIGMA)",
             low=0,
             low_inclusive=False,
         ),

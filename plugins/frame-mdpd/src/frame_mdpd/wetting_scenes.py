@@ -37,6 +37,7 @@ import numpy as np
 from frame import ForceField, Param, Result, RunData, Simulation, ValidationError, block_average
 from frame.plotting import pyplot, save_figure
 
+from .constants import ETA, SIGMA
 from .observables import DensityMap, Profile
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
@@ -662,13 +663,18 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
     parameters = MDPDMeniscus.parameters + [
         Param("U", 0.2, "r_c/tau", "speed of both channel walls along -x", low=0, low_inclusive=False),
         Param(
-            "eta", 7.63, "m/(r_c tau)", "liquid viscosity for Ca (mdpd.poiseuille, README)", low=0, low_inclusive=False
+            "eta",
+            ETA.value,
+            ETA.unit,
+            "liquid viscosity for Ca (measured: frame_mdpd.constants.ETA)",
+            low=0,
+            low_inclusive=False,
         ),
         Param(
             "sigma",
-            7.56,
-            "k_BT/r_c^2",
-            "liquid-vapour surface tension for Ca (mdpd.slab paper preset)",
+            SIGMA.value,
+            SIGMA.unit,
+            "liquid-vapour surface tension for Ca (measured: frame_mdpd.constants.SIGMA)",
             low=0,
             low_inclusive=False,
         ),

@@ -1,0 +1,47 @@
+"""Measured properties of the thesis' MDPD liquid (A = −40, B = 25, r_d = 0.75, ρ ≈ 6.06,
+k_BT = 1, δt = 0.01), each with its error and the run that produced it: the one place a
+model default or a dimensionless number (Ca, Oh) takes them from, instead of retyping.
+
+Reproduce each with the command in its ``run``; the numbers and their tables are in the
+plugin README ("Calibration").
+
+>>> ETA.value, SIGMA.value
+(7.63, 7.56)
+>>> "mdpd.poiseuille" in ETA.run
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Measured:
+    """A measured constant: ``value`` ± ``error`` [``unit``], from ``run`` (the command and
+    the set-up), ``note`` what else it rests on."""
+
+    value: float
+    error: float
+    unit: str
+    run: str
+    note: str = ""
+
+
+#: shear viscosity η [m/(r_c τ)]: double Poiseuille, mean of two seeds at g = 0.1
+ETA = Measured(
+    7.63,
+    0.07,
+    "m/(r_c tau)",
+    "frame run mdpd.poiseuille --set g2=0.1 (6 x 6 x 16, N = 3456, 2000 + 40 000 steps, seeds 1 and 2)",
+    "the paper preset (10 x 10 x 40, N = 24 000, 100 000 steps) gives 7.61 +- 0.04, within 0.3 sigma",
+)
+
+#: liquid–vapour surface tension σ [k_BT/r_c²]: virial anisotropy (4.15), conservative virial
+SIGMA = Measured(
+    7.56,
+    0.06,
+    "k_BT/r_c^2",
+    "frame run mdpd.slab --preset paper (10 x 10 x 40, N = 12 000, 5000 + 50 000 steps, seed 1)",
+    "test area 7.615 +- 0.091, Irving-Kirkwood 7.619 +- 0.097 on the same run",
+)
