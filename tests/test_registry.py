@@ -141,3 +141,30 @@ def test_every_registered_preset_passes_its_own_validation(name, preset):
     passes the scene's checks (two paper presets once failed their own checks: an
     unknown parameter, a reservoir too small for the slit)."""
     frame.scene(name, preset=preset)
+
+
+def test_a_setting_beyond_the_tradeoff_table_warns_once_with_the_tables_figure(capsys):
+    import warnings
+
+    import frame
+    from frame.scene import UntestedSetting
+
+    with pytest.warns(UntestedSetting, match="pressure is 8 % and T 2 % low"):
+        frame.scene("lj.fluid", dt=0.015)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UntestedSetting)
+        frame.scene("lj.fluid", dt=0.005)  # inside the tested range: silent
+    for name, cls in frame.get_registry().scenes.items():
+        names = {p.name for p in cls.parameters}
+        for knob, (low, high, what) in cls.tested_ranges.items():
+            assert knob in names and low < high and what, (name, knob)
+            default = next(p.default for p in cls.parameters if p.name == knob)
+            assert low <= default <= high, (name, knob, default)  # the defaults are tested settings
+
+
+def test_the_cli_prints_the_warning_as_one_line(tmp_path, capsys):
+    from frame.cli import main
+
+    assert main(["run", "lj.fluid", "--set", "dt=0.015", "--dry-run", "--out", str(tmp_path / "x")]) == 0
+    err = capsys.readouterr().err
+    assert "frame: warning: lj.fluid: dt=0.015 lies outside" in err and "UntestedSetting" not in err

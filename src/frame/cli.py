@@ -561,12 +561,31 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line_warnings() -> None:
+    """frame's own warnings (a setting beyond its trade-off table ...) as one line each,
+    ``frame: warning: ...``, on stderr; others as Python prints them."""
+    import warnings
+
+    from .scene import UntestedSetting
+
+    plain = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, UntestedSetting):
+            print(f"frame: warning: {message}", file=sys.stderr)
+            return
+        plain(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+
+
 def main(argv=None) -> int:
     import errno
 
     from .runctl import RunInterrupted
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    _one_line_warnings()
     debug = "--debug" in argv  # accepted anywhere on the line
     p = build_parser()
     args = p.parse_args([a for a in argv if a != "--debug"])

@@ -33,6 +33,7 @@ import os
 import platform
 import re
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 
 from .errors import DamagedFileError, ValidationError, suggest
@@ -40,6 +41,10 @@ from .forcefield import REQUIRED
 from .observables import Result
 from .registry import get_registry
 from .rundata import RunData
+
+
+class UntestedSetting(UserWarning):
+    """A scene parameter set beyond what the scene's trade-off table measured."""
 
 
 @dataclass
@@ -98,6 +103,9 @@ class Scene:
     tradeoff_time_steps: tuple = ()
     #: parameters that only ``analyse``/``plot`` read: ``frame analyse OUT --set`` may change them
     analysis_parameters: tuple = ()
+    #: knob -> (low, high, what the trade-off table measured there): a value outside the
+    #: range a scene's trade-off table tested prints one warning quoting the table
+    tested_ranges: dict = {}
     #: small parameter values with which the registry's tests run the scene end to end
     #: (a staged scene's re-analysis test; seconds, not physics)
     smoke_overrides: dict = {}
@@ -131,6 +139,22 @@ class Scene:
             check_option_types(cls, self.backend_options)
         given = {**self.presets[preset], **overrides}
         self.params = self.validate(given)
+        self.warnings = self.untested()
+        for w in self.warnings:
+            warnings.warn(w, UntestedSetting, stacklevel=2)
+
+    def untested(self) -> list:
+        """One line per parameter set outside the range the scene's trade-off table tested
+        (:attr:`tested_ranges`), quoting what the table measured."""
+        out = []
+        for name, (low, high, measured) in self.tested_ranges.items():
+            v = self.params.get(name)
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and not (low <= v <= high):
+                out.append(
+                    f"{self.name}: {name}={v:g} lies outside the range its trade-off table tested "
+                    f"({low:g} to {high:g}): {measured}"
+                )
+        return out
 
     @classmethod
     def validate(cls, given: dict) -> dict:

@@ -87,6 +87,14 @@ class LJFluid(Scene):
     tradeoff_time_steps = ("n_equil", "n_steps")  # a dt scan keeps the simulated times
     # an exact integration conserves the energy: drift and fluctuation are errors themselves
     tradeoff_references = {"energy_drift": 0.0, "energy_fluctuation": 0.0}
+    tested_ranges = {
+        "dt": (
+            0.001,
+            0.01,
+            "at dt = 0.01 the pressure is 8 % and T 2 % low (README, trade-off tables: N = 2048, 4 seeds); "
+            "the energy fluctuation grows as dt^2",
+        )
+    }
     term_kinds = ("lj_cut_shift",)
     integrator_names = ("langevin", "velocity_verlet")
     tradeoff_metrics = ("energy_drift", "energy_fluctuation", "pressure", "potential_energy", "temperature")

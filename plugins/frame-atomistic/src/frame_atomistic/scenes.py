@@ -121,6 +121,14 @@ COMMON = [
 
 
 class _AtomisticScene(frame.Scene):
+    tested_ranges = {
+        "dt": (
+            1.0,
+            4.0,
+            "the trade-off table (150-molecule slab, 8 ps NVE) tested 1-4 fs: drift x500 from 1 to 4 fs, still "
+            "below 1e-4 kJ/mol/ps per site; a 10 fs run gave a negative vapour density (plugin README)",
+        )
+    }
     units = "openmm"
     tradeoff_time_steps = ("n_equil", "n_steps")  # a dt scan keeps the simulated times
     term_kinds = ("lj_molecular", "harmonic_bond", "harmonic_angle")

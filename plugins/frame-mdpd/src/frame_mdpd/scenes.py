@@ -85,6 +85,14 @@ VIRIAL_REASON = {
 class MDPDScene(Scene):
     units = "dpd"
     tradeoff_knobs = {"dt": "low", "lam": "low", "skin": "low", "n_steps": "high"}
+    tested_ranges = {
+        "dt": (
+            0.005,
+            0.04,
+            "the slab trade-off table: DPD-VV heats by 0.5, 1.3, 4.7, 36 % at dt = 0.01-0.04, the liquid density "
+            "falls by 10 % at 0.04 (plugin README)",
+        )
+    }
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_time_steps = ("n_warm", "n_equil", "n_relax", "n_steps")  # a dt scan keeps the simulated times
     # DPD-VV samples k_BT exactly only as dt -> 0 (it heats at large dt)
