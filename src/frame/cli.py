@@ -644,7 +644,9 @@ def main(argv=None) -> int:
             f"(resume with --resume once the cause is fixed)",
             file=sys.stderr,
         )
-        if exc.errno == errno.ENOSPC:
+        from .io.h5md import FULL_DISK
+
+        if exc.errno == errno.ENOSPC and FULL_DISK["seen"]:
             # HDF5 would try its unwritable buffers once more at the interpreter's exit, and
             # crash there: every file frame reports on is closed or released, so leave now
             sys.stdout.flush()

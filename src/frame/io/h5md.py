@@ -421,12 +421,18 @@ def _release(f, cache: dict) -> None:
             f.id.close()
 
 
+#: an HDF5 write failed on a full disk in this process (its buffers are unwritable)
+FULL_DISK = {"seen": False}
+
+
 def _quiet_full_disk():
     """From the first full-disk write on, h5py's complaint at every handle it releases
     (one traceback each, 'Can't decrement id ref count ... errno = 28') is not printed:
     the run reports the one error that matters. Other errors still are. (h5py's Cython
     deallocator prints through sys.excepthook, then sys.unraisablehook: both are filtered.)"""
     import sys
+
+    FULL_DISK["seen"] = True
 
     def full(exc) -> bool:
         return isinstance(exc, RuntimeError) and "errno = 28" in str(exc)
