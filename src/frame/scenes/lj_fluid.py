@@ -32,6 +32,7 @@ import os
 
 import numpy as np
 
+from .. import params
 from ..forcefield import ForceField, Param
 from ..integrators import Langevin, VelocityVerlet
 from ..observables import RDF, Momentum, Result, Thermo
@@ -62,12 +63,12 @@ class LJFluid(Scene):
         Param("r_cut", 2.5, "sigma", "cut-off (cut and shifted)", low=0.5),
         Param("dt", 0.005, "tau", "time step; drift grows ~dt^2 (tested 0.001..0.01)", low=0, low_inclusive=False),
         Param("gamma", 1.0, "1/tau", "Langevin friction of the start", low=0),
-        Param("n_equil", 2000, "", "thermostatted steps", low=0, kind=int),
-        Param("n_steps", 4000, "", "NVE steps", low=1, kind=int),
-        Param("sample_every", 20, "", "observable sampling interval [steps]", low=1, kind=int),
-        Param("frame_every", 500, "", "trajectory frame interval [steps]", low=1, kind=int),
+        params.steps("n_equil", 2000, "thermostatted steps", low=0),
+        params.steps("n_steps", 4000, "NVE steps", low=1),
+        params.sample_every(20, "observable sampling interval [steps]"),
+        params.frame_every(500, "trajectory frame interval [steps]"),
         Param("skin", 0.3, "sigma", "Verlet skin (numba backend)", low=0),
-        Param("seed", 1, "", "random seed", low=0, kind=int),
+        params.seed(1),
         Param(
             "skip_samples",
             0,

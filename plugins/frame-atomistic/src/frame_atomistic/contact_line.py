@@ -81,7 +81,7 @@ import warnings
 import numpy as np
 
 import frame
-from frame import Param, Result, ValidationError
+from frame import Param, Result, ValidationError, params
 from frame.continuum.imbibition import fit_linear_slip, slip_length_from_layers
 from frame.continuum.meniscus import equimolar_positions
 from frame.plotting import pyplot, write_figure
@@ -840,7 +840,7 @@ class AtomisticContactLine(_GoldWallScene):
             low=10,
             kind=int,
         ),
-        Param("n_relax", 1500, "", "Langevin steps without drive (the slug settles, menisci form)", low=0, kind=int),
+        params.steps("n_relax", 1500, "Langevin steps without drive (the slug settles, menisci form)", low=0),
         Param(
             "n_spinup",
             5000,
@@ -849,8 +849,8 @@ class AtomisticContactLine(_GoldWallScene):
             low=0,
             kind=int,
         ),
-        Param("n_steps", 20000, "", "driven, sampled steps", low=100, kind=int),
-        Param("sample_every", 10, "", "sampling interval [steps]", low=1, kind=int),
+        params.steps("n_steps", 20000, "driven, sampled steps", low=100),
+        params.sample_every(10, "sampling interval [steps]"),
         Param(
             "blocks",
             6,
@@ -899,7 +899,7 @@ class AtomisticContactLine(_GoldWallScene):
             low_inclusive=False,
         ),
         Param("rho", RHO.value, RHO.unit, "liquid density for the drive estimate", low=0, low_inclusive=False),
-        Param("frame_every", 5000, "", "trajectory frame interval [steps]", low=1, kind=int),
+        params.frame_every(5000, "trajectory frame interval [steps]"),
     ]
     presets = {
         "default": {},

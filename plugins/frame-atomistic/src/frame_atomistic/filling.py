@@ -67,7 +67,7 @@ import sys
 import numpy as np
 
 import frame
-from frame import Param, Result, ValidationError
+from frame import Param, Result, ValidationError, params
 from frame.continuum.meniscus import (
     equimolar_positions,
     fit_symmetric_meniscus,
@@ -630,9 +630,9 @@ class AtomisticCapillaryFilling(_GoldWallScene):
             high=2.0,
         ),
         Param("shutter_k", 5000.0, "kJ/(mol nm^2)", "stiffness of the shutter wall", low=0, low_inclusive=False),
-        Param("n_relax", 3000, "", "Langevin steps of the closed start", low=0, kind=int),
-        Param("n_steps", 25000, "", "filling steps after the slit opens (propane NVE)", low=100, kind=int),
-        Param("sample_every", 20, "", "sampling interval [steps]", low=1, kind=int),
+        params.steps("n_relax", 3000, "Langevin steps of the closed start", low=0),
+        params.steps("n_steps", 25000, "filling steps after the slit opens (propane NVE)", low=100),
+        params.sample_every(20, "sampling interval [steps]"),
         Param(
             "block",
             25,

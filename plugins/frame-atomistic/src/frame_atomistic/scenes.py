@@ -54,7 +54,7 @@ import os
 import numpy as np
 
 import frame
-from frame import Param, Result, ValidationError, block_average
+from frame import Param, Result, ValidationError, block_average, params
 from frame.plotting import pyplot, save_figure
 
 from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, to_system
@@ -94,7 +94,7 @@ COMMON = [
         low=1.5,
         high=5.0,
     ),
-    Param("seed", 1, "", "random seed", low=0, kind=int),
+    params.seed(1),
     Param("platform", "CPU", "", "OpenMM platform (Reference, CPU, CUDA, OpenCL)", kind=str),
     Param(
         "precision",
@@ -230,7 +230,7 @@ class PropaneSlab(_AtomisticScene):
         Param("lateral", 3.2, "nm", "box edge along x and y (>= 2 r_c = 1.95 nm)", low=2.0),
         Param("vacuum", 3.0, "nm", "vacuum on each side of the initial slab", low=1.0),
         Param("start_density", 620.0, "kg/m^3", "density of the packed start", low=100, high=800),
-        Param("n_equil", 4000, "", "Langevin preparation steps", low=0, kind=int),
+        params.steps("n_equil", 4000, "Langevin preparation steps", low=0),
         Param(
             "n_steps",
             20000,
@@ -240,7 +240,7 @@ class PropaneSlab(_AtomisticScene):
             low=10,
             kind=int,
         ),
-        Param("sample_every", 100, "", "density profile and thermo sampling interval [steps]", low=1, kind=int),
+        params.sample_every(100, "density profile and thermo sampling interval [steps]"),
         Param(
             "virial_every",
             20,
@@ -544,12 +544,12 @@ class PropaneViscosity(_AtomisticScene):
         Param("density", 615.0, "kg/m^3", "liquid density (the slab scene's coexistence value)", low=100, high=800),
         Param("aspect", 2.0, "", "L_z / L_x (cosine along z)", low=1.0),
         Param("amplitude", 0.05, "nm/ps^2", "cosine acceleration amplitude A", low=0, low_inclusive=False),
-        Param("n_equil", 2000, "", "Langevin preparation steps", low=0, kind=int),
+        params.steps("n_equil", 2000, "Langevin preparation steps", low=0),
         Param(
             "n_transient", 1500, "", "driven steps discarded (profile build-up, τ = ρ/(η k²) ~ 1 ps)", low=0, kind=int
         ),
-        Param("n_steps", 24000, "", "driven production steps", low=10, kind=int),
-        Param("sample_every", 20, "", "sampling interval [steps]", low=1, kind=int),
+        params.steps("n_steps", 24000, "driven production steps", low=10),
+        params.sample_every(20, "sampling interval [steps]"),
         Param(
             "stress_every",
             40,
@@ -735,9 +735,9 @@ class PropaneGoldSlit(_AtomisticScene):
             kind=str,
             choices=("eam", "frozen"),
         ),
-        Param("n_equil", 2000, "", "Langevin preparation steps (all movable particles)", low=0, kind=int),
-        Param("n_steps", 4000, "", "production steps (gold bath only, propane NVE)", low=10, kind=int),
-        Param("sample_every", 50, "", "sampling interval [steps]", low=1, kind=int),
+        params.steps("n_equil", 2000, "Langevin preparation steps (all movable particles)", low=0),
+        params.steps("n_steps", 4000, "production steps (gold bath only, propane NVE)", low=10),
+        params.sample_every(50, "sampling interval [steps]"),
         Param("bin_width", 0.02, "nm", "density profile bin width", low=0.001),
     ]
     presets = {

@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from frame import Box, Param, Result, RunData, Scene, Simulation, ValidationError
+from frame import Box, Param, Result, RunData, Scene, Simulation, ValidationError, params
 from frame.plotting import pyplot, save_figure
 
 from . import extent
@@ -47,8 +47,8 @@ class PackingScene(Scene):
         Param("n_particles", 4000, "", "number of particles (of the periodic block)", low=2, kind=int),
         Param("relative_density", 0.60, "", "requested relative density f", low=0.05, high=0.64),
         Param("periodic", True, "", "step 3 (contact formation) with periodic boundaries", kind=bool),
-        Param("seed", 1, "", "random seed (lattice sites, random forces)", low=0, kind=int),
-        Param("n_shake", 500, "", "step 1: Brownian steps of the halved-diameter gas", low=0, kind=int),
+        params.seed(1, "random seed (lattice sites, random forces)"),
+        params.steps("n_shake", 500, "step 1: Brownian steps of the halved-diameter gas", low=0),
         Param(
             "ds",
             1e-4,
@@ -391,10 +391,10 @@ class PressingScene(Scene):
         ),
         Param("max_time", 3000.0, "t0", "longest simulated time", low=0, low_inclusive=False),
         Param("equilibrium_tolerance", 2e-3, "", "stop when |v_punch| < tol v_max (quasi-static equilibrium)", low=0),
-        Param("sample_every", 100, "", "observable interval [steps]", low=1, kind=int),
-        Param("frame_every", 2000, "", "trajectory interval [steps]", low=1, kind=int),
-        Param("n_contact", 2000, "", "contact-formation steps of the initial packing", low=0, kind=int),
-        Param("seed", 1, "", "random seed of the packing", low=0, kind=int),
+        params.sample_every(100, "observable interval [steps]"),
+        params.frame_every(2000, "trajectory interval [steps]"),
+        params.steps("n_contact", 2000, "contact-formation steps of the initial packing", low=0),
+        params.seed(1, "random seed of the packing"),
         Param(
             "rearrangement_fraction",
             0.05,

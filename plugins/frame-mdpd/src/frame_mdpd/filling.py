@@ -39,7 +39,7 @@ import sys
 
 import numpy as np
 
-from frame import BlockMaps, ForceField, MapObservable, Param, Result, RunData, Simulation, ValidationError
+from frame import BlockMaps, ForceField, MapObservable, Param, Result, RunData, Simulation, ValidationError, params
 from frame.plotting import pyplot, save_figure
 
 from .constants import ETA, SIGMA
@@ -154,9 +154,9 @@ class MDPDCapillaryFilling(MDPDScene):
             low=0,
             low_inclusive=False,
         ),
-        Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
-        Param("n_relax", 1000, "", "steps of the closed slit (reservoir held at x < x_0)", low=0, kind=int),
-        Param("n_steps", 6000, "", "filling steps after the slit opens", low=100, kind=int),
+        params.steps("n_equil", 1000, "steps of the periodic liquid before the cut", low=0),
+        params.steps("n_relax", 1000, "steps of the closed slit (reservoir held at x < x_0)", low=0),
+        params.steps("n_steps", 6000, "filling steps after the slit opens", low=100),
         Param("block", 20, "", "samples per density map (x_S and theta_D resolution in time)", low=1, kind=int),
         Param("dx", 0.5, "r_c", "density-map bin along x", low=0.1),
         Param("dz", 0.5, "r_c", "density-map bin across the slit", low=0.1),

@@ -34,6 +34,7 @@ from frame import (
     ValidationError,
     block_average,
     maxwell_boltzmann,
+    params,
 )
 from frame.plotting import pyplot, save_figure
 
@@ -57,12 +58,12 @@ COMMON = [
     ),
     Param("lam", 0.5, "", "Groot-Warren lambda (0.5 = velocity Verlet)", low=0, high=1),
     Param("noise", "uniform", "", "pair noise distribution (unit variance)", kind=str, choices=("uniform", "gaussian")),
-    Param("n_warm", 100, "", "steps at dt/4 after the random start", low=0, kind=int),
-    Param("sample_every", 10, "", "observable interval [steps]", low=1, kind=int),
-    Param("frame_every", 1000, "", "trajectory frame interval [steps]", low=1, kind=int),
+    params.steps("n_warm", 100, "steps at dt/4 after the random start", low=0),
+    params.sample_every(10, "observable interval [steps]"),
+    params.frame_every(1000, "trajectory frame interval [steps]"),
     Param("skin", 0.3, "r_c", "Verlet skin", low=0),
     Param("threads", 0, "", "numba threads (0: numba's default)", low=0, kind=int),
-    Param("seed", 1, "", "random seed", low=0, kind=int),
+    params.seed(1),
     Param(
         "virial",
         "conservative",
@@ -177,8 +178,8 @@ class MDPDBulk(MDPDScene):
         Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
         Param("L", 5.0, "r_c", "cubic box edge", low=2.0),
         Param("scan", "5.6,6.0,6.4", "r_c^-3", "densities of the EOS scan ('' = none)", kind=str),
-        Param("n_equil", 500, "", "equilibration steps", low=0, kind=int),
-        Param("n_steps", 2000, "", "production steps per density", low=10, kind=int),
+        params.steps("n_equil", 500, "equilibration steps", low=0),
+        params.steps("n_steps", 2000, "production steps per density", low=10),
     ] + COMMON
     presets = {"default": {}, "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
     tradeoff_metrics = ("pressure", "temperature")
@@ -396,8 +397,8 @@ class MDPDSlab(MDPDScene):
         Param("L_z", 24.0, "r_c", "box edge normal to the slab", low=4.0),
         Param("width", 10.0, "r_c", "initial slab width", low=1.0),
         Param("bins", 60, "", "profile bins along z", low=4, kind=int),
-        Param("n_equil", 1000, "", "equilibration steps", low=0, kind=int),
-        Param("n_steps", 3000, "", "production steps", low=10, kind=int),
+        params.steps("n_equil", 1000, "equilibration steps", low=0),
+        params.steps("n_steps", 3000, "production steps", low=10),
     ] + COMMON
     presets = {
         "default": {},
@@ -660,8 +661,8 @@ class MDPDPoiseuille(MDPDScene):
         ),
         Param("bins", 32, "", "profile bins along z", low=8, kind=int),
         Param("blocks", 8, "", "blocks for the error of eta", low=2, kind=int),
-        Param("n_equil", 2000, "", "steps to establish the flow (> 2 viscous times)", low=0, kind=int),
-        Param("n_steps", 4000, "", "production steps", low=10, kind=int),
+        params.steps("n_equil", 2000, "steps to establish the flow (> 2 viscous times)", low=0),
+        params.steps("n_steps", 4000, "production steps", low=10),
     ] + COMMON
     presets = {
         "default": {},
@@ -873,9 +874,9 @@ class MDPDWall(MDPDScene):
         Param("A_sl", -35.0, "k_BT/r_c", "solid-liquid attraction (-40 complete wetting)"),
         Param("k_s", 3.0, "k_BT/r_c^2", "tether stiffness of rough walls (12.5 for A_sl = -40)", low=0),
         Param("d", 0.25, "r_c", "depth of the liquid push-back inside the walls", low=0),
-        Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
-        Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
-        Param("n_steps", 2000, "", "sampled steps per wall kind", low=10, kind=int),
+        params.steps("n_equil", 1000, "steps of the periodic liquid before the cut", low=0),
+        params.steps("n_relax", 1000, "steps after the cut before sampling", low=0),
+        params.steps("n_steps", 2000, "sampled steps per wall kind", low=10),
         Param("bins", 70, "", "profile bins across the box", low=8, kind=int),
         Param(
             "shear_velocity",

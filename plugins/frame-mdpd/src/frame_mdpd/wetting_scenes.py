@@ -34,7 +34,7 @@ import sys
 
 import numpy as np
 
-from frame import ForceField, Param, Result, RunData, Simulation, ValidationError, block_average
+from frame import ForceField, Param, Result, RunData, Simulation, ValidationError, block_average, params
 from frame.plotting import pyplot, save_figure
 
 from .constants import ETA, SIGMA
@@ -61,8 +61,8 @@ WALL_PARAMS = [
         "thermal widths (a driven wall also deforms by drag/k_s where the liquid touches it)",
         low=0,
     ),
-    Param("n_equil", 1000, "", "steps of the periodic liquid before the cut", low=0, kind=int),
-    Param("n_relax", 1000, "", "steps after the cut before sampling", low=0, kind=int),
+    params.steps("n_equil", 1000, "steps of the periodic liquid before the cut", low=0),
+    params.steps("n_relax", 1000, "steps after the cut before sampling", low=0),
 ]
 
 
@@ -174,7 +174,7 @@ class MDPDYoung(WettingScene):
             Param("L_y", 6.0, "r_c", "box edge along y", low=2.0),
             Param("film", 7.0, "r_c", "liquid film thickness on the lower wall", low=3.0),
             Param("gap", 7.0, "r_c", "vapour gap between the film and the upper wall", low=3.0),
-            Param("n_steps", 5000, "", "sampled steps", low=10, kind=int),
+            params.steps("n_steps", 5000, "sampled steps", low=10),
             Param("bins", 144, "", "pressure-tensor bins across the box", low=8, kind=int),
         ]
         + COMMON
@@ -426,7 +426,7 @@ class MDPDMeniscus(WettingScene):
                 low=1,
                 kind=int,
             ),
-            Param("n_steps", 4000, "", "sampled steps", low=10, kind=int),
+            params.steps("n_steps", 4000, "sampled steps", low=10),
         ]
         + COMMON
     )
