@@ -669,3 +669,31 @@ def test_bad_run_input_is_one_line_no_traceback_no_output(tmp_path, capsys, case
     line = _one_line_error(capsys.readouterr().err)
     assert rc == 2 and want in line, line
     assert not out.exists()
+
+
+@pytest.mark.parametrize("who", ["unrelated", "python", "other_host"])
+def test_a_stale_running_marker_blocks_only_a_live_frame_run_here(tmp_path, capsys, who):
+    """Issue 30, item 8: RUNNING blocked --resume when any process of that pid lived on this
+    host, whatever host had written it."""
+    import platform
+
+    out = tmp_path / "run"
+    tiny = ["--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=20", "--quiet"]
+    assert main(["run", SCENE, *tiny, "--out", str(out)]) == 0
+    cmd = ["sleep", "30"] if who == "unrelated" else [sys.executable, "-c", "import time; time.sleep(30)"]
+    p = subprocess.Popen(cmd)
+    try:
+        host = "elsewhere.example" if who == "other_host" else platform.node()
+        (out / "RUNNING").write_text(json.dumps({"pid": p.pid, "host": host, "started": "earlier"}))
+        capsys.readouterr()
+        rc = main(["run", SCENE, "--resume", str(out), "--quiet"])
+        err = capsys.readouterr().err
+    finally:
+        p.kill()
+        p.wait()
+    if who == "unrelated":
+        assert rc == 0  # a live pid that is no frame run: the marker is stale
+    elif who == "python":
+        assert rc == 2 and "run in progress" in err
+    else:
+        assert rc == 2 and "elsewhere.example" in err and "remove" in err

@@ -526,6 +526,43 @@ def _write_json(path, doc):
 RUN_MARKERS = ("run.json", "summary.json", "RUNNING")
 
 
+def _refuse_a_live_run(out: str, running: str) -> None:
+    """Refuse a folder whose ``RUNNING`` names a run that may still be going: on this host a
+    live frame process of that pid; on another host we cannot tell (the user must say so by
+    removing RUNNING). A RUNNING of a dead process or an unrelated one is stale and ignored."""
+    if not os.path.exists(running):
+        return
+    try:
+        with open(running) as fh:
+            doc = json.load(fh)
+        pid = int(doc["pid"])
+        host = str(doc.get("host", platform.node()))
+    except (OSError, ValueError, KeyError, TypeError):
+        return
+    if host != platform.node():
+        raise ValidationError(
+            f"output folder {out!r} has a run started on host {host!r} (pid {pid}, {doc.get('started', '?')}) "
+            f"that did not finish or was not marked finished: if it is over, remove {running} and try again"
+        )
+    if pid == os.getpid() or not _is_frame_process(pid):
+        return
+    raise ValidationError(f"output folder {out!r} has a run in progress (pid {pid}); wait for it or stop it")
+
+
+def _is_frame_process(pid: int) -> bool:
+    """A live process of that pid that runs Python (a frame run), as far as /proc tells."""
+    try:
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as fh:
+            cmd = fh.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return True  # no /proc: a live pid is taken as the run
+    return "python" in cmd or "frame" in cmd
+
+
 def prepare_out(out: str, scene: Scene, resume=False, overwrite=False, dry_run=False) -> None:
     """Check (and, unless ``dry_run``, create or clear) the output folder before any work.
 
@@ -549,17 +586,7 @@ def prepare_out(out: str, scene: Scene, resume=False, overwrite=False, dry_run=F
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ValidationError(f"output folder {parent!r} is not writable")
     entries = os.listdir(p) if os.path.isdir(p) else []
-    running = os.path.join(p, "RUNNING")
-    if os.path.exists(running):
-        try:
-            with open(running) as fh:
-                pid = int(json.load(fh)["pid"])
-            os.kill(pid, 0)
-            alive = pid != os.getpid()
-        except (OSError, ValueError, KeyError, TypeError):
-            alive = False
-        if alive:
-            raise ValidationError(f"output folder {out!r} has a run in progress (pid {pid}); wait for it or stop it")
+    _refuse_a_live_run(out, os.path.join(p, "RUNNING"))
     if resume:
         check_resume(out, scene)
     elif entries:
