@@ -392,18 +392,22 @@ class Simulation:
     def _probe(self, n_requested):
         """Dry run: time a few steps (after one that compiles), record, stop.
         Blocks of doubling length until one takes >= 0.2 s (or holds
-        ``probe_steps`` x 64 steps); the rate of the last block counts."""
+        ``probe_steps`` x 64 steps); the rate of the last block counts. The first
+        block never counts: kernels compiled on a cold cache at the first neighbour
+        rebuild fall into it (a cold-cache estimate was 25x too high)."""
         from .runctl import DryRunStop, Probe
 
         self.engine.advance(1)
         k, dt = max(1, self.control.probe_steps), float("nan")
+        first = True
         while True:
             t0 = _time.perf_counter()
             self.engine.advance(k)
             el = _time.perf_counter() - t0
             dt = el / k
-            if el >= 0.2 or k >= 64 * self.control.probe_steps:
+            if not first and (el >= 0.2 or k >= 64 * self.control.probe_steps):
                 break
+            first = False
             k *= 2
         self.control.probes.append(Probe(self.label, self.system.n, int(n_requested), k, dt))
         raise DryRunStop
