@@ -356,6 +356,15 @@ def _version() -> str:
     )
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the versions are read only when asked for (reading every package's
+    metadata and git cost 0.17 s at every command)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version())
+        parser.exit(0)
+
+
 def _positive_int(text):
     try:
         v = int(text)
@@ -381,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="frame",
         description="frame: particle simulation across scales (DEM powders, many-body DPD, atomistic wetting)",
     )
-    p.add_argument("--version", action="version", version=_version())
+    p.add_argument("--version", action=_VersionAction, nargs=0, help="show frame's version and exit")
     p.add_argument("--debug", action="store_true", help="show the full traceback of an error")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
     sub.add_parser(
