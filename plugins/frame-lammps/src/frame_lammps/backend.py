@@ -716,7 +716,9 @@ class LammpsEngine(Engine):
             energy = float(sum(tes.values()))
         if "virial" in requires:
             w = self.virial()
-        extra = {k: self.provide(k) for k in extra_names}
+        # sorted: a set's order follows the process' string hashes, which differ between ranks,
+        # and every provider gathers (a collective call): every rank must ask in the same order
+        extra = {k: self.provide(k) for k in sorted(extra_names)}
         ro = _readonly
         return State(
             step=self.step,
