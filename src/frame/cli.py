@@ -172,6 +172,7 @@ def _resumed_scene(args, cls, overrides):
 
 
 def cmd_run(args):
+    from .runctl import output_rank
     from .scene import scene
 
     cls = get_registry().scene(args.scene)
@@ -191,6 +192,8 @@ def cmd_run(args):
         out = args.out or f"runs/{args.scene}"
     if args.dry_run:
         doc = sc.dry_run(out=out, resume=bool(args.resume), overwrite=args.overwrite)
+        if not output_rank():
+            return 0
         est = doc.get("estimated_wall_seconds")
         print(json.dumps(doc, indent=2, default=str))
         if est is not None:
@@ -210,7 +213,10 @@ def cmd_run(args):
         command=command,
     )
     rows = {k: r.to_dict() for k, r in res.scalars().items()}
-    print(json.dumps({"scene": args.scene, "out": out, "status": "complete", "results": rows}, indent=2, default=str))
+    if output_rank():  # under MPI every rank has the results: rank 0 prints them
+        print(
+            json.dumps({"scene": args.scene, "out": out, "status": "complete", "results": rows}, indent=2, default=str)
+        )
     return 0
 
 
@@ -585,27 +591,16 @@ def main(argv=None) -> int:
     except RunInterrupted as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"frame: interrupted: {exc}", file=sys.stderr)
-        if args.cmd == "run":
-            out = args.resume or args.out or f"runs/{args.scene}"
-            print(f"frame: resume with: frame run {args.scene} --resume {out}", file=sys.stderr)
-        else:
-            print(
-                f"frame: the {args.cmd} stopped; the scenes it finished kept their folders, the interrupted one "
-                f"its checkpoint (resume it with frame run SCENE --resume FOLDER)",
-                file=sys.stderr,
-            )
-        return exc.exit_code
-    except KeyboardInterrupt:
+        return _interrupted(args, exc)
+    except KeyboardInterrupt as exc:
         if args.debug:
             traceback.print_exc()
-        print("frame: interrupted (no checkpoint written)", file=sys.stderr)
-        return 130
+        return _failed(exc, "interrupted (no checkpoint written)", 130)
     except FrameError as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"frame: error: {exc}", file=sys.stderr)
-        return getattr(exc, "exit_code", 2)  # 1 for a damaged file (DamagedFileError), 2 for bad input
+        # 1 for a damaged file (DamagedFileError), 2 for bad input
+        return _failed(exc, f"error: {exc}", getattr(exc, "exit_code", 2))
     except BrokenPipeError:
         # the reader went away (``frame show X | head``): not an error of the run
         try:
@@ -618,14 +613,55 @@ def main(argv=None) -> int:
             traceback.print_exc()
         what = "disk full: " if exc.errno == errno.ENOSPC else ""
         if getattr(args, "cmd", None) != "run":
-            print(f"frame: error: {what}{exc}", file=sys.stderr)
-            return 1
+            return _failed(exc, f"error: {what}{exc}", 1)
+        return _failed(
+            exc,
+            f"error: {what}{exc}; the checkpoints written so far are intact (resume with --resume once the cause "
+            f"is fixed)",
+            1,
+        )
+
+
+def _interrupted(args, exc) -> int:
+    """Report an interrupt (under MPI every rank stopped at the same step: each says so,
+    rank 0 alone gives the resume command); its exit code, 128 + the signal."""
+    from .mpi import who
+    from .runctl import output_rank
+
+    rank = who()
+    print(f"frame: interrupted: {exc}" + (f" ({rank})" if rank else ""), file=sys.stderr)
+    if not output_rank():
+        return exc.exit_code
+    if args.cmd == "run":
+        out = args.resume or args.out or f"runs/{args.scene}"
+        print(f"frame: resume with: frame run {args.scene} --resume {out}", file=sys.stderr)
+    else:
         print(
-            f"frame: error: {what}{exc}; the checkpoints written so far are intact "
-            f"(resume with --resume once the cause is fixed)",
+            f"frame: the {args.cmd} stopped; the scenes it finished kept their folders, the interrupted one "
+            f"its checkpoint (resume it with frame run SCENE --resume FOLDER)",
             file=sys.stderr,
         )
-        return 1
+    return exc.exit_code
+
+
+def _failed(exc, text: str, code: int) -> int:
+    """Print ``frame: TEXT`` and return ``code``. Under a launch of several ranks: an error
+    every rank met alike (before any collective call, or shared by rank 0) is printed by
+    rank 0 alone; any other names its rank and ends every rank with ``code``
+    (:func:`frame.mpi.end_failed_rank`), since the others would wait for it forever."""
+    from .mpi import collectives_started, end_failed_rank, launch_size, who
+    from .runctl import output_rank
+
+    if launch_size() == 1:
+        print(f"frame: {text}", file=sys.stderr)
+        return code
+    if getattr(exc, "all_ranks", False) or not collectives_started():
+        if output_rank():
+            print(f"frame: {text}", file=sys.stderr)
+        return code
+    print(f"frame: {who()}: {text}; ending every rank", file=sys.stderr)
+    end_failed_rank(code)
+    return code
 
 
 if __name__ == "__main__":

@@ -117,10 +117,7 @@ class RunControl:
             raise FrameError(f"checkpoint_every must be >= 1 step, got {self.checkpoint_every}")
         if self.checkpoint_wall is not None and not self.checkpoint_wall > 0:
             raise FrameError(f"checkpoint_wall must be > 0 seconds, got {self.checkpoint_wall}")
-        if mpi_launch():
-            # each rank's clock would decide for itself, and a checkpoint gathers from
-            # every rank: under MPI checkpoints come by steps only (--checkpoint-every)
-            self.checkpoint_wall = None
+        # under MPI a checkpoint by wall time is decided on rank 0 and shared (frame.mpi.agree)
 
     def set_record(self, record: dict) -> None:
         """Carry the run record ``record`` (and its digest) into every checkpoint."""

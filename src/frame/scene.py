@@ -286,33 +286,17 @@ class Scene:
         both are replaced when it completes. SIGINT/SIGTERM write checkpoints and
         raise :class:`frame.runctl.RunInterrupted`.
         """
+        from .mpi import check_launch
         from .runctl import RunControl, RunInterrupted, active, output_rank
 
         self.check_backend()
+        check_launch(self.backend)
         started = _time.time()
         ctl = RunControl(out=out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
         ctl.set_record(run_record(self))  # every checkpoint carries it (a resume compares)
         # under MPI (lammps backend) every rank runs the scene; rank 0 writes the folder
         writes = out is not None and output_rank()
-        if writes:
-            from .io.manifest import Manifest
-
-            prepare_out(out, self, resume=resume, overwrite=overwrite)
-            ctl.manifest = Manifest(out)
-            ctl.claim(*(os.path.join(out, f) for f in ("RUNNING", "run.json", "summary.json")))
-            _write_json(
-                os.path.join(out, "RUNNING"), {"pid": os.getpid(), "host": platform.node(), "started": _iso(started)}
-            )
-            write_run_record(out, self, command)
-            write_summary(
-                os.path.join(out, "summary.json"),
-                None,
-                self,
-                status="interrupted",
-                provenance=self._provenance(ctl, command, started, None),
-                note="written when the run started; replaced when it completes",
-            )
-            ctl.claim()
+        self._open_folder(out, ctl, command, started, writes, resume, overwrite)
         t0 = _time.perf_counter()
         try:
             with active(ctl):
@@ -351,6 +335,50 @@ class Scene:
             ctl.claim()
         return res
 
+    def _open_folder(self, out, ctl, command, started, writes: bool, resume: bool, overwrite: bool) -> None:
+        """On the writing rank: check and prepare ``out`` (:func:`prepare_out`) and mark the
+        run in progress (``RUNNING``, ``run.json``, ``summary.json`` "interrupted"). Under a
+        launch of several ranks the ranks' pids go into ``RUNNING`` (``rank_pids``: the
+        launcher names a killed rank by its pid) and rank 0's verdict is shared, so that a
+        refusal (an earlier run in ``out`` ...) ends every rank alike, before any work."""
+        from .mpi import share_failure, watch, world
+
+        comm = world()
+        pids = None
+        if comm is not None:
+            with watch("gathering the ranks' pids at the start of the run"):
+                pids = comm.allgather(os.getpid())
+        failure = None
+        if writes:
+            try:
+                self._mark_started(out, ctl, command, started, resume, overwrite, pids)
+            except Exception as exc:  # noqa: BLE001 - shared with every rank, then raised
+                if comm is None:
+                    raise
+                failure = exc
+        share_failure(comm, failure)
+
+    def _mark_started(self, out, ctl, command, started, resume, overwrite, pids) -> None:
+        from .io.manifest import Manifest
+
+        prepare_out(out, self, resume=resume, overwrite=overwrite)
+        ctl.manifest = Manifest(out)
+        ctl.claim(*(os.path.join(out, f) for f in ("RUNNING", "run.json", "summary.json")))
+        marker = {"pid": os.getpid(), "host": platform.node(), "started": _iso(started)}
+        if pids is not None:
+            marker["rank_pids"] = list(pids)
+        _write_json(os.path.join(out, "RUNNING"), marker)
+        write_run_record(out, self, command)
+        write_summary(
+            os.path.join(out, "summary.json"),
+            None,
+            self,
+            status="interrupted",
+            provenance=self._provenance(ctl, command, started, None),
+            note="written when the run started; replaced when it completes",
+        )
+        ctl.claim()
+
     def dry_run(self, out: str | None = None, *, resume: bool = False, overwrite: bool = False) -> dict:
         """Validate everything a run needs (parameters: done at construction;
         backend support; the output folder, without creating it) and estimate
@@ -359,9 +387,11 @@ class Scene:
         particle-step`` of that probe gives the expected wall time (a rough
         guide: phases differ in cost, and set-up work outside simulations is
         not counted)."""
+        from .mpi import check_launch
         from .runctl import DryRunStop, RunControl, active
 
         self.check_backend()
+        check_launch(self.backend)
         if out is not None:
             prepare_out(out, self, resume=resume, overwrite=overwrite, dry_run=True)
         ctl = RunControl(out=None, dry_run=True)

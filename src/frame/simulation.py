@@ -246,6 +246,10 @@ class Simulation:
             o.setup(self)
         check_quantities(self.observables, forcefield, integrator, self.registry)
         self.engine = self.backend.compile(system, forcefield, integrator, self.registry)
+        #: the ranks of a distributed engine (an mpi4py communicator), or None: then the run
+        #: loop's decisions (chunk lengths, checkpoints by wall time, interrupts) are this
+        #: process' own; with one they are rank 0's, shared (:func:`frame.mpi.agree`)
+        self.comm = getattr(self.engine, "comm", None)
         if ctl is not None:
             info = engine_info(self.engine)
             if info not in ctl.engines:
@@ -392,7 +396,9 @@ class Simulation:
     def _probe(self, n_requested):
         """Dry run: time a few steps (after one that compiles), record, stop.
         Blocks of doubling length until one takes >= 0.2 s (or holds
-        ``probe_steps`` x 64 steps); the rate of the last block counts."""
+        ``probe_steps`` x 64 steps); the rate of the last block counts (rank 0's
+        clock decides for every rank)."""
+        from .mpi import agree
         from .runctl import DryRunStop, Probe
 
         self.engine.advance(1)
@@ -401,16 +407,28 @@ class Simulation:
             t0 = _time.perf_counter()
             self.engine.advance(k)
             el = _time.perf_counter() - t0
-            dt = el / k
-            if el >= 0.2 or k >= 64 * self.control.probe_steps:
+            (done, dt), _ = agree(self.comm, (el >= 0.2 or k >= 64 * self.control.probe_steps, el / k), None)
+            if done:
                 break
             k *= 2
         self.control.probes.append(Probe(self.label, self.system.n, int(n_requested), k, dt))
         raise DryRunStop
 
-    def _advance_steps(self, n_steps: int) -> None:
+    def _agree(self, cap: int, last_ckpt: float, end: int):
+        """(pending signal, checkpoint by wall time now?, steps in the next chunk) before
+        the next chunk: rank 0's clock decides, and a signal on any rank stops every rank
+        (:func:`frame.mpi.agree`), so that all run the same steps and stop at the same one."""
+        from .mpi import agree
         from .runctl import pending_interrupt
 
+        due = bool(
+            self.checkpoint_wall and self.checkpoint_path and _time.perf_counter() - last_ckpt > self.checkpoint_wall
+        )
+        what = f"agreeing on the next chunk at step {self.engine.step} of {self.label!r} (run to step {end})"
+        (cap, due), sig = agree(self.comm, (cap, due), pending_interrupt(), what)
+        return sig, due, cap
+
+    def _advance_steps(self, n_steps: int) -> None:
         eng = self.engine
         end = eng.step + int(n_steps)
         bar = None
@@ -428,9 +446,12 @@ class Simulation:
         try:
             if self.steps_done == 0 and not any(len(o.steps) for o in self.observables):
                 self._sample(eng.step, first=True)
-            while eng.step < end:
-                sig = pending_interrupt()
-                if sig is not None:
+            while True:
+                sig, due, cap = self._agree(cap, last_ckpt, end)
+                if due:
+                    self.save_checkpoint()
+                    last_ckpt = _time.perf_counter()
+                if sig is not None or eng.step >= end:
                     break
                 nxt = min(self._next(eng.step, end), eng.step + cap)
                 obs, traj, _ = self._due(nxt)
@@ -443,14 +464,6 @@ class Simulation:
                 self._sample(eng.step)
                 if bar is not None:
                     bar.update(eng.step - before)
-                if (
-                    self.checkpoint_wall
-                    and self.checkpoint_path
-                    and _time.perf_counter() - last_ckpt > self.checkpoint_wall
-                ):
-                    self.save_checkpoint()
-                    last_ckpt = _time.perf_counter()
-            sig = pending_interrupt()
             if sig is not None:
                 self._interrupted(sig)
         except SimulationError as exc:

@@ -366,7 +366,7 @@ def test_mdpd_slab_scene_on_lammps_agrees_with_numba(tmp_path):
     assert np.isfinite(r_l["ik_surface_tension"].value)
 
 
-@pytest.mark.slow  # launched from a long pytest session it hung in 2 of 5 runs (see the issue note)
+@pytest.mark.slow  # it hung in 2 of 5 launches on a loaded machine before the ranks agreed on chunks (issue 30)
 def test_scene_under_two_ranks_writes_once(tmp_path):
     """`mpiexec -n 2 frame run lj.fluid --backend lammps`: both ranks run the scene,
     rank 0 alone writes the folder (H5MD, summary, plot): one complete summary, a

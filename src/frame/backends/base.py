@@ -114,6 +114,9 @@ class Backend:
 
     name = "backend"
     options: dict = {}
+    #: splits one simulation over the ranks of an MPI launch (``mpiexec -n N``); a backend
+    #: that does not is refused under a launch of several ranks (:func:`frame.mpi.check_launch`)
+    distributes = False
 
     def compile(self, system, forcefield, integrator, registry=None) -> Engine:
         """Build an Engine; implementations are looked up in ``registry``

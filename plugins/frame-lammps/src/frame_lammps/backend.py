@@ -51,12 +51,14 @@ from __future__ import annotations
 
 import copy
 import math
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 
 from frame import Backend, Engine, SimulationError, State, UnsupportedError, ValidationError
 from frame.api import SYM6, LammpsPairStyle, advance_time, lammps_input_file, lammps_num, lammps_seed
+from frame.mpi import check_launch, end_failed_rank, start_watchdog, watch, who
 from frame.units import BOLTZMANN_KJ_PER_MOL_K
 
 from .runtime import load_lammps, world_comm
@@ -113,6 +115,7 @@ class LammpsBackend(Backend):
     """
 
     name = "lammps"
+    distributes = True
 
     def __init__(self, skin: float = 0.3, exact: bool = False, comm=None):
         if not (isinstance(skin, (int, float)) and skin >= 0 and math.isfinite(skin)):
@@ -128,10 +131,14 @@ class LammpsBackend(Backend):
         return LammpsEngine(system, forcefield, integrator, registry or get_registry(), self)
 
 
-def _lammps_call(eng, fn, what: str, running: bool = False):
-    """Run ``fn()``; a LAMMPS error becomes a frame error carrying LAMMPS' message."""
+def _lammps_call(eng, fn, what: str, running: bool = False, watched: bool = True):
+    """Run ``fn()``; a LAMMPS error becomes a frame error carrying LAMMPS' message. On
+    several ranks the call is watched (:func:`frame.mpi.watch`): a rank left waiting in
+    it by the others aborts every rank, naming the call (``watched=False``: calls that
+    may rightly last long on every rank, such as a minimisation)."""
     try:
-        return fn()
+        with watch(f"the LAMMPS call {what} at step {eng.step}") if watched else nullcontext():
+            return fn()
     except Exception as exc:  # noqa: BLE001 - LAMMPS raises plain Exception
         msg = str(exc).strip() or type(exc).__name__
         if running:
@@ -251,13 +258,18 @@ class LammpsEngine(Engine):
 
     def _start(self) -> None:
         cls = load_lammps()
+        check_launch(self.backend)  # several ranks need mpi4py: refused here before LAMMPS starts
         comm = self.backend.comm if self.backend.comm is not None else world_comm()
+        if comm is not None and comm.Get_size() > 1:
+            start_watchdog(comm)
         args = ["-log", "none", "-screen", "none", "-nocite"]
         self.lmp = _lammps_call(
             self, lambda: cls(cmdargs=args, comm=comm) if comm is not None else cls(cmdargs=args), "starting LAMMPS"
         )
         self.rank = int(self.lmp.extract_setting("world_rank"))
         self.n_ranks = int(self.lmp.extract_setting("world_size"))
+        #: the ranks of this engine (mpi4py), which the run loop agrees over; None on one rank
+        self.comm = comm if self.n_ranks > 1 else None
         if self.n_ranks > 1:
             _abort_all_ranks_on_error(comm)
         self._imgbits = int(self.lmp.extract_setting("IMGBITS"))
@@ -421,7 +433,11 @@ class LammpsEngine(Engine):
             cmds += [self.group_command("ffixedmin", ~self.movable), "fix ffixmin ffixedmin setforce 0.0 0.0 0.0"]
         self._commands(cmds, "the minimiser")
         _lammps_call(
-            self, lambda: self.lmp.command(f"minimize 0.0 {num(ftol)} {it} {10 * it}"), "minimize", running=True
+            self,
+            lambda: self.lmp.command(f"minimize 0.0 {num(ftol)} {it} {10 * it}"),
+            "minimize",
+            running=True,
+            watched=False,
         )
         if not self.movable.all():
             self._commands(["unfix ffixmin"], "the minimiser")
@@ -827,7 +843,10 @@ class LammpsEngine(Engine):
 
 def _abort_all_ranks_on_error(comm) -> None:
     """Under MPI a Python exception on one rank would leave the others waiting in a
-    collective call (a hung mpiexec): print it, then abort every rank."""
+    collective call (a hung mpiexec): print it, name the rank, then abort every rank
+    (:func:`frame.mpi.end_failed_rank`: rank 0 at once, another rank after a grace
+    period in which rank 0 may still write its summary). The exit code is the
+    exception's (143 for an interrupt every rank agreed on), else 1."""
     import sys
 
     if getattr(sys.excepthook, "_frame_mpi_abort", False):
@@ -836,17 +855,9 @@ def _abort_all_ranks_on_error(comm) -> None:
 
     def hook(kind, value, tb):
         previous(kind, value, tb)
-        sys.stderr.flush()
-        try:
-            if comm is not None:
-                comm.Abort(1)
-            from mpi4py import MPI
-
-            MPI.COMM_WORLD.Abort(1)
-        except Exception:  # noqa: BLE001 - no mpi4py: LAMMPS' MPI ends with the process
-            import os
-
-            os._exit(1)
+        code = getattr(value, "exit_code", 1)
+        sys.stderr.write(f"frame: {who()} ended with {kind.__name__}; aborting every rank (exit {code})\n")
+        end_failed_rank(code if isinstance(code, int) and code > 0 else 1, comm)
 
     hook._frame_mpi_abort = True
     sys.excepthook = hook
