@@ -264,6 +264,7 @@ class Simulation:
         self.writer = None
         self.wall_time = 0.0
         self._open = None
+        self._last_ckpt = None  # wall clock of the last checkpoint by time (set at the first step)
         self.steps_done = 0
         self._target = 0  # cumulative steps asked for by run() calls in this process
         self.stopped = False  # run_until's criterion was met
@@ -421,7 +422,8 @@ class Simulation:
         t0 = _time.perf_counter()
         start_step = eng.step
         self._open = (start_step, t0)  # counters of the call in progress (for checkpoints)
-        last_ckpt = t0
+        if self._last_ckpt is None:
+            self._last_ckpt = t0  # kept across calls: run_until's short blocks still see the wall clock
         # chunks of at most ~0.5 s so that interrupts and wall-time checkpoints are seen;
         # splitting a stretch with nothing due does not change a bit of the trajectory
         cap = 8
@@ -446,10 +448,10 @@ class Simulation:
                 if (
                     self.checkpoint_wall
                     and self.checkpoint_path
-                    and _time.perf_counter() - last_ckpt > self.checkpoint_wall
+                    and _time.perf_counter() - self._last_ckpt > self.checkpoint_wall
                 ):
                     self.save_checkpoint()
-                    last_ckpt = _time.perf_counter()
+                    self._last_ckpt = _time.perf_counter()
             sig = pending_interrupt()
             if sig is not None:
                 self._interrupted(sig)

@@ -123,3 +123,67 @@ class Pressing(Integrator):
             raise ValidationError(f"dem_pressing: pressure must be >= 0, got {self.pressure}")
         if not (self.punch_speed > 0 and math.isfinite(self.punch_speed)):
             raise ValidationError(f"dem_pressing: punch_speed must be > 0, got {self.punch_speed}")
+
+
+@dataclass
+class Growth(Integrator):
+    """Step 2 of the packing generator (thesis 3.1) as one integrator (``dem_grow``):
+    each step sets the radii to R' + ``ds`` and takes one step of the damped
+    (``dem_damped``) or overdamped (``dem_overdamped``, kT = 0) dynamics under (3.1);
+    a step that brings a pair closer than allowed (gap below ``-overlap_tolerance``)
+    is undone: back to the state saved every ``save_every`` growth steps, the radius
+    stepped back by ``backoff`` times the growth since then, ``ds`` and ``dt`` halved.
+    Once R' = ``radius``, ``relax_steps`` steps at the final radius. The radius, the
+    saved state and the counters are the implementation's state (checkpointed).
+
+    radius, start_radius [R]; ds [R per step]; gamma, cap as in :class:`Damped`
+    (:class:`Overdamped` for ``dynamics="overdamped"``); min_ds: a smaller increment
+    is a jam (error); max_steps: most growth steps (error beyond).
+    """
+
+    dynamics: str = "damped"
+    gamma: float = 1.0
+    cap: float = 0.25
+    radius: float = 1.0
+    start_radius: float = 0.5
+    ds: float = 1e-4
+    overlap_tolerance: float = 0.0
+    save_every: int = 20
+    backoff: float = 0.5
+    min_ds: float = 1e-8
+    max_steps: int = 2_000_000
+    relax_steps: int = 20
+    name = "dem_grow"
+
+    @classmethod
+    def example(cls):
+        from frame import ForceField, Term
+
+        from .terms import REPULSION_SPEC
+
+        s = REPULSION_SPEC.example()[0]
+        r0 = float(s.arrays["radius"].max())
+        # gaps of 0.02-0.07 closed by 5 % growth: back-offs within the suite's 30 steps
+        term = Term("dem_repulsion", params={"max_radius": 1.05 * r0})
+        return s, ForceField([term]), cls(dt=1e-3, start_radius=r0, radius=1.05 * r0, ds=2.5e-3 * r0, save_every=5)
+
+    def validate(self, system):
+        super().validate(system)
+        if self.dynamics not in ("damped", "overdamped"):
+            raise ValidationError(f"dem_grow: dynamics must be damped or overdamped, got {self.dynamics!r}")
+        if not (0 < self.start_radius <= self.radius and math.isfinite(self.radius)):
+            raise ValidationError(f"dem_grow: need 0 < start_radius <= radius, got {self.start_radius}, {self.radius}")
+        if not (self.ds > 0 and self.min_ds > 0 and 0 <= self.backoff <= 1):
+            raise ValidationError(
+                f"dem_grow: need ds > 0, min_ds > 0, backoff in [0, 1], got {self.ds}, {self.min_ds}, {self.backoff}"
+            )
+        if int(self.save_every) < 1 or int(self.relax_steps) < 0 or int(self.max_steps) < 1:
+            raise ValidationError("dem_grow: need save_every >= 1, relax_steps >= 0, max_steps >= 1")
+        inner = self.inner()
+        inner.validate(system)
+
+    def inner(self) -> Integrator:
+        """The dynamics of one growth step at this time step (kT = 0)."""
+        if self.dynamics == "overdamped":
+            return Overdamped(dt=self.dt, gamma=self.gamma, kT=0.0, cap=self.cap, fixed=self.fixed)
+        return Damped(dt=self.dt, gamma=self.gamma, cap=self.cap, fixed=self.fixed)

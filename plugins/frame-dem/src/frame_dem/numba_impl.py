@@ -9,7 +9,7 @@ from frame import SimulationError, ValidationError
 from frame.api import gather_rows, scatter_add_rows, sym6_to_3x3, vv_first_half, vv_second_half
 
 from . import kernels as K
-from .terms import _max_radius
+from .terms import DELTA, _max_radius
 
 
 class _Base:
@@ -580,3 +580,129 @@ class NumbaPressing:
         if name == "punch_velocity":
             return np.float64(self.punch_velocity)
         return None
+
+
+class NumbaGrowth:
+    """``dem_grow`` (step 2 of the packing generator, thesis 3.1): one growth step
+    per engine step, the inner ``dem_damped`` / ``dem_overdamped`` step doing the
+    dynamics. Capability ``radius_growth``: ``s`` (current radius), ``done``,
+    ``steps``, ``backoffs``, ``ds``, ``dt``, ``gap_term`` (the term whose
+    ``min_gap`` is checked)."""
+
+    capabilities = ("radius_growth",)
+
+    def __init__(self, integrator, engine):
+        self.it = integrator
+        self.dt = float(integrator.dt)
+        self.ds = float(integrator.ds)
+        self.s = float(integrator.start_radius)
+        inner = integrator.inner()
+        impl = NumbaOverdamped if integrator.dynamics == "overdamped" else NumbaDamped
+        self.inner = impl(inner, engine)
+        self.rad = engine.arrays["radius"]  # the array the terms read
+        self.steps = 0
+        self.backoffs = 0
+        self.relaxed = 0
+        self.saved = None
+        self.gap_term = None
+
+    def attach(self, ctx):
+        self.inner.attach(ctx)
+        terms = ctx.providers("singularity_gap")
+        if not terms:
+            raise ValidationError("dem_grow needs a term with the capability singularity_gap (dem_repulsion)")
+        self.gap_term = terms[0]
+
+    @property
+    def done(self) -> bool:
+        """Grown to the final radius and relaxed there."""
+        return self.s >= self.it.radius and self.relaxed >= int(self.it.relax_steps)
+
+    def _save(self, eng):
+        self.saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), self.s)
+
+    def step(self, eng, need_energy, need_virial):
+        it = self.it
+        if self.s >= it.radius:  # relaxation at the final radius
+            self.inner.step(eng, need_energy, need_virial)
+            self.relaxed += 1
+            return
+        if self.saved is None:
+            self._save(eng)
+        s_try = min(it.radius, self.s + self.ds)
+        self.rad[:] = s_try
+        try:
+            self.inner.step(eng, need_energy, need_virial)
+            self.steps += 1
+            ok = float(self.gap_term.min_gap.min()) >= DELTA - it.overlap_tolerance
+        except SimulationError:
+            ok = False
+        if not ok:
+            self._back_off(eng, need_energy, need_virial)
+            return
+        self.s = s_try
+        if self.steps % int(it.save_every) == 0:
+            self._save(eng)
+        if self.steps > it.max_steps:
+            raise SimulationError(
+                f"packing growth needed more than {it.max_steps} steps (R' = {self.s:.5f})",
+                step=eng.step,
+                quantity="radius",
+            )
+
+    def _back_off(self, eng, need_energy, need_virial):
+        """Back to the saved state, the radius stepped back, ds and dt halved (module doc of packing.py)."""
+        it = self.it
+        p0, im0, v0, s0 = self.saved
+        self.s = max(it.start_radius, s0 - it.backoff * max(self.s - s0, self.ds))
+        self.rad[:] = self.s
+        eng.set_positions(p0)
+        eng.images[:] = im0
+        eng.velocities[:] = v0
+        eng.compute_forces(need_energy, need_virial)
+        self.ds *= 0.5
+        self.set_dt(0.5 * self.dt)  # half the time step, the same growth per unit time
+        self.backoffs += 1
+        if self.ds < it.min_ds:
+            n = eng.n
+            vol = float(np.prod(eng.lengths))
+            raise SimulationError(
+                f"packing growth jammed at R' = {self.s:.6f} R (relative density "
+                f"{n * 4 / 3 * np.pi * self.s**3 / vol:.4f}): the radius increment fell below {it.min_ds:g}",
+                step=eng.step,
+                quantity="radius",
+            )
+        self._save(eng)
+
+    def set_dt(self, dt):
+        self.dt = float(dt)
+        self.inner.set_dt(dt)
+        self.it.dt = float(dt)  # the engine's clock follows (as Engine.set_timestep)
+
+    def get_state(self):
+        d = {
+            "s": np.float64(self.s),
+            "ds": np.float64(self.ds),
+            "dt": np.float64(self.dt),
+            "counters": np.array([self.steps, self.backoffs, self.relaxed], np.int64),
+        }
+        if self.saved is not None:
+            p0, im0, v0, s0 = self.saved
+            d.update({"saved_positions": p0, "saved_images": im0, "saved_velocities": v0, "saved_s": np.float64(s0)})
+        return d
+
+    def set_state(self, d):
+        if "s" not in d:
+            return
+        self.s, self.ds = float(d["s"]), float(d["ds"])
+        self.set_dt(float(d["dt"]))
+        self.steps, self.backoffs, self.relaxed = (int(x) for x in np.asarray(d["counters"]))
+        self.rad[:] = self.s
+        self.saved = None
+        if "saved_positions" in d:
+            self.saved = (
+                np.array(d["saved_positions"], np.float64),
+                np.array(d["saved_images"], np.int64),
+                np.array(d["saved_velocities"], np.float64),
+                float(d["saved_s"]),
+            )

@@ -31,7 +31,7 @@ import numpy as np
 
 from frame import Box, ForceField, Simulation, SimulationError, System, Term, ValidationError, make_backend
 
-from .integrators import Damped, Overdamped
+from .integrators import Damped, Growth, Overdamped
 from .terms import DELTA, THETA
 
 RANDOM_CLOSE = 0.64
@@ -121,71 +121,49 @@ def grow(
     n = len(pos)
     system = System(pos, Box([L, L, L], [periodic] * 3), arrays={"radius": np.full(n, start_radius)}, units="dem")
     ff = ForceField([Term("dem_repulsion", params={"epsilon": epsilon, "gap_cut": gap_cut, "max_radius": radius})])
-    if dynamics == "overdamped":
-        integ = Overdamped(dt=dt, kT=0.0)
-    else:
+    if dynamics != "overdamped":
         from frame import maxwell_boltzmann
 
         system.velocities = maxwell_boltzmann(np.ones(n), kT0, seed)
-        integ = Damped(dt=dt, gamma=gamma)
-    sim = Simulation(system, ff, integ, backend=_backend(backend, 0.2))
-    eng = sim.engine
-    rad = eng.arrays["radius"]  # the array the term reads
-    term = eng.providers("singularity_gap")[0]
-    allowed = DELTA - overlap_tolerance  # smallest allowed x = gap + Delta
-    s = start_radius
-    saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
-    steps = 0
-    backoffs = 0
-    while s < radius:
-        s_try = min(radius, s + ds)
-        rad[:] = s_try
-        ok = True
-        try:
-            eng.advance(1)
-            steps += 1
-            ok = float(term.min_gap.min()) >= allowed
-        except SimulationError:
-            ok = False
-        if not ok:
-            p0, im0, v0, s0 = saved
-            s = max(start_radius, s0 - backoff * max(s - s0, ds))
-            rad[:] = s
-            eng.set_positions(p0)
-            eng.images[:] = im0
-            eng.velocities[:] = v0
-            eng.compute_forces()
-            ds *= 0.5
-            eng.set_timestep(0.5 * eng.dt)  # half the time step, the same growth per unit time
-            backoffs += 1
-            if ds < min_ds:
-                raise SimulationError(
-                    f"packing growth jammed at R' = {s:.6f} R (relative density "
-                    f"{n * 4 / 3 * np.pi * s**3 / L**3:.4f}): the radius increment fell below {min_ds:g}",
-                    step=eng.step,
-                    quantity="radius",
-                )
-            saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
-            continue
-        s = s_try
-        if steps % save_every == 0:
-            saved = (eng.positions.copy(), eng.images.copy(), eng.velocities.copy(), s)
-        if steps > max_steps:
-            raise SimulationError(
-                f"packing growth needed more than {max_steps} steps (R' = {s:.5f})", step=eng.step, quantity="radius"
-            )
-    # relax at the final radius until the gaps have settled
-    eng.advance(max(10, save_every))
-    if log is not None:
-        log.steps["grow"] = steps
-        log.backoffs += backoffs
-        log.final_ds = ds
-        log.final_dt = eng.dt
-    if float(term.min_gap.min()) < allowed:
+    integ = Growth(
+        dt=dt,
+        dynamics="overdamped" if dynamics == "overdamped" else "damped",
+        gamma=1.0 if dynamics == "overdamped" else gamma,
+        radius=radius,
+        start_radius=start_radius,
+        ds=ds,
+        overlap_tolerance=overlap_tolerance,
+        save_every=save_every,
+        backoff=backoff,
+        min_ds=min_ds,
+        max_steps=max_steps,
+        relax_steps=max(10, save_every),  # relax at the final radius until the gaps have settled
+    )
+    sim = Simulation(system, ff, integ, backend=_backend(backend, 0.2), label="packing grow")
+    growth = sim.engine.providers("radius_growth")[0]
+    # one step a block: the criterion sees every state (a resumed run stops at the same step)
+    sim.run_until(lambda _sim: growth.done, max_steps=_growth_step_bound(integ), every=1)
+    if not growth.done:
         raise SimulationError(
-            "packing growth ended with an overlap beyond the tolerance", step=eng.step, quantity="overlap"
+            f"packing growth did not finish in {sim.steps_done} steps", step=sim.step, quantity="radius"
         )
-    return eng.positions.copy()
+    if log is not None:
+        log.steps["grow"] = growth.steps
+        log.backoffs += growth.backoffs
+        log.final_ds = growth.ds
+        log.final_dt = growth.dt
+    if float(growth.gap_term.min_gap.min()) < DELTA - overlap_tolerance:
+        raise SimulationError(
+            "packing growth ended with an overlap beyond the tolerance", step=sim.step, quantity="overlap"
+        )
+    return sim.engine.positions.copy()
+
+
+def _growth_step_bound(integ) -> int:
+    """Most engine steps of a growth run: growth steps, relaxation, and one step
+    per back-off (each halves ds; below ``min_ds`` the run stops with an error)."""
+    backoffs = int(np.ceil(np.log2(max(integ.ds / integ.min_ds, 1.0)))) + 1
+    return int(integ.max_steps) + 1 + int(integ.relax_steps) + backoffs
 
 
 def z_converged(history, tolerance: float) -> bool:

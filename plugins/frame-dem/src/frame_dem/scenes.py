@@ -118,7 +118,7 @@ class PackingScene(Scene):
     }
     tradeoff_cost = "total_wall_seconds"  # the knobs set the work of one packing, not a rate
     term_kinds = ("dem_repulsion", "dem_contact")
-    integrator_names = ("dem_overdamped", "dem_damped")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow")
 
     def planned_steps(self) -> int:
         p = self.params  # upper bound: step 3 stops when Z has converged; growth steps not counted
@@ -412,7 +412,7 @@ class PressingScene(Scene):
     presets = {"default": {}, "paper": {"n_particles": 38000}}
     tradeoff_knobs = {"dt": "low", "damping": "high", "punch_speed": "low"}
     term_kinds = ("dem_repulsion", "dem_contact", "dem_coube", "dem_die")
-    integrator_names = ("dem_overdamped", "dem_damped", "dem_pressing")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow", "dem_pressing")
 
     def planned_steps(self) -> int:
         p = self.params

@@ -222,7 +222,7 @@ class SinteringScene(Scene):
     tradeoff_knobs = {"max_disp": "low", "rtol": "low", "n_contact": "high"}
     tradeoff_metrics = ("final_rho_ratio", "time_to_rho_common")
     term_kinds = ("dem_repulsion", "dem_contact")
-    integrator_names = ("dem_overdamped", "dem_damped")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow")
 
     @classmethod
     def check(cls, p):
@@ -552,7 +552,7 @@ class SinteringMassScanScene(SinteringScene):
     tradeoff_knobs = {"dt_safety": "low"}
     tradeoff_metrics = ()
     term_kinds = ("dem_repulsion", "dem_contact", "dem_sintering")
-    integrator_names = ("dem_overdamped", "dem_damped", "velocity_verlet")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow", "velocity_verlet")
 
     @classmethod
     def check(cls, p):
