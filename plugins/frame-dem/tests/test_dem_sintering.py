@@ -445,3 +445,32 @@ def test_crack_damage_grows_from_the_notch_at_eta01_only(tmp_path):
     assert near.value >= 5, (near, far)
     assert near.value / n_near > 5 * far.value / n_far, (near, far)
     assert res["notch_section_bonds_end_eta0.1"].value < res["notch_section_bonds_end_eta0"].value
+
+
+def test_inertia_free_integrator_steps_as_the_sintering_loop(body):
+    """The ``inertia_free`` integrator under frame.Simulation takes the Euler steps of
+    SinteringRun.advance bit for bit (positions, clock, bonds), the t_end cut included."""
+    from frame_dem.integrators import InertiaFree
+
+    law = SinteringLaw(eta=0.1)
+    q = body - body.min(0) + 2.0  # inside a free box
+    run = SinteringRun(q, law, max_disp=2e-3)
+    run.advance(n_steps=12)
+    t_end = 0.5 * (run.history["time"][-1] + run.time)
+    run2 = SinteringRun(q, law, max_disp=2e-3)
+    run2.advance(n_steps=12, t_end=t_end)
+
+    def sim(t_end=None):
+        s = frame.System(q, frame.Box(q.max(0) + 2.0, [False] * 3), units="dem")
+        return frame.Simulation(s, frame.ForceField([]), InertiaFree(dt=1e-3, law=law, t_end=t_end))
+
+    a = sim()
+    a.run(12)
+    np.testing.assert_array_equal(a.engine.positions, run.pos)
+    impl = a.engine.providers("inertia_free")[0]
+    assert a.engine.time == run.time and np.array_equal(impl.bonds.keys, run.bonds.keys)
+    assert (impl.bonds.formed, impl.bonds.broken) == (run.bonds.formed, run.bonds.broken)
+    b = sim(t_end=t_end)
+    b.run(12)
+    assert b.engine.time == run2.time == t_end
+    np.testing.assert_array_equal(b.engine.positions, run2.pos)

@@ -187,3 +187,57 @@ class Growth(Integrator):
         if self.dynamics == "overdamped":
             return Overdamped(dt=self.dt, gamma=self.gamma, kT=0.0, cap=self.cap, fixed=self.fixed)
         return Damped(dt=self.dt, gamma=self.gamma, cap=self.cap, fixed=self.fixed)
+
+
+@dataclass
+class InertiaFree(Integrator):
+    """One Euler step r += v dt (3.22) of the inertia-free force balance (3.21) per
+    engine step (``inertia_free``): bond update, assembly and sparse solve of
+    :class:`frame_dem.inertia_free.InertiaFreeDynamics`, dt = min(dt_max, max_disp / max |v|),
+    cut to reach ``t_end`` exactly. The engine's velocities are the v of the last step;
+    its clock advances by that step's dt (``dt`` here is only the spec's nominal step).
+    The bond table, the warm start and the clock are the implementation's state
+    (checkpointed). Periodic axes of the system's box are those of the solver's box.
+
+    law : :class:`frame_dem.sintering.SinteringLaw` (None: its defaults);
+    method, rtol, max_iter, max_disp [R], dt_max [time], amg_reuse, warm as in
+    :class:`InertiaFreeDynamics`; t_end [time] or None (steps past it have dt = 0: stop them
+    with ``Simulation.run_until``).
+    """
+
+    law: object = None
+    method: str = "cg"
+    rtol: float = 1e-8
+    max_iter: int = 20000
+    max_disp: float = 2e-3
+    dt_max: float = math.inf
+    t_end: float | None = None
+    amg_reuse: int = 10
+    warm: bool = True
+    name = "inertia_free"
+
+    @classmethod
+    def example(cls):
+        import numpy as np
+
+        from frame import Box, ForceField, System
+
+        from .sintering import SinteringLaw
+
+        g = np.stack(np.meshgrid(*[np.arange(3) * 2.0] * 3, indexing="ij"), -1).reshape(-1, 3)  # 27 touching spheres
+        g = g + np.random.default_rng(5).normal(0, 0.01, g.shape) + 5.0
+        s = System(g, Box([20.0] * 3, [False] * 3), units="dem")
+        return s, ForceField([]), cls(dt=1e-3, law=SinteringLaw(eta=0.1), max_disp=1e-3)
+
+    def validate(self, system):
+        super().validate(system)
+        from .inertia_free import METHODS
+
+        if self.method not in METHODS:
+            raise ValidationError(f"inertia_free: method must be one of {list(METHODS)}, got {self.method!r}")
+        if not (self.max_disp > 0 and math.isfinite(self.max_disp)):
+            raise ValidationError(f"inertia_free: max_disp must be > 0, got {self.max_disp}")
+        if not self.dt_max > 0:
+            raise ValidationError(f"inertia_free: dt_max must be > 0, got {self.dt_max}")
+        if self.t_end is not None and not self.t_end > 0:
+            raise ValidationError(f"inertia_free: t_end must be > 0, got {self.t_end}")

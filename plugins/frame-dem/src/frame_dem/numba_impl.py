@@ -706,3 +706,93 @@ class NumbaGrowth:
                 np.array(d["saved_velocities"], np.float64),
                 float(d["saved_s"]),
             )
+
+
+class NumbaInertiaFree:
+    """``inertia_free``: one Euler step (3.22) of
+    :class:`frame_dem.inertia_free.InertiaFreeDynamics` per engine step (the solve of
+    (3.21) runs on numba's threads, the engine's thread count). State: the bond table
+    and its counters, the warm start, the clock; ``last`` is (dt, SolverState) of the
+    last step. Capability ``inertia_free``: ``bonds``, ``dyn``, ``last``,
+    ``solver_seconds``, ``memory_bytes``."""
+
+    capabilities = ("inertia_free",)
+    #: the AMG hierarchy (method ``amg``) is rebuilt after a restart, not restored
+    exact_restart = True
+
+    def __init__(self, integrator, engine):
+        from frame import Box
+
+        from .inertia_free import InertiaFreeDynamics
+        from .sintering import Bonds, SinteringLaw
+
+        it = integrator
+        self.it = it
+        self.dt = float(it.dt)
+        self.law = it.law if it.law is not None else SinteringLaw()
+        periodic = np.asarray(engine.periodic, bool)
+        box = Box(np.asarray(engine.lengths, float), periodic) if periodic.any() else None
+        self.dyn = InertiaFreeDynamics(
+            self.law,
+            method=it.method,
+            rtol=it.rtol,
+            max_iter=it.max_iter,
+            max_disp=it.max_disp,
+            dt_max=it.dt_max,
+            box=box,
+            amg_reuse=it.amg_reuse,
+            warm=it.warm,
+        )
+        self.bonds = Bonds(engine.n)
+        self.bonds.update(engine.positions, self.law, box)
+        self.v = None
+        self.time = float(engine.time)
+        self.last = None
+        self.solver_seconds = 0.0
+        self.memory_bytes = 0
+
+    def set_dt(self, dt):
+        self.dt = float(dt)
+
+    def step(self, eng, need_energy, need_virial):
+        pos = eng.positions
+        n_before = len(self.bonds.keys)
+        new, v, dt, info = self.dyn.step(pos, self.bonds, v0=self.v, step=int(eng.step))
+        t_end = self.it.t_end
+        if t_end is not None and self.time + dt > t_end:
+            dt = t_end - self.time
+            new = pos + v * dt
+        if not np.all(np.isfinite(new)):
+            raise SimulationError(f"sintering step {eng.step}: non-finite positions", step=int(eng.step))
+        self.solver_seconds += info.seconds_setup + info.seconds_solve + info.seconds_assembly
+        self.memory_bytes = max(self.memory_bytes, info.memory_bytes)
+        pos[:] = new
+        eng.velocities[:] = v
+        self.v = v if n_before == len(self.bonds.keys) else None  # warm start while the bonds stay
+        self.time += dt
+        eng.time = self.time  # the clock advances by this step's dt
+        self.last = (dt, info)
+        eng.compute_forces(need_energy, need_virial)
+
+    def get_state(self):
+        d = {
+            "bonds": self.bonds.keys.copy(),
+            "bond_counts": np.array([self.bonds.formed, self.bonds.broken], np.int64),
+            "time": np.float64(self.time),
+            "solver_seconds": np.float64(self.solver_seconds),
+            "memory_bytes": np.int64(self.memory_bytes),
+        }
+        if self.v is not None:
+            d["v"] = self.v.copy()
+        return d
+
+    def set_state(self, d):
+        if "bonds" not in d:
+            return
+        self.bonds.keys = np.asarray(d["bonds"], np.int64).copy()
+        self.bonds.formed, self.bonds.broken = (int(x) for x in np.asarray(d["bond_counts"]))
+        self.time = float(d["time"])
+        self.solver_seconds = float(d["solver_seconds"])
+        self.memory_bytes = int(d["memory_bytes"])
+        self.v = np.array(d["v"], np.float64) if "v" in d else None
+        self.last = None
