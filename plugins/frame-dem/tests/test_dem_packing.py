@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import frame
+from frame.testing import check_reanalysis
 from frame_dem import packing as P
 from frame_dem.stats import connected_fraction, contact_pairs, covered_fraction, packing_statistics, rdf, rdf_peaks
 from frame_dem.terms import DELTA
@@ -189,6 +190,7 @@ def test_packing_scene(tmp_path):
     res = frame.scene(
         "dem.packing", n_particles=300, relative_density=0.6, n_shake=200, n_contact=3000, shape="cylinder", n_bond=2000
     ).run(out=str(tmp_path), progress=False)
+    check_reanalysis(tmp_path)  # the registry's re-analysis check (smoke_slow), on this run
     for k in ("relative_density", "mean_coordination", "connected_fraction"):
         assert k in res
     assert res["relative_density"].value == pytest.approx(0.6, abs=1e-9)

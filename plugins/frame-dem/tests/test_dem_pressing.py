@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import frame
+from frame.testing import check_reanalysis
 from frame_dem import kernels as K
 from frame_dem.observables import PressingObservable, cylindrical_stress, macroscopic_stress, pair_stress
 from frame_dem.pressing import die_packing, pressing_model, sound_speed_reduced
@@ -212,6 +213,7 @@ def test_pressing_scene(tmp_path):
         frame_every=1000,
         punch_speed=0.02,
     ).run(out=str(tmp_path), progress=False)
+    check_reanalysis(tmp_path)  # the registry's re-analysis check (smoke_slow), on this run
     for k in ("final_relative_density", "final_mean_coordination", "axial_to_radial_stress_ratio"):
         assert k in res and np.isfinite(res[k].value)
     assert res["final_relative_density"].value > 0.6

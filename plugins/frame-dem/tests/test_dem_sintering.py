@@ -15,6 +15,7 @@ from scipy.sparse import diags as sp_diags
 
 import frame
 from frame import SimulationError, ValidationError
+from frame.testing import check_reanalysis
 from frame_dem.inertia_free import assemble, components, remove_rigid, rigid_norm, solve_velocities
 from frame_dem.packing import generate_packing
 from frame_dem.sintering import Bonds, SinteringLaw, bcc_porosity, dihedral_angle, riedel_neck
@@ -249,6 +250,7 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     from frame_dem import sintering_run
 
     a = frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "a"), progress=False)
+    check_reanalysis(tmp_path / "a")  # the registry's re-analysis check (smoke_slow), on this run
     for eta in ("0", "0.1"):
         assert a[f"final_rho_ratio_eta{eta}"].value > 1.002
     t0, t1 = a["tangential_over_radial_eta0"], a["tangential_over_radial_eta0.1"]
@@ -353,6 +355,7 @@ def test_mass_scan_scene_deviation_shrinks_with_mass(tmp_path):
         t_end=2e-6,
         n_samples=4,
     ).run(out=str(tmp_path / "m"), progress=False)
+    check_reanalysis(tmp_path / "m")  # the registry's re-analysis check (smoke_slow), on this run
     assert res["deviation_monotone"].value
     d = res["deviations"].value
     assert d[-1] < 0.8 * d[0]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import frame
+from frame.testing import check_reanalysis
 from frame_mdpd.walls import slit_confinement_term
 
 # box 10 × 4 × 8 (periodic), walls at 2 < x < 8 outside the gap 3 < z < 5; d = 0.25, k = 25
@@ -53,6 +54,7 @@ FILL_KW = dict(
 
 def test_small_filling_run(tmp_path):
     res = frame.scene("mdpd.capillary_filling", **FILL_KW).run(out=str(tmp_path / "f"), progress=False)
+    check_reanalysis(tmp_path / "f")  # the registry's re-analysis check (smoke_slow), on this run
     assert res["mass_balance_error"].value == 0
     assert res["liquid_elsewhere_change"].value < 0.01 * res["liquid_in_slit"].value + 5
     xs = res["rise_height_series"].value

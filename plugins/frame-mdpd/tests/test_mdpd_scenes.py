@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import frame
+from frame.testing import check_reanalysis
 from frame_mdpd.observables import fit_parabola
 from frame_mdpd.scenes import viscosity_from_profile
 
@@ -24,6 +25,7 @@ def test_bulk_scene_scan(tmp_path):
     r = frame.scene("mdpd.bulk", L=4.0, scan="5.8,6.2", n_equil=150, n_steps=300, **FAST).run(
         out=str(tmp_path), progress=False
     )
+    check_reanalysis(tmp_path)  # the registry's re-analysis check (smoke_slow), on this run
     for k in ("pressure", "dp_drho", "temperature", "rdf", "warren_eos_pressure"):
         assert k in r
     assert 10 < r["dp_drho"].value < 120  # Warren's fit: 45.3

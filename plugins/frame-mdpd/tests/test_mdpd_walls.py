@@ -8,6 +8,7 @@ import pytest
 
 import frame
 import frame_mdpd
+from frame.testing import check_reanalysis
 from frame_mdpd.walls import confinement_term, cut_walls, tether_term
 
 
@@ -128,7 +129,9 @@ WALL_KW = dict(
 @pytest.fixture(scope="module")
 def wall_run(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("wall") / "a")
-    return frame.scene("mdpd.wall", **WALL_KW).run(out=out, progress=False), out
+    res = frame.scene("mdpd.wall", **WALL_KW).run(out=out, progress=False)
+    check_reanalysis(out)  # the registry's re-analysis check (smoke_slow), on this run
+    return res, out
 
 
 def test_wall_kinds_layer_the_liquid_as_the_thesis_says(wall_run):

@@ -8,6 +8,7 @@ import pytest
 
 import frame
 import frame_mdpd
+from frame.testing import check_reanalysis
 from frame_mdpd.walls import (
     confinement_term,
     cut_walls,
@@ -187,7 +188,10 @@ MEN_KW = dict(
 
 @pytest.fixture(scope="module")
 def young_run(tmp_path_factory):
-    return frame.scene("mdpd.young", **YOUNG_KW).run(out=str(tmp_path_factory.mktemp("young") / "y"), progress=False)
+    out = tmp_path_factory.mktemp("young") / "y"
+    res = frame.scene("mdpd.young", **YOUNG_KW).run(out=str(out), progress=False)
+    check_reanalysis(out)  # the registry's re-analysis check (smoke_slow), on this run
+    return res
 
 
 def test_young_gamma_lv_is_the_slab_surface_tension(young_run):
@@ -203,7 +207,9 @@ def test_young_gamma_lv_is_the_slab_surface_tension(young_run):
 @pytest.fixture(scope="module")
 def meniscus_pair(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("men") / "m")
-    return frame.scene("mdpd.meniscus", **MEN_KW).run(out=out, progress=False), out
+    res = frame.scene("mdpd.meniscus", **MEN_KW).run(out=out, progress=False)
+    check_reanalysis(out)  # the registry's re-analysis check (smoke_slow), on this run
+    return res, out
 
 
 @pytest.fixture(scope="module")
@@ -275,6 +281,7 @@ def test_wall_poiseuille_flux_viscosity_and_slip(tmp_path):
     η (README: 7.63 ± 0.07) within 10 %, positive slip at partial wetting."""
     kw = dict(L_x=5.0, L_y=5.0, L_z=10.0, n_warm=50, n_equil=300, n_relax=3000, n_steps=3000, bins=50, g=0.1)
     res = frame.scene("mdpd.wall_poiseuille", **kw).run(out=str(tmp_path / "p"), progress=False)
+    check_reanalysis(tmp_path / "p")  # the registry's re-analysis check (smoke_slow), on this run
     d = res["flow_velocity_drift"]
     assert abs(d.value) < 4 * d.error + 0.01, d
     assert res["flow_mass_flux_spread"].value < 0.05
@@ -293,6 +300,7 @@ def test_driven_walls_raise_the_contact_angle(meniscus_run, tmp_path):
     kw = {**MEN_KW, "U": 0.4, "n_relax": 800, "segment": 500, "max_relax": 2000, "n_steps": 2000}
     sc = frame.scene("mdpd.dynamic_contact_angle", **kw)
     d = sc.run(out=str(tmp_path / "d"), progress=False)
+    check_reanalysis(tmp_path / "d")  # the registry's re-analysis check (smoke_slow), on this run
     td, t0 = d["contact_angle_dynamic"], meniscus_run["contact_angle"]
     assert td.value - t0.value > 3 * np.hypot(td.error, t0.error), (td, t0)
     assert d["capillary_number"].value == pytest.approx(7.63 * 0.4 / 7.56)

@@ -98,6 +98,7 @@ class PackingScene(Scene):
     ]
     analysis_parameters = ("rdf_r_max",)
     # the scene tests' tiny run, with a cut-out so that the shape's analysis runs too
+    smoke_slow = True  # its own test (test_packing_scene) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "n_particles": 300,
         "n_shake": 100,
@@ -408,6 +409,7 @@ class PressingScene(Scene):
     ]
     analysis_parameters = ("rearrangement_fraction",)
     # the resume test's run (150 particles, 30 t0)
+    smoke_slow = True  # its own test (test_pressing_scene) runs the smoke size and checks the re-analysis
     smoke_overrides = {"n_particles": 150, "n_contact": 200, "max_time": 30.0, "sample_every": 20, "frame_every": 200}
     presets = {"default": {}, "paper": {"n_particles": 38000}}
     tradeoff_knobs = {"dt": "low", "damping": "high", "punch_speed": "low"}

@@ -208,6 +208,9 @@ class SinteringScene(Scene):
     }
     analysis_parameters = ("arzt_c",)
     # the scene test's run: a 160-particle packing, 40 steps per eta
+    smoke_slow = (
+        True  # its own test (test_scene_runs_and_resumes_exactly) runs the smoke size and checks the re-analysis
+    )
     smoke_overrides = {
         "n_particles": 160,
         "n_contact": 1000,
@@ -491,6 +494,7 @@ class SinteringMassScanScene(SinteringScene):
     # none of its parameters is read by the analysis alone
     analysis_parameters = ()
     # the scene test's run: three masses to 2e-6 t0
+    smoke_slow = True  # its own test (test_mass_scan_scene_deviation_shrinks_with_mass) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "n_particles": 160,
         "n_contact": 1000,
@@ -714,6 +718,7 @@ class SinteringCrackScene(SinteringScene):
     # not staged yet (execute and plot(self, results, out)): dem.sintering's stages are not its own
     simulate = Scene.simulate
     analysis_parameters = ()
+    smoke_slow = False
     smoke_overrides = {}
     description = "Crack growth from a notch in a green body clamped along x (inertia-free sintering, thesis 3.3.4)"
     parameters = [

@@ -178,6 +178,7 @@ class MDPDCapillaryFilling(MDPDScene):
     tradeoff_metrics = ("rise_height",)
     #: read only by the analysis: the models' viscosity and surface tension, the circle fit's wall margin
     analysis_parameters = ("eta", "sigma", "exclude")
+    smoke_slow = True  # its own test (test_small_filling_run) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "b": 6.0,
         "L_y": 4.0,

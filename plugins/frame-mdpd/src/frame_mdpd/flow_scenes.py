@@ -221,6 +221,7 @@ class MDPDCouette(_Flow):
     tradeoff_metrics = ("slip_length",)
     #: read only by the analysis: the fit's distance from the interfaces, the time blocks of the errors
     analysis_parameters = ("fit_margin", "blocks")
+    smoke_slow = False
     smoke_overrides = {
         "L_x": 4.0,
         "L_y": 4.0,
@@ -434,6 +435,7 @@ class MDPDWallPoiseuille(_Flow):
     tradeoff_metrics = ("slip_length", "viscosity")
     #: read only by the analysis: the fit's distance from the interfaces, the time blocks of the errors
     analysis_parameters = ("fit_margin", "blocks")
+    smoke_slow = True  # its own test (test_wall_poiseuille_flux_viscosity_and_slip) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "L_x": 5.0,
         "L_y": 5.0,

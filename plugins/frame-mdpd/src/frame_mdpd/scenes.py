@@ -183,6 +183,7 @@ class MDPDBulk(MDPDScene):
     ] + COMMON
     presets = {"default": {}, "paper": {"L": 10.0, "n_equil": 2000, "n_steps": 20000, "scan": "5.0,5.5,6.0,6.5,7.0"}}
     tradeoff_metrics = ("pressure", "temperature")
+    smoke_slow = True  # its own test (test_bulk_scene_scan) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "L": 4.0,
         "scan": "5.8,6.2",
@@ -405,6 +406,7 @@ class MDPDSlab(MDPDScene):
         "paper": {"L_xy": 10.0, "L_z": 40.0, "width": 20.0, "bins": 100, "n_equil": 5000, "n_steps": 50000},
     }
     tradeoff_knobs = {**MDPDScene.tradeoff_knobs, "L_xy": "high"}  # L_xy: finite-size effects
+    smoke_slow = False
     smoke_overrides = {
         "L_xy": 5.0,
         "L_z": 16.0,
@@ -671,6 +673,7 @@ class MDPDPoiseuille(MDPDScene):
     tradeoff_metrics = ("viscosity", "temperature")
     #: read only by the analysis: the number of blocks for the error and the drift of eta
     analysis_parameters = ("blocks",)
+    smoke_slow = False
     smoke_overrides = {
         "L_xy": 4.0,
         "L_z": 10.0,
@@ -892,6 +895,7 @@ class MDPDWall(MDPDScene):
         "paper": {"L_x": 20.0, "L_y": 12.0, "L_z": 24.0, "n_equil": 5000, "n_steps": 20000, "bins": 240},
     }
     tradeoff_metrics = ("rough_liquid_temperature", "rough_density_overshoot")
+    smoke_slow = True  # its own test (the wall_run fixture) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "L_x": 5.0,
         "L_y": 5.0,

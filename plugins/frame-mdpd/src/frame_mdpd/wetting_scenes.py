@@ -184,6 +184,7 @@ class MDPDYoung(WettingScene):
         "paper": {"L_x": 20.0, "L_y": 12.0, "film": 10.0, "gap": 10.0, "n_equil": 5000, "n_steps": 40000, "bins": 300},
     }
     tradeoff_metrics = ("contact_angle", "gamma_lv")
+    smoke_slow = True  # its own test (the young_run fixture) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "L_x": 5.0,
         "L_y": 5.0,
@@ -445,6 +446,7 @@ class MDPDMeniscus(WettingScene):
     tradeoff_metrics = ("contact_angle",)
     #: read only by the analysis: the wall margin of the circle fit
     analysis_parameters = ("exclude",)
+    smoke_slow = True  # its own test (the meniscus_pair fixture) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "L_y": 3.0,
         "gap": 7.0,
@@ -707,6 +709,9 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
     #: read only by the analysis: eta and sigma of Ca, the cell of the velocity plot (exclude is not:
     #: the steady-state detection fits circles during the run)
     analysis_parameters = ("eta", "sigma", "cell")
+    smoke_slow = (
+        True  # its own test (test_driven_walls_raise_the_contact_angle) runs the smoke size and checks the re-analysis
+    )
     smoke_overrides = {
         **MDPDMeniscus.smoke_overrides,
         "U": 0.4,
