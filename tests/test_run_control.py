@@ -697,3 +697,16 @@ def test_a_stale_running_marker_blocks_only_a_live_frame_run_here(tmp_path, caps
         assert rc == 2 and "run in progress" in err
     else:
         assert rc == 2 and "elsewhere.example" in err and "remove" in err
+
+
+def test_bad_input_found_while_building_leaves_no_folder(tmp_path, capsys):
+    """Issue 30, item 8: a cut-off beyond the box is found when the scene builds its system,
+    after the folder was made; the folder used to stay (a 'failed' summary), so the same
+    --out was then refused."""
+    out = tmp_path / "rc"
+    assert main(["run", SCENE, "--set", "r_cut=10", "--set", "n_cells=2", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "larger than half the periodic box" in err and "Traceback" not in err
+    assert not out.exists()
+    tiny = ["--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=20", "--quiet"]
+    assert main(["run", SCENE, *tiny, "--out", str(out)]) == 0  # the same --out, no flag needed

@@ -323,6 +323,7 @@ class Scene:
         ctl.set_record(run_record(self))  # every checkpoint carries it (a resume compares)
         # under MPI (lammps backend) every rank runs the scene; rank 0 writes the folder
         writes = out is not None and output_rank()
+        fresh = writes and not resume and not (os.path.isdir(out) and os.listdir(out))
         self._open_folder(out, ctl, command, started, writes, resume, overwrite)
         t0 = _time.perf_counter()
         try:
@@ -345,6 +346,8 @@ class Scene:
                 finally:  # the run's own error is the one to report, even if this write fails too
                     _remove(os.path.join(out, "RUNNING"))
                     ctl.claim()
+                if fresh and isinstance(exc, ValidationError):
+                    _remove_unstarted(out)
             raise
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
@@ -517,6 +520,28 @@ def parse_choice(p, text: str):
             except (TypeError, ValueError):
                 pass
     raise ValidationError(f"{p.name} must be one of {', '.join(map(str, p.choices))}, got {text!r}")
+
+
+#: what a run folder holds before its first simulation has written anything
+_START_FILES = {"run.json", "summary.json", "manifest.json", "RUNNING"}
+
+
+def _remove_unstarted(out: str) -> None:
+    """A fresh run that stopped on bad input (a ValidationError raised while the scene
+    built its systems: a cut-off beyond the box, no particles ...) before anything but its
+    start files was written leaves no folder: a rerun with the same ``--out`` is not
+    refused. A folder with anything else in it (a checkpoint, a trajectory) is kept."""
+    from .io import manifest
+
+    left = set(os.listdir(out))
+    empty_dirs = {d for d in left if os.path.isdir(os.path.join(out, d)) and not os.listdir(os.path.join(out, d))}
+    if left - empty_dirs - _START_FILES:
+        return
+    try:
+        manifest.clear(out)
+        os.rmdir(out)
+    except (OSError, ValidationError):
+        pass
 
 
 def _iso(t) -> str:
