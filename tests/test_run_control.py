@@ -419,7 +419,9 @@ def test_version_show_and_dry_run_of_every_installed_scene(tmp_path, capsys):
         assert not out.exists()  # a dry run writes nothing
         assert doc["planned_steps"] > 0
         assert doc["estimated_wall_seconds"] > 0 and doc["n_particles"] > 0, name
-        assert "would run" in o.err
+        # the memory estimate counts, from the parameters alone, the largest system: at least the first one built
+        assert doc["n_particles"] <= doc["memory"]["particles"] <= 1.5 * doc["n_particles"], name
+        assert "would run" in o.err and "peak memory about" in o.err
 
 
 def test_backend_without_the_scenes_terms_is_refused_before_work(tmp_path, capsys):

@@ -192,13 +192,18 @@ def cmd_run(args):
     if args.dry_run:
         doc = sc.dry_run(out=out, resume=bool(args.resume), overwrite=args.overwrite)
         est = doc.get("estimated_wall_seconds")
+        mem = doc["memory"]
+        memory = f"peak memory about {mem['peak']} ({mem['available']} available)"
         print(json.dumps(doc, indent=2, default=str))
         if est is not None:
             print(
                 f"would run {args.scene} ({doc['n_particles']} particles x {doc['planned_steps']} steps) into "
-                f"{out}: about {est:.3g} s of simulation (+ set-up), from a {doc['probe']['steps_timed']}-step probe",
+                f"{out}: about {est:.3g} s of simulation (+ set-up), from a {doc['probe']['steps_timed']}-step "
+                f"probe; {memory}",
                 file=sys.stderr,
             )
+        else:
+            print(f"would run {args.scene} into {out}: {memory}", file=sys.stderr)
         return 0
     res = sc.run(
         out=out,
@@ -435,7 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--dry-run",
         action="store_true",
-        help="validate everything and estimate the cost without running (nothing is written)",
+        help="validate everything and estimate the cost (wall time, peak memory) without running (nothing is written)",
     )
     r.add_argument(
         "--checkpoint-every",

@@ -104,6 +104,18 @@ class Scene:
     #: the smoke run takes more than ~20 s: the registry's re-analysis test of it is in the
     #: slow tier, and the scene's own default test calls frame.testing.check_reanalysis
     smoke_slow: bool = False
+    #: parameters that set the particle count: the memory guard names them when it refuses
+    size_parameters: tuple = ()
+    #: memory model (:mod:`frame.memory`): bytes per particle of the engine's and the scene's
+    #: per-particle arrays; with ``memory_per_neighbour`` the numba MD engine's (lj.fluid: 2.3 kB
+    #: per particle measured at 78 neighbours, 2048 + 16 x 78 = 3.3 kB modelled; README "Memory")
+    memory_per_particle: int = 2048
+    #: bytes per neighbour-list entry per particle (int32 half table for the fullest row, the
+    #: full list, the table a rebuild allocates beside the old one)
+    memory_per_neighbour: int = 16
+    #: what a run adds before its particles count: numba compiling the kernels on a cold cache
+    #: (130 MiB measured), engine and library work space [bytes]
+    memory_runtime: int = 256 * 1024**2
 
     def __init__(self, preset: str = "default", backend=None, backend_options: dict | None = None, **overrides):
         if preset not in self.presets:
@@ -256,6 +268,41 @@ class Scene:
                 f"{', '.join(lacks)} (backends that run this scene: {ok})"
             )
 
+    # -- memory known before work (frame.memory) ----------------------------------
+    def estimated_particles(self) -> int | None:
+        """Particles of the largest system the scene builds, from its parameters alone
+        (nothing is built); None where the scene cannot tell (then only the other terms
+        of :meth:`estimated_memory` count). Override."""
+        return None
+
+    def memory_neighbours(self) -> float:
+        """Neighbours per particle within the neighbour-list cut-off (cut-off + skin) at the
+        scene's density (:func:`frame.memory.neighbours`). Default: a dense liquid at a long
+        cut-off (:data:`frame.memory.DEFAULT_NEIGHBOURS`)."""
+        from .memory import DEFAULT_NEIGHBOURS
+
+        return DEFAULT_NEIGHBOURS
+
+    def memory_extras(self) -> dict:
+        """Large things the scene keeps besides its particles: {name: :func:`frame.memory.term`}
+        (maps, sample buffers, kept positions, a dense matrix). Override."""
+        return {}
+
+    def estimated_memory(self) -> dict:
+        """The peak memory of a run from the parameters (:func:`frame.memory.estimate`): bytes
+        (``peak_bytes``), the terms that make them up (particles x per-particle arrays,
+        neighbour list, maps, buffers, start-up) and the term and parameters that drive it."""
+        from .memory import estimate
+
+        return estimate(self)
+
+    def check_memory(self) -> dict:
+        """The estimate with the memory available; refuses (:class:`frame.ValidationError`, one
+        line naming the parameter that drives it) a run that needs more (:func:`frame.memory.check`)."""
+        from .memory import check
+
+        return check(self)
+
     def planned_steps(self) -> int:
         """Steps the scene asks for in all (upper bound where it stops on a criterion);
         used by :meth:`dry_run`. Default: the integer parameters named ``n_*``
@@ -280,7 +327,8 @@ class Scene:
         command: list | None = None,
     ) -> SceneResult:
         """Run the scene, writing into ``out`` (H5MD, ``summary.json``, plots,
-        ``checkpoints/``).
+        ``checkpoints/``). A run whose estimated peak memory (:meth:`estimated_memory`)
+        exceeds the memory available is refused first, before ``out`` is created.
 
         ``out`` must not exist or be empty unless ``overwrite`` (clears an earlier
         frame run there) or ``resume`` (continues it from its checkpoints: see
@@ -292,6 +340,7 @@ class Scene:
         from .runctl import RunControl, RunInterrupted, active, output_rank
 
         self.check_backend()
+        self.check_memory()  # before the output folder and before anything is allocated
         started = _time.time()
         ctl = RunControl(out=out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
         ctl.set_record(run_record(self))  # every checkpoint carries it (a resume compares)
@@ -363,10 +412,13 @@ class Scene:
         after a short timed probe; ``particles x planned steps x seconds per
         particle-step`` of that probe gives the expected wall time (a rough
         guide: phases differ in cost, and set-up work outside simulations is
-        not counted)."""
+        not counted). First the peak memory is estimated from the parameters
+        (:meth:`estimated_memory`, in the document as ``memory``): a run that
+        needs more than is available is refused before the probe builds anything."""
         from .runctl import DryRunStop, RunControl, active
 
         self.check_backend()
+        memory = self.check_memory()  # a run that cannot fit is refused before the probe builds it
         if out is not None:
             prepare_out(out, self, resume=resume, overwrite=overwrite, dry_run=True)
         ctl = RunControl(out=None, dry_run=True)
@@ -385,6 +437,8 @@ class Scene:
             "backend": self.backend or "numba",
             "out": out,
             "planned_steps": steps,
+            "estimated_peak_bytes": memory["peak_bytes"],
+            "memory": memory,
         }
         if ctl.probes:
             pr = ctl.probes[0]

@@ -125,3 +125,37 @@ def check_reanalysis(out) -> None:
     with open(os.path.join(str(out), "summary.json")) as fh:
         old = json.load(fh)["results"]
     assert new == old, sorted(k for k in set(new) | set(old) if new.get(k) != old.get(k))
+
+
+_PEAK_CHILD = """
+import gc, json, os, resource, sys, tempfile
+import frame
+frame.get_registry()
+name, preset, kw = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+sc = frame.scene(name, preset=preset, **kw)
+est = sc.estimated_memory()
+gc.collect()
+with open("/proc/self/statm") as fh:
+    before = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+with tempfile.TemporaryDirectory() as d:
+    sc.run(out=os.path.join(d, "run"), progress=False)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"rss_before": before, "peak_rss": peak, "increase": peak - before, "estimate": est}))
+"""
+
+
+def peak_rss_increase(name: str, overrides: dict | None = None, preset: str = "default", timeout: float = 600) -> dict:
+    """Run scene ``name`` (with ``overrides``, writing into a temporary folder) in a fresh
+    Python process and measure its memory: ``rss_before`` (resident bytes after import and
+    construction), ``peak_rss`` (``resource.getrusage`` ru_maxrss at the end, bytes),
+    ``increase`` (peak minus before: what the run itself added, an upper bound of it), and
+    the scene's ``estimate`` (:meth:`frame.Scene.estimated_memory`). Linux (``/proc``)."""
+    import json
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-c", _PEAK_CHILD, name, preset, json.dumps(overrides or {})]
+    done = subprocess.run(args, capture_output=True, text=True, timeout=timeout, env=dict(os.environ))
+    if done.returncode != 0:
+        raise RuntimeError(f"{name} failed in the measuring process: {done.stderr.strip()[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])

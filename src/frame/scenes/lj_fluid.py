@@ -91,6 +91,19 @@ class LJFluid(Scene):
     integrator_names = ("langevin", "velocity_verlet")
     tradeoff_metrics = ("energy_drift", "energy_fluctuation", "pressure", "potential_energy", "temperature")
 
+    size_parameters = ("n_cells",)
+
+    def estimated_particles(self) -> int:
+        """4 n_cells^3: the fcc lattice of the start."""
+        return 4 * int(self.params["n_cells"]) ** 3
+
+    def memory_neighbours(self) -> float:
+        """Neighbours within r_cut + skin at the density (reduced units)."""
+        from ..memory import neighbours
+
+        p = self.params
+        return neighbours(p["density"], p["r_cut"] + p["skin"])
+
     def make_system(self) -> System:
         p = self.params
         pos, L = fcc_lattice(p["n_cells"], p["density"])

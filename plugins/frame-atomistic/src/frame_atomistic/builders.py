@@ -542,6 +542,80 @@ def propane_gold_slug(
     return Assembly(box, gold, layer, layer < fixed_layers, prop, info, groups)
 
 
+# ------------------------------------------------------------------ counts
+# The particle counts of the builders above from their arguments alone (nothing is built):
+# what the scenes' memory estimates (frame.memory) start from. Each follows its builder's
+# geometry: Au(100) slabs of nx x ny cells x layers (one atom per a/√2 cell per layer), two
+# walls; propane packed at ``density`` in the builder's region (3 sites a molecule);
+# monolayers of max(1, round(monolayer_density x area)) molecules per wall.
+
+
+def au_cell_nm(a: float = 4.08) -> float:
+    """Edge of the Au(100) surface cell, a/√2 [nm] (``a`` in Å)."""
+    return a / 10.0 / np.sqrt(2.0)
+
+
+def _propane_sites(volume_nm3: float, density: float) -> int:
+    """Sites of the molecules :func:`pack_propane` places in ``volume_nm3`` at ``density`` [kg/m³]."""
+    return 3 * int(round(molecules_per_nm3(density) * volume_nm3))
+
+
+def _monolayer_sites(area_nm2: float, prewet: bool, monolayer_density: float) -> int:
+    """Sites of the two flat monolayers (one per wall) of :func:`flat_monolayer`."""
+    return 2 * 3 * max(1, int(round(monolayer_density * area_nm2))) if prewet else 0
+
+
+def slit_counts(size=(8, 8), b=4.0, layers=4, density=650.0, prewet=False, monolayer_density=2.2, a=4.08) -> dict:
+    """{"gold", "propane"} particles of :func:`propane_gold_slit` with these arguments."""
+    cell = au_cell_nm(a)
+    Lx, Ly = size[0] * cell, size[1] * cell
+    gap = 0.30 + (0.45 if prewet else 0.0)
+    sites = _propane_sites(Lx * Ly * (b - 2 * gap), density) + _monolayer_sites(Lx * Ly, prewet, monolayer_density)
+    return {"gold": 2 * int(size[0]) * int(size[1]) * int(layers), "propane": sites}
+
+
+def filling_counts(
+    cells_y=8,
+    b=4.0,
+    slit_length=8.0,
+    reservoir_length=6.0,
+    layers=4,
+    density=615.0,
+    prewet=False,
+    monolayer_density=2.2,
+    a=4.08,
+) -> dict:
+    """{"gold", "propane"} particles of :func:`propane_gold_filling` (default reservoir height)."""
+    cell = au_cell_nm(a)
+    nx = max(1, int(round(slit_length / cell)))
+    Ls, Ly = nx * cell, cells_y * cell
+    H = b + 2 * (layers - 1) * a / 20.0 + a / 10.0
+    sites = _propane_sites((reservoir_length - 0.3) * Ly * H, density)
+    sites += _monolayer_sites(Ls * Ly, prewet, monolayer_density)
+    return {"gold": 2 * nx * int(cells_y) * int(layers), "propane": sites}
+
+
+def slug_counts(
+    cells_y=8,
+    b=4.0,
+    wall_length=14.0,
+    slug_length=8.0,
+    layers=4,
+    density=650.0,
+    prewet=False,
+    monolayer_density=2.2,
+    a=4.08,
+) -> dict:
+    """{"gold", "propane"} particles of :func:`propane_gold_slug` with these arguments."""
+    cell = au_cell_nm(a)
+    nx = max(1, int(round(wall_length / cell)))
+    Lx, Ly = nx * cell, cells_y * cell
+    gap = 0.30 + (0.45 if prewet else 0.0)
+    sites = _propane_sites(slug_length * Ly * (b - 2 * gap), density)
+    sites += _monolayer_sites(Lx * Ly, prewet, monolayer_density)
+    return {"gold": 2 * nx * int(cells_y) * int(layers), "propane": sites}
+
+
 def to_system(
     gold=None,
     propane=None,

@@ -87,7 +87,7 @@ from frame.continuum.meniscus import equimolar_positions
 from frame.plotting import pyplot, write_figure
 from frame.terms import body_force_term
 
-from .builders import FIRST_LAYER_NM, propane_gold_slug, to_system
+from .builders import FIRST_LAYER_NM, au_cell_nm, propane_gold_slug, slug_counts, to_system
 from .filling import NM_PER_PS, arc_angle
 from .observables import AMU_NM3_TO_KG_M3, LocalStress
 from .scenes import COMMON, KB, _GoldWallScene
@@ -934,6 +934,33 @@ class AtomisticContactLine(_GoldWallScene):
                 f"{cls.name}: {p['n_steps'] // p['sample_every']} samples for {p['blocks']} "
                 f"blocks: raise n_steps or lower sample_every / blocks"
             )
+
+    # ----------------------------------------------------------- memory
+    size_parameters = ("wall_length", "slug_length", "cells_y", "width")
+
+    def memory_counts(self) -> dict:
+        """Walls (3 layers frozen, 4 EAM) and slug of :func:`propane_gold_slug` (:func:`slug_counts`)."""
+        p = self.params
+        layers = 3 if p["gold"] == "frozen" else 4
+        return slug_counts(
+            p["cells_y"], p["width"], p["wall_length"], p["slug_length"], layers, p["density"], p["surface"] == "prewet"
+        )
+
+    def memory_extras(self) -> dict:
+        """The probe's block maps (mass and momentum x, z on the fine grid; P_xz on the
+        stress grid), at most 2 blocks x ``blocks`` maps each."""
+        from frame.memory import map_term
+
+        p = self.params
+        layers = 3 if p["gold"] == "frozen" else 4
+        Lx = max(1, int(round(p["wall_length"] / au_cell_nm()))) * au_cell_nm()
+        H = p["width"] + 2 * (layers - 1) * 0.204 + 0.408
+        fine = int(round(Lx / p["dx_fine"])) * int(round(H / p["dz_fine"]))
+        out = {"maps": map_term(fine, 2 * p["blocks"], 3, ("dx_fine", "dz_fine"), "raise dx_fine or dz_fine")}
+        if p["stress_every"]:
+            cells = int(round(Lx / p["stress_cell"])) * int(round(H / p["stress_cell"]))
+            out["stress_maps"] = map_term(cells, 2 * p["blocks"], 1, ("stress_cell",), "raise stress_cell")
+        return out
 
     # ----------------------------------------------------------- build
     def build_system(self):

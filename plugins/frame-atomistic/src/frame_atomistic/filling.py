@@ -77,7 +77,7 @@ from frame.continuum.meniscus import (
 from frame.plotting import pyplot, write_figure
 from frame.terms import plane_wall_term
 
-from .builders import FIRST_LAYER_NM, propane_gold_filling, to_system
+from .builders import FIRST_LAYER_NM, au_cell_nm, filling_counts, propane_gold_filling, to_system
 from .observables import AMU_NM3_TO_KG_M3
 from .scenes import COMMON, KB, _GoldWallScene
 
@@ -747,6 +747,29 @@ class AtomisticCapillaryFilling(_GoldWallScene):
                 f"layer (at {FIRST_LAYER_NM} nm) in the circle fit",
                 file=sys.stderr,
             )
+
+    # ----------------------------------------------------------- memory
+    size_parameters = ("reservoir_length", "slit_length", "cells_y", "width")
+
+    def memory_counts(self) -> dict:
+        """Walls and reservoir of :func:`propane_gold_filling` (:func:`filling_counts`)."""
+        p = self.params
+        return filling_counts(
+            p["cells_y"], p["width"], p["slit_length"], p["reservoir_length"], 4, p["density"], p["surface"] == "prewet"
+        )
+
+    def memory_extras(self) -> dict:
+        """The probe's block density maps: bins dx x dz over the box (x: 2 nm vacuum, the
+        reservoir, the slit, 2 nm vacuum; z: the slit, both walls and a lattice constant)."""
+        from frame.memory import map_term
+
+        p = self.params
+        Ls = max(1, int(round(p["slit_length"] / au_cell_nm()))) * au_cell_nm()
+        Lx = 4.0 + p["reservoir_length"] + Ls
+        H = p["width"] + 2 * 3 * 0.204 + 0.408
+        cells = int(round(Lx / p["dx"])) * int(round(H / p["dz"]))
+        maps = p["n_steps"] // p["sample_every"] // p["block"]
+        return {"maps": map_term(cells, maps, 1, ("dx", "dz", "block"), "raise dx, dz or block")}
 
     # ----------------------------------------------------------- build
     def build_system(self):

@@ -57,7 +57,7 @@ import frame
 from frame import Param, Result, ValidationError, block_average
 from frame.plotting import pyplot, save_figure
 
-from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, to_system
+from .builders import molecules_per_nm3, pack_propane, propane_gold_slit, slit_counts, to_system
 from .dynamics import CosineShear, check_time_step, minimize
 from .forcefield import propane_forcefield, propane_gold_forcefield
 from .observables import (
@@ -145,6 +145,35 @@ class _AtomisticScene(frame.Scene):
         check_time_step(params["dt"] * 1e-3)
 
     default_backend = "openmm"
+
+    # -- memory known before work (frame.memory): per site, and per neighbour within the largest
+    # cut-off (frame's pair observables keep the pairs, their vectors and distances in numpy);
+    # atomistic.propane.viscosity on OpenMM CPU measured 8.9 kB per site at 132 neighbours,
+    # modelled 2048 + 96 x 132 = 14.7 kB (README "Memory")
+    memory_per_particle = 2048
+    memory_per_neighbour = 96
+    memory_runtime = 128 * 1024**2
+
+    def memory_counts(self) -> dict:
+        """{"propane": sites, "gold": atoms} the scene builds, from its parameters. Override."""
+        return {"propane": 0, "gold": 0}
+
+    def estimated_particles(self) -> int:
+        """Propane sites and gold atoms (:meth:`memory_counts`)."""
+        c = self.memory_counts()
+        return int(c["propane"] + c["gold"])
+
+    def memory_neighbours(self) -> float:
+        """Mean neighbours per particle within r_cut_sigma x 0.3905 nm + 0.1 nm: propane sites
+        at the liquid density, gold atoms at fcc (4 / a^3, a = 0.408 nm)."""
+        from frame.memory import neighbours
+
+        p = self.params
+        c = self.memory_counts()
+        r = p["r_cut_sigma"] * 0.3905 + 0.1
+        liquid = 3 * molecules_per_nm3(p.get("density", p.get("start_density", 650.0)))
+        n = max(c["propane"] + c["gold"], 1)
+        return (c["propane"] * neighbours(liquid, r) + c["gold"] * neighbours(4 / 0.408**3, r)) / n
 
     def backend_preferences(self):
         p = self.params
@@ -294,6 +323,11 @@ class PropaneSlab(_AtomisticScene):
                     f"samples: too short for one block of the block-averaged error (needs >= {cls.MIN_SAMPLES} "
                     f"samples, and >= 8 blocks of about a picosecond for a converged error bar); run longer"
                 )
+
+    size_parameters = ("n_molecules",)
+
+    def memory_counts(self) -> dict:
+        return {"propane": 3 * int(self.params["n_molecules"]), "gold": 0}
 
     def build_system(self):
         p = self.params
@@ -562,6 +596,11 @@ class PropaneViscosity(_AtomisticScene):
     #: the plugin tests' tiny box (150 molecules, 1 500 steps)
     smoke_overrides = {"n_molecules": 150, "n_equil": 300, "n_transient": 300, "n_steps": 900, "amplitude": 0.15}
 
+    size_parameters = ("n_molecules",)
+
+    def memory_counts(self) -> dict:
+        return {"propane": 3 * int(self.params["n_molecules"]), "gold": 0}
+
     def build_system(self):
         p = self.params
         V = p["n_molecules"] / molecules_per_nm3(p["density"])
@@ -748,6 +787,27 @@ class PropaneGoldSlit(_AtomisticScene):
         "frame_every": 100,
         "gold": "frozen",
     }
+
+    size_parameters = ("cells", "width")
+
+    def memory_counts(self) -> dict:
+        """The walls (4 layers) and the propane of :func:`propane_gold_slit` (:func:`slit_counts`)."""
+        p = self.params
+        return slit_counts((p["cells"], p["cells"]), p["width"], 4, p["density"], p["surface"] == "prewet")
+
+    def memory_extras(self) -> dict:
+        """The density profile's samples (bins of bin_width across the box)."""
+        from frame.memory import term
+
+        p = self.params
+        Lz = p["width"] + 2 * 3 * 0.204 + 1.2
+        bins = int(round(Lz / p["bin_width"]))
+        rows = p["n_steps"] // p["sample_every"] + 1
+        return {
+            "profile": term(
+                2 * rows * bins * 8, f"{rows} samples x {bins} bins x 16 B", ("bin_width",), "raise bin_width"
+            )
+        }
 
     def build_system(self):
         p = self.params

@@ -66,11 +66,7 @@ def die_packing(
     (at most ``max_block_density``), so that the density in the die is close
     to the requested f. Returns (positions with the die axis at x = y = 0 and
     the bottom punch at z = 0, radii, die radius, initial punch height)."""
-    f_block = relative_density
-    for _ in range(3):
-        n_block = int(np.ceil(n_target * 4.0 / np.pi / (1.0 - 2.0 * _edge(n_target, f_block)) ** 2))
-        L = (n_block * 4.0 / 3.0 * np.pi / f_block) ** (1.0 / 3.0)
-        f_block = min(max_block_density, relative_density / (1.0 - 2.0 / L) ** 3)
+    n_block, f_block = die_block(n_target, relative_density, max_block_density)
     pos, L = fcc_fill(n_block, f_block, seed)
     pos = shake(pos, L, n_steps=n_shake, seed=seed, backend=backend)
     pos = grow(pos, L, ds=ds, backend=backend, seed=seed)
@@ -85,6 +81,17 @@ def die_packing(
     p = d[keep]
     p[:, 2] += 0.5 * L
     return p, rad[keep], r_die, L
+
+
+def die_block(n_target: int, relative_density: float, max_block_density: float = 0.62) -> tuple[int, float]:
+    """(particles, relative density) of the periodic block :func:`die_packing` cuts the die
+    from: the cylinder of height = diameter holds pi/4 of the block, less the depleted layer."""
+    f_block = relative_density
+    for _ in range(3):
+        n_block = int(np.ceil(n_target * 4.0 / np.pi / (1.0 - 2.0 * _edge(n_target, f_block)) ** 2))
+        L = (n_block * 4.0 / 3.0 * np.pi / f_block) ** (1.0 / 3.0)
+        f_block = min(max_block_density, relative_density / (1.0 - 2.0 / L) ** 3)
+    return n_block, f_block
 
 
 def _edge(n, f):

@@ -35,11 +35,12 @@ from frame import Box, Param, Result, RunData, Scene, Simulation, ValidationErro
 from frame.plotting import pyplot, save_figure
 
 from . import extent
+from .memory import DEMMemory
 from .packing import ContactHistory, PackingLog, cut_out, generate_packing, write_packing
 from .stats import contact_statistics, covered_fraction, packing_statistics, rdf_peaks
 
 
-class PackingScene(Scene):
+class PackingScene(DEMMemory, Scene):
     name = "dem.packing"
     description = "Random packing generator (fcc fill, Brownian gas, radius growth, contact formation)"
     units = "dem"
@@ -125,6 +126,28 @@ class PackingScene(Scene):
         return p["n_shake"] + max(p["n_contact"], p["n_contact_max"]) + (p["n_bond"] if p["shape"] != "block" else 0)
 
     tradeoff_metrics = ("relative_density", "mean_coordination", "connected_fraction")
+
+    size_parameters = ("n_particles",)
+
+    def estimated_particles(self) -> int:
+        """n_particles: the periodic block (a cut-out holds fewer)."""
+        return int(self.params["n_particles"])
+
+    def memory_extras(self) -> dict:
+        """The fcc lattice the block is filled from (4 n_c^3 >= N sites: positions, the cell
+        grid, the random choice's permutation, the copy; 80 B a site), and the analysis' pairs
+        within rdf_r_max (indices, separation vectors and their temporaries: 96 B a pair)."""
+        from frame.memory import term
+
+        p = self.params
+        n = int(p["n_particles"])
+        nc = int(np.ceil((n / 4.0) ** (1.0 / 3.0) - 1e-9))
+        sites = 4 * nc**3
+        pairs = 0.5 * n * self.memory_neighbours_at(p["relative_density"], p["rdf_r_max"])
+        return {
+            "lattice": term(80 * sites, f"{sites:.3g} fcc sites x 80 B", ("n_particles",)),
+            "rdf_pairs": term(96 * pairs, f"{pairs:.3g} pairs within rdf_r_max x 96 B", ("n_particles", "rdf_r_max")),
+        }
 
     @classmethod
     def check(cls, p):
@@ -365,7 +388,7 @@ def _plot_shape(p, data, out) -> str:
     return path
 
 
-class PressingScene(Scene):
+class PressingScene(DEMMemory, Scene):
     name = "dem.pressing"
     description = "Die pressing of a random packing: Coube contact law with history, pressure-driven punch"
     units = "dem"
@@ -413,6 +436,19 @@ class PressingScene(Scene):
     tradeoff_knobs = {"dt": "low", "damping": "high", "punch_speed": "low"}
     term_kinds = ("dem_repulsion", "dem_contact", "dem_coube", "dem_die")
     integrator_names = ("dem_overdamped", "dem_damped", "dem_pressing")
+
+    size_parameters = ("n_particles",)
+
+    def estimated_particles(self) -> int:
+        """The periodic block the die is cut from (:func:`frame_dem.pressing.die_block`)."""
+        from .pressing import die_block
+
+        p = self.params
+        return die_block(p["n_particles"], p["relative_density"])[0]
+
+    def memory_relative_density(self) -> float:
+        """Pressing compacts the die towards full density: neighbours counted at 0.9."""
+        return 0.9
 
     def planned_steps(self) -> int:
         p = self.params

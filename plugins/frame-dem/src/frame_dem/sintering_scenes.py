@@ -38,6 +38,14 @@ import numpy as np
 from frame import Param, Result, RunData, Scene, ValidationError
 from frame.plotting import pyplot, save_figure
 
+from .memory import (
+    SOLVER_SPARSE_BYTES,
+    DEMMemory,
+    check_green_body_size,
+    declared_particles,
+    green_body_datasets,
+    solver_term,
+)
 from .packing import cut_out, generate_packing
 from .sintering import ARZT_C, ARZT_Z0, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
 from .sintering_run import SinteringRun, run_phase
@@ -61,17 +69,32 @@ def _etas(text):
     return _float_list(text, "dem.sintering", "etas", positive=False)
 
 
+def green_body_bytes_per_particle() -> int:
+    """Bytes per particle of sintering a green body (engine, neighbours at the densest
+    packing, the sparse solver): what the declared particle count of a file is checked with."""
+    nb = SinteringScene.memory_neighbours_at(0.64)
+    return int(SinteringScene.memory_per_particle + SinteringScene.memory_per_neighbour * nb + SOLVER_SPARSE_BYTES)
+
+
 def read_green_body(path):
     """Centres (n, 3) [R] of the first frame of the H5MD file ``path`` (particles/all), or a
-    ValidationError naming what is wrong: no such file, no positions, radii other than R = 1."""
+    ValidationError naming what is wrong: no such file, no positions, radii other than R = 1.
+    Before any data is read, the datasets must hold their own data (no soft or external
+    links, no virtual datasets or external storage: they would read other files as
+    positions) and their declared shapes must fit the memory available, with a sintering
+    run of the particles they declare (:func:`frame_dem.memory.check_green_body_size`)."""
     import h5py
 
     if not os.path.isfile(path):
         raise ValidationError(f"dem.sintering: green_body {path!r}: no such file")
     try:
         with h5py.File(path, "r") as f:
-            pos = np.array(f["particles/all/position/value"][0], float)
-            rad = np.array(f["particles/all/radius"][()], float) if "particles/all/radius" in f else None
+            dpos, drad = green_body_datasets(f, path)
+            check_green_body_size(path, dpos, drad, green_body_bytes_per_particle())
+            pos = np.array(dpos[0], float)
+            rad = np.array(drad[()], float) if drad is not None else None
+    except ValidationError:
+        raise  # the file's own refusal (a link, a size), not a reading failure
     except (OSError, RuntimeError, KeyError, IndexError) as exc:
         raise ValidationError(
             f"dem.sintering: green_body {path!r} holds no H5MD frame of particles/all ({exc})"
@@ -90,7 +113,7 @@ def read_green_body(path):
     return pos
 
 
-class SinteringScene(Scene):
+class SinteringScene(DEMMemory, Scene):
     name = "dem.sintering"
     description = "Free sintering of a green body cut from a random packing (inertia-free solver, thesis 3.3)"
     units = "dem"
@@ -242,6 +265,30 @@ class SinteringScene(Scene):
         p = self.params
         sintering = p["n_steps"] * len(_etas(p["etas"]))
         return sintering if p.get("green_body") else p["n_contact_max"] + p["n_bond"] + sintering
+
+    size_parameters = ("n_particles",)
+
+    def estimated_particles(self) -> int | None:
+        """The packing's n_particles (the green body is cut from it), or the particle count
+        a green_body file declares."""
+        p = self.params
+        if p.get("green_body"):
+            return declared_particles(p["green_body"])
+        return int(p["n_particles"])
+
+    def body_particles(self) -> int:
+        """Particles of the green body: a green_body file's, or the packing's share inside the
+        cut-out (cube of half edge s L/2: s^3; sphere of radius s L/2: pi/6 s^3)."""
+        p = self.params
+        if p.get("green_body"):
+            return declared_particles(p["green_body"]) or 0
+        s = p["shape_size"]
+        share = s**3 if p["shape"] == "cube" else math.pi / 6.0 * s**3
+        return int(math.ceil(share * p["n_particles"]))
+
+    def memory_extras(self) -> dict:
+        """The inertia-free solver on the green body."""
+        return {"solver": solver_term(self.body_particles(), self.params["method"])}
 
     def laws(self):
         return _laws(self.params)
@@ -564,6 +611,20 @@ class SinteringMassScanScene(SinteringScene):
     def backend_preferences(self) -> dict:
         return {"skin": self.params["skin"]}
 
+    def memory_extras(self) -> dict:
+        """The solver, and the positions (and velocities) of every run at every comparison time."""
+        from frame.memory import term
+
+        p = self.params
+        n = self.body_particles()
+        runs = 1 + 2 * len(_masses(p["masses"]))
+        kept = term(
+            p["n_samples"] * runs * n * 24,
+            f"{p['n_samples']} times x {runs} position sets x {n} body particles x 24 B",
+            ("n_samples", "masses", "n_particles"),
+        )
+        return {**super().memory_extras(), "kept_positions": kept}
+
     def planned_steps(self) -> int:
         p = self.params
         law = SinteringLaw(eta=p["eta"], c_min=p["c_min"])
@@ -779,6 +840,11 @@ class SinteringCrackScene(SinteringScene):
     def planned_steps(self) -> int:
         p = self.params
         return p["n_contact_max"] + p["n_bond"] + p["n_steps"] * len(_etas(p["etas"]))
+
+    def body_particles(self) -> int:
+        """The packing's share inside the slab |y - c| < width L/2, |z - c| < height L/2."""
+        p = self.params
+        return int(math.ceil(p["width"] * p["height"] * p["n_particles"]))
 
     def notched_body(self):
         from frame import Box

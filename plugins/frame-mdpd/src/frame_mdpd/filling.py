@@ -208,6 +208,21 @@ class MDPDCapillaryFilling(MDPDScene):
         """(x_R, x_0, x_1, box edges) of this scene's parameters (:func:`geometry`)."""
         return geometry(self.params)
 
+    size_parameters = ("reservoir", "slit", "buffer", "b", "wall", "L_y", "rho")
+
+    def memory_box(self):
+        return self.geometry()[3]
+
+    def memory_extras(self) -> dict:
+        """The probe's block density maps of the filling run."""
+        from frame.memory import map_term
+
+        p = self.params
+        L = self.geometry()[3]
+        cells = int(round(L[0] / p["dx"])) * int(round(L[2] / p["dz"]))
+        maps = p["n_steps"] // p["sample_every"] // p["block"]
+        return {"maps": map_term(cells, maps, 1, ("dx", "dz", "block"), "raise dx, dz or block")}
+
     def planned_steps(self) -> int:
         p = self.params
         return p["n_warm"] + p["n_equil"] + p["n_relax"] + p["n_steps"]

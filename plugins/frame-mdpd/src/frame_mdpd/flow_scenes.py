@@ -88,6 +88,15 @@ class _Flow(MDPDWall):
         if params["L_z"] - 2 * params["wall"] < 2 * params["fit_margin"] + 2.0:
             raise ValidationError(f"{cls.name}: the channel L_z - 2 wall must exceed 2 fit_margin + 2 r_c")
 
+    def flow_runs(self) -> int:
+        """Flow runs whose profiles the scene keeps (one per wall speed)."""
+        return 1
+
+    def memory_extras(self) -> dict:
+        """The profiles across and along the channel of every flow run."""
+        p = self.params
+        return {"profiles": self.profile_term(p["bins"] + p["x_bins"], copies=self.flow_runs())}
+
     def liquid(self, progress, perf, label):
         """The periodic liquid of the whole box, equilibrated (the walls are cut from it)."""
         p = self.params
@@ -255,6 +264,9 @@ class MDPDCouette(_Flow):
 
     def kinds(self):
         return ["rough"]
+
+    def flow_runs(self) -> int:
+        return len(self.speeds(self.params))
 
     @staticmethod
     def _block_slopes(z, series, core, blocks):

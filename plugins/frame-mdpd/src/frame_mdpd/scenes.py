@@ -35,6 +35,7 @@ from frame import (
     block_average,
     maxwell_boltzmann,
 )
+from frame.memory import neighbours, term
 from frame.plotting import pyplot, save_figure
 
 from .integrators import DPDVelocityVerlet
@@ -105,6 +106,44 @@ class MDPDScene(Scene):
     def backend_preferences(self):
         p = self.params
         return {"skin": p["skin"], "threads": p["threads"] or None}
+
+    # -- memory known before work (frame.memory): per particle and per neighbour entry; mdpd.bulk
+    # measured 3.7 kB per particle at 55 neighbours, modelled 3072 + 32 x 55 = 4.8 kB (README "Memory")
+    memory_per_particle = 3072
+    memory_per_neighbour = 32
+
+    def memory_density(self) -> float:
+        """The highest number density the scene builds [r_c^-3] (liquid and walls)."""
+        return float(self.params["rho"])
+
+    def memory_box(self):
+        """Edges [r_c] of the periodic liquid the scene starts from (the largest system:
+        walls and slits are cut out of it); None: the scene overrides estimated_particles."""
+        return None
+
+    def estimated_particles(self) -> int | None:
+        """round(rho V) of the start liquid in :meth:`memory_box` (as ``random_system`` gets it)."""
+        L = self.memory_box()
+        if L is None:
+            return None
+        return int(round(self.memory_density() * float(np.prod(np.asarray(L, float)))))
+
+    def memory_neighbours(self) -> float:
+        """Neighbours within r_c + skin (r_c = 1) at the highest density."""
+        return neighbours(self.memory_density(), 1.0 + self.params["skin"])
+
+    def profile_term(self, bins: int, copies: int = 1, fields: int = 8) -> dict:
+        """The samples of ``copies`` binned profiles kept in memory: n_steps / sample_every rows
+        of ``fields`` arrays of ``bins`` bins (8 B each and 128 B per numpy array; a Profile
+        keeps up to 5 a row, the analysis stacks them once more)."""
+        p = self.params
+        rows = p["n_steps"] // p["sample_every"] + 1
+        return term(
+            copies * rows * fields * (8 * bins + 128),
+            f"{copies} x {rows} samples x {fields} profiles of {bins} bins (8 B each, 128 B per array)",
+            ("bins", "n_steps"),
+            "lower bins or n_steps, or raise sample_every",
+        )
 
     def random_system(self, lengths, n, lo=None, hi=None, periodic=(True, True, True)) -> System:
         p = self.params
@@ -183,6 +222,15 @@ class MDPDBulk(MDPDScene):
         "threads": 1,
         "sample_every": 5,
     }
+
+    size_parameters = ("L", "rho", "scan")
+
+    def memory_density(self) -> float:
+        """The highest of rho and the scan's densities (the runs follow one another)."""
+        return max([float(self.params["rho"])] + scan_densities(self.params))
+
+    def memory_box(self):
+        return [self.params["L"]] * 3
 
     def planned_steps(self) -> int:
         p = self.params
@@ -419,6 +467,17 @@ class MDPDSlab(MDPDScene):
         "liquid_density",
         "pressure",
     )
+
+    size_parameters = ("L_xy", "width", "rho")
+
+    def estimated_particles(self) -> int:
+        """round(rho L_xy^2 width): the initial slab."""
+        p = self.params
+        return int(round(p["rho"] * p["L_xy"] ** 2 * p["width"]))
+
+    def memory_extras(self) -> dict:
+        """The binned and the Irving-Kirkwood profiles."""
+        return {"profiles": self.profile_term(self.params["bins"], copies=2)}
 
     @classmethod
     def check(cls, p):
@@ -674,6 +733,14 @@ class MDPDPoiseuille(MDPDScene):
         "sample_every": 5,
     }
 
+    size_parameters = ("L_xy", "L_z", "rho")
+
+    def memory_box(self):
+        return poiseuille_box(self.params)
+
+    def memory_extras(self) -> dict:
+        return {"profiles": self.profile_term(self.params["bins"], copies=2)}
+
     def planned_steps(self) -> int:
         p = self.params
         return (2 if p["g2"] > 0 else 1) * (p["n_warm"] + p["n_equil"] + p["n_steps"])
@@ -917,6 +984,15 @@ class MDPDWall(MDPDScene):
             raise ValidationError(
                 "mdpd.wall: only rough (tethered) walls move; with shear_velocity > 0 use kinds=rough"
             )
+
+    size_parameters = ("L_x", "L_y", "L_z", "rho")
+
+    def memory_box(self):
+        p = self.params
+        return [p["L_x"], p["L_y"], p["L_z"]]
+
+    def memory_extras(self) -> dict:
+        return {"profiles": self.profile_term(self.params["bins"], copies=len(self.kinds()))}
 
     def kinds(self):
         return self.wall_kinds(self.params)

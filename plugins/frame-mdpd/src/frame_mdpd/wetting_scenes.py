@@ -208,6 +208,16 @@ class MDPDYoung(WettingScene):
     def L_z(self):
         return young_L_z(self.params)
 
+    size_parameters = ("L_x", "L_y", "film", "gap", "wall", "rho")
+
+    def memory_box(self):
+        p = self.params
+        return [p["L_x"], p["L_y"], self.L_z()]
+
+    def memory_extras(self) -> dict:
+        """The stress and the liquid profiles."""
+        return {"profiles": self.profile_term(self.params["bins"], copies=2)}
+
     def build(self, progress, perf):
         p = self.params
         L = np.array([p["L_x"], p["L_y"], self.L_z()])
@@ -477,6 +487,23 @@ class MDPDMeniscus(WettingScene):
     def lengths(self):
         return self.box(self.params)
 
+    size_parameters = ("piston", "liquid", "vacuum", "gap", "wall", "L_y", "rho")
+    #: fields of the density map: 1 (density), 3 with the velocity field
+    map_fields = 1
+
+    def memory_box(self):
+        return self.lengths()
+
+    def memory_extras(self) -> dict:
+        """The block density maps of the sampled run."""
+        from frame.memory import map_term
+
+        p = self.params
+        L = self.lengths()
+        cells = int(round(L[0] / p["dx"])) * int(round(L[2] / p["dz"]))
+        maps = p["n_steps"] // p["sample_every"] // p["block"]
+        return {"maps": map_term(cells, maps, self.map_fields, ("dx", "dz", "block"), "raise dx, dz or block")}
+
     @classmethod
     def box(cls, p):
         """The box edges: piston, liquid column and vacuum along x; the gap and both walls along z."""
@@ -707,6 +734,7 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         "segment": 200,
         "max_relax": 800,
     }
+    map_fields = 3  # density and the velocity field (x, z)
 
     @classmethod
     def check(cls, params):
