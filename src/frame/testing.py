@@ -128,7 +128,7 @@ def check_reanalysis(out) -> None:
 
 
 _PEAK_CHILD = """
-import gc, json, os, resource, sys, tempfile
+import gc, json, os, sys, tempfile
 import frame
 frame.get_registry()
 name, preset, kw = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
@@ -139,7 +139,10 @@ with open("/proc/self/statm") as fh:
     before = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 with tempfile.TemporaryDirectory() as d:
     sc.run(out=os.path.join(d, "run"), progress=False)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# VmHWM: this process' own peak (ru_maxrss keeps the parent's peak across exec on Linux:
+# under a big pytest worker every run read +800 MiB)
+with open("/proc/self/status") as fh:
+    peak = next(int(line.split()[1]) * 1024 for line in fh if line.startswith("VmHWM:"))
 print(json.dumps({"rss_before": before, "peak_rss": peak, "increase": peak - before, "estimate": est}))
 """
 
@@ -147,7 +150,7 @@ print(json.dumps({"rss_before": before, "peak_rss": peak, "increase": peak - bef
 def peak_rss_increase(name: str, overrides: dict | None = None, preset: str = "default", timeout: float = 600) -> dict:
     """Run scene ``name`` (with ``overrides``, writing into a temporary folder) in a fresh
     Python process and measure its memory: ``rss_before`` (resident bytes after import and
-    construction), ``peak_rss`` (``resource.getrusage`` ru_maxrss at the end, bytes),
+    construction), ``peak_rss`` (the process' own peak resident size, VmHWM, bytes),
     ``increase`` (peak minus before: what the run itself added, an upper bound of it), and
     the scene's ``estimate`` (:meth:`frame.Scene.estimated_memory`). Linux (``/proc``)."""
     import json
