@@ -194,9 +194,12 @@ def test_two_rank_slab_completes(tmp_path):
 @pytest.mark.slow
 def test_two_rank_slab_completes_ten_times(tmp_path):
     """(a) ten launches in a row, each complete (it aborted in 2 of 2 before the fix)."""
+    done = []
     for k in range(10):
         out = tmp_path / f"slab{k}"
-        _complete(_run(2, [*SLAB, "--set", "n_steps=50", "--out", str(out)]), out)
+        doc = _complete(_run(2, [*SLAB, "--set", "n_steps=50", "--out", str(out)]), out)
+        done.append(doc["status"])
+    assert done == ["complete"] * 10
 
 
 def test_sigterm_stops_every_rank_at_one_step(tmp_path):
