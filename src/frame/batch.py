@@ -47,7 +47,8 @@ from .observables import Result
 
 @dataclass
 class Point:
-    """One run of a many-run study: ``scene`` at ``params`` (over its ``preset``) in ``folder``."""
+    """One run of a many-run study: ``scene`` at ``params`` (over its ``preset``) in ``folder``
+    (None: a run that writes nothing, so nothing is reused either)."""
 
     scene: str
     params: dict
@@ -140,7 +141,7 @@ def check_points(points) -> None:
         try:
             make_scene(p.scene, preset=p.preset, backend=p.backend, backend_options=p.backend_options, **p.params)
         except ValidationError as exc:
-            raise ValidationError(f"{p.folder}: {exc}") from None
+            raise ValidationError(f"{p.folder or p.scene}: {exc}") from None
 
 
 def run_point(point: Point, progress: bool = False, retry_failed: bool = False) -> Outcome:
@@ -150,7 +151,7 @@ def run_point(point: Point, progress: bool = False, retry_failed: bool = False) 
     sc = make_scene(
         point.scene, preset=point.preset, backend=point.backend, backend_options=point.backend_options, **point.params
     )
-    state = folder_state(point, sc)
+    state = "empty" if point.folder is None else folder_state(point, sc)
     if state == "complete":
         return Outcome(point, "reused", load_result(point.folder))
     if state == "failed" and not retry_failed:
@@ -187,7 +188,7 @@ def run_points(points, jobs: int = 1, progress: bool = False, log=None, retry_fa
     """Run every point (see the module doc); returns their :class:`Outcome` in order.
     ``log``: a text stream that gets one line per point as it ends."""
     points = list(points)
-    folders = [os.path.abspath(p.folder) for p in points]
+    folders = [os.path.abspath(p.folder) for p in points if p.folder is not None]
     if len(set(folders)) != len(folders):
         raise ValidationError("two points of one study share a run folder")
     jobs = int(jobs)
@@ -240,4 +241,5 @@ def _log(log, k, n, outcome) -> None:
     if outcome.result is not None and outcome.how != "reused":
         tw = outcome.result.performance.get("total_wall_seconds")
         wall = f" in {tw:.1f} s" if tw is not None else ""
-    print(f"[{k + 1}/{n}] {outcome.point.folder}: {outcome.how}{wall}{tail}", file=log, flush=True)
+    where = outcome.point.folder or f"{outcome.point.scene} {outcome.point.params}"
+    print(f"[{k + 1}/{n}] {where}: {outcome.how}{wall}{tail}", file=log, flush=True)

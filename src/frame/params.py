@@ -10,7 +10,23 @@ sampling intervals, with their kind (int), unit (steps) and bounds.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from .forcefield import Param
+
+
+@dataclass(frozen=True)
+class Measured:
+    """A measured constant of a model: ``value`` ± ``error`` [``unit``], from ``run`` (the
+    command and the set-up that produced it), ``note`` what else it rests on. Each plugin
+    keeps its own in one module (``frame_mdpd.constants``, ``frame_atomistic.constants``),
+    and scene defaults cite them instead of retyping numbers."""
+
+    value: float
+    error: float
+    unit: str
+    run: str
+    note: str = ""
 
 
 def seed(default: int = 1, doc: str = "random seed") -> Param:

@@ -69,7 +69,7 @@ import os
 
 import numpy as np
 
-from .errors import FrameError, SimulationError, ValidationError, suggest
+from .errors import FrameError, ValidationError, suggest
 from .plotting import pyplot, write_figure
 from .registry import get_registry
 
@@ -237,7 +237,7 @@ def _label(point: dict) -> str:
 def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs):
     """Every (point, seed) run of a trade-off through :func:`frame.batch.run_points`, in order.
     Without an output folder (``out=None``) the runs write nothing and are not reused."""
-    from .batch import Outcome, Point, check_points, run_points
+    from .batch import Point, run_points
 
     todo = []
     for point in points:
@@ -249,25 +249,7 @@ def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend
                 None if out is None else os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
             )
             todo.append(Point(cls.name, kw, where, preset, backend))
-    if out is not None:
-        return run_points(todo, jobs=jobs, progress=progress, log=log)
-    check_points([Point(p.scene, p.params, f"point {k}", p.preset, p.backend) for k, p in enumerate(todo)])
-    outcomes = []
-    for p in todo:
-        try:
-            res = cls(preset=preset, backend=backend, **p.params).run(out=None, progress=progress)
-            outcomes.append(Outcome(p, "ran", res))
-        except (SimulationError, ValidationError) as exc:
-            outcomes.append(
-                Outcome(
-                    p,
-                    "failed",
-                    error=str(exc),
-                    failed_step=getattr(exc, "step", None),
-                    failed_quantity=getattr(exc, "quantity", None),
-                )
-            )
-    return outcomes
+    return run_points(todo, jobs=jobs if out is not None else 1, progress=progress, log=log)
 
 
 def run_tradeoff(

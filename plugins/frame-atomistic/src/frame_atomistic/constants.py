@@ -12,20 +12,7 @@ The numbers and their tables are in the plugin README (the slab table, the visco
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-
-@dataclass(frozen=True)
-class Measured:
-    """A measured constant: ``value`` ± ``error`` [``unit``], from ``run`` (the command and the
-    set-up), ``note`` what else it rests on."""
-
-    value: float
-    error: float
-    unit: str
-    run: str
-    note: str = ""
-
+from frame.params import Measured
 
 #: liquid–vapour surface tension σ [mN/m] at 150 K: the slab's virial anisotropy
 SIGMA = Measured(

@@ -13,20 +13,7 @@ True
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-
-@dataclass(frozen=True)
-class Measured:
-    """A measured constant: ``value`` ± ``error`` [``unit``], from ``run`` (the command and
-    the set-up), ``note`` what else it rests on."""
-
-    value: float
-    error: float
-    unit: str
-    run: str
-    note: str = ""
-
+from frame.params import Measured
 
 #: shear viscosity η [m/(r_c τ)]: double Poiseuille, mean of two seeds at g = 0.1
 ETA = Measured(
