@@ -20,6 +20,7 @@ from .forcefield import ForceField, Param, ResolvedTerm, Term, TermSpec
 from .hookspecs import hookimpl
 from .integrators import Integrator, Langevin, VelocityVerlet
 from .observables import (
+    MSD,
     RDF,
     At,
     BlockMaps,
@@ -30,6 +31,7 @@ from .observables import (
     Result,
     Thermo,
     block_average,
+    yeh_hummer,
 )
 from .registry import Registry, get_registry, register_plugin, unregister_plugin
 from .runctl import RunControl, RunInterrupted
@@ -61,6 +63,8 @@ __all__ = [
     "Integrator",
     "Langevin",
     "VelocityVerlet",
+    "MSD",
+    "yeh_hummer",
     "RDF",
     "At",
     "BlockMaps",

@@ -65,11 +65,12 @@ def register_integrator_implementations(register):
 
 @hookimpl
 def register_observables(register):
-    from .observables import RDF, Momentum, Thermo
+    from .observables import MSD, RDF, Momentum, Thermo
 
     register("thermo", Thermo)
     register("momentum", Momentum)
     register("rdf", RDF)
+    register("msd", MSD)
 
 
 @hookimpl

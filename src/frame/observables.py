@@ -334,6 +334,129 @@ class Momentum(Observable):
         return {"max_momentum_change": Result(float(np.abs(p - p[0]).max()), None, "mass*length/time")}
 
 
+class MSD(Observable):
+    """Mean square displacement of the unwrapped positions from the first sample,
+    and the self-diffusion coefficient from Einstein's relation
+
+        D = lim_(t -> inf) <|r_i(t) - r_i(0)|^2> / (6 t)     [length^2/time]
+
+    (``dims`` axes: 2 dims t in the denominator for a slab's lateral diffusion).
+    The particles are split into ``groups`` interleaved sets; each set's MSD is
+    its own series, D is the mean of the sets' slopes over the last ``fit``
+    share of the samples (the diffusive regime, past the ballistic start) and
+    its error the standard error over the sets (independent particles: no
+    time correlation enters it). The centre of mass is removed per sample.
+    Positions must come with their periodic images (every engine supplies them).
+
+    Results: ``diffusion`` [length^2/time], ``msd_final`` [length^2].
+
+    >>> import numpy as np
+    >>> from frame import Box, System
+    >>> from frame.backends.base import State
+    >>> s = System(np.zeros((8, 3)), Box([5.0, 5.0, 5.0]))
+    >>> m = MSD(every=1, groups=2)
+    >>> m.setup_system(s)
+    >>> speed = 2.0 * (np.arange(8) % 2)          # odd particles move along x, even ones rest
+    >>> for k in range(5):
+    ...     x = np.zeros((8, 3))
+    ...     x[:, 0] = speed * k
+    ...     st = State(k, float(k), s.box, s.masses, s.types, positions=x, images=np.zeros((8, 3), int))
+    ...     _ = m.record(st)
+    >>> float(m.array("msd_0")[-1])   # the centre moved 4: every particle is 4 from it
+    16.0
+    """
+
+    name = "msd"
+    requires = frozenset({"positions", "images"})
+
+    def __init__(self, every=10, groups: int = 8, dims: str = "xyz", fit: float = 0.5, name=None):
+        super().__init__(every, name)
+        if int(groups) < 2:
+            raise ValidationError(f"msd: groups must be >= 2 (the error is their spread), got {groups}")
+        if not dims or any(c not in "xyz" for c in dims) or len(set(dims)) != len(dims):
+            raise ValidationError(f"msd: dims must be distinct letters of 'xyz', got {dims!r}")
+        if not (0 < fit <= 1):
+            raise ValidationError(f"msd: fit must be in (0, 1], got {fit}")
+        self.groups, self.dims, self.fit = int(groups), dims, float(fit)
+        self.ref = None
+
+    def setup(self, sim):
+        self.setup_system(sim.system)
+
+    def setup_system(self, system):
+        """The box and units from a :class:`frame.System` (what :meth:`setup` takes from the run)."""
+        self.lengths = np.asarray(system.box.lengths, float).copy()
+        u = system.unit_system
+        self.units = {f"msd_{g}": f"{u.length}^2" for g in range(self.groups)}
+        self.length_unit, self.time_unit = u.length, u.time
+
+    def context(self):
+        ctx = {"groups": self.groups, "dims": self.dims, "fit": self.fit, "length_unit": self.length_unit}
+        return {**super().context(), **ctx, "time_unit": self.time_unit}
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.groups, self.dims, self.fit = int(ctx["groups"]), str(ctx["dims"]), float(ctx["fit"])
+        self.length_unit, self.time_unit = ctx["length_unit"], ctx["time_unit"]
+
+    def sample(self, st):
+        x = np.asarray(st.positions, float) + np.asarray(st.images) * self.lengths
+        w = np.asarray(st.masses, float)
+        x = x - (w[:, None] * x).sum(0) / w.sum()
+        if self.ref is None:
+            self.ref = x.copy()
+        axes = ["xyz".index(c) for c in self.dims]
+        d2 = ((x - self.ref)[:, axes] ** 2).sum(1)
+        return {f"msd_{g}": float(d2[g :: self.groups].mean()) for g in range(self.groups)}
+
+    def results(self):
+        t = np.asarray(self.times, float)
+        if len(t) < 4:
+            return {}
+        start = min(len(t) - 3, int(round((1.0 - self.fit) * len(t))))
+        rate = 2.0 * len(self.dims)
+        slopes = np.array([drift(t[start:], self.array(f"msd_{g}")[start:])[0] for g in range(self.groups)])
+        final = np.mean([self.array(f"msd_{g}")[-1] for g in range(self.groups)])
+        return {
+            "diffusion": Result(
+                float(slopes.mean() / rate),
+                float(slopes.std(ddof=1) / np.sqrt(self.groups) / rate),
+                f"{self.length_unit}^2/{self.time_unit}",
+                f"Einstein slope over the last {self.fit:g} of the run, error over {self.groups} particle sets",
+            ),
+            "msd_final": Result(float(final), None, f"{self.length_unit}^2"),
+        }
+
+    def get_state(self):
+        d = super().get_state()
+        if self.ref is not None:
+            d["ref"] = self.ref
+        return d
+
+    def set_state(self, d):
+        super().set_state(d)
+        self.ref = np.asarray(d["ref"], float).copy() if "ref" in d else None
+
+
+#: the cubic-lattice constant of the Yeh–Hummer correction
+YEH_HUMMER_XI = 2.837297
+
+
+def yeh_hummer(diffusion: float, box_length: float, viscosity: float, kT: float = 1.0) -> float:
+    """Self-diffusion of an infinite system from a cubic periodic box of edge L
+    (Yeh and Hummer, J. Phys. Chem. B 108, 15873, 2004): the hydrodynamic images
+    slow a particle by ξ k_BT / (6 π η L), ξ = 2.837297,
+
+        D_inf = D(L) + ξ k_BT / (6 π η L)     [length^2/time]
+
+    >>> round(yeh_hummer(0.04, 8.0, 7.63), 5)
+    0.04247
+    """
+    if not (box_length > 0 and viscosity > 0):
+        raise ValidationError(f"yeh_hummer: box length and viscosity must be > 0, got {box_length}, {viscosity}")
+    return float(diffusion + YEH_HUMMER_XI * kT / (6.0 * np.pi * viscosity * box_length))
+
+
 class BlockMaps:
     """Block averages of a per-sample grid (e.g. a density map): :meth:`add` one
     sample's grid; every ``block`` samples the mean times ``scale`` is appended to

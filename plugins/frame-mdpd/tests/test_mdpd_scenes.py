@@ -29,6 +29,8 @@ def test_bulk_scene_scan(tmp_path):
     for k in ("pressure", "dp_drho", "temperature", "rdf", "warren_eos_pressure"):
         assert k in r
     assert 10 < r["dp_drho"].value < 120  # Warren's fit: 45.3
+    # self-diffusion (frame.MSD): positive, resolved, and raised by the Yeh-Hummer correction
+    assert 0 < r["diffusion"].error < r["diffusion"].value < r["diffusion_infinite"].value
     g = r["rdf"].value
     assert np.isfinite(g).all() and g.max() > 1.2  # short-range order of the MDPD liquid
     doc = json.load(open(tmp_path / "summary.json"))

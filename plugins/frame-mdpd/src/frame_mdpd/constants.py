@@ -32,3 +32,24 @@ SIGMA = Measured(
     "frame run mdpd.slab --preset paper (10 x 10 x 40, N = 12 000, 5000 + 50 000 steps, seed 1)",
     "test area 7.615 +- 0.091, Irving-Kirkwood 7.619 +- 0.097 on the same run",
 )
+
+#: self-diffusion of a particle D [r_c²/τ], infinite-system value (Yeh–Hummer correction
+#: with ETA, +0.0025 at L = 8): Einstein slope of the MSD (frame.MSD), error over 8 particle sets
+DIFFUSION = Measured(
+    0.0423,
+    0.0012,
+    "r_c^2/tau",
+    "frame run mdpd.bulk --set L=8 --set n_equil=2000 --set n_steps=20000 --set scan=5.6,6.0,6.4 --set seed=1 "
+    "(N = 3072 at rho = 6, 200 tau)",
+    "D(L = 8) = 0.0398 +- 0.0012 before the correction",
+)
+
+#: ∂p/∂ρ at ρ = 6 [k_BT] (the dimensionless inverse compressibility of a particle): the slope
+#: of a weighted line through p(5.6), p(6.0), p(6.4), conservative virial
+DP_DRHO = Measured(
+    44.67,
+    0.02,
+    "k_BT",
+    "frame run mdpd.bulk --set L=8 --set n_equil=2000 --set n_steps=20000 --set scan=5.6,6.0,6.4 --set seed=1",
+    "all-force virial 44.28 +- 0.06; Warren's empirical fit 45.3",
+)

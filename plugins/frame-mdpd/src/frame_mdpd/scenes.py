@@ -21,6 +21,7 @@ import os
 import numpy as np
 
 from frame import (
+    MSD,
     RDF,
     Box,
     ForceField,
@@ -35,10 +36,12 @@ from frame import (
     block_average,
     maxwell_boltzmann,
     params,
+    yeh_hummer,
 )
 from frame.memory import neighbours, term
 from frame.plotting import pyplot, save_figure
 
+from .constants import ETA
 from .integrators import DPDVelocityVerlet
 from .observables import IKProfile, PressureTensor, Profile, TestArea, drift_result, fit_parabola
 from .terms import body_force_term, eos_liquid_density, mdpd_term, warren_eos
@@ -207,7 +210,7 @@ class MDPDScene(Scene):
 
 # --------------------------------------------------------------------- bulk
 class MDPDBulk(MDPDScene):
-    """Periodic bulk MDPD fluid: pressure, temperature, g(r); with ``scan`` (a
+    """Periodic bulk MDPD fluid: pressure, temperature, g(r), self-diffusion D (:class:`frame.MSD`); with ``scan`` (a
     comma-separated list of densities) the pressure at each and ∂p/∂ρ at
     ``rho`` from a quadratic fit p(ρ), compared with Warren's empirical EOS."""
 
@@ -271,6 +274,7 @@ class MDPDBulk(MDPDScene):
         ]
         if with_rdf:
             obs.append(RDF(every=max(p["sample_every"], p["n_steps"] // 50), r_max=min(2.5, 0.499 * L)))
+            obs.append(MSD(every=p["sample_every"]))
         sim, traj = self.production(
             system,
             ff,
@@ -286,6 +290,7 @@ class MDPDBulk(MDPDScene):
         data.add_observable(obs[1], f"pressure_tensor_{key}")
         if with_rdf:
             data.add_observable(obs[2], "rdf")
+            data.add_observable(obs[3], "msd")
         return sim, traj
 
     def simulate(self, out, progress) -> RunData:
@@ -331,6 +336,15 @@ class MDPDBulk(MDPDScene):
         out = {k: res[k] for k in keys if k in res}
         out["pressure"].doc = VIRIAL_REASON[p["virial"]]
         out["n_particles"] = Result(n, None, "")
+        if "msd" in data.meta.get("observables", {}):
+            d = data.observable("msd").results()["diffusion"]
+            out["diffusion"] = d
+            out["diffusion_infinite"] = Result(
+                yeh_hummer(d.value, p["L"], ETA.value, p["kT"]),
+                d.error,
+                d.unit,
+                f"Yeh-Hummer: D(L) + 2.837 k_BT / (6 pi eta L), eta = {ETA.value} (frame_mdpd.constants.ETA)",
+            )
         pe, dpe = warren_eos(p["rho"], p["A"], p["B"], p["r_d"], p["kT"])
         out["warren_eos_pressure"] = Result(float(pe), None, "k_BT/r_c^3", "Warren 2003 empirical fit")
         out["eos_deviation"] = Result(
