@@ -118,9 +118,10 @@ def test_lj_free_axis_and_timestep_change():
 
 
 @pytest.mark.skipif(not HAVE_MDPD, reason="frame-mdpd not installed")
-def test_mdpd_lucy_equals_numba_and_body_force():
-    """mdpd (Lucy kernel, LAMMPS force weight) with two types and a double body
-    force: densities, forces, frame's many-body energy and the virial to round-off."""
+@pytest.mark.parametrize("profile", ["double", "cosine"])
+def test_mdpd_lucy_equals_numba_and_body_force(profile):
+    """mdpd (Lucy kernel, LAMMPS force weight) with two types and a double (or cosine)
+    body force: densities, forces, frame's many-body energy and the virial to round-off."""
     from frame_mdpd import body_force_term, mdpd_term
 
     rng = np.random.default_rng(11)
@@ -137,7 +138,7 @@ def test_mdpd_lucy_equals_numba_and_body_force():
     ff = frame.ForceField(
         [
             mdpd_term(A=-40.0, types=("L", "W"), pairs={("L", "W"): -30.0}, kernel="lucy", force_weight="lammps"),
-            body_force_term(0.05),
+            body_force_term(0.05, profile=profile),
         ]
     )
     a, b = _both(s, ff, frame.VelocityVerlet(dt=0.005))

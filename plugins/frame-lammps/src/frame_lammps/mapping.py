@@ -223,7 +223,8 @@ def pairs_within(x, lengths, periodic, r, vectors=False):
 
 class LammpsBodyForce:
     """``mdpd_body_force`` → ``fix addforce`` (+g below half the box along the
-    gradient axis, −g above; regions ``block``); no energy, no virial (as frame)."""
+    gradient axis, −g above; regions ``block``; ``cosine``: the atom-style variable
+    g cos(2π x_grad / L_grad)); no energy, no virial (as frame)."""
 
     def __init__(self, rt, eng):
         p = rt.params
@@ -233,6 +234,7 @@ class LammpsBodyForce:
         self.g = float(p["g"])
         self.flow, self.grad = "xyz".index(p["flow_axis"]), "xyz".index(p["gradient_axis"])
         self.double = p["profile"] == "double"
+        self.cosine = p["profile"] == "cosine"
 
     def fix_commands(self, eng, k):
         u = eng.units
@@ -240,6 +242,14 @@ class LammpsBodyForce:
         vec[self.flow] = self.g * u.force
         grp = f"fbf{k}"
         cmds = [eng.group_command(grp, self.mask)]
+        if self.cosine:
+            # cos is periodic: a coordinate a little outside [0, L) between list builds reads the same
+            Lg = num(eng.lengths[self.grad] * u.length)
+            comp = ["0.0", "0.0", "0.0"]
+            comp[self.flow] = f"v_fbfc{k}"
+            axis = "xyz"[self.grad]
+            cmds.append(f"variable fbfc{k} atom {num(self.g * u.force)}*cos(2.0*PI*{axis}/{Lg})")
+            return cmds + [f"fix fbf{k} {grp} addforce {' '.join(comp)}"]
         if not self.double:
             return cmds + [f"fix fbf{k} {grp} addforce {num(vec[0])} {num(vec[1])} {num(vec[2])}"]
         # the wrapped coordinate decides, as in frame: between neighbour-list builds

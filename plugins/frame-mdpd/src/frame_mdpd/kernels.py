@@ -719,15 +719,23 @@ def force_half_ser(
         )
 
 
+#: profiles of ``body_force``: +g everywhere, ±g in the two halves, g cos(2π x_grad / L_grad)
+BODY_FORCE_MODES = {"uniform": 0, "double": 1, "cosine": 2}
+
+
 @njit(cache=True)
-def body_force(pos, force, mask, lengths, g, flow, grad, double):
-    """+g along ``flow`` for x_grad < L_grad/2, −g above (double) or +g everywhere."""
+def body_force(pos, force, mask, lengths, g, flow, grad, mode):
+    """Along ``flow``: +g everywhere (mode 0); +g for x_grad < L_grad/2 and −g above
+    (mode 1, double Poiseuille); g cos(2π x_grad / L_grad) (mode 2, periodic perturbation)."""
     half = 0.5 * lengths[grad]
+    k = 2.0 * np.pi / lengths[grad]
     for i in range(pos.shape[0]):
         if not mask[i]:
             continue
         x = pos[i, grad] - lengths[grad] * np.floor(pos[i, grad] / lengths[grad])
-        if double and x >= half:
+        if mode == 2:
+            force[i, flow] += g * np.cos(k * x)
+        elif mode == 1 and x >= half:
             force[i, flow] -= g
         else:
             force[i, flow] += g

@@ -268,11 +268,11 @@ class NumbaBodyForce:
         self.g = float(p["g"])
         self.flow = AXES[p["flow_axis"]]
         self.grad = AXES[p["gradient_axis"]]
-        self.double = p["profile"] == "double"
+        self.mode = K.BODY_FORCE_MODES[p["profile"]]
         self.mask = rt.mask.copy()
 
     def compute(self, eng, need_energy, need_virial):
-        K.body_force(eng.positions, eng.forces, self.mask, eng.lengths, self.g, self.flow, self.grad, self.double)
+        K.body_force(eng.positions, eng.forces, self.mask, eng.lengths, self.g, self.flow, self.grad, self.mode)
         return 0.0, (np.zeros((3, 3)) if need_virial else None)
 
 

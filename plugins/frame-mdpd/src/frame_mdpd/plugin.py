@@ -62,11 +62,12 @@ def register_observables(register):
 
 @frame.hookimpl
 def register_scenes(register):
-    from .scenes import MDPDBulk, MDPDPoiseuille, MDPDSlab, MDPDWall
+    from .scenes import MDPDBulk, MDPDCosineViscosity, MDPDPoiseuille, MDPDSlab, MDPDWall
 
     register(MDPDBulk)
     register(MDPDSlab)
     register(MDPDPoiseuille)
+    register(MDPDCosineViscosity)
     register(MDPDWall)
     from .wetting_scenes import MDPDDynamicContactAngle, MDPDMeniscus, MDPDYoung
 

@@ -865,6 +865,139 @@ class MDPDPoiseuille(MDPDScene):
         return {"plot": path}
 
 
+class MDPDCosineViscosity(MDPDScene):
+    """Shear viscosity by the periodic perturbation (cosine acceleration) method
+    (Hess, J. Chem. Phys. 116, 209, 2002), the second route beside the double
+    Poiseuille flow of ``mdpd.poiseuille`` (spec mdpd.md section 2): a body force
+    g cos(kz) along x, k = 2π/L_z, drives the steady flow v_x(z) = V cos kz of
+
+        η ∂²v_x/∂z² + ρ g cos kz = 0    ->    η = ρ g / (V k²)     [m/(r_c τ)]
+
+    V from each sample's velocity profile projected on cos kz (V = 2 ⟨v_x(z_b) cos kz_b⟩
+    over the bins), block-averaged after ``n_equil`` steps under the force; the
+    profile's sin kz part (zero in the steady state) as a check. The DPD thermostat is
+    pairwise and Galilean invariant, so it leaves the flow alone.
+
+    >>> import frame
+    >>> s = frame.scene("mdpd.cosine_viscosity")
+    >>> s.params["g"], s.params["L_z"]
+    (0.05, 16.0)
+    """
+
+    term_kinds = ("mdpd", "mdpd_body_force")
+    name = "mdpd.cosine_viscosity"
+    description = "MDPD shear viscosity by cosine-acceleration NEMD (second route)"
+    parameters = [
+        Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
+        Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
+        Param("L_z", 16.0, "r_c", "box edge along the cosine", low=4.0),
+        Param("g", 0.05, "k_BT/r_c", "amplitude of the body force per particle", low=0, low_inclusive=False),
+        Param("bins", 32, "", "profile bins along z", low=8, kind=int),
+        params.steps("n_equil", 3000, "steps to establish the flow (> 5 viscous times rho L_z^2/(4 pi^2 eta))", low=0),
+        params.steps("n_steps", 4000, "production steps", low=10),
+    ] + COMMON
+    presets = {"default": {}, "paper": {"L_xy": 10.0, "L_z": 40.0, "g": 0.02, "bins": 80, "n_steps": 100000}}
+    tradeoff_metrics = ("viscosity", "temperature")
+    #: 6 viscous times of equilibration at L_z = 8 (a shorter one leaves V short of its steady value)
+    smoke_overrides = {"L_xy": 4.0, "L_z": 8.0, "g": 0.3, "n_equil": 800, "n_steps": 600, "bins": 16, "n_warm": 20}
+    smoke_slow = True  # its own test (test_cosine_viscosity_scene) runs the smoke size and checks the re-analysis
+    size_parameters = ("L_xy", "L_z", "rho")
+
+    def memory_box(self):
+        return poiseuille_box(self.params)
+
+    def memory_extras(self) -> dict:
+        return {"profiles": self.profile_term(self.params["bins"])}
+
+    def planned_steps(self) -> int:
+        p = self.params
+        return p["n_warm"] + p["n_equil"] + p["n_steps"]
+
+    def simulate(self, out, progress) -> RunData:
+        """Equilibrate under the cosine force, then sample Thermo and the v_x(z) profile."""
+        p = self.params
+        L = poiseuille_box(p)
+        n = int(round(p["rho"] * L.prod()))
+        data = RunData(meta={"n_particles": n})
+        ff = ForceField([self.term(), body_force_term(p["g"], profile="cosine")])
+        system = self.equilibrate(self.random_system(L, n), ff, progress, data.performance, "cosine", p["n_equil"])
+        se = p["sample_every"]
+        obs = [Thermo(every=se), Profile(every=se, axis="z", bins=p["bins"], flow_axis="x")]
+        sim, traj = self.production(system, ff, obs, out, progress, "mdpd.cosine_viscosity", p["n_steps"])
+        data.performance["production"] = sim.performance()
+        if traj:
+            data.files["trajectory"] = traj
+        data.add_observable(obs[0], "thermo")
+        data.add_observable(obs[1], "profile")
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """η = ρ g/(V k²) (:func:`cosine_amplitudes`), the temperature with the flow removed."""
+        p = params
+        n = data.meta["n_particles"]
+        prof = data.observable("profile")
+        mean = prof.results()
+        V, S = cosine_amplitudes(mean["profile_z"].value, prof.array("velocity"), p["L_z"])
+        (v, dv), (sv, dsv) = block_average(V), block_average(S)
+        k = 2 * np.pi / p["L_z"]
+        rho = n / poiseuille_box(p).prod()
+        eta = rho * p["g"] / (v * k * k)
+        return {
+            "viscosity": Result(
+                float(eta), float(abs(eta * dv / v)), "m/(r_c tau)", f"rho g / (V k^2), g = {p['g']:g}, blocked V"
+            ),
+            "viscosity_drift": drift_result(rho * p["g"] / (V * k * k), "m/(r_c tau)", "viscosity"),
+            "velocity_amplitude": Result(float(v), float(dv), "r_c/tau", "V of v_x(z) = V cos kz"),
+            "sine_amplitude": Result(float(sv), float(dsv), "r_c/tau", "the sin kz part: zero in the steady state"),
+            "max_shear_rate": Result(float(k * v), None, "1/tau"),
+            "temperature": Result(
+                *block_average(np.nanmean(prof.array("temperature"), axis=1)),
+                "k_BT",
+                "from velocity fluctuations about each bin's mean (flow removed)",
+            ),
+            "profile_z": mean["profile_z"],
+            "profile_velocity": mean["profile_velocity"],
+            "n_particles": Result(n, None, ""),
+            "particle_steps_per_second": Result(
+                data.performance["production"]["particle_steps_per_second"], None, "particle-steps/s"
+            ),
+        }
+
+    @classmethod
+    def plot(cls, params, data, results, out):
+        plt = pyplot()
+
+        fig, ax = plt.subplots(figsize=(6, 4))
+        z = results["profile_z"].value
+        ax.errorbar(
+            z, results["profile_velocity"].value, results["profile_velocity"].error, fmt="o", ms=3, label="v_x(z)"
+        )
+        zz = np.linspace(0, params["L_z"], 200)
+        V = results["velocity_amplitude"].value
+        ax.plot(zz, V * np.cos(2 * np.pi * zz / params["L_z"]), "-", label="V cos kz")
+        e = results["viscosity"]
+        ax.set_title(f"cosine NEMD: eta = {e.value:.2f} ± {e.error:.2f}")
+        ax.set_xlabel("z [r_c]")
+        ax.set_ylabel("v_x [r_c/tau]")
+        ax.legend()
+        return {"plot": save_figure(fig, out, "mdpd_cosine_viscosity.png")}
+
+
+def cosine_amplitudes(z, velocity, L_z):
+    """Per sample, the cos kz and sin kz amplitudes (V, S) of a binned profile v_x(z_b):
+    V = 2 ⟨v_x(z_b) cos kz_b⟩_b, S = 2 ⟨v_x(z_b) sin kz_b⟩_b (exact for equal bins).
+
+    >>> z = (np.arange(16) + 0.5) / 16 * 8.0
+    >>> V, S = cosine_amplitudes(z, np.array([0.3 * np.cos(2 * np.pi * z / 8.0)]), 8.0)
+    >>> round(float(V[0]), 12), round(float(S[0]), 12)
+    (0.3, 0.0)
+    """
+    kz = 2 * np.pi * np.asarray(z, float) / L_z
+    v = np.nan_to_num(np.asarray(velocity, float))
+    return 2.0 * (v * np.cos(kz)).mean(axis=1), 2.0 * (v * np.sin(kz)).mean(axis=1)
+
+
 def poiseuille_box(p):
     """The box edges of ``mdpd.poiseuille``."""
     return np.array([p["L_xy"], p["L_xy"], p["L_z"]])

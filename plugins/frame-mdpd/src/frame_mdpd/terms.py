@@ -29,8 +29,9 @@ Parameters: A_ij [k_BT/r_c] per type pair (A < 0 attractive), B [k_BT r_c⁴]
 
 ``mdpd_body_force`` — a constant body force along ``flow_axis`` [k_BT/r_c],
 +g in the lower half of the box along ``gradient_axis`` and −g in the upper
-half (``profile="double"``: periodic double Poiseuille flow) or +g
-everywhere (``profile="uniform"``). It does no work on average and has no
+half (``profile="double"``: periodic double Poiseuille flow), +g
+everywhere (``profile="uniform"``) or g cos(2π z/L_z) (``profile="cosine"``:
+the periodic-perturbation flow of Hess 2002, with z the gradient axis). It does no work on average and has no
 potential: energy and virial contributions are reported as zero.
 """
 
@@ -96,9 +97,9 @@ BODY_FORCE_SPEC = TermSpec(
             "profile",
             "double",
             "",
-            "'double' (+g lower half, -g upper half) or 'uniform'",
+            "'double' (+g lower half, -g upper half), 'uniform' or 'cosine' (g cos(2 pi z / L_z))",
             kind=str,
-            choices=("double", "uniform"),
+            choices=("double", "uniform", "cosine"),
         ),
     ],
     cutoff=lambda rt: 0.0,
