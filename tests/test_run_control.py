@@ -499,6 +499,70 @@ def test_run_until_stops_at_the_same_step_after_an_interrupt(tmp_path):
     np.testing.assert_array_equal(a.to_system().positions, b.to_system().positions)
 
 
+def test_run_after_run_until_resumes_to_the_same_step(tmp_path):
+    """run_until, then run(), then run_until again on one Simulation, interrupted during
+    run() and during the second run_until and resumed each time: the run ends at the
+    uninterrupted run's step and state, each call with its stopped flag (the checkpoint
+    records where every finished call ended: the restored steps beyond the replayed
+    run_until belong to the run() after it, which advances only its remainder)."""
+    x0 = _model()[0].positions.copy()
+    first_end = []
+
+    def stop(sim):  # the melting crystal's mean squared displacement passes 0.2 sigma^2
+        u = sim.to_system().unwrapped_positions()
+        return float(((u - x0) ** 2).sum(1).mean()) > 0.2
+
+    def calls(sim):
+        flags = []
+        sim.run_until(stop, 5000, every=50)
+        flags.append(sim.stopped)
+        sim.run(120)
+        sim.run_until(lambda s: s.steps_done >= first_end[0] + 300, first_end[0] + 310, every=50)
+        flags.append(sim.stopped)
+        sim.run_until(lambda s: False, first_end[0] + 400, every=50)  # ends by its bound: not stopped
+        flags.append(sim.stopped)
+        return flags, sim.steps_done
+
+    def make(out, resume=False):
+        s, ff = _model()
+        ctl = RunControl(out=str(out), resume=resume, checkpoint_every=35)
+        with active(ctl):
+            return frame.Simulation(s, ff, frame.Langevin(dt=0.005, kT=1.5, gamma=1.0, seed=1), label="cool"), ctl
+
+    out_a = tmp_path / "a"
+    out_a.mkdir()
+    sim, ctl = make(out_a)
+    with active(ctl):
+        sim.run_until(stop, 5000, every=50)
+        first_end.append(sim.steps_done)
+    sim, ctl = make(out_a)
+    with active(ctl):
+        ref = calls(sim)
+    assert first_end[0] % 50 == 0 and first_end[0] > 0  # the criterion met at a block boundary
+    assert ref == ([True, True, False], first_end[0] + 400)
+    x_ref = sim.to_system().positions
+    for k, at in enumerate((first_end[0] + 60, first_end[0] + 170)):  # inside run(), inside the second run_until
+        out = tmp_path / f"b{k}"
+        out.mkdir()
+        sim, ctl = make(out)
+        real = sim.engine.advance
+
+        def advance(n, need=frozenset(), _real=real, _sim=sim, _at=at):
+            if _sim._counters()[0] + n > _at and not getattr(_sim, "_sent", False):
+                _sim._sent = True
+                os.kill(os.getpid(), signal.SIGINT)
+            return _real(n, need)
+
+        sim.engine.advance = advance
+        with active(ctl), pytest.raises(RunInterrupted):
+            calls(sim)
+        sim, ctl = make(out, resume=True)
+        assert sim.restored and at < sim.steps_done < at + 50
+        with active(ctl):
+            assert calls(sim) == ref
+        np.testing.assert_array_equal(sim.to_system().positions, x_ref)
+
+
 def test_wall_time_checkpoints_are_written_during_a_long_call(tmp_path, monkeypatch):
     s, ff = _model()
     saved = []

@@ -270,7 +270,11 @@ class Simulation:
         self._open = None
         self._last_ckpt = None  # wall clock of the last checkpoint by time (set at the first step)
         self.steps_done = 0
-        self._target = 0  # cumulative steps asked for by run() calls in this process
+        self._target = 0  # steps_done at the end of the last run()/run_until() call (its target)
+        #: (steps_done, stopped) at the end of each finished run()/run_until() call, in order
+        #: (checkpointed): a resume replays the calls a checkpoint had finished from it
+        self._calls: list = []
+        self._finished: list = []  # the restored checkpoint's record (replay only)
         self.stopped = False  # run_until's criterion was met
         self.replayed = False  # the last run() call advanced nothing (replayed from a checkpoint)
         #: restored from a checkpoint at construction (code that prepares a fresh state, such as an
@@ -356,6 +360,9 @@ class Simulation:
         :mod:`frame.runctl`)."""
         if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
             raise ValidationError(f"n_steps must be a non-negative integer, got {n_steps!r}")
+        if self._replay_finished():
+            self.replayed = int(n_steps) > 0
+            return self
         self._target += int(n_steps)
         todo = int(n_steps)
         if self._replay:
@@ -364,14 +371,31 @@ class Simulation:
         if self.control is not None and self.control.dry_run:
             self._probe(int(n_steps))
         self._advance_steps(todo)
+        self._calls.append((self.steps_done, False))
         if todo and self.checkpoint_path and self.control is not None:
             self.save_checkpoint()  # the end of every call: a resume restores finished phases at their end
         return self
 
+    def _replay_finished(self) -> bool:
+        """On a resume, True when the call about to run had finished before the checkpoint:
+        the counters are set to its end (``stopped`` as it ended) and it advances nothing.
+        The restored steps may lie beyond it, in a later call of this simulation (a
+        ``run()`` after a ``run_until()``): that call then advances only its remainder."""
+        k = len(self._calls)
+        if not (self._replay and k < len(self._finished)):
+            return False
+        end, stopped = self._finished[k]
+        self._target = end
+        self.stopped = stopped
+        self._calls.append((end, stopped))
+        return True
+
     def run_until(self, stop, max_steps: int, every: int) -> Simulation:
         """Advance in blocks of ``every`` steps until ``stop(self)`` is true at a
         block boundary (boundaries at multiples of ``every`` steps of this
-        simulation) or ``max_steps`` steps are done; sets :attr:`stopped`.
+        simulation) or ``max_steps`` steps of this simulation are done (counted
+        from its start, over all calls); sets :attr:`stopped` (False when the
+        bound ended the call).
 
         The criterion is evaluated only on states an uninterrupted run also
         reaches, so a resumed run stops at the same step."""
@@ -380,16 +404,22 @@ class Simulation:
         every, max_steps = int(every), int(max_steps)
         if self.control is not None and self.control.dry_run:
             self._probe(max_steps)
-        if self._replay and self.stopped:
-            self._target = self.steps_done
+        if self._replay_finished():
             return self
-        while self.steps_done < max_steps:
+        start = self._target
+        self.stopped = False
+        # resumed inside this call at a block boundary: the checkpoint may have been written
+        # before the criterion was evaluated there (by wall time, at the end of the block)
+        at_boundary = self.steps_done % every == 0 or self.steps_done >= max_steps
+        if self._replay and self.steps_done > start and at_boundary and stop(self):
+            self.stopped = True
+        while not self.stopped and self.steps_done < max_steps:
             nxt = min((self.steps_done // every + 1) * every, max_steps)
             self._advance_steps(nxt - self.steps_done)
             if stop(self):
                 self.stopped = True
-                break
         self._target = self.steps_done
+        self._calls.append((self.steps_done, self.stopped))
         if self.checkpoint_path and self.control is not None:
             self.save_checkpoint()
         return self
@@ -520,6 +550,8 @@ class Simulation:
 
     # ---------------------------------------------------------- checkpoints
     def save_checkpoint(self, path=None) -> str:
+        import numpy as np
+
         path = path or self.checkpoint_path
         if path is None:
             raise ValidationError("no checkpoint path given")
@@ -528,6 +560,8 @@ class Simulation:
             for k, v in o.get_state().items():
                 data[f"observables/{o.name}/{k}"] = v
         steps, wall = self._counters()
+        data["run/call_ends"] = np.array([c[0] for c in self._calls], np.int64)
+        data["run/call_stopped"] = np.array([c[1] for c in self._calls], np.int64)
         if self.control is not None:
             self.control.claim(path)  # listed before it is written: a kill mid-write leaves it listed
         write_checkpoint(
@@ -550,6 +584,8 @@ class Simulation:
         """Restore engine, counters and observables from the checkpoint ``path``; a damaged
         file (:class:`frame.DamagedFileError`) or one that does not fit this run (other
         particle count, backend or array shapes: :class:`ValidationError`) names it."""
+        import numpy as np
+
         from .io.record import damaged_checkpoint, mismatched_checkpoint
 
         try:
@@ -572,6 +608,9 @@ class Simulation:
             self.steps_done = int(attrs.get("steps_done", 0))
             self.wall_time = float(attrs.get("wall_seconds", 0.0))
             self.stopped = bool(int(attrs.get("stopped", 0)))
+            ends = np.asarray(data.get("run/call_ends", []), np.int64).reshape(-1)
+            flags = np.asarray(data.get("run/call_stopped", []), np.int64).reshape(-1)
+            self._finished = [(int(e), bool(f)) for e, f in zip(ends, flags)]
             for o in self.observables:
                 pre = f"observables/{o.name}/"
                 o.set_state({k[len(pre) :]: v for k, v in data.items() if k.startswith(pre)})
