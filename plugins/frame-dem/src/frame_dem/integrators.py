@@ -215,6 +215,7 @@ class InertiaFree(Integrator):
     amg_reuse: int = 10
     warm: bool = True
     name = "inertia_free"
+    provides = ("inertia_free_step",)
 
     @classmethod
     def example(cls):

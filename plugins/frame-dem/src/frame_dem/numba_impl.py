@@ -3,6 +3,8 @@ Orchestration only; the loops are in kernels.py. Specs: terms.py, integrators.py
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from frame import SimulationError, ValidationError
@@ -709,12 +711,18 @@ class NumbaGrowth:
 
 
 class NumbaInertiaFree:
-    """``inertia_free``: one Euler step (3.22) of
-    :class:`frame_dem.inertia_free.InertiaFreeDynamics` per engine step (the solve of
-    (3.21) runs on numba's threads, the engine's thread count). State: the bond table
-    and its counters, the warm start, the clock; ``last`` is (dt, SolverState) of the
-    last step. Capability ``inertia_free``: ``bonds``, ``dyn``, ``last``,
-    ``solver_seconds``, ``memory_bytes``."""
+    """``inertia_free``: one Euler step r += v dt (3.22) of
+    :class:`frame_dem.inertia_free.InertiaFreeDynamics` per engine step. The force
+    balance (3.21) is solved at the end of a step, at the positions it reached (bond
+    update, assembly, solve on numba's threads): after every step the engine's
+    velocities are those at its positions (the v the next step moves by), and the
+    sample after step s holds positions, v and dt of the same state, as the old loop's
+    row s did before its step s. The first solve is at the first step or the first
+    :meth:`provide`. State: the bond table and its counters, the warm start, the clock
+    and that solve (``v``, dt, solver counters; checkpointed). Capability
+    ``inertia_free``: ``bonds``, ``dyn``, ``law``, ``box``, ``t_end`` (settable between
+    runs), ``solver_seconds``, ``memory_bytes``;
+    quantity ``inertia_free_step`` (:meth:`provide`)."""
 
     capabilities = ("inertia_free",)
     #: the AMG hierarchy (method ``amg``) is rebuilt after a restart, not restored
@@ -731,7 +739,7 @@ class NumbaInertiaFree:
         self.dt = float(it.dt)
         self.law = it.law if it.law is not None else SinteringLaw()
         periodic = np.asarray(engine.periodic, bool)
-        box = Box(np.asarray(engine.lengths, float), periodic) if periodic.any() else None
+        self.box = Box(np.asarray(engine.lengths, float), periodic) if periodic.any() else None
         self.dyn = InertiaFreeDynamics(
             self.law,
             method=it.method,
@@ -739,40 +747,90 @@ class NumbaInertiaFree:
             max_iter=it.max_iter,
             max_disp=it.max_disp,
             dt_max=it.dt_max,
-            box=box,
+            box=self.box,
             amg_reuse=it.amg_reuse,
             warm=it.warm,
         )
         self.bonds = Bonds(engine.n)
-        self.bonds.update(engine.positions, self.law, box)
-        self.v = None
+        self.bonds.update(engine.positions, self.law, self.box)
+        if len(self.bonds.keys) == 0:
+            raise ValidationError(
+                f"sintering: no bonded pairs (no centre distance below r_bond = {self.law.r_bond} R): nothing sinters"
+            )
+        self.v = None  # warm start of the next solve
+        self.solved = None  # (v, dt, info) of the solve at the engine's positions
         self.time = float(engine.time)
-        self.last = None
+        #: the time steps are cut to reach (the integrator's; a caller may move it between runs)
+        self.t_end = it.t_end
         self.solver_seconds = 0.0
         self.memory_bytes = 0
 
     def set_dt(self, dt):
         self.dt = float(dt)
 
-    def step(self, eng, need_energy, need_virial):
-        pos = eng.positions
+    def _solve(self, eng, step: int):
+        """(3.21) at the engine's positions: bond update, assembly, solve; dt of (3.22) =
+        min(dt_max, max_disp / max |v|) (inf: nothing moves and no dt_max)."""
         n_before = len(self.bonds.keys)
-        new, v, dt, info = self.dyn.step(pos, self.bonds, v0=self.v, step=int(eng.step))
-        t_end = self.it.t_end
+        v, _, _, _, info = self.dyn.velocities(eng.positions, self.bonds, self.v)
+        vmax = float(np.sqrt((v**2).sum(1)).max()) if len(v) else 0.0
+        dt = self.dyn.dt_max if vmax == 0 else min(self.dyn.dt_max, self.dyn.max_disp / vmax)
+        self.solver_seconds += info.seconds_setup + info.seconds_solve + info.seconds_assembly
+        self.memory_bytes = max(self.memory_bytes, info.memory_bytes)
+        self.v = v if n_before == len(self.bonds.keys) else None  # warm start while the bonds stay
+        self.solved = (v, dt, info)
+        eng.velocities[:] = v
+
+    def step(self, eng, need_energy, need_virial):
+        from .inertia_free import check_passage
+
+        step = int(eng.step)
+        if self.solved is None:
+            self._solve(eng, step)
+        v, dt, _ = self.solved
+        if not math.isfinite(dt):
+            raise SimulationError(
+                f"inertia-free dynamics, step {step}: no motion and no dt_max to advance by", step=step
+            )
+        pos = eng.positions
+        new = pos + v * dt
+        check_passage(pos, new, self.bonds.pairs(), self.box, step)
+        t_end = self.t_end
         if t_end is not None and self.time + dt > t_end:
             dt = t_end - self.time
             new = pos + v * dt
         if not np.all(np.isfinite(new)):
-            raise SimulationError(f"sintering step {eng.step}: non-finite positions", step=int(eng.step))
-        self.solver_seconds += info.seconds_setup + info.seconds_solve + info.seconds_assembly
-        self.memory_bytes = max(self.memory_bytes, info.memory_bytes)
+            raise SimulationError(f"sintering step {step}: non-finite positions", step=step)
         pos[:] = new
-        eng.velocities[:] = v
-        self.v = v if n_before == len(self.bonds.keys) else None  # warm start while the bonds stay
         self.time += dt
         eng.time = self.time  # the clock advances by this step's dt
-        self.last = (dt, info)
+        self._solve(eng, step + 1)
         eng.compute_forces(need_energy, need_virial)
+
+    def provide(self, name, eng):
+        """``inertia_free_step``: the solve at the current positions (made here before the
+        first step) as a dict: ``v`` (n, 3), ``dt`` (the next step's, cut at ``t_end``),
+        ``iterations``, ``residual``, ``solve_seconds`` (assembly + setup + solve [s]),
+        ``n_components``, ``pairs`` (bonded, (m, 2)), ``bonds_formed``, ``bonds_broken``."""
+        if name != "inertia_free_step":
+            return None
+        if self.solved is None:
+            self._solve(eng, int(eng.step))
+        v, dt, info = self.solved
+        t_end = self.t_end
+        if t_end is not None and self.time + dt > t_end:
+            dt = t_end - self.time
+        return {
+            "v": v,
+            "dt": float(dt),
+            "iterations": int(info.iterations),
+            "residual": float(info.residual),
+            "solve_seconds": info.seconds_setup + info.seconds_solve + info.seconds_assembly,
+            "n_components": int(info.n_components),
+            "pairs": self.bonds.pairs(),
+            "bonds_formed": int(self.bonds.formed),
+            "bonds_broken": int(self.bonds.broken),
+        }
 
     def get_state(self):
         d = {
@@ -784,9 +842,19 @@ class NumbaInertiaFree:
         }
         if self.v is not None:
             d["v"] = self.v.copy()
+        if self.solved is not None:
+            v, dt, info = self.solved
+            d["solved_v"] = v.copy()
+            d["solved_dt"] = np.float64(dt)
+            d["solved_counts"] = np.array([info.iterations, info.n_components, info.memory_bytes], np.int64)
+            d["solved_floats"] = np.array(
+                [info.residual, info.seconds_assembly, info.seconds_setup, info.seconds_solve], np.float64
+            )
         return d
 
     def set_state(self, d):
+        from .inertia_free import SolverState
+
         if "bonds" not in d:
             return
         self.bonds.keys = np.asarray(d["bonds"], np.int64).copy()
@@ -795,4 +863,18 @@ class NumbaInertiaFree:
         self.solver_seconds = float(d["solver_seconds"])
         self.memory_bytes = int(d["memory_bytes"])
         self.v = np.array(d["v"], np.float64) if "v" in d else None
-        self.last = None
+        self.solved = None
+        if "solved_v" in d:
+            iters, ncomp, mem = (int(x) for x in np.asarray(d["solved_counts"]))
+            res, t_asm, t_setup, t_solve = (float(x) for x in np.asarray(d["solved_floats"]))
+            info = SolverState(
+                method=self.it.method,
+                iterations=iters,
+                residual=res,
+                seconds_assembly=t_asm,
+                seconds_setup=t_setup,
+                seconds_solve=t_solve,
+                n_components=ncomp,
+                memory_bytes=mem,
+            )
+            self.solved = (np.array(d["solved_v"], np.float64), float(d["solved_dt"]), info)

@@ -7,6 +7,7 @@
 - :func:`log_strain` (3.11): eps = |ln(L / L0)|.
 - :class:`ExtentObservable`: extent (3.26, 3.32, volume analogue) of the body during a run.
 - :class:`PressingObservable`: die-pressing time series (stress, strain, density, Z, punch).
+- :class:`SinteringObservable`: densification series of inertia-free sintering (3.21-3.23).
 """
 
 from __future__ import annotations
@@ -227,3 +228,178 @@ class PressingObservable(Observable):
         has = "last_positions" in d
         self.last_positions = np.asarray(d["last_positions"], float).copy() if has else None
         self.last_z = np.asarray(d["last_z"]).copy() if has else None
+
+
+#: the densification series of :class:`SinteringObservable` (one row a sample)
+SINTERING_SERIES = (
+    "dt",
+    "rho",
+    "rho_ratio",
+    "rho_dot_over_rho",
+    "rate_n",
+    "rate_t",
+    "z_inner",
+    "z_all",
+    "n_bonds",
+    "bonds_formed",
+    "bonds_broken",
+    "iterations",
+    "residual",
+    "n_components",
+)
+SINTERING_UNITS = {"dt": "t0", "rho_dot_over_rho": "1/t0", "rate_n": "1/t0", "rate_t": "1/t0"}
+
+
+def inner_region(pos, fraction: float) -> np.ndarray:
+    """Indices (sorted) of the ``fraction`` of the particles nearest the centre of mass
+    of ``pos`` (at least one): the inner region whose Z is compared with Arzt (3.23)."""
+    if not (0 < fraction <= 1):
+        raise ValidationError(f"sintering: inner_fraction must be in (0, 1], got {fraction}")
+    d = np.sqrt(((pos - pos.mean(0)) ** 2).sum(1))
+    k = max(1, int(round(fraction * len(pos))))
+    return np.sort(np.argsort(d, kind="stable")[:k])
+
+
+class SinteringObservable(Observable):
+    """Densification of a body under the ``inertia_free`` integrator (spec section 4,
+    thesis 3.3), reduced units of :mod:`frame_dem.sintering`, one row per sample
+    (:data:`SINTERING_SERIES`; positions unwrapped across periodic axes):
+
+    - ``rho`` = N (4/3) pi R^3 / V, V the extent volume measure of ``shape`` (``box``:
+      3.26 per axis; ``sphere``), ``rho_ratio`` = rho / rho0 (rho0: the initial system's);
+    - ``rho_dot_over_rho``: -(dV/dt)/V for the velocities of the solve (3.21) at the
+      sampled positions [1/t0] (:func:`frame_dem.sintering.densification_rate`);
+    - ``rate_n``, ``rate_t``: radial and tangential motion about the centre of mass [1/t0];
+    - ``z_inner``, ``z_all``: mean coordination (bonds) of the inner region (the
+      ``inner_fraction`` of the particles nearest the initial centre of mass) and of all;
+    - ``n_bonds``, ``bonds_formed``, ``bonds_broken``; ``dt`` of the next Euler step (3.22)
+      [t0]; the solver's ``iterations``, ``residual``, ``n_components``.
+
+    The solver's wall seconds per sample (assembly + setup + solve) are kept apart
+    (:attr:`solve_seconds`, checkpointed and stored with the samples, not written to the
+    trajectory): a resumed run's file stays bit-identical."""
+
+    name = "dem_sintering"
+
+    def __init__(self, every=1, shape: str = "box", inner_fraction: float = 0.5, name=None):
+        super().__init__(every, name)
+        if shape not in ("box", "sphere"):
+            raise ValidationError(f"dem_sintering: shape must be box or sphere, got {shape!r}")
+        self.shape = shape
+        self.inner_fraction = float(inner_fraction)
+        self.requires = frozenset({"positions", "images", "inertia_free_step"})
+        self.solve_seconds: list = []
+
+    def setup(self, sim):
+        from .sintering import SinteringLaw, relative_density
+
+        s = sim.system
+        law = getattr(sim.integrator, "law", None) or SinteringLaw()
+        self.lengths = np.asarray(s.box.lengths, float).copy()
+        pos = s.positions + s.images * self.lengths
+        self.n = int(s.n)
+        self.radius = float(law.radius)
+        self.inner = inner_region(pos, self.inner_fraction)
+        self.rho0 = relative_density(pos, self.shape, self.radius)
+        self.units = dict(SINTERING_UNITS)
+
+    def record(self, state) -> dict:
+        row = super().record(state)
+        self.solve_seconds.append(float(state.extra["inertia_free_step"]["solve_seconds"]))
+        return row
+
+    def sample(self, st):
+        from .sintering import densification_rate, radial_tangential_rates, relative_density
+        from .stats import coordination
+
+        step = st.extra["inertia_free_step"]
+        pos = st.positions + st.images * self.lengths
+        v = step["v"]
+        z = coordination(self.n, step["pairs"])
+        rho = relative_density(pos, self.shape, self.radius)
+        rn, rt = radial_tangential_rates(pos, v)
+        return {
+            "dt": step["dt"],
+            "rho": rho,
+            "rho_ratio": rho / self.rho0,
+            "rho_dot_over_rho": densification_rate(pos, v, self.shape),
+            "rate_n": rn,
+            "rate_t": rt,
+            "z_inner": float(z[self.inner].mean()),
+            "z_all": float(z.mean()),
+            "n_bonds": len(step["pairs"]),
+            "bonds_formed": step["bonds_formed"],
+            "bonds_broken": step["bonds_broken"],
+            "iterations": step["iterations"],
+            "residual": step["residual"],
+            "n_components": step["n_components"],
+        }
+
+    def results(self):
+        if not self.steps:
+            return {}
+        a = self.array
+        return {
+            "final_rho_ratio": Result(float(a("rho_ratio")[-1]), None, "rho0", "rho/rho0 at the last sample"),
+            "final_z_inner": Result(float(a("z_inner")[-1]), None, "", "mean Z of the inner region"),
+        }
+
+    def context(self):
+        return {
+            **super().context(),
+            "shape": self.shape,
+            "inner_fraction": self.inner_fraction,
+            "n": self.n,
+            "radius": self.radius,
+            "rho0": self.rho0,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.shape = str(ctx["shape"])
+        self.inner_fraction = float(ctx["inner_fraction"])
+        self.n = int(ctx["n"])
+        self.radius, self.rho0 = float(ctx["radius"]), float(ctx["rho0"])
+
+    def get_state(self):
+        """The samples and the solver's wall seconds of each."""
+        return {**super().get_state(), "solve_seconds": np.asarray(self.solve_seconds, float)}
+
+    def set_state(self, d):
+        super().set_state(d)
+        self.solve_seconds = [float(x) for x in np.asarray(d.get("solve_seconds", []), float)]
+
+
+class PositionsAtTimes(Observable):
+    """The positions [length] (unwrapped) at the first sample where the clock has reached
+    each of ``times`` [time], in order: for runs whose steps are cut to reach given times
+    (the ``inertia_free`` integrator's ``t_end``). Samples every step, keeps a row only
+    there; its rows are checkpointed, so a resumed run keeps those it had."""
+
+    name = "dem_positions_at"
+
+    def __init__(self, times, name=None):
+        super().__init__(1, name)
+        self.targets = [float(t) for t in times]
+        if any(b <= a for a, b in zip(self.targets, self.targets[1:])):
+            raise ValidationError(f"dem_positions_at: times must increase, got {self.targets}")
+        self.requires = frozenset({"positions", "images"})
+
+    def setup(self, sim):
+        self.lengths = np.asarray(sim.system.box.lengths, float).copy()
+
+    def record(self, state) -> dict:
+        k = len(self.steps)
+        if k >= len(self.targets) or state.time < self.targets[k]:
+            return {}
+        return super().record(state)
+
+    def sample(self, st):
+        return {"positions": np.array(st.positions + st.images * self.lengths, float)}
+
+    def context(self):
+        return {**super().context(), "targets": list(self.targets)}
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.targets = [float(t) for t in ctx["targets"]]

@@ -48,10 +48,11 @@ def register_integrator_implementations(register):
 
 @frame.hookimpl
 def register_observables(register):
-    from .observables import ExtentObservable, PressingObservable
+    from .observables import ExtentObservable, PressingObservable, SinteringObservable
 
     register("dem_extent", ExtentObservable)
     register("dem_pressing", PressingObservable)
+    register("dem_sintering", SinteringObservable)
 
 
 @frame.hookimpl

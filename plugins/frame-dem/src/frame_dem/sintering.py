@@ -304,6 +304,27 @@ def relative_density(pos, shape: str = "box", radius: float = 1.0, volume=None):
     return len(pos) * 4.0 / 3.0 * math.pi * radius**3 / v
 
 
+def densification_rate(pos, vel, shape: str = "box"):
+    """rho_dot / rho = -(dV/dt)/V of the extent volume measure (spec section 2) for the
+    velocities ``vel`` [1/time]: ``box``: -sum_a (dL_a/dt) / L_a, L_a = 4 <|x_a - <x_a>|>
+    (3.26), exact for the current velocities; ``sphere``: -3 (dR/dt) / R."""
+    d = pos - pos.mean(0)
+    dv = vel - vel.mean(0)
+    if shape == "box":
+        L = 4.0 * np.mean(np.abs(d), 0)
+        dL = 4.0 * np.mean(np.sign(d) * dv, 0)
+        if np.any(L <= 0):
+            return float("nan")  # degenerate body
+        return float(-(dL / L).sum())
+    if shape == "sphere":
+        r = np.sqrt((d**2).sum(1))
+        ok = r > 0
+        R = np.mean(r)
+        dR = np.mean((d[ok] * dv[ok]).sum(1) / r[ok]) * ok.mean()
+        return float(-3.0 * dR / R)
+    raise ValidationError(f"densification rate: unknown shape {shape!r} (box or sphere)")
+
+
 def radial_tangential_rates(pos, vel, center=None):
     """rho_dot_n = (1/N) sum |(e_i . v_i / r_i) e_i| and rho_dot_t = (1/N) sum |(e_i x v_i / r_i) x e_i|
     about the centre of mass (spec section 4) [1/time]; e_i = (r_i - r_cm)/|r_i - r_cm|."""

@@ -35,7 +35,7 @@ import time
 
 import numpy as np
 
-from frame import Param, Result, RunData, Scene, ValidationError
+from frame import At, Box, Observable, Param, Result, RunData, Scene, ValidationError
 from frame.plotting import pyplot, save_figure
 
 from .memory import (
@@ -48,7 +48,6 @@ from .memory import (
 )
 from .packing import cut_out, generate_packing
 from .sintering import ARZT_C, ARZT_Z0, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
-from .sintering_run import SinteringRun, run_phase
 from .stats import coordination, p_of_z
 
 
@@ -314,12 +313,11 @@ class SinteringScene(DEMMemory, Scene):
         return body
 
     def simulate(self, out, progress) -> RunData:
-        """The green body, then one inertia-free run (3.21, 3.22) per eta through
-        :func:`frame_dem.sintering_run.run_phase`; keeps each run's densification series,
-        the inner region's Z at the start and the end, and its bond counts."""
-        from frame import Box, System
-        from frame.io.h5md import H5MDWriter
-
+        """The green body, then one inertia-free run (3.21, 3.22) per eta: a
+        :class:`frame.Simulation` of the ``inertia_free`` integrator with the
+        ``dem_sintering`` observable, to ``n_steps`` or rho/rho0 >= ``rho_stop``; keeps each
+        run's densification series, the inner region's Z at the start and the end, and its
+        bond counts."""
         p = self.params
         t0 = time.perf_counter()
         body = self.green_body()
@@ -329,47 +327,19 @@ class SinteringScene(DEMMemory, Scene):
         data.performance["packing_wall_seconds"] = t_pack
         for law in self.laws():
             tag = f"{law.eta:g}"
-            run = SinteringRun(
-                body,
-                law,
-                shape=vshape,
-                inner_fraction=p["inner_fraction"],
-                method=p["method"],
-                rtol=p["rtol"],
-                max_disp=p["max_disp"],
+            traj = os.path.join(out, f"trajectory_eta{tag}.h5") if out else None
+            sim, obs = sintering_simulation(
+                self, body, law, _free_box(body), vshape, f"dem.sintering eta={tag}", traj, progress
             )
-            z0 = coordination(run.n, run.bonds.pairs())
-            writer = None
-            if out:
-                path = os.path.join(out, f"trajectory_eta{tag}.h5")
-                lo, hi = body.min(0) - 2, body.max(0) + 2
-                system = System(body - lo, Box(hi - lo, [False] * 3), units="dem")
-                writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
-                data.files[f"trajectory_eta{tag}"] = path
             tw = time.perf_counter()
             try:
-                run_phase(
-                    run,
-                    f"dem.sintering eta={tag}",
-                    p["n_steps"],
-                    p["sample_every"],
-                    p["frame_every"],
-                    writer=writer,
-                    rho_stop=p["rho_stop"],
-                    progress=progress,
-                )
+                _run_to_rho_stop(sim, obs, p)
             finally:
-                if writer is not None:
-                    writer.close()
-            wall = time.perf_counter() - tw
-            _keep_run(data, tag, run, z0)
-            data.performance[f"sintering_eta{tag}"] = {
-                "wall_seconds": wall,
-                "steps": run.step,
-                "solver_seconds": run.solver_seconds,
-                "memory_bytes_peak": run.memory_bytes,
-                "memory_bytes_per_particle": run.memory_bytes / run.n,
-            }
+                sim.close()
+            if traj:
+                data.files[f"trajectory_eta{tag}"] = traj
+            _keep_run(data, tag, sim, obs, body)
+            data.performance[f"sintering_eta{tag}"] = _run_performance(sim, time.perf_counter() - tw)
         return data
 
     @classmethod
@@ -463,25 +433,98 @@ def _laws(p) -> list:
     ]
 
 
-def _keep_run(data, tag, run, z0) -> None:
-    """One sintering run in the run data: its series (``sintering/eta<tag>/history/...``),
-    Z of the inner region at the start and the end, and (meta) eta, bonds and steps."""
+def _free_box(body):
+    """The non-periodic box of a free green body's frames: its extent plus 2 R on every
+    side (the centres are not shifted: the sintered positions stay those of the body)."""
+    from frame import Box
+
+    return Box(body.max(0) - body.min(0) + 4.0, [False] * 3)
+
+
+def sintering_simulation(scene, body, law, box, shape, label, trajectory, progress, observables=()):
+    """(Simulation, its :class:`frame_dem.observables.SinteringObservable`) of one inertia-free
+    run (3.21, 3.22) of ``body`` [R] under ``law`` in ``box`` (its periodic axes are the
+    solver's): the ``inertia_free`` integrator with the scene's solver parameters, samples
+    every ``sample_every`` steps, frames every ``frame_every`` (H5MD ``trajectory`` or None)."""
+    from frame import ForceField, Simulation, System
+
+    from .integrators import InertiaFree
+    from .observables import SinteringObservable
+
+    p = scene.params
+    integ = InertiaFree(dt=p["max_disp"], law=law, method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"])
+    obs = SinteringObservable(every=p["sample_every"], shape=shape, inner_fraction=p.get("inner_fraction", 0.5))
+    sim = Simulation(
+        System(body, box, units="dem"),
+        ForceField([]),
+        integ,
+        backend=scene.make_backend(),
+        observables=[obs, *observables],
+        trajectory=trajectory,
+        trajectory_every=p["frame_every"],
+        progress=progress,
+        parameters={**dict(p), "eta": law.eta},
+        label=label,
+    )
+    return sim, obs
+
+
+def _run_to_rho_stop(sim, obs, p) -> None:
+    """``n_steps`` Euler steps, or fewer: the run stops at the first sample (every
+    ``sample_every`` steps) with rho/rho0 >= ``rho_stop``."""
+
+    def dense(_sim):
+        rho = obs.series.get("rho_ratio", [])
+        return bool(rho) and obs.steps[-1] == _sim.step and rho[-1] >= p["rho_stop"]
+
+    sim.run_until(dense, p["n_steps"], every=p["sample_every"])
+
+
+def _run_performance(sim, wall) -> dict:
+    """Wall seconds, steps, the solver's seconds and its peak memory of one run."""
+    impl = sim.engine.providers("inertia_free")[0]
+    return {
+        "wall_seconds": wall,
+        "steps": int(sim.step),
+        "solver_seconds": impl.solver_seconds,
+        "memory_bytes_peak": impl.memory_bytes,
+        "memory_bytes_per_particle": impl.memory_bytes / sim.system.n,
+    }
+
+
+def _keep_run(data, tag, sim, obs, body) -> None:
+    """One sintering run in the run data: its ``dem_sintering`` observable (under
+    ``sintering_eta<tag>``), Z of the inner region at the start (the green body's bonds)
+    and the end, and (meta) eta, bonds, steps and time at the end."""
+    from .sintering import Bonds
+
+    impl = sim.engine.providers("inertia_free")[0]
+    bonds0 = Bonds(len(body))
+    bonds0.update(body, impl.law, impl.box)
     g = f"sintering/eta{tag}"
-    for k, v in run.history.items():
-        data.arrays[f"{g}/history/{k}"] = np.asarray(v)
-    z1 = coordination(run.n, run.bonds.pairs())
-    data.arrays[f"{g}/z_inner_start"] = z0[run.inner]
-    data.arrays[f"{g}/z_inner_end"] = z1[run.inner]
+    data.add_observable(obs, key=f"sintering_eta{tag}")
+    data.arrays[f"{g}/z_inner_start"] = coordination(len(body), bonds0.pairs())[obs.inner]
+    data.arrays[f"{g}/z_inner_end"] = coordination(len(body), impl.bonds.pairs())[obs.inner]
     data.meta["runs"].append(
         {
             "tag": tag,
-            "eta": run.law.eta,
-            "steps": int(run.step),
-            "time": float(run.time),
-            "bonds_formed": int(run.bonds.formed),
-            "bonds_broken": int(run.bonds.broken),
+            "eta": impl.law.eta,
+            "steps": int(sim.step),
+            "time": float(sim.engine.time),
+            "bonds_formed": int(impl.bonds.formed),
+            "bonds_broken": int(impl.bonds.broken),
         }
     )
+
+
+def _series(obs) -> dict:
+    """The densification series of a ``dem_sintering`` observable as arrays, with ``step``,
+    ``time`` and ``solve_seconds``."""
+    h = {k: obs.array(k) for k in obs.series}
+    h["step"] = np.asarray(obs.steps, np.int64)
+    h["time"] = np.asarray(obs.times, float)
+    h["solve_seconds"] = np.asarray(obs.solve_seconds, float)
+    return h
 
 
 def _stored_runs(data) -> list:
@@ -490,8 +533,8 @@ def _stored_runs(data) -> list:
     out = []
     for m in data.meta["runs"]:
         g = data.group(f"sintering/eta{m['tag']}")
-        h = {k[len("history/") :]: v for k, v in g.items() if k.startswith("history/")}
-        out.append({**m, **{k: v for k, v in g.items() if not k.startswith("history/")}, "h": h})
+        h = _series(data.observable(f"sintering_eta{m['tag']}"))
+        out.append({**m, **g, "h": h})
     return out
 
 
@@ -648,17 +691,12 @@ class SinteringMassScanScene(SinteringScene):
 
         p = self.params
         body = self.green_body()
-        vshape = "box" if p["shape"] == "cube" else "sphere"
         law = SinteringLaw(phi=dihedral_angle(p["gamma_b"]), eta=p["eta"], c_min=p["c_min"], break_gap=p["break_gap"])
         ts = np.linspace(0.0, p["t_end"], p["n_samples"] + 1)
         tw = time.perf_counter()
-        run = SinteringRun(body, law, shape=vshape, method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"])
-        ref = []
-        for t in ts[1:]:
-            run.advance(n_steps=10**7, t_end=t)
-            ref.append(run.pos.copy())
+        ref, steps = self._inertia_free_reference(body, law, ts[1:], progress)
         data = RunData(meta={"mass_runs": {}})
-        data.performance["inertia_free"] = {"steps": run.step, "wall_seconds": time.perf_counter() - tw}
+        data.performance["inertia_free"] = {"steps": steps, "wall_seconds": time.perf_counter() - tw}
         data.arrays["body/positions"] = np.asarray(body, float)
         data.arrays["inertia_free/positions"] = np.asarray(ref)
         for m in _masses(p["masses"]):
@@ -678,6 +716,35 @@ class SinteringMassScanScene(SinteringScene):
             data.meta["mass_runs"][f"{m:g}"] = {"dt": dt, "steps": done}
             data.performance[f"m{m:g}"] = {"steps": done, "dt": dt, "wall_seconds": time.perf_counter() - tw}
         return data
+
+    def _inertia_free_reference(self, body, law, times, progress):
+        """(positions at each of ``times``, steps): the ``inertia_free`` integrator (3.21,
+        3.22) under one :class:`frame.Simulation`, its steps cut to reach each time exactly
+        (the integrator's ``t_end`` moved on between the runs; a step past it has dt = 0);
+        the positions kept by a :class:`frame_dem.observables.PositionsAtTimes`."""
+        from frame import ForceField, Simulation, System
+
+        from .integrators import InertiaFree
+        from .observables import PositionsAtTimes
+
+        p = self.params
+        integ = InertiaFree(dt=p["max_disp"], law=law, method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"])
+        at = PositionsAtTimes(times)
+        sim = Simulation(
+            System(body, _free_box(body), units="dem"),
+            ForceField([]),
+            integ,
+            backend=self.make_backend(),
+            observables=[at],
+            progress=progress,
+            label="dem.sintering_mass_scan inertia-free",
+        )
+        impl = sim.engine.providers("inertia_free")[0]
+        for t in times:
+            impl.t_end = float(t)
+            sim.run_until(lambda s, t=t: s.engine.time >= t, 10**7, every=1)
+        sim.close()
+        return list(at.series["positions"]), int(sim.step)
 
     @classmethod
     def analyse(cls, params, data) -> dict:
@@ -776,11 +843,18 @@ class SinteringCrackScene(SinteringScene):
     (x-z) coloured by ||sigma_i|| and by Z at the start, the middle and the end."""
 
     name = "dem.sintering_crack"
-    # not staged yet (execute and plot(self, results, out)): dem.sintering's stages are not its own
-    simulate = Scene.simulate
     analysis_parameters = ()
-    smoke_slow = False
-    smoke_overrides = {}
+    # the scene test's run: a 600-particle packing, 20 steps per eta
+    smoke_slow = True  # its own test (test_crack_scene_runs_and_stress_vanishes_at_eta0) checks the re-analysis
+    smoke_overrides = {
+        "n_particles": 600,
+        "n_contact": 1000,
+        "n_contact_max": 2000,
+        "n_bond": 200,
+        "n_steps": 20,
+        "sample_every": 5,
+        "frame_every": 10,
+    }
     description = "Crack growth from a notch in a green body clamped along x (inertia-free sintering, thesis 3.3.4)"
     parameters = [
         q
@@ -889,259 +963,416 @@ class SinteringCrackScene(SinteringScene):
             pos[:, 0] = np.mod(pos[:, 0], L)
         return pos, slab_box, c, top - depth
 
-    def execute(self, out, progress):
-        from frame import System
-        from frame.io.h5md import H5MDWriter
-
-        from . import extent
-        from .sintering import local_stress
-
+    def simulate(self, out, progress) -> RunData:
+        """The notched slab, then one inertia-free run (3.21, 3.22) per eta through
+        :func:`sintering_simulation` (periodic along x) with the crack observable every
+        sample and the snapshot observable at the start and the middle; keeps their
+        series, the snapshot at the end, the bonds across every section x = const at the
+        start and the end, and the geometry."""
         p = self.params
         t0 = time.perf_counter()
         body, box, xc, z_tip0 = self.notched_body()
-        L = float(box.lengths[0])
-        perf = {"packing_wall_seconds": time.perf_counter() - t0}
-        res, files = {}, {}
-        self._runs = []
-        unit = math.pi ** (2 / 3) / 3 ** (1 / 6)
-
-        def volume(q):
-            return L * extent.rod_length(q[:, 1]) * extent.rod_length(q[:, 2])
-
-        v0 = volume(body)
-        rho0 = len(body) * 4.0 / 3.0 * math.pi / v0
-        vz = 4.0 / 3.0 * math.pi / rho0
-
-        def crossing(q, pairs, xp):
-            """Which bonds cross the plane x = xp (periodic along x)."""
-            d = q[pairs[:, 0]] - q[pairs[:, 1]]
-            d[:, 0] -= L * np.round(d[:, 0] / L)
-            x0 = q[pairs[:, 1], 0]
-            x1 = x0 + d[:, 0]
-            return (
-                ((x0 - xp) * (x1 - xp) < 0) | ((x0 - xp - L) * (x1 - xp - L) < 0) | ((x0 - xp + L) * (x1 - xp + L) < 0)
-            )
-
-        planes = (np.arange(int(L)) + 0.5) * L / int(L)  # section planes about 1 R apart
-
-        def sections(q, pairs):
-            """Bonds crossing each plane x = planes[k]: where the body can tear."""
-            return np.array([int(crossing(q, pairs, xp).sum()) for xp in planes])
-
-        def crack_length(q, pairs):
-            """Depth below the top (at t = 0) to which no bond crosses the plane x = xc [R]."""
-            cross = crossing(q, pairs, xc)
-            zc = 0.5 * (q[pairs[:, 0], 2] + q[pairs[:, 1], 2])[cross]
-            top = body[:, 2].max()
-            zs = np.arange(top, body[:, 2].min(), -1.0)
-            for k, z in enumerate(zs):
-                if np.any((zc <= z) & (zc > z - 1.0)):
-                    return float(k * 1.0)
-            return float(top - body[:, 2].min())
-
-        lo = body.min(0) - 2.0
-        hi = body.max(0) + 2.0
-
-        def wrapped(q):
-            return np.column_stack([np.mod(q[:, 0], L), q[:, 1] - lo[1], q[:, 2] - lo[2]])
-
-        def snapshot(r, law):
-            """(positions wrapped, ||sigma_i|| in the stress unit, Z) at the run's positions."""
-            v, pairs, rij, _, _ = r.dyn.velocities(r.pos, r.bonds)
-            F = law.pair_forces(rij, v[pairs[:, 0]] - v[pairs[:, 1]])
-            _, norm = local_stress(pairs, F, rij, vz * volume(r.pos) / v0, r.n)
-            return wrapped(r.pos), norm / unit, coordination(r.n, pairs)
-
+        geo = _crack_geometry(body, box, xc, p["crack_band"])
+        data = RunData(meta={**geo, "n_particles_body": int(len(body)), "notch_tip_z": float(z_tip0), "runs": []})
+        data.performance["packing_wall_seconds"] = time.perf_counter() - t0
+        frame_box = Box([geo["L"], geo["hi"][1] - geo["lo"][1], geo["hi"][2] - geo["lo"][2]], [True, False, False])
+        middle = max(p["sample_every"], (p["n_steps"] // 2) // p["sample_every"] * p["sample_every"])
         for law in self.laws():
             tag = f"{law.eta:g}"
-            run = SinteringRun(
-                body, law, shape="box", method=p["method"], rtol=p["rtol"], max_disp=p["max_disp"], box=box
+            traj = os.path.join(out, f"trajectory_eta{tag}.h5") if out else None
+            crack = NotchCrack(geo, every=p["sample_every"])
+            snaps = CrackSnapshots(geo, every=At((0, middle)))
+            sim, obs = sintering_simulation(
+                self, body, law, frame_box, "box", f"dem.sintering_crack eta={tag}", traj, progress, (crack, snaps)
             )
-            snaps = [(0, 0.0) + snapshot(run, law)]
-            sec0 = sections(run.pos, run.bonds.pairs())
-            writer = None
-            if out:
-                from frame import Box
-
-                path = os.path.join(out, f"trajectory_eta{tag}.h5")
-                system = System(
-                    wrapped(body), Box([L, hi[1] - lo[1], hi[2] - lo[2]], [True, False, False]), units="dem"
-                )
-                writer = H5MDWriter(path, system, mode="a", parameters={**dict(p), "eta": law.eta})
-                files[f"trajectory_eta{tag}"] = path
             tw = time.perf_counter()
-            middle = max(p["sample_every"], (p["n_steps"] // 2) // p["sample_every"] * p["sample_every"])
-
-            # the bonds of t = 0 within crack_band of the notch plane and the others: how many of
-            # each are gone at a sample (stateless, so a resumed run counts the same)
-            keys0, pairs0 = run.bonds.keys.copy(), run.bonds.pairs()
-            d0 = body[pairs0[:, 1], 0] - body[pairs0[:, 0], 0]
-            mid0 = body[pairs0[:, 0], 0] + 0.5 * (d0 - L * np.round(d0 / L))
-            near = np.abs((mid0 - xc + 0.5 * L) % L - 0.5 * L) <= p["crack_band"]
-
-            def extra(r, v, law=law, snaps=snaps, near0=keys0[near], far0=keys0[~near], middle=middle):
-                if r.step == middle:  # the middle snapshot (a run resumed past it plots start and end only)
-                    snaps.append((r.step, r.time) + snapshot(r, law))
-                return {
-                    "crack_length": crack_length(r.pos, r.bonds.pairs()),
-                    "broken_near_notch": len(near0) - int(np.isin(near0, r.bonds.keys).sum()),
-                    "broken_elsewhere": len(far0) - int(np.isin(far0, r.bonds.keys).sum()),
-                }
-
             try:
-                run_phase(
-                    run,
-                    f"dem.sintering_crack eta={tag}",
-                    p["n_steps"],
-                    p["sample_every"],
-                    p["frame_every"],
-                    writer=writer,
-                    rho_stop=p["rho_stop"],
-                    progress=progress,
-                    extra=extra,
-                    frame_positions=wrapped,
-                )
+                _run_to_rho_stop(sim, obs, p)
             finally:
-                if writer is not None:
-                    writer.close()
-            if snaps[-1][0] != run.step:
-                snaps.append((run.step, run.time) + snapshot(run, law))
-            h = {k: np.asarray(v) for k, v in run.history.items()}
-            ts, cl = h["time"], h["crack_length"]
-            sec1 = sections(run.pos, run.bonds.pairs())
-            far = np.abs((planes - xc + 0.5 * L) % L - 0.5 * L) > 3.0  # sections away from the notch
-            k_notch = int(np.argmin(np.abs(planes - xc)))
-            k_weak = int(np.flatnonzero(far)[np.argmin(sec1[far])])
-            self._runs.append((law, h, ts, cl, snaps, (sec0, sec1)))
-            sfx = f"_eta{tag}"
-            if sec1[k_weak] < sec1[k_notch]:
-                print(
-                    f"dem.sintering_crack eta={tag}: warning: the body is weakest away from the notch: "
-                    f"{sec1[k_weak]} bonds cross x = {planes[k_weak]:.1f} against {sec1[k_notch]} at the notch "
-                    f"(x = {xc:.1f}); it tears there (a larger body or a deeper notch)",
-                    file=sys.stderr,
-                )
-            res.update(
-                {
-                    f"notch_section_bonds_start{sfx}": Result(
-                        int(sec0[k_notch]), None, "bonds", "bonds across the notch plane at t = 0"
-                    ),
-                    f"notch_section_bonds_end{sfx}": Result(
-                        int(sec1[k_notch]), None, "bonds", "bonds across the notch plane at the end"
-                    ),
-                    f"weakest_other_section_bonds_end{sfx}": Result(
-                        int(sec1[k_weak]),
-                        None,
-                        "bonds",
-                        f"bonds across the weakest plane more than 3 R "
-                        f"from the notch (x = {planes[k_weak]:.1f}) at the end",
-                    ),
-                    f"section_bonds_end{sfx}": Result(
-                        sec1, None, "bonds", "bonds across each plane x = const (1 R apart) at the end"
-                    ),
-                    f"crack_length_start{sfx}": Result(
-                        float(cl[0]), None, "R", "depth of the notch plane without bonds across"
-                    ),
-                    f"crack_length_end{sfx}": Result(
-                        float(cl[-1]), None, "R", f"after {run.step} steps, t = {run.time:.3g}"
-                    ),
-                    f"crack_growth{sfx}": Result(float(cl[-1] - cl[0]), None, "R", "crack length end - start"),
-                    f"final_rho_ratio{sfx}": Result(
-                        float(h["rho_ratio"][-1]), None, "rho0", "box extent measure (y, z; x clamped)"
-                    ),
-                    f"bonds_broken{sfx}": Result(int(run.bonds.broken)),
-                    f"bonds_broken_near_notch{sfx}": Result(
-                        int(h["broken_near_notch"][-1]),
-                        None,
-                        "bonds",
-                        f"bonds of t = 0 within {p['crack_band']:g} R of the notch "
-                        f"plane that are gone (of {int(near.sum())})",
-                    ),
-                    f"bonds_broken_elsewhere{sfx}": Result(
-                        int(h["broken_elsewhere"][-1]),
-                        None,
-                        "bonds",
-                        f"the other bonds of t = 0 that are gone (of {int((~near).sum())})",
-                    ),
-                    f"bonds_near_notch_start{sfx}": Result(
-                        int(near.sum()), None, "bonds", "bonds at t = 0 within crack_band of the notch plane"
-                    ),
-                    f"bonds_elsewhere_start{sfx}": Result(
-                        int((~near).sum()), None, "bonds", "the other bonds at t = 0"
-                    ),
-                    f"stress_norm_max_end{sfx}": Result(
-                        float(snaps[-1][3].max()),
-                        None,
-                        "pi^(2/3) gamma_s/(3^(1/6) R)",
-                        "largest ||sigma_i|| (3.25) at the end",
-                    ),
-                    f"stress_norm_mean_end{sfx}": Result(
-                        float(snaps[-1][3].mean()), None, "pi^(2/3) gamma_s/(3^(1/6) R)"
-                    ),
-                }
-            )
-            perf[f"crack_eta{tag}"] = {"wall_seconds": time.perf_counter() - tw, "steps": run.step}
-        self._box_x, self._notch_x = L, xc
-        res["n_particles_body"] = Result(int(len(body)))
-        res["rho0"] = Result(float(rho0), None, "", "L_x L_y L_z extent volume")
-        res["notch_tip_depth"] = Result(float(body[:, 2].max() - z_tip0), None, "R")
-        return res, files, perf
+                sim.close()
+            if traj:
+                data.files[f"trajectory_eta{tag}"] = traj
+            _keep_crack_run(data, tag, sim, obs, crack, snaps, geo, body)
+            _warn_weakest_section(data, tag, geo)
+            data.performance[f"crack_eta{tag}"] = _run_performance(sim, time.perf_counter() - tw)
+        return data
 
-    def plot(self, results, out):
-        plt = pyplot()
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """Per eta: bonds across the notch plane and the weakest other plane, the crack
+        length (start, end, growth), final rho/rho0, the bonds of t = 0 broken near the
+        notch and elsewhere, ||sigma_i|| (3.25) at the end; the body and the notch."""
+        p = params
+        m = data.meta
+        res = {}
+        for r in m["runs"]:
+            res.update(_crack_results(p, data, r))
+        res["n_particles_body"] = Result(int(m["n_particles_body"]))
+        res["rho0"] = Result(float(m["rho0"]), None, "", "L_x L_y L_z extent volume")
+        res["notch_tip_depth"] = Result(float(m["top"] - m["notch_tip_z"]), None, "R")
+        return res
 
-        files = {}
-        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
-        axb = ax.twinx()
-        for k, (law, h, ts, cl, _, (sec0, sec1)) in enumerate(self._runs):
-            ax.plot(ts, cl, color=f"C{k}", label=f"eta = {law.eta:g}: crack length")
-            axb.plot(ts, h["broken_near_notch"], "--", color=f"C{k}", label=f"eta = {law.eta:g}: broken near notch")
-            axb.plot(ts, h["broken_elsewhere"], ":", color=f"C{k}", label=f"eta = {law.eta:g}: broken elsewhere")
-            xs = (np.arange(len(sec0)) + 0.5) * self._box_x / len(sec0)
-            ax2.plot(xs, sec0, ":", color=f"C{k}", label=f"eta = {law.eta:g}, start")
-            ax2.plot(xs, sec1, "-", color=f"C{k}", label=f"eta = {law.eta:g}, end")
-        ax.set_xlabel("t [t0]")
-        ax.set_ylabel("crack length [R] (solid)")
-        ax.legend(loc="upper left", fontsize=7)
-        axb.set_ylabel("bonds of t = 0 broken (dashed: near the notch, dotted: elsewhere)", fontsize=8)
-        axb.legend(loc="lower right", fontsize=7)
-        ax2.axvline(self._notch_x, color="k", lw=0.8)
-        ax2.set_xlabel("x [R] (notch: vertical line)")
-        ax2.set_ylabel("bonds across the plane x")
-        ax2.legend(fontsize=7)
-        path = save_figure(fig, out, "crack_length.png")
-        files["crack_length_plot"] = path
-        nrow = len(self._runs)
-        ncol = max(len(r[4]) for r in self._runs)
-        for what, idx, cmap in (("stress", 3, "viridis"), ("coordination", 4, "plasma")):
-            fig, axs = plt.subplots(2 * nrow, ncol, figsize=(4.2 * ncol, 3.2 * 2 * nrow), squeeze=False)
-            vmax = max(float(np.percentile(s[idx], 99)) for run in self._runs for s in run[4])
-            for r, (law, _h, _ts, _cl, snaps, _) in enumerate(self._runs):
-                for c_, s in enumerate(snaps):
-                    step, t, q, norm, z = s
-                    val = norm if idx == 3 else z
-                    for k, (a, b, lab) in enumerate(((0, 2, "x-z"), (0, 1, "x-y"))):
-                        axx = axs[2 * r + k, c_]
-                        order = np.argsort(q[:, 1 if b == 2 else 2])
-                        sc = axx.scatter(
-                            q[order, a],
-                            q[order, b],
-                            c=val[order],
-                            s=6,
-                            cmap=cmap,
-                            vmin=0,
-                            vmax=vmax if idx == 3 else 10,
-                        )
-                        axx.set_aspect("equal")
-                        axx.set_title(f"eta = {law.eta:g}, step {step}, {lab}", fontsize=8)
-                        axx.set_xticks([])
-                        axx.set_yticks([])
-            fig.colorbar(
-                sc,
-                ax=axs.ravel().tolist(),
-                shrink=0.6,
-                label="||sigma_i|| [pi^(2/3) gamma_s/(3^(1/6) R)]" if idx == 3 else "Z",
-            )
-            path = save_figure(fig, out, f"crack_{what}.png", dpi=90, tight=False)
-            files[f"crack_{what}_plot"] = path
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """``crack_length.png`` (crack length and broken bonds against t, bonds across the
+        sections at the start and the end) and ``crack_stress.png``, ``crack_coordination.png``
+        (x-z and x-y views coloured by ||sigma_i|| and by Z at the start, middle and end)."""
+        runs = [_stored_crack_run(data, r) for r in data.meta["runs"]]
+        files = {"crack_length_plot": _plot_crack_length(runs, data.meta, out)}
+        for what, key, cmap in (("stress", "stress_norm", "viridis"), ("coordination", "z", "plasma")):
+            files[f"crack_{what}_plot"] = _plot_crack_views(runs, what, key, cmap, out)
         return files
+
+
+_STRESS_UNIT = math.pi ** (2 / 3) / 3 ** (1 / 6)  # pi^(2/3) gamma_s / (3^(1/6) R) in gamma_s / R
+
+
+def _crack_geometry(body, box, xc, band) -> dict:
+    """The numbers of the notched slab the crack analysis reads (JSON): box edge ``L``
+    along x [R], notch plane ``xc``, top and bottom of the body at t = 0, the frame offset
+    ``lo``/``hi`` (extent plus 2 R), ``v0`` = L_x L_y L_z (extent measures in y, z),
+    ``rho0`` and V_z = (4/3) pi R^3 / rho0 of (3.24), ``band`` (crack_band)."""
+    from . import extent
+
+    L = float(box.lengths[0])
+    v0 = L * extent.rod_length(body[:, 1]) * extent.rod_length(body[:, 2])
+    rho0 = len(body) * 4.0 / 3.0 * math.pi / v0
+    return {
+        "L": L,
+        "xc": float(xc),
+        "top": float(body[:, 2].max()),
+        "bottom": float(body[:, 2].min()),
+        "lo": (body.min(0) - 2.0).tolist(),
+        "hi": (body.max(0) + 2.0).tolist(),
+        "v0": float(v0),
+        "rho0": float(rho0),
+        "vz": float(4.0 / 3.0 * math.pi / rho0),
+        "band": float(band),
+    }
+
+
+def _crack_volume(q, L) -> float:
+    """V = L_x L_y L_z: the clamped box edge along x, extent measures (3.26) in y and z."""
+    from . import extent
+
+    return L * extent.rod_length(q[:, 1]) * extent.rod_length(q[:, 2])
+
+
+def _crossing(q, pairs, xp, L):
+    """Which bonds cross the plane x = xp (periodic along x)."""
+    d = q[pairs[:, 0]] - q[pairs[:, 1]]
+    d[:, 0] -= L * np.round(d[:, 0] / L)
+    x0 = q[pairs[:, 1], 0]
+    x1 = x0 + d[:, 0]
+    return ((x0 - xp) * (x1 - xp) < 0) | ((x0 - xp - L) * (x1 - xp - L) < 0) | ((x0 - xp + L) * (x1 - xp + L) < 0)
+
+
+def _section_planes(L):
+    """Section planes x = const about 1 R apart."""
+    return (np.arange(int(L)) + 0.5) * L / int(L)
+
+
+def _sections(q, pairs, L):
+    """Bonds crossing each section plane: where the body can tear."""
+    return np.array([int(_crossing(q, pairs, xp, L).sum()) for xp in _section_planes(L)])
+
+
+def _crack_length(q, pairs, geo) -> float:
+    """Depth below the top (at t = 0) to which no bond crosses the notch plane x = xc,
+    in slices of 1 R [R]."""
+    cross = _crossing(q, pairs, geo["xc"], geo["L"])
+    zc = 0.5 * (q[pairs[:, 0], 2] + q[pairs[:, 1], 2])[cross]
+    zs = np.arange(geo["top"], geo["bottom"], -1.0)
+    for k, z in enumerate(zs):
+        if np.any((zc <= z) & (zc > z - 1.0)):
+            return float(k * 1.0)
+    return float(geo["top"] - geo["bottom"])
+
+
+def _near_notch(pos0, pairs0, geo):
+    """Which bonds (of ``pairs0`` at the positions ``pos0``) have their midpoint within
+    ``band`` of the notch plane (periodic along x)."""
+    L = geo["L"]
+    d0 = pos0[pairs0[:, 1], 0] - pos0[pairs0[:, 0], 0]
+    mid0 = pos0[pairs0[:, 0], 0] + 0.5 * (d0 - L * np.round(d0 / L))
+    return np.abs((mid0 - geo["xc"] + 0.5 * L) % L - 0.5 * L) <= geo["band"]
+
+
+def _initial_bonds(sim):
+    """The bonds of a sintering simulation's initial system (as its integrator forms
+    them: law and periodic box of the system), and the unwrapped initial positions."""
+    from .sintering import Bonds, SinteringLaw
+
+    s = sim.system
+    pos = s.positions + s.images * s.box.lengths
+    law = sim.integrator.law or SinteringLaw()
+    bonds = Bonds(s.n)
+    bonds.update(pos, law, s.box if s.box.periodic.any() else None)
+    return bonds, pos
+
+
+class NotchCrack(Observable):
+    """Crack growth from the notch of ``dem.sintering_crack`` (thesis 3.3.4), per sample:
+    ``crack_length`` [R] (:func:`_crack_length`), ``broken_near_notch`` and
+    ``broken_elsewhere``: the bonds of t = 0 within ``band`` of the notch plane, and the
+    others, that are gone (stateless: a resumed run counts the same). Needs the
+    ``inertia_free`` integrator (quantity ``inertia_free_step``)."""
+
+    name = "dem_crack"
+
+    def __init__(self, geometry: dict, every=1, name=None):
+        super().__init__(every, name)
+        self.geo = dict(geometry)
+        self.requires = frozenset({"positions", "images", "inertia_free_step"})
+
+    def setup(self, sim):
+        bonds, pos0 = _initial_bonds(sim)
+        near = _near_notch(pos0, bonds.pairs(), self.geo)
+        self.n = int(sim.system.n)
+        self.lengths = np.asarray(sim.system.box.lengths, float).copy()
+        self.near0, self.far0 = bonds.keys[near], bonds.keys[~near]
+
+    def sample(self, st):
+        step = st.extra["inertia_free_step"]
+        q = st.positions + st.images * self.lengths
+        pairs = step["pairs"]
+        keys = pairs[:, 0] * self.n + pairs[:, 1]
+        return {
+            "crack_length": _crack_length(q, pairs, self.geo),
+            "broken_near_notch": len(self.near0) - int(np.isin(self.near0, keys).sum()),
+            "broken_elsewhere": len(self.far0) - int(np.isin(self.far0, keys).sum()),
+        }
+
+    def context(self):
+        return {**super().context(), "geometry": self.geo}
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.geo = dict(ctx["geometry"])
+
+
+def _crack_snapshot(q, v, pairs, law, box, geo) -> dict:
+    """Positions in the frame box (x wrapped, y and z from ``lo``), ||sigma_i|| (3.24,
+    3.25) with V_loc = V_z V(t)/V(0) in units of pi^(2/3) gamma_s / (3^(1/6) R), and Z of
+    the state ``q`` (unwrapped), ``v`` (the solve (3.21) there), ``pairs`` (bonded)."""
+    from .sintering import local_stress, separation
+
+    n = len(q)
+    rij = separation(q, pairs, box)
+    F = law.pair_forces(rij, v[pairs[:, 0]] - v[pairs[:, 1]])
+    _, norm = local_stress(pairs, F, rij, geo["vz"] * _crack_volume(q, geo["L"]) / geo["v0"], n)
+    lo = geo["lo"]
+    wrapped = np.column_stack([np.mod(q[:, 0], geo["L"]), q[:, 1] - lo[1], q[:, 2] - lo[2]])
+    return {"positions": wrapped, "stress_norm": norm / _STRESS_UNIT, "z": coordination(n, pairs)}
+
+
+class CrackSnapshots(Observable):
+    """Snapshots of ``dem.sintering_crack`` at the steps of its trigger (the start and the
+    middle): :func:`_crack_snapshot` of the sampled state (positions, ||sigma_i||, Z)."""
+
+    name = "dem_crack_snapshots"
+
+    def __init__(self, geometry: dict, every=1, name=None):
+        super().__init__(every, name)
+        self.geo = dict(geometry)
+        self.requires = frozenset({"positions", "images", "inertia_free_step"})
+
+    def setup(self, sim):
+        from .sintering import SinteringLaw
+
+        box = sim.system.box
+        self.law = sim.integrator.law or SinteringLaw()
+        self.box = box if box.periodic.any() else None
+        self.lengths = np.asarray(box.lengths, float).copy()
+
+    def sample(self, st):
+        step = st.extra["inertia_free_step"]
+        q = st.positions + st.images * self.lengths
+        return _crack_snapshot(q, step["v"], step["pairs"], self.law, self.box, self.geo)
+
+
+def _keep_crack_run(data, tag, sim, obs, crack, snaps, geo, body) -> None:
+    """One crack run in the run data: its observables (``sintering_eta<tag>``,
+    ``crack_eta<tag>``, ``snapshots_eta<tag>``), the snapshot at the end (unless the middle
+    one is at the last step), the section bonds at the start and the end, and (meta) the
+    run's eta, steps, time, bonds broken and the t = 0 bond counts near the notch and elsewhere."""
+    impl = sim.engine.providers("inertia_free")[0]
+    g = f"crack/eta{tag}"
+    data.add_observable(obs, key=f"sintering_eta{tag}")
+    data.add_observable(crack, key=f"crack_eta{tag}")
+    data.add_observable(snaps, key=f"snapshots_eta{tag}")
+    bonds0, pos0 = _initial_bonds(sim)
+    near = _near_notch(pos0, bonds0.pairs(), geo)
+    st = sim.engine.fetch({"positions", "images", "inertia_free_step"})
+    q = st.positions + st.images * np.asarray(sim.system.box.lengths, float)
+    step = st.extra["inertia_free_step"]
+    if snaps.steps[-1] != sim.step:
+        end = _crack_snapshot(q, step["v"], step["pairs"], impl.law, impl.box, geo)
+        for k, v in end.items():
+            data.arrays[f"{g}/end/{k}"] = v
+    data.arrays[f"{g}/sections_start"] = _sections(pos0, bonds0.pairs(), geo["L"])
+    data.arrays[f"{g}/sections_end"] = _sections(q, step["pairs"], geo["L"])
+    data.meta["runs"].append(
+        {
+            "tag": tag,
+            "eta": impl.law.eta,
+            "steps": int(sim.step),
+            "time": float(sim.engine.time),
+            "bonds_broken": int(impl.bonds.broken),
+            "bonds_near_notch": int(near.sum()),
+            "bonds_elsewhere": int((~near).sum()),
+        }
+    )
+
+
+def _stored_crack_run(data, r) -> dict:
+    """One run kept by :func:`_keep_crack_run`: its meta with ``h`` (the sintering and
+    crack series), ``snaps`` (step, time, snapshot dict: start, middle, end) and the
+    section bonds ``sec0``, ``sec1``."""
+    tag = r["tag"]
+    h = _series(data.observable(f"sintering_eta{tag}"))
+    crack = data.observable(f"crack_eta{tag}")
+    h.update({k: crack.array(k) for k in crack.series})
+    so = data.observable(f"snapshots_eta{tag}")
+    keys = ("positions", "stress_norm", "z")
+    snaps = [(s, t, {k: so.array(k)[i] for k in keys}) for i, (s, t) in enumerate(zip(so.steps, so.times))]
+    g = data.group(f"crack/eta{tag}")
+    if "end/positions" in g:
+        snaps.append((r["steps"], r["time"], {k: g[f"end/{k}"] for k in keys}))
+    return {**r, "h": h, "snaps": snaps, "sec0": g["sections_start"], "sec1": g["sections_end"]}
+
+
+def _notch_sections(geo, sec1) -> tuple:
+    """(index of the notch plane, index of the weakest plane more than 3 R from it) at the end."""
+    planes = _section_planes(geo["L"])
+    xc, L = geo["xc"], geo["L"]
+    far = np.abs((planes - xc + 0.5 * L) % L - 0.5 * L) > 3.0  # sections away from the notch
+    k_notch = int(np.argmin(np.abs(planes - xc)))
+    k_weak = int(np.flatnonzero(far)[np.argmin(sec1[far])])
+    return k_notch, k_weak
+
+
+def _warn_weakest_section(data, tag, geo) -> None:
+    """Warn on stderr when a section away from the notch ends with fewer bonds across it."""
+    sec1 = data.arrays[f"crack/eta{tag}/sections_end"]
+    k_notch, k_weak = _notch_sections(geo, sec1)
+    if sec1[k_weak] < sec1[k_notch]:
+        planes = _section_planes(geo["L"])
+        print(
+            f"dem.sintering_crack eta={tag}: warning: the body is weakest away from the notch: "
+            f"{sec1[k_weak]} bonds cross x = {planes[k_weak]:.1f} against {sec1[k_notch]} at the notch "
+            f"(x = {geo['xc']:.1f}); it tears there (a larger body or a deeper notch)",
+            file=sys.stderr,
+        )
+
+
+def _crack_results(p, data, r) -> dict:
+    """The results of one eta of dem.sintering_crack (suffix ``_eta<tag>``)."""
+    run = _stored_crack_run(data, r)
+    h, sec0, sec1 = run["h"], run["sec0"], run["sec1"]
+    geo = data.meta
+    k_notch, k_weak = _notch_sections(geo, sec1)
+    x_weak = _section_planes(geo["L"])[k_weak]
+    cl = h["crack_length"]
+    end = run["snaps"][-1][2]
+    sfx = f"_eta{r['tag']}"
+    return {
+        f"notch_section_bonds_start{sfx}": Result(
+            int(sec0[k_notch]), None, "bonds", "bonds across the notch plane at t = 0"
+        ),
+        f"notch_section_bonds_end{sfx}": Result(
+            int(sec1[k_notch]), None, "bonds", "bonds across the notch plane at the end"
+        ),
+        f"weakest_other_section_bonds_end{sfx}": Result(
+            int(sec1[k_weak]),
+            None,
+            "bonds",
+            f"bonds across the weakest plane more than 3 R from the notch (x = {x_weak:.1f}) at the end",
+        ),
+        f"section_bonds_end{sfx}": Result(
+            sec1, None, "bonds", "bonds across each plane x = const (1 R apart) at the end"
+        ),
+        f"crack_length_start{sfx}": Result(float(cl[0]), None, "R", "depth of the notch plane without bonds across"),
+        f"crack_length_end{sfx}": Result(
+            float(cl[-1]), None, "R", f"at the last sample, step {int(h['step'][-1])}, t = {h['time'][-1]:.3g}"
+        ),
+        f"crack_growth{sfx}": Result(float(cl[-1] - cl[0]), None, "R", "crack length end - start"),
+        f"final_rho_ratio{sfx}": Result(
+            float(h["rho_ratio"][-1]), None, "rho0", "box extent measure at the last sample"
+        ),
+        f"bonds_broken{sfx}": Result(int(r["bonds_broken"])),
+        f"bonds_broken_near_notch{sfx}": Result(
+            int(h["broken_near_notch"][-1]),
+            None,
+            "bonds",
+            f"bonds of t = 0 within {p['crack_band']:g} R of the notch plane that are gone (of {r['bonds_near_notch']})",
+        ),
+        f"bonds_broken_elsewhere{sfx}": Result(
+            int(h["broken_elsewhere"][-1]),
+            None,
+            "bonds",
+            f"the other bonds of t = 0 that are gone (of {r['bonds_elsewhere']})",
+        ),
+        f"bonds_near_notch_start{sfx}": Result(
+            int(r["bonds_near_notch"]), None, "bonds", "bonds at t = 0 within crack_band of the notch plane"
+        ),
+        f"bonds_elsewhere_start{sfx}": Result(int(r["bonds_elsewhere"]), None, "bonds", "the other bonds at t = 0"),
+        f"stress_norm_max_end{sfx}": Result(
+            float(end["stress_norm"].max()),
+            None,
+            "pi^(2/3) gamma_s/(3^(1/6) R)",
+            "largest ||sigma_i|| (3.25) at the end",
+        ),
+        f"stress_norm_mean_end{sfx}": Result(float(end["stress_norm"].mean()), None, "pi^(2/3) gamma_s/(3^(1/6) R)"),
+    }
+
+
+def _plot_crack_length(runs, geo, out) -> str:
+    """``crack_length.png``: crack length and broken bonds against t; section bonds against x."""
+    plt = pyplot()
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    axb = ax.twinx()
+    for k, r in enumerate(runs):
+        h, eta = r["h"], r["eta"]
+        ax.plot(h["time"], h["crack_length"], color=f"C{k}", label=f"eta = {eta:g}: crack length")
+        axb.plot(h["time"], h["broken_near_notch"], "--", color=f"C{k}", label=f"eta = {eta:g}: broken near notch")
+        axb.plot(h["time"], h["broken_elsewhere"], ":", color=f"C{k}", label=f"eta = {eta:g}: broken elsewhere")
+        xs = _section_planes(geo["L"])
+        ax2.plot(xs, r["sec0"], ":", color=f"C{k}", label=f"eta = {eta:g}, start")
+        ax2.plot(xs, r["sec1"], "-", color=f"C{k}", label=f"eta = {eta:g}, end")
+    ax.set_xlabel("t [t0]")
+    ax.set_ylabel("crack length [R] (solid)")
+    ax.legend(loc="upper left", fontsize=7)
+    axb.set_ylabel("bonds of t = 0 broken (dashed: near the notch, dotted: elsewhere)", fontsize=8)
+    axb.legend(loc="lower right", fontsize=7)
+    ax2.axvline(geo["xc"], color="k", lw=0.8)
+    ax2.set_xlabel("x [R] (notch: vertical line)")
+    ax2.set_ylabel("bonds across the plane x")
+    ax2.legend(fontsize=7)
+    return save_figure(fig, out, "crack_length.png")
+
+
+def _plot_crack_views(runs, what, key, cmap, out) -> str:
+    """``crack_<what>.png``: x-z and x-y views of every snapshot coloured by ``key``."""
+    plt = pyplot()
+
+    nrow = len(runs)
+    ncol = max(len(r["snaps"]) for r in runs)
+    fig, axs = plt.subplots(2 * nrow, ncol, figsize=(4.2 * ncol, 3.2 * 2 * nrow), squeeze=False)
+    vmax = max(float(np.percentile(s[2][key], 99)) for r in runs for s in r["snaps"]) if key == "stress_norm" else 10
+    sc = None
+    for i, r in enumerate(runs):
+        for c_, (step, _t, snap) in enumerate(r["snaps"]):
+            q, val = snap["positions"], snap[key]
+            for k, (a, b, lab) in enumerate(((0, 2, "x-z"), (0, 1, "x-y"))):
+                axx = axs[2 * i + k, c_]
+                order = np.argsort(q[:, 1 if b == 2 else 2])
+                sc = axx.scatter(q[order, a], q[order, b], c=val[order], s=6, cmap=cmap, vmin=0, vmax=vmax)
+                axx.set_aspect("equal")
+                axx.set_title(f"eta = {r['eta']:g}, step {step}, {lab}", fontsize=8)
+                axx.set_xticks([])
+                axx.set_yticks([])
+    label = "||sigma_i|| [pi^(2/3) gamma_s/(3^(1/6) R)]" if key == "stress_norm" else "Z"
+    fig.colorbar(sc, ax=axs.ravel().tolist(), shrink=0.6, label=label)
+    return save_figure(fig, out, f"crack_{what}.png", dpi=90, tight=False)
