@@ -6,7 +6,6 @@ force balance solved as an ODE by SciPy, and the law's formulas by hand."""
 
 import math
 import os
-import signal
 
 import numpy as np
 import pytest
@@ -19,13 +18,45 @@ from frame.testing import check_reanalysis
 from frame_dem.inertia_free import assemble, components, remove_rigid, rigid_norm, solve_velocities
 from frame_dem.packing import generate_packing
 from frame_dem.sintering import Bonds, SinteringLaw, bcc_porosity, dihedral_angle, riedel_neck
-from frame_dem.sintering_run import SinteringRun
 
 
 @pytest.fixture(scope="module")
 def body():
     pos, _, _ = generate_packing(250, 0.60, seed=2, n_shake=200, n_contact=3000, periodic=False)
     return pos
+
+
+def sinter(pos, law, box=None, observables=(), **kw):
+    """A frame.Simulation of the inertia_free integrator on ``pos`` (a free box by default)."""
+    from frame_dem.integrators import InertiaFree
+
+    box = box if box is not None else frame.Box(np.ptp(pos, 0) + 4.0, [False] * 3)
+    s = frame.System(pos, box, units="dem")
+    return frame.Simulation(s, frame.ForceField([]), InertiaFree(dt=1e-3, law=law, **kw), observables=observables)
+
+
+def euler_loop(q, law, n_steps, t_end=None, max_disp=2e-3):
+    """The sintering loop written out: n_steps Euler steps (3.22) of InertiaFreeDynamics,
+    the warm start kept while the bond count stays, the last step cut to reach t_end.
+    Returns (positions, time, bonds, dynamics, warm start)."""
+    from frame_dem.inertia_free import InertiaFreeDynamics
+
+    dyn = InertiaFreeDynamics(law, max_disp=max_disp)
+    bonds = Bonds(len(q))
+    bonds.update(q, law)
+    pos, v, t = q.copy(), None, 0.0
+    for step in range(n_steps):
+        if t_end is not None and t >= t_end:
+            break
+        n_before = len(bonds.keys)
+        new, vel, dt, _ = dyn.step(pos, bonds, v0=v, step=step)
+        if t_end is not None and t + dt > t_end:
+            dt = t_end - t
+            new = pos + vel * dt
+        pos = new
+        v = vel if n_before == len(bonds.keys) else None
+        t += dt
+    return pos, t, bonds, dyn, v
 
 
 def system(pos, eta):
@@ -125,26 +156,31 @@ def test_every_bond_approaches_at_fs_over_fv(body):
 def test_two_particles_against_ode():
     """Neck growth and approach: dr/dt = -f_s(r)/f_v(r) (force balance of the pair),
     c(r) from c^2 = 2R(2R - r), integrated by SciPy; frame's Euler steps follow it."""
+    from frame_dem.observables import SinteringObservable
+
     law = SinteringLaw(eta=0.1)
-    run = SinteringRun(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), law, shape="box", max_disp=2.5e-4)
-    run.advance(n_steps=400)
-    t = np.asarray(run.history["time"])
+    obs = SinteringObservable(every=1)
+    sim = sinter(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), law, observables=[obs], max_disp=2.5e-4)
+    sim.run(400)
+    t_end = sim.engine.time
     sol = solve_ivp(
         lambda _, y: [-(law.coefficients(y)[0] / law.coefficients(y)[1])[0]],
-        (0.0, run.time),
+        (0.0, t_end),
         [2.0],
         rtol=1e-10,
         atol=1e-12,
         dense_output=True,
         method="LSODA",
     )
-    r_end = float(np.linalg.norm(run.pos[1] - run.pos[0]))
+    pos = sim.engine.positions
+    r_end = float(np.linalg.norm(pos[1] - pos[0]))
     assert r_end < 1.85  # the neck grew: c > 0.54 R
-    assert r_end == pytest.approx(float(sol.sol(run.time)[0]), abs=2e-3)
+    assert r_end == pytest.approx(float(sol.sol(t_end)[0]), abs=2e-3)
     c_end = float(law.neck(np.array([r_end]))[0])
-    assert c_end == pytest.approx(float(law.neck(sol.sol(run.time))[0]), rel=5e-3)
-    assert np.allclose(run.pos.mean(0), [1.0, 0, 0])  # the centre of mass stays put
-    assert len(t) == 400
+    assert c_end == pytest.approx(float(law.neck(sol.sol(t_end))[0]), rel=5e-3)
+    assert np.allclose(pos.mean(0), [1.0, 0, 0])  # the centre of mass stays put
+    assert obs.steps == list(range(401))  # a sample before the first step and after every step
+    assert obs.times[-1] == t_end and np.all(np.diff(obs.times) > 0)
 
 
 def test_law_by_hand():
@@ -218,15 +254,15 @@ def test_bad_input_is_refused():
     with pytest.raises(ValidationError, match="etas"):
         frame.scene("dem.sintering", etas="0.1,-1")
     with pytest.raises(ValidationError, match="method"):
-        SinteringRun(np.array([[0.0, 0, 0], [2.0, 0, 0]]), SinteringLaw(), method="qr")
+        sinter(np.array([[0.0, 0, 0], [2.0, 0, 0]]), SinteringLaw(), method="qr")
     with pytest.raises(ValidationError, match="no bonded pairs"):
-        SinteringRun(np.array([[0.0, 0, 0], [3.0, 0, 0]]), SinteringLaw())
+        sinter(np.array([[0.0, 0, 0], [3.0, 0, 0]]), SinteringLaw())
 
 
 def test_step_that_passes_pairs_through_each_other_stops():
-    run = SinteringRun(np.array([[0.0, 0, 0], [2.0, 0, 0]]), SinteringLaw(), max_disp=5.0)
+    sim = sinter(np.array([[0.0, 0, 0], [2.0, 0, 0]]), SinteringLaw(), max_disp=5.0)
     with pytest.raises(SimulationError, match="step 0: bonded pair .* passed through"):
-        run.advance(n_steps=3)
+        sim.run(3)
 
 
 KW = dict(
@@ -242,12 +278,18 @@ KW = dict(
 )
 
 
+class Killed(BaseException):
+    """Stands for SIGKILL: the process ends with no checkpoint written on the way out."""
+
+
 def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     """dem.sintering end to end (free sintering densifies, eta = 0.1 moves nearly affinely),
-    and interrupted mid-sintering then resumed: the same results and trajectory bit for bit."""
+    interrupted by SIGINT mid-sintering (checkpoint on the signal) and killed in the second
+    run (no checkpoint then), each resumed through the core's checkpoints: the same results
+    and trajectories bit for bit."""
     from frame.runctl import RunInterrupted
-    from frame.testing import same_h5, same_results
-    from frame_dem import sintering_run
+    from frame.simulation import Simulation
+    from frame.testing import interrupt_after, same_h5, same_results
 
     a = frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "a"), progress=False)
     check_reanalysis(tmp_path / "a")  # the registry's re-analysis check (smoke_slow), on this run
@@ -261,21 +303,30 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     assert again["z_arzt_final_eta0.1"].value != a["z_arzt_final_eta0.1"].value
     for k in ("final_rho_ratio_eta0.1", "tangential_over_radial_eta0", "z_inner_final_eta0", "time_to_rho_common_eta0"):
         assert again[k].value == a[k].value, k
-    real = sintering_run.SinteringRun.sample
-
-    def sample(self, v, dt, info):
-        if self.step == 20:
-            os.kill(os.getpid(), signal.SIGINT)
-        return real(self, v, dt, info)
-
-    monkeypatch.setattr(sintering_run.SinteringRun, "sample", sample)
-    with pytest.raises(RunInterrupted):
+    with interrupt_after("dem.sintering eta=0", 20), pytest.raises(RunInterrupted):
         frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "b"), progress=False)
-    monkeypatch.setattr(sintering_run.SinteringRun, "sample", real)
     b = frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "b"), progress=False, resume=True)
     same_results(a, b, skip=("solver_seconds_per_step_eta0", "solver_seconds_per_step_eta0.1"))
     for eta in ("0", "0.1"):
         same_h5(tmp_path / "a" / f"trajectory_eta{eta}.h5", tmp_path / "b" / f"trajectory_eta{eta}.h5")
+    # killed (no checkpoint on the way out) in the second run: resumed from the last checkpoint by steps
+    real = Simulation._advance_steps
+
+    def dies(self, n_steps):
+        if "eta=0.1" in self.label and self._counters()[0] >= 25:
+            raise Killed
+        return real(self, n_steps)
+
+    monkeypatch.setattr(Simulation, "_advance_steps", dies)
+    with pytest.raises(Killed):
+        frame.scene("dem.sintering", **KW).run(out=str(tmp_path / "k"), progress=False, checkpoint_every=10)
+    monkeypatch.setattr(Simulation, "_advance_steps", real)
+    k = frame.scene("dem.sintering", **KW).run(
+        out=str(tmp_path / "k"), progress=False, resume=True, checkpoint_every=10
+    )
+    same_results(a, k, skip=("solver_seconds_per_step_eta0", "solver_seconds_per_step_eta0.1"))
+    for eta in ("0", "0.1"):
+        same_h5(tmp_path / "a" / f"trajectory_eta{eta}.h5", tmp_path / "k" / f"trajectory_eta{eta}.h5")
     # the green body read back from the first frame of a trajectory: the other eta alone, bit for bit
     c = frame.scene(
         "dem.sintering", **{**KW, "etas": "0", "green_body": str(tmp_path / "a" / "trajectory_eta0.1.h5")}
@@ -396,9 +447,8 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     law = SinteringLaw(eta=0.0)
     t_end = 4e-6
     rho0 = relative_density(body, "box")
-    run = SinteringRun(body, law, shape="box", max_disp=5e-4)
-    run.advance(n_steps=10**6, t_end=t_end)
-    ref = relative_density(run.pos, "box") / rho0
+    ref_pos = euler_loop(body, law, 10**6, t_end=t_end, max_disp=5e-4)[0]
+    ref = relative_density(ref_pos, "box") / rho0
     dev = []
     for m in (1e-9, 1e-10, 3e-11):
         q, v = run_mass_scaled(body, law, m, [t_end])[2][-1]
@@ -410,27 +460,37 @@ def test_eta0_mass_scaled_dem_approaches_the_minimum_norm_solution(body):
     assert rt / rn > 0.5  # the DEM rearranges too
 
 
+CRACK_KW = dict(
+    n_particles=600, n_contact=1000, n_contact_max=2000, n_bond=200, n_steps=20, sample_every=5, frame_every=10
+)
+
+
 def test_crack_scene_runs_and_stress_vanishes_at_eta0(tmp_path):
     """dem.sintering_crack end to end on a small clamped, notched slab. At eta = 0 every bond of
     the under-constrained network is balanced by itself (F_ij = 0 to round-off), so the local
     stress (3.24) vanishes; eta = 0.1 carries stress. The notch is seen as a crack of about
-    its depth."""
-    res = frame.scene(
-        "dem.sintering_crack",
-        n_particles=600,
-        n_contact=1000,
-        n_contact_max=2000,
-        n_bond=200,
-        n_steps=20,
-        sample_every=5,
-        frame_every=10,
-    ).run(out=str(tmp_path / "c"), progress=False)
+    its depth. Staged: analysed again from its run data, the same summary; interrupted
+    after the middle snapshot of its second run and resumed, the same results and
+    trajectories bit for bit."""
+    from frame.runctl import RunInterrupted
+    from frame.testing import interrupt_after, same_h5, same_results
+
+    res = frame.scene("dem.sintering_crack", **CRACK_KW).run(out=str(tmp_path / "c"), progress=False)
+    check_reanalysis(tmp_path / "c")  # the registry's re-analysis check (smoke_slow), on this run
     assert res["stress_norm_max_end_eta0"].value < 1e-5 * res["stress_norm_max_end_eta0.1"].value
     assert res["stress_norm_mean_end_eta0"].value < 1e-5 * res["stress_norm_mean_end_eta0.1"].value
     depth = res["notch_tip_depth"].value
     assert abs(res["crack_length_start_eta0.1"].value - depth) <= 2.0
     for f in ("crack_stress.png", "crack_coordination.png", "crack_length.png", "trajectory_eta0.1.h5"):
         assert os.path.exists(tmp_path / "c" / f)
+    data = frame.RunData.load(str(tmp_path / "c"))
+    assert data.observable("snapshots_eta0.1").steps == [0, 10]  # the start and the middle
+    with interrupt_after("dem.sintering_crack eta=0.1", 15), pytest.raises(RunInterrupted):
+        frame.scene("dem.sintering_crack", **CRACK_KW).run(out=str(tmp_path / "i"), progress=False)
+    again = frame.scene("dem.sintering_crack", **CRACK_KW).run(out=str(tmp_path / "i"), progress=False, resume=True)
+    same_results(res, again)
+    for eta in ("0", "0.1"):
+        same_h5(tmp_path / "c" / f"trajectory_eta{eta}.h5", tmp_path / "i" / f"trajectory_eta{eta}.h5")
 
 
 @pytest.mark.slow
@@ -451,29 +511,49 @@ def test_crack_damage_grows_from_the_notch_at_eta01_only(tmp_path):
 
 
 def test_inertia_free_integrator_steps_as_the_sintering_loop(body):
-    """The ``inertia_free`` integrator under frame.Simulation takes the Euler steps of
-    SinteringRun.advance bit for bit (positions, clock, bonds), the t_end cut included."""
-    from frame_dem.integrators import InertiaFree
-
+    """The ``inertia_free`` integrator under frame.Simulation takes the Euler steps of the
+    sintering loop written out (:func:`euler_loop`) bit for bit (positions, clock, bonds),
+    the t_end cut included; after the steps the engine's velocities are the solve at the
+    positions reached (the next step's), bit for bit."""
     law = SinteringLaw(eta=0.1)
     q = body - body.min(0) + 2.0  # inside a free box
-    run = SinteringRun(q, law, max_disp=2e-3)
-    run.advance(n_steps=12)
-    t_end = 0.5 * (run.history["time"][-1] + run.time)
-    run2 = SinteringRun(q, law, max_disp=2e-3)
-    run2.advance(n_steps=12, t_end=t_end)
-
-    def sim(t_end=None):
-        s = frame.System(q, frame.Box(q.max(0) + 2.0, [False] * 3), units="dem")
-        return frame.Simulation(s, frame.ForceField([]), InertiaFree(dt=1e-3, law=law, t_end=t_end))
-
-    a = sim()
+    pos, t, bonds, dyn, v_warm = euler_loop(q, law, 12)
+    t_cut = 0.5 * (euler_loop(q, law, 11)[1] + t)  # inside the 12th step
+    pos2, t2, _, _, _ = euler_loop(q, law, 12, t_end=t_cut)
+    box = frame.Box(q.max(0) + 2.0, [False] * 3)
+    a = sinter(q, law, box)
     a.run(12)
-    np.testing.assert_array_equal(a.engine.positions, run.pos)
+    np.testing.assert_array_equal(a.engine.positions, pos)
     impl = a.engine.providers("inertia_free")[0]
-    assert a.engine.time == run.time and np.array_equal(impl.bonds.keys, run.bonds.keys)
-    assert (impl.bonds.formed, impl.bonds.broken) == (run.bonds.formed, run.bonds.broken)
-    b = sim(t_end=t_end)
+    assert a.engine.time == t and np.array_equal(impl.bonds.keys, bonds.keys)
+    assert (impl.bonds.formed, impl.bonds.broken) == (bonds.formed, bonds.broken)
+    v_next = dyn.velocities(pos, bonds, v_warm)[0]
+    np.testing.assert_array_equal(a.engine.velocities, v_next)
+    b = sinter(q, law, box, t_end=t_cut)
     b.run(12)
-    assert b.engine.time == run2.time == t_end
-    np.testing.assert_array_equal(b.engine.positions, run2.pos)
+    assert b.engine.time == t2 == t_cut
+    np.testing.assert_array_equal(b.engine.positions, pos2)
+
+
+def test_sintering_observable_against_the_state_by_hand(body):
+    """The dem_sintering row after step s: rho = N (4/3) pi / prod_a 4 <|x_a - <x_a>|> of the
+    positions (3.26), Z = 2 bonds / N, and rho_dot/rho of the velocities there equal to the
+    change of ln V over the next step, -(ln V(t + dt) - ln V(t)) / dt, to first order in dt."""
+    from frame_dem.observables import SinteringObservable
+
+    law = SinteringLaw(eta=0.1)
+    obs = SinteringObservable(every=1, shape="box")
+    sim = sinter(body, law, observables=[obs], max_disp=1e-4)
+    sim.run(6)
+    positions = []
+    for _ in range(2):
+        positions.append(sim.engine.positions.copy())
+        sim.run(1)
+    volume = [np.prod(4.0 * np.abs(p - p.mean(0)).mean(0)) for p in positions]
+    row = {k: obs.array(k)[6] for k in obs.series}
+    assert row["rho"] == pytest.approx(len(body) * 4.0 / 3.0 * math.pi / volume[0], rel=1e-12)
+    assert row["z_all"] == pytest.approx(2.0 * row["n_bonds"] / len(body), rel=1e-12)
+    rate = -(np.log(volume[1]) - np.log(volume[0])) / row["dt"]
+    assert row["rho_dot_over_rho"] > 0
+    assert row["rho_dot_over_rho"] == pytest.approx(rate, rel=1e-3)
+    assert obs.times[7] - obs.times[6] == pytest.approx(row["dt"], rel=1e-12)
