@@ -395,23 +395,33 @@ def test_mass_scaled_step_that_passes_pairs_through_stops():
         sim.run(20)
 
 
+MASS_KW = dict(
+    n_particles=160, n_contact=1000, n_contact_max=2000, n_bond=200, masses="1e-8,1e-9,1e-10", t_end=2e-6, n_samples=4
+)
+
+
 def test_mass_scan_scene_deviation_shrinks_with_mass(tmp_path):
-    res = frame.scene(
-        "dem.sintering_mass_scan",
-        n_particles=160,
-        n_contact=1000,
-        n_contact_max=2000,
-        n_bond=200,
-        masses="1e-8,1e-9,1e-10",
-        t_end=2e-6,
-        n_samples=4,
-    ).run(out=str(tmp_path / "m"), progress=False)
+    """The deviation of mass-scaled DEM from the inertia-free run shrinks with the mass.
+    The inertia-free reference (one Simulation, a run_until per comparison time) interrupted
+    after 60 % of its steps and resumed: the calls it had finished replay from the checkpoint
+    and the positions at every time are those of the uninterrupted run, bit for bit."""
+    from frame.runctl import RunInterrupted
+    from frame.testing import interrupt_after, same_results
+
+    res = frame.scene("dem.sintering_mass_scan", **MASS_KW).run(out=str(tmp_path / "m"), progress=False)
     check_reanalysis(tmp_path / "m")  # the registry's re-analysis check (smoke_slow), on this run
     assert res["deviation_monotone"].value
     d = res["deviations"].value
     assert d[-1] < 0.8 * d[0]
     assert res["densification_inertia_free"].value > 0.01
     assert os.path.exists(tmp_path / "m" / "mass_scan.png")
+    steps = frame.RunData.load(str(tmp_path / "m")).performance["inertia_free"]["steps"]
+    with interrupt_after("inertia-free", int(0.6 * steps)), pytest.raises(RunInterrupted):
+        frame.scene("dem.sintering_mass_scan", **MASS_KW).run(out=str(tmp_path / "i"), progress=False)
+    again = frame.scene("dem.sintering_mass_scan", **MASS_KW).run(out=str(tmp_path / "i"), progress=False, resume=True)
+    same_results(res, again)
+    a, b = (frame.RunData.load(str(tmp_path / x)).arrays["inertia_free/positions"] for x in ("m", "i"))
+    np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("eta", [0.0, 0.1])
