@@ -29,7 +29,8 @@ from frame_dem.sintering import ARZT_C, ARZT_Z0, arzt_coordination
 
 def load(path):
     with h5py.File(path, "r") as f:
-        g = f["observables/sintering"]
+        # dem_sintering: the Simulation's observable; sintering: files of the loop it replaced
+        g = f["observables/dem_sintering"] if "dem_sintering" in f["observables"] else f["observables/sintering"]
         d = {k: g[k]["value"][()] for k in g}
         d["time"] = g["rho_ratio"]["time"][()]
         d["step"] = g["rho_ratio"]["step"][()]

@@ -277,7 +277,18 @@ class SinteringObservable(Observable):
 
     The solver's wall seconds per sample (assembly + setup + solve) are kept apart
     (:attr:`solve_seconds`, checkpointed and stored with the samples, not written to the
-    trajectory): a resumed run's file stays bit-identical."""
+    trajectory): a resumed run's file stays bit-identical.
+
+    >>> import frame
+    >>> from frame_dem.integrators import InertiaFree
+    >>> s, ff, integ = InertiaFree.example()           # 27 touching spheres
+    >>> obs = SinteringObservable(every=5)
+    >>> _ = frame.Simulation(s, ff, integ, observables=[obs]).run(20)
+    >>> obs.steps                                       # before the first step and after every 5th
+    [0, 5, 10, 15, 20]
+    >>> bool(obs.array("rho_ratio")[-1] > 1.0)        # it densifies
+    True
+    """
 
     name = "dem_sintering"
 

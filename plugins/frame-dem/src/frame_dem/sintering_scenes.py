@@ -7,21 +7,28 @@ then sinters under the pair law of :mod:`frame_dem.sintering` with the
 inertia-free solver (3.21, 3.22) once for every tangential viscosity in
 ``etas`` (the thesis compares eta = 0 and 0.1), from the same green body.
 
+Each run is a :class:`frame.Simulation` of the ``inertia_free`` integrator
+(:func:`sintering_simulation`) with the core's checkpoints, resume, signals and
+H5MD; it samples after its steps (a row at step 0 and every ``sample_every``
+steps, the last step included when due) and stops at ``n_steps`` or at the first
+sample with rho/rho0 >= ``rho_stop`` (``Simulation.run_until``).
+
 Writes, per eta, ``trajectory_eta<eta>.h5`` (H5MD: frames with positions and
-velocities, the time series of :mod:`frame_dem.sintering_run` under
-``observables/sintering``), and ``sintering.png``: rho/rho0 against t, the
+velocities, the centres as sintered, in a free box of the body's extent plus
+2 R; the series of :class:`frame_dem.observables.SinteringObservable` under
+``observables/dem_sintering``), and ``sintering.png``: rho/rho0 against t, the
 densification rate against rho/rho0, rho_dot_t / rho_dot_n against rho/rho0,
 Z of the inner region against rho/rho0 with Arzt (3.23), and p(Z) at the
 start and the end. All quantities in the reduced units of
 :mod:`frame_dem.sintering` (stated in ``summary.json``).
 
-Staged: ``simulate`` keeps, per eta, the series that
-:func:`frame_dem.sintering_run.run_phase` records, Z of the inner region at
-the start and the end and the bond counts; ``analyse`` and ``plot`` read only
-those (``frame analyse OUT --set arzt_c=2`` compares a stored run with another
-Arzt constant). ``dem.sintering_mass_scan`` (staged: it keeps the positions of
-every run at the comparison times) compares mass-scaled DEM with the
-inertia-free solver; ``dem.sintering_crack`` is not staged yet.
+Staged: ``simulate`` keeps, per eta, the ``dem_sintering`` observable, Z of the
+inner region at the start and the end and the bond counts; ``analyse`` and
+``plot`` read only those (``frame analyse OUT --set arzt_c=2`` compares a stored
+run with another Arzt constant). ``dem.sintering_mass_scan`` (staged: it keeps
+the positions of every run at the comparison times) compares mass-scaled DEM
+with the inertia-free solver; ``dem.sintering_crack`` (staged: its crack series
+and snapshots are observables of the same run) grows a crack from a notch.
 
 Example: ``frame run dem.sintering --set etas=0.1 --set n_steps=200``.
 """
@@ -247,7 +254,7 @@ class SinteringScene(DEMMemory, Scene):
     tradeoff_knobs = {"max_disp": "low", "rtol": "low", "n_contact": "high"}
     tradeoff_metrics = ("final_rho_ratio", "time_to_rho_common")
     term_kinds = ("dem_repulsion", "dem_contact")
-    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow", "inertia_free")
 
     @classmethod
     def check(cls, p):
@@ -646,7 +653,7 @@ class SinteringMassScanScene(SinteringScene):
     tradeoff_knobs = {"dt_safety": "low"}
     tradeoff_metrics = ()
     term_kinds = ("dem_repulsion", "dem_contact", "dem_sintering")
-    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow", "velocity_verlet")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow", "inertia_free", "velocity_verlet")
 
     @classmethod
     def check(cls, p):
