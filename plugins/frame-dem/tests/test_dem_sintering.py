@@ -275,6 +275,7 @@ KW = dict(
     sample_every=2,
     frame_every=10,
     shape_size=0.9,
+    rho_stop=1.015,  # reached by eta = 0.1 within n_steps, not by eta = 0
 )
 
 
@@ -284,9 +285,10 @@ class Killed(BaseException):
 
 def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     """dem.sintering end to end (free sintering densifies, eta = 0.1 moves nearly affinely),
-    interrupted by SIGINT mid-sintering (checkpoint on the signal) and killed in the second
-    run (no checkpoint then), each resumed through the core's checkpoints: the same results
-    and trajectories bit for bit."""
+    eta = 0.1 stopped by rho_stop. Interrupted by SIGINT mid-sintering (checkpoint on the
+    signal) and killed in the second run before its stop (no checkpoint then), each resumed
+    through the core's checkpoints: the same results (the same stop) and trajectories bit
+    for bit."""
     from frame.runctl import RunInterrupted
     from frame.simulation import Simulation
     from frame.testing import interrupt_after, same_h5, same_results
@@ -298,6 +300,11 @@ def test_scene_runs_and_resumes_exactly(tmp_path, monkeypatch):
     t0, t1 = a["tangential_over_radial_eta0"], a["tangential_over_radial_eta0.1"]
     assert t1.value + 3 * t1.error < t0.value - 3 * t0.error  # eta = 0.1 moves more affinely
     assert os.path.exists(tmp_path / "a" / "sintering.png")
+    # eta = 0.1 stops at the first sample with rho/rho0 >= rho_stop; eta = 0 runs all n_steps
+    obs = frame.RunData.load(str(tmp_path / "a")).observable("sintering_eta0.1")
+    rho = obs.array("rho_ratio")
+    assert rho[-2] < KW["rho_stop"] <= rho[-1]
+    assert a["steps_eta0.1"].value == obs.steps[-1] < KW["n_steps"] == a["steps_eta0"].value
     # staged: the stored run compared with another Arzt constant; the simulated results stay
     again = frame.analyse_run(str(tmp_path / "a"), {"arzt_c": 2.0}, write=False)
     assert again["z_arzt_final_eta0.1"].value != a["z_arzt_final_eta0.1"].value
