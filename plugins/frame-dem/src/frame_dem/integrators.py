@@ -194,9 +194,11 @@ class InertiaFree(Integrator):
     """One Euler step r += v dt (3.22) of the inertia-free force balance (3.21) per
     engine step (``inertia_free``): bond update, assembly and sparse solve of
     :class:`frame_dem.inertia_free.InertiaFreeDynamics`, dt = min(dt_max, max_disp / max |v|),
-    cut to reach ``t_end`` exactly. The engine's velocities are the v of the last step;
-    its clock advances by that step's dt (``dt`` here is only the spec's nominal step).
-    The bond table, the warm start and the clock are the implementation's state
+    cut to reach ``t_end`` exactly. (3.21) is solved at the end of each step, at the
+    positions it reached: the engine's velocities are those at its positions (the v the
+    next step moves by), quantity ``inertia_free_step`` gives that solve; the clock
+    advances by each step's dt (``dt`` here is only the spec's nominal step). The bond
+    table, the warm start, the clock and the last solve are the implementation's state
     (checkpointed). Periodic axes of the system's box are those of the solver's box.
 
     law : :class:`frame_dem.sintering.SinteringLaw` (None: its defaults);
