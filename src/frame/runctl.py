@@ -14,9 +14,9 @@ created under it
   every ``run()`` call, and when SIGINT or SIGTERM arrives (then it raises
   :class:`RunInterrupted`);
 - on ``resume``, restores itself from that file and *replays* the scene's
-  ``run()`` calls: a call whose cumulative step target the checkpoint has
-  already reached advances nothing; the first one past it advances the
-  remainder. A phase that finished is thus restored at its end, and the
+  ``run()`` and ``run_until()`` calls: the checkpoint records where each call
+  it had finished ended (and whether a ``run_until`` stopped), so such a call
+  advances nothing; the first one past them advances the remainder. A phase that finished is thus restored at its end, and the
   scene's code after it sees exactly the state an uninterrupted run saw, so
   summary, plots and trajectories come out the same (bit for bit on the
   numba and reference backends);
