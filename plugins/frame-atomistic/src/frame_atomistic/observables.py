@@ -394,6 +394,28 @@ class PressureTensor(frame.Observable):
         self.wall_seconds += time.perf_counter() - t0
         return row
 
+    def context(self):
+        """The method, box, time step [ps] and the sampling cost [s] (what :meth:`results`
+        and the route costs need besides the samples)."""
+        return {
+            **super().context(),
+            "method": self.method,
+            "box": [float(v) for v in self.L],
+            "dt": self.dt,
+            "wall_seconds": self.wall_seconds,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.method = str(ctx["method"])
+        self.L = np.asarray(ctx["box"], float)
+        self.Lz = float(self.L[2])
+        self.volume = float(np.prod(self.L))
+        self.dt = float(ctx["dt"])
+        self.wall_seconds = float(ctx["wall_seconds"])
+        self.virial = None
+        self.tables = {}
+
     def sample_interval(self):
         s = np.asarray(self.steps)
         return float(np.median(np.diff(s)) * self.dt) if len(s) > 1 else None
@@ -486,6 +508,27 @@ class TestArea(frame.Observable):
         self.area2 = 2.0 * self.L[0] * self.L[1]  # two interfaces
         self.dt = float(sim.integrator.dt)
         self._sim = sim  # the engine is compiled after the observables' setup
+
+    def context(self):
+        """Strain, k_BT [kJ/mol], the two interfaces' area 2 L_x L_y [nm²], the time step
+        [ps] and the sampling cost [s] (what :meth:`results` needs besides ΔU±)."""
+        return {
+            **super().context(),
+            "strain": self.strain,
+            "kT": self.kT,
+            "overlap_kT": self.overlap_kT,
+            "area2": self.area2,
+            "dt": self.dt,
+            "wall_seconds": self.wall_seconds,
+        }
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.strain, self.kT = float(ctx["strain"]), float(ctx["kT"])
+        self.overlap_kT, self.area2 = float(ctx["overlap_kT"]), float(ctx["area2"])
+        self.dt, self.wall_seconds = float(ctx["dt"]), float(ctx["wall_seconds"])
+        self.tables = {}
+        self._sim = None  # rebuilt from run data: no engine, no new samples
 
     def energy(self, x, box):
         """U [kJ/mol] of positions ``x`` in a box of edges ``box`` (the engine's ``energy_at``)."""

@@ -13,7 +13,11 @@ steps; each with its blocking table (``*_blocking_ps``, ``*_blocking_error``)
 and, under performance ``surface_tension_routes``, the cost of each route and
 its error per √(wall second). Also temperature, NVE ``energy_drift``, the
 density profile. A run with fewer than 16 surface-tension samples is refused
-(no block-averaged error possible).
+(no block-averaged error possible). A staged scene (:mod:`frame.rundata`):
+``simulate`` keeps the four observables' samples (thermo, pressure tensor, test
+area, density profile) and the routes' costs in ``rundata.h5``; ``analyse``
+(:func:`slab_results`) reads only them (``frame analyse OUT`` repeats it; no
+parameter is the analysis' alone).
 
 ``atomistic.propane.viscosity`` — shear viscosity by the periodic
 perturbation (cosine acceleration) method (Hess 2002): a_x = A cos(2πz/L_z)
@@ -319,6 +323,17 @@ class PropaneSlab(_AtomisticScene):
     tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension", "surface_tension_test_area")
     tradeoff_references = {"energy_drift": 0.0}
     MIN_SAMPLES = 16  # blocking needs >= 2 levels of >= 8 blocks
+    #: the plugin tests' tiny slab (120 molecules, 600 steps)
+    smoke_overrides = {
+        "n_molecules": 120,
+        "lateral": 2.2,
+        "n_equil": 200,
+        "n_steps": 400,
+        "sample_every": 20,
+        "virial_every": 10,
+        "test_area_every": 10,
+        "frame_every": 200,
+    }
 
     @classmethod
     def check(cls, params):
@@ -352,14 +367,25 @@ class PropaneSlab(_AtomisticScene):
         )
         return to_system(propane=x, box=box, temperature=p["temperature"], seed=p["seed"])
 
-    def execute(self, out, progress):
+    def central_halfwidth(self) -> float:
+        """Half the width [nm] of the central region whose density is the liquid's: a
+        quarter of the packed slab's thickness h = N / (n(ρ_start) L_x L_y)."""
+        return 0.25 * slab_thickness(self.params)
+
+    def simulate(self, out, progress) -> frame.RunData:
+        """Langevin preparation, then NVE with thermo, pressure tensor, test area and
+        density profile; keep the four observables, the site count and the cost of
+        each surface-tension route (:meth:`route_costs`)."""
         p = self.params
         ff = propane_forcefield(r_cut_sigma=self.params["r_cut_sigma"])
         system, perf_eq = self.prepare(self.build_system(), ff, p["n_equil"], progress, "propane slab prep")
         Lz = float(system.box.lengths[2])
-        h = p["n_molecules"] / (molecules_per_nm3(p["start_density"]) * p["lateral"] ** 2)
         dprof = DensityProfile(
-            every=p["sample_every"], group="propane", bins=int(Lz / 0.1), center=True, central_halfwidth=0.25 * h
+            every=p["sample_every"],
+            group="propane",
+            bins=int(Lz / 0.1),
+            center=True,
+            central_halfwidth=self.central_halfwidth(),
         )
         ptens = PressureTensor(every=p["virial_every"], method="pairs")
         tarea = TestArea(every=p["test_area_every"], strain=p["test_area_strain"], kT=self.kT)
@@ -376,59 +402,23 @@ class PropaneSlab(_AtomisticScene):
         )
         sim.run(p["n_steps"])
         sim.close()
-        res = sim.results()
-        z, rho = dprof.profile()
-        fit = fit_slab_profile(z, rho)
-        c = res.get("central_density")
         perf = {"preparation": perf_eq, "production": sim.performance()}
-        out_res = {
-            "liquid_density": Result(
-                c.value,
-                c.error,
-                "kg/m^3",
-                f"central region |z| < {0.25 * h:.2f} nm, block-averaged, N={p['n_molecules']}",
-            ),
-            "liquid_density_tanh_fit": Result(float(fit["rho_l"]), float(fit["rho_l_err"]), "kg/m^3"),
-            "vapour_density": Result(float(fit["rho_v"]), None, "kg/m^3"),
-            "interface_width": Result(float(fit["d"]), None, "nm", "tanh width d"),
-            "surface_tension": res["surface_tension"],
-            "surface_tension_molecular": res["surface_tension_molecular"],
-            "surface_tension_test_area": res["surface_tension_test_area"],
-            "surface_tension_test_area_plus": res["surface_tension_test_area_plus"],
-            "surface_tension_test_area_minus": res["surface_tension_test_area_minus"],
-        }
-        perf["surface_tension_routes"] = self.route_costs(perf["production"], ptens, tarea, out_res)
-        tables = {**ptens.tables, **tarea.tables}
-        for key in ("surface_tension", "surface_tension_molecular", "surface_tension_test_area"):
-            t = tables[key]
-            if t["too_short"]:
-                continue
-            out_res[key + "_blocking_ps"] = Result(
-                np.asarray(t["block_length_ps"]), None, "ps", "block length of the blocking analysis"
-            )
-            out_res[key + "_blocking_error"] = Result(
-                np.asarray(t["errors"]),
-                np.asarray(t["uncertainties"]),
-                "mN/m",
-                f"block-average error at each block length (plateau: {'yes' if t['plateau'] else 'NO'})",
-            )
-        out_res.update(
-            {
-                "temperature": res["temperature"],
-                "energy_drift": Result(
-                    res["energy_drift"].value,
-                    res["energy_drift"].error,
-                    "kJ/mol/ps",
-                    "NVE slope of the total energy per site",
-                ),
-                "density_profile_z": res["density_profile_z"],
-                "density_profile": res["density_profile"],
-                "n_sites": Result(system.n, None, ""),
-            }
+        # the routes' errors per √(wall second) are a cost of this run: from the same samples
+        # (and the same blocking) as the analysis' surface tensions
+        perf["surface_tension_routes"] = self.route_costs(
+            perf["production"], ptens, tarea, {**ptens.results(), **tarea.results()}
         )
-        self._profile = (z, rho, fit)
-        self._tables = tables
-        return out_res, self.files(out), perf
+        data = frame.RunData(meta={"n_sites": int(system.n)}, performance=perf, files=self.files(out))
+        for obs in (thermo, ptens, tarea, dprof):
+            data.add_observable(obs)
+        return data
+
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """:func:`slab_results` of the stored observables."""
+        obs = {k: data.observable(k) for k in ("thermo", "pressure_tensor", "test_area", "density_profile")}
+        res, _ = slab_results(params, obs, data.meta["n_sites"])
+        return res
 
     @staticmethod
     def route_costs(prod, ptens, tarea, res):
@@ -453,10 +443,13 @@ class PropaneSlab(_AtomisticScene):
             }
         return out
 
-    def plot(self, results, out):
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """propane_slab.png: the density profile, and each route's blocking curve."""
         plt = pyplot()
 
-        z, rho, fit = self._profile
+        obs = {k: data.observable(k) for k in ("thermo", "pressure_tensor", "test_area", "density_profile")}
+        _, (z, rho, tables) = slab_results(params, obs, data.meta["n_sites"])
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4))
         ax.plot(z, rho, label="propane")
         ax.axhline(results["liquid_density"].value, color="k", lw=0.5)
@@ -468,30 +461,87 @@ class PropaneSlab(_AtomisticScene):
             f"ρ_l = {results['liquid_density'].value:.0f} kg/m³\nγ virial {fmt(g)}, test area {fmt(ta)} mN/m",
             fontsize=9,
         )
-        labels = {
-            "surface_tension": "virial (atomic)",
-            "surface_tension_molecular": "virial (molecular)",
-            "surface_tension_test_area": "test area (mean ±)",
-        }
-        for key, lab in labels.items():
-            t = self._tables.get(key)
-            if t and not t["too_short"]:
-                bx.errorbar(
-                    t["block_length_ps"],
-                    t["errors"],
-                    yerr=t["uncertainties"],
-                    marker="o",
-                    ms=3,
-                    capsize=2,
-                    label=lab + ("" if t["plateau"] else " (no plateau)"),
-                )
-        bx.set_xscale("log")
-        bx.set_xlabel("block length [ps]")
-        bx.set_ylabel("block-average error of γ [mN/m]")
-        bx.set_title("blocking: error against block length (plateau = error bar)", fontsize=9)
-        bx.legend(fontsize=8)
+        _plot_blocking(bx, tables)
         path = save_figure(fig, out, "propane_slab.png")
         return {"plot": path}
+
+
+def slab_thickness(params) -> float:
+    """Thickness h [nm] of the packed start: N molecules at ``start_density`` over L_x L_y."""
+    return params["n_molecules"] / (molecules_per_nm3(params["start_density"]) * params["lateral"] ** 2)
+
+
+def slab_results(params, obs, n_sites):
+    """The slab's results from its observables ``obs`` (thermo, pressure_tensor,
+    test_area, density_profile; live or rebuilt from run data): the central and
+    tanh-fit liquid densities [kg/m³], the vapour density and interface width of the
+    tanh fit, the surface tension by the atomic and molecular virial and by the test
+    area [mN/m] with their blocking tables, temperature [K], NVE energy drift
+    [kJ/mol/ps per site], the density profile. Returns (results, (z, ρ, tables)). Pure."""
+    res = {}
+    for key in ("thermo", "pressure_tensor", "test_area", "density_profile"):
+        res.update(obs[key].results())
+    z, rho = obs["density_profile"].profile()
+    fit = fit_slab_profile(z, rho)
+    c = res.get("central_density")
+    hw = 0.25 * slab_thickness(params)
+    out = {
+        "liquid_density": Result(
+            c.value, c.error, "kg/m^3", f"central region |z| < {hw:.2f} nm, block-averaged, N={params['n_molecules']}"
+        ),
+        "liquid_density_tanh_fit": Result(float(fit["rho_l"]), float(fit["rho_l_err"]), "kg/m^3"),
+        "vapour_density": Result(float(fit["rho_v"]), None, "kg/m^3"),
+        "interface_width": Result(float(fit["d"]), None, "nm", "tanh width d"),
+    }
+    for key in ("", "_molecular", "_test_area", "_test_area_plus", "_test_area_minus"):
+        out["surface_tension" + key] = res["surface_tension" + key]
+    tables = {**obs["pressure_tensor"].tables, **obs["test_area"].tables}
+    for key in ("surface_tension", "surface_tension_molecular", "surface_tension_test_area"):
+        t = tables[key]
+        if t["too_short"]:
+            continue
+        out[key + "_blocking_ps"] = Result(
+            np.asarray(t["block_length_ps"]), None, "ps", "block length of the blocking analysis"
+        )
+        out[key + "_blocking_error"] = Result(
+            np.asarray(t["errors"]),
+            np.asarray(t["uncertainties"]),
+            "mN/m",
+            f"block-average error at each block length (plateau: {'yes' if t['plateau'] else 'NO'})",
+        )
+    drift = res["energy_drift"]
+    out["temperature"] = res["temperature"]
+    out["energy_drift"] = Result(drift.value, drift.error, "kJ/mol/ps", "NVE slope of the total energy per site")
+    out["density_profile_z"] = res["density_profile_z"]
+    out["density_profile"] = res["density_profile"]
+    out["n_sites"] = Result(n_sites, None, "")
+    return out, (z, rho, tables)
+
+
+def _plot_blocking(bx, tables):
+    """Each surface-tension route's blocking curve: error against block length."""
+    labels = {
+        "surface_tension": "virial (atomic)",
+        "surface_tension_molecular": "virial (molecular)",
+        "surface_tension_test_area": "test area (mean ±)",
+    }
+    for key, lab in labels.items():
+        t = tables.get(key)
+        if t and not t["too_short"]:
+            bx.errorbar(
+                t["block_length_ps"],
+                t["errors"],
+                yerr=t["uncertainties"],
+                marker="o",
+                ms=3,
+                capsize=2,
+                label=lab + ("" if t["plateau"] else " (no plateau)"),
+            )
+    bx.set_xscale("log")
+    bx.set_xlabel("block length [ps]")
+    bx.set_ylabel("block-average error of γ [mN/m]")
+    bx.set_title("blocking: error against block length (plateau = error bar)", fontsize=9)
+    bx.legend(fontsize=8)
 
 
 # -------------------------------------------------------------- viscosity
