@@ -234,9 +234,10 @@ def test_lubrication_angles_on_a_static_circular_meniscus():
 
 
 def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
-    """analyse_sweep on angles made by (5.18) with α = 40, β = 0.4 and 1° errors: the
+    """sweep_results on angles made by (5.18) with α = 40, β = 0.4 and 1° errors: the
     fit returns α and β within two standard errors and Ca_min = α^(−1/β)."""
     from frame.continuum.contact_angle import generalized_eggers_theta_cubed
+    from frame_atomistic.dynamic_angle import sweep_results
 
     sc = frame.scene("atomistic.dynamic_contact_angle", lubrication=False)
     ca = np.array([0.03, 0.06, 0.1, 0.2, 0.35])
@@ -262,7 +263,7 @@ def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
         }
         for c, t in zip(ca, th_noisy)
     ]
-    r = sc.analyse_sweep(rows)
+    r, _ = sweep_results(sc.params, rows)  # pure: the parameters and the rows alone
     b, db = r["eggers_generalized_beta"].value, r["eggers_generalized_beta"].error
     la, dla = r["eggers_generalized_ln_alpha"].value, r["eggers_generalized_ln_alpha"].error
     assert abs(b - 0.4) < 2 * db and abs(la - np.log(40.0)) < 2 * dla
@@ -272,6 +273,42 @@ def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
         frame.scene("atomistic.dynamic_contact_angle", ca_values="0.1,0.2")
     with pytest.raises(frame.ValidationError, match="> 0"):
         frame.scene("atomistic.dynamic_contact_angle", ca_values="0,0.1,0.2")
+
+
+def test_dynamic_contact_angle_tiny(tmp_path):
+    """The staged Ca sweep at its smoke size (three strong drives on the tiny slug): every
+    Ca keeps its probe in rundata.h5 and gets its trajectory and maps; the measured Ca is
+    ηU/σ of the stored centre-of-mass series; ``frame analyse`` reproduces the summary
+    bit for bit, and a changed analysis parameter (``exclude``: the rows of the arcs)
+    changes at most the angles, never the measured capillary numbers."""
+    import json
+
+    from frame.rundata import RunData
+    from frame_atomistic.contact_line import AtomisticContactLine
+    from frame_atomistic.filling import NM_PER_PS
+
+    cls = frame.get_registry().scene("atomistic.dynamic_contact_angle")
+    r = frame.scene(cls.name, **cls.smoke_overrides).run(out=str(tmp_path), progress=False)
+    cas = [0.5, 1.0, 1.5]
+    assert list(r["capillary_numbers_target"].value) == cas
+    data = RunData.load(str(tmp_path))
+    p = r.parameters
+    for ca in cas:
+        for f in (f"trajectory_ca{ca:g}.h5", f"maps_ca{ca:g}.npz"):
+            assert (tmp_path / f).exists(), f
+        U = float(np.mean(data.observable(f"slug_ca{ca:g}").array("v_cm"))) * NM_PER_PS  # m/s
+        assert r[f"capillary_number_ca{ca:g}"].value == pytest.approx(p["eta"] * U / p["sigma"], rel=1e-3)
+    for f in ("dynamic_contact_angle.json", "dynamic_contact_angle.png", "rundata.h5"):
+        assert (tmp_path / f).exists(), f
+    assert len(json.load(open(tmp_path / "dynamic_contact_angle.json"))["rows"]) == 3
+    assert set(cls.analysis_parameters) >= set(AtomisticContactLine.analysis_parameters) | {"h_cut", "lubrication"}
+    check_reanalysis(tmp_path)  # the registry's re-analysis check, on this run (smoke_slow)
+    again = frame.analyse_run(str(tmp_path), {"exclude": 1.0})
+    assert (tmp_path / "analyses" / "exclude=1.0" / "dynamic_contact_angle.json").exists()
+    old = json.load(open(tmp_path / "summary.json"))["results"]
+    new = json.load(open(again.files["summary"]))["results"]
+    assert set(new) == set(old)
+    assert {k for k in old if old[k] != new[k]} <= {f"contact_angle_advancing_ca{ca:g}" for ca in cas}
 
 
 def test_contact_line_docstring_examples():

@@ -24,6 +24,15 @@ fit; zero beyond ``h_cut``); then solve_meniscus shoots (5.20) from (h_SP, m_SP)
 m_SP the measured slope at h_SP, to the gap's centre, without and with Π_s, and
 its apparent angle is compared with θ_A. Flagged and skipped per Ca: θ_A ≥ 90°
 (no lubrication profile), a contour that cannot be inverted, a shot that fails.
+
+A staged scene (:mod:`frame.rundata`): ``simulate`` keeps each Ca's probe (block
+maps and series, ``slug_ca<Ca>``) and geometry (box, surface planes, g, target Ca:
+``meta["sweep"]``) in ``rundata.h5``; the analysis (:func:`sweep_rows`, then
+:func:`sweep_results`) reads only them, so ``frame analyse OUT --set h_cut=1.5``
+(or ``lubrication``, ``h_sp``, ``h_m`` and the contact-line analysis' ``exclude``,
+``dz_theta``, ``flow_cell``, ``theta_max``) analyses a stored sweep again;
+``dynamic_contact_angle.json`` and each Ca's ``maps_ca<Ca>.npz`` are written with
+the plot.
 """
 
 from __future__ import annotations
@@ -175,10 +184,24 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         "(5.18), lubrication (5.20) with and without the structural disjoining pressure (5.26)"
     )
     tradeoff_metrics = ("eggers_generalized_beta", "eggers_generalized_ln_alpha")
-    # not staged yet (its contact-line base is): it runs execute and plot(results, out)
-    simulate = frame.Scene.simulate
-    analysis_parameters = ()
-    smoke_overrides = {}
+    #: read by the analysis alone (``frame analyse OUT --set h_cut=1.5``): the contact-line
+    #: analysis' four and the lubrication comparison's
+    analysis_parameters = (*AtomisticContactLine.analysis_parameters, "lubrication", "h_sp", "h_m", "h_cut")
+    #: the contact-line smoke slug at three strong drives (frozen gold, ~3 500 particles, 4 800 steps),
+    #: without the lubrication shots (minutes each where the contour needs rtol 1e-9; they have their own test)
+    smoke_slow = True  # ~2 minutes: its own test_dynamic_contact_angle_tiny checks the re-analysis
+    smoke_overrides = {
+        "lubrication": False,
+        "width": 3.5,
+        "wall_length": 9.0,
+        "slug_length": 5.0,
+        "n_relax": 300,
+        "n_spinup": 500,
+        "n_steps": 1000,
+        "blocks": 4,
+        "ca_values": "0.5,1.0,1.5",
+        "frame_every": 1000,
+    }
     parameters = [p for p in AtomisticContactLine.parameters if p.name not in ("ca", "stress_every")] + [
         Param(
             "ca_values",
@@ -242,231 +265,287 @@ class AtomisticDynamicContactAngle(AtomisticContactLine):
         except ValueError:
             raise ValidationError(f"ca_values: comma-separated numbers, got {params['ca_values']!r}") from None
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress) -> frame.RunData:
+        """Relax the slug once, then at each Ca (increasing) spin it up from the previous
+        steady state and sample it; keep each Ca's probe (``slug_ca<Ca>``) and geometry
+        (``meta["sweep"]``, in the order of the sweep)."""
         p = self.params
-        cas = self.ca_list(p)
         system, perf_relax = self.relax(progress, "dynamic contact angle")
-        rows, perf = [], {"relax": perf_relax}
-        for _k, ca in enumerate(cas):
+        data = frame.RunData(performance={"relax": perf_relax}, meta={"sweep": []})
+        for ca in self.ca_list(p):
             g = self.acceleration(ca)
             traj = {}
             if out:
-                traj = {
-                    "trajectory": os.path.join(out, f"trajectory_ca{ca:g}.h5"),
-                    "trajectory_every": p["frame_every"],
-                    "parameters": {**p, "ca": ca},
-                }
+                path = os.path.join(out, f"trajectory_ca{ca:g}.h5")
+                traj = {"trajectory": path, "trajectory_every": p["frame_every"], "parameters": {**p, "ca": ca}}
+                data.files[f"trajectory_ca{ca:g}"] = path
             probe, system, pf = self.run_at(g, traj, progress, f"Ca = {ca:g}", with_stress=False, system=system)
-            perf[f"ca{ca:g}"] = pf
-            r, detail = slug_analysis(p, probe, self.slug_geometry(system, g), stress=False, name=self.name)
-            warn_flags(self.name, r["flags"].value)
-            if out:
-                save_maps(os.path.join(out, f"maps_ca{ca:g}.npz"), probe, system.box.lengths, detail["lay"])
-            row = {
-                "target": ca,
-                "ca": r["capillary_number"].value,
-                "ca_err": r["capillary_number"].error,
-                "theta": r["contact_angle_advancing"].value,
-                "theta_err": r["contact_angle_advancing"].error,
-                "theta_steady": r["contact_angle_advancing_steadiness"].value,
-                "theta_r": r["contact_angle_receding"].value,
-                "ca_m": r["capillary_number_monolayer"].value,
-                "ls0": r["slip_length_contact_line"].value,
-                "m_l": r["slip_slope"].value,
-                "U": r["wall_speed"].value,
-                "flags": list(r["flags"].value),
-                "lay": dict(detail["lay"]),
-                "surf": detail["maps"]["surf"],
-            }
-            rows.append(row)
-        res = self.analyse_sweep(rows)
-        files = {f"trajectory_ca{ca:g}": os.path.join(out, f"trajectory_ca{ca:g}.h5") for ca in cas} if out else {}
-        if out:
-            files["table"] = os.path.join(out, "dynamic_contact_angle.json")
-            self.write_table(files["table"])
-        return res, files, perf
+            data.performance[f"ca{ca:g}"] = pf
+            data.add_observable(probe, f"slug_ca{ca:g}")
+            data.meta["sweep"].append(self.slug_geometry(system, g))
+        return data
 
-    def analyse_sweep(self, rows):
-        from frame.continuum import fit_eggers, fit_generalized_eggers
+    @classmethod
+    def analyse(cls, params, data) -> dict:
+        """:func:`sweep_analysis` of the stored probes (the contact-line analysis at each Ca,
+        the fits and the lubrication comparison); each flag on stderr."""
+        res, _, _ = sweep_analysis(params, data, cls.name, warn=True)
+        for fl in res["flags"].value:
+            print(f"{cls.name}: warning: {fl}", file=sys.stderr)
+        return dict(res)
 
-        p = self.params
-        ca = np.array([r["ca"] for r in rows])
-        th = np.array([r["theta"] for r in rows])
-        te = np.array([r["theta_err"] if r["theta_err"] is not None else np.nan for r in rows])
-        ok = np.isfinite(ca) & np.isfinite(th) & (ca > 0) & np.isfinite(te) & (te > 0)
-        flags = [f"Ca = {r['target']:g}: {f}" for r in rows for f in r["flags"]]
-        res = {}
-        fits = {}
-        if ok.sum() >= 3:
-            for name, fn in (("generalized", fit_generalized_eggers), ("eggers", fit_eggers)):
-                try:
-                    fits[name] = fn(ca[ok], np.radians(th[ok]), np.radians(te[ok]))
-                except (ValueError, RuntimeError, np.linalg.LinAlgError) as e:
-                    flags.append(f"{name} fit failed: {e}")
-        else:
-            flags.append(f"{int(ok.sum())} usable angles: no (5.18) fit")
-        # lubrication per Ca
-        sig = p["sigma"] * 1e-3
-        b = p["width"]
-        h_sp = p["h_sp"] or 0.25 * b
-        lub = []
-        for r in rows:
-            entry = {"theta_no_pi": np.nan, "theta_pi": np.nan}
-            lay = r["lay"]
-            if p["lubrication"] and np.isfinite(r["theta"]) and r["theta"] < 90:
-                x, h = meniscus_contour(lay["profile"], r["surf"], lay["xi_cl"])
-                keep = h >= lay["peaks"][0]  # no liquid between the wall and its first layer
-                x, h = x[keep], h[keep]
-                s = lay["slip"]
-                slip = (lambda v, s=s: max(s.ls0 * 1e9 - s.m_l * v, 0.0)) if s is not None else 0.0
-                try:
-                    entry = lubrication_angles(
-                        x, h, lay["bounds"], b, r["ca"], r["ca_m"], p["h_m"], slip, sig, h_sp, p["h_cut"]
-                    )
-                except (ValueError, RuntimeError) as e:
-                    flags.append(f"Ca = {r['target']:g}: no lubrication comparison: {e}")
-            elif p["lubrication"]:
-                flags.append(f"Ca = {r['target']:g}: θ_A = {r['theta']:.0f}°: no lubrication profile")
-            entry["contour"] = meniscus_contour(lay["profile"], r["surf"], lay["xi_cl"])
-            lub.append(entry)
-        self._sweep = dict(rows=rows, fits=fits, lub=lub)
-        g = fits.get("generalized")
-        e = fits.get("eggers")
-        res.update(
-            {
-                "capillary_numbers": Result(ca, np.array([r["ca_err"] or np.nan for r in rows]), "", "measured ηU/σ"),
-                "capillary_numbers_target": Result(np.array([r["target"] for r in rows]), None, ""),
-                "contact_angle_advancing": Result(th, te, "deg", "θ_A at each Ca (block errors)"),
-                "contact_angle_advancing_steadiness": Result(
-                    np.array([r["theta_steady"] for r in rows]), None, "deg", "second half − first half at each Ca"
-                ),
-                "contact_angle_receding": Result(np.array([r["theta_r"] for r in rows]), None, "deg"),
-                "capillary_numbers_monolayer": Result(np.array([r["ca_m"] for r in rows]), None, "", "Ca_M (5.20)"),
-                "slip_length_contact_line": Result(np.array([r["ls0"] for r in rows]), None, "nm", "L_s(0) of (5.16)"),
-                "slip_slope": Result(np.array([r["m_l"] for r in rows]), None, "", "m_L of (5.16)"),
-                "eggers_generalized_ln_alpha": Result(
-                    g.params["ln_alpha"] if g else np.nan, g.errors["ln_alpha"] if g else None, "", "(5.18)"
-                ),
-                "eggers_generalized_beta": Result(
-                    g.params["beta"] if g else np.nan, g.errors["beta"] if g else None, "", "(5.18)"
-                ),
-                "eggers_generalized_ca_min": Result(
-                    g.derived["ca_min"][0] if g and "ca_min" in g.derived else np.nan,
-                    g.derived["ca_min"][1] if g and "ca_min" in g.derived else None,
-                    "",
-                    "below it (5.18) gives θ_D³ < 0",
-                ),
-                "eggers_generalized_reduced_chi2": Result(g.reduced_chi2 if g else np.nan, None, ""),
-                "eggers_k": Result(
-                    e.derived["k"][0] if e else np.nan, e.derived["k"][1] if e else None, "", "1.85 R/λ of (4.27)"
-                ),
-                "eggers_reduced_chi2": Result(e.reduced_chi2 if e else np.nan, None, ""),
-                "lubrication_theta_no_pi": Result(
-                    np.array([q["theta_no_pi"] for q in lub]),
-                    None,
-                    "deg",
-                    "(5.20) without Π_s, from the measured (h_SP, m_SP)",
-                ),
-                "lubrication_theta_pi": Result(
-                    np.array([q["theta_pi"] for q in lub]),
-                    None,
-                    "deg",
-                    "(5.20) with Π_s (5.26) from the measured contour",
-                ),
-                "lubrication_h_sp": Result(h_sp, None, "nm"),
-                "flags": Result(flags, None, ""),
-            }
-        )
-        for _k, (r, q) in enumerate(zip(rows, lub)):
-            tag = f"ca{r['target']:g}"
-            res[f"capillary_number_{tag}"] = Result(r["ca"], r["ca_err"], "", f"measured at target {r['target']:g}")
-            res[f"contact_angle_advancing_{tag}"] = Result(r["theta"], r["theta_err"], "deg")
-            res[f"lubrication_theta_no_pi_{tag}"] = Result(q["theta_no_pi"], None, "deg")
-            res[f"lubrication_theta_pi_{tag}"] = Result(q["theta_pi"], None, "deg")
-        for fl in flags:
-            print(f"{self.name}: warning: {fl}", file=sys.stderr)
-        return res
+    @classmethod
+    def plot(cls, params, data, results, out):
+        """dynamic_contact_angle.png (θ_D(Ca) with the fits and (5.20), the contours with
+        the shots, Π_s(h)), dynamic_contact_angle.json (:func:`write_table`) and each Ca's
+        maps_ca<Ca>.npz (:func:`save_maps`)."""
+        _, rows, sweep = sweep_analysis(params, data, cls.name)
+        files = {"table": write_table(os.path.join(out, "dynamic_contact_angle.json"), sweep)}
+        for r, geo in zip(rows, data.meta["sweep"]):
+            probe = data.observable(f"slug_ca{r['target']:g}")
+            save_maps(os.path.join(out, f"maps_ca{r['target']:g}.npz"), probe, geo["box"], r["lay"])
+        files["plot"] = plot_sweep(params, results, sweep, out)
+        return files
 
-    def write_table(self, path):
-        """dynamic_contact_angle.json: one row per Ca (measured Ca, θ_A, θ_R, Ca_M, the
-        slip fit, the lubrication angles, flags)."""
-        import json
 
-        sw = self._sweep
-        keys = (
-            "target",
-            "ca",
-            "ca_err",
-            "theta",
-            "theta_err",
-            "theta_steady",
-            "theta_r",
-            "ca_m",
-            "ls0",
-            "m_l",
-            "U",
-            "flags",
-        )
-        rows = [
-            {
-                **{k: r[k] for k in keys},
-                "lubrication_theta_no_pi": q["theta_no_pi"],
-                "lubrication_theta_pi": q["theta_pi"],
-                "m_sp": q.get("m_sp"),
-            }
-            for r, q in zip(sw["rows"], sw["lub"])
-        ]
-        fits = {
-            n: {"params": f.params, "errors": f.errors, "derived": f.derived, "reduced_chi2": f.reduced_chi2}
-            for n, f in sw["fits"].items()
+def sweep_analysis(params, data, name, warn=False):
+    """(results, rows, sweep) of the stored sweep: :func:`sweep_rows`, then
+    :func:`sweep_results`. Pure: the parameters and the run data alone. The last answer
+    is kept on ``data`` (an attribute, not saved) for the same parameters, so that the
+    plot does not repeat the lubrication shots (minutes at the default size); ``warn``
+    always prints each Ca's flags."""
+    import json
+
+    key = json.dumps(params, sort_keys=True, default=str)
+    memo = getattr(data, "_sweep_analysis", None)
+    if memo is not None and memo[0] == key:
+        if warn:
+            for r in memo[1][1]:
+                warn_flags(name, r["flags"])
+        return memo[1]
+    rows = sweep_rows(params, data, name, warn=warn)
+    res, sweep = sweep_results(params, rows)
+    data._sweep_analysis = (key, (res, rows, sweep))
+    return res, rows, sweep
+
+
+def sweep_rows(params, data, name, warn=False):
+    """One row per Ca of the stored sweep (:func:`slug_analysis` of its probe, no
+    stress): the target and measured Ca, θ_A (error, steadiness), θ_R, Ca_M, the
+    slip fit (L_s(0) [nm], m_L), U [m/s], the flags, the layer analysis (``lay``)
+    and the surface planes (``surf``) [nm]. ``warn``: each Ca's flags on stderr."""
+    rows = []
+    for geo in data.meta["sweep"]:
+        ca = geo["target_ca"]
+        r, detail = slug_analysis(params, data.observable(f"slug_ca{ca:g}"), geo, stress=False, name=name)
+        if warn:
+            warn_flags(name, r["flags"].value)
+        row = {
+            "target": ca,
+            "ca": r["capillary_number"].value,
+            "ca_err": r["capillary_number"].error,
+            "theta": r["contact_angle_advancing"].value,
+            "theta_err": r["contact_angle_advancing"].error,
+            "theta_steady": r["contact_angle_advancing_steadiness"].value,
+            "theta_r": r["contact_angle_receding"].value,
+            "ca_m": r["capillary_number_monolayer"].value,
+            "ls0": r["slip_length_contact_line"].value,
+            "m_l": r["slip_slope"].value,
+            "U": r["wall_speed"].value,
+            "flags": list(r["flags"].value),
+            "lay": dict(detail["lay"]),
+            "surf": detail["maps"]["surf"],
         }
-        with open(path, "w") as fh:
-            json.dump(
-                {"rows": rows, "fits": fits, "units": {"theta": "deg", "U": "m/s", "ls0": "nm"}},
-                fh,
-                indent=2,
-                default=lambda v: None if v is None or (isinstance(v, float) and not np.isfinite(v)) else float(v),
-            )
+        rows.append(row)
+    return rows
 
-    def plot(self, results, out):
-        plt = pyplot()
 
-        sw = self._sweep
-        rows, fits, lub = sw["rows"], sw["fits"], sw["lub"]
-        ca = results["capillary_numbers"].value
-        th = results["contact_angle_advancing"].value
-        te = results["contact_angle_advancing"].error
-        fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
-        ax[0].errorbar(ca, th, te, fmt="o", capsize=3, color="k", label=f"θ_A ({self.params['surface']} gold)")
-        cc = np.linspace(0.3 * np.nanmin(ca), 1.2 * np.nanmax(ca), 200)
-        for k, (name, lab) in enumerate((("generalized", "(5.18) generalized Eggers"), ("eggers", "(4.27) Eggers"))):
-            f = fits.get(name)
-            if f is not None:
-                y = np.asarray(f.predict(cc), float)
-                ax[0].plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), "-", color=f"C{k}", label=lab)
-        ax[0].plot(
-            ca, results["lubrication_theta_no_pi"].value, "s", mfc="none", color="C2", label="(5.20) without Π_s"
+def sweep_fits(rows):
+    """The generalized Eggers (5.18) and Eggers (4.27) fits of θ_A(Ca) over the rows with
+    a finite Ca > 0 and a finite positive angle error (angles in radians inside):
+    ({"generalized", "eggers"}: the fits that succeeded, flags)."""
+    from frame.continuum import fit_eggers, fit_generalized_eggers
+
+    ca = np.array([r["ca"] for r in rows])
+    th = np.array([r["theta"] for r in rows])
+    te = np.array([r["theta_err"] if r["theta_err"] is not None else np.nan for r in rows])
+    ok = np.isfinite(ca) & np.isfinite(th) & (ca > 0) & np.isfinite(te) & (te > 0)
+    flags, fits = [], {}
+    if ok.sum() >= 3:
+        for name, fn in (("generalized", fit_generalized_eggers), ("eggers", fit_eggers)):
+            try:
+                fits[name] = fn(ca[ok], np.radians(th[ok]), np.radians(te[ok]))
+            except (ValueError, RuntimeError, np.linalg.LinAlgError) as e:
+                flags.append(f"{name} fit failed: {e}")
+    else:
+        flags.append(f"{int(ok.sum())} usable angles: no (5.18) fit")
+    return fits, flags
+
+
+def sweep_lubrication(params, rows, h_sp):
+    """Per Ca, (5.20) shot from the measured contour (:func:`lubrication_angles`) where
+    ``lubrication`` is on and θ_A < 90°, else NaN angles; each entry with the contour
+    (:func:`meniscus_contour`). Returns (entries, flags)."""
+    p = params
+    sig = p["sigma"] * 1e-3
+    b = p["width"]
+    lub, flags = [], []
+    for r in rows:
+        entry = {"theta_no_pi": np.nan, "theta_pi": np.nan}
+        lay = r["lay"]
+        if p["lubrication"] and np.isfinite(r["theta"]) and r["theta"] < 90:
+            x, h = meniscus_contour(lay["profile"], r["surf"], lay["xi_cl"])
+            keep = h >= lay["peaks"][0]  # no liquid between the wall and its first layer
+            x, h = x[keep], h[keep]
+            s = lay["slip"]
+            slip = (lambda v, s=s: max(s.ls0 * 1e9 - s.m_l * v, 0.0)) if s is not None else 0.0
+            try:
+                entry = lubrication_angles(
+                    x, h, lay["bounds"], b, r["ca"], r["ca_m"], p["h_m"], slip, sig, h_sp, p["h_cut"]
+                )
+            except (ValueError, RuntimeError) as e:
+                flags.append(f"Ca = {r['target']:g}: no lubrication comparison: {e}")
+        elif p["lubrication"]:
+            flags.append(f"Ca = {r['target']:g}: θ_A = {r['theta']:.0f}°: no lubrication profile")
+        entry["contour"] = meniscus_contour(lay["profile"], r["surf"], lay["xi_cl"])
+        lub.append(entry)
+    return lub, flags
+
+
+def sweep_results(params, rows):
+    """The sweep's results from its rows (:func:`sweep_rows`): the per-Ca arrays, the
+    (5.18) and (4.27) fits (:func:`sweep_fits`), the lubrication angles
+    (:func:`sweep_lubrication`, h_SP = ``h_sp`` or b/4 [nm]), each Ca's scalars and the
+    flags. Returns (results, sweep: rows, fits, lub for the table and the plot). Pure."""
+    h_sp = params["h_sp"] or 0.25 * params["width"]
+    fits, fit_flags = sweep_fits(rows)
+    lub, lub_flags = sweep_lubrication(params, rows, h_sp)
+    flags = [f"Ca = {r['target']:g}: {f}" for r in rows for f in r["flags"]] + fit_flags + lub_flags
+    ca = np.array([r["ca"] for r in rows])
+    th = np.array([r["theta"] for r in rows])
+    te = np.array([r["theta_err"] if r["theta_err"] is not None else np.nan for r in rows])
+    res = {
+        "capillary_numbers": Result(ca, np.array([r["ca_err"] or np.nan for r in rows]), "", "measured ηU/σ"),
+        "capillary_numbers_target": Result(np.array([r["target"] for r in rows]), None, ""),
+        "contact_angle_advancing": Result(th, te, "deg", "θ_A at each Ca (block errors)"),
+        "contact_angle_advancing_steadiness": Result(
+            np.array([r["theta_steady"] for r in rows]), None, "deg", "second half − first half at each Ca"
+        ),
+        "contact_angle_receding": Result(np.array([r["theta_r"] for r in rows]), None, "deg"),
+        "capillary_numbers_monolayer": Result(np.array([r["ca_m"] for r in rows]), None, "", "Ca_M (5.20)"),
+        "slip_length_contact_line": Result(np.array([r["ls0"] for r in rows]), None, "nm", "L_s(0) of (5.16)"),
+        "slip_slope": Result(np.array([r["m_l"] for r in rows]), None, "", "m_L of (5.16)"),
+        **fit_results(fits),
+        "lubrication_theta_no_pi": Result(
+            np.array([q["theta_no_pi"] for q in lub]), None, "deg", "(5.20) without Π_s, from the measured (h_SP, m_SP)"
+        ),
+        "lubrication_theta_pi": Result(
+            np.array([q["theta_pi"] for q in lub]), None, "deg", "(5.20) with Π_s (5.26) from the measured contour"
+        ),
+        "lubrication_h_sp": Result(h_sp, None, "nm"),
+        "flags": Result(flags, None, ""),
+    }
+    for r, q in zip(rows, lub):
+        tag = f"ca{r['target']:g}"
+        res[f"capillary_number_{tag}"] = Result(r["ca"], r["ca_err"], "", f"measured at target {r['target']:g}")
+        res[f"contact_angle_advancing_{tag}"] = Result(r["theta"], r["theta_err"], "deg")
+        res[f"lubrication_theta_no_pi_{tag}"] = Result(q["theta_no_pi"], None, "deg")
+        res[f"lubrication_theta_pi_{tag}"] = Result(q["theta_pi"], None, "deg")
+    return res, {"rows": rows, "fits": fits, "lub": lub}
+
+
+def fit_results(fits):
+    """The (5.18) parameters ln α, β with errors, Ca_min = α^(−1/β) and χ²/dof, and the
+    (4.27) k = 1.85 R/λ with χ²/dof (NaN where a fit is missing)."""
+    g = fits.get("generalized")
+    e = fits.get("eggers")
+    has_min = g is not None and "ca_min" in g.derived
+    return {
+        "eggers_generalized_ln_alpha": Result(
+            g.params["ln_alpha"] if g else np.nan, g.errors["ln_alpha"] if g else None, "", "(5.18)"
+        ),
+        "eggers_generalized_beta": Result(
+            g.params["beta"] if g else np.nan, g.errors["beta"] if g else None, "", "(5.18)"
+        ),
+        "eggers_generalized_ca_min": Result(
+            g.derived["ca_min"][0] if has_min else np.nan,
+            g.derived["ca_min"][1] if has_min else None,
+            "",
+            "below it (5.18) gives θ_D³ < 0",
+        ),
+        "eggers_generalized_reduced_chi2": Result(g.reduced_chi2 if g else np.nan, None, ""),
+        "eggers_k": Result(
+            e.derived["k"][0] if e else np.nan, e.derived["k"][1] if e else None, "", "1.85 R/λ of (4.27)"
+        ),
+        "eggers_reduced_chi2": Result(e.reduced_chi2 if e else np.nan, None, ""),
+    }
+
+
+def write_table(path, sweep):
+    """dynamic_contact_angle.json: one row per Ca (measured Ca, θ_A, θ_R, Ca_M, the
+    slip fit, the lubrication angles, flags) and the fits; returns ``path``."""
+    import json
+
+    keys = ("target", "ca", "ca_err", "theta", "theta_err", "theta_steady", "theta_r", "ca_m", "ls0", "m_l", "U")
+    rows = [
+        {
+            **{k: r[k] for k in (*keys, "flags")},
+            "lubrication_theta_no_pi": q["theta_no_pi"],
+            "lubrication_theta_pi": q["theta_pi"],
+            "m_sp": q.get("m_sp"),
+        }
+        for r, q in zip(sweep["rows"], sweep["lub"])
+    ]
+    fits = {
+        n: {"params": f.params, "errors": f.errors, "derived": f.derived, "reduced_chi2": f.reduced_chi2}
+        for n, f in sweep["fits"].items()
+    }
+    with open(path, "w") as fh:
+        json.dump(
+            {"rows": rows, "fits": fits, "units": {"theta": "deg", "U": "m/s", "ls0": "nm"}},
+            fh,
+            indent=2,
+            default=lambda v: None if v is None or (isinstance(v, float) and not np.isfinite(v)) else float(v),
         )
-        ax[0].plot(ca, results["lubrication_theta_pi"].value, "D", mfc="none", color="C3", label="(5.20) with Π_s")
-        ax[0].set_xlabel("Ca = ηU/σ")
-        ax[0].set_ylabel("θ_D [deg]")
-        ax[0].legend(fontsize=7)
-        for k, (r, q) in enumerate(zip(rows, lub)):
-            x, h = q["contour"]
-            ax[1].plot(x, h, ".", ms=3, color=f"C{k}", label=f"Ca = {r['ca']:.3f}")
-            for tag, ls in (("no_pi", "--"), ("pi", "-")):
-                if "shots" in q and tag in q["shots"]:
-                    xs, hs = q["shots"][tag]
-                    ax[1].plot(xs, hs, ls, color=f"C{k}", lw=1)
-            if "pi" in q:
-                ax[2].plot(q["pi"][0], q["pi"][1], color=f"C{k}", label=f"Ca = {r['ca']:.3f}")
-        ax[1].set_xlabel("x = ξ_CL − ξ [nm] (into the liquid)")
-        ax[1].set_ylabel("h [nm]")
-        ax[1].set_title("contours (dots), (5.20) without (--) and with (—) Π_s", fontsize=9)
-        ax[1].legend(fontsize=7)
-        ax[2].set_xlabel("h [nm]")
-        ax[2].set_ylabel("Π_s [MPa] (5.26)")
-        ax[2].axhline(0, color="0.6", lw=0.6)
-        ax[2].legend(fontsize=7)
-        path = save_figure(fig, out, "dynamic_contact_angle.png")
-        return {"plot": path}
+    return path
+
+
+def plot_sweep(params, results, sweep, out):
+    """dynamic_contact_angle.png: θ_A(Ca) with the (5.18) and (4.27) fits and the (5.20)
+    angles; the measured contours with the shots; Π_s(h) (5.26)."""
+    plt = pyplot()
+
+    ca = results["capillary_numbers"].value
+    th = results["contact_angle_advancing"].value
+    te = results["contact_angle_advancing"].error
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
+    ax[0].errorbar(ca, th, te, fmt="o", capsize=3, color="k", label=f"θ_A ({params['surface']} gold)")
+    cc = np.linspace(0.3 * np.nanmin(ca), 1.2 * np.nanmax(ca), 200)
+    for k, (name, lab) in enumerate((("generalized", "(5.18) generalized Eggers"), ("eggers", "(4.27) Eggers"))):
+        f = sweep["fits"].get(name)
+        if f is not None:
+            y = np.asarray(f.predict(cc), float)
+            ax[0].plot(cc, np.degrees(np.cbrt(np.clip(y, 0, None))), "-", color=f"C{k}", label=lab)
+    ax[0].plot(ca, results["lubrication_theta_no_pi"].value, "s", mfc="none", color="C2", label="(5.20) without Π_s")
+    ax[0].plot(ca, results["lubrication_theta_pi"].value, "D", mfc="none", color="C3", label="(5.20) with Π_s")
+    ax[0].set_xlabel("Ca = ηU/σ")
+    ax[0].set_ylabel("θ_D [deg]")
+    ax[0].legend(fontsize=7)
+    for k, (r, q) in enumerate(zip(sweep["rows"], sweep["lub"])):
+        x, h = q["contour"]
+        ax[1].plot(x, h, ".", ms=3, color=f"C{k}", label=f"Ca = {r['ca']:.3f}")
+        for tag, ls in (("no_pi", "--"), ("pi", "-")):
+            if "shots" in q and tag in q["shots"]:
+                xs, hs = q["shots"][tag]
+                ax[1].plot(xs, hs, ls, color=f"C{k}", lw=1)
+        if "pi" in q:
+            ax[2].plot(q["pi"][0], q["pi"][1], color=f"C{k}", label=f"Ca = {r['ca']:.3f}")
+    ax[1].set_xlabel("x = ξ_CL − ξ [nm] (into the liquid)")
+    ax[1].set_ylabel("h [nm]")
+    ax[1].set_title("contours (dots), (5.20) without (--) and with (—) Π_s", fontsize=9)
+    ax[1].legend(fontsize=7)
+    ax[2].set_xlabel("h [nm]")
+    ax[2].set_ylabel("Π_s [MPa] (5.26)")
+    ax[2].axhline(0, color="0.6", lw=0.6)
+    ax[2].legend(fontsize=7)
+    return save_figure(fig, out, "dynamic_contact_angle.png")
