@@ -43,7 +43,9 @@ def production_model(sc):
 
 def measure(preset, gold, steps, warmup, backend, threads, scene="capillary_filling"):
     t0 = time.perf_counter()
-    sc = SCENES[scene](preset=preset, gold=gold, backend=backend, threads=threads)
+    # threads: a backend option of OpenMM's CPU platform (0: OpenMM's default); LAMMPS takes none
+    opts = {"threads": threads} if backend == "openmm" and threads else {}
+    sc = SCENES[scene](preset=preset, gold=gold, backend=backend, backend_options=opts)
     s = sc.build_system()
     build = time.perf_counter() - t0
     p = sc.params

@@ -39,8 +39,10 @@ def measure(preset, backend, threads, steps, warmup, pair_only=False):
     t0 = time.perf_counter()
     # LAMMPS' pair mdpd is the Lucy kernel: the LAMMPS rows run that kernel (same cut-offs and density)
     kernel = {"kernel": "lucy", "force_weight": "lammps"} if backend == "lammps" else {}
+    # threads: a backend option of numba (LAMMPS runs one rank here and takes none)
+    opts = {"threads": threads} if backend == "numba" and threads else {}
     sc = frame.scene(
-        "mdpd.capillary_filling", preset=preset, n_warm=50, n_equil=0, backend=backend, threads=threads, **kernel
+        "mdpd.capillary_filling", preset=preset, n_warm=50, n_equil=0, backend=backend, backend_options=opts, **kernel
     )
     s = sc.build(False, {})
     build = time.perf_counter() - t0

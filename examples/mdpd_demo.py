@@ -44,7 +44,8 @@ def main(argv=None):
     for name, kw in SIZES[a.size].items():
         if a.only and name not in a.only.split(","):
             continue
-        sc = frame.scene(name, threads=a.threads, **kw)
+        # the thread count is a backend option (frame run ... --backend-option threads=N)
+        sc = frame.scene(name, backend_options={"threads": a.threads} if a.threads else {}, **kw)
         res[name] = sc.run(out=os.path.join(a.out, name.replace(".", "_")), progress=False, overwrite=True)
         print(
             name,

@@ -90,7 +90,8 @@ def test_every_staged_scene_reanalyses_to_its_summary(name, tmp_path):
     cls = get_registry().scene(name)
     assert cls.smoke_overrides, f"{name}: a staged scene declares smoke_overrides for this test"
     out = tmp_path / "run"
-    res = frame.scene(name, **cls.smoke_overrides).run(out=str(out), progress=False)
+    sc = frame.scene(name, backend_options=cls.smoke_backend_options, **cls.smoke_overrides)
+    res = sc.run(out=str(out), progress=False)
     again = frame.analyse_run(str(out))
     assert _results(again.files["summary"]) == _results(out / "summary.json")
     assert set(res.scalars()) == set(again.scalars())

@@ -115,3 +115,31 @@ def test_cli_output_into_a_closed_pipe_is_not_an_error():
     p.stdout.close()  # before the child (still importing) writes a byte
     err = p.stderr.read()
     assert p.wait(timeout=120) == 0 and "error" not in err and "checkpoint" not in err, err
+
+
+def _with_preset_options():
+    """lj.fluid with a preset ``tiny`` that carries a default backend option (one thread)."""
+    base = frame.get_registry().scene("lj.fluid")
+
+    class Tiny(base):
+        presets = {**base.presets, "tiny": {"n_cells": 3, "n_equil": 10, "n_steps": 20}}
+        preset_backend_options = {"tiny": {"threads": 1, "platform": "Reference"}}
+
+    return Tiny
+
+
+def test_a_preset_carries_default_backend_options_that_explicit_ones_override():
+    """A preset's backend options reach the backend built by name (only those it accepts:
+    numba takes threads, not platform); an explicit option wins; another preset, or a
+    backend given built, gets none; the run record holds what was used."""
+    from frame.scene import run_record
+
+    Tiny = _with_preset_options()
+    sc = Tiny(preset="tiny")
+    assert sc.backend_options == {"threads": 1}
+    assert sc.make_backend().options["threads"] == 1
+    assert run_record(sc)["backend_options"] == {"threads": 1}
+    assert Tiny(preset="tiny", backend_options={"threads": 2}).make_backend().options["threads"] == 2
+    assert Tiny(preset="tiny", backend="openmm").backend_options == {"threads": 1, "platform": "Reference"}
+    assert Tiny(preset="default").backend_options == {}
+    assert Tiny(preset="tiny", backend=frame.NumbaBackend(threads=2)).backend_options == {}

@@ -308,6 +308,7 @@ def cmd_tradeoff(args):
             log=sys.stderr,
             fixed_time=not args.fixed_steps,
             jobs=args.jobs,
+            backend_options=_parse_backend_options(args.backend_option),
         )
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
@@ -343,6 +344,7 @@ def cmd_sweep(args):
         progress=not args.quiet and args.jobs == 1,
         jobs=args.jobs,
         log=sys.stderr,
+        backend_options=_parse_backend_options(args.backend_option),
     )
     cols = ["scene", name, *with_] + [c for m in doc["metrics"] for c in (m, f"{m}_error")]
     print("  ".join(f"{c:>18s}" for c in cols))
@@ -526,6 +528,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--preset", default="default", help="parameter preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     t.add_argument("--backend", default=None, help="backend")
+    t.add_argument(
+        "--backend-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="option of the backend of every run (repeatable): threads, skin (numba); platform, precision, "
+        "threads, device_index (openmm)",
+    )
     t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOBS)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
     t.add_argument(
@@ -567,6 +576,13 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--preset", default="default", help="parameter preset")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     w.add_argument("--backend", default=None, help="backend")
+    w.add_argument(
+        "--backend-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="option of the backend of every run (repeatable): threads, skin (numba); platform, precision, "
+        "threads, device_index (openmm)",
+    )
     w.add_argument("--out", default=None, help="output folder (default: runs/sweep-SCENES-PARAM)")
     w.add_argument("--quiet", action="store_true", help="no progress bars")
     w.add_argument(

@@ -2,8 +2,11 @@
 
 A scene declares its parameters (:class:`frame.Param`: default, unit,
 bounds, doc) and presets (``default``: laptop, about a minute; ``paper``: the
-thesis' sizes). A *staged* scene implements three stages with data between
-them (:mod:`frame.rundata`):
+thesis' sizes). Backend settings (threads, platform, precision ...) are
+not scene parameters: they are ``backend_options`` (``--backend-option
+KEY=VALUE``), which win over a preset's defaults (``preset_backend_options``)
+and those over the scene's ``backend_preferences()``. A *staged* scene
+implements three stages with data between them (:mod:`frame.rundata`):
 
 - ``simulate(self, out, progress) -> RunData``: build System, ForceField,
   Integrator and Observables, run them, keep what analysis needs;
@@ -112,6 +115,18 @@ class Scene:
     #: the smoke run takes more than ~20 s: the registry's re-analysis test of it is in the
     #: slow tier, and the scene's own default test calls frame.testing.check_reanalysis
     smoke_slow: bool = False
+    #: backend options of the registry's smoke runs (beside :attr:`smoke_overrides`, which are
+    #: scene parameters only), e.g. ``{"threads": 1}``
+    smoke_backend_options: dict = {}
+    #: default backend options of a preset, ``{preset: {option: value}}`` (e.g. a test preset's
+    #: ``{"platform": "Reference"}``): a scene of that preset gets those its backend accepts,
+    #: under the explicit ``backend_options`` (``--backend-option``), which win; they are recorded
+    #: in run.json with the explicit ones. Backend settings are never scene parameters
+    preset_backend_options: dict = {}
+    #: parameters an earlier version declared that a stored run's run.json may still hold and
+    #: that no longer exist (backend settings, now backend options): ``frame analyse`` of such a
+    #: run leaves them out (they never reached the analysis); a resume of it is refused
+    retired_parameters: tuple = ()
     #: parameters that set the particle count: the memory guard names them when it refuses
     size_parameters: tuple = ()
     #: memory model (:mod:`frame.memory`): bytes per particle of the engine's and the scene's
@@ -132,28 +147,51 @@ class Scene:
         if isinstance(backend, str):
             get_registry().backend(backend)  # unknown backend: clear error before work
         self.backend = backend
-        #: explicit options of the backend built by name (``make_backend(name, **options)``):
-        #: threads, platform, precision, device_index, skin ... (they win over the scene's preferences)
-        self.backend_options = dict(backend_options or {})
-        if self.backend_options:
-            from .simulation import backend_options as accepted_options
-            from .simulation import check_option_types
-
-            if self.backend is not None and not isinstance(self.backend, str):
-                raise ValidationError("backend_options go with a backend name, not a built backend")
-            cls = get_registry().backend(self.backend or self.default_backend)
-            bad = sorted(set(self.backend_options) - set(accepted_options(cls)))
-            if bad:
-                raise ValidationError(
-                    f"backend {cls.name!r} has no option(s) {', '.join(bad)}; it accepts: "
-                    f"{', '.join(accepted_options(cls))}"
-                )
-            check_option_types(cls, self.backend_options)
+        #: options of the backend built by name (``make_backend(name, **options)``): threads,
+        #: platform, precision, device_index, skin ... (they win over the scene's preferences);
+        #: the explicit ones over the preset's defaults (:attr:`preset_backend_options`)
+        self.backend_options = {**self._preset_options(), **self._checked_options(backend_options)}
         given = {**self.presets[preset], **overrides}
         self.params = self.validate(given)
         self.warnings = self.untested()
         for w in self.warnings:
             warnings.warn(w, UntestedSetting, stacklevel=2)
+
+    def _checked_options(self, options) -> dict:
+        """The explicit backend options, refused (before any work) where the backend built by
+        name does not accept one or a value has the wrong type, or the backend is an instance."""
+        options = dict(options or {})
+        if not options:
+            return options
+        from .simulation import backend_options as accepted_options
+        from .simulation import check_option_types
+
+        if self.backend is not None and not isinstance(self.backend, str):
+            raise ValidationError("backend_options go with a backend name, not a built backend")
+        cls = get_registry().backend(self.backend or self.default_backend)
+        bad = sorted(set(options) - set(accepted_options(cls)))
+        if bad:
+            raise ValidationError(
+                f"backend {cls.name!r} has no option(s) {', '.join(bad)}; it accepts: "
+                f"{', '.join(accepted_options(cls))}"
+            )
+        check_option_types(cls, options)
+        return options
+
+    def _preset_options(self) -> dict:
+        """The preset's default backend options (:attr:`preset_backend_options`) that the
+        backend built by name accepts (a preset written for OpenMM may run on LAMMPS); none
+        for a backend given built."""
+        defaults = dict(self.preset_backend_options.get(self.preset, {}))
+        if not defaults or (self.backend is not None and not isinstance(self.backend, str)):
+            return {}
+        from .simulation import backend_options as accepted_options
+        from .simulation import check_option_types
+
+        cls = get_registry().backend(self.backend or self.default_backend)
+        kept = {k: v for k, v in defaults.items() if k in accepted_options(cls)}
+        check_option_types(cls, kept)
+        return kept
 
     def untested(self) -> list:
         """One line per parameter set outside the range the scene's trade-off table tested
@@ -821,7 +859,8 @@ def analyse_run(out: str, overrides: dict | None = None, write: bool = True) -> 
             f"{', '.join(sim_keys)}: not an analysis parameter of {name!r}; a stored run can change only "
             f"{allowed} (run the scene again for the others)"
         )
-    sc = cls(preset=doc.get("preset", "default"), **{**dict(doc.get("parameters") or {}), **overrides})
+    stored = {k: v for k, v in dict(doc.get("parameters") or {}).items() if k not in cls.retired_parameters}
+    sc = cls(preset=doc.get("preset", "default"), **{**stored, **overrides})
     sc.backend = doc.get("backend")
     data = RunData.load(out)
     results = cls.analyse(dict(sc.params), data)

@@ -43,10 +43,12 @@ def run_sweep(
     progress: bool = False,
     jobs: int = 1,
     log=None,
+    backend_options: dict | None = None,
 ) -> dict:
     """Run the sweep (module doc) through :func:`frame.batch.run_points`: each point a run
     folder ``out/<scene>-<param>=<value>,...``; finished points are reused, interrupted
-    ones resumed, failed ones kept as rows that say why; ``jobs`` points side by side."""
+    ones resumed, failed ones kept as rows that say why; ``jobs`` points side by side.
+    ``backend_options``: options of the backend every point builds (``--backend-option``)."""
     from .batch import Point, run_points
     from .scene import versions
 
@@ -74,7 +76,8 @@ def run_sweep(
             rows.append({"scene": cls.name, param: val, **extra})
             tag = ",".join(f"{k}={x}" for k, x in {param: val, **extra}.items())
             folder = os.path.join(out, f"{cls.name}-{tag}")
-            points.append(Point(cls.name, {**(overrides or {}), **extra, param: val}, folder, preset, backend))
+            kw = {**(overrides or {}), **extra, param: val}
+            points.append(Point(cls.name, kw, folder, preset, backend, dict(backend_options or {})))
     os.makedirs(out, exist_ok=True)
     for row, outcome in zip(rows, run_points(points, jobs=jobs, progress=progress, log=log)):
         row["run"] = outcome.how
@@ -97,6 +100,7 @@ def run_sweep(
         "metrics": metrics,
         "preset": preset,
         "overrides": overrides or {},
+        "backend_options": dict(backend_options or {}),
         "rows": rows,
         "versions": versions(),
         "files": {

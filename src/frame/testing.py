@@ -86,10 +86,12 @@ def same_h5(a, b) -> None:
             np.testing.assert_array_equal(fa[n][()], fb[n][()], err_msg=n)
 
 
-def assert_resumes_exactly(name: str, params: dict, label: str, steps: int, tmp_path, reference=None):
-    """Run scene ``name`` with ``params`` uninterrupted (or take ``reference``:
-    (SceneResult, out folder)), then again interrupted by SIGINT after ``steps``
-    steps of the simulation labelled ``label``, resume it, and assert results
+def assert_resumes_exactly(
+    name: str, params: dict, label: str, steps: int, tmp_path, reference=None, backend_options=None
+):
+    """Run scene ``name`` with ``params`` (and ``backend_options``) uninterrupted (or take
+    ``reference``: (SceneResult, out folder)), then again interrupted by SIGINT after
+    ``steps`` steps of the simulation labelled ``label``, resume it, and assert results
     and trajectory equal bit for bit. Returns the reference for reuse."""
     import pytest
 
@@ -98,12 +100,12 @@ def assert_resumes_exactly(name: str, params: dict, label: str, steps: int, tmp_
 
     if reference is None:
         out_a = os.path.join(str(tmp_path), "uninterrupted")
-        reference = (scene(name, **params).run(out=out_a, progress=False), out_a)
+        reference = (scene(name, backend_options=backend_options, **params).run(out=out_a, progress=False), out_a)
     a, out_a = reference
     out = os.path.join(str(tmp_path), f"interrupted-{label}-{steps}")
     with interrupt_after(label, steps), pytest.raises(RunInterrupted):
-        scene(name, **params).run(out=out, progress=False)
-    b = scene(name, **params).run(out=out, progress=False, resume=True)
+        scene(name, backend_options=backend_options, **params).run(out=out, progress=False)
+    b = scene(name, backend_options=backend_options, **params).run(out=out, progress=False, resume=True)
     same_results(a, b)
     traj = os.path.join(out_a, "trajectory.h5")
     if os.path.exists(traj):

@@ -234,7 +234,7 @@ def _label(point: dict) -> str:
     return ",".join(f"{k}={v}" for k, v in point.items())
 
 
-def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs):
+def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs, options):
     """Every (point, seed) run of a trade-off through :func:`frame.batch.run_points`, in order.
     Without an output folder (``out=None``) the runs write nothing and are not reused."""
     from .batch import Point, run_points
@@ -248,7 +248,7 @@ def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend
             where = (
                 None if out is None else os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
             )
-            todo.append(Point(cls.name, kw, where, preset, backend))
+            todo.append(Point(cls.name, kw, where, preset, backend, dict(options or {})))
     return run_points(todo, jobs=jobs if out is not None else 1, progress=progress, log=log)
 
 
@@ -274,6 +274,7 @@ def run_tradeoff(
     rows: list | None = None,
     fixed_time: bool = True,
     jobs: int = 1,
+    backend_options: dict | None = None,
 ) -> dict:
     """Run the trade-off report (see the module docstring); returns the report as a dict.
 
@@ -281,7 +282,9 @@ def run_tradeoff(
     ``log`` (a text stream, e.g. sys.stderr) gets one line per run: which, and how it ended.
     ``rows``: the measured rows of an earlier report (see :func:`reanalyse`): nothing is run.
     ``fixed_time``: with a ``dt`` knob, scale the scene's ``tradeoff_time_steps`` parameters by
-    dt0/dt so every point simulates the same time (False: the step counts stay as given)."""
+    dt0/dt so every point simulates the same time (False: the step counts stay as given).
+    ``backend_options``: options of the backend every run builds (``--backend-option``: threads,
+    platform ...; backend settings are not knobs)."""
     from .scene import versions
 
     cls = get_registry().scene(scene_name)
@@ -374,7 +377,21 @@ def run_tradeoff(
     outcomes = iter(
         []
         if measured is not None
-        else _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs)
+        else _run_all(
+            cls,
+            points,
+            seeds,
+            seed0,
+            overrides,
+            scaled_steps,
+            preset,
+            backend,
+            out,
+            progress,
+            log,
+            jobs,
+            backend_options,
+        )
     )
     for point in points if measured is None else []:
         row = {"knobs": dict(point), "label": _label(point), "seeds": seeds}
@@ -523,6 +540,7 @@ def run_tradeoff(
         "knobs": {k: list(v) for k, v in grid.items()},
         "preset": preset,
         "overrides": dict(overrides or {}),
+        "backend_options": dict(backend_options or {}),
         "seeds": seeds,
         "confidence": confidence,
         "most_accurate": best[next(iter(grid))] if len(grid) == 1 else dict(best),
@@ -608,6 +626,7 @@ def reanalyse(path: str, out: str | None = None, scene: str | None = None, **opt
         grid=doc["knobs"],
         preset=doc["preset"],
         overrides=doc["overrides"],
+        backend_options=doc.get("backend_options"),
         seeds=doc["seeds"],
         out=out if out is not None else os.path.dirname(os.path.abspath(f)),
         rows=doc["rows"],

@@ -2,7 +2,7 @@
 
 What is reproducible (stated in the plugin README): on the Reference platform
 a resumed run continues bit for bit; on the CPU platform two runs agree bit
-for bit only with one thread (``reproducible=true``), and a resume on CPU
+for bit only with one thread (``reproducible=true``, or ``--backend-option threads=1``), and a resume on CPU
 continues from the exact checkpointed state (OpenMM's own checkpoint) but
 not bit for bit: the CPU platform rebuilds and reorders its neighbour list
 at the restore, so forces differ at round-off and the trajectory drifts
@@ -23,11 +23,13 @@ KW = dict(
     virial_every=10,
     test_area_every=10,
 )
+#: the Reference platform: a backend option (--backend-option platform=Reference), not a scene parameter
+REFERENCE = {"platform": "Reference"}
 
 
 def test_resume_on_reference_is_exact(tmp_path):
-    kw = {**KW, "n_equil": 100, "n_steps": 300, "platform": "Reference"}
-    assert_resumes_exactly("atomistic.propane.slab", kw, "NVE", 150, tmp_path)
+    kw = {**KW, "n_equil": 100, "n_steps": 300}
+    assert_resumes_exactly("atomistic.propane.slab", kw, "NVE", 150, tmp_path, backend_options=REFERENCE)
 
 
 def test_cpu_one_thread_runs_are_identical_and_recorded(tmp_path):
@@ -48,7 +50,7 @@ def test_cpu_one_thread_runs_are_identical_and_recorded(tmp_path):
 def test_trajectory_has_every_site_in_nm(tmp_path):
     import h5py
 
-    frame.scene("atomistic.propane.slab", platform="Reference", **{**KW, "n_steps": 200}).run(
+    frame.scene("atomistic.propane.slab", backend_options=REFERENCE, **{**KW, "n_steps": 200}).run(
         out=str(tmp_path / "t"), progress=False
     )
     with h5py.File(tmp_path / "t" / "trajectory.h5") as f:

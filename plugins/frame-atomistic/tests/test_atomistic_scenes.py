@@ -102,3 +102,32 @@ def test_site_virial_sums_to_the_engine_virial():
         assert pv.site_virial(s.positions, s.box.lengths, a, b).sum() == pytest.approx(
             w_engine[a, b], rel=2e-3, abs=0.5
         )
+
+
+@pytest.mark.parametrize("key", ["threads=2", "platform=Reference", "precision=double"])
+def test_backend_settings_are_backend_options_not_scene_parameters(key, capsys, tmp_path):
+    """``--set threads=2`` (or platform, precision) gets the one-line unknown-parameter
+    error; the settings go through ``--backend-option`` and win over the scenes' defaults
+    (CPU, mixed; one thread where reproducible on CPU)."""
+    from frame.cli import main
+
+    assert main(["run", "atomistic.propane.slab", "--set", key, "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert f"unknown parameter {key.split('=')[0]!r}" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_backend_defaults_and_the_reproducible_rule():
+    """Default: OpenMM CPU, mixed, no thread count; reproducible on CPU: one thread unless
+    --backend-option threads says otherwise; reproducible on Reference: no thread count."""
+
+    def opts(**kw):
+        return frame.scene("atomistic.propane.slab", **kw).make_backend().options
+
+    d = opts()
+    assert (d["platform"], d["precision"], d["threads"]) == ("CPU", "mixed", None)
+    assert opts(reproducible=True)["threads"] == 1
+    assert opts(reproducible=True, backend_options={"threads": 2})["threads"] == 2
+    ref = opts(reproducible=True, backend_options={"platform": "Reference"})
+    assert (ref["platform"], ref["threads"]) == ("Reference", None)
+    assert opts(backend_options={"precision": "double", "platform": "Reference"})["precision"] == "double"

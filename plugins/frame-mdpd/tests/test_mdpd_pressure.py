@@ -98,7 +98,8 @@ def test_halves_drift_detects_a_trend():
     assert halves_drift(flat + np.linspace(0, 1, 4000))[2] > 5
 
 
-SLAB = dict(L_xy=5.0, L_z=16.0, width=6.0, bins=32, n_warm=100, threads=1, sample_every=10)
+SLAB = dict(L_xy=5.0, L_z=16.0, width=6.0, bins=32, n_warm=100, sample_every=10)
+ONE = {"threads": 1}  # one numba thread: a backend option
 
 
 @pytest.mark.slow
@@ -109,7 +110,7 @@ def test_slab_pzz_flat_and_offset_shrinks_with_dt(tmp_path):
     (by about half from δt = 0.02 to 0.01)."""
     r = {}
     for dt, n in ((0.02, 6000), (0.01, 12000)):
-        r[dt] = frame.scene("mdpd.slab", dt=dt, n_equil=int(20 / dt), n_steps=n, **SLAB).run(
+        r[dt] = frame.scene("mdpd.slab", dt=dt, n_equil=int(20 / dt), n_steps=n, backend_options=ONE, **SLAB).run(
             out=str(tmp_path / f"dt{dt}"), progress=False
         )
     for dt, res in r.items():
@@ -131,7 +132,7 @@ def test_four_seed_scatter_of_sigma_matches_its_error(tmp_path):
     """σ from four seeds: the scatter must agree with the reported (block-averaged) errors."""
     vals, errs = [], []
     for seed in (1, 2, 3, 4):
-        res = frame.scene("mdpd.slab", seed=seed, n_equil=1500, n_steps=8000, **SLAB).run(
+        res = frame.scene("mdpd.slab", seed=seed, n_equil=1500, n_steps=8000, backend_options=ONE, **SLAB).run(
             out=str(tmp_path / f"s{seed}"), progress=False
         )
         vals.append(res["surface_tension"].value)

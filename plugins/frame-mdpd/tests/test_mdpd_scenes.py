@@ -11,7 +11,9 @@ from frame.testing import check_reanalysis
 from frame_mdpd.observables import fit_parabola
 from frame_mdpd.scenes import viscosity_from_profile
 
-FAST = dict(n_warm=20, threads=1, sample_every=5)
+FAST = dict(n_warm=20, sample_every=5)
+#: one numba thread: a backend option, never a scene parameter
+ONE = {"threads": 1}
 
 
 def test_registered():
@@ -22,7 +24,7 @@ def test_registered():
 
 
 def test_bulk_scene_scan(tmp_path):
-    r = frame.scene("mdpd.bulk", L=4.0, scan="5.8,6.2", n_equil=150, n_steps=300, **FAST).run(
+    r = frame.scene("mdpd.bulk", L=4.0, scan="5.8,6.2", n_equil=150, n_steps=300, backend_options=ONE, **FAST).run(
         out=str(tmp_path), progress=False
     )
     check_reanalysis(tmp_path)  # the registry's re-analysis check (smoke_slow), on this run
@@ -37,9 +39,9 @@ def test_bulk_scene_scan(tmp_path):
 
 
 def test_slab_scene(tmp_path):
-    r = frame.scene("mdpd.slab", L_xy=5.0, L_z=16.0, width=6.0, n_equil=150, n_steps=300, bins=32, **FAST).run(
-        out=str(tmp_path), progress=False
-    )
+    r = frame.scene(
+        "mdpd.slab", L_xy=5.0, L_z=16.0, width=6.0, n_equil=150, n_steps=300, bins=32, backend_options=ONE, **FAST
+    ).run(out=str(tmp_path), progress=False)
     assert 4.5 < r["liquid_density"].value < 7.0
     assert r["vapour_density"].value < 0.5
     assert r["surface_tension"].value > 0
@@ -48,9 +50,9 @@ def test_slab_scene(tmp_path):
 
 
 def test_poiseuille_scene(tmp_path):
-    r = frame.scene("mdpd.poiseuille", L_xy=4.0, L_z=10.0, g=0.2, n_equil=300, n_steps=300, bins=20, **FAST).run(
-        out=str(tmp_path), progress=False
-    )
+    r = frame.scene(
+        "mdpd.poiseuille", L_xy=4.0, L_z=10.0, g=0.2, n_equil=300, n_steps=300, bins=20, backend_options=ONE, **FAST
+    ).run(out=str(tmp_path), progress=False)
     assert np.isfinite(r["viscosity"].value) and r["viscosity"].value > 0
     v = r["profile_velocity"].value
     assert v[:10].mean() > 0 > v[10:].mean()  # +g lower half, -g upper half
@@ -97,11 +99,16 @@ def test_tradeoff_dt(tmp_path):
         "dt",
         ["0.01", "0.02", "0.2"],
         overrides=dict(L_xy=5.0, L_z=16.0, width=6.0, n_equil=60, n_steps=100, bins=16, **FAST),
+        backend_options=ONE,
         out=str(tmp_path),
     )
     assert len(doc["rows"]) == 3 and "deviation_temperature" in doc["rows"][1]
     assert "blew up" in doc["rows"][2]["failed"] and doc["rows"][2]["failed_step"] > 0  # dt = 0.2: loud, not NaN
     assert os.path.exists(tmp_path / "tradeoff.png")
+    # the backend option reached every run (its summary) and the report
+    assert doc["backend_options"] == ONE
+    for dt in ("0.01", "0.02"):
+        assert json.load(open(tmp_path / f"dt={dt}" / "summary.json"))["backend"]["threads"] == 1
 
 
 def test_scene_validation():
@@ -130,3 +137,34 @@ def test_irving_kirkwood_profile_sum_rule():
     assert np.allclose(pn.sum(1) / 28, pzz, rtol=1e-10)
     r = sim.results()
     assert r["ik_surface_tension"].value == pytest.approx(r["surface_tension"].value, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["mdpd.bulk", "mdpd.slab", "mdpd.capillary_filling"])
+def test_threads_are_a_backend_option_not_a_scene_parameter(name, capsys, tmp_path):
+    """``--set threads=2`` gets the one-line unknown-parameter error before any work; the
+    thread count goes through ``--backend-option threads=N`` (the registry's smoke runs
+    on one thread that way)."""
+    from frame.cli import main
+
+    assert main(["run", name, "--set", "threads=2", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown parameter 'threads'" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "run").exists()  # refused before the folder
+    sc = frame.scene(name, backend_options={"threads": 1})
+    assert sc.make_backend().options["threads"] == 1
+    assert type(sc).smoke_backend_options == {"threads": 1}
+
+
+def test_a_stored_run_with_the_retired_threads_parameter_is_analysed_again(tmp_path):
+    """A run folder written while ``threads`` was a scene parameter (its run.json lists
+    it) is still analysed by ``frame analyse``, to the same results: the retired
+    parameter never reached the analysis."""
+    cls = frame.get_registry().scene("mdpd.poiseuille")
+    assert "threads" in cls.retired_parameters
+    out = tmp_path / "old"
+    frame.scene(cls.name, backend_options=ONE, **cls.smoke_overrides).run(out=str(out), progress=False)
+    rec = json.load(open(out / "run.json"))
+    rec["parameters"]["threads"] = 1  # as an earlier version wrote it
+    (out / "run.json").write_text(json.dumps(rec))
+    check_reanalysis(out)

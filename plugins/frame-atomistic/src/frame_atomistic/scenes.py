@@ -48,7 +48,10 @@ parameter is the analysis' alone).
 
 Defaults are small and short (about a minute each on 2 cores) and NOT
 converged; the ``paper`` presets hold thesis-like sizes and run lengths.
-Time steps are given in fs (``dt``); OpenMM platform CPU unless ``platform``.
+Time steps are given in fs (``dt``). Backend settings are backend options, never scene
+parameters: OpenMM's CPU platform in mixed precision unless ``--backend-option
+platform=Reference`` (or CUDA, ``precision=double``, ``threads=N``); ``reproducible=true``
+asks for one CPU thread (:meth:`_AtomisticScene.backend_preferences`).
 """
 
 from __future__ import annotations
@@ -99,23 +102,14 @@ COMMON = [
         high=5.0,
     ),
     params.seed(1),
-    Param("platform", "CPU", "", "OpenMM platform (Reference, CPU, CUDA, OpenCL)", kind=str),
-    Param(
-        "precision",
-        "mixed",
-        "",
-        "OpenMM precision (CUDA/OpenCL; CPU is mixed, Reference double)",
-        kind=str,
-        choices=("single", "mixed", "double"),
-    ),
-    Param("threads", 0, "", "CPU platform threads (0: OpenMM's default)", low=0, kind=int),
     Param(
         "reproducible",
         False,
         "",
-        "bit-reproducible runs and resumes: one CPU thread (with several, OpenMM's "
-        "custom and bonded force sums depend on thread timing even with DeterministicForces, and runs diverge "
-        "chaotically: 5e-4 nm after 2000 steps); Reference is always reproducible",
+        "bit-reproducible runs and resumes: one thread on the CPU platform unless --backend-option threads=N "
+        "says otherwise (with several, OpenMM's custom and bonded force sums depend on thread timing even with "
+        "DeterministicForces, and runs diverge chaotically: 5e-4 nm after 2000 steps); the Reference platform "
+        "(--backend-option platform=Reference) is always reproducible",
         kind=bool,
     ),
     Param(
@@ -187,10 +181,22 @@ class _AtomisticScene(frame.Scene):
         n = max(c["propane"] + c["gold"], 1)
         return (c["propane"] * neighbours(liquid, r) + c["gold"] * neighbours(4 / 0.408**3, r)) / n
 
+    #: what the scenes ask of a backend built by name unless ``--backend-option`` says otherwise
+    #: (backend settings are never scene parameters): OpenMM's CPU platform in mixed precision with
+    #: DeterministicForces
+    backend_defaults = {"platform": "CPU", "precision": "mixed", "deterministic": True}
+    #: scene parameters before backend settings became backend options (old run.json files)
+    retired_parameters = ("platform", "precision", "threads")
+
     def backend_preferences(self):
-        p = self.params
-        threads = 1 if (p["reproducible"] and p["platform"] == "CPU") else (p["threads"] or None)
-        return {"platform": p["platform"], "precision": p["precision"], "threads": threads, "deterministic": True}
+        """:attr:`backend_defaults`, and one thread where ``reproducible`` runs on the CPU
+        platform (the explicit ``--backend-option`` platform, else CPU): with several, OpenMM's
+        force sums depend on thread timing. Explicit backend options win over all of them."""
+        prefs = dict(self.backend_defaults)
+        platform = self.backend_options.get("platform", prefs["platform"])
+        if self.params["reproducible"] and platform == "CPU":
+            prefs["threads"] = 1
+        return prefs
 
     def make_backend(self):
         if isinstance(self.backend, str) and self.backend not in ("openmm", "lammps"):
@@ -308,17 +314,10 @@ class PropaneSlab(_AtomisticScene):
         "default": {},
         "paper": {"n_molecules": 2000, "lateral": 7.0, "n_equil": 50000, "n_steps": 150000, "sample_every": 250},
     }
-    # precision is a string knob: its most accurate value is named (`frame tradeoff ...
-    # --knob precision=mixed,double`; on CPU-only machines use platform Reference for double).
     # n_steps is statistical: the report plots the error bar against the production wall time.
-    tradeoff_knobs = {
-        "dt": "low",
-        "precision": "double",
-        "platform": "Reference",
-        "r_cut_sigma": "high",
-        "n_molecules": "high",
-        "n_steps": "high",
-    }
+    # Platform and precision are backend options, not knobs: compare them by runs with
+    # `--backend-option platform=Reference` (double precision) against the default CPU (mixed).
+    tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high", "n_molecules": "high", "n_steps": "high"}
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension", "surface_tension_test_area")
     tradeoff_references = {"energy_drift": 0.0}

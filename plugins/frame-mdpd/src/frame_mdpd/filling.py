@@ -191,7 +191,6 @@ class MDPDCapillaryFilling(MDPDScene):
         "n_steps": 600,
         "block": 10,
         "frame_every": 500,
-        "threads": 1,
     }
 
     @classmethod

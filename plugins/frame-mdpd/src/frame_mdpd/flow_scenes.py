@@ -241,7 +241,6 @@ class MDPDCouette(_Flow):
         "n_steps": 300,
         "bins": 36,
         "velocities": "1,6",
-        "threads": 1,
         "sample_every": 5,
     }
 
@@ -458,7 +457,6 @@ class MDPDWallPoiseuille(_Flow):
         "n_steps": 300,
         "bins": 50,
         "g": 0.1,
-        "threads": 1,
         "sample_every": 5,
     }
 

@@ -63,7 +63,6 @@ COMMON = [
     params.sample_every(10, "observable interval [steps]"),
     params.frame_every(1000, "trajectory frame interval [steps]"),
     Param("skin", 0.3, "r_c", "Verlet skin", low=0),
-    Param("threads", 0, "", "numba threads (0: numba's default)", low=0, kind=int),
     params.seed(1),
     Param(
         "virial",
@@ -112,9 +111,15 @@ class MDPDScene(Scene):
             dt=dt or p["dt"], kT=p["kT"], gamma=p["gamma"], seed=p["seed"] + seed_offset, lam=p["lam"], noise=p["noise"]
         )
 
+    #: the registry's smoke runs on one numba thread (threads are a backend option:
+    #: ``--backend-option threads=N``, never a scene parameter)
+    smoke_backend_options = {"threads": 1}
+    #: a scene parameter before backend settings became backend options (old run.json files)
+    retired_parameters = ("threads",)
+
     def backend_preferences(self):
-        p = self.params
-        return {"skin": p["skin"], "threads": p["threads"] or None}
+        """The Verlet ``skin`` [r_c] (a scene parameter: a trade-off knob of the physics' cost)."""
+        return {"skin": self.params["skin"]}
 
     # -- memory known before work (frame.memory): per particle and per neighbour entry; mdpd.bulk
     # measured 3.7 kB per particle at 55 neighbours, modelled 3072 + 32 x 55 = 4.8 kB (README "Memory")
@@ -229,7 +234,6 @@ class MDPDBulk(MDPDScene):
         "n_equil": 150,
         "n_steps": 300,
         "n_warm": 20,
-        "threads": 1,
         "sample_every": 5,
     }
 
@@ -463,7 +467,6 @@ class MDPDSlab(MDPDScene):
         "n_steps": 300,
         "bins": 32,
         "n_warm": 20,
-        "threads": 1,
         "sample_every": 5,
     }
     tradeoff_metrics = (
@@ -741,7 +744,6 @@ class MDPDPoiseuille(MDPDScene):
         "n_steps": 300,
         "bins": 20,
         "n_warm": 20,
-        "threads": 1,
         "sample_every": 5,
     }
 
@@ -973,7 +975,6 @@ class MDPDWall(MDPDScene):
         "n_steps": 300,
         "bins": 40,
         "frame_every": 200,
-        "threads": 1,
         "sample_every": 5,
     }
 

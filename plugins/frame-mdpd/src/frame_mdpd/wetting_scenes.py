@@ -196,7 +196,6 @@ class MDPDYoung(WettingScene):
         "n_steps": 600,
         "bins": 64,
         "frame_every": 300,
-        "threads": 1,
     }
 
     @classmethod
@@ -468,7 +467,6 @@ class MDPDMeniscus(WettingScene):
         "n_steps": 1000,
         "block": 25,
         "frame_every": 500,
-        "threads": 1,
     }
 
     @classmethod
