@@ -143,3 +143,26 @@ def test_a_preset_carries_default_backend_options_that_explicit_ones_override():
     assert Tiny(preset="tiny", backend="openmm").backend_options == {"threads": 1, "platform": "Reference"}
     assert Tiny(preset="default").backend_options == {}
     assert Tiny(preset="tiny", backend=frame.NumbaBackend(threads=2)).backend_options == {}
+
+
+def test_frame_sweep_and_tradeoff_pass_backend_options_to_every_run(tmp_path, capsys):
+    """``--backend-option`` on ``frame sweep`` and ``frame tradeoff`` reaches every run (its
+    summary's backend) and is recorded in the report; an option the backend lacks is refused."""
+    from frame.cli import main
+
+    tiny = ["--set", "n_cells=3", "--set", "n_equil=10", "--set", "n_steps=40", "--quiet"]
+    out = tmp_path / "sweep"
+    args = ["sweep", "lj.fluid", "--param", "kT=1.0,1.2", *tiny, "--backend-option", "skin=0.41", "--out", str(out)]
+    assert main(args) == 0
+    assert json.loads((out / "sweep.json").read_text())["backend_options"] == {"skin": 0.41}
+    for kT in ("1.0", "1.2"):
+        assert json.loads((out / f"lj.fluid-kT={kT}" / "summary.json").read_text())["backend"]["skin"] == 0.41
+    t = tmp_path / "tradeoff"
+    args = ["tradeoff", "lj.fluid", "--knob", "dt=0.005,0.01", *tiny, "--backend-option", "skin=0.41", "--out", str(t)]
+    assert main(args) == 0
+    assert json.loads((t / "tradeoff.json").read_text())["backend_options"] == {"skin": 0.41}
+    assert json.loads((t / "dt=0.005" / "summary.json").read_text())["backend"]["skin"] == 0.41
+    capsys.readouterr()
+    bad = ["--backend-option", "platform=CPU", "--out", str(tmp_path / "bad")]
+    assert main(["sweep", "lj.fluid", "--param", "kT=1.0,1.2", *tiny, *bad]) == 2
+    assert "no option(s) platform" in capsys.readouterr().err
