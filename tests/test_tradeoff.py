@@ -38,6 +38,7 @@ class BiasScene(frame.Scene):
     presets = {"default": {}}
     tradeoff_time_steps = ("n_steps",)
     tradeoff_knobs = {"dt": "low", "skin": "low"}
+    tradeoff_backend_knobs = {"threads": "low"}  # a backend option: the cost scales with it
     tradeoff_metrics = ("x", "drift")
     tradeoff_references = {"drift": 0.0}
 
@@ -51,7 +52,7 @@ class BiasScene(frame.Scene):
         x = p["x0"] + p["a"] * p["dt"] ** p["p"] + rng.normal(0.0, p["sigma"])
         drift = 0.5 * p["dt"] ** 2 + rng.normal(0.0, 1e-5)
         err = p["sigma"] if p["report_error"] else None
-        cost = 1.0 / p["dt"] * (1 + (p["skin"] - 0.3) ** 2)
+        cost = 1.0 / p["dt"] * (1 + (p["skin"] - 0.3) ** 2) * (self.backend_options.get("threads") or 1)
         return (
             {"x": Result(x, err, "u"), "drift": Result(drift, 1e-5, "u/tau")},
             {},
@@ -271,3 +272,22 @@ def test_replicates_never_beat_the_runs_own_error():
     """A quantised measure that repeats exactly keeps its stated resolution as its error."""
     m, e, dof, eb, er = replicate_statistics([0.40, 0.40, 0.40], [0.02, 0.02, 0.02])
     assert er < 1e-15 and e == pytest.approx(0.02 / math.sqrt(3)) and dof == math.inf
+
+
+def test_a_backend_knob_reaches_each_point_as_a_backend_option(tmp_path, capsys):
+    """A declared backend knob (``tradeoff_backend_knobs``) is no scene parameter: each point
+    passes it to its backend (the synthetic cost scales with ``threads``, the value does not
+    change), the report holds it among the knobs, ``frame show`` names it, and the command
+    line types it as a backend option."""
+    from frame.cli import main
+
+    doc = run_tradeoff("synthetic.bias", "threads", ["1", "2"], out=None, overrides={"a": 0.0})
+    one, two = doc["rows"]
+    assert (one["knobs"], two["knobs"]) == ({"threads": 1}, {"threads": 2})
+    assert two["cost"] == pytest.approx(2 * one["cost"]) and two["x"] == one["x"]
+    assert doc["most_accurate_label"] == "threads=1"
+    assert main(["tradeoff", "synthetic.bias", "--knob", "threads=1,2", "--quiet", "--out", str(tmp_path)]) == 0
+    assert json.loads((tmp_path / "threads=2" / "run.json").read_text())["backend_options"] == {"threads": 2}
+    capsys.readouterr()
+    assert main(["show", "synthetic.bias"]) == 0
+    assert "threads (smallest, backend option)" in capsys.readouterr().out

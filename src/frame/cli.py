@@ -38,25 +38,14 @@ def _parse_sets(cls, items):
 
 def _parse_backend_options(items) -> dict:
     """``--backend-option KEY=VALUE`` items -> dict (ints, floats, true/false/none parsed)."""
+    from .simulation import parse_option_value
+
     out = {}
     for item in items or ():
         if "=" not in item:
             raise FrameError(f"--backend-option expects KEY=VALUE, got {item!r}")
         k, v = (x.strip() for x in item.split("=", 1))
-        low = v.lower()
-        if low in ("true", "false"):
-            val = low == "true"
-        elif low == "none":
-            val = None
-        else:
-            try:
-                val = int(v)
-            except ValueError:
-                try:
-                    val = float(v)
-                except ValueError:
-                    val = v
-        out[k] = val
+        out[k] = parse_option_value(v)
     return out
 
 
@@ -128,7 +117,8 @@ def cmd_show(args):
     print("  ".join(h.ljust(w[k]) if k < 6 else h for k, h in enumerate(head)))
     for r in rows:
         print("  ".join(str(c).ljust(w[k]) if k < 6 else str(c) for k, c in enumerate(r)))
-    if cls.tradeoff_knobs:
+    knobs = {**cls.tradeoff_knobs, **cls.tradeoff_backend_knobs}
+    if knobs:
 
         def end(d):
             return {"low": "smallest", "high": "largest"}.get(d, repr(d))
@@ -136,8 +126,9 @@ def cmd_show(args):
         print(
             "trade-off knobs (most accurate end): "
             + ", ".join(
-                f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''})"
-                for k, d in cls.tradeoff_knobs.items()
+                f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''}"
+                f"{', backend option' if k in cls.tradeoff_backend_knobs else ''})"
+                for k, d in knobs.items()
             )
         )
         print(f"trade-off metrics: {', '.join(cls.tradeoff_metrics) or 'none'}")
@@ -266,7 +257,8 @@ def cmd_tradeoff(args):
         name = name.strip()
         if name in grid:
             raise FrameError(f"--knob {name} given twice")
-        grid[name] = [cls.parse_value(name, v.strip()) for v in vals.split(",") if v.strip()]
+        # typed by run_tradeoff: a scene knob as its parameter, a backend knob as a backend option
+        grid[name] = [v.strip() for v in vals.split(",") if v.strip()]
     tol = {}
     for item in args.tolerance or []:
         if "=" not in item:

@@ -92,6 +92,10 @@ class Scene:
     presets: dict = {"default": {}, "paper": {}}
     units = "lj"
     tradeoff_knobs: dict = {}
+    #: knobs that are backend options, not scene parameters (``{"precision": "double"}``): a
+    #: trade-off point passes them to its backend (``--backend-option``), as ``tradeoff_knobs``
+    #: declares them (the most accurate end or value)
+    tradeoff_backend_knobs: dict = {}
     tradeoff_metrics: tuple = ()
     #: knobs that change the statistics, not the cost per time unit (run length)
     tradeoff_statistical_knobs: tuple = ()

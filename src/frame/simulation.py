@@ -38,6 +38,27 @@ def backend_options(cls) -> list[str]:
     return [k for k, p in sig.parameters.items() if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
 
 
+def parse_option_value(text: str):
+    """A backend option's value from its command-line text: true/false, none, an integer,
+    a number, else the string (``"2"`` -> 2, ``"Reference"`` -> ``"Reference"``).
+
+    >>> [parse_option_value(t) for t in ("2", "0.4", "none", "True", "CPU")]
+    [2, 0.4, None, True, 'CPU']
+    """
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low == "none":
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+
 #: what a backend option's annotation allows, as the error names it
 _TYPE_WORDS = {"int": "an integer", "float": "a number", "str": "a string", "bool": "true or false", "None": "none"}
 

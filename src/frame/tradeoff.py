@@ -42,8 +42,9 @@ report names the cheapest qualifying setting and the cost it saves against the
 most accurate setting, or "none" with the reason. Each metric's Pareto front
 (no other point both cheaper and closer, by that upper bound) is marked.
 
-A knob must be one the scene declares in ``tradeoff_knobs`` (the refusal lists
-them). A point that blows up or is refused (:class:`frame.SimulationError`,
+A knob must be one the scene declares in ``tradeoff_knobs`` (scene parameters)
+or ``tradeoff_backend_knobs`` (backend options, e.g. OpenMM's ``precision``: each
+point passes them to its backend; the refusal lists both). A point that blows up or is refused (:class:`frame.SimulationError`,
 :class:`frame.ValidationError`) is a failed row with the scene's message — the
 stability edge — not a dropped one.
 
@@ -235,20 +236,25 @@ def _label(point: dict) -> str:
 
 
 def _run_all(cls, points, seeds, seed0, overrides, scaled_steps, preset, backend, out, progress, log, jobs, options):
-    """Every (point, seed) run of a trade-off through :func:`frame.batch.run_points`, in order.
-    Without an output folder (``out=None``) the runs write nothing and are not reused."""
+    """Every (point, seed) run of a trade-off through :func:`frame.batch.run_points`, in order:
+    the point's scene knobs are parameters, its backend knobs (``tradeoff_backend_knobs``)
+    backend options over ``options``. Without an output folder (``out=None``) the runs write
+    nothing and are not reused."""
     from .batch import Point, run_points
 
+    backend_knobs = dict(getattr(cls, "tradeoff_backend_knobs", {}))
     todo = []
     for point in points:
+        opts = {**(options or {}), **{k: v for k, v in point.items() if k in backend_knobs}}
+        knobs = {k: v for k, v in point.items() if k not in backend_knobs}
         for s in range(seeds):
-            kw = {**(overrides or {}), **scaled_steps(point), **point}
+            kw = {**(overrides or {}), **scaled_steps(point), **knobs}
             if seeds > 1:
                 kw["seed"] = seed0 + s
             where = (
                 None if out is None else os.path.join(out, _label(point) + (f"/seed={seed0 + s}" if seeds > 1 else ""))
             )
-            todo.append(Point(cls.name, kw, where, preset, backend, dict(options or {})))
+            todo.append(Point(cls.name, kw, where, preset, backend, dict(opts)))
     return run_points(todo, jobs=jobs if out is not None else 1, progress=progress, log=log)
 
 
@@ -286,6 +292,7 @@ def run_tradeoff(
     ``backend_options``: options of the backend every run builds (``--backend-option``: threads,
     platform ...; backend settings are not knobs)."""
     from .scene import versions
+    from .simulation import parse_option_value
 
     cls = get_registry().scene(scene_name)
     params = {p.name: p for p in cls.parameters}
@@ -294,14 +301,16 @@ def run_tradeoff(
         grid = {knob: values, **grid}
     if not grid:
         raise ValidationError("name at least one knob and its values")
-    declared = dict(cls.tradeoff_knobs)
+    backend_knobs = dict(getattr(cls, "tradeoff_backend_knobs", {}))
+    declared = {**dict(cls.tradeoff_knobs), **backend_knobs}
     for k, vals in grid.items():
         if k not in declared:
             raise ValidationError(
                 f"scene {scene_name!r} does not declare {k!r} as a trade-off knob"
                 f"{suggest(k, declared)}; its knobs: {', '.join(declared) or 'none'}"
             )
-        grid[k] = [cls.parse_value(k, str(v)) if isinstance(v, str) else v for v in vals]
+        parse = parse_option_value if k in backend_knobs else (lambda v, k=k: cls.parse_value(k, v))
+        grid[k] = [parse(str(v)) if isinstance(v, str) else v for v in vals]
         if len(grid[k]) < 2 and len(grid) == 1:
             raise ValidationError("a trade-off needs at least two knob values")
     statistical = [k for k in grid if k in getattr(cls, "tradeoff_statistical_knobs", ())]

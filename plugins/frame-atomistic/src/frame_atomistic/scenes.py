@@ -315,9 +315,10 @@ class PropaneSlab(_AtomisticScene):
         "paper": {"n_molecules": 2000, "lateral": 7.0, "n_equil": 50000, "n_steps": 150000, "sample_every": 250},
     }
     # n_steps is statistical: the report plots the error bar against the production wall time.
-    # Platform and precision are backend options, not knobs: compare them by runs with
-    # `--backend-option platform=Reference` (double precision) against the default CPU (mixed).
     tradeoff_knobs = {"dt": "low", "r_cut_sigma": "high", "n_molecules": "high", "n_steps": "high"}
+    # backend options, named by their most accurate value (`frame tradeoff ... --knob
+    # precision=mixed,double`; on CPU-only machines `--knob platform=CPU,Reference` for double)
+    tradeoff_backend_knobs = {"precision": "double", "platform": "Reference"}
     tradeoff_statistical_knobs = ("n_steps",)
     tradeoff_metrics = ("energy_drift", "liquid_density", "surface_tension", "surface_tension_test_area")
     tradeoff_references = {"energy_drift": 0.0}
