@@ -280,7 +280,7 @@ def test_dynamic_contact_angle_tiny(tmp_path):
     Ca keeps its probe in rundata.h5 and gets its trajectory and maps; the measured Ca is
     ηU/σ of the stored centre-of-mass series; ``frame analyse`` reproduces the summary
     bit for bit, and a changed analysis parameter (``exclude``: the rows of the arcs)
-    changes at most the angles, never the measured capillary numbers."""
+    changes at most the angles and the fits to them, never the measured capillary numbers."""
     import json
 
     from frame.rundata import RunData
@@ -296,10 +296,11 @@ def test_dynamic_contact_angle_tiny(tmp_path):
     for ca in cas:
         for f in (f"trajectory_ca{ca:g}.h5", f"maps_ca{ca:g}.npz"):
             assert (tmp_path / f).exists(), f
-        # U: the mean of the slug's velocity series (the scene averages 4 block means of 26, 25,
-        # 25, 25 samples: 0.2 % from the plain mean here)
-        U = float(np.mean(data.observable(f"slug_ca{ca:g}").array("v_cm"))) * NM_PER_PS  # m/s
-        assert r[f"capillary_number_ca{ca:g}"].value == pytest.approx(p["eta"] * U / p["sigma"], rel=1e-2)
+        # U: the mean over the production's blocks (one per stored map) of the slug's velocity
+        probe = data.observable(f"slug_ca{ca:g}")
+        blocks = np.array_split(probe.array("v_cm"), len(probe.maps))
+        U = float(np.mean([b.mean() for b in blocks])) * NM_PER_PS  # m/s
+        assert r[f"capillary_number_ca{ca:g}"].value == pytest.approx(p["eta"] * U / p["sigma"], rel=1e-12)
     for f in ("dynamic_contact_angle.json", "dynamic_contact_angle.png", "rundata.h5"):
         assert (tmp_path / f).exists(), f
     assert len(json.load(open(tmp_path / "dynamic_contact_angle.json"))["rows"]) == 3
@@ -310,7 +311,11 @@ def test_dynamic_contact_angle_tiny(tmp_path):
     old = json.load(open(tmp_path / "summary.json"))["results"]
     new = json.load(open(again.files["summary"]))["results"]
     assert set(new) == set(old)
-    assert {k for k in old if old[k] != new[k]} <= {f"contact_angle_advancing_ca{ca:g}" for ca in cas}
+    angles = {f"contact_angle_advancing_ca{ca:g}" for ca in cas}
+    fits = {k for k in old if k.startswith("eggers_")}  # fitted to the angles (with >= 3 usable ones)
+    assert {k for k in old if old[k] != new[k]} <= angles | fits
+    for ca in cas:
+        assert new[f"capillary_number_ca{ca:g}"] == old[f"capillary_number_ca{ca:g}"]
 
 
 def test_contact_line_docstring_examples():
