@@ -38,25 +38,14 @@ def _parse_sets(cls, items):
 
 def _parse_backend_options(items) -> dict:
     """``--backend-option KEY=VALUE`` items -> dict (ints, floats, true/false/none parsed)."""
+    from .simulation import parse_option_value
+
     out = {}
     for item in items or ():
         if "=" not in item:
             raise FrameError(f"--backend-option expects KEY=VALUE, got {item!r}")
         k, v = (x.strip() for x in item.split("=", 1))
-        low = v.lower()
-        if low in ("true", "false"):
-            val = low == "true"
-        elif low == "none":
-            val = None
-        else:
-            try:
-                val = int(v)
-            except ValueError:
-                try:
-                    val = float(v)
-                except ValueError:
-                    val = v
-        out[k] = val
+        out[k] = parse_option_value(v)
     return out
 
 
@@ -128,7 +117,8 @@ def cmd_show(args):
     print("  ".join(h.ljust(w[k]) if k < 6 else h for k, h in enumerate(head)))
     for r in rows:
         print("  ".join(str(c).ljust(w[k]) if k < 6 else str(c) for k, c in enumerate(r)))
-    if cls.tradeoff_knobs:
+    knobs = {**cls.tradeoff_knobs, **cls.tradeoff_backend_knobs}
+    if knobs:
 
         def end(d):
             return {"low": "smallest", "high": "largest"}.get(d, repr(d))
@@ -136,8 +126,9 @@ def cmd_show(args):
         print(
             "trade-off knobs (most accurate end): "
             + ", ".join(
-                f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''})"
-                for k, d in cls.tradeoff_knobs.items()
+                f"{k} ({end(d)}{', statistical' if k in getattr(cls, 'tradeoff_statistical_knobs', ()) else ''}"
+                f"{', backend option' if k in cls.tradeoff_backend_knobs else ''})"
+                for k, d in knobs.items()
             )
         )
         print(f"trade-off metrics: {', '.join(cls.tradeoff_metrics) or 'none'}")
@@ -266,7 +257,8 @@ def cmd_tradeoff(args):
         name = name.strip()
         if name in grid:
             raise FrameError(f"--knob {name} given twice")
-        grid[name] = [cls.parse_value(name, v.strip()) for v in vals.split(",") if v.strip()]
+        # typed by run_tradeoff: a scene knob as its parameter, a backend knob as a backend option
+        grid[name] = [v.strip() for v in vals.split(",") if v.strip()]
     tol = {}
     for item in args.tolerance or []:
         if "=" not in item:
@@ -308,6 +300,7 @@ def cmd_tradeoff(args):
             log=sys.stderr,
             fixed_time=not args.fixed_steps,
             jobs=args.jobs,
+            backend_options=_parse_backend_options(args.backend_option),
         )
     with open(doc["files"]["md"]) as fh:
         print(fh.read())
@@ -343,6 +336,7 @@ def cmd_sweep(args):
         progress=not args.quiet and args.jobs == 1,
         jobs=args.jobs,
         log=sys.stderr,
+        backend_options=_parse_backend_options(args.backend_option),
     )
     cols = ["scene", name, *with_] + [c for m in doc["metrics"] for c in (m, f"{m}_error")]
     print("  ".join(f"{c:>18s}" for c in cols))
@@ -526,6 +520,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--preset", default="default", help="parameter preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     t.add_argument("--backend", default=None, help="backend")
+    t.add_argument(
+        "--backend-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="option of the backend of every run (repeatable): threads, skin (numba); platform, precision, "
+        "threads, device_index (openmm)",
+    )
     t.add_argument("--out", default=None, help="output folder (default: runs/tradeoff-SCENE-KNOBS)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
     t.add_argument(
@@ -567,6 +568,13 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--preset", default="default", help="parameter preset")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (repeatable)")
     w.add_argument("--backend", default=None, help="backend")
+    w.add_argument(
+        "--backend-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="option of the backend of every run (repeatable): threads, skin (numba); platform, precision, "
+        "threads, device_index (openmm)",
+    )
     w.add_argument("--out", default=None, help="output folder (default: runs/sweep-SCENES-PARAM)")
     w.add_argument("--quiet", action="store_true", help="no progress bars")
     w.add_argument(
