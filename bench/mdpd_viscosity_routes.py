@@ -87,7 +87,9 @@ def main():
     for scene in ("mdpd.cosine_viscosity", "mdpd.poiseuille"):
         ok = [r for r in rows if r["scene"] == scene and "viscosity" in r]
         if ok:
-            doc[scene] = dict(zip(("mean", "error"), weighted([r["viscosity"] for r in ok], [r["viscosity_error"] for r in ok])))
+            doc[scene] = dict(
+                zip(("mean", "error"), weighted([r["viscosity"] for r in ok], [r["viscosity_error"] for r in ok]))
+            )
     if "poiseuille" not in routes:
         from frame_mdpd.constants import ETA
 
