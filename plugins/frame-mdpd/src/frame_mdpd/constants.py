@@ -21,7 +21,9 @@ ETA = Measured(
     0.07,
     "m/(r_c tau)",
     "frame run mdpd.poiseuille --set g2=0.1 (6 x 6 x 16, N = 3456, 2000 + 40 000 steps, seeds 1 and 2)",
-    "the paper preset (10 x 10 x 40, N = 24 000, 100 000 steps) gives 7.61 +- 0.04, within 0.3 sigma",
+    "the paper preset (10 x 10 x 40, N = 24 000, 100 000 steps) gives 7.61 +- 0.04, within 0.3 sigma; "
+    "the cosine-acceleration route (mdpd.cosine_viscosity, same box, 3 runs) 7.589 +- 0.026 "
+    "(bench/mdpd_viscosity_routes.py)",
 )
 
 #: liquid–vapour surface tension σ [k_BT/r_c²]: virial anisotropy (4.15), conservative virial
