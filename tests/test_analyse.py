@@ -71,11 +71,22 @@ def test_simulate_and_analyse_are_separate_stages():
     assert len(thermo.times) == 13  # steps 0, 5, ..., 60
 
 
-STAGED = sorted(n for n, cls in get_registry().scenes.items() if cls.staged())
+STAGED = sorted(get_registry().scenes)  # the registry takes only scenes in three stages
 
 
-def test_at_least_the_core_scene_is_staged():
-    assert "lj.fluid" in STAGED
+def test_a_scene_without_the_stages_is_refused_at_registration():
+    class Monolith(frame.Scene):
+        name = "toy.monolith"
+        parameters = []
+
+    class Plugin:
+        @frame.hookimpl
+        def register_scenes(self, register):
+            register(Monolith)
+
+    with pytest.raises(frame.RegistryError, match="does not implement simulate and analyse"):
+        frame.register_plugin(Plugin(), name="monolith-plugin")
+    assert "toy.monolith" not in get_registry().scenes
 
 
 def _param(name):

@@ -16,8 +16,12 @@ class _ToyScene(Scene):
     description = "a toy scene registered by hand"
     parameters = [frame.Param("x", 1.0, "", "a number")]
 
-    def execute(self, out, progress):
-        return {"x": frame.Result(self.params["x"] * 2, None, "")}, {}, {}
+    def simulate(self, out, progress):
+        return frame.RunData(meta={"x": self.params["x"]})
+
+    @classmethod
+    def analyse(cls, params, data):
+        return {"x": frame.Result(data.meta["x"] * 2, None, "")}
 
 
 class ToyPlugin:
@@ -68,8 +72,12 @@ def test_entry_point_plugin_is_discovered(tmp_path):
             name = "ep.scene"
             description = "from an entry point"
             parameters = []
-            def execute(self, out, progress):
-                return {}, {}, {}
+            def simulate(self, out, progress):
+                return frame.RunData()
+
+            @classmethod
+            def analyse(cls, params, data):
+                return {}
 
         @frame.hookimpl
         def register_scenes(register):

@@ -42,7 +42,8 @@ class BiasScene(frame.Scene):
     tradeoff_metrics = ("x", "drift")
     tradeoff_references = {"drift": 0.0}
 
-    def execute(self, out, progress):
+    def simulate(self, out, progress):
+        """The synthetic numbers, as the run's data (the analysis reads them back)."""
         p = self.params
         if p["dt"] > p["fail_above"]:
             raise SimulationError(
@@ -53,17 +54,15 @@ class BiasScene(frame.Scene):
         drift = 0.5 * p["dt"] ** 2 + rng.normal(0.0, 1e-5)
         err = p["sigma"] if p["report_error"] else None
         cost = 1.0 / p["dt"] * (1 + (p["skin"] - 0.3) ** 2) * (self.backend_options.get("threads") or 1)
-        return (
-            {"x": Result(x, err, "u"), "drift": Result(drift, 1e-5, "u/tau")},
-            {},
-            {
-                "production": {
-                    "wall_seconds_per_time_unit": cost,
-                    "particle_steps_per_second": 1e6,
-                    "wall_seconds": cost,
-                }
-            },
-        )
+        perf = {
+            "production": {"wall_seconds_per_time_unit": cost, "particle_steps_per_second": 1e6, "wall_seconds": cost}
+        }
+        return frame.RunData(meta={"x": x, "err": err, "drift": drift}, performance=perf)
+
+    @classmethod
+    def analyse(cls, params, data):
+        m = data.meta
+        return {"x": Result(m["x"], m["err"], "u"), "drift": Result(m["drift"], 1e-5, "u/tau")}
 
 
 class _Plugin:
@@ -247,7 +246,7 @@ def test_reanalyse_decides_again_without_running(tmp_path, capsys, monkeypatch):
     out = tmp_path / "r"
     first = run_tradeoff("synthetic.bias", "dt", DTS, out=str(out), tolerance={"x": 0.01})
     fresh = run_tradeoff("synthetic.bias", "dt", DTS, out=None, tolerance={"x": 0.05})
-    monkeypatch.setattr(BiasScene, "execute", lambda *a: (_ for _ in ()).throw(AssertionError("ran")))
+    monkeypatch.setattr(BiasScene, "simulate", lambda *a: (_ for _ in ()).throw(AssertionError("ran")))
     again = reanalyse(str(out), tolerance={"x": 0.05})
     assert first["decision"]["cheapest"] == "dt=0.02"
     assert again["decision"]["cheapest"] == fresh["decision"]["cheapest"] == "dt=0.04"

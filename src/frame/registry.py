@@ -35,6 +35,22 @@ class Entry:
     source: str
 
 
+def _staged(cls, source: str):
+    """A scene class as registered: it must implement the three stages (``simulate``,
+    ``analyse``; :class:`frame.Scene`), so that every stored run can be analysed again."""
+    from .scene import Scene
+
+    if not (isinstance(cls, type) and issubclass(cls, Scene)):
+        raise RegistryError(f"scene {getattr(cls, 'name', cls)!r} from {source!r} is not a frame.Scene subclass")
+    missing = [m for m in ("simulate", "analyse") if getattr(cls, m).__qualname__.startswith("Scene.")]
+    if missing:
+        raise RegistryError(
+            f"scene {cls.name!r} from {source!r} does not implement {' and '.join(missing)}: a scene runs in three "
+            "stages (simulate -> RunData, analyse, plot; docs/plugin-api.md, 'Scenes in three stages')"
+        )
+    return cls
+
+
 class Registry:
     def __init__(self):
         self.pm = pluggy.PluginManager("frame")
@@ -119,7 +135,7 @@ class Registry:
             ),
         )
         call("register_observables", lambda src: lambda name, cls: adder("observables", "observable", src)(name, cls))
-        call("register_scenes", lambda src: lambda cls: adder("scenes", "scene", src)(cls.name, cls))
+        call("register_scenes", lambda src: lambda cls: adder("scenes", "scene", src)(cls.name, _staged(cls, src)))
         self._tables = tables
         self._loaded = True
 

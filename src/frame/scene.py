@@ -5,7 +5,7 @@ bounds, doc) and presets (``default``: laptop, about a minute; ``paper``: the
 thesis' sizes). Backend settings (threads, platform, precision ...) are
 not scene parameters: they are ``backend_options`` (``--backend-option
 KEY=VALUE``), which win over a preset's defaults (``preset_backend_options``)
-and those over the scene's ``backend_preferences()``. A *staged* scene
+and those over the scene's ``backend_preferences()``. A scene
 implements three stages with data between them (:mod:`frame.rundata`):
 
 - ``simulate(self, out, progress) -> RunData``: build System, ForceField,
@@ -17,8 +17,8 @@ implements three stages with data between them (:mod:`frame.rundata`):
 :meth:`Scene.run` wraps them: output folder, ``rundata.h5`` (the analysis
 reads the copy saved there), ``summary.json``, plots; ``frame analyse OUT
 [--set ...]`` (:func:`analyse_run`) analyses a stored run again with other
-``analysis_parameters``. Scenes not yet staged implement ``execute(out,
-progress) -> (results, files, performance)`` and ``plot(results, out)``.
+``analysis_parameters``. The registry refuses a scene without ``simulate`` and
+``analyse``.
 
 Example
 -------
@@ -269,32 +269,17 @@ class Scene:
         raise NotImplementedError
 
     @classmethod
-    def staged(cls) -> bool:
-        """True when the scene implements ``simulate``/``analyse`` (its runs can be analysed again)."""
-        return cls.simulate is not Scene.simulate
-
-    # -- to implement: a scene not yet staged --------------------------------------
-    def execute(self, out: str | None, progress: bool) -> tuple[dict, dict, dict]:
-        """Build, run and analyse in one; return (results, files, performance)."""
-        raise NotImplementedError
-
-    def plot(self, *args) -> dict:
-        """Write PNG plots; return name -> path. Staged scenes: a classmethod
-        ``plot(cls, params, data, results, out)``; others ``plot(self, results, out)``."""
+    def plot(cls, params: dict, data: RunData, results: dict, out: str) -> dict:
+        """Write PNG plots of the results (and the geometry) into ``out``; return name -> path."""
         return {}
 
     def _work(self, out, progress):
-        """Run the scene's simulation stage: a RunData (staged) or execute's triple."""
-        if self.staged():
-            return self.simulate(out, progress)
-        return self.execute(out, progress)
+        """Run the scene's simulation stage: its RunData."""
+        return self.simulate(out, progress)
 
     def _conclude(self, out, work, writes: bool, ctl=None):
-        """(results, files, performance, data) from the work: a staged scene's data is saved to
+        """(results, files, performance, data) from the work: the data is saved to
         ``out/rundata.h5`` and analysed as read back from there."""
-        if not self.staged():
-            results, files, perf = work
-            return results, files, perf, None
         data = work
         if writes:
             if ctl is not None:
@@ -443,11 +428,8 @@ class Scene:
         perf = {**perf, "total_wall_seconds": _time.perf_counter() - t0}
         res = SceneResult(self.name, results, dict(self.params), dict(files), perf)
         if writes:
-            if data is not None:
-                files.update(type(self).plot(dict(self.params), data, results, out))
-                files["rundata"] = os.path.join(out, "rundata.h5")
-            else:
-                files.update(self.plot(results, out))
+            files.update(type(self).plot(dict(self.params), data, results, out))
+            files["rundata"] = os.path.join(out, "rundata.h5")
             res.files = dict(files)
             path = os.path.join(out, "summary.json")
             res.files["summary"] = path
@@ -854,8 +836,6 @@ def analyse_run(out: str, overrides: dict | None = None, write: bool = True) -> 
     except (OSError, ValueError, KeyError, TypeError):
         raise ValidationError(f"{rec} is not a frame run record (unreadable or without a scene)") from None
     cls = get_registry().scene(name)
-    if not cls.staged():
-        raise ValidationError(f"scene {name!r} keeps no run data yet (not a staged scene): run it again instead")
     sim_keys = sorted(k for k in overrides if k not in cls.analysis_parameters)
     if sim_keys:
         allowed = ", ".join(cls.analysis_parameters) or "none"
