@@ -12,6 +12,8 @@
 
   so that the punch never moves faster than v_max (about two orders of
   magnitude below the powder's sound speed: quasi-static).
+- :class:`Fire` (``dem_fire``): FIRE energy minimisation with the displacement
+  cap (step 3 of the packing generator, the minimum of the energy of (3.2)).
 """
 
 from __future__ import annotations
@@ -88,6 +90,69 @@ class Damped(Integrator):
             raise ValidationError(f"dem_damped: gamma must be >= 0, got {self.gamma}")
         if not (0 < self.cap <= 1):
             raise ValidationError(f"dem_damped: cap must be in (0, 1], got {self.cap}")
+
+
+@dataclass
+class Fire(Integrator):
+    """FIRE energy minimisation (``dem_fire``; Bitzek et al., PRL 97, 170201, 2006)
+    with the displacement cap of :class:`Damped`. Per step, with P = F . v (global):
+
+        P > 0:  v <- (1 - alpha) v + alpha |v| F/|F|;  after n_min such steps in a row
+                dt <- min(f_inc dt, dt_max), alpha <- f_alpha alpha
+        P <= 0: v <- 0, dt <- f_dec dt, alpha <- alpha_start
+        then    v <- v + dt F/m,  dx = dt v,  |dx_i| <= cap g_i (v_i scaled with dx_i)
+
+    (semi-implicit Euler MD step; norms over all 3N components of the movable
+    particles; g_i the distance to the nearest singularity of (3.1)/(3.2); dt never
+    below ``dt_min``, as in FIRE 2.0, Guenole et al., Comput. Mater. Sci. 173,
+    109584, 2020; 0: no floor).
+    Used for step 3 of the packing generator: the minimum of the energy of (3.2).
+
+    dt: initial step [time]; dt_max [time] (Bitzek: about 10 MD steps); n_min,
+    f_inc, f_dec, alpha_start, f_alpha: the standard parameters of Bitzek et al.;
+    cap as in :class:`Overdamped`; mass_scaling s >= 0: a diagonal preconditioner,
+    m_i = max(m_i, s k_i dt^2) with k_i the stiffness estimate of the gap terms (0:
+    Bitzek's plain FIRE, the default). The current dt, alpha and the counters are the
+    implementation's state (checkpointed).
+    """
+
+    dt_max: float = 1e-2
+    n_min: int = 5
+    f_inc: float = 1.1
+    f_dec: float = 0.5
+    alpha_start: float = 0.1
+    f_alpha: float = 0.99
+    cap: float = 0.25
+    mass_scaling: float = 0.0
+    dt_min: float = 0.0
+    name = "dem_fire"
+
+    @classmethod
+    def example(cls):
+        from frame import ForceField
+
+        from .terms import CONTACT_SPEC
+
+        s, t = CONTACT_SPEC.example()[:2]
+        return s, ForceField([t]), cls(dt=1e-3, dt_max=1e-2)
+
+    def validate(self, system):
+        super().validate(system)
+        if not (math.isfinite(self.dt_max) and self.dt_max >= self.dt):
+            raise ValidationError(f"dem_fire: need finite dt_max >= dt, got dt_max = {self.dt_max}, dt = {self.dt}")
+        if not (0 < self.cap <= 1):
+            raise ValidationError(f"dem_fire: cap must be in (0, 1], got {self.cap}")
+        if not (0 <= self.dt_min <= self.dt):
+            raise ValidationError(f"dem_fire: need 0 <= dt_min <= dt, got dt_min = {self.dt_min}, dt = {self.dt}")
+        if not (self.mass_scaling >= 0 and math.isfinite(self.mass_scaling)):
+            raise ValidationError(f"dem_fire: mass_scaling must be >= 0, got {self.mass_scaling}")
+        if int(self.n_min) != self.n_min or self.n_min < 0:
+            raise ValidationError(f"dem_fire: n_min must be an integer >= 0, got {self.n_min}")
+        if not (self.f_inc >= 1 and 0 < self.f_dec < 1 and 0 < self.f_alpha <= 1 and 0 <= self.alpha_start < 1):
+            raise ValidationError(
+                "dem_fire: need f_inc >= 1, 0 < f_dec < 1, 0 < f_alpha <= 1, 0 <= alpha_start < 1, got "
+                f"{self.f_inc}, {self.f_dec}, {self.f_alpha}, {self.alpha_start}"
+            )
 
 
 @dataclass

@@ -594,6 +594,58 @@ def damped_step(pos, vel, force, invm, min_gap, movable, dt, gamma, cap, kT, see
             pos[i, a] += dt * vel[i, a]
 
 
+@njit(cache=True)
+def fire_power(force, vel, movable):
+    """FIRE's global sums over the movable particles: (P = sum F.v [energy/time],
+    |F|^2 [force^2], |v|^2 [length^2/time^2], max_i |F_i|^2 [force^2]). Serial, so
+    the same bits for any thread count."""
+    p = 0.0
+    f2 = 0.0
+    v2 = 0.0
+    fmax2 = 0.0
+    for i in range(force.shape[0]):
+        if not movable[i]:
+            continue
+        fi = force[i, 0] * force[i, 0] + force[i, 1] * force[i, 1] + force[i, 2] * force[i, 2]
+        p += force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1] + force[i, 2] * vel[i, 2]
+        v2 += vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
+        f2 += fi
+        fmax2 = max(fmax2, fi)
+    return p, f2, v2, fmax2
+
+
+@njit(parallel=True, cache=True)
+def fire_step(pos, vel, force, invm, stiff, min_gap, movable, dt, c_v, c_f, cap, mass_scaling):
+    """One FIRE step after the global decisions (see :class:`frame_dem.integrators.Fire`):
+    v <- c_v v + c_f F (mixing: c_v = 1 - alpha, c_f = alpha |v|/|F|; c_v = c_f = 0
+    after an uphill step), v <- v + dt F/m_i, dx = dt v with |dx_i| <= cap g_i (g_i the
+    distance to the nearest singularity; v_i scaled with dx_i). Mass scaling s > 0:
+    m_i = max(m_i, s k_i dt^2) with k_i the particle's stiffness estimate, so that
+    k_i dt^2 / m_i <= 1/s (stable whatever the contact stiffness; 0: off)."""
+    n = pos.shape[0]
+    for i in prange(n):
+        if not movable[i]:
+            vel[i, 0] = 0.0
+            vel[i, 1] = 0.0
+            vel[i, 2] = 0.0
+            continue
+        w = invm[i]
+        ks = mass_scaling * stiff[i] * dt * dt
+        if ks * w > 1.0:
+            w = 1.0 / ks
+        for a in range(3):
+            vel[i, a] = c_v * vel[i, a] + c_f * force[i, a] + dt * force[i, a] * w
+        m = dt * np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        lim = cap * min_gap[i]
+        if m > lim:
+            sc = lim / m
+            vel[i, 0] *= sc
+            vel[i, 1] *= sc
+            vel[i, 2] *= sc
+        for a in range(3):
+            pos[i, a] += dt * vel[i, a]
+
+
 @njit(inline="always", cache=True)
 def _sinter_rows(
     i0,

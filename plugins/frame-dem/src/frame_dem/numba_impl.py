@@ -527,6 +527,96 @@ class NumbaDamped(NumbaOverdamped):
         eng.compute_forces(need_energy, need_virial)
 
 
+class NumbaFire(NumbaOverdamped):
+    """``dem_fire`` (FIRE with the displacement cap, :class:`frame_dem.integrators.Fire`):
+    the global sums (:func:`kernels.fire_power`) and the decisions on dt and alpha
+    here, the per-particle update in :func:`kernels.fire_step`. Capability ``fire``:
+    ``max_force`` (max_i |F_i| at the current positions [force]), ``alpha``,
+    ``uphill`` (steps with P <= 0), ``checks`` (rows the driver appends, e.g.
+    (steps, Z); kept in checkpoints so that a stop criterion over them resumes)."""
+
+    capabilities = ("fire",)
+
+    def __init__(self, integrator, engine):
+        super().__init__(integrator, engine)
+        self.alpha = float(integrator.alpha_start)
+        self.n_pos = 0
+        self.uphill = 0
+        self.checks = []
+        self._eng = engine
+
+    @property
+    def max_force(self) -> float:
+        """max_i |F_i| over the movable particles at the last force evaluation [force]."""
+        eng = self._eng
+        return float(np.sqrt(K.fire_power(eng.forces, eng.velocities, eng.movable)[3]))
+
+    def _decide(self, p, f2, v2):
+        """FIRE's rules (Bitzek et al. 2006): the mixing coefficients (c_v, c_f) of this
+        step; dt and alpha for the next."""
+        it = self.it
+        if p <= 0.0:
+            self.n_pos = 0
+            self.uphill += 1
+            self.alpha = float(it.alpha_start)
+            self.set_dt(max(self.dt * float(it.f_dec), float(it.dt_min)))
+            return 0.0, 0.0
+        a = self.alpha
+        c_f = a * np.sqrt(v2 / f2) if f2 > 0.0 else 0.0
+        self.n_pos += 1
+        if self.n_pos > int(it.n_min):
+            self.set_dt(min(self.dt * float(it.f_inc), float(it.dt_max)))
+            self.alpha = a * float(it.f_alpha)
+        return 1.0 - a, c_f
+
+    def step(self, eng, need_energy, need_virial):
+        gap, k = self._gap_and_stiffness(eng)
+        p, f2, v2, _ = K.fire_power(eng.forces, eng.velocities, eng.movable)
+        dt = self.dt  # this step's dt: the rules set the next one
+        c_v, c_f = self._decide(p, f2, v2)
+        it = self.it
+        K.fire_step(
+            eng.positions,
+            eng.velocities,
+            eng.forces,
+            eng.inv_masses,
+            k,
+            gap,
+            eng.movable,
+            dt,
+            c_v,
+            c_f,
+            float(it.cap),
+            float(it.mass_scaling),
+        )
+        eng.compute_forces(need_energy, need_virial)
+
+    def set_dt(self, dt):
+        self.dt = float(dt)
+        self.it.dt = float(dt)  # the engine's clock follows (as Engine.set_timestep)
+
+    def get_state(self):
+        return {
+            "dt": np.float64(self.dt),
+            "alpha": np.float64(self.alpha),
+            "counters": np.array([self.n_pos, self.uphill], np.int64),
+            "checks": np.array(self.checks, np.float64).reshape(len(self.checks), -1),
+        }
+
+    def set_state(self, d):
+        if "dt" not in d:
+            return
+        self.set_dt(float(d["dt"]))
+        self.alpha = float(d["alpha"])
+        self.n_pos, self.uphill = (int(x) for x in np.asarray(d["counters"]))
+        self.checks = [tuple(float(x) for x in row) for row in np.asarray(d["checks"])]
+
+    def provide(self, name, eng):
+        if name == "fire":
+            return np.array([self.max_force, self.alpha, float(self.uphill)])
+        return None
+
+
 class NumbaPressing:
     """The force used in the first half-kick is the integrator's own copy from the
     previous step (saved in checkpoints), so extra force evaluations for

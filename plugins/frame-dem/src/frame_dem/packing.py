@@ -15,8 +15,10 @@
    unit time, integrated more finely). The dynamics is damped MD
    (``dem_damped``, velocities from kT0, displacement cap) or overdamped.
 3. ``form_contacts``: the contact potential (3.2), Theta = 2.0007,
-   Delta = 0.001, with large overdamped steps; a contact is r < 2.001 R.
-   Periodic or not.
+   Delta = 0.001; a contact is r < 2.001 R. Periodic or not. Two methods
+   (``method``): ``damped`` (damped dynamics with a displacement cap and
+   quenches) or ``fire`` (the FIRE minimiser ``dem_fire`` on the energy of
+   (3.2), same cap, one frame.Simulation with checkpoints).
 
 ``cut_out`` cuts a sphere, cylinder or gear out of a periodic block; a short
 repeat of step 3 (non-periodic) then bonds its surface.
@@ -31,7 +33,7 @@ import numpy as np
 
 from frame import Box, ForceField, Simulation, SimulationError, System, Term, ValidationError, make_backend
 
-from .integrators import Damped, Growth, Overdamped
+from .integrators import Damped, Fire, Growth, Overdamped
 from .terms import DELTA, THETA
 
 RANDOM_CLOSE = 0.64
@@ -190,6 +192,8 @@ class ContactHistory:
     z: list = field(default_factory=list)
     connected: list = field(default_factory=list)
     converged: bool | None = None
+    #: max |F_i| [eps/R] at each check (``fire`` only)
+    max_force: list = field(default_factory=list)
     #: called as ``report(history)`` after each check (progress display)
     report: object = None
 
@@ -215,8 +219,19 @@ def form_contacts(
     log=None,
     history=None,
     cap=0.25,
+    method="damped",
+    force_tolerance=1.0,
+    dt_fire=1e-5,
+    dt_max=1e-3,
 ):
-    """Step 3: contact formation under (3.2), damped dynamics of unit masses, no random forces.
+    """Step 3: contact formation under (3.2); ``method`` ``damped`` (below) or
+    ``fire`` (:func:`_fire_contacts`: FIRE on the energy of (3.2), checks after
+    ``n_steps``, 2 ``n_steps``, 4 ``n_steps`` ... steps; stops when max |F_i| <
+    ``force_tolerance`` [eps/R], Z changed by at most ``tolerance`` since the
+    check before and ``target_connected`` is reached, or at ``max_steps``;
+    ``dt_fire``, ``dt_max`` [time]: FIRE's initial and largest step).
+
+    ``damped``: damped dynamics of unit masses, no random forces.
 
     Phase A: ``n_steps`` steps of ``dt`` with weak damping ``gamma``
     (far larger than the well of (3.2) could be integrated with, which is
@@ -246,16 +261,30 @@ def form_contacts(
     ``radius`` (N,); ``history``: a :class:`ContactHistory` to fill."""
     from .stats import connected_fraction, contact_pairs
 
+    if method not in STEP3_METHODS:
+        raise ValidationError(f"contact formation: method must be one of {STEP3_METHODS}, got {method!r}")
+    if not (0 < cap <= 1):
+        raise ValidationError(f"contact formation: cap must be in (0, 1], got {cap}")
     if tolerance is not None and not tolerance > 0:
         raise ValidationError(f"contact-formation tolerance must be > 0, got {tolerance}")
     if max_steps < 1 or check_every < 1:
         raise ValidationError(
             f"contact formation needs max_steps >= 1 and check_every >= 1 (got {max_steps}, {check_every})"
         )
+    if method == "fire" and not force_tolerance > 0:
+        raise ValidationError(f"contact formation: force_tolerance must be > 0, got {force_tolerance}")
     radius = np.asarray(radius, float)
     ff = ForceField([Term("dem_contact", params={"epsilon": epsilon, "theta": theta, "r_cut": r_cut})])
     be = _backend(backend, 0.2)
     hist = history if history is not None else ContactHistory()
+    if method == "fire":
+        fire = FireSettings(dt=dt_fire, dt_max=dt_max, cap=cap, force_tolerance=force_tolerance)
+        q = _fire_contacts(
+            pos, box, radius, ff, be, min(n_steps, max_steps), max_steps, tolerance, target_connected, hist, fire
+        )
+        if log is not None:
+            log.steps["contacts"] = hist.steps[-1] if hist.steps else 0
+        return q
     q, done, steps = np.asarray(pos, float), 0, min(n_steps, max_steps)
     pbox = box if box.periodic.all() else None
     while True:
@@ -295,6 +324,89 @@ def form_contacts(
     return q
 
 
+STEP3_METHODS = ("damped", "fire")
+
+
+@dataclass
+class FireSettings:
+    """FIRE for step 3: dt, dt_max [time], cap (|dx_i| <= cap g_i), force_tolerance [eps/R]."""
+
+    dt: float = 1e-5
+    dt_max: float = 1e-3
+    cap: float = 0.25
+    force_tolerance: float = 1.0
+
+
+def _fire_contacts(pos, box, radius, ff, backend, first, max_steps, tolerance, target_connected, hist, fire):
+    """Step 3 by FIRE (``dem_fire``) in one frame.Simulation labelled ``packing contacts``
+    (checkpoints and resume as the growth stage): checks after ``first`` x 1, 2, 4 ...
+    steps (and at ``max_steps``) record (steps, Z, connected fraction, max |F|) in the
+    integrator's checkpointed state; the run stops at the first check that meets
+    :func:`_fire_done`. Fills ``hist``; returns the positions (wrapped if periodic)."""
+    system = System(np.asarray(pos, float), box, arrays={"radius": radius.copy()}, units="dem")
+    integ = Fire(dt=fire.dt, dt_max=max(fire.dt_max, fire.dt), cap=fire.cap)
+    sim = Simulation(system, ff, integ, backend=backend, label="packing contacts")
+    impl = sim.engine.providers("fire")[0]
+    pbox = box if box.periodic.all() else None
+
+    def check(s):
+        done = s.steps_done
+        k = done // first
+        geometric = done % first == 0 and k & (k - 1) == 0
+        if not geometric and done < max_steps:
+            return False  # not a check: checks after first x 2^k steps and at the cap
+        if not impl.checks or impl.checks[-1][0] != done:
+            impl.checks.append(_fire_check(s, radius, pbox, impl.max_force))
+            _add_check(hist, impl.checks[-1])
+        return _fire_done(impl.checks, fire.force_tolerance, tolerance, target_connected, first)
+
+    for row in impl.checks:  # restored from a checkpoint
+        _add_check(hist, row)
+    if sim.restored and sim.steps_done:
+        check(sim)  # a checkpoint written at a check, before the check was recorded
+    sim.run_until(check, max_steps=max_steps, every=min(first, max_steps))
+    if not impl.checks or impl.checks[-1][0] != sim.steps_done:
+        impl.checks.append(_fire_check(sim, radius, pbox, impl.max_force))
+        _add_check(hist, impl.checks[-1])
+    hist.converged = bool(_fire_done(impl.checks, fire.force_tolerance, tolerance, target_connected, first))
+    q = sim.engine.positions.copy()
+    return np.mod(q, box.lengths) if box.periodic.all() else q
+
+
+def _add_check(hist, row):
+    """One FIRE check (steps, Z, connected, max |F|) into the :class:`ContactHistory`."""
+    hist.steps.append(int(row[0]))
+    hist.z.append(float(row[1]))
+    hist.connected.append(float(row[2]))
+    hist.max_force.append(float(row[3]))
+    if callable(hist.report):
+        hist.report(hist)
+
+
+def _fire_check(sim, radius, pbox, max_force):
+    """(steps, Z, connected fraction, max |F_i|) of the current state (contacts r < 2.001 R)."""
+    from .stats import connected_fraction, contact_pairs
+
+    q = sim.engine.positions
+    q = np.mod(q, pbox.lengths) if pbox is not None else q
+    pairs = contact_pairs(q, radius, pbox)
+    return (float(sim.steps_done), 2.0 * len(pairs) / len(q), connected_fraction(len(q), pairs), float(max_force))
+
+
+def _fire_done(checks, force_tolerance, tolerance, target_connected, first) -> bool:
+    """FIRE's stop: max |F_i| < ``force_tolerance``, the connected fraction reached and
+    (with ``tolerance``) Z within it of the check before, a doubling of the steps earlier."""
+    if not checks:
+        return False
+    st, z, conn, fmax = checks[-1]
+    if fmax >= force_tolerance or conn < target_connected:
+        return False
+    if tolerance is None:
+        return True
+    doubled = len(checks) >= 2 and checks[-1][0] == 2 * checks[-2][0]
+    return doubled and z_converged([c[1] for c in checks], tolerance)
+
+
 def generate_packing(
     n_particles: int,
     relative_density: float,
@@ -310,12 +422,18 @@ def generate_packing(
     contact_check_every: int = 5000,
     n_contact_max: int = 40000,
     contact_history: ContactHistory | None = None,
+    step3: str = "damped",
+    force_tolerance: float = 1.0,
 ):
     """The three-step generator. Returns (positions, radii, box) in units of R
     with the packing in a cubic box of edge L (periodic or not for step 3).
     ``n_contact``: steps of contact formation (step 3); Z and the split second
     peak of g(r) grow with it: 30 000 (default) gives Z = 5.4 and the 2 sqrt(3) R
-    sub-peak at 0.60; 10 000 gives Z = 4.6 and only a shoulder there."""
+    sub-peak at 0.60; 10 000 gives Z = 4.6 and only a shoulder there.
+    ``step3``: ``damped`` or ``fire`` (see :func:`form_contacts`), ``force_tolerance``
+    [eps/R] the FIRE stop on max |F_i|."""
+    if step3 not in STEP3_METHODS:
+        raise ValidationError(f"step3 must be one of {STEP3_METHODS}, got {step3!r}")
     import time
 
     log = log if log is not None else PackingLog()
@@ -341,6 +459,8 @@ def generate_packing(
         check_every=contact_check_every,
         max_steps=max(n_contact_max, n_contact),
         history=contact_history,
+        method=step3,
+        force_tolerance=force_tolerance,
     )
     if periodic:
         pos = np.mod(pos, L)

@@ -26,23 +26,25 @@ def register_term_implementations(register):
 
 @frame.hookimpl
 def register_integrators(register):
-    from .integrators import Damped, Growth, InertiaFree, Overdamped, Pressing
+    from .integrators import Damped, Fire, Growth, InertiaFree, Overdamped, Pressing
 
     register("dem_overdamped", Overdamped)
     register("dem_damped", Damped)
     register("dem_pressing", Pressing)
     register("dem_grow", Growth)
+    register("dem_fire", Fire)
     register("inertia_free", InertiaFree)
 
 
 @frame.hookimpl
 def register_integrator_implementations(register):
-    from .numba_impl import NumbaDamped, NumbaGrowth, NumbaInertiaFree, NumbaOverdamped, NumbaPressing
+    from .numba_impl import NumbaDamped, NumbaFire, NumbaGrowth, NumbaInertiaFree, NumbaOverdamped, NumbaPressing
 
     register("numba", "dem_overdamped", NumbaOverdamped)
     register("numba", "dem_damped", NumbaDamped)
     register("numba", "dem_pressing", NumbaPressing)
     register("numba", "dem_grow", NumbaGrowth)
+    register("numba", "dem_fire", NumbaFire)
     register("numba", "inertia_free", NumbaInertiaFree)
 
 

@@ -1,0 +1,122 @@
+"""Step 3 of the packing generator (thesis 3.1, contact law (3.2)): the FIRE minimiser
+(``step3 = "fire"``, integrator ``dem_fire``) against the damped dynamics with quenches
+(``step3 = "damped"``), Z against work (steps, seconds) from the same grown packing,
+p(Z) and g(r) of each end state, and the cost of the contact kernel
+(``gap_forces_half``) against the Coube kernel (``coube_half_par``) per particle-step.
+
+    PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py [N] [first] [max_steps]
+
+defaults N = 10000, checks after 5000 x 1, 2, 4, 8 steps (max 40000), f = 0.60 and
+0.64; JSON in bench/results/packing_fire.json (``os.getloadavg()`` recorded: the
+timings are those of a shared machine).
+"""
+
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+import frame
+from frame import Box
+from frame_dem import packing as P
+from frame_dem.stats import packing_statistics
+
+HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+OUT = os.path.join(HERE, "packing_fire.json")
+
+
+def grown(n, f, seed=1):
+    """Steps 1 and 2: positions (wrapped) and box edge."""
+    pos, L = P.fcc_fill(n, f, seed)
+    pos = P.shake(pos, L, n_steps=500, seed=seed)
+    return np.mod(P.grow(pos, L, ds=1e-4, seed=seed), L), L
+
+
+def step3(pos, L, method, first, max_steps):
+    """Step 3 from ``pos`` with the criterion off (tolerance 1e-9): Z, connected
+    fraction and wall seconds at every check, p(Z) and g(r) at the end."""
+    t0 = time.perf_counter()
+    rows = []
+
+    def report(h):
+        rows.append({"steps": h.steps[-1], "z": h.z[-1], "connected": h.connected[-1]})
+        rows[-1]["seconds"] = time.perf_counter() - t0
+        if h.max_force:
+            rows[-1]["max_force"] = h.max_force[-1]
+        print(method, rows[-1], flush=True)
+
+    h = P.ContactHistory(report=report)
+    box = Box([L, L, L])
+    q = P.form_contacts(
+        pos, box, np.ones(len(pos)), n_steps=first, max_steps=max_steps, tolerance=1e-9, history=h, method=method
+    )
+    wall = time.perf_counter() - t0
+    st = packing_statistics(q, np.ones(len(q)), box, volume=box.volume)
+    return {
+        "checks": rows,
+        "wall_seconds": wall,
+        "seconds_per_step": wall / max(h.steps[-1], 1),
+        "z": st["mean_coordination"],
+        "p_z": {str(k): float(v) for k, v in dict(enumerate(np.asarray(st["p_z"]).tolist())).items()},
+        "rdf_r": np.asarray(st["rdf_r"]).tolist(),
+        "rdf": np.asarray(st["rdf"]).tolist(),
+        "max_overlap": st["max_overlap"],
+        "connected_fraction": st["connected_fraction"],
+        "loadavg_end": os.getloadavg(),
+    }
+
+
+def kernel_profile(pos, L, reps=50):
+    """Seconds per particle-step of the force evaluation with ``dem_contact`` (r_cut 3 R,
+    the packing's) and with ``dem_coube`` (cut-off 2 R) at the same positions (compressed
+    by 0.5 % for the Coube law, so that its contacts overlap)."""
+    from frame_dem.integrators import Damped
+
+    out = {}
+    for kind, params, scale in (("dem_contact", {"r_cut": 3.0}, 1.0), ("dem_coube", {}, 0.995)):
+        s = frame.System(pos * scale, Box([L * scale] * 3), arrays={"radius": np.ones(len(pos))}, units="dem")
+        sim = frame.Simulation(s, frame.ForceField([frame.Term(kind, params=params)]), Damped(dt=1e-6))
+        eng = sim.engine
+        eng.compute_forces()
+        h = eng.neighbors()
+        pairs = int(np.asarray(h.counts).sum())
+        t = time.perf_counter()
+        for _ in range(reps):
+            eng.compute_forces()
+        sec = (time.perf_counter() - t) / reps
+        out[kind] = {"seconds_per_step": sec, "seconds_per_particle_step": sec / len(pos), "half_list_pairs": pairs}
+    out["ratio_contact_over_coube"] = out["dem_contact"]["seconds_per_step"] / out["dem_coube"]["seconds_per_step"]
+    out["ratio_per_listed_pair"] = (out["dem_contact"]["seconds_per_step"] / out["dem_contact"]["half_list_pairs"]) / (
+        out["dem_coube"]["seconds_per_step"] / out["dem_coube"]["half_list_pairs"]
+    )
+    return out
+
+
+def main():
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10000
+    first = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
+    max_steps = int(sys.argv[3]) if len(sys.argv) > 3 else 40000
+    doc = json.load(open(OUT)) if os.path.exists(OUT) else {}
+    doc.setdefault("runs", {})
+    doc["command"] = "python bench/bench_packing_fire.py " + " ".join(sys.argv[1:])
+    doc["numba_threads"] = frame.numba_threads() if hasattr(frame, "numba_threads") else None
+    for f in (0.60, 0.64):
+        t = time.perf_counter()
+        pos, L = grown(n, f)
+        key = f"N{n}_f{f:.2f}"
+        run = {"n": n, "f": f, "grow_seconds": time.perf_counter() - t, "loadavg_start": os.getloadavg()}
+        if f == 0.60:
+            doc["kernel_profile"] = {**kernel_profile(pos, L), "n": n, "loadavg": os.getloadavg()}
+            print("kernel", doc["kernel_profile"], flush=True)
+        for method in ("fire", "damped"):
+            run[method] = step3(pos, L, method, first, max_steps)
+            doc["runs"][key] = run
+            os.makedirs(HERE, exist_ok=True)
+            with open(OUT, "w") as fh:
+                json.dump(doc, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
