@@ -85,6 +85,22 @@ class PackingScene(DEMMemory, Scene):
             low=1,
             kind=int,
         ),
+        Param(
+            "step3",
+            "damped",
+            "",
+            "step 3 method: damped dynamics with quenches, or the FIRE minimiser (dem_fire) of the energy of (3.2)",
+            kind=str,
+            choices=("damped", "fire"),
+        ),
+        Param(
+            "force_tolerance",
+            1.0,
+            "eps/R",
+            "step 3 with step3=fire: converged only when also max |F_i| is below this",
+            low=0,
+            low_inclusive=False,
+        ),
         Param("shape", "block", "", "cut-out shape", kind=str, choices=("block", "sphere", "cylinder", "gear")),
         Param(
             "shape_size",
@@ -120,7 +136,7 @@ class PackingScene(DEMMemory, Scene):
     }
     tradeoff_cost = "total_wall_seconds"  # the knobs set the work of one packing, not a rate
     term_kinds = ("dem_repulsion", "dem_contact")
-    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow")
+    integrator_names = ("dem_overdamped", "dem_damped", "dem_grow", "dem_fire")
 
     def planned_steps(self) -> int:
         p = self.params  # upper bound: step 3 stops when Z has converged; growth steps not counted
@@ -178,6 +194,8 @@ class PackingScene(DEMMemory, Scene):
             n_contact_max=p["n_contact_max"],
             contact_history=hist,
             backend=self.backend,
+            step3=p["step3"],
+            force_tolerance=p["force_tolerance"],
         )
         wall = time.perf_counter() - t0
         if not hist.converged:
