@@ -5,6 +5,7 @@ p(Z) and g(r) of each end state, and the cost of the contact kernel
 (``gap_forces_half``) against the Coube kernel (``coube_half_par``) per particle-step.
 
     PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py [N] [first] [max_steps]
+    PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py profile LABEL
 
 defaults N = 10000, checks after 5000 x 1, 2, 4, 8 steps (max 40000), f = 0.60 and
 0.64; JSON in bench/results/packing_fire.json (``os.getloadavg()`` recorded: the
@@ -28,10 +29,18 @@ OUT = os.path.join(HERE, "packing_fire.json")
 
 
 def grown(n, f, seed=1):
-    """Steps 1 and 2: positions (wrapped) and box edge."""
+    """Steps 1 and 2: positions (wrapped) and box edge (cached in $FRAME_BENCH_CACHE if set)."""
+    cache = os.environ.get("FRAME_BENCH_CACHE")
+    path = os.path.join(cache, f"grown_{n}_{f:.2f}_{seed}.npz") if cache else None
+    if path and os.path.exists(path):
+        d = np.load(path)
+        return d["pos"], float(d["L"])
     pos, L = P.fcc_fill(n, f, seed)
     pos = P.shake(pos, L, n_steps=500, seed=seed)
-    return np.mod(P.grow(pos, L, ds=1e-4, seed=seed), L), L
+    pos = np.mod(P.grow(pos, L, ds=1e-4, seed=seed), L)
+    if path:
+        np.savez(path, pos=pos, L=L)
+    return pos, L
 
 
 def step3(pos, L, method, first, max_steps):
@@ -94,14 +103,37 @@ def kernel_profile(pos, L, reps=50):
     return out
 
 
+def profile_only(label, n=10000, reps=5):
+    """``profile LABEL``: the kernel profile alone (best of ``reps`` rounds) on the grown
+    packing at f = 0.60, into ``kernel_profile_LABEL`` (run with another frame_dem on
+    PYTHONPATH to time another version of the kernel)."""
+    pos, L = grown(n, 0.60)
+    best = None
+    for _ in range(reps):
+        p = kernel_profile(pos, L)
+        if best is None or p["dem_contact"]["seconds_per_step"] < best["dem_contact"]["seconds_per_step"]:
+            best = {"dem_contact": p["dem_contact"]}
+        if "dem_coube" not in best or p["dem_coube"]["seconds_per_step"] < best["dem_coube"]["seconds_per_step"]:
+            best["dem_coube"] = p["dem_coube"]
+    best["ratio_contact_over_coube"] = best["dem_contact"]["seconds_per_step"] / best["dem_coube"]["seconds_per_step"]
+    best.update({"n": n, "rounds": reps, "loadavg": os.getloadavg(), "frame_dem": P.__file__})
+    doc = json.load(open(OUT)) if os.path.exists(OUT) else {}
+    doc[f"kernel_profile_{label}"] = best
+    with open(OUT, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    print(label, best, flush=True)
+
+
 def main():
+    if len(sys.argv) > 2 and sys.argv[1] == "profile":
+        return profile_only(sys.argv[2])
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 10000
     first = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
     max_steps = int(sys.argv[3]) if len(sys.argv) > 3 else 40000
     doc = json.load(open(OUT)) if os.path.exists(OUT) else {}
     doc.setdefault("runs", {})
     doc["command"] = "python bench/bench_packing_fire.py " + " ".join(sys.argv[1:])
-    doc["numba_threads"] = frame.numba_threads() if hasattr(frame, "numba_threads") else None
+    doc["numba_num_threads"] = os.environ.get("NUMBA_NUM_THREADS")
     for f in (0.60, 0.64):
         t = time.perf_counter()
         pos, L = grown(n, f)

@@ -50,3 +50,26 @@ def test_growth_killed_resumes_from_its_last_checkpoint_exactly(uninterrupted, t
     b = frame.scene("dem.packing", **KW).run(out=out, progress=False, resume=True, checkpoint_every=500)
     same_results(a, b)
     same_h5(os.path.join(out_a, "packing.h5"), os.path.join(out, "packing.h5"))
+
+
+FIRE_KW = dict(KW, step3="fire", n_contact=200, n_contact_max=800)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_fire(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("packing_fire") / "a")
+    return frame.scene("dem.packing", **FIRE_KW).run(out=out, progress=False), out
+
+
+@pytest.mark.parametrize("steps", [300, 400])  # between two checks, and at one (checkpoint before the check)
+def test_fire_stage_interrupted_by_sigint_resumes_exactly(uninterrupted_fire, tmp_path, steps):
+    """Step 3 by FIRE (``dem_fire`` in the simulation labelled ``packing contacts``):
+    dt, alpha, the counters and the Z checks are in the checkpoint; the resumed run
+    gives the same results (Z history included) and packing file bit for bit."""
+    a, out_a = uninterrupted_fire
+    assert list(a["contact_z_steps"].value) == [200, 400, 800]
+    assert_resumes_exactly("dem.packing", FIRE_KW, "packing contacts", steps, tmp_path, reference=uninterrupted_fire)
+    same_h5(
+        os.path.join(out_a, "packing.h5"),
+        os.path.join(str(tmp_path), f"interrupted-packing contacts-{steps}", "packing.h5"),
+    )

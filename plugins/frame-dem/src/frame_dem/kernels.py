@@ -49,6 +49,7 @@ def _gap_rows(
     bad,
     need_energy,
     need_virial,
+    need_stiffness,
 ):
     """Rows i0..i1-1 of :func:`gap_forces_half` for ``kind`` (a constant at each call site)."""
     for i in range(i0, i1):
@@ -67,12 +68,19 @@ def _gap_rows(
             if not all_in and not mask[j]:
                 continue
             dx, dy, dz = min_image_delta(xi, yi, zi, pos, j, box)
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            r2 = dx * dx + dy * dy + dz * dz
             if kind == REPULSION:
                 rb = 1.0
-                x = r - (ri + radius[j]) + delta
+                rc = ri + radius[j] + xc - delta  # x >= xc beyond
             else:
                 rb = 0.5 * (ri + radius[j])
+                rc = (xc + 2.0 - delta) * rb
+            if r2 > rc * rc * (1.0 + 1e-9):
+                continue  # a skin pair beyond the cut (margin: the exact test on x follows)
+            r = np.sqrt(r2)
+            if kind == REPULSION:
+                x = r - (ri + radius[j]) + delta
+            else:
                 x = r / rb - 2.0 + delta
             if x <= 0.0:
                 bad[i] = j
@@ -97,10 +105,11 @@ def _gap_rows(
                 ix5 = ix2 * ix2 * ix
                 fmag = eps * (a * ix5 - ix2) / rb  # > 0 repulsive
                 fr = fmag / r
-                k = abs(eps * (5.0 * a * ix5 * ix - 2.0 * ix2 * ix) / (rb * rb)) + abs(fr)
+                k = abs(eps * (5.0 * a * ix5 * ix - 2.0 * ix2 * ix) / (rb * rb)) + abs(fr) if need_stiffness else 0.0
                 u = eps * (0.25 * a * ix2 * ix2 - ix) - ec
-            stiff[i] += k
-            stiff[j] += k
+            if need_stiffness:
+                stiff[i] += k
+                stiff[j] += k
             gx = fr * dx
             gy = fr * dy
             gz = fr * dz
@@ -148,6 +157,7 @@ def gap_forces_half(
     bad,
     need_energy,
     need_virial,
+    need_stiffness=True,
 ):
     """The packing potentials over the engine's cell-sorted half list, each pair
     once with Newton's third law, colour classes of cell units in parallel
@@ -156,7 +166,9 @@ def gap_forces_half(
     x_c = ``gap_cut``; CONTACT_POTENTIAL: (3.2) phi = eps[a/(4x^4) - 1/x] - phi(r_c),
     x = r/Rb - 2 + delta, a = (theta - 2 + delta)^3, Rb = (R_i + R_j)/2, cut at
     r_c = ``gap_cut`` Rb. Also per particle: the smallest gap x Rb (``min_gap``),
-    the Hessian diagonal estimate sum |phi''| + |phi'|/r (``stiff``) and a partner
+    the Hessian diagonal estimate sum |phi''| + |phi'|/r (``stiff``; only with
+    ``need_stiffness``: no integrator but ``dem_overdamped`` and a mass-scaled
+    ``dem_fire`` reads it) and a partner
     inside the singularity (``bad``). Inputs in sorted order; the caller zeroes the outputs
     and sets ``min_gap`` to its no-neighbour value and ``bad`` to -1 (``bad``
     gets a sorted partner index)."""
@@ -199,6 +211,7 @@ def gap_forces_half(
                         bad,
                         need_energy,
                         need_virial,
+                        need_stiffness,
                     )
                 else:
                     _gap_rows(
@@ -226,6 +239,7 @@ def gap_forces_half(
                         bad,
                         need_energy,
                         need_virial,
+                        need_stiffness,
                     )
 
 

@@ -40,6 +40,8 @@ class _GapTerm(_Base):
     equation = ""
     kind = K.REPULSION
     no_gap = 1e300
+    #: compute ``stiffness`` (an integrator that does not read it switches it off at attach)
+    need_stiffness = True
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
@@ -112,10 +114,12 @@ class _GapTerm(_Base):
             self._b_s,
             need_energy,
             need_virial,
+            self.need_stiffness,
         )
         scatter_add_rows(self._f_s, order, eng.forces)
         self.min_gap[order] = self._g_s
-        self.stiffness[order] = self._k_s
+        if self.need_stiffness:
+            self.stiffness[order] = self._k_s
         self.bad[order] = np.where(self._b_s >= 0, order[np.maximum(self._b_s, 0)], -1)
         if need_energy:
             self._e[order] = self._e_s
@@ -473,8 +477,13 @@ class NumbaOverdamped:
         self._zero = np.zeros(engine.n)
         self.gap_terms = []
 
+    #: reads ``stiffness`` of the gap terms (False: they skip it)
+    reads_stiffness = True
+
     def attach(self, ctx):
         self.gap_terms = ctx.providers("singularity_gap")
+        for t in self.gap_terms:
+            t.need_stiffness = self.reads_stiffness
 
     def set_dt(self, dt):
         self.dt = float(dt)
@@ -507,6 +516,9 @@ class NumbaOverdamped:
 
 
 class NumbaDamped(NumbaOverdamped):
+    #: reads only ``min_gap`` of the gap terms
+    reads_stiffness = False
+
     def step(self, eng, need_energy, need_virial):
         gap, _ = self._gap_and_stiffness(eng)
         it = self.it
@@ -544,6 +556,7 @@ class NumbaFire(NumbaOverdamped):
         self.uphill = 0
         self.checks = []
         self._eng = engine
+        self.reads_stiffness = float(integrator.mass_scaling) > 0.0
 
     @property
     def max_force(self) -> float:
@@ -600,7 +613,7 @@ class NumbaFire(NumbaOverdamped):
             "dt": np.float64(self.dt),
             "alpha": np.float64(self.alpha),
             "counters": np.array([self.n_pos, self.uphill], np.int64),
-            "checks": np.array(self.checks, np.float64).reshape(len(self.checks), -1),
+            "checks": np.array(self.checks, np.float64) if self.checks else np.zeros((0, 0)),
         }
 
     def set_state(self, d):
