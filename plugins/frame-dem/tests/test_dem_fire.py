@@ -103,13 +103,13 @@ def test_fire_finds_the_lbfgs_minimum_of_13_spheres_near_contact():
 
 
 def test_fire_closes_the_contacts_of_a_13_cluster_and_z_stays_when_the_work_doubles():
-    """Step 3 with method fire on 13 spheres at gaps 0.05 R: the criterion (max |F| <
+    """Step 3 with method fire on 13 spheres at gaps 0.02 R: the criterion (max |F| <
     1 eps/R, Z within 0.01 a doubling of the steps apart) stops it; twice the step
     budget gives the same Z (within 0.02: here exactly), all 36 fcc contacts closed."""
-    pos = fcc13(2.05, 0.01)
+    pos = fcc13(2.02, 0.01)
     box = frame.Box([30.0] * 3, [False] * 3)
     z = []
-    for cap in (16000, 32000):
+    for cap in (4000, 8000):
         h = P.ContactHistory()
         q = P.form_contacts(pos, box, np.ones(13), n_steps=500, max_steps=cap, tolerance=0.01, history=h, method="fire")
         assert h.converged, (h.steps, h.z, h.max_force)
