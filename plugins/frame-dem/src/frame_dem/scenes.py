@@ -8,7 +8,9 @@ p(Z), g(r)) and plots. Optionally cuts a sphere, cylinder or gear out of the
 periodic block and bonds its surface with a short non-periodic step 3.
 Trade-off knobs: ``ds`` (radius increment per growth step; smaller = closer to
 quasi-static, more steps), ``n_contact`` (contact-formation steps: Z rises
-with it). Measured (N = 1000, seed 1): see the plugin README.
+with it). ``step3``: ``damped`` (default) or ``fire`` (the FIRE minimiser
+``dem_fire``, stopped on max |F_i| < ``force_tolerance`` and the Z criterion).
+Measured (N = 1000, seed 1): see the plugin README.
 Staged: ``simulate`` generates the packing (and the cut-out) and writes the
 packing files; ``analyse`` computes every statistic from the stored positions
 (``frame analyse OUT --set rdf_r_max=4`` recomputes g(r) of a stored run);
