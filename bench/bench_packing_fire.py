@@ -4,11 +4,11 @@
 p(Z) and g(r) of each end state, and the cost of the contact kernel
 (``gap_forces_half``) against the Coube kernel (``coube_half_par``) per particle-step.
 
-    PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py [N] [first] [max_steps]
+    PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py [N] [first] [max_steps] [f1,f2]
     PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py profile LABEL
 
 defaults N = 10000, checks after 5000 x 1, 2, 4, 8 steps (max 40000), f = 0.60 and
-0.64; JSON in bench/results/packing_fire.json (``os.getloadavg()`` recorded: the
+0.64 (runs of other N are added to the same file); JSON in bench/results/packing_fire.json (``os.getloadavg()`` recorded: the
 timings are those of a shared machine).
 """
 
@@ -130,16 +130,17 @@ def main():
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 10000
     first = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
     max_steps = int(sys.argv[3]) if len(sys.argv) > 3 else 40000
+    densities = [float(x) for x in sys.argv[4].split(",")] if len(sys.argv) > 4 else [0.60, 0.64]
     doc = json.load(open(OUT)) if os.path.exists(OUT) else {}
     doc.setdefault("runs", {})
     doc["command"] = "python bench/bench_packing_fire.py " + " ".join(sys.argv[1:])
     doc["numba_num_threads"] = os.environ.get("NUMBA_NUM_THREADS")
-    for f in (0.60, 0.64):
+    for f in densities:
         t = time.perf_counter()
         pos, L = grown(n, f)
         key = f"N{n}_f{f:.2f}"
         run = {"n": n, "f": f, "grow_seconds": time.perf_counter() - t, "loadavg_start": os.getloadavg()}
-        if f == 0.60:
+        if f == 0.60 and "kernel_profile" not in doc:
             doc["kernel_profile"] = {**kernel_profile(pos, L), "n": n, "loadavg": os.getloadavg()}
             print("kernel", doc["kernel_profile"], flush=True)
         for method in ("fire", "damped"):
