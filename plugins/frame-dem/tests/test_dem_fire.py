@@ -167,3 +167,32 @@ def test_scene_refuses_bad_step3_choices_and_tolerances():
         frame.scene("dem.packing", step3="newton")
     with pytest.raises(frame.ValidationError, match="force_tolerance"):
         frame.scene("dem.packing", force_tolerance=-1.0)
+
+
+@pytest.mark.parametrize("kind", ["dem_contact", "dem_repulsion"])
+def test_stiffness_is_skipped_only_where_no_integrator_reads_it(kind):
+    """gap_forces_half computes the stiffness sums only for ``dem_overdamped`` (and a
+    mass-scaled ``dem_fire``); forces, gaps and energies are the same bits either way."""
+    from frame_dem.integrators import Damped, Overdamped
+
+    pos = fcc13(2.05, 0.01)
+    params = {"r_cut": R_CUT} if kind == "dem_contact" else {"gap_cut": 0.5}
+    out = {}
+    for name, integ in [
+        ("overdamped", Overdamped(dt=1e-6)),
+        ("damped", Damped(dt=1e-6)),
+        ("fire", Fire(dt=1e-6)),
+        ("fire_scaled", Fire(dt=1e-6, mass_scaling=1.0)),
+    ]:
+        s = frame.System(pos, frame.Box([20.0] * 3, [False] * 3), arrays={"radius": np.ones(13)}, units="dem")
+        sim = frame.Simulation(s, frame.ForceField([frame.Term(kind, params=params)]), integ)
+        st = sim.engine.evaluate()
+        term = sim.engine.providers("singularity_gap")[0]
+        out[name] = (st.forces.copy(), st.potential_energy, term.min_gap.copy(), term.stiffness.copy())
+    ref = out["overdamped"]
+    assert ref[3].min() > 0
+    for name in ("damped", "fire", "fire_scaled"):
+        assert np.array_equal(out[name][0], ref[0]) and out[name][1] == ref[1]
+        assert np.array_equal(out[name][2], ref[2])
+    assert np.array_equal(out["fire_scaled"][3], ref[3])
+    assert not out["damped"][3].any() and not out["fire"][3].any()
