@@ -362,9 +362,11 @@ def _fire_contacts(pos, box, radius, ff, backend, first, max_steps, tolerance, t
 
     for row in impl.checks:  # restored from a checkpoint
         _add_check(hist, row)
-    if sim.restored and sim.steps_done:
-        check(sim)  # a checkpoint written at a check, before the check was recorded
-    sim.run_until(check, max_steps=max_steps, every=min(first, max_steps))
+    # resumed from a checkpoint written at a check before the check was recorded: record it,
+    # and stop there if it meets the criterion (an uninterrupted run stopped there)
+    stopped = bool(sim.restored and sim.steps_done and check(sim))
+    if not stopped:
+        sim.run_until(check, max_steps=max_steps, every=min(first, max_steps))
     if not impl.checks or impl.checks[-1][0] != sim.steps_done:
         impl.checks.append(_fire_check(sim, radius, pbox, impl.max_force))
         _add_check(hist, impl.checks[-1])
