@@ -133,13 +133,14 @@ def main():
     densities = [float(x) for x in sys.argv[4].split(",")] if len(sys.argv) > 4 else [0.60, 0.64]
     doc = json.load(open(OUT)) if os.path.exists(OUT) else {}
     doc.setdefault("runs", {})
-    doc["command"] = "python bench/bench_packing_fire.py " + " ".join(sys.argv[1:])
+    command = "python bench/bench_packing_fire.py " + " ".join(sys.argv[1:])
     doc["numba_num_threads"] = os.environ.get("NUMBA_NUM_THREADS")
     for f in densities:
         t = time.perf_counter()
         pos, L = grown(n, f)
         key = f"N{n}_f{f:.2f}"
-        run = {"n": n, "f": f, "grow_seconds": time.perf_counter() - t, "loadavg_start": os.getloadavg()}
+        run = {"n": n, "f": f, "command": command, "grow_seconds": time.perf_counter() - t}
+        run["loadavg_start"] = os.getloadavg()
         if f == 0.60 and "kernel_profile" not in doc:
             doc["kernel_profile"] = {**kernel_profile(pos, L), "n": n, "loadavg": os.getloadavg()}
             print("kernel", doc["kernel_profile"], flush=True)
