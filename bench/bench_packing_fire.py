@@ -4,11 +4,12 @@
 p(Z) and g(r) of each end state, and the cost of the contact kernel
 (``gap_forces_half``) against the Coube kernel (``coube_half_par``) per particle-step.
 
-    PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py [N] [first] [max_steps] [f1,f2]
+    PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py [N] [first] [max_steps] [f1,f2] [m1,m2]
     PYTHONPATH=... .venv/bin/python bench/bench_packing_fire.py profile LABEL
 
 defaults N = 10000, checks after 5000 x 1, 2, 4, 8 steps (max 40000), f = 0.60 and
-0.64 (runs of other N are added to the same file); JSON in bench/results/packing_fire.json (``os.getloadavg()`` recorded: the
+0.64, methods fire and damped (also: fire_scaled; runs of other N, f or methods are added
+to the same file); JSON in bench/results/packing_fire.json (``os.getloadavg()`` recorded: the
 timings are those of a shared machine).
 """
 
@@ -24,6 +25,13 @@ from frame import Box
 from frame_dem import packing as P
 from frame_dem.stats import packing_statistics
 
+#: step 3 variants: plain FIRE (the packing's settings), FIRE with the diagonal mass scaling
+#: m_i = max(1, k_i dt^2) and dt_max 1e-2, the damped dynamics with quenches
+METHODS = {
+    "fire": {"method": "fire"},
+    "fire_scaled": {"method": "fire", "mass_scaling": 1.0, "dt_max": 1e-2},
+    "damped": {"method": "damped"},
+}
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
 OUT = os.path.join(HERE, "packing_fire.json")
 
@@ -58,8 +66,9 @@ def step3(pos, L, method, first, max_steps):
 
     h = P.ContactHistory(report=report)
     box = Box([L, L, L])
+    kw = METHODS[method]
     q = P.form_contacts(
-        pos, box, np.ones(len(pos)), n_steps=first, max_steps=max_steps, tolerance=1e-9, history=h, method=method
+        pos, box, np.ones(len(pos)), n_steps=first, max_steps=max_steps, tolerance=1e-9, history=h, **kw
     )
     wall = time.perf_counter() - t0
     st = packing_statistics(q, np.ones(len(q)), box, volume=box.volume)
@@ -131,6 +140,7 @@ def main():
     first = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
     max_steps = int(sys.argv[3]) if len(sys.argv) > 3 else 40000
     densities = [float(x) for x in sys.argv[4].split(",")] if len(sys.argv) > 4 else [0.60, 0.64]
+    methods = sys.argv[5].split(",") if len(sys.argv) > 5 else ["fire", "damped"]
     doc = json.load(open(OUT)) if os.path.exists(OUT) else {}
     doc.setdefault("runs", {})
     command = "python bench/bench_packing_fire.py " + " ".join(sys.argv[1:])
@@ -144,8 +154,10 @@ def main():
         if f == 0.60 and "kernel_profile" not in doc:
             doc["kernel_profile"] = {**kernel_profile(pos, L), "n": n, "loadavg": os.getloadavg()}
             print("kernel", doc["kernel_profile"], flush=True)
-        for method in ("fire", "damped"):
+        run = {**run, **doc["runs"].get(key, {})}  # a run of other methods adds to the same entry
+        for method in methods:
             run[method] = step3(pos, L, method, first, max_steps)
+            run[f"{method}_command"] = command
             doc["runs"][key] = run
             os.makedirs(HERE, exist_ok=True)
             with open(OUT, "w") as fh:

@@ -223,13 +223,15 @@ def form_contacts(
     force_tolerance=1.0,
     dt_fire=1e-5,
     dt_max=1e-3,
+    mass_scaling=0.0,
 ):
     """Step 3: contact formation under (3.2); ``method`` ``damped`` (below) or
     ``fire`` (:func:`_fire_contacts`: FIRE on the energy of (3.2), checks after
     ``n_steps``, 2 ``n_steps``, 4 ``n_steps`` ... steps; stops when max |F_i| <
     ``force_tolerance`` [eps/R], Z changed by at most ``tolerance`` since the
     check before and ``target_connected`` is reached, or at ``max_steps``;
-    ``dt_fire``, ``dt_max`` [time]: FIRE's initial and largest step).
+    ``dt_fire``, ``dt_max`` [time]: FIRE's initial and largest step; ``mass_scaling``
+    as in :class:`frame_dem.integrators.Fire`, 0: plain FIRE).
 
     ``damped``: damped dynamics of unit masses, no random forces.
 
@@ -278,7 +280,7 @@ def form_contacts(
     be = _backend(backend, 0.2)
     hist = history if history is not None else ContactHistory()
     if method == "fire":
-        fire = FireSettings(dt=dt_fire, dt_max=dt_max, cap=cap, force_tolerance=force_tolerance)
+        fire = FireSettings(dt_fire, dt_max, cap, force_tolerance, mass_scaling)
         q = _fire_contacts(
             pos, box, radius, ff, be, min(n_steps, max_steps), max_steps, tolerance, target_connected, hist, fire
         )
@@ -329,12 +331,14 @@ STEP3_METHODS = ("damped", "fire")
 
 @dataclass
 class FireSettings:
-    """FIRE for step 3: dt, dt_max [time], cap (|dx_i| <= cap g_i), force_tolerance [eps/R]."""
+    """FIRE for step 3: dt, dt_max [time], cap (|dx_i| <= cap g_i), force_tolerance [eps/R],
+    mass_scaling (see :class:`frame_dem.integrators.Fire`)."""
 
     dt: float = 1e-5
     dt_max: float = 1e-3
     cap: float = 0.25
     force_tolerance: float = 1.0
+    mass_scaling: float = 0.0
 
 
 def _fire_contacts(pos, box, radius, ff, backend, first, max_steps, tolerance, target_connected, hist, fire):
@@ -344,7 +348,7 @@ def _fire_contacts(pos, box, radius, ff, backend, first, max_steps, tolerance, t
     integrator's checkpointed state; the run stops at the first check that meets
     :func:`_fire_done`. Fills ``hist``; returns the positions (wrapped if periodic)."""
     system = System(np.asarray(pos, float), box, arrays={"radius": radius.copy()}, units="dem")
-    integ = Fire(dt=fire.dt, dt_max=max(fire.dt_max, fire.dt), cap=fire.cap)
+    integ = Fire(dt=fire.dt, dt_max=max(fire.dt_max, fire.dt), cap=fire.cap, mass_scaling=fire.mass_scaling)
     sim = Simulation(system, ff, integ, backend=backend, label="packing contacts")
     impl = sim.engine.providers("fire")[0]
     pbox = box if box.periodic.all() else None
