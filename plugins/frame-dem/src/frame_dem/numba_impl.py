@@ -42,6 +42,8 @@ class _GapTerm(_Base):
     equation = ""
     kind = K.REPULSION
     no_gap = 1e300
+    #: compute ``stiffness`` (an integrator that does not read it switches it off at attach)
+    need_stiffness = True
 
     def __init__(self, rt, engine):
         super().__init__(rt, engine)
@@ -114,10 +116,12 @@ class _GapTerm(_Base):
             self._b_s,
             need_energy,
             need_virial,
+            self.need_stiffness,
         )
         scatter_add_rows(self._f_s, order, eng.forces)
         self.min_gap[order] = self._g_s
-        self.stiffness[order] = self._k_s
+        if self.need_stiffness:
+            self.stiffness[order] = self._k_s
         self.bad[order] = np.where(self._b_s >= 0, order[np.maximum(self._b_s, 0)], -1)
         if need_energy:
             self._e[order] = self._e_s
@@ -475,8 +479,13 @@ class NumbaOverdamped:
         self._zero = np.zeros(engine.n)
         self.gap_terms = []
 
+    #: reads ``stiffness`` of the gap terms (False: they skip it)
+    reads_stiffness = True
+
     def attach(self, ctx):
         self.gap_terms = ctx.providers("singularity_gap")
+        for t in self.gap_terms:
+            t.need_stiffness = self.reads_stiffness
 
     def set_dt(self, dt):
         self.dt = float(dt)
@@ -509,6 +518,9 @@ class NumbaOverdamped:
 
 
 class NumbaDamped(NumbaOverdamped):
+    #: reads only ``min_gap`` of the gap terms
+    reads_stiffness = False
+
     def step(self, eng, need_energy, need_virial):
         gap, _ = self._gap_and_stiffness(eng)
         it = self.it
@@ -527,6 +539,97 @@ class NumbaDamped(NumbaOverdamped):
             int(eng.step),
         )
         eng.compute_forces(need_energy, need_virial)
+
+
+class NumbaFire(NumbaOverdamped):
+    """``dem_fire`` (FIRE with the displacement cap, :class:`frame_dem.integrators.Fire`):
+    the global sums (:func:`kernels.fire_power`) and the decisions on dt and alpha
+    here, the per-particle update in :func:`kernels.fire_step`. Capability ``fire``:
+    ``max_force`` (max_i |F_i| at the current positions [force]), ``alpha``,
+    ``uphill`` (steps with P <= 0), ``checks`` (rows the driver appends, e.g.
+    (steps, Z); kept in checkpoints so that a stop criterion over them resumes)."""
+
+    capabilities = ("fire",)
+
+    def __init__(self, integrator, engine):
+        super().__init__(integrator, engine)
+        self.alpha = float(integrator.alpha_start)
+        self.n_pos = 0
+        self.uphill = 0
+        self.checks = []
+        self._eng = engine
+        self.reads_stiffness = float(integrator.mass_scaling) > 0.0
+
+    @property
+    def max_force(self) -> float:
+        """max_i |F_i| over the movable particles at the last force evaluation [force]."""
+        eng = self._eng
+        return float(np.sqrt(K.fire_power(eng.forces, eng.velocities, eng.movable)[3]))
+
+    def _decide(self, p, f2, v2):
+        """FIRE's rules (Bitzek et al. 2006): the mixing coefficients (c_v, c_f) of this
+        step; dt and alpha for the next."""
+        it = self.it
+        if p <= 0.0:
+            self.n_pos = 0
+            self.uphill += 1
+            self.alpha = float(it.alpha_start)
+            self.set_dt(max(self.dt * float(it.f_dec), float(it.dt_min)))
+            return 0.0, 0.0
+        a = self.alpha
+        c_f = a * np.sqrt(v2 / f2) if f2 > 0.0 else 0.0
+        self.n_pos += 1
+        if self.n_pos > int(it.n_min):
+            self.set_dt(min(self.dt * float(it.f_inc), float(it.dt_max)))
+            self.alpha = a * float(it.f_alpha)
+        return 1.0 - a, c_f
+
+    def step(self, eng, need_energy, need_virial):
+        gap, k = self._gap_and_stiffness(eng)
+        p, f2, v2, _ = K.fire_power(eng.forces, eng.velocities, eng.movable)
+        dt = self.dt  # this step's dt: the rules set the next one
+        c_v, c_f = self._decide(p, f2, v2)
+        it = self.it
+        K.fire_step(
+            eng.positions,
+            eng.velocities,
+            eng.forces,
+            eng.inv_masses,
+            k,
+            gap,
+            eng.movable,
+            dt,
+            c_v,
+            c_f,
+            float(it.cap),
+            float(it.mass_scaling),
+        )
+        eng.compute_forces(need_energy, need_virial)
+
+    def set_dt(self, dt):
+        self.dt = float(dt)
+        self.it.dt = float(dt)  # the engine's clock follows (as Engine.set_timestep)
+
+    def get_state(self):
+        return {
+            "dt": np.float64(self.dt),
+            "alpha": np.float64(self.alpha),
+            "counters": np.array([self.n_pos, self.uphill], np.int64),
+            "checks": np.array(self.checks, np.float64) if self.checks else np.zeros((0, 0)),
+        }
+
+    def set_state(self, d):
+        if "dt" not in d:
+            return
+        self.set_dt(float(d["dt"]))
+        self.alpha = float(d["alpha"])
+        self.n_pos, self.uphill = (int(x) for x in np.asarray(d["counters"]))
+        self.checks = [tuple(float(x) for x in row) for row in np.asarray(d["checks"])]
+
+    def provide(self, name, eng):
+        if name == "fire":
+            return np.array([self.max_force, self.alpha, float(self.uphill)])
+        return None
 
 
 class NumbaPressing:
