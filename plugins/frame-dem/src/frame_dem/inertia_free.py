@@ -85,6 +85,10 @@ METHODS = ("cg", "jacobi", "minres", "amg", "splu", "svd")
 #: few microseconds of work per kernel costs more than it saves (88 ms against 5 ms a step
 #: for a pair on busy cores); the bits are the same for any thread count
 SERIAL_BELOW = 5000
+#: b is taken as zero (v = 0) when |b| <= BALANCED |f_s|: the bond forces cancel at every
+#: particle to round-off (a periodic bcc crystal: |b| = 2e-15 |f_s|), where a Krylov method
+#: on the noise breaks down or wanders (the solution is noise over f_v, no motion)
+BALANCED = 1e-12
 _BLAS = []
 
 
@@ -167,6 +171,17 @@ def bond_space_velocities(n, pairs, rij, law: SinteringLaw, rtol: float, max_ite
         int(max_iter),
     )
     return B.T @ w, int(its), float(res), int(flag)
+
+
+def driving_norm(pos, pairs, law: SinteringLaw, rij=None):
+    """|f_s| (2-norm over the bonds) [gamma_s R]: the scale of b = B^T (-f_s) (3.21); ``rij``
+    the bond vectors (minimum image), from ``pos`` if None."""
+    from .sintering import separation
+
+    if len(pairs) == 0:
+        return 0.0
+    d = separation(pos, pairs) if rij is None else np.asarray(rij, float)
+    return float(np.linalg.norm(law.coefficients(np.sqrt((d**2).sum(1)))[0]))
 
 
 def components(n, pairs):
@@ -305,7 +320,9 @@ def solve_velocities(
     """Solve M v = b (3.21) for the velocities (n, 3), rigid modes of every body projected out.
 
     ``rij`` (m, 3): the bond vectors r_i - r_j (minimum image) for the eta = 0 bond-space
-    stage of ``cg`` (default: from ``pos`` without periodic images); ``bond_space``: True,
+    stage of ``cg`` and the scale |f_s| (default: from ``pos`` without periodic images);
+    v = 0 when |b| <= :data:`BALANCED` |f_s| (the bond forces cancel to round-off: a
+    periodic crystal in its fixed box); ``bond_space``: True,
     False (plain CG on M from zero: the same minimum-norm solution) or ``auto`` (the stage
     when f_v spreads over more than a decade, where plain CG slows down: 6 600 against 1 000
     iterations on a sintered 10^5 body; on a green body, every neck c_min, plain CG is
@@ -328,7 +345,7 @@ def solve_velocities(
     rotations = tuple(rotation_axes) if law.eta == 0.0 else False
     bf = b.ravel()
     nb = float(np.linalg.norm(bf))
-    if nb == 0.0:
+    if nb <= BALANCED * driving_norm(pos, pairs, law, rij):
         info.residual = 0.0
         return np.zeros((n, 3)), info
     t0 = time.perf_counter()
