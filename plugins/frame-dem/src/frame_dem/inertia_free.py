@@ -78,7 +78,7 @@ from scipy.sparse.csgraph import connected_components
 
 from frame import SimulationError, ValidationError
 
-from .sintering import Bonds, SinteringLaw
+from .sintering import Bonds, SinteringLaw, separation
 
 METHODS = ("cg", "jacobi", "minres", "amg", "splu", "svd")
 #: below this many particles the numba CG runs on one thread: waking the pool for a
@@ -508,10 +508,36 @@ class InertiaFreeDynamics:
         self._amg_age = 0
 
     def velocities(self, pos, bonds: Bonds, v0=None, info: SolverState | None = None):
-        """Bond update, assembly and solve: (v (n, 3), pairs, rij, r, info)."""
+        """Bond update, assembly and solve: (v (n, 3), pairs, rij, r, info). With the law's
+        force rule (``break_rule="force"``, :mod:`frame_dem.sintering`) the bonds whose
+        tension exceeds their strength at the solved v break, and the balance is solved again
+        without them (from zero), until no bond is over its strength; ``info.extra``
+        ``force_broken`` counts them, ``force_rounds`` the solves after the first."""
+        pairs, rij, r = bonds.update(pos, self.law, self.box)
+        v, info = self._solve(pos, pairs, rij, r, v0, info)
+        if self.law.break_rule != "force":
+            return v, pairs, rij, r, info
+        broken, rounds, seconds = 0, 0, np.zeros(3)
+        while len(pairs):
+            k = bonds.break_overloaded(rij, v, self.law)
+            if k == 0:
+                break
+            broken, rounds = broken + k, rounds + 1
+            seconds += (info.seconds_assembly, info.seconds_setup, info.seconds_solve)
+            pairs = bonds.pairs()
+            rij = separation(pos, pairs, self.box)
+            r = np.sqrt((rij**2).sum(1))
+            v, info = self._solve(pos, pairs, rij, r, None, info)
+        info.seconds_assembly += seconds[0]  # every round's seconds
+        info.seconds_setup += seconds[1]
+        info.seconds_solve += seconds[2]
+        info.extra.update(force_broken=broken, force_rounds=rounds)
+        return v, pairs, rij, r, info
+
+    def _solve(self, pos, pairs, rij, r, v0, info):
+        """Assembly and solve (3.21) of the bonds ``pairs``: (v, info)."""
         info = info or SolverState()
         t0 = time.perf_counter()
-        pairs, rij, r = bonds.update(pos, self.law, self.box)
         M, b = assemble(len(pos), pairs, rij, r, self.law)
         info.seconds_assembly = time.perf_counter() - t0
         amg = None
@@ -542,7 +568,7 @@ class InertiaFreeDynamics:
                 self._amg, self._amg_age = info.extra["amg"], 0
             self._amg_age += 1
         info.extra.pop("amg", None)
-        return v, pairs, rij, r, info
+        return v, info
 
     def step(self, pos, bonds: Bonds, v0=None, step: int = 0):
         """One Euler step; returns (new positions, v, dt, info). Raises SimulationError

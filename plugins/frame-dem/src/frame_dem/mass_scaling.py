@@ -72,6 +72,8 @@ def mass_scaled_model(pos, law: SinteringLaw, mass: float, dt: float, bonds=None
 
     if law.model != "parhami_mcmeeking":
         raise ValidationError("mass-scaled DEM: the dem_sintering term implements parhami_mcmeeking only")
+    if law.break_rule != "gap":
+        raise ValidationError("mass-scaled DEM: the dem_sintering term implements break_rule='gap' only")
     if not (mass > 0 and math.isfinite(mass)):
         raise ValidationError(f"mass-scaled DEM: mass must be > 0, got {mass}")
     if not (dt > 0 and math.isfinite(dt)):

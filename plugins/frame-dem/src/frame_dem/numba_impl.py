@@ -840,6 +840,8 @@ class NumbaInertiaFree:
             "solver_seconds": np.float64(self.solver_seconds),
             "memory_bytes": np.int64(self.memory_bytes),
         }
+        if len(self.bonds.barred):  # the force rule's broken pairs still in contact
+            d["bonds_barred"] = self.bonds.barred.copy()
         if self.v is not None:
             d["v"] = self.v.copy()
         if self.solved is not None:
@@ -859,6 +861,7 @@ class NumbaInertiaFree:
             return
         self.bonds.keys = np.asarray(d["bonds"], np.int64).copy()
         self.bonds.formed, self.bonds.broken = (int(x) for x in np.asarray(d["bond_counts"]))
+        self.bonds.barred = np.asarray(d.get("bonds_barred", np.zeros(0, np.int64)), np.int64).copy()
         self.time = float(d["time"])
         self.solver_seconds = float(d["solver_seconds"])
         self.memory_bytes = int(d["memory_bytes"])

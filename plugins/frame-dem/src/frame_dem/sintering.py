@@ -35,6 +35,23 @@ Bonds: a pair bonds when r < ``r_bond`` (2.001 R, the packing's contact
 criterion) and stays bonded while r < 2R + ``break_gap`` (frame's choice; the
 spec gives no strength criterion). :class:`Bonds` keeps that history.
 
+Force rule (``break_rule="force"``, frame's choice next to the gap rule, which stays
+the default): a bond also breaks when its tensile normal force exceeds a strength
+proportional to its neck area,
+
+    T_ij = -F_ij . e_ij = f_s + f_v (e_ij . v_ij)  >  sigma_c pi c^2,
+
+T the tension of the bond (3.14, 3.20: the pull f_s plus the normal dashpot's force when
+the pair opens; the tangential part does not load the neck in tension). The inertia-free
+solver applies it after each solve (3.21) and solves again without the broken bonds
+until none is over its strength (:meth:`frame_dem.inertia_free.InertiaFreeDynamics.velocities`).
+Default strength (``sigma_c=None``): the stress f_s/(pi c^2) of the smallest neck, c_min,
+at rest (v_ij = 0, T = f_s), sigma_c = gamma_s [4R (1 - cos phi) + c_min sin phi] / c_min^2
+(1219 gamma_s/R at phi = 75.5 deg, c_min = 0.05 R). f_s/(pi c^2) falls with c, so no bond
+breaks under its own sintering pull alone (T = f_s <= sigma_c pi c^2 for every c >= c_min,
+equality at c_min); a bond breaks only when the network pulls it open, the more the larger
+its neck: an opening rate (sigma_c pi c^2 - f_s) / f_v.
+
 Example
 -------
 >>> law = SinteringLaw(phi=dihedral_angle(0.5))
@@ -58,6 +75,7 @@ from frame import ValidationError
 from .terms import CONTACT
 
 MODELS = ("parhami_mcmeeking", "riedel")
+BREAK_RULES = ("gap", "force")
 #: Arzt (1982) Z(rho) = Z0 + C ((rho/rho0)^(1/3) - 1): Z0 from the spec, C a parameter
 ARZT_Z0 = 7.3
 ARZT_C = 15.5
@@ -101,6 +119,9 @@ class SinteringLaw:
     diffusion : Omega delta D_b / (k_B T) [R^4 gamma_s^-1 per time] (1 in reduced units)
     r_bond : a pair bonds below this centre distance [R]
     break_gap : a bond breaks when r > 2R + break_gap [R]
+    break_rule : ``gap`` (the gap rule alone) or ``force`` (also the force rule, module doc)
+    sigma_c : tensile strength of the force rule [gamma_s / R], >= 0; None: the stress of
+        the smallest neck at rest, f_s(c_min) / (pi c_min^2) (module doc)
     """
 
     phi: float = field(default_factory=lambda: dihedral_angle(0.5))
@@ -113,6 +134,8 @@ class SinteringLaw:
     radius: float = 1.0
     r_bond: float = CONTACT
     break_gap: float = 0.1
+    break_rule: str = "gap"
+    sigma_c: float | None = None
 
     def __post_init__(self):
         self.validate()
@@ -120,6 +143,11 @@ class SinteringLaw:
     def validate(self):
         if self.model not in MODELS:
             raise ValidationError(f"sintering law: model {self.model!r} is not one of {list(MODELS)}")
+        if self.break_rule not in BREAK_RULES:
+            raise ValidationError(f"sintering law: break_rule {self.break_rule!r} is not one of {list(BREAK_RULES)}")
+        s = self.sigma_c
+        if s is not None and not (isinstance(s, (int, float, np.floating)) and math.isfinite(s) and s >= 0):
+            raise ValidationError(f"sintering law: sigma_c must be None or a finite number >= 0, got {s!r}")
         if not (math.isfinite(self.phi) and 0.0 < self.phi < math.pi):
             raise ValidationError(f"sintering law: dihedral angle phi = {self.phi} rad is outside (0, pi)")
         for k in ("eta", "gamma_s", "diffusion", "c_min", "radius", "break_gap"):
@@ -175,7 +203,33 @@ class SinteringLaw:
         }
         if self.model == "riedel":
             d["y_s"] = "callable" if callable(self.y_s) else "table"
+        if self.break_rule != "gap":  # the gap rule's summaries stay as they were
+            d["break_rule"] = self.break_rule
+            d["sigma_c"] = self.strength_stress()
         return d
+
+    def strength_stress(self) -> float:
+        """sigma_c of the force rule [gamma_s / R]: the given one, or (None) the stress
+        f_s / (pi c^2) at rest of the neck at contact, r = 2R (c_min for parhami_mcmeeking;
+        module doc)."""
+        if self.sigma_c is not None:
+            return float(self.sigma_c)
+        R = self.radius
+        fs = self.coefficients(np.array([2.0 * R]))[0][0]
+        c = float(self.neck(np.array([2.0 * R]))[0])
+        return float(fs) / (math.pi * c**2)
+
+    def tension(self, rij, vij):
+        """T = -F_ij . e_ij = f_s + f_v (e_ij . v_ij) [gamma_s R] of bonds with separation
+        vectors r_ij and relative velocities v_ij (3.14, 3.20): > 0 pulls the pair together."""
+        rij = np.asarray(rij, float)
+        r = np.sqrt((rij**2).sum(1))
+        fs, fv = self.coefficients(r)[:2]
+        return fs + fv * (rij * np.asarray(vij, float)).sum(1) / r
+
+    def strength(self, r):
+        """sigma_c pi c^2 [gamma_s R] of bonds at centre distance r [R] (force rule)."""
+        return self.strength_stress() * math.pi * self.neck(r) ** 2
 
     def _ys(self, f):
         if callable(self.y_s):
@@ -237,15 +291,34 @@ class Bonds:
     """Which pairs sinter, with history: a pair bonds when r < ``law.r_bond`` and
     stays bonded while r < 2R + ``law.break_gap`` (see :class:`SinteringLaw`).
 
-    ``keys``: sorted int64 ``i * n + j`` (i < j). ``broken`` counts bonds lost."""
+    ``keys``: sorted int64 ``i * n + j`` (i < j). ``broken`` counts bonds lost.
+    ``barred``: the pairs the force rule broke (sorted keys) that are still in contact
+    (r < r_bond): they do not bond again until they have parted (a fresh bond at their
+    overlap would restore the broken neck at once, c^2 = 2 R delta)."""
 
     n: int
     keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     broken: int = 0
     formed: int = 0
+    barred: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     def pairs(self):
         return np.stack([self.keys // self.n, self.keys % self.n], 1)
+
+    def break_overloaded(self, rij, v, law: SinteringLaw) -> int:
+        """The force rule: remove the bonds (``keys`` order, separation vectors ``rij``) whose
+        tension (:meth:`SinteringLaw.tension` at the velocities v (n, 3)) exceeds their
+        strength sigma_c pi c^2; returns how many broke (``broken`` counts them)."""
+        p = self.pairs()
+        vij = v[p[:, 0]] - v[p[:, 1]]
+        r = np.sqrt((np.asarray(rij, float) ** 2).sum(1))
+        over = law.tension(rij, vij) > law.strength(r)
+        k = int(over.sum())
+        if k:
+            self.barred = np.union1d(self.barred, self.keys[over])
+            self.keys = self.keys[~over]
+            self.broken += k
+        return k
 
     def update(self, pos, law: SinteringLaw, box=None):
         """Form new bonds, break stretched ones; returns (pairs (m, 2), r_ij (m, 3), r (m,))."""
@@ -254,6 +327,9 @@ class Bonds:
             raise ValidationError(f"bonds: {len(pos)} positions for {self.n} particles")
         close = neighbour_pairs(pos, law.r_bond * law.radius, box)
         new = _keys(close[:, 0], close[:, 1], self.n) if len(close) else np.zeros(0, np.int64)
+        if len(self.barred):
+            self.barred = np.intersect1d(self.barred, new)  # the parted ones may bond again
+            new = np.setdiff1d(new, self.barred)
         old = self.keys
         if len(old):
             p = np.stack([old // self.n, old % self.n], 1)

@@ -54,7 +54,7 @@ from .memory import (
     solver_term,
 )
 from .packing import cut_out, generate_packing
-from .sintering import ARZT_C, ARZT_Z0, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
+from .sintering import ARZT_C, ARZT_Z0, BREAK_RULES, MODELS, SinteringLaw, arzt_coordination, dihedral_angle
 from .stats import coordination, p_of_z
 
 
@@ -432,9 +432,17 @@ class SinteringScene(DEMMemory, Scene):
 
 def _laws(p) -> list:
     """The sintering law of every eta in ``etas`` (dem.sintering, dem.sintering_crack)."""
+    rule = p.get("break_rule", "gap")  # dem.sintering_crack's parameters: the others keep the gap rule
+    sigma_c = p.get("sigma_c", 0.0) or None  # 0: the law's default strength
     return [
         SinteringLaw(
-            phi=dihedral_angle(p["gamma_b"]), eta=eta, model=p["model"], c_min=p["c_min"], break_gap=p["break_gap"]
+            phi=dihedral_angle(p["gamma_b"]),
+            eta=eta,
+            model=p["model"],
+            c_min=p["c_min"],
+            break_gap=p["break_gap"],
+            break_rule=rule,
+            sigma_c=sigma_c if rule == "force" else None,
         )
         for eta in _etas(p["etas"])
     ]
@@ -901,6 +909,22 @@ class SinteringCrackScene(SinteringScene):
             low=0.0,
         ),
         Param("rho_stop", 10.0, "rho0", "stop when rho/rho0 reaches this", low=1.0, low_inclusive=False),
+        Param(
+            "break_rule",
+            "gap",
+            "",
+            "gap: a bond breaks when r > 2R + break_gap; force: also when its tension exceeds sigma_c pi c^2",
+            kind=str,
+            choices=BREAK_RULES,
+        ),
+        Param(
+            "sigma_c",
+            0.0,
+            "gamma_s/R",
+            "tensile strength of break_rule=force; 0: f_s/(pi c_min^2), the stress of the smallest neck at "
+            "rest (frame_dem.sintering)",
+            low=0,
+        ),
     ]
     presets = {
         "default": {},
