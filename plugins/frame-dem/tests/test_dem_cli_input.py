@@ -18,6 +18,7 @@ CHOICES = [
     ("dem.sintering", "method", SOLVERS),
     ("dem.sintering_crack", "model", MODELS),
     ("dem.sintering_crack", "method", SOLVERS),
+    ("dem.sintering_crack", "break_rule", ("gap", "force")),
     ("dem.sintering_mass_scan", "shape", ("cube", "sphere")),
     ("dem.sintering_mass_scan", "model", MODELS),
     ("dem.sintering_mass_scan", "method", SOLVERS),
