@@ -128,3 +128,37 @@ def test_gap_rule_stays_the_default_and_bad_input_is_refused():
         mass_scaled_model(pos, SinteringLaw(break_rule="force"), 1e-9, 1e-9)
     with pytest.raises(ValidationError):
         frame.scene("dem.sintering_crack", break_rule="tension")
+
+
+def test_force_rule_run_resumes_from_a_checkpoint_bit_for_bit(tmp_path):
+    """The clamped ring under frame.Simulation: its 2-0 bond breaks at the first solve and the
+    pair stays barred (still in contact) while the open chain sinters; a run checkpointed after
+    4 steps and resumed in a new Simulation equals 8 uninterrupted steps bit for bit (the barred
+    pair restored: without it the pair would bond again at once)."""
+    from frame_dem.integrators import InertiaFree
+
+    law0 = SinteringLaw(eta=0.1)
+    lengths = (1.96, 1.96, 1.98)
+    c3 = hand_law(1.98, law0)[2]
+    law = SinteringLaw(eta=0.1, break_rule="force", sigma_c=0.99 * ring_tension(lengths, law0) / (math.pi * c3**2))
+    pos, box = ring(lengths)
+
+    def simulation():
+        s = frame.System(pos, box, units="dem")
+        return frame.Simulation(s, frame.ForceField([]), InertiaFree(dt=1e-3, law=law, max_disp=1e-3))
+
+    a = simulation()
+    a.run(8)
+    b = simulation()
+    b.run(4)
+    impl = b.engine.providers("inertia_free")[0]
+    assert impl.bonds.broken == 1 and list(impl.bonds.barred) == [2]
+    path = b.save_checkpoint(str(tmp_path / "ring.h5"))
+    c = simulation()
+    c.load_checkpoint(path)
+    c.run(4)
+    np.testing.assert_array_equal(c.engine.positions, a.engine.positions)
+    ia, ic = (s.engine.providers("inertia_free")[0] for s in (a, c))
+    np.testing.assert_array_equal(ic.bonds.keys, ia.bonds.keys)
+    np.testing.assert_array_equal(ic.bonds.barred, ia.bonds.barred)
+    assert ic.bonds.broken == ia.bonds.broken == 1 and c.engine.time == a.engine.time
