@@ -86,7 +86,7 @@ METHODS = ("cg", "jacobi", "minres", "amg", "splu", "svd")
 #: for a pair on busy cores); the bits are the same for any thread count
 SERIAL_BELOW = 5000
 #: b is taken as zero (v = 0) when |b| <= BALANCED |f_s|: the bond forces cancel at every
-#: particle to round-off (a periodic bcc crystal: |b| = 2e-15 |f_s|), where a Krylov method
+#: particle to round-off (a periodic bcc crystal: |b| = 1.1e-15 |f_s|), where a Krylov method
 #: on the noise breaks down or wanders (the solution is noise over f_v, no motion)
 BALANCED = 1e-12
 _BLAS = []
