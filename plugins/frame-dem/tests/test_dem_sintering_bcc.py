@@ -14,8 +14,8 @@ so the force (3.14, 3.20) of every bond is, by itself,
     F_ij = -f_s e_ij - f_v (edot d) e_ij - f_t * 0 = 0     if     edot = -f_s(d) / (f_v(d) d).
 
 Every bond is balanced by itself, so the force balance (3.21), sum_j F_ij = 0, holds at
-every particle, the surface ones included: the surface does not break the affine solution
-(the brief's worry), a finite body shrinks exactly like the periodic crystal. It is the
+every particle, the surface ones included: the surface does not break the affine solution,
+a finite block shrinks exactly as an infinite crystal free to shrink would. It is the
 solution: with eta > 0 the solution of (3.21) is unique up to a translation (removed by
 frame), with eta = 0 (f_t = 0) the equations fix only the bond stretch rates
 B v = -f_s/f_v, and frame selects the minimum-norm v; the affine v is that one iff it is
