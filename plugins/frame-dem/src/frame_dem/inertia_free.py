@@ -78,13 +78,17 @@ from scipy.sparse.csgraph import connected_components
 
 from frame import SimulationError, ValidationError
 
-from .sintering import Bonds, SinteringLaw
+from .sintering import Bonds, SinteringLaw, separation
 
 METHODS = ("cg", "jacobi", "minres", "amg", "splu", "svd")
 #: below this many particles the numba CG runs on one thread: waking the pool for a
 #: few microseconds of work per kernel costs more than it saves (88 ms against 5 ms a step
 #: for a pair on busy cores); the bits are the same for any thread count
 SERIAL_BELOW = 5000
+#: b is taken as zero (v = 0) when |b| <= BALANCED |f_s|: the bond forces cancel at every
+#: particle to round-off (a periodic bcc crystal: |b| = 1.1e-15 |f_s|), where a Krylov method
+#: on the noise breaks down or wanders (the solution is noise over f_v, no motion)
+BALANCED = 1e-12
 _BLAS = []
 
 
@@ -167,6 +171,17 @@ def bond_space_velocities(n, pairs, rij, law: SinteringLaw, rtol: float, max_ite
         int(max_iter),
     )
     return B.T @ w, int(its), float(res), int(flag)
+
+
+def driving_norm(pos, pairs, law: SinteringLaw, rij=None):
+    """|f_s| (2-norm over the bonds) [gamma_s R]: the scale of b = B^T (-f_s) (3.21); ``rij``
+    the bond vectors (minimum image), from ``pos`` if None."""
+    from .sintering import separation
+
+    if len(pairs) == 0:
+        return 0.0
+    d = separation(pos, pairs) if rij is None else np.asarray(rij, float)
+    return float(np.linalg.norm(law.coefficients(np.sqrt((d**2).sum(1)))[0]))
 
 
 def components(n, pairs):
@@ -305,7 +320,9 @@ def solve_velocities(
     """Solve M v = b (3.21) for the velocities (n, 3), rigid modes of every body projected out.
 
     ``rij`` (m, 3): the bond vectors r_i - r_j (minimum image) for the eta = 0 bond-space
-    stage of ``cg`` (default: from ``pos`` without periodic images); ``bond_space``: True,
+    stage of ``cg`` and the scale |f_s| (default: from ``pos`` without periodic images);
+    v = 0 when |b| <= :data:`BALANCED` |f_s| (the bond forces cancel to round-off: a
+    periodic crystal in its fixed box); ``bond_space``: True,
     False (plain CG on M from zero: the same minimum-norm solution) or ``auto`` (the stage
     when f_v spreads over more than a decade, where plain CG slows down: 6 600 against 1 000
     iterations on a sintered 10^5 body; on a green body, every neck c_min, plain CG is
@@ -328,7 +345,7 @@ def solve_velocities(
     rotations = tuple(rotation_axes) if law.eta == 0.0 else False
     bf = b.ravel()
     nb = float(np.linalg.norm(bf))
-    if nb == 0.0:
+    if nb <= BALANCED * driving_norm(pos, pairs, law, rij):
         info.residual = 0.0
         return np.zeros((n, 3)), info
     t0 = time.perf_counter()
@@ -491,10 +508,36 @@ class InertiaFreeDynamics:
         self._amg_age = 0
 
     def velocities(self, pos, bonds: Bonds, v0=None, info: SolverState | None = None):
-        """Bond update, assembly and solve: (v (n, 3), pairs, rij, r, info)."""
+        """Bond update, assembly and solve: (v (n, 3), pairs, rij, r, info). With the law's
+        force rule (``break_rule="force"``, :mod:`frame_dem.sintering`) the bonds whose
+        tension exceeds their strength at the solved v break, and the balance is solved again
+        without them (from zero), until no bond is over its strength; ``info.extra``
+        ``force_broken`` counts them, ``force_rounds`` the solves after the first."""
+        pairs, rij, r = bonds.update(pos, self.law, self.box)
+        v, info = self._solve(pos, pairs, rij, r, v0, info)
+        if self.law.break_rule != "force":
+            return v, pairs, rij, r, info
+        broken, rounds, seconds = 0, 0, np.zeros(3)
+        while len(pairs):
+            k = bonds.break_overloaded(rij, v, self.law)
+            if k == 0:
+                break
+            broken, rounds = broken + k, rounds + 1
+            seconds += (info.seconds_assembly, info.seconds_setup, info.seconds_solve)
+            pairs = bonds.pairs()
+            rij = separation(pos, pairs, self.box)
+            r = np.sqrt((rij**2).sum(1))
+            v, info = self._solve(pos, pairs, rij, r, None, info)
+        info.seconds_assembly += seconds[0]  # every round's seconds
+        info.seconds_setup += seconds[1]
+        info.seconds_solve += seconds[2]
+        info.extra.update(force_broken=broken, force_rounds=rounds)
+        return v, pairs, rij, r, info
+
+    def _solve(self, pos, pairs, rij, r, v0, info):
+        """Assembly and solve (3.21) of the bonds ``pairs``: (v, info)."""
         info = info or SolverState()
         t0 = time.perf_counter()
-        pairs, rij, r = bonds.update(pos, self.law, self.box)
         M, b = assemble(len(pos), pairs, rij, r, self.law)
         info.seconds_assembly = time.perf_counter() - t0
         amg = None
@@ -525,7 +568,7 @@ class InertiaFreeDynamics:
                 self._amg, self._amg_age = info.extra["amg"], 0
             self._amg_age += 1
         info.extra.pop("amg", None)
-        return v, pairs, rij, r, info
+        return v, info
 
     def step(self, pos, bonds: Bonds, v0=None, step: int = 0):
         """One Euler step; returns (new positions, v, dt, info). Raises SimulationError
