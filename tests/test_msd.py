@@ -7,14 +7,14 @@ import pytest
 import frame
 
 
-def _free_gas(n=1200, L=8.0, seed=2):
+def _free_gas(n=800, L=8.0, seed=2):
     rng = np.random.default_rng(seed)
     s = frame.System(rng.random((n, 3)) * L, frame.Box([L, L, L]), masses=2.0)
     s.velocities = frame.maxwell_boltzmann(s.masses, 1.0, seed)
     return s
 
 
-def _run(system, n_steps=3000, gamma=0.5, dims="xyz"):
+def _run(system, n_steps=1500, gamma=1.0, dims="xyz"):
     # a weak LJ at a cut-off below any encounter's distance scale: the particles move freely
     ff = frame.ForceField([frame.lj_term(epsilon=1e-12, sigma=0.01, r_cut=0.03)])
     msd = frame.MSD(every=20, dims=dims)
@@ -26,24 +26,25 @@ def _run(system, n_steps=3000, gamma=0.5, dims="xyz"):
 
 
 def test_free_langevin_diffusion_is_kt_over_m_gamma():
-    """Einstein: D = kT / (m gamma) = 1 / (2 x 0.5) = 1 [length^2/time], fitted over the
-    last half of t = 30 >> 1/gamma = 2 (the ballistic start is left out)."""
+    """Einstein: D = kT / (m gamma) = 1 / (2 x 1) = 0.5 [length^2/time], fitted over the
+    last half of t = 15 >> 1/gamma = 1 (the ballistic start is left out); a factor 2 off
+    (gamma or the 6 t of 3 dimensions) is 15 errors away."""
     msd = _run(_free_gas())
     res = msd.results()
     d = res["diffusion"]
     assert d.error > 0
-    assert abs(d.value - 1.0) < max(4 * d.error, 0.03), (d.value, d.error)
-    assert d.error < 0.1
+    assert abs(d.value - 0.5) < max(4 * d.error, 0.015), (d.value, d.error)
+    assert d.error < 0.03
 
 
 def test_lateral_diffusion_uses_two_dimensions():
     """dims='xy': the slope divided by 4 t, the same D."""
     d = _run(_free_gas(seed=5), dims="xy").results()["diffusion"]
-    assert abs(d.value - 1.0) < max(4 * d.error, 0.04), (d.value, d.error)
+    assert abs(d.value - 0.5) < max(4 * d.error, 0.02), (d.value, d.error)
 
 
 def test_msd_rebuilt_from_its_state_gives_the_same_results():
-    msd = _run(_free_gas(n=300), n_steps=400)
+    msd = _run(_free_gas(n=200), n_steps=200)
     again = frame.MSD.from_data("msd", msd.get_state(), msd.context())
     assert again.results()["diffusion"].value == msd.results()["diffusion"].value
 

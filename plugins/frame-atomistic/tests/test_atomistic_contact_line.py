@@ -275,6 +275,7 @@ def test_dynamic_angle_sweep_fits_the_generalized_eggers_law():
         frame.scene("atomistic.dynamic_contact_angle", ca_values="0,0.1,0.2")
 
 
+@pytest.mark.slow  # 1-2 min: three drives of the slug; the contact line itself is checked by test_contact_line_tiny
 def test_dynamic_contact_angle_tiny(tmp_path):
     """The staged Ca sweep at its smoke size (three strong drives on the tiny slug): every
     Ca keeps its probe in rundata.h5 and gets its trajectory and maps; the measured Ca is
