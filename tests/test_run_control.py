@@ -81,7 +81,8 @@ def _same_run(a, b):
 
 @pytest.mark.parametrize(
     "phase,sig",
-    [("melt", signal.SIGINT), ("equilibrate", signal.SIGTERM), ("NVE", signal.SIGKILL), ("NVE", signal.SIGINT)],
+    # SIGINT, SIGTERM and SIGKILL, one phase each (SIGINT in NVE as well added 13 s and nothing the others miss)
+    [("melt", signal.SIGINT), ("equilibrate", signal.SIGTERM), ("NVE", signal.SIGKILL)],
 )
 def test_killed_run_resumes_to_the_uninterrupted_result(reference, tmp_path, phase, sig):
     out = tmp_path / "run"

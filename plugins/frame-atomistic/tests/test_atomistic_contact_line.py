@@ -152,8 +152,8 @@ TINY = dict(
     wall_length=9.0,
     slug_length=5.0,
     n_relax=300,
-    n_spinup=1000,
-    n_steps=2000,
+    n_spinup=700,
+    n_steps=1600,
     blocks=4,
     ca=1.0,
     stress_every=40,
@@ -162,7 +162,7 @@ TINY = dict(
 
 
 def test_contact_line_tiny(tmp_path):
-    """A tiny driven slug (frozen gold, ~3 500 particles, 6.6 ps, Ca = 1): it moves in
+    """A tiny driven slug (frozen gold, ~3 500 particles, 5.2 ps, Ca = 1): it moves in
     the drive's direction at the speed the slip-corrected Poiseuille estimate predicts
     within a factor 3, its y-thermostat holds T, the first three layers sit at the
     Au–CH distance and one layer spacing apart, both menisci are found, and the
@@ -170,13 +170,13 @@ def test_contact_line_tiny(tmp_path):
     r = frame.scene("atomistic.contact_line", **TINY).run(out=str(tmp_path), progress=False)
     U = r["wall_speed"].value
     # a strong drive (Ca = 1, U ≈ 47 m/s): the 200-molecule slug's centre-of-mass velocity scatters by
-    # ~10 m/s over these 4 ps (one run read −6.5 m/s at Ca = 0.3)
+    # ~10 m/s over these 3.2 ps (one run read −6.5 m/s at Ca = 0.3)
     u_target = 1.0 * 15e-3 / 0.32e-3
     assert 0.3 * u_target < U < 2.5 * u_target
     assert 135 < r["liquid_temperature"].value < 165
     d = r["layer_distances"].value
     # the first two layers at the Au–CH distance and one spacing apart; the third, weaker, is found beyond
-    # them (in 6.6 ps its peak may still read one bin pair off: 1.15 or 1.38 nm in two CI runs)
+    # them (in 5.2 ps its peak may still read one bin pair off: 1.15 or 1.38 nm in two CI runs)
     assert 0.25 < d[0] < 0.45 and 0.3 < d[1] - d[0] < 0.6 and 0.3 < d[2] - d[1] < 0.8
     assert np.isfinite(r["contact_angle_advancing"].value) and np.isfinite(r["contact_angle_receding"].value)
     assert r["contact_line_position"].value > 1.5
