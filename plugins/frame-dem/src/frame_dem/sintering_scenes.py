@@ -1142,7 +1142,24 @@ def _initial_bonds(sim):
     return bonds, pos
 
 
-class NotchCrack(Observable):
+class _CrackObservable(Observable):
+    """What the crack observables share: the notch geometry (kept in the context for the
+    re-analysis), the unwrapped positions and the ``inertia_free`` step's solve."""
+
+    def __init__(self, geometry: dict, every=1, name=None):
+        super().__init__(every, name)
+        self.geo = dict(geometry)
+        self.requires = frozenset({"positions", "images", "inertia_free_step"})
+
+    def context(self):
+        return {**super().context(), "geometry": self.geo}
+
+    def restore_context(self, ctx):
+        super().restore_context(ctx)
+        self.geo = dict(ctx["geometry"])
+
+
+class NotchCrack(_CrackObservable):
     """Crack growth from the notch of ``dem.sintering_crack`` (thesis 3.3.4), per sample:
     ``crack_length`` [R] (:func:`_crack_length`), ``broken_near_notch`` and
     ``broken_elsewhere``: the bonds of t = 0 within ``band`` of the notch plane, and the
@@ -1150,11 +1167,6 @@ class NotchCrack(Observable):
     ``inertia_free`` integrator (quantity ``inertia_free_step``)."""
 
     name = "dem_crack"
-
-    def __init__(self, geometry: dict, every=1, name=None):
-        super().__init__(every, name)
-        self.geo = dict(geometry)
-        self.requires = frozenset({"positions", "images", "inertia_free_step"})
 
     def setup(self, sim):
         bonds, pos0 = _initial_bonds(sim)
@@ -1174,13 +1186,6 @@ class NotchCrack(Observable):
             "broken_elsewhere": len(self.far0) - int(np.isin(self.far0, keys).sum()),
         }
 
-    def context(self):
-        return {**super().context(), "geometry": self.geo}
-
-    def restore_context(self, ctx):
-        super().restore_context(ctx)
-        self.geo = dict(ctx["geometry"])
-
 
 def _crack_snapshot(q, v, pairs, law, box, geo) -> dict:
     """Positions in the frame box (x wrapped, y and z from ``lo``), ||sigma_i|| (3.24,
@@ -1197,16 +1202,11 @@ def _crack_snapshot(q, v, pairs, law, box, geo) -> dict:
     return {"positions": wrapped, "stress_norm": norm / _STRESS_UNIT, "z": coordination(n, pairs)}
 
 
-class CrackSnapshots(Observable):
+class CrackSnapshots(_CrackObservable):
     """Snapshots of ``dem.sintering_crack`` at the steps of its trigger (the start and the
     middle): :func:`_crack_snapshot` of the sampled state (positions, ||sigma_i||, Z)."""
 
     name = "dem_crack_snapshots"
-
-    def __init__(self, geometry: dict, every=1, name=None):
-        super().__init__(every, name)
-        self.geo = dict(geometry)
-        self.requires = frozenset({"positions", "images", "inertia_free_step"})
 
     def setup(self, sim):
         from .sintering import SinteringLaw

@@ -716,6 +716,16 @@ def viscosity_from_profile(z, v, L_z, rho, g, exclude=1.0):
     return -rho * g / (2 * c_lo[2]), rho * g / (2 * c_hi[2]), c_lo, c_hi
 
 
+def flow_box(l_z_doc: str) -> list:
+    """The box parameters of the periodic flow scenes (``mdpd.poiseuille``,
+    ``mdpd.cosine_viscosity``): density, edge in x and y, edge along z."""
+    return [
+        Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
+        Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
+        Param("L_z", 16.0, "r_c", l_z_doc, low=4.0),
+    ]
+
+
 class MDPDPoiseuille(MDPDScene):
     """Periodic double Poiseuille flow: body force +g along x for z < L_z/2
     and −g above; the shear viscosity from parabola fits to each half,
@@ -726,9 +736,7 @@ class MDPDPoiseuille(MDPDScene):
     name = "mdpd.poiseuille"
     description = "MDPD double Poiseuille flow: shear viscosity"
     parameters = [
-        Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
-        Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
-        Param("L_z", 16.0, "r_c", "box edge across the flow", low=4.0),
+        *flow_box("box edge across the flow"),
         Param("g", 0.05, "k_BT/r_c", "body force per particle", low=0, low_inclusive=False),
         Param(
             "g2",
@@ -890,9 +898,7 @@ class MDPDCosineViscosity(MDPDScene):
     name = "mdpd.cosine_viscosity"
     description = "MDPD shear viscosity by cosine-acceleration NEMD (second route)"
     parameters = [
-        Param("rho", 6.0, "r_c^-3", "number density", low=0, low_inclusive=False),
-        Param("L_xy", 6.0, "r_c", "box edge in x and y", low=2.0),
-        Param("L_z", 16.0, "r_c", "box edge along the cosine", low=4.0),
+        *flow_box("box edge along the cosine"),
         Param("g", 0.05, "k_BT/r_c", "amplitude of the body force per particle", low=0, low_inclusive=False),
         Param("bins", 32, "", "profile bins along z", low=8, kind=int),
         params.steps("n_equil", 3000, "steps to establish the flow (> 5 viscous times rho L_z^2/(4 pi^2 eta))", low=0),
