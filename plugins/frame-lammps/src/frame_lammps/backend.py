@@ -854,9 +854,17 @@ def _abort_all_ranks_on_error(comm) -> None:
     previous = sys.excepthook
 
     def hook(kind, value, tb):
-        previous(kind, value, tb)
+        import traceback
+
         code = getattr(value, "exit_code", 1)
-        sys.stderr.write(f"frame: {who()} ended with {kind.__name__}; aborting every rank (exit {code})\n")
+        # one write, flushed, before any abort: the launcher ends every rank at the first
+        # MPI_Abort, and a traceback printed line by line could be cut short by it
+        text = "".join(traceback.format_exception(kind, value, tb)) if previous is sys.__excepthook__ else None
+        if text is None:
+            previous(kind, value, tb)
+            text = ""
+        sys.stderr.write(f"{text}frame: {who()} ended with {kind.__name__}; aborting every rank (exit {code})\n")
+        sys.stderr.flush()
         end_failed_rank(code if isinstance(code, int) and code > 0 else 1, comm)
 
     hook._frame_mpi_abort = True
