@@ -93,6 +93,37 @@ def test_profile_and_pressure_tensor_on_known_state():
     assert res["pressure"].value == pytest.approx(kin, rel=1e-4)
 
 
+def test_windowed_profiles_add_up_to_the_whole():
+    """Two complementary windows across the profile's axis (z < 3.5 and z >= 3.5) hold
+    every particle once: their volume-weighted density and pressure profiles add up to
+    the whole box's, sample by sample, and a window that leaves the box is refused."""
+    from frame_mdpd import mdpd_term
+    from frame_mdpd.observables import Profile
+
+    rng = np.random.default_rng(7)
+    L = np.array([6.0, 4.0, 8.0])
+    n = int(6 * L.prod())
+    s = frame.System(rng.random((n, 3)) * L, frame.Box(L), velocities=rng.normal(size=(n, 3)), units="dpd")
+    kw = dict(every=1, axis="x", bins=6, pressure=True)
+    full = Profile(name="full", **kw)
+    low = Profile(window=("z", 0.0, 3.5), name="low", **kw)
+    high = Profile(window=("z", 3.5, 8.0), name="high", **kw)
+    sim = frame.Simulation(
+        s, frame.ForceField([mdpd_term()]), frame.VelocityVerlet(dt=0.001), observables=[full, low, high]
+    )
+    sim.run(3)
+    for key in ("density", "p_normal", "p_tangential"):
+        whole = np.array(full.series[key]) * 8.0
+        parts = np.array(low.series[key]) * 3.5 + np.array(high.series[key]) * 4.5
+        assert np.allclose(whole, parts, rtol=1e-10, atol=1e-12), key
+    assert np.array(low.series["density"]).mean() == pytest.approx(6.0, rel=0.15)
+    with pytest.raises(frame.ValidationError, match="window"):
+        Profile(axis="x", window=("x", 0.0, 1.0))
+    bad = Profile(every=1, axis="x", window=("z", 0.0, 9.0))
+    with pytest.raises(frame.ValidationError, match="leaves the box"):
+        frame.Simulation(s, frame.ForceField([mdpd_term()]), frame.VelocityVerlet(dt=0.001), observables=[bad])
+
+
 def test_tradeoff_dt(tmp_path):
     from frame.tradeoff import run_tradeoff
 

@@ -55,3 +55,17 @@ DP_DRHO = Measured(
     "frame run mdpd.bulk --set L=8 --set n_equil=2000 --set n_steps=20000 --set scan=5.6,6.0,6.4 --set seed=1",
     "all-force virial 44.28 +- 0.06; Warren's empirical fit 45.3",
 )
+
+#: pressure of the liquid at liquid–vapour coexistence [k_BT/r_c³], conservative virial at
+#: δt = 0.01 (the vapour's is 0; the difference is the thermostat's δt-dependent offset of
+#: the conservative route, spec section 2): the trace in the interior of mdpd.young's films
+#: (2 to 8 r_c above the wall), weighted mean of two seeds. The reference of the Laplace
+#: route of mdpd.meniscus (p_coex − p_liquid = γ_lv / R).
+COEX_PRESSURE = Measured(
+    -0.774,
+    0.011,
+    "k_BT/r_c^3",
+    "frame run mdpd.young --preset paper --set L_y=6 --set A_sl=-37.5 --set seed=S, S = 1, 2 "
+    "(film 10, 20 x 6 lateral, N = 10 074, 5000 + 40 000 steps): film_pressure",
+    "seed 1: -0.776 +- 0.011, seed 2: -0.762 +- 0.029",
+)

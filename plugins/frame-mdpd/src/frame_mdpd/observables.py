@@ -186,9 +186,11 @@ class Profile(Observable):
     the local shape is the per-particle approximation of Irving–Kirkwood).
     ``center=True`` shifts each sample so that the centre of mass along the
     axis (circular mean) sits at L/2 (for drifting slabs). ``group``: profile
-    of that group only (e.g. ``liquid`` between walls; default all particles). ``virial`` as in
-    :class:`PressureTensor` (``"all"``: thermostat pair virials and the drift
-    kinetic tensor per particle).
+    of that group only (e.g. ``liquid`` between walls; default all particles). ``window``
+    = (axis, lo, hi): only particles with lo ≤ that coordinate < hi [r_c], each bin's
+    volume the window's (e.g. the bulk of a liquid column between walls, away from
+    them). ``virial`` as in :class:`PressureTensor` (``"all"``: thermostat pair
+    virials and the drift kinetic tensor per particle).
 
     Results (prefix = observable name): ``<name>_z``, ``<name>_density``,
     ``<name>_velocity``, ``<name>_temperature``, ``<name>_p_normal``,
@@ -209,10 +211,12 @@ class Profile(Observable):
         skip=0,
         virial="conservative",
         group=None,
+        window=None,
         name=None,
     ):
         super().__init__(every, name)
         self.group = group
+        self.window = None if window is None else self.check_window(window, axis)
         if virial not in VIRIALS:
             raise ValidationError(f"profile: virial must be one of {VIRIALS}, got {virial!r}")
         self.virial = virial
@@ -224,6 +228,16 @@ class Profile(Observable):
         self.pressure, self.center, self.skip = bool(pressure), bool(center), int(skip)
         self.requires = frozenset({"positions", "velocities"} | ({"per_particle_virial"} if pressure else set()))
 
+    @staticmethod
+    def check_window(window, axis):
+        """(axis index, lo, hi) of a window across the profile's axis, checked."""
+        wax, lo, hi = window
+        if wax not in AXES or AXES[wax] == AXES[axis] or not float(hi) > float(lo):
+            raise ValidationError(
+                f"profile: window must be (axis other than {axis!r}, lo, hi) with hi > lo, got {window!r}"
+            )
+        return AXES[wax], float(lo), float(hi)
+
     def setup(self, sim):
         self.full = self.pressure and self.virial == "all" and _uses_dpd_thermostat(sim)
         if self.full:
@@ -232,6 +246,11 @@ class Profile(Observable):
         self.idx = None if self.group is None else sim.system.group(self.group)
         self.L = float(box.lengths[self.axis])
         self.area = float(box.volume / self.L)
+        if self.window is not None:
+            wax, lo, hi = self.window
+            if lo < 0 or hi > box.lengths[wax]:
+                raise ValidationError(f"profile: window {lo:g}..{hi:g} leaves the box (0..{box.lengths[wax]:g})")
+            self.area *= (hi - lo) / float(box.lengths[wax])
         self.dz = self.L / self.bins
         self.vbin = self.area * self.dz
         self.z = (np.arange(self.bins) + 0.5) * self.dz
@@ -248,6 +267,7 @@ class Profile(Observable):
             "skip": self.skip,
             "virial": self.virial,
             "group": self.group,
+            "window": None if self.window is None else list(self.window),
             "L": self.L,
             "area": self.area,
         }
@@ -257,12 +277,19 @@ class Profile(Observable):
         self.axis, self.flow_axis, self.bins = int(ctx["axis"]), int(ctx["flow_axis"]), int(ctx["bins"])
         self.pressure, self.center, self.skip = bool(ctx["pressure"]), bool(ctx["center"]), int(ctx["skip"])
         self.virial, self.group, self.L, self.area = ctx["virial"], ctx["group"], ctx["L"], ctx["area"]
+        w = ctx.get("window")
+        self.window = None if w is None else (int(w[0]), float(w[1]), float(w[2]))
         self.dz = self.L / self.bins
         self.vbin = self.area * self.dz
         self.z = (np.arange(self.bins) + 0.5) * self.dz
 
     def sample(self, st):
         sel = slice(None) if self.idx is None else self.idx
+        if self.window is not None:
+            wax, lo, hi = self.window
+            idx = np.arange(st.positions.shape[0]) if self.idx is None else np.asarray(self.idx)
+            w = np.asarray(st.positions[idx, wax], float)
+            sel = idx[(w >= lo) & (w < hi)]
         x = np.asarray(st.positions[sel, self.axis], float) % self.L
         if self.center:
             th = 2 * np.pi * x / self.L

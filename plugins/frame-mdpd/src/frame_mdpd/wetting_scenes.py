@@ -37,7 +37,7 @@ import numpy as np
 from frame import ForceField, Param, Result, RunData, Simulation, ValidationError, block_average, params
 from frame.plotting import pyplot, save_figure
 
-from .constants import ETA, SIGMA
+from .constants import COEX_PRESSURE, ETA, SIGMA
 from .observables import DensityMap, Profile
 from .scenes import COMMON, MDPDScene
 from .terms import mdpd_term
@@ -266,6 +266,7 @@ class MDPDYoung(WettingScene):
         res = young_tensions(p, z, stress.array("p_normal"), stress.array("p_tangential"), r["liquid_density"].value)
         res.update(young_results(res))
         res.update(young_fluid_checks(p, r, z, res))
+        res["film_pressure"] = film_pressure(p, z, stress, res["film_surface"].value)
         ext = data.meta["max_tether_extension"]
         res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
         res["n_particles"] = Result(data.meta["n_particles"])
@@ -389,6 +390,23 @@ def young_fluid_checks(p, r, z, res) -> dict:
     }
 
 
+def film_pressure(p, z, stress, surface) -> Result:
+    """The liquid's pressure at coexistence: the trace of the pressure tensor in the
+    film's interior (2 r_c from the wall and from the free surface), block-averaged
+    over the samples; with the conservative virial it carries the thermostat's
+    δt-dependent offset (the vapour's is 0)."""
+    inside = (z > p["wall"] + 2.0) & (z < surface - 2.0)
+    if inside.sum() < 1:
+        return Result(float("nan"), None, "k_BT/r_c^3", "film too thin for an interior")
+    pn, pt = stress.array("p_normal")[:, inside], stress.array("p_tangential")[:, inside]
+    tr = (pn.mean(1) + 2.0 * pt.mean(1)) / 3.0
+    return Result(
+        *block_average(tr),
+        "k_BT/r_c^3",
+        "trace/3 of the pressure tensor in the film's interior (coexistence, this virial)",
+    )
+
+
 def young_results(res):
     g, gl = res["gamma_sv_minus_sl"], res["gamma_lv"]
     th, the, c, ce = young_angle(g.value, 0.0, gl.value, (g.error, 0.0, gl.error))
@@ -491,6 +509,8 @@ class MDPDMeniscus(WettingScene):
     size_parameters = ("piston", "liquid", "vacuum", "gap", "wall", "L_y", "rho")
     #: fields of the density map: 1 (density), 3 with the velocity field
     map_fields = 1
+    #: distance [r_c] from each wall of the column whose pressure the Laplace route reads
+    column_margin = 2.0
 
     def memory_box(self):
         return self.lengths()
@@ -549,8 +569,10 @@ class MDPDMeniscus(WettingScene):
             region=(0.0, 0.5 * p["piston"]),
             name="map",
         )
-        sim, traj, ext = self.sample(s, ff, [dmap], out, progress, perf)
+        column = self.column_profile(p, L)
+        sim, traj, ext = self.sample(s, ff, [dmap, column], out, progress, perf)
         data.add_observable(dmap, "map")
+        data.add_observable(column, "column")
         data.meta.update({"max_tether_extension": ext, "n_particles": s.n, "n_liquid": len(s.group("liquid"))})
         if traj:
             data.files["trajectory"] = traj
@@ -574,6 +596,7 @@ class MDPDMeniscus(WettingScene):
             )
         th_mean, fit_mean = cls.fit(p, x, z, r["map_density"].value)
         res = {
+            **cls.laplace(p, data, fit_mean[3]),
             "contact_angle": Result(
                 float(thetas[ok].mean()),
                 float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
@@ -604,6 +627,59 @@ class MDPDMeniscus(WettingScene):
         res["max_tether_extension"] = Result(ext, None, "r_c", "largest wall-particle distance from its tether point")
         res["n_particles"] = Result(data.meta["n_particles"])
         return res
+
+    @staticmethod
+    def column_profile(p, L):
+        """The liquid's pressure tensor along x in 1 r_c bins, from the particles of the
+        channel's interior (``column_margin`` from each wall): the Laplace route."""
+        m = min(MDPDMeniscus.column_margin, 0.25 * p["gap"])
+        return Profile(
+            every=p["sample_every"],
+            axis="x",
+            bins=max(int(round(L[0])), 4),
+            pressure=True,
+            group="liquid",
+            window=("z", p["wall"] + m, L[2] - p["wall"] - m),
+            name="column",
+        )
+
+    @classmethod
+    def laplace(cls, p, data, xi) -> dict:
+        """The Laplace route (spec section 4, a check of the circle fit by mechanics):
+        the liquid's pressure p_l in the column between the piston and the meniscus
+        (``column_margin`` from the walls, 2 r_c from the piston and from the
+        meniscus' nearest point), the radius R_L = γ_lv / (p_coex − p_l) with γ_lv =
+        SIGMA and p_coex = COEX_PRESSURE (the same virial at coexistence), and
+        cos θ = b / (2 R_L) for a circle meeting z_int. Empty for runs without the
+        column profile."""
+        if "column" not in data.meta.get("observables", {}):
+            return {}
+        col = data.observable("column")
+        x = col.z
+        tip = float(np.nanmin(xi)) if np.isfinite(xi).any() else np.nan
+        sel = (x > p["piston"] + 2.0) & (x < tip - 2.0)
+        if sel.sum() < 1 or p["virial"] != "conservative":
+            return {}
+        pn, pt = col.array("p_normal")[:, sel], col.array("p_tangential")[:, sel]
+        pl, ple = block_average((pn.mean(1) + 2.0 * pt.mean(1)) / 3.0)
+        dp = COEX_PRESSURE.value - pl
+        dpe = float(np.hypot(COEX_PRESSURE.error, ple))
+        out = {
+            "liquid_pressure": Result(
+                pl, ple, "k_BT/r_c^3", f"trace/3 in the column, x = {x[sel][0]:.1f}..{x[sel][-1]:.1f} r_c"
+            )
+        }
+        if not dp > 0:
+            return out
+        R = SIGMA.value / dp
+        Re = R * float(np.hypot(SIGMA.error / SIGMA.value, dpe / dp))
+        c = 0.5 * p["gap"] / R
+        ce = c * Re / R
+        th = 0.0 if c >= 1 else float(np.degrees(np.arccos(c)))
+        the = float(np.degrees(ce / np.sqrt(max(1 - c * c, 1e-12))))
+        out["laplace_radius"] = Result(R, Re, "r_c", "gamma_lv / (p_coex - p_liquid)")
+        out["contact_angle_laplace"] = Result(th, the, "deg", "arccos(gap / (2 R_L)); 0 when R_L <= gap/2")
+        return out
 
     @classmethod
     def fit(cls, p, x, z, m):
