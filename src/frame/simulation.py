@@ -576,6 +576,8 @@ class Simulation:
         path = path or self.checkpoint_path
         if path is None:
             raise ValidationError("no checkpoint path given")
+        if self.writer is not None and self.writer.f is not None:
+            self.writer.flush()  # every sample up to this step in the file: a resume truncates there
         data = {f"engine/{k}": v for k, v in self.engine.get_checkpoint().items()}
         for o in self.observables:
             for k, v in o.get_state().items():

@@ -170,7 +170,17 @@ def h5md_unit(unit: str | None) -> str:
 class H5MDWriter:
     """Append-only H5MD writer. ``mode='w'`` starts a new file; ``mode='a'``
     continues an existing one, first dropping entries after ``truncate_step``.
+
+    Observable samples are kept in memory and written ``observable_batch`` at a time
+    (one resize and one slice write per dataset instead of one per sample: the
+    per-sample writes cost a scene about a tenth of its run), and at every
+    :meth:`flush` and :meth:`close`; a Simulation flushes before each checkpoint and
+    at the end of each run call, so the file holds every sample up to the last
+    checkpoint, which is where a resume truncates it anyway. Frames are written at once.
     """
+
+    #: observable samples held in memory per element before they are written
+    observable_batch = 64
 
     def __init__(
         self,
@@ -320,7 +330,7 @@ class H5MDWriter:
         c = self._cache.get(g.name)
         if c is None:
             s = g["step"]
-            c = self._cache[g.name] = [s, g["time"], g["value"], int(s.shape[0])]
+            c = self._cache[g.name] = [s, g["time"], g["value"], int(s.shape[0]), []]
         return c
 
     def _append(self, g, step, time, value):
@@ -336,7 +346,25 @@ class H5MDWriter:
             d[k] = val
         c[3] = k + 1
 
+    @staticmethod
+    def _write_pending(c) -> None:
+        """Write an element's held samples in one resize and one slice per dataset."""
+        rows = c[4]
+        if not rows:
+            return
+        k, m = c[3], len(rows)
+        for d, col in zip(c[:3], zip(*rows)):
+            d.resize(k + m, axis=0)
+            d[k : k + m] = np.asarray(col, dtype=d.dtype)
+        c[3] = k + m
+        rows.clear()
+
+    def _write_all_pending(self) -> None:
+        for c in self._cache.values():
+            self._write_pending(c)
+
     def _truncate(self, step):
+        self._write_all_pending()
         self._cache.clear()
 
         def visit(name, obj):
@@ -370,6 +398,7 @@ class H5MDWriter:
         if self.f is None:
             return
         og = None
+        full = False
         for key, val in row.items():
             val = np.asarray(val, dtype=np.float64)
             c = self._cache.get(f"/observables/{obs_name}/{key}")
@@ -384,13 +413,16 @@ class H5MDWriter:
                     )
                 )
                 c = self._handles(g)
-            self._push(c, step, time, val)
-        _flush(self.f, self.path)
+            c[4].append((step, time, val))
+            full = full or len(c[4]) >= self.observable_batch
+        if full:
+            _flush(self.f, self.path, self._write_all_pending)
 
     def flush(self) -> None:
-        """Flush the file (an OSError on a full disk, never h5py's RuntimeError)."""
+        """Write the held observable samples and flush the file (an OSError on a full
+        disk, never h5py's RuntimeError)."""
         if self.f is not None and self.f.id.valid:
-            _flush(self.f, self.path)
+            _flush(self.f, self.path, self._write_all_pending)
 
     def close(self):
         """Flush and close the file. If the flush fails (a full disk), the file and every
@@ -402,7 +434,7 @@ class H5MDWriter:
             self._cache.clear()
             return
         try:
-            _flush(f, self.path)
+            _flush(f, self.path, self._write_all_pending)
         except OSError:
             _release(f, self._cache)
             raise
@@ -455,12 +487,15 @@ def _quiet_full_disk():
     sys.excepthook = excepthook
 
 
-def _flush(f, path) -> None:
-    """``f.flush()``, with h5py's RuntimeError for a failed write turned into the OSError it
-    is (ENOSPC for a full disk), so that callers report it as I/O: one line, exit 1."""
+def _flush(f, path, before=None) -> None:
+    """``f.flush()`` (after ``before()``, e.g. writing held samples), with h5py's
+    RuntimeError for a failed write turned into the OSError it is (ENOSPC for a full
+    disk), so that callers report it as I/O: one line, exit 1."""
     import errno
 
     try:
+        if before is not None:
+            before()
         f.flush()
     except RuntimeError as exc:
         text = str(exc)

@@ -1,0 +1,111 @@
+"""The static contact angle of the MDPD wall model by three routes, from finished run
+folders (issue 33 item 1): Young's tensions (mdpd.young, 4.17), the circle fit to the
+meniscus (mdpd.meniscus, Fig. 4.4) and the Laplace route of the same meniscus run (the
+liquid's pressure in the column: R_L = γ_lv/(p_coex − p_l), cos θ = b/(2 R_L)).
+
+Each folder is read as it is (its run.json and summary.json; nothing is re-run). Rows are
+grouped by wall (A_sl, k_s); per group the seeds are combined (weighted means in cos θ),
+and the differences between the routes are given in cos θ with their errors.
+
+Run:  .venv/bin/python bench/mdpd_static_routes.py RUN_DIR [RUN_DIR ...] [--out bench/results/mdpd_static_routes.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+
+
+def load(folder):
+    """(scene, parameters, results) of one finished run folder."""
+    summ = json.load(open(os.path.join(folder, "summary.json")))
+    if summ.get("status") != "complete":
+        raise SystemExit(f"{folder}: status {summ.get('status')!r}, not complete")
+    return summ["scene"], summ["parameters"], summ["results"]
+
+
+def cos_of(res, key):
+    """(cos θ, its error) of an angle result [deg]."""
+    th = res[key]
+    c = float(np.cos(np.radians(th["value"])))
+    e = float(np.sin(np.radians(th["value"])) * np.radians(th["error"] or 0.0))
+    return c, e
+
+
+def row(folder):
+    scene, p, r = load(folder)
+    out = {"folder": os.path.basename(os.path.normpath(folder)), "scene": scene, "seed": p["seed"]}
+    out["wall"] = {"A_sl": p["A_sl"], "k_s": p["k_s"]}
+    out["steps"] = {k: p[k] for k in ("n_equil", "n_relax", "n_steps")}
+    if scene == "mdpd.young":
+        out["geometry"] = {k: p[k] for k in ("L_x", "L_y", "film", "gap")}
+        out["young_cos"] = [r["cos_contact_angle"]["value"], r["cos_contact_angle"]["error"]]
+        out["gamma_sv_minus_sl"] = [r["gamma_sv_minus_sl"]["value"], r["gamma_sv_minus_sl"]["error"]]
+        out["gamma_lv"] = [r["gamma_lv"]["value"], r["gamma_lv"]["error"]]
+        if "film_pressure" in r:
+            out["film_pressure"] = [r["film_pressure"]["value"], r["film_pressure"]["error"]]
+    else:
+        out["geometry"] = {k: p[k] for k in ("gap", "L_y", "liquid", "vacuum")}
+        out["circle_cos"] = list(cos_of(r, "contact_angle"))
+        out["circle_angle"] = [r["contact_angle"]["value"], r["contact_angle"]["error"]]
+        out["circle_radius"] = [r["meniscus_radius"]["value"], r["meniscus_radius"]["error"]]
+        if "laplace_radius" in r:
+            R, Re = r["laplace_radius"]["value"], r["laplace_radius"]["error"]
+            c = 0.5 * p["gap"] / R
+            out["laplace_cos"] = [c, c * Re / R]
+            out["laplace_radius"] = [R, Re]
+            out["liquid_pressure"] = [r["liquid_pressure"]["value"], r["liquid_pressure"]["error"]]
+    return out
+
+
+def wmean(pairs):
+    """Weighted mean and its error of (value, error) pairs (errors > 0)."""
+    v = np.array([a for a, _ in pairs])
+    w = 1.0 / np.maximum(np.array([e for _, e in pairs]), 1e-12) ** 2
+    return [float((v * w).sum() / w.sum()), float(1.0 / np.sqrt(w.sum()))]
+
+
+def combine(rows):
+    """Per wall (A_sl, k_s): each route's weighted mean cos θ and the differences."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["wall"]["A_sl"], r["wall"]["k_s"]), []).append(r)
+    out = []
+    for (a, k), rs in sorted(groups.items()):
+        g = {"A_sl": a, "k_s": k, "runs": [r["folder"] for r in rs]}
+        for route in ("young_cos", "circle_cos", "laplace_cos"):
+            vals = [tuple(r[route]) for r in rs if route in r]
+            if vals:
+                g[route] = wmean(vals)
+        for x, y in (("circle_cos", "young_cos"), ("laplace_cos", "young_cos"), ("circle_cos", "laplace_cos")):
+            if x in g and y in g:
+                d = g[x][0] - g[y][0]
+                e = float(np.hypot(g[x][1], g[y][1]))
+                g[f"{x[:-4]}_minus_{y[:-4]}"] = {"cos": [d, e], "sigmas": abs(d) / e if e > 0 else None}
+        out.append(g)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folders", nargs="+")
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    rows = [row(f) for f in a.folders]
+    doc = {
+        "benchmark": "MDPD static contact angle: Young, circle fit, Laplace (issue 33 item 1)",
+        "rows": rows,
+        "walls": combine(rows),
+    }
+    text = json.dumps(doc, indent=1)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
