@@ -397,6 +397,22 @@ def test_young_and_meniscus_agree_at_default_size(A_sl, tmp_path):
 
 
 @pytest.mark.slow
+def test_laplace_route_agrees_with_the_circle_fit(tmp_path):
+    """mdpd.meniscus at gap 8, A_sl = −32.5, a 16 r_c column, 15 000 sampled steps: the
+    liquid's pressure in the column gives R_L = γ_lv/(p_coex − p_l) (the Laplace route,
+    mechanics only) and the circle fit its own radius and angle (geometry only); the
+    two angles agree within 2.5 combined standard errors (bench/results: 71.8 ± 0.9°
+    against 71.9 ± 1.4° at 40 000 steps), and the liquid is under tension."""
+    m = frame.scene("mdpd.meniscus", A_sl=-32.5, liquid=16.0, n_steps=15000, backend_options={"threads": 1}).run(
+        out=str(tmp_path / "m"), progress=False
+    )
+    tc, tl = m["contact_angle"], m["contact_angle_laplace"]
+    assert abs(tc.value - tl.value) < 2.5 * np.hypot(tc.error, tl.error), (tc, tl)
+    assert 55 < tl.value < 85 and tl.error < 5, tl
+    assert m["liquid_pressure"].value < frame_mdpd.constants.COEX_PRESSURE.value - 3 * m["liquid_pressure"].error
+
+
+@pytest.mark.slow
 def test_complete_wetting_by_both_routes(tmp_path):
     """A_sl = −40, k_s = 12.5: the spreading coefficient γ_sv − γ_sl − γ_lv is
     positive beyond 3 standard errors (Young: θ₀ = 0), and the meniscus' circle
