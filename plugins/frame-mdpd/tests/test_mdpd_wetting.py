@@ -235,6 +235,33 @@ def test_young_and_meniscus_agree_at_partial_wetting(young_run, meniscus_run):
     assert m["piston_leak"].value == 0
 
 
+def test_discard_leaves_out_the_start_of_a_stored_run(meniscus_pair):
+    """``discard`` (an analysis parameter) drops the first block maps: the re-analysed
+    angle is the blocked mean of the remaining block fits, the drift of a steady series
+    is within its error, and a discard that leaves fewer than two maps is refused."""
+    from frame.scene import analyse_run
+    from frame_mdpd.wetting_scenes import MDPDMeniscus, angle_drift
+
+    res, out = meniscus_pair
+    per = MEN_KW["block"] * MEN_KW.get("sample_every", 10)
+    later = analyse_run(out, {"discard": per}, write=False)
+    assert later["contact_angle"].value != res["contact_angle"].value
+    assert later["contact_angle"].doc.startswith("circle fit")
+    n_maps = MEN_KW["n_steps"] // per
+    assert f"mean of {n_maps - 1} block maps" in later["contact_angle"].doc or not np.isfinite(
+        later["contact_angle"].value
+    )
+    with pytest.raises(frame.ValidationError, match="discard"):
+        analyse_run(out, {"discard": MEN_KW["n_steps"]}, write=False)
+    assert MDPDMeniscus.discarded_blocks({"block": 5, "sample_every": 10, "discard": 51}, 10) == 2
+    rng = np.random.default_rng(3)
+    flat = angle_drift(40 + rng.normal(0, 2, 64), 500)
+    assert abs(flat.value) < 3 * flat.error and "steady from 0 sampled steps" in flat.doc
+    ramp = angle_drift(np.concatenate([np.linspace(60, 40, 24), 40 + rng.normal(0, 0.5, 40)]), 500)
+    assert ramp.value < -2 * ramp.error, ramp
+    assert "steady from" in ramp.doc and "steady from 0 " not in ramp.doc
+
+
 def test_navier_slip_of_known_profiles():
     """(4.18) on exact profiles: a line v = a + b z between walls at ±U that meets
     each wall's speed L_s beyond the interface; a parabola with slip."""

@@ -390,6 +390,27 @@ def young_fluid_checks(p, r, z, res) -> dict:
     }
 
 
+def data_after(obs, p, skip_blocks) -> np.ndarray:
+    """Mask of an observable's samples after the discarded block maps."""
+    n = len(obs.steps)
+    first = skip_blocks * p["block"]
+    return np.arange(n) >= first
+
+
+def angle_drift(thetas, per) -> Result:
+    """Second half minus first half of a block series of angles [deg] (frame.stats'
+    sign), its doc naming the steady start that frame.stats.steady_start finds
+    (Chodera's rule, in sampled steps of ``per`` steps per block map): what to
+    ``discard`` when the meniscus was still relaxing."""
+    from frame.stats import drift_result, steady_start
+
+    out = drift_result(thetas, "deg", "theta_0 by block map")
+    k = steady_start(thetas)
+    where = f"{k * per} sampled steps" if k < len(thetas) else "not steady within the run"
+    out.doc += f"; steady from {where} (frame.stats.steady_start)"
+    return out
+
+
 def film_pressure(p, z, stress, surface) -> Result:
     """The liquid's pressure at coexistence: the trace of the pressure tensor in the
     film's interior (2 r_c from the wall and from the free surface), block-averaged
@@ -447,6 +468,15 @@ class MDPDMeniscus(WettingScene):
             Param("dz", 0.5, "r_c", "slice thickness across the channel", low=0.05),
             Param("exclude", 1.0, "r_c", "mixing region next to each wall left out of the circle fit", low=0),
             Param(
+                "discard",
+                0,
+                "",
+                "sampled steps left out of the averages at the start (the meniscus still relaxing: at b = 20 the "
+                "viscous time b^2 rho/eta is about 30 000 steps); an analysis parameter",
+                low=0,
+                kind=int,
+            ),
+            Param(
                 "block",
                 50,
                 "",
@@ -471,8 +501,8 @@ class MDPDMeniscus(WettingScene):
         },
     }
     tradeoff_metrics = ("contact_angle",)
-    #: read only by the analysis: the wall margin of the circle fit
-    analysis_parameters = ("exclude",)
+    #: read only by the analysis: the wall margin of the circle fit, the discarded start
+    analysis_parameters = ("exclude", "discard")
     smoke_slow = True  # its own test (the meniscus_pair fixture) runs the smoke size and checks the re-analysis
     smoke_overrides = {
         "L_y": 3.0,
@@ -586,7 +616,9 @@ class MDPDMeniscus(WettingScene):
         dmap = data.observable("map")
         r = dmap.results()
         x, z = r["map_x"].value, r["map_z"].value
-        fits = [cls.fit(p, x, z, m) for m in dmap.block_maps()]
+        maps = dmap.block_maps()
+        skip = cls.discarded_blocks(p, len(maps))
+        fits = [cls.fit(p, x, z, m) for m in maps[skip:]]
         thetas = np.asarray([f[0] for f in fits])
         ok = np.isfinite(thetas)
         if ok.sum() < 2:
@@ -594,24 +626,28 @@ class MDPDMeniscus(WettingScene):
                 f"mdpd.meniscus: the circle fit failed in {int((~ok).sum())} of {len(thetas)} block "
                 f"maps (no interface inside the channel: has the liquid left it?)"
             )
-        th_mean, fit_mean = cls.fit(p, x, z, r["map_density"].value)
+        th_mean, fit_mean = cls.fit(p, x, z, np.mean(maps[skip:], axis=0))
+        keep = data_after(dmap, p, skip)
         res = {
-            **cls.laplace(p, data, fit_mean[3]),
+            **cls.laplace(p, data, fit_mean[3], skip * p["block"] * p["sample_every"]),
             "contact_angle": Result(
-                float(thetas[ok].mean()),
-                float(thetas[ok].std(ddof=1) / np.sqrt(ok.sum())),
+                *block_average(thetas[ok]),
                 "deg",
                 f"circle fit where it meets z_int, mean of {int(ok.sum())} block maps "
-                f"of {p['block'] * p['sample_every']} steps",
+                f"of {p['block'] * p['sample_every']} steps (error by blocking: the angle is correlated over "
+                f"thousands of steps)",
             ),
-            "contact_angle_of_mean_map": Result(th_mean, None, "deg", "the same fit to the run's mean map"),
+            "contact_angle_drift": angle_drift(thetas[ok], p["block"] * p["sample_every"]),
+            "contact_angle_of_mean_map": Result(th_mean, None, "deg", "the same fit to the mean of those maps"),
             "meniscus_radius": Result(
                 fit_mean[2],
-                float(np.std([f[1][2] for f in fits], ddof=1) / np.sqrt(len(fits))),
+                block_average([f[1][2] for f in fits if np.isfinite(f[1][2])])[1],
                 "r_c",
                 "radius of the fitted circle",
             ),
-            "meniscus_position": Result(*block_average(dmap.array("centre")), "r_c", "centre of the liquid along x"),
+            "meniscus_position": Result(
+                *block_average(np.asarray(dmap.array("centre"))[keep]), "r_c", "centre of the liquid along x"
+            ),
         }
         leak = int(np.max(dmap.array("in_region")))
         res["piston_leak"] = Result(
@@ -629,6 +665,19 @@ class MDPDMeniscus(WettingScene):
         return res
 
     @staticmethod
+    def discarded_blocks(p, n_maps) -> int:
+        """Block maps left out at the start for ``discard`` sampled steps; refuses to
+        leave fewer than two."""
+        per = p["block"] * p["sample_every"]
+        k = int(np.ceil(p["discard"] / per)) if p["discard"] > 0 else 0
+        if n_maps - k < 2:
+            raise ValidationError(
+                f"mdpd.meniscus: discard = {p['discard']} leaves {max(n_maps - k, 0)} of {n_maps} block maps "
+                f"of {per} steps: lower discard"
+            )
+        return k
+
+    @staticmethod
     def column_profile(p, L):
         """The liquid's pressure tensor along x in 1 r_c bins, from the particles of the
         channel's interior (``column_margin`` from each wall): the Laplace route."""
@@ -644,23 +693,25 @@ class MDPDMeniscus(WettingScene):
         )
 
     @classmethod
-    def laplace(cls, p, data, xi) -> dict:
+    def laplace(cls, p, data, xi, discard=0) -> dict:
         """The Laplace route (spec section 4, a check of the circle fit by mechanics):
         the liquid's pressure p_l in the column between the piston and the meniscus
         (``column_margin`` from the walls, 2 r_c from the piston and from the
         meniscus' nearest point), the radius R_L = γ_lv / (p_coex − p_l) with γ_lv =
         SIGMA and p_coex = COEX_PRESSURE (the same virial at coexistence), and
         cos θ = b / (2 R_L) for a circle meeting z_int. Empty for runs without the
-        column profile."""
+        column profile. ``discard``: sampled steps left out at the start."""
         if "column" not in data.meta.get("observables", {}):
             return {}
         col = data.observable("column")
+        steps = np.asarray(col.steps)
+        later = steps >= steps[0] + discard
         x = col.z
         tip = float(np.nanmin(xi)) if np.isfinite(xi).any() else np.nan
         sel = (x > p["piston"] + 2.0) & (x < tip - 2.0)
         if sel.sum() < 1 or p["virial"] != "conservative":
             return {}
-        pn, pt = col.array("p_normal")[:, sel], col.array("p_tangential")[:, sel]
+        pn, pt = col.array("p_normal")[later][:, sel], col.array("p_tangential")[later][:, sel]
         pl, ple = block_average((pn.mean(1) + 2.0 * pt.mean(1)) / 3.0)
         dp = COEX_PRESSURE.value - pl
         dpe = float(np.hypot(COEX_PRESSURE.error, ple))
@@ -809,7 +860,7 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
     tradeoff_metrics = ("contact_angle_dynamic",)
     #: read only by the analysis: eta and sigma of Ca, the cell of the velocity plot (exclude is not:
     #: the steady-state detection fits circles during the run)
-    analysis_parameters = ("eta", "sigma", "cell")
+    analysis_parameters = ("eta", "sigma", "cell", "discard")
     smoke_slow = (
         True  # its own test (test_driven_walls_raise_the_contact_angle) runs the smoke size and checks the re-analysis
     )
@@ -927,7 +978,9 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
         dmap = data.observable("map")
         x, z, mean, fit_mean = cls.mean_map(p, data)
         cls.check_piston(p, x, z, mean)
-        thetas = np.array([cls.fit(p, x, z, m)[0] for m in dmap.block_maps()])
+        maps = dmap.block_maps()
+        skip = cls.discarded_blocks(p, len(maps))
+        thetas = np.array([cls.fit(p, x, z, m)[0] for m in maps[skip:]])
         ok = np.isfinite(thetas)
         if ok.sum() < 4:
             raise RuntimeError(
@@ -935,25 +988,18 @@ class MDPDDynamicContactAngle(MDPDMeniscus):
                 f"at U = {p['U']:g}: the meniscus has detached or left the channel; lower U"
             )
         th = thetas[ok]
-        h = len(th) // 2
         th_mean = cls.fit(p, x, z, mean)[0]
-        d1, d2 = th[:h], th[h : 2 * h]
-        drift_e = float(np.hypot(d1.std(ddof=1) / np.sqrt(len(d1)), d2.std(ddof=1) / np.sqrt(len(d2))))
+        drift = angle_drift(th, p["block"] * p["sample_every"])
         m = data.meta
         return {
             "contact_angle_dynamic": Result(
-                float(th.mean()),
-                float(th.std(ddof=1) / np.sqrt(len(th))),
+                *block_average(th),
                 "deg",
-                f"apparent theta_D: circle fit to {len(th)} block maps of {p['block'] * p['sample_every']} steps",
+                f"apparent theta_D: circle fit to {len(th)} block maps of {p['block'] * p['sample_every']} steps "
+                f"(error by blocking)",
             ),
             "contact_angle_dynamic_of_mean_map": Result(th_mean, None, "deg", "the same fit to the mean map"),
-            "contact_angle_dynamic_drift": Result(
-                float(d2.mean() - d1.mean()),
-                drift_e,
-                "deg",
-                "second half of the sampled run minus the first (steady: within ~2 errors of 0)",
-            ),
+            "contact_angle_dynamic_drift": drift,
             "capillary_number": Result(
                 p["eta"] * p["U"] / p["sigma"],
                 None,
