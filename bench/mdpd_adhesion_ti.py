@@ -86,6 +86,38 @@ def integrate(rows, gamma_lv):
     return out
 
 
+def anchored(rows, steps):
+    """The TI curve cos θ₀(A_sl) = C + Σ Δcos (from the least attractive A_sl of each k_s)
+    with C fitted by weighted least squares to Young's mechanical cos θ₀ of the same
+    runs: the anchor, χ²/dof and each run's residual (Young − TI). A curve that fits
+    within the errors says that Young's tensions change with A_sl as the free energy does."""
+    out = []
+    for k in sorted({r["k_s"] for r in rows}):
+        st = sorted((d for d in steps if d["k_s"] == k), key=lambda d: -d["to_A_sl"])
+        if not st:
+            continue
+        top = st[0]["to_A_sl"]
+        curve = {top: 0.0}
+        for d in st:
+            curve[d["from_A_sl"]] = curve[d["to_A_sl"]] - d["delta_cos"][0]
+        rs = [r for r in rows if r["k_s"] == k and r["A_sl"] in curve]
+        v = np.array([r["young_cos"][0] - curve[r["A_sl"]] for r in rs])
+        w = 1.0 / np.array([r["young_cos"][1] for r in rs]) ** 2
+        c = float((v * w).sum() / w.sum())
+        chi2 = float((((v - c) ** 2) * w).sum())
+        out.append(
+            {
+                "k_s": k,
+                "anchor_cos_at_A_sl": top,
+                "anchor": [c, float(1.0 / np.sqrt(w.sum()))],
+                "chi2_per_dof": chi2 / max(len(rs) - 1, 1),
+                "curve": {str(a): c + dc for a, dc in sorted(curve.items())},
+                "residuals_young_minus_ti": {r["folder"]: float(r["young_cos"][0] - c - curve[r["A_sl"]]) for r in rs},
+            }
+        )
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+")
@@ -93,10 +125,13 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
     rows = [analyse(f) for f in a.folders]
+    steps = integrate(rows, a.gamma_lv)
     doc = {
         "benchmark": "MDPD adhesion by the A_sl coupling derivative (issue 33 item 1)",
+        "gamma_lv": a.gamma_lv,
         "rows": rows,
-        "delta_cos": integrate(rows, a.gamma_lv),
+        "delta_cos": steps,
+        "anchored_to_young": anchored(rows, steps),
     }
     text = json.dumps(doc, indent=1)
     if a.out:

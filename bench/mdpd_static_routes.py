@@ -3,7 +3,8 @@ folders (issue 33 item 1): Young's tensions (mdpd.young, 4.17), the circle fit t
 meniscus (mdpd.meniscus, Fig. 4.4) and the Laplace route of the same meniscus run (the
 liquid's pressure in the column: R_L = γ_lv/(p_coex − p_l), cos θ = b/(2 R_L)).
 
-Each folder is read as it is (its run.json and summary.json; nothing is re-run). Rows are
+Each folder is read as it is (its summary.json; nothing is re-run); a re-analysis
+(``frame analyse RUN --set discard=25000``) is given as RUN/analyses/discard=25000. Rows are
 grouped by wall (A_sl, k_s); per group the seeds are combined (weighted means in cos θ),
 and the differences between the routes are given in cos θ with their errors.
 
@@ -37,7 +38,9 @@ def cos_of(res, key):
 
 def row(folder):
     scene, p, r = load(folder)
-    out = {"folder": os.path.basename(os.path.normpath(folder)), "scene": scene, "seed": p["seed"]}
+    parts = os.path.normpath(folder).split(os.sep)
+    label = "/".join(parts[-3:]) if len(parts) >= 3 and parts[-2] == "analyses" else parts[-1]
+    out = {"folder": label, "scene": scene, "seed": p["seed"]}
     out["wall"] = {"A_sl": p["A_sl"], "k_s": p["k_s"]}
     out["steps"] = {k: p[k] for k in ("n_equil", "n_relax", "n_steps")}
     if scene == "mdpd.young":
@@ -49,6 +52,9 @@ def row(folder):
             out["film_pressure"] = [r["film_pressure"]["value"], r["film_pressure"]["error"]]
     else:
         out["geometry"] = {k: p[k] for k in ("gap", "L_y", "liquid", "vacuum")}
+        out["discard"] = p.get("discard", 0)
+        if "contact_angle_drift" in r:
+            out["drift_deg"] = [r["contact_angle_drift"]["value"], r["contact_angle_drift"]["error"]]
         out["circle_cos"] = list(cos_of(r, "contact_angle"))
         out["circle_angle"] = [r["contact_angle"]["value"], r["contact_angle"]["error"]]
         out["circle_radius"] = [r["meniscus_radius"]["value"], r["meniscus_radius"]["error"]]
@@ -69,22 +75,28 @@ def wmean(pairs):
 
 
 def combine(rows):
-    """Per wall (A_sl, k_s): each route's weighted mean cos θ and the differences."""
+    """Per wall (A_sl, k_s): each route's weighted mean cos θ (the meniscus routes per
+    gap) and each route's difference from Young's."""
     groups = {}
     for r in rows:
         groups.setdefault((r["wall"]["A_sl"], r["wall"]["k_s"]), []).append(r)
     out = []
     for (a, k), rs in sorted(groups.items()):
         g = {"A_sl": a, "k_s": k, "runs": [r["folder"] for r in rs]}
-        for route in ("young_cos", "circle_cos", "laplace_cos"):
-            vals = [tuple(r[route]) for r in rs if route in r]
-            if vals:
-                g[route] = wmean(vals)
-        for x, y in (("circle_cos", "young_cos"), ("laplace_cos", "young_cos"), ("circle_cos", "laplace_cos")):
-            if x in g and y in g:
-                d = g[x][0] - g[y][0]
-                e = float(np.hypot(g[x][1], g[y][1]))
-                g[f"{x[:-4]}_minus_{y[:-4]}"] = {"cos": [d, e], "sigmas": abs(d) / e if e > 0 else None}
+        routes = {}
+        for r in rs:
+            for key in ("young_cos", "circle_cos", "laplace_cos"):
+                if key in r:
+                    name = key if key == "young_cos" else f"{key} (gap {r['geometry']['gap']:g})"
+                    routes.setdefault(name, []).append(tuple(r[key]))
+        for name, vals in sorted(routes.items()):
+            g[name] = wmean(vals)
+        if "young_cos" in g:
+            y = g["young_cos"]
+            for name in sorted(routes):
+                if name != "young_cos":
+                    d, e = g[name][0] - y[0], float(np.hypot(g[name][1], y[1]))
+                    g[f"{name} minus young"] = {"cos": [d, e], "sigmas": abs(d) / e if e > 0 else None}
         out.append(g)
     return out
 

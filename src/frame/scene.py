@@ -844,6 +844,9 @@ def analyse_run(out: str, overrides: dict | None = None, write: bool = True) -> 
             f"{allowed} (run the scene again for the others)"
         )
     stored = {k: v for k, v in dict(doc.get("parameters") or {}).items() if k not in cls.retired_parameters}
+    if stored:
+        # a parameter added after the run took its default then, not a preset's value of today
+        stored.update({q.name: q.default for q in cls.parameters if q.name not in stored})
     sc = cls(preset=doc.get("preset", "default"), **{**stored, **overrides})
     sc.backend = doc.get("backend")
     data = RunData.load(out)

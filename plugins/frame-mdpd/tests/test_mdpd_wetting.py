@@ -262,6 +262,28 @@ def test_discard_leaves_out_the_start_of_a_stored_run(meniscus_pair):
     assert "steady from" in ramp.doc and "steady from 0 " not in ramp.doc
 
 
+def test_a_parameter_added_after_the_run_takes_its_default(meniscus_pair, tmp_path):
+    """A run folder written before ``discard`` existed (its run.json lacks it) is analysed
+    with discard's default, 0, not with the value today's preset gives it (the paper
+    preset: 25 000, which would leave no block map of this short run): the results are
+    the run's own."""
+    import json
+    import shutil
+
+    from frame.scene import analyse_run
+
+    res, out = meniscus_pair
+    old = tmp_path / "old"
+    shutil.copytree(out, old)
+    rec = json.load(open(old / "run.json"))
+    del rec["parameters"]["discard"]
+    rec["preset"] = "paper"
+    (old / "run.json").write_text(json.dumps(rec))
+    again = analyse_run(str(old), write=False)
+    assert again["contact_angle"].value == res["contact_angle"].value
+    assert again["contact_angle"].error == res["contact_angle"].error
+
+
 def test_navier_slip_of_known_profiles():
     """(4.18) on exact profiles: a line v = a + b z between walls at ±U that meets
     each wall's speed L_s beyond the interface; a parabola with slip."""

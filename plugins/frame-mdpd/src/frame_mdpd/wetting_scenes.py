@@ -490,6 +490,10 @@ class MDPDMeniscus(WettingScene):
     )
     presets = {
         "default": {"n_relax": 5000},
+        # the thesis' slit; its 5000 relaxation steps are far below the viscous time
+        # b^2 rho/eta = 315 tau (31 500 steps) at b = 20: the angle still falls by 7-13 deg
+        # over the next 25 000 steps, so the run samples 50 000 and the analysis
+        # discards the first 25 000 (README, issue 33 item 1)
         "paper": {
             "L_y": 12.0,
             "gap": 20.0,
@@ -497,7 +501,8 @@ class MDPDMeniscus(WettingScene):
             "vacuum": 20.0,
             "n_equil": 5000,
             "n_relax": 5000,
-            "n_steps": 10000,
+            "n_steps": 50000,
+            "discard": 25000,
         },
     }
     tradeoff_metrics = ("contact_angle",)
@@ -649,6 +654,13 @@ class MDPDMeniscus(WettingScene):
                 *block_average(np.asarray(dmap.array("centre"))[keep]), "r_c", "centre of the liquid along x"
             ),
         }
+        d = res["contact_angle_drift"]
+        if np.isfinite(d.value) and d.error and abs(d.value) > 3 * d.error:
+            print(
+                f"mdpd.meniscus: warning: theta_0 drifts by {d.value:+.1f} +- {d.error:.1f} deg between the halves of "
+                f"the averaged maps: the meniscus is still relaxing (raise discard, or n_steps)",
+                file=sys.stderr,
+            )
         leak = int(np.max(dmap.array("in_region")))
         res["piston_leak"] = Result(
             leak, None, "", "most liquid particles seen in the piston's back half in one sample (0: it holds)"
