@@ -167,6 +167,10 @@ def test_wetting_scenes_refuse_bad_input():
         frame.scene("mdpd.meniscus", k_s=0.5)
     with pytest.raises(frame.ValidationError, match="blocks"):
         frame.scene("mdpd.meniscus", n_steps=500, block=50)
+    with pytest.raises(frame.ValidationError, match="discard"):
+        frame.scene("mdpd.meniscus", n_steps=4000, discard=3600)
+    with pytest.raises(frame.ValidationError, match="discard"):
+        frame.scene("mdpd.dynamic_contact_angle", n_steps=4000, discard=4000)
 
 
 YOUNG_KW = dict(

@@ -533,6 +533,17 @@ class MDPDMeniscus(WettingScene):
             )
         if params["gap"] <= 2 * params["exclude"] + 1.0:
             raise ValidationError("mdpd.meniscus: the gap must exceed 2 exclude + 1 r_c (slices left to fit)")
+        cls.check_discard(params)
+
+    @classmethod
+    def check_discard(cls, params):
+        """``discard`` must leave at least two block maps of the sampled run (before work)."""
+        per = params["block"] * params["sample_every"]
+        if params["n_steps"] // per - int(np.ceil(params["discard"] / per)) < 2:
+            raise ValidationError(
+                f"{cls.name}: discard = {params['discard']} leaves fewer than two block maps of {per} steps "
+                f"in n_steps = {params['n_steps']}: lower discard or raise n_steps"
+            )
 
     def planned_steps(self) -> int:
         p = self.params
