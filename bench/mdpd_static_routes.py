@@ -101,10 +101,71 @@ def combine(rows):
     return out
 
 
+def plot(doc, ti_path, path):
+    """cos θ₀ against A_sl: Young's points, the TI curve (anchored to them), the meniscus'
+    circle and Laplace routes per gap."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    if ti_path:
+        ti = json.load(open(ti_path))
+        for a in ti.get("anchored_to_young", []):
+            xs = sorted(float(k) for k in a["curve"])
+            ax.plot(
+                xs,
+                [a["curve"][str(x)] for x in xs],
+                "-",
+                color="0.5",
+                lw=1.5,
+                label=f"A_sl coupling derivative (TI), k_s = {a['k_s']:g}, anchored to Young",
+            )
+    styles = {
+        "young_cos": ("o", "C0", "Young (4.17), films 10 r_c"),
+        "circle_cos": ("s", "C1", "meniscus circle"),
+        "laplace_cos": ("^", "C2", "meniscus Laplace"),
+    }
+    seen = set()
+    for r in doc["rows"]:
+        if r["wall"]["k_s"] != 3.0:
+            continue
+        for key, (m, c, lab) in styles.items():
+            if key not in r:
+                continue
+            gap = r["geometry"].get("gap")
+            label = lab if key == "young_cos" else f"{lab}, gap {gap:g}"
+            filled = key == "young_cos" or gap > 10
+            dx = {"young_cos": 0.0, "circle_cos": 0.12, "laplace_cos": 0.24}[key] * (1 if filled else -1)
+            ax.errorbar(
+                r["wall"]["A_sl"] + dx,
+                r[key][0],
+                r[key][1],
+                fmt=m,
+                color=c,
+                mfc=c if filled else "none",
+                capsize=2,
+                label=None if label in seen else label,
+            )
+            seen.add(label)
+    ax.axhline(1.0, color="k", lw=0.6, ls=":")
+    ax.set_xlabel("A_sl [k_BT/r_c]")
+    ax.set_ylabel("cos theta_0")
+    ax.set_title(
+        "MDPD static angle by three routes (k_s = 3; b = 20: L_y = 4, last 25 000 of 50 000 steps)", fontsize=8
+    )
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--plot", default=None, help="PNG of cos theta_0 against A_sl")
+    ap.add_argument("--ti", default=None, help="mdpd_adhesion_ti.py JSON whose anchored curve to draw")
     a = ap.parse_args(argv)
     rows = [row(f) for f in a.folders]
     doc = {
@@ -116,6 +177,8 @@ def main(argv=None):
     if a.out:
         with open(a.out, "w") as f:
             f.write(text + "\n")
+    if a.plot:
+        plot(doc, a.ti, a.plot)
     print(text)
 
 
