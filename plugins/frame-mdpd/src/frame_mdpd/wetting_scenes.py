@@ -411,6 +411,13 @@ def angle_drift(thetas, per) -> Result:
     return out
 
 
+def pressure_trace(prof, rows, bins):
+    """Per sample, trace/3 of a Profile's pressure tensor averaged over ``bins`` (mask),
+    for the samples ``rows`` (mask or slice)."""
+    pn, pt = prof.array("p_normal")[rows][:, bins], prof.array("p_tangential")[rows][:, bins]
+    return (pn.mean(1) + 2.0 * pt.mean(1)) / 3.0
+
+
 def film_pressure(p, z, stress, surface) -> Result:
     """The liquid's pressure at coexistence: the trace of the pressure tensor in the
     film's interior (2 r_c from the wall and from the free surface), block-averaged
@@ -419,10 +426,8 @@ def film_pressure(p, z, stress, surface) -> Result:
     inside = (z > p["wall"] + 2.0) & (z < surface - 2.0)
     if inside.sum() < 1:
         return Result(float("nan"), None, "k_BT/r_c^3", "film too thin for an interior")
-    pn, pt = stress.array("p_normal")[:, inside], stress.array("p_tangential")[:, inside]
-    tr = (pn.mean(1) + 2.0 * pt.mean(1)) / 3.0
     return Result(
-        *block_average(tr),
+        *block_average(pressure_trace(stress, slice(None), inside)),
         "k_BT/r_c^3",
         "trace/3 of the pressure tensor in the film's interior (coexistence, this virial)",
     )
@@ -537,13 +542,8 @@ class MDPDMeniscus(WettingScene):
 
     @classmethod
     def check_discard(cls, params):
-        """``discard`` must leave at least two block maps of the sampled run (before work)."""
-        per = params["block"] * params["sample_every"]
-        if params["n_steps"] // per - int(np.ceil(params["discard"] / per)) < 2:
-            raise ValidationError(
-                f"{cls.name}: discard = {params['discard']} leaves fewer than two block maps of {per} steps "
-                f"in n_steps = {params['n_steps']}: lower discard or raise n_steps"
-            )
+        """``discard`` must leave at least two block maps of the planned run (before work)."""
+        cls.discarded_blocks(params, params["n_steps"] // (params["block"] * params["sample_every"]))
 
     def planned_steps(self) -> int:
         p = self.params
@@ -687,24 +687,24 @@ class MDPDMeniscus(WettingScene):
         res["n_particles"] = Result(data.meta["n_particles"])
         return res
 
-    @staticmethod
-    def discarded_blocks(p, n_maps) -> int:
+    @classmethod
+    def discarded_blocks(cls, p, n_maps) -> int:
         """Block maps left out at the start for ``discard`` sampled steps; refuses to
-        leave fewer than two."""
+        leave fewer than two (of the stored maps, or of the planned ones in :meth:`check`)."""
         per = p["block"] * p["sample_every"]
         k = int(np.ceil(p["discard"] / per)) if p["discard"] > 0 else 0
         if n_maps - k < 2:
             raise ValidationError(
-                f"mdpd.meniscus: discard = {p['discard']} leaves {max(n_maps - k, 0)} of {n_maps} block maps "
-                f"of {per} steps: lower discard"
+                f"{cls.name}: discard = {p['discard']} leaves {max(n_maps - k, 0)} of {n_maps} block maps "
+                f"of {per} steps: lower discard or raise n_steps"
             )
         return k
 
-    @staticmethod
-    def column_profile(p, L):
+    @classmethod
+    def column_profile(cls, p, L):
         """The liquid's pressure tensor along x in 1 r_c bins, from the particles of the
         channel's interior (``column_margin`` from each wall): the Laplace route."""
-        m = min(MDPDMeniscus.column_margin, 0.25 * p["gap"])
+        m = min(cls.column_margin, 0.25 * p["gap"])
         return Profile(
             every=p["sample_every"],
             axis="x",
@@ -734,8 +734,7 @@ class MDPDMeniscus(WettingScene):
         sel = (x > p["piston"] + 2.0) & (x < tip - 2.0)
         if sel.sum() < 1 or p["virial"] != "conservative":
             return {}
-        pn, pt = col.array("p_normal")[later][:, sel], col.array("p_tangential")[later][:, sel]
-        pl, ple = block_average((pn.mean(1) + 2.0 * pt.mean(1)) / 3.0)
+        pl, ple = block_average(pressure_trace(col, later, sel))
         dp = COEX_PRESSURE.value - pl
         dpe = float(np.hypot(COEX_PRESSURE.error, ple))
         out = {
