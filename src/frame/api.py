@@ -277,6 +277,37 @@ def lammps_num(x) -> str:
     return repr(float(x))
 
 
+def lammps_coordinate(ctx, axis: int) -> str:
+    """An atom-style expression of the coordinate along ``axis`` in LAMMPS units,
+    wrapped into the box on a periodic axis as frame keeps it (LAMMPS' own
+    coordinate may stand a little outside the box between neighbour-list builds).
+
+    >>> from types import SimpleNamespace
+    >>> lammps_coordinate(SimpleNamespace(periodic=[True, True, False]), 0)
+    '(x-lx*floor((x-xlo)/lx))'
+    >>> lammps_coordinate(SimpleNamespace(periodic=[True, True, False]), 2)
+    'z'
+    """
+    c = "xyz"[axis]
+    return f"({c}-l{c}*floor(({c}-{c}lo)/l{c}))" if ctx.periodic[axis] else c
+
+
+def lammps_addforce(ctx, k: int, group: str, components) -> list:
+    """Commands of a native per-atom force: one atom-style variable per component
+    (an expression in LAMMPS units, or None for no force along that axis) and a
+    ``fix addforce`` on ``group``. It runs inside LAMMPS on any number of ranks;
+    ``fix addforce`` tallies neither energy nor virial, so the term reports both
+    itself (``energy(ctx)``, ``virial_correction(ctx)``)."""
+    cmds, names = [], []
+    for a, expr in enumerate(components):
+        if expr is None:
+            names.append("0.0")
+            continue
+        cmds.append(f"variable naf{k}{'xyz'[a]} atom {expr}")
+        names.append(f"v_naf{k}{'xyz'[a]}")
+    return cmds + [f"fix naf{k} {group} addforce {' '.join(names)}"]
+
+
 def lammps_seed(seed: int, step: int) -> int:
     """A LAMMPS random seed (1 .. 9e8) from a frame seed and a step: the stream a
     restart continues with."""

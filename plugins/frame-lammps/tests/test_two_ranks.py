@@ -375,3 +375,55 @@ def test_a_refusal_of_the_output_folder_ends_every_rank_alike(tmp_path):
     assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
     lines = [x for x in r.stderr.splitlines() if x.startswith("frame:")]
     assert len(lines) == 1 and "exists and is not empty" in lines[0], r.stderr
+
+
+WALL_TERMS = """
+import sys
+import numpy as np
+import frame
+from frame.registry import get_registry
+
+reg = get_registry()
+out = {}
+for kind in ("mdpd_tether", "mdpd_wall_confinement", "mdpd_slit_confinement", "plane_wall"):
+    s, t = reg.term_spec(kind).example()
+    eng = frame.make_backend("lammps").compile(s, frame.ForceField([t]), frame.VelocityVerlet(dt=0.002), registry=reg)
+    eng.advance(15)
+    eng.advance(15)
+    st = eng.fetch({"positions", "energy", "virial"})
+    out[kind + "_x"], out[kind + "_e"], out[kind + "_w"] = st.positions, np.array(st.potential_energy), st.virial
+if eng.rank == 0:
+    np.savez(sys.argv[1], **out)
+"""
+
+
+def test_wall_terms_run_natively_on_two_ranks(tmp_path):
+    """The MDPD wall terms and plane_wall map onto native LAMMPS styles (fix addforce
+    with atom-style variables; no fix external): on 2 ranks they give the
+    trajectory, energy and virial of the reference backend's integration of the
+    same law to round-off (moving tether points included)."""
+    from frame.registry import get_registry
+
+    script = tmp_path / "walls.py"
+    script.write_text(WALL_TERMS)
+    res = tmp_path / "walls.npz"
+    r = _launch([_mpiexec(), "-n", "2", sys.executable, str(script), str(res)], _env(), 120)
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = np.load(res)
+    reg = get_registry()
+    for kind in ("mdpd_tether", "mdpd_wall_confinement", "mdpd_slit_confinement", "plane_wall"):
+        s, t = reg.term_spec(kind).example()
+        ref = frame.make_backend("reference").compile(
+            s, frame.ForceField([t]), frame.VelocityVerlet(dt=0.002), registry=reg
+        )
+        ref.advance(30)
+        st = ref.fetch({"positions", "energy", "virial"})
+        moved = np.abs(st.positions - s.positions).max()
+        assert moved > 1e-3, (kind, moved)
+        d = got[kind + "_x"] - st.positions
+        L, per = s.box.lengths, s.box.periodic
+        d[:, per] -= L[per] * np.rint(d[:, per] / L[per])  # either side may wrap
+        assert np.abs(d).max() < 1e-9, (kind, np.abs(d).max())
+        assert float(got[kind + "_e"]) == pytest.approx(st.potential_energy, rel=1e-9, abs=1e-12), kind
+        np.testing.assert_allclose(got[kind + "_w"], st.virial, rtol=1e-9, atol=1e-9, err_msg=kind)
+        assert st.potential_energy > 0, kind  # the law acts in the example

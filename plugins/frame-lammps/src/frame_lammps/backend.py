@@ -338,6 +338,8 @@ class LammpsEngine(Engine):
         self._commands(fixes, f"the fixes of integrator {self.integrator.name!r} and the terms")
         for ext in self._external:
             ext.connect()
+        for t in self.terms:
+            getattr(t, "connect", lambda eng: None)(self)
         self._commands(self._compute_commands(), "the computes")
 
     def molecule_ids(self) -> np.ndarray:
@@ -575,6 +577,24 @@ class LammpsEngine(Engine):
         count = a.size // self.n
         _lammps_call(self, lambda: self.lmp.scatter_atoms(name, dtype, count, buf), f"setting {name!r}")
 
+    def scatter_property(self, name: str, values) -> None:
+        """Set the custom per-atom float ``d_<name>`` (``fix property/atom d_<name>``,
+        defined by a term's fix commands) of every atom, ``values`` (N,) in atom-ID
+        order (a collective call under MPI)."""
+        import ctypes
+
+        a = np.ascontiguousarray(values, np.float64).ravel()
+        if a.size != self.n:
+            raise ValidationError(f"d_{name}: {a.size} values for {self.n} atoms")
+        buf = (ctypes.c_double * a.size)(*a.tolist())
+        _lammps_call(self, lambda: self.lmp.scatter(f"d_{name}", 1, 1, buf), f"setting d_{name}")
+
+    def wrapped_positions(self) -> np.ndarray:
+        """Positions [length] of every atom in ID order, wrapped into the box on the
+        periodic axes as frame keeps them (LAMMPS' own may stand a little outside
+        between neighbour-list builds); on every rank."""
+        return self._wrapped(self.gather("x") / self.units.length)[0]
+
     def _lammps_step(self) -> int:
         try:
             return int(self.lmp.extract_global("ntimestep"))
@@ -590,6 +610,8 @@ class LammpsEngine(Engine):
 
         pre = "" if self.dirty else " pre no post no"
         what = f"run {n}"
+        for t in self.terms:
+            self._commands(list(getattr(t, "run_commands", lambda eng: [])(self)), f"the run set-up of {t.label!r}")
         t0 = time.perf_counter()
         _lammps_call(self, lambda: self.lmp.command(f"run {int(n)}{pre}"), what, running=True)
         self.lammps_seconds += time.perf_counter() - t0

@@ -273,34 +273,59 @@ class LammpsBodyForce:
         return 0.0
 
 
-class _LammpsAxisField:
-    """A ``fix external`` term along one axis: ``field(idx, positions)`` gives (F along
-    the axis, energy, W_aa) for the atoms LAMMPS hands over."""
-
-    def external_field(self, eng, idx, positions, time):
-        f, e, waa = self.field(idx, positions)
-        F = np.zeros_like(np.asarray(positions, float))
-        F[:, self.a] = f
-        w = np.zeros((3, 3))
-        w[self.a, self.a] = waa
-        return F, e, w
-
-
-class LammpsPlaneWall(_LammpsAxisField):
-    """``plane_wall`` through ``fix external``: frame's own formula
-    (frame.terms.plane_wall_field) on the atoms LAMMPS hands over
-    (``fix wall/harmonic`` has no wall inside a periodic dimension)."""
+class LammpsPlaneWall:
+    """``plane_wall`` natively: ``fix addforce`` with the atom-style variable
+    F_a = −k (x_a − hi) beyond hi, −k (x_a − lo) below lo, on the wrapped
+    coordinate (``fix wall/harmonic`` has no wall inside a periodic dimension).
+    It acts on a dynamic group, the particles beyond the planes, so the variable is
+    evaluated only where it can act. Energy and W_aa = Σ x_a F_a are frame's
+    formula (frame.terms.plane_wall_field) on the gathered positions."""
 
     def __init__(self, rt, eng):
         p = rt.params
         self.label, self.cutoff, self.mask = rt.label, 0.0, rt.mask
         self.a = "xyz".index(p["axis"])
         self.lo, self.hi, self.k = p["lo"], p["hi"], float(p["k"])
+        self._cache = (None, 0.0, 0.0)
 
-    def field(self, idx, positions):
+    def fix_commands(self, eng, k):
+        from frame.api import lammps_addforce, lammps_coordinate
+
+        u = eng.units
+        x = lammps_coordinate(eng, self.a)
+        kk = num(self.k * u.force / u.length)
+        terms, parts, cmds = [], [], [eng.group_command(f"gpw{k}", self.mask)]
+        for side, v in (("lo", self.lo), ("hi", self.hi)):
+            if v is None:
+                continue
+            c = num(v * u.length)
+            terms.append(f"({x}{'<' if side == 'lo' else '>'}{c})*({x}-{c})")
+            lim = ["INF"] * 6
+            lim[2 * self.a + (1 if side == "lo" else 0)] = c
+            parts.append(f"rpw{k}{side}")
+            cmds.append(f"region {parts[-1]} block {' '.join(lim)}")
+        cmds.append(f"region rpw{k} union {len(parts)} {' '.join(parts)}")
+        cmds.append(f"group dpw{k} dynamic gpw{k} region rpw{k} every 1")
+        comps = [None, None, None]
+        comps[self.a] = f"-{kk}*({'+'.join(terms)})"
+        return cmds + lammps_addforce(eng, k, f"dpw{k}", comps)
+
+    def _field(self, eng):
         from frame.terms import plane_wall_field
 
-        return plane_wall_field(positions, self.mask[idx], self.a, self.lo, self.hi, self.k)
+        key = eng.evaluation_key()
+        if self._cache[0] != key:
+            _, e, waa = plane_wall_field(eng.wrapped_positions(), self.mask, self.a, self.lo, self.hi, self.k)
+            self._cache = (key, e, waa)
+        return self._cache
+
+    def energy(self, eng) -> float:
+        return self._field(eng)[1]
+
+    def virial_correction(self, eng):
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = self._field(eng)[2]
+        return w
 
 
 class LammpsUniformBodyForce:

@@ -28,7 +28,7 @@ def register_term_implementations(register):
     register("reference", "mdpd_tether", ReferenceTether)
     register("reference", "mdpd_wall_confinement", ReferenceConfinement)
     register("reference", "mdpd_slit_confinement", ReferenceSlitConfinement)
-    # the lammps backend (plugin frame-lammps): the wall terms through fix external
+    # the lammps backend (plugin frame-lammps): the wall terms as native fix addforce variables
     from .lammps_impl import LammpsConfinement, LammpsSlitConfinement, LammpsTether
 
     register("lammps", "mdpd_tether", LammpsTether)
