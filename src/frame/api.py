@@ -292,20 +292,28 @@ def lammps_coordinate(ctx, axis: int) -> str:
     return f"({c}-l{c}*floor(({c}-{c}lo)/l{c}))" if ctx.periodic[axis] else c
 
 
-def lammps_addforce(ctx, k: int, group: str, components) -> list:
+#: fix IDs of native per-atom forces (lammps_addforce): the backend counts their
+#: energy in LAMMPS' own only while it minimises
+LAMMPS_ADDFORCE_PREFIX = "naf"
+
+
+def lammps_addforce(ctx, k: int, group: str, components, energy: str) -> list:
     """Commands of a native per-atom force: one atom-style variable per component
-    (an expression in LAMMPS units, or None for no force along that axis) and a
-    ``fix addforce`` on ``group``. It runs inside LAMMPS on any number of ranks;
-    ``fix addforce`` tallies neither energy nor virial, so the term reports both
-    itself (``energy(ctx)``, ``virial_correction(ctx)``)."""
+    (an expression in LAMMPS units, or None for no force along that axis), the
+    per-atom energy ``energy`` (an expression consistent with the force, for
+    LAMMPS' minimiser) and a ``fix addforce`` on ``group``. It runs inside LAMMPS
+    on any number of ranks; frame does not read LAMMPS' tally of it, so the term
+    reports energy and virial itself (``energy(ctx)``, ``virial_correction(ctx)``)."""
+    p = f"{LAMMPS_ADDFORCE_PREFIX}{k}"
     cmds, names = [], []
     for a, expr in enumerate(components):
         if expr is None:
             names.append("0.0")
             continue
-        cmds.append(f"variable naf{k}{'xyz'[a]} atom {expr}")
-        names.append(f"v_naf{k}{'xyz'[a]}")
-    return cmds + [f"fix naf{k} {group} addforce {' '.join(names)}"]
+        cmds.append(f"variable {p}{'xyz'[a]} atom {expr}")
+        names.append(f"v_{p}{'xyz'[a]}")
+    cmds.append(f"variable {p}e atom {energy}")
+    return cmds + [f"fix {p} {group} addforce {' '.join(names)} energy v_{p}e"]
 
 
 def lammps_seed(seed: int, step: int) -> int:

@@ -423,3 +423,51 @@ def test_a_failing_rank_aborts_every_rank(tmp_path):
     )
     assert r.returncode != 0
     assert "rank 0 fails on purpose" in r.stdout + r.stderr
+
+
+NATIVE_KINDS = ("mdpd_tether", "mdpd_wall_confinement", "mdpd_slit_confinement", "plane_wall")
+
+
+@pytest.mark.parametrize("kind", NATIVE_KINDS)
+def test_native_wall_energy_variable_is_the_law(kind):
+    """The per-atom energy variable a native ``fix addforce`` hands LAMMPS' minimiser
+    sums to frame's own energy of the law (the reference formula), so a minimisation
+    sees the energy its forces come from."""
+    reg = frame.get_registry()
+    if kind not in reg.terms:
+        pytest.skip(f"{kind} is not installed")
+    s, t = reg.term_spec(kind).example()
+    eng = frame.make_backend("lammps").compile(s, frame.ForceField([t]), frame.VelocityVerlet(dt=1e-3))
+    e_frame = eng.evaluate(("energy",)).potential_energy
+    assert e_frame > 0
+    fid = [c.split()[1] for c in eng.setup_commands if c.startswith("fix naf")][0]
+    eng.lmp.command(f"fix_modify {fid} energy yes")
+    eng.lmp.command("run 0")
+    e_lammps = float(eng.lmp.extract_fix(fid, 0, 0)) / eng.units.energy
+    assert e_lammps == pytest.approx(e_frame, rel=1e-10)
+
+
+def test_one_sided_plane_wall_matches_the_law_and_minimises():
+    """A plane wall with one plane (the filling's shutter: ``hi`` only) on the lammps
+    backend: forces of frame's law, and LAMMPS' minimiser pulls the particles back
+    to the plane (it sees the wall's energy)."""
+    from frame.terms import plane_wall_field, plane_wall_term
+
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(0.0, 4.0, (60, 3))
+    pos[:, 2] *= 0.6  # up to 0.4 beyond the plane (LAMMPS' minimiser moves at most 0.1 a line search)
+    s = frame.System(pos, frame.Box([4.0, 4.0, 4.0], [True, True, False]), groups={"held": np.arange(0, 60, 2)})
+    ff = frame.ForceField([plane_wall_term("z", hi=2.0, k=40.0, groups=("held",))])
+    eng = frame.make_backend("lammps").compile(s, ff, frame.VelocityVerlet(dt=1e-3))
+    st = eng.evaluate(("energy", "forces"))
+    mask = np.zeros(60, bool)
+    mask[::2] = True
+    f, e, _ = plane_wall_field(s.positions, mask, 2, None, 2.0, 40.0)
+    np.testing.assert_allclose(st.forces[:, 2], f, rtol=1e-12, atol=1e-12)
+    assert st.potential_energy == pytest.approx(e, rel=1e-12) and e > 0.1
+    res = eng.minimize(1e-6)
+    x = eng.fetch({"positions"}).positions
+    # LAMMPS' line search stops on the kink of the half-harmonic law, near its minimum
+    assert res["energy_after"] < 0.01 * res["energy_before"], res
+    assert x[mask, 2].max() < 2.0 + 0.05, x[mask, 2].max()
+    np.testing.assert_array_equal(x[~mask], s.positions[~mask])  # the others feel nothing

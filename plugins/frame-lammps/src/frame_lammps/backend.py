@@ -51,13 +51,22 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 
 from frame import Backend, Engine, SimulationError, State, UnsupportedError, ValidationError
-from frame.api import SYM6, LammpsPairStyle, advance_time, lammps_input_file, lammps_num, lammps_seed
+from frame.api import (
+    LAMMPS_ADDFORCE_PREFIX,
+    SYM6,
+    LammpsPairStyle,
+    advance_time,
+    lammps_input_file,
+    lammps_num,
+    lammps_seed,
+)
 from frame.mpi import check_launch, end_failed_rank, start_watchdog, watch, who
 from frame.units import BOLTZMANN_KJ_PER_MOL_K
 
@@ -257,6 +266,7 @@ class LammpsEngine(Engine):
         return pos, img
 
     def _start(self) -> None:
+        self._recording = []  # every set-up command, for write_input
         cls = load_lammps()
         check_launch(self.backend)  # several ranks need mpi4py: refused here before LAMMPS starts
         comm = self.backend.comm if self.backend.comm is not None else world_comm()
@@ -341,6 +351,7 @@ class LammpsEngine(Engine):
         for t in self.terms:
             getattr(t, "connect", lambda eng: None)(self)
         self._commands(self._compute_commands(), "the computes")
+        self.setup_commands, self._recording = self._recording, None
 
     def molecule_ids(self) -> np.ndarray:
         """LAMMPS molecule ID (1-based) of every particle: the topology's molecule
@@ -431,6 +442,9 @@ class LammpsEngine(Engine):
         ftol = float(tolerance) * math.sqrt(3 * self.n) * self.units.force
         it = int(max_iterations) if max_iterations else 10000
         cmds = ["min_style cg"]
+        # the native per-atom forces' energies count while minimising (consistent line searches)
+        native = [c.split()[1] for c in self.setup_commands if c.startswith(f"fix {LAMMPS_ADDFORCE_PREFIX}")]
+        cmds += [f"fix_modify {f} energy yes" for f in native]
         if not self.movable.all():
             cmds += [self.group_command("ffixedmin", ~self.movable), "fix ffixmin ffixedmin setforce 0.0 0.0 0.0"]
         self._commands(cmds, "the minimiser")
@@ -443,6 +457,7 @@ class LammpsEngine(Engine):
         )
         if not self.movable.all():
             self._commands(["unfix ffixmin"], "the minimiser")
+        self._commands([f"fix_modify {f} energy no" for f in native], "the minimiser")
         self._commands([f"reset_timestep {self.step}"], "the step after minimising")
         self.dirty = True
         e1 = self.evaluate(("energy",)).potential_energy
@@ -546,6 +561,8 @@ class LammpsEngine(Engine):
         return cmds + ["thermo_style custom " + " ".join(keys), "thermo_modify norm no lost error flush no", "thermo 0"]
 
     def _commands(self, cmds, what: str) -> None:
+        if getattr(self, "_recording", None) is not None:
+            self._recording += list(cmds)
         for c in cmds:
             _lammps_call(self, lambda c=c: self.lmp.command(c), f"{what} ({c!r})")
 
@@ -576,6 +593,37 @@ class LammpsEngine(Engine):
         buf = (ct * a.size)(*a.tolist())
         count = a.size // self.n
         _lammps_call(self, lambda: self.lmp.scatter_atoms(name, dtype, count, buf), f"setting {name!r}")
+
+    #: set-up commands that make the atoms (replaced by a ``read_data`` of the state in write_input)
+    _ATOM_COMMANDS = ("region fbox ", "create_box ", "mass ", "read_data ")
+
+    def write_input(self, path: str, n_steps: int) -> str:
+        """Write this engine as a plain LAMMPS input, ``path`` (and its state as
+        ``path.data``): the set-up commands frame issued (styles, groups, fixes,
+        computes) on a ``read_data`` of the present state, then ``run n_steps``.
+        ``lmp -in path`` (under ``mpiexec -n N``) then runs the same model with no
+        Python, e.g. to time frame against plain LAMMPS. Refused for terms that set
+        per-atom data or evaluate in Python (``connect``, ``fix external``), whose
+        state a data file does not hold. Returns ``path``."""
+        if self._external or any(hasattr(t, "connect") for t in self.terms):
+            raise UnsupportedError("write_input: a term sets per-atom data or runs in Python; no plain input holds it")
+        path = os.path.abspath(path)
+        data = path + ".data"
+        self._commands([f"write_data {data} nocoeff"], "writing the state")
+        lines, placed = [], False
+        for c in self.setup_commands:
+            if c.startswith(self._ATOM_COMMANDS):
+                if not placed:
+                    lines.append(f"read_data {data}")
+                    placed = True
+                continue
+            lines.append(c)
+        lines.append(f"run {int(n_steps)}")
+        if self.rank == 0:
+            with open(path, "w") as fh:
+                fh.write("# frame engine as a plain LAMMPS input (frame_lammps write_input)\n")
+                fh.write("\n".join(lines) + "\n")
+        return path
 
     def scatter_property(self, name: str, values) -> None:
         """Set the custom per-atom float ``d_<name>`` (``fix property/atom d_<name>``,

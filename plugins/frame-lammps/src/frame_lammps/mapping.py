@@ -304,11 +304,14 @@ class LammpsPlaneWall:
             lim[2 * self.a + (1 if side == "lo" else 0)] = c
             parts.append(f"rpw{k}{side}")
             cmds.append(f"region {parts[-1]} block {' '.join(lim)}")
-        cmds.append(f"region rpw{k} union {len(parts)} {' '.join(parts)}")
-        cmds.append(f"group dpw{k} dynamic gpw{k} region rpw{k} every 1")
+        if len(parts) > 1:
+            cmds.append(f"region rpw{k} union {len(parts)} {' '.join(parts)}")
+        region = parts[0] if len(parts) == 1 else f"rpw{k}"
+        cmds.append(f"group dpw{k} dynamic gpw{k} region {region} every 1")
         comps = [None, None, None]
-        comps[self.a] = f"-{kk}*({'+'.join(terms)})"
-        return cmds + lammps_addforce(eng, k, f"dpw{k}", comps)
+        d = f"({'+'.join(terms)})"
+        comps[self.a] = f"-{kk}*{d}"
+        return cmds + lammps_addforce(eng, k, f"dpw{k}", comps, f"{num(0.5 * self.k * u.energy / u.length**2)}*{d}^2")
 
     def _field(self, eng):
         from frame.terms import plane_wall_field

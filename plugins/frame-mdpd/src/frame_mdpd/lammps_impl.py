@@ -85,13 +85,15 @@ class LammpsTether(_Native):
         if self.moving:
             cmds += self.run_commands(eng)
         ks = lammps_num(self.ref.k * u.force / u.length)
-        comps = []
+        comps, sq = [], []
         for a, c in enumerate("xyz"):
             d = f"({c}-d_tp{k}{c}" + (f"-d_tv{k}{c}*v_ttet{k})" if self.moving else ")")
             if eng.periodic[a]:
                 d = f"({d}-l{c}*round({d}/l{c}))"
             comps.append(f"-{ks}*{d}")
-        return cmds + lammps_addforce(eng, k, f"gtet{k}", comps)
+            sq.append(f"{d}^2")
+        e = f"{lammps_num(0.5 * self.ref.k * u.energy / u.length**2)}*({'+'.join(sq)})"
+        return cmds + lammps_addforce(eng, k, f"gtet{k}", comps, e)
 
     def connect(self, eng):
         """Tether points [LAMMPS length] and velocities [LAMMPS length per frame time]."""
@@ -139,10 +141,11 @@ class LammpsConfinement(_Native):
         cmds.append(f"group dcon{k} dynamic gcon{k} region rcon{k} every 1")
         z = lammps_coordinate(eng, a)
         kk = lammps_num(r.k * u.force / u.length)
-        f = f"-{kk}*(({z}>{lammps_num(hi)})*({z}-{lammps_num(hi)})+({z}<{lammps_num(lo)})*({z}-{lammps_num(lo)}))"
+        d = f"(({z}>{lammps_num(hi)})*({z}-{lammps_num(hi)})+({z}<{lammps_num(lo)})*({z}-{lammps_num(lo)}))"
         comps = [None, None, None]
-        comps[a] = f
-        return cmds + lammps_addforce(eng, k, f"dcon{k}", comps)
+        comps[a] = f"-{kk}*{d}"
+        e = f"{lammps_num(0.5 * r.k * u.energy / u.length**2)}*{d}^2"
+        return cmds + lammps_addforce(eng, k, f"dcon{k}", comps, e)
 
 
 class LammpsSlitConfinement(_Native):
@@ -181,4 +184,5 @@ class LammpsSlitConfinement(_Native):
         cmds = [eng.group_command(f"gslc{k}", self.mask)]
         cmds += _depth_region(eng, k, "rslc", blocks)
         cmds.append(f"group dslc{k} dynamic gslc{k} region rslc{k} every 1")
-        return cmds + lammps_addforce(eng, k, f"dslc{k}", comps)
+        e = f"{lammps_num(0.5 * p['k'] * u.energy / u.length**2)}*{pen}^2"
+        return cmds + lammps_addforce(eng, k, f"dslc{k}", comps, e)
