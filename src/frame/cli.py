@@ -198,6 +198,15 @@ def cmd_run(args):
             )
         else:
             print(f"would run {args.scene} into {out}: {memory}", file=sys.stderr)
+        cm = doc.get("cost_model")
+        if cm is not None:
+            r24 = cm.get("ranks_for_24_h")
+            print(
+                f"cost model: {cm['hours']:.3g} h on {cm['ranks']} rank(s); "
+                + (f"{r24} ranks for 24 h" if r24 else "no rank count finishes in 24 h")
+                + f" ({cm.get('source', '')})",
+                file=sys.stderr,
+            )
         return 0
     res = sc.run(
         out=out,

@@ -541,7 +541,20 @@ class Scene:
             doc.update(
                 {"n_particles": None, "estimated_wall_seconds": None, "note": "the scene ran no simulation to probe"}
             )
+        if doc["n_particles"]:
+            from .mpi import launch_size
+
+            cm = self.cost_model(doc["n_particles"], steps, launch_size(), memory["peak_bytes"])
+            if cm is not None:
+                doc["cost_model"] = cm
         return doc
+
+    def cost_model(self, n_particles: int, steps: int, n_ranks: int, peak_bytes: int) -> dict | None:
+        """A scene's measured cost model for :meth:`dry_run` (None: none; the probe's
+        estimate stands alone): a dict with at least ``hours`` on ``n_ranks`` and
+        ``ranks_for_24_h``, from constants measured by a benchmark, for the cluster
+        sizes a probe on this machine cannot time."""
+        return None
 
     def _provenance(self, ctl, command, started, ended) -> dict:
         return {

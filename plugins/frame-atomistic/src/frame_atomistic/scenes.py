@@ -249,6 +249,16 @@ class _GoldWallScene(_AtomisticScene):
             return propane_forcefield(gold=True, r_cut_sigma=p["r_cut_sigma"])
         return propane_gold_forcefield(eam_mode=p["eam_mode"], r_cut_sigma=p["r_cut_sigma"])
 
+    def cost_model(self, n_particles, steps, n_ranks, peak_bytes):
+        """On the lammps backend, the measured cost model of the propane–gold slit
+        (frame_atomistic.cost: hours on the launched ranks, ranks for 24 h and 2 h).
+        The constants were measured with EAM gold; frozen gold costs less."""
+        if self.backend != "lammps":
+            return None
+        from .cost import SLIT_COST
+
+        return SLIT_COST.plan(n_particles, steps, n_ranks, peak_bytes)
+
     def production_integrator(self):
         """Propane NVE; frozen gold held, or EAM gold's Langevin layers (the bath)."""
         p = self.params
