@@ -87,3 +87,32 @@ def test_default_filling_follows_the_inertial_model(tmp_path):
     xs, xi = res["rise_height_series"].value, res["inertial_model_series"].value
     good = np.isfinite(xs)
     assert np.sqrt(np.mean((xs[good] - xi[good]) ** 2)) < 0.1 * xs[good][-1]
+
+
+@pytest.mark.filterwarnings("ignore:x_S")
+def test_clip_diagnostic_measures_a_driving_the_model_lacks():
+    """The inertial model (4.35) fed a reservoir momentum that grows twice as fast as
+    its own driving 2 l σ cos θ_D (walls pulling with full adhesion while the apparent
+    angle is 60°) clips x_S at 0; the diagnostic then reads the walls' force and the
+    reservoir's momentum at 2× the model's drive and impulse. Fed the momentum its own
+    driving gives, the model does not clip and the diagnostic is NaN."""
+    from frame.continuum import inertial_imbibition
+    from frame_mdpd.filling import clip_results
+
+    p = {"L_y": 6.0, "sigma": 7.5, "b": 10.0, "eta": 7.6, "rho": 6.0}
+    drive = 2 * p["L_y"] * p["sigma"] * np.cos(np.radians(60.0))
+    t = np.linspace(0.0, 20.0, 401)
+    tb = t[10::10]
+    for factor, clipped in ((2.0, True), (0.5, False)):
+        p_r = factor * drive * t
+        inert = inertial_imbibition(
+            np.concatenate([[0.0], tb]), p["sigma"], p["b"], p["eta"], p["rho"], np.radians(60.0), (t, p_r), p["L_y"]
+        )
+        assert inert.clipped is clipped
+        out = clip_results(p, t, np.full_like(t, factor * drive), p_r, inert)
+        if clipped:
+            assert out["inertial_model_clipped_until"].value == pytest.approx(tb[-1])
+            assert out["clipped_wall_force_over_model_drive"].value == pytest.approx(2.0, rel=1e-9)
+            assert out["clipped_reservoir_momentum_over_model_impulse"].value == pytest.approx(2.0, rel=1e-6)
+        else:
+            assert np.isnan(out["clipped_wall_force_over_model_drive"].value)

@@ -41,6 +41,7 @@ import numpy as np
 
 from frame import BlockMaps, ForceField, MapObservable, Param, Result, RunData, Simulation, ValidationError, params
 from frame.plotting import pyplot, save_figure
+from frame.stats import block_average
 
 from .constants import ETA, SIGMA
 from .scenes import COMMON, MDPDScene
@@ -496,6 +497,7 @@ def filling_results(p, probe, n_liquid) -> dict:
         ),
         "late_exponent": Result(slope, None, "", "d ln x_S / d ln t over the second half (LW: 0.5; inertial start: 1)"),
         **budget_results(p, f_tot, inert),
+        **clip_results(p, t, f_tot, p_r, inert),
         **time_scale_results(p),
         **mass_balance_results(n_slit, n_res, n_else, n_liquid),
     }
@@ -519,9 +521,55 @@ def budget_results(p, f_tot, inert) -> dict:
             int(inert.clipped),
             None,
             "",
-            "1: the measured p_R exceeded the "
-            "model's total momentum at some time (x_S^2 < 0 clipped to 0; early "
-            "thermal noise of p_R, or a driving weaker than 2 l sigma cos theta)",
+            "1: the measured p_R exceeded the model's total momentum at some time (x_S^2 < 0 "
+            "clipped to 0): see clipped_wall_force_over_model_drive",
+        ),
+    }
+
+
+def clip_results(p, t, f_tot, p_r, inert) -> dict:
+    """Why the inertial model clips: over the start it keeps x_S at 0 (``t`` the
+    sample times, ``inert`` the model at the map times), the walls' measured
+    x-force on the liquid against the model's driving 2 l σ cos θ_D(t). At complete
+    wetting the walls pull with their adhesion (σ cos θ₀, θ₀ = 0) from the first
+    step, while θ_D(t) is the apparent angle of a meniscus still entering: a ratio
+    above 1 is a driving the model does not have, so the measured p_R outruns the
+    model's total momentum (x_S² < 0). NaN where the model never clips."""
+    tm, xm = inert.t[1:], inert.x[1:]
+    stuck = np.flatnonzero(xm <= 0.0)
+    until, ratio, err, ratio_p = 0.0, float("nan"), None, float("nan")
+    if inert.clipped and len(stuck):
+        until = float(tm[stuck[-1]])
+        ts = np.asarray(t, float)
+        sel = ts <= until
+        th = np.interp(ts[sel], inert.t, inert.theta_d)
+        drive = 2.0 * p["L_y"] * p["sigma"] * np.cos(th)
+        f = np.asarray(f_tot)[sel]
+        m, e = block_average(f, min_blocks=4) if sel.sum() >= 16 else (float(np.mean(f)), None)
+        ratio = m / float(np.mean(drive))
+        err = None if e is None else e / float(np.mean(drive))
+        # the model's impulse ∫ 2 l σ cos θ_D dt bounds its total momentum from above (dissipation lowers it)
+        imp = np.concatenate([[0.0], np.cumsum(0.5 * (drive[1:] + drive[:-1]) * np.diff(ts[sel]))])
+        ratio_p = float(np.mean(np.asarray(p_r)[sel]) / np.mean(imp)) if np.mean(imp) > 0 else float("nan")
+    return {
+        "inertial_model_clipped_until": Result(
+            until, None, "tau", "last map time at which the inertial model's x_S is 0 (clipped or not yet moving)"
+        ),
+        "clipped_wall_force_over_model_drive": Result(
+            ratio,
+            err,
+            "",
+            "mean x-force of the walls on the liquid over the model's 2 l sigma cos theta_D(t) while "
+            "the model is clipped: above 1, the walls drive the entering liquid harder than the model "
+            "(adhesion at complete wetting against the apparent angle of a meniscus still entering)",
+        ),
+        "clipped_reservoir_momentum_over_model_impulse": Result(
+            ratio_p,
+            None,
+            "",
+            "mean measured p_R over the mean of the model's driving impulse int 2 l sigma cos theta_D dt "
+            "while the model is clipped (the impulse bounds the model's total momentum): above 1, p_R "
+            "alone exceeds what the model's driving can have given the liquid",
         ),
     }
 
