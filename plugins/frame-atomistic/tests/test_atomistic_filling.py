@@ -195,14 +195,25 @@ TINY_FILLING = dict(
 )
 
 
+def _lammps_ok() -> bool:
+    from frame_lammps.runtime import available
+
+    return available()[0]
+
+
 def test_capillary_filling_tiny(tmp_path):
     """A tiny dry slit (frozen gold, 1 300 particles): the closed start leaves every
     reservoir site before the entrance and zero momentum; after the opening the
     liquid enters (the slit gains what the reservoir loses, nothing goes elsewhere)
     and the NVE run conserves energy. (θ_D needs a wider slit than this one's: at
     b = 2.6 nm the fitted rows span 1 nm of the 2.6; the θ_D checks run at the
-    default size, `-m slow`.)"""
-    r = frame.scene("atomistic.capillary_filling", **TINY_FILLING).run(out=str(tmp_path), progress=False)
+    default size, `-m slow`.) On the lammps backend where it is installed (a quarter of
+    OpenMM CPU's time here; the OpenMM path of the gold-wall scenes runs in
+    test_contact_line_tiny, and the forces of both backends in the conformance suite)."""
+    backend = "lammps" if "lammps" in frame.get_registry().backends and _lammps_ok() else None
+    r = frame.scene("atomistic.capillary_filling", backend=backend, **TINY_FILLING).run(
+        out=str(tmp_path), progress=False
+    )
     assert r["momentum_at_opening_relative"].value < 1e-12
     # molecules gone elsewhere (vapour): at most a few, against what the slit took up (the default
     # runs lose 1-3 of 67-160; multithreaded OpenMM runs differ, so one run may lose one here)
