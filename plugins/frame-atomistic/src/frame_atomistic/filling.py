@@ -620,7 +620,14 @@ class AtomisticCapillaryFilling(_GoldWallScene):
         Param(
             "fixed_end", 3.5, "nm", "prewet: monolayer molecules within this distance of the far end are held", low=0
         ),
-        Param("density", 602.0, "kg/m^3", "propane density of the packed reservoir", low=300, high=800),
+        Param(
+            "density",
+            RHO.value,
+            RHO.unit,
+            "propane density of the packed reservoir (the slab's coexistence value)",
+            low=300,
+            high=800,
+        ),
         Param(
             "shutter_gap",
             0.3,
