@@ -149,6 +149,9 @@ def test_scene_validation():
         frame.scene("mdpd.slab", width=30.0, L_z=24.0)
     with pytest.raises(frame.ValidationError):
         frame.scene("mdpd.bulk", scan="6")
+    with pytest.raises(frame.ValidationError, match="n_steps >= 50"):  # no Irving-Kirkwood sample (was a KeyError)
+        frame.scene("mdpd.slab", n_steps=30)
+    frame.scene("mdpd.slab", n_steps=50)  # one sample: accepted
 
 
 def test_irving_kirkwood_profile_sum_rule():

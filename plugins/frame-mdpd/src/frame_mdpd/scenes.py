@@ -511,6 +511,12 @@ class MDPDSlab(MDPDScene):
     def check(cls, p):
         if p["width"] >= p["L_z"] - 2.0:
             raise ValidationError(f"mdpd.slab: width {p['width']} leaves no vapour gap in L_z={p['L_z']}")
+        if p["n_steps"] < 5 * p["sample_every"]:
+            raise ValidationError(
+                f"mdpd.slab: n_steps = {p['n_steps']} gives no sample of the Irving-Kirkwood profile and "
+                f"the test area (every 5 x sample_every = {5 * p['sample_every']} steps): "
+                f"n_steps >= {5 * p['sample_every']}"
+            )
 
     def simulate(self, out, progress) -> RunData:
         """Random slab, equilibration, production with Thermo, the pressure tensor, the
