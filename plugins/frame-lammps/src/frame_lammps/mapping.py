@@ -273,7 +273,20 @@ class LammpsBodyForce:
         return 0.0
 
 
-class LammpsPlaneWall:
+class _AxisTally:
+    """Energy and W_aa of a native force along one axis from ``_field(eng)`` =
+    (F_a, U, W_aa) on the gathered positions (``fix addforce`` tallies neither)."""
+
+    def energy(self, eng) -> float:
+        return self._field(eng)[1]
+
+    def virial_correction(self, eng):
+        w = np.zeros((3, 3))
+        w[self.a, self.a] = self._field(eng)[2]
+        return w
+
+
+class LammpsPlaneWall(_AxisTally):
     """``plane_wall`` natively: ``fix addforce`` with the atom-style variable
     F_a = −k (x_a − hi) beyond hi, −k (x_a − lo) below lo, on the wrapped
     coordinate (``fix wall/harmonic`` has no wall inside a periodic dimension).
@@ -322,16 +335,8 @@ class LammpsPlaneWall:
             self._cache = (key, e, waa)
         return self._cache
 
-    def energy(self, eng) -> float:
-        return self._field(eng)[1]
 
-    def virial_correction(self, eng):
-        w = np.zeros((3, 3))
-        w[self.a, self.a] = self._field(eng)[2]
-        return w
-
-
-class LammpsUniformBodyForce:
+class LammpsUniformBodyForce(_AxisTally):
     """``body_force`` → ``fix addforce`` with the atom-style variable m_i g (native,
     so it runs on any number of ranks); the energy U = −Σ m_i g x_a and the virial
     W_aa = Σ x_a F_a (frame.terms.body_force_field) from the gathered positions, as
@@ -359,14 +364,6 @@ class LammpsUniformBodyForce:
 
         x = eng.gather("x") / eng.units.length
         return body_force_field(x, self.masses, self.mask, self.a, self.g)
-
-    def energy(self, eng) -> float:
-        return self._field(eng)[1]
-
-    def virial_correction(self, eng):
-        w = np.zeros((3, 3))
-        w[self.a, self.a] = self._field(eng)[2]
-        return w
 
 
 # -------------------------------------------------------------- integrators
