@@ -176,3 +176,16 @@ def test_the_cli_prints_the_warning_as_one_line(tmp_path, capsys):
     assert main(["run", "lj.fluid", "--set", "dt=0.015", "--dry-run", "--out", str(tmp_path / "x")]) == 0
     err = capsys.readouterr().err
     assert "frame: warning: lj.fluid: dt=0.015 lies outside" in err and "UntestedSetting" not in err
+
+
+def test_every_scene_declares_each_parameter_once():
+    """A parameter declared twice (a subclass' list that kept its parent's and added its
+    own: dem.sintering_mass_scan's max_disp) shows twice in `frame show` with two
+    defaults, one of them not the one the scene uses."""
+    from collections import Counter
+
+    from frame.registry import get_registry
+
+    for name, cls in sorted(get_registry().scenes.items()):
+        twice = [k for k, n in Counter(p.name for p in cls.parameters).items() if n > 1]
+        assert not twice, f"{name} declares {twice} more than once"

@@ -625,6 +625,7 @@ class SinteringMassScanScene(SinteringScene):
             "shape",
             "shape_size",
             "green_body",
+            "max_disp",
         )
     ] + [
         Param("shape", "sphere", "", "green body cut out of the packing", kind=str, choices=("cube", "sphere")),
