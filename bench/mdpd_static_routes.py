@@ -68,15 +68,21 @@ def row(folder):
 
 
 def wmean(pairs):
-    """Weighted mean and its error of (value, error) pairs (errors > 0)."""
+    """Weighted mean, its error and the χ²/dof of the values about it, of (value, error)
+    pairs (errors > 0). Where the seeds scatter more than their errors (χ²/dof > 1: a
+    meniscus pinned in one seed) the error is scaled by √(χ²/dof)."""
     v = np.array([a for a, _ in pairs])
     w = 1.0 / np.maximum(np.array([e for _, e in pairs]), 1e-12) ** 2
-    return [float((v * w).sum() / w.sum()), float(1.0 / np.sqrt(w.sum()))]
+    m = float((v * w).sum() / w.sum())
+    chi2 = float((w * (v - m) ** 2).sum() / (len(v) - 1)) if len(v) > 1 else float("nan")
+    err = float(1.0 / np.sqrt(w.sum())) * (np.sqrt(chi2) if chi2 > 1 else 1.0)
+    return [m, err, chi2]
 
 
 def combine(rows):
     """Per wall (A_sl, k_s): each route's weighted mean cos θ (the meniscus routes per
-    gap) and each route's difference from Young's."""
+        gap) and each route's difference from Young's (from cos θ = 1 where Young's cos θ exceeds 1
+    by more than 2 errors: complete wetting)."""
     groups = {}
     for r in rows:
         groups.setdefault((r["wall"]["A_sl"], r["wall"]["k_s"]), []).append(r)
@@ -90,9 +96,16 @@ def combine(rows):
                     name = key if key == "young_cos" else f"{key} (gap {r['geometry']['gap']:g})"
                     routes.setdefault(name, []).append(tuple(r[key]))
         for name, vals in sorted(routes.items()):
-            g[name] = wmean(vals)
+            m, e, chi2 = wmean(vals)
+            g[name] = [m, e]
+            g[f"{name} chi2/dof"] = chi2
         if "young_cos" in g:
             y = g["young_cos"]
+            if y[0] - 1.0 > 2.0 * y[1]:
+                # complete wetting (spreading coefficient > 0): a meniscus can show cos θ = 1 at
+                # most, so the meniscus routes are compared with 1
+                g["young_complete_wetting"] = True
+                y = [1.0, 0.0]
             for name in sorted(routes):
                 if name != "young_cos":
                     d, e = g[name][0] - y[0], float(np.hypot(g[name][1], y[1]))
