@@ -14,6 +14,8 @@ Usage
     .venv/bin/python bench/mdpd_theta_ca.py --A_sl -35 --k_s 3 --U 0.0125,0.025,0.05,0.1,0.2 --seeds 1,2,3
     .venv/bin/python bench/mdpd_theta_ca.py --A_sl -40 --k_s 12.5 --U 0.025,0.05,0.1,0.2,0.4 --seeds 1,2 --no-static
     .venv/bin/python bench/mdpd_theta_ca.py --combine     # both walls on one plot: runs/theta_ca/theta_ca.png
+    .venv/bin/python bench/mdpd_theta_ca.py --preset paper --set L_y=4 --A_sl -37.5 --n_steps 50000 \
+        --U 0.0125,0.025,0.05,0.1 --seeds 1,2,3      # b = 20 (the thesis' slit); JSON with its geometry
 """
 
 from __future__ import annotations
@@ -27,12 +29,29 @@ import numpy as np
 from frame_mdpd.dynamics import fit_series, plot_theta_ca, run_or_reuse, theta_ca_sweep
 
 
-def static_angle(A_sl, k_s, seeds, n_steps, out, threads):
+def _value(text):
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def geometry(preset, overrides) -> dict:
+    """The set-up every run of the series shares (recorded in the JSON)."""
+    from frame import scene
+
+    p = scene("mdpd.dynamic_contact_angle", preset=preset, **overrides).params
+    return {k: p[k] for k in ("gap", "L_y", "liquid", "vacuum", "piston", "wall", "n_relax", "n_steps", "discard")}
+
+
+def static_angle(A_sl, k_s, seeds, n_steps, out, threads, preset="default", overrides=None):
     """θ₀ [deg] of mdpd.meniscus over seeds: (mean, standard error, per-seed values)."""
     vals = [
         run_or_reuse(
-            {"A_sl": A_sl, "k_s": k_s, "n_steps": n_steps, "seed": seed, "threads": threads},
-            "default",
+            {**(overrides or {}), "A_sl": A_sl, "k_s": k_s, "n_steps": n_steps, "seed": seed, "threads": threads},
+            preset,
             os.path.join(out, "static", f"seed={seed}"),
             False,
             scene="mdpd.meniscus",
@@ -53,6 +72,13 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--no-static", action="store_true", help="skip the static runs (complete wetting: theta_0 = 0)")
     ap.add_argument("--out", default="runs/theta_ca")
+    ap.add_argument("--preset", default="default", help="preset of both scenes (paper: b = 20)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override of both scenes")
+    ap.add_argument(
+        "--json",
+        default=None,
+        help="series JSON with its geometry (default bench/results/mdpd_theta_ca_A<A>_gap<b>_Ly<L_y>.json)",
+    )
     ap.add_argument(
         "--combine",
         action="store_true",
@@ -73,11 +99,13 @@ def main():
         return
     seeds = [int(s) for s in a.seeds.split(",")]
     us = [float(u) for u in a.U.split(",")]
+    overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in a.set)}
+    geo = geometry(a.preset, {**overrides, "n_steps": a.n_steps})
     out = os.path.join(a.out, f"wall_{a.A_sl:g}")  # runs in out/static/seed=S and out/A_sl=A/U=U/seed=S
     theta0 = None
     static = None
     if not a.no_static:
-        static = static_angle(a.A_sl, a.k_s, seeds, a.n_steps, out, a.threads)
+        static = static_angle(a.A_sl, a.k_s, seeds, a.n_steps, out, a.threads, a.preset, overrides)
         theta0 = {a.A_sl: static[0]}
         print(
             f"A_sl = {a.A_sl:g}: static theta_0 = {static[0]:.1f} ± {static[1]:.1f} deg "
@@ -90,12 +118,17 @@ def main():
         k_s=[a.k_s],
         theta0=theta0,
         seeds=seeds,
-        overrides={"n_steps": a.n_steps, "threads": a.threads},
+        preset=a.preset,
+        overrides={**overrides, "n_steps": a.n_steps, "threads": a.threads},
         out=out,
     )
     s = doc["series"][0]
     s["theta0_static_seeds"] = static
+    s.update(geometry=geo, preset=a.preset, overrides=overrides, A_sl=a.A_sl, k_s=a.k_s, seeds=seeds)
     with open(os.path.join(out, "theta_ca.json"), "w") as f:
+        json.dump(doc, f, indent=2, default=float)
+    path = a.json or f"bench/results/mdpd_theta_ca_A{a.A_sl:g}_gap{geo['gap']:g}_Ly{geo['L_y']:g}.json"
+    with open(path, "w") as f:
         json.dump(doc, f, indent=2, default=float)
     for r in s["rows"]:
         print(
