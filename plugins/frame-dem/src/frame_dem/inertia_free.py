@@ -389,13 +389,21 @@ def solve_velocities(
             if amg is None:
                 import pyamg
 
-                amg = pyamg.smoothed_aggregation_solver(
-                    sp.csr_matrix(A),
-                    B=rigid_candidates(pos),
-                    symmetry="symmetric",
-                    strength="symmetric",
-                    max_coarse=500,
-                )
+                # pyamg estimates spectral radii from numpy's global random stream: a fixed
+                # seed, then the caller's stream back, makes the hierarchy a function of A alone
+                # (so a restarted run rebuilds the same one)
+                rng_state = np.random.get_state()
+                np.random.seed(0)
+                try:
+                    amg = pyamg.smoothed_aggregation_solver(
+                        sp.csr_matrix(A),
+                        B=rigid_candidates(pos),
+                        symmetry="symmetric",
+                        strength="symmetric",
+                        max_coarse=500,
+                    )
+                finally:
+                    np.random.set_state(rng_state)
             pre = amg.aspreconditioner(cycle="V")
             info.extra["amg"] = amg
         elif method == "jacobi":
@@ -506,6 +514,25 @@ class InertiaFreeDynamics:
             raise ValidationError(f"inertia-free dynamics: dt_max must be > 0, got {self.dt_max}")
         self._amg = None
         self._amg_age = 0
+        self._amg_anchor = None  # what the hierarchy in use was built from (for restarts)
+
+    def amg_state(self) -> dict:
+        """What rebuilds the AMG hierarchy in use exactly (positions, bonds and their
+        separations at the solve that built it) and its age: a checkpoint holds this
+        instead of the hierarchy, and :meth:`restore_amg` rebuilds the same one, so a
+        restarted run reuses it for the same solves as the uninterrupted run."""
+        if self._amg_anchor is None:
+            return {}
+        return {**{f"amg_{k}": v.copy() for k, v in self._amg_anchor.items()}, "amg_age": np.int64(self._amg_age)}
+
+    def restore_amg(self, d) -> None:
+        """Rebuild the hierarchy of :meth:`amg_state` (an empty dict: none in use)."""
+        self._amg, self._amg_age, self._amg_anchor = None, 0, None
+        if "amg_pos" not in d or self.method != "amg":
+            return
+        anchor = {k: np.asarray(d[f"amg_{k}"]).copy() for k in ("pos", "pairs", "rij", "r")}
+        self._solve(anchor["pos"], anchor["pairs"], anchor["rij"], anchor["r"], None, None)
+        self._amg_age = int(d["amg_age"])
 
     def velocities(self, pos, bonds: Bonds, v0=None, info: SolverState | None = None):
         """Bond update, assembly and solve: (v (n, 3), pairs, rij, r, info). With the law's
@@ -566,6 +593,7 @@ class InertiaFreeDynamics:
         if self.method == "amg":
             if amg is None:
                 self._amg, self._amg_age = info.extra["amg"], 0
+                self._amg_anchor = {"pos": pos.copy(), "pairs": pairs.copy(), "rij": rij.copy(), "r": r.copy()}
             self._amg_age += 1
         info.extra.pop("amg", None)
         return v, info

@@ -828,7 +828,7 @@ class NumbaInertiaFree:
     quantity ``inertia_free_step`` (:meth:`provide`)."""
 
     capabilities = ("inertia_free",)
-    #: the AMG hierarchy (method ``amg``) is rebuilt after a restart, not restored
+    #: the AMG hierarchy (method ``amg``) is rebuilt after a restart from what built it
     exact_restart = True
 
     def __init__(self, integrator, engine):
@@ -955,6 +955,7 @@ class NumbaInertiaFree:
             d["solved_floats"] = np.array(
                 [info.residual, info.seconds_assembly, info.seconds_setup, info.seconds_solve], np.float64
             )
+        d.update(self.dyn.amg_state())
         return d
 
     def set_state(self, d):
@@ -969,6 +970,7 @@ class NumbaInertiaFree:
         self.solver_seconds = float(d["solver_seconds"])
         self.memory_bytes = int(d["memory_bytes"])
         self.v = np.array(d["v"], np.float64) if "v" in d else None
+        self.dyn.restore_amg(d)
         self.solved = None
         if "solved_v" in d:
             iters, ncomp, mem = (int(x) for x in np.asarray(d["solved_counts"]))
