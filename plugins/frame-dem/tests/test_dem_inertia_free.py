@@ -3,7 +3,6 @@
 import numpy as np
 
 
-
 def test_amg_restart_continues_exactly(tmp_path):
     """method="amg" reuses its hierarchy for amg_reuse solves. A checkpoint in the middle
     of a reuse cycle keeps what built the hierarchy, the restart rebuilds the same one,
@@ -11,7 +10,6 @@ def test_amg_restart_continues_exactly(tmp_path):
     first solve and the trajectory differed at the solver's tolerance)."""
     import frame
     from frame_dem.integrators import InertiaFree
-
     from frame_dem.sintering import SinteringLaw
 
     # 216 touching spheres (648 unknowns: a two-level hierarchy), a free body at eta = 0.1
