@@ -131,7 +131,8 @@ def test_tradeoff_dt(tmp_path):
         "mdpd.slab",
         "dt",
         ["0.01", "0.02", "0.2"],
-        overrides=dict(L_xy=5.0, L_z=16.0, width=6.0, n_equil=60, n_steps=100, bins=16, **FAST),
+        # sample_every 2: dt = 0.2 keeps 10 steps, one Irving-Kirkwood sample (fewer are refused)
+        overrides=dict(L_xy=5.0, L_z=16.0, width=6.0, n_equil=60, n_steps=100, bins=16, **{**FAST, "sample_every": 2}),
         backend_options=ONE,
         out=str(tmp_path),
     )
