@@ -16,7 +16,7 @@ Run:  .venv/bin/python bench/atomistic_filling_width.py RUN_DIR ... [--out bench
 Output: JSON, one row per run with ``width`` [nm], ``surface`` (dry|prewet),
 ``gold``, ``seed``, ``early_speed`` and ``early_speed_error`` [nm/ps], (5.6) at
 θ_D = 0 and at the window's mean θ_D [nm/ps], the θ_D summary (first, mean and
-its error [deg]), τ_Men [ps], Oh, the rise at the end [nm], the run's steps and
+its error [deg]: the mean over the whole rise), τ_Men [ps], Oh, the rise at the end [nm], the run's steps and
 sizes; per width and surface the mean c and its standard error over seeds; and
 a fit of c / c₅.₆(θ = 0) against 1/b with its extrapolation to b = 20.4 nm.
 """
@@ -175,8 +175,8 @@ def plot(rows, groups_, path) -> None:
     ax.set_title("early rise speed against (5.6)")
     ax.legend(fontsize=7)
     ax2.set_xlabel("slit width b [nm]")
-    ax2.set_ylabel("mean θ_D in the early window [°]")
-    ax2.set_title("dynamic angle of the early rise")
+    ax2.set_ylabel("mean θ_D over the rise [°]")
+    ax2.set_title("dynamic angle (mean over the run)")
     ax2.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
