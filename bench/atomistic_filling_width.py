@@ -182,11 +182,30 @@ def plot(rows, groups_, path) -> None:
     fig.savefig(path, dpi=120)
 
 
+def markdown(rows) -> str:
+    """The runs as the README's table."""
+    out = [
+        "| b [nm] | surface | gold | seed | propane sites | c [nm/ps] | (5.6) at θ = 0 | c / (5.6) | θ_D first [°] "
+        "| mean θ_D [°] | x_S end [nm] | slit gain | T end [K] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        c, dc, c0 = r["early_speed"], r["early_speed_error"] or 0.0, r["early_speed_56_theta0"]
+        out.append(
+            f"| {r['width']:g} | {r['surface']} | {r['gold']} | {r['seed']} | {r['n_sites']} | "
+            f"{c:.4f} ± {dc:.4f} | {c0:.3f} | {c / c0:.2f} | {r['theta_d_first']:.0f} | "
+            f"{r['theta_d_mean']:.0f} ± {r['theta_d_mean_error'] or 0:.0f} | {r['rise_height_end']:.2f} | "
+            f"{r['slit_gain']:.0f} | {r['liquid_temperature_end']:.0f} |"
+        )
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--out", default="bench/results/atomistic_filling_width.json")
     ap.add_argument("--plot", default=None)
+    ap.add_argument("--markdown", action="store_true", help="print the runs as a Markdown table")
     a = ap.parse_args()
     rows = [r for r in (row(d) for d in a.runs) if r is not None]
     rows.sort(key=lambda r: (r["gold"], r["width"], r["surface"], r["seed"]))
@@ -208,6 +227,8 @@ def main():
         print(json.dumps(t))
     if a.plot:
         plot(rows, g, a.plot)
+    if a.markdown:
+        print(markdown(rows))
 
 
 if __name__ == "__main__":
