@@ -585,12 +585,17 @@ class LammpsEngine(Engine):
         a = np.ctypeslib.as_array(data).copy()
         return a.reshape(self.n, count) if count > 1 else a
 
-    def _scatter(self, name: str, arr, dtype: int = 1) -> None:
+    @staticmethod
+    def _buffer(arr, dtype: int = 1):
+        """(flat array, ctypes buffer) of ``arr`` as LAMMPS' scatter calls take it."""
         import ctypes
 
         a = np.ascontiguousarray(arr, np.float64 if dtype == 1 else np.int32).ravel()
         ct = ctypes.c_double if dtype == 1 else ctypes.c_int
-        buf = (ct * a.size)(*a.tolist())
+        return a, (ct * a.size)(*a.tolist())
+
+    def _scatter(self, name: str, arr, dtype: int = 1) -> None:
+        a, buf = self._buffer(arr, dtype)
         count = a.size // self.n
         _lammps_call(self, lambda: self.lmp.scatter_atoms(name, dtype, count, buf), f"setting {name!r}")
 
@@ -629,12 +634,9 @@ class LammpsEngine(Engine):
         """Set the custom per-atom float ``d_<name>`` (``fix property/atom d_<name>``,
         defined by a term's fix commands) of every atom, ``values`` (N,) in atom-ID
         order (a collective call under MPI)."""
-        import ctypes
-
-        a = np.ascontiguousarray(values, np.float64).ravel()
+        a, buf = self._buffer(values)
         if a.size != self.n:
             raise ValidationError(f"d_{name}: {a.size} values for {self.n} atoms")
-        buf = (ctypes.c_double * a.size)(*a.tolist())
         _lammps_call(self, lambda: self.lmp.scatter(f"d_{name}", 1, 1, buf), f"setting d_{name}")
 
     def wrapped_positions(self) -> np.ndarray:
